@@ -1,0 +1,3 @@
+"""aimpc-drake: adaptive interactive mixed-integer MPC for highway merging, on Drake."""
+
+__version__ = "0.1.0"
