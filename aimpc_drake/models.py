@@ -1,0 +1,80 @@
+"""Vehicle models (paper Section II-B) and their exact zero-order-hold discretisation.
+
+Ego state x = [s, v, a, l, r_l], input u = [u_a, u_l]; NV state x = [s, v, a], input u.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from .params import VehicleParams
+
+EGO_STATE_NAMES = ("s", "v", "a", "l", "r_l")
+EGO_INPUT_NAMES = ("u_a", "u_l")
+NV_STATE_NAMES = ("s", "v", "a")
+NV_INPUT_NAMES = ("u",)
+
+
+def ego_continuous(p: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous-time (A, B) of the ego (Dollar et al.'s decoupled model)."""
+    tau, wn, zeta, K = p.tau_s, p.omega_n_rad_s, p.zeta, p.K
+    A = np.array([
+        [0, 1, 0, 0, 0],
+        [0, 0, 1, 0, 0],
+        [0, 0, -1 / tau, 0, 0],
+        [0, 0, 0, 0, 1],
+        [0, 0, 0, -wn**2, -2 * zeta * wn],
+    ], dtype=float)
+    B = np.array([
+        [0, 0],
+        [0, 0],
+        [1 / tau, 0],
+        [0, 0],
+        [0, K * wn**2],
+    ], dtype=float)
+    return A, B
+
+
+def nv_continuous(p: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous-time (A, B) of the NV: longitudinal triple integrator with lag tau."""
+    tau = p.tau_s
+    A = np.array([[0, 1, 0], [0, 0, 1], [0, 0, -1 / tau]], dtype=float)
+    B = np.array([[0], [0], [1 / tau]], dtype=float)
+    return A, B
+
+
+def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation via the matrix exponential of [[A, B], [0, 0]]."""
+    if not dt > 0:
+        raise ValueError(f"dt = {dt!r} must be > 0")
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n] = A
+    M[:n, n:] = B
+    E = expm(M * dt)
+    return E[:n, :n], E[:n, n:]
+
+
+@dataclass(frozen=True)
+class DiscreteModels:
+    """Discrete ego and NV models at sampling time dt."""
+
+    dt: float
+    Ad: np.ndarray
+    Bd: np.ndarray
+    Ad_nv: np.ndarray
+    Bd_nv: np.ndarray
+
+    @staticmethod
+    def build(p: VehicleParams, dt: float) -> "DiscreteModels":
+        Ad, Bd = zoh(*ego_continuous(p), dt)
+        Ad_nv, Bd_nv = zoh(*nv_continuous(p), dt)
+        return DiscreteModels(dt, Ad, Bd, Ad_nv, Bd_nv)
+
+
+def accel_lag_factor(p: VehicleParams, dt: float) -> float:
+    """e = exp(-dt/tau): a(i+1) = e a(i) + (1 - e) u(i) under a held command."""
+    return float(np.exp(-dt / p.tau_s))

@@ -1,0 +1,343 @@
+"""Parameters and scenarios: frozen, validated dataclasses, loaded from YAML.
+
+Every value the paper gives is used as given (Table "Model parameters", Table "Simulation
+parameters", the scenario tables).  Every value the paper leaves open is chosen ONCE here, with its
+unit and a one-line reason in the field's docstring comment; ``docs/parameters.md`` lists them.
+
+Units: metres, seconds, m/s, m/s^2.  Lateral lane position ``l`` is in *lane units* (lane number,
+0 = acceleration lane, 1 = right main lane (the NV's), 2 = left main lane), because the paper's
+lateral model has gain K = 1 from the integer lane command to ``l``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+
+def _check(cond: bool, name: str, allowed: str, value: Any) -> None:
+    if not cond:
+        raise ValueError(f"{name} = {value!r} is out of range: allowed {allowed}")
+
+
+def _finite(name: str, value: float) -> None:
+    _check(isinstance(value, (int, float)) and not isinstance(value, bool)
+           and math.isfinite(float(value)), name, "a finite number", value)
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Vehicle dynamics and geometry (both cars share them)."""
+
+    tau_s: float = 0.275          # longitudinal lag; paper Table "Model parameters"
+    omega_n_rad_s: float = 1.091  # lateral natural frequency; paper
+    zeta: float = 1.0             # lateral damping ratio; paper
+    K: float = 1.0                # lateral gain; paper
+    length_m: float = 4.5         # L; open in paper: a mid-size passenger car
+    width_m: float = 1.8          # open: a mid-size passenger car
+    u_min_m_s2: float = -5.0      # u_a,min; open: firm braking, about 0.5 g
+    # Admissibility lines u <= m v + b (engine-map approximation after Dollar et al.); open in
+    # the paper.  Line 1: traction/low-gear limit, nearly flat; line 2: power limit, falling
+    # with speed.  They cross at 17.4 m/s (3.15 m/s^2).
+    m1_1_s: float = -0.02
+    b1_m_s2: float = 3.5
+    m2_1_s: float = -0.15
+    b2_m_s2: float = 5.76
+    v_max_m_s: float = 36.0       # open: above any highway speed in the scenarios
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            _finite(f"vehicle.{f.name}", getattr(self, f.name))
+        _check(self.tau_s > 0, "vehicle.tau_s", "> 0 s", self.tau_s)
+        _check(self.omega_n_rad_s > 0, "vehicle.omega_n_rad_s", "> 0", self.omega_n_rad_s)
+        _check(self.zeta > 0, "vehicle.zeta", "> 0", self.zeta)
+        _check(self.K > 0, "vehicle.K", "> 0", self.K)
+        _check(self.length_m > 0, "vehicle.length_m", "> 0 m", self.length_m)
+        _check(self.width_m > 0, "vehicle.width_m", "> 0 m", self.width_m)
+        _check(self.u_min_m_s2 < 0, "vehicle.u_min_m_s2", "< 0 m/s^2", self.u_min_m_s2)
+        _check(self.v_max_m_s > 0, "vehicle.v_max_m_s", "> 0 m/s", self.v_max_m_s)
+        _check(self.b1_m_s2 > 0 and self.b2_m_s2 > 0, "vehicle.b1_m_s2/b2_m_s2",
+               "> 0 (the car must be able to accelerate from rest)", (self.b1_m_s2, self.b2_m_s2))
+
+    def u_max(self, v: float) -> float:
+        """Largest admissible acceleration command at speed ``v`` [m/s^2]."""
+        return min(self.m1_1_s * v + self.b1_m_s2, self.m2_1_s * v + self.b2_m_s2)
+
+    def v_admissible_max(self) -> float:
+        """Speed above which no positive acceleration is admissible [m/s] (capped at v_max)."""
+        roots = [-b / m for m, b in ((self.m1_1_s, self.b1_m_s2), (self.m2_1_s, self.b2_m_s2))
+                 if m < 0]
+        return min([self.v_max_m_s, *roots])
+
+
+@dataclass(frozen=True)
+class RoadParams:
+    """A 2-lane highway with an on-ramp whose acceleration lane ends (paper, Section IV)."""
+
+    lane_width_m: float = 3.7     # open: a standard highway lane
+    ramp_end_m: float = 95.0      # open: end of the acceleration lane, measured along s
+    ego_lane0: int = 0            # ego starts in the acceleration lane (lane 0)
+    nv_lane: int = 1              # the NV drives in the right main lane (paper: "its own lane")
+    n_lanes: int = 3              # acceleration lane, right main lane, left main lane
+
+    def __post_init__(self) -> None:
+        _finite("road.lane_width_m", self.lane_width_m)
+        _finite("road.ramp_end_m", self.ramp_end_m)
+        _check(self.lane_width_m > 0, "road.lane_width_m", "> 0 m", self.lane_width_m)
+        _check(self.n_lanes == 3, "road.n_lanes", "3 (acceleration, right, left lane)", self.n_lanes)
+        _check(self.ego_lane0 == 0, "road.ego_lane0", "0 (the ego starts on the ramp)",
+               self.ego_lane0)
+        _check(self.nv_lane == 1, "road.nv_lane", "1 (the right main lane)", self.nv_lane)
+
+
+@dataclass(frozen=True)
+class EgoMpcParams:
+    """The ego's joint MIQP (paper eq. (1)); weights and references are open in the paper."""
+
+    dt_s: float = 0.4             # paper Table "Simulation parameters"
+    N: int = 15                   # ego horizon (6 s); paper
+    q_s: float = 0.0              # ego position weight; 0: the merge, not a schedule, decides s
+    q_v: float = 1.0              # ego speed-tracking weight [1/(m/s)^2]
+    q_a: float = 1.0              # ego acceleration weight (paper's first q_a)
+    q_ua: float = 1.0             # ego acceleration-command weight (paper's second q_a)
+    q_l: float = 20.0             # lane-tracking weight [1/lane^2]: merging is the goal
+    q_dul: float = 2.0            # cost of changing the lane command from the applied one
+    v_ref_m_s: float = 12.0       # ego reference speed: main-lane speed of the scenarios
+    l_ref: int = 1                # ego reference lane: the right main lane
+    terminal_weight: float = 5.0  # J^Terminal = terminal_weight * stage cost at x(N) (open)
+    gap_m: float = 3.0            # "gap" in L + gap; open: ~1/4 s at merge speed
+    max_lane_changes: int = 1     # lane command may change at most once per horizon (deviation)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            _finite(f"ego_mpc.{f.name}", getattr(self, f.name))
+        _check(self.dt_s > 0, "ego_mpc.dt_s", "> 0 s", self.dt_s)
+        _check(isinstance(self.N, int) and self.N >= 1, "ego_mpc.N", "integer >= 1", self.N)
+        for name in ("q_s", "q_v", "q_a", "q_ua", "q_l", "q_dul", "terminal_weight", "gap_m"):
+            _check(getattr(self, name) >= 0, f"ego_mpc.{name}", ">= 0", getattr(self, name))
+        _check(self.q_ua > 0, "ego_mpc.q_ua", "> 0 (keeps the QP strictly convex in u)", self.q_ua)
+        _check(self.v_ref_m_s >= 0, "ego_mpc.v_ref_m_s", ">= 0 m/s", self.v_ref_m_s)
+        _check(self.l_ref in (0, 1), "ego_mpc.l_ref", "0 or 1", self.l_ref)
+        _check(self.max_lane_changes == 1, "ego_mpc.max_lane_changes", "1", self.max_lane_changes)
+
+
+@dataclass(frozen=True)
+class NvMpcParams:
+    """The NV's own QCQP MPC (paper Section II-E)."""
+
+    dt_s: float = 0.4             # paper
+    T: int = 3                    # NV horizon (1.2 s); paper
+    q: tuple[float, float, float] = (1 / 3, 1 / 3, 1 / 3)  # (q_s, q_v, q_a), scenario-specific
+    v_ref_m_s: float | None = None  # NV reference speed; None: its initial speed (its schedule)
+    ellipse_a_m: float = 9.0      # semi-major axis a of the keep-out; open: L + gap + 1.5 m
+    ellipse_b_lanes: float = 0.8  # semi-minor axis b in lane units; open: < 1 so a car in the
+                                  # next lane (|dl| = 1) is outside, > 0.5 so a straddler is inside
+    ego_slack_weight: float = 1e4  # soft keep-out penalty, only used if the hard QCQP fails
+
+    def __post_init__(self) -> None:
+        _finite("nv_mpc.dt_s", self.dt_s)
+        _check(self.dt_s > 0, "nv_mpc.dt_s", "> 0 s", self.dt_s)
+        _check(isinstance(self.T, int) and self.T >= 1, "nv_mpc.T", "integer >= 1", self.T)
+        _check(len(self.q) == 3, "nv_mpc.q", "three weights (q_s, q_v, q_a)", self.q)
+        for w in self.q:
+            _finite("nv_mpc.q", w)
+        _check(all(w >= 0 for w in self.q), "nv_mpc.q", "each weight >= 0", self.q)
+        _check(abs(sum(self.q) - 1.0) <= 1e-6, "nv_mpc.q", "weights summing to 1", self.q)
+        if self.v_ref_m_s is not None:
+            _finite("nv_mpc.v_ref_m_s", self.v_ref_m_s)
+            _check(self.v_ref_m_s >= 0, "nv_mpc.v_ref_m_s", ">= 0 m/s", self.v_ref_m_s)
+        _finite("nv_mpc.ellipse_a_m", self.ellipse_a_m)
+        _finite("nv_mpc.ellipse_b_lanes", self.ellipse_b_lanes)
+        _check(self.ellipse_a_m > 0, "nv_mpc.ellipse_a_m", "> 0 m", self.ellipse_a_m)
+        _check(0.5 < self.ellipse_b_lanes < 1.0, "nv_mpc.ellipse_b_lanes", "(0.5, 1.0) lanes",
+               self.ellipse_b_lanes)
+
+
+@dataclass(frozen=True)
+class EstimatorParams:
+    """Online imputation of the NV's weights (paper Section III)."""
+
+    r: int = 3                    # observation window (1.2 s); paper
+    alpha0: tuple[float, float, float] = (1 / 3, 1 / 3, 1 / 3)  # initial estimate; paper Figs.
+
+    def __post_init__(self) -> None:
+        _check(isinstance(self.r, int) and self.r >= 1, "estimator.r", "integer >= 1", self.r)
+        _check(len(self.alpha0) == 3 and all(a >= 0 for a in self.alpha0)
+               and abs(sum(self.alpha0) - 1) <= 1e-6, "estimator.alpha0",
+               "three weights >= 0 summing to 1", self.alpha0)
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """Initial conditions of the scenario (the paper gives only the speeds)."""
+
+    ego_v0_m_s: float = 10.0
+    nv_v0_m_s: float = 12.0
+    ego_s0_m: float = 0.0
+    nv_offset_m: float = 0.0      # NV start minus ego start; open: side by side (ambiguous case)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            _finite(f"initial.{f.name}", getattr(self, f.name))
+        _check(self.ego_v0_m_s >= 0, "initial.ego_v0_m_s", ">= 0 m/s", self.ego_v0_m_s)
+        _check(self.nv_v0_m_s >= 0, "initial.nv_v0_m_s", ">= 0 m/s", self.nv_v0_m_s)
+
+
+@dataclass(frozen=True)
+class SimParams:
+    duration_s: float = 8.0       # paper Table "Simulation parameters"
+
+    def __post_init__(self) -> None:
+        _finite("sim.duration_s", self.duration_s)
+        _check(self.duration_s > 0, "sim.duration_s", "> 0 s", self.duration_s)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything one closed-loop run needs."""
+
+    name: str = "custom"
+    description: str = ""
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    road: RoadParams = field(default_factory=RoadParams)
+    ego_mpc: EgoMpcParams = field(default_factory=EgoMpcParams)
+    nv_mpc: NvMpcParams = field(default_factory=NvMpcParams)
+    estimator: EstimatorParams = field(default_factory=EstimatorParams)
+    initial: InitialState = field(default_factory=InitialState)
+    sim: SimParams = field(default_factory=SimParams)
+    paper_result: Mapping[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        _check(abs(self.ego_mpc.dt_s - self.nv_mpc.dt_s) < 1e-12, "nv_mpc.dt_s",
+               f"equal to ego_mpc.dt_s = {self.ego_mpc.dt_s}", self.nv_mpc.dt_s)
+        _check(self.road.ramp_end_m > self.initial.ego_s0_m + self.vehicle.length_m,
+               "road.ramp_end_m", f"> ego start + L = "
+               f"{self.initial.ego_s0_m + self.vehicle.length_m} m", self.road.ramp_end_m)
+        vmax = self.vehicle.v_max_m_s
+        _check(self.initial.ego_v0_m_s <= vmax, "initial.ego_v0_m_s", f"<= {vmax} m/s",
+               self.initial.ego_v0_m_s)
+        _check(self.initial.nv_v0_m_s <= vmax, "initial.nv_v0_m_s", f"<= {vmax} m/s",
+               self.initial.nv_v0_m_s)
+
+    @property
+    def dt_s(self) -> float:
+        return self.ego_mpc.dt_s
+
+    @property
+    def nv_v_ref(self) -> float:
+        """The NV's reference speed: given, or its initial speed."""
+        v = self.nv_mpc.v_ref_m_s
+        return self.initial.nv_v0_m_s if v is None else v
+
+    def replace(self, **sections: Any) -> "Scenario":
+        """Copy with whole sections or section fields replaced, e.g.
+        ``replace(initial={"ego_v0_m_s": 11.0})`` or ``replace(sim=SimParams(4.0))``."""
+        kwargs = {}
+        for key, value in sections.items():
+            if isinstance(value, Mapping) and key != "paper_result":
+                kwargs[key] = dataclasses.replace(getattr(self, key), **dict(value))
+            else:
+                kwargs[key] = value
+        return dataclasses.replace(self, **kwargs)
+
+
+_SECTIONS = {
+    "vehicle": VehicleParams,
+    "road": RoadParams,
+    "ego_mpc": EgoMpcParams,
+    "nv_mpc": NvMpcParams,
+    "estimator": EstimatorParams,
+    "initial": InitialState,
+    "sim": SimParams,
+}
+_TUPLE_FIELDS = {("nv_mpc", "q"), ("estimator", "alpha0")}
+
+
+def _coerce(section: str, cls: type, data: Any) -> Any:
+    if not isinstance(data, Mapping):
+        raise ValueError(f"section '{section}' must be a mapping, got {type(data).__name__}")
+    known = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise ValueError(f"unknown key(s) in '{section}': {', '.join(map(str, unknown))}; "
+                         f"allowed: {', '.join(known)}")
+    kwargs = {}
+    for key, value in data.items():
+        default = getattr(cls(), key)
+        name = f"{section}.{key}"
+        if (section, key) in _TUPLE_FIELDS:
+            if not isinstance(value, (list, tuple)) or not all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+                raise ValueError(f"{name} must be a list of three numbers, got {value!r}")
+            value = tuple(float(v) for v in value)
+        elif isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise ValueError(f"{name} must be true/false, got {value!r}")
+        elif isinstance(default, int):
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ValueError(f"{name} must be an integer, got {value!r}")
+        elif isinstance(default, float) or default is None:
+            if value is None and default is None:
+                pass
+            elif isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{name} must be a number, got {value!r}")
+            else:
+                value = float(value)
+        kwargs[key] = value
+    return cls(**kwargs)
+
+
+def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
+    """Build a validated :class:`Scenario` from a plain mapping (e.g. parsed YAML)."""
+    if not isinstance(data, Mapping):
+        raise ValueError("a scenario must be a mapping of sections")
+    allowed = {"name", "description", "paper_result", *_SECTIONS}
+    unknown = sorted(set(map(str, data)) - allowed)
+    if unknown:
+        raise ValueError(f"unknown scenario key(s): {', '.join(unknown)}; "
+                         f"allowed: {', '.join(sorted(allowed))}")
+    kwargs: dict[str, Any] = {}
+    for key in ("name", "description"):
+        if key in data:
+            if not isinstance(data[key], str):
+                raise ValueError(f"{key} must be a string, got {data[key]!r}")
+            kwargs[key] = data[key]
+    if "paper_result" in data:
+        pr = data["paper_result"]
+        if not isinstance(pr, Mapping):
+            raise ValueError("paper_result must be a mapping method -> text")
+        kwargs["paper_result"] = {str(k): str(v) for k, v in pr.items()}
+    for section, cls in _SECTIONS.items():
+        if section in data:
+            kwargs[section] = _coerce(section, cls, data[section] or {})
+    return Scenario(**kwargs)
+
+
+SCENARIO_DIR = Path(__file__).parent / "scenarios"
+
+
+def builtin_scenarios() -> list[str]:
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a built-in scenario by name (``"A"``, ``"B"``, ``"C"``) or any YAML file path."""
+    path = Path(name_or_path)
+    if str(name_or_path) in builtin_scenarios():
+        path = SCENARIO_DIR / f"{name_or_path}.yaml"
+    if not path.is_file():
+        raise ValueError(f"scenario {str(name_or_path)!r} is neither a built-in scenario "
+                         f"({', '.join(builtin_scenarios())}) nor a readable file")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path}: not valid YAML: {exc}") from None
+    try:
+        return scenario_from_dict(data if data is not None else {})
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"{path}: {exc}") from None

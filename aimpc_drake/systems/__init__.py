@@ -1,0 +1,1 @@
+"""Drake LeafSystems: plants, the ego's controllers, the NV's QCQP controller, the estimator."""
