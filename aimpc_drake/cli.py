@@ -1,0 +1,182 @@
+"""Command-line interface: ``aimpc run | diagram | impute | reproduce | bench``.
+
+Bad input (scenario files, arguments) gives one line on stderr naming the field and what is
+allowed, and exit status 2; never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from .params import builtin_scenarios, load_scenario
+
+EXIT_BAD_INPUT = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse's own errors: exit 2 with one line
+        self.exit(EXIT_BAD_INPUT, f"aimpc: error: {message}\n")
+
+
+def _floats3(text: str) -> tuple[float, float, float]:
+    try:
+        vals = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected three numbers QS,QV,QA") from None
+    if len(vals) != 3:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected three numbers QS,QV,QA")
+    return vals
+
+
+def _finite_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
+    return v
+
+
+def _jsonable(obj):
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    return obj
+
+
+def scenario_with_overrides(args):
+    sc = load_scenario(args.scenario)
+    initial = {}
+    if args.ego_speed is not None:
+        initial["ego_v0_m_s"] = args.ego_speed
+    if args.nv_speed is not None:
+        initial["nv_v0_m_s"] = args.nv_speed
+    if args.nv_offset is not None:
+        initial["nv_offset_m"] = args.nv_offset
+    changes = {}
+    if initial:
+        changes["initial"] = initial
+    if args.nv_weights is not None:
+        changes["nv_mpc"] = {"q": tuple(args.nv_weights)}
+    if args.duration is not None:
+        changes["sim"] = {"duration_s": args.duration}
+    return sc.replace(**changes) if changes else sc
+
+
+def cmd_run(args) -> int:
+    from .simulate import run_closed_loop
+
+    sc = scenario_with_overrides(args)
+    from .solvers import available_backends
+
+    if args.backend != "auto" and args.backend not in available_backends():
+        raise ValueError(f"backend {args.backend!r} is not available here; available: "
+                         f"{', '.join(available_backends())}")
+    run = run_closed_loop(sc, args.method, backend=args.backend, time_limit_s=args.time_limit)
+    out = run.to_json()
+    if args.out:
+        from .plotting import plot_run
+
+        paths = plot_run(run, args.out)
+        out["figures"] = [str(p) for p in paths]
+    if args.json:
+        print(json.dumps(_jsonable(out)))
+    else:
+        m = run.metrics
+        st = out["solve_time_ms"]
+        print(f"scenario {sc.name}, method {args.method}, backend {out['backend']}")
+        outcome = (f"merged {m.merge_position} of the NV at t = {m.merge_time_s:.2f} s"
+                   if m.merged else "unable to merge")
+        print(f"  outcome: {outcome}; collision: {'YES' if m.collision else 'no'}")
+        gap = "n/a" if m.min_gap_m is None else f"{m.min_gap_m:.2f} m"
+        print(f"  min gap in the NV's lane: {gap}; NV travel {m.nv_travel_m:.2f} m, "
+              f"hindrance {m.nv_hindrance_m:.2f} m")
+        print(f"  ego jerk RMS {m.ego_rms_jerk:.2f} m/s^3, peak {m.ego_max_jerk:.2f} m/s^3")
+        if st["n"]:
+            print(f"  solve time [ms]: median {st['median']:.1f}, p95 {st['p95']:.1f}, "
+                  f"max {st['max']:.1f} over {st['n']} steps")
+        print(f"  step status: {out['solver_status_counts']}")
+        if args.out:
+            print(f"  figures: {', '.join(out['figures'])}")
+    return 0
+
+
+def cmd_diagram(args) -> int:
+    from .diagram import build_closed_loop
+
+    sc = load_scenario(args.scenario)
+    loop = build_closed_loop(sc, args.method)
+    dot_src = loop.diagram.GetGraphvizString(max_depth=1)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = out / f"closed_loop_{args.method}"
+    stem.with_suffix(".dot").write_text(dot_src)
+    written = [stem.with_suffix(".dot")]
+    dot = shutil.which("dot")
+    if dot is None:
+        print(f"wrote {written[0]}; Graphviz 'dot' is not installed, so no SVG/PNG "
+              "(install graphviz, e.g. apt-get install graphviz)", file=sys.stderr)
+        return 1
+    for fmt in ("svg", "png"):
+        path = stem.with_suffix(f".{fmt}")
+        subprocess.run([dot, f"-T{fmt}", "-o", str(path)], input=dot_src.encode(), check=True)
+        written.append(path)
+    print("\n".join(str(p) for p in written))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .diagram import METHODS
+    from .solvers import BACKENDS
+
+    p = _Parser(prog="aimpc", description="Adaptive interactive mixed-integer MPC for "
+                "highway merging, on Drake.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    r = sub.add_parser("run", help="simulate one closed-loop merge")
+    r.add_argument("--scenario", default="A",
+                   help=f"built-in scenario ({', '.join(builtin_scenarios())}) or a YAML file")
+    r.add_argument("--method", default="aimpc", choices=METHODS)
+    r.add_argument("--backend", default="auto", choices=("auto", *BACKENDS))
+    r.add_argument("--ego-speed", type=_finite_float, metavar="M_S")
+    r.add_argument("--nv-speed", type=_finite_float, metavar="M_S")
+    r.add_argument("--nv-offset", type=_finite_float, metavar="M",
+                   help="NV start position minus ego start position")
+    r.add_argument("--nv-weights", type=_floats3, metavar="QS,QV,QA")
+    r.add_argument("--duration", type=_finite_float, metavar="S")
+    r.add_argument("--time-limit", type=_finite_float, default=None, metavar="S",
+                   help="per-step MIQP time limit (default: none, solve to optimality)")
+    r.add_argument("--out", metavar="DIR", help="write figures here")
+    r.add_argument("--json", action="store_true", help="print exactly one JSON object")
+    r.set_defaults(func=cmd_run)
+
+    d = sub.add_parser("diagram", help="render the closed-loop diagram (SVG, PNG)")
+    d.add_argument("--out", default="diagrams", metavar="DIR")
+    d.add_argument("--scenario", default="A")
+    d.add_argument("--method", default="aimpc", choices=METHODS)
+    d.set_defaults(func=cmd_diagram)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ValueError as exc:
+        print(f"aimpc: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

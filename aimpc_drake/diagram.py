@@ -1,0 +1,107 @@
+"""The closed loop as a Drake diagram (paper Fig. "simulation process flow of information").
+
+    ego_plant --ego_state--> ego_controller, nv_controller, estimator
+    nv_plant  --nv_state---> ego_controller, nv_controller, estimator
+    estimator --alpha------> ego_controller            (aiMPC only)
+    ego_controller --command--> ego_plant
+    nv_controller  --u--------> nv_plant
+
+plus loggers: dense (``LOG_PERIOD_S``) for the plant states and commands, per sampling period for
+alpha, solver statistics, NV and estimator status.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+
+from .params import Scenario
+from .systems.ego_controller import AimpcController
+from .systems.nv_controller import NvQcqpController
+from .systems.plants import EgoPlant, NvPlant
+
+METHODS = ("aimpc", "nonadaptive", "cv", "ca")
+LOG_PERIOD_S = 0.05  # dense logging for collision checks, jerk and plots
+
+
+@dataclass
+class ClosedLoop:
+    """The built diagram and handles to its parts."""
+
+    diagram: Diagram
+    scenario: Scenario
+    method: str
+    ego_plant: EgoPlant
+    nv_plant: NvPlant
+    ego_controller: AimpcController
+    nv_controller: NvQcqpController
+    estimator: object | None
+    loggers: dict[str, VectorLogSink]
+
+
+def initial_states(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    ini = scenario.initial
+    x_ego = np.array([ini.ego_s0_m, ini.ego_v0_m_s, 0.0, float(scenario.road.ego_lane0), 0.0])
+    x_nv = np.array([ini.ego_s0_m + ini.nv_offset_m, ini.nv_v0_m_s, 0.0])
+    return x_ego, x_nv
+
+
+def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
+                      time_limit_s: float | None = None) -> ClosedLoop:
+    """Build the closed-loop diagram for one method.
+
+    ``method``: ``"aimpc"`` (joint MIQP with online-imputed NV weights), ``"nonadaptive"`` (joint
+    MIQP, alpha fixed to equal weights), ``"cv"`` / ``"ca"`` (constant-velocity /
+    constant-acceleration NV prediction).
+    """
+    if method not in METHODS:
+        raise ValueError(f"method {method!r}: allowed {', '.join(METHODS)}")
+    builder = DiagramBuilder()
+    x_ego0, x_nv0 = initial_states(scenario)
+    ego = builder.AddSystem(EgoPlant(scenario.vehicle, x_ego0))
+    nv = builder.AddSystem(NvPlant(scenario.vehicle, x_nv0))
+    mode = method if method in ("cv", "ca") else "joint"
+    ctrl = builder.AddSystem(AimpcController(scenario, mode=mode, backend=backend,
+                                             time_limit_s=time_limit_s))
+    ctrl.set_name("ego_controller")
+    nvc = builder.AddSystem(NvQcqpController(scenario))
+    nvc.set_name("nv_controller")
+
+    builder.Connect(ego.get_output_port(0), ctrl.GetInputPort("ego_state"))
+    builder.Connect(nv.get_output_port(0), ctrl.GetInputPort("nv_state"))
+    builder.Connect(ctrl.GetOutputPort("command"), ego.GetInputPort("u"))
+    builder.Connect(ego.get_output_port(0), nvc.GetInputPort("ego_state"))
+    builder.Connect(nv.get_output_port(0), nvc.GetInputPort("nv_state"))
+    builder.Connect(nvc.GetOutputPort("u"), nv.GetInputPort("u"))
+
+    estimator = None
+    dt = scenario.dt_s
+    loggers: dict[str, VectorLogSink] = {}
+    if method == "aimpc":
+        from .systems.estimator import NvWeightEstimator
+
+        estimator = builder.AddSystem(NvWeightEstimator(scenario))
+        estimator.set_name("nv_weight_estimator")
+        builder.Connect(ego.get_output_port(0), estimator.GetInputPort("ego_state"))
+        builder.Connect(nv.get_output_port(0), estimator.GetInputPort("nv_state"))
+        builder.Connect(estimator.GetOutputPort("alpha"), ctrl.GetInputPort("alpha"))
+        loggers["alpha"] = LogVectorOutput(estimator.GetOutputPort("alpha"), builder, dt)
+        loggers["estimator_status"] = LogVectorOutput(
+            estimator.GetOutputPort("estimator_status"), builder, dt)
+
+    loggers["ego"] = LogVectorOutput(ego.get_output_port(0), builder, LOG_PERIOD_S)
+    loggers["nv"] = LogVectorOutput(nv.get_output_port(0), builder, LOG_PERIOD_S)
+    loggers["command"] = LogVectorOutput(ctrl.GetOutputPort("command"), builder, LOG_PERIOD_S)
+    loggers["nv_u"] = LogVectorOutput(nvc.GetOutputPort("u"), builder, LOG_PERIOD_S)
+    loggers["solver_stats"] = LogVectorOutput(ctrl.GetOutputPort("solver_stats"), builder, dt)
+    loggers["nv_status"] = LogVectorOutput(nvc.GetOutputPort("nv_status"), builder, dt)
+    for name, logger in loggers.items():
+        logger.set_name(f"log_{name}")
+    ego.set_name("ego_plant")
+    nv.set_name("nv_plant")
+    diagram = builder.Build()
+    diagram.set_name(f"aimpc_closed_loop_{method}")
+    return ClosedLoop(diagram, scenario, method, ego, nv, ctrl, nvc, estimator, loggers)

@@ -1,0 +1,581 @@
+"""Imputing the NV's cost weights from its observed states (paper Section III).
+
+Pure functions, no Drake systems.  ``docs/imputation.md`` derives every residual used here.
+
+The *fit problem* (paper eq. "fit problem") is the NV's forward problem over the last r steps
+i0 = k - r, ..., k - 1, with the observed state x(i0) fixed::
+
+    min_{x(i0+1..k), u(i0..k-1)}  sum_i J_NV(alpha, x(i+1))
+    s.t.  x(i+1) = Ad x(i) + Bd u(i)                      (exact ZOH, models.DiscreteModels)
+          u(i) >= u_min,  u(i) <= m1 v(i) + b1,  u(i) <= m2 v(i) + b2
+
+    J_NV = alpha_s (s - s_ref(t))^2 + alpha_v (v - v_ref)^2 + alpha_a a^2,
+    s_ref(t) = s_ref0 + v_ref t  (t absolute time, s_ref0 the NV position at t = 0).
+
+The NV's elliptic keep-out around the ego is non-convex and is NOT part of the fit.
+
+:func:`impute_weights` minimises the squared KKT residuals of this problem (Keshavarz, Wang and
+Boyd 2011) over (alpha, lambda >= 0, nu), alpha on the simplex.  Departures from the paper:
+
+* the stationarity residual is STACKED per time step and per primal variable, not summed over
+  time (summed, different weight vectors cancel: PAPER-NOTES item 9, ``residual_form="summed"``
+  reproduces the paper's literal form for comparison);
+* stationarity w.r.t. the controls u(i) is included (u is a primal variable of the fit problem);
+  controls are eliminated from the data through u(i) = (a(i+1) - e a(i)) / (1 - e);
+* the residual is normalised by the size of the alpha-columns of the KKT matrix, so the objective
+  (reported as ``residual``) is dimensionless and the solver's tolerances are relative.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
+
+from .models import DiscreteModels
+from .params import NvMpcParams, RoadParams, VehicleParams
+
+RESIDUAL_FORMS = ("stacked", "summed")
+
+# Smallest eigenvalue of the reduced Hessian (on the simplex, after eliminating nu and the free
+# lambda) of the normalised residual below which alpha counts as not identifiable.  Measured on
+# 300 random exactly-optimal r = 3 windows (docs/imputation.md): structurally degenerate windows
+# give < 1e-10 (round-off), identifiable ones 1e-7 ... 1e-2; below ~1e-6 the estimate is
+# recovered from exact data but is useless under 1 cm-level noise, so 1e-6 ("badly conditioned")
+# is the default.
+IDENT_TOL = 1e-6
+# Below this excitation (max |s - s_ref|, |v - v_ref|, |a| over the window, in SI units) the data
+# carry no information on alpha whatever the conditioning says.
+EXCITATION_TOL = 1e-9
+# Ellipse value (ds/a)^2 + (dl/b)^2 below which the NV's keep-out may have been active.
+KEEPOUT_CLOSE = 2.0
+
+
+@dataclass(frozen=True)
+class ImputationResult:
+    """Outcome of one imputation.
+
+    Attributes:
+        alpha: imputed weights (alpha_s, alpha_v, alpha_a), >= 0, summing to 1; NaN if the QP
+            failed.
+        residual: optimal value of the normalised residual objective (dimensionless).
+        status: "ok", "degenerate" (alpha not identifiable from this window) or "solver_failed".
+        identifiable: whether the reduced Hessian of the fit on the simplex is well conditioned.
+        detail: human-readable explanation.
+        ident_margin: smallest eigenvalue of that reduced Hessian (compared with IDENT_TOL).
+        keepout_min: smallest ellipse value (ds/a)^2 + (dl/b)^2 of NV vs. ego over the window if
+            ego states were given (the keep-out was possibly active if < KEEPOUT_CLOSE), else None.
+    """
+
+    alpha: np.ndarray
+    residual: float
+    status: str
+    identifiable: bool
+    detail: str
+    ident_margin: float = float("nan")
+    keepout_min: float | None = None
+
+
+# ---------------------------------------------------------------------------------------------
+# Forward problem (used to make exactly optimal data)
+# ---------------------------------------------------------------------------------------------
+
+def _condensed(Ad: np.ndarray, Bd: np.ndarray, r: int) -> tuple[np.ndarray, np.ndarray]:
+    """X = F x0 + G u with X = [x(1); ...; x(r)] (3r) and u = [u(0..r-1)]."""
+    n = Ad.shape[0]
+    F = np.zeros((n * r, n))
+    G = np.zeros((n * r, r))
+    P = np.eye(n)
+    for q in range(r):
+        P = Ad @ P
+        F[n * q:n * (q + 1)] = P
+        for p in range(q + 1):
+            G[n * q:n * (q + 1), p] = (np.linalg.matrix_power(Ad, q - p) @ Bd).ravel()
+    return F, G
+
+
+def forward_nv_window(x0: Sequence[float], t0: float, alpha: Sequence[float],
+                      vehicle: VehicleParams, dt: float, r: int, v_ref: float,
+                      s_ref0: float) -> tuple[np.ndarray, np.ndarray]:
+    """Solve the NV's fit (forward) problem exactly from x0 at time t0 [s].
+
+    Returns (states (r+1, 3) [s, v, a] at t0, t0 + dt, ..., controls (r,) [m/s^2]).  Solved with
+    Clarabel at tight tolerance, then polished on the detected active set by a KKT solve, so the
+    result is optimal to round-off.
+    """
+    x0 = np.asarray(x0, dtype=float).reshape(3)
+    alpha = np.asarray(alpha, dtype=float).reshape(3)
+    if not (isinstance(r, (int, np.integer)) and r >= 1):
+        raise ValueError(f"r = {r!r} must be an integer >= 1")
+    if np.any(alpha < 0) or alpha.sum() <= 0:
+        raise ValueError(f"alpha = {alpha} must be >= 0 and not all zero")
+    m = DiscreteModels.build(vehicle, dt)
+    F, G = _condensed(m.Ad_nv, m.Bd_nv, r)
+    t = t0 + dt * np.arange(1, r + 1)
+    ref = np.column_stack([s_ref0 + v_ref * t, np.full(r, v_ref), np.zeros(r)]).ravel()
+    W = np.diag(np.tile(alpha, r))
+    c0 = F @ x0 - ref
+    H = 2 * G.T @ W @ G
+    f = 2 * G.T @ W @ c0
+    # Inequalities C u <= d, three per step: u_min - u <= 0, u - m1 v - b1 <= 0, u - m2 v - b2.
+    C = np.zeros((3 * r, r))
+    d = np.zeros(3 * r)
+    p = vehicle
+    for q in range(r):
+        C[3 * q, q] = -1.0
+        d[3 * q] = -p.u_min_m_s2
+        for j, (mj, bj) in enumerate(((p.m1_1_s, p.b1_m_s2), (p.m2_1_s, p.b2_m_s2)), start=1):
+            C[3 * q + j, q] = 1.0
+            if q == 0:
+                d[3 * q + j] = bj + mj * x0[1]
+            else:
+                C[3 * q + j] -= mj * G[3 * (q - 1) + 1]
+                d[3 * q + j] = bj + mj * (F[3 * (q - 1) + 1] @ x0)
+    prog = MathematicalProgram()
+    u = prog.NewContinuousVariables(r, "u")
+    prog.AddQuadraticCost(H, f, u, is_convex=True)
+    prog.AddLinearConstraint(C, np.full(3 * r, -np.inf), d, u)
+    opts = SolverOptions()
+    for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
+        opts.SetOption(ClarabelSolver.id(), name, 1e-11)
+    res = ClarabelSolver().Solve(prog, None, opts)
+    if not res.is_success():
+        raise RuntimeError(f"forward NV problem failed: {res.get_solution_result()}")
+    u_opt = np.asarray(res.GetSolution(u), dtype=float)
+    # Polish on the active set: [H C_A^T; C_A 0] [u; mu] = [-f; d_A].
+    active = np.flatnonzero(C @ u_opt - d > -1e-6)
+    nA = active.size
+    K = np.zeros((r + nA, r + nA))
+    K[:r, :r] = H
+    K[:r, r:] = C[active].T
+    K[r:, :r] = C[active]
+    sol = np.linalg.lstsq(K, np.concatenate([-f, d[active]]), rcond=None)[0]
+    u_pol, mu = sol[:r], sol[r:]
+    if np.all(C @ u_pol - d <= 1e-9) and np.all(mu >= -1e-9):
+        u_opt = u_pol
+    X = (F @ x0 + G @ u_opt).reshape(r, 3)
+    return np.vstack([x0, X]), u_opt
+
+
+# ---------------------------------------------------------------------------------------------
+# KKT residuals
+# ---------------------------------------------------------------------------------------------
+
+def _kkt_rows(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt: float,
+              v_ref: float, s_ref0: float, form: str) -> tuple[np.ndarray, np.ndarray,
+                                                               np.ndarray, np.ndarray]:
+    """Linear residual map r = M z, z = [alpha (3), nu (3r), lambda (3r)].
+
+    Returns (M, g, u, dev): g (r, 3) the admissibility functions g_c(u(q), v(q)) <= 0 on data,
+    u (r,) the eliminated controls, dev (r, 3) the deviations [s - s_ref, v - v_ref, a] at
+    x(1..r).  Row layout (stacked): per step q, [d/du(q); d/dx(q+1) (3 rows)], then the 3r
+    complementarity rows.  Summed: the 4 stationarity rows and the 3 complementarity rows, each
+    summed over q (the paper's literal eq. (residuals)).
+    """
+    r = states.shape[0] - 1
+    m = _models(vehicle, dt)
+    Ad, Bd = m.Ad_nv, m.Bd_nv.ravel()
+    # u(q) from consecutive accelerations; Bd[2] = 1 - e exactly (a-row of the ZOH).
+    e = Ad[2, 2]
+    u = (states[1:, 2] - e * states[:-1, 2]) / Bd[2]
+    v = states[:-1, 1]
+    p = vehicle
+    g = np.column_stack([p.u_min_m_s2 - u, u - p.m1_1_s * v - p.b1_m_s2,
+                         u - p.m2_1_s * v - p.b2_m_s2])
+    dev = np.column_stack([states[1:, 0] - (s_ref0 + v_ref * t[1:]),
+                           states[1:, 1] - v_ref, states[1:, 2]])
+    nz = 3 + 6 * r
+    NU, LAM = 3, 3 + 3 * r
+    stat = np.zeros((4 * r, nz))
+    comp = np.zeros((3 * r, nz))
+    dgdu = np.array([-1.0, 1.0, 1.0])
+    dgdv = np.array([0.0, -p.m1_1_s, -p.m2_1_s])
+    for q in range(r):
+        ru = 4 * q               # stationarity w.r.t. u(q)
+        rx = 4 * q + 1           # rows of stationarity w.r.t. x(q+1) = [s, v, a]
+        stat[ru, NU + 3 * q:NU + 3 * q + 3] = -Bd
+        stat[ru, LAM + 3 * q:LAM + 3 * q + 3] = dgdu
+        stat[rx:rx + 3, 0:3] = 2.0 * np.diag(dev[q])
+        stat[rx:rx + 3, NU + 3 * q:NU + 3 * q + 3] = np.eye(3)
+        if q + 1 < r:  # x(q+1) drives x(q+2) and bounds u(q+1); x(k) (terminal) does neither
+            stat[rx:rx + 3, NU + 3 * (q + 1):NU + 3 * (q + 2)] = -Ad.T
+            stat[rx + 1, LAM + 3 * (q + 1):LAM + 3 * (q + 2)] = dgdv
+        comp[3 * q:3 * q + 3, LAM + 3 * q:LAM + 3 * q + 3] = np.diag(g[q])
+    if form == "summed":
+        stat = stat.reshape(r, 4, nz).sum(axis=0)
+        comp = comp.reshape(r, 3, nz).sum(axis=0)
+    return np.vstack([stat, comp]), g, u, dev
+
+
+class _FitProgram:
+    """The imputation QP for one window size, built once; only the cost is updated per call."""
+
+    def __init__(self, r: int):
+        self.r = r
+        self.nz = 3 + 6 * r
+        prog = MathematicalProgram()
+        self.alpha = prog.NewContinuousVariables(3, "alpha")
+        self.nu = prog.NewContinuousVariables(3 * r, "nu")
+        self.lam = prog.NewContinuousVariables(3 * r, "lambda")
+        self.z = np.concatenate([self.alpha, self.nu, self.lam])
+        self.alpha_box = prog.AddBoundingBoxConstraint(0.0, np.inf, self.alpha)
+        prog.AddBoundingBoxConstraint(0.0, np.inf, self.lam)
+        prog.AddLinearEqualityConstraint(np.ones((1, 3)), np.ones(1), self.alpha)
+        self.cost = prog.AddQuadraticCost(np.eye(self.nz), np.zeros(self.nz), self.z,
+                                          is_convex=True)
+        self.prog = prog
+        self.solver = ClarabelSolver()
+        self.options = SolverOptions()
+        for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
+            self.options.SetOption(ClarabelSolver.id(), name, 1e-10)
+
+    def solve(self, M: np.ndarray, alpha_fixed: np.ndarray | None = None):
+        Q = 2.0 * M.T @ M
+        self.cost.evaluator().UpdateCoefficients(Q, np.zeros(self.nz), 0.0, is_convex=True)
+        if alpha_fixed is None:
+            self.alpha_box.evaluator().set_bounds(np.zeros(3), np.full(3, np.inf))
+        else:
+            self.alpha_box.evaluator().set_bounds(alpha_fixed, alpha_fixed)
+        res = self.solver.Solve(self.prog, None, self.options)
+        if not res.is_success():
+            return None, str(res.get_solution_result())
+        return np.asarray(res.GetSolution(self.z), dtype=float), ""
+
+
+_PROGRAMS: dict[int, _FitProgram] = {}
+_MODELS: dict[tuple[VehicleParams, float], DiscreteModels] = {}
+
+
+def _models(vehicle: VehicleParams, dt: float) -> DiscreteModels:
+    """DiscreteModels cached per (vehicle, dt): the matrix exponential costs more than the QP."""
+    key = (vehicle, float(dt))
+    if key not in _MODELS:
+        _MODELS[key] = DiscreteModels.build(vehicle, dt)
+    return _MODELS[key]
+
+
+def _program(r: int) -> _FitProgram:
+    if r not in _PROGRAMS:
+        _PROGRAMS[r] = _FitProgram(r)
+    return _PROGRAMS[r]
+
+
+def _polish(M: np.ndarray, z: np.ndarray, r: int, tol: float = 1e-7) -> np.ndarray:
+    """Re-solve the QP exactly on the active set found by the interior-point solver.
+
+    Components of alpha and lambda at their bound 0 are fixed; the rest solve
+    min ||M_F z_F||^2 s.t. sum(alpha_F) = 1 by a KKT solve; a component that comes out negative
+    is fixed at 0 and the solve repeated (a few active-set steps).  The polished point is kept
+    only if it is feasible and does not increase the objective.
+    """
+    nz = z.size
+    bounded = np.r_[0:3, 3 + 3 * r:nz]
+    free = np.ones(nz, dtype=bool)
+    free[bounded[z[bounded] <= tol]] = False
+    best = z
+    best_obj = float(np.sum((M @ z) ** 2))
+    for _ in range(5):
+        idx = np.flatnonzero(free)
+        a_in = (idx < 3).astype(float)
+        if not a_in.any():
+            break
+        n = idx.size
+        Mf = M[:, idx]
+        K = np.zeros((n + 1, n + 1))
+        K[:n, :n] = 2 * Mf.T @ Mf
+        K[:n, n] = a_in
+        K[n, :n] = a_in
+        rhs = np.zeros(n + 1)
+        rhs[n] = 1.0
+        sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
+        zp = np.zeros(nz)
+        zp[idx] = sol[:n]
+        worst = bounded[np.argmin(zp[bounded])]
+        if zp[worst] < -1e-9:
+            free[worst] = False
+            continue
+        zp[bounded] = np.maximum(zp[bounded], 0.0)
+        zp[:3] /= zp[:3].sum()
+        obj = float(np.sum((M @ zp) ** 2))
+        if obj <= best_obj + 1e-14:
+            best = zp
+        break
+    return best
+
+
+def _ident_margin(M: np.ndarray, z: np.ndarray, r: int, tol: float = 1e-7) -> float:
+    """Smallest eigenvalue of the fit's reduced Hessian w.r.t. alpha on the simplex.
+
+    nu and the lambda not pinned at 0 are minimised out (projection onto the orthogonal
+    complement of their columns); a lambda is pinned if it is 0 and its gradient is positive.
+    """
+    nz = z.size
+    grad = 2 * M.T @ (M @ z)
+    lam_idx = np.arange(3 + 3 * r, nz)
+    lam_free = lam_idx[(z[lam_idx] > tol) | (np.abs(grad[lam_idx]) <= tol)]
+    W = M[:, np.r_[3:3 + 3 * r, lam_free]]
+    N = np.array([[1.0, 1.0], [-1.0, 1.0], [0.0, -2.0]])
+    N /= np.linalg.norm(N, axis=0)
+    A = M[:, :3] @ N
+    Qw, Rw = np.linalg.qr(W)
+    keep = np.abs(np.diag(Rw)) > 1e-12 * max(1.0, np.abs(Rw).max())
+    Qw = Qw[:, keep]
+    R = A - Qw @ (Qw.T @ A)
+    return float(np.linalg.eigvalsh(R.T @ R)[0])
+
+
+def _check_window(states: np.ndarray, t: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    states = np.asarray(states, dtype=float)
+    t = np.asarray(t, dtype=float).ravel()
+    if states.ndim != 2 or states.shape[1] != 3 or states.shape[0] < 2:
+        raise ValueError(f"states must have shape (r+1, 3) with r >= 1, got {states.shape}")
+    if t.shape != (states.shape[0],):
+        raise ValueError(f"t must have shape ({states.shape[0]},), got {t.shape}")
+    if not (np.all(np.isfinite(states)) and np.all(np.isfinite(t))):
+        raise ValueError("states and t must be finite")
+    if not dt > 0:
+        raise ValueError(f"dt = {dt!r} must be > 0")
+    if np.any(np.abs(np.diff(t) - dt) > 1e-6 * max(1.0, dt)):
+        raise ValueError(f"t must be uniformly spaced by dt = {dt} s, got steps {np.diff(t)}")
+    return states, t
+
+
+def _keepout_min(states: np.ndarray, ego: np.ndarray, keepout: tuple[float, float],
+                 nv_lane: float) -> float:
+    a, b = keepout
+    return float(np.min(((states[:, 0] - ego[:, 0]) / a) ** 2
+                        + ((nv_lane - ego[:, 3]) / b) ** 2))
+
+
+def impute_weights(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt: float,
+                   v_ref: float, s_ref0: float, ego_states: np.ndarray | None = None, *,
+                   residual_form: str = "stacked",
+                   keepout: tuple[float, float] | None = None,
+                   nv_lane: float | None = None,
+                   ident_tol: float = IDENT_TOL) -> ImputationResult:
+    """Impute the NV's weights from r+1 consecutive observed states.
+
+    Args:
+        states: (r+1, 3) observed NV states [s m, v m/s, a m/s^2] at times t.
+        t: (r+1,) absolute times [s], uniformly spaced by dt.
+        vehicle: the NV's parameters (tau_s, admissibility lines).
+        dt: sampling time [s].
+        v_ref: NV reference speed [m/s].
+        s_ref0: NV reference position at t = 0 [m]: s_ref(t) = s_ref0 + v_ref t.
+        ego_states: optional (r+1, 5) ego states [s, v, a, l, r_l] at the same times.  The
+            keep-out they define is non-convex and is not fitted; they only set ``keepout_min``
+            (how close the NV came to the ego's ellipse: an estimate from a window with
+            keepout_min < KEEPOUT_CLOSE is less reliable, the keep-out may have been active).
+        residual_form: "stacked" (default, per-time-step residuals) or "summed" (the paper's
+            literal sum over time; not identifiable, kept for comparison).
+        keepout: ellipse semi-axes (a m, b lanes); default NvMpcParams' values.
+        nv_lane: the NV's lane position [lanes]; default RoadParams().nv_lane.
+        ident_tol: the window is "degenerate" if the smallest eigenvalue of the reduced
+            Hessian on the simplex (normalised residual) is below this.
+
+    Returns:
+        ImputationResult.  Raises ValueError on malformed input.
+    """
+    states, t = _check_window(states, t, dt)
+    if residual_form not in RESIDUAL_FORMS:
+        raise ValueError(f"residual_form = {residual_form!r}: allowed {RESIDUAL_FORMS}")
+    r = states.shape[0] - 1
+    ko = None
+    if ego_states is not None:
+        ego = np.asarray(ego_states, dtype=float)
+        if ego.shape != (r + 1, 5) or not np.all(np.isfinite(ego)):
+            raise ValueError(f"ego_states must be finite with shape ({r + 1}, 5), got "
+                             f"{ego.shape}")
+        nvp = NvMpcParams()
+        ko = _keepout_min(states, ego,
+                          keepout or (nvp.ellipse_a_m, nvp.ellipse_b_lanes),
+                          float(RoadParams().nv_lane if nv_lane is None else nv_lane))
+    M, g, u, dev = _kkt_rows(states, t, vehicle, dt, v_ref, s_ref0, residual_form)
+    scale = float(np.linalg.norm(M[:, :3]))
+    excitation = float(np.max(np.abs(dev)))
+    M = M / scale if scale > 0 else M
+    prog = _program(r) if residual_form == "stacked" else _program_summed(r)
+    try:
+        z, why = prog.solve(M)
+    except RuntimeError as exc:  # a solver may throw instead of reporting failure
+        z, why = None, str(exc)
+    if z is None:
+        return ImputationResult(np.full(3, np.nan), float("nan"), "solver_failed", False,
+                                f"imputation QP failed: {why}", keepout_min=ko)
+    z = _polish(M, z, r)
+    alpha = np.clip(z[:3], 0.0, None)
+    alpha = alpha / alpha.sum()
+    residual = float(np.sum((M @ z) ** 2))
+    margin = _ident_margin(M, z, r)
+    notes = []
+    if ko is not None and ko < KEEPOUT_CLOSE:
+        notes.append(f"NV near the ego's keep-out (ellipse value {ko:.2f} < {KEEPOUT_CLOSE}): "
+                     f"the unfitted keep-out may have been active")
+    if np.any(g > 1e-6):
+        notes.append(f"data violate the admissibility lines by up to {g.max():.3g} m/s^2")
+    if excitation <= EXCITATION_TOL:
+        ident, status = False, "degenerate"
+        notes.insert(0, "no excitation: s = s_ref, v = v_ref, a = 0 over the window; every "
+                        "alpha fits")
+    elif margin < ident_tol:
+        ident, status = False, "degenerate"
+        notes.insert(0, f"alpha not identifiable: reduced Hessian on the simplex has "
+                        f"eigenvalue {margin:.3g} < {ident_tol:g}")
+    else:
+        ident, status = True, "ok"
+        notes.insert(0, f"identifiable (reduced-Hessian eigenvalue {margin:.3g})")
+    return ImputationResult(alpha, residual, status, ident, "; ".join(notes), margin, ko)
+
+
+_PROGRAMS_SUMMED: dict[int, _FitProgram] = {}
+
+
+def _program_summed(r: int) -> _FitProgram:
+    # Same variables and constraints; a separate instance so the two forms never share state.
+    if r not in _PROGRAMS_SUMMED:
+        _PROGRAMS_SUMMED[r] = _FitProgram(r)
+    return _PROGRAMS_SUMMED[r]
+
+
+def residual_at_alpha(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt: float,
+                      v_ref: float, s_ref0: float, alpha: Sequence[float], *,
+                      residual_form: str = "stacked") -> float:
+    """Smallest normalised residual objective over (nu, lambda >= 0) with alpha held fixed.
+
+    Zero for every alpha that explains the data exactly; used to show that the summed form
+    admits wrong weights.
+    """
+    states, t = _check_window(states, t, dt)
+    if residual_form not in RESIDUAL_FORMS:
+        raise ValueError(f"residual_form = {residual_form!r}: allowed {RESIDUAL_FORMS}")
+    alpha = np.asarray(alpha, dtype=float).reshape(3)
+    if np.any(alpha < 0) or abs(alpha.sum() - 1) > 1e-9:
+        raise ValueError(f"alpha = {alpha} must be >= 0 and sum to 1")
+    r = states.shape[0] - 1
+    M = _kkt_rows(states, t, vehicle, dt, v_ref, s_ref0, residual_form)[0]
+    scale = float(np.linalg.norm(M[:, :3]))
+    M = M / scale if scale > 0 else M
+    prog = _program(r) if residual_form == "stacked" else _program_summed(r)
+    z, why = prog.solve(M, alpha_fixed=alpha)
+    # Restore the free alpha bounds for the next impute_weights call.
+    prog.alpha_box.evaluator().set_bounds(np.zeros(3), np.full(3, np.inf))
+    if z is None:
+        raise RuntimeError(f"residual QP failed: {why}")
+    return float(np.sum((M @ z) ** 2))
+
+
+# ---------------------------------------------------------------------------------------------
+# CSV helper for the CLI
+# ---------------------------------------------------------------------------------------------
+
+_REQUIRED = ("t", "s", "v", "a")
+_EGO = ("ego_s", "ego_v", "ego_l")
+
+
+def _read_csv(path: str | Path) -> dict[str, np.ndarray]:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read: {exc}") from None
+    rows = list(csv.reader(line for line in text.splitlines() if line.strip()))
+    if not rows:
+        raise ValueError(f"{path}: empty file (expected a header with columns "
+                         f"{', '.join(_REQUIRED)})")
+    header = [h.strip() for h in rows[0]]
+    missing = [c for c in _REQUIRED if c not in header]
+    if missing:
+        raise ValueError(f"{path}: missing column(s) {', '.join(missing)}; header is "
+                         f"{', '.join(header)}")
+    ego_present = [c for c in _EGO if c in header]
+    if ego_present and len(ego_present) != len(_EGO):
+        raise ValueError(f"{path}: ego columns must come together ({', '.join(_EGO)}), got "
+                         f"only {', '.join(ego_present)}")
+    cols = list(_REQUIRED) + (list(_EGO) if ego_present else [])
+    where = {c: header.index(c) for c in cols}
+    data = {c: [] for c in cols}
+    for lineno, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise ValueError(f"{path}: row {lineno} has {len(row)} fields, header has "
+                             f"{len(header)}")
+        for c in cols:
+            cell = row[where[c]].strip()
+            try:
+                value = float(cell)
+            except ValueError:
+                raise ValueError(f"{path}: row {lineno}, column {c}: {cell!r} is not a "
+                                 f"number") from None
+            if not math.isfinite(value):
+                raise ValueError(f"{path}: row {lineno}, column {c}: {cell!r} is not finite")
+            data[c].append(value)
+    out = {c: np.asarray(vals, dtype=float) for c, vals in data.items()}
+    if out["t"].size < 2:
+        raise ValueError(f"{path}: need at least 2 data rows, got {out['t'].size}")
+    return out
+
+
+def impute_csv(path: str | Path, dt: float, v_ref: float, window: int | str = 3, *,
+               vehicle: VehicleParams | None = None,
+               alpha0: Sequence[float] = (1 / 3, 1 / 3, 1 / 3)) -> dict:
+    """Impute the NV's weights from a CSV of observed states.
+
+    Columns ``t,s,v,a`` (s, m/s, m, m/s^2) are required; ``ego_s,ego_v,ego_l`` are optional and
+    only feed the keep-out proximity note.  Rows must be uniformly spaced by ``dt``.  The
+    reference is s_ref(t) = s(t0) + v_ref (t - t0), t0 the first row.
+
+    Args:
+        window: an int r (sliding windows of r+1 rows, one estimate per window end) or "full"
+            (one fit over the whole file).  A degenerate or failed window keeps the previous
+            estimate (``alpha0`` before the first good one), as the online estimator does.
+
+    Returns:
+        dict with ``alpha_history`` (list of [t, a_s, a_v, a_a]), ``alpha_final`` ([a_s, a_v,
+        a_a]), ``status_history`` (list of status strings) and ``residual_history``.
+    """
+    vehicle = vehicle or VehicleParams()
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt = {dt!r} must be a number > 0")
+    data = _read_csv(path)
+    t = data["t"]
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        raise ValueError(f"{path}: t must be strictly increasing (row {int(np.argmax(steps <= 0)) + 3})")
+    bad = np.abs(steps - dt) > 1e-6 * max(1.0, dt) + 1e-9 * np.abs(t[1:])
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise ValueError(f"{path}: t must be uniform with step dt = {dt} s; step {steps[i]} s "
+                         f"before row {i + 3}")
+    n = t.size
+    if window == "full":
+        r = n - 1
+    elif isinstance(window, (int, np.integer)) and not isinstance(window, bool) and window >= 1:
+        r = int(window)
+        if n < r + 1:
+            raise ValueError(f"{path}: window r = {r} needs at least {r + 1} rows, got {n}")
+    else:
+        raise ValueError(f"window = {window!r}: allowed an integer r >= 1 or 'full'")
+    states = np.column_stack([data["s"], data["v"], data["a"]])
+    ego = None
+    if "ego_s" in data:
+        ego = np.column_stack([data["ego_s"], data["ego_v"], np.zeros(n), data["ego_l"],
+                               np.zeros(n)])
+    # Reference origin at t = 0 such that s_ref(t0) = s(t0).
+    s_ref0 = float(states[0, 0] - v_ref * t[0])
+    alpha = np.asarray(alpha0, dtype=float)
+    history, statuses, residuals = [], [], []
+    for k in range(r, n):
+        sl = slice(k - r, k + 1)
+        res = impute_weights(states[sl], t[sl], vehicle, dt, v_ref, s_ref0,
+                             None if ego is None else ego[sl])
+        if res.status == "ok":
+            alpha = res.alpha
+        history.append([float(t[k]), *map(float, alpha)])
+        statuses.append(res.status)
+        residuals.append(res.residual)
+    return {"alpha_history": history, "alpha_final": [float(a) for a in alpha],
+            "status_history": statuses, "residual_history": residuals}

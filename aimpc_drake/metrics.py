@@ -1,0 +1,89 @@
+"""Metrics of a closed-loop run, computed from its logs only.
+
+Definitions (the paper leaves most of them open):
+
+* **merged**: there is a time after which the ego's body stays fully in the main lane
+  (l >= l_clear for every later logged instant), and the ego never had its front past the end of
+  the acceleration lane while its body was still in it (l < l_clear);
+* **merge time**: the first such instant; **merge position**: "ahead" if the ego's centre is ahead
+  of the NV's at the merge time, else "behind";
+* **collision**: the two vehicle rectangles (length L, width W, lanes ``lane_width`` apart per lane
+  unit) overlap at any logged instant;
+* **min gap**: the smallest bumper-to-bumper distance |s_e - s_n| - L over the instants at which
+  the ego's body overlaps the NV's lane laterally (None if it never does);
+* **NV travel**: s_NV(end) - s_NV(0); **NV hindrance**: the travel the same NV achieves in the same
+  scenario without the ego's interference minus its travel in this run (>= 0 means hindered);
+* **jerk**: da/dt = (u_a - a) / tau, exact for the model with a held command, evaluated at the
+  dense log instants; RMS and peak absolute value.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .miqp import lane_thresholds
+from .params import Scenario
+
+
+@dataclass(frozen=True)
+class Metrics:
+    merged: bool
+    merge_position: str | None
+    merge_time_s: float | None
+    ran_off_ramp: bool
+    collision: bool
+    min_gap_m: float | None
+    nv_travel_m: float
+    nv_hindrance_m: float | None
+    ego_rms_jerk: float
+    ego_max_jerk: float
+
+
+def compute_metrics(scenario: Scenario, t: np.ndarray, ego: np.ndarray, nv: np.ndarray,
+                    u_a: np.ndarray, nv_free_travel_m: float | None) -> Metrics:
+    """``t`` (n,), ``ego`` (n, 5), ``nv`` (n, 3), ``u_a`` (n,) held ego command at ``t``."""
+    veh, road = scenario.vehicle, scenario.road
+    l_in, l_clear = lane_thresholds(veh, road)
+    se, le, ae = ego[:, 0], ego[:, 3], ego[:, 2]
+    sn = nv[:, 0]
+    ln = float(road.nv_lane)
+
+    in_main = le >= l_clear
+    ran_off = bool(np.any((se + 0.5 * veh.length_m > road.ramp_end_m) & ~in_main))
+    # First index from which the ego stays in the main lane.
+    merge_idx = None
+    if in_main[-1]:
+        not_main = np.flatnonzero(~in_main)
+        merge_idx = 0 if not_main.size == 0 else int(not_main[-1] + 1)
+    merged = merge_idx is not None and not ran_off
+    merge_time = float(t[merge_idx]) if merged else None
+    merge_pos = None
+    if merged:
+        merge_pos = "ahead" if se[merge_idx] > sn[merge_idx] else "behind"
+
+    lat_overlap = np.abs(le - ln) * road.lane_width_m < veh.width_m
+    lon_overlap = np.abs(se - sn) < veh.length_m
+    collision = bool(np.any(lat_overlap & lon_overlap))
+    ego_in_nv_lane = le > l_in
+    gaps = np.abs(se - sn)[ego_in_nv_lane] - veh.length_m
+    min_gap = float(gaps.min()) if gaps.size else None
+
+    travel = float(sn[-1] - sn[0])
+    hindrance = None if nv_free_travel_m is None else float(nv_free_travel_m - travel)
+    jerk = (u_a - ae) / veh.tau_s
+    return Metrics(merged=merged, merge_position=merge_pos, merge_time_s=merge_time,
+                   ran_off_ramp=ran_off, collision=collision, min_gap_m=min_gap,
+                   nv_travel_m=travel, nv_hindrance_m=hindrance,
+                   ego_rms_jerk=float(np.sqrt(np.mean(jerk**2))),
+                   ego_max_jerk=float(np.max(np.abs(jerk))))
+
+
+def time_stats_ms(times_s) -> dict[str, float | None]:
+    """median / p95 / max of solve times, in milliseconds."""
+    a = np.asarray(list(times_s), float) * 1e3
+    if a.size == 0:
+        return {"median": None, "p95": None, "max": None, "n": 0}
+    return {"median": float(np.median(a)), "p95": float(np.percentile(a, 95)),
+            "max": float(a.max()), "n": int(a.size)}

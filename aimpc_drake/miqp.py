@@ -1,0 +1,419 @@
+"""The ego's joint MIQP (paper eq. (1)): built once, updated every step.
+
+Decision variables (in this order, which is also the order of ``prog.decision_variables()``):
+
+===========  =============  ==========================================================
+block        shape          meaning
+===========  =============  ==========================================================
+``xe``       (N+1, 5)       ego states [s, v, a, l, r_l], ``xe[0]`` fixed to the measurement
+``ua``       (N,)           ego acceleration command [m/s^2]
+``ul``       (N,)           ego lane command, binary: 0 = acceleration lane, 1 = NV's lane
+``xn``       (N+1, 3)       NV states [s, v, a] (predicted; fixed by bounds in CV/CA modes)
+``un``       (N,)           NV acceleration command (joint mode only)
+``beta``     (N,)           ego-ahead indicator at step k+1 (paper's beta_l^NV)
+``mu``       (N,)           ego-in-NV-lane indicator at step k+1 (paper's mu_l)
+``rho``      (N,)           "past the end of the acceleration lane" indicator at step k+1
+===========  =============  ==========================================================
+
+Constraints, with k = 1..N the predicted steps (all linear; binaries through big-M):
+
+* dynamics of both cars (exact ZOH), initial states by bounds;
+* paper eq. (3) exactly, with a per-step M_k:
+  ``s_e - s_n - M_k beta - M_k mu >= (L + gap) - 2 M_k`` (ego ahead, binds for beta = mu = 1) and
+  ``s_n - s_e + M_k beta - M_k mu >= (L + gap) - M_k`` (ego behind, binds for beta = 0, mu = 1);
+* lane linkage (open in the paper): ``l - M^l_k mu <= l_in``, i.e. mu = 0 forces the ego's body to
+  stay out of the NV's lane, l_in = 0.5 - (W/2)/lane_width;
+* ramp end (open in the paper): ``s_e - M^s_k rho <= s_end - L/2`` and
+  ``l - M^r_k rho >= l_clear - M^r_k``, l_clear = 0.5 + (W/2)/lane_width: past the end of the
+  acceleration lane (rho = 1) the ego's body must be fully in the main lane;
+* admissibility for both cars (paper eq. (4)): ``u >= u_min``, ``u <= m1 v + b1``, ``u <= m2 v + b2``;
+  speeds ``0 <= v <= v_max``;
+* lane-command discipline (a DEVIATION from the paper, which lets u_l be any integer at every
+  step): the lane command may change at most once per horizon, in the direction away from the
+  command currently applied (``0 <= ul[j+1] - ul[j] <= 1`` if the applied command is 0, the mirror
+  if it is 1).  Taken literally, the MIQP chatters u_l = 0,1,1,0,1,... so that the second-order
+  lateral model holds the ego on the lane line; with a single switch this is impossible;
+* valid cuts that keep the optimum: ``beta_k <= mu_k`` and ``rho_k <= rho_{k+1}``.
+
+Cost: J_ego over k = 1..N (state terms at x(k), command terms at u(k-1)), the NV's J_NV(alpha) over
+k = 1..N, J^Terminal = ``terminal_weight`` times the ego's state stage cost at x(N), a lane-command
+change cost ``q_dul (ul[0] - ul_applied)^2`` (hysteresis across steps), and a regulariser
+``NV_U_REG * un^2`` so that the NV's predicted command is unique when alpha_a = 0.
+
+Big-M values are computed per step from reachable sets and updated every solve (tighter than one
+global M, same optimum).  ``JointMiqp.update`` changes only bounds and coefficients; the program's
+structure never changes after construction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from pydrake.solvers import MathematicalProgram
+
+from .models import DiscreteModels
+from .params import EgoMpcParams, RoadParams, VehicleParams
+
+Mode = Literal["joint", "cv", "ca"]
+NV_U_REG = 1e-3  # [1/(m/s^2)^2] keeps the NV's predicted command unique when alpha_a = 0
+M_MARGIN_M = 2.0  # [m] added to reachable-set big-M values (samples vs continuous time)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A solved MIQP, unpacked."""
+
+    t0: float
+    ego_states: np.ndarray   # (N+1, 5)
+    ego_inputs: np.ndarray   # (N, 2) [u_a, u_l]
+    nv_states: np.ndarray    # (N+1, 3)
+    nv_inputs: np.ndarray    # (N,)
+    beta: np.ndarray         # (N,)
+    mu: np.ndarray           # (N,)
+    rho: np.ndarray          # (N,)
+    x: np.ndarray            # full decision vector (for warm starts)
+
+
+def lane_thresholds(vehicle: VehicleParams, road: RoadParams) -> tuple[float, float]:
+    """(l_in, l_clear) in lane units: the ego's body is out of the NV's lane for l <= l_in and
+    fully out of the acceleration lane for l >= l_clear."""
+    half = 0.5 * vehicle.width_m / road.lane_width_m
+    return 0.5 - half, 0.5 + half
+
+
+def _speed_position_bounds(x0: np.ndarray, dt: float, N: int, vehicle: VehicleParams
+                           ) -> tuple[np.ndarray, np.ndarray]:
+    """Lower/upper bounds on s(k), k = 1..N, for a car starting at x0 = [s, v, a] under any
+    admissible command (0 <= v <= v_max, acceleration between min(a0, u_min) and max(a0, u_max))."""
+    s0, v0, a0 = float(x0[0]), float(x0[1]), float(x0[2])
+    a_lo = min(a0, vehicle.u_min_m_s2)
+    a_hi = max(a0, vehicle.b1_m_s2, vehicle.b2_m_s2)
+    sub = 20
+    h = dt / sub
+    t = np.arange(1, N * sub + 1) * h
+    v_hi = np.clip(v0 + a_hi * t, 0.0, vehicle.v_max_m_s)
+    v_lo = np.clip(v0 + a_lo * t, 0.0, vehicle.v_max_m_s)
+    s_hi = s0 + np.cumsum(v_hi) * h
+    s_lo = s0 + np.cumsum(v_lo) * h
+    # Right sums under-estimate for increasing v and over-estimate for decreasing v: widen by one
+    # sub-step of the largest speed to keep the bounds valid.
+    pad = vehicle.v_max_m_s * h
+    return s_lo[sub - 1::sub] - pad, s_hi[sub - 1::sub] + pad
+
+
+class JointMiqp:
+    """The joint MIQP of one ego controller, built once.
+
+    Parameters
+    ----------
+    vehicle, road, ego_mpc:
+        Parameters (both cars share ``vehicle``).
+    nv_v_ref:
+        The NV's reference speed as the ego assumes it [m/s].
+    mode:
+        ``"joint"``: the NV is a decision-making agent with cost J_NV(alpha) (aiMPC and the
+        non-adaptive baseline); ``"cv"`` / ``"ca"``: the NV's future is fixed to a constant-velocity
+        / constant-acceleration extrapolation of its current state (non-interactive baselines).
+    """
+
+    def __init__(self, vehicle: VehicleParams, road: RoadParams, ego_mpc: EgoMpcParams,
+                 nv_v_ref: float, mode: Mode = "joint"):
+        if mode not in ("joint", "cv", "ca"):
+            raise ValueError(f"mode = {mode!r}: allowed 'joint', 'cv', 'ca'")
+        self.vehicle, self.road, self.p, self.mode = vehicle, road, ego_mpc, mode
+        self.nv_v_ref = float(nv_v_ref)
+        self.N = N = ego_mpc.N
+        self.dt = dt = ego_mpc.dt_s
+        self.models = DiscreteModels.build(vehicle, dt)
+        self.l_in, self.l_clear = lane_thresholds(vehicle, road)
+        self.d_safe = vehicle.length_m + ego_mpc.gap_m
+        self.s_end = road.ramp_end_m - 0.5 * vehicle.length_m  # ego centre limit before the end
+
+        prog = self.prog = MathematicalProgram()
+        self.xe = prog.NewContinuousVariables(N + 1, 5, "xe")
+        self.ua = prog.NewContinuousVariables(N, "ua")
+        self.ul = prog.NewBinaryVariables(N, "ul")
+        self.xn = prog.NewContinuousVariables(N + 1, 3, "xn")
+        self.un = prog.NewContinuousVariables(N, "un") if mode == "joint" else None
+        self.beta = prog.NewBinaryVariables(N, "beta")
+        self.mu = prog.NewBinaryVariables(N, "mu")
+        self.rho = prog.NewBinaryVariables(N, "rho")
+        self.num_vars = prog.num_vars()
+        self._slices = self._make_slices()
+        self._build()
+
+    # ------------------------------------------------------------------ structure
+    def _make_slices(self) -> dict[str, slice]:
+        N = self.N
+        sizes = [("xe", 5 * (N + 1)), ("ua", N), ("ul", N), ("xn", 3 * (N + 1))]
+        if self.mode == "joint":
+            sizes.append(("un", N))
+        sizes += [("beta", N), ("mu", N), ("rho", N)]
+        out, i = {}, 0
+        for name, n in sizes:
+            out[name] = slice(i, i + n)
+            i += n
+        assert i == self.num_vars
+        return out
+
+    def _build(self) -> None:
+        prog, N, veh, p = self.prog, self.N, self.vehicle, self.p
+        Ad, Bd, Adn, Bdn = self.models.Ad, self.models.Bd, self.models.Ad_nv, self.models.Bd_nv
+        xe, ua, ul, xn = self.xe, self.ua, self.ul, self.xn
+
+        # Ego dynamics: x(k+1) - Ad x(k) - Bd [ua(k), ul(k)] = 0.
+        Aeq = np.hstack([np.eye(5), -Ad, -Bd])
+        for k in range(N):
+            prog.AddLinearEqualityConstraint(
+                Aeq, np.zeros(5), np.concatenate([xe[k + 1], xe[k], [ua[k], ul[k]]]))
+        self.ego_x0 = prog.AddBoundingBoxConstraint(np.zeros(5), np.zeros(5), xe[0])
+
+        # NV: dynamics (joint) or fixed prediction (cv/ca), initial state by bounds.
+        if self.mode == "joint":
+            Aeq_n = np.hstack([np.eye(3), -Adn, -Bdn])
+            for k in range(N):
+                prog.AddLinearEqualityConstraint(
+                    Aeq_n, np.zeros(3), np.concatenate([xn[k + 1], xn[k], [self.un[k]]]))
+        self.nv_x = prog.AddBoundingBoxConstraint(
+            np.full(3 * (N + 1), -np.inf), np.full(3 * (N + 1), np.inf), xn.reshape(-1))
+
+        # Speeds within [0, v_max] at predicted steps.
+        vmax = veh.v_max_m_s
+        prog.AddBoundingBoxConstraint(np.zeros(N), np.full(N, vmax), xe[1:, 1])
+        # Admissibility (paper eq. (4)): rows [u - m1 v <= b1, u - m2 v <= b2], u >= u_min.
+        A_adm = np.array([[1.0, -veh.m1_1_s], [1.0, -veh.m2_1_s]])
+        ub_adm = np.array([veh.b1_m_s2, veh.b2_m_s2])
+        for k in range(N):
+            prog.AddLinearConstraint(A_adm, np.full(2, -np.inf), ub_adm,
+                                     np.array([ua[k], xe[k, 1]]))
+        prog.AddBoundingBoxConstraint(np.full(N, veh.u_min_m_s2), np.full(N, np.inf), ua)
+        if self.mode == "joint":
+            for k in range(N):
+                prog.AddLinearConstraint(A_adm, np.full(2, -np.inf), ub_adm,
+                                         np.array([self.un[k], xn[k, 1]]))
+            prog.AddBoundingBoxConstraint(np.full(N, veh.u_min_m_s2), np.full(N, np.inf),
+                                          self.un)
+            self.nv_speed = prog.AddBoundingBoxConstraint(np.zeros(N), np.full(N, vmax),
+                                                          xn[1:, 1])
+
+        # Collision avoidance, paper eq. (3), per-step M (coefficients updated each solve).
+        se, sn = xe[1:, 0], xn[1:, 0]
+        self._coll_vars = np.concatenate([se, sn, self.beta, self.mu])
+        self.collision = prog.AddLinearConstraint(
+            self._collision_A(np.ones(N)), np.zeros(2 * N), np.full(2 * N, np.inf),
+            self._coll_vars)
+
+        # Lane linkage: l(k) - Ml_k mu_k <= l_in.
+        self._lane_vars = np.concatenate([xe[1:, 3], self.mu])
+        self.lane_link = prog.AddLinearConstraint(
+            np.hstack([np.eye(N), -np.eye(N)]), np.full(N, -np.inf), np.full(N, self.l_in),
+            self._lane_vars)
+        # Ramp end: s(k) - Ms_k rho_k <= s_end ;  l(k) - Mr_k rho_k >= l_clear - Mr_k.
+        self._ramp_s_vars = np.concatenate([se, self.rho])
+        self.ramp_s = prog.AddLinearConstraint(
+            np.hstack([np.eye(N), -np.eye(N)]), np.full(N, -np.inf), np.full(N, self.s_end),
+            self._ramp_s_vars)
+        self.ramp_l = prog.AddLinearConstraint(
+            np.hstack([np.eye(N), -np.eye(N)]), np.full(N, -np.inf), np.full(N, np.inf),
+            np.concatenate([xe[1:, 3], self.rho]))
+        # Lane-command discipline: lb <= ul[j+1] - ul[j] <= ub, (lb, ub) set from the applied one.
+        D = np.zeros((N - 1, N))
+        for j in range(N - 1):
+            D[j, j], D[j, j + 1] = -1.0, 1.0
+        self.lane_switch = (prog.AddLinearConstraint(D, np.zeros(N - 1), np.ones(N - 1), ul)
+                            if N > 1 else None)
+        # Valid cuts: beta_k <= mu_k, rho_k <= rho_{k+1}.
+        prog.AddLinearConstraint(np.hstack([np.eye(N), -np.eye(N)]), np.full(N, -np.inf),
+                                 np.zeros(N), np.concatenate([self.beta, self.mu]))
+        if N > 1:
+            prog.AddLinearConstraint(-D, np.full(N - 1, -np.inf), np.zeros(N - 1), self.rho)
+        # Binaries whose value is implied by the lane commands (set per solve through bounds).
+        self.mu_bounds = prog.AddBoundingBoxConstraint(np.zeros(N), np.ones(N), self.mu)
+        self.rho_bounds = prog.AddBoundingBoxConstraint(np.zeros(N), np.ones(N), self.rho)
+
+        # Costs. Ego: state terms at k = 1..N (terminal weight at N), command terms at k = 0..N-1.
+        w = np.ones(N)
+        w[-1] += p.terminal_weight
+        self._ego_w = w
+        ego_vars = np.concatenate([xe[1:, 0], xe[1:, 1], xe[1:, 2], xe[1:, 3], ua])
+        diag = np.concatenate([p.q_s * w, p.q_v * w, p.q_a * w, p.q_l * w, np.full(N, p.q_ua)])
+        self._ego_diag = diag
+        self.ego_cost = prog.AddQuadraticCost(2 * np.diag(diag), np.zeros(5 * N), 0.0, ego_vars,
+                                              is_convex=True)
+        self.lane_change_cost = prog.AddLinearCost(np.zeros(1), 0.0, ul[:1])
+        if self.mode == "joint":
+            nv_vars = np.concatenate([xn[1:, 0], xn[1:, 1], xn[1:, 2], self.un])
+            self.nv_cost = prog.AddQuadraticCost(np.eye(4 * N), np.zeros(4 * N), 0.0, nv_vars,
+                                                 is_convex=True)
+
+    def _collision_A(self, M: np.ndarray) -> np.ndarray:
+        N = self.N
+        I, DM = np.eye(N), np.diag(M)
+        ahead = np.hstack([I, -I, -DM, -DM])
+        behind = np.hstack([-I, I, DM, -DM])
+        return np.vstack([ahead, behind])
+
+    # ------------------------------------------------------------------ per-step update
+    def lateral_reach(self, lat0: np.ndarray, ul_applied: int) -> np.ndarray:
+        """l(k), k = 1..N, for every admissible lane-command sequence: shape (N+1, N).
+
+        Row j: the command switches (away from ``ul_applied``) at step j; row N: never."""
+        N = self.N
+        Ad, Bd = self.models.Ad[3:, 3:], self.models.Bd[3:, 1]
+        other = 1 - ul_applied
+        out = np.empty((N + 1, N))
+        for j in range(N + 1):
+            x = np.array(lat0, float)
+            for k in range(N):
+                u = other if k >= j else ul_applied
+                x = Ad @ x + Bd * u
+                out[j, k] = x[0]
+        return out
+
+    def update(self, t0: float, x_ego: np.ndarray, x_nv: np.ndarray, ul_applied: int,
+               alpha: np.ndarray | None = None, ego_s_ref0: float = 0.0,
+               nv_s_ref0: float = 0.0) -> None:
+        """Set the initial states, references, NV weights and big-M values for one solve."""
+        N, dt, p, veh = self.N, self.dt, self.p, self.vehicle
+        x_ego = np.asarray(x_ego, float)
+        x_nv = np.asarray(x_nv, float)
+        if not (np.all(np.isfinite(x_ego)) and np.all(np.isfinite(x_nv))):
+            raise ValueError(f"non-finite state: ego {x_ego}, NV {x_nv}")
+        ul_applied = int(round(ul_applied))
+        if ul_applied not in (0, 1):
+            raise ValueError(f"applied lane command {ul_applied}: allowed 0 or 1")
+        tk = t0 + dt * np.arange(1, N + 1)
+        self.ego_x0.evaluator().set_bounds(x_ego, x_ego)
+
+        # NV prediction (cv/ca) or initial state (joint).
+        lb = np.full((N + 1, 3), -np.inf)
+        ub = np.full((N + 1, 3), np.inf)
+        lb[0] = ub[0] = x_nv
+        if self.mode == "joint":
+            s_lo_n, s_hi_n = _speed_position_bounds(x_nv, dt, N, veh)
+        else:
+            pred = self.extrapolate(x_nv, self.mode)
+            lb[1:] = ub[1:] = pred
+            s_lo_n = s_hi_n = pred[:, 0]
+        self.nv_x.evaluator().set_bounds(lb.reshape(-1), ub.reshape(-1))
+
+        # Big-M for eq. (3): M_k >= (L+gap) + max |s_e - s_n| over the reachable sets.
+        s_lo_e, s_hi_e = _speed_position_bounds(x_ego[:3], dt, N, veh)
+        ds_max = np.maximum(np.abs(s_hi_e - s_lo_n), np.abs(s_lo_e - s_hi_n))
+        M = self.d_safe + ds_max + M_MARGIN_M
+        self.M_collision = M
+        self.collision.evaluator().UpdateCoefficients(
+            self._collision_A(M), np.concatenate([self.d_safe - 2 * M, self.d_safe - M]),
+            np.full(2 * N, np.inf))
+
+        # Lateral reach: exact l(k) range over all admissible lane-command sequences.
+        reach = self.lateral_reach(x_ego[3:5], ul_applied)
+        l_min, l_max = reach.min(axis=0), reach.max(axis=0)
+        Ml = np.maximum(l_max - self.l_in, 0.0) + 0.05
+        self.lane_link.evaluator().UpdateCoefficients(
+            np.hstack([np.eye(N), -np.diag(Ml)]), np.full(N, -np.inf), np.full(N, self.l_in))
+        # mu_k = 1 is forced where every sequence puts the ego's body in the NV's lane.
+        self.mu_bounds.evaluator().set_bounds((l_min > self.l_in + 1e-9).astype(float),
+                                              np.ones(N))
+        Ms = np.maximum(s_hi_e - self.s_end, 0.0) + M_MARGIN_M
+        self.ramp_s.evaluator().UpdateCoefficients(
+            np.hstack([np.eye(N), -np.diag(Ms)]), np.full(N, -np.inf), np.full(N, self.s_end))
+        Mr = np.maximum(self.l_clear - l_min, 0.0) + 0.05
+        self.ramp_l.evaluator().UpdateCoefficients(
+            np.hstack([np.eye(N), -np.diag(Mr)]), self.l_clear - Mr, np.full(N, np.inf))
+        # rho_k = 1 is forced where the ego surely is past the end; = 0 where it cannot be clear.
+        rho_lb = (s_lo_e > self.s_end + 1e-9).astype(float)
+        rho_ub = (l_max >= self.l_clear - 1e-9).astype(float)
+        self.rho_bounds.evaluator().set_bounds(rho_lb, np.maximum(rho_ub, rho_lb))
+
+        if self.lane_switch is not None:
+            lo, hi = (0.0, 1.0) if ul_applied == 0 else (-1.0, 0.0)
+            self.lane_switch.evaluator().set_bounds(np.full(N - 1, lo), np.full(N - 1, hi))
+        # (ul0 - p)^2 = (1 - 2p) ul0 + p for binary ul0.
+        self.lane_change_cost.evaluator().UpdateCoefficients(
+            np.array([p.q_dul * (1 - 2 * ul_applied)]), p.q_dul * ul_applied)
+
+        # Ego references: s_ref(t) = s_ref0 + v_ref t, v_ref, l_ref.
+        w = self._ego_w
+        s_ref = ego_s_ref0 + p.v_ref_m_s * tk
+        ref = np.concatenate([s_ref, np.full(N, p.v_ref_m_s), np.zeros(N), np.full(N, p.l_ref),
+                              np.zeros(N)])
+        diag = self._ego_diag
+        self.ego_cost.evaluator().UpdateCoefficients(
+            2 * np.diag(diag), -2 * diag * ref, float(np.sum(diag * ref**2)), is_convex=True)
+
+        if self.mode == "joint":
+            a = np.asarray(alpha if alpha is not None else np.full(3, 1 / 3), float)
+            if a.shape != (3,) or not np.all(np.isfinite(a)) or np.any(a < 0):
+                raise ValueError(f"alpha = {a}: need three finite weights >= 0")
+            s_ref_n = nv_s_ref0 + self.nv_v_ref * tk
+            ref_n = np.concatenate([s_ref_n, np.full(N, self.nv_v_ref), np.zeros(N), np.zeros(N)])
+            d = np.concatenate([np.full(N, a[0]), np.full(N, a[1]), np.full(N, a[2]),
+                                np.full(N, NV_U_REG)])
+            self.nv_cost.evaluator().UpdateCoefficients(
+                2 * np.diag(d), -2 * d * ref_n, float(np.sum(d * ref_n**2)), is_convex=True)
+
+    def extrapolate(self, x_nv: np.ndarray, mode: str) -> np.ndarray:
+        """Constant-velocity or constant-acceleration NV prediction at k = 1..N, shape (N, 3).
+
+        Speeds are clamped to [0, v_max]: a decelerating NV stops rather than reverses."""
+        N, dt = self.N, self.dt
+        s0, v0, a0 = map(float, x_nv)
+        a = 0.0 if mode == "cv" else a0
+        out = np.empty((N, 3))
+        s, v = s0, v0
+        vmax = self.vehicle.v_max_m_s
+        for k in range(N):
+            v_next = min(max(v + a * dt, 0.0), vmax)
+            s += 0.5 * (v + v_next) * dt  # exact for constant a until the clamp
+            v = v_next
+            out[k] = (s, v, a if 0.0 < v < vmax else 0.0)
+        return out
+
+    # ------------------------------------------------------------------ results
+    def unpack(self, x: np.ndarray, t0: float) -> Plan:
+        N, sl = self.N, self._slices
+        x = np.asarray(x, float)
+        ul = np.round(x[sl["ul"]])
+        ua = x[sl["ua"]]
+        un = x[sl["un"]] if "un" in sl else np.zeros(N)
+        return Plan(
+            t0=t0,
+            ego_states=x[sl["xe"]].reshape(5, N + 1).T.copy(),
+            ego_inputs=np.column_stack([ua, ul]),
+            nv_states=x[sl["xn"]].reshape(3, N + 1).T.copy(),
+            nv_inputs=un,
+            beta=np.round(x[sl["beta"]]),
+            mu=np.round(x[sl["mu"]]),
+            rho=np.round(x[sl["rho"]]),
+            x=x.copy(),
+        )
+
+    def shifted_guess(self, plan: Plan) -> np.ndarray:
+        """The previous plan shifted one step (last step repeated): a first incumbent."""
+        N, sl = self.N, self._slices
+        out = plan.x.copy()
+
+        def shift(name: str, width: int) -> None:
+            # Matrix variables are stored column-major (Drake's order).
+            block = plan.x[sl[name]].reshape(width, -1).T
+            out[sl[name]] = np.vstack([block[1:], block[-1:]]).T.reshape(-1)
+
+        shift("xe", 5)
+        shift("xn", 3)
+        for name in ("ua", "ul", "beta", "mu", "rho") + (("un",) if "un" in sl else ()):
+            shift(name, 1)
+        return out
+
+    def branch_priority(self) -> np.ndarray:
+        """Branch on lane commands first (early steps first), then ahead/behind, then the rest:
+        the lane commands fix l over the horizon and with it most other binaries."""
+        N, sl = self.N, self._slices
+        pr = np.zeros(self.num_vars, dtype=int)
+        pr[sl["ul"]] = 3 * N + np.arange(N, 0, -1)
+        pr[sl["beta"]] = 2 * N + np.arange(N, 0, -1)
+        pr[sl["mu"]] = N + np.arange(N, 0, -1)
+        pr[sl["rho"]] = np.arange(N, 0, -1)
+        return pr

@@ -1,0 +1,495 @@
+"""The neighbouring vehicle's own MPC: a QCQP with an elliptic keep-out (paper Section II-E).
+
+This is the simulated "truth" NV.  Pure formulation: no Drake systems here; the LeafSystem in
+:mod:`aimpc_drake.systems.nv_controller` owns ports and state and calls :meth:`NvQcqp.solve`.
+
+Problem (horizon ``T``, sampling ``dt``, measured NV state ``x(0) = [s, v, a]`` at time ``t0``)::
+
+    min_{u(0..T-1), x(1..T), sigma}
+        sum_{i=1}^{T} q_s (s(i) - s_ref(t0 + i dt))^2 + q_v (v(i) - v_ref)^2 + q_a a(i)^2
+        + w_slack * sum_i sigma(i)
+    s.t. x(i+1) = Ad_nv x(i) + Bd_nv u(i)                       (exact ZOH dynamics)
+         u(i) >= u_min,  u(i) <= m1 v(i) + b1,  u(i) <= m2 v(i) + b2     (i = 0..T-1)
+         0 <= v(i) <= v_max                                       (i = 1..T)
+         (s(i) - s_ego(i))^2 / a^2 + (l_nv - l_ego(i))^2 / b^2 + sigma(i) >= 1   (i = 1..T)
+
+with ``s_ref(t) = s_ref0 + v_ref t`` (``t`` absolute time) and the ego projected at constant
+speed and constant lateral rate from its observed state (the paper's ``g_projection``)::
+
+    s_ego(i) = s_ego(0) + v_ego(0) i dt,   l_ego(i) = l_ego(0) + r_l(0) i dt.
+
+``l`` is in lane units and ``l_nv`` is the NV's (constant) lane.  In the normal ("hard") solve the
+slacks are fixed to 0 by their bounds; only if that fails is the keep-out softened
+(``0 <= sigma``, exact L1 penalty ``w_slack = NvMpcParams.ego_slack_weight``).
+
+Decisions written down once:
+
+* **No regulariser.** Each of the maps u -> s(1..T), u -> v(1..T), u -> a(1..T) is lower
+  triangular with a non-zero diagonal (the ZOH ``Bd_nv`` entries are all > 0), and the weights are
+  >= 0 and sum to 1, so the cost is strictly convex in ``u`` for every admissible ``q``, including
+  ``q_a = 0``.  The keep-out-free problem therefore has a unique solution; none is added.
+* **Keep-out as fixed Drake ``QuadraticConstraint``s** ``d(i)^2/a^2 + w(i) + sigma(i) >= 1``, one
+  per step, on auxiliary variables: the gap ``d(i) = s(i) - s_ego(i)`` (a linear equality whose
+  right-hand side is updated) and the lateral term ``w(i) = (l_nv - l_ego(i))^2 / b^2`` (a
+  variable fixed by bounds that are updated).  pydrake 1.51 exposes no bound update on a
+  ``QuadraticConstraint``; this way no constraint is ever rebuilt and every per-call datum is a
+  bound.  The constraint is normalised by ``a^2`` so its value is O(1).  When the projected ego
+  is laterally outside the ellipse at step ``i`` (``w(i) >= 1``) the constraint holds for every
+  ``d``: the problem is then a convex QP.
+* **Two local minima.** The outside of the ellipse has two sides (NV passes ahead of / falls
+  behind the ego); a local solver picks the side of its initial guess.  When the keep-out is
+  relevant at some step, we solve from up to three guesses — the previous plan shifted by one step
+  (warm start), full admissible acceleration, full braking — and keep the lowest-cost successful
+  solution (objective including the slack penalty), i.e. the NV plays the best of its local
+  optima.  Across calls this may switch sides only when the two sides' costs cross; the warm
+  start is always among the candidates, so a side is kept while it stays the best.  Shortcut: a
+  hard solution at which no keep-out binds minimises the convex problem without the keep-out (a
+  lower bound), so it is global and the remaining guesses are skipped.  With the default axes
+  (a = 9 m) and T = 3 (1.2 s) the NV's reachable positions span only ~4.5 m, so the hard problem
+  almost never has both sides feasible; the sides matter mostly in the softened problem (ego
+  already inside the ellipse), where a start exactly beside the ego is a stationary point of
+  the penalty (d = 0) and only the accelerate/brake guesses leave it.
+* **Failure discipline.** Never raises on bad data.  Non-finite inputs -> ``"fallback"``; hard
+  solve fails from every guess -> soft keep-out -> ``"soft_keepout"``; that fails too ->
+  ``"fallback"``: if the projected ego is ahead of the NV within the ellipse's semi-axis ``a`` and
+  laterally inside it, the largest braking that keeps admissibility and does not drive the NV's
+  speed below zero in one step; otherwise ``u = 0`` (track zero acceleration), clipped to the
+  admissible interval.
+  In the softened problem the L1 penalty (1e4 per unit of ellipse value) dominates the NV's own
+  cost, so the NV then maximises its separation (hard braking or full acceleration).
+* **Solver.** SNOPT by default, IPOPT as fallback (``select_solver``).  Measured on 400 random
+  calls (q = (0, .5, .5)): SNOPT median 1.1 ms / p95 13 ms / max 66 ms per ``solve`` call, IPOPT
+  (tol 1e-10) median 17 ms / p95 152 ms / max 241 ms, same statuses.  A hard solve that the
+  primary reports infeasible is not retried with the fallback solver (it never helped in the
+  benchmark and doubled the time of those calls); other failures are.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.solvers import (
+    IpoptSolver,
+    MathematicalProgram,
+    QuadraticConstraint,
+    SnoptSolver,
+    SolutionResult,
+    SolverOptions,
+)
+
+from .models import DiscreteModels
+from .params import NvMpcParams, VehicleParams
+
+STATUS_OPTIMAL = "optimal"
+STATUS_SOFT_KEEPOUT = "soft_keepout"
+STATUS_FALLBACK = "fallback"
+STATUSES = (STATUS_OPTIMAL, STATUS_SOFT_KEEPOUT, STATUS_FALLBACK)
+
+#: A step's keep-out counts as binding (``keepout_active``) when its ellipse value is below
+#: ``1 + KEEPOUT_ACTIVE_TOL`` (dimensionless, normalised ellipse value).
+KEEPOUT_ACTIVE_TOL = 1e-4
+#: Feasibility tolerance used to accept a solver's answer (dimensionless / m / m/s^2).
+_FEAS_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class NvQcqpSolution:
+    """One solve of the NV's QCQP.
+
+    Attributes:
+        u0: first control, the command applied now [m/s^2].
+        u: planned controls u(0..T-1), shape (T,) [m/s^2].
+        states: planned NV states x(0..T) = [s, v, a], shape (T+1, 3); x(0) is the measurement.
+        status: one of ``"optimal"``, ``"soft_keepout"``, ``"fallback"``.
+        solver: name of the solver that produced the answer (``"none"`` for the fallback).
+        solve_time_s: wall time of the whole call (all attempts) [s].
+        keepout_active: the keep-out binds (or is violated) at some step of the returned plan.
+        detail: human-readable notes (attempts, slack, failure reasons).
+        cost: NV objective of the returned plan (without slack penalty); NaN if undefined.
+    """
+
+    u0: float
+    u: np.ndarray
+    states: np.ndarray
+    status: str
+    solver: str
+    solve_time_s: float
+    keepout_active: bool
+    detail: str
+    cost: float = math.nan
+
+
+def select_solver(name: str = "auto"):
+    """Return ``(primary, fallback)`` Drake solvers for the QCQP.
+
+    ``"auto"`` prefers SNOPT (faster on this problem, see the module docstring), falls back to
+    IPOPT; ``"snopt"`` / ``"ipopt"`` force the primary and keep the other as fallback if available.
+    """
+    snopt, ipopt = SnoptSolver(), IpoptSolver()
+    available = {"snopt": snopt if snopt.available() and snopt.enabled() else None,
+                 "ipopt": ipopt if ipopt.available() and ipopt.enabled() else None}
+    if name not in ("auto", "snopt", "ipopt"):
+        raise ValueError(f"solver = {name!r}: allowed 'auto', 'snopt', 'ipopt'")
+    order = ["snopt", "ipopt"] if name in ("auto", "snopt") else ["ipopt", "snopt"]
+    solvers = [available[n] for n in order if available[n] is not None]
+    if not solvers:
+        raise ValueError("neither SNOPT nor IPOPT is available in this Drake build")
+    if name != "auto" and available[name] is None:
+        raise ValueError(f"solver {name!r} is not available in this Drake build")
+    return solvers[0], (solvers[1] if len(solvers) > 1 else None)
+
+
+class NvQcqp:
+    """The NV's QCQP, built once; :meth:`solve` updates bounds and coefficients and solves.
+
+    Args:
+        vehicle: NV dynamics and admissibility.
+        nv_params: horizon, weights, ellipse axes, slack weight.
+        v_ref: NV reference speed [m/s].
+        s_ref0: NV reference position at t = 0 [m]; ``s_ref(t) = s_ref0 + v_ref t``.
+        nv_lane: NV lane (lane units).
+        solver: ``"auto"`` (SNOPT, IPOPT fallback), ``"snopt"`` or ``"ipopt"``.
+        multi_start: if the keep-out is relevant, also try accelerate/brake initial guesses.
+    """
+
+    def __init__(self, vehicle: VehicleParams, nv_params: NvMpcParams, v_ref: float,
+                 s_ref0: float = 0.0, nv_lane: float = 1.0, *, solver: str = "auto",
+                 multi_start: bool = True) -> None:
+        for name, value in (("v_ref", v_ref), ("s_ref0", s_ref0), ("nv_lane", nv_lane)):
+            if not (isinstance(value, (int, float)) and math.isfinite(float(value))):
+                raise ValueError(f"{name} = {value!r} must be a finite number")
+        if v_ref < 0:
+            raise ValueError(f"v_ref = {v_ref!r} must be >= 0 m/s")
+        self.vehicle = vehicle
+        self.params = nv_params
+        self.v_ref = float(v_ref)
+        self.s_ref0 = float(s_ref0)
+        self.nv_lane = float(nv_lane)
+        self.multi_start = multi_start
+        self.T = T = nv_params.T
+        self.dt = dt = nv_params.dt_s
+        models = DiscreteModels.build(vehicle, dt)
+        self.Ad = models.Ad_nv
+        self.Bd = models.Bd_nv[:, 0]
+        self._solver, self._fallback_solver = select_solver(solver)
+        self._options = SolverOptions()
+        self._options.SetOption(IpoptSolver().solver_id(), "print_level", 0)
+        self._options.SetOption(IpoptSolver().solver_id(), "tol", 1e-10)
+        self._options.SetOption(SnoptSolver().solver_id(), "Major optimality tolerance", 1e-9)
+        self._options.SetOption(SnoptSolver().solver_id(), "Major feasibility tolerance", 1e-9)
+        self._last_u: np.ndarray | None = None  # previous plan, for the built-in warm start
+        self._build()
+
+    # ----------------------------------------------------------------------------- build
+    def _build(self) -> None:
+        T, veh, p = self.T, self.vehicle, self.params
+        prog = self.prog = MathematicalProgram()
+        self.u_var = prog.NewContinuousVariables(T, "u")
+        self.x_var = prog.NewContinuousVariables(T, 3, "x")      # x(1..T)
+        self.sigma_var = prog.NewContinuousVariables(T, "sigma")
+        Ad, Bd = self.Ad, self.Bd
+        # Dynamics.  Step 0: x(1) - Bd u(0) = Ad x(0), right-hand side updated per call.
+        A0 = np.hstack([np.eye(3), -Bd.reshape(3, 1)])
+        self._dyn0 = prog.AddLinearEqualityConstraint(
+            A0, np.zeros(3), np.concatenate([self.x_var[0], [self.u_var[0]]]))
+        Ai = np.hstack([np.eye(3), -Ad, -Bd.reshape(3, 1)])
+        for i in range(1, T):
+            prog.AddLinearEqualityConstraint(
+                Ai, np.zeros(3), np.concatenate([self.x_var[i], self.x_var[i - 1],
+                                                 [self.u_var[i]]]))
+        # Admissibility.  u(0) depends on the measured v(0): a box updated per call.
+        self._u0_box = prog.AddBoundingBoxConstraint(veh.u_min_m_s2, np.inf, self.u_var[0])
+        if T > 1:
+            prog.AddBoundingBoxConstraint(veh.u_min_m_s2, np.inf, self.u_var[1:])
+        for i in range(1, T):  # u(i) - m v(i) <= b, v(i) = x_var[i-1, 1]
+            for m, b in ((veh.m1_1_s, veh.b1_m_s2), (veh.m2_1_s, veh.b2_m_s2)):
+                prog.AddLinearConstraint(np.array([[1.0, -m]]), [-np.inf], [b],
+                                         [self.u_var[i], self.x_var[i - 1, 1]])
+        prog.AddBoundingBoxConstraint(0.0, veh.v_max_m_s, self.x_var[:, 1])
+        # Cost: one quadratic on the stacked x(1..T), linear/constant terms updated per call.
+        q_s, q_v, q_a = p.q
+        self._xflat = self.x_var.reshape(-1)
+        self._cost_Q = np.diag(np.tile(2.0 * np.array([q_s, q_v, q_a]), T))
+        self._cost = prog.AddQuadraticCost(self._cost_Q, np.zeros(3 * T), 0.0, self._xflat,
+                                           is_convex=True)
+        prog.AddLinearCost(p.ego_slack_weight * np.ones(T), 0.0, self.sigma_var)
+        self._sigma_box = prog.AddBoundingBoxConstraint(0.0, 0.0, self.sigma_var)
+        # Keep-out, a FIXED quadratic constraint on auxiliary variables that carry the per-call
+        # data through linear bounds (pydrake cannot update a QuadraticConstraint's bounds):
+        #   d(i) = s(i) - s_ego(i)            (linear equality, right-hand side updated)
+        #   w(i) = (l_nv - l_ego(i))^2 / b^2  (a variable fixed by its bounds, updated)
+        #   d(i)^2 / a^2 + w(i) + sigma(i) >= 1.
+        self.d_var = prog.NewContinuousVariables(T, "d")
+        self.w_var = prog.NewContinuousVariables(T, "w")
+        self._gap_eq = [prog.AddLinearEqualityConstraint(
+            np.array([[1.0, -1.0]]), np.zeros(1), [self.d_var[i], self.x_var[i, 0]])
+            for i in range(T)]
+        self._w_box = prog.AddBoundingBoxConstraint(1.0, 1.0, self.w_var)
+        a2 = p.ellipse_a_m ** 2
+        ko_Q = np.diag([2.0 / a2, 0.0, 0.0])
+        self._keepout = [
+            prog.AddQuadraticConstraint(
+                ko_Q, np.array([0.0, 1.0, 1.0]), 1.0, np.inf,
+                [self.d_var[i], self.w_var[i], self.sigma_var[i]],
+                QuadraticConstraint.HessianType.kPositiveSemidefinite)
+            for i in range(T)]
+        self._nz = prog.num_vars()
+
+    # ----------------------------------------------------------------------------- helpers
+    def ego_projection(self, ego_state0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Projected ego (s_ego(i), l_ego(i)) for i = 1..T at constant v and r_l."""
+        k = np.arange(1, self.T + 1) * self.dt
+        e = np.asarray(ego_state0, dtype=float)
+        return e[0] + e[1] * k, e[3] + e[4] * k
+
+    def ellipse_values(self, s_nv: np.ndarray, ego_state0: np.ndarray) -> np.ndarray:
+        """Normalised ellipse values (>= 1 outside) of NV positions s_nv(1..T)."""
+        s_e, l_e = self.ego_projection(ego_state0)
+        p = self.params
+        return ((np.asarray(s_nv) - s_e) ** 2 / p.ellipse_a_m ** 2
+                + (self.nv_lane - l_e) ** 2 / p.ellipse_b_lanes ** 2)
+
+    def cost(self, states: np.ndarray, t0: float, s_ref0: float | None = None) -> float:
+        """NV objective of a planned trajectory ``states`` (T+1, 3) starting at time t0."""
+        s_ref0 = self.s_ref0 if s_ref0 is None else s_ref0
+        q_s, q_v, q_a = self.params.q
+        t = t0 + np.arange(1, self.T + 1) * self.dt
+        x = np.asarray(states)[1:]
+        return float(np.sum(q_s * (x[:, 0] - s_ref0 - self.v_ref * t) ** 2
+                            + q_v * (x[:, 1] - self.v_ref) ** 2 + q_a * x[:, 2] ** 2))
+
+    def rollout(self, x0: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """States x(0..T) under the controls u(0..T-1)."""
+        xs = np.zeros((self.T + 1, 3))
+        xs[0] = x0
+        for i in range(self.T):
+            xs[i + 1] = self.Ad @ xs[i] + self.Bd * u[i]
+        return xs
+
+    def _policy_guess(self, x0: np.ndarray, kind: str) -> np.ndarray:
+        """Admissible open-loop guesses: full acceleration or full braking (speed kept >= 0)."""
+        u, x = np.zeros(self.T), np.array(x0, dtype=float)
+        for i in range(self.T):
+            umax = self.vehicle.u_max(x[1])
+            ui = umax if kind == "accelerate" else max(self.vehicle.u_min_m_s2, self._u_stop(x))
+            u[i] = min(ui, umax)
+            x = self.Ad @ x + self.Bd * u[i]
+        return u
+
+    def _u_stop(self, x: np.ndarray) -> float:
+        """Command that brings the speed exactly to 0 after one step."""
+        return float(-(self.Ad @ x)[1] / self.Bd[1])
+
+    def _u_bounds(self, v0: float) -> tuple[float, float]:
+        return self.vehicle.u_min_m_s2, self.vehicle.u_max(v0)
+
+    # ----------------------------------------------------------------------------- update
+    def _update(self, x0: np.ndarray, t0: float, ego_state0: np.ndarray, s_ref0: float) -> bool:
+        """Write the per-call data into the program; return whether the keep-out is relevant."""
+        T, p = self.T, self.params
+        self._dyn0.evaluator().set_bounds(self.Ad @ x0, self.Ad @ x0)
+        lo, hi = self._u_bounds(x0[1])
+        self._u0_box.evaluator().set_bounds([lo], [hi])
+        q_s, q_v, _ = p.q
+        t = t0 + np.arange(1, T + 1) * self.dt
+        s_ref = s_ref0 + self.v_ref * t
+        b = np.zeros((T, 3))
+        b[:, 0] = -2.0 * q_s * s_ref
+        b[:, 1] = -2.0 * q_v * self.v_ref
+        c = float(np.sum(q_s * s_ref ** 2) + T * q_v * self.v_ref ** 2)
+        self._cost.evaluator().UpdateCoefficients(self._cost_Q, b.reshape(-1), c, True)
+        s_e, l_e = self.ego_projection(ego_state0)
+        for i, binding in enumerate(self._gap_eq):
+            binding.evaluator().set_bounds([-s_e[i]], [-s_e[i]])
+        lateral = (self.nv_lane - l_e) ** 2 / p.ellipse_b_lanes ** 2
+        # w >= 1 makes the keep-out trivially satisfied: the problem is then a convex QP.
+        self._w_box.evaluator().set_bounds(lateral, lateral)
+        relevant = bool(np.any(lateral < 1.0))
+        return relevant
+
+    def _initial_guess(self, x0: np.ndarray, u: np.ndarray, ego_state0: np.ndarray,
+                       soft: bool) -> np.ndarray:
+        xs = self.rollout(x0, u)
+        z = np.zeros(self._nz)
+        guess = {}
+        for i in range(self.T):
+            guess[self.u_var[i]] = u[i]
+            for j in range(3):
+                guess[self.x_var[i, j]] = xs[i + 1, j]
+        s_e, l_e = self.ego_projection(ego_state0)
+        ell = self.ellipse_values(xs[1:, 0], ego_state0)
+        for i in range(self.T):
+            guess[self.d_var[i]] = xs[i + 1, 0] - s_e[i]
+            guess[self.w_var[i]] = (self.nv_lane - l_e[i]) ** 2 / self.params.ellipse_b_lanes ** 2
+            if soft:
+                guess[self.sigma_var[i]] = max(0.0, 1.0 - ell[i])
+        for var, val in guess.items():
+            z[self.prog.FindDecisionVariableIndex(var)] = val
+        return z
+
+    # ----------------------------------------------------------------------------- solve
+    def solve(self, x_nv0, t0: float, ego_state0, *, u_guess=None,
+              s_ref0: float | None = None) -> NvQcqpSolution:
+        """Solve the NV's QCQP from the measured state ``x_nv0 = [s, v, a]`` at time ``t0`` [s].
+
+        Args:
+            x_nv0: NV state [m, m/s, m/s^2].
+            t0: absolute time of the measurement [s].
+            ego_state0: observed ego state [s, v, a, l, r_l] (l in lane units).
+            u_guess: warm start u(0..T-1); default the previous plan of this object shifted by
+                one step (or zero acceleration on the first call).
+            s_ref0: override of the reference origin (default ``self.s_ref0``).
+
+        Never raises on bad numbers: returns status ``"fallback"`` with a ``detail``.
+        """
+        start = time.perf_counter()
+        try:
+            x0 = np.asarray(x_nv0, dtype=float).reshape(-1)
+            ego = np.asarray(ego_state0, dtype=float).reshape(-1)
+            s_ref0 = self.s_ref0 if s_ref0 is None else float(s_ref0)
+            t0 = float(t0)
+            if x0.shape != (3,) or ego.shape != (5,):
+                return self._fallback(x0, ego, start,
+                                      f"bad sizes: x_nv0 {x0.shape}, ego_state0 {ego.shape}")
+            if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(ego))
+                    and math.isfinite(t0) and math.isfinite(s_ref0)):
+                return self._fallback(x0, ego, start, "non-finite input (NaN/inf)")
+            if u_guess is None:
+                u_warm = (np.zeros(self.T) if self._last_u is None
+                          else np.append(self._last_u[1:], self._last_u[-1]))
+            else:
+                u_warm = np.asarray(u_guess, dtype=float).reshape(-1)
+                if u_warm.shape != (self.T,) or not np.all(np.isfinite(u_warm)):
+                    u_warm = np.zeros(self.T)
+            relevant = self._update(x0, t0, ego, s_ref0)
+            guesses = [("warm", u_warm)]
+            if relevant and self.multi_start:
+                for kind in ("brake", "accelerate"):
+                    g = self._policy_guess(x0, kind)
+                    if all(np.max(np.abs(g - h)) > 1e-3 for _, h in guesses):
+                        guesses.append((kind, g))
+            notes = []
+            for soft in (False, True):
+                self._sigma_box.evaluator().set_bounds(
+                    np.zeros(self.T), np.full(self.T, np.inf if soft else 0.0))
+                best = None
+                for label, g in guesses:
+                    cand = self._attempt(x0, t0, ego, s_ref0, g, soft)
+                    if isinstance(cand, str):
+                        notes.append(f"{'soft' if soft else 'hard'}/{label}: {cand}")
+                        continue
+                    # Rank by the solved objective: NV cost plus the slack penalty.
+                    objective = cand[0] + self.params.ego_slack_weight * cand[4]
+                    if best is None or objective < best[0] - 1e-9:
+                        best = (objective,) + cand + (label,)
+                    # A hard solution where no keep-out binds minimises the convex problem without
+                    # the keep-out, a lower bound: it is the global optimum, stop searching.
+                    if not soft and not np.any(self._binding(cand[2], ego)):
+                        break
+                if best is not None:
+                    _, cost, u, states, solver_name, slack_sum, label = best
+                    active = bool(np.any(self._binding(states, ego)))
+                    self._last_u = u.copy()
+                    notes.insert(0, f"{len(guesses)} guess(es), best '{label}'"
+                                 + (f", slack sum {slack_sum:.3g}" if soft else ""))
+                    return NvQcqpSolution(
+                        float(u[0]), u, states,
+                        STATUS_SOFT_KEEPOUT if soft else STATUS_OPTIMAL, solver_name,
+                        time.perf_counter() - start, active, "; ".join(notes), cost)
+            return self._fallback(x0, ego, start, "; ".join(notes))
+        except Exception as exc:  # never raise mid-run
+            x0 = np.full(3, np.nan) if 'x0' not in locals() else x0
+            ego = np.full(5, np.nan) if 'ego' not in locals() else ego
+            return self._fallback(x0, ego, start, f"exception: {type(exc).__name__}: {exc}")
+
+    def _attempt(self, x0, t0, ego, s_ref0, u_guess, soft):
+        """One solve from one guess; returns (cost, u, states, solver, slack_sum) or a reason."""
+        z0 = self._initial_guess(x0, u_guess, ego, soft)
+        reasons = []
+        for solver in (self._solver, self._fallback_solver):
+            if solver is None:
+                continue
+            result = solver.Solve(self.prog, z0, self._options)
+            name = result.get_solver_id().name()
+            if not result.is_success():
+                code = result.get_solution_result()
+                reasons.append(f"{name} {code.name}")
+                # A hard keep-out reported infeasible is not retried with the other solver: the
+                # other guesses and the soft problem follow; retrying doubled the time of
+                # infeasible calls without ever finding a feasible point in the benchmark.
+                if not soft and code == SolutionResult.kInfeasibleConstraints:
+                    break
+                continue
+            u = np.asarray(result.GetSolution(self.u_var), dtype=float)
+            # Re-simulate: the plan is the exact rollout of u, checked independently.
+            states = self.rollout(x0, u)
+            why = self._check(states, u, ego, soft, result)
+            if why:
+                reasons.append(f"{name} accepted-check failed: {why}")
+                continue
+            slack = np.asarray(result.GetSolution(self.sigma_var)) if soft else np.zeros(self.T)
+            return (self.cost(states, t0, s_ref0), u, states, name, float(np.sum(slack)))
+        return ", ".join(reasons) if reasons else "no solver"
+
+    def _binding(self, states: np.ndarray, ego: np.ndarray) -> np.ndarray:
+        """Per step: the keep-out is relevant laterally and binds (or is violated)."""
+        _, l_e = self.ego_projection(ego)
+        relevant = (self.nv_lane - l_e) ** 2 / self.params.ellipse_b_lanes ** 2 < 1.0
+        return relevant & (self.ellipse_values(states[1:, 0], ego) < 1.0 + KEEPOUT_ACTIVE_TOL)
+
+    def _check(self, states, u, ego, soft, result) -> str:
+        veh, tol = self.vehicle, 1e-5
+        v = states[:-1, 1]
+        if np.any(u < veh.u_min_m_s2 - tol):
+            return "u < u_min"
+        if np.any(u > veh.m1_1_s * v + veh.b1_m_s2 + tol) or np.any(
+                u > veh.m2_1_s * v + veh.b2_m_s2 + tol):
+            return "admissibility"
+        if np.any(states[1:, 1] < -tol) or np.any(states[1:, 1] > veh.v_max_m_s + tol):
+            return "speed bounds"
+        if not soft:
+            s_e, l_e = self.ego_projection(ego)
+            rel = (self.nv_lane - l_e) ** 2 / self.params.ellipse_b_lanes ** 2 < 1.0
+            ell = self.ellipse_values(states[1:, 0], ego)
+            if np.any(rel & (ell < 1.0 - 1e-5)):
+                return f"keep-out violated (min ellipse value {ell[rel].min():.6g})"
+        return ""
+
+    def _fallback(self, x0: np.ndarray, ego: np.ndarray, start: float,
+                  reason: str) -> NvQcqpSolution:
+        """Documented safe command when no QCQP answer is available."""
+        veh, T = self.vehicle, self.T
+        active = False
+        if x0.shape == (3,) and np.all(np.isfinite(x0)):
+            lo, hi = self._u_bounds(x0[1])
+            hi = max(hi, lo)
+            ego_ahead_close = False
+            if ego.shape == (5,) and np.all(np.isfinite(ego)):
+                s_e, l_e = self.ego_projection(ego)
+                rel = (self.nv_lane - np.concatenate([[ego[3]], l_e])) ** 2 \
+                    / self.params.ellipse_b_lanes ** 2 < 1.0
+                gap = np.concatenate([[ego[0]], s_e]) - np.concatenate(
+                    [[x0[0]], x0[0] + x0[1] * np.arange(1, T + 1) * self.dt])
+                ego_ahead_close = bool(np.any(rel & (gap >= 0.0)
+                                              & (gap <= self.params.ellipse_a_m)))
+            if ego_ahead_close:
+                u_cmd = float(np.clip(max(veh.u_min_m_s2, self._u_stop(x0)), lo, hi))
+                what = f"brake u = {u_cmd:.3g} (ego ahead and close)"
+                active = True
+            else:
+                u_cmd = float(np.clip(0.0, lo, hi))
+                what = f"zero-acceleration command u = {u_cmd:.3g}"
+            u = np.full(T, u_cmd)
+            states = self.rollout(x0, u)
+        else:
+            u_cmd = 0.0
+            u = np.zeros(T)
+            states = np.full((T + 1, 3), np.nan)
+            what = "u = 0 (NV state unusable)"
+        self._last_u = None
+        return NvQcqpSolution(u_cmd, u, states, STATUS_FALLBACK, "none",
+                              time.perf_counter() - start, active,
+                              f"fallback: {what}; reason: {reason}")

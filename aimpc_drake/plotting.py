@@ -1,0 +1,90 @@
+"""Figures of a run: top view of the merge and time histories (matplotlib, Agg backend)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
+
+EGO_COLOR, NV_COLOR = "tab:blue", "tab:red"
+
+
+def draw_road(ax, scenario, s_max: float) -> None:
+    road, W = scenario.road, scenario.road.lane_width_m
+    s_end = road.ramp_end_m
+    ax.axhspan(-0.5 * W, 2.5 * W, color="0.93", zorder=0)
+    ax.fill_between([s_end, s_max], -0.5 * W, 0.5 * W, color="0.75", zorder=0, hatch="//",
+                    label="end of acceleration lane")
+    for y in (-0.5 * W, 2.5 * W):
+        ax.axhline(y, color="k", lw=1.2)
+    ax.plot([min(0, s_max - 1e3), s_end], [0.5 * W] * 2, "k--", lw=0.8)
+    ax.axhline(1.5 * W, color="k", ls="--", lw=0.8)
+    ax.axvline(s_end, color="k", lw=1.0)
+
+
+def top_view(ax, run, n_snapshots: int = 6) -> None:
+    sc, W, veh = run.scenario, run.scenario.road.lane_width_m, run.scenario.vehicle
+    s_max = max(run.ego[:, 0].max(), run.nv[:, 0].max()) + 10
+    draw_road(ax, sc, s_max)
+    ax.plot(run.ego[:, 0], run.ego[:, 3] * W, color=EGO_COLOR, label="ego")
+    ax.plot(run.nv[:, 0], np.full(len(run.nv), sc.road.nv_lane * W), color=NV_COLOR, label="NV")
+    idx = np.linspace(0, len(run.t) - 1, n_snapshots).astype(int)
+    for j, i in enumerate(idx):
+        alpha = 0.25 + 0.75 * j / max(1, n_snapshots - 1)
+        for s, y, c in ((run.ego[i, 0], run.ego[i, 3] * W, EGO_COLOR),
+                        (run.nv[i, 0], sc.road.nv_lane * W, NV_COLOR)):
+            ax.add_patch(Rectangle((s - veh.length_m / 2, y - veh.width_m / 2), veh.length_m,
+                                   veh.width_m, color=c, alpha=alpha))
+        ax.annotate(f"{run.t[i]:.1f}s", (run.ego[i, 0], run.ego[i, 3] * W - 1.6), fontsize=6,
+                    ha="center", color=EGO_COLOR)
+    ax.set_xlim(min(run.ego[0, 0], run.nv[0, 0]) - 8, s_max)
+    ax.set_ylim(-0.5 * W - 0.5, 2.5 * W + 0.5)
+    ax.set_xlabel("s [m]")
+    ax.set_ylabel("lateral [m]")
+    m = run.metrics
+    outcome = (f"merged {m.merge_position} at {m.merge_time_s:.1f} s" if m.merged
+               else "unable to merge")
+    ax.set_title(f"Scenario {sc.name}, {run.method}: {outcome}"
+                 + (", COLLISION" if m.collision else ""), fontsize=9)
+    ax.legend(loc="upper left", fontsize=7, ncol=3)
+
+
+def time_plots(axes, run) -> None:
+    t, tau = run.t, run.scenario.vehicle.tau_s
+    jerk = (run.command[:, 0] - run.ego[:, 2]) / tau
+    nv_jerk = (run.nv_u - run.nv[:, 2]) / tau
+    series = [
+        ("speed [m/s]", run.ego[:, 1], run.nv[:, 1]),
+        ("acceleration [m/s²]", run.ego[:, 2], run.nv[:, 2]),
+        ("jerk [m/s³]", jerk, nv_jerk),
+        ("lane position [lane]", run.ego[:, 3], np.full_like(t, run.scenario.road.nv_lane)),
+    ]
+    for ax, (label, e, n) in zip(axes, series):
+        ax.plot(t, e, color=EGO_COLOR, label="ego")
+        ax.plot(t, n, color=NV_COLOR, label="NV")
+        ax.set_ylabel(label, fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    axes[0].legend(fontsize=7)
+
+
+def plot_run(run, out_dir: str | Path, stem: str | None = None) -> list[Path]:
+    """Write the top view and the time plots of ``run`` into ``out_dir``; returns the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = stem or f"{run.scenario.name}_{run.method}"
+    fig = plt.figure(figsize=(10, 8))
+    gs = fig.add_gridspec(5, 1, height_ratios=[1.6, 1, 1, 1, 1])
+    top_view(fig.add_subplot(gs[0]), run)
+    axes = [fig.add_subplot(gs[i]) for i in range(1, 5)]
+    time_plots(axes, run)
+    fig.tight_layout()
+    path = out / f"{stem}.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]

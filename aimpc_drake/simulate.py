@@ -1,0 +1,151 @@
+"""Run a closed loop with Drake's Simulator and collect logs and metrics."""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+
+from .diagram import ClosedLoop, build_closed_loop, initial_states
+from .metrics import Metrics, compute_metrics, time_stats_ms
+from .params import Scenario
+from .systems.ego_controller import StepRecord
+from .systems.nv_controller import NvQcqpController
+from .systems.plants import NvPlant
+
+# Where the ego is put for the "undisturbed NV" reference run: far away in a lane the keep-out
+# ellipse never reaches.
+_FAR_EGO = np.array([-1e4, 0.0, 0.0, -10.0, 0.0])
+
+
+@dataclass
+class RunResult:
+    scenario: Scenario
+    method: str
+    metrics: Metrics
+    t: np.ndarray              # dense log times (n,)
+    ego: np.ndarray            # (n, 5)
+    nv: np.ndarray             # (n, 3)
+    command: np.ndarray        # (n, 2) held ego command
+    nv_u: np.ndarray           # (n,)
+    steps: tuple[StepRecord, ...]
+    alpha_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    alpha: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    estimator_status: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    nv_status: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+
+    @property
+    def backends_used(self) -> list[str]:
+        return sorted({s.backend for s in self.steps if s.backend != "none"})
+
+    def solve_time_ms(self) -> dict:
+        return time_stats_ms(s.solve_time_s for s in self.steps if s.backend != "none")
+
+    def status_counts(self) -> dict[str, int]:
+        return dict(Counter(s.status for s in self.steps))
+
+    def to_json(self) -> dict:
+        m = self.metrics
+        # Per control step (the sampling instants): the dense log at t_k.
+        idx = [int(np.argmin(np.abs(self.t - s.t))) for s in self.steps]
+        traj = [{"t": round(float(self.t[i]), 6),
+                 "ego_s": float(self.ego[i, 0]), "ego_v": float(self.ego[i, 1]),
+                 "ego_a": float(self.ego[i, 2]), "ego_l": float(self.ego[i, 3]),
+                 "nv_s": float(self.nv[i, 0]), "nv_v": float(self.nv[i, 1]),
+                 "nv_a": float(self.nv[i, 2]),
+                 "u_a": float(self.steps[j].command[0]), "u_l": float(self.steps[j].command[1]),
+                 "status": self.steps[j].status}
+                for j, i in enumerate(idx)]
+        return {
+            "scenario": self.scenario.name,
+            "method": self.method,
+            "backend": ",".join(self.backends_used) or "none",
+            "merged": m.merged,
+            "merge_position": m.merge_position,
+            "merge_time_s": m.merge_time_s,
+            "ran_off_ramp": m.ran_off_ramp,
+            "collision": m.collision,
+            "min_gap_m": m.min_gap_m,
+            "nv_travel_m": m.nv_travel_m,
+            "nv_hindrance_m": m.nv_hindrance_m,
+            "ego_rms_jerk": m.ego_rms_jerk,
+            "ego_max_jerk": m.ego_max_jerk,
+            "alpha_history": [[float(t), *map(float, a)] for t, a in zip(self.alpha_t, self.alpha)],
+            "solve_time_ms": self.solve_time_ms(),
+            "solver_status_counts": self.status_counts(),
+            "steps": len(self.steps),
+            "trajectory": traj,
+        }
+
+
+_FREE_TRAVEL_CACHE: dict[str, float] = {}
+
+
+def _free_nv_travel(scenario: Scenario) -> float:
+    """Travel of the scenario's NV driving undisturbed (the ego out of its keep-out zone)."""
+    key = repr(scenario)
+    if key not in _FREE_TRAVEL_CACHE:
+        _FREE_TRAVEL_CACHE[key] = _simulate_free_nv(scenario)
+    return _FREE_TRAVEL_CACHE[key]
+
+
+def _simulate_free_nv(scenario: Scenario) -> float:
+    builder = DiagramBuilder()
+    _, x_nv0 = initial_states(scenario)
+    nv = builder.AddSystem(NvPlant(scenario.vehicle, x_nv0))
+    nvc = builder.AddSystem(NvQcqpController(scenario))
+    far = builder.AddSystem(ConstantVectorSource(_FAR_EGO))
+    builder.Connect(far.get_output_port(0), nvc.GetInputPort("ego_state"))
+    builder.Connect(nv.get_output_port(0), nvc.GetInputPort("nv_state"))
+    builder.Connect(nvc.GetOutputPort("u"), nv.GetInputPort("u"))
+    log = LogVectorOutput(nv.get_output_port(0), builder, 0.05)
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    sim.AdvanceTo(scenario.sim.duration_s)
+    data = log.FindLog(sim.get_context()).data()
+    return float(data[0, -1] - data[0, 0])
+
+
+def _log(loop: ClosedLoop, context, name: str) -> tuple[np.ndarray, np.ndarray]:
+    lg = loop.loggers[name].FindLog(context)
+    return lg.sample_times().copy(), lg.data().T.copy()
+
+
+def run_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
+                    time_limit_s: float | None = None, duration_s: float | None = None,
+                    hindrance: bool = True) -> RunResult:
+    """Build the diagram, run Drake's Simulator for the scenario's duration, compute metrics."""
+    loop = build_closed_loop(scenario, method, backend, time_limit_s)
+    sim = Simulator(loop.diagram)
+    sim.Initialize()
+    T = scenario.sim.duration_s if duration_s is None else float(duration_s)
+    if not T > 0:
+        raise ValueError(f"duration {T!r} must be > 0 s")
+    sim.AdvanceTo(T)
+    ctx = sim.get_context()
+    t, ego = _log(loop, ctx, "ego")
+    _, nv = _log(loop, ctx, "nv")
+    _, cmd = _log(loop, ctx, "command")
+    _, nv_u = _log(loop, ctx, "nv_u")
+    ctrl_ctx = loop.ego_controller.GetMyContextFromRoot(ctx)
+    steps = loop.ego_controller.history(ctrl_ctx)
+    free = None
+    if hindrance:
+        free = _free_nv_travel(scenario if duration_s is None
+                               else scenario.replace(sim={"duration_s": T}))
+    metrics = compute_metrics(scenario, t, ego, nv, cmd[:, 0], free)
+    res = RunResult(scenario, method, metrics, t, ego, nv, cmd, nv_u[:, 0], steps)
+    _, res.nv_status = _log(loop, ctx, "nv_status")
+    if method == "aimpc":
+        res.alpha_t, res.alpha = _log(loop, ctx, "alpha")
+        _, res.estimator_status = _log(loop, ctx, "estimator_status")
+    else:
+        # The weights the joint MIQP used (fixed) or none (cv/ca) at each step.
+        if method == "nonadaptive":
+            res.alpha_t = np.array([s.t for s in steps])
+            res.alpha = np.full((len(steps), 3), 1.0 / 3.0)
+    return res

@@ -1,0 +1,504 @@
+"""Exact branch-and-bound for mixed-binary convex QPs over OSQP.
+
+Algorithm
+---------
+* One ``osqp.OSQP`` object is set up per problem structure (it is reused
+  across calls when the sparsity patterns of ``P`` and ``A`` are unchanged,
+  updating ``q, l, u, Px, Ax`` only).  Variable bounds are identity rows of
+  the OSQP constraint matrix, so a node fixes binaries by ``update(l=, u=)``
+  only and is warm-started from its parent's primal/dual pair.
+* Search: depth-first dive (nearest child first) until the first incumbent,
+  then best-first on the node lower bounds.  Branching variable: highest
+  ``branch_priority`` among the fractional binaries, ties broken by most
+  fractional.  The root relaxation is rounded once as a heuristic and a
+  user ``initial_guess`` is rounded and tried as the first incumbent.
+
+Exactness
+---------
+The search stops with a proven optimum at relative gap ``REL_GAP = 1e-6``:
+``incumbent - bound <= 1e-6 * max(1, |incumbent|)``.
+
+Node lower bounds are *valid* although OSQP is a first-order method: a node
+bound is not the (approximate) primal objective but the Lagrangian bound
+computed from OSQP's dual vector ``y`` (any ``y`` gives a valid bound):
+
+    f(z) >= f(x) + y'Ax - h(y) - |r|_1 * R     for every feasible z,
+
+with ``h(y) = sum_{y_i>0} y_i u_i + sum_{y_i<0} y_i l_i`` (``y`` first clipped
+to the right sign where a bound is infinite), ``r = Px + q + A'y`` the dual
+residual, which is cancelled exactly through the bound rows of variables with
+finite bounds (binaries always).  Only a residual left on variables without
+finite bounds is charged with an assumed radius ``R = 10 (1 + |x|_inf)``; after
+polishing it is ~1e-12, so in practice the bound is rigorous up to rounding.
+A child's bound is also at least its parent's.  A node is pruned when its
+bound is ``>= incumbent - 1e-6 max(1, |incumbent|)``, consistent with the
+stopping gap.  OSQP runs with ``eps_abs = eps_rel = 1e-7`` and ``polish=True``
+so the bounds are tight.
+
+Every incumbent is the solution of the QP with *all* binaries fixed (by
+bounds) to their rounded values, polished, with the binaries then set to
+exact 0/1; it is accepted only if it violates no row or bound by more than
+``FEAS_TOL = 1e-6`` (a re-solve at tighter tolerance is tried otherwise).
+The reported cost is the cost of that very point.
+
+Primal infeasibility of a node is taken from OSQP's infeasibility status
+(the inaccurate variant triggers one cold re-solve with more iterations).
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import time
+
+import numpy as np
+import scipy.sparse as sp
+import osqp
+
+from .extract import MiqpData
+
+__all__ = ["solve_bnb_data", "BnbOutcome", "REL_GAP", "FEAS_TOL", "OSQP_SETTINGS"]
+
+REL_GAP = 1e-6
+FEAS_TOL = 1e-6
+INT_TOL = 1e-6
+_BIG = 1e30
+
+OSQP_SETTINGS = dict(verbose=False, eps_abs=1e-6, eps_rel=1e-6, eps_prim_inf=1e-6,
+                     eps_dual_inf=1e-6, polish=True, polish_refine_iter=5,
+                     max_iter=10000, warm_starting=True, adaptive_rho=True,
+                     scaling=10, check_termination=10)
+
+_S = osqp.SolverStatus
+_SOLVED = (_S.OSQP_SOLVED.value,)
+_APPROX = (_S.OSQP_SOLVED_INACCURATE.value, _S.OSQP_MAX_ITER_REACHED.value,
+           _S.OSQP_TIME_LIMIT_REACHED.value)
+_PINF = (_S.OSQP_PRIMAL_INFEASIBLE.value,)
+_PINF_INACC = (_S.OSQP_PRIMAL_INFEASIBLE_INACCURATE.value,)
+_DINF = (_S.OSQP_DUAL_INFEASIBLE.value, _S.OSQP_DUAL_INFEASIBLE_INACCURATE.value)
+
+
+class BnbOutcome:
+    """Raw outcome of :func:`solve_bnb_data` (before wrapping in MiqpResult).
+
+    Attributes
+    ----------
+    x : numpy.ndarray or None
+        Best feasible point.
+    cost : float
+        Its cost (``inf`` if none).
+    status : str
+        Status string (see :mod:`aimpc_drake.solvers.result`).
+    nodes : int
+        Number of node QPs solved (incl. heuristics).
+    bound : float
+        Proven lower bound.
+    mip_gap : float
+        ``(cost - bound) / max(1, |cost|)``.
+    detail : str
+        Free text.
+    """
+
+    def __init__(self, x, cost, status, nodes, bound, detail=""):
+        self.x = x
+        self.cost = cost
+        self.status = status
+        self.nodes = nodes
+        self.bound = bound
+        self.mip_gap = (float("inf") if x is None or not np.isfinite(cost) else
+                        max(0.0, (cost - bound) / max(1.0, abs(cost))))
+        self.detail = detail
+
+
+class _QP:
+    """OSQP wrapper for the stacked form ``L <= [A; I_b] x <= U``."""
+
+    def __init__(self, data: MiqpData, cache: dict | None):
+        n, m = data.n, data.m
+        self.data = data
+        self.n = n
+        fin = np.isfinite(data.xl) | np.isfinite(data.xu)
+        fin[data.binary] = True
+        self.bounded = np.flatnonzero(fin)
+        nb = self.bounded.size
+        self.row_of = np.full(n, -1, dtype=np.int64)
+        self.row_of[self.bounded] = m + np.arange(nb)
+        I = sp.csc_matrix((np.ones(nb), (np.arange(nb), self.bounded)), shape=(nb, n))
+        self.A = sp.vstack([data.A, I], format="csc")
+        self.A.sort_indices()
+        self.AT = self.A.T.tocsr()
+        self.L = np.concatenate([data.l, data.xl[self.bounded]])
+        self.U = np.concatenate([data.u, data.xu[self.bounded]])
+        self.Linf = ~np.isfinite(self.L)
+        self.Uinf = ~np.isfinite(self.U)
+        self.Lf = np.where(self.Linf, 0.0, self.L)
+        self.Uf = np.where(self.Uinf, 0.0, self.U)
+        self.P = data.P.tocsc()
+        Pt = sp.triu(self.P, format="csc")
+        Pt.sort_indices()
+        self.brows = self.row_of[data.binary]
+        self.reused = False
+        key = ("bnb", n, self.A.shape[0])
+        ent = cache.get(key) if cache is not None else None
+        osqp_l = np.clip(self.L, -_BIG, _BIG)
+        osqp_u = np.clip(self.U, -_BIG, _BIG)
+        if (ent is not None and np.array_equal(ent[0], Pt.indptr)
+                and np.array_equal(ent[1], Pt.indices)
+                and np.array_equal(ent[2], self.A.indptr)
+                and np.array_equal(ent[3], self.A.indices)):
+            self.m_ = ent[4]
+            self.m_.update(q=data.q, l=osqp_l, u=osqp_u, Px=Pt.data, Ax=self.A.data)
+            self.reused = True
+        else:
+            self.m_ = osqp.OSQP()
+            self.m_.setup(Pt, data.q, self.A, osqp_l, osqp_u, **OSQP_SETTINGS)
+            if cache is not None:
+                cache[key] = (Pt.indptr.copy(), Pt.indices.copy(), self.A.indptr.copy(),
+                              self.A.indices.copy(), self.m_)
+        self._tl = None
+        self.n_cert_ok = 0
+        self.n_cert_unverified = 0
+
+    # --------------------------------------------------------------------------
+    def set_time_limit(self, seconds):
+        """Limit the wall time of the next OSQP solves (None = no limit)."""
+        t = 0.0 if seconds is None else max(1e-4, float(seconds))
+        if t != self._tl:
+            self.m_.update_settings(time_limit=t)
+            self._tl = t
+
+    def _bounds(self, bl, bu):
+        L = self.L.copy()
+        U = self.U.copy()
+        L[self.brows] = bl
+        U[self.brows] = bu
+        return L, U
+
+    def dual_bound(self, x, y, L, U, cert=False):
+        """Valid lower bound from any dual vector ``y`` (see module docstring).
+
+        With ``cert=True``, ``y`` is a primal infeasibility certificate and the
+        return value is ``-h(y) - |r|_1 R`` (positive => infeasibility proven).
+        """
+        y = y.copy()
+        Linf = ~np.isfinite(L)
+        Uinf = ~np.isfinite(U)
+        y[Uinf & (y > 0)] = 0.0
+        y[Linf & (y < 0)] = 0.0
+        if cert:
+            r = self.AT @ y
+        else:
+            r = self.P @ x + self.data.q + self.AT @ y
+        j = self.bounded
+        rows = self.row_of[j]
+        ynew = y[rows] - r[j]
+        ynew = np.where(Uinf[rows], np.minimum(ynew, 0.0), ynew)
+        ynew = np.where(Linf[rows], np.maximum(ynew, 0.0), ynew)
+        r[j] += ynew - y[rows]
+        y[rows] = ynew
+        Lf = np.where(Linf, 0.0, L)
+        Uf = np.where(Uinf, 0.0, U)
+        h = float(np.where(y > 0, y * Uf, 0.0).sum() + np.where(y < 0, y * Lf, 0.0).sum())
+        R = 10.0 * (1.0 + (float(np.max(np.abs(x))) if x is not None and x.size else 0.0))
+        pen = float(np.abs(r).sum()) * R
+        if cert:
+            return -h - pen
+        fx = self.data.objective(x)
+        return fx + float(y @ (self.A @ x)) - h - pen
+
+    def solve(self, bl, bu, x0=None, y0=None, retry=True):
+        """Solve the node QP. Returns (kind, x, y, lb) with kind in
+        {'ok', 'approx', 'infeasible', 'unbounded', 'error'}."""
+        L, U = self._bounds(bl, bu)
+        self.m_.update(l=np.clip(L, -_BIG, _BIG), u=np.clip(U, -_BIG, _BIG))
+        if x0 is not None:
+            if y0 is not None:
+                self.m_.warm_start(x=x0, y=y0)
+            else:
+                self.m_.warm_start(x=x0)
+        res = self.m_.solve(raise_error=False)
+        st = res.info.status_val
+        if st in _PINF_INACC and retry:
+            self.m_.warm_start(x=np.zeros(self.n), y=np.zeros(self.A.shape[0]))
+            self.m_.update_settings(max_iter=100000)
+            res = self.m_.solve(raise_error=False)
+            self.m_.update_settings(max_iter=OSQP_SETTINGS["max_iter"])
+            st = res.info.status_val
+        if st in _PINF or st in _PINF_INACC:
+            cert = np.asarray(res.prim_inf_cert, dtype=float)
+            if np.all(np.isfinite(cert)) and self.dual_bound(None, cert, L, U, cert=True) > 0:
+                self.n_cert_ok += 1
+                return "infeasible", None, None, float("inf")
+            if retry:  # certificate not verified: re-solve with tighter detection
+                self.m_.update_settings(eps_prim_inf=1e-9, max_iter=100000)
+                try:
+                    return self.solve(bl, bu, x0, y0, retry=False)
+                finally:
+                    self.m_.update_settings(eps_prim_inf=OSQP_SETTINGS["eps_prim_inf"],
+                                            max_iter=OSQP_SETTINGS["max_iter"])
+            self.n_cert_unverified += 1
+            return "infeasible", None, None, float("inf")
+        if st in _DINF:
+            return "unbounded", None, None, -float("inf")
+        if st in _SOLVED or st in _APPROX:
+            x = np.asarray(res.x, dtype=float).copy()
+            y = np.asarray(res.y, dtype=float).copy()
+            if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+                return "error", None, None, -float("inf")
+            lb = self.dual_bound(x, y, L, U)
+            return ("ok" if st in _SOLVED else "approx"), x, y, lb
+        return "error", None, None, -float("inf")
+
+    def fixed_solve(self, xb, x0=None, y0=None):
+        """Solve with all binaries fixed to ``xb``; return (x, cost, lb) or None."""
+        kind, x, y, lb = self.solve(xb, xb, x0, y0)
+        if kind in ("infeasible", "unbounded", "error"):
+            return None, kind, lb
+        x[self.data.binary] = xb
+        viol = self.data.max_violation(x)
+        if viol > FEAS_TOL:
+            self.m_.update_settings(eps_abs=1e-10, eps_rel=1e-10, max_iter=100000)
+            try:
+                kind, x2, y2, lb2 = self.solve(xb, xb, x, y)
+            finally:
+                self.m_.update_settings(eps_abs=OSQP_SETTINGS["eps_abs"],
+                                        eps_rel=OSQP_SETTINGS["eps_rel"],
+                                        max_iter=OSQP_SETTINGS["max_iter"])
+            if x2 is None:
+                return None, kind, lb
+            x2[self.data.binary] = xb
+            if self.data.max_violation(x2) > FEAS_TOL:
+                return None, "infeasible_point", max(lb, lb2)
+            x, y, lb = x2, y2, max(lb, lb2)
+        return (x, y), self.data.objective(x), lb
+
+
+def solve_bnb_data(data: MiqpData, time_limit_s=None, initial_guess=None,
+                   branch_priority=None, node_limit=None, cache=None) -> BnbOutcome:
+    """Branch-and-bound on a :class:`MiqpData` (see module docstring).
+
+    Parameters
+    ----------
+    data : MiqpData
+        Canonical problem.
+    time_limit_s : float, optional
+        Wall-time limit; at the limit the incumbent (if any) is returned.
+    initial_guess : array_like, optional
+        Full vector; its rounded binaries are tried as the first incumbent and
+        it warm-starts the root.
+    branch_priority : array_like of int, optional
+        One entry per variable, higher branches first (only binaries matter).
+    node_limit : int, optional
+        Maximum number of nodes (QP solves in the tree).
+    cache : dict, optional
+        Per-program cache to reuse the OSQP object across calls.
+
+    Returns
+    -------
+    BnbOutcome
+    """
+    t0 = time.perf_counter()
+    deadline = None if time_limit_s is None else t0 + float(time_limit_s)
+    binary = data.binary
+    nbin = binary.size
+    if np.any(data.xl > data.xu + 1e-12) or (data.m and np.any(data.l > data.u + 1e-12)):
+        return BnbOutcome(None, float("inf"), "infeasible", 0, float("inf"),
+                          "inconsistent bounds (lower > upper)")
+    qp = _QP(data, cache)
+    prio = None
+    if branch_priority is not None:
+        bp = np.asarray(branch_priority, dtype=float).reshape(-1)
+        if bp.size != data.n:
+            raise ValueError(f"branch_priority must have one entry per decision variable "
+                             f"({data.n}), got {bp.size}")
+        prio = bp[binary]
+    x_init = None
+    if initial_guess is not None:
+        x_init = np.asarray(initial_guess, dtype=float).reshape(-1)
+        if x_init.size != data.n:
+            raise ValueError(f"initial_guess must have {data.n} entries, got {x_init.size}")
+        if not np.all(np.isfinite(x_init)):
+            x_init = None
+
+    bl0 = np.ceil(data.xl[binary] - 1e-9) if nbin else np.zeros(0)
+    bu0 = np.floor(data.xu[binary] + 1e-9) if nbin else np.zeros(0)
+    bl0 = np.clip(bl0, 0.0, 1.0)
+    bu0 = np.clip(bu0, 0.0, 1.0)
+    if np.any(bl0 > bu0):
+        return BnbOutcome(None, float("inf"), "infeasible", 0, float("inf"),
+                          "binary variable with empty domain")
+    nodes = 0
+    inc_x = None
+    inc_cost = float("inf")
+    notes = []
+    counter = itertools.count()
+
+    def timed_out():
+        return deadline is not None and time.perf_counter() >= deadline
+
+    def tl():
+        if deadline is not None:
+            qp.set_time_limit(deadline - time.perf_counter())
+
+    def tol():
+        return REL_GAP * max(1.0, abs(inc_cost)) if np.isfinite(inc_cost) else 0.0
+
+    def try_incumbent(xb, x0=None, y0=None):
+        nonlocal inc_x, inc_cost, nodes
+        nodes += 1
+        tl()
+        sol, cost, lb = qp.fixed_solve(xb, x0, y0)
+        if sol is not None and cost < inc_cost:
+            inc_x, inc_cost = sol[0], cost
+            return True, lb, cost
+        return False, lb, (cost if sol is not None else float("inf"))
+
+    # ---- initial guess as first incumbent
+    if x_init is not None and nbin:
+        xb = np.clip(np.round(x_init[binary]), bl0, bu0)
+        ok, _, _ = try_incumbent(xb, x_init)
+        notes.append("initial guess accepted" if ok else "initial guess rejected")
+
+    # ---- root
+    tl()
+    kind, x, y, lb = qp.solve(bl0, bu0, x_init if (x_init is not None and inc_x is None)
+                              else None)
+    nodes += 1
+    if kind == "infeasible":
+        return BnbOutcome(None, float("inf"), "infeasible", nodes, float("inf"),
+                          "root relaxation infeasible")
+    if kind == "unbounded":
+        return BnbOutcome(None, -float("inf"), "unbounded", nodes, -float("inf"),
+                          "root relaxation unbounded (OSQP dual infeasibility certificate)")
+    if kind == "error":
+        if timed_out():
+            return BnbOutcome(inc_x, inc_cost, "time_limit_incumbent" if inc_x is not None
+                              else "time_limit_no_incumbent", nodes, -float("inf"),
+                              "time limit during root relaxation")
+        return BnbOutcome(inc_x, inc_cost, "error", nodes, -float("inf"),
+                          "OSQP failed on the root relaxation")
+    if nbin == 0 or np.all(bl0 == bu0):
+        sol, cost, lb2 = qp.fixed_solve(bl0, x, y) if nbin else (None, None, None)
+        if nbin == 0:
+            if data.max_violation(x) <= FEAS_TOL or kind == "ok":
+                xx = x
+                if data.max_violation(x) > FEAS_TOL:
+                    return BnbOutcome(None, float("inf"), "error", nodes, lb,
+                                      "QP solution violates constraints by more than 1e-6")
+                c = data.objective(xx)
+                return BnbOutcome(xx, c, "optimal" if kind == "ok" else "error", nodes,
+                                  min(c, lb), "continuous QP (no binaries)")
+            return BnbOutcome(None, float("inf"), "error", nodes, lb, "QP not solved accurately")
+        nodes += 1
+        if sol is None:
+            return BnbOutcome(None, float("inf"), "infeasible", nodes, float("inf"),
+                              "all binaries fixed by bounds; QP infeasible")
+        return BnbOutcome(sol[0], cost, "optimal", nodes, min(cost, max(lb, lb2)),
+                          "all binaries fixed by bounds")
+
+    # ---- rounding heuristic at the root
+    try_incumbent(np.clip(np.round(x[binary]), bl0, bu0), x, y)
+
+    stack = []   # DFS while no incumbent
+    heap = []    # best-first afterwards
+    unresolved = float("inf")
+    # node: (lb, depth, bl, bu, x, y, solved_tuple_or_None)
+    root = (lb, 0, bl0, bu0, x, y, (kind, x, y, lb))
+    stack.append(root)
+    limit_hit = None
+
+    def push(node, near):
+        if inc_x is None:
+            stack.append(node)
+        else:
+            heapq.heappush(heap, (node[0], next(counter), node))
+
+    while stack or heap:
+        if inc_x is not None and stack:
+            for nd in stack:
+                heapq.heappush(heap, (nd[0], next(counter), nd))
+            stack.clear()
+        if timed_out():
+            limit_hit = "time"
+            break
+        if node_limit is not None and nodes >= node_limit:
+            limit_hit = "node"
+            break
+        if stack:
+            node = stack.pop()
+        else:
+            node = heapq.heappop(heap)[2]
+        plb, depth, bl, bu, px, py, solved = node
+        if plb >= inc_cost - tol():
+            continue
+        if solved is None:
+            tl()
+            kind, x, y, lb = qp.solve(bl, bu, px, py)
+            nodes += 1
+        else:
+            kind, x, y, lb = solved
+        if kind == "infeasible":
+            continue
+        if kind in ("unbounded", "error"):
+            if timed_out():
+                heapq.heappush(heap, (plb, next(counter), node))
+                limit_hit = "time"
+                break
+            # cannot bound this node: branch blindly on a free binary if possible
+            free = np.flatnonzero(bl < bu)
+            if free.size == 0:
+                unresolved = min(unresolved, plb)
+                notes.append(f"node QP {kind}")
+                continue
+            x = px
+            lb = plb
+        lb = max(lb, plb)
+        if lb >= inc_cost - tol():
+            continue
+        free = np.flatnonzero(bl < bu)
+        xb = x[binary] if x is not None else np.full(nbin, 0.5)
+        frac = np.abs(xb - np.round(xb))
+        cand = free[frac[free] > INT_TOL]
+        if cand.size == 0:
+            # relaxation integral: its fixed-binary QP closes the node
+            xr = np.clip(np.round(xb), bl, bu)
+            _, flb, fcost = try_incumbent(xr, x, y)
+            if fcost <= lb + tol():
+                continue  # fixed-binary optimum matches the node bound: node closed
+            if free.size == 0:  # the fixed QP *is* this node, so flb bounds it
+                unresolved = min(unresolved, max(lb, flb))
+                continue
+            cand = free
+        if prio is not None:
+            pmax = np.max(prio[cand])
+            cand = cand[prio[cand] == pmax]
+        j = cand[np.argmax(frac[cand])] if cand.size > 1 else cand[0]
+        near = 1.0 if xb[j] >= 0.5 else 0.0
+        for val in ((1.0 - near), near):  # far first so near is popped first (DFS)
+            cbl = bl.copy()
+            cbu = bu.copy()
+            cbl[j] = val
+            cbu[j] = val
+            push((lb, depth + 1, cbl, cbu, x, y, None), val == near)
+
+    open_lb = min([h[0] for h in heap] + [nd[0] for nd in stack], default=float("inf"))
+    bound = min(open_lb, unresolved, inc_cost)
+    elapsed = time.perf_counter() - t0
+    info = f"{nodes} nodes, {elapsed * 1e3:.1f} ms"
+    if qp.n_cert_unverified:
+        notes.append(f"{qp.n_cert_unverified} node infeasibility certificates not verified")
+    if notes:
+        info += "; " + "; ".join(sorted(set(notes)))
+    if limit_hit is not None:
+        st = f"{limit_hit}_limit_" + ("incumbent" if inc_x is not None else "no_incumbent")
+        return BnbOutcome(inc_x, inc_cost, st, nodes, bound, f"{limit_hit} limit reached; " + info)
+    if inc_x is None:
+        if np.isfinite(unresolved):
+            return BnbOutcome(None, float("inf"), "error", nodes, bound,
+                              "no feasible point found but some nodes unresolved; " + info)
+        return BnbOutcome(None, float("inf"), "infeasible", nodes, float("inf"),
+                          "all nodes infeasible; " + info)
+    out = BnbOutcome(inc_x, inc_cost, "optimal", nodes, bound, info)
+    if out.mip_gap > REL_GAP:
+        out.detail += f"; WARNING: unresolved gap {out.mip_gap:.2g} (inaccurate node QPs)"
+    return out

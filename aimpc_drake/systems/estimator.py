@@ -1,0 +1,128 @@
+"""``NvWeightEstimator``: online imputation of the NV's cost weights (paper Section III).
+
+A discrete LeafSystem.  Every dt (offset 0) a periodic unrestricted update appends the current
+observation (time, NV state, ego state) to a sliding window kept in abstract state; once the window
+holds r+1 consecutive samples it calls :func:`aimpc_drake.imputation.impute_weights` and stores
+the estimate.  Outputs are the stored discrete state (``DeclareStateOutputPort``): they never
+solve and never depend on the inputs, so the estimator adds no direct feedthrough.
+
+Timing: the update at t_k reads the observation at t_k; a controller whose periodic update runs at
+the same instant sees the estimator's pre-update state, i.e. the estimate from the window ending
+at t_{k-1}.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import Context, LeafSystem, State
+
+from ..imputation import IDENT_TOL, impute_weights
+from ..params import Scenario
+
+# Codes of estimator_status[0].
+WINDOW_FILLING = 0       # fewer than r+1 consecutive samples; alpha = alpha0 or the last estimate
+UPDATED = 1              # alpha imputed from the current window
+KEPT_DEGENERATE = 2      # window not identifiable; previous alpha kept
+KEPT_SOLVER_FAILED = 3   # imputation QP failed; previous alpha kept
+KEPT_BAD_INPUT = 4       # NaN/inf observation; not entered, window restarted, previous alpha kept
+
+STATUS_NAMES = {WINDOW_FILLING: "WINDOW_FILLING", UPDATED: "UPDATED",
+                KEPT_DEGENERATE: "KEPT_DEGENERATE", KEPT_SOLVER_FAILED: "KEPT_SOLVER_FAILED",
+                KEPT_BAD_INPUT: "KEPT_BAD_INPUT"}
+
+
+@dataclass(frozen=True)
+class _Window:
+    """Immutable window memory (replaced, never mutated, in the unrestricted update)."""
+
+    times: tuple[float, ...] = ()
+    nv: tuple[tuple[float, float, float], ...] = ()
+    ego: tuple[tuple[float, ...], ...] = ()
+    s_ref0: float | None = None   # NV reference position at t = 0, fixed by the first sample
+
+
+class NvWeightEstimator(LeafSystem):
+    """Sliding-window imputation of the NV's weights alpha = (alpha_s, alpha_v, alpha_a).
+
+    Args:
+        scenario: uses ``vehicle``, ``dt_s``, ``estimator.r``, ``estimator.alpha0`` and
+            ``nv_v_ref``.
+        ident_tol: identifiability threshold passed to ``impute_weights``.
+
+    Input ports:
+        nv_state (3): observed NV state [s m, v m/s, a m/s^2].
+        ego_state (5): ego state [s, v, a, l, r_l] (only annotates keep-out proximity).
+    Output ports:
+        alpha (3): current estimate.
+        estimator_status (3): [code, samples in window, residual of this update's fit (NaN if no
+            fit was made)].
+    """
+
+    def __init__(self, scenario: Scenario, ident_tol: float = IDENT_TOL):
+        super().__init__()
+        self._vehicle = scenario.vehicle
+        self._dt = float(scenario.dt_s)
+        self._r = int(scenario.estimator.r)
+        self._alpha0 = np.asarray(scenario.estimator.alpha0, dtype=float)
+        self._v_ref = float(scenario.nv_v_ref)
+        self._ident_tol = float(ident_tol)
+
+        self._nv_port = self.DeclareVectorInputPort("nv_state", 3)
+        self._ego_port = self.DeclareVectorInputPort("ego_state", 5)
+        self._window_index = self.DeclareAbstractState(AbstractValue.Make(_Window()))
+        self._alpha_index = self.DeclareDiscreteState(self._alpha0.copy())
+        self._status_index = self.DeclareDiscreteState(
+            np.array([WINDOW_FILLING, 0.0, np.nan]))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._dt, 0.0, self._update)
+        self.DeclareStateOutputPort("alpha", self._alpha_index)
+        self.DeclareStateOutputPort("estimator_status", self._status_index)
+
+    @property
+    def r(self) -> int:
+        return self._r
+
+    def _update(self, context: Context, state: State) -> None:
+        t = float(context.get_time())
+        nv = np.asarray(self._nv_port.Eval(context), dtype=float)
+        ego = np.asarray(self._ego_port.Eval(context), dtype=float)
+        window: _Window = context.get_abstract_state(self._window_index).get_value()
+        alpha = np.asarray(context.get_discrete_state(self._alpha_index).value(), dtype=float)
+        mutable_window = state.get_mutable_abstract_state(self._window_index)
+        alpha_state = state.get_mutable_discrete_state(self._alpha_index)
+        status_state = state.get_mutable_discrete_state(self._status_index)
+
+        if not (np.all(np.isfinite(nv)) and np.all(np.isfinite(ego))):
+            # A gap breaks the chain of consecutive samples the dynamics relate: restart.
+            mutable_window.set_value(_Window(s_ref0=window.s_ref0))
+            status_state.set_value([KEPT_BAD_INPUT, 0.0, np.nan])
+            return
+
+        s_ref0 = window.s_ref0 if window.s_ref0 is not None else float(nv[0] - self._v_ref * t)
+        times, nvs, egos = window.times, window.nv, window.ego
+        if times and abs(t - times[-1] - self._dt) > 1e-6 * max(1.0, self._dt):
+            times, nvs, egos = (), (), ()   # not consecutive (e.g. a forced event): restart
+        keep = self._r  # keep the r newest + this one = r + 1
+        times = (times + (t,))[-(keep + 1):]
+        nvs = (nvs + (tuple(nv),))[-(keep + 1):]
+        egos = (egos + (tuple(ego),))[-(keep + 1):]
+        mutable_window.set_value(_Window(times, nvs, egos, s_ref0))
+        n = len(times)
+        if n < self._r + 1:
+            status_state.set_value([WINDOW_FILLING, float(n), np.nan])
+            return
+
+        res = impute_weights(np.array(nvs), np.array(times), self._vehicle, self._dt,
+                             self._v_ref, s_ref0, np.array(egos), ident_tol=self._ident_tol)
+        if res.status == "ok":
+            alpha_state.set_value(res.alpha)
+            code = UPDATED
+        elif res.status == "degenerate":
+            alpha_state.set_value(alpha)
+            code = KEPT_DEGENERATE
+        else:
+            alpha_state.set_value(alpha)
+            code = KEPT_SOLVER_FAILED
+        status_state.set_value([code, float(n), res.residual])

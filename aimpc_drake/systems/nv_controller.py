@@ -1,0 +1,91 @@
+"""The simulated NV's controller: the QCQP of :mod:`aimpc_drake.nv_qcqp` as a discrete LeafSystem.
+
+Ports
+    inputs  ``nv_state`` (3: s [m], v [m/s], a [m/s^2]) and ``ego_state`` (5: s, v, a, l [lane],
+            r_l [lane/s]); the NV sees the ego only through ``ego_state``.
+    outputs ``u`` (1: held acceleration command [m/s^2]) and ``nv_status`` (3: status code,
+            solve time [s], keep-out active 0/1), both computed from state only: no direct
+            feedthrough, no solve in an output.
+
+One periodic unrestricted update every ``dt`` (offset 0) solves the QCQP and stores the command,
+the statistics and the plan (the next warm start) in discrete state.  Before the first update
+(e.g. when outputs are evaluated at t = 0 before the simulator has advanced) ``u`` is 0.0 and
+``nv_status`` is ``[0, 0, 0]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from ..nv_qcqp import STATUS_FALLBACK, STATUS_OPTIMAL, STATUS_SOFT_KEEPOUT, NvQcqp
+from ..params import Scenario
+
+#: ``nv_status[0]`` codes.
+NV_STATUS_OPTIMAL = 0
+NV_STATUS_SOFT_KEEPOUT = 1
+NV_STATUS_FALLBACK = 2
+STATUS_CODES = {STATUS_OPTIMAL: NV_STATUS_OPTIMAL, STATUS_SOFT_KEEPOUT: NV_STATUS_SOFT_KEEPOUT,
+                STATUS_FALLBACK: NV_STATUS_FALLBACK}
+
+
+class NvQcqpController(LeafSystem):
+    """Discrete NV controller (period ``scenario.dt_s``) solving the NV's QCQP.
+
+    Args:
+        scenario: uses ``vehicle``, ``nv_mpc``, ``nv_v_ref``, ``road.nv_lane`` and ``dt_s``.
+        solver: QCQP solver choice passed to :class:`~aimpc_drake.nv_qcqp.NvQcqp`.
+
+    The reference origin is taken at the first update at time ``t1`` with NV position ``s1``:
+    ``s_ref0 = s1 - v_ref t1``, so that ``s_ref(t1) = s1`` (``s_ref0 = s1`` when ``t1 = 0``).
+
+    Discrete state groups: ``u`` (1), ``status`` (3), ``plan`` (2 + T:
+    [initialised 0/1, s_ref0 [m], u_plan(0..T-1) [m/s^2]]).
+    """
+
+    def __init__(self, scenario: Scenario, *, solver: str = "auto") -> None:
+        super().__init__()
+        self._scenario = scenario
+        self._dt = scenario.dt_s
+        self._v_ref = scenario.nv_v_ref
+        self._qcqp = NvQcqp(scenario.vehicle, scenario.nv_mpc, self._v_ref, 0.0,
+                            scenario.road.nv_lane, solver=solver)
+        self._T = scenario.nv_mpc.T
+        self._nv_port = self.DeclareVectorInputPort("nv_state", BasicVector(3))
+        self._ego_port = self.DeclareVectorInputPort("ego_state", BasicVector(5))
+        self._u_index = self.DeclareDiscreteState(np.zeros(1))
+        self._status_index = self.DeclareDiscreteState(np.zeros(3))
+        self._plan_index = self.DeclareDiscreteState(np.zeros(2 + self._T))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._dt, 0.0, self._update)
+        self.DeclareStateOutputPort("u", self._u_index)
+        self.DeclareStateOutputPort("nv_status", self._status_index)
+
+    @property
+    def qcqp(self) -> NvQcqp:
+        """The formulation this system solves (for inspection and tests)."""
+        return self._qcqp
+
+    def _update(self, context, state) -> None:
+        t = context.get_time()
+        x_nv = np.asarray(self._nv_port.Eval(context), dtype=float)
+        ego = np.asarray(self._ego_port.Eval(context), dtype=float)
+        plan = state.get_mutable_discrete_state(self._plan_index)
+        p = plan.get_value().copy()
+        if p[0] == 0.0:
+            # First update: fix the reference origin (retried while the measurement is NaN).
+            s_ref0 = float(x_nv[0] - self._v_ref * t)
+            u_guess = np.zeros(self._T)
+            if np.isfinite(s_ref0):
+                p[0], p[1] = 1.0, s_ref0
+        else:
+            s_ref0 = float(p[1])
+            u_prev = p[2:]
+            u_guess = np.append(u_prev[1:], u_prev[-1])  # shift by one step
+        sol = self._qcqp.solve(x_nv, t, ego, u_guess=u_guess,
+                               s_ref0=s_ref0 if np.isfinite(s_ref0) else 0.0)
+        if np.all(np.isfinite(sol.u)):
+            p[2:] = sol.u
+        plan.set_value(p)
+        state.get_mutable_discrete_state(self._u_index).set_value([sol.u0])
+        state.get_mutable_discrete_state(self._status_index).set_value(
+            [STATUS_CODES[sol.status], sol.solve_time_s, float(sol.keepout_active)])

@@ -1,0 +1,257 @@
+"""The NV's QCQP (aimpc_drake.nv_qcqp) and its LeafSystem (aimpc_drake.systems.nv_controller)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
+from pydrake.systems.analysis import Simulator
+
+from aimpc_drake.models import DiscreteModels
+from aimpc_drake.nv_qcqp import (
+    STATUS_FALLBACK,
+    STATUS_OPTIMAL,
+    STATUS_SOFT_KEEPOUT,
+    NvQcqp,
+)
+from aimpc_drake.params import NvMpcParams, Scenario, VehicleParams
+from aimpc_drake.systems.nv_controller import (
+    NV_STATUS_FALLBACK,
+    NV_STATUS_OPTIMAL,
+    NV_STATUS_SOFT_KEEPOUT,
+    NvQcqpController,
+)
+
+VEH = VehicleParams()
+Q_CASES = [(0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.0, 0.5, 0.5), (1 / 3, 1 / 3, 1 / 3),
+           (1.0, 0.0, 0.0)]
+FAR_EGO = np.array([-40.0, 12.0, 0.0, 0.0, 0.0])   # acceleration lane, no lateral motion
+
+
+def make(q=(1 / 3, 1 / 3, 1 / 3), v_ref=12.0, s_ref0=0.0, **kw) -> NvQcqp:
+    return NvQcqp(VEH, NvMpcParams(q=q), v_ref, s_ref0, 1, **kw)
+
+
+def convex_qp_u(q, x0, t0, v_ref, s_ref0, solver) -> np.ndarray:
+    """The same NV problem without the keep-out, written independently (symbolic) as a QP."""
+    p = NvMpcParams(q=q)
+    m = DiscreteModels.build(VEH, p.dt_s)
+    Ad, Bd = m.Ad_nv, m.Bd_nv[:, 0]
+    prog = MathematicalProgram()
+    u = prog.NewContinuousVariables(p.T, "u")
+    x = [list(map(float, x0))]
+    Ad, Bd = Ad.tolist(), Bd.tolist()  # plain Python floats: a symbolic rollout, no numpy ufuncs
+    cost = 0.0
+    for i in range(p.T):
+        prog.AddLinearConstraint(u[i] >= VEH.u_min_m_s2)
+        prog.AddLinearConstraint(u[i] <= VEH.m1_1_s * x[i][1] + VEH.b1_m_s2)
+        prog.AddLinearConstraint(u[i] <= VEH.m2_1_s * x[i][1] + VEH.b2_m_s2)
+        x.append([sum(Ad[r][c] * x[i][c] for c in range(3)) + Bd[r] * u[i] for r in range(3)])
+        prog.AddLinearConstraint(x[i + 1][1] >= 0)
+        prog.AddLinearConstraint(x[i + 1][1] <= VEH.v_max_m_s)
+        s_ref = s_ref0 + v_ref * (t0 + (i + 1) * p.dt_s)
+        cost = cost + (q[0] * (x[i + 1][0] - s_ref) ** 2 + q[1] * (x[i + 1][1] - v_ref) ** 2
+                       + q[2] * x[i + 1][2] ** 2)
+    prog.AddQuadraticCost(cost, is_convex=True)   # a sum of squares: convex by construction
+    opts = SolverOptions()
+    if solver is OsqpSolver:
+        for k, v in (("eps_abs", 1e-10), ("eps_rel", 1e-10), ("max_iter", 100000)):
+            opts.SetOption(OsqpSolver.id(), k, v)
+    result = solver().Solve(prog, None, opts)
+    assert result.is_success()
+    return result.GetSolution(u)
+
+
+def check_admissible(sol) -> None:
+    v = sol.states[:-1, 1]
+    assert np.all(sol.u >= VEH.u_min_m_s2 - 1e-6)
+    assert np.all(sol.u <= VEH.m1_1_s * v + VEH.b1_m_s2 + 1e-6)
+    assert np.all(sol.u <= VEH.m2_1_s * v + VEH.b2_m_s2 + 1e-6)
+    assert np.all(sol.states[1:, 1] >= -1e-6)
+    assert np.all(sol.states[1:, 1] <= VEH.v_max_m_s + 1e-6)
+
+
+# --------------------------------------------------------------------------- keep-out inactive
+@pytest.mark.parametrize("q", Q_CASES)
+@pytest.mark.parametrize("solver", [ClarabelSolver, OsqpSolver])
+@pytest.mark.parametrize("x0, t0", [([3.0, 10.0, 0.0], 0.0), ([50.0, 13.5, -1.0], 4.4),
+                                    ([20.0, 16.5, 2.5], 1.2)])
+def test_far_ego_equals_convex_qp(q, solver, x0, t0):
+    qp = make(q, v_ref=12.0, s_ref0=1.5)
+    sol = qp.solve(x0, t0, FAR_EGO)
+    assert sol.status == STATUS_OPTIMAL and not sol.keepout_active
+    ref = convex_qp_u(q, x0, t0, 12.0, 1.5, solver)
+    np.testing.assert_allclose(sol.u, ref, atol=1e-5)
+    assert sol.u0 == sol.u[0]
+    np.testing.assert_allclose(sol.states[0], x0)
+
+
+@pytest.mark.parametrize("v0", [5.0, 16.0, 18.0, 25.0])   # line 1 binds below 17.4 m/s, line 2 above
+def test_far_ego_hits_admissibility_bound(v0):
+    """Far below v_ref with q_v = 1: admissibility binds at every step (known answer u = u_max(v))."""
+    qp = make((0.0, 1.0, 0.0), v_ref=35.0)
+    sol = qp.solve([0.0, v0, 0.0], 0.0, FAR_EGO)
+    assert sol.status == STATUS_OPTIMAL
+    np.testing.assert_allclose(sol.u, [VEH.u_max(v) for v in sol.states[:-1, 1]], atol=1e-6)
+    check_admissible(sol)
+
+
+# --------------------------------------------------------------------------- weights
+def test_speed_weight_accelerates_below_reference():
+    sol = make((0.0, 1.0, 0.0)).solve([0.0, 10.0, 0.0], 0.0, FAR_EGO)
+    assert sol.u0 > 1.0
+    assert sol.states[-1, 1] > 10.5
+
+
+def test_acceleration_weight_keeps_acceleration_small():
+    sol = make((0.0, 0.0, 1.0)).solve([0.0, 10.0, 0.0], 0.0, FAR_EGO)
+    assert np.max(np.abs(sol.states[:, 2])) < 1e-6
+    assert np.max(np.abs(sol.u)) < 1e-6
+    aggressive = make((0.0, 1.0, 0.0)).solve([0.0, 10.0, 0.0], 0.0, FAR_EGO)
+    assert np.max(np.abs(aggressive.states[:, 2])) > 1.0
+
+
+def test_position_weight_tracks_schedule():
+    """Behind its schedule (s_ref0 = 5 m ahead) with q_s = 1 the NV speeds up."""
+    sol = make((1.0, 0.0, 0.0), s_ref0=5.0).solve([0.0, 12.0, 0.0], 0.0, FAR_EGO)
+    assert sol.u0 > 1.0
+
+
+# --------------------------------------------------------------------------- keep-out active
+CUT_IN_EGO = np.array([8.3, 12.0, 0.0, 0.6, 0.25])   # just ahead, moving into the NV's lane
+
+
+@pytest.mark.parametrize("q", Q_CASES[:4])
+def test_cut_in_ahead_satisfies_keepout_and_brakes(q):
+    qp = make(q)
+    x0 = np.array([0.0, 12.0, 0.0])
+    sol = qp.solve(x0, 0.0, CUT_IN_EGO)
+    assert sol.status == STATUS_OPTIMAL, sol.detail
+    assert sol.keepout_active
+    s_e = CUT_IN_EGO[0] + CUT_IN_EGO[1] * 0.4 * np.arange(1, 4)
+    l_e = CUT_IN_EGO[3] + CUT_IN_EGO[4] * 0.4 * np.arange(1, 4)
+    ell = (sol.states[1:, 0] - s_e) ** 2 / 9.0 ** 2 + (1.0 - l_e) ** 2 / 0.8 ** 2
+    assert np.all(ell >= 1.0 - 1e-6), ell
+    assert np.all(sol.states[1:, 0] < s_e)          # stays behind the ego
+    free = make(q).solve(x0, 0.0, FAR_EGO)
+    assert sol.u0 < -0.5 and sol.u0 < free.u0 - 0.5  # brakes, unlike the undisturbed NV
+    check_admissible(sol)
+    # the plan is the exact rollout of its controls
+    np.testing.assert_allclose(sol.states, qp.rollout(x0, sol.u), atol=1e-12)
+
+
+@pytest.mark.parametrize("ego", [
+    [0.0, 12.0, 0.0, 1.0, 0.0],      # beside the NV, in its lane
+    [3.0, 12.0, 0.0, 0.9, 0.3],      # just ahead, already mostly in the lane
+    [-2.0, 12.0, 0.0, 1.0, 0.0],     # just behind
+])
+def test_ego_inside_ellipse_is_soft_or_fallback(ego):
+    qp = make()
+    sol = qp.solve([0.0, 12.0, 0.0], 0.0, ego)
+    assert sol.status in (STATUS_SOFT_KEEPOUT, STATUS_FALLBACK), sol.detail
+    assert np.isfinite(sol.u0)
+    assert sol.keepout_active
+    check_admissible(sol)
+
+
+def test_multi_start_keeps_the_better_side():
+    """Ego beside the NV: each side is a local optimum of the softened problem; the returned
+    plan is no worse than a single start from either side."""
+    ego = [0.0, 12.0, 0.0, 1.0, 0.0]
+    x0 = [0.0, 12.0, 0.0]
+    both = make((0.0, 0.5, 0.5)).solve(x0, 0.0, ego)
+    total = lambda s: s.cost + 1e4 * np.sum(np.maximum(0.0, 1.0 - make().ellipse_values(
+        s.states[1:, 0], ego)))
+    for guess in (np.full(3, -5.0), np.full(3, 3.0), np.zeros(3)):
+        one = make((0.0, 0.5, 0.5), multi_start=False).solve(x0, 0.0, ego, u_guess=guess)
+        if one.status == STATUS_SOFT_KEEPOUT:
+            assert total(both) <= total(one) + 1e-6
+
+
+@pytest.mark.parametrize("x0, ego", [
+    ([np.nan, 12.0, 0.0], FAR_EGO),
+    ([0.0, 12.0, 0.0], [np.nan, 12.0, 0.0, 0.0, 0.0]),
+    ([0.0, np.inf, 0.0], FAR_EGO),
+    ([0.0, 12.0], FAR_EGO),
+])
+def test_bad_input_falls_back(x0, ego):
+    sol = make().solve(x0, 0.0, ego)
+    assert sol.status == STATUS_FALLBACK
+    assert np.isfinite(sol.u0)
+    assert sol.detail.startswith("fallback")
+
+
+def test_fallback_brakes_when_ego_ahead_and_close():
+    qp = make()
+    sol = qp._fallback(np.array([0.0, 12.0, 0.0]), np.array([3.0, 12.0, 0.0, 1.0, 0.0]),
+                       0.0, "test")
+    assert sol.u0 == pytest.approx(VEH.u_min_m_s2)
+    sol = qp._fallback(np.array([0.0, 12.0, 0.0]), FAR_EGO, 0.0, "test")
+    assert sol.u0 == 0.0
+
+
+# --------------------------------------------------------------------------- warm start
+@pytest.mark.parametrize("ego", [FAR_EGO, CUT_IN_EGO])
+@pytest.mark.parametrize("multi_start", [True, False])
+def test_warm_start_reaches_cold_optimum(ego, multi_start):
+    x0 = np.array([0.0, 12.0, 0.0])
+    warm = make(multi_start=multi_start)
+    first = warm.solve(x0, 0.0, ego)
+    x1 = first.states[1]
+    ego1 = np.asarray(ego) + np.array([ego[1], 0, 0, ego[4], 0]) * 0.4  # ego as projected
+    second = warm.solve(x1, 0.4, ego1)                       # default: shifted previous plan
+    cold = make(multi_start=multi_start).solve(x1, 0.4, ego1, u_guess=np.zeros(3))
+    assert second.status == cold.status == STATUS_OPTIMAL
+    np.testing.assert_allclose(second.u, cold.u, atol=1e-5)
+
+
+# --------------------------------------------------------------------------- LeafSystem
+def test_controller_ports_and_feedthrough():
+    ctrl = NvQcqpController(Scenario())
+    assert ctrl.num_input_ports() == 2 and ctrl.num_output_ports() == 2
+    assert ctrl.GetInputPort("nv_state").size() == 3
+    assert ctrl.GetInputPort("ego_state").size() == 5
+    assert ctrl.GetOutputPort("u").size() == 1
+    assert ctrl.GetOutputPort("nv_status").size() == 3
+    assert not ctrl.HasAnyDirectFeedthrough()
+    for i in range(2):
+        for o in range(2):
+            assert not ctrl.HasDirectFeedthrough(i, o)
+    assert (NV_STATUS_OPTIMAL, NV_STATUS_SOFT_KEEPOUT, NV_STATUS_FALLBACK) == (0, 1, 2)
+
+
+@pytest.mark.parametrize("ego", [FAR_EGO, CUT_IN_EGO])
+def test_controller_holds_first_control_of_direct_solve(ego):
+    scenario = Scenario().replace(nv_mpc={"q": (0.0, 0.5, 0.5)})
+    ctrl = NvQcqpController(scenario)
+    ctx = ctrl.CreateDefaultContext()
+    x_nv = np.array([7.0, 10.0, 0.5])
+    ego = np.asarray(ego) + np.array([7.0, 0, 0, 0, 0])
+    ctrl.GetInputPort("nv_state").FixValue(ctx, x_nv)
+    ctrl.GetInputPort("ego_state").FixValue(ctx, ego)
+    assert ctrl.GetOutputPort("u").Eval(ctx)[0] == 0.0      # before the first update
+    direct = NvQcqp(scenario.vehicle, scenario.nv_mpc, scenario.nv_v_ref, s_ref0=x_nv[0],
+                    nv_lane=scenario.road.nv_lane)
+    sim = Simulator(ctrl, ctx)
+    dt = scenario.dt_s
+    sim.AdvanceTo(0.5 * dt)
+    first = direct.solve(x_nv, 0.0, ego)
+    assert ctrl.GetOutputPort("u").Eval(ctx)[0] == pytest.approx(first.u0, abs=1e-9)
+    status = ctrl.GetOutputPort("nv_status").Eval(ctx)
+    assert status[0] == NV_STATUS_OPTIMAL and status[1] > 0.0
+    assert status[2] == float(first.keepout_active)
+    sim.AdvanceTo(0.9 * dt)                                  # held between updates
+    assert ctrl.GetOutputPort("u").Eval(ctx)[0] == pytest.approx(first.u0, abs=1e-9)
+    sim.AdvanceTo(1.5 * dt)                                  # second update, same inputs
+    second = direct.solve(x_nv, dt, ego)
+    assert ctrl.GetOutputPort("u").Eval(ctx)[0] == pytest.approx(second.u0, abs=1e-6)
+
+
+def test_controller_nan_input_reports_fallback():
+    ctrl = NvQcqpController(Scenario())
+    ctx = ctrl.CreateDefaultContext()
+    ctrl.GetInputPort("nv_state").FixValue(ctx, [np.nan, 12.0, 0.0])
+    ctrl.GetInputPort("ego_state").FixValue(ctx, FAR_EGO)
+    Simulator(ctrl, ctx).AdvanceTo(0.1)
+    assert ctrl.GetOutputPort("nv_status").Eval(ctx)[0] == NV_STATUS_FALLBACK
+    assert np.isfinite(ctrl.GetOutputPort("u").Eval(ctx)[0])
