@@ -107,7 +107,7 @@ class EgoMpcParams:
     q_ua: float = 1.0             # ego acceleration-command weight (paper's second q_a)
     q_l: float = 20.0             # lane-tracking weight [1/lane^2]: merging is the goal
     q_dul: float = 2.0            # cost of changing the lane command from the applied one
-    v_ref_m_s: float = 12.0       # ego reference speed: main-lane speed of the scenarios
+    v_ref_m_s: float = 14.0       # ego reference speed: the main lane's schedule speed (open)
     l_ref: int = 1                # ego reference lane: the right main lane
     terminal_weight: float = 5.0  # J^Terminal = terminal_weight * stage cost at x(N) (open)
     gap_m: float = 3.0            # "gap" in L + gap; open: ~1/4 s at merge speed
@@ -133,7 +133,8 @@ class NvMpcParams:
     dt_s: float = 0.4             # paper
     T: int = 3                    # NV horizon (1.2 s); paper
     q: tuple[float, float, float] = (1 / 3, 1 / 3, 1 / 3)  # (q_s, q_v, q_a), scenario-specific
-    v_ref_m_s: float | None = None  # NV reference speed; None: its initial speed (its schedule)
+    v_ref_m_s: float | None = 14.0  # NV reference speed: the main lane's schedule speed (open);
+                                    # None: its initial speed
     ellipse_a_m: float = 9.0      # semi-major axis a of the keep-out; open: L + gap + 1.5 m
     ellipse_b_lanes: float = 0.8  # semi-minor axis b in lane units; open: < 1 so a car in the
                                   # next lane (|dl| = 1) is outside, > 0.5 so a straddler is inside

@@ -213,7 +213,9 @@ def _solve_gurobipy(data, time_limit_s, x0, prio, node_limit, condense_mode=None
                 raise
             info["qp_var_limit"] = min(lim or data.n - 1, data.n - 1)
             note = f"full model refused ({e}); "
-    cd = condense(data)
+    sc = data.meta["structure"].solver_cache if "structure" in data.meta else {}
+    cd = condense(data, pivots=sc.get("condense_pivots"))
+    sc["condense_pivots"] = cd.pivots
     z0 = cd.reduce(x0) if x0 is not None else None
     zp = np.asarray(prio)[cd.keep] if prio is not None else None
     t0 = time.perf_counter()

@@ -32,7 +32,7 @@ finite bounds is charged with an assumed radius ``R = 10 (1 + |x|_inf)``; after
 polishing it is ~1e-12, so in practice the bound is rigorous up to rounding.
 A child's bound is also at least its parent's.  A node is pruned when its
 bound is ``>= incumbent - 1e-6 max(1, |incumbent|)``, consistent with the
-stopping gap.  OSQP runs with ``eps_abs = eps_rel = 1e-7`` and ``polish=True``
+stopping gap.  OSQP runs with ``eps_abs = eps_rel = 1e-7`` and ``polishing=True``
 so the bounds are tight.
 
 Every incumbent is the solution of the QP with *all* binaries fixed (by
@@ -65,7 +65,7 @@ INT_TOL = 1e-6
 _BIG = 1e30
 
 OSQP_SETTINGS = dict(verbose=False, eps_abs=1e-6, eps_rel=1e-6, eps_prim_inf=1e-6,
-                     eps_dual_inf=1e-6, polish=True, polish_refine_iter=5,
+                     eps_dual_inf=1e-6, polishing=True, polish_refine_iter=5,
                      max_iter=10000, warm_starting=True, adaptive_rho=True,
                      scaling=10, check_termination=10)
 

@@ -66,7 +66,7 @@ def _rank(Rdiag, tol_rel=1e-10):
     return int(np.sum(d > tol_rel * d[0]))
 
 
-def condense(data: MiqpData, drop_tol: float = 1e-13) -> Condensed:
+def condense(data: MiqpData, drop_tol: float = 1e-13, pivots=None) -> Condensed:
     """Build the condensed formulation of ``data``.
 
     Parameters
@@ -76,6 +76,10 @@ def condense(data: MiqpData, drop_tol: float = 1e-13) -> Condensed:
     drop_tol : float, optional
         Relative threshold below which entries of the transformed matrices are
         set to zero.
+    pivots : tuple, optional
+        ``(R, S)`` from a previous call (``Condensed.pivots``) on a program of
+        the same structure; reused (skipping the QR factorisations) if
+        ``E[R, S]`` is still well conditioned.
 
     Returns
     -------
@@ -93,7 +97,18 @@ def condense(data: MiqpData, drop_tol: float = 1e-13) -> Condensed:
     # they are harmless; keep all continuous columns as candidates.
     S = np.zeros(0, dtype=np.int64)
     R = np.zeros(0, dtype=np.int64)
-    if eq.size and cont.size:
+    reuse = False
+    if pivots is not None:
+        R0, S0 = pivots
+        if R0.size and np.all(np.isin(R0, eq)) and not np.any(is_bin[S0]):
+            blk = A[np.ix_(R0, S0)]
+            try:
+                reuse = np.linalg.cond(blk) < 1e10
+            except np.linalg.LinAlgError:
+                reuse = False
+            if reuse:
+                R, S = R0, S0
+    if eq.size and cont.size and not reuse:
         Ec = A[np.ix_(eq, cont)]
         _, Rr, prow = sla.qr(Ec.T, mode="economic", pivoting=True)
         r = _rank(np.diag(Rr))
@@ -150,4 +165,6 @@ def condense(data: MiqpData, drop_tol: float = 1e-13) -> Condensed:
     bin_z = np.flatnonzero(is_bin[N])
     cd = MiqpData(P=sp.csc_matrix(Pz), q=qz, c=cz, A=sp.csc_matrix(Az), l=lz, u=uz,
                   xl=data.xl[N].copy(), xu=data.xu[N].copy(), binary=bin_z)
-    return Condensed(cd, T, t, N, S)
+    out = Condensed(cd, T, t, N, S)
+    out.pivots = (R, S)
+    return out

@@ -1,0 +1,72 @@
+"""The command line: JSON fields, exit status 2 on bad input, the diagram."""
+
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from aimpc_drake.cli import main
+
+from conftest import TEST_BACKEND
+
+FIELDS = {"scenario", "method", "backend", "merged", "merge_position", "merge_time_s",
+          "collision", "min_gap_m", "nv_travel_m", "nv_hindrance_m", "ego_rms_jerk",
+          "ego_max_jerk", "alpha_history", "solve_time_ms", "solver_status_counts",
+          "trajectory"}
+
+
+def test_run_json_fields(capsys, tmp_path):
+    rc = main(["run", "--scenario", "A", "--method", "cv", "--backend", TEST_BACKEND,
+               "--duration", "2.0", "--json", "--out", str(tmp_path)])
+    assert rc == 0
+    out = capsys.readouterr().out
+    d = json.loads(out)  # exactly one JSON object on stdout
+    assert FIELDS <= set(d)
+    assert d["scenario"] == "A" and d["method"] == "cv" and d["backend"] == TEST_BACKEND
+    assert isinstance(d["merged"], bool) and isinstance(d["collision"], bool)
+    assert d["merge_position"] in ("ahead", "behind", None)
+    assert set(d["solve_time_ms"]) >= {"median", "p95", "max"}
+    assert len(d["trajectory"]) == 5
+    rec = d["trajectory"][0]
+    assert {"t", "ego_s", "ego_v", "ego_a", "ego_l", "nv_s", "nv_v", "nv_a"} <= set(rec)
+    assert rec["ego_v"] == pytest.approx(10.0) and rec["nv_v"] == pytest.approx(12.0)
+    assert (tmp_path / "A_cv.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["run", "--scenario", "nope"], "neither a built-in"),
+    (["run", "--nv-weights", "0.5,0.5,0.5"], "summing to 1"),
+    (["run", "--nv-weights", "1,0"], "three numbers"),
+    (["run", "--ego-speed", "-3"], "ego_v0_m_s"),
+    (["run", "--duration", "0"], "duration_s"),
+    (["run", "--method", "magic"], "invalid choice"),
+])
+def test_bad_input_exits_2_with_one_clear_line(argv, needle, capsys):
+    with pytest.raises(SystemExit) as e:
+        sys.exit(main(argv))
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err
+
+
+def test_malformed_scenario_file(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("initial:\n  ego_v0_m_s: fast\n")
+    assert main(["run", "--scenario", str(bad)]) == 2
+    assert "ego_v0_m_s must be a number" in capsys.readouterr().err
+    bad.write_text("initial: {warp: 9}\n")
+    assert main(["run", "--scenario", str(bad)]) == 2
+    assert "unknown key" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(shutil.which("dot") is None, reason="Graphviz 'dot' not installed")
+def test_diagram_renders(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "aimpc_drake.cli", "diagram", "--out",
+                        str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    svg = (tmp_path / "closed_loop_aimpc.svg").read_text()
+    for name in ("ego_controller", "nv_controller", "nv_weight_estimator", "ego_plant"):
+        assert name in svg
+    assert (tmp_path / "closed_loop_aimpc.png").stat().st_size > 5_000

@@ -1,0 +1,66 @@
+"""Closed-loop runs of every method on scenario A: Drake's Simulator, no collision, logged status."""
+
+import numpy as np
+import pytest
+
+from aimpc_drake.metrics import compute_metrics
+from aimpc_drake.params import load_scenario
+from aimpc_drake.simulate import run_closed_loop
+
+from conftest import TEST_BACKEND
+
+SC = load_scenario("A")
+
+
+@pytest.fixture(scope="module", params=["aimpc", "nonadaptive", "cv", "ca"])
+def run(request):
+    return run_closed_loop(SC, request.param, backend=TEST_BACKEND, time_limit_s=10.0)
+
+
+def test_no_collision_and_admissible(run):
+    m = run.metrics
+    assert not m.collision
+    assert not m.ran_off_ramp
+    veh = SC.vehicle
+    # Admissibility is imposed at the sampling instants (the command is held in between).
+    idx = [int(np.argmin(np.abs(run.t - s.t))) for s in run.steps]
+    u = np.array([s.command[0] for s in run.steps])
+    v = run.ego[idx, 1]
+    assert np.all(u >= veh.u_min_m_s2 - 1e-6)
+    assert np.all(u <= np.minimum(veh.m1_1_s * v + veh.b1_m_s2, veh.m2_1_s * v + veh.b2_m_s2)
+                  + 1e-3)
+    assert np.all(run.ego[:, 1] >= -1e-6)
+
+
+def test_twenty_steps_logged(run):
+    # 8 s at 0.4 s: 20 control steps (t = 0 .. 7.6), each with a status and a backend.
+    assert len(run.steps) == 20
+    np.testing.assert_allclose([s.t for s in run.steps], 0.4 * np.arange(20), atol=1e-9)
+    assert sum(run.status_counts().values()) == 20
+    assert all(s.backend == TEST_BACKEND for s in run.steps if s.backend != "none")
+    st = run.solve_time_ms()
+    assert st["n"] > 0 and st["median"] <= st["p95"] <= st["max"]
+
+
+def test_lane_command_is_integer_and_ego_never_straddles_beside_nv(run):
+    ul = run.command[:, 1]
+    assert set(np.unique(ul)) <= {0.0, 1.0}
+    # Straddling the lane line next to the NV for long is what the chattering prototype did.
+    beside = (np.abs(run.ego[:, 0] - run.nv[:, 0]) < SC.vehicle.length_m)
+    straddle = (run.ego[:, 3] > 0.3) & (run.ego[:, 3] < 0.7)
+    assert np.count_nonzero(beside & straddle) == 0
+
+
+def test_metrics_detect_a_collision():
+    t = np.linspace(0, 1, 11)
+    ego = np.zeros((11, 5))
+    ego[:, 0] = 10 * t
+    ego[:, 3] = np.linspace(0, 1, 11)
+    nv = np.zeros((11, 3))
+    nv[:, 0] = 10 * t + 1.0
+    m = compute_metrics(SC, t, ego, nv, np.zeros(11), nv_free_travel_m=12.0)
+    assert m.collision
+    assert m.nv_hindrance_m == pytest.approx(2.0)
+    nv[:, 0] += 20
+    m = compute_metrics(SC, t, ego, nv, np.zeros(11), nv_free_travel_m=None)
+    assert not m.collision and m.merged and m.merge_position == "behind"

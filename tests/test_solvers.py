@@ -1,0 +1,134 @@
+"""Tests of the solver seam: extraction, backends, condensed formulation."""
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydrake.solvers import MathematicalProgram
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _miqp_gen import random_miqp, build_prog, mpc_miqp  # noqa: E402
+
+from aimpc_drake.solvers import (BACKENDS, BackendUnavailableError, MiqpResult,  # noqa
+                                 available_backends, condense, extract, solve, solve_data)
+
+HAVE_GRB = "gurobipy" in available_backends()
+
+
+def test_backend_names():
+    assert set(BACKENDS) == {"bnb", "gurobipy", "scip", "drake-gurobi", "drake-mosek",
+                             "drake-bnb"}
+    av = available_backends()
+    assert "bnb" in av and set(av) <= set(BACKENDS)
+    assert available_backends() == av  # cached
+
+
+def test_unavailable_backend_raises():
+    d = random_miqp(0, nc=2, nb=2)
+    prog, _ = build_prog(d)
+    missing = [b for b in BACKENDS if b not in available_backends()]
+    for b in missing:
+        with pytest.raises(ValueError, match="available"):
+            solve(prog, backend=b)
+    with pytest.raises(ValueError):
+        solve(prog, backend="nope")
+
+
+def test_auto_backend():
+    d = random_miqp(4, nc=3, nb=4)
+    prog, _ = build_prog(d)
+    r = solve(prog)
+    ref = solve(prog, backend="bnb")
+    assert isinstance(r, MiqpResult)
+    assert r.backend in available_backends()
+    assert abs(r.get_optimal_cost() - ref.get_optimal_cost()) <= 1e-5 * max(1, abs(ref.get_optimal_cost()))
+    assert r.solve_time_s > 0
+
+
+def test_extraction_matches_drake_and_is_fast():
+    prog, v = mpc_miqp(0, N=30)
+    data = extract(prog)
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal(prog.num_vars())
+    cost = sum(prog.EvalBinding(b, x)[0] for b in prog.GetAllCosts())
+    assert abs(data.objective(x) - cost) < 1e-8 * max(1, abs(cost))
+    extract(prog)
+    t = time.perf_counter()
+    for _ in range(20):
+        extract(prog)
+    per = (time.perf_counter() - t) / 20
+    assert per < 0.02  # target ~2-3 ms; generous for loaded CI machines
+
+
+def test_condense_matches_full_via_bnb():
+    d = random_miqp(7, nc=6, nb=5, n_ineq=5, n_eq=3)
+    prog, x = build_prog(d)
+    data = extract(prog)
+    cd = condense(data)
+    assert cd.eliminated.size == 3
+    assert np.all(np.isin(data.binary, cd.keep))
+    full = solve_data(data, "bnb")
+    red = solve_data(cd.data, "bnb")
+    assert full[2] == "optimal" and red[2] == "optimal"
+    xr = cd.recover(red[0])
+    assert data.max_violation(xr) <= 1e-6
+    assert abs(data.objective(xr) - full[1]) <= 1e-5 * max(1, abs(full[1]))
+    assert abs(red[1] - full[1]) <= 1e-5 * max(1, abs(full[1]))
+
+
+@pytest.mark.skipif(not HAVE_GRB, reason="gurobipy unusable")
+def test_gurobipy_condensed_equals_full():
+    prog, v = mpc_miqp(1, N=12)
+    rf = solve(prog, backend="gurobipy", condense=False)
+    rc = solve(prog, backend="gurobipy", condense=True)
+    assert "full formulation" in rf.detail and "condensed" in rc.detail
+    assert rf.status == "optimal" and rc.status == "optimal"
+    assert abs(rf.get_optimal_cost() - rc.get_optimal_cost()) <= 1e-5 * max(1, abs(rf.get_optimal_cost()))
+    data = extract(prog)
+    assert data.max_violation(rc.get_x_val()) <= 1e-5
+
+
+@pytest.mark.skipif(not HAVE_GRB, reason="gurobipy unusable")
+def test_gurobipy_large_mpc_uses_condensed():
+    prog, v = mpc_miqp(0, N=30)  # 214 variables > 200 (pip licence)
+    r = solve(prog, backend="gurobipy", time_limit_s=20)
+    assert r.status == "optimal"
+    assert r.GetSolution(v["X"]).shape == (31, 4)
+    data = extract(prog)
+    assert data.max_violation(r.get_x_val()) <= 1e-5
+
+
+@pytest.mark.skipif("scip" not in available_backends(), reason="pyscipopt unusable")
+def test_scip_small():
+    d = random_miqp(2, nc=3, nb=5)
+    prog, _ = build_prog(d)
+    r = solve(prog, backend="scip")
+    ref = solve(prog, backend="bnb")
+    assert r.status == "optimal"
+    assert abs(r.get_optimal_cost() - ref.get_optimal_cost()) <= 1e-5 * max(1, abs(ref.get_optimal_cost()))
+
+
+@pytest.mark.skipif("drake-bnb" not in available_backends(), reason="no Clarabel")
+def test_drake_bnb_reference():
+    d = random_miqp(5, nc=3, nb=3)
+    prog, _ = build_prog(d)
+    r = solve(prog, backend="drake-bnb")
+    ref = solve(prog, backend="bnb")
+    assert r.backend == "drake-bnb"
+    if r.status == "optimal":
+        assert abs(r.get_optimal_cost() - ref.get_optimal_cost()) <= 1e-4 * max(1, abs(ref.get_optimal_cost()))
+    else:
+        assert r.status == "error"
+
+
+@pytest.mark.skipif(not HAVE_GRB, reason="gurobipy unusable")
+def test_gurobipy_infeasible_and_time_limit():
+    prog = MathematicalProgram()
+    x = prog.NewContinuousVariables(2)
+    b = prog.NewBinaryVariables(1)
+    prog.AddQuadraticCost(x[0] ** 2 + x[1] ** 2)
+    prog.AddLinearConstraint(x[0] + x[1] >= 5 + b[0])
+    prog.AddLinearConstraint(x[0] + x[1] <= 4)
+    r = solve(prog, backend="gurobipy")
+    assert r.status == "infeasible" and not r.is_success()

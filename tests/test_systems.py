@@ -1,0 +1,84 @@
+"""LeafSystem structure: ports, sizes, direct feedthrough; the controller's update and fallback."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from aimpc_drake.diagram import build_closed_loop
+from aimpc_drake.params import load_scenario
+from aimpc_drake.systems.ego_controller import STATUS_CODES, AimpcController
+
+SC = load_scenario("A")
+N = SC.ego_mpc.N
+
+
+def test_controller_ports_and_feedthrough():
+    c = AimpcController(SC, mode="joint")
+    ins = {c.get_input_port(i).get_name(): c.get_input_port(i).size()
+           for i in range(c.num_input_ports())}
+    assert ins == {"ego_state": 5, "nv_state": 3, "alpha": 3}
+    outs = {c.get_output_port(i).get_name() for i in range(c.num_output_ports())}
+    assert outs == {"command", "ego_plan", "nv_plan", "solver_stats", "step_record"}
+    assert c.GetOutputPort("command").size() == 2
+    assert c.GetOutputPort("ego_plan").size() == (N + 1) * 5
+    assert c.GetOutputPort("nv_plan").size() == (N + 1) * 3
+    # Outputs come from state only: no algebraic loop, one solve per period.
+    for i in range(c.num_input_ports()):
+        for o in range(c.num_output_ports()):
+            assert not c.HasDirectFeedthrough(i, o)
+
+
+def _step(controller, x_ego, x_nv, t_end=0.0):
+    sim = Simulator(controller)
+    ctx = controller.GetMyContextFromRoot(sim.get_mutable_context())
+    controller.GetInputPort("ego_state").FixValue(ctx, np.asarray(x_ego, float))
+    controller.GetInputPort("nv_state").FixValue(ctx, np.asarray(x_nv, float))
+    sim.Initialize()  # runs the update at t = 0
+    sim.AdvanceTo(t_end)
+    return ctx
+
+
+def test_controller_update_solves_once_and_holds():
+    c = AimpcController(SC, mode="cv", backend="auto", time_limit_s=30)
+    ctx = _step(c, [0, 10, 0, 0, 0], [0, 12, 0])
+    cmd = c.GetOutputPort("command").Eval(ctx)
+    stats = c.GetOutputPort("solver_stats").Eval(ctx)
+    assert stats[0] == STATUS_CODES["optimal"]
+    assert SC.vehicle.u_min_m_s2 - 1e-6 <= cmd[0] <= SC.vehicle.u_max(10.0) + 1e-6
+    assert cmd[1] in (0.0, 1.0)
+    plan = c.GetOutputPort("ego_plan").Eval(ctx).reshape(N + 1, 5)
+    np.testing.assert_allclose(plan[0], [0, 10, 0, 0, 0], atol=1e-6)
+    assert len(c.history(ctx)) == 1
+    # Evaluating outputs again does not solve again.
+    c.GetOutputPort("command").Eval(ctx)
+    assert len(c.history(ctx)) == 1
+
+
+def test_controller_nan_input_is_reported_and_safe():
+    c = AimpcController(SC, mode="cv")
+    ctx = _step(c, [0, np.nan, 0, 0, 0], [0, 12, 0])
+    rec = c.history(ctx)[-1]
+    assert rec.status == "bad_input"
+    cmd = c.GetOutputPort("command").Eval(ctx)
+    assert np.all(np.isfinite(cmd)) and cmd[1] == 0.0
+
+
+def test_controller_infeasible_falls_back_to_braking_in_lane():
+    c = AimpcController(SC, mode="cv")
+    # Ego in the NV's lane, overlapping it: infeasible; no previous plan -> safe stop.
+    ctx = _step(c, [0, 12, 0, 1.0, 0], [0.5, 12, 0])
+    rec = c.history(ctx)[-1]
+    assert rec.status == "fallback_safe_stop"
+    assert rec.solver_status == "infeasible"
+    cmd = c.GetOutputPort("command").Eval(ctx)
+    assert cmd[0] == SC.vehicle.u_min_m_s2 and cmd[1] == 1.0
+
+
+@pytest.mark.parametrize("method", ["aimpc", "nonadaptive", "cv", "ca"])
+def test_diagram_is_named_and_wired(method):
+    loop = build_closed_loop(SC, method)
+    names = {s.get_name() for s in loop.diagram.GetSystems()}
+    assert {"ego_plant", "nv_plant", "ego_controller", "nv_controller"} <= names
+    assert ("nv_weight_estimator" in names) == (method == "aimpc")
+    dot = loop.diagram.GetGraphvizString(max_depth=1)
+    assert "ego_controller" in dot and "nv_controller" in dot
