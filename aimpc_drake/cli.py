@@ -7,7 +7,9 @@ allowed, and exit status 2; never a traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import math
 import shutil
 import subprocess
@@ -54,6 +56,37 @@ def _jsonable(obj):
     return obj
 
 
+def _flush_c_stdio() -> None:
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):
+        pass
+
+
+@contextlib.contextmanager
+def _c_stdout_to_stderr():
+    """Send anything C libraries write to file descriptor 1 (e.g. OSQP's polishing notes) to
+    stderr while computing, so that stdout carries only our output (one JSON object)."""
+    sys.stdout.flush()
+    try:
+        saved = os.dup(1)
+    except OSError:  # no real stdout (e.g. captured by a test harness)
+        with contextlib.redirect_stdout(sys.stderr):
+            yield
+        return
+    try:
+        os.dup2(2, 1)
+        with contextlib.redirect_stdout(sys.stderr):  # PySys_WriteStdout goes here
+            yield
+    finally:
+        sys.stdout.flush()
+        _flush_c_stdio()  # C's stdout buffer must drain into stderr before fd 1 is restored
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def scenario_with_overrides(args):
     sc = load_scenario(args.scenario)
     initial = {}
@@ -82,13 +115,15 @@ def cmd_run(args) -> int:
     if args.backend != "auto" and args.backend not in available_backends():
         raise ValueError(f"backend {args.backend!r} is not available here; available: "
                          f"{', '.join(available_backends())}")
-    run = run_closed_loop(sc, args.method, backend=args.backend, time_limit_s=args.time_limit)
-    out = run.to_json()
-    if args.out:
-        from .plotting import plot_run
+    with _c_stdout_to_stderr():
+        run = run_closed_loop(sc, args.method, backend=args.backend,
+                              time_limit_s=args.time_limit)
+        out = run.to_json()
+        if args.out:
+            from .plotting import plot_run
 
-        paths = plot_run(run, args.out)
-        out["figures"] = [str(p) for p in paths]
+            paths = plot_run(run, args.out)
+            out["figures"] = [str(p) for p in paths]
     if args.json:
         print(json.dumps(_jsonable(out)))
     else:

@@ -143,6 +143,11 @@ class JointMiqp:
         self.num_vars = prog.num_vars()
         self._slices = self._make_slices()
         self._build()
+        self.last_update: dict | None = None
+        from .miqp_bnb import StructuredMergeBnb
+        from .solvers import register_structure
+
+        register_structure(self.prog, StructuredMergeBnb(self))
 
     # ------------------------------------------------------------------ structure
     def _make_slices(self) -> dict[str, slice]:
@@ -298,6 +303,8 @@ class JointMiqp:
             lb[1:] = ub[1:] = pred
             s_lo_n = s_hi_n = pred[:, 0]
         self.nv_x.evaluator().set_bounds(lb.reshape(-1), ub.reshape(-1))
+        last = {"x_ego": x_ego.copy(), "x_nv": x_nv.copy(), "ul_applied": ul_applied,
+                "nv_pred": None if self.mode == "joint" else pred}
 
         # Big-M for eq. (3): M_k >= (L+gap) + max |s_e - s_n| over the reachable sets.
         s_lo_e, s_hi_e = _speed_position_bounds(x_ego[:3], dt, N, veh)
@@ -327,6 +334,7 @@ class JointMiqp:
         rho_lb = (s_lo_e > self.s_end + 1e-9).astype(float)
         rho_ub = (l_max >= self.l_clear - 1e-9).astype(float)
         self.rho_bounds.evaluator().set_bounds(rho_lb, np.maximum(rho_ub, rho_lb))
+        last.update(reach=reach, rho_lb=rho_lb)
 
         if self.lane_switch is not None:
             lo, hi = (0.0, 1.0) if ul_applied == 0 else (-1.0, 0.0)
@@ -343,6 +351,7 @@ class JointMiqp:
         diag = self._ego_diag
         self.ego_cost.evaluator().UpdateCoefficients(
             2 * np.diag(diag), -2 * diag * ref, float(np.sum(diag * ref**2)), is_convex=True)
+        last["ego_s_ref"] = s_ref
 
         if self.mode == "joint":
             a = np.asarray(alpha if alpha is not None else np.full(3, 1 / 3), float)
@@ -354,6 +363,8 @@ class JointMiqp:
                                 np.full(N, NV_U_REG)])
             self.nv_cost.evaluator().UpdateCoefficients(
                 2 * np.diag(d), -2 * d * ref_n, float(np.sum(d * ref_n**2)), is_convex=True)
+            last.update(alpha=a.copy(), nv_s_ref=s_ref_n)
+        self.last_update = last
 
     def extrapolate(self, x_nv: np.ndarray, mode: str) -> np.ndarray:
         """Constant-velocity or constant-acceleration NV prediction at k = 1..N, shape (N, 3).

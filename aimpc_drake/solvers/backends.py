@@ -25,6 +25,7 @@ licence works and the model fits, possibly condensed), then bnb.
 from __future__ import annotations
 
 import time
+import weakref
 
 import numpy as np
 import scipy.sparse as sp
@@ -438,6 +439,28 @@ def solve_data(data: MiqpData, backend="bnb", time_limit_s=None, initial_guess=N
     raise ValueError(f"solve_data supports bnb, gurobipy, scip; got {backend!r}")
 
 
+_STRUCTURED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def register_structure(prog, handler) -> None:
+    """Attach a structure-exploiting solver to ``prog`` for the ``bnb`` backend.
+
+    ``handler(data, time_limit_s, initial_guess)`` returns ``(x, cost, status, nodes, bound,
+    detail)`` like the generic branch-and-bound, or ``None`` to decline (the generic
+    branch-and-bound then runs).  Used by `aimpc_drake.miqp.JointMiqp`.
+    """
+    _STRUCTURED[prog] = handler
+
+
+def _solve_bnb(prog, data, time_limit_s, x0, branch_priority, node_limit, cache):
+    handler = _STRUCTURED.get(prog)
+    if handler is not None and node_limit is None:
+        out = handler(data, time_limit_s, x0)
+        if out is not None:
+            return out
+    return solve_data(data, "bnb", time_limit_s, x0, branch_priority, node_limit, cache)
+
+
 def solve(prog, backend="auto", time_limit_s=None, initial_guess=None, branch_priority=None,
           node_limit=None, condense=None):
     """Solve a mixed-binary convex QP given as a Drake ``MathematicalProgram``.
@@ -514,7 +537,7 @@ def solve(prog, backend="auto", time_limit_s=None, initial_guess=None, branch_pr
         if backend in ("drake-gurobi", "drake-mosek"):
             out = _solve_drake(prog, backend, time_limit_s, x0, node_limit)
         elif backend == "bnb":
-            out = solve_data(data, "bnb", time_limit_s, x0, branch_priority, node_limit,
+            out = _solve_bnb(prog, data, time_limit_s, x0, branch_priority, node_limit,
                              s.solver_cache)
     elif backend in ("drake-gurobi", "drake-mosek"):
         out = _solve_drake(prog, backend, time_limit_s, x0, node_limit)
@@ -531,6 +554,9 @@ def solve(prog, backend="auto", time_limit_s=None, initial_guess=None, branch_pr
         except _TooLarge as e:
             out = (None, float("inf"), "error", 0, -float("inf"),
                    f"gurobipy licence refuses the model even condensed: {e}")
+    elif backend == "bnb":
+        out = _solve_bnb(prog, data, time_limit_s, x0, branch_priority, node_limit,
+                         s.solver_cache)
     else:
         out = solve_data(data, backend, time_limit_s, x0, branch_priority, node_limit,
                          s.solver_cache)

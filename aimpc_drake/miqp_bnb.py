@@ -1,0 +1,359 @@
+"""Structured branch-and-bound for the joint MIQP (the ``bnb`` backend's path for `JointMiqp`).
+
+The generic OSQP branch-and-bound (:mod:`aimpc_drake.solvers.bnb`) branches on one binary at a
+time and solves node QPs on the full state-space form, whose long dynamics-equality chains OSQP
+converges on poorly.  This module exploits what the merge MIQP is made of; it stays EXACT:
+
+1. **Branch on the lane command first.**  Under the single-switch lane discipline the lane
+   command has only N + 1 feasible sequences (switch at step j = 0..N-1, or never).  The lateral
+   dynamics do not depend on u_a, so each sequence fixes l(k) over the horizon.
+2. **Propagate.**  With l fixed, the other binaries are decided by dominance, not by search:
+   mu_k = 1 exactly where l(k) > l_in (mu = 1 only adds constraints, so mu = 0 is optimal wherever
+   it is allowed); rho_k = 1 exactly where l(j) >= l_clear for all j >= k (rho = 1 only relaxes the
+   ramp-end bound; the suffix form satisfies the monotone cut); beta_k = 0 where mu_k = 0.
+3. **Branch on the side** (ahead / behind) once per contiguous block of mu = 1 steps: inside a
+   block the side cannot change between two steps, because that would need |Δs| to change by
+   2 (L + gap) in one period while the relative speed is at most v_max (checked at construction:
+   2 (L + gap) > v_max dt; otherwise this path declines and the generic branch-and-bound runs).
+4. **Bound.**  A lane-sequence node's lower bound is its QP with every collision row relaxed;
+   nodes are explored best-bound first and pruned when their bound is within the relative gap
+   ``REL_GAP`` of the incumbent.  Bounds come from OSQP's dual vector (valid even for inexact
+   solves) through the generic solver's ``_QP`` wrapper, which also verifies infeasibility
+   certificates.
+5. **Condense.**  Every node QP has only the 2N (joint) or N (CV/CA) acceleration commands as
+   variables: the states are eliminated through the exact discrete dynamics, once.  The Hessian
+   and constraint matrix are the same for all nodes; nodes differ only in row bounds.
+
+The returned point is assembled into the full decision vector of ``JointMiqp.prog`` and checked
+against that program's own constraints (violation <= ``FEAS_TOL``); the cost is the program's.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+import weakref
+
+import numpy as np
+import scipy.sparse as sp
+
+from .solvers.bnb import FEAS_TOL, REL_GAP, _QP
+from .solvers.extract import MiqpData
+
+
+def _prediction(Ad: np.ndarray, b: np.ndarray, N: int) -> tuple[np.ndarray, np.ndarray]:
+    """Phi (N, n, n) and Gamma (N, n, N): x(k+1) = Phi[k] x0 + Gamma[k] u."""
+    n = Ad.shape[0]
+    Phi = np.empty((N, n, n))
+    Gam = np.zeros((N, n, N))
+    P = np.eye(n)
+    for k in range(N):
+        P = Ad @ P
+        Phi[k] = P
+        # x(k+1) = A x(k) + b u(k)
+        if k > 0:
+            Gam[k] = Ad @ Gam[k - 1]
+        Gam[k][:, k] = b
+    return Phi, Gam
+
+
+class StructuredMergeBnb:
+    """Exact structured B&B for one `JointMiqp` (see the module docstring)."""
+
+    def __init__(self, miqp):
+        # A weak proxy: the solver registry is keyed weakly on the program the MIQP owns.
+        self.m = m = weakref.proxy(miqp)
+        N, veh = m.N, m.vehicle
+        self.N = N
+        self.joint = m.mode == "joint"
+        Ad, Bd = m.models.Ad, m.models.Bd
+        assert np.allclose(Ad[:3, 3:], 0) and np.allclose(Bd[:3, 1], 0)
+        self.Phi, self.Gam = _prediction(Ad[:3, :3], Bd[:3, 0], N)
+        self.Phi_n, self.Gam_n = _prediction(m.models.Ad_nv, m.models.Bd_nv[:, 0], N)
+        self.applicable = 2 * m.d_safe > veh.v_max_m_s * m.dt
+        nz = 2 * N if self.joint else N
+        self.nz = nz
+        S, V = self.Gam[:, 0, :], self.Gam[:, 1, :]
+        Z = np.zeros((N, N))
+        # Rows: ego admissibility (2N), ego speed (N), [NV admissibility (2N), NV speed (N)],
+        # ego u_min (N), [NV u_min (N)], collision (N), ramp (N).
+        Vfull = np.vstack([np.zeros((1, N)), V[:-1]])  # v(k), k = 0..N-1
+        self._Vfull = Vfull
+        blocks = []
+
+        def pad(M, which):
+            return np.hstack([M, Z]) if (self.joint and which == "e") else (
+                np.hstack([Z, M]) if which == "n" else M)
+
+        I = np.eye(N)
+        for mi in (veh.m1_1_s, veh.m2_1_s):
+            blocks.append(pad(I - mi * Vfull, "e"))
+        blocks.append(pad(V, "e"))
+        if self.joint:
+            Sn, Vn = self.Gam_n[:, 0, :], self.Gam_n[:, 1, :]
+            Vnfull = np.vstack([np.zeros((1, N)), Vn[:-1]])
+            for mi in (veh.m1_1_s, veh.m2_1_s):
+                blocks.append(pad(I - mi * Vnfull, "n"))
+            blocks.append(pad(Vn, "n"))
+            blocks.append(np.eye(nz))
+            blocks.append(np.hstack([S, -Sn]))
+        else:
+            blocks.append(np.eye(nz))
+            blocks.append(S)
+        blocks.append(pad(S, "e"))
+        self.C = np.vstack(blocks)
+        nrow = self.C.shape[0]
+        self.r_coll = slice(nrow - 2 * N, nrow - N)
+        self.r_ramp = slice(nrow - N, nrow)
+        self._Csp = sp.csc_matrix(self.C)
+        self._cache: dict = {}
+
+    # ------------------------------------------------------------------ per solve
+    def _qp_data(self) -> tuple[MiqpData, dict]:
+        """Condensed Hessian, gradient and fixed row bounds for the current update."""
+        m, N, veh, p = self.m, self.N, self.m.vehicle, self.m.p
+        st = m.last_update
+        x_e, x_n = st["x_ego"], st["x_nv"]
+        fe = np.einsum("kij,j->ki", self.Phi, x_e[:3])  # free response (N, 3)
+        S, V, A = self.Gam[:, 0, :], self.Gam[:, 1, :], self.Gam[:, 2, :]
+        w = m._ego_w
+        s_ref, v_ref = st["ego_s_ref"], p.v_ref_m_s
+        H = np.zeros((self.nz, self.nz))
+        g = np.zeros(self.nz)
+        c = 0.0
+        He = 2 * (S.T @ (p.q_s * w[:, None] * S) + V.T @ (p.q_v * w[:, None] * V)
+                  + A.T @ (p.q_a * w[:, None] * A) + p.q_ua * np.eye(N))
+        es, ev, ea = fe[:, 0] - s_ref, fe[:, 1] - v_ref, fe[:, 2]
+        ge = 2 * (S.T @ (p.q_s * w * es) + V.T @ (p.q_v * w * ev) + A.T @ (p.q_a * w * ea))
+        c += float(np.sum(w * (p.q_s * es**2 + p.q_v * ev**2 + p.q_a * ea**2)))
+        H[:N, :N] = He
+        g[:N] = ge
+        fn = np.einsum("kij,j->ki", self.Phi_n, x_n)
+        if self.joint:
+            from .miqp import NV_U_REG
+
+            a = st["alpha"]
+            Sn, Vn, An = self.Gam_n[:, 0, :], self.Gam_n[:, 1, :], self.Gam_n[:, 2, :]
+            ns, nv, na = fn[:, 0] - st["nv_s_ref"], fn[:, 1] - m.nv_v_ref, fn[:, 2]
+            H[N:, N:] = 2 * (a[0] * Sn.T @ Sn + a[1] * Vn.T @ Vn + a[2] * An.T @ An
+                             + NV_U_REG * np.eye(N))
+            g[N:] = 2 * (a[0] * Sn.T @ ns + a[1] * Vn.T @ nv + a[2] * An.T @ na)
+            c += float(a[0] * ns @ ns + a[1] * nv @ nv + a[2] * na @ na)
+        # Row bounds (collision and ramp rows are set per node).
+        lo, hi = [], []
+        f_vfull = np.concatenate([[x_e[1]], fe[:-1, 1]])
+        for mi, bi in ((veh.m1_1_s, veh.b1_m_s2), (veh.m2_1_s, veh.b2_m_s2)):
+            lo.append(np.full(N, -np.inf))
+            hi.append(bi + mi * f_vfull)
+        lo.append(-fe[:, 1])
+        hi.append(veh.v_max_m_s - fe[:, 1])
+        if self.joint:
+            fn_vfull = np.concatenate([[x_n[1]], fn[:-1, 1]])
+            for mi, bi in ((veh.m1_1_s, veh.b1_m_s2), (veh.m2_1_s, veh.b2_m_s2)):
+                lo.append(np.full(N, -np.inf))
+                hi.append(bi + mi * fn_vfull)
+            lo.append(-fn[:, 1])
+            hi.append(veh.v_max_m_s - fn[:, 1])
+        lo.append(np.full(self.nz, veh.u_min_m_s2))
+        hi.append(np.full(self.nz, np.inf))
+        lo += [np.full(N, -np.inf), np.full(N, -np.inf)]
+        hi += [np.full(N, np.inf), np.full(N, np.inf)]
+        l = np.concatenate(lo)
+        u = np.concatenate(hi)
+        # A dense CSC pattern (explicit zeros kept) so OSQP's setup is reused across solves.
+        n = self.nz
+        Hp = sp.csc_matrix((H.ravel(order="F"), np.tile(np.arange(n), n),
+                            np.arange(0, n * n + 1, n)), shape=(n, n))
+        data = MiqpData(P=Hp, q=g, c=c, A=self._Csp, l=l, u=u, xl=np.full(self.nz, -np.inf),
+                        xu=np.full(self.nz, np.inf), binary=np.zeros(0, dtype=int))
+        ds0 = fe[:, 0] - (fn[:, 0] if self.joint else st["nv_pred"][:, 0])
+        return data, {"fe": fe, "fn": fn, "ds0": ds0}
+
+    def _candidates(self):
+        """Per lane-command sequence: (ul, l, mu, rho, blocks) after propagation."""
+        m, N = self.m, self.N
+        st = m.last_update
+        p = st["ul_applied"]
+        reach = st["reach"]  # (N+1, N)
+        rho_lb = st["rho_lb"]
+        out = []
+        for j in range(N + 1):
+            ul = np.where(np.arange(N) >= j, 1 - p, p).astype(float)
+            l = reach[j]
+            mu = (l > m.l_in).astype(float)
+            clear = l >= m.l_clear
+            rho = np.array([float(np.all(clear[k:])) for k in range(N)])
+            if np.any(rho < rho_lb):
+                continue  # surely past the ramp end but not clear of the ramp: infeasible
+            blocks, k = [], 0
+            while k < N:
+                if mu[k]:
+                    k0 = k
+                    while k < N and mu[k]:
+                        k += 1
+                    blocks.append((k0, k))
+                else:
+                    k += 1
+            out.append((ul, l, mu, rho, blocks))
+        return out
+
+    def _assemble(self, z, ul, l, mu, rho, beta, ctx) -> np.ndarray:
+        m, N = self.m, self.N
+        st = m.last_update
+        sl = m._slices
+        x = np.zeros(m.num_vars)
+        ua = z[:N]
+        xe = np.empty((N + 1, 5))
+        xe[0] = st["x_ego"]
+        lat = np.array(st["x_ego"][3:5], float)
+        Ad, Bd = m.models.Ad, m.models.Bd
+        for k in range(N):
+            xe[k + 1] = Ad @ xe[k] + Bd @ np.array([ua[k], ul[k]])
+        xn = np.empty((N + 1, 3))
+        xn[0] = st["x_nv"]
+        if self.joint:
+            un = z[N:]
+            for k in range(N):
+                xn[k + 1] = m.models.Ad_nv @ xn[k] + m.models.Bd_nv[:, 0] * un[k]
+            x[sl["un"]] = un
+        else:
+            xn[1:] = st["nv_pred"]
+        del lat
+        x[sl["xe"]] = xe.T.reshape(-1)
+        x[sl["xn"]] = xn.T.reshape(-1)
+        x[sl["ua"]] = ua
+        x[sl["ul"]] = ul
+        x[sl["beta"]] = beta
+        x[sl["mu"]] = mu
+        x[sl["rho"]] = rho
+        return x
+
+    def __call__(self, data_full: MiqpData, time_limit_s=None, x0=None):
+        if not self.applicable or getattr(self.m, "last_update", None) is None:
+            return None
+        t_start = time.perf_counter()
+        m, N = self.m, self.N
+        qd, ctx = self._qp_data()
+        qp = _QP(qd, self._cache)
+        L0, U0 = qp.L.copy(), qp.U.copy()
+        d = m.d_safe
+        ds0 = ctx["ds0"]
+        fe_s = ctx["fe"][:, 0]
+        empty = np.zeros(0)
+        nodes = 0
+        n_unverified = 0
+
+        def run(L, U):
+            nonlocal nodes
+            nodes += 1
+            qp.L, qp.U = L, U
+            return qp.solve(empty, empty)
+
+        def bounds_for(rho, mu, beta, relax_collision):
+            L, U = L0.copy(), U0.copy()
+            ramp = np.where(rho > 0.5, np.inf, m.s_end - fe_s)
+            U[self.r_ramp] = ramp
+            if not relax_collision:
+                cl = np.full(N, -np.inf)
+                cu = np.full(N, np.inf)
+                ahead = (mu > 0.5) & (beta > 0.5)
+                behind = (mu > 0.5) & (beta < 0.5)
+                cl[ahead] = d - ds0[ahead]
+                cu[behind] = -d - ds0[behind]
+                L[self.r_coll] = cl
+                U[self.r_coll] = cu
+            return L, U
+
+        cands = self._candidates()
+        # Constant costs that depend on the lane sequence only: q_l w (l - l_ref)^2 and the
+        # lane-change cost.
+        p = m.p
+        st = m.last_update
+        pre = st["ul_applied"]
+
+        def lane_const(l, ul):
+            return float(np.sum(m._ego_w * p.q_l * (l - p.l_ref) ** 2)
+                         + p.q_dul * (ul[0] - pre) ** 2)
+
+        inc_cost, inc_x = np.inf, None
+        bound_global = np.inf
+        heap = []
+        timed_out = False
+        deadline = None if time_limit_s is None else t_start + float(time_limit_s)
+        # Warm start: the guess's lane sequence and sides first.
+        order = list(range(len(cands)))
+        if x0 is not None:
+            g_ul = np.round(x0[m._slices["ul"]])
+            order.sort(key=lambda i: 0 if np.array_equal(cands[i][0], g_ul) else 1)
+        for i in order:
+            ul, l, mu, rho, blocks = cands[i]
+            L, U = bounds_for(rho, mu, np.zeros(N), relax_collision=True)
+            kind, z, y, lb = run(L, U)
+            if kind == "unbounded":
+                return None
+            if kind in ("infeasible",):
+                continue
+            if kind == "error":
+                n_unverified += 1
+                lb = -np.inf
+            const = lane_const(l, ul)
+            heapq.heappush(heap, (lb + const, i))
+            if deadline is not None and time.perf_counter() > deadline:
+                timed_out = True
+                break
+        while heap and not timed_out:
+            lb_i, i = heapq.heappop(heap)
+            if lb_i >= inc_cost - REL_GAP * max(1.0, abs(inc_cost)):
+                bound_global = min(bound_global, lb_i)
+                heap = []
+                break
+            ul, l, mu, rho, blocks = cands[i]
+            const = lane_const(l, ul)
+            for sides in range(2 ** len(blocks)):
+                beta = np.zeros(N)
+                for b, (k0, k1) in enumerate(blocks):
+                    if (sides >> b) & 1:
+                        beta[k0:k1] = 1.0
+                L, U = bounds_for(rho, mu, beta, relax_collision=False)
+                kind, z, y, lb = run(L, U)
+                if kind in ("infeasible", "unbounded", "error"):
+                    n_unverified += kind == "error"
+                    continue
+                x = self._assemble(z, ul, l, mu, rho, beta, ctx)
+                if data_full.max_violation(x) > FEAS_TOL:
+                    # Re-solve tighter before giving up on this leaf.
+                    qp.m_.update_settings(eps_abs=1e-10, eps_rel=1e-10, max_iter=100000)
+                    try:
+                        kind, z, y, lb = run(L, U)
+                    finally:
+                        from .solvers.bnb import OSQP_SETTINGS
+                        qp.m_.update_settings(eps_abs=OSQP_SETTINGS["eps_abs"],
+                                              eps_rel=OSQP_SETTINGS["eps_rel"],
+                                              max_iter=OSQP_SETTINGS["max_iter"])
+                    if z is None:
+                        continue
+                    x = self._assemble(z, ul, l, mu, rho, beta, ctx)
+                    if data_full.max_violation(x) > FEAS_TOL:
+                        n_unverified += 1
+                        continue
+                cost = data_full.objective(x)
+                if cost < inc_cost:
+                    inc_cost, inc_x = cost, x
+            if deadline is not None and time.perf_counter() > deadline:
+                timed_out = bool(heap)
+                break
+        if heap:
+            bound_global = min(bound_global, min(h[0] for h in heap))
+        if inc_x is None:
+            bound_global = min(bound_global, inc_cost)
+        detail = (f"structured bnb: {len(cands)} lane sequences, {nodes} QPs"
+                  + (f", {n_unverified} node QPs failed/unverified" if n_unverified else ""))
+        if timed_out:
+            st_ = "time_limit_incumbent" if inc_x is not None else "time_limit_no_incumbent"
+            return inc_x, inc_cost, st_, nodes, bound_global, detail + "; time limit"
+        if inc_x is None:
+            if n_unverified:
+                return None, np.inf, "error", nodes, -np.inf, detail
+            return None, np.inf, "infeasible", nodes, np.inf, detail
+        bound = min(bound_global, inc_cost)
+        return inc_x, inc_cost, "optimal", nodes, bound, detail
