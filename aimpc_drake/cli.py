@@ -170,6 +170,33 @@ def cmd_diagram(args) -> int:
     return 0
 
 
+def cmd_impute(args) -> int:
+    from .imputation import impute_csv
+
+    window = args.window
+    if window != "full":
+        try:
+            window = int(window)
+        except ValueError:
+            raise ValueError(f"--window {args.window!r}: an integer r >= 1 or 'full'") from None
+        if window < 1:
+            raise ValueError(f"--window {window}: must be >= 1")
+    if not args.dt > 0:
+        raise ValueError(f"--dt {args.dt}: must be > 0 s")
+    if not args.v_ref >= 0:
+        raise ValueError(f"--v-ref {args.v_ref}: must be >= 0 m/s")
+    with _c_stdout_to_stderr():
+        out = impute_csv(args.csv, dt=args.dt, v_ref=args.v_ref, window=window)
+    if args.json:
+        print(json.dumps(_jsonable(out)))
+    else:
+        for row in out["alpha_history"]:
+            print(f"t = {row[0]:7.2f} s  alpha = ({row[1]:.3f}, {row[2]:.3f}, {row[3]:.3f})")
+        a = out["alpha_final"]
+        print(f"final: alpha_s = {a[0]:.3f}, alpha_v = {a[1]:.3f}, alpha_a = {a[2]:.3f}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .diagram import METHODS
     from .solvers import BACKENDS
@@ -200,6 +227,27 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--scenario", default="A")
     d.add_argument("--method", default="aimpc", choices=METHODS)
     d.set_defaults(func=cmd_diagram)
+
+    im = sub.add_parser("impute", help="impute an NV's cost weights from a recorded trajectory")
+    im.add_argument("csv", help="CSV with columns t,s,v,a (optional ego_s,ego_v,ego_l)")
+    im.add_argument("--dt", type=_finite_float, required=True, metavar="S",
+                    help="sampling time of the file")
+    im.add_argument("--v-ref", type=_finite_float, required=True, metavar="M_S",
+                    help="the NV's reference speed")
+    im.add_argument("--window", default="3", metavar="R",
+                    help="observation window r (samples r+1), or 'full' for one fit")
+    im.add_argument("--json", action="store_true")
+    im.set_defaults(func=cmd_impute)
+
+    from .reproduce import add_parser as add_reproduce
+
+    add_reproduce(sub)
+    try:
+        from .bench import add_parser as add_bench
+    except ImportError:  # pragma: no cover - bench is optional tooling
+        add_bench = None
+    if add_bench is not None:
+        add_bench(sub)
     return p
 
 

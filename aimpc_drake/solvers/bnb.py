@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import contextlib
 import time
 
 import numpy as np
@@ -108,6 +109,24 @@ class BnbOutcome:
         self.mip_gap = (float("inf") if x is None or not np.isfinite(cost) else
                         max(0.0, (cost - bound) / max(1.0, abs(cost))))
         self.detail = detail
+
+
+class _Sink:
+    def write(self, text):
+        return len(text)
+
+    def flush(self):
+        pass
+
+
+_SINK = _Sink()
+
+
+def _quiet_solve(model):
+    """OSQP 1.1 prints "Polishing not needed" through Python's stdout even with
+    verbose=False; keep stdout clean (``aimpc ... --json`` must print one object)."""
+    with contextlib.redirect_stdout(_SINK):
+        return model.solve(raise_error=False)
 
 
 class _QP:
@@ -216,12 +235,12 @@ class _QP:
                 self.m_.warm_start(x=x0, y=y0)
             else:
                 self.m_.warm_start(x=x0)
-        res = self.m_.solve(raise_error=False)
+        res = _quiet_solve(self.m_)
         st = res.info.status_val
         if st in _PINF_INACC and retry:
             self.m_.warm_start(x=np.zeros(self.n), y=np.zeros(self.A.shape[0]))
             self.m_.update_settings(max_iter=100000)
-            res = self.m_.solve(raise_error=False)
+            res = _quiet_solve(self.m_)
             self.m_.update_settings(max_iter=OSQP_SETTINGS["max_iter"])
             st = res.info.status_val
         if st in _PINF or st in _PINF_INACC:

@@ -1,0 +1,194 @@
+"""Reproduce the paper's simulation studies A, B and C (Tables "Simulation A/B/C conditions").
+
+One parameter set for all studies (the defaults in ``aimpc_drake.params`` and the scenario files);
+no study is special-cased.  Each row is one closed-loop run; the paper's stated result is printed
+beside ours.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from .params import load_scenario
+from .simulate import RunResult, run_closed_loop
+
+NATURE = {"A": "Aggressive", "B": "Conservative", "C": "Moderate"}
+METHOD_LABEL = {"cv": "Constant velocity non-interactive",
+                "ca": "Constant acceleration non-interactive",
+                "nonadaptive": "Non-adaptive", "aimpc": "aiMPC"}
+# The paper's rows (study, method); the paper's result text comes from the scenario files.
+STUDIES = {"A": ("cv", "ca", "aimpc"), "B": ("nonadaptive", "aimpc"),
+           "C": ("nonadaptive", "aimpc")}
+
+
+def _outcome(run: RunResult) -> str:
+    m = run.metrics
+    if m.collision:
+        return "COLLISION"
+    return f"Ego merges {m.merge_position}" if m.merged else "Ego unable to merge"
+
+
+def run_studies(backend: str = "auto", time_limit_s: float | None = 5.0,
+                studies=("A", "B", "C")) -> dict:
+    """Run every row; return ``{"tables": [...], "runs": {(study, method): RunResult}, ...}``."""
+    runs: dict[tuple[str, str], RunResult] = {}
+    tables = []
+    t0 = time.perf_counter()
+    for study in studies:
+        sc = load_scenario(study)
+        for method in STUDIES[study]:
+            run = run_closed_loop(sc, method, backend=backend, time_limit_s=time_limit_s)
+            runs[(study, method)] = run
+            m = run.metrics
+            alpha_final = [float(a) for a in run.alpha[-1]] if len(run.alpha) else None
+            tables.append({
+                "study": study, "nature": NATURE[study],
+                "q": list(sc.nv_mpc.q),
+                "v0_ego": sc.initial.ego_v0_m_s, "v0_nv": sc.initial.nv_v0_m_s,
+                "method": method, "merged": m.merged, "merge_position": m.merge_position,
+                "merge_time_s": m.merge_time_s, "collision": m.collision,
+                "nv_hindrance_m": m.nv_hindrance_m, "ego_rms_jerk": m.ego_rms_jerk,
+                "ego_max_jerk": m.ego_max_jerk, "alpha_final": alpha_final,
+                "result": _outcome(run),
+                "paper_result": sc.paper_result.get(method, ""),
+                "backend": ",".join(run.backends_used),
+                "solver_status_counts": run.status_counts(),
+            })
+    out = {"tables": tables, "runs": runs, "wall_time_s": time.perf_counter() - t0}
+    out["comparisons"] = comparisons(tables)
+    return out
+
+
+def comparisons(tables: list[dict]) -> dict:
+    """The paper's quantitative claims, evaluated on our rows."""
+    row = {(r["study"], r["method"]): r for r in tables}
+    out = {}
+    a = row.get(("A", "aimpc"))
+    for base in ("cv", "ca"):
+        b = row.get(("A", base))
+        if a and b and b["nv_hindrance_m"] is not None and a["nv_hindrance_m"] is not None:
+            hb, ha = b["nv_hindrance_m"], a["nv_hindrance_m"]
+            out[f"A_hindrance_reduction_vs_{base}_pct"] = (
+                100.0 * (hb - ha) / hb if hb > 1e-6 else None)
+    b_na, b_ai = row.get(("B", "nonadaptive")), row.get(("B", "aimpc"))
+    if b_na and b_ai:
+        out["B_rms_jerk_nonadaptive"] = b_na["ego_rms_jerk"]
+        out["B_rms_jerk_aimpc"] = b_ai["ego_rms_jerk"]
+        out["B_max_jerk_nonadaptive"] = b_na["ego_max_jerk"]
+        out["B_max_jerk_aimpc"] = b_ai["ego_max_jerk"]
+    return out
+
+
+def format_tables(tables: list[dict], comparisons_: dict) -> str:
+    lines = []
+    for study in sorted({r["study"] for r in tables}):
+        rows = [r for r in tables if r["study"] == study]
+        lines.append(f"Simulation {study} conditions")
+        hdr = (f"{'NV nature':<13}{'(q_s, q_v, q_a)':<17}{'v0 ego':>7}{'v0 NV':>7}  "
+               f"{'Method':<38}{'Paper':<42}{'Ours':<22}{'hindr. [m]':>11}{'RMS jerk':>9}"
+               f"  alpha_final")
+        lines.append(hdr)
+        lines.append("-" * len(hdr))
+        for r in rows:
+            q = "(" + ", ".join(f"{x:g}" for x in r["q"]) + ")"
+            al = ("-" if r["alpha_final"] is None else
+                  "(" + ", ".join(f"{x:.2f}" for x in r["alpha_final"]) + ")")
+            h = "n/a" if r["nv_hindrance_m"] is None else f"{r['nv_hindrance_m']:.2f}"
+            lines.append(f"{r['nature']:<13}{q:<17}{r['v0_ego']:>7g}{r['v0_nv']:>7g}  "
+                         f"{METHOD_LABEL[r['method']]:<38}{r['paper_result']:<42}"
+                         f"{r['result']:<22}{h:>11}{r['ego_rms_jerk']:>9.2f}  {al}")
+        lines.append("")
+    for k, v in comparisons_.items():
+        lines.append(f"{k}: {'n/a' if v is None else f'{v:.2f}'}")
+    return "\n".join(lines)
+
+
+def make_figures(result: dict, out_dir: str | Path) -> list[Path]:
+    """One figure per paper figure: each method's merge, imputation histories, B's motion."""
+    import matplotlib.pyplot as plt
+
+    from .plotting import EGO_COLOR, plot_run
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths: list[Path] = []
+    runs = result["runs"]
+    for (study, method), run in runs.items():
+        paths += plot_run(run, out, stem=f"study{study}_{method}")
+    # Imputation histories with the true weights dashed.
+    for study in sorted({s for s, _ in runs}):
+        run = runs.get((study, "aimpc"))
+        if run is None or not len(run.alpha):
+            continue
+        fig, ax = plt.subplots(figsize=(6, 3.2))
+        q = run.scenario.nv_mpc.q
+        for i, (name, c) in enumerate(zip(("alpha_s", "alpha_v", "alpha_a"),
+                                          ("tab:green", "tab:orange", "tab:purple"))):
+            ax.step(run.alpha_t, run.alpha[:, i], where="post", color=c, label=name)
+            ax.axhline(q[i], color=c, ls="--", lw=1)
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("imputed weight")
+        ax.set_title(f"Study {study}: online imputation (true weights dashed)", fontsize=9)
+        ax.legend(fontsize=7, ncol=3)
+        fig.tight_layout()
+        p = out / f"study{study}_imputation.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        paths.append(p)
+    # Study B: motion comparison (speed and jerk), non-adaptive vs aiMPC.
+    na, ai = runs.get(("B", "nonadaptive")), runs.get(("B", "aimpc"))
+    if na is not None and ai is not None:
+        fig, axes = plt.subplots(2, 1, figsize=(6, 4.5), sharex=True)
+        for run, ls, label in ((na, "--", "non-adaptive"), (ai, "-", "aiMPC")):
+            jerk = (run.command[:, 0] - run.ego[:, 2]) / run.scenario.vehicle.tau_s
+            axes[0].plot(run.t, run.ego[:, 1], ls, color=EGO_COLOR, label=label)
+            axes[1].plot(run.t, jerk, ls, color=EGO_COLOR, label=label)
+        axes[0].axhline(na.scenario.ego_mpc.v_ref_m_s, color="k", lw=0.8, ls=":",
+                        label="v_ref")
+        axes[0].set_ylabel("ego speed [m/s]")
+        axes[1].set_ylabel("ego jerk [m/s³]")
+        axes[1].set_xlabel("t [s]")
+        axes[0].legend(fontsize=7)
+        axes[0].set_title("Study B: ego motion, non-adaptive vs aiMPC", fontsize=9)
+        fig.tight_layout()
+        p = out / "studyB_motion_comparison.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        paths.append(p)
+    return paths
+
+
+def to_json(result: dict) -> dict:
+    return {"tables": result["tables"], "comparisons": result["comparisons"],
+            "wall_time_s": result["wall_time_s"],
+            "figures": [str(p) for p in result.get("figures", [])]}
+
+
+def add_parser(sub) -> None:
+    r = sub.add_parser("reproduce", help="run the paper's studies A, B, C and print the tables")
+    r.add_argument("--out", metavar="DIR", help="write the figures here")
+    r.add_argument("--backend", default="auto")
+    r.add_argument("--time-limit", type=float, default=5.0, metavar="S")
+    r.add_argument("--json", action="store_true")
+    r.set_defaults(func=cmd_reproduce)
+
+
+def cmd_reproduce(args) -> int:
+    import json
+
+    from .cli import _c_stdout_to_stderr, _jsonable
+
+    with _c_stdout_to_stderr():
+        result = run_studies(backend=args.backend, time_limit_s=args.time_limit)
+        if args.out:
+            result["figures"] = make_figures(result, args.out)
+    if args.json:
+        print(json.dumps(_jsonable(to_json(result))))
+    else:
+        print(format_tables(result["tables"], result["comparisons"]))
+        print(f"\nwall time {result['wall_time_s']:.1f} s")
+        if args.out:
+            print(f"figures in {args.out}")
+    return 0

@@ -1,0 +1,94 @@
+"""`aimpc impute` and `aimpc reproduce`: the CLI contracts of the paper-reproduction issue."""
+
+import json
+
+import numpy as np
+import pytest
+
+from aimpc_drake.cli import main
+from aimpc_drake.imputation import forward_nv_window
+from aimpc_drake.params import VehicleParams
+
+from conftest import TEST_BACKEND
+
+
+def _write_csv(path, alpha, n=12, dt=0.4, v_ref=14.0):
+    veh = VehicleParams()
+    x = np.array([0.0, 10.0, 0.0])
+    rows = [(0.0, *x)]
+    t = 0.0
+    for _ in range(n):
+        states, _ = forward_nv_window(x, t, np.asarray(alpha), veh, dt, 3, v_ref, 0.0)
+        x = states[1]
+        t += dt
+        rows.append((t, *x))
+    path.write_text("t,s,v,a\n" + "\n".join(",".join(f"{v:.10f}" for v in r) for r in rows))
+    return path
+
+
+def test_impute_cli_json(tmp_path, capsys):
+    csv = _write_csv(tmp_path / "nv.csv", (0.0, 1.0, 0.0))
+    rc = main(["impute", str(csv), "--dt", "0.4", "--v-ref", "14", "--json"])
+    assert rc == 0
+    d = json.loads(capsys.readouterr().out)
+    assert {"alpha_history", "alpha_final"} <= set(d)
+    assert len(d["alpha_history"][0]) == 4
+    # A receding-horizon trajectory is not exactly optimal for a free-terminal window, so the
+    # estimate is approximate; the dominant weight must still be recovered.
+    assert int(np.argmax(d["alpha_final"])) == 1
+
+
+@pytest.mark.parametrize("text,needle", [
+    ("t,s,v\n0,0,1\n0.4,0.4,1\n", "a"),
+    ("t,s,v,a\n0,0,1,0\n0.4,x,1,0\n", "numeric"),
+    ("t,s,v,a\n", "row"),
+])
+def test_impute_cli_malformed(tmp_path, capsys, text, needle):
+    p = tmp_path / "bad.csv"
+    p.write_text(text)
+    assert main(["impute", str(p), "--dt", "0.4", "--v-ref", "14"]) == 2
+    err = capsys.readouterr().err
+    assert "error" in err and "Traceback" not in err
+
+
+def test_impute_cli_bad_window(tmp_path, capsys):
+    csv = _write_csv(tmp_path / "nv.csv", (0.0, 0.0, 1.0), n=4)
+    assert main(["impute", str(csv), "--dt", "0.4", "--v-ref", "14", "--window", "x"]) == 2
+    assert main(["impute", str(csv), "--dt", "0", "--v-ref", "14"]) == 2
+
+
+@pytest.fixture(scope="module")
+def reproduced(tmp_path_factory):
+    import contextlib
+    import io
+
+    out = tmp_path_factory.mktemp("repro")
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        rc = main(["reproduce", "--json", "--backend", TEST_BACKEND, "--out", str(out)])
+    assert rc == 0
+    return json.loads(buf.getvalue()), out
+
+
+def test_reproduce_json_tables(reproduced):
+    d, out = reproduced
+    rows = d["tables"]
+    assert [(r["study"], r["method"]) for r in rows] == [
+        ("A", "cv"), ("A", "ca"), ("A", "aimpc"), ("B", "nonadaptive"), ("B", "aimpc"),
+        ("C", "nonadaptive"), ("C", "aimpc")]
+    for r in rows:
+        assert {"study", "method", "merged", "merge_position", "nv_hindrance_m", "ego_rms_jerk",
+                "ego_max_jerk", "alpha_final", "paper_result"} <= set(r)
+        assert r["paper_result"]
+        assert not r["collision"]
+    # The imputation tends to the dominant true weight in A (alpha_v) and B (alpha_a).
+    final = {r["study"]: r["alpha_final"] for r in rows if r["method"] == "aimpc"}
+    assert int(np.argmax(final["A"])) == 1
+    assert int(np.argmax(final["B"])) == 2
+
+
+def test_reproduce_figures(reproduced):
+    d, out = reproduced
+    names = {p.name for p in out.iterdir()}
+    assert {"studyA_imputation.png", "studyB_imputation.png", "studyC_imputation.png",
+            "studyB_motion_comparison.png", "studyA_cv.png", "studyA_aimpc.png"} <= names
