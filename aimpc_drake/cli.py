@@ -110,6 +110,16 @@ def cmd_run(args) -> int:
     from .simulate import run_closed_loop
 
     sc = scenario_with_overrides(args)
+    if getattr(args, "fault", None) or getattr(args, "obs_noise_sigma", None) is not None:
+        from .params import FaultParams, parse_fault
+
+        specs = dict(sc.faults.specs)
+        specs.update(parse_fault(text) for text in (args.fault or ()))
+        sigma = (sc.faults.obs_noise_sigma if args.obs_noise_sigma is None
+                 else tuple(args.obs_noise_sigma))
+        sc = sc.replace(faults=FaultParams(specs=specs, obs_noise_sigma=sigma))
+    if args.time_limit is not None and not args.time_limit > 0:
+        raise ValueError(f"--time-limit = {args.time_limit!r} is out of range: allowed > 0 s")
     from .solvers import available_backends
 
     if args.backend != "auto" and args.backend not in available_backends():
@@ -119,6 +129,24 @@ def cmd_run(args) -> int:
         run = run_closed_loop(sc, args.method, backend=args.backend,
                               time_limit_s=args.time_limit)
         out = run.to_json()
+        from .faults import faults_injected
+        from .systems.estimator import STATUS_NAMES as est_names
+        from .systems.nv_controller import STATUS_CODES as nv_codes
+
+        def code_counts(log, names):  # status codes (column 0 of a per-step log) by name
+            counts: dict[str, int] = {}
+            for code in (log[:, 0] if len(log) else ()):
+                name = names.get(int(code), str(int(code))) if math.isfinite(code) else "none"
+                counts[name] = counts.get(name, 0) + 1
+            return counts
+
+        # Robustness accounting (issue 5): what was injected, and the NV controller's and the
+        # estimator's per-step statuses next to the ego's solver_status_counts.
+        out["faults_injected"] = faults_injected(run.steps)
+        out["nv_status_counts"] = code_counts(run.nv_status,
+                                              {c: n for n, c in nv_codes.items()})
+        if run.method == "aimpc":
+            out["estimator_status_counts"] = code_counts(run.estimator_status, est_names)
         if args.out:
             from .plotting import plot_run
 
@@ -141,6 +169,8 @@ def cmd_run(args) -> int:
             print(f"  solve time [ms]: median {st['median']:.1f}, p95 {st['p95']:.1f}, "
                   f"max {st['max']:.1f} over {st['n']} steps")
         print(f"  step status: {out['solver_status_counts']}")
+        if out["faults_injected"]:
+            print(f"  faults injected: {out['faults_injected']}")
         if args.out:
             print(f"  figures: {', '.join(out['figures'])}")
     return 0
@@ -218,6 +248,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--duration", type=_finite_float, metavar="S")
     r.add_argument("--time-limit", type=_finite_float, default=None, metavar="S",
                    help="per-step MIQP time limit (default: none, solve to optimality)")
+    r.add_argument("--fault", action="append", metavar="KIND:RATE[:SEED]",
+                   help="inject a fault at RATE per control step (repeatable); KIND: "
+                        "solver_fail, solver_none, solver_garbage, solver_timeout, "
+                        "solver_timeout_incumbent, obs_noise, obs_drop, obs_hold")
+    r.add_argument("--obs-noise-sigma", type=_floats3, metavar="S,V,A",
+                   help="obs_noise standard deviations [m, m/s, m/s^2]")
     r.add_argument("--out", metavar="DIR", help="write figures here")
     r.add_argument("--json", action="store_true", help="print exactly one JSON object")
     r.set_defaults(func=cmd_run)

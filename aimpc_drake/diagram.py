@@ -6,6 +6,10 @@
     ego_controller --command--> ego_plant
     nv_controller  --u--------> nv_plant
 
+With observation faults configured (``scenario.faults``, kinds ``obs_*``) an
+``nv_observation_faults`` system sits between ``nv_plant`` and the two systems that observe the NV
+(ego_controller, estimator); the NV controller and the plants keep the true state.
+
 plus loggers: dense (``LOG_PERIOD_S``) for the plant states and commands, per sampling period for
 alpha, solver statistics, NV and estimator status.
 """
@@ -18,6 +22,7 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
+from .faults import OBS_KINDS, NvObservationFaults
 from .params import Scenario
 from .systems.ego_controller import AimpcController
 from .systems.nv_controller import NvQcqpController
@@ -70,8 +75,15 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     nvc = builder.AddSystem(NvQcqpController(scenario))
     nvc.set_name("nv_controller")
 
+    # What the ego observes of the NV: the true state, or through the observation faults.
+    nv_seen = nv.get_output_port(0)
+    obs = None
+    if any(scenario.faults.rate(k) > 0 for k in OBS_KINDS):
+        obs = builder.AddSystem(NvObservationFaults(scenario))
+        builder.Connect(nv.get_output_port(0), obs.GetInputPort("nv_state"))
+        nv_seen = obs.GetOutputPort("nv_observed")
     builder.Connect(ego.get_output_port(0), ctrl.GetInputPort("ego_state"))
-    builder.Connect(nv.get_output_port(0), ctrl.GetInputPort("nv_state"))
+    builder.Connect(nv_seen, ctrl.GetInputPort("nv_state"))
     builder.Connect(ctrl.GetOutputPort("command"), ego.GetInputPort("u"))
     builder.Connect(ego.get_output_port(0), nvc.GetInputPort("ego_state"))
     builder.Connect(nv.get_output_port(0), nvc.GetInputPort("nv_state"))
@@ -86,7 +98,7 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
         estimator = builder.AddSystem(NvWeightEstimator(scenario))
         estimator.set_name("nv_weight_estimator")
         builder.Connect(ego.get_output_port(0), estimator.GetInputPort("ego_state"))
-        builder.Connect(nv.get_output_port(0), estimator.GetInputPort("nv_state"))
+        builder.Connect(nv_seen, estimator.GetInputPort("nv_state"))
         builder.Connect(estimator.GetOutputPort("alpha"), ctrl.GetInputPort("alpha"))
         loggers["alpha"] = LogVectorOutput(estimator.GetOutputPort("alpha"), builder, dt)
         loggers["estimator_status"] = LogVectorOutput(

@@ -15,17 +15,29 @@ converges on poorly.  This module exploits what the merge MIQP is made of; it st
    block the side cannot change between two steps, because that would need |Δs| to change by
    2 (L + gap) in one period while the relative speed is at most v_max (checked at construction:
    2 (L + gap) > v_max dt; otherwise this path declines and the generic branch-and-bound runs).
-4. **Bound.**  A lane-sequence node's lower bound is its QP with every collision row relaxed;
-   nodes are explored best-bound first and pruned when their bound is within the relative gap
-   ``REL_GAP`` of the incumbent.  Bounds come from OSQP's dual vector (valid even for inexact
-   solves) through the generic solver's ``_QP`` wrapper, which also verifies infeasibility
-   certificates.
-5. **Condense.**  Every node QP has only the 2N (joint) or N (CV/CA) acceleration commands as
+4. **Bound.**  A lane-sequence node's lower bound is its QP with every collision row relaxed.
+   That QP depends on the lane sequence only through the ramp-end rows, i.e. through the first
+   step r at which rho = 1, so it is solved once per distinct r (not once per sequence), in
+   increasing r: a larger r only adds ramp rows, so once one r is infeasible every larger r is
+   too and no further (slow: OSQP needs thousands of iterations to certify infeasibility) QP is
+   solved.  Nodes are explored best-bound first and pruned when their bound is within the
+   relative gap ``REL_GAP`` of the incumbent.  Bounds come from OSQP's dual vector (valid even
+   for inexact solves) through the generic solver's ``_QP`` wrapper, which also verifies
+   infeasibility certificates.  The commands have the implied bounds
+   u_min <= u <= max over the speed range of min(m_i v + b_i), so the dual residual is cancelled
+   exactly and the bounds need no radius assumption.
+5. **Leaves.**  If the relaxed solution of a sequence already satisfies the collision rows for
+   one side per block, it is that sequence's optimum and no side QP is solved; otherwise one QP
+   per side assignment.  The proven bound reported is the minimum over the open nodes and the
+   dual bounds of every leaf solved, so ``status == "optimal"`` means a proven relative gap.
+6. **Condense.**  Every node QP has only the 2N (joint) or N (CV/CA) acceleration commands as
    variables: the states are eliminated through the exact discrete dynamics, once.  The Hessian
    and constraint matrix are the same for all nodes; nodes differ only in row bounds.
 
 The returned point is assembled into the full decision vector of ``JointMiqp.prog`` and checked
-against that program's own constraints (violation <= ``FEAS_TOL``); the cost is the program's.
+against that program's own constraints (violation <= ``FEAS_TOL``; through the extracted matrix
+form when the caller has it, else through Drake's ``CheckSatisfied`` so that the structured path
+needs no extraction at all); the cost is the program's.
 """
 
 from __future__ import annotations
@@ -37,7 +49,7 @@ import weakref
 import numpy as np
 import scipy.sparse as sp
 
-from .solvers.bnb import FEAS_TOL, REL_GAP, _QP
+from .solvers.bnb import FEAS_TOL, OSQP_SETTINGS, REL_GAP, _QP
 from .solvers.extract import MiqpData
 
 
@@ -76,7 +88,7 @@ class StructuredMergeBnb:
         S, V = self.Gam[:, 0, :], self.Gam[:, 1, :]
         Z = np.zeros((N, N))
         # Rows: ego admissibility (2N), ego speed (N), [NV admissibility (2N), NV speed (N)],
-        # ego u_min (N), [NV u_min (N)], collision (N), ramp (N).
+        # collision (N), ramp (N).  u >= u_min (and the implied upper bound) are variable bounds.
         Vfull = np.vstack([np.zeros((1, N)), V[:-1]])  # v(k), k = 0..N-1
         self._Vfull = Vfull
         blocks = []
@@ -95,20 +107,28 @@ class StructuredMergeBnb:
             for mi in (veh.m1_1_s, veh.m2_1_s):
                 blocks.append(pad(I - mi * Vnfull, "n"))
             blocks.append(pad(Vn, "n"))
-            blocks.append(np.eye(nz))
             blocks.append(np.hstack([S, -Sn]))
         else:
-            blocks.append(np.eye(nz))
             blocks.append(S)
         blocks.append(pad(S, "e"))
         self.C = np.vstack(blocks)
         nrow = self.C.shape[0]
         self.r_coll = slice(nrow - 2 * N, nrow - N)
         self.r_ramp = slice(nrow - N, nrow)
+        self.C_coll = self.C[self.r_coll]
         self._Csp = sp.csc_matrix(self.C)
         self._cache: dict = {}
+        self._bindings = None  # (constraints, costs) of the program, read once
 
     # ------------------------------------------------------------------ per solve
+    def _u_upper(self, v0: float) -> float:
+        """Implied upper bound on an acceleration command [m/s^2]: u <= min_i (m_i v + b_i)
+        for a speed v in [min(0, v0), max(v_max, v0)] (v0: the measured speed at k = 0)."""
+        veh = self.m.vehicle
+        v_lo, v_hi = min(0.0, v0), max(veh.v_max_m_s, v0)
+        return min(max(mi * v_lo + bi, mi * v_hi + bi)
+                   for mi, bi in ((veh.m1_1_s, veh.b1_m_s2), (veh.m2_1_s, veh.b2_m_s2)))
+
     def _qp_data(self) -> tuple[MiqpData, dict]:
         """Condensed Hessian, gradient and fixed row bounds for the current update."""
         m, N, veh, p = self.m, self.N, self.m.vehicle, self.m.p
@@ -129,6 +149,7 @@ class StructuredMergeBnb:
         H[:N, :N] = He
         g[:N] = ge
         fn = np.einsum("kij,j->ki", self.Phi_n, x_n)
+        xu = np.full(self.nz, self._u_upper(float(x_e[1])))
         if self.joint:
             from .miqp import NV_U_REG
 
@@ -139,6 +160,7 @@ class StructuredMergeBnb:
                              + NV_U_REG * np.eye(N))
             g[N:] = 2 * (a[0] * Sn.T @ ns + a[1] * Vn.T @ nv + a[2] * An.T @ na)
             c += float(a[0] * ns @ ns + a[1] * nv @ nv + a[2] * na @ na)
+            xu[N:] = self._u_upper(float(x_n[1]))
         # Row bounds (collision and ramp rows are set per node).
         lo, hi = [], []
         f_vfull = np.concatenate([[x_e[1]], fe[:-1, 1]])
@@ -154,8 +176,6 @@ class StructuredMergeBnb:
                 hi.append(bi + mi * fn_vfull)
             lo.append(-fn[:, 1])
             hi.append(veh.v_max_m_s - fn[:, 1])
-        lo.append(np.full(self.nz, veh.u_min_m_s2))
-        hi.append(np.full(self.nz, np.inf))
         lo += [np.full(N, -np.inf), np.full(N, -np.inf)]
         hi += [np.full(N, np.inf), np.full(N, np.inf)]
         l = np.concatenate(lo)
@@ -164,27 +184,32 @@ class StructuredMergeBnb:
         n = self.nz
         Hp = sp.csc_matrix((H.ravel(order="F"), np.tile(np.arange(n), n),
                             np.arange(0, n * n + 1, n)), shape=(n, n))
-        data = MiqpData(P=Hp, q=g, c=c, A=self._Csp, l=l, u=u, xl=np.full(self.nz, -np.inf),
-                        xu=np.full(self.nz, np.inf), binary=np.zeros(0, dtype=int))
+        data = MiqpData(P=Hp, q=g, c=c, A=self._Csp, l=l, u=u,
+                        xl=np.full(self.nz, veh.u_min_m_s2), xu=xu,
+                        binary=np.zeros(0, dtype=int))
         ds0 = fe[:, 0] - (fn[:, 0] if self.joint else st["nv_pred"][:, 0])
         return data, {"fe": fe, "fn": fn, "ds0": ds0}
 
     def _candidates(self):
-        """Per lane-command sequence: (ul, l, mu, rho, blocks) after propagation."""
+        """Per lane-command sequence: (ul, l, mu, rho, blocks, r) after propagation; r is the
+        first step with rho = 1 (N if none)."""
         m, N = self.m, self.N
         st = m.last_update
         p = st["ul_applied"]
         reach = st["reach"]  # (N+1, N)
         rho_lb = st["rho_lb"]
         out = []
+        steps = np.arange(N)
         for j in range(N + 1):
-            ul = np.where(np.arange(N) >= j, 1 - p, p).astype(float)
+            ul = np.where(steps >= j, 1 - p, p).astype(float)
             l = reach[j]
             mu = (l > m.l_in).astype(float)
             clear = l >= m.l_clear
-            rho = np.array([float(np.all(clear[k:])) for k in range(N)])
+            # rho_k = 1 iff l(j) >= l_clear for every j >= k (a suffix).
+            rho = np.flip(np.cumprod(np.flip(clear))).astype(float)
             if np.any(rho < rho_lb):
                 continue  # surely past the ramp end but not clear of the ramp: infeasible
+            r = int(N - rho.sum())
             blocks, k = [], 0
             while k < N:
                 if mu[k]:
@@ -194,10 +219,10 @@ class StructuredMergeBnb:
                     blocks.append((k0, k))
                 else:
                     k += 1
-            out.append((ul, l, mu, rho, blocks))
+            out.append((ul, l, mu, rho, blocks, r))
         return out
 
-    def _assemble(self, z, ul, l, mu, rho, beta, ctx) -> np.ndarray:
+    def _assemble(self, z, ul, mu, rho, beta) -> np.ndarray:
         m, N = self.m, self.N
         st = m.last_update
         sl = m._slices
@@ -205,7 +230,6 @@ class StructuredMergeBnb:
         ua = z[:N]
         xe = np.empty((N + 1, 5))
         xe[0] = st["x_ego"]
-        lat = np.array(st["x_ego"][3:5], float)
         Ad, Bd = m.models.Ad, m.models.Bd
         for k in range(N):
             xe[k + 1] = Ad @ xe[k] + Bd @ np.array([ua[k], ul[k]])
@@ -218,7 +242,6 @@ class StructuredMergeBnb:
             x[sl["un"]] = un
         else:
             xn[1:] = st["nv_pred"]
-        del lat
         x[sl["xe"]] = xe.T.reshape(-1)
         x[sl["xn"]] = xn.T.reshape(-1)
         x[sl["ua"]] = ua
@@ -228,11 +251,24 @@ class StructuredMergeBnb:
         x[sl["rho"]] = rho
         return x
 
-    def __call__(self, data_full: MiqpData, time_limit_s=None, x0=None):
+    def _checker(self, data_full: MiqpData | None):
+        """(max-violation-ok, cost) functions of a full decision vector: through the extracted
+        matrix form if given, else through the program's own bindings (no extraction)."""
+        if data_full is not None:
+            return (lambda x: data_full.max_violation(x) <= FEAS_TOL), data_full.objective
+        prog = self.m.prog
+        if self._bindings is None:
+            self._bindings = (prog.GetAllConstraints(), prog.GetAllCosts())
+        cons, costs = self._bindings
+        return (lambda x: bool(prog.CheckSatisfied(cons, x, FEAS_TOL))), (
+            lambda x: float(np.sum(prog.EvalBindings(costs, x))))
+
+    def __call__(self, data_full: MiqpData | None, time_limit_s=None, x0=None):
         if not self.applicable or getattr(self.m, "last_update", None) is None:
             return None
         t_start = time.perf_counter()
         m, N = self.m, self.N
+        feasible, objective = self._checker(data_full)
         qd, ctx = self._qp_data()
         qp = _QP(qd, self._cache)
         L0, U0 = qp.L.copy(), qp.U.copy()
@@ -242,6 +278,7 @@ class StructuredMergeBnb:
         empty = np.zeros(0)
         nodes = 0
         n_unverified = 0
+        deadline = None if time_limit_s is None else t_start + float(time_limit_s)
 
         def run(L, U):
             nonlocal nodes
@@ -251,8 +288,7 @@ class StructuredMergeBnb:
 
         def bounds_for(rho, mu, beta, relax_collision):
             L, U = L0.copy(), U0.copy()
-            ramp = np.where(rho > 0.5, np.inf, m.s_end - fe_s)
-            U[self.r_ramp] = ramp
+            U[self.r_ramp] = np.where(rho > 0.5, np.inf, m.s_end - fe_s)
             if not relax_collision:
                 cl = np.full(N, -np.inf)
                 cu = np.full(N, np.inf)
@@ -265,50 +301,93 @@ class StructuredMergeBnb:
             return L, U
 
         cands = self._candidates()
-        # Constant costs that depend on the lane sequence only: q_l w (l - l_ref)^2 and the
-        # lane-change cost.
         p = m.p
-        st = m.last_update
-        pre = st["ul_applied"]
+        pre = m.last_update["ul_applied"]
 
         def lane_const(l, ul):
+            # Costs fixed by the lane sequence: q_l w (l - l_ref)^2 and the lane-change cost.
             return float(np.sum(m._ego_w * p.q_l * (l - p.l_ref) ** 2)
                          + p.q_dul * (ul[0] - pre) ** 2)
 
-        inc_cost, inc_x = np.inf, None
-        bound_global = np.inf
-        heap = []
+        # Relaxed (collision-free) QPs, one per distinct r, in increasing r (see docstring 4).
+        relaxed: dict[int, tuple] = {}
         timed_out = False
-        deadline = None if time_limit_s is None else t_start + float(time_limit_s)
-        # Warm start: the guess's lane sequence and sides first.
-        order = list(range(len(cands)))
-        if x0 is not None:
-            g_ul = np.round(x0[m._slices["ul"]])
-            order.sort(key=lambda i: 0 if np.array_equal(cands[i][0], g_ul) else 1)
-        for i in order:
-            ul, l, mu, rho, blocks = cands[i]
-            L, U = bounds_for(rho, mu, np.zeros(N), relax_collision=True)
-            kind, z, y, lb = run(L, U)
+        infeasible_from = None
+        for r in sorted({c[5] for c in cands}):
+            if infeasible_from is not None:
+                relaxed[r] = ("infeasible", None, np.inf)
+                continue
+            rho = (np.arange(N) >= r).astype(float)
+            kind, z, y, lb = run(*bounds_for(rho, None, None, relax_collision=True))
             if kind == "unbounded":
                 return None
-            if kind in ("infeasible",):
-                continue
             if kind == "error":
                 n_unverified += 1
                 lb = -np.inf
-            const = lane_const(l, ul)
-            heapq.heappush(heap, (lb + const, i))
+            relaxed[r] = (kind, z, lb)
+            if kind == "infeasible":
+                infeasible_from = r
             if deadline is not None and time.perf_counter() > deadline:
                 timed_out = True
                 break
+
+        heap = []
+        for i, c in enumerate(cands):
+            if c[5] not in relaxed or relaxed[c[5]][0] == "infeasible":
+                continue
+            heapq.heappush(heap, (relaxed[c[5]][2] + lane_const(c[1], c[0]), i))
+        if timed_out:  # sequences whose relaxation was not solved keep no bound
+            heap += [(-np.inf, i) for i, c in enumerate(cands) if c[5] not in relaxed]
+
+        inc_cost, inc_x = np.inf, None
+        leaf_bound = np.inf  # min dual bound over the leaves that gave no feasible point
+        leaves = []  # [lower bound, L, U, const] of the leaves solved
+        n_direct = 0
+
+        def tight(L, U):
+            qp.m_.update_settings(eps_abs=1e-10, eps_rel=1e-10, max_iter=100000)
+            try:
+                return run(L, U)
+            finally:
+                qp.m_.update_settings(eps_abs=OSQP_SETTINGS["eps_abs"],
+                                      eps_rel=OSQP_SETTINGS["eps_rel"],
+                                      max_iter=OSQP_SETTINGS["max_iter"])
+
+        def accept(z, ul, mu, rho, beta, lb_leaf, L, U, const):
+            nonlocal inc_cost, inc_x
+            x = self._assemble(z, ul, mu, rho, beta)
+            if not feasible(x):
+                return False
+            cost = objective(x)
+            leaves.append([lb_leaf, L, U, const])
+            if cost < inc_cost:
+                inc_cost, inc_x = cost, x
+            return True
+
         while heap and not timed_out:
-            lb_i, i = heapq.heappop(heap)
+            lb_i, i = heap[0]
             if lb_i >= inc_cost - REL_GAP * max(1.0, abs(inc_cost)):
-                bound_global = min(bound_global, lb_i)
-                heap = []
                 break
-            ul, l, mu, rho, blocks = cands[i]
+            heapq.heappop(heap)
+            ul, l, mu, rho, blocks, r = cands[i]
             const = lane_const(l, ul)
+            kind_r, z_r, lb_r = relaxed[r]
+            # The relaxed optimum may already keep one side per block: then it is this
+            # sequence's optimum.
+            if z_r is not None:
+                ds = ds0 + self.C_coll @ z_r
+                beta, ok = np.zeros(N), True
+                for k0, k1 in blocks:
+                    seg = ds[k0:k1]
+                    if np.all(seg >= d - 0.5 * FEAS_TOL):
+                        beta[k0:k1] = 1.0
+                    elif not np.all(seg <= -d + 0.5 * FEAS_TOL):
+                        ok = False
+                        break
+                if ok and accept(z_r, ul, mu, rho, beta, lb_i,
+                                 *bounds_for(rho, None, None, True), const):
+                    n_direct += 1
+                    continue
             for sides in range(2 ** len(blocks)):
                 beta = np.zeros(N)
                 for b, (k0, k1) in enumerate(blocks):
@@ -318,42 +397,43 @@ class StructuredMergeBnb:
                 kind, z, y, lb = run(L, U)
                 if kind in ("infeasible", "unbounded", "error"):
                     n_unverified += kind == "error"
+                    if kind == "error":
+                        leaf_bound = -np.inf
                     continue
-                x = self._assemble(z, ul, l, mu, rho, beta, ctx)
-                if data_full.max_violation(x) > FEAS_TOL:
-                    # Re-solve tighter before giving up on this leaf.
-                    qp.m_.update_settings(eps_abs=1e-10, eps_rel=1e-10, max_iter=100000)
-                    try:
-                        kind, z, y, lb = run(L, U)
-                    finally:
-                        from .solvers.bnb import OSQP_SETTINGS
-                        qp.m_.update_settings(eps_abs=OSQP_SETTINGS["eps_abs"],
-                                              eps_rel=OSQP_SETTINGS["eps_rel"],
-                                              max_iter=OSQP_SETTINGS["max_iter"])
-                    if z is None:
-                        continue
-                    x = self._assemble(z, ul, l, mu, rho, beta, ctx)
-                    if data_full.max_violation(x) > FEAS_TOL:
-                        n_unverified += 1
-                        continue
-                cost = data_full.objective(x)
-                if cost < inc_cost:
-                    inc_cost, inc_x = cost, x
+                if accept(z, ul, mu, rho, beta, max(lb, lb_r) + const, L, U, const):
+                    continue
+                # Re-solve tighter before giving up on this leaf.
+                kind, z, y, lb2 = tight(L, U)
+                if z is None or not accept(z, ul, mu, rho, beta, max(lb, lb2, lb_r) + const,
+                                           L, U, const):
+                    n_unverified += 1
+                    leaf_bound = min(leaf_bound, max(lb, lb_r) + const)
             if deadline is not None and time.perf_counter() > deadline:
                 timed_out = bool(heap)
                 break
-        if heap:
-            bound_global = min(bound_global, min(h[0] for h in heap))
-        if inc_x is None:
-            bound_global = min(bound_global, inc_cost)
-        detail = (f"structured bnb: {len(cands)} lane sequences, {nodes} QPs"
+        def bound_now():
+            return min([leaf_bound, inc_cost] + [h[0] for h in heap] + [f[0] for f in leaves])
+
+        bound = bound_now()
+        tol = REL_GAP * max(1.0, abs(inc_cost))
+        if inc_x is not None and not timed_out and inc_cost - bound > 0.5 * tol:
+            # OSQP's dual vector at 1e-6 accuracy can leave the gap above REL_GAP: tighten the
+            # dual bounds of the leaves that hold the bound down (their points stay as found).
+            for f in leaves:
+                if f[0] < inc_cost - 0.5 * tol:
+                    kind, _, _, lb2 = tight(f[1], f[2])
+                    f[0] = max(f[0], (lb2 + f[3]) if kind != "error" else -np.inf)
+                    if kind == "infeasible":  # cannot be: the leaf had a feasible point
+                        f[0] = -np.inf
+            bound = bound_now()
+        detail = (f"structured bnb: {len(cands)} lane sequences, {len(relaxed)} relaxations, "
+                  f"{nodes} QPs, {n_direct} sequences solved by their relaxation"
                   + (f", {n_unverified} node QPs failed/unverified" if n_unverified else ""))
         if timed_out:
             st_ = "time_limit_incumbent" if inc_x is not None else "time_limit_no_incumbent"
-            return inc_x, inc_cost, st_, nodes, bound_global, detail + "; time limit"
+            return inc_x, inc_cost, st_, nodes, bound, detail + "; time limit"
         if inc_x is None:
             if n_unverified:
                 return None, np.inf, "error", nodes, -np.inf, detail
             return None, np.inf, "infeasible", nodes, np.inf, detail
-        bound = min(bound_global, inc_cost)
         return inc_x, inc_cost, "optimal", nodes, bound, detail

@@ -25,6 +25,10 @@ def _check(cond: bool, name: str, allowed: str, value: Any) -> None:
         raise ValueError(f"{name} = {value!r} is out of range: allowed {allowed}")
 
 
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
 def _finite(name: str, value: float) -> None:
     _check(isinstance(value, (int, float)) and not isinstance(value, bool)
            and math.isfinite(float(value)), name, "a finite number", value)
@@ -63,6 +67,13 @@ class VehicleParams:
         _check(self.v_max_m_s > 0, "vehicle.v_max_m_s", "> 0 m/s", self.v_max_m_s)
         _check(self.b1_m_s2 > 0 and self.b2_m_s2 > 0, "vehicle.b1_m_s2/b2_m_s2",
                "> 0 (the car must be able to accelerate from rest)", (self.b1_m_s2, self.b2_m_s2))
+        _check(self.m1_1_s <= 0, "vehicle.m1_1_s", "<= 0 1/s (the limit falls with speed)",
+               self.m1_1_s)
+        _check(self.m2_1_s <= 0, "vehicle.m2_1_s", "<= 0 1/s (the limit falls with speed)",
+               self.m2_1_s)
+        # Braking must stay admissible at every speed, or the MIQP is infeasible at speed.
+        _check(self.u_max(self.v_max_m_s) > self.u_min_m_s2, "vehicle.v_max_m_s",
+               f"a speed at which u_max(v) > u_min = {self.u_min_m_s2} m/s^2", self.v_max_m_s)
 
     def u_max(self, v: float) -> float:
         """Largest admissible acceleration command at speed ``v`` [m/s^2]."""
@@ -89,6 +100,9 @@ class RoadParams:
         _finite("road.lane_width_m", self.lane_width_m)
         _finite("road.ramp_end_m", self.ramp_end_m)
         _check(self.lane_width_m > 0, "road.lane_width_m", "> 0 m", self.lane_width_m)
+        for name in ("ego_lane0", "nv_lane", "n_lanes"):
+            _check(_is_int(getattr(self, name)), f"road.{name}", "an integer",
+                   getattr(self, name))
         _check(self.n_lanes == 3, "road.n_lanes", "3 (acceleration, right, left lane)", self.n_lanes)
         _check(self.ego_lane0 == 0, "road.ego_lane0", "0 (the ego starts on the ramp)",
                self.ego_lane0)
@@ -117,13 +131,15 @@ class EgoMpcParams:
         for f in fields(self):
             _finite(f"ego_mpc.{f.name}", getattr(self, f.name))
         _check(self.dt_s > 0, "ego_mpc.dt_s", "> 0 s", self.dt_s)
-        _check(isinstance(self.N, int) and self.N >= 1, "ego_mpc.N", "integer >= 1", self.N)
+        _check(_is_int(self.N) and self.N >= 1, "ego_mpc.N", "integer >= 1", self.N)
         for name in ("q_s", "q_v", "q_a", "q_ua", "q_l", "q_dul", "terminal_weight", "gap_m"):
             _check(getattr(self, name) >= 0, f"ego_mpc.{name}", ">= 0", getattr(self, name))
         _check(self.q_ua > 0, "ego_mpc.q_ua", "> 0 (keeps the QP strictly convex in u)", self.q_ua)
         _check(self.v_ref_m_s >= 0, "ego_mpc.v_ref_m_s", ">= 0 m/s", self.v_ref_m_s)
-        _check(self.l_ref in (0, 1), "ego_mpc.l_ref", "0 or 1", self.l_ref)
-        _check(self.max_lane_changes == 1, "ego_mpc.max_lane_changes", "1", self.max_lane_changes)
+        _check(_is_int(self.l_ref) and self.l_ref in (0, 1), "ego_mpc.l_ref", "0 or 1",
+               self.l_ref)
+        _check(_is_int(self.max_lane_changes) and self.max_lane_changes == 1,
+               "ego_mpc.max_lane_changes", "1", self.max_lane_changes)
 
 
 @dataclass(frozen=True)
@@ -143,8 +159,9 @@ class NvMpcParams:
     def __post_init__(self) -> None:
         _finite("nv_mpc.dt_s", self.dt_s)
         _check(self.dt_s > 0, "nv_mpc.dt_s", "> 0 s", self.dt_s)
-        _check(isinstance(self.T, int) and self.T >= 1, "nv_mpc.T", "integer >= 1", self.T)
-        _check(len(self.q) == 3, "nv_mpc.q", "three weights (q_s, q_v, q_a)", self.q)
+        _check(_is_int(self.T) and self.T >= 1, "nv_mpc.T", "integer >= 1", self.T)
+        _check(isinstance(self.q, (tuple, list)) and len(self.q) == 3, "nv_mpc.q",
+               "three weights (q_s, q_v, q_a)", self.q)
         for w in self.q:
             _finite("nv_mpc.q", w)
         _check(all(w >= 0 for w in self.q), "nv_mpc.q", "each weight >= 0", self.q)
@@ -157,6 +174,9 @@ class NvMpcParams:
         _check(self.ellipse_a_m > 0, "nv_mpc.ellipse_a_m", "> 0 m", self.ellipse_a_m)
         _check(0.5 < self.ellipse_b_lanes < 1.0, "nv_mpc.ellipse_b_lanes", "(0.5, 1.0) lanes",
                self.ellipse_b_lanes)
+        _finite("nv_mpc.ego_slack_weight", self.ego_slack_weight)
+        _check(self.ego_slack_weight > 0, "nv_mpc.ego_slack_weight", "> 0",
+               self.ego_slack_weight)
 
 
 @dataclass(frozen=True)
@@ -167,8 +187,10 @@ class EstimatorParams:
     alpha0: tuple[float, float, float] = (1 / 3, 1 / 3, 1 / 3)  # initial estimate; paper Figs.
 
     def __post_init__(self) -> None:
-        _check(isinstance(self.r, int) and self.r >= 1, "estimator.r", "integer >= 1", self.r)
-        _check(len(self.alpha0) == 3 and all(a >= 0 for a in self.alpha0)
+        _check(_is_int(self.r) and self.r >= 1, "estimator.r", "integer >= 1", self.r)
+        _check(isinstance(self.alpha0, (tuple, list)) and len(self.alpha0) == 3
+               and all(isinstance(a, (int, float)) and not isinstance(a, bool)
+                       and math.isfinite(a) and a >= 0 for a in self.alpha0)
                and abs(sum(self.alpha0) - 1) <= 1e-6, "estimator.alpha0",
                "three weights >= 0 summing to 1", self.alpha0)
 
@@ -198,6 +220,71 @@ class SimParams:
         _check(self.duration_s > 0, "sim.duration_s", "> 0 s", self.duration_s)
 
 
+#: Fault kinds (see :mod:`aimpc_drake.faults`).  Solver faults act on the ego's MIQP solve;
+#: observation faults on the NV state the ego controller and the estimator see (the plants and the
+#: NV's own controller always see the true state).
+FAULT_KINDS = (
+    "solver_fail",               # the solve raises (RuntimeError)
+    "solver_none",               # the solve returns no result object at all (None)
+    "solver_garbage",            # the solve claims "optimal" but returns a NaN point
+    "solver_timeout",            # time limit reached without an incumbent
+    "solver_timeout_incumbent",  # time limit reached with an incumbent (node limit 1)
+    "obs_noise",                 # Gaussian noise on the observed NV state (sigma per state)
+    "obs_drop",                  # observed NV state replaced by NaN
+    "obs_hold",                  # observed NV state replaced by the last delivered one
+)
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """One fault kind: injected at a control step with probability ``rate``, drawn from a
+    generator seeded by (``seed``, kind, step index), so a run is reproducible."""
+
+    rate: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        _finite("faults.rate", self.rate)
+        _check(0.0 <= self.rate <= 1.0, "faults.rate", "[0, 1] (probability per step)",
+               self.rate)
+        _check(_is_int(self.seed) and self.seed >= 0, "faults.seed", "an integer >= 0",
+               self.seed)
+
+
+@dataclass(frozen=True)
+class FaultParams:
+    """Fault injection for robustness studies (all off by default).
+
+    Args:
+        specs: kind -> :class:`FaultSpec`, kinds from :data:`FAULT_KINDS`.
+        obs_noise_sigma: standard deviation of ``obs_noise`` per NV state (s [m], v [m/s],
+            a [m/s^2]).
+    """
+
+    specs: Mapping[str, FaultSpec] = field(default_factory=dict)
+    obs_noise_sigma: tuple[float, float, float] = (0.5, 0.2, 0.2)
+
+    def __post_init__(self) -> None:
+        _check(isinstance(self.specs, Mapping), "faults", "a mapping kind -> {rate, seed}",
+               self.specs)
+        for kind, spec in self.specs.items():
+            _check(kind in FAULT_KINDS, "faults", f"kinds {', '.join(FAULT_KINDS)}", kind)
+            _check(isinstance(spec, FaultSpec), f"faults.{kind}", "a FaultSpec", spec)
+        sig = self.obs_noise_sigma
+        _check(isinstance(sig, (tuple, list)) and len(sig) == 3
+               and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                       and math.isfinite(x) and x >= 0 for x in sig),
+               "faults.obs_noise_sigma", "three finite numbers >= 0 (s m, v m/s, a m/s^2)", sig)
+
+    def rate(self, kind: str) -> float:
+        spec = self.specs.get(kind)
+        return 0.0 if spec is None else spec.rate
+
+    @property
+    def active(self) -> bool:
+        return any(spec.rate > 0 for spec in self.specs.values())
+
+
 @dataclass(frozen=True)
 class Scenario:
     """Everything one closed-loop run needs."""
@@ -212,18 +299,38 @@ class Scenario:
     initial: InitialState = field(default_factory=InitialState)
     sim: SimParams = field(default_factory=SimParams)
     paper_result: Mapping[str, str] = field(default_factory=dict)
+    faults: FaultParams = field(default_factory=FaultParams)
 
     def __post_init__(self) -> None:
+        for name, cls in (*_SECTIONS.items(), ("faults", FaultParams)):
+            _check(isinstance(getattr(self, name), cls), name, f"a {cls.__name__}",
+                   type(getattr(self, name)).__name__)
         _check(abs(self.ego_mpc.dt_s - self.nv_mpc.dt_s) < 1e-12, "nv_mpc.dt_s",
                f"equal to ego_mpc.dt_s = {self.ego_mpc.dt_s}", self.nv_mpc.dt_s)
         _check(self.road.ramp_end_m > self.initial.ego_s0_m + self.vehicle.length_m,
                "road.ramp_end_m", f"> ego start + L = "
                f"{self.initial.ego_s0_m + self.vehicle.length_m} m", self.road.ramp_end_m)
-        vmax = self.vehicle.v_max_m_s
-        _check(self.initial.ego_v0_m_s <= vmax, "initial.ego_v0_m_s", f"<= {vmax} m/s",
-               self.initial.ego_v0_m_s)
-        _check(self.initial.nv_v0_m_s <= vmax, "initial.nv_v0_m_s", f"<= {vmax} m/s",
-               self.initial.nv_v0_m_s)
+        # Speeds: the admissible envelope [0, v_adm], v_adm = min(v_max, speed where u_max = 0).
+        vmax = self.vehicle.v_admissible_max()
+        for name in ("ego_v0_m_s", "nv_v0_m_s"):
+            v = getattr(self.initial, name)
+            _check(v <= vmax, f"initial.{name}", f"[0, {vmax:g}] m/s (admissible envelope)", v)
+        _check(self.ego_mpc.v_ref_m_s <= vmax, "ego_mpc.v_ref_m_s",
+               f"[0, {vmax:g}] m/s (admissible envelope)", self.ego_mpc.v_ref_m_s)
+        if self.nv_mpc.v_ref_m_s is not None:
+            _check(self.nv_mpc.v_ref_m_s <= vmax, "nv_mpc.v_ref_m_s",
+                   f"[0, {vmax:g}] m/s (admissible envelope)", self.nv_mpc.v_ref_m_s)
+        # A start inside the other car: the cars start one lane apart, so their rectangles are
+        # disjoint iff a lane is wider than a car (then |nv_offset| is free); a road whose lanes
+        # are narrower than the cars puts the ego inside the NV whenever |offset| < L.
+        veh, road = self.vehicle, self.road
+        _check(road.lane_width_m > veh.width_m, "road.lane_width_m",
+               f"> vehicle.width_m = {veh.width_m} m (cars in adjacent lanes must not overlap)",
+               road.lane_width_m)
+        # The NV's keep-out must contain the car it protects: a semi-axis shorter than a car
+        # length would let the ego's centre closer than L, i.e. the bodies would overlap.
+        _check(self.nv_mpc.ellipse_a_m >= veh.length_m, "nv_mpc.ellipse_a_m",
+               f">= vehicle.length_m = {veh.length_m} m", self.nv_mpc.ellipse_a_m)
 
     @property
     def dt_s(self) -> float:
@@ -256,6 +363,7 @@ _SECTIONS = {
     "initial": InitialState,
     "sim": SimParams,
 }
+_TOP_KEYS = tuple(sorted({"name", "description", "paper_result", "faults", *_SECTIONS}))
 _TUPLE_FIELDS = {("nv_mpc", "q"), ("estimator", "alpha0")}
 
 
@@ -263,7 +371,7 @@ def _coerce(section: str, cls: type, data: Any) -> Any:
     if not isinstance(data, Mapping):
         raise ValueError(f"section '{section}' must be a mapping, got {type(data).__name__}")
     known = {f.name: f for f in fields(cls)}
-    unknown = sorted(set(data) - set(known))
+    unknown = sorted(map(str, set(data) - set(known)))
     if unknown:
         raise ValueError(f"unknown key(s) in '{section}': {', '.join(map(str, unknown))}; "
                          f"allowed: {', '.join(known)}")
@@ -297,7 +405,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     """Build a validated :class:`Scenario` from a plain mapping (e.g. parsed YAML)."""
     if not isinstance(data, Mapping):
         raise ValueError("a scenario must be a mapping of sections")
-    allowed = {"name", "description", "paper_result", *_SECTIONS}
+    allowed = set(_TOP_KEYS)
     unknown = sorted(set(map(str, data)) - allowed)
     if unknown:
         raise ValueError(f"unknown scenario key(s): {', '.join(unknown)}; "
@@ -315,9 +423,87 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         kwargs["paper_result"] = {str(k): str(v) for k, v in pr.items()}
     for section, cls in _SECTIONS.items():
         if section in data:
-            kwargs[section] = _coerce(section, cls, data[section] or {})
+            kwargs[section] = _coerce(section, cls, {} if data[section] is None
+                                      else data[section])
+    if "faults" in data:
+        kwargs["faults"] = faults_from_dict(data["faults"])
     return Scenario(**kwargs)
 
+
+def faults_from_dict(data: Any) -> FaultParams:
+    """``faults:`` YAML section: ``{KIND: {rate: R, seed: S}, ..., obs_noise_sigma: [s, v, a]}``
+    (kinds in :data:`FAULT_KINDS`)."""
+    if data is None:
+        return FaultParams()
+    if not isinstance(data, Mapping):
+        raise ValueError(f"section 'faults' must be a mapping, got {type(data).__name__}")
+    allowed = (*FAULT_KINDS, "obs_noise_sigma")
+    unknown = sorted(map(str, set(data) - set(allowed)))
+    if unknown:
+        raise ValueError(f"unknown key(s) in 'faults': {', '.join(unknown)}; "
+                         f"allowed: {', '.join(allowed)}")
+    specs = {}
+    kwargs: dict[str, Any] = {}
+    for key, value in data.items():
+        if key == "obs_noise_sigma":
+            if not isinstance(value, (list, tuple)) or not all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+                raise ValueError(f"faults.obs_noise_sigma must be a list of three numbers, "
+                                 f"got {value!r}")
+            kwargs["obs_noise_sigma"] = tuple(float(v) for v in value)
+            continue
+        specs[key] = _fault_spec(key, lambda v=value: _coerce(f"faults.{key}", FaultSpec,
+                                                               {} if v is None else v))
+    return FaultParams(specs=specs, **kwargs)
+
+
+def parse_fault(text: str) -> tuple[str, FaultSpec]:
+    """``KIND:RATE[:SEED]`` (the CLI's ``--fault``) -> (kind, spec)."""
+    parts = str(text).split(":")
+    if not 2 <= len(parts) <= 3 or parts[0] not in FAULT_KINDS:
+        raise ValueError(f"--fault {text!r}: expected KIND:RATE[:SEED] with KIND one of "
+                         f"{', '.join(FAULT_KINDS)}")
+    try:
+        rate = float(parts[1])
+        seed = int(parts[2]) if len(parts) == 3 else 0
+    except ValueError:
+        raise ValueError(f"--fault {text!r}: RATE must be a number in [0, 1] and SEED an "
+                         f"integer >= 0") from None
+    return parts[0], _fault_spec(parts[0], lambda: FaultSpec(rate=rate, seed=seed))
+
+
+def _fault_spec(kind: str, make) -> FaultSpec:
+    try:
+        return make()
+    except ValueError as exc:  # name the kind: "faults.rate" -> "faults.obs_noise.rate"
+        msg = str(exc)
+        for name in ("rate", "seed"):
+            msg = msg.replace(f"faults.{name} ", f"faults.{kind}.{name} ")
+        raise ValueError(msg) from None
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """SafeLoader that refuses duplicate keys (PyYAML silently keeps the last one)."""
+
+
+def _mapping_no_duplicates(loader, node, deep=False):
+    seen = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        try:
+            dup = key in seen
+        except TypeError:  # unhashable key
+            raise yaml.constructor.ConstructorError(
+                None, None, f"unhashable key {key!r}", key_node.start_mark) from None
+        if dup:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r}", key_node.start_mark)
+        seen.add(key)
+    return loader.construct_mapping(node, deep=deep)
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
+                              _mapping_no_duplicates)
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 
@@ -335,10 +521,17 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise ValueError(f"scenario {str(name_or_path)!r} is neither a built-in scenario "
                          f"({', '.join(builtin_scenarios())}) nor a readable file")
     try:
-        data = yaml.safe_load(path.read_text())
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read the scenario file as UTF-8 text: {exc}") from None
+    try:
+        data = yaml.load(text, Loader=_StrictLoader)
     except yaml.YAMLError as exc:
         raise ValueError(f"{path}: not valid YAML: {exc}") from None
+    if data is None:
+        raise ValueError(f"{path}: the scenario file is empty; allowed: a mapping of sections "
+                         f"({', '.join(_TOP_KEYS)})")
     try:
-        return scenario_from_dict(data if data is not None else {})
+        return scenario_from_dict(data)
     except (ValueError, TypeError) as exc:
         raise ValueError(f"{path}: {exc}") from None

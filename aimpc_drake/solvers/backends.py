@@ -393,6 +393,14 @@ def _solve_drake_bnb(prog, node_limit):
         return None, float("inf"), "infeasible", 0, float("inf"), f"drake-bnb {sr}"
     if sr == SolutionResult.kUnbounded:
         return None, -float("inf"), "unbounded", 0, -float("inf"), f"drake-bnb {sr}"
+    if sr == SolutionResult.kIterationLimit:  # max_explored_nodes reached
+        cost = float(bnb.GetOptimalCost())
+        if np.isfinite(cost):
+            x = np.asarray(bnb.GetSolution(prog.decision_variables()), dtype=float).reshape(-1)
+            return x, cost, "node_limit_incumbent", int(node_limit or 0), -float("inf"), \
+                f"drake-bnb {sr}"
+        return None, float("inf"), "node_limit_no_incumbent", int(node_limit or 0), \
+            -float("inf"), f"drake-bnb {sr}"
     return None, float("inf"), "error", 0, -float("inf"), f"drake-bnb {sr}"
 
 
@@ -452,6 +460,36 @@ def register_structure(prog, handler) -> None:
     _STRUCTURED[prog] = handler
 
 
+def _solve_structured_first(prog, time_limit_s, initial_guess, branch_priority, t0):
+    """The registered structured handler without extraction; None if it declines."""
+    from .extract import _check_supported, get_structure
+
+    _check_supported(prog)
+    s, _ = get_structure(prog)
+    x0 = None
+    if initial_guess is not None:
+        x0 = np.asarray(initial_guess, dtype=float).reshape(-1)
+        if x0.size != s.n:
+            raise ValueError(f"initial_guess must have {s.n} entries, got {x0.size}")
+    if branch_priority is not None:
+        bp = np.asarray(branch_priority).reshape(-1)
+        if bp.size != s.n:
+            raise ValueError(f"branch_priority must have {s.n} entries, got {bp.size}")
+    out = _STRUCTURED[prog](None, time_limit_s, x0)
+    if out is None:
+        return None
+    x, cost, status, nodes, bound, detail = out
+    if x is not None and status not in ("optimal", "time_limit_incumbent",
+                                        "node_limit_incumbent"):
+        x = None
+    gap = (float("inf") if x is None else
+           max(0.0, (cost - bound) / max(1.0, abs(cost))) if np.isfinite(bound) else
+           (0.0 if status == "optimal" else float("inf")))
+    return MiqpResult(x, cost, status, "bnb", s.var_index, n=s.n,
+                      solve_time_s=time.perf_counter() - t0, nodes=nodes, detail=detail,
+                      mip_gap=gap, bound=bound)
+
+
 def _solve_bnb(prog, data, time_limit_s, x0, branch_priority, node_limit, cache):
     handler = _STRUCTURED.get(prog)
     if handler is not None and node_limit is None:
@@ -504,6 +542,12 @@ def solve(prog, backend="auto", time_limit_s=None, initial_guess=None, branch_pr
         raise ValueError(f"unknown backend {backend!r}; choose 'auto' or one of {BACKENDS}")
     if backend != "auto":
         _require(backend)
+    if backend == "bnb" and node_limit is None and _STRUCTURED.get(prog) is not None:
+        # The structured path needs no matrix form (it checks its point against the program's
+        # own bindings): skip the extraction (about 3 ms at N = 15).
+        res = _solve_structured_first(prog, time_limit_s, initial_guess, branch_priority, t0)
+        if res is not None:
+            return res
     data = extract(prog)
     s = data.meta["structure"]
     x0 = None

@@ -9,13 +9,23 @@ Modes: ``"joint"`` (aiMPC when ``alpha`` is connected to the estimator; the non-
 when it is left unconnected, which means alpha = (1/3, 1/3, 1/3)), ``"cv"`` and ``"ca"``
 (non-interactive baselines: the NV's future is extrapolated, not optimised).
 
-Fallback ladder when a step's solve gives no usable point (infeasible, failed, time limit without
-incumbent) or the inputs are not finite:
+Fallback ladder when a step's solve gives no usable point (infeasible, error, an exception, no
+result at all, time limit without incumbent, or a "successful" point whose first command is not
+finite or not admissible):
   1. ``shifted``: the previous plan shifted one step, if it is still feasible for the new state
      (its inputs re-simulated from the measured states and every constraint checked to 1e-6);
   2. ``safe_stop``: keep (or return to) the current lane (the nearest of 0/1 to l) and brake at
-     u_min until stopped.
-Each step's status is recorded (see ``STATUS_NAMES``).
+     u_min until stopped (u_min is admissible at every speed: ``VehicleParams`` checks it).
+Non-finite inputs: a non-finite NV observation with a previous plan is replaced by the NV state that
+plan predicted for now (status ``predicted_nv``, the ladder as above on that stand-in; a safe stop
+is still reported as ``fallback_safe_stop``), for at most ``MAX_PREDICTED_STEPS`` steps in a row;
+any other non-finite input (ego state, alpha, or an NV observation with no plan to predict it)
+gives a safe stop with status ``bad_input``.  An observation the fault schedule marks as stale
+(``obs_hold``, see :mod:`aimpc_drake.faults`) is treated like a missing one.  Nothing
+non-finite ever reaches the solver or the command.
+
+Each step's status is recorded (see ``STATUS_NAMES``), with the solver's own status, and the faults
+injected at that step (``StepRecord.faults``, see :mod:`aimpc_drake.faults`).
 """
 
 from __future__ import annotations
@@ -27,12 +37,16 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from ..faults import FaultInjector, faulty_solve
 from ..miqp import JointMiqp, Plan
 from ..params import Scenario
 from ..solvers import solve
 
+CMD_TOL = 1e-4  # [m/s^2] admissibility tolerance when vetting a solver's first command
+MAX_PREDICTED_STEPS = 3  # dead reckoning on the plan's NV prediction for at most 1.2 s
+
 STATUS_NAMES = ("optimal", "time_limit_incumbent", "fallback_shifted", "fallback_safe_stop",
-                "bad_input")
+                "bad_input", "predicted_nv")
 STATUS_CODES = {name: i for i, name in enumerate(STATUS_NAMES)}
 
 
@@ -49,6 +63,7 @@ class StepRecord:
     cost: float
     command: tuple[float, float]
     detail: str = ""
+    faults: tuple[str, ...] = ()   # fault kinds injected at this step (aimpc_drake.faults)
 
 
 @dataclass(frozen=True)
@@ -59,6 +74,7 @@ class ControllerState:
     ego_s_ref0: float | None = None
     nv_s_ref0: float | None = None
     history: tuple = field(default=())  # all StepRecords so far (small: one per period)
+    predicted_run: int = 0  # consecutive steps on a predicted NV state
 
 
 class AimpcController(LeafSystem):
@@ -89,6 +105,9 @@ class AimpcController(LeafSystem):
         self._ego_in = self.DeclareVectorInputPort("ego_state", 5)
         self._nv_in = self.DeclareVectorInputPort("nv_state", 3)
         self._alpha_in = self.DeclareVectorInputPort("alpha", 3)
+        self._injector = (FaultInjector(scenario.faults, dt)
+                          if any(scenario.faults.rate(k) > 0 for k in scenario.faults.specs)
+                          else None)
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(ControllerState()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(dt, 0.0, self._update)
         deps = {self.abstract_state_ticket(self._state_index)}
@@ -114,10 +133,64 @@ class AimpcController(LeafSystem):
         return np.full(3, 1.0 / 3.0)
 
     def _safe_command(self, x_ego: np.ndarray) -> tuple[float, float]:
+        """Keep/return to the nearest lane and brake as hard as admissible without reversing."""
         v = float(x_ego[1]) if np.isfinite(x_ego[1]) else 1.0
+        a = float(x_ego[2]) if np.isfinite(x_ego[2]) else 0.0
         l = float(x_ego[3]) if np.isfinite(x_ego[3]) else 0.0
-        u_a = self.scenario.vehicle.u_min_m_s2 if v > 0.05 else 0.0
+        # Speed unknown: brake at u_min (the safest guess while moving).
+        u_a = (self._stop_command(v, a) if np.isfinite(x_ego[1])
+               else self.scenario.vehicle.u_min_m_s2)
         return (u_a, float(1 if l > 0.5 else 0))
+
+    def _stop_command(self, v0: float, a0: float) -> float:
+        """The smallest admissible held command (>= u_min, <= u_max(v0)) that keeps the speed
+        >= 0 over the next period and after it (coasting with u = 0) under the first-order lag:
+        u_min while far from standstill, then just enough to stop at v = 0 instead of reversing
+        (the plant does not clamp v).
+        v(t) = v0 + u t + (a0 - u) tau (1 - exp(-t/tau)) is increasing in u."""
+        veh = self.scenario.vehicle
+        tau, dt = veh.tau_s, self.scenario.dt_s
+        t = np.linspace(0.0, dt, 41)
+        lag = tau * (1.0 - np.exp(-t / tau))
+
+        def v_min(u: float) -> float:
+            # Speed over the period, and the speed the car coasts down to afterwards with u = 0
+            # (v + a tau): both >= 0 means the next step can always hold the car at rest.
+            v_t = v0 + u * t + (a0 - u) * lag
+            a_dt = u + (a0 - u) * np.exp(-dt / tau)
+            return float(min(np.min(v_t), v_t[-1] + a_dt * tau))
+
+        lo, hi = veh.u_min_m_s2, max(veh.u_min_m_s2, veh.u_max(max(v0, 0.0)))
+        if v_min(lo) >= 0.0:
+            return lo
+        if v_min(hi) < 0.0:
+            return hi
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if v_min(mid) >= 0.0 else (mid, hi)
+        return float(hi)
+
+    def _usable(self, res, x_ego) -> str:
+        """Why a "successful" result cannot be applied ("" if it can): a finite point whose first
+        command is admissible at the measured speed and a lane command in {0, 1}."""
+        x = res.get_x_val()
+        if not np.all(np.isfinite(x)):
+            return "solver returned a non-finite point"
+        plan = self.miqp.unpack(x, 0.0)
+        u_a, u_l = plan.ego_inputs[0]
+        veh = self.scenario.vehicle
+        if not (veh.u_min_m_s2 - CMD_TOL <= u_a <= veh.u_max(float(x_ego[1])) + CMD_TOL):
+            return f"solver's first command u_a = {u_a:.4g} is not admissible"
+        if min(abs(u_l), abs(u_l - 1.0)) > 1e-6:
+            return f"solver's lane command {u_l:.4g} is not 0 or 1"
+        return ""
+
+    def _obs_faults(self, t: float) -> tuple[str, ...]:
+        """Observation faults the diagram's ``nv_observation_faults`` applies at this step
+        (the schedule is deterministic, see :mod:`aimpc_drake.faults`); recorded only."""
+        if self._injector is None:
+            return ()
+        return self._injector.obs_faults(self._injector.step(t))
 
     def _shifted_if_feasible(self, prev: Plan | None, x_ego, x_nv) -> Plan | None:
         """The previous plan's inputs shifted one step and re-simulated from the measured states;
@@ -156,49 +229,88 @@ class AimpcController(LeafSystem):
         ego_s_ref0 = s.ego_s_ref0 if s.ego_s_ref0 is not None else float(x_ego[0])
         nv_s_ref0 = s.nv_s_ref0 if s.nv_s_ref0 is not None else float(x_nv[0])
         ul_applied = int(round(s.command[1]))
-        plan, res, detail = None, None, ""
+        plan, res, detail, solver_status = None, None, "", "not_solved"
+        faults = self._obs_faults(t)
+        notes = []
 
+        predicted = False
+        if "obs_hold" in faults:  # stale, known from the (deterministic) schedule
+            x_nv = np.full(3, np.nan)
+            notes.append("stale NV observation (obs_hold)")
+        if (not np.all(np.isfinite(x_nv)) and np.all(np.isfinite(x_ego))
+                and np.all(np.isfinite(alpha)) and s.plan is not None
+                and s.predicted_run < MAX_PREDICTED_STEPS
+                and np.all(np.isfinite(s.plan.nv_states[1]))):
+            notes.append(f"non-finite NV observation {x_nv}: using the previous plan's "
+                         f"prediction {s.plan.nv_states[1]}")
+            x_nv = np.asarray(s.plan.nv_states[1], float).copy()
+            predicted = True
         finite = (np.all(np.isfinite(x_ego)) and np.all(np.isfinite(x_nv))
                   and np.all(np.isfinite(alpha)))
         if finite:
             try:
                 self.miqp.update(t, x_ego, x_nv, ul_applied, alpha, ego_s_ref0, nv_s_ref0)
             except ValueError as exc:
-                finite, detail = False, str(exc)
+                finite = False
+                notes.append(str(exc))
         else:
-            detail = f"non-finite input: ego {x_ego}, nv {x_nv}, alpha {alpha}"
+            notes.append(f"non-finite input: ego {x_ego}, nv {x_nv}, alpha {alpha}")
         if finite:
             guess = (self.miqp.shifted_guess(s.plan)
                      if (self.warm_start and s.plan is not None) else None)
-            res = solve(self.miqp.prog, backend=self.backend, time_limit_s=self.time_limit_s,
-                        initial_guess=guess, branch_priority=self._priority)
-            if res.is_success():
-                plan = self.miqp.unpack(res.get_x_val(), t)
-                status = "optimal" if res.status == "optimal" else "time_limit_incumbent"
+            k = int(round(t / self.scenario.dt_s))
+            kind = self._injector.solver_fault(k) if self._injector is not None else None
+            if kind is not None:
+                faults = faults + (kind,)
+            try:
+                res, _ = faulty_solve(solve, self._injector, k, self.miqp.prog,
+                                      backend=self.backend, time_limit_s=self.time_limit_s,
+                                      initial_guess=guess, branch_priority=self._priority)
+            except Exception as exc:  # never crash mid-run: record it and fall back
+                res, solver_status = None, "exception"
+                notes.append(f"solver raised {type(exc).__name__}: {exc}")
+            if res is None and solver_status != "exception":
+                solver_status = "no_result"
+                notes.append("solver returned no result")
+            if res is not None:
+                solver_status = res.status
+                if res.is_success():
+                    why = self._usable(res, x_ego)
+                    if why:
+                        solver_status = "unusable_point"
+                        notes.append(why)
+                    else:
+                        plan = self.miqp.unpack(res.get_x_val(), t)
+                        status = ("optimal" if res.status == "optimal"
+                                  else "time_limit_incumbent")
         if plan is None:
             plan = self._shifted_if_feasible(s.plan, x_ego, x_nv) if finite else None
             if plan is not None:
                 status = "fallback_shifted"
             else:
                 status = "fallback_safe_stop" if finite else "bad_input"
+        if predicted and status != "fallback_safe_stop":
+            status = "predicted_nv"
         if plan is not None:
             command = (float(plan.ego_inputs[0, 0]), float(plan.ego_inputs[0, 1]))
         else:
             command = self._safe_command(x_ego)
-        if res is not None and not detail:
-            detail = res.detail
+        if res is not None and res.detail:
+            notes.append(res.detail)
+        detail = "; ".join(notes)
+        usable = res is not None and solver_status == res.status and res.is_success()
         record = StepRecord(
             t=t, status=status,
             backend=res.backend if res is not None else "none",
-            solver_status=res.status if res is not None else "not_solved",
+            solver_status=solver_status,
             solve_time_s=res.solve_time_s if res is not None else 0.0,
             nodes=int(res.nodes) if res is not None else 0,
-            cost=float(res.get_optimal_cost()) if (res is not None and res.is_success())
-            else math.nan,
-            command=command, detail=detail)
+            cost=float(res.get_optimal_cost()) if usable else math.nan,
+            command=command, detail=detail, faults=faults)
         new = ControllerState(command=command, plan=plan if plan is not None else None,
                               record=record, ego_s_ref0=ego_s_ref0, nv_s_ref0=nv_s_ref0,
-                              history=s.history + (record,))
+                              history=s.history + (record,),
+                              predicted_run=s.predicted_run + 1 if predicted else 0)
         state.get_mutable_abstract_state(self._state_index).set_value(new)
 
     # ------------------------------------------------------------------ outputs

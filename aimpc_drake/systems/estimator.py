@@ -19,6 +19,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import Context, LeafSystem, State
 
+from ..faults import FaultInjector
 from ..imputation import IDENT_TOL, impute_weights
 from ..params import Scenario
 
@@ -27,7 +28,8 @@ WINDOW_FILLING = 0       # fewer than r+1 consecutive samples; alpha = alpha0 or
 UPDATED = 1              # alpha imputed from the current window
 KEPT_DEGENERATE = 2      # window not identifiable; previous alpha kept
 KEPT_SOLVER_FAILED = 3   # imputation QP failed; previous alpha kept
-KEPT_BAD_INPUT = 4       # NaN/inf observation; not entered, window restarted, previous alpha kept
+KEPT_BAD_INPUT = 4       # NaN/inf or flagged-stale observation; not entered, window restarted,
+                         # previous alpha kept
 
 STATUS_NAMES = {WINDOW_FILLING: "WINDOW_FILLING", UPDATED: "UPDATED",
                 KEPT_DEGENERATE: "KEPT_DEGENERATE", KEPT_SOLVER_FAILED: "KEPT_SOLVER_FAILED",
@@ -55,6 +57,7 @@ class NvWeightEstimator(LeafSystem):
     Input ports:
         nv_state (3): observed NV state [s m, v m/s, a m/s^2].
         ego_state (5): ego state [s, v, a, l, r_l] (only annotates keep-out proximity).
+
     Output ports:
         alpha (3): current estimate.
         estimator_status (3): [code, samples in window, residual of this update's fit (NaN if no
@@ -69,6 +72,12 @@ class NvWeightEstimator(LeafSystem):
         self._alpha0 = np.asarray(scenario.estimator.alpha0, dtype=float)
         self._v_ref = float(scenario.nv_v_ref)
         self._ident_tol = float(ident_tol)
+        # Observation faults (aimpc_drake.faults): a dropped or held observation is stale, which
+        # the estimator knows (as from a timestamp) and treats like a NaN one; noise it cannot
+        # know.  The schedule is deterministic, so no port is needed.
+        self._injector = (FaultInjector(scenario.faults, self._dt)
+                          if scenario.faults.rate("obs_drop") > 0
+                          or scenario.faults.rate("obs_hold") > 0 else None)
 
         self._nv_port = self.DeclareVectorInputPort("nv_state", 3)
         self._ego_port = self.DeclareVectorInputPort("ego_state", 5)
@@ -94,7 +103,11 @@ class NvWeightEstimator(LeafSystem):
         alpha_state = state.get_mutable_discrete_state(self._alpha_index)
         status_state = state.get_mutable_discrete_state(self._status_index)
 
-        if not (np.all(np.isfinite(nv)) and np.all(np.isfinite(ego))):
+        stale = False
+        if self._injector is not None:
+            _, drop, hold = self._injector.obs_flags(self._injector.step(t))
+            stale = drop or hold
+        if stale or not (np.all(np.isfinite(nv)) and np.all(np.isfinite(ego))):
             # A gap breaks the chain of consecutive samples the dynamics relate: restart.
             mutable_window.set_value(_Window(s_ref0=window.s_ref0))
             status_state.set_value([KEPT_BAD_INPUT, 0.0, np.nan])

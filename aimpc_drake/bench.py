@@ -1,0 +1,394 @@
+"""Solver benchmark: every backend on the same sequence of joint-MIQP instances (``aimpc bench``).
+
+The instances are recorded once per scenario: the ``JointMiqp.update`` inputs (time, both states,
+applied lane command, NV weights, reference origins) of a closed-loop run with the ``bnb`` backend
+and the non-adaptive method.  Those inputs do not depend on the horizon, so the same states are
+re-solved for every horizon N and by every backend, each backend warm-started from its own
+previous plan shifted one step, as the controller does.
+
+Per (backend, N) the result holds median / p95 / max solve time [ms] (``MiqpResult.solve_time_s``:
+the seam's wall time, extraction included), median nodes, the number of proven optima (and of
+proven infeasible instances), and the largest cost difference to the best backend on the same
+instance.  ``drake-bnb`` runs with a node limit on a subset of the instances (its rows say so);
+``gurobipy`` skips a horizon whose condensed model its licence refuses.  A whole aiMPC step
+(estimator + MIQP + LeafSystem overhead) is timed from a closed-loop ``aimpc`` run: wall time of
+``Simulator.AdvanceTo`` divided by the number of steps, and the per-step solve times.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+
+from .params import load_scenario
+
+DEFAULT_HORIZONS = (10, 15, 20, 30, 45)
+DEFAULT_BACKENDS = ("bnb", "gurobipy", "drake-bnb")
+DRAKE_BNB_NODE_LIMIT = 1000  # nodes; MixedIntegerBranchAndBound proves nothing at N >= 20 anyway
+DRAKE_BNB_INSTANCES = 2      # per scenario: it takes seconds per instance
+DRAKE_BNB_MAX_N = 15         # larger horizons take minutes per instance: skipped
+TARGETS_N = 15               # the issue's targets are stated at N = 15
+
+
+def record_instances(scenario_name: str, steps: int | None = None) -> list[dict]:
+    """The ``JointMiqp.update`` inputs of a closed-loop non-adaptive run with ``bnb``.
+
+    ``steps`` limits the run to that many controller steps (None: the scenario's duration)."""
+    from pydrake.systems.analysis import Simulator
+
+    from .diagram import build_closed_loop
+
+    sc = load_scenario(scenario_name)
+    loop = build_closed_loop(sc, "nonadaptive", "bnb")
+    miqp = loop.ego_controller.miqp
+    recorded: list[dict] = []
+    original = miqp.update
+
+    def recording_update(t0, x_ego, x_nv, ul_applied, alpha=None, ego_s_ref0=0.0,
+                         nv_s_ref0=0.0):
+        recorded.append(dict(t0=float(t0), x_ego=np.array(x_ego, float),
+                             x_nv=np.array(x_nv, float), ul_applied=int(round(ul_applied)),
+                             alpha=None if alpha is None else np.array(alpha, float),
+                             ego_s_ref0=float(ego_s_ref0), nv_s_ref0=float(nv_s_ref0)))
+        return original(t0, x_ego, x_nv, ul_applied, alpha, ego_s_ref0, nv_s_ref0)
+
+    miqp.update = recording_update  # instance attribute: this loop's MIQP only
+    sim = Simulator(loop.diagram)
+    sim.Initialize()
+    T = sc.sim.duration_s
+    if steps is not None:
+        T = min(T, (steps - 0.5) * sc.dt_s)
+    sim.AdvanceTo(T)
+    return recorded[:steps] if steps is not None else recorded
+
+
+def _solve_sequence(scenario_name, N, instances, backend, time_limit_s, node_limit):
+    """Solve ``instances`` in order with one JointMiqp of horizon N; one dict per instance."""
+    from .miqp import JointMiqp
+    from .solvers import solve
+
+    sc = load_scenario(scenario_name).replace(ego_mpc={"N": N})
+    miqp = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, "joint")
+    prio = miqp.branch_priority()
+    out, prev = [], None
+    for inst in instances:
+        miqp.update(**inst)
+        guess = miqp.shifted_guess(prev) if prev is not None else None
+        kw = {}
+        if backend != "drake-bnb":
+            kw = dict(initial_guess=guess, branch_priority=prio)
+        res = solve(miqp.prog, backend=backend, time_limit_s=time_limit_s,
+                    node_limit=node_limit, **kw)
+        prev = miqp.unpack(res.get_x_val(), inst["t0"]) if res.is_success() else None
+        out.append(dict(time_ms=1e3 * res.solve_time_s, nodes=int(res.nodes),
+                        status=res.status, mip_gap=float(res.mip_gap),
+                        cost=float(res.get_optimal_cost()) if res.is_success() else None,
+                        detail=res.detail))
+    return out
+
+
+def _row(backend, N, results, note=""):
+    t = np.array([r["time_ms"] for r in results], float)
+    nodes = np.array([r["nodes"] for r in results], float)
+    n_opt = sum(r["status"] == "optimal" and r["mip_gap"] <= 1e-6 for r in results)
+    n_inf = sum(r["status"] == "infeasible" for r in results)
+    return dict(backend=backend, N=N, n_instances=len(results),
+                median_ms=float(np.median(t)) if t.size else None,
+                p95_ms=float(np.percentile(t, 95)) if t.size else None,
+                max_ms=float(t.max()) if t.size else None,
+                median_nodes=float(np.median(nodes)) if nodes.size else None,
+                n_optimal=int(n_opt), n_infeasible=int(n_inf), n_proven=int(n_opt + n_inf),
+                max_cost_diff=None, note=note)
+
+
+def aimpc_step_timing(scenario_name: str = "A", N: int = 15, backend: str = "bnb",
+                      steps: int | None = None) -> dict:
+    """A whole aiMPC step (estimator + MIQP + LeafSystem overhead) from a closed-loop run."""
+    from pydrake.systems.analysis import Simulator
+
+    from .diagram import build_closed_loop
+
+    sc = load_scenario(scenario_name).replace(ego_mpc={"N": N})
+    loop = build_closed_loop(sc, "aimpc", backend)
+    sim = Simulator(loop.diagram)
+    sim.Initialize()
+    T = sc.sim.duration_s if steps is None else min(sc.sim.duration_s, (steps - 0.5) * sc.dt_s)
+    t0 = time.perf_counter()
+    sim.AdvanceTo(T)
+    wall = time.perf_counter() - t0
+    ctrl = loop.ego_controller
+    recs = ctrl.history(ctrl.GetMyContextFromRoot(sim.get_context()))
+    st = np.array([r.solve_time_s for r in recs if r.backend != "none"], float) * 1e3
+    n = len(recs)
+    per_step = 1e3 * wall / max(n, 1)
+    return dict(scenario=scenario_name, N=N, backend=backend, steps=n,
+                wall_s=wall, wall_per_step_ms=per_step,
+                real_time_factor=(1e3 * sc.dt_s / per_step) if per_step > 0 else None,
+                solve_median_ms=float(np.median(st)) if st.size else None,
+                solve_p95_ms=float(np.percentile(st, 95)) if st.size else None,
+                solve_max_ms=float(st.max()) if st.size else None,
+                step_status=sorted({r.status for r in recs}),
+                note="wall time of Simulator.AdvanceTo (plants, NV QCQP controller, "
+                     "estimator, ego MIQP, loggers) divided by the number of ego steps")
+
+
+def benchmark(horizons=DEFAULT_HORIZONS, backends=None, scenarios=("A", "B", "C"),
+              steps: int | None = None, time_limit_s: float | None = None,
+              drake_bnb_node_limit: int = DRAKE_BNB_NODE_LIMIT,
+              drake_bnb_instances: int = DRAKE_BNB_INSTANCES,
+              drake_bnb_max_n: int = DRAKE_BNB_MAX_N, aimpc_step: bool = True,
+              progress=None) -> dict:
+    """Solve the same recorded MIQP instances with every backend and horizon.
+
+    Parameters
+    ----------
+    horizons : sequence of int
+        Horizons N to build the joint MIQP with.
+    backends : sequence of str, optional
+        Default: those of ``bnb, gurobipy, drake-bnb`` that are available.
+    scenarios : sequence of str
+        Scenarios whose closed-loop states are the instances.
+    steps : int, optional
+        Instances per scenario (default: the whole run, 20 steps of 0.4 s).
+    time_limit_s : float, optional
+        Per-instance time limit passed to every backend (default none: solve to optimality).
+    drake_bnb_node_limit, drake_bnb_instances, drake_bnb_max_n
+        ``drake-bnb`` runs with this node limit, on the first instances of each scenario, and
+        only up to this horizon.
+    aimpc_step : bool
+        Also time whole aiMPC steps (scenario A, N = 15 if benchmarked, bnb).
+    progress : callable, optional
+        Called with one line of text per finished (backend, N).
+
+    Returns
+    -------
+    dict
+        ``{"settings", "instances", "table": [row, ...], "aimpc_step", "targets"}``; a row has
+        backend, N, n_instances, median_ms, p95_ms, max_ms, median_nodes, n_optimal,
+        n_infeasible, n_proven, max_cost_diff, note, and ``times_ms`` per instance.
+    """
+    from .solvers import available_backends
+
+    avail = available_backends()
+    if backends is None:
+        backends = [b for b in DEFAULT_BACKENDS if b in avail]
+    backends = list(backends)
+    for b in backends:
+        if b not in avail:
+            raise ValueError(f"backend {b!r} is not available here; available: "
+                             f"{', '.join(avail)}")
+    horizons = [int(n) for n in horizons]
+    if not horizons or min(horizons) < 2:
+        raise ValueError(f"horizons {horizons}: need integers >= 2")
+    instances = {s: record_instances(s, steps) for s in scenarios}
+    per: dict = {}  # (backend, N) -> {scenario: [result per instance]}
+    table = []
+    for N in horizons:
+        for b in backends:
+            note, node_limit, res = "", None, {}
+            if b == "drake-bnb":
+                if N > drake_bnb_max_n:
+                    table.append(_row(b, N, [], note=f"skipped: N > {drake_bnb_max_n} takes "
+                                      "minutes per instance"))
+                    continue
+                node_limit = drake_bnb_node_limit
+                note = (f"node limit {node_limit}, first {drake_bnb_instances} instances "
+                        "per scenario; Clarabel QPs")
+            skipped = False
+            for s in scenarios:
+                inst = instances[s]
+                if b == "drake-bnb":
+                    inst = inst[:drake_bnb_instances]
+                res[s] = _solve_sequence(s, N, inst, b, time_limit_s, node_limit)
+                if b == "gurobipy" and res[s] and "licence refuses" in res[s][0]["detail"]:
+                    skipped = True
+                    break
+            if skipped:
+                table.append(_row(b, N, [], note="skipped: the pip licence refuses the "
+                                  "condensed model (> 200 variables)"))
+                continue
+            per[(b, N)] = res
+            flat = [r for s in scenarios for r in res[s]]
+            row = _row(b, N, flat, note)
+            if b == "bnb":
+                row["note"] = "structured exact B&B over OSQP"
+            elif b == "gurobipy":
+                dets = {r["detail"].split(";")[-1].split("(")[0].strip() for r in flat}
+                row["note"] = "; ".join(sorted(dets))
+            row["times_ms"] = [r["time_ms"] for r in flat]
+            table.append(row)
+            if progress is not None:
+                progress(_format_row(row))
+    # Cost differences to the best backend on each instance.
+    for row in table:
+        key = (row["backend"], row["N"])
+        if key not in per:
+            continue
+        worst = 0.0
+        for s, results in per[key].items():
+            for i, r in enumerate(results):
+                if r["cost"] is None:
+                    continue
+                others = [per[(b, row["N"])][s][i]["cost"] for b in backends
+                          if (b, row["N"]) in per and i < len(per[(b, row["N"])][s])
+                          and per[(b, row["N"])][s][i]["cost"] is not None]
+                worst = max(worst, r["cost"] - min(others))
+        row["max_cost_diff"] = worst
+    out = dict(settings=dict(horizons=horizons, backends=backends, scenarios=list(scenarios),
+                             steps=steps, time_limit_s=time_limit_s,
+                             drake_bnb_node_limit=drake_bnb_node_limit,
+                             drake_bnb_instances=drake_bnb_instances,
+                             drake_bnb_max_n=drake_bnb_max_n),
+               instances={s: len(v) for s, v in instances.items()}, table=table)
+    out["speedups"] = _speedups(per, backends, horizons, scenarios)
+    out["aimpc_step"] = None
+    if aimpc_step and "bnb" in backends:
+        n_step = TARGETS_N if TARGETS_N in horizons else horizons[0]
+        out["aimpc_step"] = aimpc_step_timing("A", n_step, "bnb", steps)
+    out["targets"] = _targets(out)
+    return out
+
+
+def _speedups(per, backends, horizons, scenarios) -> list[dict]:
+    """Median time of another backend over the median time of bnb on the same instances."""
+    out = []
+    for N in horizons:
+        if ("bnb", N) not in per:
+            continue
+        for b in backends:
+            if b == "bnb" or (b, N) not in per:
+                continue
+            tb, to = [], []
+            for s in scenarios:
+                other = per[(b, N)][s]
+                tb += [r["time_ms"] for r in per[("bnb", N)][s][:len(other)]]
+                to += [r["time_ms"] for r in other]
+            if tb:
+                out.append(dict(backend=b, N=N, n_instances=len(tb),
+                                ratio_of_medians=float(np.median(to) / np.median(tb)),
+                                note="lower bound on the ratio (node limit)"
+                                if b == "drake-bnb" else ""))
+    return out
+
+
+def _targets(out) -> dict:
+    rows = {(r["backend"], r["N"]): r for r in out["table"]}
+    bnb = rows.get(("bnb", TARGETS_N))
+    t: dict = {}
+    if bnb is not None and bnb["n_instances"]:
+        t["bnb_median_le_20ms"] = bnb["median_ms"] <= 20
+        t["bnb_p95_le_60ms"] = bnb["p95_ms"] <= 60
+        t["bnb_max_le_150ms"] = bnb["max_ms"] <= 150
+        t["bnb_all_proven"] = bnb["n_proven"] == bnb["n_instances"]
+    st = out.get("aimpc_step")
+    if st is not None and st["N"] == TARGETS_N:
+        t["aimpc_step_median_le_30ms"] = st["wall_per_step_ms"] <= 30
+    for sp_ in out["speedups"]:
+        if sp_["N"] != TARGETS_N:
+            continue
+        if sp_["backend"] == "drake-bnb":
+            t["ge_100x_faster_than_drake_bnb"] = sp_["ratio_of_medians"] >= 100
+        elif sp_["backend"] == "gurobipy":
+            t["faster_than_gurobipy"] = sp_["ratio_of_medians"] > 1
+    return t
+
+
+def _fmt(v, spec=".1f"):
+    return "-" if v is None else format(v, spec)
+
+
+def _format_row(r) -> str:
+    return (f"{r['backend']:<10} {r['N']:>3} {r['n_instances']:>5} {_fmt(r['median_ms']):>9} "
+            f"{_fmt(r['p95_ms']):>9} {_fmt(r['max_ms']):>9} {_fmt(r['median_nodes'], '.0f'):>7} "
+            f"{r['n_proven']:>4}/{r['n_instances']:<4} {_fmt(r['max_cost_diff'], '.1e'):>8}  "
+            f"{r['note']}")
+
+
+def format_table(result: dict) -> str:
+    """The benchmark as a text table."""
+    lines = [f"{'backend':<10} {'N':>3} {'inst':>5} {'median':>9} {'p95':>9} {'max':>9} "
+             f"{'nodes':>7} {'proven':>9} {'dcost':>8}  note",
+             f"{'':<10} {'':>3} {'':>5} {'[ms]':>9} {'[ms]':>9} {'[ms]':>9}"]
+    lines += [_format_row(r) for r in result["table"]]
+    for s in result["speedups"]:
+        lines.append(f"speed-up of bnb over {s['backend']} at N = {s['N']}: "
+                     f"{s['ratio_of_medians']:.1f}x (ratio of medians, {s['n_instances']} "
+                     f"instances) {s['note']}")
+    st = result.get("aimpc_step")
+    if st:
+        lines.append(f"whole aiMPC step (scenario {st['scenario']}, N = {st['N']}, "
+                     f"{st['steps']} steps): {st['wall_per_step_ms']:.1f} ms per step "
+                     f"({st['real_time_factor']:.0f}x real time); MIQP median "
+                     f"{_fmt(st['solve_median_ms'])}, p95 {_fmt(st['solve_p95_ms'])}, max "
+                     f"{_fmt(st['solve_max_ms'])} ms")
+    for k, v in result["targets"].items():
+        lines.append(f"target {k}: {'met' if v else 'NOT met'}")
+    return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- CLI
+def _int_list(text: str) -> tuple[int, ...]:
+    import argparse
+
+    try:
+        vals = tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected integers like 10,15,20") from None
+    if not vals or min(vals) < 2:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected integers >= 2")
+    return vals
+
+
+def _str_list(text: str) -> tuple[str, ...]:
+    import argparse
+
+    from .solvers import BACKENDS
+
+    vals = tuple(x.strip() for x in text.split(",") if x.strip())
+    bad = [v for v in vals if v not in BACKENDS]
+    if not vals or bad:
+        raise argparse.ArgumentTypeError(f"{text!r}: allowed backends {', '.join(BACKENDS)}")
+    return vals
+
+
+def add_parser(subparsers) -> None:
+    """Register ``aimpc bench`` on the CLI's subparsers."""
+    b = subparsers.add_parser("bench", help="benchmark the MIQP backends on the same instances")
+    b.add_argument("--horizons", type=_int_list, default=None, metavar="N1,N2,...",
+                   help="horizons (default 10,15,20,30,45; --quick: 10,15)")
+    b.add_argument("--backends", type=_str_list, default=None, metavar="B1,B2,...",
+                   help="backends (default: available ones of bnb, gurobipy, drake-bnb)")
+    b.add_argument("--scenarios", default="A,B,C", metavar="A,B,C")
+    b.add_argument("--steps", type=int, default=None, metavar="K",
+                   help="instances per scenario (default: the whole run; --quick: 6)")
+    b.add_argument("--time-limit", type=float, default=None, metavar="S",
+                   help="per-instance time limit (default none)")
+    b.add_argument("--quick", action="store_true", help="small and fast (horizons 10,15)")
+    b.add_argument("--json", action="store_true", help="print exactly one JSON object")
+    b.set_defaults(func=cmd_bench)
+
+
+def cmd_bench(args) -> int:
+    """Run the benchmark; a table, or one JSON object with ``--json``."""
+    import sys
+
+    from .cli import _c_stdout_to_stderr, _jsonable
+
+    horizons = args.horizons or ((10, 15) if args.quick else DEFAULT_HORIZONS)
+    steps = args.steps if args.steps is not None else (6 if args.quick else None)
+    scenarios = tuple(s.strip() for s in args.scenarios.split(",") if s.strip())
+
+    def progress(line):
+        print(line, file=sys.stderr, flush=True)
+
+    with _c_stdout_to_stderr():
+        result = benchmark(horizons=horizons, backends=args.backends, scenarios=scenarios,
+                           steps=steps, time_limit_s=args.time_limit,
+                           progress=None if args.json else progress)
+    if args.json:
+        print(json.dumps(_jsonable(result)))
+    else:
+        print(format_table(result))
+    return 0

@@ -1,0 +1,140 @@
+"""The structured branch-and-bound stays exact: enumeration and an independent solver agree.
+
+* Exhaustive enumeration on small N: every assignment of the 4N binaries that the program's own
+  linear rows on binaries allow (lane-command discipline, beta <= mu, monotone rho, forced
+  bounds) is fixed and the remaining QP solved with Clarabel; the minimum must equal the
+  structured branch-and-bound's cost.  This checks the dominance arguments (mu, rho, one side per
+  block) rather than assuming them.
+* gurobipy (full formulation, which fits the licence for N <= 6, and condensed at N = 15) on the
+  states of a closed-loop run.
+"""
+
+import itertools
+
+import numpy as np
+import pytest
+from pydrake.solvers import ClarabelSolver, MathematicalProgram
+
+from aimpc_drake.bench import record_instances
+from aimpc_drake.miqp import JointMiqp
+from aimpc_drake.params import load_scenario
+from aimpc_drake.solvers import available_backends, extract, solve
+
+SC = load_scenario("A")
+
+
+@pytest.fixture(scope="module")
+def instances():
+    return record_instances("A", steps=12)
+
+
+def _miqp(N, mode="joint", scenario=SC):
+    sc = scenario.replace(ego_mpc={"N": N})
+    return JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, mode)
+
+
+class _FixedBinaryQp:
+    """The program's matrix form as a continuous QP whose binaries are fixed by bounds."""
+
+    def __init__(self, data):
+        self.data = data
+        p = MathematicalProgram()
+        x = p.NewContinuousVariables(data.n, "x")
+        p.AddQuadraticCost(data.P.toarray(), data.q, data.c, x, is_convex=True)
+        fin = np.isfinite(data.l) | np.isfinite(data.u)
+        p.AddLinearConstraint(data.A.toarray()[fin], data.l[fin], data.u[fin], x)
+        self.box = p.AddBoundingBoxConstraint(data.xl, data.xu, x)
+        self.prog = p
+        self.solver = ClarabelSolver()
+
+    def cost(self, bits):
+        xl, xu = self.data.xl.copy(), self.data.xu.copy()
+        xl[self.data.binary] = xu[self.data.binary] = bits
+        self.box.evaluator().set_bounds(xl, xu)
+        r = self.solver.Solve(self.prog)
+        return r.get_optimal_cost() if r.is_success() else np.inf
+
+
+def _assignments(m, data):
+    """All binary assignments allowed by the rows that involve binaries only."""
+    N, sl = m.N, m._slices
+    lb, ub = data.xl[data.binary], data.xu[data.binary]
+    pos = {j: i for i, j in enumerate(data.binary)}
+    idx = {k: np.array([pos[j] for j in range(sl[k].start, sl[k].stop)]) for k in
+           ("ul", "beta", "mu", "rho")}
+    p = m.last_update["ul_applied"]
+    uls = [np.where(np.arange(N) >= j, 1 - p, p) for j in range(N + 1)]
+    rhos = [(np.arange(N) >= r).astype(int) for r in range(N + 1)]
+    for ul in uls:
+        for mu in itertools.product((0, 1), repeat=N):
+            mu = np.array(mu)
+            for beta in itertools.product(*[(0, 1) if b else (0,) for b in mu]):
+                for rho in rhos:
+                    bits = np.zeros(data.binary.size)
+                    bits[idx["ul"]], bits[idx["mu"]] = ul, mu
+                    bits[idx["beta"]], bits[idx["rho"]] = beta, rho
+                    if np.all(bits >= lb) and np.all(bits <= ub):
+                        yield bits
+
+
+@pytest.mark.parametrize("mode,which", [("joint", 0), ("joint", 6), ("joint", 9), ("cv", 6)])
+def test_structured_matches_exhaustive_enumeration(instances, mode, which):
+    m = _miqp(4, mode)
+    m.update(**instances[which])
+    res = solve(m.prog, backend="bnb")
+    assert "structured" in res.detail
+    data = extract(m.prog)
+    qp = _FixedBinaryQp(data)
+    best, count = np.inf, 0
+    for bits in _assignments(m, data):
+        best = min(best, qp.cost(bits))
+        count += 1
+    assert count > 100  # the enumeration is not vacuous
+    if not np.isfinite(best):
+        assert res.status == "infeasible"
+        return
+    assert res.status == "optimal" and res.mip_gap <= 1e-6
+    assert res.get_optimal_cost() == pytest.approx(best, rel=1e-5, abs=1e-5)
+    x = res.get_x_val()
+    assert data.max_violation(x) <= 1e-6
+    assert data.objective(x) == pytest.approx(res.get_optimal_cost(), rel=1e-9, abs=1e-9)
+
+
+@pytest.mark.parametrize("N", [4, 5, 6])
+def test_structured_matches_generic_bnb(instances, N):
+    m = _miqp(N)
+    for inst in instances[::4]:
+        m.update(**inst)
+        r1 = solve(m.prog, backend="bnb")
+        r2 = solve(m.prog, backend="bnb", node_limit=10**6)  # a node limit selects the generic
+        assert "structured" in r1.detail and "structured" not in r2.detail
+        assert r1.status == r2.status
+        if r1.status == "optimal":
+            assert r1.get_optimal_cost() == pytest.approx(r2.get_optimal_cost(), rel=1e-5,
+                                                          abs=1e-5)
+
+
+@pytest.mark.skipif("gurobipy" not in available_backends(), reason="gurobipy unusable")
+@pytest.mark.parametrize("N", [5, 6, 15])
+def test_structured_matches_gurobipy(instances, N):
+    m = _miqp(N)
+    for inst in instances[::2] if N == 15 else instances:
+        m.update(**inst)
+        r1 = solve(m.prog, backend="bnb")
+        r2 = solve(m.prog, backend="gurobipy")
+        assert r1.status == r2.status, (r1.detail, r2.detail)
+        if r1.status == "optimal":
+            c2 = r2.get_optimal_cost()
+            assert r1.get_optimal_cost() == pytest.approx(c2, rel=1e-5, abs=1e-5)
+            assert r1.mip_gap <= 1e-6
+
+
+def test_structured_path_skips_extraction_but_checks_the_program(instances):
+    m = _miqp(6)
+    m.update(**instances[3])
+    res = solve(m.prog, backend="bnb")
+    x = res.get_x_val()
+    assert m.prog.CheckSatisfied(m.prog.GetAllConstraints(), x, 1e-6)
+    assert np.sum(m.prog.EvalBindings(m.prog.GetAllCosts(), x)) == pytest.approx(
+        res.get_optimal_cost(), rel=1e-9)
+    assert res.bound <= res.get_optimal_cost() + 1e-9
