@@ -87,9 +87,13 @@ def test_total_solver_failure_brakes_in_lane():
                           hindrance=False)
     check_run(run, sc)
     assert run.status_counts() == {"fallback_safe_stop": STEPS}
-    # Braking at u_min, then just enough not to reverse; lane 0 throughout.
-    assert run.steps[0].command == (sc.vehicle.u_min_m_s2, 0.0)
-    assert all(s.command[1] == 0.0 and s.command[0] <= sc.vehicle.u_max(0.0) for s in run.steps)
+    # On the acceleration-lane side the ego cannot touch the NV: it brakes just enough to stop
+    # before the ramp end (20 % margin), never accelerates, and keeps lane 0 throughout.
+    s_end = sc.road.ramp_end_m - 0.5 * sc.vehicle.length_m
+    v0 = sc.initial.ego_v0_m_s
+    assert run.steps[0].command[0] == pytest.approx(-1.2 * v0**2 / (2 * s_end))
+    assert run.steps[0].command[1] == 0.0
+    assert all(s.command[1] == 0.0 and s.command[0] <= 0.0 for s in run.steps)
     assert np.all(run.ego[:, 3] < 0.05)   # stayed in the acceleration lane
     assert all("InjectedSolverError" in s.detail for s in run.steps)
 

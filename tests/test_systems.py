@@ -82,3 +82,21 @@ def test_diagram_is_named_and_wired(method):
     assert ("nv_weight_estimator" in names) == (method == "aimpc")
     dot = loop.diagram.GetGraphvizString(max_depth=1)
     assert "ego_controller" in dot and "nv_controller" in dot
+
+
+def test_safe_action_depends_on_where_the_ego_is():
+    c = AimpcController(SC, mode="cv")
+    veh = SC.vehicle
+    nv = np.array([20.0, 12.0, 0.0])
+    # In the NV's lane, ahead of it: accelerate away (braking would close the gap).
+    u, lane = c._safe_command(np.array([30.0, 12.0, 0.0, 0.8, 0.0]), nv)
+    assert u == pytest.approx(veh.u_max(12.0)) and lane == 1.0
+    # In the NV's lane, behind it: brake hard.
+    u, lane = c._safe_command(np.array([10.0, 12.0, 0.0, 0.8, 0.0]), nv)
+    assert u == veh.u_min_m_s2 and lane == 1.0
+    # NV unknown while in its lane: brake hard.
+    u, _ = c._safe_command(np.array([30.0, 12.0, 0.0, 0.8, 0.0]), np.full(3, np.nan))
+    assert u == veh.u_min_m_s2
+    # Acceleration-lane side, far from the ramp end: gentle braking only, back to lane 0.
+    u, lane = c._safe_command(np.array([10.0, 12.0, 0.0, 0.2, 0.0]), nv)
+    assert -1.5 < u < 0.0 and lane == 0.0

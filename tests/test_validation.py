@@ -272,7 +272,13 @@ def test_ego_controller_reports_non_finite_input_and_commands_finite(bad, where)
     assert rec.status == "bad_input" and "non-finite" in rec.detail
     cmd = np.asarray(c.GetOutputPort("command").Eval(ctx))
     assert np.all(np.isfinite(cmd)) and cmd[1] in (0.0, 1.0)
-    assert cmd[0] == SC.vehicle.u_min_m_s2  # moving at 10 m/s (or speed unknown): brake
+    if where.startswith("ego"):
+        assert cmd[0] == SC.vehicle.u_min_m_s2  # own state unknown: brake hard
+    else:
+        # Own state known, on the acceleration-lane side: the NV cannot be touched whatever its
+        # state; brake just enough to stop before the ramp end.
+        s_end = SC.road.ramp_end_m - 0.5 * SC.vehicle.length_m
+        assert cmd[0] == pytest.approx(-1.2 * 10.0**2 / (2 * s_end)) and cmd[1] == 0.0
 
 
 @pytest.mark.parametrize("bad", BAD_STATES)

@@ -14,8 +14,14 @@ result at all, time limit without incumbent, or a "successful" point whose first
 finite or not admissible):
   1. ``shifted``: the previous plan shifted one step, if it is still feasible for the new state
      (its inputs re-simulated from the measured states and every constraint checked to 1e-6);
-  2. ``safe_stop``: keep (or return to) the current lane (the nearest of 0/1 to l) and brake at
-     u_min until stopped (u_min is admissible at every speed: ``VehicleParams`` checks it).
+  2. ``safe_stop``: keep (or return to) the current lane (the nearest of 0/1 to l), and
+     * if the ego's body is in the NV's lane (l > l_in) and it is behind the NV, or the NV's
+       state is unknown: brake as hard as admissible without reversing;
+     * if it is in the NV's lane ahead of the NV: accelerate at the admissible maximum (braking in
+       front of the NV is what would close the gap);
+     * if it is on the acceleration-lane side (l <= l_in, so it cannot touch the NV): brake just
+       enough to stop before the end of the acceleration lane (with a 20 % margin; never
+       accelerate), instead of an emergency stop that only adds jerk.
 Non-finite inputs: a non-finite NV observation with a previous plan is replaced by the NV state that
 plan predicted for now (status ``predicted_nv``, the ladder as above on that stand-in; a safe stop
 is still reported as ``fallback_safe_stop``), for at most ``MAX_PREDICTED_STEPS`` steps in a row;
@@ -132,15 +138,25 @@ class AimpcController(LeafSystem):
             return np.asarray(self._alpha_in.Eval(context), float)
         return np.full(3, 1.0 / 3.0)
 
-    def _safe_command(self, x_ego: np.ndarray) -> tuple[float, float]:
-        """Keep/return to the nearest lane and brake as hard as admissible without reversing."""
-        v = float(x_ego[1]) if np.isfinite(x_ego[1]) else 1.0
-        a = float(x_ego[2]) if np.isfinite(x_ego[2]) else 0.0
-        l = float(x_ego[3]) if np.isfinite(x_ego[3]) else 0.0
-        # Speed unknown: brake at u_min (the safest guess while moving).
-        u_a = (self._stop_command(v, a) if np.isfinite(x_ego[1])
-               else self.scenario.vehicle.u_min_m_s2)
-        return (u_a, float(1 if l > 0.5 else 0))
+    def _safe_command(self, x_ego: np.ndarray, x_nv: np.ndarray | None = None
+                      ) -> tuple[float, float]:
+        """The last rung of the fallback ladder (see the module docstring)."""
+        veh = self.scenario.vehicle
+        if not np.all(np.isfinite(x_ego[:4])):
+            # Own state unknown: brake at u_min (the safest guess while moving).
+            return (veh.u_min_m_s2, float(1 if np.isfinite(x_ego[3]) and x_ego[3] > 0.5 else 0))
+        s, v, a, l = (float(x) for x in x_ego[:4])
+        lane = float(1 if l > 0.5 else 0)
+        hard_stop = self._stop_command(v, a)
+        nv_known = x_nv is not None and np.all(np.isfinite(x_nv))
+        if l > self.miqp.l_in:
+            if nv_known and s > float(x_nv[0]):
+                return (veh.u_max(v), lane)
+            return (hard_stop, lane)
+        # Acceleration-lane side: no contact with the NV possible; stop before the ramp end.
+        dist = self.miqp.s_end - s
+        need = -1.2 * v * v / (2.0 * max(dist, 0.5))
+        return (max(hard_stop, min(0.0, need)), lane)
 
     def _stop_command(self, v0: float, a0: float) -> float:
         """The smallest admissible held command (>= u_min, <= u_max(v0)) that keeps the speed
@@ -294,7 +310,7 @@ class AimpcController(LeafSystem):
         if plan is not None:
             command = (float(plan.ego_inputs[0, 0]), float(plan.ego_inputs[0, 1]))
         else:
-            command = self._safe_command(x_ego)
+            command = self._safe_command(x_ego, x_nv)
         if res is not None and res.detail:
             notes.append(res.detail)
         detail = "; ".join(notes)
