@@ -48,10 +48,10 @@ class VehicleParams:
     # Admissibility lines u <= m v + b (engine-map approximation after Dollar et al.); open in
     # the paper.  Line 1: traction/low-gear limit, nearly flat; line 2: power limit, falling
     # with speed.  They cross at 17.4 m/s (3.15 m/s^2).
-    m1_1_s: float = -0.02
-    b1_m_s2: float = 3.5
-    m2_1_s: float = -0.15
-    b2_m_s2: float = 5.76
+    m1_1_s: float = -0.02         # [1/s] line 1 slope: traction limit, nearly flat (open)
+    b1_m_s2: float = 3.5          # [m/s^2] line 1 at rest: ~0.36 g, a brisk passenger car (open)
+    m2_1_s: float = -0.15         # [1/s] line 2 slope: power limit falls with speed (open)
+    b2_m_s2: float = 5.76         # [m/s^2] line 2 intercept: crosses line 1 at 17.4 m/s (open)
     v_max_m_s: float = 36.0       # open: above any highway speed in the scenarios
 
     def __post_init__(self) -> None:
@@ -121,7 +121,8 @@ class EgoMpcParams:
     q_ua: float = 1.0             # ego acceleration-command weight (paper's second q_a)
     q_l: float = 20.0             # lane-tracking weight [1/lane^2]: merging is the goal
     q_dul: float = 2.0            # cost of changing the lane command from the applied one
-    v_ref_m_s: float = 14.0       # ego reference speed: the main lane's schedule speed (open)
+    v_ref_m_s: float = 16.0       # ego reference speed [m/s]: the main lane's schedule speed
+                                  # (57.6 km/h), above every initial speed of the studies
     l_ref: int = 1                # ego reference lane: the right main lane
     terminal_weight: float = 5.0  # J^Terminal = terminal_weight * stage cost at x(N) (open)
     gap_m: float = 3.0            # "gap" in L + gap; open: ~1/4 s at merge speed
@@ -149,9 +150,11 @@ class NvMpcParams:
     dt_s: float = 0.4             # paper
     T: int = 3                    # NV horizon (1.2 s); paper
     q: tuple[float, float, float] = (1 / 3, 1 / 3, 1 / 3)  # (q_s, q_v, q_a), scenario-specific
-    v_ref_m_s: float | None = 14.0  # NV reference speed: the main lane's schedule speed (open);
+    v_ref_m_s: float | None = 16.0  # NV reference speed [m/s]: the same schedule speed, so an
+                                    # NV's nature shows in how it accelerates towards it;
                                     # None: its initial speed
-    ellipse_a_m: float = 9.0      # semi-major axis a of the keep-out; open: L + gap + 1.5 m
+    ellipse_a_m: float = 12.0     # semi-major axis a [m]: L + gap + 4.5 m (0.75 s at 16 m/s),
+                                  # beyond the ego's planned gap, so a close cut-in makes the NV react
     ellipse_b_lanes: float = 0.8  # semi-minor axis b in lane units; open: < 1 so a car in the
                                   # next lane (|dl| = 1) is outside, > 0.5 so a straddler is inside
     ego_slack_weight: float = 1e4  # soft keep-out penalty, only used if the hard QCQP fails

@@ -72,3 +72,18 @@ def test_plant_rejects_bad_initial_state():
         EgoPlant(VEH, [0, 1, 2])
     with pytest.raises(ValueError, match="finite"):
         NvPlant(VEH, [0, np.nan, 0])
+
+
+def test_parameter_docs_are_current():
+    """docs/parameters.md is generated from params.py; regenerate it when a value changes:
+    python -m aimpc_drake.paramdoc > docs/parameters.md"""
+    from pathlib import Path
+
+    from aimpc_drake.paramdoc import document
+
+    path = Path(__file__).resolve().parents[1] / "docs" / "parameters.md"
+    assert path.read_text() == document()
+    # Every open value carries a reason on its line.
+    for line in document().splitlines():
+        if line.startswith("| `"):
+            assert line.rstrip(" |").split("|")[-1].strip(), f"no reason given: {line}"

@@ -29,12 +29,13 @@ FAR_EGO = np.array([-40.0, 12.0, 0.0, 0.0, 0.0])   # acceleration lane, no later
 
 
 def make(q=(1 / 3, 1 / 3, 1 / 3), v_ref=12.0, s_ref0=0.0, **kw) -> NvQcqp:
-    return NvQcqp(VEH, NvMpcParams(q=q), v_ref, s_ref0, 1, **kw)
+    # The keep-out axes these tests were built on (a = 9 m), independent of the tuned default.
+    return NvQcqp(VEH, NvMpcParams(q=q, ellipse_a_m=9.0), v_ref, s_ref0, 1, **kw)
 
 
 def convex_qp_u(q, x0, t0, v_ref, s_ref0, solver) -> np.ndarray:
     """The same NV problem without the keep-out, written independently (symbolic) as a QP."""
-    p = NvMpcParams(q=q)
+    p = NvMpcParams(q=q, ellipse_a_m=9.0)
     m = DiscreteModels.build(VEH, p.dt_s)
     Ad, Bd = m.Ad_nv, m.Bd_nv[:, 0]
     prog = MathematicalProgram()
@@ -222,7 +223,7 @@ def test_controller_ports_and_feedthrough():
 
 @pytest.mark.parametrize("ego", [FAR_EGO, CUT_IN_EGO])
 def test_controller_holds_first_control_of_direct_solve(ego):
-    scenario = Scenario().replace(nv_mpc={"q": (0.0, 0.5, 0.5)})
+    scenario = Scenario().replace(nv_mpc={"q": (0.0, 0.5, 0.5), "ellipse_a_m": 9.0})
     ctrl = NvQcqpController(scenario)
     ctx = ctrl.CreateDefaultContext()
     x_nv = np.array([7.0, 10.0, 0.5])
