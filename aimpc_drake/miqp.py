@@ -23,9 +23,10 @@ Constraints, with k = 1..N the predicted steps (all linear; binaries through big
   ``s_n - s_e + M_k beta - M_k mu >= (L + gap) - M_k`` (ego behind, binds for beta = 0, mu = 1);
 * lane linkage (open in the paper): ``l - M^l_k mu <= l_in``, i.e. mu = 0 forces the ego's body to
   stay out of the NV's lane, l_in = 0.5 - (W/2)/lane_width;
-* ramp end (open in the paper): ``s_e - M^s_k rho <= s_end - L/2`` and
-  ``l - M^r_k rho >= l_clear - M^r_k``, l_clear = 0.5 + (W/2)/lane_width: past the end of the
-  acceleration lane (rho = 1) the ego's body must be fully in the main lane;
+* ramp end (open in the paper): ``s_e(k+1) - M^s_k rho_k <= s_end - L/2`` (one step ahead, so the
+  bound holds between samples too; rho_0 is whether the ego is clear now) and
+  ``l(k) - M^r_k rho_k >= l_clear - M^r_k``, l_clear = 0.5 + (W/2)/lane_width: the ego may pass
+  the end of the acceleration lane only once its body is fully in the main lane;
 * admissibility for both cars (paper eq. (4)): ``u >= u_min``, ``u <= m1 v + b1``, ``u <= m2 v + b2``;
   speeds ``0 <= v <= v_max``;
 * lane-command discipline (a DEVIATION from the paper, which lets u_l be any integer at every
@@ -215,11 +216,14 @@ class JointMiqp:
         self.lane_link = prog.AddLinearConstraint(
             np.hstack([np.eye(N), -np.eye(N)]), np.full(N, -np.inf), np.full(N, self.l_in),
             self._lane_vars)
-        # Ramp end: s(k) - Ms_k rho_k <= s_end ;  l(k) - Mr_k rho_k >= l_clear - Mr_k.
-        self._ramp_s_vars = np.concatenate([se, self.rho])
+        # Ramp end: s(k+1) - Ms_k rho_k <= s_end (k = 0..N-1; rho_0 is the known "clear now")
+        # and l(k) - Mr_k rho_k >= l_clear - Mr_k.  The position row looks one step ahead so the
+        # bound also holds between samples: an ego not yet clear at step k must not pass the end
+        # before step k+1 (s is non-decreasing), not just at the samples.
+        self._ramp_s_vars = np.concatenate([se, self.rho[:-1]])
         self.ramp_s = prog.AddLinearConstraint(
-            np.hstack([np.eye(N), -np.eye(N)]), np.full(N, -np.inf), np.full(N, self.s_end),
-            self._ramp_s_vars)
+            np.hstack([np.eye(N), np.zeros((N, N - 1))]), np.full(N, -np.inf),
+            np.full(N, self.s_end), self._ramp_s_vars)
         self.ramp_l = prog.AddLinearConstraint(
             np.hstack([np.eye(N), -np.eye(N)]), np.full(N, -np.inf), np.full(N, np.inf),
             np.concatenate([xe[1:, 3], self.rho]))
@@ -325,8 +329,14 @@ class JointMiqp:
         self.mu_bounds.evaluator().set_bounds((l_min > self.l_in + 1e-9).astype(float),
                                               np.ones(N))
         Ms = np.maximum(s_hi_e - self.s_end, 0.0) + M_MARGIN_M
+        clear0 = bool(x_ego[3] >= self.l_clear)
+        shift = np.zeros((N, N - 1))
+        shift[np.arange(1, N), np.arange(N - 1)] = Ms[1:]
+        ub_ramp = np.full(N, self.s_end)
+        ub_ramp[0] = np.inf if clear0 else self.s_end
         self.ramp_s.evaluator().UpdateCoefficients(
-            np.hstack([np.eye(N), -np.diag(Ms)]), np.full(N, -np.inf), np.full(N, self.s_end))
+            np.hstack([np.eye(N), -shift]), np.full(N, -np.inf), ub_ramp)
+        last["clear0"] = clear0
         Mr = np.maximum(self.l_clear - l_min, 0.0) + 0.05
         self.ramp_l.evaluator().UpdateCoefficients(
             np.hstack([np.eye(N), -np.diag(Mr)]), self.l_clear - Mr, np.full(N, np.inf))

@@ -275,6 +275,7 @@ class StructuredMergeBnb:
         d = m.d_safe
         ds0 = ctx["ds0"]
         fe_s = ctx["fe"][:, 0]
+        clear0 = bool(m.last_update.get("clear0", False))
         empty = np.zeros(0)
         nodes = 0
         n_unverified = 0
@@ -288,7 +289,9 @@ class StructuredMergeBnb:
 
         def bounds_for(rho, mu, beta, relax_collision):
             L, U = L0.copy(), U0.copy()
-            U[self.r_ramp] = np.where(rho > 0.5, np.inf, m.s_end - fe_s)
+            # Row j bounds s(j+1) unless the ego is clear at step j (see JointMiqp's ramp rows).
+            rho_prev = np.concatenate([[1.0 if clear0 else 0.0], rho[:-1]])
+            U[self.r_ramp] = np.where(rho_prev > 0.5, np.inf, m.s_end - fe_s)
             if not relax_collision:
                 cl = np.full(N, -np.inf)
                 cu = np.full(N, np.inf)

@@ -91,7 +91,8 @@ def test_total_solver_failure_brakes_in_lane():
     # before the ramp end (20 % margin), never accelerates, and keeps lane 0 throughout.
     s_end = sc.road.ramp_end_m - 0.5 * sc.vehicle.length_m
     v0 = sc.initial.ego_v0_m_s
-    assert run.steps[0].command[0] == pytest.approx(-1.2 * v0**2 / (2 * s_end))
+    d = s_end - v0 * sc.vehicle.tau_s - 2.0
+    assert run.steps[0].command[0] == pytest.approx(-1.2 * v0**2 / (2 * d))
     assert run.steps[0].command[1] == 0.0
     assert all(s.command[1] == 0.0 and s.command[0] <= 0.0 for s in run.steps)
     assert np.all(run.ego[:, 3] < 0.05)   # stayed in the acceleration lane

@@ -300,7 +300,9 @@ def _solve_scip(data: MiqpData, time_limit_s, x0, prio, node_limit):
         for j in data.binary:
             m.chgVarBranchPriority(xs[j], int(prio[j]))
     if x0 is not None:
-        sol = m.createSol()
+        # A MIP start in the problem stage must be a *partial* solution (createSol + trySol
+        # fails there with "cannot call method <SCIPtrySolFree> in problem creation stage").
+        sol = m.createPartialSol()
         xx = np.array(x0, dtype=float)
         xx[data.binary] = np.round(xx[data.binary])
         for j in range(n):
@@ -310,7 +312,10 @@ def _solve_scip(data: MiqpData, time_limit_s, x0, prio, node_limit):
             if w is not None:
                 m.setSolVal(sol, w, val)
             m.setSolVal(sol, t, val * val)
-        m.trySol(sol, printreason=False)
+        try:
+            m.addSol(sol)
+        except Exception:  # a rejected start is not an error: SCIP simply starts without it
+            pass
     m.optimize()
     st = m.getStatus()
     has = m.getNSols() > 0

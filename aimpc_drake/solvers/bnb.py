@@ -41,6 +41,13 @@ exact 0/1; it is accepted only if it violates no row or bound by more than
 ``FEAS_TOL = 1e-6`` (a re-solve at tighter tolerance is tried otherwise).
 The reported cost is the cost of that very point.
 
+When some node QP can be neither solved accurately nor pruned, the search ends
+with a gap above ``REL_GAP``: up to ``MAX_UNRESOLVED_GAP = 1e-3`` the status is
+still ``optimal`` (``mip_gap`` and a WARNING in ``detail`` tell; this happens on
+the MPC programs at gaps of 1e-6 to 2e-4 with the right incumbent); above it
+the status is ``error`` and no point is returned (huge big-M coefficients,
+1e6 to 1e8, gave gaps of 0.3 to 1 and once a wrong incumbent).
+
 Primal infeasibility of a node is taken from OSQP's infeasibility status
 (the inaccurate variant triggers one cold re-solve with more iterations).
 """
@@ -56,11 +63,13 @@ import numpy as np
 import scipy.sparse as sp
 import osqp
 
-from .extract import MiqpData
+from .extract import MiqpData, check_finite
 
 __all__ = ["solve_bnb_data", "BnbOutcome", "REL_GAP", "FEAS_TOL", "OSQP_SETTINGS"]
 
 REL_GAP = 1e-6
+#: Largest final gap still reported as "optimal" when node QPs were inaccurate (see "Exactness").
+MAX_UNRESOLVED_GAP = 1e-3
 FEAS_TOL = 1e-6
 INT_TOL = 1e-6
 _BIG = 1e30
@@ -320,9 +329,17 @@ def solve_bnb_data(data: MiqpData, time_limit_s=None, initial_guess=None,
     deadline = None if time_limit_s is None else t0 + float(time_limit_s)
     binary = data.binary
     nbin = binary.size
+    check_finite(data)  # NaN / inf coefficients: ValueError, not a misleading status
     if np.any(data.xl > data.xu + 1e-12) or (data.m and np.any(data.l > data.u + 1e-12)):
         return BnbOutcome(None, float("inf"), "infeasible", 0, float("inf"),
                           "inconsistent bounds (lower > upper)")
+    if data.n == 0:  # OSQP refuses n = 0 (OSQPException); the only point is the empty one
+        x = np.zeros(0)
+        if data.max_violation(x) > FEAS_TOL:
+            return BnbOutcome(None, float("inf"), "infeasible", 0, float("inf"),
+                              "no decision variables; a constant row is violated")
+        return BnbOutcome(x, float(data.c), "optimal", 0, float(data.c),
+                          "no decision variables")
     qp = _QP(data, cache)
     prio = None
     if branch_priority is not None:
@@ -410,8 +427,21 @@ def solve_bnb_data(data: MiqpData, time_limit_s=None, initial_guess=None,
             return BnbOutcome(None, float("inf"), "error", nodes, lb, "QP not solved accurately")
         nodes += 1
         if sol is None:
-            return BnbOutcome(None, float("inf"), "infeasible", nodes, float("inf"),
-                              "all binaries fixed by bounds; QP infeasible")
+            # fixed_solve's second value is then the failure kind; only OSQP's own
+            # infeasibility verdict means infeasible (an inaccurate point, e.g. under a
+            # huge big-M, used to be reported as "infeasible" for a feasible program).
+            if cost == "infeasible":
+                return BnbOutcome(None, float("inf"), "infeasible", nodes, float("inf"),
+                                  "all binaries fixed by bounds; QP infeasible")
+            if cost == "unbounded":
+                return BnbOutcome(None, -float("inf"), "unbounded", nodes, -float("inf"),
+                                  "all binaries fixed by bounds; QP unbounded")
+            if timed_out():
+                return BnbOutcome(None, float("inf"), "time_limit_no_incumbent", nodes,
+                                  -float("inf"), "all binaries fixed by bounds; time limit")
+            return BnbOutcome(None, float("inf"), "error", nodes, -float("inf"),
+                              f"all binaries fixed by bounds; OSQP gave no point within "
+                              f"{FEAS_TOL:g} of feasibility ({cost}); ill-conditioned?")
         return BnbOutcome(sol[0], cost, "optimal", nodes, min(cost, max(lb, lb2)),
                           "all binaries fixed by bounds")
 
@@ -518,6 +548,14 @@ def solve_bnb_data(data: MiqpData, time_limit_s=None, initial_guess=None,
         return BnbOutcome(None, float("inf"), "infeasible", nodes, float("inf"),
                           "all nodes infeasible; " + info)
     out = BnbOutcome(inc_x, inc_cost, "optimal", nodes, bound, info)
+    if out.mip_gap > MAX_UNRESOLVED_GAP:
+        # Some nodes could be neither solved accurately nor pruned (typically a huge big-M):
+        # the incumbent is feasible but far from proven optimal, and was seen to be wrong
+        # (big-M 1e8: cost -13 reported "optimal" against a true -15.5).  Do not claim it.
+        return BnbOutcome(None, float("inf"), "error", nodes, bound,
+                          f"unresolved gap {out.mip_gap:.2g} > {MAX_UNRESOLVED_GAP:g} (inaccurate "
+                          f"node QPs; best feasible cost {inc_cost:.9g}, bound {bound:.9g}); "
+                          + info)
     if out.mip_gap > REL_GAP:
         out.detail += f"; WARNING: unresolved gap {out.mip_gap:.2g} (inaccurate node QPs)"
     return out

@@ -31,7 +31,7 @@ import scipy.sparse as sp
 
 from pydrake.symbolic import Variable
 
-__all__ = ["MiqpData", "extract", "UNSUPPORTED_ACCESSORS", "INF"]
+__all__ = ["MiqpData", "extract", "check_finite", "UNSUPPORTED_ACCESSORS", "INF"]
 
 #: Bounds with a magnitude at or above this are treated as infinite.
 INF = 1e20
@@ -109,6 +109,30 @@ class MiqpData:
             xb = x[self.binary]
             v = max(v, float(np.max(np.abs(xb - np.round(xb)), initial=0.0)))
         return v
+
+
+def check_finite(data: "MiqpData") -> None:
+    """Raise ``ValueError`` if a coefficient of ``data`` is NaN or infinite.
+
+    Cost and constraint coefficients (``P, q, c, A``) must be finite; row and
+    variable bounds may be infinite but not NaN.  Drake rejects most of these
+    when a binding is built, but not all (e.g. ``set_bounds`` with NaN, NaN /
+    inf cost vectors); without this check they reached OSQP and came back as a
+    misleading ``infeasible`` / ``error`` status or an ``OSQPException``.
+    """
+    bad = []
+    for name, arr in (("quadratic cost matrix P", data.P.data), ("linear cost q", data.q),
+                      ("constant cost c", np.array([data.c])),
+                      ("constraint matrix A", data.A.data)):
+        if not np.all(np.isfinite(arr)):
+            bad.append(name)
+    for name, arr in (("constraint lower bounds", data.l), ("constraint upper bounds", data.u),
+                      ("variable lower bounds", data.xl), ("variable upper bounds", data.xu)):
+        if np.any(np.isnan(arr)):
+            bad.append(name)
+    if bad:
+        raise ValueError("aimpc_drake.solvers: non-finite program data (NaN, or inf where "
+                         "only finite values are allowed) in: " + ", ".join(bad))
 
 
 class _Structure:
@@ -253,7 +277,7 @@ def extract(prog, check_convex: bool = True) -> MiqpData:
             np.add.at(q, idx, e.a())
         c += e.b()
     P = 0.5 * (P + P.T)
-    if check_convex and not all_convex and n:
+    if check_convex and not all_convex and n and np.all(np.isfinite(P)):  # NaN: check_finite
         w = np.linalg.eigvalsh(P)
         scale = max(1.0, float(np.max(np.abs(w))))
         if w[0] < -1e-9 * scale:
@@ -296,5 +320,6 @@ def extract(prog, check_convex: bool = True) -> MiqpData:
     xu[xu >= INF] = np.inf
     data = MiqpData(P=sp.csc_matrix(P), q=q, c=float(c), A=sp.csc_matrix(A), l=l, u=u,
                     xl=xl, xu=xu, binary=s.binary)
+    check_finite(data)
     data.meta["structure"] = s
     return data

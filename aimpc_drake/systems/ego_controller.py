@@ -20,8 +20,9 @@ finite or not admissible):
      * if it is in the NV's lane ahead of the NV: accelerate at the admissible maximum (braking in
        front of the NV is what would close the gap);
      * if it is on the acceleration-lane side (l <= l_in, so it cannot touch the NV): brake just
-       enough to stop before the end of the acceleration lane (with a 20 % margin; never
-       accelerate), instead of an emergency stop that only adds jerk.
+       enough to stop before the end of the acceleration lane (20 % margin on the deceleration,
+       the lag's distance v tau and 2 m off the distance; never accelerate), instead of an
+       emergency stop that only adds jerk.
 Non-finite inputs: a non-finite NV observation with a previous plan is replaced by the NV state that
 plan predicted for now (status ``predicted_nv``, the ladder as above on that stand-in; a safe stop
 is still reported as ``fallback_safe_stop``), for at most ``MAX_PREDICTED_STEPS`` steps in a row;
@@ -154,8 +155,11 @@ class AimpcController(LeafSystem):
                 return (veh.u_max(v), lane)
             return (hard_stop, lane)
         # Acceleration-lane side: no contact with the NV possible; stop before the ramp end.
-        dist = self.miqp.s_end - s
-        need = -1.2 * v * v / (2.0 * max(dist, 0.5))
+        # Distance left after the lag (the command takes ~tau to act) and a 2 m margin.
+        dist = self.miqp.s_end - s - v * veh.tau_s - 2.0
+        if dist <= 0.5:
+            return (hard_stop, lane)
+        need = -1.2 * v * v / (2.0 * dist)
         return (max(hard_stop, min(0.0, need)), lane)
 
     def _stop_command(self, v0: float, a0: float) -> float:

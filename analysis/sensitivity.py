@@ -1,0 +1,113 @@
+"""How robust are the paper's outcomes to what the paper does not state?
+
+The paper gives each study's NV nature and the two initial speeds, but not the initial
+longitudinal offset between the cars. This script re-runs every row of studies A, B and C over a
+grid of NV offsets (and, optionally, initial speeds perturbed by +-1 m/s). For each row it reports
+how often the paper's outcome holds, the outcome counts, collisions, and the median hindrance and
+jerk. One parameter set is used throughout, the library's defaults.
+
+    python analysis/sensitivity.py --out results/sensitivity            # offsets -10..10 m
+    python analysis/sensitivity.py --quick --out /tmp/sens              # 5 offsets
+    python analysis/sensitivity.py --speeds --out results/sensitivity   # plus speed +-1 m/s
+
+It writes ``sensitivity.json`` and ``sensitivity.png`` (outcome against offset, one panel per
+row) into ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import itertools
+import json
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from aimpc_drake.params import load_scenario
+from aimpc_drake.reproduce import STUDIES
+from aimpc_drake.simulate import run_closed_loop
+
+PAPER = {("A", "cv"): "unable", ("A", "ca"): "unable", ("A", "aimpc"): "behind",
+         ("B", "nonadaptive"): "ahead", ("B", "aimpc"): "ahead",
+         ("C", "nonadaptive"): "unable", ("C", "aimpc"): "behind"}
+
+
+def outcome(m) -> str:
+    if m.collision:
+        return "collision"
+    return m.merge_position if m.merged else "unable"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default="results/sensitivity")
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--speeds", action="store_true", help="also perturb both speeds by +-1 m/s")
+    ap.add_argument("--backend", default="bnb")
+    args = ap.parse_args(argv)
+    offsets = np.linspace(-10, 10, 5 if args.quick else 21)
+    dv = (-1.0, 0.0, 1.0) if args.speeds else (0.0,)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for study, methods in STUDIES.items():
+        base = load_scenario(study)
+        for method in methods:
+            records = []
+            for off, de, dn in itertools.product(offsets, dv, dv):
+                sc = base.replace(initial={
+                    "nv_offset_m": float(off),
+                    "ego_v0_m_s": base.initial.ego_v0_m_s + de,
+                    "nv_v0_m_s": base.initial.nv_v0_m_s + dn})
+                with contextlib.redirect_stdout(io.StringIO()):
+                    r = run_closed_loop(sc, method, backend=args.backend, time_limit_s=5.0)
+                m = r.metrics
+                records.append({"offset": float(off), "dv_ego": de, "dv_nv": dn,
+                                "outcome": outcome(m), "hindrance": m.nv_hindrance_m,
+                                "rms_jerk": m.ego_rms_jerk})
+            counts = Counter(rec["outcome"] for rec in records)
+            want = PAPER[(study, method)]
+            rows.append({
+                "study": study, "method": method, "paper": want, "runs": len(records),
+                "paper_outcome_fraction": counts[want] / len(records),
+                "counts": dict(counts),
+                "median_hindrance_m": float(np.median([x["hindrance"] for x in records])),
+                "median_rms_jerk": float(np.median([x["rms_jerk"] for x in records])),
+                "records": records})
+            print(f"{study} {method:12s} paper={want:7s} holds in "
+                  f"{counts[want]:3d}/{len(records)} runs  {dict(counts)}", flush=True)
+    (out / "sensitivity.json").write_text(json.dumps(rows, indent=1))
+    _plot(rows, out / "sensitivity.png")
+    return 0
+
+
+def _plot(rows, path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    levels = {"unable": 0, "behind": 1, "ahead": 2, "collision": 3}
+    fig, axes = plt.subplots(len(rows), 1, figsize=(7, 1.3 * len(rows)), sharex=True)
+    for ax, row in zip(axes, rows):
+        recs = [r for r in row["records"] if r["dv_ego"] == 0 and r["dv_nv"] == 0]
+        x = [r["offset"] for r in recs]
+        y = [levels[r["outcome"]] for r in recs]
+        ax.plot(x, y, "o-", ms=3)
+        ax.axhline(levels[row["paper"]], color="tab:green", ls="--", lw=1)
+        ax.set_yticks(range(4), list(levels))
+        ax.set_ylim(-0.5, 3.5)
+        ax.set_ylabel(f"{row['study']} {row['method']}", fontsize=7)
+        ax.tick_params(labelsize=6)
+    axes[-1].set_xlabel("NV offset (NV start - ego start) [m]; dashed: the paper's outcome")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
