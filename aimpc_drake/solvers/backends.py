@@ -455,6 +455,20 @@ def solve_data(data: MiqpData, backend="bnb", time_limit_s=None, initial_guess=N
 _STRUCTURED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
+def _checked_guess(n, initial_guess, branch_priority):
+    """The initial guess as a flat array (or None); both arguments must have n entries."""
+    x0 = None
+    if initial_guess is not None:
+        x0 = np.asarray(initial_guess, dtype=float).reshape(-1)
+        if x0.size != n:
+            raise ValueError(f"initial_guess must have {n} entries, got {x0.size}")
+    if branch_priority is not None:
+        bp = np.asarray(branch_priority).reshape(-1)
+        if bp.size != n:
+            raise ValueError(f"branch_priority must have {n} entries, got {bp.size}")
+    return x0
+
+
 def register_structure(prog, handler) -> None:
     """Attach a structure-exploiting solver to ``prog`` for the ``bnb`` backend.
 
@@ -471,15 +485,7 @@ def _solve_structured_first(prog, time_limit_s, initial_guess, branch_priority, 
 
     _check_supported(prog)
     s, _ = get_structure(prog)
-    x0 = None
-    if initial_guess is not None:
-        x0 = np.asarray(initial_guess, dtype=float).reshape(-1)
-        if x0.size != s.n:
-            raise ValueError(f"initial_guess must have {s.n} entries, got {x0.size}")
-    if branch_priority is not None:
-        bp = np.asarray(branch_priority).reshape(-1)
-        if bp.size != s.n:
-            raise ValueError(f"branch_priority must have {s.n} entries, got {bp.size}")
+    x0 = _checked_guess(s.n, initial_guess, branch_priority)
     out = _STRUCTURED[prog](None, time_limit_s, x0)
     if out is None:
         return None
@@ -555,15 +561,7 @@ def solve(prog, backend="auto", time_limit_s=None, initial_guess=None, branch_pr
             return res
     data = extract(prog)
     s = data.meta["structure"]
-    x0 = None
-    if initial_guess is not None:
-        x0 = np.asarray(initial_guess, dtype=float).reshape(-1)
-        if x0.size != data.n:
-            raise ValueError(f"initial_guess must have {data.n} entries, got {x0.size}")
-    if branch_priority is not None:
-        bp = np.asarray(branch_priority).reshape(-1)
-        if bp.size != data.n:
-            raise ValueError(f"branch_priority must have {data.n} entries, got {bp.size}")
+    x0 = _checked_guess(data.n, initial_guess, branch_priority)
     notes = ""
     if backend == "auto":
         order = ["drake-gurobi", "drake-mosek", "gurobipy", "bnb"]
