@@ -92,3 +92,20 @@ def test_reproduce_figures(reproduced):
     names = {p.name for p in out.iterdir()}
     assert {"studyA_imputation.png", "studyB_imputation.png", "studyC_imputation.png",
             "studyB_motion_comparison.png", "studyA_cv.png", "studyA_aimpc.png"} <= names
+
+
+def test_aimpc_outcomes_are_the_papers(reproduced):
+    """aiMPC rows come out as the paper reports (documented deviations: the baselines of A and
+    C's non-adaptive row merge; see README "Results")."""
+    d, _ = reproduced
+    row = {(r["study"], r["method"]): r for r in d["tables"]}
+    assert row[("A", "aimpc")]["merged"] and row[("A", "aimpc")]["merge_position"] == "behind"
+    assert row[("B", "aimpc")]["merged"] and row[("B", "aimpc")]["merge_position"] == "ahead"
+    assert row[("C", "aimpc")]["merged"] and row[("C", "aimpc")]["merge_position"] == "behind"
+    assert row[("B", "nonadaptive")]["merge_position"] == "ahead"
+    # B: adapting makes the merge smoother (lower RMS and peak jerk).
+    assert row[("B", "aimpc")]["ego_rms_jerk"] < row[("B", "nonadaptive")]["ego_rms_jerk"]
+    assert row[("B", "aimpc")]["ego_max_jerk"] < row[("B", "nonadaptive")]["ego_max_jerk"]
+    # C: the imputation is approximate, alpha_v the largest weight, not the exact (0, .5, .5).
+    c = np.asarray(row[("C", "aimpc")]["alpha_final"])
+    assert np.argmax(c) == 1 and np.abs(c - [0, 0.5, 0.5]).max() > 0.05
