@@ -129,24 +129,6 @@ def cmd_run(args) -> int:
         run = run_closed_loop(sc, args.method, backend=args.backend,
                               time_limit_s=args.time_limit)
         out = run.to_json()
-        from .faults import faults_injected
-        from .systems.estimator import STATUS_NAMES as est_names
-        from .systems.nv_controller import STATUS_CODES as nv_codes
-
-        def code_counts(log, names):  # status codes (column 0 of a per-step log) by name
-            counts: dict[str, int] = {}
-            for code in (log[:, 0] if len(log) else ()):
-                name = names.get(int(code), str(int(code))) if math.isfinite(code) else "none"
-                counts[name] = counts.get(name, 0) + 1
-            return counts
-
-        # Robustness accounting (issue 5): what was injected, and the NV controller's and the
-        # estimator's per-step statuses next to the ego's solver_status_counts.
-        out["faults_injected"] = faults_injected(run.steps)
-        out["nv_status_counts"] = code_counts(run.nv_status,
-                                              {c: n for n, c in nv_codes.items()})
-        if run.method == "aimpc":
-            out["estimator_status_counts"] = code_counts(run.estimator_status, est_names)
         if args.out:
             from .plotting import plot_run
 

@@ -48,6 +48,27 @@ class RunResult:
     def status_counts(self) -> dict[str, int]:
         return dict(Counter(s.status for s in self.steps))
 
+    @staticmethod
+    def _code_counts(log: np.ndarray, names: dict[int, str]) -> dict[str, int]:
+        """Per-step status codes (column 0 of a logged status vector) counted by name."""
+        counts: Counter = Counter()
+        for code in (log[:, 0] if len(log) else ()):
+            counts[names.get(int(code), str(int(code))) if np.isfinite(code) else "none"] += 1
+        return dict(counts)
+
+    def robustness_counts(self) -> dict:
+        """What faults were injected, and the NV controller's and the estimator's statuses."""
+        from .faults import faults_injected
+        from .systems.estimator import STATUS_NAMES as est_names
+        from .systems.nv_controller import STATUS_CODES as nv_codes
+
+        out = {"faults_injected": faults_injected(self.steps),
+               "nv_status_counts": self._code_counts(
+                   self.nv_status, {c: n for n, c in nv_codes.items()})}
+        if self.method == "aimpc":
+            out["estimator_status_counts"] = self._code_counts(self.estimator_status, est_names)
+        return out
+
     def to_json(self) -> dict:
         m = self.metrics
         # Per control step (the sampling instants): the dense log at t_k.
@@ -78,6 +99,7 @@ class RunResult:
             "solve_time_ms": self.solve_time_ms(),
             "solver_status_counts": self.status_counts(),
             "steps": len(self.steps),
+            **self.robustness_counts(),
             "trajectory": traj,
         }
 
