@@ -148,7 +148,8 @@ class JointMiqp:
         from .miqp_bnb import StructuredMergeBnb
         from .solvers import register_structure
 
-        register_structure(self.prog, StructuredMergeBnb(self))
+        self.structured_bnb = StructuredMergeBnb(self)
+        register_structure(self.prog, self.structured_bnb)
 
     # ------------------------------------------------------------------ structure
     def _make_slices(self) -> dict[str, slice]:

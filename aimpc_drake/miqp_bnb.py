@@ -33,6 +33,10 @@ converges on poorly.  This module exploits what the merge MIQP is made of; it st
 6. **Condense.**  Every node QP has only the 2N (joint) or N (CV/CA) acceleration commands as
    variables: the states are eliminated through the exact discrete dynamics, once.  The Hessian
    and constraint matrix are the same for all nodes; nodes differ only in row bounds.
+7. **QP engine.**  Node QPs are small and dense, so they are solved by DAQP, a dense dual
+   active-set method with exact optima, when it is installed (the default dependency), else by
+   OSQP (``qp_engine``; both tested to agree).  Bounds from either come from the same rigorous
+   dual-bound formula applied to the solver's multipliers.
 
 The returned point is assembled into the full decision vector of ``JointMiqp.prog`` and checked
 against that program's own constraints (violation <= ``FEAS_TOL``; through the extracted matrix
@@ -50,7 +54,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from .solvers.bnb import FEAS_TOL, OSQP_SETTINGS, REL_GAP, _QP
+from .solvers.daqp_qp import HAVE_DAQP, DaqpQP
 from .solvers.extract import MiqpData
+
+# The QP engine under the tree: DAQP (dense dual active set: exact node optima, ~3x faster here,
+# see docs/performance.md) when installed, else OSQP.  Per solver: ``StructuredMergeBnb.qp_engine``.
+QP_ENGINES = {"osqp": _QP, "daqp": DaqpQP}
+DEFAULT_QP_ENGINE = "daqp" if HAVE_DAQP else "osqp"
 
 
 def _prediction(Ad: np.ndarray, b: np.ndarray, N: int) -> tuple[np.ndarray, np.ndarray]:
@@ -72,7 +82,11 @@ def _prediction(Ad: np.ndarray, b: np.ndarray, N: int) -> tuple[np.ndarray, np.n
 class StructuredMergeBnb:
     """Exact structured B&B for one `JointMiqp` (see the module docstring)."""
 
-    def __init__(self, miqp):
+    def __init__(self, miqp, qp_engine: str = DEFAULT_QP_ENGINE):
+        if qp_engine not in QP_ENGINES or (qp_engine == "daqp" and not HAVE_DAQP):
+            raise ValueError(f"qp_engine {qp_engine!r}: available "
+                             f"{[k for k in QP_ENGINES if k != 'daqp' or HAVE_DAQP]}")
+        self.qp_engine = qp_engine
         # A weak proxy: the solver registry is keyed weakly on the program the MIQP owns.
         self.m = m = weakref.proxy(miqp)
         N, veh = m.N, m.vehicle
@@ -270,7 +284,7 @@ class StructuredMergeBnb:
         m, N = self.m, self.N
         feasible, objective = self._checker(data_full)
         qd, ctx = self._qp_data()
-        qp = _QP(qd, self._cache)
+        qp = QP_ENGINES[self.qp_engine](qd, self._cache)
         L0, U0 = qp.L.copy(), qp.U.copy()
         d = m.d_safe
         ds0 = ctx["ds0"]

@@ -146,3 +146,26 @@ def test_structured_path_skips_extraction_but_checks_the_program(instances):
     assert np.sum(m.prog.EvalBindings(m.prog.GetAllCosts(), x)) == pytest.approx(
         res.get_optimal_cost(), rel=1e-9)
     assert res.bound <= res.get_optimal_cost() + 1e-9
+
+
+@pytest.mark.parametrize("N", [6, 15])
+def test_qp_engines_agree(instances, N):
+    """DAQP (default when installed) and OSQP under the structured tree: same statuses, same
+    optima, both proven."""
+    from aimpc_drake.miqp_bnb import HAVE_DAQP
+
+    if not HAVE_DAQP:
+        pytest.skip("daqp not installed")
+    m = _miqp(N)
+    for inst in instances:
+        m.update(**inst)
+        out = {}
+        for engine in ("osqp", "daqp"):
+            m.structured_bnb.qp_engine = engine
+            out[engine] = solve(m.prog, backend="bnb")
+        a, b = out["osqp"], out["daqp"]
+        assert a.status == b.status
+        if a.status == "optimal":
+            assert b.get_optimal_cost() == pytest.approx(a.get_optimal_cost(), rel=1e-6, abs=1e-6)
+            assert b.mip_gap <= 1e-6
+    m.structured_bnb.qp_engine = "daqp"
