@@ -213,7 +213,8 @@ def benchmark(horizons=DEFAULT_HORIZONS, backends=None, scenarios=("A", "B", "C"
             flat = [r for s in scenarios for r in res[s]]
             row = _row(b, N, flat, note)
             if b == "bnb":
-                row["note"] = "structured exact B&B over OSQP"
+                from .miqp_bnb import DEFAULT_QP_ENGINE
+                row["note"] = f"structured exact B&B, {DEFAULT_QP_ENGINE.upper()} node QPs"
             elif b == "gurobipy":
                 dets = {r["detail"].split(";")[-1].split("(")[0].strip() for r in flat}
                 row["note"] = "; ".join(sorted(dets))
