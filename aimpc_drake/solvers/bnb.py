@@ -141,7 +141,9 @@ def _quiet_solve(model):
 class _QP:
     """OSQP wrapper for the stacked form ``L <= [A; I_b] x <= U``."""
 
-    def __init__(self, data: MiqpData, cache: dict | None):
+    def _stack(self, data: MiqpData) -> None:
+        """The stacked rows [A; I_b] (general rows, then one row per bounded variable) and their
+        bounds; shared by every node-QP engine, and what `dual_bound` works on."""
         n, m = data.n, data.m
         self.data = data
         self.n = n
@@ -157,14 +159,18 @@ class _QP:
         self.AT = self.A.T.tocsr()
         self.L = np.concatenate([data.l, data.xl[self.bounded]])
         self.U = np.concatenate([data.u, data.xu[self.bounded]])
+        self.P = data.P.tocsc()
+        self.brows = self.row_of[data.binary]
+
+    def __init__(self, data: MiqpData, cache: dict | None):
+        self._stack(data)
+        n = self.n
         self.Linf = ~np.isfinite(self.L)
         self.Uinf = ~np.isfinite(self.U)
         self.Lf = np.where(self.Linf, 0.0, self.L)
         self.Uf = np.where(self.Uinf, 0.0, self.U)
-        self.P = data.P.tocsc()
         Pt = sp.triu(self.P, format="csc")
         Pt.sort_indices()
-        self.brows = self.row_of[data.binary]
         self.reused = False
         key = ("bnb", n, self.A.shape[0])
         ent = cache.get(key) if cache is not None else None

@@ -12,7 +12,6 @@ installed.
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
 
 from .bnb import _QP
 
@@ -41,25 +40,10 @@ class DaqpQP(_QP):
     """``L <= [A; I_b] x <= U`` solved densely by DAQP; same attributes as `_QP`."""
 
     def __init__(self, data, cache=None):  # noqa: D107 - see class docstring
-        n, m = data.n, data.m
-        self.data = data
-        self.n = n
-        fin = np.isfinite(data.xl) | np.isfinite(data.xu)
-        fin[data.binary] = True
-        self.bounded = np.flatnonzero(fin)
-        nb = self.bounded.size
-        self.row_of = np.full(n, -1, dtype=np.int64)
-        self.row_of[self.bounded] = m + np.arange(nb)
-        I = sp.csc_matrix((np.ones(nb), (np.arange(nb), self.bounded)), shape=(nb, n))
-        self.A = sp.vstack([data.A, I], format="csc")
-        self.AT = self.A.T.tocsr()
+        self._stack(data)
         self._Adense = np.ascontiguousarray(self.A.toarray())
-        self.L = np.concatenate([data.l, data.xl[self.bounded]])
-        self.U = np.concatenate([data.u, data.xu[self.bounded]])
-        self.P = data.P.tocsc()
         self._H = np.ascontiguousarray(self.P.toarray())
         self._f = np.ascontiguousarray(data.q, dtype=float)
-        self.brows = self.row_of[data.binary]
         self.m_ = _NoSettings()
         self.reused = False
         self.n_cert_ok = 0
