@@ -45,8 +45,8 @@ Decisions written down once:
   start is always among the candidates, so a side is kept while it stays the best.  Shortcut: a
   hard solution at which no keep-out binds minimises the convex problem without the keep-out (a
   lower bound), so it is global and the remaining guesses are skipped.  With the default axes
-  (a = 9 m) and T = 3 (1.2 s) the NV's reachable positions span only ~4.5 m, so the hard problem
-  almost never has both sides feasible; the sides matter mostly in the softened problem (ego
+  (a = 12 m) and T = 3 (1.2 s) the NV's reachable positions span only ~4.5 m, so the hard problem
+  rarely has both sides feasible; the sides matter mostly in the softened problem (ego
   already inside the ellipse), where a start exactly beside the ego is a stationary point of
   the penalty (d = 0) and only the accelerate/brake guesses leave it.
 * **Failure discipline.** Never raises on bad data.  Non-finite inputs -> ``"fallback"``; hard

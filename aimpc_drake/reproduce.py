@@ -87,7 +87,7 @@ def format_tables(tables: list[dict], comparisons_: dict) -> str:
         lines.append(f"Simulation {study} conditions")
         hdr = (f"{'NV nature':<13}{'(q_s, q_v, q_a)':<17}{'v0 ego':>7}{'v0 NV':>7}  "
                f"{'Method':<38}{'Paper':<42}{'Ours':<22}{'hindr. [m]':>11}{'RMS jerk':>9}"
-               f"  alpha_final")
+               f"{'optimal':>9}  alpha_final")
         lines.append(hdr)
         lines.append("-" * len(hdr))
         for r in rows:
@@ -95,12 +95,19 @@ def format_tables(tables: list[dict], comparisons_: dict) -> str:
             al = ("-" if r["alpha_final"] is None else
                   "(" + ", ".join(f"{x:.2f}" for x in r["alpha_final"]) + ")")
             h = "n/a" if r["nv_hindrance_m"] is None else f"{r['nv_hindrance_m']:.2f}"
+            sc = r.get("solver_status_counts") or {}
+            opt = f"{sc.get('optimal', 0)}/{sum(sc.values())}"
             lines.append(f"{r['nature']:<13}{q:<17}{r['v0_ego']:>7g}{r['v0_nv']:>7g}  "
                          f"{METHOD_LABEL[r['method']]:<38}{r['paper_result']:<42}"
-                         f"{r['result']:<22}{h:>11}{r['ego_rms_jerk']:>9.2f}  {al}")
+                         f"{r['result']:<22}{h:>11}{r['ego_rms_jerk']:>9.2f}{opt:>9}  {al}")
         lines.append("")
+    lines.append("optimal: steps whose MIQP was solved to a proven optimum, of all steps; the rest "
+                 "used the fallback ladder (solver_status_counts in --json)")
     for k, v in comparisons_.items():
-        lines.append(f"{k}: {'n/a' if v is None else f'{v:.2f}'}")
+        if v is None and k.startswith("A_hindrance_reduction"):
+            lines.append(f"{k}: n/a (the baseline's hindrance is <= 0: nothing to reduce)")
+        else:
+            lines.append(f"{k}: {'n/a' if v is None else f'{v:.2f}'}")
     return "\n".join(lines)
 
 
