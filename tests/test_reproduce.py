@@ -109,3 +109,29 @@ def test_aimpc_outcomes_are_the_papers(reproduced):
     # C: the imputation is approximate, alpha_v the largest weight, not the exact (0, .5, .5).
     c = np.asarray(row[("C", "aimpc")]["alpha_final"])
     assert np.argmax(c) == 1 and np.abs(c - [0, 0.5, 0.5]).max() > 0.05
+
+
+def test_analysis_reproduce_script(tmp_path, capsys):
+    """``analysis/reproduce_figures.py`` (the script behind docs/figures) writes the study's
+    figures, a JSON whose rows are the text table's, and rejects an unknown study."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "analysis" / "reproduce_figures.py"
+    spec = importlib.util.spec_from_file_location("reproduce_figures", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--studies", "B", "--out", str(tmp_path), "--backend", TEST_BACKEND]) == 0
+    d = json.loads((tmp_path / "reproduce.json").read_text())
+    assert [r["method"] for r in d["tables"]] == ["nonadaptive", "aimpc"]
+    text = (tmp_path / "tables.txt").read_text()
+    for r in d["tables"]:
+        assert r["result"] in text
+        sc = r["solver_status_counts"]
+        assert f"{sc.get('optimal', 0)}/{sum(sc.values())}" in text
+    assert {"studyB_nonadaptive.png", "studyB_aimpc.png", "studyB_imputation.png",
+            "studyB_motion_comparison.png"} <= {p.name for p in tmp_path.iterdir()}
+    assert not (tmp_path / "studyA_cv.png").exists()
+    capsys.readouterr()
+    assert mod.main(["--studies", "D", "--out", str(tmp_path)]) == 2
+    assert "allowed" in capsys.readouterr().err
