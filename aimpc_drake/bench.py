@@ -337,9 +337,23 @@ def _int_list(text: str) -> tuple[int, ...]:
         vals = tuple(int(x) for x in text.split(",") if x.strip())
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r}: expected integers like 10,15,20") from None
-    if not vals or min(vals) < 2:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected integers >= 2")
+    from .params import N_MAX
+
+    if not vals or min(vals) < 2 or max(vals) > N_MAX:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected integers in [2, {N_MAX}]")
     return vals
+
+
+def _positive_int(text: str) -> int:
+    import argparse
+
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 1")
+    return v
 
 
 def _str_list(text: str) -> tuple[str, ...]:
@@ -362,9 +376,11 @@ def add_parser(subparsers) -> None:
     b.add_argument("--backends", type=_str_list, default=None, metavar="B1,B2,...",
                    help="backends (default: available ones of bnb, gurobipy, drake-bnb)")
     b.add_argument("--scenarios", default="A,B,C", metavar="A,B,C")
-    b.add_argument("--steps", type=int, default=None, metavar="K",
+    from .cli import _finite_float
+
+    b.add_argument("--steps", type=_positive_int, default=None, metavar="K",
                    help="instances per scenario (default: the whole run; --quick: 6)")
-    b.add_argument("--time-limit", type=float, default=None, metavar="S",
+    b.add_argument("--time-limit", type=_finite_float, default=None, metavar="S",
                    help="per-instance time limit (default none)")
     b.add_argument("--quick", action="store_true", help="small and fast (horizons 10,15)")
     b.add_argument("--json", action="store_true", help="print exactly one JSON object")
@@ -375,11 +391,18 @@ def cmd_bench(args) -> int:
     """Run the benchmark; a table, or one JSON object with ``--json``."""
     import sys
 
-    from .cli import _c_stdout_to_stderr, _jsonable
+    from .cli import _c_stdout_to_stderr, _jsonable, check_time_limit
+    from .params import load_scenario
 
     horizons = args.horizons or ((10, 15) if args.quick else DEFAULT_HORIZONS)
     steps = args.steps if args.steps is not None else (6 if args.quick else None)
     scenarios = tuple(s.strip() for s in args.scenarios.split(",") if s.strip())
+    if not scenarios:
+        raise ValueError(f"--scenarios {args.scenarios!r}: allowed a comma-separated list of "
+                         f"scenarios, e.g. A,B,C")
+    for name in scenarios:
+        load_scenario(name)  # ValueError naming the bad one
+    check_time_limit(args.time_limit)
 
     def progress(line):
         print(line, file=sys.stderr, flush=True)

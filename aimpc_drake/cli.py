@@ -87,6 +87,42 @@ def _c_stdout_to_stderr():
         os.close(saved)
 
 
+def check_backend(name: str) -> None:
+    """``ValueError`` unless ``name`` is ``auto`` or a backend usable here."""
+    from .solvers import BACKENDS, available_backends
+
+    if name == "auto":
+        return
+    if name not in BACKENDS:
+        raise ValueError(f"--backend {name!r}: allowed auto, {', '.join(BACKENDS)}")
+    if name not in available_backends():
+        raise ValueError(f"backend {name!r} is not available here; available: "
+                         f"{', '.join(available_backends())}")
+
+
+def check_time_limit(value: float | None) -> None:
+    if value is not None and not (math.isfinite(value) and value > 0):
+        raise ValueError(f"--time-limit = {value!r} is out of range: allowed a finite "
+                         f"number > 0 s (omit it to solve to optimality)")
+
+
+def prepare_out_dir(path: str | os.PathLike | None) -> Path | None:
+    """Create ``--out`` before any work is done; ``ValueError`` if it cannot be written."""
+    if path is None:
+        return None
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".aimpc-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except (OSError, ValueError) as exc:
+        reason = getattr(exc, "strerror", None) or str(exc)
+        raise ValueError(f"--out {str(path)[:120]!r}: cannot create or write the directory "
+                         f"({reason})") from None
+    return out
+
+
 def scenario_with_overrides(args):
     sc = load_scenario(args.scenario)
     initial = {}
@@ -118,13 +154,9 @@ def cmd_run(args) -> int:
         sigma = (sc.faults.obs_noise_sigma if args.obs_noise_sigma is None
                  else tuple(args.obs_noise_sigma))
         sc = sc.replace(faults=FaultParams(specs=specs, obs_noise_sigma=sigma))
-    if args.time_limit is not None and not args.time_limit > 0:
-        raise ValueError(f"--time-limit = {args.time_limit!r} is out of range: allowed > 0 s")
-    from .solvers import available_backends
-
-    if args.backend != "auto" and args.backend not in available_backends():
-        raise ValueError(f"backend {args.backend!r} is not available here; available: "
-                         f"{', '.join(available_backends())}")
+    check_time_limit(args.time_limit)
+    check_backend(args.backend)
+    prepare_out_dir(args.out)
     with _c_stdout_to_stderr():
         run = run_closed_loop(sc, args.method, backend=args.backend,
                               time_limit_s=args.time_limit)
@@ -162,10 +194,9 @@ def cmd_diagram(args) -> int:
     from .diagram import build_closed_loop
 
     sc = load_scenario(args.scenario)
+    out = prepare_out_dir(args.out)
     loop = build_closed_loop(sc, args.method)
     dot_src = loop.diagram.GetGraphvizString(max_depth=1)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     stem = out / f"closed_loop_{args.method}"
     stem.with_suffix(".dot").write_text(dot_src)
     written = [stem.with_suffix(".dot")]
@@ -193,10 +224,14 @@ def cmd_impute(args) -> int:
             raise ValueError(f"--window {args.window!r}: an integer r >= 1 or 'full'") from None
         if window < 1:
             raise ValueError(f"--window {window}: must be >= 1")
-    if not args.dt > 0:
-        raise ValueError(f"--dt {args.dt}: must be > 0 s")
-    if not args.v_ref >= 0:
-        raise ValueError(f"--v-ref {args.v_ref}: must be >= 0 m/s")
+    from .params import DT_RANGE_S, VehicleParams
+
+    if not DT_RANGE_S[0] <= args.dt <= DT_RANGE_S[1]:
+        raise ValueError(f"--dt {args.dt}: allowed [{DT_RANGE_S[0]:g}, {DT_RANGE_S[1]:g}] s")
+    vmax = VehicleParams().v_admissible_max()
+    if not 0 <= args.v_ref <= vmax:
+        raise ValueError(f"--v-ref {args.v_ref}: allowed [0, {vmax:g}] m/s (admissible "
+                         f"envelope)")
     with _c_stdout_to_stderr():
         out = impute_csv(args.csv, dt=args.dt, v_ref=args.v_ref, window=window)
     if args.json:
@@ -273,10 +308,22 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        rc = int(args.func(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
+        return rc
     except ValueError as exc:
         print(f"aimpc: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:  # e.g. `aimpc run --json | head`: the reader left; no traceback
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return 1
+    except (OSError, MemoryError) as exc:  # the machine, not the input: one line, status 1
+        print(f"aimpc: error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -475,14 +475,23 @@ def residual_at_alpha(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams,
 
 _REQUIRED = ("t", "s", "v", "a")
 _EGO = ("ego_s", "ego_v", "ego_l")
+V_NOISE_M_S = 0.5   # recorded speeds may leave [0, v_max] by this much (measurement noise)
+A_MAX_ABS_M_S2 = 20.0  # |recorded acceleration|: 2 g, beyond any car
+L_RANGE = (-1.0, 3.0)  # recorded ego lane position [lane units]: the road is lanes 0..2
 
 
 def _read_csv(path: str | Path) -> dict[str, np.ndarray]:
     path = Path(path)
     try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read: {exc}") from None
+        regular = path.is_file()  # not a directory, FIFO or device (a FIFO would block)
+    except (OSError, ValueError):
+        regular = False
+    if not regular:
+        raise ValueError(f"{str(path)[:200]}: not a readable regular file")
+    try:
+        text = path.read_text(encoding="utf-8-sig")  # a spreadsheet's BOM is not a column name
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read as UTF-8 text: {exc}") from None
     rows = list(csv.reader(line for line in text.splitlines() if line.strip()))
     if not rows:
         raise ValueError(f"{path}: empty file (expected a header with columns "
@@ -519,6 +528,26 @@ def _read_csv(path: str | Path) -> dict[str, np.ndarray]:
     return out
 
 
+def _check_envelope(path, data: dict[str, np.ndarray], vehicle: VehicleParams) -> None:
+    """Recorded values a car can have: ``ValueError`` naming the first row outside."""
+    from .params import MAX_ABS
+
+    vmax = vehicle.v_max_m_s
+    limits = {"t": (-MAX_ABS, MAX_ABS, "s"), "s": (-MAX_ABS, MAX_ABS, "m"),
+              "v": (-V_NOISE_M_S, vmax + V_NOISE_M_S, "m/s"),
+              "a": (-A_MAX_ABS_M_S2, A_MAX_ABS_M_S2, "m/s^2"),
+              "ego_s": (-MAX_ABS, MAX_ABS, "m"),
+              "ego_v": (-V_NOISE_M_S, vmax + V_NOISE_M_S, "m/s"),
+              "ego_l": (*L_RANGE, "lanes")}
+    for col, values in data.items():
+        lo, hi, unit = limits[col]
+        bad = (values < lo) | (values > hi)
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            raise ValueError(f"{path}: row {i + 2}, column {col} = {values[i]:g} is out of "
+                             f"range: allowed [{lo:g}, {hi:g}] {unit}")
+
+
 def impute_csv(path: str | Path, dt: float, v_ref: float, window: int | str = 3, *,
                vehicle: VehicleParams | None = None,
                alpha0: Sequence[float] = (1 / 3, 1 / 3, 1 / 3)) -> dict:
@@ -540,7 +569,12 @@ def impute_csv(path: str | Path, dt: float, v_ref: float, window: int | str = 3,
     vehicle = vehicle or VehicleParams()
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
         raise ValueError(f"dt = {dt!r} must be a number > 0")
+    vmax = vehicle.v_admissible_max()
+    if not (isinstance(v_ref, (int, float)) and math.isfinite(v_ref) and 0 <= v_ref <= vmax):
+        raise ValueError(f"v_ref = {v_ref!r} is out of range: allowed [0, {vmax:g}] m/s "
+                         f"(admissible envelope)")
     data = _read_csv(path)
+    _check_envelope(path, data, vehicle)
     t = data["t"]
     steps = np.diff(t)
     if np.any(steps <= 0):

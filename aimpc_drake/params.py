@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import reprlib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Mapping
@@ -20,9 +21,39 @@ from typing import Any, Mapping
 import yaml
 
 
+# The operational envelope: limits on values the paper does not bound, beyond which the models
+# or the solvers stop meaning anything (or a run would not finish).  Checked at construction.
+MAX_ABS = 1e6            # any number, any unit: no quantity of a highway merge is larger
+DT_RANGE_S = (0.01, 10.0)  # sampling time: below 10 ms no MIQP fits a period; above 10 s no plan
+TAU_MIN_S = 0.01         # longitudinal lag: below 10 ms the ZOH model is numerically degenerate
+OMEGA_MAX_RAD_S = 100.0  # lateral natural frequency: far above any car's (paper: 1.091)
+N_MAX = 200              # ego horizon steps: the MIQP grows ~N^2; 200 steps is 80 s at 0.4 s
+T_MAX = 50               # NV horizon steps: the QCQP is solved many times a step
+R_MAX = 100              # estimator window samples
+DURATION_MAX_S = 3600.0  # one hour of simulated driving
+S0_MAX_ABS_M = 1e4       # |ego start| [m]: positions far from 0 lose float precision in the MIQP
+OFFSET_MAX_ABS_M = 1000.0  # |NV offset| [m]: beyond any interaction with the ego
+RAMP_MAX_M = 1e4         # ramp end at most this far ahead of the ego's start [m]
+SIGMA_MAX = 100.0        # obs_noise standard deviation, any state
+
+
+_repr = reprlib.Repr()
+_repr.maxstring = _repr.maxother = 60
+_repr.maxlist = _repr.maxtuple = _repr.maxdict = 6
+_repr.maxlong = 24
+
+
+def _short(value: Any) -> str:
+    """A repr of at most a line, for error messages (a value may be a 20000-element list)."""
+    try:
+        return _repr.repr(value)
+    except Exception:  # noqa: BLE001 - a message must never fail
+        return f"<{type(value).__name__}>"
+
+
 def _check(cond: bool, name: str, allowed: str, value: Any) -> None:
     if not cond:
-        raise ValueError(f"{name} = {value!r} is out of range: allowed {allowed}")
+        raise ValueError(f"{name} = {_short(value)} is out of range: allowed {allowed}")
 
 
 def _is_int(value: Any) -> bool:
@@ -30,8 +61,13 @@ def _is_int(value: Any) -> bool:
 
 
 def _finite(name: str, value: float) -> None:
-    _check(isinstance(value, (int, float)) and not isinstance(value, bool)
-           and math.isfinite(float(value)), name, "a finite number", value)
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if ok:
+        try:
+            ok = math.isfinite(float(value)) and abs(float(value)) <= MAX_ABS
+        except OverflowError:  # an int too large for a float
+            ok = False
+    _check(ok, name, f"a finite number with |x| <= {MAX_ABS:g}", value)
 
 
 @dataclass(frozen=True)
@@ -57,8 +93,9 @@ class VehicleParams:
     def __post_init__(self) -> None:
         for f in fields(self):
             _finite(f"vehicle.{f.name}", getattr(self, f.name))
-        _check(self.tau_s > 0, "vehicle.tau_s", "> 0 s", self.tau_s)
-        _check(self.omega_n_rad_s > 0, "vehicle.omega_n_rad_s", "> 0", self.omega_n_rad_s)
+        _check(self.tau_s >= TAU_MIN_S, "vehicle.tau_s", f">= {TAU_MIN_S:g} s", self.tau_s)
+        _check(0 < self.omega_n_rad_s <= OMEGA_MAX_RAD_S, "vehicle.omega_n_rad_s",
+               f"(0, {OMEGA_MAX_RAD_S:g}] rad/s", self.omega_n_rad_s)
         _check(self.zeta > 0, "vehicle.zeta", "> 0", self.zeta)
         _check(self.K > 0, "vehicle.K", "> 0", self.K)
         _check(self.length_m > 0, "vehicle.length_m", "> 0 m", self.length_m)
@@ -131,8 +168,10 @@ class EgoMpcParams:
     def __post_init__(self) -> None:
         for f in fields(self):
             _finite(f"ego_mpc.{f.name}", getattr(self, f.name))
-        _check(self.dt_s > 0, "ego_mpc.dt_s", "> 0 s", self.dt_s)
-        _check(_is_int(self.N) and self.N >= 1, "ego_mpc.N", "integer >= 1", self.N)
+        _check(DT_RANGE_S[0] <= self.dt_s <= DT_RANGE_S[1], "ego_mpc.dt_s",
+               f"[{DT_RANGE_S[0]:g}, {DT_RANGE_S[1]:g}] s", self.dt_s)
+        _check(_is_int(self.N) and 1 <= self.N <= N_MAX, "ego_mpc.N",
+               f"integer in [1, {N_MAX}]", self.N)
         for name in ("q_s", "q_v", "q_a", "q_ua", "q_l", "q_dul", "terminal_weight", "gap_m"):
             _check(getattr(self, name) >= 0, f"ego_mpc.{name}", ">= 0", getattr(self, name))
         _check(self.q_ua > 0, "ego_mpc.q_ua", "> 0 (keeps the QP strictly convex in u)", self.q_ua)
@@ -161,8 +200,10 @@ class NvMpcParams:
 
     def __post_init__(self) -> None:
         _finite("nv_mpc.dt_s", self.dt_s)
-        _check(self.dt_s > 0, "nv_mpc.dt_s", "> 0 s", self.dt_s)
-        _check(_is_int(self.T) and self.T >= 1, "nv_mpc.T", "integer >= 1", self.T)
+        _check(DT_RANGE_S[0] <= self.dt_s <= DT_RANGE_S[1], "nv_mpc.dt_s",
+               f"[{DT_RANGE_S[0]:g}, {DT_RANGE_S[1]:g}] s", self.dt_s)
+        _check(_is_int(self.T) and 1 <= self.T <= T_MAX, "nv_mpc.T",
+               f"integer in [1, {T_MAX}]", self.T)
         _check(isinstance(self.q, (tuple, list)) and len(self.q) == 3, "nv_mpc.q",
                "three weights (q_s, q_v, q_a)", self.q)
         for w in self.q:
@@ -190,7 +231,8 @@ class EstimatorParams:
     alpha0: tuple[float, float, float] = (1 / 3, 1 / 3, 1 / 3)  # initial estimate; paper Figs.
 
     def __post_init__(self) -> None:
-        _check(_is_int(self.r) and self.r >= 1, "estimator.r", "integer >= 1", self.r)
+        _check(_is_int(self.r) and 1 <= self.r <= R_MAX, "estimator.r",
+               f"integer in [1, {R_MAX}]", self.r)
         _check(isinstance(self.alpha0, (tuple, list)) and len(self.alpha0) == 3
                and all(isinstance(a, (int, float)) and not isinstance(a, bool)
                        and math.isfinite(a) and a >= 0 for a in self.alpha0)
@@ -210,6 +252,10 @@ class InitialState:
     def __post_init__(self) -> None:
         for f in fields(self):
             _finite(f"initial.{f.name}", getattr(self, f.name))
+        _check(abs(self.ego_s0_m) <= S0_MAX_ABS_M, "initial.ego_s0_m",
+               f"[-{S0_MAX_ABS_M:g}, {S0_MAX_ABS_M:g}] m", self.ego_s0_m)
+        _check(abs(self.nv_offset_m) <= OFFSET_MAX_ABS_M, "initial.nv_offset_m",
+               f"[-{OFFSET_MAX_ABS_M:g}, {OFFSET_MAX_ABS_M:g}] m", self.nv_offset_m)
         _check(self.ego_v0_m_s >= 0, "initial.ego_v0_m_s", ">= 0 m/s", self.ego_v0_m_s)
         _check(self.nv_v0_m_s >= 0, "initial.nv_v0_m_s", ">= 0 m/s", self.nv_v0_m_s)
 
@@ -220,7 +266,8 @@ class SimParams:
 
     def __post_init__(self) -> None:
         _finite("sim.duration_s", self.duration_s)
-        _check(self.duration_s > 0, "sim.duration_s", "> 0 s", self.duration_s)
+        _check(0 < self.duration_s <= DURATION_MAX_S, "sim.duration_s",
+               f"(0, {DURATION_MAX_S:g}] s", self.duration_s)
 
 
 #: Fault kinds (see :mod:`aimpc_drake.faults`).  Solver faults act on the ego's MIQP solve;
@@ -276,8 +323,9 @@ class FaultParams:
         sig = self.obs_noise_sigma
         _check(isinstance(sig, (tuple, list)) and len(sig) == 3
                and all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                       and math.isfinite(x) and x >= 0 for x in sig),
-               "faults.obs_noise_sigma", "three finite numbers >= 0 (s m, v m/s, a m/s^2)", sig)
+                       and math.isfinite(x) and 0 <= x <= SIGMA_MAX for x in sig),
+               "faults.obs_noise_sigma",
+               f"three numbers in [0, {SIGMA_MAX:g}] (s m, v m/s, a m/s^2)", sig)
 
     def rate(self, kind: str) -> float:
         spec = self.specs.get(kind)
@@ -313,6 +361,8 @@ class Scenario:
         _check(self.road.ramp_end_m > self.initial.ego_s0_m + self.vehicle.length_m,
                "road.ramp_end_m", f"> ego start + L = "
                f"{self.initial.ego_s0_m + self.vehicle.length_m} m", self.road.ramp_end_m)
+        _check(self.road.ramp_end_m <= self.initial.ego_s0_m + RAMP_MAX_M, "road.ramp_end_m",
+               f"<= ego start + {RAMP_MAX_M:g} m", self.road.ramp_end_m)
         # Speeds: the admissible envelope [0, v_adm], v_adm = min(v_max, speed where u_max = 0).
         vmax = self.vehicle.v_admissible_max()
         for name in ("ego_v0_m_s", "nv_v0_m_s"):
@@ -368,6 +418,15 @@ _SECTIONS = {
 }
 _TOP_KEYS = tuple(sorted({"name", "description", "paper_result", "faults", *_SECTIONS}))
 _TUPLE_FIELDS = {("nv_mpc", "q"), ("estimator", "alpha0")}
+_OPTIONAL_FIELDS = {("nv_mpc", "v_ref_m_s")}  # null in YAML means the documented None
+
+
+def _as_float(name: str, value: Any) -> float:
+    try:
+        return float(value)
+    except OverflowError:  # an integer too large for a float
+        raise ValueError(f"{name} = {_short(value)} is out of range: allowed a finite number "
+                         f"with |x| <= {MAX_ABS:g}") from None
 
 
 def _coerce(section: str, cls: type, data: Any) -> Any:
@@ -385,21 +444,21 @@ def _coerce(section: str, cls: type, data: Any) -> Any:
         if (section, key) in _TUPLE_FIELDS:
             if not isinstance(value, (list, tuple)) or not all(
                     isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
-                raise ValueError(f"{name} must be a list of three numbers, got {value!r}")
-            value = tuple(float(v) for v in value)
+                raise ValueError(f"{name} must be a list of three numbers, got {_short(value)}")
+            value = tuple(_as_float(name, v) for v in value)
         elif isinstance(default, bool):
             if not isinstance(value, bool):
-                raise ValueError(f"{name} must be true/false, got {value!r}")
+                raise ValueError(f"{name} must be true/false, got {_short(value)}")
         elif isinstance(default, int):
             if isinstance(value, bool) or not isinstance(value, int):
-                raise ValueError(f"{name} must be an integer, got {value!r}")
+                raise ValueError(f"{name} must be an integer, got {_short(value)}")
         elif isinstance(default, float) or default is None:
-            if value is None and default is None:
+            if value is None and (default is None or (section, key) in _OPTIONAL_FIELDS):
                 pass
             elif isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"{name} must be a number, got {value!r}")
+                raise ValueError(f"{name} must be a number, got {_short(value)}")
             else:
-                value = float(value)
+                value = _as_float(name, value)
         kwargs[key] = value
     return cls(**kwargs)
 
@@ -452,8 +511,9 @@ def faults_from_dict(data: Any) -> FaultParams:
             if not isinstance(value, (list, tuple)) or not all(
                     isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
                 raise ValueError(f"faults.obs_noise_sigma must be a list of three numbers, "
-                                 f"got {value!r}")
-            kwargs["obs_noise_sigma"] = tuple(float(v) for v in value)
+                                 f"got {_short(value)}")
+            kwargs["obs_noise_sigma"] = tuple(_as_float("faults.obs_noise_sigma", v)
+                                              for v in value)
             continue
         specs[key] = _fault_spec(key, lambda v=value: _coerce(f"faults.{key}", FaultSpec,
                                                                {} if v is None else v))
@@ -511,6 +571,17 @@ _StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 
 
+def _yaml_message(exc: Exception) -> str:
+    """PyYAML's error as one line: the problem and where (its own text spans several lines)."""
+    problem = getattr(exc, "problem", None) or getattr(exc, "context", None)
+    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+    if problem is None:
+        lines = [s.strip() for s in str(exc).splitlines() if s.strip()]
+        return _short(lines[0] if lines else type(exc).__name__)
+    where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
+    return f"{problem}{where}"
+
+
 def builtin_scenarios() -> list[str]:
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
 
@@ -520,8 +591,12 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     path = Path(name_or_path)
     if str(name_or_path) in builtin_scenarios():
         path = SCENARIO_DIR / f"{name_or_path}.yaml"
-    if not path.is_file():
-        raise ValueError(f"scenario {str(name_or_path)!r} is neither a built-in scenario "
+    try:
+        is_file = path.is_file()
+    except (OSError, ValueError):  # e.g. a name too long for the file system, a NUL byte
+        is_file = False
+    if not is_file:
+        raise ValueError(f"scenario {_short(str(name_or_path))} is neither a built-in scenario "
                          f"({', '.join(builtin_scenarios())}) nor a readable file")
     try:
         text = path.read_text(encoding="utf-8")
@@ -530,7 +605,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     try:
         data = yaml.load(text, Loader=_StrictLoader)
     except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: not valid YAML: {exc}") from None
+        raise ValueError(f"{path}: not valid YAML: {_yaml_message(exc)}") from None
+    except RecursionError:
+        raise ValueError(f"{path}: not valid YAML for a scenario: nested too deeply") from None
     if data is None:
         raise ValueError(f"{path}: the scenario file is empty; allowed: a mapping of sections "
                          f"({', '.join(_TOP_KEYS)})")

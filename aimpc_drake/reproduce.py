@@ -176,8 +176,12 @@ def to_json(result: dict) -> dict:
 def add_parser(sub) -> None:
     r = sub.add_parser("reproduce", help="run the paper's studies A, B, C and print the tables")
     r.add_argument("--out", metavar="DIR", help="write the figures here")
-    r.add_argument("--backend", default="auto")
-    r.add_argument("--time-limit", type=float, default=5.0, metavar="S")
+    from .cli import _finite_float
+    from .solvers import BACKENDS
+
+    r.add_argument("--backend", default="auto", choices=("auto", *BACKENDS))
+    r.add_argument("--time-limit", type=_finite_float, default=5.0, metavar="S",
+                   help="per-step MIQP time limit (default 5 s)")
     r.add_argument("--json", action="store_true")
     r.set_defaults(func=cmd_reproduce)
 
@@ -185,8 +189,12 @@ def add_parser(sub) -> None:
 def cmd_reproduce(args) -> int:
     import json
 
-    from .cli import _c_stdout_to_stderr, _jsonable
+    from .cli import (_c_stdout_to_stderr, _jsonable, check_backend, check_time_limit,
+                      prepare_out_dir)
 
+    check_backend(args.backend)
+    check_time_limit(args.time_limit)
+    prepare_out_dir(args.out)
     with _c_stdout_to_stderr():
         result = run_studies(backend=args.backend, time_limit_s=args.time_limit)
         if args.out:

@@ -3,6 +3,8 @@ data, noise, degeneracy, the stacked-vs-summed deviation, the CSV helper."""
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -237,5 +239,11 @@ def test_malformed_csv_raises(tmp_path, text, window, match):
 
 
 def test_missing_csv_file_raises(tmp_path):
-    with pytest.raises(ValueError, match="cannot read"):
+    with pytest.raises(ValueError, match="not a readable regular file"):
         impute_csv(tmp_path / "nope.csv", DT, V_REF, 3)
+    with pytest.raises(ValueError, match="not a readable regular file"):
+        impute_csv(tmp_path, DT, V_REF, 3)  # a directory
+    fifo = tmp_path / "pipe.csv"
+    os.mkfifo(fifo)  # would block a reader forever
+    with pytest.raises(ValueError, match="not a readable regular file"):
+        impute_csv(fifo, DT, V_REF, 3)

@@ -50,10 +50,10 @@ BAD_DICTS = [
     ("dt-mismatch", {"nv_mpc": {"dt_s": 0.2}}, "nv_mpc.dt_s = 0.2 is out of range: allowed equal"),
     ("dt-nan", {"ego_mpc": {"dt_s": math.nan}}, "ego_mpc.dt_s = nan"),
     ("dt-inf", {"ego_mpc": {"dt_s": math.inf}}, "a finite number"),
-    ("N-zero", {"ego_mpc": {"N": 0}}, "ego_mpc.N = 0 is out of range: allowed integer >= 1"),
+    ("N-zero", {"ego_mpc": {"N": 0}}, "ego_mpc.N = 0 is out of range: allowed integer in [1, 200]"),
     ("T-zero", {"nv_mpc": {"T": 0}}, "nv_mpc.T = 0"),
     ("r-zero", {"estimator": {"r": 0}}, "estimator.r = 0"),
-    ("tau-zero", {"vehicle": {"tau_s": 0.0}}, "vehicle.tau_s = 0.0 is out of range: allowed > 0 s"),
+    ("tau-zero", {"vehicle": {"tau_s": 0.0}}, "vehicle.tau_s = 0.0 is out of range: allowed >= 0.01 s"),
     ("tau-negative", {"vehicle": {"tau_s": -1.0}}, "vehicle.tau_s"),
     ("omega-zero", {"vehicle": {"omega_n_rad_s": 0}}, "vehicle.omega_n_rad_s"),
     ("zeta-negative", {"vehicle": {"zeta": -1}}, "vehicle.zeta"),
@@ -115,6 +115,28 @@ BAD_DICTS = [
      "faults.solver_fail.seed must be an integer"),
     ("sigma-negative", {"faults": {"obs_noise_sigma": [-1, 0, 0]}}, "faults.obs_noise_sigma"),
     ("sigma-two", {"faults": {"obs_noise_sigma": [1, 0]}}, "faults.obs_noise_sigma"),
+    # the operational envelope (params.py, MAX_ABS and the *_MAX limits): values that are finite
+    # but would overflow the models, hang a run or abort inside Drake
+    ("huge-int-number", {"initial": {"ego_v0_m_s": 10 ** 400}}, "initial.ego_v0_m_s = 1000"),
+    ("huge-int-N", {"ego_mpc": {"N": 10 ** 400}}, "ego_mpc.N = 1000"),
+    ("N-too-large", {"ego_mpc": {"N": 100000}}, "allowed integer in [1, 200]"),
+    ("T-too-large", {"nv_mpc": {"T": 1000000}}, "nv_mpc.T = 1000000"),
+    ("r-too-large", {"estimator": {"r": 10 ** 9}}, "estimator.r = 1000000000"),
+    ("tau-tiny", {"vehicle": {"tau_s": 1e-300}}, "vehicle.tau_s = 1e-300"),
+    ("omega-huge", {"vehicle": {"omega_n_rad_s": 1e5}}, "vehicle.omega_n_rad_s"),
+    ("dt-tiny", {"ego_mpc": {"dt_s": 1e-300}, "nv_mpc": {"dt_s": 1e-300}}, "ego_mpc.dt_s = 1e-300"),
+    ("dt-huge", {"ego_mpc": {"dt_s": 1e300}, "nv_mpc": {"dt_s": 1e300}}, "ego_mpc.dt_s"),
+    ("duration-huge", {"sim": {"duration_s": 1e9}}, "sim.duration_s = 1000000000.0"),
+    ("offset-huge", {"initial": {"nv_offset_m": 1e5}}, "allowed [-1000, 1000] m"),
+    ("offset-1e15", {"initial": {"nv_offset_m": 1e15}}, "initial.nv_offset_m"),
+    ("offset-1e308", {"initial": {"nv_offset_m": 1e308}}, "initial.nv_offset_m"),
+    ("ego-start-far", {"initial": {"ego_s0_m": -1e300}}, "initial.ego_s0_m"),
+    ("ramp-end-far", {"road": {"ramp_end_m": 1e5}}, "road.ramp_end_m = 100000.0"),
+    ("sigma-huge", {"faults": {"obs_noise_sigma": [1e300, 1e300, 1e300]}},
+     "faults.obs_noise_sigma"),
+    ("weight-huge", {"ego_mpc": {"q_v": 1e300}}, "ego_mpc.q_v"),
+    ("long-list-value", {"initial": {"ego_v0_m_s": [1] * 20000}},
+     "initial.ego_v0_m_s must be a number, got [1, 1, 1, 1, 1, 1, ...]"),
 ]
 
 
@@ -124,7 +146,7 @@ def test_bad_scenario_dict_raises_value_error_naming_the_field(data, needle):
         scenario_from_dict(data)
     msg = str(e.value)
     assert needle in msg
-    assert "\n" not in msg
+    assert "\n" not in msg and len(msg) < 400
 
 
 def _write(tmp_path, data, name="bad.yaml"):
@@ -158,6 +180,9 @@ BAD_TEXTS = [
     ("scalar-file", "42\n", "must be a mapping"),
     ("list-file", "- a\n- b\n", "must be a mapping"),
     ("unhashable-key", "? [a, b]\n: 1\n", "not valid YAML"),
+    ("deep-nesting", "initial: " + "[" * 20000 + "]" * 20000 + "\n", "not valid YAML"),
+    ("python-tag", "initial: !!python/object:os.system {}\n", "not valid YAML"),
+    ("two-documents", "initial: {}\n---\nsim: {}\n", "not valid YAML"),
 ]
 
 
@@ -170,6 +195,22 @@ def test_bad_scenario_text(text, needle, tmp_path, capsys):
     assert main(["run", "--scenario", str(path)]) == 2
     err = capsys.readouterr().err
     assert needle in err and "Traceback" not in err
+    assert err.count("\n") == 1, err  # one line, also for PyYAML's multi-line errors
+
+
+def test_null_nv_reference_speed_means_its_initial_speed(tmp_path):
+    """``nv_mpc.v_ref_m_s: null`` is the documented "None: its initial speed"."""
+    sc = load_scenario(_write(tmp_path, "nv_mpc:\n  v_ref_m_s: null\n"))
+    assert sc.nv_mpc.v_ref_m_s is None and sc.nv_v_ref == sc.initial.nv_v0_m_s
+
+
+def test_unusable_scenario_names(tmp_path, capsys):
+    for name in ("x" * 300, str(tmp_path / ("y" * 300) / "a.yaml"), "a\0b"):
+        with pytest.raises(ValueError, match="neither a built-in"):
+            load_scenario(name)
+    assert main(["run", "--scenario", "x" * 300]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and err.count("\n") == 1 and len(err) < 400
 
 
 def test_missing_file_directory_and_binary(tmp_path, capsys):
@@ -214,7 +255,11 @@ BAD_ARGV = [
     (["--nv-weights", "1,0"], "three numbers"),
     (["--duration", "0"], "duration_s"),
     (["--duration", "-1"], "duration_s"),
-    (["--time-limit", "0"], "--time-limit = 0.0 is out of range: allowed > 0 s"),
+    (["--time-limit", "0"], "--time-limit = 0.0 is out of range: allowed a finite number > 0 s"),
+    (["--nv-offset", "1e308"], "initial.nv_offset_m"),
+    (["--nv-offset", "5000"], "allowed [-1000, 1000] m"),
+    (["--duration", "1e7"], "sim.duration_s"),
+    (["--obs-noise-sigma", "1e300,1e300,1e300"], "faults.obs_noise_sigma"),
     (["--time-limit", "-5"], "--time-limit"),
     (["--method", "magic"], "invalid choice"),
     (["--backend", "cplex"], "invalid choice"),
@@ -292,3 +337,70 @@ def test_nv_controller_and_estimator_report_non_finite_input(bad):
     ctx = _run_once(est, {"nv_state": [bad, 12.0, 0.0], "ego_state": [0, 10, 0, 0, 0]})
     assert est.GetOutputPort("estimator_status").Eval(ctx)[0] == KEPT_BAD_INPUT
     assert np.all(np.isfinite(est.GetOutputPort("alpha").Eval(ctx)))
+
+
+# Other commands (found by an audit of 389 invocations): every one validated before it runs.
+BAD_COMMANDS = [
+    (["reproduce", "--backend", "bogus"], "invalid choice"),
+    (["reproduce", "--backend", "drake-mosek"], "not available here"),
+    (["reproduce", "--time-limit", "-1"], "--time-limit"),
+    (["reproduce", "--time-limit", "0"], "--time-limit"),
+    (["reproduce", "--time-limit", "nan"], "not finite"),
+    (["bench", "--time-limit", "0"], "--time-limit"),
+    (["bench", "--time-limit", "inf"], "not finite"),
+    (["bench", "--scenarios", ","], "--scenarios"),
+    (["bench", "--scenarios", "A,Q"], "neither a built-in"),
+    (["bench", "--steps", "0"], "integer >= 1"),
+    (["bench", "--steps", "-1"], "integer >= 1"),
+    (["bench", "--horizons", "100000"], "[2, 200]"),
+    (["impute", "x.csv", "--dt", "0.4", "--v-ref", "1e300"], "--v-ref"),
+    (["impute", "x.csv", "--dt", "0.4", "--v-ref", "100"], "allowed [0, 36] m/s"),
+    (["impute", "x.csv", "--dt", "1e-300", "--v-ref", "14"], "--dt"),
+]
+
+
+@pytest.mark.parametrize("argv,needle", BAD_COMMANDS, ids=[" ".join(a) for a, _ in BAD_COMMANDS])
+def test_bad_command_arguments_exit_2_before_running(argv, needle, capsys):
+    with pytest.raises(SystemExit) as e:  # argparse's own errors exit from inside main
+        raise SystemExit(main(argv))
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err and err.count("\n") == 1
+
+
+def test_unwritable_out_is_refused_before_the_run(tmp_path, capsys):
+    a_file = tmp_path / "i_am_a_file"
+    a_file.write_text("x")
+    for argv in (["run", "--duration", "0.4", "--out", str(a_file)],
+                 ["run", "--duration", "0.4", "--out", str(a_file / "sub")],
+                 ["diagram", "--out", str(a_file)],
+                 ["reproduce", "--out", str(a_file)],
+                 ["run", "--duration", "0.4", "--out", "/proc/aimpc-x"]):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert "--out" in err and "cannot create or write" in err and "Traceback" not in err
+        assert err.count("\n") == 1
+
+
+def test_csv_values_outside_what_a_car_can_do(tmp_path, capsys):
+    rows = "\n".join(f"{0.4 * k:.1f},{10.0 * k:.1f},{v},0.0" for k, v in enumerate((10, 1200, 10)))
+    p = tmp_path / "fast.csv"
+    p.write_text("t,s,v,a\n" + rows + "\n")
+    assert main(["impute", str(p), "--dt", "0.4", "--v-ref", "14", "--window", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "row 3, column v = 1200 is out of range" in err and "Traceback" not in err
+    p.write_text("\ufefft,s,v,a\n0,0,10,0\n0.4,4,10,0\n")  # a BOM from a spreadsheet is fine
+    assert main(["impute", str(p), "--dt", "0.4", "--v-ref", "14", "--window", "1"]) == 0
+
+
+def test_broken_pipe_exits_without_traceback(tmp_path):
+    """``aimpc run --json | true``: the reader has left before the JSON is written (a closed
+    pipe); one status, no traceback on stderr."""
+    import subprocess
+    import sys
+
+    cmd = (f"{sys.executable} -m aimpc_drake.cli run --duration 0.8 --backend bnb --json "
+           f"| true; exit ${{PIPESTATUS[0]}}")
+    proc = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=300)
+    assert "Traceback" not in proc.stderr and "BrokenPipeError" not in proc.stderr
+    assert proc.returncode == 1
