@@ -60,6 +60,7 @@ from .params import EgoMpcParams, RoadParams, VehicleParams
 Mode = Literal["joint", "cv", "ca"]
 NV_U_REG = 1e-3  # [1/(m/s^2)^2] keeps the NV's predicted command unique when alpha_a = 0
 M_MARGIN_M = 2.0  # [m] added to reachable-set big-M values (samples vs continuous time)
+ALPHA_SNAP = 1e-9  # NV weights below this fraction of their sum are set to exactly 0 (see update)
 
 
 @dataclass(frozen=True)
@@ -368,6 +369,11 @@ class JointMiqp:
             a = np.asarray(alpha if alpha is not None else np.full(3, 1 / 3), float)
             if a.shape != (3,) or not np.all(np.isfinite(a)) or np.any(a < 0):
                 raise ValueError(f"alpha = {a}: need three finite weights >= 0")
+            # The estimator returns weights like 1e-13 where the true weight is 0.  Such a
+            # coefficient beside O(1..1e3) ones made Gurobi's presolve report wrong "optimal"
+            # plans (an audit: 12 of 227 such instances, costs up to 23x the optimum; bnb was
+            # right on all).  Zeroing them changes the cost by ~1e-13 (s - s_ref)^2.
+            a = np.where(a < ALPHA_SNAP * max(float(a.sum()), 1e-300), 0.0, a)
             s_ref_n = nv_s_ref0 + self.nv_v_ref * tk
             ref_n = np.concatenate([s_ref_n, np.full(N, self.nv_v_ref), np.zeros(N), np.zeros(N)])
             d = np.concatenate([np.full(N, a[0]), np.full(N, a[1]), np.full(N, a[2]),

@@ -169,3 +169,35 @@ def test_qp_engines_agree(instances, N):
             assert b.get_optimal_cost() == pytest.approx(a.get_optimal_cost(), rel=1e-6, abs=1e-6)
             assert b.mip_gap <= 1e-6
     m.structured_bnb.qp_engine = "daqp"
+
+
+# Two instances from an audit of 5870 closed-loop MIQPs (scenario B, aiMPC): the estimate had a
+# weight of ~1e-13 where the true one is 0, and gurobipy reported "optimal" with a cost 3 % and
+# 19 % above bnb's (verified feasible) optimum.  JointMiqp.update now zeroes such weights
+# (ALPHA_SNAP); both solvers must agree.
+TINY_ALPHA_CASES = [
+    dict(N=10, t0=2.4, x_ego=[29.15664162659945, 13.912640224859214, 2.109511451767101, 0, 0],
+         x_nv=[29.00000000000001, 10.0, 0.0], ul=0,
+         alpha=[0.0, 2.756683770143365e-13, 0.9999999999997244], n0=5.0),
+    dict(N=15, t0=1.6, x_ego=[18.304513014031564, 12.607553683754688, 1.272283798642086, 0, 0],
+         x_nv=[20.277400000000014, 10.844, 0.0], ul=0,
+         alpha=[1.089157763621449e-13, 0.0, 0.9999999999998911], n0=2.927),
+]
+
+
+@pytest.mark.skipif("gurobipy" not in available_backends(), reason="gurobipy unusable")
+@pytest.mark.parametrize("case", TINY_ALPHA_CASES, ids=["N10", "N15"])
+def test_tiny_imputed_weights_do_not_fool_gurobi(case):
+    from aimpc_drake.miqp import ALPHA_SNAP
+
+    sc = load_scenario("B")
+    sc = sc.replace(ego_mpc={"N": case["N"]})
+    m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, "joint")
+    m.update(case["t0"], case["x_ego"], case["x_nv"], case["ul"], np.array(case["alpha"]),
+             0.0, case["n0"])
+    assert np.all((m.last_update["alpha"] == 0) | (m.last_update["alpha"] > ALPHA_SNAP))
+    rb = solve(m.prog, backend="bnb")
+    rg = solve(m.prog, backend="gurobipy")
+    assert rb.is_success() and rg.is_success()
+    cb, cg = rb.get_optimal_cost(), rg.get_optimal_cost()
+    assert abs(cb - cg) <= 1e-6 * max(1.0, abs(cg)), (cb, cg)
