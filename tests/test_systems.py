@@ -100,3 +100,19 @@ def test_safe_action_depends_on_where_the_ego_is():
     # Acceleration-lane side, far from the ramp end: gentle braking only, back to lane 0.
     u, lane = c._safe_command(np.array([10.0, 12.0, 0.0, 0.2, 0.0]), nv)
     assert -1.5 < u < 0.0 and lane == 0.0
+    # Same place, but moving left: its body will enter the NV's lane before the return command
+    # acts.  Behind a slower NV (gap closing) it brakes hard; ahead of a faster NV it speeds away.
+    assert c._lateral_peak(0.22, 0.4, 0.0) > c.miqp.l_in > 0.22
+    slow, fast = np.array([20.0, 10.0, 0.0]), np.array([20.0, 14.0, 0.0])
+    u, lane = c._safe_command(np.array([10.0, 12.0, 0.0, 0.22, 0.4]), slow)
+    assert u == veh.u_min_m_s2 and lane == 0.0
+    u, lane = c._safe_command(np.array([30.0, 12.0, 0.0, 0.22, 0.4]), fast)
+    assert u == pytest.approx(veh.u_max(12.0)) and lane == 0.0
+    u, _ = c._safe_command(np.array([10.0, 12.0, 0.0, 0.22, 0.4]), np.full(3, np.nan))
+    assert u == veh.u_min_m_s2
+    # ... but behind an NV pulling away (study A, t = 2.0 s) the gentle stop is enough.
+    u, _ = c._safe_command(np.array([10.0, 12.0, 0.0, 0.22, 0.4]), fast)
+    assert -1.5 < u < 0.0
+    # Moving right, away from the NV's lane: the gentle stop.
+    u, _ = c._safe_command(np.array([10.0, 12.0, 0.0, 0.2, -0.3]), slow)
+    assert -1.5 < u < 0.0

@@ -19,6 +19,10 @@ finite or not admissible):
        state is unknown: brake as hard as admissible without reversing;
      * if it is in the NV's lane ahead of the NV: accelerate at the admissible maximum (braking in
        front of the NV is what would close the gap);
+     * if it is on the acceleration-lane side (l <= l_in) but its lateral momentum will still
+       carry its body into the NV's lane under that command (the peak of l over the next 3 s,
+       exact lateral model): as in the NV's lane when the gap is closing (behind and faster, or
+       ahead and slower), or when the NV is unknown; otherwise as below;
      * if it is on the acceleration-lane side (l <= l_in, so it cannot touch the NV): brake just
        enough to stop before the end of the acceleration lane (20 % margin on the deceleration,
        the lag's distance v tau and 2 m off the distance; never accelerate), instead of an
@@ -46,11 +50,15 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..faults import FaultInjector, faulty_solve
 from ..miqp import JointMiqp, Plan
+from ..models import ego_continuous, zoh
 from ..params import Scenario
 from ..solvers import solve
 
 CMD_TOL = 1e-4  # [m/s^2] admissibility tolerance when vetting a solver's first command
 MAX_PREDICTED_STEPS = 3  # dead reckoning on the plan's NV prediction for at most 1.2 s
+LATERAL_LOOKAHEAD_S = 3.0  # [s] safe stop: how far ahead lateral momentum is followed (the
+                           # lateral response settles in ~3 s at omega_n = 1.091 rad/s, zeta = 1)
+LATERAL_GRID_S = 0.05      # [s] grid on which the lateral peak is found
 
 STATUS_NAMES = ("optimal", "time_limit_incumbent", "fallback_shifted", "fallback_safe_stop",
                 "bad_input", "predicted_nv")
@@ -106,6 +114,10 @@ class AimpcController(LeafSystem):
         self.miqp = JointMiqp(scenario.vehicle, scenario.road, scenario.ego_mpc,
                               scenario.nv_v_ref, mode)
         self._priority = self.miqp.branch_priority()
+        A, B = ego_continuous(scenario.vehicle)
+        lat_A, lat_B = zoh(A[3:5, 3:5], B[3:5, 1:2], LATERAL_GRID_S)
+        self._lat_A, self._lat_B = lat_A, lat_B[:, 0]
+        self._lat_steps = int(round(LATERAL_LOOKAHEAD_S / LATERAL_GRID_S))
         N = self.N = scenario.ego_mpc.N
         dt = scenario.dt_s
 
@@ -154,6 +166,19 @@ class AimpcController(LeafSystem):
             if nv_known and s > float(x_nv[0]):
                 return (veh.u_max(v), lane)
             return (hard_stop, lane)
+        # Lateral momentum: a car on the acceleration-lane side but moving left can still put its
+        # body into the NV's lane before the return command takes effect.  Then, if the gap to
+        # the NV is closing, act as in its lane; if the NV is pulling away, the gentle stop below.
+        entering = (not math.isfinite(float(x_ego[4]))
+                    or self._lateral_peak(l, float(x_ego[4]), lane) > self.miqp.l_in)
+        if entering:
+            if not nv_known:
+                return (hard_stop, lane)
+            s_n, v_n = float(x_nv[0]), float(x_nv[1])
+            if s <= s_n and v > v_n:   # behind and closing: brake hard
+                return (hard_stop, lane)
+            if s > s_n and v_n > v:    # ahead and the NV closing from behind: speed away
+                return (veh.u_max(v), lane)
         # Acceleration-lane side: no contact with the NV possible; stop before the ramp end.
         # Distance left after the lag (the command takes ~tau to act) and a 2 m margin.
         dist = self.miqp.s_end - s - v * veh.tau_s - 2.0
@@ -161,6 +186,16 @@ class AimpcController(LeafSystem):
             return (hard_stop, lane)
         need = -1.2 * v * v / (2.0 * dist)
         return (max(hard_stop, min(0.0, need)), lane)
+
+    def _lateral_peak(self, l0: float, r0: float, cmd: float) -> float:
+        """Largest l over the next ``LATERAL_LOOKAHEAD_S`` under a held lane command, from the
+        exact lateral model on a 0.05 s grid."""
+        x = np.array([l0, r0])
+        peak = l0
+        for _ in range(self._lat_steps):
+            x = self._lat_A @ x + self._lat_B * cmd
+            peak = max(peak, float(x[0]))
+        return peak
 
     def _stop_command(self, v0: float, a0: float) -> float:
         """The smallest admissible held command (>= u_min, <= u_max(v0)) that keeps the speed
