@@ -47,12 +47,13 @@ def record_instances(scenario_name: str, steps: int | None = None) -> list[dict]
     original = miqp.update
 
     def recording_update(t0, x_ego, x_nv, ul_applied, alpha=None, ego_s_ref0=0.0,
-                         nv_s_ref0=0.0):
-        recorded.append(dict(t0=float(t0), x_ego=np.array(x_ego, float),
-                             x_nv=np.array(x_nv, float), ul_applied=int(round(ul_applied)),
-                             alpha=None if alpha is None else np.array(alpha, float),
-                             ego_s_ref0=float(ego_s_ref0), nv_s_ref0=float(nv_s_ref0)))
-        return original(t0, x_ego, x_nv, ul_applied, alpha, ego_s_ref0, nv_s_ref0)
+                         nv_s_ref0=0.0, spacing_m=None):
+        if spacing_m is None:  # the step's MIQP (not the fallback's softened re-solves)
+            recorded.append(dict(t0=float(t0), x_ego=np.array(x_ego, float),
+                                 x_nv=np.array(x_nv, float), ul_applied=int(round(ul_applied)),
+                                 alpha=None if alpha is None else np.array(alpha, float),
+                                 ego_s_ref0=float(ego_s_ref0), nv_s_ref0=float(nv_s_ref0)))
+        return original(t0, x_ego, x_nv, ul_applied, alpha, ego_s_ref0, nv_s_ref0, spacing_m)
 
     miqp.update = recording_update  # instance attribute: this loop's MIQP only
     sim = Simulator(loop.diagram)

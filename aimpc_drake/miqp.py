@@ -105,6 +105,20 @@ def _speed_position_bounds(x0: np.ndarray, dt: float, N: int, vehicle: VehiclePa
     return s_lo[sub - 1::sub] - pad, s_hi[sub - 1::sub] + pad
 
 
+def _speed_range_per_period(x0: np.ndarray, dt: float, N: int, vehicle: VehicleParams
+                            ) -> tuple[np.ndarray, np.ndarray]:
+    """(v_lo[p], v_hi[p]): bounds on the speed over period p = [t_p, t_p+1], p = 0..N-1, for any
+    admissible command (the same envelope as ``_speed_position_bounds``: speed moves at most at
+    the extreme accelerations, so the bounds at the period's ends bound it inside)."""
+    v0, a0 = float(x0[1]), float(x0[2])
+    a_lo = min(a0, vehicle.u_min_m_s2)
+    a_hi = max(a0, vehicle.b1_m_s2, vehicle.b2_m_s2)
+    t_end = np.arange(1, N + 1) * dt
+    v_hi = np.clip(v0 + a_hi * t_end, 0.0, vehicle.v_max_m_s)      # increasing in t
+    v_lo = np.clip(v0 + a_lo * t_end, 0.0, vehicle.v_max_m_s)      # decreasing in t
+    return v_lo, v_hi
+
+
 class JointMiqp:
     """The joint MIQP of one ego controller, built once.
 
@@ -285,8 +299,14 @@ class JointMiqp:
 
     def update(self, t0: float, x_ego: np.ndarray, x_nv: np.ndarray, ul_applied: int,
                alpha: np.ndarray | None = None, ego_s_ref0: float = 0.0,
-               nv_s_ref0: float = 0.0) -> None:
-        """Set the initial states, references, NV weights and big-M values for one solve."""
+               nv_s_ref0: float = 0.0, spacing_m: np.ndarray | None = None) -> None:
+        """Set the initial states, references, NV weights and big-M values for one solve.
+
+        ``spacing_m`` (N,) replaces the centre-to-centre spacing L + gap of eq. (3) per step
+        (the ego controller's softened fallback); each value must lie in [L, L + gap], so the
+        bodies still never overlap.  ``last_update["blocks_ok"]`` says whether the side of a
+        block of in-lane steps provably cannot flip between two steps (what the structured
+        branch-and-bound needs): d_k + d_k+1 > (largest relative speed in that period) dt."""
         N, dt, p, veh = self.N, self.dt, self.p, self.vehicle
         x_ego = np.asarray(x_ego, float)
         x_nv = np.asarray(x_nv, float)
@@ -312,14 +332,35 @@ class JointMiqp:
         last = {"x_ego": x_ego.copy(), "x_nv": x_nv.copy(), "ul_applied": ul_applied,
                 "nv_pred": None if self.mode == "joint" else pred}
 
-        # Big-M for eq. (3): M_k >= (L+gap) + max |s_e - s_n| over the reachable sets.
+        # Spacing per step: L + gap, or the caller's softened values in [L, L + gap].
+        if spacing_m is None:
+            d = np.full(N, self.d_safe)
+        else:
+            d = np.asarray(spacing_m, float)
+            L = veh.length_m
+            if (d.shape != (N,) or not np.all(np.isfinite(d))
+                    or np.any(d < L - 1e-12) or np.any(d > self.d_safe + 1e-12)):
+                raise ValueError(f"spacing_m = {d}: need {N} values in [L, L + gap] = "
+                                 f"[{L}, {self.d_safe}] m")
+        # Big-M for eq. (3): M_k >= d_k + max |s_e - s_n| over the reachable sets.
         s_lo_e, s_hi_e = _speed_position_bounds(x_ego[:3], dt, N, veh)
         ds_max = np.maximum(np.abs(s_hi_e - s_lo_n), np.abs(s_lo_e - s_hi_n))
-        M = self.d_safe + ds_max + M_MARGIN_M
+        M = d + ds_max + M_MARGIN_M
         self.M_collision = M
         self.collision.evaluator().UpdateCoefficients(
-            self._collision_A(M), np.concatenate([self.d_safe - 2 * M, self.d_safe - M]),
+            self._collision_A(M), np.concatenate([d - 2 * M, d - M]),
             np.full(2 * N, np.inf))
+        # Can the side flip between collision rows k and k+1 (steps k+1, k+2: period k+1)?
+        v_lo_e, v_hi_e = _speed_range_per_period(x_ego[:3], dt, N, veh)
+        if self.mode == "joint":
+            v_lo_n, v_hi_n = _speed_range_per_period(x_nv, dt, N, veh)
+        else:
+            v_pred = np.concatenate([[x_nv[1]], pred[:, 1]])
+            v_lo_n = np.minimum(v_pred[:-1], v_pred[1:])
+            v_hi_n = np.maximum(v_pred[:-1], v_pred[1:])
+        v_rel = np.minimum(np.maximum(v_hi_e - v_lo_n, v_hi_n - v_lo_e), veh.v_max_m_s)
+        last["d"] = d
+        last["blocks_ok"] = bool(np.all(d[:-1] + d[1:] > v_rel[1:] * dt))
 
         # Lateral reach: exact l(k) range over all admissible lane-command sequences.
         reach = self.lateral_reach(x_ego[3:5], ul_applied)

@@ -13,8 +13,10 @@ converges on poorly.  This module exploits what the merge MIQP is made of; it st
    ramp-end bound; the suffix form satisfies the monotone cut); beta_k = 0 where mu_k = 0.
 3. **Branch on the side** (ahead / behind) once per contiguous block of mu = 1 steps: inside a
    block the side cannot change between two steps, because that would need |Δs| to change by
-   2 (L + gap) in one period while the relative speed is at most v_max (checked at construction:
-   2 (L + gap) > v_max dt; otherwise this path declines and the generic branch-and-bound runs).
+   d_k + d_k+1 (the spacings of the two steps, L + gap unless softened) in one period, more
+   than the relative speed allows (checked per update, ``JointMiqp.last_update["blocks_ok"]``,
+   from the reachable speeds; with the default spacing it always holds, 2 (L + gap) > v_max dt;
+   otherwise this path declines and the generic branch-and-bound runs).
 4. **Bound.**  A lane-sequence node's lower bound is its QP with every collision row relaxed.
    That QP depends on the lane sequence only through the ramp-end rows, i.e. through the first
    step r at which rho = 1, so it is solved once per distinct r (not once per sequence), in
@@ -278,15 +280,16 @@ class StructuredMergeBnb:
             lambda x: float(np.sum(prog.EvalBindings(costs, x))))
 
     def __call__(self, data_full: MiqpData | None, time_limit_s=None, x0=None):
-        if not self.applicable or getattr(self.m, "last_update", None) is None:
-            return None
+        st = getattr(self.m, "last_update", None)
+        if st is None or not st.get("blocks_ok", self.applicable):
+            return None  # the side of a block could flip between steps: generic search
         t_start = time.perf_counter()
         m, N = self.m, self.N
         feasible, objective = self._checker(data_full)
         qd, ctx = self._qp_data()
         qp = QP_ENGINES[self.qp_engine](qd, self._cache)
         L0, U0 = qp.L.copy(), qp.U.copy()
-        d = m.d_safe
+        d = np.asarray(m.last_update.get("d", np.full(N, m.d_safe)), float)  # spacing per step
         ds0 = ctx["ds0"]
         fe_s = ctx["fe"][:, 0]
         clear0 = bool(m.last_update.get("clear0", False))
@@ -311,8 +314,8 @@ class StructuredMergeBnb:
                 cu = np.full(N, np.inf)
                 ahead = (mu > 0.5) & (beta > 0.5)
                 behind = (mu > 0.5) & (beta < 0.5)
-                cl[ahead] = d - ds0[ahead]
-                cu[behind] = -d - ds0[behind]
+                cl[ahead] = d[ahead] - ds0[ahead]
+                cu[behind] = -d[behind] - ds0[behind]
                 L[self.r_coll] = cl
                 U[self.r_coll] = cu
             return L, U
@@ -396,9 +399,9 @@ class StructuredMergeBnb:
                 beta, ok = np.zeros(N), True
                 for k0, k1 in blocks:
                     seg = ds[k0:k1]
-                    if np.all(seg >= d - 0.5 * FEAS_TOL):
+                    if np.all(seg >= d[k0:k1] - 0.5 * FEAS_TOL):
                         beta[k0:k1] = 1.0
-                    elif not np.all(seg <= -d + 0.5 * FEAS_TOL):
+                    elif not np.all(seg <= -d[k0:k1] + 0.5 * FEAS_TOL):
                         ok = False
                         break
                 if ok and accept(z_r, ul, mu, rho, beta, lb_i,

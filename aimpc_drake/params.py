@@ -164,9 +164,17 @@ class EgoMpcParams:
     terminal_weight: float = 5.0  # J^Terminal = terminal_weight * stage cost at x(N) (open)
     gap_m: float = 3.0            # "gap" in L + gap; open: ~1/4 s at merge speed
     max_lane_changes: int = 1     # lane command may change at most once per horizon (deviation)
+    soft_gap_fallback: bool = False  # after a proven-infeasible MIQP, re-solve with the gap of
+                                     # the next 3 steps shrunk, before the safe stop; off: on the
+                                     # 9 such steps of the sensitivity study it kept 0.16-0.34 m
+                                     # less bumper gap than the safe stop (RMS jerk lower in 7)
 
     def __post_init__(self) -> None:
         for f in fields(self):
+            if f.name == "soft_gap_fallback":
+                _check(isinstance(self.soft_gap_fallback, bool), "ego_mpc.soft_gap_fallback",
+                       "true or false", self.soft_gap_fallback)
+                continue
             _finite(f"ego_mpc.{f.name}", getattr(self, f.name))
         _check(DT_RANGE_S[0] <= self.dt_s <= DT_RANGE_S[1], "ego_mpc.dt_s",
                f"[{DT_RANGE_S[0]:g}, {DT_RANGE_S[1]:g}] s", self.dt_s)

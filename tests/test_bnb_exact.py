@@ -201,3 +201,73 @@ def test_tiny_imputed_weights_do_not_fool_gurobi(case):
     assert rb.is_success() and rg.is_success()
     cb, cg = rb.get_optimal_cost(), rg.get_optimal_cost()
     assert abs(cb - cg) <= 1e-6 * max(1.0, abs(cg)), (cb, cg)
+
+
+# ---------------------------------------------------------------- softened spacing (fallback)
+def _soft_spacings(m, rng):
+    """Per-step spacings in [L, L + gap]: the ego controller's soft-gap schedules and random
+    ones, kept only where the structured search's side argument holds."""
+    L, d = m.vehicle.length_m, m.d_safe
+    k = np.arange(1, m.N + 1)
+    out = [L + (d - L) * np.minimum(1.0, th + (1 - th) * k / 4) for th in (0.75, 0.25, 0.0)]
+    out.append(np.where(k <= 2, L + rng.uniform(0, d - L, m.N), d))
+    return out
+
+
+@pytest.mark.parametrize("which", [0, 5, 9])
+def test_soft_spacing_matches_exhaustive_enumeration(instances, which):
+    m = _miqp(4)
+    rng = np.random.default_rng(which)
+    checked = 0
+    for spacing in _soft_spacings(m, rng):
+        m.update(**instances[which], spacing_m=spacing)
+        if not m.last_update["blocks_ok"]:
+            continue
+        res = solve(m.prog, backend="bnb")
+        assert "structured" in res.detail
+        data = extract(m.prog)
+        qp = _FixedBinaryQp(data)
+        best = min(qp.cost(bits) for bits in _assignments(m, data))
+        checked += 1
+        if not np.isfinite(best):
+            assert res.status == "infeasible"
+            continue
+        assert res.status == "optimal"
+        assert res.get_optimal_cost() == pytest.approx(best, rel=1e-5, abs=1e-5)
+        assert data.max_violation(res.get_x_val()) <= 1e-6
+    assert checked >= 2
+
+
+@pytest.mark.skipif("gurobipy" not in available_backends(), reason="gurobipy unusable")
+def test_soft_spacing_matches_gurobipy(instances):
+    m = _miqp(15)
+    rng = np.random.default_rng(7)
+    compared = 0
+    for inst in instances[::3]:
+        for spacing in _soft_spacings(m, rng):
+            m.update(**inst, spacing_m=spacing)
+            if not m.last_update["blocks_ok"]:
+                continue
+            r1, r2 = solve(m.prog, backend="bnb"), solve(m.prog, backend="gurobipy")
+            assert r1.status == r2.status, (r1.detail, r2.detail)
+            if r1.status == "optimal":
+                assert r1.get_optimal_cost() == pytest.approx(r2.get_optimal_cost(), rel=1e-5,
+                                                              abs=1e-5)
+                compared += 1
+    assert compared >= 8
+
+
+def test_spacing_is_validated_and_side_argument_checked(instances):
+    m = _miqp(15)
+    L = m.vehicle.length_m
+    for bad in (np.full(15, L - 0.1), np.full(15, m.d_safe + 0.1), np.full(14, L),
+                np.full(15, np.nan)):
+        with pytest.raises(ValueError, match="spacing_m"):
+            m.update(**instances[0], spacing_m=bad)
+    m.update(**instances[0])
+    assert m.last_update["blocks_ok"]  # default spacing: 2 (L + gap) > v_max dt
+    # Spacing L all along: late in the horizon the reachable speeds differ by more than
+    # 2 L / dt, so a side flip cannot be excluded and the structured search must decline.
+    m.update(**instances[0], spacing_m=np.full(15, L))
+    assert not m.last_update["blocks_ok"]
+    assert "structured" not in solve(m.prog, backend="bnb", node_limit=50).detail

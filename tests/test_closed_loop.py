@@ -64,3 +64,23 @@ def test_metrics_detect_a_collision():
     nv[:, 0] += 20
     m = compute_metrics(SC, t, ego, nv, np.zeros(11), nv_free_travel_m=None)
     assert not m.collision and m.merged and m.merge_position == "behind"
+
+
+def test_infeasible_step_is_handled_by_the_soft_gap_rung():
+    """Study A, aiMPC: at t = 2.0 s the MIQP is proven infeasible (the NV made less room than
+    predicted).  By default the safe stop takes that step; with ``soft_gap_fallback`` the
+    ladder's soft-gap rung keeps the merge going instead, so the lane command never reverses
+    and the run stays collision-free."""
+    run = run_closed_loop(SC, "aimpc", backend=TEST_BACKEND, time_limit_s=10.0)
+    bad = [s for s in run.steps if s.status == "fallback_safe_stop"]
+    assert len(bad) == 1 and bad[0].solver_status == "infeasible"
+    sc = SC.replace(ego_mpc={"soft_gap_fallback": True})
+    run = run_closed_loop(sc, "aimpc", backend=TEST_BACKEND, time_limit_s=10.0)
+    counts = run.status_counts()
+    assert counts.get("fallback_soft_gap", 0) >= 1 and "fallback_safe_stop" not in counts
+    soft = [s for s in run.steps if s.status == "fallback_soft_gap"]
+    assert all(s.solver_status == "infeasible" for s in soft)
+    assert all("of the gap kept" in s.detail for s in soft)
+    ul = np.array([s.command[1] for s in run.steps])
+    assert not np.any(np.diff(ul) < 0)  # 0 -> 1 once, never back
+    assert run.metrics.merged and not run.metrics.collision

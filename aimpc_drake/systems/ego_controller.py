@@ -14,6 +14,9 @@ result at all, time limit without incumbent, or a "successful" point whose first
 finite or not admissible):
   1. ``shifted``: the previous plan shifted one step, if it is still feasible for the new state
      (its inputs re-simulated from the measured states and every constraint checked to 1e-6);
+  1b. ``soft_gap`` (only with ``ego_mpc.soft_gap_fallback``, off by default, and only after a
+     *proven infeasible* MIQP): the same MIQP with the gap of the next 3 steps shrunk as little
+     as works (``_soft_gap_plan``); the bodies still never touch;
   2. ``safe_stop``: keep (or return to) the current lane (the nearest of 0/1 to l), and
      * if the ego's body is in the NV's lane (l > l_in) and it is behind the NV, or the NV's
        state is unknown: brake as hard as admissible without reversing;
@@ -61,7 +64,9 @@ LATERAL_LOOKAHEAD_S = 3.0  # [s] safe stop: how far ahead lateral momentum is fo
 LATERAL_GRID_S = 0.05      # [s] grid on which the lateral peak is found
 
 STATUS_NAMES = ("optimal", "time_limit_incumbent", "fallback_shifted", "fallback_safe_stop",
-                "bad_input", "predicted_nv")
+                "bad_input", "predicted_nv", "fallback_soft_gap")
+SOFT_GAP_STEPS = 3  # softened fallback: the gap may shrink in the first 3 steps (1.2 s) only
+SOFT_GAP_LEVELS = (0.75, 0.5, 0.25, 0.0)  # fraction of the gap kept at step 1, tried in order
 STATUS_CODES = {name: i for i, name in enumerate(STATUS_NAMES)}
 
 
@@ -274,6 +279,45 @@ class AimpcController(LeafSystem):
             return None
         return m.unpack(x, plan.t0)
 
+    def _soft_gap_plan(self, t, x_ego, x_nv, ul_applied, alpha, ego_s_ref0, nv_s_ref0, guess,
+                       notes) -> Plan | None:
+        """Rung 2 of the ladder, after a *proven infeasible* MIQP: the same MIQP with the gap of
+        the first ``SOFT_GAP_STEPS`` steps shrunk, as little as works.  For theta in
+        ``SOFT_GAP_LEVELS`` (0.75, 0.5, 0.25, 0) the spacing at step k is
+        L + gap min(1, theta + (1 - theta) k / 4): a fraction theta of the gap is kept at the
+        next step and the full gap is back from step 4 on.  The bodies never touch (spacing >= L).
+        This is what makes the MIQP infeasible after a wrong prediction: the gap cannot be
+        regained within a step or two.  The first theta that is feasible is used; None if none
+        is, or if the structured search cannot prove one."""
+        m, p = self.miqp, self.scenario
+        L, gap = p.vehicle.length_m, p.ego_mpc.gap_m
+        k = np.arange(1, self.N + 1)
+        for theta in SOFT_GAP_LEVELS:
+            spacing = L + gap * np.minimum(1.0, theta + (1 - theta) * k / (SOFT_GAP_STEPS + 1))
+            try:
+                m.update(t, x_ego, x_nv, ul_applied, alpha, ego_s_ref0, nv_s_ref0,
+                         spacing_m=spacing)
+            except ValueError as exc:
+                notes.append(f"soft gap: {exc}")
+                return None
+            if self.backend in ("bnb", "auto") and not m.last_update["blocks_ok"]:
+                # The structured search's side argument does not hold at these spacings, and
+                # the generic search is not trusted on this program (see solvers/bnb.py).
+                notes.append(f"soft gap {theta}: skipped (a block's side could flip)")
+                continue
+            try:
+                res = solve(m.prog, backend=self.backend, time_limit_s=self.time_limit_s,
+                            initial_guess=guess, branch_priority=self._priority)
+            except Exception as exc:  # noqa: BLE001 - never crash mid-run
+                notes.append(f"soft gap {theta}: solver raised {type(exc).__name__}: {exc}")
+                return None
+            if res is not None and res.is_success() and not self._usable(res, x_ego):
+                notes.append(f"soft gap: {res.status}, {theta:g} of the gap kept at the next "
+                             f"step (spacing {np.round(spacing[:4], 2)} m)")
+                return m.unpack(res.get_x_val(), t)
+            notes.append(f"soft gap {theta}: {getattr(res, 'status', 'no result')}")
+        return None
+
     # ------------------------------------------------------------------ update
     def _update(self, context, state) -> None:
         s = self._get(context)
@@ -342,6 +386,11 @@ class AimpcController(LeafSystem):
             plan = self._shifted_if_feasible(s.plan, x_ego, x_nv) if finite else None
             if plan is not None:
                 status = "fallback_shifted"
+            elif (finite and solver_status == "infeasible"
+                  and self.scenario.ego_mpc.soft_gap_fallback):
+                plan = self._soft_gap_plan(t, x_ego, x_nv, ul_applied, alpha, ego_s_ref0,
+                                           nv_s_ref0, guess, notes)
+                status = "fallback_soft_gap" if plan is not None else "fallback_safe_stop"
             else:
                 status = "fallback_safe_stop" if finite else "bad_input"
         if predicted and status != "fallback_safe_stop":
