@@ -176,8 +176,9 @@ def cmd_run(args) -> int:
                    if m.merged else "unable to merge")
         print(f"  outcome: {outcome}; collision: {'YES' if m.collision else 'no'}")
         gap = "n/a" if m.min_gap_m is None else f"{m.min_gap_m:.2f} m"
+        dj = "n/a" if m.nv_cost_increase is None else f"{m.nv_cost_increase:.2f}"
         print(f"  min gap in the NV's lane: {gap}; NV travel {m.nv_travel_m:.2f} m, "
-              f"hindrance {m.nv_hindrance_m:.2f} m")
+              f"hindrance {m.nv_hindrance_m:.2f} m, NV cost increase {dj}")
         print(f"  ego jerk RMS {m.ego_rms_jerk:.2f} m/s^3, peak {m.ego_max_jerk:.2f} m/s^3")
         if st["n"]:
             print(f"  solve time [ms]: median {st['median']:.1f}, p95 {st['p95']:.1f}, "

@@ -13,6 +13,11 @@ Definitions (the paper leaves most of them open):
   the ego's body overlaps the NV's lane laterally (None if it never does);
 * **NV travel**: s_NV(end) - s_NV(0); **NV hindrance**: the travel the same NV achieves in the same
   scenario without the ego's interference minus its travel in this run (>= 0 means hindered);
+* **NV cost increase**: the NV's own MPC stage cost, with its true weights q, summed at the
+  sampling instants t_k = k dt, k = 1..K, sum q_s (s - s_ref)^2 + q_v (v - v_ref)^2 + q_a a^2
+  with s_ref(t) = s(0) + v_ref t, in this run minus in the undisturbed run.  Unlike the travel
+  hindrance it cannot change sign: being held back and being pushed away from the preferred
+  motion both cost the NV (a measure of social compliance, not in the paper);
 * **jerk**: da/dt = (u_a - a) / tau, exact for the model with a held command, evaluated at the
   dense log instants; RMS and peak absolute value.
 """
@@ -39,11 +44,29 @@ class Metrics:
     nv_hindrance_m: float | None
     ego_rms_jerk: float
     ego_max_jerk: float
+    nv_cost_increase: float | None = None
+
+
+def nv_stage_cost(scenario: Scenario, t: np.ndarray, nv: np.ndarray) -> float:
+    """The NV's own stage cost (true weights) summed at the sampling instants k dt, k >= 1,
+    that lie in the log ``t`` (n,), ``nv`` (n, 3)."""
+    q, v_ref, dt = scenario.nv_mpc.q, scenario.nv_v_ref, scenario.dt_s
+    K = int(np.floor(t[-1] / dt + 1e-9))
+    if K < 1:
+        return 0.0
+    tk = dt * np.arange(1, K + 1)
+    idx = np.array([int(np.argmin(np.abs(t - x))) for x in tk])
+    s_ref = nv[0, 0] + v_ref * tk
+    x = nv[idx]
+    return float(np.sum(q[0] * (x[:, 0] - s_ref) ** 2 + q[1] * (x[:, 1] - v_ref) ** 2
+                        + q[2] * x[:, 2] ** 2))
 
 
 def compute_metrics(scenario: Scenario, t: np.ndarray, ego: np.ndarray, nv: np.ndarray,
-                    u_a: np.ndarray, nv_free_travel_m: float | None) -> Metrics:
-    """``t`` (n,), ``ego`` (n, 5), ``nv`` (n, 3), ``u_a`` (n,) held ego command at ``t``."""
+                    u_a: np.ndarray, nv_free_travel_m: float | None,
+                    nv_free_cost: float | None = None) -> Metrics:
+    """``t`` (n,), ``ego`` (n, 5), ``nv`` (n, 3), ``u_a`` (n,) held ego command at ``t``;
+    ``nv_free_travel_m`` and ``nv_free_cost`` from the undisturbed NV run (None: not computed)."""
     veh, road = scenario.vehicle, scenario.road
     l_in, l_clear = lane_thresholds(veh, road)
     se, le, ae = ego[:, 0], ego[:, 3], ego[:, 2]
@@ -77,7 +100,9 @@ def compute_metrics(scenario: Scenario, t: np.ndarray, ego: np.ndarray, nv: np.n
                    ran_off_ramp=ran_off, collision=collision, min_gap_m=min_gap,
                    nv_travel_m=travel, nv_hindrance_m=hindrance,
                    ego_rms_jerk=float(np.sqrt(np.mean(jerk**2))),
-                   ego_max_jerk=float(np.max(np.abs(jerk))))
+                   ego_max_jerk=float(np.max(np.abs(jerk))),
+                   nv_cost_increase=(None if nv_free_cost is None
+                                     else nv_stage_cost(scenario, t, nv) - nv_free_cost))
 
 
 def time_stats_ms(times_s) -> dict[str, float | None]:

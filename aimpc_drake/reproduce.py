@@ -48,7 +48,8 @@ def run_studies(backend: str = "auto", time_limit_s: float | None = 5.0,
                 "v0_ego": sc.initial.ego_v0_m_s, "v0_nv": sc.initial.nv_v0_m_s,
                 "method": method, "merged": m.merged, "merge_position": m.merge_position,
                 "merge_time_s": m.merge_time_s, "collision": m.collision,
-                "nv_hindrance_m": m.nv_hindrance_m, "ego_rms_jerk": m.ego_rms_jerk,
+                "nv_hindrance_m": m.nv_hindrance_m, "nv_cost_increase": m.nv_cost_increase,
+                "ego_rms_jerk": m.ego_rms_jerk,
                 "ego_max_jerk": m.ego_max_jerk, "alpha_final": alpha_final,
                 "result": _outcome(run),
                 "paper_result": sc.paper_result.get(method, ""),
@@ -71,6 +72,12 @@ def comparisons(tables: list[dict]) -> dict:
             hb, ha = b["nv_hindrance_m"], a["nv_hindrance_m"]
             out[f"A_hindrance_reduction_vs_{base}_pct"] = (
                 100.0 * (hb - ha) / hb if hb > 1e-6 else None)
+        if a and b and b.get("nv_cost_increase") is not None \
+                and a.get("nv_cost_increase") is not None:
+            cb, ca = b["nv_cost_increase"], a["nv_cost_increase"]
+            # Not the paper's measure: the NV's own cost increase (see metrics.py).
+            out[f"A_nv_cost_increase_reduction_vs_{base}_pct"] = (
+                100.0 * (cb - ca) / cb if cb > 1e-9 else None)
     b_na, b_ai = row.get(("B", "nonadaptive")), row.get(("B", "aimpc"))
     if b_na and b_ai:
         out["B_rms_jerk_nonadaptive"] = b_na["ego_rms_jerk"]
@@ -86,8 +93,8 @@ def format_tables(tables: list[dict], comparisons_: dict) -> str:
         rows = [r for r in tables if r["study"] == study]
         lines.append(f"Simulation {study} conditions")
         hdr = (f"{'NV nature':<13}{'(q_s, q_v, q_a)':<17}{'v0 ego':>7}{'v0 NV':>7}  "
-               f"{'Method':<38}{'Paper':<42}{'Ours':<22}{'hindr. [m]':>11}{'RMS jerk':>9}"
-               f"{'optimal':>9}  alpha_final")
+               f"{'Method':<38}{'Paper':<42}{'Ours':<22}{'hindr. [m]':>11}{'NV dJ':>8}"
+               f"{'RMS jerk':>9}{'optimal':>9}  alpha_final")
         lines.append(hdr)
         lines.append("-" * len(hdr))
         for r in rows:
@@ -95,14 +102,18 @@ def format_tables(tables: list[dict], comparisons_: dict) -> str:
             al = ("-" if r["alpha_final"] is None else
                   "(" + ", ".join(f"{x:.2f}" for x in r["alpha_final"]) + ")")
             h = "n/a" if r["nv_hindrance_m"] is None else f"{r['nv_hindrance_m']:.2f}"
+            dj = r.get("nv_cost_increase")
+            dj = "n/a" if dj is None else f"{dj:.2f}"
             sc = r.get("solver_status_counts") or {}
             opt = f"{sc.get('optimal', 0)}/{sum(sc.values())}"
             lines.append(f"{r['nature']:<13}{q:<17}{r['v0_ego']:>7g}{r['v0_nv']:>7g}  "
                          f"{METHOD_LABEL[r['method']]:<38}{r['paper_result']:<42}"
-                         f"{r['result']:<22}{h:>11}{r['ego_rms_jerk']:>9.2f}{opt:>9}  {al}")
+                         f"{r['result']:<22}{h:>11}{dj:>8}{r['ego_rms_jerk']:>9.2f}{opt:>9}  {al}")
         lines.append("")
     lines.append("optimal: steps whose MIQP was solved to a proven optimum, of all steps; the rest "
                  "used the fallback ladder (solver_status_counts in --json)")
+    lines.append("NV dJ: the NV's own stage cost (true weights) in the run minus undisturbed; "
+                 "not the paper's measure (aimpc_drake/metrics.py)")
     for k, v in comparisons_.items():
         if v is None and k.startswith("A_hindrance_reduction"):
             lines.append(f"{k}: n/a (the baseline's hindrance is <= 0: nothing to reduce)")

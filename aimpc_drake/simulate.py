@@ -11,7 +11,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from .diagram import ClosedLoop, build_closed_loop, initial_states
-from .metrics import Metrics, compute_metrics, time_stats_ms
+from .metrics import Metrics, compute_metrics, nv_stage_cost, time_stats_ms
 from .params import Scenario
 from .systems.ego_controller import StepRecord
 from .systems.nv_controller import NvQcqpController
@@ -93,6 +93,7 @@ class RunResult:
             "min_gap_m": m.min_gap_m,
             "nv_travel_m": m.nv_travel_m,
             "nv_hindrance_m": m.nv_hindrance_m,
+            "nv_cost_increase": m.nv_cost_increase,
             "ego_rms_jerk": m.ego_rms_jerk,
             "ego_max_jerk": m.ego_max_jerk,
             "alpha_history": [[float(t), *map(float, a)] for t, a in zip(self.alpha_t, self.alpha)],
@@ -104,18 +105,19 @@ class RunResult:
         }
 
 
-_FREE_TRAVEL_CACHE: dict[str, float] = {}
+_FREE_NV_CACHE: dict[str, tuple[float, float]] = {}
 
 
-def _free_nv_travel(scenario: Scenario) -> float:
-    """Travel of the scenario's NV driving undisturbed (the ego out of its keep-out zone)."""
+def _free_nv(scenario: Scenario) -> tuple[float, float]:
+    """(travel, own stage cost) of the scenario's NV driving undisturbed (the ego out of its
+    keep-out zone)."""
     key = repr(scenario)
-    if key not in _FREE_TRAVEL_CACHE:
-        _FREE_TRAVEL_CACHE[key] = _simulate_free_nv(scenario)
-    return _FREE_TRAVEL_CACHE[key]
+    if key not in _FREE_NV_CACHE:
+        _FREE_NV_CACHE[key] = _simulate_free_nv(scenario)
+    return _FREE_NV_CACHE[key]
 
 
-def _simulate_free_nv(scenario: Scenario) -> float:
+def _simulate_free_nv(scenario: Scenario) -> tuple[float, float]:
     builder = DiagramBuilder()
     _, x_nv0 = initial_states(scenario)
     nv = builder.AddSystem(NvPlant(scenario.vehicle, x_nv0))
@@ -128,8 +130,10 @@ def _simulate_free_nv(scenario: Scenario) -> float:
     diagram = builder.Build()
     sim = Simulator(diagram)
     sim.AdvanceTo(scenario.sim.duration_s)
-    data = log.FindLog(sim.get_context()).data()
-    return float(data[0, -1] - data[0, 0])
+    log = log.FindLog(sim.get_context())
+    data = log.data()
+    return (float(data[0, -1] - data[0, 0]),
+            nv_stage_cost(scenario, log.sample_times(), data.T))
 
 
 def _log(loop: ClosedLoop, context, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -155,11 +159,11 @@ def run_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     _, nv_u = _log(loop, ctx, "nv_u")
     ctrl_ctx = loop.ego_controller.GetMyContextFromRoot(ctx)
     steps = loop.ego_controller.history(ctrl_ctx)
-    free = None
+    free = (None, None)
     if hindrance:
-        free = _free_nv_travel(scenario if duration_s is None
-                               else scenario.replace(sim={"duration_s": T}))
-    metrics = compute_metrics(scenario, t, ego, nv, cmd[:, 0], free)
+        free = _free_nv(scenario if duration_s is None
+                        else scenario.replace(sim={"duration_s": T}))
+    metrics = compute_metrics(scenario, t, ego, nv, cmd[:, 0], *free)
     res = RunResult(scenario, method, metrics, t, ego, nv, cmd, nv_u[:, 0], steps)
     _, res.nv_status = _log(loop, ctx, "nv_status")
     if method == "aimpc":

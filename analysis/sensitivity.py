@@ -68,7 +68,8 @@ def main(argv=None) -> int:
                 m = r.metrics
                 records.append({"offset": float(off), "dv_ego": de, "dv_nv": dn,
                                 "outcome": outcome(m), "hindrance": m.nv_hindrance_m,
-                                "rms_jerk": m.ego_rms_jerk})
+                                "rms_jerk": m.ego_rms_jerk,
+                                "nv_cost_increase": m.nv_cost_increase})
             counts = Counter(rec["outcome"] for rec in records)
             want = PAPER[(study, method)]
             rows.append({
@@ -80,9 +81,37 @@ def main(argv=None) -> int:
                 "records": records})
             print(f"{study} {method:12s} paper={want:7s} holds in "
                   f"{counts[want]:3d}/{len(records)} runs  {dict(counts)}", flush=True)
+    paired = _paired_nv_cost(rows)
+    for p in paired:
+        print(f"A: aiMPC's NV cost increase against {p['baseline']}: lower in {p['lower']}, "
+              f"equal in {p['equal']}, higher in {p['higher']} of {p['runs']} runs; "
+              f"median reduction {p['median_reduction_pct']:.1f} % "
+              f"(over the {p['n_reduction']} runs where the baseline's is > 0)", flush=True)
     (out / "sensitivity.json").write_text(json.dumps(rows, indent=1))
+    (out / "nv_cost_paired.json").write_text(json.dumps(paired, indent=1))
     _plot(rows, out / "sensitivity.png")
     return 0
+
+
+def _paired_nv_cost(rows, tol=0.01) -> list[dict]:
+    """Study A, the same initial conditions: aiMPC's NV cost increase against each baseline's
+    (the paper's "less hindrance" claim, measured by the NV's own cost; see metrics.py).
+    Differences within ``tol`` (cost units; typical increases are 1 to 100) count as equal."""
+    by = {(r["study"], r["method"]): {(x["offset"], x["dv_ego"], x["dv_nv"]): x
+                                      for x in r["records"]} for r in rows}
+    ai = by.get(("A", "aimpc"), {})
+    out = []
+    for base in ("cv", "ca"):
+        b = by.get(("A", base), {})
+        pairs = [(b[k]["nv_cost_increase"], ai[k]["nv_cost_increase"]) for k in ai if k in b]
+        red = [100.0 * (cb - ca) / cb for cb, ca in pairs if cb > tol]
+        out.append({"baseline": base, "runs": len(pairs),
+                    "lower": sum(ca < cb - tol for cb, ca in pairs),
+                    "equal": sum(abs(ca - cb) <= tol for cb, ca in pairs),
+                    "higher": sum(ca > cb + tol for cb, ca in pairs),
+                    "n_reduction": len(red),
+                    "median_reduction_pct": float(np.median(red)) if red else float("nan")})
+    return out
 
 
 def _plot(rows, path) -> None:

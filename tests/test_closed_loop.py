@@ -84,3 +84,26 @@ def test_infeasible_step_is_handled_by_the_soft_gap_rung():
     ul = np.array([s.command[1] for s in run.steps])
     assert not np.any(np.diff(ul) < 0)  # 0 -> 1 once, never back
     assert run.metrics.merged and not run.metrics.collision
+
+
+def test_nv_cost_increase_is_the_nvs_own_cost_against_the_free_run():
+    """The NV's stage cost with its true weights at t = k dt: zero on its reference and the
+    closed-form value off it; the run's increase is that cost minus the free run's."""
+    from aimpc_drake.metrics import nv_stage_cost
+
+    sc = load_scenario("C")  # q = (0, 0.5, 0.5), v_ref 16
+    v_ref, dt = sc.nv_v_ref, sc.dt_s
+    t = np.arange(0, 8.0 + 1e-9, 0.05)
+    on_ref = np.column_stack([3.0 + v_ref * t, np.full_like(t, v_ref), np.zeros_like(t)])
+    assert nv_stage_cost(sc, t, on_ref) == pytest.approx(0.0, abs=1e-9)
+    slow = on_ref.copy()
+    slow[:, 1] -= 2.0   # 2 m/s slow and braking at 1 m/s^2 (positions need not be consistent:
+    slow[:, 2] = -1.0   # q_s = 0 in C)
+    K = int(round(8.0 / dt))
+    assert nv_stage_cost(sc, t, slow) == pytest.approx(K * (0.5 * 4.0 + 0.5 * 1.0))
+    ego = np.zeros((t.size, 5))
+    ego[:, 0] = -100.0
+    m = compute_metrics(sc, t, ego, slow, np.zeros(t.size), nv_free_travel_m=None,
+                        nv_free_cost=0.0)
+    assert m.nv_cost_increase == pytest.approx(K * 2.5)
+    assert compute_metrics(sc, t, ego, slow, np.zeros(t.size), None).nv_cost_increase is None

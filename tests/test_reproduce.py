@@ -81,6 +81,13 @@ def test_reproduce_json_tables(reproduced):
                 "ego_max_jerk", "alpha_final", "paper_result"} <= set(r)
         assert r["paper_result"]
         assert not r["collision"]
+    # The NV's own cost increase is reported per row, and A's reductions follow from the rows.
+    row = {(r["study"], r["method"]): r for r in rows}
+    assert all(r["nv_cost_increase"] is not None for r in rows)
+    for base in ("cv", "ca"):
+        cb, ca = row[("A", base)]["nv_cost_increase"], row[("A", "aimpc")]["nv_cost_increase"]
+        got = d["comparisons"][f"A_nv_cost_increase_reduction_vs_{base}_pct"]
+        assert got == pytest.approx(100 * (cb - ca) / cb)
     # The imputation tends to the dominant true weight in A (alpha_v) and B (alpha_a).
     final = {r["study"]: r["alpha_final"] for r in rows if r["method"] == "aimpc"}
     assert int(np.argmax(final["A"])) == 1
@@ -135,3 +142,27 @@ def test_analysis_reproduce_script(tmp_path, capsys):
     capsys.readouterr()
     assert mod.main(["--studies", "D", "--out", str(tmp_path)]) == 2
     assert "allowed" in capsys.readouterr().err
+
+
+def test_sensitivity_pairs_aimpc_against_each_baseline():
+    """``analysis/sensitivity.py``'s paired comparison of the NV's cost increase in study A."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "analysis" / "sensitivity.py"
+    spec = importlib.util.spec_from_file_location("sensitivity", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+
+    def rec(off, j):
+        return {"offset": off, "dv_ego": 0.0, "dv_nv": 0.0, "nv_cost_increase": j}
+
+    rows = [{"study": "A", "method": "cv", "records": [rec(0, 10.0), rec(1, 4.0), rec(2, 0.0)]},
+            {"study": "A", "method": "ca", "records": [rec(0, 1.0), rec(1, 4.0), rec(2, 0.0)]},
+            {"study": "A", "method": "aimpc",
+             "records": [rec(0, 5.0), rec(1, 4.001), rec(2, 3.0)]}]
+    cv, ca = mod._paired_nv_cost(rows)
+    assert (cv["lower"], cv["equal"], cv["higher"]) == (1, 1, 1)
+    assert cv["n_reduction"] == 2 and cv["median_reduction_pct"] == pytest.approx(
+        np.median([50.0, -0.025]))
+    assert (ca["lower"], ca["equal"], ca["higher"]) == (0, 1, 2)
