@@ -172,7 +172,8 @@ def cmd_run(args) -> int:
         m = run.metrics
         st = out["solve_time_ms"]
         print(f"scenario {sc.name}, method {args.method}, backend {out['backend']}")
-        outcome = (f"merged {m.merge_position} of the NV at t = {m.merge_time_s:.2f} s"
+        where = "ahead of" if m.merge_position == "ahead" else "behind"
+        outcome = (f"merged {where} the NV at t = {m.merge_time_s:.2f} s"
                    if m.merged else "unable to merge")
         print(f"  outcome: {outcome}; collision: {'YES' if m.collision else 'no'}")
         gap = "n/a" if m.min_gap_m is None else f"{m.min_gap_m:.2f} m"
