@@ -412,8 +412,8 @@ class JointMiqp:
                 raise ValueError(f"alpha = {a}: need three finite weights >= 0")
             # The estimator returns weights like 1e-13 where the true weight is 0.  Such a
             # coefficient beside O(1..1e3) ones made Gurobi's presolve report wrong "optimal"
-            # plans (an audit: 12 of 227 such instances, costs up to 23x the optimum; bnb was
-            # right on all).  Zeroing them changes the cost by ~1e-13 (s - s_ref)^2.
+            # plans (an audit: 12 instances, all with such weights, costs up to 23x the
+            # optimum; bnb was right on all).  Zeroing changes the cost by ~1e-13 (s - s_ref)^2.
             a = np.where(a < ALPHA_SNAP * max(float(a.sum()), 1e-300), 0.0, a)
             s_ref_n = nv_s_ref0 + self.nv_v_ref * tk
             ref_n = np.concatenate([s_ref_n, np.full(N, self.nv_v_ref), np.zeros(N), np.zeros(N)])

@@ -69,7 +69,9 @@ def main(argv=None) -> int:
                 records.append({"offset": float(off), "dv_ego": de, "dv_nv": dn,
                                 "outcome": outcome(m), "hindrance": m.nv_hindrance_m,
                                 "rms_jerk": m.ego_rms_jerk,
-                                "nv_cost_increase": m.nv_cost_increase})
+                                "nv_cost_increase": m.nv_cost_increase,
+                                "collision": m.collision,
+                                "status_counts": r.status_counts()})
             counts = Counter(rec["outcome"] for rec in records)
             want = PAPER[(study, method)]
             rows.append({
@@ -81,6 +83,12 @@ def main(argv=None) -> int:
                 "records": records})
             print(f"{study} {method:12s} paper={want:7s} holds in "
                   f"{counts[want]:3d}/{len(records)} runs  {dict(counts)}", flush=True)
+    recs = [x for row in rows for x in row["records"]]
+    bad = [sum(v for k, v in x["status_counts"].items() if k != "optimal") for x in recs]
+    print(f"steps not solved to a proven optimum: {sum(bad)} of "
+          f"{sum(sum(x['status_counts'].values()) for x in recs)}, in "
+          f"{sum(b > 0 for b in bad)} of {len(recs)} runs; collisions: "
+          f"{sum(x['collision'] for x in recs)}", flush=True)
     paired = _paired_nv_cost(rows)
     for p in paired:
         print(f"A: aiMPC's NV cost increase against {p['baseline']}: lower in {p['lower']}, "

@@ -171,7 +171,7 @@ def test_qp_engines_agree(instances, N):
     m.structured_bnb.qp_engine = "daqp"
 
 
-# Two instances from an audit of 5870 closed-loop MIQPs (scenario B, aiMPC): the estimate had a
+# Two instances from an audit of 5270 closed-loop MIQPs (scenario B, aiMPC): the estimate had a
 # weight of ~1e-13 where the true one is 0, and gurobipy reported "optimal" with a cost 3 % and
 # 19 % above bnb's (verified feasible) optimum.  JointMiqp.update now zeroes such weights
 # (ALPHA_SNAP); both solvers must agree.

@@ -3,7 +3,9 @@
 Backends (:data:`BACKENDS`):
 
 ``bnb``
-    Our exact branch-and-bound over OSQP (:mod:`aimpc_drake.solvers.bnb`).
+    Our exact branch-and-bound: on the joint merge MIQP the structured search of
+    :mod:`aimpc_drake.miqp_bnb` (DAQP node QPs, OSQP optional); on any other program the generic
+    tree over OSQP (:mod:`aimpc_drake.solvers.bnb`).
 ``gurobipy``
     The matrix form translated to gurobipy.  The pip licence is size-limited
     (a model with a quadratic objective may have at most 200 variables); when
