@@ -85,10 +85,12 @@ def lane_thresholds(vehicle: VehicleParams, road: RoadParams) -> tuple[float, fl
     return 0.5 - half, 0.5 + half
 
 
-def _speed_position_bounds(x0: np.ndarray, dt: float, N: int, vehicle: VehicleParams
-                           ) -> tuple[np.ndarray, np.ndarray]:
-    """Lower/upper bounds on s(k), k = 1..N, for a car starting at x0 = [s, v, a] under any
-    admissible command (0 <= v <= v_max, acceleration between min(a0, u_min) and max(a0, u_max))."""
+def _reachable_bounds(x0: np.ndarray, dt: float, N: int, vehicle: VehicleParams
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(s_lo, s_hi, v_lo, v_hi) for a car starting at x0 = [s, v, a] under any admissible
+    command (0 <= v <= v_max, acceleration between min(a0, u_min) and max(a0, u_max)):
+    bounds on s(k), k = 1..N, and on the speed over period p = [t_p, t_p+1], p = 0..N-1 (v_hi
+    increases and v_lo decreases in t, so their values at the period's end bound it inside)."""
     s0, v0, a0 = float(x0[0]), float(x0[1]), float(x0[2])
     a_lo = min(a0, vehicle.u_min_m_s2)
     a_hi = max(a0, vehicle.b1_m_s2, vehicle.b2_m_s2)
@@ -102,21 +104,8 @@ def _speed_position_bounds(x0: np.ndarray, dt: float, N: int, vehicle: VehiclePa
     # Right sums under-estimate for increasing v and over-estimate for decreasing v: widen by one
     # sub-step of the largest speed to keep the bounds valid.
     pad = vehicle.v_max_m_s * h
-    return s_lo[sub - 1::sub] - pad, s_hi[sub - 1::sub] + pad
-
-
-def _speed_range_per_period(x0: np.ndarray, dt: float, N: int, vehicle: VehicleParams
-                            ) -> tuple[np.ndarray, np.ndarray]:
-    """(v_lo[p], v_hi[p]): bounds on the speed over period p = [t_p, t_p+1], p = 0..N-1, for any
-    admissible command (the same envelope as ``_speed_position_bounds``: speed moves at most at
-    the extreme accelerations, so the bounds at the period's ends bound it inside)."""
-    v0, a0 = float(x0[1]), float(x0[2])
-    a_lo = min(a0, vehicle.u_min_m_s2)
-    a_hi = max(a0, vehicle.b1_m_s2, vehicle.b2_m_s2)
-    t_end = np.arange(1, N + 1) * dt
-    v_hi = np.clip(v0 + a_hi * t_end, 0.0, vehicle.v_max_m_s)      # increasing in t
-    v_lo = np.clip(v0 + a_lo * t_end, 0.0, vehicle.v_max_m_s)      # decreasing in t
-    return v_lo, v_hi
+    k = slice(sub - 1, None, sub)
+    return s_lo[k] - pad, s_hi[k] + pad, v_lo[k], v_hi[k]
 
 
 class JointMiqp:
@@ -323,7 +312,7 @@ class JointMiqp:
         ub = np.full((N + 1, 3), np.inf)
         lb[0] = ub[0] = x_nv
         if self.mode == "joint":
-            s_lo_n, s_hi_n = _speed_position_bounds(x_nv, dt, N, veh)
+            s_lo_n, s_hi_n, v_lo_n, v_hi_n = _reachable_bounds(x_nv, dt, N, veh)
         else:
             pred = self.extrapolate(x_nv, self.mode)
             lb[1:] = ub[1:] = pred
@@ -343,7 +332,7 @@ class JointMiqp:
                 raise ValueError(f"spacing_m = {d}: need {N} values in [L, L + gap] = "
                                  f"[{L}, {self.d_safe}] m")
         # Big-M for eq. (3): M_k >= d_k + max |s_e - s_n| over the reachable sets.
-        s_lo_e, s_hi_e = _speed_position_bounds(x_ego[:3], dt, N, veh)
+        s_lo_e, s_hi_e, v_lo_e, v_hi_e = _reachable_bounds(x_ego[:3], dt, N, veh)
         ds_max = np.maximum(np.abs(s_hi_e - s_lo_n), np.abs(s_lo_e - s_hi_n))
         M = d + ds_max + M_MARGIN_M
         self.M_collision = M
@@ -351,10 +340,7 @@ class JointMiqp:
             self._collision_A(M), np.concatenate([d - 2 * M, d - M]),
             np.full(2 * N, np.inf))
         # Can the side flip between collision rows k and k+1 (steps k+1, k+2: period k+1)?
-        v_lo_e, v_hi_e = _speed_range_per_period(x_ego[:3], dt, N, veh)
-        if self.mode == "joint":
-            v_lo_n, v_hi_n = _speed_range_per_period(x_nv, dt, N, veh)
-        else:
+        if self.mode != "joint":
             v_pred = np.concatenate([[x_nv[1]], pred[:, 1]])
             v_lo_n = np.minimum(v_pred[:-1], v_pred[1:])
             v_hi_n = np.maximum(v_pred[:-1], v_pred[1:])

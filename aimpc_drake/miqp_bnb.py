@@ -98,7 +98,6 @@ class StructuredMergeBnb:
         assert np.allclose(Ad[:3, 3:], 0) and np.allclose(Bd[:3, 1], 0)
         self.Phi, self.Gam = _prediction(Ad[:3, :3], Bd[:3, 0], N)
         self.Phi_n, self.Gam_n = _prediction(m.models.Ad_nv, m.models.Bd_nv[:, 0], N)
-        self.applicable = 2 * m.d_safe > veh.v_max_m_s * m.dt
         nz = 2 * N if self.joint else N
         self.nz = nz
         S, V = self.Gam[:, 0, :], self.Gam[:, 1, :]
@@ -281,7 +280,7 @@ class StructuredMergeBnb:
 
     def __call__(self, data_full: MiqpData | None, time_limit_s=None, x0=None):
         st = getattr(self.m, "last_update", None)
-        if st is None or not st.get("blocks_ok", self.applicable):
+        if st is None or not st["blocks_ok"]:
             return None  # the side of a block could flip between steps: generic search
         t_start = time.perf_counter()
         m, N = self.m, self.N
