@@ -22,11 +22,14 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
-from .faults import OBS_KINDS, NvObservationFaults
+from .faults import OBS_KINDS
 from .params import Scenario
 from .systems.ego_controller import AimpcController
+from .systems.ego_plant import EgoPlant
+from .systems.estimator import NvWeightEstimator
 from .systems.nv_controller import NvQcqpController
-from .systems.plants import EgoPlant, NvPlant
+from .systems.nv_plant import NvPlant
+from .systems.observation_faults import NvObservationFaults
 
 METHODS = ("aimpc", "nonadaptive", "cv", "ca")
 LOG_PERIOD_S = 0.05  # dense logging for collision checks, jerk and plots
@@ -93,8 +96,6 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     dt = scenario.dt_s
     loggers: dict[str, VectorLogSink] = {}
     if method == "aimpc":
-        from .systems.estimator import NvWeightEstimator
-
         estimator = builder.AddSystem(NvWeightEstimator(scenario))
         estimator.set_name("nv_weight_estimator")
         builder.Connect(ego.get_output_port(0), estimator.GetInputPort("ego_state"))

@@ -28,8 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .miqp import lane_thresholds
 from .params import Scenario
+from .road import collides, lane_thresholds
 
 
 @dataclass(frozen=True)
@@ -86,9 +86,7 @@ def compute_metrics(scenario: Scenario, t: np.ndarray, ego: np.ndarray, nv: np.n
     if merged:
         merge_pos = "ahead" if se[merge_idx] > sn[merge_idx] else "behind"
 
-    lat_overlap = np.abs(le - ln) * road.lane_width_m < veh.width_m
-    lon_overlap = np.abs(se - sn) < veh.length_m
-    collision = bool(np.any(lat_overlap & lon_overlap))
+    collision = bool(np.any(collides(se, le, sn, ln, veh, road)))
     ego_in_nv_lane = le > l_in
     gaps = np.abs(se - sn)[ego_in_nv_lane] - veh.length_m
     min_gap = float(gaps.min()) if gaps.size else None

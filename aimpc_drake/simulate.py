@@ -11,11 +11,14 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from .diagram import ClosedLoop, build_closed_loop, initial_states
+from .faults import faults_injected
 from .metrics import Metrics, compute_metrics, nv_stage_cost, time_stats_ms
 from .params import Scenario
 from .systems.ego_controller import StepRecord
+from .systems.estimator import STATUS_NAMES as est_names
+from .systems.nv_controller import STATUS_CODES as nv_codes
 from .systems.nv_controller import NvQcqpController
-from .systems.plants import NvPlant
+from .systems.nv_plant import NvPlant
 
 # Where the ego is put for the "undisturbed NV" reference run: far away in a lane the keep-out
 # ellipse never reaches.
@@ -58,10 +61,6 @@ class RunResult:
 
     def robustness_counts(self) -> dict:
         """What faults were injected, and the NV controller's and the estimator's statuses."""
-        from .faults import faults_injected
-        from .systems.estimator import STATUS_NAMES as est_names
-        from .systems.nv_controller import STATUS_CODES as nv_codes
-
         out = {"faults_injected": faults_injected(self.steps),
                "nv_status_counts": self._code_counts(
                    self.nv_status, {c: n for n, c in nv_codes.items()})}

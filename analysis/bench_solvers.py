@@ -1,8 +1,8 @@
 """Benchmark the MIQP backends on the same recorded instances and write ``bench.json``.
 
 Every backend solves the same sequence of joint-MIQP instances (the states of closed-loop runs of
-scenarios A, B, C) for each horizon N; see :mod:`aimpc_drake.bench`.  Writes
-``OUT/bench.json`` (the dict returned by ``aimpc_drake.bench.benchmark``) and ``OUT/bench.txt``
+scenarios A, B, C) for each horizon N; see :mod:`aimpc_drake.cli.bench`.  Writes
+``OUT/bench.json`` (the dict returned by ``aimpc_drake.cli.bench.benchmark``) and ``OUT/bench.txt``
 (the text table).  Plot it with ``analysis/plot_bench.py --out OUT``.
 
 Usage::
@@ -18,8 +18,8 @@ import json
 import sys
 from pathlib import Path
 
-from aimpc_drake.bench import DEFAULT_HORIZONS, benchmark, format_table
-from aimpc_drake.cli import _c_stdout_to_stderr, _jsonable
+from aimpc_drake.cli.bench import DEFAULT_HORIZONS, benchmark, format_table
+from aimpc_drake.cli import c_stdout_to_stderr, jsonable
 
 
 def main(argv=None) -> int:
@@ -33,12 +33,12 @@ def main(argv=None) -> int:
     horizons = (tuple(int(x) for x in a.horizons.split(",")) if a.horizons
                 else ((10, 15) if a.quick else DEFAULT_HORIZONS))
     backends = tuple(a.backends.split(",")) if a.backends else None
-    with _c_stdout_to_stderr():
+    with c_stdout_to_stderr():
         res = benchmark(horizons=horizons, backends=backends, steps=6 if a.quick else None,
                         progress=lambda line: print(line, file=sys.stderr, flush=True))
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "bench.json").write_text(json.dumps(_jsonable(res), indent=1))
+    (out / "bench.json").write_text(json.dumps(jsonable(res), indent=1))
     (out / "bench.txt").write_text(format_table(res) + "\n")
     print(format_table(res))
     print(f"wrote {out / 'bench.json'} and {out / 'bench.txt'}")

@@ -1,7 +1,7 @@
 """bnb against pydrake's MixedIntegerBranchAndBound run to completion (no node limit).
 
 The 2 first MIQP instances of each study (A, B, C; N = 15; the states of a non-adaptive bnb
-closed loop, ``aimpc_drake.bench.record_instances``) are solved by both. These are the hardest
+closed loop, ``aimpc_drake.cli.bench.record_instances``) are solved by both. These are the hardest
 instances of a run: the cars start side by side. Both must reach the same optimum; the script
 prints per-instance times and the ratio of medians.
 
@@ -15,8 +15,8 @@ import time
 
 import numpy as np
 
-from aimpc_drake.bench import record_instances
-from aimpc_drake.miqp import JointMiqp
+from aimpc_drake.cli.bench import record_instances
+from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.params import load_scenario
 from aimpc_drake.solvers import solve
 

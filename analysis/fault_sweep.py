@@ -32,7 +32,7 @@ import sys
 import time
 from pathlib import Path
 
-from aimpc_drake.cli import _c_stdout_to_stderr
+from aimpc_drake.cli import c_stdout_to_stderr
 from aimpc_drake.faults import faults_injected
 from aimpc_drake.params import FAULT_KINDS, FaultParams, FaultSpec, load_scenario
 from aimpc_drake.simulate import run_closed_loop
@@ -94,7 +94,7 @@ def main(argv=None) -> int:
               f"{rec['faults_injected']} faults, {rec['wall_s']:.2f} s{flag}",
               file=sys.stderr, flush=True)
 
-    with _c_stdout_to_stderr():  # solver C libraries must not pollute --json output
+    with c_stdout_to_stderr():  # solver C libraries must not pollute --json output
         tot, runs = sweep(**grid, progress=progress)
     flagged = [r for r in runs if r["collision"] or r["ran_off_ramp"] or not r["completed"]]
     report = dict(grid={k: list(v) for k, v in grid.items()}, kinds=list(FAULT_KINDS),

@@ -1,6 +1,6 @@
 """The script behind ``docs/figures``: the paper's studies A, B, C, their tables and figures.
 
-Runs the same code as ``aimpc reproduce`` (``aimpc_drake.reproduce``) with one parameter set
+Runs the same code as ``aimpc reproduce`` (``aimpc_drake.cli.reproduce``) with one parameter set
 (the library's defaults; no study is special-cased) and writes into ``--out``:
 
 * one figure per row (``study{A,B,C}_{method}.png``: top view, speed, acceleration, jerk, lane
@@ -29,8 +29,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from aimpc_drake.cli import _jsonable  # noqa: E402
-from aimpc_drake.reproduce import format_tables, make_figures, run_studies, to_json  # noqa: E402
+from aimpc_drake.cli import jsonable  # noqa: E402
+from aimpc_drake.cli.reproduce import format_tables, make_figures, run_studies, to_json  # noqa: E402
 
 
 def main(argv=None) -> int:
@@ -51,7 +51,7 @@ def main(argv=None) -> int:
     with contextlib.redirect_stdout(io.StringIO()):
         result = run_studies(backend=a.backend, studies=studies)
         result["figures"] = make_figures(result, out)
-    (out / "reproduce.json").write_text(json.dumps(_jsonable(to_json(result)), indent=1))
+    (out / "reproduce.json").write_text(json.dumps(jsonable(to_json(result)), indent=1))
     text = format_tables(result["tables"], result["comparisons"])
     (out / "tables.txt").write_text(text + "\n")
     print(text)

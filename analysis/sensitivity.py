@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from aimpc_drake.params import load_scenario
-from aimpc_drake.reproduce import STUDIES
+from aimpc_drake.cli.reproduce import STUDIES
 from aimpc_drake.simulate import run_closed_loop
 
 PAPER = {("A", "cv"): "unable", ("A", "ca"): "unable", ("A", "aimpc"): "behind",

@@ -1,8 +1,8 @@
-"""`aimpc_drake.bench.benchmark`: structure of the result (no timing assertions)."""
+"""`aimpc_drake.cli.bench.benchmark`: structure of the result (no timing assertions)."""
 
 import json
 
-from aimpc_drake.bench import benchmark, format_table
+from aimpc_drake.cli.bench import benchmark, format_table
 
 ROW_KEYS = {"backend", "N", "n_instances", "median_ms", "p95_ms", "max_ms", "median_nodes",
             "n_optimal", "n_infeasible", "n_proven", "max_cost_diff", "note", "times_ms"}

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from pydrake.solvers import ClarabelSolver, MathematicalProgram
 
-from aimpc_drake.bench import record_instances
-from aimpc_drake.miqp import JointMiqp
+from aimpc_drake.cli.bench import record_instances
+from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.params import load_scenario
 from aimpc_drake.solvers import available_backends, extract, solve
 
@@ -152,7 +152,7 @@ def test_structured_path_skips_extraction_but_checks_the_program(instances):
 def test_qp_engines_agree(instances, N):
     """DAQP (default when installed) and OSQP under the structured tree: same statuses, same
     optima, both proven."""
-    from aimpc_drake.miqp_bnb import HAVE_DAQP
+    from aimpc_drake.solvers.merge_bnb import HAVE_DAQP
 
     if not HAVE_DAQP:
         pytest.skip("daqp not installed")
@@ -188,7 +188,7 @@ TINY_ALPHA_CASES = [
 @pytest.mark.skipif("gurobipy" not in available_backends(), reason="gurobipy unusable")
 @pytest.mark.parametrize("case", TINY_ALPHA_CASES, ids=["N10", "N15"])
 def test_tiny_imputed_weights_do_not_fool_gurobi(case):
-    from aimpc_drake.miqp import ALPHA_SNAP
+    from aimpc_drake.formulations.joint_miqp import ALPHA_SNAP
 
     sc = load_scenario("B")
     sc = sc.replace(ego_mpc={"N": case["N"]})

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from aimpc_drake import imputation
-from aimpc_drake.imputation import ImputationResult, forward_nv_window
+from aimpc_drake.formulations import imputation
+from aimpc_drake.formulations.imputation import ImputationResult, forward_nv_window
 from aimpc_drake.params import Scenario
 from aimpc_drake.systems import estimator as est_mod
 from aimpc_drake.systems.estimator import (KEPT_BAD_INPUT, KEPT_DEGENERATE, KEPT_SOLVER_FAILED,

@@ -9,11 +9,12 @@ import pytest
 
 from aimpc_drake.cli import main
 from aimpc_drake.faults import (OBS_KINDS, SOLVER_KINDS, FaultInjector, InjectedSolverError,
-                                faults_injected, faulty_solve)
-from aimpc_drake.miqp import JointMiqp
+                                faults_injected)
+from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.params import FAULT_KINDS, FaultParams, FaultSpec, load_scenario
 from aimpc_drake.simulate import run_closed_loop
 from aimpc_drake.solvers import solve
+from aimpc_drake.solvers.faulty import faulty_solve
 
 from conftest import TEST_BACKEND
 

@@ -1,4 +1,4 @@
-"""Imputation of the NV's weights (aimpc_drake.imputation): known answers from exactly optimal
+"""Imputation of the NV's weights (aimpc_drake.formulations.imputation): known answers from exactly optimal
 data, noise, degeneracy, the stacked-vs-summed deviation, the CSV helper."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 
-from aimpc_drake.imputation import (KEEPOUT_CLOSE, forward_nv_window, impute_csv,
+from aimpc_drake.formulations.imputation import (KEEPOUT_CLOSE, forward_nv_window, impute_csv,
                                     impute_weights, residual_at_alpha)
 from aimpc_drake.params import VehicleParams
 

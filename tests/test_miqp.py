@@ -5,9 +5,10 @@ import itertools
 import numpy as np
 import pytest
 
-from aimpc_drake.miqp import JointMiqp, lane_thresholds
+from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.models import DiscreteModels
 from aimpc_drake.params import load_scenario
+from aimpc_drake.road import lane_thresholds
 
 SC = load_scenario("A")
 D_SAFE = SC.vehicle.length_m + SC.ego_mpc.gap_m

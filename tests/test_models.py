@@ -8,7 +8,8 @@ from scipy.linalg import expm
 
 from aimpc_drake.models import DiscreteModels, ego_continuous, nv_continuous, zoh
 from aimpc_drake.params import VehicleParams
-from aimpc_drake.systems.plants import EgoPlant, NvPlant
+from aimpc_drake.systems.ego_plant import EgoPlant
+from aimpc_drake.systems.nv_plant import NvPlant
 
 VEH = VehicleParams()
 

@@ -1,4 +1,4 @@
-"""The NV's QCQP (aimpc_drake.nv_qcqp) and its LeafSystem (aimpc_drake.systems.nv_controller)."""
+"""The NV's QCQP (aimpc_drake.formulations.nv_qcqp) and its LeafSystem (aimpc_drake.systems.nv_controller)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, Sol
 from pydrake.systems.analysis import Simulator
 
 from aimpc_drake.models import DiscreteModels
-from aimpc_drake.nv_qcqp import (
+from aimpc_drake.formulations.nv_qcqp import (
     STATUS_FALLBACK,
     STATUS_OPTIMAL,
     STATUS_SOFT_KEEPOUT,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from aimpc_drake.cli import main
-from aimpc_drake.imputation import forward_nv_window
+from aimpc_drake.formulations.imputation import forward_nv_window
 from aimpc_drake.params import VehicleParams
 
 from conftest import TEST_BACKEND

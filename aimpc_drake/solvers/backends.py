@@ -4,7 +4,7 @@ Backends (:data:`BACKENDS`):
 
 ``bnb``
     Our exact branch-and-bound: on the joint merge MIQP the structured search of
-    :mod:`aimpc_drake.miqp_bnb` (DAQP node QPs, OSQP optional); on any other program the generic
+    :mod:`aimpc_drake.solvers.merge_bnb` (DAQP node QPs, OSQP optional); on any other program the generic
     tree over OSQP (:mod:`aimpc_drake.solvers.bnb`).
 ``gurobipy``
     The matrix form translated to gurobipy.  The pip licence is size-limited
@@ -32,7 +32,7 @@ import weakref
 import numpy as np
 import scipy.sparse as sp
 
-from .extract import MiqpData, extract
+from .extract import MiqpData, _check_supported, extract, get_structure
 from .result import MiqpResult
 from .bnb import solve_bnb_data, REL_GAP, FEAS_TOL
 from .condense import condense
@@ -476,15 +476,13 @@ def register_structure(prog, handler) -> None:
 
     ``handler(data, time_limit_s, initial_guess)`` returns ``(x, cost, status, nodes, bound,
     detail)`` like the generic branch-and-bound, or ``None`` to decline (the generic
-    branch-and-bound then runs).  Used by `aimpc_drake.miqp.JointMiqp`.
+    branch-and-bound then runs).  Used by `aimpc_drake.formulations.joint_miqp.JointMiqp`.
     """
     _STRUCTURED[prog] = handler
 
 
 def _solve_structured_first(prog, time_limit_s, initial_guess, branch_priority, t0):
     """The registered structured handler without extraction; None if it declines."""
-    from .extract import _check_supported, get_structure
-
     _check_supported(prog)
     s, _ = get_structure(prog)
     x0 = _checked_guess(s.n, initial_guess, branch_priority)

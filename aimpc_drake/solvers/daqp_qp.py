@@ -1,6 +1,6 @@
 """A dense dual active-set QP engine (DAQP) with the interface of the OSQP node wrapper.
 
-Used under the structured branch-and-bound (:mod:`aimpc_drake.miqp_bnb`), whose node QPs are
+Used under the structured branch-and-bound (:mod:`aimpc_drake.solvers.merge_bnb`), whose node QPs are
 small and dense (2N variables).  An active-set method returns the exact optimum of such a QP (to
 round-off) in a few dozen pivots, where OSQP's ADMM needs hundreds of iterations and a polish.
 Lower bounds stay rigorous: they are computed from DAQP's multipliers by the same dual-bound

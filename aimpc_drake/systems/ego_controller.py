@@ -51,11 +51,12 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ..faults import FaultInjector, faulty_solve
-from ..miqp import JointMiqp, Plan
+from ..faults import FaultInjector
+from ..formulations.joint_miqp import JointMiqp, Plan
 from ..models import ego_continuous, zoh
 from ..params import Scenario
-from ..solvers import solve
+from ..solvers import BACKENDS, solve
+from ..solvers.faulty import faulty_solve
 
 CMD_TOL = 1e-4  # [m/s^2] admissibility tolerance when vetting a solver's first command
 MAX_PREDICTED_STEPS = 3  # dead reckoning on the plan's NV prediction for at most 1.2 s
@@ -436,7 +437,6 @@ class AimpcController(LeafSystem):
         output.SetFromVector(self._plan_or_hold(context, "nv"))
 
     def _calc_stats(self, context, output: BasicVector) -> None:
-        from ..solvers import BACKENDS
         r = self._get(context).record
         if r is None:
             output.SetFromVector(np.array([-1.0, 0.0, 0.0, math.nan, -1.0]))

@@ -2,7 +2,7 @@
 
 A discrete LeafSystem.  Every dt (offset 0) a periodic unrestricted update appends the current
 observation (time, NV state, ego state) to a sliding window kept in abstract state; once the window
-holds r+1 consecutive samples it calls :func:`aimpc_drake.imputation.impute_weights` and stores
+holds r+1 consecutive samples it calls :func:`aimpc_drake.formulations.imputation.impute_weights` and stores
 the estimate.  Outputs are the stored discrete state (``DeclareStateOutputPort``): they never
 solve and never depend on the inputs, so the estimator adds no direct feedthrough.
 
@@ -20,7 +20,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import Context, LeafSystem, State
 
 from ..faults import FaultInjector
-from ..imputation import IDENT_TOL, impute_weights
+from ..formulations.imputation import IDENT_TOL, impute_weights
 from ..params import Scenario
 
 # Codes of estimator_status[0].

@@ -1,4 +1,4 @@
-"""The simulated NV's controller: the QCQP of :mod:`aimpc_drake.nv_qcqp` as a discrete LeafSystem.
+"""The simulated NV's controller: the QCQP of :mod:`aimpc_drake.formulations.nv_qcqp` as a discrete LeafSystem.
 
 Ports
     inputs  ``nv_state`` (3: s [m], v [m/s], a [m/s^2]) and ``ego_state`` (5: s, v, a, l [lane],
@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ..nv_qcqp import STATUS_FALLBACK, STATUS_OPTIMAL, STATUS_SOFT_KEEPOUT, NvQcqp
+from ..formulations.nv_qcqp import STATUS_FALLBACK, STATUS_OPTIMAL, STATUS_SOFT_KEEPOUT, NvQcqp
 from ..params import Scenario
 
 #: ``nv_status[0]`` codes.
@@ -34,7 +34,7 @@ class NvQcqpController(LeafSystem):
 
     Args:
         scenario: uses ``vehicle``, ``nv_mpc``, ``nv_v_ref``, ``road.nv_lane`` and ``dt_s``.
-        solver: QCQP solver choice passed to :class:`~aimpc_drake.nv_qcqp.NvQcqp`.
+        solver: QCQP solver choice passed to :class:`~aimpc_drake.formulations.nv_qcqp.NvQcqp`.
 
     The reference origin is taken at the first update at time ``t1`` with NV position ``s1``:
     ``s_ref0 = s1 - v_ref t1``, so that ``s_ref(t1) = s1`` (``s_ref0 = s1`` when ``t1 = 0``).

@@ -9,7 +9,7 @@ import numpy as np
 import scipy.sparse as sp
 from pydrake.symbolic import Variable
 from aimpc_drake.params import load_scenario
-from aimpc_drake.miqp import JointMiqp
+from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.solvers import solve
 import gurobipy as gp
 from gurobipy import GRB

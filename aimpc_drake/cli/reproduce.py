@@ -7,11 +7,18 @@ beside ours.
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
-from .params import load_scenario
-from .simulate import RunResult, run_closed_loop
+import matplotlib.pyplot as plt
+
+from ..params import load_scenario
+from ..simulate import RunResult, run_closed_loop
+from ..solvers import BACKENDS
+from ..viz.plotting import EGO_COLOR, plot_run
+from ._common import (c_stdout_to_stderr, check_backend, check_time_limit, finite_float,
+                      jsonable, prepare_out_dir)
 
 NATURE = {"A": "Aggressive", "B": "Conservative", "C": "Moderate"}
 METHOD_LABEL = {"cv": "Constant velocity non-interactive",
@@ -124,10 +131,6 @@ def format_tables(tables: list[dict], comparisons_: dict) -> str:
 
 def make_figures(result: dict, out_dir: str | Path) -> list[Path]:
     """One figure per paper figure: each method's merge, imputation histories, B's motion."""
-    import matplotlib.pyplot as plt
-
-    from .plotting import EGO_COLOR, plot_run
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths: list[Path] = []
@@ -187,31 +190,23 @@ def to_json(result: dict) -> dict:
 def add_parser(sub) -> None:
     r = sub.add_parser("reproduce", help="run the paper's studies A, B, C and print the tables")
     r.add_argument("--out", metavar="DIR", help="write the figures here")
-    from .cli import _finite_float
-    from .solvers import BACKENDS
-
     r.add_argument("--backend", default="auto", choices=("auto", *BACKENDS))
-    r.add_argument("--time-limit", type=_finite_float, default=5.0, metavar="S",
+    r.add_argument("--time-limit", type=finite_float, default=5.0, metavar="S",
                    help="per-step MIQP time limit (default 5 s)")
     r.add_argument("--json", action="store_true")
     r.set_defaults(func=cmd_reproduce)
 
 
 def cmd_reproduce(args) -> int:
-    import json
-
-    from .cli import (_c_stdout_to_stderr, _jsonable, check_backend, check_time_limit,
-                      prepare_out_dir)
-
     check_backend(args.backend)
     check_time_limit(args.time_limit)
     prepare_out_dir(args.out)
-    with _c_stdout_to_stderr():
+    with c_stdout_to_stderr():
         result = run_studies(backend=args.backend, time_limit_s=args.time_limit)
         if args.out:
             result["figures"] = make_figures(result, args.out)
     if args.json:
-        print(json.dumps(_jsonable(to_json(result))))
+        print(json.dumps(jsonable(to_json(result))))
     else:
         print(format_tables(result["tables"], result["comparisons"]))
         print(f"\nwall time {result['wall_time_s']:.1f} s")

@@ -17,12 +17,20 @@ instance.  ``drake-bnb`` runs with a node limit on a subset of the instances (it
 
 from __future__ import annotations
 
+import argparse
 import json
+import sys
 import time
 
 import numpy as np
+from pydrake.systems.analysis import Simulator
 
-from .params import load_scenario
+from ..diagram import build_closed_loop
+from ..formulations.joint_miqp import JointMiqp
+from ..params import N_MAX, load_scenario
+from ..solvers import BACKENDS, available_backends, solve
+from ..solvers.merge_bnb import DEFAULT_QP_ENGINE
+from ._common import c_stdout_to_stderr, check_time_limit, finite_float, jsonable
 
 DEFAULT_HORIZONS = (10, 15, 20, 30, 45)
 DEFAULT_BACKENDS = ("bnb", "gurobipy", "drake-bnb")
@@ -36,10 +44,6 @@ def record_instances(scenario_name: str, steps: int | None = None) -> list[dict]
     """The ``JointMiqp.update`` inputs of a closed-loop non-adaptive run with ``bnb``.
 
     ``steps`` limits the run to that many controller steps (None: the scenario's duration)."""
-    from pydrake.systems.analysis import Simulator
-
-    from .diagram import build_closed_loop
-
     sc = load_scenario(scenario_name)
     loop = build_closed_loop(sc, "nonadaptive", "bnb")
     miqp = loop.ego_controller.miqp
@@ -67,8 +71,6 @@ def record_instances(scenario_name: str, steps: int | None = None) -> list[dict]
 
 def _solve_sequence(scenario_name, N, instances, backend, time_limit_s, node_limit):
     """Solve ``instances`` in order with one JointMiqp of horizon N; one dict per instance."""
-    from .miqp import JointMiqp
-    from .solvers import solve
 
     sc = load_scenario(scenario_name).replace(ego_mpc={"N": N})
     miqp = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, "joint")
@@ -107,10 +109,6 @@ def _row(backend, N, results, note=""):
 def aimpc_step_timing(scenario_name: str = "A", N: int = 15, backend: str = "bnb",
                       steps: int | None = None) -> dict:
     """A whole aiMPC step (estimator + MIQP + LeafSystem overhead) from a closed-loop run."""
-    from pydrake.systems.analysis import Simulator
-
-    from .diagram import build_closed_loop
-
     sc = load_scenario(scenario_name).replace(ego_mpc={"N": N})
     loop = build_closed_loop(sc, "aimpc", backend)
     sim = Simulator(loop.diagram)
@@ -170,8 +168,6 @@ def benchmark(horizons=DEFAULT_HORIZONS, backends=None, scenarios=("A", "B", "C"
         backend, N, n_instances, median_ms, p95_ms, max_ms, median_nodes, n_optimal,
         n_infeasible, n_proven, max_cost_diff, note, and ``times_ms`` per instance.
     """
-    from .solvers import available_backends
-
     avail = available_backends()
     if backends is None:
         backends = [b for b in DEFAULT_BACKENDS if b in avail]
@@ -214,7 +210,6 @@ def benchmark(horizons=DEFAULT_HORIZONS, backends=None, scenarios=("A", "B", "C"
             flat = [r for s in scenarios for r in res[s]]
             row = _row(b, N, flat, note)
             if b == "bnb":
-                from .miqp_bnb import DEFAULT_QP_ENGINE
                 row["note"] = f"structured exact B&B, {DEFAULT_QP_ENGINE.upper()} node QPs"
             elif b == "gurobipy":
                 dets = {r["detail"].split(";")[-1].split("(")[0].strip() for r in flat}
@@ -332,22 +327,16 @@ def format_table(result: dict) -> str:
 
 # ----------------------------------------------------------------------------- CLI
 def _int_list(text: str) -> tuple[int, ...]:
-    import argparse
-
     try:
         vals = tuple(int(x) for x in text.split(",") if x.strip())
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r}: expected integers like 10,15,20") from None
-    from .params import N_MAX
-
     if not vals or min(vals) < 2 or max(vals) > N_MAX:
         raise argparse.ArgumentTypeError(f"{text!r}: expected integers in [2, {N_MAX}]")
     return vals
 
 
 def _positive_int(text: str) -> int:
-    import argparse
-
     try:
         v = int(text)
     except ValueError:
@@ -358,10 +347,6 @@ def _positive_int(text: str) -> int:
 
 
 def _str_list(text: str) -> tuple[str, ...]:
-    import argparse
-
-    from .solvers import BACKENDS
-
     vals = tuple(x.strip() for x in text.split(",") if x.strip())
     bad = [v for v in vals if v not in BACKENDS]
     if not vals or bad:
@@ -377,11 +362,9 @@ def add_parser(subparsers) -> None:
     b.add_argument("--backends", type=_str_list, default=None, metavar="B1,B2,...",
                    help="backends (default: available ones of bnb, gurobipy, drake-bnb)")
     b.add_argument("--scenarios", default="A,B,C", metavar="A,B,C")
-    from .cli import _finite_float
-
     b.add_argument("--steps", type=_positive_int, default=None, metavar="K",
                    help="instances per scenario (default: the whole run; --quick: 6)")
-    b.add_argument("--time-limit", type=_finite_float, default=None, metavar="S",
+    b.add_argument("--time-limit", type=finite_float, default=None, metavar="S",
                    help="per-instance time limit (default none)")
     b.add_argument("--quick", action="store_true", help="small and fast (horizons 10,15)")
     b.add_argument("--json", action="store_true", help="print exactly one JSON object")
@@ -390,11 +373,6 @@ def add_parser(subparsers) -> None:
 
 def cmd_bench(args) -> int:
     """Run the benchmark; a table, or one JSON object with ``--json``."""
-    import sys
-
-    from .cli import _c_stdout_to_stderr, _jsonable, check_time_limit
-    from .params import load_scenario
-
     horizons = args.horizons or ((10, 15) if args.quick else DEFAULT_HORIZONS)
     steps = args.steps if args.steps is not None else (6 if args.quick else None)
     scenarios = tuple(s.strip() for s in args.scenarios.split(",") if s.strip())
@@ -408,12 +386,12 @@ def cmd_bench(args) -> int:
     def progress(line):
         print(line, file=sys.stderr, flush=True)
 
-    with _c_stdout_to_stderr():
+    with c_stdout_to_stderr():
         result = benchmark(horizons=horizons, backends=args.backends, scenarios=scenarios,
                            steps=steps, time_limit_s=args.time_limit,
                            progress=None if args.json else progress)
     if args.json:
-        print(json.dumps(_jsonable(result)))
+        print(json.dumps(jsonable(result)))
     else:
         print(format_table(result))
     return 0

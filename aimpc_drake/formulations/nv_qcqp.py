@@ -80,8 +80,8 @@ from pydrake.solvers import (
     SolverOptions,
 )
 
-from .models import DiscreteModels
-from .params import NvMpcParams, VehicleParams
+from ..models import DiscreteModels
+from ..params import NvMpcParams, VehicleParams
 
 STATUS_OPTIMAL = "optimal"
 STATUS_SOFT_KEEPOUT = "soft_keepout"

@@ -1,4 +1,5 @@
-"""Ego and NV plants: continuous-time LeafSystems integrated by Drake's Simulator.
+"""The linear plant behind the ego and NV plants: a continuous-time LeafSystem integrated by
+Drake's Simulator.
 
 They implement the paper's linear models (``aimpc_drake.models``) as ``xdot = A x + B u``; the
 controllers hold their commands between samples, so one sampling period of a plant equals the
@@ -10,11 +11,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ..models import EGO_STATE_NAMES, NV_STATE_NAMES, ego_continuous, nv_continuous
-from ..params import VehicleParams
 
-
-class _LinearPlant(LeafSystem):
+class LinearPlant(LeafSystem):
     def __init__(self, A: np.ndarray, B: np.ndarray, x0: np.ndarray, input_name: str,
                  state_names: tuple[str, ...]):
         super().__init__()
@@ -35,21 +33,3 @@ class _LinearPlant(LeafSystem):
         x = context.get_continuous_state_vector().CopyToVector()
         u = self._u.Eval(context)
         derivatives.get_mutable_vector().SetFromVector(self._A @ x + self._B @ u)
-
-
-class EgoPlant(_LinearPlant):
-    """Ego car: state [s, v, a, l, r_l] (m, m/s, m/s^2, lane, lane/s); input "u" = [u_a, u_l]."""
-
-    def __init__(self, vehicle: VehicleParams, x0):
-        A, B = ego_continuous(vehicle)
-        super().__init__(A, B, x0, "u", EGO_STATE_NAMES)
-        self.set_name("ego_plant")
-
-
-class NvPlant(_LinearPlant):
-    """Neighbouring vehicle: state [s, v, a]; input "u" (acceleration command, m/s^2)."""
-
-    def __init__(self, vehicle: VehicleParams, x0):
-        A, B = nv_continuous(vehicle)
-        super().__init__(A, B, x0, "u", NV_STATE_NAMES)
-        self.set_name("nv_plant")

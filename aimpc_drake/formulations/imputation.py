@@ -37,8 +37,8 @@ from typing import Sequence
 import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
 
-from .models import DiscreteModels
-from .params import NvMpcParams, RoadParams, VehicleParams
+from ..models import DiscreteModels
+from ..params import MAX_ABS, NvMpcParams, RoadParams, VehicleParams
 
 RESIDUAL_FORMS = ("stacked", "summed")
 
@@ -530,8 +530,6 @@ def _read_csv(path: str | Path) -> dict[str, np.ndarray]:
 
 def _check_envelope(path, data: dict[str, np.ndarray], vehicle: VehicleParams) -> None:
     """Recorded values a car can have: ``ValueError`` naming the first row outside."""
-    from .params import MAX_ABS
-
     vmax = vehicle.v_max_m_s
     limits = {"t": (-MAX_ABS, MAX_ABS, "s"), "s": (-MAX_ABS, MAX_ABS, "m"),
               "v": (-V_NOISE_M_S, vmax + V_NOISE_M_S, "m/s"),

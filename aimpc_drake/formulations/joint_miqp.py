@@ -54,8 +54,11 @@ from typing import Literal
 import numpy as np
 from pydrake.solvers import MathematicalProgram
 
-from .models import DiscreteModels
-from .params import EgoMpcParams, RoadParams, VehicleParams
+from ..models import DiscreteModels
+from ..params import EgoMpcParams, RoadParams, VehicleParams
+from ..road import lane_thresholds
+from ..solvers import register_structure
+from ..solvers.merge_bnb import StructuredMergeBnb
 
 Mode = Literal["joint", "cv", "ca"]
 NV_U_REG = 1e-3  # [1/(m/s^2)^2] keeps the NV's predicted command unique when alpha_a = 0
@@ -76,13 +79,6 @@ class Plan:
     mu: np.ndarray           # (N,)
     rho: np.ndarray          # (N,)
     x: np.ndarray            # full decision vector (for warm starts)
-
-
-def lane_thresholds(vehicle: VehicleParams, road: RoadParams) -> tuple[float, float]:
-    """(l_in, l_clear) in lane units: the ego's body is out of the NV's lane for l <= l_in and
-    fully out of the acceleration lane for l >= l_clear."""
-    half = 0.5 * vehicle.width_m / road.lane_width_m
-    return 0.5 - half, 0.5 + half
 
 
 def _reachable_bounds(x0: np.ndarray, dt: float, N: int, vehicle: VehicleParams
@@ -129,6 +125,7 @@ class JointMiqp:
             raise ValueError(f"mode = {mode!r}: allowed 'joint', 'cv', 'ca'")
         self.vehicle, self.road, self.p, self.mode = vehicle, road, ego_mpc, mode
         self.nv_v_ref = float(nv_v_ref)
+        self.nv_u_reg = NV_U_REG
         self.N = N = ego_mpc.N
         self.dt = dt = ego_mpc.dt_s
         self.models = DiscreteModels.build(vehicle, dt)
@@ -149,9 +146,6 @@ class JointMiqp:
         self._slices = self._make_slices()
         self._build()
         self.last_update: dict | None = None
-        from .miqp_bnb import StructuredMergeBnb
-        from .solvers import register_structure
-
         self.structured_bnb = StructuredMergeBnb(self)
         register_structure(self.prog, self.structured_bnb)
 

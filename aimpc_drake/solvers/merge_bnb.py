@@ -55,9 +55,9 @@ import weakref
 import numpy as np
 import scipy.sparse as sp
 
-from .solvers.bnb import FEAS_TOL, OSQP_SETTINGS, REL_GAP, _QP
-from .solvers.daqp_qp import HAVE_DAQP, DaqpQP
-from .solvers.extract import MiqpData
+from .bnb import FEAS_TOL, OSQP_SETTINGS, REL_GAP, _QP
+from .daqp_qp import HAVE_DAQP, DaqpQP
+from .extract import MiqpData
 
 # The QP engine under the tree: DAQP (dense dual active set: exact node optima, ~3x faster here,
 # see docs/performance.md) when installed, else OSQP.  Per solver: ``StructuredMergeBnb.qp_engine``.
@@ -166,13 +166,11 @@ class StructuredMergeBnb:
         fn = np.einsum("kij,j->ki", self.Phi_n, x_n)
         xu = np.full(self.nz, self._u_upper(float(x_e[1])))
         if self.joint:
-            from .miqp import NV_U_REG
-
             a = st["alpha"]
             Sn, Vn, An = self.Gam_n[:, 0, :], self.Gam_n[:, 1, :], self.Gam_n[:, 2, :]
             ns, nv, na = fn[:, 0] - st["nv_s_ref"], fn[:, 1] - m.nv_v_ref, fn[:, 2]
             H[N:, N:] = 2 * (a[0] * Sn.T @ Sn + a[1] * Vn.T @ Vn + a[2] * An.T @ An
-                             + NV_U_REG * np.eye(N))
+                             + m.nv_u_reg * np.eye(N))
             g[N:] = 2 * (a[0] * Sn.T @ ns + a[1] * Vn.T @ nv + a[2] * An.T @ na)
             c += float(a[0] * ns @ ns + a[1] * nv @ nv + a[2] * na @ na)
             xu[N:] = self._u_upper(float(x_n[1]))

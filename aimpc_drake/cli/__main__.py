@@ -1,0 +1,7 @@
+"""``python -m aimpc_drake.cli``."""
+
+import sys
+
+from . import main
+
+sys.exit(main())

@@ -1,0 +1,49 @@
+"""``aimpc impute``: impute an NV's cost weights from a recorded trajectory."""
+
+from __future__ import annotations
+
+import json
+
+from ..formulations.imputation import impute_csv
+from ..params import DT_RANGE_S, VehicleParams
+from ._common import c_stdout_to_stderr, finite_float, jsonable
+
+
+def cmd_impute(args) -> int:
+    window = args.window
+    if window != "full":
+        try:
+            window = int(window)
+        except ValueError:
+            raise ValueError(f"--window {args.window!r}: an integer r >= 1 or 'full'") from None
+        if window < 1:
+            raise ValueError(f"--window {window}: must be >= 1")
+    if not DT_RANGE_S[0] <= args.dt <= DT_RANGE_S[1]:
+        raise ValueError(f"--dt {args.dt}: allowed [{DT_RANGE_S[0]:g}, {DT_RANGE_S[1]:g}] s")
+    vmax = VehicleParams().v_admissible_max()
+    if not 0 <= args.v_ref <= vmax:
+        raise ValueError(f"--v-ref {args.v_ref}: allowed [0, {vmax:g}] m/s (admissible "
+                         f"envelope)")
+    with c_stdout_to_stderr():
+        out = impute_csv(args.csv, dt=args.dt, v_ref=args.v_ref, window=window)
+    if args.json:
+        print(json.dumps(jsonable(out)))
+    else:
+        for row in out["alpha_history"]:
+            print(f"t = {row[0]:7.2f} s  alpha = ({row[1]:.3f}, {row[2]:.3f}, {row[3]:.3f})")
+        a = out["alpha_final"]
+        print(f"final: alpha_s = {a[0]:.3f}, alpha_v = {a[1]:.3f}, alpha_a = {a[2]:.3f}")
+    return 0
+
+
+def add_parser(sub) -> None:
+    im = sub.add_parser("impute", help="impute an NV's cost weights from a recorded trajectory")
+    im.add_argument("csv", help="CSV with columns t,s,v,a (optional ego_s,ego_v,ego_l)")
+    im.add_argument("--dt", type=finite_float, required=True, metavar="S",
+                    help="sampling time of the file")
+    im.add_argument("--v-ref", type=finite_float, required=True, metavar="M_S",
+                    help="the NV's reference speed")
+    im.add_argument("--window", default="3", metavar="R",
+                    help="observation window r (samples r+1), or 'full' for one fit")
+    im.add_argument("--json", action="store_true")
+    im.set_defaults(func=cmd_impute)
