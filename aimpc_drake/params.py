@@ -51,6 +51,11 @@ def _short(value: Any) -> str:
         return f"<{type(value).__name__}>"
 
 
+def _key_list(keys) -> str:
+    """Keys for an error message, each on the message's one line (a key may be "\\n")."""
+    return ", ".join(k if k.isprintable() else _short(k) for k in keys)
+
+
 def _check(cond: bool, name: str, allowed: str, value: Any) -> None:
     if not cond:
         raise ValueError(f"{name} = {_short(value)} is out of range: allowed {allowed}")
@@ -443,7 +448,7 @@ def _coerce(section: str, cls: type, data: Any) -> Any:
     known = {f.name: f for f in fields(cls)}
     unknown = sorted(map(str, set(data) - set(known)))
     if unknown:
-        raise ValueError(f"unknown key(s) in '{section}': {', '.join(map(str, unknown))}; "
+        raise ValueError(f"unknown key(s) in '{section}': {_key_list(unknown)}; "
                          f"allowed: {', '.join(known)}")
     kwargs = {}
     for key, value in data.items():
@@ -478,7 +483,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     allowed = set(_TOP_KEYS)
     unknown = sorted(set(map(str, data)) - allowed)
     if unknown:
-        raise ValueError(f"unknown scenario key(s): {', '.join(unknown)}; "
+        raise ValueError(f"unknown scenario key(s): {_key_list(unknown)}; "
                          f"allowed: {', '.join(sorted(allowed))}")
     kwargs: dict[str, Any] = {}
     for key in ("name", "description"):
@@ -510,7 +515,7 @@ def faults_from_dict(data: Any) -> FaultParams:
     allowed = (*FAULT_KINDS, "obs_noise_sigma")
     unknown = sorted(map(str, set(data) - set(allowed)))
     if unknown:
-        raise ValueError(f"unknown key(s) in 'faults': {', '.join(unknown)}; "
+        raise ValueError(f"unknown key(s) in 'faults': {_key_list(unknown)}; "
                          f"allowed: {', '.join(allowed)}")
     specs = {}
     kwargs: dict[str, Any] = {}

@@ -1,8 +1,6 @@
-import os
+"""Shared pytest set-up: a headless matplotlib backend.  Shared helpers live in
+``tests/helpers.py`` (imported as a module, never ``from conftest import``)."""
 
 import matplotlib
 
 matplotlib.use("Agg")
-
-# The licence-free backend is what CI must prove; AIMPC_TEST_BACKEND overrides it.
-TEST_BACKEND = os.environ.get("AIMPC_TEST_BACKEND", "bnb")

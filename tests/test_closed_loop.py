@@ -7,7 +7,7 @@ from aimpc_drake.metrics import compute_metrics
 from aimpc_drake.params import load_scenario
 from aimpc_drake.simulate import run_closed_loop
 
-from conftest import TEST_BACKEND
+from tests.helpers import TEST_BACKEND, assert_ego_admissible
 
 SC = load_scenario("A")
 
@@ -21,15 +21,8 @@ def test_no_collision_and_admissible(run):
     m = run.metrics
     assert not m.collision
     assert not m.ran_off_ramp
-    veh = SC.vehicle
     # Admissibility is imposed at the sampling instants (the command is held in between).
-    idx = [int(np.argmin(np.abs(run.t - s.t))) for s in run.steps]
-    u = np.array([s.command[0] for s in run.steps])
-    v = run.ego[idx, 1]
-    assert np.all(u >= veh.u_min_m_s2 - 1e-6)
-    assert np.all(u <= np.minimum(veh.m1_1_s * v + veh.b1_m_s2, veh.m2_1_s * v + veh.b2_m_s2)
-                  + 1e-3)
-    assert np.all(run.ego[:, 1] >= -1e-6)
+    assert_ego_admissible(run, SC.vehicle)
 
 
 def test_twenty_steps_logged(run):
@@ -39,7 +32,10 @@ def test_twenty_steps_logged(run):
     assert sum(run.status_counts().values()) == 20
     assert all(s.backend == TEST_BACKEND for s in run.steps if s.backend != "none")
     st = run.solve_time_ms()
-    assert st["n"] > 0 and st["median"] <= st["p95"] <= st["max"]
+    solved = [1e3 * s.solve_time_s for s in run.steps if s.backend != "none"]
+    assert st["n"] == len(solved) > 0 and min(solved) > 0
+    assert st["max"] == pytest.approx(max(solved)) and st["median"] == pytest.approx(
+        float(np.median(solved)))
 
 
 def test_lane_command_is_integer_and_ego_never_straddles_beside_nv(run):

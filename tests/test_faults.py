@@ -16,7 +16,7 @@ from aimpc_drake.simulate import run_closed_loop
 from aimpc_drake.solvers import solve
 from aimpc_drake.solvers.faulty import faulty_solve
 
-from conftest import TEST_BACKEND
+from tests.helpers import TEST_BACKEND, assert_ego_admissible
 
 SC = load_scenario("A")
 DURATION_S = 3.0
@@ -32,17 +32,8 @@ def check_run(run, scenario):
     """Completion, accounting, finite admissible commands, no collision."""
     assert len(run.steps) == STEPS
     assert sum(run.status_counts().values()) == STEPS
-    veh = scenario.vehicle
-    idx = [int(np.argmin(np.abs(run.t - s.t))) for s in run.steps]
-    u = np.array([s.command[0] for s in run.steps])
-    ul = np.array([s.command[1] for s in run.steps])
-    v = run.ego[idx, 1]
-    assert np.all(np.isfinite(u)) and set(ul) <= {0.0, 1.0}
-    assert np.all(u >= veh.u_min_m_s2 - 1e-6)
-    assert np.all(u <= np.minimum(veh.m1_1_s * v + veh.b1_m_s2, veh.m2_1_s * v + veh.b2_m_s2)
-                  + 1e-3)
+    assert_ego_admissible(run, scenario.vehicle)
     assert np.all(np.isfinite(run.ego)) and np.all(np.isfinite(run.nv))
-    assert np.all(run.ego[:, 1] >= -1e-6)
     assert not run.metrics.collision
 
 
@@ -142,10 +133,20 @@ def test_faulty_solve_semantics():
     assert res.is_success() and np.all(np.isnan(res.get_x_val()))
     res, _ = faulty_solve(solve, inj("solver_timeout"), 0, m.prog, **kw)
     assert res.status == "time_limit_no_incumbent" and not res.is_success()
-    res, _ = faulty_solve(solve, inj("solver_timeout_incumbent"), 0, m.prog, **kw)
-    assert res.status in ("time_limit_incumbent", "time_limit_no_incumbent", "optimal")
     res, kind = faulty_solve(solve, None, 0, m.prog, **kw)
     assert kind is None and res.status == "optimal"
+    full = res
+    # Stopped after one node: with no warm start there is no incumbent yet (this instance needs
+    # more than one node); warm-started from the optimum it keeps that incumbent.  Never
+    # "optimal": the injected timeout is reported as a timeout.
+    res, _ = faulty_solve(solve, inj("solver_timeout_incumbent"), 0, m.prog, **kw)
+    assert res.status == "time_limit_no_incumbent" and not res.is_success()
+    assert full.nodes > 1
+    res, _ = faulty_solve(solve, inj("solver_timeout_incumbent"), 0, m.prog,
+                          initial_guess=full.get_x_val(), **kw)
+    assert res.status == "time_limit_incumbent" and res.is_success()
+    assert res.get_optimal_cost() == pytest.approx(full.get_optimal_cost(), rel=1e-4)
+    assert "injected fault: solver_timeout_incumbent" in res.detail
 
 
 def test_yaml_faults_section(tmp_path):

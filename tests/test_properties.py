@@ -10,7 +10,7 @@ Profiles (registered here, not in conftest.py): the default ``aimpc-short`` runs
 examples (< 60 s for the file); ``HYPOTHESIS_PROFILE=long`` runs many random ones.
 """
 
-import math
+import dataclasses
 import os
 
 import numpy as np
@@ -20,10 +20,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from aimpc_drake.models import DiscreteModels
-from aimpc_drake.params import load_scenario, scenario_from_dict
+from aimpc_drake.params import Scenario, load_scenario, scenario_from_dict
 from aimpc_drake.simulate import run_closed_loop
 
-from conftest import TEST_BACKEND
+from tests.helpers import TEST_BACKEND, assert_ego_admissible, sample_indices
 
 settings.register_profile("aimpc-short", max_examples=8, deadline=None, derandomize=True,
                           suppress_health_check=[HealthCheck.too_slow])
@@ -63,22 +63,13 @@ def _scenario(ex):
                         nv_mpc={"q": ex["q"]}, name="property")
 
 
-def _sample_index(run):
-    return [int(np.argmin(np.abs(run.t - s.t))) for s in run.steps]
-
-
 def check_envelope_run(sc, run):
     m = run.metrics
     assert not m.collision, f"COLLISION (real finding) in {sc.initial}, q = {sc.nv_mpc.q}"
     veh = sc.vehicle
-    idx = _sample_index(run)
-    u = np.array([s.command[0] for s in run.steps])
-    v = run.ego[idx, 1]
-    assert np.all(np.isfinite(u))
-    assert np.all(u >= veh.u_min_m_s2 - 1e-6)
-    assert np.all(u <= veh.m1_1_s * v + veh.b1_m_s2 + 1e-3)
-    assert np.all(u <= veh.m2_1_s * v + veh.b2_m_s2 + 1e-3)
-    assert np.all(run.ego[idx, 1] >= -1e-6) and np.all(run.nv[idx, 1] >= -1e-6)
+    idx = sample_indices(run)
+    assert_ego_admissible(run, veh)
+    assert np.all(run.nv[idx, 1] >= -1e-6)
     # NV admissibility at the sampling instants: its held command is logged densely; the sample
     # at t_k still shows the command before the update at t_k, so read the next log instant.
     un = run.nv_u[np.minimum(np.asarray(idx) + 1, len(run.t) - 1)]
@@ -147,6 +138,21 @@ def _load_text(tmp_path_factory, text):
     return load_scenario(path)
 
 
+def _check_valid_or_clean_error(tmp_path_factory, text):
+    """A file loads into a Scenario whose dict form loads back to the same Scenario, or fails
+    with one non-empty line (any other exception fails the test)."""
+    try:
+        sc = _load_text(tmp_path_factory, text)
+    except ValueError as exc:
+        msg = str(exc)
+        assert msg and "\n" not in msg, msg
+        return
+    assert isinstance(sc, Scenario)
+    data = dataclasses.asdict(sc)
+    del data["faults"]  # its YAML form differs from the dataclass's fields
+    assert scenario_from_dict(data).replace(faults=sc.faults) == sc
+
+
 @CHEAP
 @given(case=mutated())
 def test_mutated_field_is_valid_or_a_clean_error_naming_it(case):
@@ -169,10 +175,7 @@ def test_arbitrary_yaml_is_valid_or_a_clean_error(data, tmp_path_factory):
         text = yaml.safe_dump(data)
     except yaml.YAMLError:
         return
-    try:
-        _load_text(tmp_path_factory, text)
-    except ValueError:
-        pass
+    _check_valid_or_clean_error(tmp_path_factory, text)
 
 
 @CHEAP
@@ -180,10 +183,7 @@ def test_arbitrary_yaml_is_valid_or_a_clean_error(data, tmp_path_factory):
 def test_arbitrary_text_is_valid_or_a_clean_error(text, tmp_path_factory):
     if "\x00" in text or any(0xD800 <= ord(c) <= 0xDFFF for c in text):
         return
-    try:
-        _load_text(tmp_path_factory, text)
-    except ValueError:
-        pass
+    _check_valid_or_clean_error(tmp_path_factory, text)
 
 
 @CHEAP
@@ -206,4 +206,3 @@ def test_initial_speed_accepted_iff_in_the_admissible_envelope(v):
         assert ok
     except ValueError as exc:
         assert not ok and "initial.ego_v0_m_s" in str(exc)
-    assert math.isfinite(v)

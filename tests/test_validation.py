@@ -14,7 +14,7 @@ from aimpc_drake.params import (FaultParams, FaultSpec, Scenario, VehicleParams,
 from aimpc_drake.systems.ego_controller import AimpcController
 from aimpc_drake.systems.estimator import KEPT_BAD_INPUT, NvWeightEstimator
 from aimpc_drake.systems.nv_controller import NV_STATUS_FALLBACK, NvQcqpController
-from pydrake.systems.analysis import Simulator
+from tests.helpers import run_system
 
 SC = load_scenario("A")
 
@@ -294,16 +294,6 @@ def test_parse_fault_good():
 BAD_STATES = [np.nan, np.inf, -np.inf]
 
 
-def _run_once(system, inputs):
-    sim = Simulator(system)
-    ctx = system.GetMyContextFromRoot(sim.get_mutable_context())
-    for name, value in inputs.items():
-        system.GetInputPort(name).FixValue(ctx, np.asarray(value, float))
-    sim.Initialize()
-    sim.AdvanceTo(0.0)  # the update at t = 0
-    return ctx
-
-
 @pytest.mark.parametrize("bad", BAD_STATES)
 @pytest.mark.parametrize("where", ["ego_s", "ego_v", "ego_l", "nv_s", "nv_v", "alpha"])
 def test_ego_controller_reports_non_finite_input_and_commands_finite(bad, where):
@@ -312,7 +302,7 @@ def test_ego_controller_reports_non_finite_input_and_commands_finite(bad, where)
                  "nv_v": (nv, 1), "alpha": (alpha, 0)}[where]
     target[i] = bad
     c = AimpcController(SC, mode="joint", backend="bnb")
-    ctx = _run_once(c, {"ego_state": ego, "nv_state": nv, "alpha": alpha})
+    ctx = run_system(c, {"ego_state": ego, "nv_state": nv, "alpha": alpha})
     rec = c.history(ctx)[-1]
     assert rec.status == "bad_input" and "non-finite" in rec.detail
     cmd = np.asarray(c.GetOutputPort("command").Eval(ctx))
@@ -330,11 +320,11 @@ def test_ego_controller_reports_non_finite_input_and_commands_finite(bad, where)
 @pytest.mark.parametrize("bad", BAD_STATES)
 def test_nv_controller_and_estimator_report_non_finite_input(bad):
     nvc = NvQcqpController(SC)
-    ctx = _run_once(nvc, {"nv_state": [0.0, bad, 0.0], "ego_state": [0, 10, 0, 0, 0]})
+    ctx = run_system(nvc, {"nv_state": [0.0, bad, 0.0], "ego_state": [0, 10, 0, 0, 0]})
     status = nvc.GetOutputPort("nv_status").Eval(ctx)
     assert status[0] == NV_STATUS_FALLBACK and np.isfinite(nvc.GetOutputPort("u").Eval(ctx)[0])
     est = NvWeightEstimator(SC)
-    ctx = _run_once(est, {"nv_state": [bad, 12.0, 0.0], "ego_state": [0, 10, 0, 0, 0]})
+    ctx = run_system(est, {"nv_state": [bad, 12.0, 0.0], "ego_state": [0, 10, 0, 0, 0]})
     assert est.GetOutputPort("estimator_status").Eval(ctx)[0] == KEPT_BAD_INPUT
     assert np.all(np.isfinite(est.GetOutputPort("alpha").Eval(ctx)))
 

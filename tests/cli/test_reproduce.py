@@ -1,6 +1,10 @@
 """`aimpc impute` and `aimpc reproduce`: the CLI contracts of the paper-reproduction issue."""
 
+import contextlib
+import importlib.util
+import io
 import json
+import math
 
 import numpy as np
 import pytest
@@ -9,7 +13,7 @@ from aimpc_drake.cli import main
 from aimpc_drake.formulations.imputation import forward_nv_window
 from aimpc_drake.params import VehicleParams
 
-from conftest import TEST_BACKEND
+from tests.helpers import REPO_ROOT, TEST_BACKEND
 
 
 def _write_csv(path, alpha, n=12, dt=0.4, v_ref=14.0):
@@ -59,9 +63,6 @@ def test_impute_cli_bad_window(tmp_path, capsys):
 
 @pytest.fixture(scope="module")
 def reproduced(tmp_path_factory):
-    import contextlib
-    import io
-
     out = tmp_path_factory.mktemp("repro")
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
@@ -94,6 +95,39 @@ def test_reproduce_json_tables(reproduced):
     assert int(np.argmax(final["B"])) == 2
 
 
+GOLDEN = REPO_ROOT / "docs" / "figures" / "reproduce.json"
+
+
+def _assert_same(got, want, where):
+    """Equal to round-off: numbers to 1e-6 relative (1e-9 absolute), everything else exactly."""
+    if isinstance(want, dict):
+        assert isinstance(got, dict) and set(got) == set(want), f"{where}: keys differ"
+        for k in want:
+            _assert_same(got[k], want[k], f"{where}.{k}")
+    elif isinstance(want, list):
+        assert isinstance(got, list) and len(got) == len(want), f"{where}: lengths differ"
+        for i, (g, w) in enumerate(zip(got, want)):
+            _assert_same(g, w, f"{where}[{i}]")
+    elif isinstance(want, float) and not isinstance(got, bool):
+        assert isinstance(got, (int, float)) and math.isclose(got, want, rel_tol=1e-6,
+                                                              abs_tol=1e-9), \
+            f"{where}: {got!r} != {want!r}"
+    else:
+        assert got == want, f"{where}: {got!r} != {want!r}"
+
+
+def test_golden_run_matches_committed_reproduce_json(reproduced):
+    """The seven paper rows and the comparisons equal the committed docs/figures/reproduce.json
+    (written by analysis/reproduce_figures.py with the bnb backend): a change of behaviour shows
+    here and must come with a regenerated file."""
+    want = json.loads(GOLDEN.read_text())
+    if {r["backend"] for r in want["tables"]} != {TEST_BACKEND}:
+        pytest.skip(f"the committed file was made with another backend than {TEST_BACKEND}")
+    d, _ = reproduced
+    _assert_same(d["tables"], want["tables"], "tables")
+    _assert_same(d["comparisons"], want["comparisons"], "comparisons")
+
+
 def test_reproduce_figures(reproduced):
     d, out = reproduced
     names = {p.name for p in out.iterdir()}
@@ -121,10 +155,7 @@ def test_aimpc_outcomes_are_the_papers(reproduced):
 def test_analysis_reproduce_script(tmp_path, capsys):
     """``analysis/reproduce_figures.py`` (the script behind docs/figures) writes the study's
     figures, a JSON whose rows are the text table's, and rejects an unknown study."""
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "analysis" / "reproduce_figures.py"
+    path = REPO_ROOT / "analysis" / "reproduce_figures.py"
     spec = importlib.util.spec_from_file_location("reproduce_figures", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -146,10 +177,7 @@ def test_analysis_reproduce_script(tmp_path, capsys):
 
 def test_sensitivity_pairs_aimpc_against_each_baseline():
     """``analysis/sensitivity.py``'s paired comparison of the NV's cost increase in study A."""
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "analysis" / "sensitivity.py"
+    path = REPO_ROOT / "analysis" / "sensitivity.py"
     spec = importlib.util.spec_from_file_location("sensitivity", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

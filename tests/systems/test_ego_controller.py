@@ -2,11 +2,12 @@
 
 import numpy as np
 import pytest
-from pydrake.systems.analysis import Simulator
 
 from aimpc_drake.diagram import build_closed_loop
 from aimpc_drake.params import load_scenario
 from aimpc_drake.systems.ego_controller import STATUS_CODES, AimpcController
+
+from tests.helpers import run_system
 
 SC = load_scenario("A")
 N = SC.ego_mpc.N
@@ -29,13 +30,7 @@ def test_controller_ports_and_feedthrough():
 
 
 def _step(controller, x_ego, x_nv, t_end=0.0):
-    sim = Simulator(controller)
-    ctx = controller.GetMyContextFromRoot(sim.get_mutable_context())
-    controller.GetInputPort("ego_state").FixValue(ctx, np.asarray(x_ego, float))
-    controller.GetInputPort("nv_state").FixValue(ctx, np.asarray(x_nv, float))
-    sim.Initialize()  # runs the update at t = 0
-    sim.AdvanceTo(t_end)
-    return ctx
+    return run_system(controller, {"ego_state": x_ego, "nv_state": x_nv}, t_end)
 
 
 def test_controller_update_solves_once_and_holds():

@@ -20,18 +20,16 @@ Behaviour pinned here (see ``aimpc_drake/solvers/bnb.py``):
   ``mip_gap <= 1e-3``; otherwise ``error`` (no point), never ``infeasible`` for a feasible program.
 """
 import itertools
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 from pydrake.solvers import ClarabelSolver, MathematicalProgram
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _miqp_gen import random_miqp, build_prog  # noqa: E402
 
-from aimpc_drake.solvers import available_backends, extract, solve, solve_data  # noqa: E402
+from aimpc_drake.solvers import available_backends, extract, solve, solve_data
+
+from tests.solvers.miqp_gen import random_miqp, build_prog
 
 TL = 5.0          # time limit of every solve [s]
 NL = 2000         # node limit of every solve

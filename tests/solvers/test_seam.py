@@ -1,17 +1,14 @@
 """Tests of the solver seam: extraction, backends, condensed formulation."""
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 from pydrake.solvers import MathematicalProgram
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _miqp_gen import random_miqp, build_prog, mpc_miqp  # noqa: E402
-
 from aimpc_drake.solvers import (BACKENDS, BackendUnavailableError, MiqpResult,  # noqa
                                  available_backends, condense, extract, solve, solve_data)
+
+from tests.solvers.miqp_gen import random_miqp, build_prog, mpc_miqp
 
 HAVE_GRB = "gurobipy" in available_backends()
 

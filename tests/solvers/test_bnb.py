@@ -1,17 +1,14 @@
 """Tests of the OSQP branch-and-bound backend (``backend="bnb"``)."""
 import itertools
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolutionResult
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _miqp_gen import random_miqp, build_prog  # noqa: E402
+from aimpc_drake.solvers import solve, available_backends, extract
 
-from aimpc_drake.solvers import solve, available_backends, extract  # noqa: E402
+from tests.solvers.miqp_gen import random_miqp, build_prog
 
 
 def _violation(d, x):

@@ -9,7 +9,7 @@ import pytest
 
 from aimpc_drake.cli import main
 
-from conftest import TEST_BACKEND
+from tests.helpers import TEST_BACKEND
 
 FIELDS = {"scenario", "method", "backend", "merged", "merge_position", "merge_time_s",
           "collision", "min_gap_m", "nv_travel_m", "nv_hindrance_m", "ego_rms_jerk",

@@ -1,0 +1,47 @@
+"""Helpers shared by the tests (import as ``from tests.helpers import ...``)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+# The licence-free backend is what CI must prove; AIMPC_TEST_BACKEND overrides it.
+TEST_BACKEND = os.environ.get("AIMPC_TEST_BACKEND", "bnb")
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+def sample_indices(run) -> list[int]:
+    """Index of the dense log instant nearest to each control step's time."""
+    return [int(np.argmin(np.abs(run.t - s.t))) for s in run.steps]
+
+
+def assert_ego_admissible(run, vehicle, tol_upper: float = 1e-3) -> None:
+    """The ego's commands at the sampling instants are finite, integer in the lane and inside the
+    admissible set u_min <= u_a <= min(m1 v + b1, m2 v + b2) (the command is held in between),
+    and its speed never drops below 0 on the dense log."""
+    idx = sample_indices(run)
+    u = np.array([s.command[0] for s in run.steps])
+    ul = np.array([s.command[1] for s in run.steps])
+    v = run.ego[idx, 1]
+    assert np.all(np.isfinite(u)) and set(ul) <= {0.0, 1.0}
+    assert np.all(u >= vehicle.u_min_m_s2 - 1e-6)
+    assert np.all(u <= np.minimum(vehicle.m1_1_s * v + vehicle.b1_m_s2,
+                                  vehicle.m2_1_s * v + vehicle.b2_m_s2) + tol_upper)
+    assert np.all(run.ego[:, 1] >= -1e-6)
+
+
+def run_system(system, inputs: dict, t_end: float = 0.0):
+    """One LeafSystem alone under a Simulator with its inputs fixed; returns its context.
+
+    ``Simulator.Initialize()`` only dispatches the initialization events; the periodic update at
+    t = 0 runs in the first ``AdvanceTo`` (here ``AdvanceTo(t_end)``, also for t_end = 0)."""
+    sim = Simulator(system)
+    ctx = system.GetMyContextFromRoot(sim.get_mutable_context())
+    for name, value in inputs.items():
+        system.GetInputPort(name).FixValue(ctx, np.asarray(value, float))
+    sim.Initialize()
+    sim.AdvanceTo(t_end)
+    return ctx
