@@ -628,3 +628,59 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         return scenario_from_dict(data)
     except (ValueError, TypeError) as exc:
         raise ValueError(f"{path}: {exc}") from None
+
+
+# ---------------------------------------------------------------------------------------------
+# Scenario sweeps (``aimpc sweep``, :mod:`aimpc_drake.sweep`): the study design, not the model.
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SweepSpace:
+    """Ranges of ``aimpc sweep --samples N``: each scenario draws its initial speeds and offset
+    uniformly from these intervals and the NV's weights uniformly from a lattice on the simplex;
+    every other value is the base scenario's (``Scenario()`` defaults)."""
+
+    ego_v0_m_s: tuple[float, float] = (5.0, 20.0)    # [m/s] brackets the paper's 10-11 m/s by
+                                                      # -5/+9 m/s, up to above the 16 m/s schedule
+    nv_v0_m_s: tuple[float, float] = (5.0, 20.0)     # [m/s] the same interval for the NV (paper 10-12)
+    nv_offset_m: tuple[float, float] = (-20.0, 20.0)  # [m] NV start minus ego start: beyond the
+                                                      # keep-out semi-axis (12 m) plus a car length
+    weight_lattice: int = 6       # NV weights (q_s, q_v, q_a) = (i, j, k)/6, i+j+k = 6: 28 natures,
+                                  # incl. the paper's (0,1,0), (0,0,1), (0,.5,.5) and (1/3,1/3,1/3);
+                                  # a lattice so that each worker builds one NV controller per nature
+
+    def __post_init__(self) -> None:
+        for name in ("ego_v0_m_s", "nv_v0_m_s", "nv_offset_m"):
+            lo_hi = getattr(self, name)
+            _check(isinstance(lo_hi, (tuple, list)) and len(lo_hi) == 2, f"sweep.{name}",
+                   "a pair (low, high)", lo_hi)
+            for v in lo_hi:
+                _finite(f"sweep.{name}", v)
+            _check(lo_hi[0] <= lo_hi[1], f"sweep.{name}", "low <= high", lo_hi)
+        _check(_is_int(self.weight_lattice) and 1 <= self.weight_lattice <= 100,
+               "sweep.weight_lattice", "an integer in [1, 100]", self.weight_lattice)
+
+    def weight_points(self) -> list[tuple[float, float, float]]:
+        n = self.weight_lattice
+        return [(i / n, j / n, (n - i - j) / n) for i in range(n + 1) for j in range(n + 1 - i)]
+
+
+@dataclass(frozen=True)
+class SweepStats:
+    """How ``aimpc sweep`` summarises its rows."""
+
+    confidence: float = 0.95      # two-sided level of every interval
+    bootstrap_resamples: int = 2000  # percentile bootstrap of means; 2000: the 2.5 % quantile
+                                     # then rests on 50 resamples (Efron & Tibshirani's advice)
+    bootstrap_seed: int = 0       # the report is a function of the rows only
+    tie_rel_tol: float = 1e-6     # paired numeric comparison: |a - b| <= tol * max(|a|, |b|, 1)
+                                  # is a tie (runs equal to the printed digits are not a "win")
+
+    def __post_init__(self) -> None:
+        _check(0.5 <= self.confidence < 1.0, "sweep.confidence", "[0.5, 1)", self.confidence)
+        _check(_is_int(self.bootstrap_resamples) and 100 <= self.bootstrap_resamples <= 10**6,
+               "sweep.bootstrap_resamples", "an integer in [100, 1e6]", self.bootstrap_resamples)
+        _check(_is_int(self.bootstrap_seed) and self.bootstrap_seed >= 0, "sweep.bootstrap_seed",
+               "an integer >= 0", self.bootstrap_seed)
+        _check(0 <= self.tie_rel_tol < 1, "sweep.tie_rel_tol", "[0, 1)", self.tie_rel_tol)

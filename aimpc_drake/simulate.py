@@ -116,7 +116,9 @@ def _free_nv(scenario: Scenario) -> tuple[float, float]:
     return _FREE_NV_CACHE[key]
 
 
-def _simulate_free_nv(scenario: Scenario) -> tuple[float, float]:
+def build_free_nv(scenario: Scenario):
+    """The undisturbed-NV diagram: the NV plant and its controller, the ego held far away.
+    Returns (diagram, nv_plant, logger)."""
     builder = DiagramBuilder()
     _, x_nv0 = initial_states(scenario)
     nv = builder.AddSystem(NvPlant(scenario.vehicle, x_nv0))
@@ -126,13 +128,21 @@ def _simulate_free_nv(scenario: Scenario) -> tuple[float, float]:
     builder.Connect(nv.get_output_port(0), nvc.GetInputPort("nv_state"))
     builder.Connect(nvc.GetOutputPort("u"), nv.GetInputPort("u"))
     log = LogVectorOutput(nv.get_output_port(0), builder, 0.05)
-    diagram = builder.Build()
-    sim = Simulator(diagram)
-    sim.AdvanceTo(scenario.sim.duration_s)
-    log = log.FindLog(sim.get_context())
+    return builder.Build(), nv, log
+
+
+def free_nv_from_log(scenario: Scenario, log) -> tuple[float, float]:
+    """(travel, own stage cost) from the undisturbed NV's log."""
     data = log.data()
     return (float(data[0, -1] - data[0, 0]),
             nv_stage_cost(scenario, log.sample_times(), data.T))
+
+
+def _simulate_free_nv(scenario: Scenario) -> tuple[float, float]:
+    diagram, _, log = build_free_nv(scenario)
+    sim = Simulator(diagram)
+    sim.AdvanceTo(scenario.sim.duration_s)
+    return free_nv_from_log(scenario, log.FindLog(sim.get_context()))
 
 
 def _log(loop: ClosedLoop, context, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -151,17 +161,25 @@ def run_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     if not T > 0:
         raise ValueError(f"duration {T!r} must be > 0 s")
     sim.AdvanceTo(T)
-    ctx = sim.get_context()
+    return collect_result(loop, sim.get_context(), scenario, method, T, hindrance)
+
+
+def collect_result(loop: ClosedLoop, ctx, scenario: Scenario, method: str, T: float,
+                   hindrance: bool = True, free: tuple[float, float] | None = None) -> RunResult:
+    """The :class:`RunResult` of a closed loop simulated to ``T`` in the root context ``ctx``
+    (``free``: the undisturbed NV's (travel, cost), computed here if None and ``hindrance``)."""
+    duration_s = None if T == scenario.sim.duration_s else T
     t, ego = _log(loop, ctx, "ego")
     _, nv = _log(loop, ctx, "nv")
     _, cmd = _log(loop, ctx, "command")
     _, nv_u = _log(loop, ctx, "nv_u")
     ctrl_ctx = loop.ego_controller.GetMyContextFromRoot(ctx)
     steps = loop.ego_controller.history(ctrl_ctx)
-    free = (None, None)
-    if hindrance:
-        free = _free_nv(scenario if duration_s is None
-                        else scenario.replace(sim={"duration_s": T}))
+    if free is None:
+        free = (None, None)
+        if hindrance:
+            free = _free_nv(scenario if duration_s is None
+                            else scenario.replace(sim={"duration_s": T}))
     metrics = compute_metrics(scenario, t, ego, nv, cmd[:, 0], *free)
     res = RunResult(scenario, method, metrics, t, ego, nv, cmd, nv_u[:, 0], steps)
     _, res.nv_status = _log(loop, ctx, "nv_status")

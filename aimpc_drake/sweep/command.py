@@ -1,0 +1,141 @@
+"""``aimpc sweep``: many closed loops over a grid or random samples, paired across methods."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+
+
+def _pos_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 0 or v > 10**7:
+        raise argparse.ArgumentTypeError(f"{text!r}: allowed an integer in [0, 1e7]")
+    return v
+
+
+def _methods(text: str) -> list[str]:
+    ms = [m.strip() for m in text.split(",") if m.strip()]
+    if not ms:
+        raise argparse.ArgumentTypeError(f"{text!r}: a comma-separated list of methods")
+    return ms
+
+
+def add_parser(sub) -> None:
+    from ..cli import _finite_float
+    from ..solvers import BACKENDS
+
+    s = sub.add_parser("sweep", help="many closed loops over a grid or random scenarios, "
+                       "paired across methods, with a statistical report")
+    src = s.add_mutually_exclusive_group()
+    src.add_argument("--grid", metavar="FILE.yaml", help="grid of scenario fields (see docs/sweep.md)")
+    src.add_argument("--samples", type=_pos_int, metavar="N",
+                     help="N random scenarios over the documented ranges (params.SweepSpace)")
+    s.add_argument("--seed", type=_pos_int, default=0, metavar="S", help="random study seed")
+    s.add_argument("--base", metavar="SCENARIO",
+                   help="base scenario of --samples (built-in or YAML; default: the defaults)")
+    s.add_argument("--methods", type=_methods, default=["aimpc", "nonadaptive", "cv", "ca"],
+                   metavar="M1,M2,...", help="methods, each run on every scenario "
+                   "(default aimpc,nonadaptive,cv,ca)")
+    s.add_argument("--backend", default="auto", choices=("auto", *BACKENDS))
+    s.add_argument("--time-limit", type=_finite_float, default=None, metavar="S",
+                   help="per-step MIQP time limit (default: none)")
+    s.add_argument("--duration", type=_finite_float, default=None, metavar="S",
+                   help="simulated time per run (default: the scenario's)")
+    ex = s.add_mutually_exclusive_group()
+    ex.add_argument("--workers", type=_pos_int, default=None, metavar="K",
+                    help="local worker processes (default: the cores there are; 0: in this "
+                         "process)")
+    ex.add_argument("--scheduler", metavar="tcp://HOST:8786", help="a Dask scheduler")
+    ex.add_argument("--dask-local", type=_pos_int, default=None, metavar="K",
+                    help="start a Dask LocalCluster of K worker processes")
+    s.add_argument("--run-timeout", type=_finite_float, default=None, metavar="S",
+                   help="local pool: a run longer than S s is killed and recorded as failed")
+    s.add_argument("--out", default="out/sweep", metavar="DIR",
+                   help="rows (Parquet), summary.json, figures (default out/sweep)")
+    s.add_argument("--resume", action="store_true", help="continue the sweep in --out, "
+                   "skipping the rows it already has")
+    s.add_argument("--retry-failed", action="store_true", help="with --resume: re-run failed rows")
+    s.add_argument("--report-only", action="store_true",
+                   help="summarise the rows already in --out; run nothing")
+    s.add_argument("--reference", default="aimpc", metavar="M",
+                   help="method the paired comparisons are against (default aimpc)")
+    s.add_argument("--no-plots", action="store_true", help="skip the figures")
+    s.add_argument("--json", action="store_true", help="print exactly one JSON object; no "
+                   "progress bar")
+    s.set_defaults(func=cmd_sweep)
+
+
+def cmd_sweep(args) -> int:
+    from ..cli import _c_stdout_to_stderr, _jsonable, check_backend, check_time_limit, \
+        prepare_out_dir
+    from .report import format_text, summarize
+    from .store import RowStore
+    from .study import MANIFEST, SUMMARY, run_sweep
+
+    out = prepare_out_dir(args.out)
+    for name in ("time_limit", "duration", "run_timeout"):
+        v = getattr(args, name)
+        if v is not None and not (math.isfinite(v) and v > 0):
+            raise ValueError(f"--{name.replace('_', '-')} = {v!r}: allowed a number > 0 s")
+    check_time_limit(args.time_limit)
+    stats = None
+    if not args.report_only:
+        if args.grid is None and args.samples is None:
+            raise ValueError("give --grid FILE.yaml or --samples N (or --report-only)")
+        if args.samples == 0:
+            raise ValueError("--samples 0: allowed an integer >= 1")
+        if args.dask_local == 0:
+            raise ValueError("--dask-local 0: allowed an integer >= 1")
+        check_backend(args.backend)
+        with _c_stdout_to_stderr():
+            stats = run_sweep(out, grid=args.grid, samples=args.samples, seed=args.seed,
+                              base=args.base, methods=args.methods, backend=args.backend,
+                              time_limit_s=args.time_limit, duration_s=args.duration,
+                              resume=args.resume, retry_failed=args.retry_failed,
+                              workers=args.workers, scheduler=args.scheduler,
+                              dask_local=args.dask_local, quiet=args.json,
+                              run_timeout_s=args.run_timeout)
+    rows = RowStore(out).read_rows()
+    if not rows:
+        raise ValueError(f"--out {str(out)!r} holds no sweep rows")
+    methods = None
+    mpath = out / MANIFEST
+    if mpath.exists():
+        try:
+            methods = json.loads(mpath.read_text()).get("methods")
+        except ValueError:
+            methods = None
+    present = list(dict.fromkeys(r["method"] for r in rows))
+    methods = [m for m in (methods or present) if m in present] + \
+        [m for m in present if m not in (methods or [])]
+    ref = args.reference if args.reference in methods else methods[0]
+    with _c_stdout_to_stderr():
+        summary = summarize(rows, methods, reference=ref)
+        if stats is not None:
+            summary["execution"] = stats
+        if not args.no_plots:
+            from .plots import make_figures
+
+            summary["figures"] = [str(p) for p in make_figures(rows, out, methods)]
+    tmp = out / (SUMMARY + ".tmp")
+    tmp.write_text(json.dumps(_jsonable(summary), indent=1))
+    os.replace(tmp, out / SUMMARY)
+    if args.json:
+        print(json.dumps(_jsonable(summary)))
+    else:
+        print(format_text(summary))
+        if stats is not None:
+            print(f"\n{stats['ran']} runs ({stats['failed']} failed, {stats['skipped_done']} "
+                  f"already done) in {stats['wall_s']:.1f} s on {stats['executor']} with "
+                  f"{stats['workers']} workers")
+        print(f"rows: {out / 'rows.parquet'}; summary: {out / SUMMARY}")
+        for p in summary.get("figures", []):
+            print(f"figure: {p}")
+    sys.stdout.flush()
+    return 0

@@ -1,0 +1,291 @@
+"""Executors: run tasks, store each row as it completes.
+
+* ``inline``: in the calling process (``--workers 0``; debugging, tests).
+* ``local`` (the default): a pool of K worker processes (``spawn``), each given one task at a
+  time over a pipe, so the parent always knows which task a worker holds.  A worker that dies
+  (segfault, ``os._exit``, out of memory, killed) or exceeds ``run_timeout_s`` turns its task into
+  a failed row with the reason, is replaced, and the sweep goes on.
+* ``dask``: Dask distributed, against a scheduler address (``--scheduler tcp://HOST:8786``) or a
+  ``LocalCluster`` started here (``--dask-local K``, one thread per worker process).  The workers
+  need this package installed; they build their Drake objects themselves (only plain task
+  mappings and rows travel).  A task whose workers keep dying ends as ``KilledWorker``, which
+  becomes a failed row.
+
+Rows are written by the calling process only (:class:`~aimpc_drake.sweep.store.RowStore`).
+"""
+
+from __future__ import annotations
+
+import importlib
+import multiprocessing as mp
+import os
+import sys
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from multiprocessing.connection import wait
+from typing import Any, Callable, Iterable, Mapping
+
+from .store import RowStore
+from .worker import failed_row
+
+DEFAULT_TASK_FN = "aimpc_drake.sweep.worker:run_task"
+
+
+def resolve(fn_path: str) -> Callable:
+    mod, _, name = fn_path.partition(":")
+    return getattr(importlib.import_module(mod), name)
+
+
+def quiet_stdout() -> None:
+    """In a worker process: send file descriptor 1 (C libraries' notes) to stderr, so that a
+    ``--json`` sweep's stdout carries only the report."""
+    try:
+        sys.stdout.flush()
+        os.dup2(2, 1)
+    except OSError:
+        pass
+
+
+@dataclass
+class Progress:
+    total: int
+    quiet: bool = False
+    done: int = 0
+    failed: int = 0
+    _bar: Any = None
+
+    def __post_init__(self) -> None:
+        if not self.quiet and self.total:
+            try:
+                from tqdm import tqdm
+            except ImportError:  # pragma: no cover - the [sweep] extra
+                return
+            self._bar = tqdm(total=self.total, unit="run", file=sys.stderr, smoothing=0.05,
+                             dynamic_ncols=True, disable=not sys.stderr.isatty())
+
+    def update(self, row: Mapping[str, Any]) -> None:
+        self.done += 1
+        self.failed += row.get("status") != "ok"
+        if self._bar is not None:
+            self._bar.update(1)
+            if self.failed:
+                self._bar.set_postfix(failed=self.failed, refresh=False)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+@dataclass
+class RunStats:
+    executor: str
+    workers: int
+    rows: int = 0
+    failed: int = 0
+    wall_s: float = 0.0
+    worker_restarts: int = 0
+    extra: dict = field(default_factory=dict)
+
+
+def _pool_main(conn, fn_path: str) -> None:  # pragma: no cover - runs in the child
+    quiet_stdout()
+    fn = resolve(fn_path)
+    while True:
+        try:
+            task = conn.recv()
+        except (EOFError, KeyboardInterrupt):
+            return
+        if task is None:
+            return
+        conn.send(fn(task))
+
+
+class _Worker:
+    def __init__(self, ctx, fn_path: str) -> None:
+        self.conn, child = ctx.Pipe()
+        self.proc = ctx.Process(target=_pool_main, args=(child, fn_path), daemon=True)
+        self.proc.start()
+        child.close()
+        self.task: Mapping | None = None
+        self.started = 0.0
+
+    def give(self, task: Mapping) -> None:
+        self.task, self.started = task, time.perf_counter()
+        self.conn.send(task)
+
+    def stop(self, kill: bool = False) -> None:
+        if kill:
+            self.proc.kill()
+        else:
+            try:
+                self.conn.send(None)
+            except (OSError, BrokenPipeError):
+                pass
+        self.proc.join(timeout=5)
+        if self.proc.is_alive():
+            self.proc.kill()
+            self.proc.join(timeout=5)
+        self.conn.close()
+
+
+def _death(proc) -> str:
+    code = proc.exitcode
+    if code is None:
+        return "worker died"
+    if code < 0:
+        import signal
+
+        try:
+            return f"worker died (signal {signal.Signals(-code).name})"
+        except ValueError:
+            return f"worker died (signal {-code})"
+    return f"worker died (exit code {code})"
+
+
+def run_local(tasks: list[Mapping], store: RowStore, workers: int, progress: Progress,
+              fn_path: str = DEFAULT_TASK_FN, run_timeout_s: float | None = None) -> RunStats:
+    stats = RunStats("local", workers)
+    ctx = mp.get_context("spawn")
+    pending = deque(tasks)
+    pool = [_Worker(ctx, fn_path) for _ in range(min(workers, len(tasks)) or 0)]
+
+    def finish(row):
+        store.write(row)
+        progress.update(row)
+        stats.rows += 1
+        stats.failed += row.get("status") != "ok"
+
+    try:
+        for w in pool:
+            if pending:
+                w.give(pending.popleft())
+        while any(w.task is not None for w in pool):
+            busy = [w for w in pool if w.task is not None]
+            waits = [w.conn for w in busy] + [w.proc.sentinel for w in busy]
+            timeout = None
+            if run_timeout_s is not None:
+                now = time.perf_counter()
+                timeout = max(0.0, min(w.started + run_timeout_s - now for w in busy))
+            ready = set(wait(waits, timeout=timeout))
+            for i, w in enumerate(pool):
+                if w.task is None:
+                    continue
+                row = None
+                dead = False
+                if w.conn in ready:
+                    try:
+                        row = w.conn.recv()
+                    except (EOFError, OSError):
+                        dead = True
+                elif w.proc.sentinel in ready:
+                    dead = True
+                elif (run_timeout_s is not None
+                      and time.perf_counter() - w.started > run_timeout_s):
+                    w.stop(kill=True)
+                    row = failed_row(w.task, f"TimeoutError: run exceeded --run-timeout "
+                                     f"{run_timeout_s:g} s; worker killed",
+                                     time.perf_counter() - w.started)
+                    dead = True
+                if dead and row is None:
+                    w.proc.join(timeout=5)
+                    row = failed_row(w.task, f"WorkerDied: {_death(w.proc)} while running "
+                                     f"this task", time.perf_counter() - w.started)
+                if row is None:
+                    continue
+                finish(row)
+                if dead:
+                    w.stop(kill=True)
+                    stats.worker_restarts += 1
+                    w = pool[i] = _Worker(ctx, fn_path)
+                w.task = None
+                if pending:
+                    w.give(pending.popleft())
+    finally:
+        for w in pool:
+            w.stop(kill=w.task is not None)
+    return stats
+
+
+def run_inline(tasks: list[Mapping], store: RowStore, progress: Progress,
+               fn_path: str = DEFAULT_TASK_FN) -> RunStats:
+    stats = RunStats("inline", 0)
+    fn = resolve(fn_path)
+    for task in tasks:
+        row = fn(task)
+        store.write(row)
+        progress.update(row)
+        stats.rows += 1
+        stats.failed += row.get("status") != "ok"
+    return stats
+
+
+def run_dask(tasks: list[Mapping], store: RowStore, progress: Progress, *,
+             scheduler: str | None = None, local_workers: int | None = None,
+             fn_path: str = DEFAULT_TASK_FN) -> RunStats:
+    try:
+        import logging
+
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise ValueError("the Dask executor needs dask[distributed]: pip install -e "
+                         "\".[sweep]\"") from None
+    cluster = None
+    t_start = time.perf_counter()
+    if local_workers is not None:
+        cluster = LocalCluster(n_workers=local_workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(scheduler, timeout=30)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ValueError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
+    n_workers = len(client.scheduler_info().get("workers", {}))
+    stats = RunStats("dask", n_workers)
+    stats.extra["cluster_start_s"] = time.perf_counter() - t_start
+    try:
+        client.run(quiet_stdout)
+        fn = resolve(fn_path)
+        futures = {}
+        for t in tasks:
+            fut = client.submit(fn, dict(t), pure=False)
+            futures[fut] = t
+        for fut in as_completed(list(futures)):
+            task = futures.pop(fut)
+            try:
+                row = fut.result()
+            except Exception as exc:  # noqa: BLE001 - KilledWorker, lost connection, ...
+                row = failed_row(task, f"{type(exc).__name__}: {exc}")
+            store.write(row)
+            progress.update(row)
+            stats.rows += 1
+            stats.failed += row.get("status") != "ok"
+            fut.release()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return stats
+
+
+def execute(tasks: Iterable[Mapping], store: RowStore, *, workers: int | None = None,
+            scheduler: str | None = None, dask_local: int | None = None, quiet: bool = False,
+            fn_path: str = DEFAULT_TASK_FN, run_timeout_s: float | None = None) -> RunStats:
+    """Run ``tasks`` on the chosen executor, writing each row to ``store`` as it completes."""
+    tasks = list(tasks)
+    progress = Progress(len(tasks), quiet=quiet)
+    t0 = time.perf_counter()
+    try:
+        if scheduler is not None or dask_local is not None:
+            stats = run_dask(tasks, store, progress, scheduler=scheduler,
+                             local_workers=dask_local, fn_path=fn_path)
+        elif workers == 0:
+            stats = run_inline(tasks, store, progress, fn_path=fn_path)
+        else:
+            stats = run_local(tasks, store, workers or os.cpu_count() or 1, progress,
+                              fn_path=fn_path, run_timeout_s=run_timeout_s)
+    finally:
+        progress.close()
+    stats.wall_s = time.perf_counter() - t0
+    return stats

@@ -1,0 +1,119 @@
+"""One worker's closed loops: Drake diagrams built once and re-run by resetting the Context.
+
+A :class:`LoopRunner` lives in one worker process (or thread).  For each method and each
+*structure* of a scenario (everything a system reads at construction: vehicle, road, both MPCs'
+parameters, the estimator, the faults) it builds the closed-loop diagram and its ``Simulator``
+once.  A run then resets that Simulator's Context to the diagram's defaults, writes the scenario's
+initial states into the two plants' continuous state, clears the loggers, and simulates.  Initial
+speeds and the NV offset therefore never rebuild anything; a new NV weight vector or ramp length
+builds one more diagram (kept in a bounded LRU cache).  Nothing Drake is ever pickled: workers
+receive plain scenario dictionaries and return plain rows.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass, replace
+
+from pydrake.systems.analysis import Simulator
+
+from ..diagram import ClosedLoop, build_closed_loop, initial_states
+from ..params import InitialState, Scenario
+from ..simulate import RunResult, build_free_nv, collect_result, free_nv_from_log
+
+MAX_CACHED_LOOPS = 32  # diagrams kept per worker (each ~1 MB); LRU beyond that
+
+
+def structure_key(scenario: Scenario) -> str:
+    """What the systems of a closed loop read at construction: the scenario without its initial
+    state, duration and labels (the NV's reference speed resolved, since ``v_ref_m_s: null``
+    means the NV's initial speed)."""
+    base = replace(scenario, name="", description="", paper_result={},
+                   initial=InitialState(), sim=type(scenario.sim)())
+    return f"{base!r}|nv_v_ref={scenario.nv_v_ref!r}"
+
+
+@dataclass
+class _Entry:
+    loop: ClosedLoop
+    sim: Simulator
+
+
+def _reset(sim: Simulator, diagram, plants_and_states, loggers) -> None:
+    ctx = sim.get_mutable_context()
+    diagram.SetDefaultContext(ctx)
+    ctx.SetTime(0.0)
+    for plant, x0 in plants_and_states:
+        plant.GetMyMutableContextFromRoot(ctx).SetContinuousState(x0)
+    for lg in loggers:
+        lg.FindMutableLog(ctx).Clear()
+    # The error-controlled integrator carries its step-size history from the last run; reset
+    # it so that a re-run is the same computation as a fresh Simulator's.
+    sim.get_mutable_integrator().Reset()
+    sim.Initialize()
+
+
+class LoopRunner:
+    """Runs closed loops on cached diagrams (see the module docstring)."""
+
+    def __init__(self, backend: str = "auto", time_limit_s: float | None = None,
+                 max_cached: int = MAX_CACHED_LOOPS) -> None:
+        self.backend = backend
+        self.time_limit_s = time_limit_s
+        self.max_cached = int(max_cached)
+        self._loops: OrderedDict[tuple[str, str], _Entry] = OrderedDict()
+        self._free: OrderedDict[str, tuple] = OrderedDict()
+        self._free_values: OrderedDict[str, tuple[float, float]] = OrderedDict()
+        self.builds = 0        # closed-loop diagrams built by this runner
+        self.free_builds = 0   # undisturbed-NV diagrams built
+
+    @staticmethod
+    def _lru_put(cache: OrderedDict, key, value, limit: int) -> None:
+        cache[key] = value
+        cache.move_to_end(key)
+        while len(cache) > limit:
+            cache.popitem(last=False)
+
+    def _entry(self, scenario: Scenario, method: str) -> _Entry:
+        key = (method, structure_key(scenario))
+        entry = self._loops.get(key)
+        if entry is None:
+            loop = build_closed_loop(scenario, method, self.backend, self.time_limit_s)
+            entry = _Entry(loop, Simulator(loop.diagram))
+            self.builds += 1
+            self._lru_put(self._loops, key, entry, self.max_cached)
+        else:
+            self._loops.move_to_end(key)
+        return entry
+
+    def free_nv(self, scenario: Scenario) -> tuple[float, float]:
+        """(travel, own cost) of the scenario's NV undisturbed, on a cached diagram."""
+        vkey = repr(scenario)
+        if vkey in self._free_values:
+            return self._free_values[vkey]
+        skey = structure_key(scenario)
+        cached = self._free.get(skey)
+        if cached is None:
+            diagram, nv, log = build_free_nv(scenario)
+            cached = (diagram, nv, log, Simulator(diagram))
+            self.free_builds += 1
+            self._lru_put(self._free, skey, cached, self.max_cached)
+        diagram, nv, log, sim = cached
+        _, x_nv0 = initial_states(scenario)
+        _reset(sim, diagram, [(nv, x_nv0)], [log])
+        sim.AdvanceTo(scenario.sim.duration_s)
+        value = free_nv_from_log(scenario, log.FindLog(sim.get_context()))
+        self._lru_put(self._free_values, vkey, value, 4 * self.max_cached)
+        return value
+
+    def run(self, scenario: Scenario, method: str, hindrance: bool = True) -> RunResult:
+        """The same closed loop as :func:`aimpc_drake.simulate.run_closed_loop`."""
+        entry = self._entry(scenario, method)
+        loop, sim = entry.loop, entry.sim
+        x_ego0, x_nv0 = initial_states(scenario)
+        _reset(sim, loop.diagram, [(loop.ego_plant, x_ego0), (loop.nv_plant, x_nv0)],
+               loop.loggers.values())
+        T = scenario.sim.duration_s
+        sim.AdvanceTo(T)
+        free = self.free_nv(scenario) if hindrance else (None, None)
+        return collect_result(loop, sim.get_context(), scenario, method, T, hindrance, free)
