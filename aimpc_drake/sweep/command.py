@@ -122,7 +122,7 @@ def cmd_sweep(args) -> int:
         if not args.no_plots:
             from .plots import make_figures
 
-            summary["figures"] = [str(p) for p in make_figures(rows, out, methods)]
+            summary["figures"] = [str(p) for p in make_figures(rows, out, methods, ref)]
     tmp = out / (SUMMARY + ".tmp")
     tmp.write_text(json.dumps(_jsonable(summary), indent=1))
     os.replace(tmp, out / SUMMARY)

@@ -111,5 +111,53 @@ def plot_distributions(rows: list[Mapping[str, Any]], out_dir: str | Path,
     return p
 
 
-def make_figures(rows, out_dir, methods=None) -> list[Path]:
-    return [*plot_outcome_maps(rows, out_dir, methods), plot_distributions(rows, out_dir, methods)]
+def plot_failure_map(rows: list[Mapping[str, Any]], out_dir: str | Path,
+                     methods: list[str] | None = None, reference: str = "aimpc") -> Path | None:
+    """Per method other than the reference: the scenarios it fails to merge, over (NV minus ego
+    initial speed, offset), marked by what the reference does there; all scenarios in grey."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    methods = [m for m in _methods(rows, methods) if m != reference]
+    ref = {r["scenario_id"]: r for r in rows if r["method"] == reference
+           and r.get("status") == "ok"}
+    if not methods or not ref:
+        return None
+    n = len(methods)
+    fig, axes = plt.subplots(1, n, figsize=(3.8 * n, 3.6), squeeze=False, sharex=True,
+                             sharey=True)
+
+    def xy(rs):
+        return ([r["p.initial.nv_v0_m_s"] - r["p.initial.ego_v0_m_s"] for r in rs],
+                [r["p.initial.nv_offset_m"] for r in rs])
+
+    for ax, m in zip(axes[0], methods):
+        rs = [r for r in rows if r["method"] == m and r.get("status") == "ok"]
+        ax.scatter(*xy(rs), s=3, c="0.85", linewidths=0, label=f"all ({len(rs)})")
+        fails = [r for r in rs if not r.get("merged") and r["scenario_id"] in ref]
+        rescued = [r for r in fails if ref[r["scenario_id"]].get("merged")]
+        both = [r for r in fails if not ref[r["scenario_id"]].get("merged")]
+        if rescued:
+            ax.scatter(*xy(rescued), s=9, c="tab:green", linewidths=0,
+                       label=f"{m} fails, {reference} merges ({len(rescued)})")
+        if both:
+            ax.scatter(*xy(both), s=9, c="tab:red", marker="x", linewidths=0.8,
+                       label=f"both fail ({len(both)})")
+        ax.set_title(f"{m}: unable to merge")
+        ax.set_xlabel("NV minus ego initial speed [m/s]")
+        ax.legend(fontsize=6, loc="upper left", markerscale=1.5)
+    axes[0][0].set_ylabel("NV offset [m]")
+    fig.tight_layout()
+    p = Path(out_dir) / "failure_map.png"
+    fig.savefig(p, dpi=120)
+    plt.close(fig)
+    return p
+
+
+def make_figures(rows, out_dir, methods=None, reference: str = "aimpc") -> list[Path]:
+    paths = [*plot_outcome_maps(rows, out_dir, methods),
+             plot_distributions(rows, out_dir, methods),
+             plot_failure_map(rows, out_dir, methods, reference)]
+    return [p for p in paths if p is not None]

@@ -1,0 +1,115 @@
+"""Throughput of ``aimpc sweep``'s executors on the same closed loops.
+
+    python analysis/sweep_throughput.py --samples 30 --out results/sweep_throughput
+
+runs the same tasks (random scenarios, seed 11, the given methods, bnb) on: the calling process
+(``inline``, no pool), the local pool with 1 and 2 workers, and a Dask ``LocalCluster`` with 1
+and 2 workers.  For each it records the wall time with start-up, the time to the first row, the
+steady throughput (closed loops per minute between the first and the last completed row), the
+mean time of a run inside its worker (``wall_s`` of the rows), and the per-run overhead of the
+engine: the steady time per row times the workers, minus the mean run time, over the mean run
+time.  The machine's load average is recorded before and after each configuration; on a shared
+machine the figures are only comparable within one invocation.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from aimpc_drake.sweep.engine import execute  # noqa: E402
+from aimpc_drake.sweep.space import build_scenarios  # noqa: E402
+from aimpc_drake.sweep.store import RowStore  # noqa: E402
+from aimpc_drake.sweep.study import plan, provenance  # noqa: E402
+
+
+class TimedStore(RowStore):
+    """A RowStore that notes when each row arrived."""
+
+    def __init__(self, out_dir):
+        super().__init__(out_dir)
+        self.times: list[float] = []
+
+    def write(self, row):
+        self.times.append(time.perf_counter())
+        return super().write(row)
+
+
+def measure(name: str, tasks, **kw) -> dict:
+    tmp = Path(tempfile.mkdtemp(prefix=f"thr-{name}-"))
+    store = TimedStore(tmp)
+    load0 = os.getloadavg()
+    t0 = time.perf_counter()
+    stats = execute(tasks, store, quiet=True, **kw)
+    wall = time.perf_counter() - t0
+    rows = store.read_rows()
+    load1 = os.getloadavg()
+    shutil.rmtree(tmp, ignore_errors=True)
+    ts = store.times
+    n = len(ts)
+    steady = (ts[-1] - ts[0]) / (n - 1) if n > 1 else float("nan")  # s per row, steady
+    run_s = [r["wall_s"] for r in rows if r.get("status") == "ok"]
+    mean_run = sum(run_s) / len(run_s)
+    workers = max(1, stats.workers)
+    return {
+        "executor": name, "workers": stats.workers, "rows": n, "failed": stats.failed,
+        "wall_s": wall, "first_row_s": ts[0] - t0 if ts else None,
+        "runs_per_min_wall": 60 * n / wall,
+        "runs_per_min_steady": 60 / steady,
+        "mean_run_s_in_worker": mean_run,
+        "overhead_per_run": (steady * workers - mean_run) / mean_run,
+        "load_before": load0, "load_after": load1,
+        **{k: v for k, v in stats.extra.items()},
+    }
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--samples", type=int, default=30)
+    ap.add_argument("--methods", default="aimpc,cv")
+    ap.add_argument("--seed", type=int, default=11)
+    ap.add_argument("--configs", default="inline,local1,local2,dask1,dask2")
+    ap.add_argument("--out", default="results/sweep_throughput")
+    args = ap.parse_args(argv)
+    scs, _ = build_scenarios(samples=args.samples, seed=args.seed)
+    tasks = plan(scs, args.methods.split(","), "bnb", None, provenance())
+    configs = {"inline": {"workers": 0}, "local1": {"workers": 1}, "local2": {"workers": 2},
+               "dask1": {"dask_local": 1}, "dask2": {"dask_local": 2}}
+    results = []
+    for name in args.configs.split(","):
+        res = measure(name, tasks, **configs[name])
+        results.append(res)
+        print(json.dumps(res), flush=True)
+    by = {r["executor"]: r for r in results}
+    derived = {}
+    if "local1" in by and "local2" in by:
+        derived["speedup_local_2_vs_1"] = (by["local2"]["runs_per_min_steady"]
+                                           / by["local1"]["runs_per_min_steady"])
+    if "dask1" in by and "dask2" in by:
+        derived["speedup_dask_2_vs_1"] = (by["dask2"]["runs_per_min_steady"]
+                                          / by["dask1"]["runs_per_min_steady"])
+    for k in ("1", "2"):
+        if f"local{k}" in by and f"dask{k}" in by:
+            derived[f"dask_vs_local_time_per_run_{k}"] = (by[f"local{k}"]["runs_per_min_steady"]
+                                                          / by[f"dask{k}"]["runs_per_min_steady"]
+                                                          - 1)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    doc = {"command": " ".join(["python", "analysis/sweep_throughput.py", *sys.argv[1:]]),
+           "tasks": len(tasks), "cpu_count": os.cpu_count(), "results": results,
+           "derived": derived, **provenance()}
+    (out / "throughput.json").write_text(json.dumps(doc, indent=1))
+    print(json.dumps(derived))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,19 @@
+"""Task functions for the sweep tests, resolved by name in the worker processes."""
+
+import os
+
+from aimpc_drake.sweep.worker import run_task
+
+
+def crash_on_index_1(task):
+    """Kills its worker process on scenario index 1 (as a segfault would): no row comes back."""
+    if task["index"] == 1:
+        os._exit(3)
+    return run_task(task)
+
+
+def raise_on_index_1(task):
+    """Runs the real task, with the closed loop raising on scenario index 1."""
+    if task["index"] == 1:
+        task = dict(task, method="no-such-method")
+    return run_task(task)

@@ -1,0 +1,302 @@
+"""aimpc sweep: context-reset runner, scenario space, statistics, Parquet rows, executors,
+failed rows, kill-and-resume, Dask LocalCluster, the command line."""
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pa = pytest.importorskip("pyarrow", reason="the sweep needs the [sweep] extra (pyarrow)")
+
+from aimpc_drake.cli import main  # noqa: E402
+from aimpc_drake.params import SweepSpace, SweepStats, load_scenario  # noqa: E402
+from aimpc_drake.simulate import run_closed_loop  # noqa: E402
+from aimpc_drake.sweep import report  # noqa: E402
+from aimpc_drake.sweep.engine import execute  # noqa: E402
+from aimpc_drake.sweep.runner import LoopRunner, structure_key  # noqa: E402
+from aimpc_drake.sweep.space import build_scenarios, load_grid, random_overrides  # noqa: E402
+from aimpc_drake.sweep.store import RowStore  # noqa: E402
+from aimpc_drake.sweep.study import plan, provenance, run_sweep  # noqa: E402
+
+from conftest import TEST_BACKEND  # noqa: E402
+
+TESTS = str(Path(__file__).parent)
+ROOT = str(Path(__file__).parents[1])
+
+
+def _env():
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([ROOT, TESTS, env.get("PYTHONPATH", "")])
+    return env
+
+
+# --- the runner: one diagram per structure, re-run by resetting the Context ----------------
+
+def test_context_reset_rerun_equals_fresh_build():
+    """A re-used diagram, after runs of other scenarios, gives exactly the fresh run."""
+    A = load_scenario("A").replace(sim={"duration_s": 3.2})
+    A2 = A.replace(initial={"ego_v0_m_s": 12.5, "nv_offset_m": -6.0, "nv_v0_m_s": 9.0})
+    runner = LoopRunner(TEST_BACKEND)
+    for method in ("aimpc", "cv"):
+        for sc in (A, A2, A):
+            got = runner.run(sc, method)
+            ref = run_closed_loop(sc, method, TEST_BACKEND)
+            assert np.array_equal(got.ego, ref.ego) and np.array_equal(got.nv, ref.nv)
+            assert got.metrics == ref.metrics
+            assert [s.status for s in got.steps] == [s.status for s in ref.steps]
+    # Initial states live in the Context: 2 methods x 1 structure = 2 diagrams for 6 runs.
+    assert runner.builds == 2
+    assert structure_key(A) == structure_key(A2)
+    assert structure_key(A) != structure_key(A.replace(nv_mpc={"q": (0.0, 0.0, 1.0)}))
+
+
+# --- the scenario space -----------------------------------------------------------------
+
+def test_random_samples_reproducible_and_in_range():
+    sp = SweepSpace()
+    a, _ = build_scenarios(samples=30, seed=7)
+    b, _ = build_scenarios(samples=10, seed=7)
+    assert [s["scenario"] for s in a[:10]] == [s["scenario"] for s in b]  # N extends, same seed
+    c, _ = build_scenarios(samples=10, seed=8)
+    assert [s["hash"] for s in c] != [s["hash"] for s in b]
+    lattice = {tuple(round(w, 12) for w in q) for q in sp.weight_points()}
+    assert len(lattice) == 28 and (0.0, 1.0, 0.0) in lattice
+    for s in a:
+        ini = s["scenario"]["initial"]
+        assert sp.ego_v0_m_s[0] <= ini["ego_v0_m_s"] <= sp.ego_v0_m_s[1]
+        assert sp.nv_offset_m[0] <= ini["nv_offset_m"] <= sp.nv_offset_m[1]
+        assert tuple(s["scenario"]["nv_mpc"]["q"]) in lattice
+    assert random_overrides(sp, 7, 3) == a[3]["overrides"]
+
+
+def test_grid_file(tmp_path):
+    g = tmp_path / "g.yaml"
+    g.write_text("base: B\ngrid:\n  ego_speed: [9, 11]\n  nv_offset: {start: -4, stop: 4, "
+                 "step: 4}\n  road.ramp_end_m: {start: 80, stop: 95, num: 2}\n"
+                 "set:\n  sim.duration_s: 2.0\n")
+    scs, spec = build_scenarios(grid=g)
+    assert len(scs) == 2 * 3 * 2 and spec["kind"] == "grid"
+    offs = sorted({s["scenario"]["initial"]["nv_offset_m"] for s in scs})
+    assert offs == [-4.0, 0.0, 4.0]
+    assert {s["scenario"]["road"]["ramp_end_m"] for s in scs} == {80.0, 95.0}
+    assert all(s["scenario"]["nv_mpc"]["q"] == [0.0, 0.0, 1.0] for s in scs)  # B's NV
+    assert all(s["scenario"]["sim"]["duration_s"] == 2.0 for s in scs)
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("grid: {}\n", "non-empty 'grid:'"),
+    ("grid:\n  ego_speed: {start: 1, stop: 2}\n", "grid.ego_speed"),
+    ("grid:\n  ego_speed: [9, 99]\n", "initial.ego_v0_m_s = 99"),
+    ("grid:\n  nv_weights: [[1, 1, 1]]\n", "nv_mpc.q"),
+    ("grid:\n  no_such.field: [1]\n", "unknown scenario key"),
+    ("grid:\n  x: [1]\nextra: 1\n", "unknown key(s) extra"),
+])
+def test_grid_errors_one_line(tmp_path, text, needle):
+    g = tmp_path / "g.yaml"
+    g.write_text(text)
+    with pytest.raises(ValueError) as exc:
+        build_scenarios(grid=g)
+    assert needle in str(exc.value) and "\n" not in str(exc.value)
+
+
+# --- statistics ---------------------------------------------------------------------------
+
+def test_wilson_bootstrap_sign_test():
+    # Wilson 95 %: textbook values (Newcombe 1998): 0/10 -> [0, 0.2775]; 5/10 -> [.2366, .7634]
+    _, lo, hi = report.wilson(0, 10)
+    assert lo == 0.0 and hi == pytest.approx(0.2775, abs=1e-4)
+    p, lo, hi = report.wilson(5, 10)
+    assert p == 0.5 and lo == pytest.approx(0.2366, abs=1e-4) and hi == pytest.approx(0.7634,
+                                                                                       abs=1e-4)
+    assert report.wilson(0, 0) == (None, None, None)
+    # Sign test: 9 wins, 1 loss -> p = 2 * 11/1024
+    assert report.sign_test(9, 1) == pytest.approx(22 / 1024)
+    assert report.sign_test(0, 0) is None
+    # Bootstrap: covers the mean of a normal sample, reproducible, width ~ 2 * 1.96 sigma/sqrt(n)
+    x = np.random.default_rng(1).normal(3.0, 2.0, 400)
+    m, lo, hi, n = report.bootstrap_mean(x)
+    assert n == 400 and lo < m < hi and lo < 3.0 < hi
+    assert hi - lo == pytest.approx(2 * 1.96 * 2.0 / 20, rel=0.2)
+    assert report.bootstrap_mean(x) == (m, lo, hi, n)
+    assert report.bootstrap_mean([None, float("nan")])[3] == 0
+
+
+def _row(sid, method, merged, jerk, **kw):
+    return {"scenario_id": sid, "method": method, "status": "ok", "merged": merged,
+            "outcome": "behind" if merged else "stuck", "collision": False,
+            "ran_off_ramp": False, "ego_rms_jerk": jerk, "steps": 20, "steps_not_optimal": 0,
+            "p.initial.ego_v0_m_s": 10.0, "p.initial.nv_v0_m_s": 12.0,
+            "p.initial.nv_offset_m": 0.0, "solve_ms": [1.0, 2.0], **kw}
+
+
+def test_summary_paired_and_failure_region():
+    rows = []
+    for i in range(10):
+        rows.append(_row(f"s{i}", "aimpc", True, 1.0))
+        rows.append(_row(f"s{i}", "cv", i >= 7, 2.0 if i < 8 else 1.0))
+    rows.append({"scenario_id": "s10", "method": "cv", "status": "failed", "error": "X: boom"})
+    s = report.summarize(rows, ["aimpc", "cv"])
+    cv = s["methods"]["cv"]
+    assert cv["runs"] == 10 and cv["failed"] == 1 and cv["failure_reasons"] == {"X: boom": 1}
+    assert cv["rates"]["merged"]["k"] == 3 and cv["rates"]["merged"]["n"] == 10
+    pj = s["paired"]["cv"]["ego_rms_jerk"]
+    assert (pj["wins"], pj["ties"], pj["losses"]) == (8, 2, 0)
+    assert pj["sign_test_p"] == pytest.approx(2 / 256)
+    pm = s["paired"]["cv"]["merged"]
+    assert (pm["wins"], pm["ties"], pm["losses"]) == (7, 3, 0)
+    there = s["failure_region"]["cv"]["aimpc_merges_there"]
+    assert (there["k"], there["n"]) == (7, 7)
+    assert s["methods"]["aimpc"]["solve_ms"]["max"] == 2.0
+    text = report.format_text(s)
+    assert "cv unable to merge in 7/10; aimpc merges in 7/7" in text
+
+
+# --- rows on disk --------------------------------------------------------------------------
+
+def test_store_rows_survive_and_dedupe(tmp_path):
+    st = RowStore(tmp_path)
+    st.write({"scenario_id": "a", "method": "cv", "status": "failed", "scenario_hash": "h",
+              "x": None})
+    st.write({"scenario_id": "b", "method": "cv", "status": "ok", "scenario_hash": "h",
+              "x": 1.5, "solve_ms": [1.0]})
+    (tmp_path / "rows" / ".part-half-written.parquet.tmp").write_bytes(b"PAR1garbage")
+    assert st.done() == {("a", "cv"): ("failed", "h"), ("b", "cv"): ("ok", "h")}
+    st.compact()
+    assert not list((tmp_path / "rows").glob("part-*.parquet"))
+    st.write({"scenario_id": "a", "method": "cv", "status": "ok", "scenario_hash": "h",
+              "x": 2})  # a retried row replaces the failed one
+    rows = {r["scenario_id"]: r for r in RowStore(tmp_path).read_rows()}
+    assert rows["a"]["status"] == "ok" and rows["a"]["x"] == 2.0 and rows["b"]["x"] == 1.5
+
+
+# --- executors, failed rows ----------------------------------------------------------------
+
+def _tasks(n=3, methods=("cv",), duration=1.6):
+    scs, _ = build_scenarios(samples=n, seed=3, duration_s=duration)
+    return plan(scs, list(methods), TEST_BACKEND, None, provenance())
+
+
+def test_failed_row_from_exception_and_from_a_dead_worker(tmp_path):
+    tasks = _tasks(3)
+    st = RowStore(tmp_path / "raise")
+    stats = execute(tasks, st, workers=0, quiet=True, fn_path="_sweep_hooks:raise_on_index_1")
+    rows = {r["index"]: r for r in st.read_rows()}
+    assert stats.rows == 3 and stats.failed == 1
+    assert rows[1]["status"] == "failed" and "no-such-method" in rows[1]["error"]
+    assert rows[1]["p.initial.ego_v0_m_s"] == tasks[1]["scenario"]["initial"]["ego_v0_m_s"]
+    assert rows[0]["status"] == rows[2]["status"] == "ok"
+    # A worker process that dies mid-task: its row is failed, the pool replaces it, goes on.
+    st = RowStore(tmp_path / "crash")
+    stats = execute(tasks, st, workers=2, quiet=True, fn_path="_sweep_hooks:crash_on_index_1")
+    rows = {r["index"]: r for r in st.read_rows()}
+    assert len(rows) == 3 and stats.worker_restarts == 1
+    assert rows[1]["status"] == "failed" and "WorkerDied" in rows[1]["error"]
+    assert "exit code 3" in rows[1]["error"]
+    assert rows[0]["status"] == rows[2]["status"] == "ok"
+
+
+def test_pool_rows_equal_inline_rows(tmp_path):
+    tasks = _tasks(2, methods=("aimpc", "ca"))
+    a, b = RowStore(tmp_path / "a"), RowStore(tmp_path / "b")
+    execute(tasks, a, workers=0, quiet=True)
+    execute(tasks, b, workers=2, quiet=True)
+    keys = ("merged", "merge_time_s", "ego_rms_jerk", "min_gap_m", "nv_cost_increase",
+            "imputation_error_final", "step_status_counts")
+    ra = {(r["scenario_id"], r["method"]): r for r in a.read_rows()}
+    rb = {(r["scenario_id"], r["method"]): r for r in b.read_rows()}
+    assert set(ra) == set(rb) and len(ra) == 4
+    for k in ra:
+        assert ra[k]["status"] == "ok"
+        assert {c: ra[k][c] for c in keys} == {c: rb[k][c] for c in keys}
+
+
+def test_dask_local_cluster(tmp_path):
+    pytest.importorskip("distributed", reason="the Dask executor needs the [sweep] extra")
+    tasks = _tasks(2, methods=("cv",))
+    a, b = RowStore(tmp_path / "a"), RowStore(tmp_path / "b")
+    execute(tasks, a, workers=0, quiet=True)
+    stats = execute(tasks, b, dask_local=1, quiet=True)
+    assert stats.executor == "dask" and stats.workers == 1 and stats.rows == 2
+    ra = {r["scenario_id"]: r for r in a.read_rows()}
+    rb = {r["scenario_id"]: r for r in b.read_rows()}
+    assert set(ra) == set(rb)
+    for k in ra:
+        assert rb[k]["status"] == "ok"
+        assert rb[k]["ego_rms_jerk"] == ra[k]["ego_rms_jerk"]
+        assert rb[k]["merge_time_s"] == ra[k]["merge_time_s"]
+
+
+# --- kill and resume -----------------------------------------------------------------------
+
+def test_kill_and_resume_loses_only_rows_in_flight(tmp_path):
+    out = tmp_path / "sw"
+    cmd = [sys.executable, "-m", "aimpc_drake.cli", "sweep", "--samples", "4", "--seed", "5",
+           "--methods", "cv,ca", "--duration", "2.0", "--backend", TEST_BACKEND,
+           "--workers", "1", "--out", str(out), "--no-plots", "--json"]
+    proc = subprocess.Popen(cmd, env=_env(), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    parts = out / "rows"
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(parts.glob("part-*.parquet"))) < 3:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = {(r["scenario_id"], r["method"]): r["wall_s"] for r in RowStore(out).read_rows()}
+    assert 3 <= len(before) < 8, "the sweep must be killed mid-way"
+    r = subprocess.run(cmd + ["--resume"], env=_env(), capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    ex = summary["execution"]
+    assert ex["skipped_done"] == len(before) and ex["ran"] == 8 - len(before)
+    rows = RowStore(out).read_rows()
+    assert len(rows) == 8 and len({(x["scenario_id"], x["method"]) for x in rows}) == 8
+    after = {(x["scenario_id"], x["method"]): x["wall_s"] for x in rows}
+    assert all(after[k] == v for k, v in before.items())  # kept, not re-run
+    assert (out / "rows.parquet").exists() and not list(parts.glob("part-*.parquet"))
+    # A different sweep in the same directory is refused.
+    assert main(["sweep", "--samples", "4", "--seed", "6", "--methods", "cv", "--out", str(out),
+                 "--resume", "--json"]) == 2
+
+
+# --- the command line ------------------------------------------------------------------------
+
+def test_cli_sweep_json_and_figures(tmp_path, capsys):
+    out = tmp_path / "sw"
+    rc = main(["sweep", "--samples", "2", "--seed", "1", "--methods", "aimpc,cv",
+               "--duration", "1.6", "--backend", TEST_BACKEND, "--workers", "0", "--out",
+               str(out), "--json"])
+    assert rc == 0
+    s = json.loads(capsys.readouterr().out)  # exactly one JSON object
+    assert set(s["methods"]) == {"aimpc", "cv"} and s["scenarios"] == 2
+    assert s["methods"]["aimpc"]["runs"] == 2 and "cv" in s["paired"]
+    assert s["methods"]["aimpc"]["rates"]["merged"]["n"] == 2
+    for f in s["figures"]:
+        assert Path(f).stat().st_size > 1000
+    assert json.loads((out / "summary.json").read_text())["scenarios"] == 2
+    # Refuses to mix into an existing sweep without --resume; --report-only re-reads it.
+    assert main(["sweep", "--samples", "2", "--seed", "1", "--methods", "cv", "--out",
+                 str(out)]) == 2
+    assert main(["sweep", "--report-only", "--out", str(out), "--no-plots"]) == 0
+    assert "paired aimpc vs cv" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--samples", "0"], "--samples 0"),
+    (["--samples", "2", "--methods", "aimpc,warp"], "--methods"),
+    (["--grid", "/no/such/grid.yaml"], "--grid"),
+    (["--samples", "2", "--methods", "cv,cv"], "repeated"),
+    ([], "--grid FILE.yaml or --samples N"),
+    (["--samples", "2", "--duration", "-1"], "--duration"),
+])
+def test_cli_sweep_bad_input(tmp_path, capsys, argv, needle):
+    rc = main(["sweep", *argv, "--out", str(tmp_path / "o"), "--workers", "0"])
+    err = capsys.readouterr().err
+    assert rc == 2 and needle in err and len(err.strip().splitlines()) == 1
