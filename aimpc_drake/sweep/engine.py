@@ -19,6 +19,7 @@ from __future__ import annotations
 import importlib
 import multiprocessing as mp
 import os
+import signal
 import sys
 import time
 from collections import deque
@@ -134,8 +135,6 @@ def _death(proc) -> str:
     if code is None:
         return "worker died"
     if code < 0:
-        import signal
-
         try:
             return f"worker died (signal {signal.Signals(-code).name})"
         except ValueError:

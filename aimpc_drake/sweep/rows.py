@@ -23,6 +23,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..params import Scenario
+from ..road import lane_thresholds
 
 KEY = ("scenario_id", "method")
 MIN_FOLLOWER_SPEED_M_S = 0.1  # below this a time headway is not meaningful
@@ -51,8 +52,6 @@ def scenario_columns(data: Mapping[str, Any]) -> dict[str, Any]:
 
 def headway_ttc(scenario: Scenario, ego: np.ndarray, nv: np.ndarray
                 ) -> tuple[float | None, float | None]:
-    from ..miqp import lane_thresholds
-
     veh, road = scenario.vehicle, scenario.road
     l_in, _ = lane_thresholds(veh, road)
     inside = ego[:, 3] > l_in

@@ -33,8 +33,8 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
-from ..params import (FaultParams, Scenario, SweepSpace, _StrictLoader, _short, load_scenario,
-                      scenario_from_dict)
+from ..params import (FaultParams, Scenario, SweepSpace, _StrictLoader, _short, _yaml_message,
+                      load_scenario, scenario_from_dict)
 
 ALIASES = {
     "ego_speed": "initial.ego_v0_m_s",
@@ -144,8 +144,6 @@ def load_grid(path: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]], d
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"--grid {_short(str(path))}: cannot read the file ({exc})") from None
     except yaml.YAMLError as exc:
-        from ..params import _yaml_message
-
         raise ValueError(f"--grid {p}: not valid YAML: {_yaml_message(exc)}") from None
     if not isinstance(spec, Mapping) or not isinstance(spec.get("grid"), Mapping) \
             or not spec["grid"]:

@@ -14,6 +14,10 @@ import time
 from pathlib import Path
 from typing import Any, Mapping
 
+from .. import __version__
+from ..diagram import build_closed_loop
+from ..params import scenario_from_dict
+from .engine import DEFAULT_TASK_FN, execute
 from .space import build_scenarios
 from .store import RowStore
 
@@ -23,15 +27,7 @@ SUMMARY = "summary.json"
 
 def provenance() -> dict[str, Any]:
     """Package version (and git commit where the package is a checkout), Drake version."""
-    from .. import __version__
-
-    meta = {"package_version": __version__}
-    try:
-        import pydrake
-
-        meta["drake_version"] = getattr(pydrake, "__version__", None) or _dist_version("drake")
-    except ImportError:  # pragma: no cover
-        meta["drake_version"] = None
+    meta = {"package_version": __version__, "drake_version": _dist_version("drake")}
     try:
         here = Path(__file__).resolve().parent
         out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=here,
@@ -56,9 +52,6 @@ def _dist_version(name: str) -> str | None:
 
 def check_methods(methods: list[str], scenario: Mapping[str, Any], backend: str) -> None:
     """Every method must be one the closed loop accepts: build it once here (one-line error)."""
-    from ..diagram import build_closed_loop
-    from ..params import scenario_from_dict
-
     if not methods:
         raise ValueError("--methods: give at least one method")
     if len(set(methods)) != len(methods):
@@ -109,8 +102,6 @@ def run_sweep(out_dir: str | os.PathLike, *, grid=None, samples=None, seed: int 
               quiet: bool = False, run_timeout_s: float | None = None,
               fn_path: str | None = None) -> dict[str, Any]:
     """Run (or continue) a sweep into ``out_dir``; returns the execution statistics."""
-    from .engine import DEFAULT_TASK_FN, execute
-
     scenarios, spec = build_scenarios(grid=grid, samples=samples, seed=seed, base=base,
                                       duration_s=duration_s)
     check_methods(methods, scenarios[0]["scenario"], backend)

@@ -18,13 +18,15 @@ import time
 import traceback
 from typing import Any, Mapping
 
+from ..params import scenario_from_dict
+from .rows import result_row, scenario_columns
+from .runner import LoopRunner
+
 _local = threading.local()
 ERROR_MAX_CHARS = 2000  # a failed row keeps the error's last frames, not megabytes
 
 
 def _runner(backend: str, time_limit_s: float | None):
-    from .runner import LoopRunner
-
     runners = getattr(_local, "runners", None)
     if runners is None:
         runners = _local.runners = {}
@@ -36,8 +38,6 @@ def _runner(backend: str, time_limit_s: float | None):
 
 def base_row(task: Mapping[str, Any]) -> dict[str, Any]:
     """Key, provenance and scenario columns of a task's row (also of a failed one)."""
-    from .rows import scenario_columns
-
     row = {
         "scenario_id": task["scenario_id"], "method": task["method"],
         "index": task["index"], "seed": task.get("seed"), "scenario_hash": task["hash"],
@@ -60,9 +60,6 @@ def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
     """Run one closed loop; never raises for a failing run (the row says ``failed``)."""
     t0 = time.perf_counter()
     try:
-        from ..params import scenario_from_dict
-        from .rows import result_row
-
         runner = _runner(task["backend"], task.get("time_limit_s"))
         scenario = scenario_from_dict(task["scenario"])
         res = runner.run(scenario, task["method"])

@@ -8,6 +8,14 @@ import math
 import os
 import sys
 
+from ..solvers import BACKENDS
+from ..sweep.report import format_text, summarize
+from ..sweep.store import RowStore
+from ..sweep.study import MANIFEST, SUMMARY, run_sweep
+from ..viz.sweep_plots import make_figures
+from ._common import (c_stdout_to_stderr, check_backend, check_time_limit, finite_float,
+                      jsonable, prepare_out_dir)
+
 
 def _pos_int(text: str) -> int:
     try:
@@ -27,9 +35,6 @@ def _methods(text: str) -> list[str]:
 
 
 def add_parser(sub) -> None:
-    from ..cli import _finite_float
-    from ..solvers import BACKENDS
-
     s = sub.add_parser("sweep", help="many closed loops over a grid or random scenarios, "
                        "paired across methods, with a statistical report")
     src = s.add_mutually_exclusive_group()
@@ -43,9 +48,9 @@ def add_parser(sub) -> None:
                    metavar="M1,M2,...", help="methods, each run on every scenario "
                    "(default aimpc,nonadaptive,cv,ca)")
     s.add_argument("--backend", default="auto", choices=("auto", *BACKENDS))
-    s.add_argument("--time-limit", type=_finite_float, default=None, metavar="S",
+    s.add_argument("--time-limit", type=finite_float, default=None, metavar="S",
                    help="per-step MIQP time limit (default: none)")
-    s.add_argument("--duration", type=_finite_float, default=None, metavar="S",
+    s.add_argument("--duration", type=finite_float, default=None, metavar="S",
                    help="simulated time per run (default: the scenario's)")
     ex = s.add_mutually_exclusive_group()
     ex.add_argument("--workers", type=_pos_int, default=None, metavar="K",
@@ -54,7 +59,7 @@ def add_parser(sub) -> None:
     ex.add_argument("--scheduler", metavar="tcp://HOST:8786", help="a Dask scheduler")
     ex.add_argument("--dask-local", type=_pos_int, default=None, metavar="K",
                     help="start a Dask LocalCluster of K worker processes")
-    s.add_argument("--run-timeout", type=_finite_float, default=None, metavar="S",
+    s.add_argument("--run-timeout", type=finite_float, default=None, metavar="S",
                    help="local pool: a run longer than S s is killed and recorded as failed")
     s.add_argument("--out", default="out/sweep", metavar="DIR",
                    help="rows (Parquet), summary.json, figures (default out/sweep)")
@@ -72,12 +77,6 @@ def add_parser(sub) -> None:
 
 
 def cmd_sweep(args) -> int:
-    from ..cli import _c_stdout_to_stderr, _jsonable, check_backend, check_time_limit, \
-        prepare_out_dir
-    from .report import format_text, summarize
-    from .store import RowStore
-    from .study import MANIFEST, SUMMARY, run_sweep
-
     out = prepare_out_dir(args.out)
     for name in ("time_limit", "duration", "run_timeout"):
         v = getattr(args, name)
@@ -93,7 +92,7 @@ def cmd_sweep(args) -> int:
         if args.dask_local == 0:
             raise ValueError("--dask-local 0: allowed an integer >= 1")
         check_backend(args.backend)
-        with _c_stdout_to_stderr():
+        with c_stdout_to_stderr():
             stats = run_sweep(out, grid=args.grid, samples=args.samples, seed=args.seed,
                               base=args.base, methods=args.methods, backend=args.backend,
                               time_limit_s=args.time_limit, duration_s=args.duration,
@@ -115,19 +114,17 @@ def cmd_sweep(args) -> int:
     methods = [m for m in (methods or present) if m in present] + \
         [m for m in present if m not in (methods or [])]
     ref = args.reference if args.reference in methods else methods[0]
-    with _c_stdout_to_stderr():
+    with c_stdout_to_stderr():
         summary = summarize(rows, methods, reference=ref)
         if stats is not None:
             summary["execution"] = stats
         if not args.no_plots:
-            from .plots import make_figures
-
             summary["figures"] = [str(p) for p in make_figures(rows, out, methods, ref)]
     tmp = out / (SUMMARY + ".tmp")
-    tmp.write_text(json.dumps(_jsonable(summary), indent=1))
+    tmp.write_text(json.dumps(jsonable(summary), indent=1))
     os.replace(tmp, out / SUMMARY)
     if args.json:
-        print(json.dumps(_jsonable(summary)))
+        print(json.dumps(jsonable(summary)))
     else:
         print(format_text(summary))
         if stats is not None:

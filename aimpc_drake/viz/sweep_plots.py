@@ -6,7 +6,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping
 
+import matplotlib
 import numpy as np
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
 
 OUTCOMES = ("ahead", "behind", "stuck", "off_ramp", "collision", "failed")
 COLOURS = {"ahead": "tab:blue", "behind": "tab:green", "stuck": "tab:orange",
@@ -23,11 +27,6 @@ def _methods(rows, methods):
 
 def plot_outcome_maps(rows: list[Mapping[str, Any]], out_dir: str | Path,
                       methods: list[str] | None = None) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     out_dir = Path(out_dir)
     methods = _methods(rows, methods)
     paths = []
@@ -88,11 +87,6 @@ def plot_distributions(rows: list[Mapping[str, Any]], out_dir: str | Path,
                        methods: list[str] | None = None,
                        measures=("ego_rms_jerk", "ego_max_jerk", "nv_cost_increase",
                                  "min_time_headway_s", "merge_time_s", "min_gap_m")) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     methods = _methods(rows, methods)
     fig, axes = plt.subplots(2, 3, figsize=(12, 6.5))
     for ax, name in zip(axes.flat, measures):
@@ -115,11 +109,6 @@ def plot_failure_map(rows: list[Mapping[str, Any]], out_dir: str | Path,
                      methods: list[str] | None = None, reference: str = "aimpc") -> Path | None:
     """Per method other than the reference: the scenarios it fails to merge, over (NV minus ego
     initial speed, offset), marked by what the reference does there; all scenarios in grey."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     methods = [m for m in _methods(rows, methods) if m != reference]
     ref = {r["scenario_id"]: r for r in rows if r["method"] == reference
            and r.get("status") == "ok"}
