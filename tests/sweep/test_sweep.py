@@ -25,15 +25,14 @@ from aimpc_drake.sweep.space import build_scenarios, load_grid, random_overrides
 from aimpc_drake.sweep.store import RowStore  # noqa: E402
 from aimpc_drake.sweep.study import plan, provenance, run_sweep  # noqa: E402
 
-from conftest import TEST_BACKEND  # noqa: E402
+from tests.helpers import REPO_ROOT, TEST_BACKEND  # noqa: E402
 
-TESTS = str(Path(__file__).parent)
-ROOT = str(Path(__file__).parents[1])
+HOOKS = "tests.sweep._hooks"
 
 
 def _env():
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([ROOT, TESTS, env.get("PYTHONPATH", "")])
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT), env.get("PYTHONPATH", "")])
     return env
 
 
@@ -186,7 +185,7 @@ def _tasks(n=3, methods=("cv",), duration=1.6):
 def test_failed_row_from_exception_and_from_a_dead_worker(tmp_path):
     tasks = _tasks(3)
     st = RowStore(tmp_path / "raise")
-    stats = execute(tasks, st, workers=0, quiet=True, fn_path="_sweep_hooks:raise_on_index_1")
+    stats = execute(tasks, st, workers=0, quiet=True, fn_path=f"{HOOKS}:raise_on_index_1")
     rows = {r["index"]: r for r in st.read_rows()}
     assert stats.rows == 3 and stats.failed == 1
     assert rows[1]["status"] == "failed" and "no-such-method" in rows[1]["error"]
@@ -194,7 +193,7 @@ def test_failed_row_from_exception_and_from_a_dead_worker(tmp_path):
     assert rows[0]["status"] == rows[2]["status"] == "ok"
     # A worker process that dies mid-task: its row is failed, the pool replaces it, goes on.
     st = RowStore(tmp_path / "crash")
-    stats = execute(tasks, st, workers=2, quiet=True, fn_path="_sweep_hooks:crash_on_index_1")
+    stats = execute(tasks, st, workers=2, quiet=True, fn_path=f"{HOOKS}:crash_on_index_1")
     rows = {r["index"]: r for r in st.read_rows()}
     assert len(rows) == 3 and stats.worker_restarts == 1
     assert rows[1]["status"] == "failed" and "WorkerDied" in rows[1]["error"]

@@ -1,0 +1,1 @@
+"""Tests of aimpc_drake.sweep and aimpc sweep."""
