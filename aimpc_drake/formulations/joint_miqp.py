@@ -287,9 +287,10 @@ class JointMiqp:
 
         ``spacing_m`` (N,) replaces the centre-to-centre spacing L + gap of eq. (3) per step
         (the ego controller's softened fallback); each value must lie in [L, L + gap], so the
-        bodies still never overlap.  ``last_update["blocks_ok"]`` says whether the side of a
-        block of in-lane steps provably cannot flip between two steps (what the structured
-        branch-and-bound needs): d_k + d_k+1 > (largest relative speed in that period) dt."""
+        bodies still never overlap.  ``last_update["side_link"][k]`` says whether the side
+        (ahead / behind) provably cannot flip between collision rows k and k+1,
+        d_k + d_k+1 > (largest relative speed in that period) dt (``blocks_ok``: all of them);
+        the structured branch-and-bound branches on linked steps together."""
         N, dt, p, veh = self.N, self.dt, self.p, self.vehicle
         x_ego = np.asarray(x_ego, float)
         x_nv = np.asarray(x_nv, float)
@@ -340,7 +341,12 @@ class JointMiqp:
             v_hi_n = np.maximum(v_pred[:-1], v_pred[1:])
         v_rel = np.minimum(np.maximum(v_hi_e - v_lo_n, v_hi_n - v_lo_e), veh.v_max_m_s)
         last["d"] = d
-        last["blocks_ok"] = bool(np.all(d[:-1] + d[1:] > v_rel[1:] * dt))
+        # side_link[k]: the side cannot flip between collision rows k and k+1 (the structured
+        # search then branches on both steps at once); ds range: reachable s_e - s_n per step.
+        side_link = d[:-1] + d[1:] > v_rel[1:] * dt
+        last["side_link"] = side_link
+        last["blocks_ok"] = bool(np.all(side_link))
+        last["ds_range"] = (s_lo_e - s_hi_n, s_hi_e - s_lo_n)
 
         # Lateral reach: exact l(k) range over all admissible lane-command sequences.
         reach = self.lateral_reach(x_ego[3:5], ul_applied)

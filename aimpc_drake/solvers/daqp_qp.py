@@ -54,6 +54,8 @@ class DaqpQP(_QP):
 
     def solve(self, bl, bu, x0=None, y0=None, retry=True):
         L, U = self._bounds(bl, bu)
+        if L.size != self._Adense.shape[0] or U.size != L.size:  # DAQP would read past them
+            raise ValueError(f"DaqpQP: {L.size} row bounds for {self._Adense.shape[0]} rows")
         x, fval, exitflag, info = daqp.solve(
             self._H, self._f, self._Adense, np.clip(U, -_BIG, _BIG), np.clip(L, -_BIG, _BIG),
             np.zeros(L.size, dtype=np.int32))

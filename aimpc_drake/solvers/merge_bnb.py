@@ -49,6 +49,7 @@ needs no extraction at all); the cost is the program's.
 from __future__ import annotations
 
 import heapq
+import itertools
 import time
 import weakref
 
@@ -122,15 +123,19 @@ class StructuredMergeBnb:
             for mi in (veh.m1_1_s, veh.m2_1_s):
                 blocks.append(pad(I - mi * Vnfull, "n"))
             blocks.append(pad(Vn, "n"))
-            blocks.append(np.hstack([S, -Sn]))
+            Cc = np.hstack([S, -Sn])
         else:
-            blocks.append(S)
+            Cc = S
+        # Collision rows: one family per side, row k of a family belongs to step k + 1
+        # (ahead: ds_k >= d_k, behind: -ds_k >= d_k, ds_k = ds0_k + Cc[k] z).  Only the family
+        # of a step's fixed side is active at a node.
+        blocks += [Cc, -Cc]
         blocks.append(pad(S, "e"))
         self.C = np.vstack(blocks)
         nrow = self.C.shape[0]
-        self.r_coll = slice(nrow - 2 * N, nrow - N)
+        self.r_coll = slice(nrow - 3 * N, nrow - N)  # [ahead rows; behind rows]
         self.r_ramp = slice(nrow - N, nrow)
-        self.C_coll = self.C[self.r_coll]
+        self.C_coll = self.C[self.r_coll]  # (2N, nz)
         self._Csp = sp.csc_matrix(self.C)
         self._cache: dict = {}
         self._bindings = None  # (constraints, costs) of the program, read once
@@ -189,8 +194,8 @@ class StructuredMergeBnb:
                 hi.append(bi + mi * fn_vfull)
             lo.append(-fn[:, 1])
             hi.append(veh.v_max_m_s - fn[:, 1])
-        lo += [np.full(N, -np.inf), np.full(N, -np.inf)]
-        hi += [np.full(N, np.inf), np.full(N, np.inf)]
+        lo += [np.full(3 * N, -np.inf)]  # collision (ahead, behind) and ramp rows
+        hi += [np.full(3 * N, np.inf)]
         l = np.concatenate(lo)
         u = np.concatenate(hi)
         # A dense CSC pattern (explicit zeros kept) so OSQP's setup is reused across solves.
@@ -203,14 +208,30 @@ class StructuredMergeBnb:
         ds0 = fe[:, 0] - (fn[:, 0] if self.joint else st["nv_pred"][:, 0])
         return data, {"fe": fe, "fn": fn, "ds0": ds0}
 
-    def _candidates(self):
-        """Per lane-command sequence: (ul, l, mu, rho, blocks, r) after propagation; r is the
-        first step with rho = 1 (N if none)."""
+    def _view(self) -> dict:
+        """Everything the search reads from the program's last update, in one place."""
+        st = self.m.last_update
+        N = self.N
+        d = np.asarray(st.get("d", np.full(N, self.m.d_safe)), float)
+        link = np.asarray(st.get("side_link", np.zeros(max(N - 1, 0), bool)), bool)
+        ds_lo, ds_hi = st.get("ds_range", (np.full(N, -np.inf), np.full(N, np.inf)))
+        return {"d": d, "side_link": link, "ds_lo": np.asarray(ds_lo, float),
+                "ds_hi": np.asarray(ds_hi, float), "clear0": bool(st.get("clear0", False)),
+                "ul_applied": st["ul_applied"], "reach": st["reach"], "rho_lb": st["rho_lb"]}
+
+    def _candidates(self, view):
+        """Per lane-command sequence: (ul, l, mu, rho, groups, r, side0) after propagation.
+
+        r is the first step with rho = 1 (N if none).  ``groups`` partitions the in-lane steps
+        into runs whose side (ahead / behind) is shared: consecutive in-lane steps k, k+1 with
+        ``side_link[k]`` cannot have different sides (see `JointMiqp.update`).  ``side0`` (N,)
+        holds the sides forced by the reachable ds range (1 ahead, 0 behind, -1 free); a group
+        with neither side reachable makes the sequence infeasible (dropped)."""
         m, N = self.m, self.N
-        st = m.last_update
-        p = st["ul_applied"]
-        reach = st["reach"]  # (N+1, N)
-        rho_lb = st["rho_lb"]
+        p, reach, rho_lb = view["ul_applied"], view["reach"], view["rho_lb"]
+        d, link = view["d"], view["side_link"]
+        can_ahead = view["ds_hi"] >= d - FEAS_TOL
+        can_behind = view["ds_lo"] <= -d + FEAS_TOL
         out = []
         steps = np.arange(N)
         for j in range(N + 1):
@@ -223,16 +244,27 @@ class StructuredMergeBnb:
             if np.any(rho < rho_lb):
                 continue  # surely past the ramp end but not clear of the ramp: infeasible
             r = int(N - rho.sum())
-            blocks, k = [], 0
+            groups, k = [], 0
             while k < N:
                 if mu[k]:
                     k0 = k
-                    while k < N and mu[k]:
+                    k += 1
+                    while k < N and mu[k] and link[k - 1]:
                         k += 1
-                    blocks.append((k0, k))
+                    groups.append((k0, k))
                 else:
                     k += 1
-            out.append((ul, l, mu, rho, blocks, r))
+            side0 = np.full(N, -1, dtype=int)
+            ok = True
+            for k0, k1 in groups:
+                a, b = bool(can_ahead[k0:k1].all()), bool(can_behind[k0:k1].all())
+                if not (a or b):
+                    ok = False
+                    break
+                if a != b:
+                    side0[k0:k1] = 1 if a else 0
+            if ok:
+                out.append((ul, l, mu, rho, groups, r, side0))
         return out
 
     def _assemble(self, z, ul, mu, rho, beta) -> np.ndarray:
@@ -277,56 +309,73 @@ class StructuredMergeBnb:
             lambda x: float(np.sum(prog.EvalBindings(costs, x))))
 
     def __call__(self, data_full: MiqpData | None, time_limit_s=None, x0=None):
-        st = getattr(self.m, "last_update", None)
-        if st is None or not st["blocks_ok"]:
-            return None  # the side of a block could flip between steps: generic search
+        if getattr(self.m, "last_update", None) is None:
+            return None
         t_start = time.perf_counter()
         m, N = self.m, self.N
+        view = self._view()
         feasible, objective = self._checker(data_full)
         qd, ctx = self._qp_data()
         qp = QP_ENGINES[self.qp_engine](qd, self._cache)
         L0, U0 = qp.L.copy(), qp.U.copy()
-        d = np.asarray(m.last_update.get("d", np.full(N, m.d_safe)), float)  # spacing per step
-        ds0 = ctx["ds0"]
+        d, ds0 = view["d"], ctx["ds0"]
+        # Collision rows z-offsets: ahead Cc z >= d - ds0, behind -Cc z >= d + ds0.
+        e_coll = np.concatenate([d - ds0, d + ds0])
+        C_coll = self.C_coll
         fe_s = ctx["fe"][:, 0]
-        clear0 = bool(m.last_update.get("clear0", False))
+        clear0 = view["clear0"]
+        rho_prev0 = 1.0 if clear0 else 0.0
         empty = np.zeros(0)
         nodes = 0
         n_unverified = 0
         deadline = None if time_limit_s is None else t_start + float(time_limit_s)
+        qp_memo: dict = {}
 
-        def run(L, U):
-            nonlocal nodes
-            nodes += 1
-            qp.L, qp.U = L, U
-            return qp.solve(empty, empty)
-
-        def bounds_for(rho, mu, beta, relax_collision):
+        def bounds_for(r, side):
+            """Row bounds of the node QP: ramp rows from r (first step with rho = 1), the
+            collision family of each step's fixed side (side: 1 ahead, 0 behind, -1 free)."""
             L, U = L0.copy(), U0.copy()
             # Row j bounds s(j+1) unless the ego is clear at step j (see JointMiqp's ramp rows).
-            rho_prev = np.concatenate([[1.0 if clear0 else 0.0], rho[:-1]])
+            rho_prev = np.concatenate([[rho_prev0], (np.arange(N - 1) >= r).astype(float)])
             U[self.r_ramp] = np.where(rho_prev > 0.5, np.inf, m.s_end - fe_s)
-            if not relax_collision:
-                cl = np.full(N, -np.inf)
-                cu = np.full(N, np.inf)
-                ahead = (mu > 0.5) & (beta > 0.5)
-                behind = (mu > 0.5) & (beta < 0.5)
-                cl[ahead] = d[ahead] - ds0[ahead]
-                cu[behind] = -d[behind] - ds0[behind]
-                L[self.r_coll] = cl
-                U[self.r_coll] = cu
+            act = np.concatenate([side == 1, side == 0])
+            L[self.r_coll] = np.where(act, e_coll, -np.inf)
             return L, U
 
-        cands = self._candidates()
+        def node_qp(r, side):
+            """(kind, z, lb) of the node QP, memoised: sequences with the same r and the same
+            fixed sides share it."""
+            nonlocal nodes
+            key = (r, side.tobytes())
+            if key not in qp_memo:
+                nodes += 1
+                qp.L, qp.U = bounds_for(r, side)
+                kind, z, _, lb = qp.solve(empty, empty)
+                qp_memo[key] = (kind, z, lb)
+            return qp_memo[key]
+
+        def tight(r, side):
+            qp.m_.update_settings(eps_abs=1e-10, eps_rel=1e-10, max_iter=100000)
+            try:
+                qp.L, qp.U = bounds_for(r, side)
+                return qp.solve(empty, empty)
+            finally:
+                qp.m_.update_settings(eps_abs=OSQP_SETTINGS["eps_abs"],
+                                      eps_rel=OSQP_SETTINGS["eps_rel"],
+                                      max_iter=OSQP_SETTINGS["max_iter"])
+
+        cands = self._candidates(view)
         p = m.p
-        pre = m.last_update["ul_applied"]
+        pre = view["ul_applied"]
 
         def lane_const(l, ul):
             # Costs fixed by the lane sequence: q_l w (l - l_ref)^2 and the lane-change cost.
             return float(np.sum(m._ego_w * p.q_l * (l - p.l_ref) ** 2)
                          + p.q_dul * (ul[0] - pre) ** 2)
 
-        # Relaxed (collision-free) QPs, one per distinct r, in increasing r (see docstring 4).
+        free = np.full(N, -1, dtype=int)
+        # Root bounds: the collision-free relaxation, one QP per distinct r, in increasing r (a
+        # larger r only adds ramp rows: once one r is infeasible, every larger r is too).
         relaxed: dict[int, tuple] = {}
         timed_out = False
         infeasible_from = None
@@ -334,8 +383,7 @@ class StructuredMergeBnb:
             if infeasible_from is not None:
                 relaxed[r] = ("infeasible", None, np.inf)
                 continue
-            rho = (np.arange(N) >= r).astype(float)
-            kind, z, y, lb = run(*bounds_for(rho, None, None, relax_collision=True))
+            kind, z, lb = node_qp(r, free)
             if kind == "unbounded":
                 return None
             if kind == "error":
@@ -348,88 +396,99 @@ class StructuredMergeBnb:
                 timed_out = True
                 break
 
+        # Open nodes: (lower bound, tie, sequence index, side (N,), z of a QP whose bound this
+        # is, or None when the node's own QP is still to be solved).
+        tie = itertools.count()
         heap = []
         for i, c in enumerate(cands):
-            if c[5] not in relaxed or relaxed[c[5]][0] == "infeasible":
+            r = c[5]
+            if r not in relaxed:  # time limit during the relaxations: no bound
+                heapq.heappush(heap, (-np.inf, next(tie), i, c[6], None))
                 continue
-            heapq.heappush(heap, (relaxed[c[5]][2] + lane_const(c[1], c[0]), i))
-        if timed_out:  # sequences whose relaxation was not solved keep no bound
-            heap += [(-np.inf, i) for i, c in enumerate(cands) if c[5] not in relaxed]
+            kind, z, lb = relaxed[r]
+            if kind == "infeasible":
+                continue
+            forced = bool(np.any(c[6] >= 0))
+            heapq.heappush(heap, (lb + lane_const(c[1], c[0]), next(tie), i, c[6],
+                                  None if forced else z))
 
         inc_cost, inc_x = np.inf, None
-        leaf_bound = np.inf  # min dual bound over the leaves that gave no feasible point
-        leaves = []  # [lower bound, L, U, const] of the leaves solved
-        n_direct = 0
+        unresolved = np.inf  # bound of nodes that could be neither solved nor pruned
+        leaves = []  # [lower bound, r, side, const] of the leaves accepted
+        n_direct = n_branch = 0
+        tol_feas = 0.5 * FEAS_TOL
 
-        def tight(L, U):
-            qp.m_.update_settings(eps_abs=1e-10, eps_rel=1e-10, max_iter=100000)
-            try:
-                return run(L, U)
-            finally:
-                qp.m_.update_settings(eps_abs=OSQP_SETTINGS["eps_abs"],
-                                      eps_rel=OSQP_SETTINGS["eps_rel"],
-                                      max_iter=OSQP_SETTINGS["max_iter"])
-
-        def accept(z, ul, mu, rho, beta, lb_leaf, L, U, const):
+        def accept(z, ul, mu, rho, beta, lb_leaf, r, side, const):
             nonlocal inc_cost, inc_x
             x = self._assemble(z, ul, mu, rho, beta)
             if not feasible(x):
                 return False
             cost = objective(x)
-            leaves.append([lb_leaf, L, U, const])
+            leaves.append([lb_leaf, r, side, const])
             if cost < inc_cost:
                 inc_cost, inc_x = cost, x
             return True
 
-        while heap and not timed_out:
-            lb_i, i = heap[0]
+        while heap:
+            if deadline is not None and time.perf_counter() > deadline:
+                timed_out = True
+                break
+            lb_i, _, i, side, z = heap[0]
             if lb_i >= inc_cost - REL_GAP * max(1.0, abs(inc_cost)):
                 break
             heapq.heappop(heap)
-            ul, l, mu, rho, blocks, r = cands[i]
+            ul, l, mu, rho, groups, r, _ = cands[i]
             const = lane_const(l, ul)
-            kind_r, z_r, lb_r = relaxed[r]
-            # The relaxed optimum may already keep one side per block: then it is this
-            # sequence's optimum.
-            if z_r is not None:
-                ds = ds0 + self.C_coll @ z_r
-                beta, ok = np.zeros(N), True
-                for k0, k1 in blocks:
-                    seg = ds[k0:k1]
-                    if np.all(seg >= d[k0:k1] - 0.5 * FEAS_TOL):
-                        beta[k0:k1] = 1.0
-                    elif not np.all(seg <= -d[k0:k1] + 0.5 * FEAS_TOL):
-                        ok = False
-                        break
-                if ok and accept(z_r, ul, mu, rho, beta, lb_i,
-                                 *bounds_for(rho, None, None, True), const):
+            if z is None:  # solve this node's QP; re-queue it under its own bound
+                kind, z, lb = node_qp(r, side)
+                if kind in ("infeasible",):
+                    continue
+                if kind in ("unbounded", "error"):
+                    n_unverified += 1
+                    unresolved = min(unresolved, lb_i)
+                    continue
+                heapq.heappush(heap, (max(lb_i, lb + const), next(tie), i, side, z))
+                continue
+            # Which groups does z leave on no single side?
+            g = C_coll @ z - e_coll  # >= 0: that side's row holds
+            ga, gb = g[:N], g[N:]
+            beta = np.zeros(N)
+            worst, pick = 0.0, None
+            for k0, k1 in groups:
+                s0 = side[k0]
+                if s0 >= 0:
+                    beta[k0:k1] = s0
+                    continue
+                va = max(0.0, -float(ga[k0:k1].min()))
+                vb = max(0.0, -float(gb[k0:k1].min()))
+                if va <= tol_feas:
+                    beta[k0:k1] = 1.0
+                elif vb <= tol_feas:
+                    beta[k0:k1] = 0.0
+                else:
+                    v = min(va, vb)
+                    if pick is None or v > worst:
+                        worst, pick = v, (k0, k1)
+            if pick is None:  # z keeps one side per group: the node's optimum
+                if accept(z, ul, mu, rho, beta, lb_i, r, side, const):
                     n_direct += 1
                     continue
-            for sides in range(2 ** len(blocks)):
-                beta = np.zeros(N)
-                for b, (k0, k1) in enumerate(blocks):
-                    if (sides >> b) & 1:
-                        beta[k0:k1] = 1.0
-                L, U = bounds_for(rho, mu, beta, relax_collision=False)
-                kind, z, y, lb = run(L, U)
-                if kind in ("infeasible", "unbounded", "error"):
-                    n_unverified += kind == "error"
-                    if kind == "error":
-                        leaf_bound = -np.inf
+                kind, z2, _, lb2 = tight(r, side)
+                if z2 is not None and accept(z2, ul, mu, rho, beta, max(lb_i, lb2 + const), r,
+                                             side, const):
                     continue
-                if accept(z, ul, mu, rho, beta, max(lb, lb_r) + const, L, U, const):
-                    continue
-                # Re-solve tighter before giving up on this leaf.
-                kind, z, y, lb2 = tight(L, U)
-                if z is None or not accept(z, ul, mu, rho, beta, max(lb, lb2, lb_r) + const,
-                                           L, U, const):
-                    n_unverified += 1
-                    leaf_bound = min(leaf_bound, max(lb, lb_r) + const)
-            if deadline is not None and time.perf_counter() > deadline:
-                timed_out = bool(heap)
-                break
+                n_unverified += 1
+                unresolved = min(unresolved, lb_i)
+                continue
+            n_branch += 1
+            k0, k1 = pick
+            for val in (1, 0):
+                child = side.copy()
+                child[k0:k1] = val
+                heapq.heappush(heap, (lb_i, next(tie), i, child, None))
+
         def bound_now():
-            return min([leaf_bound, inc_cost] + [h[0] for h in heap] + [f[0] for f in leaves])
+            return min([unresolved, inc_cost] + [h[0] for h in heap] + [f[0] for f in leaves])
 
         bound = bound_now()
         tol = REL_GAP * max(1.0, abs(inc_cost))
@@ -443,8 +502,10 @@ class StructuredMergeBnb:
                     if kind == "infeasible":  # cannot be: the leaf had a feasible point
                         f[0] = -np.inf
             bound = bound_now()
+        n_groups = max((len(c[4]) for c in cands), default=0)
         detail = (f"structured bnb: {len(cands)} lane sequences, {len(relaxed)} relaxations, "
-                  f"{nodes} QPs, {n_direct} sequences solved by their relaxation"
+                  f"{nodes} QPs, {n_branch} side branchings (up to {n_groups} side groups), "
+                  f"{n_direct} leaves"
                   + (f", {n_unverified} node QPs failed/unverified" if n_unverified else ""))
         if timed_out:
             st_ = "time_limit_incumbent" if inc_x is not None else "time_limit_no_incumbent"
