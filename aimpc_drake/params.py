@@ -169,6 +169,10 @@ class EgoMpcParams:
     terminal_weight: float = 5.0  # J^Terminal = terminal_weight * stage cost at x(N) (open)
     gap_m: float = 3.0            # "gap" in L + gap; open: ~1/4 s at merge speed
     max_lane_changes: int = 1     # lane command may change at most once per horizon (deviation)
+    solve_time_limit_s: float = 1.0  # [s] per-step MIQP wall-time limit (`aimpc run`, controller)
+                                     # unless --time-limit / time_limit_s is given: 2.5 periods,
+                                     # ~7x the slowest bnb step of the envelope audit; at the limit
+                                     # the best admissible incumbent is applied, else the ladder
     soft_gap_fallback: bool = False  # after a proven-infeasible MIQP, re-solve with the gap of
                                      # the next 3 steps shrunk, before the safe stop; off: on the
                                      # 9 such steps of the sensitivity study it kept 0.16-0.34 m
@@ -187,6 +191,8 @@ class EgoMpcParams:
                f"integer in [1, {N_MAX}]", self.N)
         for name in ("q_s", "q_v", "q_a", "q_ua", "q_l", "q_dul", "terminal_weight", "gap_m"):
             _check(getattr(self, name) >= 0, f"ego_mpc.{name}", ">= 0", getattr(self, name))
+        _check(self.solve_time_limit_s > 0, "ego_mpc.solve_time_limit_s", "> 0 s",
+               self.solve_time_limit_s)
         _check(self.q_ua > 0, "ego_mpc.q_ua", "> 0 (keeps the QP strictly convex in u)", self.q_ua)
         _check(self.v_ref_m_s >= 0, "ego_mpc.v_ref_m_s", ">= 0 m/s", self.v_ref_m_s)
         _check(_is_int(self.l_ref) and self.l_ref in (0, 1), "ego_mpc.l_ref", "0 or 1",

@@ -84,7 +84,7 @@ def check_backend(name: str) -> None:
 def check_time_limit(value: float | None) -> None:
     if value is not None and not (math.isfinite(value) and value > 0):
         raise ValueError(f"--time-limit = {value!r} is out of range: allowed a finite "
-                         f"number > 0 s (omit it to solve to optimality)")
+                         f"number > 0 s (omit it for the scenario's ego_mpc.solve_time_limit_s)")
 
 
 def prepare_out_dir(path: str | os.PathLike | None) -> Path | None:

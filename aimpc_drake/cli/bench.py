@@ -40,12 +40,14 @@ DRAKE_BNB_MAX_N = 15         # larger horizons take minutes per instance: skippe
 TARGETS_N = 15               # the issue's targets are stated at N = 15
 
 
-def record_instances(scenario_name: str, steps: int | None = None) -> list[dict]:
-    """The ``JointMiqp.update`` inputs of a closed-loop non-adaptive run with ``bnb``.
+def record_instances(scenario_name, steps: int | None = None, method: str = "nonadaptive",
+                     time_limit_s: float | None = None) -> list[dict]:
+    """The ``JointMiqp.update`` inputs of a closed-loop run with ``bnb`` (``method``).
 
-    ``steps`` limits the run to that many controller steps (None: the scenario's duration)."""
-    sc = load_scenario(scenario_name)
-    loop = build_closed_loop(sc, "nonadaptive", "bnb")
+    ``scenario_name``: a built-in name, a YAML path or a `Scenario`.  ``steps`` limits the run
+    to that many controller steps (None: the scenario's duration)."""
+    sc = scenario_name if hasattr(scenario_name, "ego_mpc") else load_scenario(scenario_name)
+    loop = build_closed_loop(sc, method, "bnb", time_limit_s=time_limit_s)
     miqp = loop.ego_controller.miqp
     recorded: list[dict] = []
     original = miqp.update

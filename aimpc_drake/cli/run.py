@@ -100,7 +100,9 @@ def add_parser(sub) -> None:
     r.add_argument("--nv-weights", type=_floats3, metavar="QS,QV,QA")
     r.add_argument("--duration", type=finite_float, metavar="S")
     r.add_argument("--time-limit", type=finite_float, default=None, metavar="S",
-                   help="per-step MIQP time limit (default: none, solve to optimality)")
+                   help="per-step MIQP time limit (default: the scenario's "
+                        "ego_mpc.solve_time_limit_s, 1 s; at the limit the best admissible "
+                        "incumbent is applied, else the fallback ladder)")
     r.add_argument("--fault", action="append", metavar="KIND:RATE[:SEED]",
                    help="inject a fault at RATE per control step (repeatable); KIND: "
                         "solver_fail, solver_none, solver_garbage, solver_timeout, "

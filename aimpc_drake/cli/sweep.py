@@ -49,7 +49,7 @@ def add_parser(sub) -> None:
                    "(default aimpc,nonadaptive,cv,ca)")
     s.add_argument("--backend", default="auto", choices=("auto", *BACKENDS))
     s.add_argument("--time-limit", type=finite_float, default=None, metavar="S",
-                   help="per-step MIQP time limit (default: none)")
+                   help="per-step MIQP time limit (default: the scenario's ego_mpc.solve_time_limit_s, 1 s)")
     s.add_argument("--duration", type=finite_float, default=None, metavar="S",
                    help="simulated time per run (default: the scenario's)")
     ex = s.add_mutually_exclusive_group()

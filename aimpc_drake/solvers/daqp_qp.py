@@ -40,8 +40,24 @@ class DaqpQP(_QP):
     """``L <= [A; I_b] x <= U`` solved densely by DAQP; same attributes as `_QP`."""
 
     def __init__(self, data, cache=None):  # noqa: D107 - see class docstring
-        self._stack(data)
-        self._Adense = np.ascontiguousarray(self.A.toarray())
+        # The stacked rows depend only on A and on which variables have finite bounds: reuse
+        # them while the caller passes the same A object (the structured search's A is fixed).
+        fin = ((np.isfinite(data.xl) | np.isfinite(data.xu)).tobytes()
+               + np.asarray(data.binary, np.int64).tobytes())
+        ent = cache.get("daqp_stack") if cache is not None else None
+        if ent is not None and ent[0] is data.A and ent[1] == fin:
+            (self.n, self.bounded, self.row_of, self.A, self.AT, self.brows,
+             self._Adense) = ent[2]
+            self.data = data
+            self.L = np.concatenate([data.l, data.xl[self.bounded]])
+            self.U = np.concatenate([data.u, data.xu[self.bounded]])
+            self.P = data.P
+        else:
+            self._stack(data)
+            self._Adense = np.ascontiguousarray(self.A.toarray())
+            if cache is not None:
+                cache["daqp_stack"] = (data.A, fin, (self.n, self.bounded, self.row_of, self.A,
+                                                     self.AT, self.brows, self._Adense))
         self._H = np.ascontiguousarray(self.P.toarray())
         self._f = np.ascontiguousarray(data.q, dtype=float)
         self.m_ = _NoSettings()

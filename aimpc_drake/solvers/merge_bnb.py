@@ -342,16 +342,23 @@ class StructuredMergeBnb:
             L[self.r_coll] = np.where(act, e_coll, -np.inf)
             return L, U
 
+        infeasible_from = [N + 1]  # every node with r >= this is infeasible
+
         def node_qp(r, side):
             """(kind, z, lb) of the node QP, memoised: sequences with the same r and the same
-            fixed sides share it."""
+            fixed sides share it.  A larger r only adds ramp rows, so once the collision-free
+            QP of some r is infeasible, every node with a larger r is too."""
             nonlocal nodes
+            if r >= infeasible_from[0]:
+                return "infeasible", None, np.inf
             key = (r, side.tobytes())
             if key not in qp_memo:
                 nodes += 1
                 qp.L, qp.U = bounds_for(r, side)
                 kind, z, _, lb = qp.solve(empty, empty)
                 qp_memo[key] = (kind, z, lb)
+                if kind == "infeasible" and not np.any(side >= 0):
+                    infeasible_from[0] = min(infeasible_from[0], r)
             return qp_memo[key]
 
         def tight(r, side):
@@ -373,44 +380,26 @@ class StructuredMergeBnb:
             return float(np.sum(m._ego_w * p.q_l * (l - p.l_ref) ** 2)
                          + p.q_dul * (ul[0] - pre) ** 2)
 
-        free = np.full(N, -1, dtype=int)
-        # Root bounds: the collision-free relaxation, one QP per distinct r, in increasing r (a
-        # larger r only adds ramp rows: once one r is infeasible, every larger r is too).
-        relaxed: dict[int, tuple] = {}
-        timed_out = False
-        infeasible_from = None
-        for r in sorted({c[5] for c in cands}):
-            if infeasible_from is not None:
-                relaxed[r] = ("infeasible", None, np.inf)
-                continue
-            kind, z, lb = node_qp(r, free)
-            if kind == "unbounded":
-                return None
-            if kind == "error":
-                n_unverified += 1
-                lb = -np.inf
-            relaxed[r] = (kind, z, lb)
-            if kind == "infeasible":
-                infeasible_from = r
-            if deadline is not None and time.perf_counter() > deadline:
-                timed_out = True
-                break
-
-        # Open nodes: (lower bound, tie, sequence index, side (N,), z of a QP whose bound this
-        # is, or None when the node's own QP is still to be solved).
+        # Root bound: the collision-free relaxation of the smallest r bounds every sequence (a
+        # larger r only adds rows); each sequence's own relaxation is solved when it is popped.
+        # Open nodes: (lower bound, tie, sequence index, side (N,), z of the QP whose bound
+        # this is, or None when the node's own QP is still to be solved).
         tie = itertools.count()
         heap = []
-        for i, c in enumerate(cands):
-            r = c[5]
-            if r not in relaxed:  # time limit during the relaxations: no bound
-                heapq.heappush(heap, (-np.inf, next(tie), i, c[6], None))
-                continue
-            kind, z, lb = relaxed[r]
-            if kind == "infeasible":
-                continue
-            forced = bool(np.any(c[6] >= 0))
-            heapq.heappush(heap, (lb + lane_const(c[1], c[0]), next(tie), i, c[6],
-                                  None if forced else z))
+        timed_out = False
+        if cands:
+            r0 = min(c[5] for c in cands)
+            kind0, z0, lb0 = node_qp(r0, np.full(N, -1, dtype=int))
+            if kind0 == "unbounded":
+                return None
+            if kind0 == "error":
+                n_unverified += 1
+                lb0 = -np.inf
+            if kind0 != "infeasible":
+                for i, c in enumerate(cands):
+                    own = c[5] == r0 and not np.any(c[6] >= 0) and z0 is not None
+                    heapq.heappush(heap, (lb0 + lane_const(c[1], c[0]), next(tie), i, c[6],
+                                          z0 if own else None))
 
         inc_cost, inc_x = np.inf, None
         unresolved = np.inf  # bound of nodes that could be neither solved nor pruned
@@ -503,7 +492,7 @@ class StructuredMergeBnb:
                         f[0] = -np.inf
             bound = bound_now()
         n_groups = max((len(c[4]) for c in cands), default=0)
-        detail = (f"structured bnb: {len(cands)} lane sequences, {len(relaxed)} relaxations, "
+        detail = (f"structured bnb: {len(cands)} lane sequences, "
                   f"{nodes} QPs, {n_branch} side branchings (up to {n_groups} side groups), "
                   f"{n_direct} leaves"
                   + (f", {n_unverified} node QPs failed/unverified" if n_unverified else ""))

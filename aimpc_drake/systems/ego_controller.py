@@ -115,7 +115,10 @@ class AimpcController(LeafSystem):
         self.scenario = scenario
         self.mode = mode
         self.backend = backend
-        self.time_limit_s = time_limit_s
+        # Per-step MIQP time limit: the caller's, else the scenario's default (never none: a
+        # pathological solve must not look like a hang; see README "Per-step time limit").
+        self.time_limit_s = (float(time_limit_s) if time_limit_s is not None
+                             else float(scenario.ego_mpc.solve_time_limit_s))
         self.warm_start = warm_start
         self.miqp = JointMiqp(scenario.vehicle, scenario.road, scenario.ego_mpc,
                               scenario.nv_v_ref, mode)
@@ -301,11 +304,6 @@ class AimpcController(LeafSystem):
             except ValueError as exc:
                 notes.append(f"soft gap: {exc}")
                 return None
-            if self.backend in ("bnb", "auto") and not m.last_update["blocks_ok"]:
-                # The structured search's side argument does not hold at these spacings, and
-                # the generic search is not trusted on this program (see solvers/bnb.py).
-                notes.append(f"soft gap {theta}: skipped (a block's side could flip)")
-                continue
             try:
                 res = solve(m.prog, backend=self.backend, time_limit_s=self.time_limit_s,
                             initial_guess=guess, branch_priority=self._priority)

@@ -205,12 +205,13 @@ def test_tiny_imputed_weights_do_not_fool_gurobi(case):
 
 # ---------------------------------------------------------------- softened spacing (fallback)
 def _soft_spacings(m, rng):
-    """Per-step spacings in [L, L + gap]: the ego controller's soft-gap schedules and random
-    ones, kept only where the structured search's side argument holds."""
+    """Per-step spacings in [L, L + gap]: the ego controller's soft-gap schedules, random ones
+    and L all along (where a side flip between steps can no longer be excluded)."""
     L, d = m.vehicle.length_m, m.d_safe
     k = np.arange(1, m.N + 1)
     out = [L + (d - L) * np.minimum(1.0, th + (1 - th) * k / 4) for th in (0.75, 0.25, 0.0)]
     out.append(np.where(k <= 2, L + rng.uniform(0, d - L, m.N), d))
+    out.append(np.full(m.N, L))
     return out
 
 
@@ -221,8 +222,6 @@ def test_soft_spacing_matches_exhaustive_enumeration(instances, which):
     checked = 0
     for spacing in _soft_spacings(m, rng):
         m.update(**instances[which], spacing_m=spacing)
-        if not m.last_update["blocks_ok"]:
-            continue
         res = solve(m.prog, backend="bnb")
         assert "structured" in res.detail
         data = extract(m.prog)
@@ -235,7 +234,7 @@ def test_soft_spacing_matches_exhaustive_enumeration(instances, which):
         assert res.status == "optimal"
         assert res.get_optimal_cost() == pytest.approx(best, rel=1e-5, abs=1e-5)
         assert data.max_violation(res.get_x_val()) <= 1e-6
-    assert checked >= 2
+    assert checked == 5
 
 
 @pytest.mark.skipif("gurobipy" not in available_backends(), reason="gurobipy unusable")
@@ -246,8 +245,6 @@ def test_soft_spacing_matches_gurobipy(instances):
     for inst in instances[::3]:
         for spacing in _soft_spacings(m, rng):
             m.update(**inst, spacing_m=spacing)
-            if not m.last_update["blocks_ok"]:
-                continue
             r1, r2 = solve(m.prog, backend="bnb"), solve(m.prog, backend="gurobipy")
             assert r1.status == r2.status, (r1.detail, r2.detail)
             if r1.status == "optimal":
@@ -267,7 +264,52 @@ def test_spacing_is_validated_and_side_argument_checked(instances):
     m.update(**instances[0])
     assert m.last_update["blocks_ok"]  # default spacing: 2 (L + gap) > v_max dt
     # Spacing L all along: late in the horizon the reachable speeds differ by more than
-    # 2 L / dt, so a side flip cannot be excluded and the structured search must decline.
+    # 2 L / dt, so a side flip cannot be excluded: the structured search branches per step
+    # there instead of declining.
     m.update(**instances[0], spacing_m=np.full(15, L))
     assert not m.last_update["blocks_ok"]
-    assert "structured" not in solve(m.prog, backend="bnb", node_limit=50).detail
+    link = m.last_update["side_link"]
+    assert link[0] and not link[-1]
+    res = solve(m.prog, backend="bnb")
+    assert "structured" in res.detail and res.status == "optimal" and res.mip_gap <= 1e-6
+
+
+# ------------------------------------------------- short cars: side flips possible at small N
+def _short_car_miqp(N, gap_m, mode="joint"):
+    """Cars of length 1 m: 2 (L + gap) < v_rel dt early in the horizon, so the side of an
+    in-lane run may flip between two steps, and small N already exercises per-step branching."""
+    sc = SC.replace(vehicle={"length_m": 1.0}, ego_mpc={"N": N, "gap_m": gap_m})
+    return JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, mode)
+
+
+# (mode, instance, NV offset [m], NV speed minus ego speed [m/s], gap [m]): NV beside the ego,
+# chosen so that the relaxations cross the NV and the search branches (3 to 8 side branchings);
+# the first keeps the ego ahead at step 1 and behind from step 2 (a side flip inside one run of
+# in-lane steps); the last two are infeasible.
+FLIP_CASES = [("joint", 6, -3.0, 4.0, 0.2), ("joint", 9, -3.0, 4.0, 0.2),
+              ("joint", 6, 2.0, -2.0, 0.2), ("cv", 6, 2.0, -2.0, 0.2),
+              ("joint", 9, -1.0, 2.0, 1.0), ("cv", 9, -3.0, 4.0, 0.2)]
+
+
+@pytest.mark.parametrize("mode,which,off,dv,gap", FLIP_CASES)
+def test_side_flips_match_exhaustive_enumeration(instances, mode, which, off, dv, gap):
+    m = _short_car_miqp(4, gap, mode)
+    inst = dict(instances[which])
+    xe = inst["x_ego"]
+    inst["x_nv"] = np.array([xe[0] + off, xe[1] + dv, 0.0])
+    m.update(**inst)
+    assert not m.last_update["side_link"].all()
+    res = solve(m.prog, backend="bnb")
+    assert "structured" in res.detail and " 0 side branchings" not in res.detail
+    data = extract(m.prog)
+    qp = _FixedBinaryQp(data)
+    best = min(qp.cost(bits) for bits in _assignments(m, data))
+    if not np.isfinite(best):
+        assert res.status == "infeasible"
+        return
+    assert res.status == "optimal" and res.mip_gap <= 1e-6
+    assert res.get_optimal_cost() == pytest.approx(best, rel=1e-5, abs=1e-5)
+    assert data.max_violation(res.get_x_val()) <= 1e-6
+    if (which, off) == (6, -3.0) and mode == "joint":
+        plan = m.unpack(res.get_x_val(), 0.0)
+        assert plan.mu.tolist() == [1, 1, 1, 1] and plan.beta.tolist() == [1, 0, 0, 0]
