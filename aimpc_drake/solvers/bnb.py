@@ -307,8 +307,83 @@ class _QP:
         return (x, y), self.data.objective(x), lb
 
 
+#: Node-QP engine of the generic tree: "auto" = DAQP on the condensed program when DAQP is
+#: installed and the program has at most DAQP_MAX_N variables, else OSQP on the full program.
+DEFAULT_ENGINE = "auto"
+DAQP_MAX_N = 400  # [variables] dense node QPs above this size: OSQP's sparse ADMM instead
+
+
 def solve_bnb_data(data: MiqpData, time_limit_s=None, initial_guess=None,
-                   branch_priority=None, node_limit=None, cache=None) -> BnbOutcome:
+                   branch_priority=None, node_limit=None, cache=None,
+                   engine: str | None = None) -> BnbOutcome:
+    """Branch-and-bound on a :class:`MiqpData` (see the module docstring and `_solve_tree`).
+
+    ``engine``: ``"daqp"`` (dense dual active set on the *condensed* program: the continuous
+    variables defined by equality rows are eliminated first, so node QPs have only
+    inequalities and bounds), ``"osqp"`` (sparse ADMM on the full program) or ``"auto"``
+    (`DEFAULT_ENGINE`: DAQP when installed and ``data.n <= DAQP_MAX_N``).  A DAQP point is
+    mapped back to the full variables and accepted only if it satisfies the *full* program
+    within ``FEAS_TOL``; otherwise the OSQP tree runs instead.
+    """
+    from .daqp_qp import HAVE_DAQP, DaqpQP
+
+    engine = engine or DEFAULT_ENGINE
+    if engine not in ("auto", "daqp", "osqp"):
+        raise ValueError(f"engine {engine!r}: allowed auto, daqp, osqp")
+    if engine == "daqp" and not HAVE_DAQP:
+        raise ValueError("engine 'daqp': the daqp package is not installed")
+    use_daqp = engine == "daqp" or (engine == "auto" and HAVE_DAQP and 0 < data.n <= DAQP_MAX_N)
+    if not use_daqp or data.binary.size == 0:
+        return _solve_tree(data, time_limit_s, initial_guess, branch_priority, node_limit,
+                           cache, _QP)
+    t0 = time.perf_counter()
+    check_finite(data)
+    from .condense import condense
+
+    has_eq = bool(np.any(np.isfinite(data.l) & (data.l == data.u)))
+    cd = condense(data) if has_eq else None
+    work = cd.data if cd is not None else data
+    guess = prio = None
+    if initial_guess is not None:
+        guess = np.asarray(initial_guess, dtype=float).reshape(-1)
+        if guess.size != data.n:
+            raise ValueError(f"initial_guess must have {data.n} entries, got {guess.size}")
+        guess = cd.reduce(guess) if cd is not None else guess
+    if branch_priority is not None:
+        prio = np.asarray(branch_priority, dtype=float).reshape(-1)
+        if prio.size != data.n:
+            raise ValueError(f"branch_priority must have one entry per decision variable "
+                             f"({data.n}), got {prio.size}")
+        prio = prio[cd.keep] if cd is not None else prio
+    out = _solve_tree(work, time_limit_s, guess, prio, node_limit, None, DaqpQP)
+    label = (f"DAQP, condensed {work.n} of {data.n} variables" if cd is not None
+             else "DAQP")
+    def osqp_instead(why):
+        left = None if time_limit_s is None else max(1e-3, time_limit_s - (time.perf_counter()
+                                                                            - t0))
+        o2 = _solve_tree(data, left, initial_guess, branch_priority, node_limit, cache, _QP)
+        o2.detail = f"{label}: {why}: OSQP tree; " + o2.detail
+        return o2
+
+    if out.status == "error":
+        # Node QPs DAQP could not settle (ill-conditioned rows, e.g. a big-M of 1e6): the
+        # OSQP tree, with what is left of the time limit.
+        return osqp_instead(out.detail[:120])
+    if out.x is None:
+        out.detail = f"{label}; {out.detail}"
+        return out
+    x = cd.recover(out.x) if cd is not None else np.array(out.x, dtype=float)
+    x[data.binary] = np.round(x[data.binary])
+    if data.max_violation(x) > FEAS_TOL:
+        # Round-off of the elimination: never a point that violates the caller's rows.
+        return osqp_instead(f"point violates the full program by {data.max_violation(x):.1e}")
+    cost = data.objective(x)
+    o = BnbOutcome(x, cost, out.status, out.nodes, min(out.bound, cost), f"{label}; {out.detail}")
+    return o
+
+
+def _solve_tree(data: MiqpData, time_limit_s, initial_guess, branch_priority, node_limit,
+                cache, qp_class) -> BnbOutcome:
     """Branch-and-bound on a :class:`MiqpData` (see module docstring).
 
     Parameters
@@ -346,7 +421,7 @@ def solve_bnb_data(data: MiqpData, time_limit_s=None, initial_guess=None,
                               "no decision variables; a constant row is violated")
         return BnbOutcome(x, float(data.c), "optimal", 0, float(data.c),
                           "no decision variables")
-    qp = _QP(data, cache)
+    qp = qp_class(data, cache)
     prio = None
     if branch_priority is not None:
         bp = np.asarray(branch_priority, dtype=float).reshape(-1)

@@ -60,7 +60,18 @@ class DaqpQP(_QP):
                                                      self.AT, self.brows, self._Adense))
         self._H = np.ascontiguousarray(self.P.toarray())
         self._f = np.ascontiguousarray(data.q, dtype=float)
+        # DAQP factorises H: a singular H (e.g. costs linear in some variables) needs its
+        # proximal-point outer loop, which returns the exact optimum of the unregularised QP.
+        try:
+            np.linalg.cholesky(self._H + 1e-12 * np.eye(self.n) if self.n else self._H)
+            pd = self.n == 0 or (np.linalg.eigvalsh(self._H).min()
+                                 > 1e-9 * max(1.0, float(np.abs(self._H).max())))
+        except np.linalg.LinAlgError:
+            pd = False
+        self._opts = {} if pd else {"eps_prox": 1e-6}
         self.m_ = _NoSettings()
+        self._osqp = None  # OSQP on the same rows, for nodes DAQP does not solve
+        self.n_fallback = 0
         self.reused = False
         self.n_cert_ok = 0
         self.n_cert_unverified = 0
@@ -68,19 +79,62 @@ class DaqpQP(_QP):
     def set_time_limit(self, seconds):
         pass
 
+    def _lp_infeasible(self, L, U) -> bool:
+        """Independent check of an infeasibility verdict: HiGHS's simplex on the feasibility LP
+        L <= A x <= U (True only if HiGHS also proves it infeasible)."""
+        from scipy.optimize import linprog
+
+        A = self._Adense
+        up, lo = np.isfinite(U), np.isfinite(L)
+        eq = up & lo & (L == U)
+        up &= ~eq
+        lo &= ~eq
+        A_ub = np.vstack([A[up], -A[lo]])
+        b_ub = np.concatenate([U[up], -L[lo]])
+        res = linprog(np.zeros(self.n), A_ub=A_ub if A_ub.size else None,
+                      b_ub=b_ub if b_ub.size else None,
+                      A_eq=A[eq] if eq.any() else None, b_eq=U[eq] if eq.any() else None,
+                      bounds=[(None, None)] * self.n, method="highs")
+        return res.status == 2  # 2: infeasible
+
+    def _fallback(self, L, U, x0, y0):
+        if self._osqp is None:
+            self._osqp = _QP(self.data, None)
+        self.n_fallback += 1
+        o = self._osqp
+        o.L, o.U = L, U
+        return o.solve(L[o.brows], U[o.brows], x0, y0)
+
     def solve(self, bl, bu, x0=None, y0=None, retry=True):
         L, U = self._bounds(bl, bu)
         if L.size != self._Adense.shape[0] or U.size != L.size:  # DAQP would read past them
             raise ValueError(f"DaqpQP: {L.size} row bounds for {self._Adense.shape[0]} rows")
+        # Rows with equal bounds are equalities (sense 5: DAQP keeps them active throughout).
+        sense = np.where(np.isfinite(L) & (L == U), 5, 0).astype(np.int32)
         x, fval, exitflag, info = daqp.solve(
             self._H, self._f, self._Adense, np.clip(U, -_BIG, _BIG), np.clip(L, -_BIG, _BIG),
-            np.zeros(L.size, dtype=np.int32))
+            sense, **self._opts)
         if exitflag in _EXIT_INFEASIBLE:
-            return "infeasible", None, None, float("inf")
+            # Accept DAQP's verdict only with a verified Farkas certificate (its multipliers at
+            # termination): with huge coefficients (big-M 1e6) it can misjudge a feasible node.
+            # (DAQP's sign convention is the opposite of ours: try both.)
+            lam = np.asarray(info["lam"], dtype=float)
+            if lam.size == L.size and np.all(np.isfinite(lam)):
+                for cert in (-lam, lam):
+                    if self.dual_bound(None, cert, L, U, cert=True) > 0:
+                        self.n_cert_ok += 1
+                        return "infeasible", None, None, float("inf")
+            if self._lp_infeasible(L, U):
+                self.n_cert_ok += 1
+                return "infeasible", None, None, float("inf")
+            return self._fallback(L, U, x0, y0)
         if exitflag in _EXIT_UNBOUNDED:
             return "unbounded", None, None, -float("inf")
         if exitflag not in _EXIT_OPTIMAL:
-            return "error", None, None, -float("inf")
+            # Cycling, iteration limit, an overdetermined set of equalities (dependent or
+            # contradictory rows), ...: this node goes to OSQP, whose infeasibility certificates
+            # are verified (see _QP.solve).
+            return self._fallback(L, U, x0, y0)
         x = np.asarray(x, dtype=float).copy()
         y = np.asarray(info["lam"], dtype=float).copy()
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):

@@ -11,27 +11,30 @@ converges on poorly.  This module exploits what the merge MIQP is made of; it st
    mu_k = 1 exactly where l(k) > l_in (mu = 1 only adds constraints, so mu = 0 is optimal wherever
    it is allowed); rho_k = 1 exactly where l(j) >= l_clear for all j >= k (rho = 1 only relaxes the
    ramp-end bound; the suffix form satisfies the monotone cut); beta_k = 0 where mu_k = 0.
-3. **Branch on the side** (ahead / behind) once per contiguous block of mu = 1 steps: inside a
-   block the side cannot change between two steps, because that would need |Δs| to change by
-   d_k + d_k+1 (the spacings of the two steps, L + gap unless softened) in one period, more
-   than the relative speed allows (checked per update, ``JointMiqp.last_update["blocks_ok"]``,
-   from the reachable speeds; with the default spacing it always holds, 2 (L + gap) > v_max dt;
-   otherwise this path declines and the generic branch-and-bound runs).
-4. **Bound.**  A lane-sequence node's lower bound is its QP with every collision row relaxed.
-   That QP depends on the lane sequence only through the ramp-end rows, i.e. through the first
-   step r at which rho = 1, so it is solved once per distinct r (not once per sequence), in
-   increasing r: a larger r only adds ramp rows, so once one r is infeasible every larger r is
-   too and no further (slow: OSQP needs thousands of iterations to certify infeasibility) QP is
-   solved.  Nodes are explored best-bound first and pruned when their bound is within the
-   relative gap ``REL_GAP`` of the incumbent.  Bounds come from OSQP's dual vector (valid even
-   for inexact solves) through the generic solver's ``_QP`` wrapper, which also verifies
-   infeasibility certificates.  The commands have the implied bounds
-   u_min <= u <= max over the speed range of min(m_i v + b_i), so the dual residual is cancelled
-   exactly and the bounds need no radius assumption.
-5. **Leaves.**  If the relaxed solution of a sequence already satisfies the collision rows for
-   one side per block, it is that sequence's optimum and no side QP is solved; otherwise one QP
-   per side assignment.  The proven bound reported is the minimum over the open nodes and the
-   dual bounds of every leaf solved, so ``status == "optimal"`` means a proven relative gap.
+3. **Branch on the side** (ahead / behind) of *side groups*: runs of consecutive in-lane steps
+   whose side cannot differ.  Two in-lane steps k, k+1 are linked when a flip between them
+   would need |Δs| to change by d_k + d_k+1 (their spacings) in one period, more than the
+   largest relative speed from the reachable sets allows (``side_link`` of the update, any
+   per-step spacing); with the default spacing every pair is linked (2 (L + gap) > v_max dt)
+   and a group is a whole block of in-lane steps.  Where a pair is not linked the side is
+   branched on per step, so the search is exact for every spacing JointMiqp accepts.  Sides
+   excluded by the reachable ds range are fixed before any QP (``ds_range``).
+4. **Bound.**  A node is (lane sequence, sides fixed so far); its QP has the collision rows of
+   its fixed sides only (a relaxation of the disjunction at the free steps).  Best-bound
+   search: the root bound of every sequence is the collision-free QP of the smallest first
+   rho = 1 step r (a larger r only adds ramp rows), each node's own QP is solved when it is
+   popped and the node re-queued under its bound (lazy evaluation); QPs are memoised on
+   (r, fixed sides), which sequences share.  Once the collision-free QP of some r is
+   infeasible, every node with a larger r is too.  Nodes are pruned when their bound is
+   within the relative gap ``REL_GAP`` of the incumbent.  Bounds come from the QP engine's
+   dual vector through the rigorous dual-bound formula (`_QP.dual_bound`); the commands have
+   the implied bounds u_min <= u <= max over the speed range of min(m_i v + b_i), so the dual
+   residual is cancelled exactly and the bounds need no radius assumption.
+5. **Leaves.**  A node whose QP solution keeps every group on one side (within FEAS_TOL / 2)
+   is solved: that point is optimal for the node.  Otherwise the group violated most on its
+   better side is branched on (two children: ahead, behind).  The proven bound reported is the
+   minimum over the open nodes, the unresolved nodes and the dual bounds of the leaves, so
+   ``status == "optimal"`` means a proven relative gap.
 6. **Condense.**  Every node QP has only the 2N (joint) or N (CV/CA) acceleration commands as
    variables: the states are eliminated through the exact discrete dynamics, once.  The Hessian
    and constraint matrix are the same for all nodes; nodes differ only in row bounds.
