@@ -46,8 +46,8 @@ from pathlib import Path
 
 import numpy as np
 
-from aimpc_drake.bench import record_instances
-from aimpc_drake.miqp import JointMiqp
+from aimpc_drake.cli.bench import record_instances
+from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.params import load_scenario
 from aimpc_drake.solvers import available_backends, solve
 

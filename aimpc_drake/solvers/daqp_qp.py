@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .bnb import _QP
+from .osqp_qp import _QP
 
 try:  # optional dependency
     import daqp
