@@ -57,6 +57,7 @@ class RowStore:
         """Write one row now (atomic: temporary file, then rename)."""
         _, pq = _pa()
         name = f"part-{self._tag}-{next(self._seq):07d}.parquet"
+        self.parts.mkdir(parents=True, exist_ok=True)  # recreated if removed under a sweep
         tmp = self.parts / f".{name}.tmp"
         pq.write_table(_table([row]), tmp)
         final = self.parts / name
