@@ -6,6 +6,9 @@
     ego_controller --command--> ego_plant
     nv_controller  --u--------> nv_plant
 
+``nv_controller`` is the paper's NV QCQP or, by ``scenario.nv_driver.model``, a driver the ego
+did not model (IDM, aggressive, replay; :func:`nv_driver_system`).
+
 With observation faults configured (``scenario.faults``, kinds ``obs_*``) an
 ``nv_observation_faults`` system sits between ``nv_plant`` and the two systems that observe the NV
 (ego_controller, estimator); the NV controller and the plants keep the true state.
@@ -27,7 +30,10 @@ from .params import Scenario
 from .systems.ego_controller import AimpcController
 from .systems.ego_plant import EgoPlant
 from .systems.estimator import NvWeightEstimator
+from .systems.nv_aggressive import NvAggressiveDriver
 from .systems.nv_controller import NvQcqpController
+from .systems.nv_idm import NvIdmDriver
+from .systems.nv_replay import NvReplayDriver, replay_initial_state
 from .systems.nv_plant import NvPlant
 from .systems.observation_faults import NvObservationFaults
 
@@ -45,7 +51,7 @@ class ClosedLoop:
     ego_plant: EgoPlant
     nv_plant: NvPlant
     ego_controller: AimpcController
-    nv_controller: NvQcqpController
+    nv_controller: object  # NvQcqpController or a driver of nv_driver_system
     estimator: object | None
     loggers: dict[str, VectorLogSink]
 
@@ -53,8 +59,26 @@ class ClosedLoop:
 def initial_states(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     ini = scenario.initial
     x_ego = np.array([ini.ego_s0_m, ini.ego_v0_m_s, 0.0, float(scenario.road.ego_lane0), 0.0])
+    if scenario.nv_driver.model == "replay":
+        return x_ego, replay_initial_state(scenario)
     x_nv = np.array([ini.ego_s0_m + ini.nv_offset_m, ini.nv_v0_m_s, 0.0])
     return x_ego, x_nv
+
+
+def nv_driver_system(scenario: Scenario):
+    """The NV's driver selected by ``scenario.nv_driver.model`` (all have the ports of
+    :class:`NvQcqpController`: inputs ``nv_state``, ``ego_state``; outputs ``u``,
+    ``nv_status``)."""
+    model = scenario.nv_driver.model
+    if model == "qcqp":
+        return NvQcqpController(scenario)
+    if model == "idm":
+        return NvIdmDriver(scenario)
+    if model == "aggressive":
+        return NvAggressiveDriver(scenario)
+    if model == "replay":
+        return NvReplayDriver(scenario)
+    raise ValueError(f"nv_driver.model {model!r}: allowed qcqp, idm, aggressive, replay")
 
 
 def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
@@ -75,7 +99,7 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     ctrl = builder.AddSystem(AimpcController(scenario, mode=mode, backend=backend,
                                              time_limit_s=time_limit_s))
     ctrl.set_name("ego_controller")
-    nvc = builder.AddSystem(NvQcqpController(scenario))
+    nvc = builder.AddSystem(nv_driver_system(scenario))
     nvc.set_name("nv_controller")
 
     # What the ego observes of the NV: the true state, or through the observation faults.

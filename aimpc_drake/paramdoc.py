@@ -14,7 +14,8 @@ from . import params
 SECTIONS = [("vehicle", params.VehicleParams), ("road", params.RoadParams),
             ("ego_mpc", params.EgoMpcParams), ("nv_mpc", params.NvMpcParams),
             ("estimator", params.EstimatorParams), ("initial", params.InitialState),
-            ("sim", params.SimParams)]
+            ("sim", params.SimParams), ("nv_driver", params.NvDriverParams),
+            ("sumo", params.SumoParams)]
 
 
 def _comments(cls) -> dict[str, str]:

@@ -289,6 +289,101 @@ class SimParams:
                f"(0, {DURATION_MAX_S:g}] s", self.duration_s)
 
 
+#: NV driver models selectable by ``nv_driver.model`` (``--nv-model``): ``qcqp`` is the
+#: paper's NV (the MPC the ego assumes); the others are drivers the ego did not model.
+NV_MODELS = ("qcqp", "idm", "aggressive", "replay")
+NV_PERIOD_RANGE_S = (0.01, 1.0)  # rule drivers' update period: a human reacts in 0.1-1 s
+
+
+@dataclass(frozen=True)
+class NvDriverParams:
+    """Which driver moves the NV, and the parameters of the rule-based ones.
+
+    ``qcqp`` uses ``nv_mpc``; ``idm`` (Treiber, Hennecke & Helbing 2000) follows the ego once
+    the ego's body is in the NV's lane ahead of it, else cruises to ``nv_v_ref``; ``aggressive``
+    is IDM that also speeds up to deny a cut-in ahead of it; ``replay`` follows the recorded
+    trajectory ``replay_csv`` (``t,s,v,a``) and does not react.  Not in the paper.
+    """
+
+    model: str = "qcqp"           # qcqp | idm | aggressive | replay (see NV_MODELS)
+    period_s: float = 0.1         # [s] update period of idm/aggressive/replay: SUMO's step,
+                                  # a human's reaction scale, 4 updates per ego period
+    idm_a_m_s2: float = 1.5       # [m/s^2] IDM maximum acceleration a; Treiber's highway value
+    idm_b_m_s2: float = 2.0       # [m/s^2] IDM comfortable deceleration b; Treiber's value
+    idm_T_s: float = 1.5          # [s] IDM desired time headway T; Treiber's highway value
+    idm_s0_m: float = 2.0         # [m] IDM jam distance s0 (bumper to bumper); Treiber's value
+    idm_delta: float = 4.0        # IDM acceleration exponent delta; Treiber's value
+    aggr_range_m: float = 15.0    # [m] the aggressive NV contests a cut-in whose rear bumper is
+                                  # at most this far ahead of its front (about 1 s at 16 m/s)
+    aggr_dv_m_s: float = 4.0      # [m/s] it speeds up to at most v_ref + this while contesting
+    aggr_commit_lanes: float = 0.1  # [lane] the ego's lateral progress out of the acceleration
+                                    # lane (l above this) that the NV reads as a cut-in attempt
+    replay_csv: str = ""          # CSV path (t,s,v,a; t uniform from the first row) for replay;
+                                  # positions are shifted so row 1 is the NV's start
+    replay_k_s: float = 0.5       # [1/s^2] replay tracker position gain (drift correction)
+    replay_k_v: float = 1.5       # [1/s] replay tracker speed gain (critically damped with k_s)
+
+    def __post_init__(self) -> None:
+        _check(isinstance(self.model, str) and self.model in NV_MODELS, "nv_driver.model",
+               ", ".join(NV_MODELS), self.model)
+        for f in fields(self):
+            if f.name not in ("model", "replay_csv"):
+                _finite(f"nv_driver.{f.name}", getattr(self, f.name))
+        lo, hi = NV_PERIOD_RANGE_S
+        _check(lo <= self.period_s <= hi, "nv_driver.period_s", f"[{lo:g}, {hi:g}] s",
+               self.period_s)
+        for name in ("idm_a_m_s2", "idm_b_m_s2", "idm_T_s", "idm_delta", "aggr_range_m"):
+            _check(getattr(self, name) > 0, f"nv_driver.{name}", "> 0", getattr(self, name))
+        for name in ("idm_s0_m", "aggr_dv_m_s", "replay_k_s", "replay_k_v"):
+            _check(getattr(self, name) >= 0, f"nv_driver.{name}", ">= 0", getattr(self, name))
+        _check(0 < self.aggr_commit_lanes < 1, "nv_driver.aggr_commit_lanes", "(0, 1) lanes",
+               self.aggr_commit_lanes)
+        _check(isinstance(self.replay_csv, str), "nv_driver.replay_csv", "a file path (string)",
+               self.replay_csv)
+        if self.model == "replay" and not self.replay_csv:
+            raise ValueError("nv_driver.replay_csv is required when nv_driver.model is replay "
+                             "(a CSV file t,s,v,a; on the CLI --nv-csv FILE)")
+
+
+#: NV car-following models SUMO offers in ``aimpc sumo --nv-model``.
+SUMO_NV_MODELS = ("krauss", "idm")
+SUMO_DURATION_MAX_S = 120.0  # the shipped network's main road (5 km) outlasts 120 s at v_max
+
+
+@dataclass(frozen=True)
+class SumoParams:
+    """SUMO co-simulation (``aimpc sumo``): the NV is driven by SUMO, the ego by our controller.
+
+    The NV's vType is SUMO's passenger car with our length and width; with ``idm`` its IDM
+    parameters are ``nv_driver.idm_*``.  Its desired speed is ``nv_v_ref``.  Not in the paper.
+    """
+
+    step_s: float = 0.1           # [s] SUMO step; 4 per ego period (SUMO's default is 1 s, too
+                                  # coarse for a 0.4 s controller)
+    seed: int = 42                # SUMO's random seed (Krauss dawdling), fixed: reproducible
+    lateral_resolution_m: float = 0.1  # [m] sublane width: the ego's lateral motion is ours to
+                                       # 0.1 m, and a straddling ego is the NV's leader
+    krauss_sigma: float = 0.5     # Krauss driver imperfection; SUMO's default
+    krauss_tau_s: float = 1.0     # [s] Krauss reaction time / desired headway; SUMO's default
+    nv_accel_m_s2: float = 2.6    # [m/s^2] NV maximum acceleration (Krauss); SUMO's default
+    nv_decel_m_s2: float = 4.5    # [m/s^2] NV comfortable deceleration (Krauss); SUMO's default
+    nv_min_gap_m: float = 2.5     # [m] NV standstill gap (Krauss); SUMO's default
+    ssm_range_m: float = 100.0    # [m] SSM device detection range; covers every encounter here
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            _finite(f"sumo.{f.name}", getattr(self, f.name))
+        _check(0.01 <= self.step_s <= 1.0, "sumo.step_s", "[0.01, 1] s", self.step_s)
+        _check(_is_int(self.seed) and 0 <= self.seed < 2**31, "sumo.seed",
+               "an integer in [0, 2^31)", self.seed)
+        _check(0.01 <= self.lateral_resolution_m <= 1.0, "sumo.lateral_resolution_m",
+               "[0.01, 1] m", self.lateral_resolution_m)
+        _check(0 <= self.krauss_sigma <= 1, "sumo.krauss_sigma", "[0, 1]", self.krauss_sigma)
+        for name in ("krauss_tau_s", "nv_accel_m_s2", "nv_decel_m_s2", "ssm_range_m"):
+            _check(getattr(self, name) > 0, f"sumo.{name}", "> 0", getattr(self, name))
+        _check(self.nv_min_gap_m >= 0, "sumo.nv_min_gap_m", ">= 0 m", self.nv_min_gap_m)
+
+
 #: Fault kinds (see :mod:`aimpc_drake.faults`).  Solver faults act on the ego's MIQP solve;
 #: observation faults on the NV state the ego controller and the estimator see (the plants and the
 #: NV's own controller always see the true state).
@@ -370,6 +465,8 @@ class Scenario:
     sim: SimParams = field(default_factory=SimParams)
     paper_result: Mapping[str, str] = field(default_factory=dict)
     faults: FaultParams = field(default_factory=FaultParams)
+    nv_driver: NvDriverParams = field(default_factory=NvDriverParams)
+    sumo: SumoParams = field(default_factory=SumoParams)
 
     def __post_init__(self) -> None:
         for name, cls in (*_SECTIONS.items(), ("faults", FaultParams)):
@@ -434,6 +531,8 @@ _SECTIONS = {
     "estimator": EstimatorParams,
     "initial": InitialState,
     "sim": SimParams,
+    "nv_driver": NvDriverParams,
+    "sumo": SumoParams,
 }
 _TOP_KEYS = tuple(sorted({"name", "description", "paper_result", "faults", *_SECTIONS}))
 _TUPLE_FIELDS = {("nv_mpc", "q"), ("estimator", "alpha0")}

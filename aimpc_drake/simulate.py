@@ -10,14 +10,15 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from .diagram import ClosedLoop, build_closed_loop, initial_states
+from .diagram import ClosedLoop, build_closed_loop, initial_states, nv_driver_system
 from .faults import faults_injected
 from .metrics import Metrics, compute_metrics, nv_stage_cost, time_stats_ms
 from .params import Scenario
+from .safety_measures import SafetyMeasures, safety_measures
 from .systems.ego_controller import StepRecord
+from .systems._nv_driver import DRIVER_STATUS_NAMES
 from .systems.estimator import STATUS_NAMES as est_names
 from .systems.nv_controller import STATUS_CODES as nv_codes
-from .systems.nv_controller import NvQcqpController
 from .systems.nv_plant import NvPlant
 
 # Where the ego is put for the "undisturbed NV" reference run: far away in a lane the keep-out
@@ -40,6 +41,8 @@ class RunResult:
     alpha: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     estimator_status: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     nv_status: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    safety: SafetyMeasures | None = None
+    sumo: dict | None = None   # SUMO co-simulation only: collisions, SSM (aimpc_drake.cosim)
 
     @property
     def backends_used(self) -> list[str]:
@@ -61,9 +64,10 @@ class RunResult:
 
     def robustness_counts(self) -> dict:
         """What faults were injected, and the NV controller's and the estimator's statuses."""
+        names = {c: n for n, c in nv_codes.items()}
+        names.update(DRIVER_STATUS_NAMES)
         out = {"faults_injected": faults_injected(self.steps),
-               "nv_status_counts": self._code_counts(
-                   self.nv_status, {c: n for n, c in nv_codes.items()})}
+               "nv_status_counts": self._code_counts(self.nv_status, names)}
         if self.method == "aimpc":
             out["estimator_status_counts"] = self._code_counts(self.estimator_status, est_names)
         return out
@@ -83,6 +87,8 @@ class RunResult:
         return {
             "scenario": self.scenario.name,
             "method": self.method,
+            "nv_model": (self.scenario.nv_driver.model if self.sumo is None
+                         else f"sumo-{self.sumo['nv_model']}"),
             "backend": ",".join(self.backends_used) or "none",
             "merged": m.merged,
             "merge_position": m.merge_position,
@@ -95,11 +101,14 @@ class RunResult:
             "nv_cost_increase": m.nv_cost_increase,
             "ego_rms_jerk": m.ego_rms_jerk,
             "ego_max_jerk": m.ego_max_jerk,
+            "safety": (safety_measures(self.scenario, self.t, self.ego, self.nv)
+                       if self.safety is None else self.safety).to_json(),
             "alpha_history": [[float(t), *map(float, a)] for t, a in zip(self.alpha_t, self.alpha)],
             "solve_time_ms": self.solve_time_ms(),
             "solver_status_counts": self.status_counts(),
             "steps": len(self.steps),
             **self.robustness_counts(),
+            **({} if self.sumo is None else {"sumo": self.sumo}),
             "trajectory": traj,
         }
 
@@ -122,7 +131,7 @@ def build_free_nv(scenario: Scenario):
     builder = DiagramBuilder()
     _, x_nv0 = initial_states(scenario)
     nv = builder.AddSystem(NvPlant(scenario.vehicle, x_nv0))
-    nvc = builder.AddSystem(NvQcqpController(scenario))
+    nvc = builder.AddSystem(nv_driver_system(scenario))
     far = builder.AddSystem(ConstantVectorSource(_FAR_EGO))
     builder.Connect(far.get_output_port(0), nvc.GetInputPort("ego_state"))
     builder.Connect(nv.get_output_port(0), nvc.GetInputPort("nv_state"))
@@ -134,8 +143,10 @@ def build_free_nv(scenario: Scenario):
 def free_nv_from_log(scenario: Scenario, log) -> tuple[float, float]:
     """(travel, own stage cost) from the undisturbed NV's log."""
     data = log.data()
-    return (float(data[0, -1] - data[0, 0]),
-            nv_stage_cost(scenario, log.sample_times(), data.T))
+    # The stage cost is the QCQP NV's own; other drivers have no such cost (None).
+    cost = (nv_stage_cost(scenario, log.sample_times(), data.T)
+            if scenario.nv_driver.model == "qcqp" else None)
+    return float(data[0, -1] - data[0, 0]), cost
 
 
 def _simulate_free_nv(scenario: Scenario) -> tuple[float, float]:
@@ -181,7 +192,8 @@ def collect_result(loop: ClosedLoop, ctx, scenario: Scenario, method: str, T: fl
             free = _free_nv(scenario if duration_s is None
                             else scenario.replace(sim={"duration_s": T}))
     metrics = compute_metrics(scenario, t, ego, nv, cmd[:, 0], *free)
-    res = RunResult(scenario, method, metrics, t, ego, nv, cmd, nv_u[:, 0], steps)
+    res = RunResult(scenario, method, metrics, t, ego, nv, cmd, nv_u[:, 0], steps,
+                    safety=safety_measures(scenario, t, ego, nv))
     _, res.nv_status = _log(loop, ctx, "nv_status")
     if method == "aimpc":
         res.alpha_t, res.alpha = _log(loop, ctx, "alpha")

@@ -6,7 +6,7 @@ import argparse
 import json
 
 from ..diagram import METHODS
-from ..params import FaultParams, builtin_scenarios, load_scenario, parse_fault
+from ..params import NV_MODELS, FaultParams, builtin_scenarios, load_scenario, parse_fault
 from ..simulate import run_closed_loop
 from ..solvers import BACKENDS
 from ..viz.plotting import plot_run
@@ -40,6 +40,14 @@ def scenario_with_overrides(args):
         changes["nv_mpc"] = {"q": tuple(args.nv_weights)}
     if args.duration is not None:
         changes["sim"] = {"duration_s": args.duration}
+    driver = {}
+    if getattr(args, "nv_model", None) is not None:
+        driver["model"] = args.nv_model
+    if getattr(args, "nv_csv", None) is not None:
+        driver["replay_csv"] = args.nv_csv
+        driver.setdefault("model", "replay")
+    if driver:
+        changes["nv_driver"] = driver
     return sc.replace(**changes) if changes else sc
 
 
@@ -64,27 +72,45 @@ def cmd_run(args) -> int:
     if args.json:
         print(json.dumps(jsonable(out)))
     else:
-        m = run.metrics
-        st = out["solve_time_ms"]
-        print(f"scenario {sc.name}, method {args.method}, backend {out['backend']}")
-        where = "ahead of" if m.merge_position == "ahead" else "behind"
-        outcome = (f"merged {where} the NV at t = {m.merge_time_s:.2f} s"
-                   if m.merged else "unable to merge")
-        print(f"  outcome: {outcome}; collision: {'YES' if m.collision else 'no'}")
-        gap = "n/a" if m.min_gap_m is None else f"{m.min_gap_m:.2f} m"
-        dj = "n/a" if m.nv_cost_increase is None else f"{m.nv_cost_increase:.2f}"
-        print(f"  min gap in the NV's lane: {gap}; NV travel {m.nv_travel_m:.2f} m, "
-              f"hindrance {m.nv_hindrance_m:.2f} m, NV cost increase {dj}")
-        print(f"  ego jerk RMS {m.ego_rms_jerk:.2f} m/s^3, peak {m.ego_max_jerk:.2f} m/s^3")
-        if st["n"]:
-            print(f"  solve time [ms]: median {st['median']:.1f}, p95 {st['p95']:.1f}, "
-                  f"max {st['max']:.1f} over {st['n']} steps")
-        print(f"  step status: {out['solver_status_counts']}")
-        if out["faults_injected"]:
-            print(f"  faults injected: {out['faults_injected']}")
-        if args.out:
-            print(f"  figures: {', '.join(out['figures'])}")
+        print_run_summary(sc, args.method, run, out, bool(args.out))
     return 0
+
+
+def format_safety(sm: dict) -> str:
+    """One line of the surrogate safety measures (``safety`` of the JSON)."""
+    def f(key, unit, fmt=".2f"):
+        v = sm.get(key)
+        return "n/a" if v is None else f"{v:{fmt}} {unit}"
+    return (f"min THW {f('min_time_headway_s', 's')}, min TTC {f('min_ttc_s', 's')}, "
+            f"max DRAC {f('max_drac_m_s2', 'm/s^2')}, PET {f('pet_s', 's')}, "
+            f"ramp margin {f('ramp_margin_m', 'm', '.1f')}")
+
+
+def print_run_summary(sc, method: str, run, out: dict, figures: bool = False) -> None:
+    """The human-readable summary of one run (``aimpc run`` and ``aimpc sumo``)."""
+    m = run.metrics
+    st = out["solve_time_ms"]
+    print(f"scenario {sc.name}, method {method}, backend {out['backend']}, "
+          f"NV driver {out['nv_model']}")
+    where = "ahead of" if m.merge_position == "ahead" else "behind"
+    outcome = (f"merged {where} the NV at t = {m.merge_time_s:.2f} s"
+               if m.merged else "unable to merge")
+    print(f"  outcome: {outcome}; collision: {'YES' if m.collision else 'no'}")
+    gap = "n/a" if m.min_gap_m is None else f"{m.min_gap_m:.2f} m"
+    dj = "n/a" if m.nv_cost_increase is None else f"{m.nv_cost_increase:.2f}"
+    hind = "n/a" if m.nv_hindrance_m is None else f"{m.nv_hindrance_m:.2f} m"
+    print(f"  min gap in the NV's lane: {gap}; NV travel {m.nv_travel_m:.2f} m, "
+          f"hindrance {hind}, NV cost increase {dj}")
+    print(f"  ego jerk RMS {m.ego_rms_jerk:.2f} m/s^3, peak {m.ego_max_jerk:.2f} m/s^3")
+    print(f"  safety: {format_safety(out['safety'])}")
+    if st["n"]:
+        print(f"  solve time [ms]: median {st['median']:.1f}, p95 {st['p95']:.1f}, "
+              f"max {st['max']:.1f} over {st['n']} steps")
+    print(f"  step status: {out['solver_status_counts']}")
+    if out["faults_injected"]:
+        print(f"  faults injected: {out['faults_injected']}")
+    if figures:
+        print(f"  figures: {', '.join(out['figures'])}")
 
 
 def add_parser(sub) -> None:
@@ -98,6 +124,10 @@ def add_parser(sub) -> None:
     r.add_argument("--nv-offset", type=finite_float, metavar="M",
                    help="NV start position minus ego start position")
     r.add_argument("--nv-weights", type=_floats3, metavar="QS,QV,QA")
+    r.add_argument("--nv-model", choices=NV_MODELS, default=None,
+                   help="the NV's driver (default: the scenario's nv_driver.model, qcqp)")
+    r.add_argument("--nv-csv", metavar="FILE.csv",
+                   help="recorded NV trajectory (t,s,v,a) for --nv-model replay")
     r.add_argument("--duration", type=finite_float, metavar="S")
     r.add_argument("--time-limit", type=finite_float, default=None, metavar="S",
                    help="per-step MIQP time limit (default: the scenario's "

@@ -1,0 +1,65 @@
+"""The NV as an Intelligent Driver Model (IDM) driver (Treiber, Hennecke & Helbing 2000).
+
+The ego is its leader once the ego's body is in the NV's lane (l > l_in) and the ego's centre is
+ahead of the NV's; otherwise it cruises towards its desired speed ``v0 = scenario.nv_v_ref``:
+
+    u = a [1 - (v / v0)^delta - (s*(v, dv) / g)^2],   s* = s0 + max(0, v T + v dv / (2 sqrt(a b)))
+
+with ``g`` the bumper-to-bumper gap s_ego - s_nv - L and ``dv = v - v_ego`` (closing speed).  The
+command is clipped to the vehicle's admissible range [u_min, u_max(v)] and is never negative at
+standstill.  Parameters: ``scenario.nv_driver`` (``idm_*``, ``period_s``).  Ports: see
+:mod:`aimpc_drake.systems._nv_driver`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..params import NvDriverParams, Scenario, VehicleParams
+from ._nv_driver import NV_STATUS_RULE, _RuleDriver, ego_in_nv_lane
+
+
+def idm_acceleration(v: float, v0: float, gap_m: float | None, dv: float,
+                     p: NvDriverParams) -> float:
+    """IDM acceleration [m/s^2] at speed ``v`` with desired speed ``v0``; ``gap_m`` None: no
+    leader.  A gap <= 0 (overlap) returns -inf (the caller clips it to full braking)."""
+    v0 = max(float(v0), 1e-3)
+    free = 1.0 - (max(v, 0.0) / v0) ** p.idm_delta
+    if gap_m is None:
+        return p.idm_a_m_s2 * free
+    if gap_m <= 0.0:
+        return -math.inf
+    s_star = p.idm_s0_m + max(0.0, v * p.idm_T_s
+                              + v * dv / (2.0 * math.sqrt(p.idm_a_m_s2 * p.idm_b_m_s2)))
+    return p.idm_a_m_s2 * (free - (s_star / gap_m) ** 2)
+
+
+def clip_command(u: float, v: float, vehicle: VehicleParams) -> float:
+    """The admissible command range [u_min, u_max(v)]; no reversing at standstill."""
+    u = float(np.clip(u, vehicle.u_min_m_s2, vehicle.u_max(max(v, 0.0))))
+    return max(u, 0.0) if v <= 0.0 else u
+
+
+def leader_gap(scenario: Scenario, x_nv: np.ndarray, ego: np.ndarray) -> tuple[float, float] | None:
+    """(gap [m], closing speed [m/s]) to the ego if it leads the NV in the NV's lane, else None."""
+    if ego_in_nv_lane(float(ego[3]), scenario) and ego[0] > x_nv[0]:
+        return float(ego[0] - x_nv[0] - scenario.vehicle.length_m), float(x_nv[1] - ego[1])
+    return None
+
+
+class NvIdmDriver(_RuleDriver):
+    """IDM driver with the ports of ``NvQcqpController`` (period ``nv_driver.period_s``)."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        super().__init__(scenario, scenario.nv_driver.period_s, NV_STATUS_RULE)
+        self._p = scenario.nv_driver
+        self._v0 = scenario.nv_v_ref
+
+    def command(self, t, x_nv, ego, extra):
+        v = float(x_nv[1])
+        lead = leader_gap(self._scenario, x_nv, ego)
+        u = idm_acceleration(v, self._v0, None if lead is None else lead[0],
+                             0.0 if lead is None else lead[1], self._p)
+        return clip_command(u, v, self._scenario.vehicle), NV_STATUS_RULE, lead is not None

@@ -1,0 +1,121 @@
+"""An NV that follows a recorded trajectory (CSV ``t,s,v,a``, the format ``aimpc impute`` reads)
+and does not react to the ego.
+
+Simulation time 0 is the file's first row; positions are shifted so that the recording starts
+where the NV starts (``initial.nv_offset_m`` still places it), and the NV starts with the first
+row's speed and acceleration (:func:`replay_initial_state`).  Every ``nv_driver.period_s`` the
+command is the exact zero-order-hold input that makes the plant's first-order acceleration lag
+reach the recorded acceleration at the end of the period, plus a drift correction
+``k_s (s_rec - s) + k_v (v_rec - v)``.  After the last row the NV holds the last recorded speed
+(status ``replay_end``).  Ports: see :mod:`aimpc_drake.systems._nv_driver`.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..params import Scenario
+from ._nv_driver import NV_STATUS_REPLAY, NV_STATUS_REPLAY_END, _RuleDriver
+
+_COLUMNS = ("t", "s", "v", "a")
+
+
+@dataclass(frozen=True)
+class Recording:
+    """A recorded NV trajectory: times [s] from 0, positions [m], speeds [m/s], accel [m/s^2]."""
+
+    t: np.ndarray
+    s: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+
+    def at(self, t: float) -> tuple[float, float, float, bool]:
+        """(s, v, a, inside) at time ``t`` (linear interpolation; constant speed after the end)."""
+        if t <= self.t[-1]:
+            return (float(np.interp(t, self.t, self.s)), float(np.interp(t, self.t, self.v)),
+                    float(np.interp(t, self.t, self.a)), True)
+        dt = t - float(self.t[-1])
+        return float(self.s[-1] + self.v[-1] * dt), float(self.v[-1]), 0.0, False
+
+
+def read_recording(path: str | Path) -> Recording:
+    """Read ``t,s,v,a`` (extra columns ignored); ``ValueError`` naming the row for bad data."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8-sig") if path.is_file() else None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"replay CSV {path}: cannot read as UTF-8 text: {exc}") from None
+    if text is None:
+        raise ValueError(f"replay CSV {str(path)[:200]}: not a readable regular file")
+    rows = list(csv.reader(line for line in text.splitlines() if line.strip()))
+    header = [h.strip() for h in rows[0]] if rows else []
+    missing = [c for c in _COLUMNS if c not in header]
+    if missing:
+        raise ValueError(f"replay CSV {path}: missing column(s) {', '.join(missing)} "
+                         f"(expected t,s,v,a)")
+    idx = [header.index(c) for c in _COLUMNS]
+    data = []
+    for lineno, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise ValueError(f"replay CSV {path}: row {lineno} has {len(row)} fields, header "
+                             f"has {len(header)}")
+        try:
+            vals = [float(row[i]) for i in idx]
+        except ValueError:
+            raise ValueError(f"replay CSV {path}: row {lineno}: not a number") from None
+        if not all(math.isfinite(x) and abs(x) <= 1e6 for x in vals):
+            raise ValueError(f"replay CSV {path}: row {lineno}: values must be finite, |x| <= 1e6")
+        data.append(vals)
+    if len(data) < 2:
+        raise ValueError(f"replay CSV {path}: needs at least 2 rows, got {len(data)}")
+    arr = np.array(data)
+    if np.any(np.diff(arr[:, 0]) <= 0):
+        i = int(np.argmax(np.diff(arr[:, 0]) <= 0))
+        raise ValueError(f"replay CSV {path}: t must be strictly increasing (row {i + 3})")
+    if np.any(arr[:, 2] < -0.5):
+        i = int(np.argmax(arr[:, 2] < -0.5))
+        raise ValueError(f"replay CSV {path}: row {i + 2}: v = {arr[i, 2]:g} m/s is negative")
+    return Recording(arr[:, 0] - arr[0, 0], arr[:, 1], arr[:, 2], arr[:, 3])
+
+
+def replay_initial_state(scenario: Scenario) -> np.ndarray:
+    """The NV's initial [s, v, a] for ``replay``: the scenario's position, the first row's v, a."""
+    rec = read_recording(scenario.nv_driver.replay_csv)
+    ini = scenario.initial
+    return np.array([ini.ego_s0_m + ini.nv_offset_m, rec.v[0], rec.a[0]])
+
+
+class NvReplayDriver(_RuleDriver):
+    """Non-reactive NV that tracks ``scenario.nv_driver.replay_csv``.
+
+    Discrete state ``extra``: [initialised 0/1, position shift s_nv(t1) - s_rec(t1) [m]].
+    """
+
+    def __init__(self, scenario: Scenario, recording: Recording | None = None) -> None:
+        self._rec = recording or read_recording(scenario.nv_driver.replay_csv)
+        super().__init__(scenario, scenario.nv_driver.period_s, NV_STATUS_REPLAY)
+        p = scenario.nv_driver
+        self._k_s, self._k_v = p.replay_k_s, p.replay_k_v
+        self._decay = math.exp(-self._period / scenario.vehicle.tau_s)
+
+    @property
+    def recording(self) -> Recording:
+        return self._rec
+
+    def _extra_size(self) -> int:
+        return 2
+
+    def command(self, t, x_nv, ego, extra):
+        if extra[0] == 0.0:
+            extra[0], extra[1] = 1.0, float(x_nv[0]) - self._rec.at(t)[0]
+        s_rec, v_rec, _, inside = self._rec.at(t)
+        a_next = self._rec.at(t + self._period)[2]
+        # Exact ZOH input for a(t + h) = a_next under a' = (u - a) / tau, then drift correction.
+        u = (a_next - self._decay * float(x_nv[2])) / (1.0 - self._decay)
+        u += self._k_s * (s_rec + extra[1] - float(x_nv[0])) + self._k_v * (v_rec - float(x_nv[1]))
+        return u, NV_STATUS_REPLAY if inside else NV_STATUS_REPLAY_END, False

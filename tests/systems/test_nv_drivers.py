@@ -1,0 +1,197 @@
+"""NV drivers the ego did not model: IDM, aggressive gap-closing, replay (systems/nv_*.py)."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from aimpc_drake.cli import main
+from aimpc_drake.diagram import build_closed_loop, nv_driver_system
+from aimpc_drake.params import NvDriverParams, load_scenario, scenario_from_dict
+from aimpc_drake.simulate import run_closed_loop
+from aimpc_drake.systems.nv_aggressive import NvAggressiveDriver, contesting
+from aimpc_drake.systems.nv_controller import NvQcqpController
+from aimpc_drake.systems.nv_idm import NvIdmDriver, idm_acceleration
+from aimpc_drake.systems.nv_replay import read_recording
+
+from tests.helpers import TEST_BACKEND
+
+A = load_scenario("A")
+P = NvDriverParams()
+
+
+def _ports(system):
+    ins = {system.get_input_port(i).get_name(): system.get_input_port(i).size()
+           for i in range(system.num_input_ports())}
+    outs = {system.get_output_port(i).get_name(): system.get_output_port(i).size()
+            for i in range(system.num_output_ports())}
+    return ins, outs
+
+
+def _write_csv(path, t, s, v, a):
+    with open(path, "w") as f:
+        f.write("t,s,v,a\n")
+        for row in zip(t, s, v, a):
+            f.write(",".join(f"{x:.9g}" for x in row) + "\n")
+
+
+@pytest.fixture(scope="module")
+def recorded_csv(tmp_path_factory):
+    """The QCQP NV's trajectory of study A under aiMPC, sampled at 0.05 s."""
+    run = run_closed_loop(A, "aimpc", backend=TEST_BACKEND, hindrance=False)
+    path = tmp_path_factory.mktemp("replay") / "nv.csv"
+    _write_csv(path, run.t, run.nv[:, 0], run.nv[:, 1], run.nv[:, 2])
+    return path, run
+
+
+@pytest.mark.parametrize("model", ["idm", "aggressive", "replay"])
+def test_driver_ports_match_the_qcqp_controller(model, recorded_csv):
+    sc = A.replace(nv_driver={"model": model, "replay_csv": str(recorded_csv[0])})
+    drv = nv_driver_system(sc)
+    assert _ports(drv) == _ports(NvQcqpController(A))
+    for i in range(drv.num_input_ports()):
+        for o in range(drv.num_output_ports()):
+            assert not drv.HasDirectFeedthrough(i, o)
+
+
+def test_idm_known_answers():
+    # Free road: a at standstill, 0 at the desired speed, -a at twice... (1 - 2^4) a.
+    assert idm_acceleration(0.0, 16.0, None, 0.0, P) == pytest.approx(P.idm_a_m_s2)
+    assert idm_acceleration(16.0, 16.0, None, 0.0, P) == pytest.approx(0.0)
+    assert idm_acceleration(32.0, 16.0, None, 0.0, P) == pytest.approx(-15 * P.idm_a_m_s2)
+    # Equilibrium gap at equal speeds: s* / sqrt(1 - (v/v0)^delta) gives zero acceleration.
+    v = 10.0
+    s_star = P.idm_s0_m + v * P.idm_T_s
+    g_eq = s_star / math.sqrt(1 - (v / 16.0) ** P.idm_delta)
+    assert idm_acceleration(v, 16.0, g_eq, 0.0, P) == pytest.approx(0.0, abs=1e-12)
+    # Closing on the leader brakes harder than at equal speeds; an overlap is -inf.
+    assert idm_acceleration(v, 16.0, g_eq, 3.0, P) < -0.5
+    assert idm_acceleration(v, 16.0, 0.0, 0.0, P) == -math.inf
+
+
+def _driver_command(driver, x_nv, ego, t_end=0.0):
+    sim = Simulator(driver)
+    ctx = driver.GetMyContextFromRoot(sim.get_mutable_context())
+    driver.GetInputPort("nv_state").FixValue(ctx, np.asarray(x_nv, float))
+    driver.GetInputPort("ego_state").FixValue(ctx, np.asarray(ego, float))
+    sim.Initialize()
+    sim.AdvanceTo(t_end)
+    return driver.GetOutputPort("u").Eval(ctx)[0], driver.GetOutputPort("nv_status").Eval(ctx)
+
+
+def test_idm_follows_the_ego_only_when_it_is_in_its_lane_ahead():
+    sc = A.replace(nv_driver={"model": "idm"})
+    nv = [0.0, 14.0, 0.0]
+    u_free, st_free = _driver_command(NvIdmDriver(sc), nv, [10.0, 10.0, 0.0, 0.0, 0.0])
+    u_lead, st_lead = _driver_command(NvIdmDriver(sc), nv, [10.0, 10.0, 0.0, 0.9, 0.0])
+    u_behind, _ = _driver_command(NvIdmDriver(sc), nv, [-10.0, 10.0, 0.0, 1.0, 0.0])
+    assert u_free == pytest.approx(idm_acceleration(14.0, 16.0, None, 0.0, sc.nv_driver))
+    assert u_behind == pytest.approx(u_free)  # a car behind is no leader
+    assert st_free[2] == 0 and st_lead[2] == 1
+    assert u_lead == pytest.approx(A.vehicle.u_min_m_s2)  # 5.5 m gap, closing at 4 m/s: brake
+    # The command is held between updates and the status says "rule" (code 3).
+    assert st_lead[0] == 3
+
+
+def test_aggressive_contests_a_cut_in_and_yields_once_it_lost():
+    sc = A.replace(nv_driver={"model": "aggressive"})
+    nv = [0.0, 14.0, 0.0]
+    attempting = [8.0, 14.0, 0.0, 0.2, 0.3]   # ego ahead, moving out of the acceleration lane
+    assert contesting(sc, nv, attempting)
+    u, st = _driver_command(NvAggressiveDriver(sc), nv, attempting)
+    assert u == pytest.approx(A.vehicle.u_max(14.0)) and st[2] == 1
+    u_idm, _ = _driver_command(NvIdmDriver(sc.replace(nv_driver={"model": "idm"})), nv,
+                               attempting)
+    assert u > u_idm + 1.0  # IDM ignores a car that is not yet in its lane
+    # Far ahead, still on the ramp without intent, or already in its lane: no contest.
+    assert not contesting(sc, nv, [40.0, 14.0, 0.0, 0.2, 0.3])
+    assert not contesting(sc, nv, [8.0, 14.0, 0.0, 0.0, 0.0])
+    in_lane = [8.0, 14.0, 0.0, 0.9, 0.3]
+    assert not contesting(sc, nv, in_lane)
+    u_lost, _ = _driver_command(NvAggressiveDriver(sc), nv, in_lane)
+    assert u_lost < 0  # follows the ego by IDM: brakes for a 3.5 m gap
+
+
+@pytest.mark.parametrize("study", ["A", "B", "C"])
+@pytest.mark.parametrize("model", ["idm", "aggressive"])
+def test_aimpc_merges_against_unmodelled_drivers_without_collision(study, model):
+    sc = load_scenario(study).replace(nv_driver={"model": model})
+    run = run_closed_loop(sc, "aimpc", backend=TEST_BACKEND)
+    assert run.metrics.merged and not run.metrics.collision
+    assert run.metrics.min_gap_m > 0.5
+    js = run.to_json()
+    assert js["nv_model"] == model and js["nv_cost_increase"] is None
+    assert set(js["nv_status_counts"]) == {"rule"}
+    # The rule drivers never exceed the vehicle's command limits or their desired speed much.
+    assert np.all(run.nv[:, 1] <= sc.nv_v_ref + (sc.nv_driver.aggr_dv_m_s if model ==
+                                                  "aggressive" else 0.0) + 0.2)
+
+
+def test_replay_follows_the_recording_and_does_not_react(recorded_csv):
+    path, rec_run = recorded_csv
+    sc = A.replace(nv_driver={"model": "replay", "replay_csv": str(path)})
+    a = run_closed_loop(sc, "cv", backend=TEST_BACKEND, hindrance=False)
+    b = run_closed_loop(sc, "aimpc", backend=TEST_BACKEND, hindrance=False)
+    # Tracks the recording to centimetres although the ego drives differently ...
+    assert np.max(np.abs(a.nv[:, 0] - rec_run.nv[:, 0])) < 0.05
+    assert np.max(np.abs(a.nv[:, 1] - rec_run.nv[:, 1])) < 0.05
+    # ... and the same under two ego methods (to the integrator's error-controlled steps, which
+    # the ego's motion changes): the replayed NV does not react.
+    assert np.max(np.abs(a.ego[:, 0] - b.ego[:, 0])) > 0.5
+    np.testing.assert_allclose(a.nv, b.nv, atol=1e-4)
+    assert a.to_json()["nv_status_counts"] == {"replay": 21}
+
+
+def test_replay_shifts_to_the_nv_start_and_holds_speed_after_the_end(tmp_path):
+    t = np.arange(0, 2.01, 0.1)
+    path = tmp_path / "short.csv"
+    _write_csv(path, t + 100.0, 500.0 + 12.0 * t, np.full_like(t, 12.0), np.zeros_like(t))
+    sc = A.replace(nv_driver={"model": "replay", "replay_csv": str(path)},
+                   initial={"nv_offset_m": 5.0, "nv_v0_m_s": 9.0}, sim={"duration_s": 4.0})
+    run = run_closed_loop(sc, "cv", backend=TEST_BACKEND, hindrance=False)
+    assert run.nv[0, 0] == pytest.approx(5.0) and run.nv[0, 1] == pytest.approx(12.0)
+    np.testing.assert_allclose(run.nv[:, 0], 5.0 + 12.0 * run.t, atol=1e-6)
+    counts = run.to_json()["nv_status_counts"]
+    assert counts.get("replay_end", 0) >= 4  # t > 2 s: past the recording
+
+
+@pytest.mark.parametrize("text,needle", [
+    ("t,s,v\n0,0,1\n", "missing column(s) a"),
+    ("t,s,v,a\n0,0,1,0\n", "at least 2 rows"),
+    ("t,s,v,a\n0,0,1,0\n0,1,1,0\n", "strictly increasing"),
+    ("t,s,v,a\n0,0,1,0\n1,x,1,0\n", "row 3: not a number"),
+    ("t,s,v,a\n0,0,1,0\n1,nan,1,0\n", "finite"),
+])
+def test_replay_csv_errors(tmp_path, text, needle):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(ValueError) as exc:
+        read_recording(path)
+    assert needle in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_nv_driver_section_and_cli(capsys, tmp_path, recorded_csv):
+    sc = scenario_from_dict({"nv_driver": {"model": "idm", "idm_T_s": 1.0}})
+    assert sc.nv_driver.model == "idm" and sc.nv_driver.idm_T_s == 1.0
+    for bad, needle in [({"model": "human"}, "nv_driver.model"),
+                        ({"idm_T_s": -1.0}, "nv_driver.idm_T_s"),
+                        ({"period_s": 5.0}, "nv_driver.period_s"),
+                        ({"model": "replay"}, "--nv-csv"),
+                        ({"wrong": 1}, "unknown key")]:
+        with pytest.raises(ValueError) as exc:
+            scenario_from_dict({"nv_driver": bad})
+        assert needle in str(exc.value)
+    assert main(["run", "--nv-model", "replay"]) == 2
+    assert "--nv-csv" in capsys.readouterr().err
+    assert main(["run", "--nv-csv", str(tmp_path / "missing.csv")]) == 2
+    assert "not a readable regular file" in capsys.readouterr().err
+    rc = main(["run", "--scenario", "A", "--nv-model", "idm", "--backend", TEST_BACKEND,
+               "--json"])
+    assert rc == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["nv_model"] == "idm" and d["merged"] and not d["collision"]
+    assert set(d["safety"]) == {"lane_entry_time_s", "min_time_headway_s", "min_ttc_s",
+                                "max_drac_m_s2", "pet_s", "ramp_margin_m"}
+    assert d["safety"]["min_time_headway_s"] > 0
