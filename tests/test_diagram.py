@@ -1,0 +1,66 @@
+"""The closed-loop diagram: one diagram, several contexts.  All per-step memory of every system
+lives in its Context, so two contexts of one diagram advanced interleaved give exactly what each
+gives when run alone."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from aimpc_drake.diagram import build_closed_loop
+from aimpc_drake.params import load_scenario
+
+from tests.helpers import TEST_BACKEND
+
+SC = load_scenario("A")
+T_END = 4.0
+
+
+def _new_sim(loop, nv_offset_m):
+    """A simulator on its own context whose NV starts ``nv_offset_m`` ahead of the default."""
+    sim = Simulator(loop.diagram, loop.diagram.CreateDefaultContext())
+    ctx = sim.get_mutable_context()
+    nv_ctx = loop.nv_plant.GetMyMutableContextFromRoot(ctx)
+    x = nv_ctx.get_continuous_state_vector().CopyToVector()
+    x[0] += nv_offset_m
+    nv_ctx.SetContinuousState(x)
+    sim.Initialize()
+    return sim
+
+
+def _advance(sims, t_end):
+    """Advance every simulator in turn, 0.3 s at a time (not a multiple of the control period:
+    the switches fall mid-period).  The same schedule for a run alone keeps the integrator's
+    steps identical, so equality is exact."""
+    t = 0.0
+    while t < t_end - 1e-9:
+        t = min(t + 0.3, t_end)
+        for sim in sims:
+            sim.AdvanceTo(t)
+
+
+def _trace(loop, sim):
+    ctx = sim.get_context()
+    return tuple(loop.loggers[name].FindLog(ctx).data().copy()
+                 for name in ("ego", "nv", "command", "solver_stats"))
+
+
+@pytest.mark.parametrize("method", ["aimpc", "nonadaptive"])
+def test_two_contexts_interleaved_equal_separate_runs(method):
+    loop = build_closed_loop(SC, method, TEST_BACKEND)
+    offsets = (0.0, -6.0)
+    alone = []
+    for off in offsets:
+        sim = _new_sim(loop, off)
+        _advance([sim], T_END)
+        alone.append(_trace(loop, sim))
+    sims = [_new_sim(loop, off) for off in offsets]
+    _advance(sims, T_END)
+    for want, sim in zip(alone, sims):
+        got = _trace(loop, sim)
+        np.testing.assert_array_equal(got[0], want[0])  # ego states
+        np.testing.assert_array_equal(got[1], want[1])  # NV states
+        np.testing.assert_array_equal(got[2], want[2])  # ego commands
+        rows = [0, 2, 3, 4]  # status, nodes, cost, backend per step (not the wall time)
+        np.testing.assert_array_equal(got[3][rows], want[3][rows])
+    # The two initial conditions really lead to different runs.
+    assert not np.allclose(alone[0][0], alone[1][0])
