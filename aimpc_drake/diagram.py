@@ -55,8 +55,16 @@ class ClosedLoop:
     estimator: object | None
     loggers: dict[str, VectorLogSink]
 
+    def set_initial_states(self, context, x_ego, x_nv) -> None:
+        """Set both plants' states in ``context`` (a context of :attr:`diagram`): the diagram is
+        built once and re-run from other initial states without rebuilding.  The controllers'
+        memory starts empty in every new context."""
+        self.ego_plant.set_state(context, x_ego)
+        self.nv_plant.set_state(context, x_nv)
+
 
 def initial_states(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """(x_ego0, x_nv0) of a scenario: the plants' default states in the built diagram."""
     ini = scenario.initial
     x_ego = np.array([ini.ego_s0_m, ini.ego_v0_m_s, 0.0, float(scenario.road.ego_lane0), 0.0])
     if scenario.nv_driver.model == "replay":
@@ -103,17 +111,17 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     nvc.set_name("nv_controller")
 
     # What the ego observes of the NV: the true state, or through the observation faults.
-    nv_seen = nv.get_output_port(0)
+    nv_seen = nv.GetOutputPort("state")
     obs = None
     if any(scenario.faults.rate(k) > 0 for k in OBS_KINDS):
         obs = builder.AddSystem(NvObservationFaults(scenario))
-        builder.Connect(nv.get_output_port(0), obs.GetInputPort("nv_state"))
+        builder.Connect(nv.GetOutputPort("state"), obs.GetInputPort("nv_state"))
         nv_seen = obs.GetOutputPort("nv_observed")
-    builder.Connect(ego.get_output_port(0), ctrl.GetInputPort("ego_state"))
+    builder.Connect(ego.GetOutputPort("state"), ctrl.GetInputPort("ego_state"))
     builder.Connect(nv_seen, ctrl.GetInputPort("nv_state"))
     builder.Connect(ctrl.GetOutputPort("command"), ego.GetInputPort("u"))
-    builder.Connect(ego.get_output_port(0), nvc.GetInputPort("ego_state"))
-    builder.Connect(nv.get_output_port(0), nvc.GetInputPort("nv_state"))
+    builder.Connect(ego.GetOutputPort("state"), nvc.GetInputPort("ego_state"))
+    builder.Connect(nv.GetOutputPort("state"), nvc.GetInputPort("nv_state"))
     builder.Connect(nvc.GetOutputPort("u"), nv.GetInputPort("u"))
 
     estimator = None
@@ -122,23 +130,21 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     if method == "aimpc":
         estimator = builder.AddSystem(NvWeightEstimator(scenario))
         estimator.set_name("nv_weight_estimator")
-        builder.Connect(ego.get_output_port(0), estimator.GetInputPort("ego_state"))
+        builder.Connect(ego.GetOutputPort("state"), estimator.GetInputPort("ego_state"))
         builder.Connect(nv_seen, estimator.GetInputPort("nv_state"))
         builder.Connect(estimator.GetOutputPort("alpha"), ctrl.GetInputPort("alpha"))
         loggers["alpha"] = LogVectorOutput(estimator.GetOutputPort("alpha"), builder, dt)
         loggers["estimator_status"] = LogVectorOutput(
             estimator.GetOutputPort("estimator_status"), builder, dt)
 
-    loggers["ego"] = LogVectorOutput(ego.get_output_port(0), builder, LOG_PERIOD_S)
-    loggers["nv"] = LogVectorOutput(nv.get_output_port(0), builder, LOG_PERIOD_S)
+    loggers["ego"] = LogVectorOutput(ego.GetOutputPort("state"), builder, LOG_PERIOD_S)
+    loggers["nv"] = LogVectorOutput(nv.GetOutputPort("state"), builder, LOG_PERIOD_S)
     loggers["command"] = LogVectorOutput(ctrl.GetOutputPort("command"), builder, LOG_PERIOD_S)
     loggers["nv_u"] = LogVectorOutput(nvc.GetOutputPort("u"), builder, LOG_PERIOD_S)
     loggers["solver_stats"] = LogVectorOutput(ctrl.GetOutputPort("solver_stats"), builder, dt)
     loggers["nv_status"] = LogVectorOutput(nvc.GetOutputPort("nv_status"), builder, dt)
     for name, logger in loggers.items():
         logger.set_name(f"log_{name}")
-    ego.set_name("ego_plant")
-    nv.set_name("nv_plant")
     diagram = builder.Build()
     diagram.set_name(f"aimpc_closed_loop_{method}")
     return ClosedLoop(diagram, scenario, method, ego, nv, ctrl, nvc, estimator, loggers)

@@ -134,9 +134,9 @@ def build_free_nv(scenario: Scenario):
     nvc = builder.AddSystem(nv_driver_system(scenario))
     far = builder.AddSystem(ConstantVectorSource(_FAR_EGO))
     builder.Connect(far.get_output_port(0), nvc.GetInputPort("ego_state"))
-    builder.Connect(nv.get_output_port(0), nvc.GetInputPort("nv_state"))
+    builder.Connect(nv.GetOutputPort("state"), nvc.GetInputPort("nv_state"))
     builder.Connect(nvc.GetOutputPort("u"), nv.GetInputPort("u"))
-    log = LogVectorOutput(nv.get_output_port(0), builder, 0.05)
+    log = LogVectorOutput(nv.GetOutputPort("state"), builder, 0.05)
     return builder.Build(), nv, log
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from aimpc_drake.diagram import build_closed_loop
+from aimpc_drake.diagram import build_closed_loop, initial_states
 from aimpc_drake.params import load_scenario
 
 from tests.helpers import TEST_BACKEND
@@ -64,3 +64,23 @@ def test_two_contexts_interleaved_equal_separate_runs(method):
         np.testing.assert_array_equal(got[3][rows], want[3][rows])
     # The two initial conditions really lead to different runs.
     assert not np.allclose(alone[0][0], alone[1][0])
+
+
+def test_built_once_rerun_from_new_initial_states_equals_a_fresh_build():
+    """``ClosedLoop.set_initial_states`` on a new context of one diagram gives the run a diagram
+    built for those initial states gives (what a sweep needs)."""
+    other = SC.replace(initial={"nv_offset_m": SC.initial.nv_offset_m - 6.0,
+                                "ego_v0_m_s": SC.initial.ego_v0_m_s + 1.0})
+    fresh = build_closed_loop(other, "nonadaptive", TEST_BACKEND)
+    sim = Simulator(fresh.diagram)
+    _advance([sim], T_END)
+    want = _trace(fresh, sim)
+    loop = build_closed_loop(SC, "nonadaptive", TEST_BACKEND)
+    first = Simulator(loop.diagram)  # one run from the default states first
+    _advance([first], T_END)
+    sim = Simulator(loop.diagram, loop.diagram.CreateDefaultContext())
+    loop.set_initial_states(sim.get_mutable_context(), *initial_states(other))
+    _advance([sim], T_END)
+    got = _trace(loop, sim)
+    for g, w in zip(got[:3], want[:3]):
+        np.testing.assert_array_equal(g, w)

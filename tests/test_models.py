@@ -68,6 +68,33 @@ def test_plant_one_period_equals_discrete_model(plant_cls, n, m):
     np.testing.assert_allclose(x1, Ad @ x0 + Bd @ u, atol=1e-6)
 
 
+@pytest.mark.parametrize("plant_cls,A_of", [(EgoPlant, ego_continuous), (NvPlant, nv_continuous)])
+def test_plant_scalar_conversion_gives_the_model_jacobians(plant_cls, A_of):
+    """ToAutoDiffXd works and d(xdot)/d(x, u) is the model's (A, B) exactly."""
+    from pydrake.autodiffutils import AutoDiffXd, InitializeAutoDiff, ExtractGradient
+
+    A, B = A_of(VEH)
+    n, m = B.shape
+    plant = plant_cls(VEH, np.r_[0.0, 10.0, np.zeros(n - 2)]).ToAutoDiffXd()
+    ctx = plant.CreateDefaultContext()
+    xu = InitializeAutoDiff(np.arange(n + m, dtype=float) * 0.1)
+    ctx.SetContinuousState(xu[:n, 0])
+    plant.get_input_port(0).FixValue(ctx, xu[n:, 0])
+    xdot = plant.EvalTimeDerivatives(ctx).CopyToVector()
+    assert isinstance(xdot[0], AutoDiffXd)
+    np.testing.assert_array_equal(ExtractGradient(xdot), np.hstack([A, B]))
+
+
+def test_plant_state_is_set_in_the_context_not_the_constructor():
+    plant = NvPlant(VEH, [0.0, 10.0, 0.0])
+    ctx = plant.CreateDefaultContext()
+    np.testing.assert_array_equal(ctx.get_continuous_state_vector().CopyToVector(), [0, 10, 0])
+    plant.set_state(ctx, [5.0, 12.0, -1.0])
+    np.testing.assert_array_equal(ctx.get_continuous_state_vector().CopyToVector(), [5, 12, -1])
+    with pytest.raises(ValueError, match="3 entries"):
+        plant.set_state(ctx, [1.0, 2.0])
+
+
 def test_plant_rejects_bad_initial_state():
     with pytest.raises(ValueError, match="5 entries"):
         EgoPlant(VEH, [0, 1, 2])
