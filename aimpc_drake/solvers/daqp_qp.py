@@ -12,6 +12,7 @@ installed.
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import linprog
 
 from .osqp_qp import _QP
 
@@ -82,8 +83,6 @@ class DaqpQP(_QP):
     def _lp_infeasible(self, L, U) -> bool:
         """Independent check of an infeasibility verdict: HiGHS's simplex on the feasibility LP
         L <= A x <= U (True only if HiGHS also proves it infeasible)."""
-        from scipy.optimize import linprog
-
         A = self._Adense
         up, lo = np.isfinite(U), np.isfinite(L)
         eq = up & lo & (L == U)
