@@ -28,7 +28,21 @@ def _pos_int(text: str) -> int:
 
 
 def _methods(text: str) -> list[str]:
-    ms = [m.strip() for m in text.split(",") if m.strip()]
+    """``aimpc,cv,fixed:0,1,0`` -> ``["aimpc", "cv", "fixed:0,1,0"]``: a bare number continues
+    the ``fixed:`` method before it (whose weights are comma-separated too)."""
+    ms: list[str] = []
+    for tok in (t.strip() for t in text.split(",")):
+        if not tok:
+            continue
+        try:
+            float(tok)
+            is_num = True
+        except ValueError:
+            is_num = False
+        if is_num and ms and ms[-1].startswith("fixed:") and ms[-1].count(",") < 2:
+            ms[-1] += f",{tok}"
+        else:
+            ms.append(tok)
     if not ms:
         raise argparse.ArgumentTypeError(f"{text!r}: a comma-separated list of methods")
     return ms

@@ -299,3 +299,10 @@ def test_cli_sweep_bad_input(tmp_path, capsys, argv, needle):
     rc = main(["sweep", *argv, "--out", str(tmp_path / "o"), "--workers", "0"])
     err = capsys.readouterr().err
     assert rc == 2 and needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_methods_list_keeps_fixed_weights_together():
+    from aimpc_drake.cli.sweep import _methods
+
+    assert _methods("aimpc,cv,fixed:0,1,0,ca") == ["aimpc", "cv", "fixed:0,1,0", "ca"]
+    assert _methods("fixed:0.5,0.5,0,fixed:1,0,0") == ["fixed:0.5,0.5,0", "fixed:1,0,0"]
