@@ -40,6 +40,7 @@ MEANS = {
 }
 PAIRED = ("merged", "collision", "ego_rms_jerk", "ego_max_jerk", "nv_cost_increase",
           "min_time_headway_s")
+MAX_EXAMPLES = 10  # failing scenarios listed per method in the report
 # Row columns that are provenance or bookkeeping, not measures.
 NOT_MEASURES = {
     "index", "seed", "time_limit_s", "wall_s", "worker_builds", "steps", "steps_optimal",
@@ -234,6 +235,13 @@ def failure_region(rows, reference: str, methods: list[str], st: SweepStats) -> 
                             int(failed[sel].sum()), int(sel.sum())]
             entry["by_rel_speed_and_offset"] = table
             if fails:
+                entry["examples"] = [
+                    {"scenario_id": r["scenario_id"], "outcome": r.get("outcome"),
+                     "ego_v0_m_s": r.get("p.initial.ego_v0_m_s"),
+                     "nv_v0_m_s": r.get("p.initial.nv_v0_m_s"),
+                     "nv_offset_m": r.get("p.initial.nv_offset_m"),
+                     "nv_q": [r.get(f"p.nv_mpc.q[{i}]") for i in range(3)]}
+                    for r in sorted(fails, key=lambda r: r["index"])[:MAX_EXAMPLES]]
                 f_rel = np.asarray([r["p.initial.nv_v0_m_s"] - r["p.initial.ego_v0_m_s"]
                                     for r in fails])
                 entry["rel_speed_of_failures"] = {"min": float(f_rel.min()),

@@ -1,0 +1,109 @@
+"""Markdown tables of a sweep's summary, for the README.
+
+    python analysis/sweep_tables.py results/sweep_default/summary.json > results/sweep_default/tables.md
+
+reads the ``summary.json`` that ``aimpc sweep --out DIR`` writes.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+
+def pct(x) -> str:
+    if not x or x.get("rate") is None:
+        return "n/a"
+    return (f"{100 * x['rate']:.1f} [{100 * x['low']:.1f}, {100 * x['high']:.1f}]"
+            f" ({x['k']}/{x['n']})")
+
+
+def mean(x, d=2) -> str:
+    if not x or x.get("mean") is None:
+        return "n/a"
+    if x.get("low") is None:
+        return f"{x['mean']:.{d}f}"
+    return f"{x['mean']:.{d}f} [{x['low']:.{d}f}, {x['high']:.{d}f}]"
+
+
+def tables(s: dict) -> str:
+    ms = list(s["methods"])
+    out = [f"{s['scenarios']} scenarios x {len(ms)} methods; rates in % with 95 % Wilson "
+           f"intervals (k/n), means with 95 % bootstrap intervals.", ""]
+    head = "| measure | " + " | ".join(ms) + " |"
+    out += [head, "|---|" + "---|" * len(ms)]
+
+    def row(label, f):
+        out.append(f"| {label} | " + " | ".join(f(s["methods"][m]) for m in ms) + " |")
+
+    row("runs (failed)", lambda e: f"{e['runs']} ({e['failed']})")
+    for name, label in (("merged", "merge rate"), ("ahead", "merged ahead"),
+                        ("behind", "merged behind"), ("collision", "collision"),
+                        ("off_ramp", "off the end of the ramp"), ("stuck", "stuck on the ramp"),
+                        ("non_optimal_step", "runs with a step not proven optimal")):
+        row(label, lambda e, n=name: pct(e["rates"][n]))
+    row("steps not proven optimal", lambda e: f"{e['steps']['not_optimal']}/{e['steps']['total']}")
+    for name, label in (("nv_hindrance_m", "NV hindrance [m]"),
+                        ("nv_cost_increase", "NV cost increase"),
+                        ("ego_rms_jerk", "ego RMS jerk [m/s³]"),
+                        ("ego_max_jerk", "ego peak jerk [m/s³]"),
+                        ("merge_time_s", "merge time [s]"),
+                        ("min_gap_m", "min bumper gap [m]"),
+                        ("min_time_headway_s", "min time headway [s]"),
+                        ("imputation_error_final", "final weight error (L1, 0..2)")):
+        row(label, lambda e, n=name: mean(e["means"].get(n)))
+    row("min TTC [s], median (p5) over runs closing in",
+        lambda e: (f"{e['means']['min_ttc_s']['median']:.1f} ({e['means']['min_ttc_s']['p05']:.1f})"
+                   if "min_ttc_s" in e["means"] else "n/a"))
+    row("smallest min time headway [s]",
+        lambda e: (f"{e['means']['min_time_headway_s']['min']:.2f}"
+                   if "min_time_headway_s" in e["means"] else "n/a"))
+    row("solve time p50 / p95 / max [ms]",
+        lambda e: (f"{e['solve_ms']['p50']:.1f} / {e['solve_ms']['p95']:.1f} / "
+                   f"{e['solve_ms']['max']:.0f}" if e["solve_ms"] else "n/a"))
+    ref = s["reference"]
+    out += ["", f"Paired, {ref} against each method on the same scenarios: wins / ties / losses "
+            f"for {ref}, two-sided sign test p.", ""]
+    others = list(s["paired"])
+    out += ["| measure | " + " | ".join(f"vs {m}" for m in others) + " |",
+            "|---|" + "---|" * len(others)]
+    names = [n for n in ("merged", "collision", "ego_rms_jerk", "ego_max_jerk",
+                         "nv_cost_increase", "min_time_headway_s")
+             if any(n in s["paired"][m] for m in others)]
+    for n in names:
+        cells = []
+        for m in others:
+            x = s["paired"][m].get(n)
+            if not x:
+                cells.append("n/a")
+                continue
+            p = "n/a" if x["sign_test_p"] is None else f"{x['sign_test_p']:.2g}"
+            cells.append(f"{x['wins']} / {x['ties']} / {x['losses']}, p = {p}")
+        out.append(f"| {n} | " + " | ".join(cells) + " |")
+    out += ["", f"Unable to merge, and what {ref} does on those scenarios:", "",
+            f"| method | not merged | {ref} merges there |", "|---|---|---|"]
+    for m, e in s["failure_region"].items():
+        there = e.get(f"{ref}_merges_there")
+        out.append(f"| {m} | {e['not_merged']}/{e['runs']} | "
+                   f"{pct(there) if there else '-'} |")
+    for m, e in s["failure_region"].items():
+        for x in e.get("examples", []):
+            q = ",".join(f"{w:.12g}" for w in x["nv_q"])
+            out.append(f"- {m} {x['outcome']}: `aimpc run --method {m} --backend bnb "
+                       f"--ego-speed {x['ego_v0_m_s']} --nv-speed {x['nv_v0_m_s']} "
+                       f"--nv-offset {x['nv_offset_m']} --nv-weights {q}` ({x['scenario_id']})")
+    return "\n".join(out)
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 1:
+        print(__doc__, file=sys.stderr)
+        return 2
+    with open(argv[0], encoding="utf-8") as f:
+        print(tables(json.load(f)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
