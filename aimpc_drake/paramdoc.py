@@ -15,7 +15,8 @@ SECTIONS = [("vehicle", params.VehicleParams), ("road", params.RoadParams),
             ("ego_mpc", params.EgoMpcParams), ("nv_mpc", params.NvMpcParams),
             ("estimator", params.EstimatorParams), ("initial", params.InitialState),
             ("sim", params.SimParams), ("nv_driver", params.NvDriverParams),
-            ("sumo", params.SumoParams)]
+            ("sumo", params.SumoParams),
+            ("sweep", params.SweepSpace), ("sweep_stats", params.SweepStats)]
 
 
 def _comments(cls) -> dict[str, str]:
