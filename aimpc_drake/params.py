@@ -779,8 +779,9 @@ class SweepStats:
     bootstrap_resamples: int = 2000  # percentile bootstrap of means; 2000: the 2.5 % quantile
                                      # then rests on 50 resamples (Efron & Tibshirani's advice)
     bootstrap_seed: int = 0       # the report is a function of the rows only
-    tie_rel_tol: float = 1e-6     # paired numeric comparison: |a - b| <= tol * max(|a|, |b|, 1)
-                                  # is a tie (runs equal to the printed digits are not a "win")
+    tie_rel_tol: float = 1e-6     # paired numeric comparison: a tie if abs(a - b) <= tol *
+                                  # max(abs(a), abs(b), 1) (runs equal to the printed digits are
+                                  # not a "win")
 
     def __post_init__(self) -> None:
         _check(0.5 <= self.confidence < 1.0, "sweep.confidence", "[0.5, 1)", self.confidence)
