@@ -241,7 +241,7 @@ def failure_region(rows, reference: str, methods: list[str], st: SweepStats) -> 
                      "nv_v0_m_s": r.get("p.initial.nv_v0_m_s"),
                      "nv_offset_m": r.get("p.initial.nv_offset_m"),
                      "nv_q": [r.get(f"p.nv_mpc.q[{i}]") for i in range(3)]}
-                    for r in sorted(fails, key=lambda r: r["index"])[:MAX_EXAMPLES]]
+                    for r in sorted(fails, key=lambda r: r.get("index") or 0)[:MAX_EXAMPLES]]
                 f_rel = np.asarray([r["p.initial.nv_v0_m_s"] - r["p.initial.ego_v0_m_s"]
                                     for r in fails])
                 entry["rel_speed_of_failures"] = {"min": float(f_rel.min()),

@@ -1,16 +1,8 @@
 """One row per scenario x method: the scenario's full parameters, the run's metrics, provenance.
 
-Every field of :class:`~aimpc_drake.metrics.Metrics` becomes a column, so a measure another module
-adds to the metrics appears in the sweep without a change here.  Two surrogate safety measures
-are computed here from the dense log while the metrics have none of that name:
-
-* ``min_time_headway_s``: the smallest bumper gap divided by the follower's speed, over the logged
-  instants at which the ego's body is in the NV's lane (``l > l_in``, the instants of
-  ``min_gap_m``); a follower slower than 0.1 m/s is left out.
-* ``min_ttc_s``: the smallest bumper gap divided by the closing speed (follower minus leader
-  speed) over the same instants where the gap is closing.
-
-Both are None when the ego's body never enters the NV's lane (or, for TTC, never closes in).
+Every field of :class:`~aimpc_drake.metrics.Metrics` and of the run's
+:class:`~aimpc_drake.safety_measures.SafetyMeasures` becomes a column, so a measure another module
+adds to either appears in the sweep without a change here.
 """
 
 from __future__ import annotations
@@ -22,11 +14,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..params import Scenario
-from ..road import lane_thresholds
 
 KEY = ("scenario_id", "method")
-MIN_FOLLOWER_SPEED_M_S = 0.1  # below this a time headway is not meaningful
 
 
 def flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -48,26 +37,6 @@ def scenario_columns(data: Mapping[str, Any]) -> dict[str, Any]:
     """The scenario mapping as ``p.``-prefixed scalar columns (labels left out)."""
     body = {k: v for k, v in data.items() if k not in ("name", "description", "paper_result")}
     return flatten(body, "p.")
-
-
-def headway_ttc(scenario: Scenario, ego: np.ndarray, nv: np.ndarray
-                ) -> tuple[float | None, float | None]:
-    veh, road = scenario.vehicle, scenario.road
-    l_in, _ = lane_thresholds(veh, road)
-    inside = ego[:, 3] > l_in
-    if not np.any(inside):
-        return None, None
-    se, ve, sn, vn = ego[inside, 0], ego[inside, 1], nv[inside, 0], nv[inside, 1]
-    gap = np.abs(se - sn) - veh.length_m
-    ego_follows = se < sn
-    v_f = np.where(ego_follows, ve, vn)
-    v_l = np.where(ego_follows, vn, ve)
-    ok = v_f > MIN_FOLLOWER_SPEED_M_S
-    thw = float(np.min(gap[ok] / v_f[ok])) if np.any(ok) else None
-    closing = v_f - v_l
-    c = closing > 1e-9
-    ttc = float(np.min(gap[c] / closing[c])) if np.any(c) else None
-    return thw, ttc
 
 
 def _num(x):
@@ -92,9 +61,9 @@ def result_row(res, scenario_data: Mapping[str, Any]) -> dict[str, Any]:
     """The metric columns of one :class:`~aimpc_drake.simulate.RunResult`."""
     m = res.metrics
     row: dict[str, Any] = {}
-    thw, ttc = headway_ttc(res.scenario, res.ego, res.nv)
-    row["min_time_headway_s"], row["min_ttc_s"] = thw, ttc
     row.update({k: _num(v) for k, v in dataclasses.asdict(m).items()})
+    if res.safety is not None:
+        row.update({k: _num(v) for k, v in res.safety.to_json().items()})
     row["outcome"] = outcome(m)
     status = res.status_counts()
     row["steps"] = len(res.steps)

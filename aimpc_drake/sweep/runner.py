@@ -4,7 +4,7 @@ A :class:`LoopRunner` lives in one worker process (or thread).  For each method 
 *structure* of a scenario (everything a system reads at construction: vehicle, road, both MPCs'
 parameters, the estimator, the faults) it builds the closed-loop diagram and its ``Simulator``
 once.  A run then resets that Simulator's Context to the diagram's defaults, writes the scenario's
-initial states into the two plants' continuous state, clears the loggers, and simulates.  Initial
+initial states into the two plants (``ClosedLoop.set_initial_states``), clears the loggers, and simulates.  Initial
 speeds and the NV offset therefore never rebuild anything; a new NV weight vector or ramp length
 builds one more diagram (kept in a bounded LRU cache).  Nothing Drake is ever pickled: workers
 receive plain scenario dictionaries and return plain rows.
@@ -39,12 +39,13 @@ class _Entry:
     sim: Simulator
 
 
-def _reset(sim: Simulator, diagram, plants_and_states, loggers) -> None:
+def _reset(sim: Simulator, diagram, set_states, loggers) -> None:
+    """Context back to the diagram's defaults at t = 0, ``set_states(context)`` writes the
+    initial states, the loggers emptied, the integrator reset."""
     ctx = sim.get_mutable_context()
     diagram.SetDefaultContext(ctx)
     ctx.SetTime(0.0)
-    for plant, x0 in plants_and_states:
-        plant.GetMyMutableContextFromRoot(ctx).SetContinuousState(x0)
+    set_states(ctx)
     for lg in loggers:
         lg.FindMutableLog(ctx).Clear()
     # The error-controlled integrator carries its step-size history from the last run; reset
@@ -100,7 +101,7 @@ class LoopRunner:
             self._lru_put(self._free, skey, cached, self.max_cached)
         diagram, nv, log, sim = cached
         _, x_nv0 = initial_states(scenario)
-        _reset(sim, diagram, [(nv, x_nv0)], [log])
+        _reset(sim, diagram, lambda ctx: nv.set_state(ctx, x_nv0), [log])
         sim.AdvanceTo(scenario.sim.duration_s)
         value = free_nv_from_log(scenario, log.FindLog(sim.get_context()))
         self._lru_put(self._free_values, vkey, value, 4 * self.max_cached)
@@ -111,7 +112,7 @@ class LoopRunner:
         entry = self._entry(scenario, method)
         loop, sim = entry.loop, entry.sim
         x_ego0, x_nv0 = initial_states(scenario)
-        _reset(sim, loop.diagram, [(loop.ego_plant, x_ego0), (loop.nv_plant, x_nv0)],
+        _reset(sim, loop.diagram, lambda ctx: loop.set_initial_states(ctx, x_ego0, x_nv0),
                loop.loggers.values())
         T = scenario.sim.duration_s
         sim.AdvanceTo(T)

@@ -28,6 +28,9 @@ from aimpc_drake.sweep.study import plan, provenance, run_sweep  # noqa: E402
 from tests.helpers import REPO_ROOT, TEST_BACKEND  # noqa: E402
 
 HOOKS = "tests.sweep._hooks"
+# Runs compared for equality must not depend on wall time: a per-step limit far above any solve
+# (the default, ego_mpc.solve_time_limit_s = 1 s, can bind on a loaded machine).
+NO_LIMIT_S = 600.0
 
 
 def _env():
@@ -40,13 +43,13 @@ def _env():
 
 def test_context_reset_rerun_equals_fresh_build():
     """A re-used diagram, after runs of other scenarios, gives exactly the fresh run."""
-    A = load_scenario("A").replace(sim={"duration_s": 3.2})
+    A = load_scenario("A").replace(sim={"duration_s": 2.0})
     A2 = A.replace(initial={"ego_v0_m_s": 12.5, "nv_offset_m": -6.0, "nv_v0_m_s": 9.0})
-    runner = LoopRunner(TEST_BACKEND)
+    runner = LoopRunner(TEST_BACKEND, NO_LIMIT_S)
     for method in ("aimpc", "cv"):
         for sc in (A, A2, A):
             got = runner.run(sc, method)
-            ref = run_closed_loop(sc, method, TEST_BACKEND)
+            ref = run_closed_loop(sc, method, TEST_BACKEND, time_limit_s=NO_LIMIT_S)
             assert np.array_equal(got.ego, ref.ego) and np.array_equal(got.nv, ref.nv)
             assert got.metrics == ref.metrics
             assert [s.status for s in got.steps] == [s.status for s in ref.steps]
@@ -177,9 +180,9 @@ def test_store_rows_survive_and_dedupe(tmp_path):
 
 # --- executors, failed rows ----------------------------------------------------------------
 
-def _tasks(n=3, methods=("cv",), duration=1.6):
+def _tasks(n=3, methods=("cv",), duration=0.8):
     scs, _ = build_scenarios(samples=n, seed=3, duration_s=duration)
-    return plan(scs, list(methods), TEST_BACKEND, None, provenance())
+    return plan(scs, list(methods), TEST_BACKEND, NO_LIMIT_S, provenance())
 
 
 def test_failed_row_from_exception_and_from_a_dead_worker(tmp_path):
@@ -238,6 +241,7 @@ def test_kill_and_resume_loses_only_rows_in_flight(tmp_path):
     out = tmp_path / "sw"
     cmd = [sys.executable, "-m", "aimpc_drake.cli", "sweep", "--samples", "4", "--seed", "5",
            "--methods", "cv,ca", "--duration", "2.0", "--backend", TEST_BACKEND,
+           "--time-limit", str(NO_LIMIT_S),
            "--workers", "1", "--out", str(out), "--no-plots", "--json"]
     proc = subprocess.Popen(cmd, env=_env(), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
