@@ -50,6 +50,7 @@ from aimpc_drake.cli.bench import record_instances
 from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.params import load_scenario
 from aimpc_drake.solvers import available_backends, solve
+from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
 
 SEED = 20261215
 N = 15
@@ -95,12 +96,13 @@ def sample(i: int):
 def _solve_all(sc, mode, instances, backend, limit):
     m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, mode)
     prio = m.branch_priority()
+    merge = StructuredMergeBnb(m)
     out, prev = [], None
     for inst in instances:
-        m.update(**inst)
+        upd = m.update(**inst)
         guess = m.shifted_guess(prev) if prev is not None else None
         res = solve(m.prog, backend=backend, time_limit_s=limit, initial_guess=guess,
-                    branch_priority=prio)
+                    branch_priority=prio, structured=merge.bound(upd))
         prev = m.unpack(res.get_x_val(), inst["t0"]) if res.is_success() else None
         out.append(dict(status=res.status, time_ms=1e3 * res.solve_time_s,
                         cost=float(res.get_optimal_cost()) if res.is_success() else None,

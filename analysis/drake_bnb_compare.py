@@ -19,6 +19,7 @@ from aimpc_drake.cli.bench import record_instances
 from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.params import load_scenario
 from aimpc_drake.solvers import solve
+from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
 
 
 def main(argv=None) -> int:
@@ -29,9 +30,9 @@ def main(argv=None) -> int:
         sc = load_scenario(study)
         m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, "joint")
         for inst in record_instances(study, steps=20)[:2]:
-            m.update(**inst)
+            upd = m.update(**inst)
             with contextlib.redirect_stdout(io.StringIO()):
-                rb = solve(m.prog, backend="bnb")
+                rb = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
                 t = time.perf_counter()
                 rd = solve(m.prog, backend="drake-bnb", node_limit=100000)
                 td = time.perf_counter() - t

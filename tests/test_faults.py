@@ -15,6 +15,7 @@ from aimpc_drake.params import FAULT_KINDS, FaultParams, FaultSpec, load_scenari
 from aimpc_drake.simulate import run_closed_loop
 from aimpc_drake.solvers import solve
 from aimpc_drake.solvers.faulty import faulty_solve
+from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
 
 from tests.helpers import TEST_BACKEND, assert_ego_admissible
 
@@ -119,9 +120,9 @@ def test_same_seed_same_run_other_seed_other_schedule():
 
 def test_faulty_solve_semantics():
     m = JointMiqp(SC.vehicle, SC.road, SC.ego_mpc, SC.nv_v_ref, "cv")
-    m.update(0.0, np.array([0, 10, 0, 0, 0.0]), np.array([0, 12, 0.0]), 0, np.full(3, 1 / 3),
-             0.0, 0.0)
-    kw = dict(backend=TEST_BACKEND)
+    upd = m.update(0.0, np.array([0, 10, 0, 0, 0.0]), np.array([0, 12, 0.0]), 0,
+                   np.full(3, 1 / 3), 0.0, 0.0)
+    kw = dict(backend=TEST_BACKEND, structured=StructuredMergeBnb(m).bound(upd))
 
     def inj(kind):
         return FaultInjector(FaultParams({kind: FaultSpec(1.0)}), 0.4)

@@ -29,7 +29,7 @@ from ..diagram import build_closed_loop
 from ..formulations.joint_miqp import JointMiqp
 from ..params import N_MAX, load_scenario
 from ..solvers import BACKENDS, available_backends, solve
-from ..solvers.merge_bnb import DEFAULT_QP_ENGINE
+from ..solvers.merge_bnb import DEFAULT_QP_ENGINE, StructuredMergeBnb
 from ._common import c_stdout_to_stderr, check_time_limit, finite_float, jsonable
 
 DEFAULT_HORIZONS = (10, 15, 20, 30, 45)
@@ -42,32 +42,26 @@ TARGETS_N = 15               # the issue's targets are stated at N = 15
 
 def record_instances(scenario_name, steps: int | None = None, method: str = "nonadaptive",
                      time_limit_s: float | None = None) -> list[dict]:
-    """The ``JointMiqp.update`` inputs of a closed-loop run with ``bnb`` (``method``).
+    """The ``JointMiqp.update`` inputs of a closed-loop run with ``bnb`` (``method``), read
+    from the ego controller's step records (``StepRecord.miqp_update``).
 
     ``scenario_name``: a built-in name, a YAML path or a `Scenario`.  ``steps`` limits the run
     to that many controller steps (None: the scenario's duration)."""
     sc = scenario_name if hasattr(scenario_name, "ego_mpc") else load_scenario(scenario_name)
     loop = build_closed_loop(sc, method, "bnb", time_limit_s=time_limit_s)
-    miqp = loop.ego_controller.miqp
-    recorded: list[dict] = []
-    original = miqp.update
-
-    def recording_update(t0, x_ego, x_nv, ul_applied, alpha=None, ego_s_ref0=0.0,
-                         nv_s_ref0=0.0, spacing_m=None):
-        if spacing_m is None:  # the step's MIQP (not the fallback's softened re-solves)
-            recorded.append(dict(t0=float(t0), x_ego=np.array(x_ego, float),
-                                 x_nv=np.array(x_nv, float), ul_applied=int(round(ul_applied)),
-                                 alpha=None if alpha is None else np.array(alpha, float),
-                                 ego_s_ref0=float(ego_s_ref0), nv_s_ref0=float(nv_s_ref0)))
-        return original(t0, x_ego, x_nv, ul_applied, alpha, ego_s_ref0, nv_s_ref0, spacing_m)
-
-    miqp.update = recording_update  # instance attribute: this loop's MIQP only
     sim = Simulator(loop.diagram)
     sim.Initialize()
     T = sc.sim.duration_s
     if steps is not None:
         T = min(T, (steps - 0.5) * sc.dt_s)
     sim.AdvanceTo(T)
+    ctrl = loop.ego_controller
+    recorded = []
+    for rec in ctrl.history(ctrl.GetMyContextFromRoot(sim.get_context())):
+        if rec.miqp_update is not None:  # the step's MIQP (not the fallback's re-solves)
+            inst = rec.miqp_update.inputs()
+            del inst["spacing_m"]  # None: the step's own MIQP
+            recorded.append(inst)
     return recorded[:steps] if steps is not None else recorded
 
 
@@ -77,15 +71,16 @@ def _solve_sequence(scenario_name, N, instances, backend, time_limit_s, node_lim
     sc = load_scenario(scenario_name).replace(ego_mpc={"N": N})
     miqp = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, "joint")
     prio = miqp.branch_priority()
+    merge_bnb = StructuredMergeBnb(miqp)
     out, prev = [], None
     for inst in instances:
-        miqp.update(**inst)
+        update = miqp.update(**inst)
         guess = miqp.shifted_guess(prev) if prev is not None else None
         kw = {}
         if backend != "drake-bnb":
             kw = dict(initial_guess=guess, branch_priority=prio)
         res = solve(miqp.prog, backend=backend, time_limit_s=time_limit_s,
-                    node_limit=node_limit, **kw)
+                    node_limit=node_limit, structured=merge_bnb.bound(update), **kw)
         prev = miqp.unpack(res.get_x_val(), inst["t0"]) if res.is_success() else None
         out.append(dict(time_ms=1e3 * res.solve_time_s, nodes=int(res.nodes),
                         status=res.status, mip_gap=float(res.mip_gap),

@@ -48,7 +48,7 @@ structure never changes after construction.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Literal
 
 import numpy as np
@@ -57,13 +57,75 @@ from pydrake.solvers import MathematicalProgram
 from ..models import DiscreteModels
 from ..params import EgoMpcParams, RoadParams, VehicleParams
 from ..road import lane_thresholds
-from ..solvers import register_structure
-from ..solvers.merge_bnb import StructuredMergeBnb
 
 Mode = Literal["joint", "cv", "ca"]
 NV_U_REG = 1e-3  # [1/(m/s^2)^2] keeps the NV's predicted command unique when alpha_a = 0
 M_MARGIN_M = 2.0  # [m] added to reachable-set big-M values (samples vs continuous time)
 ALPHA_SNAP = 1e-9  # NV weights below this fraction of their sum are set to exactly 0 (see update)
+
+
+def _own(v):
+    """A private copy of arrays (also inside tuples), so that freezing them aliases nothing."""
+    if isinstance(v, np.ndarray):
+        return v.copy()
+    if isinstance(v, tuple):
+        return tuple(_own(a) for a in v)
+    return v
+
+
+@dataclass(frozen=True)
+class MiqpUpdate:
+    """What one :meth:`JointMiqp.update` set: its inputs and the data derived from them that a
+    structured solver needs (``aimpc_drake.solvers.merge_bnb``).  Frozen, arrays read-only.
+
+    Inputs: ``t0`` [s], ``x_ego`` (5), ``x_nv`` (3), ``ul_applied`` (0/1), ``alpha`` (3, after
+    snapping tiny weights to 0; None unless mode "joint"), ``ego_s_ref0`` / ``nv_s_ref0`` [m]
+    (reference origins), ``spacing_m`` (the caller's per-step spacing, None for L + gap).
+    Derived: ``nv_pred`` (N, 3) the fixed NV prediction (cv/ca; None for joint), ``d`` (N) the
+    spacing used [m], ``side_link`` (N-1) whether the side cannot flip between collision rows k
+    and k+1, ``blocks_ok`` (all linked), ``ds_range`` (lower, upper bounds of s_e - s_n per step
+    over the reachable sets [m]), ``clear0`` (ego already clear of the acceleration lane),
+    ``reach`` (N+1, N) lateral positions per lane-command switch time, ``rho_lb`` (N) forced
+    ramp binaries, ``ego_s_ref`` / ``nv_s_ref`` (N) position references [m].
+    """
+
+    t0: float
+    x_ego: np.ndarray
+    x_nv: np.ndarray
+    ul_applied: int
+    alpha: np.ndarray | None
+    ego_s_ref0: float
+    nv_s_ref0: float
+    spacing_m: np.ndarray | None
+    nv_pred: np.ndarray | None
+    d: np.ndarray
+    side_link: np.ndarray
+    blocks_ok: bool
+    ds_range: tuple[np.ndarray, np.ndarray]
+    clear0: bool
+    reach: np.ndarray
+    rho_lb: np.ndarray
+    ego_s_ref: np.ndarray
+    nv_s_ref: np.ndarray | None = None
+
+    def __post_init__(self):
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, np.ndarray):
+                v.flags.writeable = False
+            elif isinstance(v, tuple):
+                for a in v:
+                    if isinstance(a, np.ndarray):
+                        a.flags.writeable = False
+
+    def inputs(self) -> dict:
+        """The keyword arguments of the :meth:`JointMiqp.update` call that made this record
+        (re-solve the same instance elsewhere, e.g. in a benchmark)."""
+        return dict(t0=self.t0, x_ego=np.array(self.x_ego), x_nv=np.array(self.x_nv),
+                    ul_applied=self.ul_applied,
+                    alpha=None if self.alpha is None else np.array(self.alpha),
+                    ego_s_ref0=self.ego_s_ref0, nv_s_ref0=self.nv_s_ref0,
+                    spacing_m=None if self.spacing_m is None else np.array(self.spacing_m))
 
 
 @dataclass(frozen=True)
@@ -145,9 +207,6 @@ class JointMiqp:
         self.num_vars = prog.num_vars()
         self._slices = self._make_slices()
         self._build()
-        self.last_update: dict | None = None
-        self.structured_bnb = StructuredMergeBnb(self)
-        register_structure(self.prog, self.structured_bnb)
 
     # ------------------------------------------------------------------ structure
     def _make_slices(self) -> dict[str, slice]:
@@ -282,12 +341,13 @@ class JointMiqp:
 
     def update(self, t0: float, x_ego: np.ndarray, x_nv: np.ndarray, ul_applied: int,
                alpha: np.ndarray | None = None, ego_s_ref0: float = 0.0,
-               nv_s_ref0: float = 0.0, spacing_m: np.ndarray | None = None) -> None:
-        """Set the initial states, references, NV weights and big-M values for one solve.
+               nv_s_ref0: float = 0.0, spacing_m: np.ndarray | None = None) -> MiqpUpdate:
+        """Set the initial states, references, NV weights and big-M values for one solve;
+        returns what was set (:class:`MiqpUpdate`; hand it to a structured solver).
 
         ``spacing_m`` (N,) replaces the centre-to-centre spacing L + gap of eq. (3) per step
         (the ego controller's softened fallback); each value must lie in [L, L + gap], so the
-        bodies still never overlap.  ``last_update["side_link"][k]`` says whether the side
+        bodies still never overlap.  ``MiqpUpdate.side_link[k]`` says whether the side
         (ahead / behind) provably cannot flip between collision rows k and k+1,
         d_k + d_k+1 > (largest relative speed in that period) dt (``blocks_ok``: all of them);
         the structured branch-and-bound branches on linked steps together."""
@@ -313,7 +373,10 @@ class JointMiqp:
             lb[1:] = ub[1:] = pred
             s_lo_n = s_hi_n = pred[:, 0]
         self.nv_x.evaluator().set_bounds(lb.reshape(-1), ub.reshape(-1))
-        last = {"x_ego": x_ego.copy(), "x_nv": x_nv.copy(), "ul_applied": ul_applied,
+        last = {"t0": float(t0), "x_ego": x_ego.copy(), "x_nv": x_nv.copy(),
+                "ul_applied": ul_applied, "alpha": None, "ego_s_ref0": float(ego_s_ref0),
+                "nv_s_ref0": float(nv_s_ref0),
+                "spacing_m": None if spacing_m is None else np.array(spacing_m, float),
                 "nv_pred": None if self.mode == "joint" else pred}
 
         # Spacing per step: L + gap, or the caller's softened values in [L, L + gap].
@@ -408,7 +471,7 @@ class JointMiqp:
             self.nv_cost.evaluator().UpdateCoefficients(
                 2 * np.diag(d), -2 * d * ref_n, float(np.sum(d * ref_n**2)), is_convex=True)
             last.update(alpha=a.copy(), nv_s_ref=s_ref_n)
-        self.last_update = last
+        return MiqpUpdate(**{k: _own(v) for k, v in last.items()})
 
     def extrapolate(self, x_nv: np.ndarray, mode: str) -> np.ndarray:
         """Constant-velocity or constant-acceleration NV prediction at k = 1..N, shape (N, 3).

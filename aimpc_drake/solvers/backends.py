@@ -3,8 +3,9 @@
 Backends (:data:`BACKENDS`):
 
 ``bnb``
-    Our exact branch-and-bound: on the joint merge MIQP the structured search of
-    :mod:`aimpc_drake.solvers.merge_bnb` (DAQP node QPs, OSQP optional); on any other program the generic
+    Our exact branch-and-bound: on the joint merge MIQP, when the caller passes it
+    (``structured=``), the structured search of :mod:`aimpc_drake.solvers.merge_bnb` (DAQP node
+    QPs, OSQP optional); otherwise the generic
     tree over OSQP (:mod:`aimpc_drake.solvers.bnb`).
 ``gurobipy``
     The matrix form translated to gurobipy.  The pip licence is size-limited
@@ -27,7 +28,6 @@ licence works and the model fits, possibly condensed), then bnb.
 from __future__ import annotations
 
 import time
-import weakref
 
 import numpy as np
 import scipy.sparse as sp
@@ -454,9 +454,6 @@ def solve_data(data: MiqpData, backend="bnb", time_limit_s=None, initial_guess=N
     raise ValueError(f"solve_data supports bnb, gurobipy, scip; got {backend!r}")
 
 
-_STRUCTURED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-
-
 def _checked_guess(n, initial_guess, branch_priority):
     """The initial guess as a flat array (or None); both arguments must have n entries."""
     x0 = None
@@ -471,22 +468,12 @@ def _checked_guess(n, initial_guess, branch_priority):
     return x0
 
 
-def register_structure(prog, handler) -> None:
-    """Attach a structure-exploiting solver to ``prog`` for the ``bnb`` backend.
-
-    ``handler(data, time_limit_s, initial_guess)`` returns ``(x, cost, status, nodes, bound,
-    detail)`` like the generic branch-and-bound, or ``None`` to decline (the generic
-    branch-and-bound then runs).  Used by `aimpc_drake.formulations.joint_miqp.JointMiqp`.
-    """
-    _STRUCTURED[prog] = handler
-
-
-def _solve_structured_first(prog, time_limit_s, initial_guess, branch_priority, t0):
-    """The registered structured handler without extraction; None if it declines."""
+def _solve_structured_first(prog, handler, time_limit_s, initial_guess, branch_priority, t0):
+    """The structured handler without extraction; None if it declines."""
     _check_supported(prog)
     s, _ = get_structure(prog)
     x0 = _checked_guess(s.n, initial_guess, branch_priority)
-    out = _STRUCTURED[prog](None, time_limit_s, x0)
+    out = handler(None, time_limit_s, x0)
     if out is None:
         return None
     x, cost, status, nodes, bound, detail = out
@@ -501,8 +488,7 @@ def _solve_structured_first(prog, time_limit_s, initial_guess, branch_priority, 
                       mip_gap=gap, bound=bound)
 
 
-def _solve_bnb(prog, data, time_limit_s, x0, branch_priority, node_limit, cache):
-    handler = _STRUCTURED.get(prog)
+def _solve_bnb(handler, data, time_limit_s, x0, branch_priority, node_limit, cache):
     if handler is not None and node_limit is None:
         out = handler(data, time_limit_s, x0)
         if out is not None:
@@ -511,7 +497,7 @@ def _solve_bnb(prog, data, time_limit_s, x0, branch_priority, node_limit, cache)
 
 
 def solve(prog, backend="auto", time_limit_s=None, initial_guess=None, branch_priority=None,
-          node_limit=None, condense=None):
+          node_limit=None, condense=None, structured=None):
     """Solve a mixed-binary convex QP given as a Drake ``MathematicalProgram``.
 
     Parameters
@@ -536,6 +522,13 @@ def solve(prog, backend="auto", time_limit_s=None, initial_guess=None, branch_pr
     condense : bool or None, optional
         gurobipy only: force / forbid the condensed formulation
         (default: decide from the licence size limit).
+    structured : callable, optional
+        ``bnb`` only (also when ``auto`` resolves to it), ignored with a ``node_limit``: a
+        structure-exploiting solver for this program as it is now,
+        ``structured(data, time_limit_s, initial_guess) -> (x, cost, status, nodes, bound,
+        detail)`` or None to decline (the generic branch-and-bound then runs); e.g.
+        ``StructuredMergeBnb(miqp).bound(miqp.update(...))``
+        (:mod:`aimpc_drake.solvers.merge_bnb`).  Passed explicitly: nothing is registered.
 
     Returns
     -------
@@ -553,10 +546,13 @@ def solve(prog, backend="auto", time_limit_s=None, initial_guess=None, branch_pr
         raise ValueError(f"unknown backend {backend!r}; choose 'auto' or one of {BACKENDS}")
     if backend != "auto":
         _require(backend)
-    if backend == "bnb" and node_limit is None and _STRUCTURED.get(prog) is not None:
+    if structured is not None and getattr(structured, "prog", prog) is not prog:
+        raise ValueError("structured: the handler belongs to another program")
+    if backend == "bnb" and node_limit is None and structured is not None:
         # The structured path needs no matrix form (it checks its point against the program's
         # own bindings): skip the extraction (about 3 ms at N = 15).
-        res = _solve_structured_first(prog, time_limit_s, initial_guess, branch_priority, t0)
+        res = _solve_structured_first(prog, structured, time_limit_s, initial_guess,
+                                      branch_priority, t0)
         if res is not None:
             return res
     data = extract(prog)
@@ -584,7 +580,7 @@ def solve(prog, backend="auto", time_limit_s=None, initial_guess=None, branch_pr
         if backend in ("drake-gurobi", "drake-mosek"):
             out = _solve_drake(prog, backend, time_limit_s, x0, node_limit)
         elif backend == "bnb":
-            out = _solve_bnb(prog, data, time_limit_s, x0, branch_priority, node_limit,
+            out = _solve_bnb(structured, data, time_limit_s, x0, branch_priority, node_limit,
                              s.solver_cache)
     elif backend in ("drake-gurobi", "drake-mosek"):
         out = _solve_drake(prog, backend, time_limit_s, x0, node_limit)
@@ -602,7 +598,7 @@ def solve(prog, backend="auto", time_limit_s=None, initial_guess=None, branch_pr
             out = (None, float("inf"), "error", 0, -float("inf"),
                    f"gurobipy licence refuses the model even condensed: {e}")
     elif backend == "bnb":
-        out = _solve_bnb(prog, data, time_limit_s, x0, branch_priority, node_limit,
+        out = _solve_bnb(structured, data, time_limit_s, x0, branch_priority, node_limit,
                          s.solver_cache)
     else:
         out = solve_data(data, backend, time_limit_s, x0, branch_priority, node_limit,

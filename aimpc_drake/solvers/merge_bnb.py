@@ -54,7 +54,6 @@ from __future__ import annotations
 import heapq
 import itertools
 import time
-import weakref
 
 import numpy as np
 import scipy.sparse as sp
@@ -93,8 +92,7 @@ class StructuredMergeBnb:
             raise ValueError(f"qp_engine {qp_engine!r}: available "
                              f"{[k for k in QP_ENGINES if k != 'daqp' or HAVE_DAQP]}")
         self.qp_engine = qp_engine
-        # A weak proxy: the solver registry is keyed weakly on the program the MIQP owns.
-        self.m = m = weakref.proxy(miqp)
+        self.m = m = miqp
         N, veh = m.N, m.vehicle
         self.N = N
         self.joint = m.mode == "joint"
@@ -152,15 +150,14 @@ class StructuredMergeBnb:
         return min(max(mi * v_lo + bi, mi * v_hi + bi)
                    for mi, bi in ((veh.m1_1_s, veh.b1_m_s2), (veh.m2_1_s, veh.b2_m_s2)))
 
-    def _qp_data(self) -> tuple[MiqpData, dict]:
+    def _qp_data(self, st) -> tuple[MiqpData, dict]:
         """Condensed Hessian, gradient and fixed row bounds for the current update."""
         m, N, veh, p = self.m, self.N, self.m.vehicle, self.m.p
-        st = m.last_update
-        x_e, x_n = st["x_ego"], st["x_nv"]
+        x_e, x_n = st.x_ego, st.x_nv
         fe = np.einsum("kij,j->ki", self.Phi, x_e[:3])  # free response (N, 3)
         S, V, A = self.Gam[:, 0, :], self.Gam[:, 1, :], self.Gam[:, 2, :]
         w = m._ego_w
-        s_ref, v_ref = st["ego_s_ref"], p.v_ref_m_s
+        s_ref, v_ref = st.ego_s_ref, p.v_ref_m_s
         H = np.zeros((self.nz, self.nz))
         g = np.zeros(self.nz)
         c = 0.0
@@ -174,9 +171,9 @@ class StructuredMergeBnb:
         fn = np.einsum("kij,j->ki", self.Phi_n, x_n)
         xu = np.full(self.nz, self._u_upper(float(x_e[1])))
         if self.joint:
-            a = st["alpha"]
+            a = st.alpha
             Sn, Vn, An = self.Gam_n[:, 0, :], self.Gam_n[:, 1, :], self.Gam_n[:, 2, :]
-            ns, nv, na = fn[:, 0] - st["nv_s_ref"], fn[:, 1] - m.nv_v_ref, fn[:, 2]
+            ns, nv, na = fn[:, 0] - st.nv_s_ref, fn[:, 1] - m.nv_v_ref, fn[:, 2]
             H[N:, N:] = 2 * (a[0] * Sn.T @ Sn + a[1] * Vn.T @ Vn + a[2] * An.T @ An
                              + m.nv_u_reg * np.eye(N))
             g[N:] = 2 * (a[0] * Sn.T @ ns + a[1] * Vn.T @ nv + a[2] * An.T @ na)
@@ -208,19 +205,16 @@ class StructuredMergeBnb:
         data = MiqpData(P=Hp, q=g, c=c, A=self._Csp, l=l, u=u,
                         xl=np.full(self.nz, veh.u_min_m_s2), xu=xu,
                         binary=np.zeros(0, dtype=int))
-        ds0 = fe[:, 0] - (fn[:, 0] if self.joint else st["nv_pred"][:, 0])
+        ds0 = fe[:, 0] - (fn[:, 0] if self.joint else st.nv_pred[:, 0])
         return data, {"fe": fe, "fn": fn, "ds0": ds0}
 
-    def _view(self) -> dict:
-        """Everything the search reads from the program's last update, in one place."""
-        st = self.m.last_update
-        N = self.N
-        d = np.asarray(st.get("d", np.full(N, self.m.d_safe)), float)
-        link = np.asarray(st.get("side_link", np.zeros(max(N - 1, 0), bool)), bool)
-        ds_lo, ds_hi = st.get("ds_range", (np.full(N, -np.inf), np.full(N, np.inf)))
-        return {"d": d, "side_link": link, "ds_lo": np.asarray(ds_lo, float),
-                "ds_hi": np.asarray(ds_hi, float), "clear0": bool(st.get("clear0", False)),
-                "ul_applied": st["ul_applied"], "reach": st["reach"], "rho_lb": st["rho_lb"]}
+    def _view(self, st) -> dict:
+        """Everything the search reads from the update (``MiqpUpdate``), in one place."""
+        ds_lo, ds_hi = st.ds_range
+        return {"d": np.asarray(st.d, float), "side_link": np.asarray(st.side_link, bool),
+                "ds_lo": np.asarray(ds_lo, float), "ds_hi": np.asarray(ds_hi, float),
+                "clear0": bool(st.clear0), "ul_applied": st.ul_applied, "reach": st.reach,
+                "rho_lb": st.rho_lb}
 
     def _candidates(self, view):
         """Per lane-command sequence: (ul, l, mu, rho, groups, r, side0) after propagation.
@@ -270,26 +264,25 @@ class StructuredMergeBnb:
                 out.append((ul, l, mu, rho, groups, r, side0))
         return out
 
-    def _assemble(self, z, ul, mu, rho, beta) -> np.ndarray:
+    def _assemble(self, st, z, ul, mu, rho, beta) -> np.ndarray:
         m, N = self.m, self.N
-        st = m.last_update
         sl = m._slices
         x = np.zeros(m.num_vars)
         ua = z[:N]
         xe = np.empty((N + 1, 5))
-        xe[0] = st["x_ego"]
+        xe[0] = st.x_ego
         Ad, Bd = m.models.Ad, m.models.Bd
         for k in range(N):
             xe[k + 1] = Ad @ xe[k] + Bd @ np.array([ua[k], ul[k]])
         xn = np.empty((N + 1, 3))
-        xn[0] = st["x_nv"]
+        xn[0] = st.x_nv
         if self.joint:
             un = z[N:]
             for k in range(N):
                 xn[k + 1] = m.models.Ad_nv @ xn[k] + m.models.Bd_nv[:, 0] * un[k]
             x[sl["un"]] = un
         else:
-            xn[1:] = st["nv_pred"]
+            xn[1:] = st.nv_pred
         x[sl["xe"]] = xe.T.reshape(-1)
         x[sl["xn"]] = xn.T.reshape(-1)
         x[sl["ua"]] = ua
@@ -311,14 +304,19 @@ class StructuredMergeBnb:
         return (lambda x: bool(prog.CheckSatisfied(cons, x, FEAS_TOL))), (
             lambda x: float(np.sum(prog.EvalBindings(costs, x))))
 
-    def __call__(self, data_full: MiqpData | None, time_limit_s=None, x0=None):
-        if getattr(self.m, "last_update", None) is None:
-            return None
+    def bound(self, update) -> "BoundMergeBnb":
+        """This solver for one :class:`~aimpc_drake.formulations.joint_miqp.MiqpUpdate` of its
+        program: what ``solvers.solve(prog, backend="bnb", structured=...)`` takes."""
+        return BoundMergeBnb(self, update)
+
+    def solve_update(self, st, data_full: MiqpData | None, time_limit_s=None, x0=None):
+        """Solve the program as set by the update ``st``; ``(x, cost, status, nodes, bound,
+        detail)`` like the generic branch-and-bound."""
         t_start = time.perf_counter()
         m, N = self.m, self.N
-        view = self._view()
+        view = self._view(st)
         feasible, objective = self._checker(data_full)
-        qd, ctx = self._qp_data()
+        qd, ctx = self._qp_data(st)
         qp = QP_ENGINES[self.qp_engine](qd, self._cache)
         L0, U0 = qp.L.copy(), qp.U.copy()
         d, ds0 = view["d"], ctx["ds0"]
@@ -412,7 +410,7 @@ class StructuredMergeBnb:
 
         def accept(z, ul, mu, rho, beta, lb_leaf, r, side, const):
             nonlocal inc_cost, inc_x
-            x = self._assemble(z, ul, mu, rho, beta)
+            x = self._assemble(st, z, ul, mu, rho, beta)
             if not feasible(x):
                 return False
             cost = objective(x)
@@ -507,3 +505,15 @@ class StructuredMergeBnb:
                 return None, np.inf, "error", nodes, -np.inf, detail
             return None, np.inf, "infeasible", nodes, np.inf, detail
         return inc_x, inc_cost, "optimal", nodes, bound, detail
+
+
+class BoundMergeBnb:
+    """A :class:`StructuredMergeBnb` with the update it solves: the seam's ``structured``
+    handler, ``handler(data, time_limit_s, x0) -> (x, cost, status, nodes, bound, detail)``."""
+
+    def __init__(self, solver: StructuredMergeBnb, update):
+        self.solver, self.update = solver, update
+        self.prog = solver.m.prog
+
+    def __call__(self, data_full: MiqpData | None, time_limit_s=None, x0=None):
+        return self.solver.solve_update(self.update, data_full, time_limit_s, x0)

@@ -52,11 +52,12 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..faults import FaultInjector
-from ..formulations.joint_miqp import JointMiqp, Plan
+from ..formulations.joint_miqp import JointMiqp, MiqpUpdate, Plan
 from ..models import ego_continuous, zoh
 from ..params import Scenario
 from ..solvers import BACKENDS, solve
 from ..solvers.faulty import faulty_solve
+from ..solvers.merge_bnb import StructuredMergeBnb
 
 CMD_TOL = 1e-4  # [m/s^2] admissibility tolerance when vetting a solver's first command
 MAX_PREDICTED_STEPS = 3  # dead reckoning on the plan's NV prediction for at most 1.2 s
@@ -85,6 +86,7 @@ class StepRecord:
     command: tuple[float, float]
     detail: str = ""
     faults: tuple[str, ...] = ()   # fault kinds injected at this step (aimpc_drake.faults)
+    miqp_update: MiqpUpdate | None = None  # what the step's MIQP was set to (None: not solved)
 
 
 @dataclass(frozen=True)
@@ -123,6 +125,7 @@ class AimpcController(LeafSystem):
         self.miqp = JointMiqp(scenario.vehicle, scenario.road, scenario.ego_mpc,
                               scenario.nv_v_ref, mode)
         self._priority = self.miqp.branch_priority()
+        self._merge_bnb = StructuredMergeBnb(self.miqp)  # handed to the seam per solve
         A, B = ego_continuous(scenario.vehicle)
         lat_A, lat_B = zoh(A[3:5, 3:5], B[3:5, 1:2], LATERAL_GRID_S)
         self._lat_A, self._lat_B = lat_A, lat_B[:, 0]
@@ -299,14 +302,15 @@ class AimpcController(LeafSystem):
         for theta in SOFT_GAP_LEVELS:
             spacing = L + gap * np.minimum(1.0, theta + (1 - theta) * k / (SOFT_GAP_STEPS + 1))
             try:
-                m.update(t, x_ego, x_nv, ul_applied, alpha, ego_s_ref0, nv_s_ref0,
-                         spacing_m=spacing)
+                upd = m.update(t, x_ego, x_nv, ul_applied, alpha, ego_s_ref0, nv_s_ref0,
+                               spacing_m=spacing)
             except ValueError as exc:
                 notes.append(f"soft gap: {exc}")
                 return None
             try:
                 res = solve(m.prog, backend=self.backend, time_limit_s=self.time_limit_s,
-                            initial_guess=guess, branch_priority=self._priority)
+                            initial_guess=guess, branch_priority=self._priority,
+                            structured=self._merge_bnb.bound(upd))
             except Exception as exc:  # noqa: BLE001 - never crash mid-run
                 notes.append(f"soft gap {theta}: solver raised {type(exc).__name__}: {exc}")
                 return None
@@ -328,6 +332,7 @@ class AimpcController(LeafSystem):
         nv_s_ref0 = s.nv_s_ref0 if s.nv_s_ref0 is not None else float(x_nv[0])
         ul_applied = int(round(s.command[1]))
         plan, res, detail, solver_status = None, None, "", "not_solved"
+        update = None
         faults = self._obs_faults(t)
         notes = []
 
@@ -347,7 +352,8 @@ class AimpcController(LeafSystem):
                   and np.all(np.isfinite(alpha)))
         if finite:
             try:
-                self.miqp.update(t, x_ego, x_nv, ul_applied, alpha, ego_s_ref0, nv_s_ref0)
+                update = self.miqp.update(t, x_ego, x_nv, ul_applied, alpha, ego_s_ref0,
+                                          nv_s_ref0)
             except ValueError as exc:
                 finite = False
                 notes.append(str(exc))
@@ -363,7 +369,8 @@ class AimpcController(LeafSystem):
             try:
                 res, _ = faulty_solve(solve, self._injector, k, self.miqp.prog,
                                       backend=self.backend, time_limit_s=self.time_limit_s,
-                                      initial_guess=guess, branch_priority=self._priority)
+                                      initial_guess=guess, branch_priority=self._priority,
+                                      structured=self._merge_bnb.bound(update))
             except Exception as exc:  # never crash mid-run: record it and fall back
                 res, solver_status = None, "exception"
                 notes.append(f"solver raised {type(exc).__name__}: {exc}")
@@ -409,7 +416,7 @@ class AimpcController(LeafSystem):
             solve_time_s=res.solve_time_s if res is not None else 0.0,
             nodes=int(res.nodes) if res is not None else 0,
             cost=float(res.get_optimal_cost()) if usable else math.nan,
-            command=command, detail=detail, faults=faults)
+            command=command, detail=detail, faults=faults, miqp_update=update)
         new = ControllerState(command=command, plan=plan if plan is not None else None,
                               record=record, ego_s_ref0=ego_s_ref0, nv_s_ref0=nv_s_ref0,
                               history=s.history + (record,),

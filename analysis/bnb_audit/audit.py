@@ -11,6 +11,7 @@ from pydrake.symbolic import Variable
 from aimpc_drake.params import load_scenario
 from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.solvers import solve
+from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
 import gurobipy as gp
 from gurobipy import GRB
 
@@ -201,7 +202,7 @@ results = []
 t_start = time.time()
 for k, (N, r, tag) in enumerate(jobs):
     m, chk, elim = get_model(r["scenario"], r["mode"], N)
-    m.update(r["t0"], r["x_ego"], r["x_nv"], r["ul_applied"], r["alpha"], r["ego_s_ref0"], r["nv_s_ref0"])
+    upd = m.update(r["t0"], r["x_ego"], r["x_nv"], r["ul_applied"], r["alpha"], r["ego_s_ref0"], r["nv_s_ref0"])
     rec = dict(k=k, N=N, tag=tag, scenario=r["scenario"], method=r["method"], mode=r["mode"],
                initial=r["initial"], step=r["step"], N_run=r["N_run"], t0=r["t0"],
                x_ego=r["x_ego"].tolist(), x_nv=r["x_nv"].tolist(), ul_applied=r["ul_applied"],
@@ -209,7 +210,7 @@ for k, (N, r, tag) in enumerate(jobs):
                ego_s_ref0=r["ego_s_ref0"], nv_s_ref0=r["nv_s_ref0"])
     # bnb
     try:
-        t0 = time.perf_counter(); rb = solve(m.prog, backend="bnb"); tb = time.perf_counter() - t0
+        t0 = time.perf_counter(); rb = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd)); tb = time.perf_counter() - t0
         xb = rb.get_x_val() if rb.is_success() else None
         rec.update(bnb_status=rb.status, bnb_time=tb, bnb_solve_time=rb.solve_time_s, bnb_gap=rb.mip_gap,
                    bnb_bound=rb.bound, bnb_nodes=rb.nodes, bnb_detail=rb.detail,

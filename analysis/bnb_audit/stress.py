@@ -5,6 +5,7 @@ import sys, time, pickle, numpy as np
 src = open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "audit.py")).read().split("# --------------------------------------------------------------------------- instances")[0]
 exec(src)
 from aimpc_drake.solvers import solve
+from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
 inst_all = pickle.load(open(os.path.join(os.environ.get("BNB_AUDIT_DIR", "results/bnb_audit"), "instances.pkl"), "rb"))
 rng = np.random.default_rng(11)
 NSTRESS = int(sys.argv[1]) if len(sys.argv) > 1 else 600
@@ -35,13 +36,13 @@ for k in range(NSTRESS):
         u = rng.random()
         alpha = rng.dirichlet(np.ones(3)) if u < 0.6 else (np.insert(rng.dirichlet(np.ones(2)), rng.integers(3), 0.0) if u < 0.85 else np.eye(3)[rng.integers(3)])
     m, chk, elim = get_model(r["scenario"], r["mode"], N)
-    m.update(r["t0"], xe, xn, ul, alpha, r["ego_s_ref0"], r["nv_s_ref0"])
+    upd = m.update(r["t0"], xe, xn, ul, alpha, r["ego_s_ref0"], r["nv_s_ref0"])
     rec = dict(k=k, N=N, tag="stress_perturbed", scenario=r["scenario"], method=r["method"], mode=r["mode"],
                initial=r["initial"], step=r["step"], N_run=r["N_run"], t0=r["t0"], x_ego=xe.tolist(), x_nv=xn.tolist(),
                ul_applied=ul, alpha=None if alpha is None else list(map(float, alpha)),
                ego_s_ref0=r["ego_s_ref0"], nv_s_ref0=r["nv_s_ref0"])
     try:
-        rb = solve(m.prog, backend="bnb")
+        rb = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
         rec.update(bnb_status=rb.status, bnb_solve_time=rb.solve_time_s, bnb_gap=rb.mip_gap, bnb_detail=rb.detail,
                    bnb_time=rb.solve_time_s)
         if rb.is_success():

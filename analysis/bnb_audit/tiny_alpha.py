@@ -18,8 +18,8 @@ for mm in S["mismatches"]:
     for clean in (False, True):
         a = np.array(mm["alpha"]); 
         if clean: a[a < 1e-9] = 0.0
-        m.update(mm["t0"], np.array(mm["x_ego"]), np.array(mm["x_nv"]), mm["ul_applied"], a, mm["ego_s_ref0"], mm["nv_s_ref0"])
-        rb = solve(m.prog, backend="bnb"); cb = chk.cost(rb.get_x_val())
+        upd = m.update(mm["t0"], np.array(mm["x_ego"]), np.array(mm["x_nv"]), mm["ul_applied"], a, mm["ego_s_ref0"], mm["nv_s_ref0"])
+        rb = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd)); cb = chk.cost(rb.get_x_val())
         rg = solve(m.prog, backend="gurobipy", **(dict(condense=False) if N == 10 else {})); cg = chk.cost(rg.get_x_val())
         o = own_gurobi(m.prog, elim); co = chk.cost(o["x"])
         row += [("clean" if clean else "raw"), round(cb, 6), round(cg, 6), round(co, 6)]

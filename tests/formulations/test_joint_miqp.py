@@ -9,6 +9,8 @@ from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.models import DiscreteModels
 from aimpc_drake.params import load_scenario
 from aimpc_drake.road import lane_thresholds
+from aimpc_drake.solvers import solve
+from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
 
 SC = load_scenario("A")
 D_SAFE = SC.vehicle.length_m + SC.ego_mpc.gap_m
@@ -18,7 +20,7 @@ D_SAFE = SC.vehicle.length_m + SC.ego_mpc.gap_m
 def miqp():
     m = JointMiqp(SC.vehicle, SC.road, SC.ego_mpc, SC.nv_v_ref, "joint")
     # NV 10 m behind: "ahead" is reachable from the first predicted step on.
-    m.update(0.0, [0, 10, 0, 0, 0], [-10, 12, 0], 0, np.full(3, 1 / 3))
+    upd = m.update(0.0, [0, 10, 0, 0, 0], [-10, 12, 0], 0, np.full(3, 1 / 3))
     return m
 
 
@@ -128,11 +130,10 @@ def test_lateral_reach_enumerates_single_switch_sequences(miqp):
 # ---------------------------------------------------------------- solved plans
 @pytest.fixture(scope="module")
 def solved():
-    from aimpc_drake.solvers import solve
-
     m = JointMiqp(SC.vehicle, SC.road, SC.ego_mpc, SC.nv_v_ref, "joint")
-    m.update(0.0, [0, 10, 0, 0, 0], [0, 12, 0], 0, np.full(3, 1 / 3))
-    res = solve(m.prog, backend="auto", branch_priority=m.branch_priority(), time_limit_s=60)
+    upd = m.update(0.0, [0, 10, 0, 0, 0], [0, 12, 0], 0, np.full(3, 1 / 3))
+    res = solve(m.prog, backend="auto", structured=StructuredMergeBnb(m).bound(upd),
+                branch_priority=m.branch_priority(), time_limit_s=60)
     assert res.is_success(), res.detail
     return m, res, m.unpack(res.get_x_val(), 0.0)
 
@@ -159,11 +160,10 @@ def test_plan_respects_model(solved):
 
 
 def test_infeasible_overlap_is_reported_not_raised():
-    from aimpc_drake.solvers import solve
-
     m = JointMiqp(SC.vehicle, SC.road, SC.ego_mpc, SC.nv_v_ref, "cv")
     # Ego already in the NV's lane, right beside it, same speed: no plan can separate them.
-    m.update(0.0, [0, 12, 0, 1.0, 0], [0.5, 12, 0], 1)
-    res = solve(m.prog, backend="auto", time_limit_s=30)
+    upd = m.update(0.0, [0, 12, 0, 1.0, 0], [0.5, 12, 0], 1)
+    res = solve(m.prog, backend="auto", structured=StructuredMergeBnb(m).bound(upd),
+                time_limit_s=30)
     assert not res.is_success()
     assert res.status == "infeasible"

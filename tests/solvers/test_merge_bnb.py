@@ -19,6 +19,7 @@ from aimpc_drake.cli.bench import record_instances
 from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.params import load_scenario
 from aimpc_drake.solvers import available_backends, extract, solve
+from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
 
 SC = load_scenario("A")
 
@@ -55,14 +56,14 @@ class _FixedBinaryQp:
         return r.get_optimal_cost() if r.is_success() else np.inf
 
 
-def _assignments(m, data):
+def _assignments(m, data, upd):
     """All binary assignments allowed by the rows that involve binaries only."""
     N, sl = m.N, m._slices
     lb, ub = data.xl[data.binary], data.xu[data.binary]
     pos = {j: i for i, j in enumerate(data.binary)}
     idx = {k: np.array([pos[j] for j in range(sl[k].start, sl[k].stop)]) for k in
            ("ul", "beta", "mu", "rho")}
-    p = m.last_update["ul_applied"]
+    p = upd.ul_applied
     uls = [np.where(np.arange(N) >= j, 1 - p, p) for j in range(N + 1)]
     rhos = [(np.arange(N) >= r).astype(int) for r in range(N + 1)]
     for ul in uls:
@@ -80,13 +81,13 @@ def _assignments(m, data):
 @pytest.mark.parametrize("mode,which", [("joint", 0), ("joint", 6), ("joint", 9), ("cv", 6)])
 def test_structured_matches_exhaustive_enumeration(instances, mode, which):
     m = _miqp(4, mode)
-    m.update(**instances[which])
-    res = solve(m.prog, backend="bnb")
+    upd = m.update(**instances[which])
+    res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     assert "structured" in res.detail
     data = extract(m.prog)
     qp = _FixedBinaryQp(data)
     best, count = np.inf, 0
-    for bits in _assignments(m, data):
+    for bits in _assignments(m, data, upd):
         best = min(best, qp.cost(bits))
         count += 1
     assert count > 100  # the enumeration is not vacuous
@@ -105,8 +106,8 @@ def test_structured_matches_generic_bnb(instances, N):
     m = _miqp(N)
     compared = 0
     for inst in instances[::4]:
-        m.update(**inst)
-        r1 = solve(m.prog, backend="bnb")
+        upd = m.update(**inst)
+        r1 = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
         r2 = solve(m.prog, backend="bnb", node_limit=10**6)  # a node limit selects the generic
         assert "structured" in r1.detail and "structured" not in r2.detail
         if r2.status == "error":
@@ -127,8 +128,8 @@ def test_structured_matches_generic_bnb(instances, N):
 def test_structured_matches_gurobipy(instances, N):
     m = _miqp(N)
     for inst in instances[::2] if N == 15 else instances:
-        m.update(**inst)
-        r1 = solve(m.prog, backend="bnb")
+        upd = m.update(**inst)
+        r1 = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
         r2 = solve(m.prog, backend="gurobipy")
         assert r1.status == r2.status, (r1.detail, r2.detail)
         if r1.status == "optimal":
@@ -139,8 +140,8 @@ def test_structured_matches_gurobipy(instances, N):
 
 def test_structured_path_skips_extraction_but_checks_the_program(instances):
     m = _miqp(6)
-    m.update(**instances[3])
-    res = solve(m.prog, backend="bnb")
+    upd = m.update(**instances[3])
+    res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     x = res.get_x_val()
     assert m.prog.CheckSatisfied(m.prog.GetAllConstraints(), x, 1e-6)
     assert np.sum(m.prog.EvalBindings(m.prog.GetAllCosts(), x)) == pytest.approx(
@@ -158,17 +159,16 @@ def test_qp_engines_agree(instances, N):
         pytest.skip("daqp not installed")
     m = _miqp(N)
     for inst in instances:
-        m.update(**inst)
+        upd = m.update(**inst)
         out = {}
         for engine in ("osqp", "daqp"):
-            m.structured_bnb.qp_engine = engine
-            out[engine] = solve(m.prog, backend="bnb")
+            out[engine] = solve(m.prog, backend="bnb",
+                                structured=StructuredMergeBnb(m, engine).bound(upd))
         a, b = out["osqp"], out["daqp"]
         assert a.status == b.status
         if a.status == "optimal":
             assert b.get_optimal_cost() == pytest.approx(a.get_optimal_cost(), rel=1e-6, abs=1e-6)
             assert b.mip_gap <= 1e-6
-    m.structured_bnb.qp_engine = "daqp"
 
 
 # Two instances from an audit of 5270 closed-loop MIQPs (scenario B, aiMPC): the estimate had a
@@ -193,10 +193,10 @@ def test_tiny_imputed_weights_do_not_fool_gurobi(case):
     sc = load_scenario("B")
     sc = sc.replace(ego_mpc={"N": case["N"]})
     m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, "joint")
-    m.update(case["t0"], case["x_ego"], case["x_nv"], case["ul"], np.array(case["alpha"]),
-             0.0, case["n0"])
-    assert np.all((m.last_update["alpha"] == 0) | (m.last_update["alpha"] > ALPHA_SNAP))
-    rb = solve(m.prog, backend="bnb")
+    upd = m.update(case["t0"], case["x_ego"], case["x_nv"], case["ul"],
+                   np.array(case["alpha"]), 0.0, case["n0"])
+    assert np.all((upd.alpha == 0) | (upd.alpha > ALPHA_SNAP))
+    rb = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     rg = solve(m.prog, backend="gurobipy")
     assert rb.is_success() and rg.is_success()
     cb, cg = rb.get_optimal_cost(), rg.get_optimal_cost()
@@ -221,12 +221,12 @@ def test_soft_spacing_matches_exhaustive_enumeration(instances, which):
     rng = np.random.default_rng(which)
     checked = 0
     for spacing in _soft_spacings(m, rng):
-        m.update(**instances[which], spacing_m=spacing)
-        res = solve(m.prog, backend="bnb")
+        upd = m.update(**instances[which], spacing_m=spacing)
+        res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
         assert "structured" in res.detail
         data = extract(m.prog)
         qp = _FixedBinaryQp(data)
-        best = min(qp.cost(bits) for bits in _assignments(m, data))
+        best = min(qp.cost(bits) for bits in _assignments(m, data, upd))
         checked += 1
         if not np.isfinite(best):
             assert res.status == "infeasible"
@@ -244,8 +244,9 @@ def test_soft_spacing_matches_gurobipy(instances):
     compared = 0
     for inst in instances[::3]:
         for spacing in _soft_spacings(m, rng):
-            m.update(**inst, spacing_m=spacing)
-            r1, r2 = solve(m.prog, backend="bnb"), solve(m.prog, backend="gurobipy")
+            upd = m.update(**inst, spacing_m=spacing)
+            r1 = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
+            r2 = solve(m.prog, backend="gurobipy")
             assert r1.status == r2.status, (r1.detail, r2.detail)
             if r1.status == "optimal":
                 assert r1.get_optimal_cost() == pytest.approx(r2.get_optimal_cost(), rel=1e-5,
@@ -261,16 +262,16 @@ def test_spacing_is_validated_and_side_argument_checked(instances):
                 np.full(15, np.nan)):
         with pytest.raises(ValueError, match="spacing_m"):
             m.update(**instances[0], spacing_m=bad)
-    m.update(**instances[0])
-    assert m.last_update["blocks_ok"]  # default spacing: 2 (L + gap) > v_max dt
+    upd = m.update(**instances[0])
+    assert upd.blocks_ok  # default spacing: 2 (L + gap) > v_max dt
     # Spacing L all along: late in the horizon the reachable speeds differ by more than
     # 2 L / dt, so a side flip cannot be excluded: the structured search branches per step
     # there instead of declining.
-    m.update(**instances[0], spacing_m=np.full(15, L))
-    assert not m.last_update["blocks_ok"]
-    link = m.last_update["side_link"]
+    upd = m.update(**instances[0], spacing_m=np.full(15, L))
+    assert not upd.blocks_ok
+    link = upd.side_link
     assert link[0] and not link[-1]
-    res = solve(m.prog, backend="bnb")
+    res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     assert "structured" in res.detail and res.status == "optimal" and res.mip_gap <= 1e-6
 
 
@@ -297,13 +298,13 @@ def test_side_flips_match_exhaustive_enumeration(instances, mode, which, off, dv
     inst = dict(instances[which])
     xe = inst["x_ego"]
     inst["x_nv"] = np.array([xe[0] + off, xe[1] + dv, 0.0])
-    m.update(**inst)
-    assert not m.last_update["side_link"].all()
-    res = solve(m.prog, backend="bnb")
+    upd = m.update(**inst)
+    assert not upd.side_link.all()
+    res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     assert "structured" in res.detail and " 0 side branchings" not in res.detail
     data = extract(m.prog)
     qp = _FixedBinaryQp(data)
-    best = min(qp.cost(bits) for bits in _assignments(m, data))
+    best = min(qp.cost(bits) for bits in _assignments(m, data, upd))
     if not np.isfinite(best):
         assert res.status == "infeasible"
         return
@@ -313,3 +314,30 @@ def test_side_flips_match_exhaustive_enumeration(instances, mode, which, off, dv
     if (which, off) == (6, -3.0) and mode == "joint":
         plan = m.unpack(res.get_x_val(), 0.0)
         assert plan.mu.tolist() == [1, 1, 1, 1] and plan.beta.tolist() == [1, 0, 0, 0]
+
+
+def test_structured_solver_is_used_only_when_handed_to_the_seam(instances):
+    """No registry: the seam runs the structured search only when it is passed explicitly (and
+    refuses one bound to another program); the update record is frozen and read-only."""
+    import dataclasses
+
+    m = _miqp(6)
+    upd = m.update(**instances[3])
+    with_s = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
+    without = solve(m.prog, backend="bnb")
+    assert "structured" in with_s.detail and "structured" not in without.detail
+    assert with_s.status == without.status == "optimal"
+    assert with_s.get_optimal_cost() == pytest.approx(without.get_optimal_cost(), rel=1e-6)
+    other = _miqp(6)
+    upd_other = other.update(**instances[3])
+    with pytest.raises(ValueError, match="another program"):
+        solve(m.prog, backend="bnb", structured=StructuredMergeBnb(other).bound(upd_other))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        upd.x_ego = np.zeros(5)
+    with pytest.raises(ValueError, match="read-only"):
+        upd.x_ego[0] = 1.0
+    # The record replays its own update: same program, same optimum.
+    again = m.update(**upd.inputs())
+    np.testing.assert_array_equal(again.reach, upd.reach)
+    assert solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(again)
+                 ).get_optimal_cost() == pytest.approx(with_s.get_optimal_cost(), rel=1e-9)
