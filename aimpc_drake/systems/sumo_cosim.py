@@ -162,12 +162,13 @@ class SumoCoSim(LeafSystem):
         ls.start([*self._sumo_args(), "-a", str(vtypes)])
         self._running = True
         ini = sc.initial
-        s_nv0 = ini.ego_s0_m + ini.nv_offset_m
+        # The NV's initial state is the one in the Context (the scenario's, or set_state's).
+        s_nv0, v_nv0 = context.get_discrete_state(self._nv_index).get_value()[4:6]
         edge, pos, lane = self._place(s_nv0, sc.road.nv_lane)
         ls.route.add("r_nv", list(ls.simulation.findRoute(edge, "main_down").edges))
         # Insert exactly where the scenario says, at its speed, without SUMO's safety checks.
         ls.vehicle.add(NV_ID, "r_nv", typeID=NV_ID, departLane=str(lane), departPos=f"{pos:.6f}",
-                       departSpeed=f"{ini.nv_v0_m_s:.6f}")
+                       departSpeed=f"{max(0.0, v_nv0):.6f}")
         if self._with_ego:
             edge, pos, lane = self._place(ini.ego_s0_m, sc.road.ego_lane0)
             ls.route.add("r_ego", list(ls.simulation.findRoute(edge, "main_down").edges))
@@ -188,6 +189,15 @@ class SumoCoSim(LeafSystem):
         state.get_mutable_discrete_state(self._nv_index).set_value(
             np.array([context.get_time(), *x, *x]))
         state.get_mutable_discrete_state(self._stats_index).set_value(np.zeros(2))
+
+    def set_state(self, context, x_nv) -> None:
+        """Set the NV's initial [s, v, a] in ``context`` (SUMO inserts it there, with speed v, at
+        the next initialization; SUMO's cars start with zero acceleration)."""
+        x = np.asarray(x_nv, dtype=float).reshape(-1)
+        if x.shape != (3,) or not np.all(np.isfinite(x)):
+            raise ValueError(f"NV state must be 3 finite numbers [s, v, a], got {x_nv!r}")
+        self.GetMyMutableContextFromRoot(context).SetDiscreteState(
+            self._nv_index, np.array([0.0, *x, *x]))
 
     def _read_nv(self) -> np.ndarray:
         ls, L = self._ls, self._scenario.vehicle.length_m

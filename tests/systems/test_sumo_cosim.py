@@ -181,3 +181,28 @@ def test_ttc_agrees_with_sumos_ssm_device():
     assert ours.max_drac_m_s2 == pytest.approx(ssm["max_drac_m_s2"], abs=0.1)
     # Counted from the body's overlap (our default) TTC can only be smaller or equal.
     assert safety_measures(sc, t, ego, nv).min_ttc_s <= ours.min_ttc_s + 1e-12
+
+
+def _nv_log(loop, duration, setup=None):
+    sim = Simulator(loop.diagram)
+    if setup is not None:
+        setup(sim.get_mutable_context())
+    try:
+        sim.Initialize()
+        sim.AdvanceTo(duration)
+    finally:
+        loop.nv_plant.close()
+    return loop.loggers["nv"].FindLog(sim.get_context()).data().T
+
+
+def test_initial_states_set_in_the_context_equal_a_fresh_build():
+    """ClosedLoop.set_initial_states re-runs a built SUMO loop from another NV start."""
+    fresh = _nv_log(build_sumo_loop(A.replace(initial={"nv_offset_m": -5.0}), "cv", "krauss",
+                                    backend=TEST_BACKEND), 2.0)
+    loop = build_sumo_loop(A, "cv", "krauss", backend=TEST_BACKEND)
+    x_ego0 = np.array([0.0, 10.0, 0.0, 0.0, 0.0])
+    reset = _nv_log(loop, 2.0, lambda ctx: loop.set_initial_states(ctx, x_ego0, [-5.0, 12, 0]))
+    assert reset[0, 0] == pytest.approx(-5.0)
+    np.testing.assert_allclose(reset, fresh, atol=1e-9)
+    with pytest.raises(ValueError, match="3 finite numbers"):
+        loop.nv_plant.set_state(loop.diagram.CreateDefaultContext(), [0.0, np.nan, 0.0])
