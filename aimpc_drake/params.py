@@ -534,7 +534,8 @@ _SECTIONS = {
     "nv_driver": NvDriverParams,
     "sumo": SumoParams,
 }
-_TOP_KEYS = tuple(sorted({"name", "description", "paper_result", "faults", *_SECTIONS}))
+_TOP_KEYS = tuple(sorted({"name", "description", "paper_result", "faults", "nv_model",
+                          *_SECTIONS}))
 _TUPLE_FIELDS = {("nv_mpc", "q"), ("estimator", "alpha0")}
 _OPTIONAL_FIELDS = {("nv_mpc", "v_ref_m_s")}  # null in YAML means the documented None
 
@@ -601,10 +602,20 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         if not isinstance(pr, Mapping):
             raise ValueError("paper_result must be a mapping method -> text")
         kwargs["paper_result"] = {str(k): str(v) for k, v in pr.items()}
+    sections = dict(data)
+    if "nv_model" in sections:  # shorthand for nv_driver.model
+        model = sections.pop("nv_model")
+        driver = sections.get("nv_driver") or {}
+        if not isinstance(driver, Mapping):
+            raise ValueError(f"section 'nv_driver' must be a mapping, got {type(driver).__name__}")
+        if "model" in driver and driver["model"] != model:
+            raise ValueError(f"nv_model = {_short(model)} contradicts nv_driver.model = "
+                             f"{_short(driver['model'])}: give one of them")
+        sections["nv_driver"] = {**driver, "model": model}
     for section, cls in _SECTIONS.items():
-        if section in data:
-            kwargs[section] = _coerce(section, cls, {} if data[section] is None
-                                      else data[section])
+        if section in sections:
+            kwargs[section] = _coerce(section, cls, {} if sections[section] is None
+                                      else sections[section])
     if "faults" in data:
         kwargs["faults"] = faults_from_dict(data["faults"])
     return Scenario(**kwargs)

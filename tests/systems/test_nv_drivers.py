@@ -175,6 +175,15 @@ def test_replay_csv_errors(tmp_path, text, needle):
 def test_nv_driver_section_and_cli(capsys, tmp_path, recorded_csv):
     sc = scenario_from_dict({"nv_driver": {"model": "idm", "idm_T_s": 1.0}})
     assert sc.nv_driver.model == "idm" and sc.nv_driver.idm_T_s == 1.0
+    # ``nv_model:`` at the top is the shorthand for nv_driver.model.
+    sc = scenario_from_dict({"nv_model": "aggressive", "nv_driver": {"idm_T_s": 1.0}})
+    assert sc.nv_driver.model == "aggressive" and sc.nv_driver.idm_T_s == 1.0
+    with pytest.raises(ValueError) as exc:
+        scenario_from_dict({"nv_model": "idm", "nv_driver": {"model": "qcqp"}})
+    assert "contradicts" in str(exc.value)
+    with pytest.raises(ValueError) as exc:
+        scenario_from_dict({"nv_model": 3})
+    assert "nv_driver.model" in str(exc.value)
     for bad, needle in [({"model": "human"}, "nv_driver.model"),
                         ({"idm_T_s": -1.0}, "nv_driver.idm_T_s"),
                         ({"period_s": 5.0}, "nv_driver.period_s"),
