@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
 
 from .faults import OBS_KINDS
 from .params import Scenario
@@ -37,7 +37,8 @@ from .systems.nv_replay import NvReplayDriver, replay_initial_state
 from .systems.nv_plant import NvPlant
 from .systems.observation_faults import NvObservationFaults
 
-METHODS = ("aimpc", "nonadaptive", "cv", "ca")
+METHODS = ("aimpc", "nonadaptive", "oracle", "cv", "ca")  # and "fixed:QS,QV,QA"
+FIXED_PREFIX = "fixed:"
 LOG_PERIOD_S = 0.05  # dense logging for collision checks, jerk and plots
 
 
@@ -89,21 +90,55 @@ def nv_driver_system(scenario: Scenario):
     raise ValueError(f"nv_driver.model {model!r}: allowed qcqp, idm, aggressive, replay")
 
 
+def parse_method(method: str, scenario: Scenario | None = None
+                 ) -> tuple[str, np.ndarray | None]:
+    """``method`` -> (kind, the fixed NV weights the joint MIQP uses, or None).
+
+    Kinds: ``"aimpc"`` (weights from the estimator, None), ``"joint"`` (the joint MIQP with
+    fixed weights: ``nonadaptive`` = (1/3, 1/3, 1/3), ``oracle`` = the scenario's true NV
+    weights ``nv_mpc.q``, ``fixed:QS,QV,QA`` = those, >= 0, normalised to sum 1), ``"cv"`` /
+    ``"ca"`` (None).  ``ValueError`` with one line for anything else.
+    """
+    allowed = f"allowed {', '.join(METHODS)} or {FIXED_PREFIX}QS,QV,QA"
+    if not isinstance(method, str):
+        raise ValueError(f"method {method!r}: {allowed}")
+    if method in ("aimpc", "cv", "ca"):
+        return method, None
+    if method == "nonadaptive":
+        return "joint", np.full(3, 1.0 / 3.0)
+    if method == "oracle":
+        if scenario is None:
+            return "joint", None
+        return "joint", np.asarray(scenario.nv_mpc.q, dtype=float)
+    if method.startswith(FIXED_PREFIX):
+        try:
+            q = np.array([float(x) for x in method[len(FIXED_PREFIX):].split(",")])
+        except ValueError:
+            q = np.zeros(0)
+        if (q.shape != (3,) or not np.all(np.isfinite(q)) or np.any(q < 0)
+                or not q.sum() > 0):
+            raise ValueError(f"method {method[:60]!r}: {FIXED_PREFIX}QS,QV,QA needs three "
+                             f"finite weights >= 0, not all 0")
+        return "joint", q / q.sum()
+    raise ValueError(f"method {method[:60]!r}: {allowed}")
+
+
 def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
                       time_limit_s: float | None = None) -> ClosedLoop:
     """Build the closed-loop diagram for one method.
 
     ``method``: ``"aimpc"`` (joint MIQP with online-imputed NV weights), ``"nonadaptive"`` (joint
-    MIQP, alpha fixed to equal weights), ``"cv"`` / ``"ca"`` (constant-velocity /
-    constant-acceleration NV prediction).
+    MIQP, alpha fixed to equal weights), ``"oracle"`` (joint MIQP given the NV's true weights),
+    ``"fixed:QS,QV,QA"`` (joint MIQP, those weights), ``"cv"`` / ``"ca"`` (constant-velocity /
+    constant-acceleration NV prediction).  See :func:`parse_method`.  (``oracle`` uses
+    ``nv_mpc.q``: the true weights only when ``nv_driver.model`` is ``qcqp``.)
     """
-    if method not in METHODS:
-        raise ValueError(f"method {method!r}: allowed {', '.join(METHODS)}")
+    kind, fixed_alpha = parse_method(method, scenario)
     builder = DiagramBuilder()
     x_ego0, x_nv0 = initial_states(scenario)
     ego = builder.AddSystem(EgoPlant(scenario.vehicle, x_ego0))
     nv = builder.AddSystem(NvPlant(scenario.vehicle, x_nv0))
-    mode = method if method in ("cv", "ca") else "joint"
+    mode = kind if kind in ("cv", "ca") else "joint"
     ctrl = builder.AddSystem(AimpcController(scenario, mode=mode, backend=backend,
                                              time_limit_s=time_limit_s))
     ctrl.set_name("ego_controller")
@@ -127,6 +162,12 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     estimator = None
     dt = scenario.dt_s
     loggers: dict[str, VectorLogSink] = {}
+    if fixed_alpha is not None and method != "nonadaptive":
+        # oracle / fixed: the weights as a constant source (nonadaptive leaves the port
+        # unconnected, which the controller reads as equal weights).
+        weights = builder.AddSystem(ConstantVectorSource(fixed_alpha))
+        weights.set_name("fixed_nv_weights")
+        builder.Connect(weights.get_output_port(0), ctrl.GetInputPort("alpha"))
     if method == "aimpc":
         estimator = builder.AddSystem(NvWeightEstimator(scenario))
         estimator.set_name("nv_weight_estimator")
@@ -146,5 +187,5 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     for name, logger in loggers.items():
         logger.set_name(f"log_{name}")
     diagram = builder.Build()
-    diagram.set_name(f"aimpc_closed_loop_{method}")
+    diagram.set_name(f"aimpc_closed_loop_{method.replace(':', '_').replace(',', '_')}")
     return ClosedLoop(diagram, scenario, method, ego, nv, ctrl, nvc, estimator, loggers)

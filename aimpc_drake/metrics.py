@@ -19,7 +19,15 @@ Definitions (the paper leaves most of them open):
   hindrance it cannot change sign: being held back and being pushed away from the preferred
   motion both cost the NV (a measure of social compliance, not in the paper);
 * **jerk**: da/dt = (u_a - a) / tau, exact for the model with a held command, evaluated at the
-  dense log instants; RMS and peak absolute value.
+  dense log instants; RMS and peak absolute value;
+* **NV prediction error** (:func:`nv_prediction_error`): for every step whose applied plan
+  predicts the NV, the plan's NV position and speed h seconds ahead (h in
+  ``PREDICTION_HORIZONS_S``) minus what the NV then did (the dense log at t_k + h), over the
+  steps for which t_k + h lies in the run; mean |error|, max |error| and the mean signed error
+  (bias: > 0 the plan put the NV ahead / faster than it was);
+* **weight error** (:func:`weight_error`): max over the three weights of |alpha - q| between the
+  weights the joint MIQP was given and the NV's true weights q, per sampling instant; mean,
+  final and max over the run.
 """
 
 from __future__ import annotations
@@ -101,6 +109,53 @@ def compute_metrics(scenario: Scenario, t: np.ndarray, ego: np.ndarray, nv: np.n
                    ego_max_jerk=float(np.max(np.abs(jerk))),
                    nv_cost_increase=(None if nv_free_cost is None
                                      else nv_stage_cost(scenario, t, nv) - nv_free_cost))
+
+
+PREDICTION_HORIZONS_S = (1.2, 2.4, 4.8)  # 3, 6, 12 steps at dt = 0.4 s; 12 <= N = 15
+
+
+def _err_stats(err: np.ndarray) -> dict[str, float | None]:
+    if err.size == 0:
+        return {"mean_abs": None, "max_abs": None, "bias": None}
+    return {"mean_abs": float(np.mean(np.abs(err))), "max_abs": float(np.max(np.abs(err))),
+            "bias": float(np.mean(err))}
+
+
+def nv_prediction_error(steps, t: np.ndarray, nv: np.ndarray, dt: float,
+                        horizons_s=PREDICTION_HORIZONS_S) -> dict[str, dict]:
+    """Error of each step's planned NV motion against the NV's logged motion.
+
+    ``steps``: the controller's StepRecords (``t``, ``nv_plan`` (N+1, 3) or ()); ``t`` (n,),
+    ``nv`` (n, 3): the dense log.  Returns {f"{h:g}": {"position_m": stats, "speed_m_s":
+    stats, "n": steps compared}} with stats from :func:`_err_stats`.  A horizon beyond the
+    plan (h > N dt) or beyond the run has n = 0 and None stats.
+    """
+    out = {}
+    for h in horizons_s:
+        i = int(round(h / dt))
+        ds, dv = [], []
+        if abs(i * dt - h) <= 1e-9 * max(1.0, h):
+            for s in steps:
+                plan = s.nv_plan
+                if len(plan) <= i or s.t + h > t[-1] + 1e-9:
+                    continue
+                j = int(np.argmin(np.abs(t - (s.t + h))))
+                if abs(t[j] - (s.t + h)) > 1e-6:
+                    continue
+                ds.append(plan[i][0] - nv[j, 0])
+                dv.append(plan[i][1] - nv[j, 1])
+        out[f"{h:g}"] = {"position_m": _err_stats(np.asarray(ds)),
+                         "speed_m_s": _err_stats(np.asarray(dv)), "n": len(ds)}
+    return out
+
+
+def weight_error(alpha: np.ndarray, q) -> dict[str, float | None]:
+    """max_j |alpha_j - q_j| per row of ``alpha`` (n, 3): mean, final and max over rows."""
+    a = np.asarray(alpha, dtype=float).reshape(-1, 3)
+    if a.shape[0] == 0:
+        return {"mean": None, "final": None, "max": None}
+    e = np.max(np.abs(a - np.asarray(q, dtype=float)[None, :]), axis=1)
+    return {"mean": float(np.mean(e)), "final": float(e[-1]), "max": float(np.max(e))}
 
 
 def time_stats_ms(times_s) -> dict[str, float | None]:

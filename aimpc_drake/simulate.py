@@ -10,9 +10,11 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from .diagram import ClosedLoop, build_closed_loop, initial_states, nv_driver_system
+from .diagram import (ClosedLoop, build_closed_loop, initial_states, nv_driver_system,
+                      parse_method)
 from .faults import faults_injected
-from .metrics import Metrics, compute_metrics, nv_stage_cost, time_stats_ms
+from .metrics import (Metrics, compute_metrics, nv_prediction_error, nv_stage_cost,
+                      time_stats_ms, weight_error)
 from .params import Scenario
 from .safety_measures import SafetyMeasures, safety_measures
 from .systems.ego_controller import StepRecord
@@ -104,6 +106,13 @@ class RunResult:
             "safety": (safety_measures(self.scenario, self.t, self.ego, self.nv)
                        if self.safety is None else self.safety).to_json(),
             "alpha_history": [[float(t), *map(float, a)] for t, a in zip(self.alpha_t, self.alpha)],
+            # Does the MIQP predict the NV, and how far are its weights from the truth?
+            "nv_prediction_error": nv_prediction_error(self.steps, self.t, self.nv,
+                                                       self.scenario.dt_s),
+            # (only for the QCQP NV driver: other drivers have no weights to be compared with)
+            "weight_error": (weight_error(self.alpha, self.scenario.nv_mpc.q)
+                             if len(self.alpha) and self.scenario.nv_driver.model == "qcqp"
+                             else None),
             "solve_time_ms": self.solve_time_ms(),
             "solver_status_counts": self.status_counts(),
             "steps": len(self.steps),
@@ -200,7 +209,8 @@ def collect_result(loop: ClosedLoop, ctx, scenario: Scenario, method: str, T: fl
         _, res.estimator_status = _log(loop, ctx, "estimator_status")
     else:
         # The weights the joint MIQP used (fixed) or none (cv/ca) at each step.
-        if method == "nonadaptive":
+        _, fixed = parse_method(method, scenario)
+        if fixed is not None:
             res.alpha_t = np.array([s.t for s in steps])
-            res.alpha = np.full((len(steps), 3), 1.0 / 3.0)
+            res.alpha = np.tile(fixed, (len(steps), 1))
     return res

@@ -11,6 +11,7 @@ import os
 import sys
 from pathlib import Path
 
+from ..diagram import METHODS, parse_method
 from ..solvers import BACKENDS, available_backends
 
 EXIT_BAD_INPUT = 2
@@ -29,6 +30,19 @@ def finite_float(text: str) -> float:
     if not math.isfinite(v):
         raise argparse.ArgumentTypeError(f"{text!r} is not finite")
     return v
+
+
+def method_arg(text: str) -> str:
+    """argparse type of ``--method``: a name in METHODS or ``fixed:QS,QV,QA``."""
+    try:
+        parse_method(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+METHOD_HELP = (f"{', '.join(METHODS)} or fixed:QS,QV,QA (the joint MIQP with those NV "
+               f"weights; oracle: with the NV's true weights)")
 
 
 def jsonable(obj):

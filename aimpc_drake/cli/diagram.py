@@ -6,9 +6,9 @@ import shutil
 import subprocess
 import sys
 
-from ..diagram import METHODS, build_closed_loop
+from ..diagram import build_closed_loop
 from ..params import load_scenario
-from ._common import prepare_out_dir
+from ._common import METHOD_HELP, method_arg, prepare_out_dir
 
 
 def cmd_diagram(args) -> int:
@@ -16,7 +16,7 @@ def cmd_diagram(args) -> int:
     out = prepare_out_dir(args.out)
     loop = build_closed_loop(sc, args.method)
     dot_src = loop.diagram.GetGraphvizString(max_depth=1)
-    stem = out / f"closed_loop_{args.method}"
+    stem = out / f"closed_loop_{args.method.replace(':', '_').replace(',', '_')}"
     stem.with_suffix(".dot").write_text(dot_src)
     written = [stem.with_suffix(".dot")]
     dot = shutil.which("dot")
@@ -36,5 +36,5 @@ def add_parser(sub) -> None:
     d = sub.add_parser("diagram", help="render the closed-loop diagram (SVG, PNG)")
     d.add_argument("--out", default="diagrams", metavar="DIR")
     d.add_argument("--scenario", default="A")
-    d.add_argument("--method", default="aimpc", choices=METHODS)
+    d.add_argument("--method", default="aimpc", type=method_arg, help=METHOD_HELP)
     d.set_defaults(func=cmd_diagram)

@@ -5,13 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 
-from ..diagram import METHODS
 from ..params import NV_MODELS, FaultParams, builtin_scenarios, load_scenario, parse_fault
 from ..simulate import run_closed_loop
 from ..solvers import BACKENDS
 from ..viz.plotting import plot_run
-from ._common import (c_stdout_to_stderr, check_backend, check_time_limit, finite_float,
-                      jsonable, prepare_out_dir)
+from ._common import (METHOD_HELP, c_stdout_to_stderr, check_backend, check_time_limit,
+                      finite_float, jsonable, method_arg, prepare_out_dir)
 
 
 def _floats3(text: str) -> tuple[float, float, float]:
@@ -117,7 +116,7 @@ def add_parser(sub) -> None:
     r = sub.add_parser("run", help="simulate one closed-loop merge")
     r.add_argument("--scenario", default="A",
                    help=f"built-in scenario ({', '.join(builtin_scenarios())}) or a YAML file")
-    r.add_argument("--method", default="aimpc", choices=METHODS)
+    r.add_argument("--method", default="aimpc", type=method_arg, help=METHOD_HELP)
     r.add_argument("--backend", default="auto", choices=("auto", *BACKENDS))
     r.add_argument("--ego-speed", type=finite_float, metavar="M_S")
     r.add_argument("--nv-speed", type=finite_float, metavar="M_S")

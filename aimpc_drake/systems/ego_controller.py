@@ -87,6 +87,9 @@ class StepRecord:
     detail: str = ""
     faults: tuple[str, ...] = ()   # fault kinds injected at this step (aimpc_drake.faults)
     miqp_update: MiqpUpdate | None = None  # what the step's MIQP was set to (None: not solved)
+    # The NV states [s, v, a] the applied plan predicts at t, t + dt, ..., t + N dt ((N+1, 3)
+    # as nested tuples); () when no plan was applied (safe stop, bad input).
+    nv_plan: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -416,7 +419,9 @@ class AimpcController(LeafSystem):
             solve_time_s=res.solve_time_s if res is not None else 0.0,
             nodes=int(res.nodes) if res is not None else 0,
             cost=float(res.get_optimal_cost()) if usable else math.nan,
-            command=command, detail=detail, faults=faults, miqp_update=update)
+            command=command, detail=detail, faults=faults, miqp_update=update,
+            nv_plan=(tuple(map(tuple, np.asarray(plan.nv_states, float)))
+                     if plan is not None else ()))
         new = ControllerState(command=command, plan=plan if plan is not None else None,
                               record=record, ego_s_ref0=ego_s_ref0, nv_s_ref0=nv_s_ref0,
                               history=s.history + (record,),
