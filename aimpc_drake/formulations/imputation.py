@@ -12,7 +12,14 @@ i0 = k - r, ..., k - 1, with the observed state x(i0) fixed::
     J_NV = alpha_s (s - s_ref(t))^2 + alpha_v (v - v_ref)^2 + alpha_a a^2,
     s_ref(t) = s_ref0 + v_ref t  (t absolute time, s_ref0 the NV position at t = 0).
 
-The NV's elliptic keep-out around the ego is non-convex and is NOT part of the fit.
+          g_ko(i) = 1 - ((s(i+1) - s_ego(i+1)) / a)^2 - ((l_nv - l_ego(i+1)) / b)^2 <= 0
+                                                (the NV's keep-out, when ego states are given)
+
+The keep-out is non-convex in s, but only its value and gradient at the observed point enter
+the KKT residuals, and both are data: the constraint linearised at the observed point gives the
+same first-order conditions, and the fit stays a convex QP with one more multiplier per step
+(paper: the g_j(x_NV, x_Ego, u_NV)).  It is included at the steps where the ego is laterally
+inside the ellipse's band (lateral term < 1), the only steps at which it can be active.
 
 :func:`impute_weights` minimises the squared KKT residuals of this problem (Keshavarz, Wang and
 Boyd 2011) over (alpha, lambda >= 0, nu), alpha on the simplex.  Departures from the paper:
@@ -52,8 +59,16 @@ IDENT_TOL = 1e-6
 # Below this excitation (max |s - s_ref|, |v - v_ref|, |a| over the window, in SI units) the data
 # carry no information on alpha whatever the conditioning says.
 EXCITATION_TOL = 1e-9
-# Ellipse value (ds/a)^2 + (dl/b)^2 below which the NV's keep-out may have been active.
-KEEPOUT_CLOSE = 2.0
+# Ellipse value (ds/a)^2 + (dl/b)^2 below which the NV's keep-out counts as possibly active
+# (``keepout_near``), evaluated only at steps where the ego is laterally inside the band
+# (lateral term (dl/b)^2 < 1): an ego elsewhere (e.g. on the ramp, (1/0.8)^2 = 1.56) can never
+# make it active.  1.2: 10 % of the 12 m semi-axis (1.2 m) of longitudinal slack plus the NV
+# plan's deviation from the ego's constant-speed projection over the NV's 1.2 s horizon.
+KEEPOUT_CLOSE = 1.2
+# Normalised residual at the best fit above which a window is flagged (``high_residual``):
+# exactly optimal windows give < 1e-15 (tests), windows in which an unmodelled effect acted
+# (the keep-out unfitted, receding-horizon re-planning) give 1e-5 ... 1e-2 (docs/imputation.md).
+RESIDUAL_FLAG = 1e-6
 
 
 @dataclass(frozen=True)
@@ -68,8 +83,13 @@ class ImputationResult:
         identifiable: whether the reduced Hessian of the fit on the simplex is well conditioned.
         detail: human-readable explanation.
         ident_margin: smallest eigenvalue of that reduced Hessian (compared with IDENT_TOL).
-        keepout_min: smallest ellipse value (ds/a)^2 + (dl/b)^2 of NV vs. ego over the window if
-            ego states were given (the keep-out was possibly active if < KEEPOUT_CLOSE), else None.
+        keepout_min: smallest ellipse value (ds/a)^2 + (dl/b)^2 of NV vs. ego over the steps of
+            the window at which the ego is laterally inside the band ((dl/b)^2 < 1); inf if
+            there is none; None if no ego states were given.
+        keepout_near: some step has keepout_min < KEEPOUT_CLOSE (the keep-out possibly
+            active; it is in the fit then).
+        high_residual: the residual at the best fit exceeds the flag threshold: the data are
+            not explained by the fit problem (see ``RESIDUAL_FLAG``).
     """
 
     alpha: np.ndarray
@@ -79,6 +99,8 @@ class ImputationResult:
     detail: str
     ident_margin: float = float("nan")
     keepout_min: float | None = None
+    keepout_near: bool = False
+    high_residual: bool = False
 
 
 # ---------------------------------------------------------------------------------------------
@@ -99,10 +121,27 @@ def _condensed(Ad: np.ndarray, Bd: np.ndarray, r: int) -> tuple[np.ndarray, np.n
     return F, G
 
 
+def _keepout_axes(keepout, nv_lane) -> tuple[float, float, float]:
+    nvp = NvMpcParams()
+    a, b = keepout or (nvp.ellipse_a_m, nvp.ellipse_b_lanes)
+    return float(a), float(b), float(RoadParams().nv_lane if nv_lane is None else nv_lane)
+
+
 def forward_nv_window(x0: Sequence[float], t0: float, alpha: Sequence[float],
                       vehicle: VehicleParams, dt: float, r: int, v_ref: float,
-                      s_ref0: float) -> tuple[np.ndarray, np.ndarray]:
+                      s_ref0: float, ego_states: np.ndarray | None = None, *,
+                      keepout: tuple[float, float] | None = None,
+                      nv_lane: float | None = None,
+                      ego_side: Sequence[float] | None = None
+                      ) -> tuple[np.ndarray, np.ndarray]:
     """Solve the NV's fit (forward) problem exactly from x0 at time t0 [s].
+
+    With ``ego_states`` ((r+1, 5) [s, v, a, l, r_l] at t0, t0 + dt, ...; row 0 unused) the
+    NV's keep-out is imposed at every step i = 1..r whose lateral term w = ((l_nv - l)/b)^2 is
+    < 1, on one side of the ego: side(i) (s(i) - s_ego(i)) >= a sqrt(1 - w), side(i) =
+    ``ego_side[i-1]`` (+1 NV ahead, -1 behind; default the side of x0).  On a fixed side the
+    outside of the ellipse is a half-line, so this is the non-convex problem's optimum on that
+    side, a convex QP.
 
     Returns (states (r+1, 3) [s, v, a] at t0, t0 + dt, ..., controls (r,) [m/s^2]).  Solved with
     Clarabel at tight tolerance, then polished on the detected active set by a KKT solve, so the
@@ -136,10 +175,26 @@ def forward_nv_window(x0: Sequence[float], t0: float, alpha: Sequence[float],
             else:
                 C[3 * q + j] -= mj * G[3 * (q - 1) + 1]
                 d[3 * q + j] = bj + mj * (F[3 * (q - 1) + 1] @ x0)
+    if ego_states is not None:
+        ego = np.asarray(ego_states, dtype=float).reshape(r + 1, 5)
+        a, b, lane = _keepout_axes(keepout, nv_lane)
+        rows, rhs = [], []
+        for q in range(r):
+            w = ((lane - ego[q + 1, 3]) / b) ** 2
+            if w >= 1.0:
+                continue
+            side = (np.sign(x0[0] - ego[q + 1, 0]) or 1.0) if ego_side is None \
+                else float(ego_side[q])
+            # side (F_s x0 + G_s u - s_ego) >= a sqrt(1 - w)  <=>  -side G_s u <= ...
+            rows.append(-side * G[3 * q])
+            rhs.append(side * (F[3 * q] @ x0 - ego[q + 1, 0]) - a * math.sqrt(1.0 - w))
+        if rows:
+            C = np.vstack([C, rows])
+            d = np.concatenate([d, rhs])
     prog = MathematicalProgram()
     u = prog.NewContinuousVariables(r, "u")
     prog.AddQuadraticCost(H, f, u, is_convex=True)
-    prog.AddLinearConstraint(C, np.full(3 * r, -np.inf), d, u)
+    prog.AddLinearConstraint(C, np.full(C.shape[0], -np.inf), d, u)
     opts = SolverOptions()
     for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
         opts.SetOption(ClarabelSolver.id(), name, 1e-11)
@@ -166,16 +221,25 @@ def forward_nv_window(x0: Sequence[float], t0: float, alpha: Sequence[float],
 # KKT residuals
 # ---------------------------------------------------------------------------------------------
 
-def _kkt_rows(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt: float,
-              v_ref: float, s_ref0: float, form: str) -> tuple[np.ndarray, np.ndarray,
-                                                               np.ndarray, np.ndarray]:
-    """Linear residual map r = M z, z = [alpha (3), nu (3r), lambda (3r)].
+NC = 4  # inequality constraints per step: u_min, line 1, line 2, the NV's keep-out
 
-    Returns (M, g, u, dev): g (r, 3) the admissibility functions g_c(u(q), v(q)) <= 0 on data,
+
+def _kkt_rows(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt: float,
+              v_ref: float, s_ref0: float, form: str,
+              ego: np.ndarray | None = None, keepout: tuple[float, float, float] | None = None
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Linear residual map r = M z, z = [alpha (3), nu (3r), lambda (NC r)].
+
+    Returns (M, g, u, dev): g (r, NC) the constraint functions g_c <= 0 on data (the keep-out
+    column is -inf where it is not included: no ego, or the ego laterally outside the band),
     u (r,) the eliminated controls, dev (r, 3) the deviations [s - s_ref, v - v_ref, a] at
-    x(1..r).  Row layout (stacked): per step q, [d/du(q); d/dx(q+1) (3 rows)], then the 3r
-    complementarity rows.  Summed: the 4 stationarity rows and the 3 complementarity rows, each
-    summed over q (the paper's literal eq. (residuals)).
+    x(1..r).  Row layout (stacked): per step q, [d/du(q); d/dx(q+1) (3 rows)], then the NC r
+    complementarity rows.  Summed: the 4 stationarity rows and the NC complementarity rows,
+    each summed over q (the paper's literal eq. (residuals)).
+
+    Keep-out (``ego`` (r+1, 5), ``keepout`` = (a, b, l_nv)): g_ko(q) = 1 - ((s(q+1) -
+    s_e(q+1))/a)^2 - w(q+1), w = ((l_nv - l_e)/b)^2, with gradient -2 (s(q+1) - s_e(q+1))/a^2
+    in the s-row of x(q+1); included where w(q+1) < 1.
     """
     r = states.shape[0] - 1
     m = _models(vehicle, dt)
@@ -186,29 +250,40 @@ def _kkt_rows(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt: flo
     v = states[:-1, 1]
     p = vehicle
     g = np.column_stack([p.u_min_m_s2 - u, u - p.m1_1_s * v - p.b1_m_s2,
-                         u - p.m2_1_s * v - p.b2_m_s2])
+                         u - p.m2_1_s * v - p.b2_m_s2, np.full(r, -np.inf)])
+    dko = np.zeros(r)
+    if ego is not None:
+        a, b, lane = keepout
+        w = ((lane - ego[1:, 3]) / b) ** 2
+        ds = states[1:, 0] - ego[1:, 0]
+        inc = w < 1.0
+        g[inc, 3] = 1.0 - (ds[inc] / a) ** 2 - w[inc]
+        dko[inc] = -2.0 * ds[inc] / a ** 2
     dev = np.column_stack([states[1:, 0] - (s_ref0 + v_ref * t[1:]),
                            states[1:, 1] - v_ref, states[1:, 2]])
-    nz = 3 + 6 * r
+    nz = 3 + (3 + NC) * r
     NU, LAM = 3, 3 + 3 * r
     stat = np.zeros((4 * r, nz))
-    comp = np.zeros((3 * r, nz))
-    dgdu = np.array([-1.0, 1.0, 1.0])
-    dgdv = np.array([0.0, -p.m1_1_s, -p.m2_1_s])
+    comp = np.zeros((NC * r, nz))
+    dgdu = np.array([-1.0, 1.0, 1.0, 0.0])
+    dgdv = np.array([0.0, -p.m1_1_s, -p.m2_1_s, 0.0])
     for q in range(r):
         ru = 4 * q               # stationarity w.r.t. u(q)
         rx = 4 * q + 1           # rows of stationarity w.r.t. x(q+1) = [s, v, a]
+        lq = LAM + NC * q
         stat[ru, NU + 3 * q:NU + 3 * q + 3] = -Bd
-        stat[ru, LAM + 3 * q:LAM + 3 * q + 3] = dgdu
+        stat[ru, lq:lq + NC] = dgdu
         stat[rx:rx + 3, 0:3] = 2.0 * np.diag(dev[q])
         stat[rx:rx + 3, NU + 3 * q:NU + 3 * q + 3] = np.eye(3)
+        stat[rx, lq + 3] = dko[q]   # the keep-out of step q constrains s(q+1)
         if q + 1 < r:  # x(q+1) drives x(q+2) and bounds u(q+1); x(k) (terminal) does neither
             stat[rx:rx + 3, NU + 3 * (q + 1):NU + 3 * (q + 2)] = -Ad.T
-            stat[rx + 1, LAM + 3 * (q + 1):LAM + 3 * (q + 2)] = dgdv
-        comp[3 * q:3 * q + 3, LAM + 3 * q:LAM + 3 * q + 3] = np.diag(g[q])
+            stat[rx + 1, lq + NC:lq + 2 * NC] = dgdv
+        gq = np.where(np.isfinite(g[q]), g[q], 0.0)
+        comp[NC * q:NC * q + NC, lq:lq + NC] = np.diag(gq)
     if form == "summed":
         stat = stat.reshape(r, 4, nz).sum(axis=0)
-        comp = comp.reshape(r, 3, nz).sum(axis=0)
+        comp = comp.reshape(r, NC, nz).sum(axis=0)
     return np.vstack([stat, comp]), g, u, dev
 
 
@@ -217,11 +292,11 @@ class _FitProgram:
 
     def __init__(self, r: int):
         self.r = r
-        self.nz = 3 + 6 * r
+        self.nz = 3 + (3 + NC) * r
         prog = MathematicalProgram()
         self.alpha = prog.NewContinuousVariables(3, "alpha")
         self.nu = prog.NewContinuousVariables(3 * r, "nu")
-        self.lam = prog.NewContinuousVariables(3 * r, "lambda")
+        self.lam = prog.NewContinuousVariables(NC * r, "lambda")
         self.z = np.concatenate([self.alpha, self.nu, self.lam])
         self.alpha_box = prog.AddBoundingBoxConstraint(0.0, np.inf, self.alpha)
         prog.AddBoundingBoxConstraint(0.0, np.inf, self.lam)
@@ -345,11 +420,13 @@ def _check_window(states: np.ndarray, t: np.ndarray, dt: float) -> tuple[np.ndar
     return states, t
 
 
-def _keepout_min(states: np.ndarray, ego: np.ndarray, keepout: tuple[float, float],
+def _keepout_min(states: np.ndarray, ego: np.ndarray, a: float, b: float,
                  nv_lane: float) -> float:
-    a, b = keepout
-    return float(np.min(((states[:, 0] - ego[:, 0]) / a) ** 2
-                        + ((nv_lane - ego[:, 3]) / b) ** 2))
+    """Smallest ellipse value over the steps at which the ego is laterally inside the band."""
+    w = ((nv_lane - ego[:, 3]) / b) ** 2
+    val = ((states[:, 0] - ego[:, 0]) / a) ** 2 + w
+    inside = w < 1.0
+    return float(np.min(val[inside])) if np.any(inside) else math.inf
 
 
 def impute_weights(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt: float,
@@ -357,7 +434,9 @@ def impute_weights(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt
                    residual_form: str = "stacked",
                    keepout: tuple[float, float] | None = None,
                    nv_lane: float | None = None,
-                   ident_tol: float = IDENT_TOL) -> ImputationResult:
+                   ident_tol: float = IDENT_TOL,
+                   fit_keepout: bool = True,
+                   residual_flag: float = RESIDUAL_FLAG) -> ImputationResult:
     """Impute the NV's weights from r+1 consecutive observed states.
 
     Args:
@@ -367,16 +446,17 @@ def impute_weights(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt
         dt: sampling time [s].
         v_ref: NV reference speed [m/s].
         s_ref0: NV reference position at t = 0 [m]: s_ref(t) = s_ref0 + v_ref t.
-        ego_states: optional (r+1, 5) ego states [s, v, a, l, r_l] at the same times.  The
-            keep-out they define is non-convex and is not fitted; they only set ``keepout_min``
-            (how close the NV came to the ego's ellipse: an estimate from a window with
-            keepout_min < KEEPOUT_CLOSE is less reliable, the keep-out may have been active).
+        ego_states: optional (r+1, 5) ego states [s, v, a, l, r_l] at the same times: the NV's
+            keep-out around them enters the fit (``fit_keepout``) and sets ``keepout_min``.
         residual_form: "stacked" (default, per-time-step residuals) or "summed" (the paper's
             literal sum over time; not identifiable, kept for comparison).
         keepout: ellipse semi-axes (a m, b lanes); default NvMpcParams' values.
         nv_lane: the NV's lane position [lanes]; default RoadParams().nv_lane.
         ident_tol: the window is "degenerate" if the smallest eigenvalue of the reduced
             Hessian on the simplex (normalised residual) is below this.
+        fit_keepout: include the keep-out in the KKT residuals (False: the fit without it,
+            for comparison; the ego then only annotates).
+        residual_flag: ``high_residual`` if the residual at the best fit exceeds this.
 
     Returns:
         ImputationResult.  Raises ValueError on malformed input.
@@ -385,17 +465,16 @@ def impute_weights(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt
     if residual_form not in RESIDUAL_FORMS:
         raise ValueError(f"residual_form = {residual_form!r}: allowed {RESIDUAL_FORMS}")
     r = states.shape[0] - 1
-    ko = None
+    ko, ego, axes = None, None, None
     if ego_states is not None:
         ego = np.asarray(ego_states, dtype=float)
         if ego.shape != (r + 1, 5) or not np.all(np.isfinite(ego)):
             raise ValueError(f"ego_states must be finite with shape ({r + 1}, 5), got "
                              f"{ego.shape}")
-        nvp = NvMpcParams()
-        ko = _keepout_min(states, ego,
-                          keepout or (nvp.ellipse_a_m, nvp.ellipse_b_lanes),
-                          float(RoadParams().nv_lane if nv_lane is None else nv_lane))
-    M, g, u, dev = _kkt_rows(states, t, vehicle, dt, v_ref, s_ref0, residual_form)
+        axes = _keepout_axes(keepout, nv_lane)
+        ko = _keepout_min(states[1:], ego[1:], *axes)
+    M, g, u, dev = _kkt_rows(states, t, vehicle, dt, v_ref, s_ref0, residual_form,
+                             ego if fit_keepout else None, axes)
     scale = float(np.linalg.norm(M[:, :3]))
     excitation = float(np.max(np.abs(dev)))
     M = M / scale if scale > 0 else M
@@ -412,12 +491,21 @@ def impute_weights(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt
     alpha = alpha / alpha.sum()
     residual = float(np.sum((M @ z) ** 2))
     margin = _ident_margin(M, z, r)
+    near = ko is not None and ko < KEEPOUT_CLOSE
+    high = bool(residual > residual_flag)
     notes = []
-    if ko is not None and ko < KEEPOUT_CLOSE:
-        notes.append(f"NV near the ego's keep-out (ellipse value {ko:.2f} < {KEEPOUT_CLOSE}): "
-                     f"the unfitted keep-out may have been active")
-    if np.any(g > 1e-6):
-        notes.append(f"data violate the admissibility lines by up to {g.max():.3g} m/s^2")
+    if near:
+        notes.append(f"NV near the ego's keep-out (ellipse value {ko:.3f} < {KEEPOUT_CLOSE}): "
+                     + ("fitted with its multiplier" if fit_keepout else
+                        "NOT fitted, the estimate may be wrong"))
+    if high:
+        notes.append(f"high residual {residual:.3g} > {residual_flag:g}: the window is not "
+                     f"explained by the fit problem")
+    adm = g[:, :3]
+    if np.any(adm > 1e-6):
+        notes.append(f"data violate the admissibility lines by up to {adm.max():.3g} m/s^2")
+    if ego is not None and np.any(g[:, 3] > 1e-6):
+        notes.append(f"NV inside the ego's keep-out by up to {g[:, 3].max():.3g}")
     if excitation <= EXCITATION_TOL:
         ident, status = False, "degenerate"
         notes.insert(0, "no excitation: s = s_ref, v = v_ref, a = 0 over the window; every "
@@ -429,7 +517,8 @@ def impute_weights(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt
     else:
         ident, status = True, "ok"
         notes.insert(0, f"identifiable (reduced-Hessian eigenvalue {margin:.3g})")
-    return ImputationResult(alpha, residual, status, ident, "; ".join(notes), margin, ko)
+    return ImputationResult(alpha, residual, status, ident, "; ".join(notes), margin, ko,
+                            near, high)
 
 
 _PROGRAMS_SUMMED: dict[int, _FitProgram] = {}

@@ -146,19 +146,76 @@ def test_summed_residual_is_not_identifiable_stacked_is():
     np.testing.assert_allclose(again.alpha, stacked.alpha, atol=1e-9)
 
 
-def test_ego_states_only_annotate_keepout_proximity():
+def _ego_ahead(s0, v, r, lane=1.0):
+    t = DT * np.arange(r + 1)
+    return np.column_stack([s0 + v * t, np.full(r + 1, v), np.zeros(r + 1),
+                            np.full(r + 1, lane), np.zeros(r + 1)])
+
+
+def _ellipse(X, ego):
+    return ((X[1:, 0] - ego[1:, 0]) / 12.0) ** 2 + ((1.0 - ego[1:, 3]) / 0.8) ** 2
+
+
+# (r, alpha, ego start [m], ego speed [m/s]): a slower ego in the NV's lane ahead of an NV that
+# wants to speed up; its keep-out binds at exactly one step (r = 3) or at one or two (r = 6).
+KEEPOUT_CASES = [
+    (3, (0.2, 0.3, 0.5), 12.5, 10.0, 1),
+    (3, (0.2, 0.3, 0.5), 13.5, 9.0, 1),
+    (3, (0.0, 0.5, 0.5), 13.0, 9.5, 1),
+    (6, (0.2, 0.3, 0.5), 14.0, 10.0, 1),
+    (6, (0.0, 0.5, 0.5), 15.0, 10.0, 1),
+    (6, (0.5, 0.3, 0.2), 14.0, 10.0, 1),
+]
+
+
+@pytest.mark.parametrize("r, alpha, es, ev, n_active", KEEPOUT_CASES)
+def test_keepout_in_the_fit_recovers_weights_where_it_binds(r, alpha, es, ev, n_active):
+    ego = _ego_ahead(es, ev, r)
+    X, U = forward_nv_window([0.0, 11.0, 0.2], 0.0, alpha, P, DT, r, V_REF, 0.0, ego)
+    X_free, _ = forward_nv_window([0.0, 11.0, 0.2], 0.0, alpha, P, DT, r, V_REF, 0.0)
+    ell = _ellipse(X, ego)
+    assert np.sum(np.abs(ell - 1.0) < 1e-9) == n_active       # the keep-out binds ...
+    assert np.all(ell >= 1.0 - 1e-9)
+    assert np.max(np.abs(X[:, 0] - X_free[:, 0])) > 0.3        # ... and changed the motion
+    t = DT * np.arange(r + 1)
+    fit = impute_weights(X, t, P, DT, V_REF, 0.0, ego)
+    assert fit.status == "ok" and fit.keepout_near and not fit.high_residual, fit.detail
+    assert np.max(np.abs(fit.alpha - np.asarray(alpha))) < 1e-8
+    assert fit.residual < 1e-18
+    # Without the keep-out the same data are fitted badly and the window is flagged.
+    blind = impute_weights(X, t, P, DT, V_REF, 0.0, ego, fit_keepout=False)
+    assert np.max(np.abs(blind.alpha - np.asarray(alpha))) > 0.3
+    assert blind.high_residual and blind.residual > 1e-5
+
+
+def test_keepout_binding_at_two_of_three_steps_is_degenerate():
+    # Counting (docs/imputation.md): r = 3 leaves 3 u-rows for 2 degrees of freedom of alpha,
+    # and every active constraint's multiplier absorbs one; two binding steps leave one row.
+    ego = _ego_ahead(12.2, 10.5, 3)
+    X, _ = forward_nv_window([0.0, 11.0, 0.2], 0.0, (0.2, 0.3, 0.5), P, DT, 3, V_REF, 0.0, ego)
+    assert np.sum(np.abs(_ellipse(X, ego) - 1.0) < 1e-9) == 2
+    fit = impute_weights(X, DT * np.arange(4), P, DT, V_REF, 0.0, ego)
+    assert fit.status == "degenerate" and not fit.identifiable
+
+
+def test_keepout_proximity_only_where_the_ego_is_laterally_inside():
     alpha = (0.2, 0.3, 0.5)
     X, _ = forward_nv_window([-3.0, 11.0, 0.2], 0.0, alpha, P, DT, 3, V_REF, 0.0)
     t = DT * np.arange(4)
-    far = np.column_stack([X[:, 0] - 50.0, X[:, 1], X[:, 2], np.zeros(4), np.zeros(4)])
+    # An ego on the ramp right beside the NV: lateral term (1/0.8)^2 = 1.56 > 1 at every step,
+    # so the keep-out can never bind (the old diagnostic, ellipse value < 2, fired here).
+    ramp = np.column_stack([X[:, 0], X[:, 1], X[:, 2], np.zeros(4), np.zeros(4)])
     near = np.column_stack([X[:, 0] + 2.0, X[:, 1], X[:, 2], np.full(4, 0.6), np.zeros(4)])
-    r_far = impute_weights(X, t, P, DT, V_REF, 0.0, far)
+    r_ramp = impute_weights(X, t, P, DT, V_REF, 0.0, ramp)
     r_near = impute_weights(X, t, P, DT, V_REF, 0.0, near)
-    assert r_far.keepout_min > KEEPOUT_CLOSE > r_near.keepout_min
-    assert "keep-out" in r_near.detail and "keep-out" not in r_far.detail
-    np.testing.assert_allclose(r_near.alpha, r_far.alpha, atol=1e-12)
+    assert r_ramp.keepout_min == np.inf and not r_ramp.keepout_near
+    assert r_near.keepout_near and r_near.keepout_min < KEEPOUT_CLOSE
+    assert "keep-out" in r_near.detail and "keep-out" not in r_ramp.detail
+    # Inside the ellipse (g > 0) the keep-out's multiplier is 0: the estimate is unchanged.
+    np.testing.assert_allclose(r_near.alpha, alpha, atol=1e-9)
+    np.testing.assert_allclose(r_ramp.alpha, alpha, atol=1e-9)
     with pytest.raises(ValueError, match="ego_states"):
-        impute_weights(X, t, P, DT, V_REF, 0.0, far[:, :3])
+        impute_weights(X, t, P, DT, V_REF, 0.0, ramp[:, :3])
 
 
 @pytest.mark.parametrize("states, t, match", [
