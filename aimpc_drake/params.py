@@ -248,10 +248,27 @@ class EstimatorParams:
 
     r: int = 3                    # observation window (1.2 s); paper
     alpha0: tuple[float, float, float] = (1 / 3, 1 / 3, 1 / 3)  # initial estimate; paper Figs.
+    # Inverse problem: "window" = the paper's (KKT residuals of one open-loop problem over the
+    # window, the NV's keep-out included); "receding" = each observed command is the first input
+    # of the NV's horizon-T MPC from that step's state (docs/imputation.md; exact for the
+    # simulated NV, ~1 s per update on a loaded machine, so not the default).
+    fit: str = "window"
+    # What a window whose best fit leaves a high residual (imputation.RESIDUAL_FLAG, the data
+    # are not explained by the fit problem) does to the estimate: "keep" it (the paper: no
+    # such test), "hold" the previous estimate, or "discount" (move a fraction
+    # ``discount`` of the way).  Chosen on the attribution study (docs/imputation.md).
+    high_residual: str = "keep"
+    discount: float = 0.25        # fraction of the step taken on a high-residual window (open)
 
     def __post_init__(self) -> None:
         _check(_is_int(self.r) and 1 <= self.r <= R_MAX, "estimator.r",
                f"integer in [1, {R_MAX}]", self.r)
+        _check(self.fit in ("window", "receding"), "estimator.fit", "'window' or 'receding'",
+               self.fit)
+        _check(self.high_residual in ("keep", "hold", "discount"), "estimator.high_residual",
+               "'keep', 'hold' or 'discount'", self.high_residual)
+        _finite("estimator.discount", self.discount)
+        _check(0.0 <= self.discount <= 1.0, "estimator.discount", "[0, 1]", self.discount)
         _check(isinstance(self.alpha0, (tuple, list)) and len(self.alpha0) == 3
                and all(isinstance(a, (int, float)) and not isinstance(a, bool)
                        and math.isfinite(a) and a >= 0 for a in self.alpha0)

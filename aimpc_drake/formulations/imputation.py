@@ -43,6 +43,7 @@ from typing import Sequence
 
 import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
+from scipy.optimize import least_squares
 
 from ..models import DiscreteModels
 from ..params import MAX_ABS, NvMpcParams, RoadParams, VehicleParams
@@ -127,40 +128,18 @@ def _keepout_axes(keepout, nv_lane) -> tuple[float, float, float]:
     return float(a), float(b), float(RoadParams().nv_lane if nv_lane is None else nv_lane)
 
 
-def forward_nv_window(x0: Sequence[float], t0: float, alpha: Sequence[float],
-                      vehicle: VehicleParams, dt: float, r: int, v_ref: float,
-                      s_ref0: float, ego_states: np.ndarray | None = None, *,
-                      keepout: tuple[float, float] | None = None,
-                      nv_lane: float | None = None,
-                      ego_side: Sequence[float] | None = None
-                      ) -> tuple[np.ndarray, np.ndarray]:
-    """Solve the NV's fit (forward) problem exactly from x0 at time t0 [s].
-
-    With ``ego_states`` ((r+1, 5) [s, v, a, l, r_l] at t0, t0 + dt, ...; row 0 unused) the
-    NV's keep-out is imposed at every step i = 1..r whose lateral term w = ((l_nv - l)/b)^2 is
-    < 1, on one side of the ego: side(i) (s(i) - s_ego(i)) >= a sqrt(1 - w), side(i) =
-    ``ego_side[i-1]`` (+1 NV ahead, -1 behind; default the side of x0).  On a fixed side the
-    outside of the ellipse is a half-line, so this is the non-convex problem's optimum on that
-    side, a convex QP.
-
-    Returns (states (r+1, 3) [s, v, a] at t0, t0 + dt, ..., controls (r,) [m/s^2]).  Solved with
-    Clarabel at tight tolerance, then polished on the detected active set by a KKT solve, so the
-    result is optimal to round-off.
-    """
-    x0 = np.asarray(x0, dtype=float).reshape(3)
-    alpha = np.asarray(alpha, dtype=float).reshape(3)
-    if not (isinstance(r, (int, np.integer)) and r >= 1):
-        raise ValueError(f"r = {r!r} must be an integer >= 1")
-    if np.any(alpha < 0) or alpha.sum() <= 0:
-        raise ValueError(f"alpha = {alpha} must be >= 0 and not all zero")
-    m = DiscreteModels.build(vehicle, dt)
-    F, G = _condensed(m.Ad_nv, m.Bd_nv, r)
+def _qp_data(x0: np.ndarray, t0: float, alpha: np.ndarray, vehicle: VehicleParams, dt: float,
+             r: int, v_ref: float, s_ref0: float, ego_states, keepout, nv_lane, ego_side):
+    """The NV's horizon-r problem from x0 at t0 in the controls: min 1/2 u'Hu + f'u,
+    C u <= d; also returns (F, G) with X = F x0 + G u."""
+    m = _models(vehicle, dt)
+    F, G = _condensed_cached(m, r)
     t = t0 + dt * np.arange(1, r + 1)
     ref = np.column_stack([s_ref0 + v_ref * t, np.full(r, v_ref), np.zeros(r)]).ravel()
-    W = np.diag(np.tile(alpha, r))
+    wdiag = np.tile(alpha, r)
     c0 = F @ x0 - ref
-    H = 2 * G.T @ W @ G
-    f = 2 * G.T @ W @ c0
+    H = 2 * G.T @ (wdiag[:, None] * G)
+    f = 2 * G.T @ (wdiag * c0)
     # Inequalities C u <= d, three per step: u_min - u <= 0, u - m1 v - b1 <= 0, u - m2 v - b2.
     C = np.zeros((3 * r, r))
     d = np.zeros(3 * r)
@@ -184,35 +163,104 @@ def forward_nv_window(x0: Sequence[float], t0: float, alpha: Sequence[float],
             if w >= 1.0:
                 continue
             side = (np.sign(x0[0] - ego[q + 1, 0]) or 1.0) if ego_side is None \
-                else float(ego_side[q])
+                else float(np.broadcast_to(ego_side, (r,))[q])
             # side (F_s x0 + G_s u - s_ego) >= a sqrt(1 - w)  <=>  -side G_s u <= ...
             rows.append(-side * G[3 * q])
             rhs.append(side * (F[3 * q] @ x0 - ego[q + 1, 0]) - a * math.sqrt(1.0 - w))
         if rows:
             C = np.vstack([C, rows])
             d = np.concatenate([d, rhs])
+    return H, f, C, d, F, G
+
+
+_CONDENSED: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _condensed_cached(m: DiscreteModels, r: int) -> tuple[np.ndarray, np.ndarray]:
+    key = (id(m), r)
+    if key not in _CONDENSED:
+        _CONDENSED[key] = _condensed(m.Ad_nv, m.Bd_nv, r)
+    return _CONDENSED[key]
+
+
+def _kkt_point(H, f, C, d, active) -> tuple[np.ndarray, np.ndarray]:
+    """Minimiser of 1/2 u'Hu + f'u with the constraints ``active`` as equalities, and their
+    multipliers."""
+    n, nA = H.shape[0], len(active)
+    K = np.zeros((n + nA, n + nA))
+    K[:n, :n] = H
+    K[:n, n:] = C[active].T
+    K[n:, :n] = C[active]
+    sol = np.linalg.lstsq(K, np.concatenate([-f, d[active]]), rcond=None)[0]
+    return sol[:n], sol[n:]
+
+
+def _small_qp(H, f, C, d, tol: float = 1e-9) -> tuple[np.ndarray | None, str]:
+    """Exact solution of a small strictly convex QP: a few active-set steps in numpy (add the
+    most violated constraint, drop a negative multiplier), accepted only at a verified KKT point;
+    otherwise Clarabel at tight tolerance, polished on its active set.  (None, reason) if
+    infeasible."""
+    active: list[int] = []
+    for _ in range(4 * C.shape[0] + 4):
+        u, mu = _kkt_point(H, f, C, d, active)
+        if mu.size and mu.min() < -tol:
+            active.pop(int(np.argmin(mu)))
+            continue
+        viol = C @ u - d
+        worst = int(np.argmax(viol))
+        if viol[worst] <= tol * max(1.0, abs(d[worst])):
+            return u, ""
+        if worst in active:
+            break
+        active.append(worst)
     prog = MathematicalProgram()
-    u = prog.NewContinuousVariables(r, "u")
-    prog.AddQuadraticCost(H, f, u, is_convex=True)
-    prog.AddLinearConstraint(C, np.full(C.shape[0], -np.inf), d, u)
+    uv = prog.NewContinuousVariables(H.shape[0], "u")
+    prog.AddQuadraticCost(H, f, uv, is_convex=True)
+    prog.AddLinearConstraint(C, np.full(C.shape[0], -np.inf), d, uv)
     opts = SolverOptions()
     for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
         opts.SetOption(ClarabelSolver.id(), name, 1e-11)
     res = ClarabelSolver().Solve(prog, None, opts)
     if not res.is_success():
-        raise RuntimeError(f"forward NV problem failed: {res.get_solution_result()}")
-    u_opt = np.asarray(res.GetSolution(u), dtype=float)
-    # Polish on the active set: [H C_A^T; C_A 0] [u; mu] = [-f; d_A].
-    active = np.flatnonzero(C @ u_opt - d > -1e-6)
-    nA = active.size
-    K = np.zeros((r + nA, r + nA))
-    K[:r, :r] = H
-    K[:r, r:] = C[active].T
-    K[r:, :r] = C[active]
-    sol = np.linalg.lstsq(K, np.concatenate([-f, d[active]]), rcond=None)[0]
-    u_pol, mu = sol[:r], sol[r:]
+        return None, str(res.get_solution_result())
+    u_opt = np.asarray(res.GetSolution(uv), dtype=float)
+    act = list(np.flatnonzero(C @ u_opt - d > -1e-6))
+    u_pol, mu = _kkt_point(H, f, C, d, act)
     if np.all(C @ u_pol - d <= 1e-9) and np.all(mu >= -1e-9):
         u_opt = u_pol
+    return u_opt, ""
+
+
+def forward_nv_window(x0: Sequence[float], t0: float, alpha: Sequence[float],
+                      vehicle: VehicleParams, dt: float, r: int, v_ref: float,
+                      s_ref0: float, ego_states: np.ndarray | None = None, *,
+                      keepout: tuple[float, float] | None = None,
+                      nv_lane: float | None = None,
+                      ego_side: Sequence[float] | float | None = None
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Solve the NV's fit (forward) problem exactly from x0 at time t0 [s].
+
+    With ``ego_states`` ((r+1, 5) [s, v, a, l, r_l] at t0, t0 + dt, ...; row 0 unused) the
+    NV's keep-out is imposed at every step i = 1..r whose lateral term w = ((l_nv - l)/b)^2 is
+    < 1, on one side of the ego: side(i) (s(i) - s_ego(i)) >= a sqrt(1 - w), side(i) =
+    ``ego_side[i-1]`` (+1 NV ahead, -1 behind; default the side of x0).  On a fixed side the
+    outside of the ellipse is a half-line, so this is the non-convex problem's optimum on that
+    side, a convex QP.
+
+    Returns (states (r+1, 3) [s, v, a] at t0, t0 + dt, ..., controls (r,) [m/s^2]), optimal
+    to round-off (:func:`_small_qp`).  ``RuntimeError`` if infeasible.
+    """
+    x0 = np.asarray(x0, dtype=float).reshape(3)
+    alpha = np.asarray(alpha, dtype=float).reshape(3)
+    if not (isinstance(r, (int, np.integer)) and r >= 1):
+        raise ValueError(f"r = {r!r} must be an integer >= 1")
+    if np.any(alpha < 0) or alpha.sum() <= 0:
+        raise ValueError(f"alpha = {alpha} must be >= 0 and not all zero")
+    H, f, C, d, F, G = _qp_data(x0, t0, alpha, vehicle, dt, r, v_ref, s_ref0, ego_states,
+                                keepout, nv_lane, ego_side)
+    u_opt, why = _small_qp(H, f, C, d)
+    if u_opt is None:
+        raise RuntimeError(f"forward NV problem failed: {why}")
     X = (F @ x0 + G @ u_opt).reshape(r, 3)
     return np.vstack([x0, X]), u_opt
 
@@ -700,3 +748,167 @@ def impute_csv(path: str | Path, dt: float, v_ref: float, window: int | str = 3,
         residuals.append(res.residual)
     return {"alpha_history": history, "alpha_final": [float(a) for a in alpha],
             "status_history": statuses, "residual_history": residuals}
+
+
+# ---------------------------------------------------------------------------------------------
+# Receding-horizon inverse problem
+# ---------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class RecedingFit:
+    """Outcome of :func:`impute_receding`.
+
+    Attributes:
+        alpha: weights (>= 0, sum 1) whose horizon-T MPC best reproduces the observed commands.
+        rms_u: RMS over the fitted steps of u0*(alpha) - u_obs [m/s^2].
+        rms_u_grid: the same at the best grid point, before the local refinement.
+        steps: number of steps fitted (steps whose forward problem was infeasible for every
+            weight tried, i.e. where the NV must have used its softened keep-out, are left out).
+        status: "ok", "degenerate" (another weight vector at least ``DEGENERATE_DIST`` away
+            reproduces the data within twice the best RMS + 1e-9) or "failed".
+        detail: human-readable notes.
+    """
+
+    alpha: np.ndarray
+    rms_u: float
+    rms_u_grid: float
+    steps: int
+    status: str
+    detail: str
+
+
+# RMS command error [m/s^2] above which a receding-horizon fit counts as a high residual: the
+# simulated NV's own solver tolerance gives ~1e-5 (study C), a wrong model 1e-2 and more.
+RH_FLAG_M_S2 = 1e-3
+DEGENERATE_DIST = 0.1  # simplex distance (max |delta alpha|) of a rival fit that flags a tie
+
+
+def ego_projection(ego0: np.ndarray, dt: float, T: int) -> np.ndarray:
+    """The NV's view of the ego over its horizon: (T+1, 5) rows at 0, dt, ..., T dt, constant
+    speed and constant lateral rate from ``ego0`` (as in ``NvQcqp.ego_projection``)."""
+    k = dt * np.arange(T + 1)
+    e = np.asarray(ego0, dtype=float).reshape(5)
+    return np.column_stack([e[0] + e[1] * k, np.full(T + 1, e[1]), np.zeros(T + 1),
+                            e[3] + e[4] * k, np.full(T + 1, e[4])])
+
+
+def nv_mpc_first_input(x0, t0: float, alpha, vehicle: VehicleParams, dt: float, T: int,
+                       v_ref: float, s_ref0: float, ego0=None, *,
+                       keepout: tuple[float, float] | None = None,
+                       nv_lane: float | None = None) -> float:
+    """First command of the NV's horizon-T MPC from x0 at t0 with weights alpha.
+
+    The model of ``formulations.nv_qcqp`` without the speed bounds 0 <= v <= v_max (never
+    active in the scenarios): the ego (if given) projected at constant speed and lateral rate;
+    where its keep-out is laterally relevant both sides (NV ahead of / behind the ego at every
+    step) are solved and the cheaper feasible one is kept (the QCQP's best local optimum).
+    NaN if no side is feasible (the NV then softens its keep-out, which is not modelled here).
+    """
+    x0 = np.asarray(x0, dtype=float).reshape(3)
+    alpha = np.asarray(alpha, dtype=float).reshape(3)
+    alpha = alpha / alpha.sum()
+    ego = None if ego0 is None else ego_projection(ego0, dt, T)
+    sides = [None]
+    if ego is not None:
+        a, b, lane = _keepout_axes(keepout, nv_lane)
+        if np.any(((lane - ego[1:, 3]) / b) ** 2 < 1.0):
+            sides = [1.0, -1.0]
+        else:
+            ego = None
+    best = (math.inf, math.nan)
+    for side in sides:
+        H, f, C, d, F, G = _qp_data(x0, t0, alpha, vehicle, dt, T, v_ref, s_ref0, ego,
+                                    keepout, nv_lane, side)
+        u, _ = _small_qp(H, f, C, d)
+        if u is None:
+            continue
+        cost = 0.5 * u @ H @ u + f @ u
+        if cost < best[0]:
+            best = (cost, float(u[0]))
+    return best[1]
+
+
+def _simplex_grid(n: int) -> np.ndarray:
+    pts = [(i / n, j / n, (n - i - j) / n) for i in range(n + 1) for j in range(n + 1 - i)]
+    return np.array(pts)
+
+
+def impute_receding(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt: float,
+                    v_ref: float, s_ref0: float, ego_states: np.ndarray | None = None, *,
+                    T: int = 3, keepout: tuple[float, float] | None = None,
+                    nv_lane: float | None = None, grid: int = 20) -> RecedingFit:
+    """Fit the NV's weights to a RECEDING-HORIZON driver (issue 13, docs/imputation.md).
+
+    Each observed command u_obs(j) = (a(j+1) - e a(j)) / (1 - e), j = 0..r-1, is taken as the
+    first input of the NV's horizon-T MPC solved from the observed x(j) at t(j) (with the ego
+    observed at t(j), projected).  The stationarity of that problem at its first input involves
+    the planned tail x(2..T), which is never observed (only its first step is executed), so it
+    cannot be written with state data alone as a fit linear in alpha; the tail is instead a
+    function of alpha (the forward solve), and the fit is
+
+        min_{alpha in simplex}  sum_j (u0*(alpha; x(j), t(j), ego(j)) - u_obs(j))^2,
+
+    a 2-D non-convex problem: a grid on the simplex (step 1/``grid``) then a bounded
+    least-squares refinement from the best grid point (scipy ``least_squares``).  Exact
+    receding-horizon data of the model give back the weights to round-off (tests).
+    """
+    states, t = _check_window(states, t, dt)
+    r = states.shape[0] - 1
+    ego = None
+    if ego_states is not None:
+        ego = np.asarray(ego_states, dtype=float)
+        if ego.shape != (r + 1, 5) or not np.all(np.isfinite(ego)):
+            raise ValueError(f"ego_states must be finite with shape ({r + 1}, 5), got "
+                             f"{ego.shape}")
+    if not (isinstance(T, (int, np.integer)) and 1 <= T <= 50):
+        raise ValueError(f"T = {T!r} must be an integer in [1, 50]")
+    m = _models(vehicle, dt)
+    e = m.Ad_nv[2, 2]
+    u_obs = (states[1:, 2] - e * states[:-1, 2]) / m.Bd_nv.ravel()[2]
+
+    def pred(alpha, steps):
+        return np.array([nv_mpc_first_input(states[j], t[j], alpha, vehicle, dt, T, v_ref,
+                                            s_ref0, None if ego is None else ego[j],
+                                            keepout=keepout, nv_lane=nv_lane)
+                         for j in steps])
+
+    G = _simplex_grid(grid)
+    P = np.array([pred(a, range(r)) for a in G])        # (points, r)
+    usable = np.flatnonzero(np.all(np.isfinite(P), axis=0))
+    notes = []
+    if usable.size < r:
+        notes.append(f"{r - usable.size} step(s) left out: infeasible for every weight (the "
+                     f"NV softened its keep-out)")
+    if usable.size == 0:
+        return RecedingFit(np.full(3, np.nan), math.nan, math.nan, 0, "failed",
+                           "; ".join(notes) or "no usable step")
+    err = P[:, usable] - u_obs[usable]
+    rms = np.sqrt(np.mean(err ** 2, axis=1))
+    i = int(np.nanargmin(rms))
+    a0 = G[i]
+
+    def resid(y):
+        a = np.clip(y, 0.0, None)
+        if a.sum() <= 0:
+            return np.full(usable.size + 1, 1e3)
+        p = pred(a, usable)
+        p = np.where(np.isfinite(p), p, u_obs[usable] + 10.0)
+        return np.concatenate([p - u_obs[usable], [a.sum() - 1.0]])
+
+    sol = least_squares(resid, a0, bounds=(0.0, 1.0), method="trf", x_scale=1.0,
+                        ftol=1e-15, xtol=1e-15, gtol=1e-15, max_nfev=200, diff_step=1e-7)
+    alpha = np.clip(sol.x, 0.0, None)
+    alpha = alpha / alpha.sum()
+    alpha[alpha < 1e-9] = 0.0
+    alpha = alpha / alpha.sum()
+    fit_err = pred(alpha, usable) - u_obs[usable]
+    rms_fit = float(np.sqrt(np.mean(fit_err ** 2)))
+    if not rms_fit <= rms[i]:
+        alpha, rms_fit = a0, float(rms[i])
+    far = np.max(np.abs(G - alpha), axis=1) >= DEGENERATE_DIST
+    tie = bool(np.any(far & (rms <= 2.0 * rms_fit + 1e-9)))
+    status = "degenerate" if tie else "ok"
+    if tie:
+        notes.insert(0, "another weight vector >= 0.1 away fits as well: not identifiable")
+    return RecedingFit(alpha, rms_fit, float(rms[i]), int(usable.size), status,
+                       "; ".join(notes))

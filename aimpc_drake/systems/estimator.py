@@ -20,7 +20,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import Context, LeafSystem, State
 
 from ..faults import FaultInjector
-from ..formulations.imputation import IDENT_TOL, impute_weights
+from ..formulations.imputation import IDENT_TOL, RH_FLAG_M_S2, impute_receding, impute_weights
 from ..params import Scenario
 
 # Codes of estimator_status[0].
@@ -30,10 +30,12 @@ KEPT_DEGENERATE = 2      # window not identifiable; previous alpha kept
 KEPT_SOLVER_FAILED = 3   # imputation QP failed; previous alpha kept
 KEPT_BAD_INPUT = 4       # NaN/inf or flagged-stale observation; not entered, window restarted,
                          # previous alpha kept
+HIGH_RESIDUAL = 5        # the window's best fit leaves a high residual; alpha per
+                         # estimator.high_residual (kept, held or discounted)
 
 STATUS_NAMES = {WINDOW_FILLING: "WINDOW_FILLING", UPDATED: "UPDATED",
                 KEPT_DEGENERATE: "KEPT_DEGENERATE", KEPT_SOLVER_FAILED: "KEPT_SOLVER_FAILED",
-                KEPT_BAD_INPUT: "KEPT_BAD_INPUT"}
+                KEPT_BAD_INPUT: "KEPT_BAD_INPUT", HIGH_RESIDUAL: "HIGH_RESIDUAL"}
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,11 @@ class NvWeightEstimator(LeafSystem):
         self._alpha0 = np.asarray(scenario.estimator.alpha0, dtype=float)
         self._v_ref = float(scenario.nv_v_ref)
         self._ident_tol = float(ident_tol)
+        est = scenario.estimator
+        self._fit, self._policy, self._discount = est.fit, est.high_residual, est.discount
+        self._T = int(scenario.nv_mpc.T)
+        self._keepout = (scenario.nv_mpc.ellipse_a_m, scenario.nv_mpc.ellipse_b_lanes)
+        self._nv_lane = float(scenario.road.nv_lane)
         # Observation faults (aimpc_drake.faults): a dropped or held observation is stale, which
         # the estimator knows (as from a timestamp) and treats like a NaN one; noise it cannot
         # know.  The schedule is deterministic, so no port is needed.
@@ -127,15 +134,34 @@ class NvWeightEstimator(LeafSystem):
             status_state.set_value([WINDOW_FILLING, float(n), np.nan])
             return
 
-        res = impute_weights(np.array(nvs), np.array(times), self._vehicle, self._dt,
-                             self._v_ref, s_ref0, np.array(egos), ident_tol=self._ident_tol)
-        if res.status == "ok":
-            alpha_state.set_value(res.alpha)
+        args = (np.array(nvs), np.array(times), self._vehicle, self._dt, self._v_ref, s_ref0,
+                np.array(egos))
+        if self._fit == "receding":
+            rh = impute_receding(*args, T=self._T, keepout=self._keepout,
+                                 nv_lane=self._nv_lane, grid=10)
+            status, fit_alpha, residual = rh.status, rh.alpha, rh.rms_u
+            high = bool(rh.rms_u > RH_FLAG_M_S2)
+        else:
+            res = impute_weights(*args, ident_tol=self._ident_tol, keepout=self._keepout,
+                                 nv_lane=self._nv_lane)
+            status, fit_alpha, residual = res.status, res.alpha, res.residual
+            high = res.high_residual
+        if status == "ok" and high:
+            code = HIGH_RESIDUAL
+            if self._policy == "keep":
+                alpha_state.set_value(fit_alpha)
+            elif self._policy == "discount":
+                new = alpha + self._discount * (fit_alpha - alpha)
+                alpha_state.set_value(new / new.sum())
+            else:
+                alpha_state.set_value(alpha)
+        elif status == "ok":
+            alpha_state.set_value(fit_alpha)
             code = UPDATED
-        elif res.status == "degenerate":
+        elif status == "degenerate":
             alpha_state.set_value(alpha)
             code = KEPT_DEGENERATE
         else:
             alpha_state.set_value(alpha)
             code = KEPT_SOLVER_FAILED
-        status_state.set_value([code, float(n), res.residual])
+        status_state.set_value([code, float(n), residual])

@@ -8,7 +8,9 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from aimpc_drake.formulations import imputation
-from aimpc_drake.formulations.imputation import ImputationResult, forward_nv_window
+from aimpc_drake.formulations.imputation import (ImputationResult, forward_nv_window,
+                                                 nv_mpc_first_input)
+from aimpc_drake.models import DiscreteModels
 from aimpc_drake.params import Scenario
 from aimpc_drake.systems import estimator as est_mod
 from aimpc_drake.systems.estimator import (KEPT_BAD_INPUT, KEPT_DEGENERATE, KEPT_SOLVER_FAILED,
@@ -106,7 +108,8 @@ def test_window_slides_at_r_plus_one_samples():
     # keep driving along the last state's free motion; the window stays at r + 1 samples
     for _ in range(3):
         _, status = h.step(X[-1])
-        assert status[1] == R + 1 and status[0] in (UPDATED, KEPT_DEGENERATE)
+        assert status[1] == R + 1 and status[0] in (UPDATED, KEPT_DEGENERATE,
+                                                     est_mod.HIGH_RESIDUAL)
 
 
 @pytest.mark.parametrize("bad", [[np.nan, 10.0, 0.0], [0.0, np.inf, 0.0]])
@@ -186,3 +189,42 @@ def test_update_calls_imputation_once_per_period(monkeypatch):
     for _ in range(5):      # evaluating outputs never solves
         h.alpha(), h.status()
     assert len(calls) == 1 and calls[0] == pytest.approx(R * DT)
+
+
+@pytest.mark.parametrize("policy", ["keep", "hold", "discount"])
+def test_high_residual_policy(monkeypatch, policy):
+    fitted = np.array([0.0, 1.0, 0.0])
+
+    def high(*args, **kwargs):
+        return ImputationResult(fitted.copy(), 1e-3, "ok", True, "forced", 1e-3, None, False,
+                                True)
+    monkeypatch.setattr(est_mod, "impute_weights", high)
+    sc = SC.replace(estimator={"high_residual": policy, "discount": 0.25})
+    h = Harness(NvWeightEstimator(sc))
+    X = _optimal_window()
+    for k in range(R + 1):
+        alpha, status = h.step(X[k])
+    assert status[0] == est_mod.HIGH_RESIDUAL
+    want = {"keep": fitted, "hold": ALPHA0, "discount": ALPHA0 + 0.25 * (fitted - ALPHA0)}
+    np.testing.assert_allclose(alpha, want[policy], atol=1e-12)
+
+
+def test_receding_fit_in_the_estimator():
+    # The NV driven by its own receding-horizon MPC: the receding fit gives the weights back.
+    m = DiscreteModels.build(SC.vehicle, DT)
+    sc = SC.replace(estimator={"fit": "receding"})
+    h = Harness(NvWeightEstimator(sc))
+    x = np.array([5.0, 10.0, 0.0])
+    for k in range(R + 1):
+        alpha, status = h.step(x)
+        u = nv_mpc_first_input(x, k * DT, TRUTH, SC.vehicle, DT, SC.nv_mpc.T, V_REF, 5.0,
+                               EGO_FAR + k * DT * np.array([10.0, 0, 0, 0, 0]))
+        x = m.Ad_nv @ x + m.Bd_nv[:, 0] * u
+    assert status[0] == UPDATED
+    np.testing.assert_allclose(alpha, TRUTH, atol=1e-7)
+
+
+def test_estimator_params_checked():
+    for bad in ({"fit": "magic"}, {"high_residual": "drop"}, {"discount": 2.0}):
+        with pytest.raises(ValueError, match="estimator"):
+            SC.replace(estimator=bad)
