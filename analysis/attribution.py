@@ -8,7 +8,10 @@ initial state, same NV):
 * ``nonadaptive``  the joint MIQP with equal weights (1/3, 1/3, 1/3);
 * ``fixed:1,0,0``, ``fixed:0,1,0``, ``fixed:0,0,1``  the joint MIQP with each corner of the
   weight simplex (any fixed belief about the NV);
-* ``cv``, ``ca``   non-interactive constant-velocity / constant-acceleration predictions.
+* ``cv``, ``ca``   non-interactive constant-velocity / constant-acceleration predictions;
+* ``aimpc+hold``, ``aimpc+discount``  aiMPC whose estimator holds / discounts (x 0.25) the
+  estimate of a high-residual window instead of keeping it;
+* ``aimpc+receding``  aiMPC whose estimator fits the receding-horizon inverse problem.
 
 Scenarios: the paper's rows A, B, C and ``--random`` random ones (seeded): ego and NV initial
 speeds uniform in [8, 14] m/s, NV offset uniform in [-10, 10] m, NV weights uniform on the
@@ -38,6 +41,12 @@ from aimpc_drake.simulate import run_closed_loop
 
 METHODS = ("aimpc", "oracle", "nonadaptive", "fixed:1,0,0", "fixed:0,1,0", "fixed:0,0,1",
            "cv", "ca")
+# Estimator variants of aiMPC (study labels -> scenario.estimator overrides): the fit policy
+# for high-residual windows and the receding-horizon inverse problem.
+VARIANTS = {"aimpc+hold": {"high_residual": "hold"},
+            "aimpc+discount": {"high_residual": "discount"},
+            "aimpc+receding": {"fit": "receding"}}
+ALL = METHODS + tuple(VARIANTS)
 PAPER_ROWS = ("A", "B", "C")
 
 
@@ -64,14 +73,17 @@ def outcome(m) -> str:
     return m.merge_position if m.merged else "unable"
 
 
-def one_run(sc, method: str, backend: str) -> dict:
+def one_run(sc, label: str, backend: str) -> dict:
     t0 = time.perf_counter()
+    method = label
+    if label in VARIANTS:
+        method, sc = "aimpc", sc.replace(estimator=VARIANTS[label])
     with contextlib.redirect_stdout(io.StringIO()):
         r = run_closed_loop(sc, method, backend=backend, time_limit_s=5.0)
     js = r.to_json()
     m = r.metrics
     pe = js["nv_prediction_error"]
-    return {"scenario": sc.name, "method": method, "q": list(sc.nv_mpc.q),
+    return {"scenario": sc.name, "method": label, "q": list(sc.nv_mpc.q),
             "ego_v0": sc.initial.ego_v0_m_s, "nv_v0": sc.initial.nv_v0_m_s,
             "offset": sc.initial.nv_offset_m,
             "outcome": outcome(m), "merge_time_s": m.merge_time_s,
@@ -97,8 +109,8 @@ def summarise(runs: list[dict]) -> dict:
     rand = [n for n in names if n not in PAPER_ROWS]
     summary = {"paper_rows": {}, "random": {}, "n_random": len(rand)}
     for n in PAPER_ROWS:
-        summary["paper_rows"][n] = {m: by[(n, m)] for m in METHODS if (n, m) in by}
-    for m in METHODS:
+        summary["paper_rows"][n] = {m: by[(n, m)] for m in ALL if (n, m) in by}
+    for m in ALL:
         rs = [by[(n, m)] for n in rand if (n, m) in by]
         if not rs:
             continue
@@ -166,10 +178,13 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="analysis/attribution")
     ap.add_argument("--random", type=int, default=30)
     ap.add_argument("--backend", default="bnb")
-    ap.add_argument("--methods", default=",".join(METHODS).replace("fixed:", "fixed="))
+    ap.add_argument("--methods", default=";".join(ALL),
+                    help="';'-separated labels (default: all)")
     args = ap.parse_args(argv)
-    methods = [m.replace("fixed=", "fixed:") for m in args.methods.split(";")] \
-        if ";" in args.methods else list(METHODS)
+    methods = [m for m in args.methods.split(";") if m]
+    bad = [m for m in methods if m not in ALL]
+    if bad:
+        ap.error(f"unknown method label(s) {bad}; allowed {';'.join(ALL)}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "runs.jsonl"
