@@ -13,7 +13,7 @@ from aimpc_drake.params import load_scenario
 from aimpc_drake.simulate import run_closed_loop
 from aimpc_drake.systems.ego_controller import StepRecord
 
-from conftest import TEST_BACKEND
+from tests.helpers import TEST_BACKEND
 
 B = load_scenario("B")
 
