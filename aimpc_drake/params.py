@@ -252,12 +252,12 @@ class EstimatorParams:
     # window, the NV's keep-out included); "receding" = each observed command is the first input
     # of the NV's horizon-T MPC from that step's state (docs/imputation.md; exact for the
     # simulated NV, ~1 s per update on a loaded machine, so not the default).
-    fit: str = "window"
+    fit: str = "window"           # the paper's window fit; "receding" is exact but ~1 s/update
     # What a window whose best fit leaves a high residual (imputation.RESIDUAL_FLAG, the data
     # are not explained by the fit problem) does to the estimate: "keep" it (the paper: no
     # such test), "hold" the previous estimate, or "discount" (move a fraction
     # ``discount`` of the way).  Chosen on the attribution study (docs/imputation.md).
-    high_residual: str = "keep"
+    high_residual: str = "keep"   # high-residual windows: keep the fit (open; chosen on the attribution study)
     discount: float = 0.25        # fraction of the step taken on a high-residual window (open)
 
     def __post_init__(self) -> None:
