@@ -792,6 +792,50 @@ def ego_projection(ego0: np.ndarray, dt: float, T: int) -> np.ndarray:
                             e[3] + e[4] * k, np.full(T + 1, e[4])])
 
 
+def _first_input_parts(x0, t0: float, vehicle: VehicleParams, dt: float, T: int, v_ref: float,
+                       s_ref0: float, ego0=None, keepout=None, nv_lane=None) -> list:
+    """The alpha-independent data of the NV's horizon-T problem from x0 at t0: one entry per
+    keep-out side tried, (H_k (3, T, T), f_k (3, T), C, d) with H = sum_k alpha_k H_k,
+    f = sum_k alpha_k f_k (the cost is linear in alpha)."""
+    x0 = np.asarray(x0, dtype=float).reshape(3)
+    ego = None if ego0 is None else ego_projection(ego0, dt, T)
+    sides = [None]
+    if ego is not None:
+        _, b, lane = _keepout_axes(keepout, nv_lane)
+        if np.any(((lane - ego[1:, 3]) / b) ** 2 < 1.0):
+            sides = [1.0, -1.0]
+        else:
+            ego = None
+    parts = []
+    for side in sides:
+        Hs, fs = [], []
+        for k in range(3):
+            H, f, C, d, _, _ = _qp_data(x0, t0, np.eye(3)[k], vehicle, dt, T, v_ref, s_ref0,
+                                        ego, keepout, nv_lane, side)
+            Hs.append(H)
+            fs.append(f)
+        Hs, fs = np.array(Hs), np.array(fs)
+        # Feasibility does not depend on alpha: a side infeasible for one weight vector is
+        # infeasible for all, so it is tried once here, not at every alpha.
+        if _small_qp(Hs.mean(axis=0), fs.mean(axis=0), C, d)[0] is not None:
+            parts.append((Hs, fs, C, d))
+    return parts
+
+
+def _first_input_from_parts(parts: list, alpha: np.ndarray) -> float:
+    best = (math.inf, math.nan)
+    for Hs, fs, C, d in parts:
+        H = np.tensordot(alpha, Hs, axes=1)
+        f = alpha @ fs
+        u, _ = _small_qp(H, f, C, d)
+        if u is None:
+            continue
+        cost = 0.5 * u @ H @ u + f @ u
+        if cost < best[0]:
+            best = (cost, float(u[0]))
+    return best[1]
+
+
 def nv_mpc_first_input(x0, t0: float, alpha, vehicle: VehicleParams, dt: float, T: int,
                        v_ref: float, s_ref0: float, ego0=None, *,
                        keepout: tuple[float, float] | None = None,
@@ -804,28 +848,9 @@ def nv_mpc_first_input(x0, t0: float, alpha, vehicle: VehicleParams, dt: float, 
     step) are solved and the cheaper feasible one is kept (the QCQP's best local optimum).
     NaN if no side is feasible (the NV then softens its keep-out, which is not modelled here).
     """
-    x0 = np.asarray(x0, dtype=float).reshape(3)
     alpha = np.asarray(alpha, dtype=float).reshape(3)
-    alpha = alpha / alpha.sum()
-    ego = None if ego0 is None else ego_projection(ego0, dt, T)
-    sides = [None]
-    if ego is not None:
-        a, b, lane = _keepout_axes(keepout, nv_lane)
-        if np.any(((lane - ego[1:, 3]) / b) ** 2 < 1.0):
-            sides = [1.0, -1.0]
-        else:
-            ego = None
-    best = (math.inf, math.nan)
-    for side in sides:
-        H, f, C, d, F, G = _qp_data(x0, t0, alpha, vehicle, dt, T, v_ref, s_ref0, ego,
-                                    keepout, nv_lane, side)
-        u, _ = _small_qp(H, f, C, d)
-        if u is None:
-            continue
-        cost = 0.5 * u @ H @ u + f @ u
-        if cost < best[0]:
-            best = (cost, float(u[0]))
-    return best[1]
+    parts = _first_input_parts(x0, t0, vehicle, dt, T, v_ref, s_ref0, ego0, keepout, nv_lane)
+    return _first_input_from_parts(parts, alpha / alpha.sum())
 
 
 def _simplex_grid(n: int) -> np.ndarray:
@@ -866,11 +891,14 @@ def impute_receding(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, d
     e = m.Ad_nv[2, 2]
     u_obs = (states[1:, 2] - e * states[:-1, 2]) / m.Bd_nv.ravel()[2]
 
+    parts = [_first_input_parts(states[j], t[j], vehicle, dt, T, v_ref, s_ref0,
+                                None if ego is None else ego[j], keepout, nv_lane)
+             for j in range(r)]
+
     def pred(alpha, steps):
-        return np.array([nv_mpc_first_input(states[j], t[j], alpha, vehicle, dt, T, v_ref,
-                                            s_ref0, None if ego is None else ego[j],
-                                            keepout=keepout, nv_lane=nv_lane)
-                         for j in steps])
+        a = np.asarray(alpha, dtype=float)
+        a = a / a.sum()
+        return np.array([_first_input_from_parts(parts[j], a) for j in steps])
 
     G = _simplex_grid(grid)
     P = np.array([pred(a, range(r)) for a in G])        # (points, r)
@@ -896,7 +924,7 @@ def impute_receding(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, d
         return np.concatenate([p - u_obs[usable], [a.sum() - 1.0]])
 
     sol = least_squares(resid, a0, bounds=(0.0, 1.0), method="trf", x_scale=1.0,
-                        ftol=1e-15, xtol=1e-15, gtol=1e-15, max_nfev=200, diff_step=1e-7)
+                        ftol=1e-14, xtol=1e-14, gtol=1e-14, max_nfev=100, diff_step=1e-7)
     alpha = np.clip(sol.x, 0.0, None)
     alpha = alpha / alpha.sum()
     alpha[alpha < 1e-9] = 0.0
