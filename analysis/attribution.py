@@ -106,7 +106,12 @@ def _med(xs):
 def summarise(runs: list[dict]) -> dict:
     by = {(r["scenario"], r["method"]): r for r in runs}
     names = sorted({r["scenario"] for r in runs}, key=lambda s: (s not in PAPER_ROWS, s))
-    rand = [n for n in names if n not in PAPER_ROWS]
+    done = {}
+    for r in runs:
+        done.setdefault(r["scenario"], set()).add(r["method"])
+    full = max((len(v) for v in done.values()), default=0)
+    # paired: only random scenarios run with every method
+    rand = [n for n in names if n not in PAPER_ROWS and len(done[n]) == full]
     summary = {"paper_rows": {}, "random": {}, "n_random": len(rand)}
     for n in PAPER_ROWS:
         summary["paper_rows"][n] = {m: by[(n, m)] for m in ALL if (n, m) in by}
@@ -134,6 +139,27 @@ def summarise(runs: list[dict]) -> dict:
             "median_rms_jerk_minus_aimpc": _med(djerk),
             "jerkier_than_aimpc": int(sum(d > 1e-6 for d in djerk)),
             "smoother_than_aimpc": int(sum(d < -1e-6 for d in djerk)),
+        }
+    # Estimator variants over ALL scenarios (paper rows and random), paired with aiMPC.
+    summary["variants"] = {}
+    for m in ("aimpc", *VARIANTS):
+        rs = [(by.get((n, "aimpc")), by.get((n, m))) for n in names]
+        rs = [(a, r) for a, r in rs if a is not None and r is not None]
+        if not rs:
+            continue
+        summary["variants"][m] = {
+            "runs": len(rs),
+            "merged": sum(r["outcome"] in ("ahead", "behind") for _, r in rs),
+            "collisions": sum(r["outcome"] == "collision" for _, r in rs),
+            "median_weight_error": _med(r["weight_error_mean"] for _, r in rs),
+            "median_pred_pos_2.4": _med(r["pred_pos"]["2.4"] for _, r in rs),
+            "median_rms_jerk": _med(r["rms_jerk"] for _, r in rs),
+            "lower_weight_error_than_aimpc": sum(
+                r["weight_error_mean"] < a["weight_error_mean"] - 1e-6 for a, r in rs),
+            "higher_weight_error_than_aimpc": sum(
+                r["weight_error_mean"] > a["weight_error_mean"] + 1e-6 for a, r in rs),
+            "smoother_than_aimpc": sum(r["rms_jerk"] < a["rms_jerk"] - 1e-6 for a, r in rs),
+            "jerkier_than_aimpc": sum(r["rms_jerk"] > a["rms_jerk"] + 1e-6 for a, r in rs),
         }
     return summary
 
@@ -169,6 +195,17 @@ def markdown(summary: dict) -> str:
                      f"| {_f(s['median_pred_pos_2.4'])} / {_f(s['median_pred_pos_4.8'])} "
                      f"| {_f(s['median_weight_error'])} | {s['identical_to_aimpc']} "
                      f"| {s['jerkier_than_aimpc']} / {s['smoother_than_aimpc']} |")
+    lines += ["", "Estimator variants (all scenarios, paired with aiMPC = window fit, keep):", "",
+              "| variant | runs | merged | collisions | weight err. (median of run means) "
+              "| pred. err. pos. +2.4 s [m] | RMS jerk | lower / higher weight err. than aiMPC "
+              "| smoother / jerkier than aiMPC |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for m, v in summary.get("variants", {}).items():
+        lines.append(f"| {m} | {v['runs']} | {v['merged']} | {v['collisions']} "
+                     f"| {_f(v['median_weight_error'])} | {_f(v['median_pred_pos_2.4'])} "
+                     f"| {_f(v['median_rms_jerk'])} | {v['lower_weight_error_than_aimpc']} / "
+                     f"{v['higher_weight_error_than_aimpc']} | {v['smoother_than_aimpc']} / "
+                     f"{v['jerkier_than_aimpc']} |")
     return "\n".join(lines) + "\n"
 
 
