@@ -48,30 +48,28 @@ def build_sumo_loop(scenario: Scenario, method: str, nv_model: str = "krauss",
     x_ego0, _ = initial_states(scenario)
     ego = builder.AddSystem(EgoPlant(scenario.vehicle, x_ego0))
     mode = method if method in ("cv", "ca") else "joint"
-    ctrl = builder.AddSystem(AimpcController(scenario, mode=mode, backend=backend,
-                                             time_limit_s=time_limit_s))
-    ctrl.set_name("ego_controller")
+    ctrl = builder.AddSystem(AimpcController.from_scenario(
+        scenario, mode=mode, backend=backend, time_limit_s=time_limit_s))
     sumo = builder.AddSystem(SumoCoSim(scenario, nv_model, ssm_file=ssm_file))
     sumo.set_name("sumo")
     nv_out = sumo.GetOutputPort("nv_state")
-    builder.Connect(ego.get_output_port(0), ctrl.GetInputPort("ego_state"))
+    builder.Connect(ego.GetOutputPort("state"), ctrl.GetInputPort("ego_state"))
     builder.Connect(nv_out, ctrl.GetInputPort("nv_state"))
     builder.Connect(ctrl.GetOutputPort("command"), ego.GetInputPort("u"))
-    builder.Connect(ego.get_output_port(0), sumo.GetInputPort("ego_state"))
+    builder.Connect(ego.GetOutputPort("state"), sumo.GetInputPort("ego_state"))
     builder.Connect(ctrl.GetOutputPort("command"), sumo.GetInputPort("ego_command"))
     dt = scenario.dt_s
     loggers = {}
     estimator = None
     if method == "aimpc":
-        estimator = builder.AddSystem(NvWeightEstimator(scenario))
-        estimator.set_name("nv_weight_estimator")
-        builder.Connect(ego.get_output_port(0), estimator.GetInputPort("ego_state"))
+        estimator = builder.AddSystem(NvWeightEstimator.from_scenario(scenario))
+        builder.Connect(ego.GetOutputPort("state"), estimator.GetInputPort("ego_state"))
         builder.Connect(nv_out, estimator.GetInputPort("nv_state"))
         builder.Connect(estimator.GetOutputPort("alpha"), ctrl.GetInputPort("alpha"))
         loggers["alpha"] = LogVectorOutput(estimator.GetOutputPort("alpha"), builder, dt)
         loggers["estimator_status"] = LogVectorOutput(
             estimator.GetOutputPort("estimator_status"), builder, dt)
-    loggers["ego"] = LogVectorOutput(ego.get_output_port(0), builder, LOG_PERIOD_S)
+    loggers["ego"] = LogVectorOutput(ego.GetOutputPort("state"), builder, LOG_PERIOD_S)
     loggers["nv"] = LogVectorOutput(nv_out, builder, LOG_PERIOD_S)
     loggers["command"] = LogVectorOutput(ctrl.GetOutputPort("command"), builder, LOG_PERIOD_S)
     loggers["solver_stats"] = LogVectorOutput(ctrl.GetOutputPort("solver_stats"), builder, dt)

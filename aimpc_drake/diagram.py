@@ -80,7 +80,7 @@ def nv_driver_system(scenario: Scenario):
     ``nv_status``)."""
     model = scenario.nv_driver.model
     if model == "qcqp":
-        return NvQcqpController(scenario)
+        return NvQcqpController.from_scenario(scenario)
     if model == "idm":
         return NvIdmDriver(scenario)
     if model == "aggressive":
@@ -139,9 +139,8 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     ego = builder.AddSystem(EgoPlant(scenario.vehicle, x_ego0))
     nv = builder.AddSystem(NvPlant(scenario.vehicle, x_nv0))
     mode = kind if kind in ("cv", "ca") else "joint"
-    ctrl = builder.AddSystem(AimpcController(scenario, mode=mode, backend=backend,
-                                             time_limit_s=time_limit_s))
-    ctrl.set_name("ego_controller")
+    ctrl = builder.AddSystem(AimpcController.from_scenario(
+        scenario, mode=mode, backend=backend, time_limit_s=time_limit_s))
     nvc = builder.AddSystem(nv_driver_system(scenario))
     nvc.set_name("nv_controller")
 
@@ -149,9 +148,10 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     nv_seen = nv.GetOutputPort("state")
     obs = None
     if any(scenario.faults.rate(k) > 0 for k in OBS_KINDS):
-        obs = builder.AddSystem(NvObservationFaults(scenario))
+        obs = builder.AddSystem(NvObservationFaults.from_scenario(scenario))
         builder.Connect(nv.GetOutputPort("state"), obs.GetInputPort("nv_state"))
         nv_seen = obs.GetOutputPort("nv_observed")
+        builder.Connect(obs.GetOutputPort("obs_faults"), ctrl.GetInputPort("obs_faults"))
     builder.Connect(ego.GetOutputPort("state"), ctrl.GetInputPort("ego_state"))
     builder.Connect(nv_seen, ctrl.GetInputPort("nv_state"))
     builder.Connect(ctrl.GetOutputPort("command"), ego.GetInputPort("u"))
@@ -169,8 +169,10 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
         weights.set_name("fixed_nv_weights")
         builder.Connect(weights.get_output_port(0), ctrl.GetInputPort("alpha"))
     if method == "aimpc":
-        estimator = builder.AddSystem(NvWeightEstimator(scenario))
-        estimator.set_name("nv_weight_estimator")
+        estimator = builder.AddSystem(NvWeightEstimator.from_scenario(scenario))
+        if obs is not None:
+            builder.Connect(obs.GetOutputPort("obs_faults"),
+                            estimator.GetInputPort("obs_faults"))
         builder.Connect(ego.GetOutputPort("state"), estimator.GetInputPort("ego_state"))
         builder.Connect(nv_seen, estimator.GetInputPort("nv_state"))
         builder.Connect(estimator.GetOutputPort("alpha"), ctrl.GetInputPort("alpha"))

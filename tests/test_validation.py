@@ -301,7 +301,7 @@ def test_ego_controller_reports_non_finite_input_and_commands_finite(bad, where)
     target, i = {"ego_s": (ego, 0), "ego_v": (ego, 1), "ego_l": (ego, 3), "nv_s": (nv, 0),
                  "nv_v": (nv, 1), "alpha": (alpha, 0)}[where]
     target[i] = bad
-    c = AimpcController(SC, mode="joint", backend="bnb")
+    c = AimpcController.from_scenario(SC, mode="joint", backend="bnb")
     ctx = run_system(c, {"ego_state": ego, "nv_state": nv, "alpha": alpha})
     rec = c.history(ctx)[-1]
     assert rec.status == "bad_input" and "non-finite" in rec.detail
@@ -319,11 +319,11 @@ def test_ego_controller_reports_non_finite_input_and_commands_finite(bad, where)
 
 @pytest.mark.parametrize("bad", BAD_STATES)
 def test_nv_controller_and_estimator_report_non_finite_input(bad):
-    nvc = NvQcqpController(SC)
+    nvc = NvQcqpController.from_scenario(SC)
     ctx = run_system(nvc, {"nv_state": [0.0, bad, 0.0], "ego_state": [0, 10, 0, 0, 0]})
     status = nvc.GetOutputPort("nv_status").Eval(ctx)
     assert status[0] == NV_STATUS_FALLBACK and np.isfinite(nvc.GetOutputPort("u").Eval(ctx)[0])
-    est = NvWeightEstimator(SC)
+    est = NvWeightEstimator.from_scenario(SC)
     ctx = run_system(est, {"nv_state": [bad, 12.0, 0.0], "ego_state": [0, 10, 0, 0, 0]})
     assert est.GetOutputPort("estimator_status").Eval(ctx)[0] == KEPT_BAD_INPUT
     assert np.all(np.isfinite(est.GetOutputPort("alpha").Eval(ctx)))

@@ -51,10 +51,10 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ..faults import FaultInjector
+from ..faults import OBS_KINDS, SOLVER_KINDS, FaultInjector
 from ..formulations.joint_miqp import JointMiqp, MiqpUpdate, Plan
 from ..models import ego_continuous, zoh
-from ..params import Scenario
+from ..params import EgoMpcParams, FaultParams, RoadParams, Scenario, VehicleParams
 from ..solvers import BACKENDS, solve
 from ..solvers.faulty import faulty_solve
 from ..solvers.merge_bnb import StructuredMergeBnb
@@ -104,44 +104,61 @@ class ControllerState:
 
 
 class AimpcController(LeafSystem):
-    """Joint-MIQP ego controller (paper eq. (1)).
+    """Joint-MIQP ego controller (paper eq. (1)), a discrete system of period ``ego_mpc.dt_s``.
 
-    Input ports: ``ego_state`` (5), ``nv_state`` (3), ``alpha`` (3, optional: unconnected means the
-    non-adaptive equal weights).  Output ports: ``command`` (2: u_a [m/s^2], u_l [lane]),
-    ``ego_plan`` ((N+1)*5, row-major (N+1, 5)), ``nv_plan`` ((N+1)*3), ``solver_stats``
-    (5: status code, solve time [s], nodes, cost, backend index in ``BACKENDS``) and
-    ``step_record`` (abstract `StepRecord`).
+    Parameters: ``vehicle`` (both cars), ``road``, ``ego_mpc`` and the NV reference speed the ego
+    assumes [m/s]; ``mode`` "joint" | "cv" | "ca"; ``backend`` / ``time_limit_s`` for the solver
+    seam (None: ``ego_mpc.solve_time_limit_s``); ``solver_faults`` (only its ``solver_*`` kinds,
+    for robustness studies); ``name`` (unique in a diagram).  From a Scenario:
+    :meth:`from_scenario`.
+
+    Input ports:
+        ego_state (5): [s m, v m/s, a m/s^2, l lane, r_l lane/s].
+        nv_state (3): the NV as observed [s m, v m/s, a m/s^2] (NaN: missing).
+        alpha (3): NV weights (alpha_s, alpha_v, alpha_a); unconnected: (1/3, 1/3, 1/3).
+        obs_faults (3): flags (noise, drop, hold) of the observation at this step, from
+            ``NvObservationFaults``; a held observation is treated as missing; unconnected: none.
+    Output ports (all from state: no direct feedthrough, one solve per period):
+        command (2): [u_a m/s^2, u_l lane command 0/1], held until the next update.
+        ego_plan ((N+1)*5), nv_plan ((N+1)*3): the plan's states, row-major (N+1, 5) / (N+1, 3).
+        solver_stats (5): [status code (index in ``STATUS_NAMES``; -1 before the first step),
+            solve time s, nodes, cost, backend index in ``BACKENDS``].
+        step_record (abstract ``StepRecord``): this step's record; log it (e.g.
+            ``systems.record_logger``) for a history.
     """
 
-    def __init__(self, scenario: Scenario, mode: str = "joint", backend: str = "auto",
-                 time_limit_s: float | None = None, warm_start: bool = True):
+    def __init__(self, vehicle: VehicleParams, road: RoadParams, ego_mpc: EgoMpcParams,
+                 nv_v_ref_m_s: float, *, mode: str = "joint", backend: str = "auto",
+                 time_limit_s: float | None = None, warm_start: bool = True,
+                 solver_faults: FaultParams | None = None, name: str = "ego_controller"):
         super().__init__()
-        self.set_name(f"ego_controller_{mode}")
-        self.scenario = scenario
+        self.set_name(name)
+        self.vehicle, self.road, self.ego_mpc = vehicle, road, ego_mpc
+        self.nv_v_ref_m_s = float(nv_v_ref_m_s)
         self.mode = mode
         self.backend = backend
         # Per-step MIQP time limit: the caller's, else the scenario's default (never none: a
         # pathological solve must not look like a hang; see README "Per-step time limit").
         self.time_limit_s = (float(time_limit_s) if time_limit_s is not None
-                             else float(scenario.ego_mpc.solve_time_limit_s))
+                             else float(ego_mpc.solve_time_limit_s))
         self.warm_start = warm_start
-        self.miqp = JointMiqp(scenario.vehicle, scenario.road, scenario.ego_mpc,
-                              scenario.nv_v_ref, mode)
+        self.miqp = JointMiqp(vehicle, road, ego_mpc, self.nv_v_ref_m_s, mode)
         self._priority = self.miqp.branch_priority()
         self._merge_bnb = StructuredMergeBnb(self.miqp)  # handed to the seam per solve
-        A, B = ego_continuous(scenario.vehicle)
+        A, B = ego_continuous(vehicle)
         lat_A, lat_B = zoh(A[3:5, 3:5], B[3:5, 1:2], LATERAL_GRID_S)
         self._lat_A, self._lat_B = lat_A, lat_B[:, 0]
         self._lat_steps = int(round(LATERAL_LOOKAHEAD_S / LATERAL_GRID_S))
-        N = self.N = scenario.ego_mpc.N
-        dt = scenario.dt_s
+        N = self.N = ego_mpc.N
+        dt = ego_mpc.dt_s
 
         self._ego_in = self.DeclareVectorInputPort("ego_state", 5)
         self._nv_in = self.DeclareVectorInputPort("nv_state", 3)
         self._alpha_in = self.DeclareVectorInputPort("alpha", 3)
-        self._injector = (FaultInjector(scenario.faults, dt)
-                          if any(scenario.faults.rate(k) > 0 for k in scenario.faults.specs)
-                          else None)
+        self._obs_faults_in = self.DeclareVectorInputPort("obs_faults", len(OBS_KINDS))
+        self._injector = (FaultInjector(solver_faults, dt)
+                          if solver_faults is not None
+                          and any(solver_faults.rate(k) > 0 for k in SOLVER_KINDS) else None)
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(ControllerState()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(dt, 0.0, self._update)
         deps = {self.abstract_state_ticket(self._state_index)}
@@ -157,6 +174,16 @@ class AimpcController(LeafSystem):
             StepRecord(0.0, "none", "none", "none", 0.0, 0, math.nan, (0.0, 0.0))),
             self._calc_record, prerequisites_of_calc=deps)
 
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, **kwargs) -> "AimpcController":
+        """The controller for a :class:`~aimpc_drake.params.Scenario`: its ``vehicle``,
+        ``road``, ``ego_mpc``, the NV reference speed the ego assumes (``scenario.nv_v_ref``:
+        ``nv_mpc.v_ref_m_s``, or the NV's initial speed when that is None) and the ``solver_*``
+        kinds of ``faults``; keyword arguments as for the constructor."""
+        kwargs.setdefault("solver_faults", scenario.faults)
+        return cls(scenario.vehicle, scenario.road, scenario.ego_mpc, scenario.nv_v_ref,
+                   **kwargs)
+
     # ------------------------------------------------------------------ helpers
     def _get(self, context) -> ControllerState:
         return context.get_abstract_state(self._state_index).get_value()
@@ -169,7 +196,7 @@ class AimpcController(LeafSystem):
     def _safe_command(self, x_ego: np.ndarray, x_nv: np.ndarray | None = None
                       ) -> tuple[float, float]:
         """The last rung of the fallback ladder (see the module docstring)."""
-        veh = self.scenario.vehicle
+        veh = self.vehicle
         if not np.all(np.isfinite(x_ego[:4])):
             # Own state unknown: brake at u_min (the safest guess while moving).
             return (veh.u_min_m_s2, float(1 if np.isfinite(x_ego[3]) and x_ego[3] > 0.5 else 0))
@@ -218,8 +245,8 @@ class AimpcController(LeafSystem):
         u_min while far from standstill, then just enough to stop at v = 0 instead of reversing
         (the plant does not clamp v).
         v(t) = v0 + u t + (a0 - u) tau (1 - exp(-t/tau)) is increasing in u."""
-        veh = self.scenario.vehicle
-        tau, dt = veh.tau_s, self.scenario.dt_s
+        veh = self.vehicle
+        tau, dt = veh.tau_s, self.ego_mpc.dt_s
         t = np.linspace(0.0, dt, 41)
         lag = tau * (1.0 - np.exp(-t / tau))
 
@@ -248,19 +275,20 @@ class AimpcController(LeafSystem):
             return "solver returned a non-finite point"
         plan = self.miqp.unpack(x, 0.0)
         u_a, u_l = plan.ego_inputs[0]
-        veh = self.scenario.vehicle
+        veh = self.vehicle
         if not (veh.u_min_m_s2 - CMD_TOL <= u_a <= veh.u_max(float(x_ego[1])) + CMD_TOL):
             return f"solver's first command u_a = {u_a:.4g} is not admissible"
         if min(abs(u_l), abs(u_l - 1.0)) > 1e-6:
             return f"solver's lane command {u_l:.4g} is not 0 or 1"
         return ""
 
-    def _obs_faults(self, t: float) -> tuple[str, ...]:
-        """Observation faults the diagram's ``nv_observation_faults`` applies at this step
-        (the schedule is deterministic, see :mod:`aimpc_drake.faults`); recorded only."""
-        if self._injector is None:
+    def _obs_faults(self, context) -> tuple[str, ...]:
+        """Observation faults flagged on the ``obs_faults`` port at this step (from
+        ``NvObservationFaults``; unconnected: none)."""
+        if not self._obs_faults_in.HasValue(context):
             return ()
-        return self._injector.obs_faults(self._injector.step(t))
+        flags = self._obs_faults_in.Eval(context)
+        return tuple(n for n, f in zip(OBS_KINDS, flags) if f > 0.5)
 
     def _shifted_if_feasible(self, prev: Plan | None, x_ego, x_nv) -> Plan | None:
         """The previous plan's inputs shifted one step and re-simulated from the measured states;
@@ -299,8 +327,8 @@ class AimpcController(LeafSystem):
         This is what makes the MIQP infeasible after a wrong prediction: the gap cannot be
         regained within a step or two.  The first theta that is feasible is used; None if none
         is, or if the structured search cannot prove one."""
-        m, p = self.miqp, self.scenario
-        L, gap = p.vehicle.length_m, p.ego_mpc.gap_m
+        m = self.miqp
+        L, gap = self.vehicle.length_m, self.ego_mpc.gap_m
         k = np.arange(1, self.N + 1)
         for theta in SOFT_GAP_LEVELS:
             spacing = L + gap * np.minimum(1.0, theta + (1 - theta) * k / (SOFT_GAP_STEPS + 1))
@@ -336,7 +364,7 @@ class AimpcController(LeafSystem):
         ul_applied = int(round(s.command[1]))
         plan, res, detail, solver_status = None, None, "", "not_solved"
         update = None
-        faults = self._obs_faults(t)
+        faults = self._obs_faults(context)
         notes = []
 
         predicted = False
@@ -365,7 +393,7 @@ class AimpcController(LeafSystem):
         if finite:
             guess = (self.miqp.shifted_guess(s.plan)
                      if (self.warm_start and s.plan is not None) else None)
-            k = int(round(t / self.scenario.dt_s))
+            k = int(round(t / self.ego_mpc.dt_s))
             kind = self._injector.solver_fault(k) if self._injector is not None else None
             if kind is not None:
                 faults = faults + (kind,)
@@ -396,7 +424,7 @@ class AimpcController(LeafSystem):
             if plan is not None:
                 status = "fallback_shifted"
             elif (finite and solver_status == "infeasible"
-                  and self.scenario.ego_mpc.soft_gap_fallback):
+                  and self.ego_mpc.soft_gap_fallback):
                 plan = self._soft_gap_plan(t, x_ego, x_nv, ul_applied, alpha, ego_s_ref0,
                                            nv_s_ref0, guess, notes)
                 status = "fallback_soft_gap" if plan is not None else "fallback_safe_stop"

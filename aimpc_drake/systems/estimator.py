@@ -19,9 +19,9 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import Context, LeafSystem, State
 
-from ..faults import FaultInjector
+from ..faults import OBS_KINDS
 from ..formulations.imputation import IDENT_TOL, RH_FLAG_M_S2, impute_receding, impute_weights
-from ..params import Scenario
+from ..params import EstimatorParams, NvMpcParams, Scenario, VehicleParams
 
 # Codes of estimator_status[0].
 WINDOW_FILLING = 0       # fewer than r+1 consecutive samples; alpha = alpha0 or the last estimate
@@ -52,13 +52,20 @@ class NvWeightEstimator(LeafSystem):
     """Sliding-window imputation of the NV's weights alpha = (alpha_s, alpha_v, alpha_a).
 
     Args:
-        scenario: uses ``vehicle``, ``dt_s``, ``estimator.r``, ``estimator.alpha0`` and
-            ``nv_v_ref``.
+        vehicle: the NV's vehicle model; dt_s: sampling period [s] (of the observations and
+            of this system's update); estimator: ``r`` (window) and ``alpha0`` (initial
+            estimate, fit options); nv_mpc: the NV model's horizon and keep-out (receding fit);
+            nv_v_ref_m_s: the NV's reference speed as the ego assumes it [m/s]; nv_lane: the
+            NV's lane [lane units].
         ident_tol: identifiability threshold passed to ``impute_weights``.
+        name: the system's name (unique in a diagram).
+        From a Scenario: :meth:`from_scenario`.
 
     Input ports:
         nv_state (3): observed NV state [s m, v m/s, a m/s^2].
         ego_state (5): ego state [s, v, a, l, r_l] (only annotates keep-out proximity).
+        obs_faults (3): flags (noise, drop, hold) from ``NvObservationFaults``: a dropped or
+            held observation is stale and treated like a missing one; unconnected: none.
 
     Output ports:
         alpha (3): current estimate.
@@ -66,28 +73,28 @@ class NvWeightEstimator(LeafSystem):
             fit was made)].
     """
 
-    def __init__(self, scenario: Scenario, ident_tol: float = IDENT_TOL):
+    def __init__(self, vehicle: VehicleParams, dt_s: float, estimator: EstimatorParams,
+                 nv_mpc: NvMpcParams, nv_v_ref_m_s: float, nv_lane: float, *,
+                 ident_tol: float = IDENT_TOL, name: str = "nv_weight_estimator"):
         super().__init__()
-        self._vehicle = scenario.vehicle
-        self._dt = float(scenario.dt_s)
-        self._r = int(scenario.estimator.r)
-        self._alpha0 = np.asarray(scenario.estimator.alpha0, dtype=float)
-        self._v_ref = float(scenario.nv_v_ref)
+        self.set_name(name)
+        self._vehicle = vehicle
+        self._dt = float(dt_s)
+        self._r = int(estimator.r)
+        self._alpha0 = np.asarray(estimator.alpha0, dtype=float)
+        self._v_ref = float(nv_v_ref_m_s)
         self._ident_tol = float(ident_tol)
-        est = scenario.estimator
+        est = estimator
         self._fit, self._policy, self._discount = est.fit, est.high_residual, est.discount
-        self._T = int(scenario.nv_mpc.T)
-        self._keepout = (scenario.nv_mpc.ellipse_a_m, scenario.nv_mpc.ellipse_b_lanes)
-        self._nv_lane = float(scenario.road.nv_lane)
-        # Observation faults (aimpc_drake.faults): a dropped or held observation is stale, which
-        # the estimator knows (as from a timestamp) and treats like a NaN one; noise it cannot
-        # know.  The schedule is deterministic, so no port is needed.
-        self._injector = (FaultInjector(scenario.faults, self._dt)
-                          if scenario.faults.rate("obs_drop") > 0
-                          or scenario.faults.rate("obs_hold") > 0 else None)
+        self._T = int(nv_mpc.T)
+        self._keepout = (nv_mpc.ellipse_a_m, nv_mpc.ellipse_b_lanes)
+        self._nv_lane = float(nv_lane)
 
         self._nv_port = self.DeclareVectorInputPort("nv_state", 3)
         self._ego_port = self.DeclareVectorInputPort("ego_state", 5)
+        # Observation faults (aimpc_drake.faults): a dropped or held observation is stale, which
+        # the estimator knows (as from a timestamp) and treats like a NaN one; noise it cannot.
+        self._obs_faults_port = self.DeclareVectorInputPort("obs_faults", len(OBS_KINDS))
         self._window_index = self.DeclareAbstractState(AbstractValue.Make(_Window()))
         self._alpha_index = self.DeclareDiscreteState(self._alpha0.copy())
         self._status_index = self.DeclareDiscreteState(
@@ -95,6 +102,14 @@ class NvWeightEstimator(LeafSystem):
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._dt, 0.0, self._update)
         self.DeclareStateOutputPort("alpha", self._alpha_index)
         self.DeclareStateOutputPort("estimator_status", self._status_index)
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, **kwargs) -> "NvWeightEstimator":
+        """The estimator for a Scenario: ``vehicle``, ``dt_s``, ``estimator``, ``nv_mpc``
+        (horizon and keep-out of the receding-horizon fit), ``nv_v_ref`` (``nv_mpc.v_ref_m_s``,
+        or the NV's initial speed when that is None) and ``road.nv_lane``."""
+        return cls(scenario.vehicle, scenario.dt_s, scenario.estimator, scenario.nv_mpc,
+                   scenario.nv_v_ref, scenario.road.nv_lane, **kwargs)
 
     @property
     def r(self) -> int:
@@ -111,9 +126,9 @@ class NvWeightEstimator(LeafSystem):
         status_state = state.get_mutable_discrete_state(self._status_index)
 
         stale = False
-        if self._injector is not None:
-            _, drop, hold = self._injector.obs_flags(self._injector.step(t))
-            stale = drop or hold
+        if self._obs_faults_port.HasValue(context):
+            _, drop, hold = np.asarray(self._obs_faults_port.Eval(context)) > 0.5
+            stale = bool(drop or hold)
         if stale or not (np.all(np.isfinite(nv)) and np.all(np.isfinite(ego))):
             # A gap breaks the chain of consecutive samples the dynamics relate: restart.
             mutable_window.set_value(_Window(s_ref0=window.s_ref0))

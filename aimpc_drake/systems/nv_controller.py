@@ -19,7 +19,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..formulations.nv_qcqp import STATUS_FALLBACK, STATUS_OPTIMAL, STATUS_SOFT_KEEPOUT, NvQcqp
-from ..params import Scenario
+from ..params import NvMpcParams, Scenario, VehicleParams
 
 #: ``nv_status[0]`` codes.
 NV_STATUS_OPTIMAL = 0
@@ -30,11 +30,17 @@ STATUS_CODES = {STATUS_OPTIMAL: NV_STATUS_OPTIMAL, STATUS_SOFT_KEEPOUT: NV_STATU
 
 
 class NvQcqpController(LeafSystem):
-    """Discrete NV controller (period ``scenario.dt_s``) solving the NV's QCQP.
+    """Discrete NV controller (period ``dt_s``) solving the NV's QCQP.
 
     Args:
-        scenario: uses ``vehicle``, ``nv_mpc``, ``nv_v_ref``, ``road.nv_lane`` and ``dt_s``.
+        vehicle, nv_mpc: the NV's model and MPC (true weights ``nv_mpc.q``); nv_v_ref_m_s: its
+            reference speed [m/s]; nv_lane: its lane [lane units]; dt_s: period [s].
         solver: QCQP solver choice passed to :class:`~aimpc_drake.formulations.nv_qcqp.NvQcqp`.
+        name: the system's name (unique in a diagram).  From a Scenario: :meth:`from_scenario`.
+
+    Input ports: ``nv_state`` (3: s m, v m/s, a m/s^2), ``ego_state`` (5: s, v, a, l, r_l).
+    Output ports: ``u`` (1: acceleration command m/s^2, held), ``nv_status`` (3: [code, ...],
+    code in ``STATUS_CODES``).
 
     The reference origin is taken at the first update at time ``t1`` with NV position ``s1``:
     ``s_ref0 = s1 - v_ref t1``, so that ``s_ref(t1) = s1`` (``s_ref0 = s1`` when ``t1 = 0``).
@@ -43,14 +49,15 @@ class NvQcqpController(LeafSystem):
     [initialised 0/1, s_ref0 [m], u_plan(0..T-1) [m/s^2]]).
     """
 
-    def __init__(self, scenario: Scenario, *, solver: str = "auto") -> None:
+    def __init__(self, vehicle: VehicleParams, nv_mpc: NvMpcParams, nv_v_ref_m_s: float,
+                 nv_lane: float, dt_s: float, *, solver: str = "auto",
+                 name: str = "nv_controller") -> None:
         super().__init__()
-        self._scenario = scenario
-        self._dt = scenario.dt_s
-        self._v_ref = scenario.nv_v_ref
-        self._qcqp = NvQcqp(scenario.vehicle, scenario.nv_mpc, self._v_ref, 0.0,
-                            scenario.road.nv_lane, solver=solver)
-        self._T = scenario.nv_mpc.T
+        self.set_name(name)
+        self._dt = float(dt_s)
+        self._v_ref = float(nv_v_ref_m_s)
+        self._qcqp = NvQcqp(vehicle, nv_mpc, self._v_ref, 0.0, nv_lane, solver=solver)
+        self._T = nv_mpc.T
         self._nv_port = self.DeclareVectorInputPort("nv_state", BasicVector(3))
         self._ego_port = self.DeclareVectorInputPort("ego_state", BasicVector(5))
         self._u_index = self.DeclareDiscreteState(np.zeros(1))
@@ -59,6 +66,13 @@ class NvQcqpController(LeafSystem):
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._dt, 0.0, self._update)
         self.DeclareStateOutputPort("u", self._u_index)
         self.DeclareStateOutputPort("nv_status", self._status_index)
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, **kwargs) -> "NvQcqpController":
+        """The NV controller of a Scenario: ``vehicle``, ``nv_mpc``, ``nv_v_ref``,
+        ``road.nv_lane`` and ``dt_s``."""
+        return cls(scenario.vehicle, scenario.nv_mpc, scenario.nv_v_ref, scenario.road.nv_lane,
+                   scenario.dt_s, **kwargs)
 
     @property
     def qcqp(self) -> NvQcqp:

@@ -6,7 +6,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..faults import OBS_KINDS, FaultInjector
-from ..params import Scenario
+from ..params import FaultParams, Scenario
 
 
 class NvObservationFaults(LeafSystem):
@@ -23,10 +23,10 @@ class NvObservationFaults(LeafSystem):
     so what it stores is exactly what the controllers saw at t_k.
     """
 
-    def __init__(self, scenario: Scenario):
+    def __init__(self, faults: FaultParams, dt_s: float, *, name: str = "nv_observation_faults"):
         super().__init__()
-        self.set_name("nv_observation_faults")
-        self._inj = FaultInjector(scenario.faults, scenario.dt_s)
+        self.set_name(name)
+        self._inj = FaultInjector(faults, dt_s)
         self._in = self.DeclareVectorInputPort("nv_state", 3)
         # [valid 0/1, s, v, a] of the last delivered finite observation.
         self._last = self.DeclareDiscreteState(np.array([0.0, np.nan, np.nan, np.nan]))
@@ -35,7 +35,12 @@ class NvObservationFaults(LeafSystem):
         self.DeclareVectorOutputPort("obs_faults", len(OBS_KINDS), self._calc_flags,
                                      prerequisites_of_calc={self.time_ticket()})
         self.DeclareStateOutputPort("fault_counts", self._counts)
-        self.DeclarePeriodicUnrestrictedUpdateEvent(scenario.dt_s, 0.0, self._update)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(dt_s, 0.0, self._update)
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, **kwargs) -> "NvObservationFaults":
+        """The fault system of a Scenario: ``faults`` and ``dt_s``."""
+        return cls(scenario.faults, scenario.dt_s, **kwargs)
 
     def _flags(self, t: float) -> np.ndarray:
         return np.array(self._inj.obs_flags(self._inj.step(t)), float)

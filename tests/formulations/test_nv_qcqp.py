@@ -208,7 +208,7 @@ def test_warm_start_reaches_cold_optimum(ego, multi_start):
 
 # --------------------------------------------------------------------------- LeafSystem
 def test_controller_ports_and_feedthrough():
-    ctrl = NvQcqpController(Scenario())
+    ctrl = NvQcqpController.from_scenario(Scenario())
     assert ctrl.num_input_ports() == 2 and ctrl.num_output_ports() == 2
     assert ctrl.GetInputPort("nv_state").size() == 3
     assert ctrl.GetInputPort("ego_state").size() == 5
@@ -224,7 +224,7 @@ def test_controller_ports_and_feedthrough():
 @pytest.mark.parametrize("ego", [FAR_EGO, CUT_IN_EGO])
 def test_controller_holds_first_control_of_direct_solve(ego):
     scenario = Scenario().replace(nv_mpc={"q": (0.0, 0.5, 0.5), "ellipse_a_m": 9.0})
-    ctrl = NvQcqpController(scenario)
+    ctrl = NvQcqpController.from_scenario(scenario)
     ctx = ctrl.CreateDefaultContext()
     x_nv = np.array([7.0, 10.0, 0.5])
     ego = np.asarray(ego) + np.array([7.0, 0, 0, 0, 0])
@@ -249,7 +249,7 @@ def test_controller_holds_first_control_of_direct_solve(ego):
 
 
 def test_controller_nan_input_reports_fallback():
-    ctrl = NvQcqpController(Scenario())
+    ctrl = NvQcqpController.from_scenario(Scenario())
     ctx = ctrl.CreateDefaultContext()
     ctrl.GetInputPort("nv_state").FixValue(ctx, [np.nan, 12.0, 0.0])
     ctrl.GetInputPort("ego_state").FixValue(ctx, FAR_EGO)

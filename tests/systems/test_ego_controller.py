@@ -14,10 +14,10 @@ N = SC.ego_mpc.N
 
 
 def test_controller_ports_and_feedthrough():
-    c = AimpcController(SC, mode="joint")
+    c = AimpcController.from_scenario(SC, mode="joint")
     ins = {c.get_input_port(i).get_name(): c.get_input_port(i).size()
            for i in range(c.num_input_ports())}
-    assert ins == {"ego_state": 5, "nv_state": 3, "alpha": 3}
+    assert ins == {"ego_state": 5, "nv_state": 3, "alpha": 3, "obs_faults": 3}
     outs = {c.get_output_port(i).get_name() for i in range(c.num_output_ports())}
     assert outs == {"command", "ego_plan", "nv_plan", "solver_stats", "step_record"}
     assert c.GetOutputPort("command").size() == 2
@@ -34,7 +34,7 @@ def _step(controller, x_ego, x_nv, t_end=0.0):
 
 
 def test_controller_update_solves_once_and_holds():
-    c = AimpcController(SC, mode="cv", backend="auto", time_limit_s=30)
+    c = AimpcController.from_scenario(SC, mode="cv", backend="auto", time_limit_s=30)
     ctx = _step(c, [0, 10, 0, 0, 0], [0, 12, 0])
     cmd = c.GetOutputPort("command").Eval(ctx)
     stats = c.GetOutputPort("solver_stats").Eval(ctx)
@@ -50,7 +50,7 @@ def test_controller_update_solves_once_and_holds():
 
 
 def test_controller_nan_input_is_reported_and_safe():
-    c = AimpcController(SC, mode="cv")
+    c = AimpcController.from_scenario(SC, mode="cv")
     ctx = _step(c, [0, np.nan, 0, 0, 0], [0, 12, 0])
     rec = c.history(ctx)[-1]
     assert rec.status == "bad_input"
@@ -59,7 +59,7 @@ def test_controller_nan_input_is_reported_and_safe():
 
 
 def test_controller_infeasible_falls_back_to_braking_in_lane():
-    c = AimpcController(SC, mode="cv")
+    c = AimpcController.from_scenario(SC, mode="cv")
     # Ego in the NV's lane, overlapping it: infeasible; no previous plan -> safe stop.
     ctx = _step(c, [0, 12, 0, 1.0, 0], [0.5, 12, 0])
     rec = c.history(ctx)[-1]
@@ -80,7 +80,7 @@ def test_diagram_is_named_and_wired(method):
 
 
 def test_safe_action_depends_on_where_the_ego_is():
-    c = AimpcController(SC, mode="cv")
+    c = AimpcController.from_scenario(SC, mode="cv")
     veh = SC.vehicle
     nv = np.array([20.0, 12.0, 0.0])
     # In the NV's lane, ahead of it: accelerate away (braking would close the gap).
@@ -111,3 +111,21 @@ def test_safe_action_depends_on_where_the_ego_is():
     # Moving right, away from the NV's lane: the gentle stop.
     u, _ = c._safe_command(np.array([10.0, 12.0, 0.0, 0.2, -0.3]), slow)
     assert -1.5 < u < 0.0
+
+
+def test_observation_faults_reach_the_controller_only_through_its_port():
+    """An obs_hold flag on ``obs_faults`` makes the NV observation stale (recorded); the same
+    scenario faults with the port unconnected change nothing."""
+    from aimpc_drake.params import FaultParams, FaultSpec
+
+    faulty = SC.replace(faults=FaultParams({"obs_hold": FaultSpec(1.0)}))
+    x_ego, x_nv = [0, 10, 0, 0, 0], [-20, 12, 0]
+    c = AimpcController.from_scenario(faulty, mode="cv")
+    rec = c.GetOutputPort("step_record").Eval(run_system(
+        c, {"ego_state": x_ego, "nv_state": x_nv}))
+    assert rec.faults == () and rec.status == "optimal"
+    c = AimpcController.from_scenario(faulty, mode="cv")
+    rec = c.GetOutputPort("step_record").Eval(run_system(
+        c, {"ego_state": x_ego, "nv_state": x_nv, "obs_faults": [0, 0, 1]}))
+    assert rec.faults == ("obs_hold",) and "stale NV observation" in rec.detail
+    assert rec.status == "bad_input"  # no plan yet to predict the NV from: safe stop

@@ -16,6 +16,8 @@ from aimpc_drake.systems import estimator as est_mod
 from aimpc_drake.systems.estimator import (KEPT_BAD_INPUT, KEPT_DEGENERATE, KEPT_SOLVER_FAILED,
                                            UPDATED, WINDOW_FILLING, NvWeightEstimator)
 
+from tests.helpers import run_system
+
 SC = Scenario()
 DT = SC.dt_s
 R = SC.estimator.r
@@ -30,7 +32,7 @@ class Harness:
     before AdvanceTo((k+1) dt)."""
 
     def __init__(self, system=None):
-        self.sys = system or NvWeightEstimator(SC)
+        self.sys = system or NvWeightEstimator.from_scenario(SC)
         self.ctx = self.sys.CreateDefaultContext()
         self.sim = Simulator(self.sys, self.ctx)
         self.sim.Initialize()
@@ -57,8 +59,9 @@ def _optimal_window(x0=(5.0, 10.0, 0.0)):
 
 
 def test_ports_and_sizes():
-    sys = NvWeightEstimator(SC)
-    assert sys.num_input_ports() == 2 and sys.num_output_ports() == 2
+    sys = NvWeightEstimator.from_scenario(SC)
+    assert sys.num_input_ports() == 3 and sys.num_output_ports() == 2
+    assert sys.GetInputPort("obs_faults").size() == 3
     assert sys.GetInputPort("nv_state").size() == 3
     assert sys.GetInputPort("ego_state").size() == 5
     assert sys.GetOutputPort("alpha").size() == 3
@@ -69,7 +72,7 @@ def test_ports_and_sizes():
 
 
 def test_no_direct_feedthrough():
-    sys = NvWeightEstimator(SC)
+    sys = NvWeightEstimator.from_scenario(SC)
     assert not sys.HasAnyDirectFeedthrough()
     for i in range(sys.num_input_ports()):
         for o in range(sys.num_output_ports()):
@@ -200,7 +203,7 @@ def test_high_residual_policy(monkeypatch, policy):
                                 True)
     monkeypatch.setattr(est_mod, "impute_weights", high)
     sc = SC.replace(estimator={"high_residual": policy, "discount": 0.25})
-    h = Harness(NvWeightEstimator(sc))
+    h = Harness(NvWeightEstimator.from_scenario(sc))
     X = _optimal_window()
     for k in range(R + 1):
         alpha, status = h.step(X[k])
@@ -213,7 +216,7 @@ def test_receding_fit_in_the_estimator():
     # The NV driven by its own receding-horizon MPC: the receding fit gives the weights back.
     m = DiscreteModels.build(SC.vehicle, DT)
     sc = SC.replace(estimator={"fit": "receding"})
-    h = Harness(NvWeightEstimator(sc))
+    h = Harness(NvWeightEstimator.from_scenario(sc))
     x = np.array([5.0, 10.0, 0.0])
     for k in range(R + 1):
         alpha, status = h.step(x)
@@ -228,3 +231,21 @@ def test_estimator_params_checked():
     for bad in ({"fit": "magic"}, {"high_residual": "drop"}, {"discount": 2.0}):
         with pytest.raises(ValueError, match="estimator"):
             SC.replace(estimator=bad)
+
+
+def test_faults_reach_the_estimator_only_through_its_port():
+    """A scenario's faults change nothing by themselves; a stale flag on ``obs_faults``
+    (drop or hold) makes the step a bad input, a noise flag does not."""
+    from aimpc_drake.params import FaultParams, FaultSpec
+
+    faulty = SC.replace(faults=FaultParams({"obs_drop": FaultSpec(1.0)}))
+    nv = [0.0, 12.0, 0.0]
+    for flags, want in (((0, 0, 0), WINDOW_FILLING), ((1, 0, 0), WINDOW_FILLING),
+                        ((0, 1, 0), KEPT_BAD_INPUT), ((0, 0, 1), KEPT_BAD_INPUT), (None, None)):
+        est = NvWeightEstimator.from_scenario(faulty)
+        inputs = {"nv_state": nv, "ego_state": EGO_FAR}
+        if flags is not None:
+            inputs["obs_faults"] = flags
+        ctx = run_system(est, inputs)
+        code = est.GetOutputPort("estimator_status").Eval(ctx)[0]
+        assert code == (WINDOW_FILLING if want is None else want), (flags, code)

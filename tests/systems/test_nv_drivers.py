@@ -50,7 +50,7 @@ def recorded_csv(tmp_path_factory):
 def test_driver_ports_match_the_qcqp_controller(model, recorded_csv):
     sc = A.replace(nv_driver={"model": model, "replay_csv": str(recorded_csv[0])})
     drv = nv_driver_system(sc)
-    assert _ports(drv) == _ports(NvQcqpController(A))
+    assert _ports(drv) == _ports(NvQcqpController.from_scenario(A))
     for i in range(drv.num_input_ports()):
         for o in range(drv.num_output_ports()):
             assert not drv.HasDirectFeedthrough(i, o)
