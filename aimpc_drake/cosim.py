@@ -30,6 +30,7 @@ from .simulate import RunResult
 from .systems.ego_controller import AimpcController
 from .systems.ego_plant import EgoPlant
 from .systems.estimator import NvWeightEstimator
+from .systems.record_logger import log_abstract_output
 from .systems.sumo_cosim import SumoCoSim
 
 
@@ -76,12 +77,15 @@ def build_sumo_loop(scenario: Scenario, method: str, nv_model: str = "krauss",
     loggers["nv_status"] = LogVectorOutput(sumo.GetOutputPort("nv_status"), builder, dt)
     loggers["sumo_stats"] = LogVectorOutput(sumo.GetOutputPort("sumo_stats"), builder,
                                             scenario.sumo.step_s)
+    step_log = log_abstract_output(ctrl.GetOutputPort("step_record"), builder, dt,
+                                   name="log_step_record")
     for name, logger in loggers.items():
         logger.set_name(f"log_{name}")
     ego.set_name("ego_plant")
     diagram = builder.Build()
     diagram.set_name(f"aimpc_sumo_{method}_{nv_model}")
-    return ClosedLoop(diagram, scenario, method, ego, sumo, ctrl, sumo, estimator, loggers)
+    return ClosedLoop(diagram, scenario, method, ego, sumo, ctrl, sumo, estimator, loggers,
+                      step_log)
 
 
 def parse_ssm(path: str | Path) -> dict:
@@ -156,7 +160,7 @@ def run_sumo(scenario: Scenario, method: str, nv_model: str = "krauss", backend:
     _, nv = log("nv")
     _, cmd = log("command")
     _, stats = log("sumo_stats")
-    steps = loop.ego_controller.history(loop.ego_controller.GetMyContextFromRoot(ctx))
+    steps = loop.step_records(ctx)
     free = _free_travel(scenario, nv_model, T) if hindrance else None
     metrics = compute_metrics(scenario, t, ego, nv, cmd[:, 0], free, None)
     res = RunResult(scenario, method, metrics, t, ego, nv, cmd, nv[:, 2], steps,

@@ -36,6 +36,7 @@ from .systems.nv_idm import NvIdmDriver
 from .systems.nv_replay import NvReplayDriver, replay_initial_state
 from .systems.nv_plant import NvPlant
 from .systems.observation_faults import NvObservationFaults
+from .systems.record_logger import AbstractLogger, log_abstract_output
 
 METHODS = ("aimpc", "nonadaptive", "oracle", "cv", "ca")  # and "fixed:QS,QV,QA"
 FIXED_PREFIX = "fixed:"
@@ -55,6 +56,11 @@ class ClosedLoop:
     nv_controller: object  # NvQcqpController or a driver of nv_driver_system
     estimator: object | None
     loggers: dict[str, VectorLogSink]
+    step_log: AbstractLogger | None = None  # the ego controller's step records
+
+    def step_records(self, context) -> tuple:
+        """The ego controller's step records of the run in ``context`` (from ``step_log``)."""
+        return self.step_log.records(context)
 
     def set_initial_states(self, context, x_ego, x_nv) -> None:
         """Set both plants' states in ``context`` (a context of :attr:`diagram`): the diagram is
@@ -186,8 +192,11 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     loggers["nv_u"] = LogVectorOutput(nvc.GetOutputPort("u"), builder, LOG_PERIOD_S)
     loggers["solver_stats"] = LogVectorOutput(ctrl.GetOutputPort("solver_stats"), builder, dt)
     loggers["nv_status"] = LogVectorOutput(nvc.GetOutputPort("nv_status"), builder, dt)
+    step_log = log_abstract_output(ctrl.GetOutputPort("step_record"), builder, dt,
+                                   name="log_step_record")
     for name, logger in loggers.items():
         logger.set_name(f"log_{name}")
     diagram = builder.Build()
     diagram.set_name(f"aimpc_closed_loop_{method.replace(':', '_').replace(',', '_')}")
-    return ClosedLoop(diagram, scenario, method, ego, nv, ctrl, nvc, estimator, loggers)
+    return ClosedLoop(diagram, scenario, method, ego, nv, ctrl, nvc, estimator, loggers,
+                      step_log)

@@ -193,8 +193,7 @@ def collect_result(loop: ClosedLoop, ctx, scenario: Scenario, method: str, T: fl
     _, nv = _log(loop, ctx, "nv")
     _, cmd = _log(loop, ctx, "command")
     _, nv_u = _log(loop, ctx, "nv_u")
-    ctrl_ctx = loop.ego_controller.GetMyContextFromRoot(ctx)
-    steps = loop.ego_controller.history(ctrl_ctx)
+    steps = loop.step_records(ctx)
     if free is None:
         free = (None, None)
         if hindrance:

@@ -84,3 +84,18 @@ def test_built_once_rerun_from_new_initial_states_equals_a_fresh_build():
     got = _trace(loop, sim)
     for g, w in zip(got[:3], want[:3]):
         np.testing.assert_array_equal(g, w)
+
+
+def test_step_records_are_logged_through_the_port_once_per_step():
+    """The controller keeps only its current record; the diagram's step-record logger holds
+    one record per control step (the last one read from the port at the end)."""
+    loop = build_closed_loop(SC, "cv", TEST_BACKEND)
+    sim = Simulator(loop.diagram)
+    sim.AdvanceTo(2.0)
+    recs = loop.step_records(sim.get_context())
+    np.testing.assert_allclose([r.t for r in recs], 0.4 * np.arange(5), atol=1e-9)
+    ctrl_ctx = loop.ego_controller.GetMyContextFromRoot(sim.get_context())
+    assert loop.ego_controller.GetOutputPort("step_record").Eval(ctrl_ctx) == recs[-1]
+    stats = loop.loggers["solver_stats"].FindLog(sim.get_context()).data()
+    # solver_stats is logged at t_k before the update at t_k: column k+1 is step k.
+    np.testing.assert_array_equal(stats[2, 1:5], [r.nodes for r in recs[:4]])

@@ -303,7 +303,7 @@ def test_ego_controller_reports_non_finite_input_and_commands_finite(bad, where)
     target[i] = bad
     c = AimpcController.from_scenario(SC, mode="joint", backend="bnb")
     ctx = run_system(c, {"ego_state": ego, "nv_state": nv, "alpha": alpha})
-    rec = c.history(ctx)[-1]
+    rec = c.GetOutputPort("step_record").Eval(ctx)
     assert rec.status == "bad_input" and "non-finite" in rec.detail
     cmd = np.asarray(c.GetOutputPort("command").Eval(ctx))
     assert np.all(np.isfinite(cmd)) and cmd[1] in (0.0, 1.0)

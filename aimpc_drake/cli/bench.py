@@ -55,9 +55,8 @@ def record_instances(scenario_name, steps: int | None = None, method: str = "non
     if steps is not None:
         T = min(T, (steps - 0.5) * sc.dt_s)
     sim.AdvanceTo(T)
-    ctrl = loop.ego_controller
     recorded = []
-    for rec in ctrl.history(ctrl.GetMyContextFromRoot(sim.get_context())):
+    for rec in loop.step_records(sim.get_context()):
         if rec.miqp_update is not None:  # the step's MIQP (not the fallback's re-solves)
             inst = rec.miqp_update.inputs()
             del inst["spacing_m"]  # None: the step's own MIQP
@@ -114,8 +113,7 @@ def aimpc_step_timing(scenario_name: str = "A", N: int = 15, backend: str = "bnb
     t0 = time.perf_counter()
     sim.AdvanceTo(T)
     wall = time.perf_counter() - t0
-    ctrl = loop.ego_controller
-    recs = ctrl.history(ctrl.GetMyContextFromRoot(sim.get_context()))
+    recs = loop.step_records(sim.get_context())
     st = np.array([r.solve_time_s for r in recs if r.backend != "none"], float) * 1e3
     n = len(recs)
     per_step = 1e3 * wall / max(n, 1)

@@ -45,7 +45,7 @@ injected at that step (``StepRecord.faults``, see :mod:`aimpc_drake.faults`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -99,7 +99,6 @@ class ControllerState:
     record: StepRecord | None = None
     ego_s_ref0: float | None = None
     nv_s_ref0: float | None = None
-    history: tuple = field(default=())  # all StepRecords so far (small: one per period)
     predicted_run: int = 0  # consecutive steps on a predicted NV state
 
 
@@ -452,7 +451,6 @@ class AimpcController(LeafSystem):
                      if plan is not None else ()))
         new = ControllerState(command=command, plan=plan if plan is not None else None,
                               record=record, ego_s_ref0=ego_s_ref0, nv_s_ref0=nv_s_ref0,
-                              history=s.history + (record,),
                               predicted_run=s.predicted_run + 1 if predicted else 0)
         state.get_mutable_abstract_state(self._state_index).set_value(new)
 
@@ -487,7 +485,3 @@ class AimpcController(LeafSystem):
         r = self._get(context).record
         if r is not None:
             output.set_value(r)
-
-    def history(self, context) -> tuple[StepRecord, ...]:
-        """All step records so far (from the controller's state in ``context``)."""
-        return self._get(context).history

@@ -43,16 +43,17 @@ def test_controller_update_solves_once_and_holds():
     assert cmd[1] in (0.0, 1.0)
     plan = c.GetOutputPort("ego_plan").Eval(ctx).reshape(N + 1, 5)
     np.testing.assert_allclose(plan[0], [0, 10, 0, 0, 0], atol=1e-6)
-    assert len(c.history(ctx)) == 1
-    # Evaluating outputs again does not solve again.
+    rec = c.GetOutputPort("step_record").Eval(ctx)
+    assert rec.t == 0.0 and rec.status == "optimal" and rec.solve_time_s > 0
+    # Evaluating outputs again does not solve again (a new solve has another wall time).
     c.GetOutputPort("command").Eval(ctx)
-    assert len(c.history(ctx)) == 1
+    assert c.GetOutputPort("step_record").Eval(ctx) == rec
 
 
 def test_controller_nan_input_is_reported_and_safe():
     c = AimpcController.from_scenario(SC, mode="cv")
     ctx = _step(c, [0, np.nan, 0, 0, 0], [0, 12, 0])
-    rec = c.history(ctx)[-1]
+    rec = c.GetOutputPort("step_record").Eval(ctx)
     assert rec.status == "bad_input"
     cmd = c.GetOutputPort("command").Eval(ctx)
     assert np.all(np.isfinite(cmd)) and cmd[1] == 0.0
@@ -62,7 +63,7 @@ def test_controller_infeasible_falls_back_to_braking_in_lane():
     c = AimpcController.from_scenario(SC, mode="cv")
     # Ego in the NV's lane, overlapping it: infeasible; no previous plan -> safe stop.
     ctx = _step(c, [0, 12, 0, 1.0, 0], [0.5, 12, 0])
-    rec = c.history(ctx)[-1]
+    rec = c.GetOutputPort("step_record").Eval(ctx)
     assert rec.status == "fallback_safe_stop"
     assert rec.solver_status == "infeasible"
     cmd = c.GetOutputPort("command").Eval(ctx)
