@@ -19,8 +19,8 @@ from .params import Scenario
 from .safety_measures import SafetyMeasures, safety_measures
 from .systems.ego_controller import StepRecord
 from .systems._nv_driver import DRIVER_STATUS_NAMES
-from .systems.estimator import STATUS_NAMES as est_names
-from .systems.nv_controller import STATUS_CODES as nv_codes
+from .systems.estimator import STATUS_NAMES as EST_STATUS_NAMES
+from .systems.nv_controller import STATUS_NAMES as NV_STATUS_NAMES
 from .systems.nv_plant import NvPlant
 
 # Where the ego is put for the "undisturbed NV" reference run: far away in a lane the keep-out
@@ -66,12 +66,13 @@ class RunResult:
 
     def robustness_counts(self) -> dict:
         """What faults were injected, and the NV controller's and the estimator's statuses."""
-        names = {c: n for n, c in nv_codes.items()}
+        names = dict(enumerate(NV_STATUS_NAMES))
         names.update(DRIVER_STATUS_NAMES)
         out = {"faults_injected": faults_injected(self.steps),
                "nv_status_counts": self._code_counts(self.nv_status, names)}
         if self.method == "aimpc":
-            out["estimator_status_counts"] = self._code_counts(self.estimator_status, est_names)
+            out["estimator_status_counts"] = self._code_counts(self.estimator_status,
+                                                                dict(enumerate(EST_STATUS_NAMES)))
         return out
 
     def to_json(self) -> dict:

@@ -92,6 +92,9 @@ class StepRecord:
     nv_plan: tuple = ()
 
 
+NO_RECORD = StepRecord(0.0, "none", "none", "none", 0.0, 0, math.nan, (0.0, 0.0))  # before step 0
+
+
 @dataclass(frozen=True)
 class ControllerState:
     command: tuple[float, float] = (0.0, 0.0)  # (u_a, u_l) held until the next update
@@ -169,9 +172,8 @@ class AimpcController(LeafSystem):
                                      prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("solver_stats", 5, self._calc_stats,
                                      prerequisites_of_calc=deps)
-        self.DeclareAbstractOutputPort("step_record", lambda: AbstractValue.Make(
-            StepRecord(0.0, "none", "none", "none", 0.0, 0, math.nan, (0.0, 0.0))),
-            self._calc_record, prerequisites_of_calc=deps)
+        self.DeclareAbstractOutputPort("step_record", lambda: AbstractValue.Make(NO_RECORD),
+                                       self._calc_record, prerequisites_of_calc=deps)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, **kwargs) -> "AimpcController":
@@ -482,6 +484,7 @@ class AimpcController(LeafSystem):
                                        b], float))
 
     def _calc_record(self, context, output) -> None:
+        # Always set: an output's storage is reused, so leaving it would show a stale record
+        # (e.g. of another run after the context was reset).
         r = self._get(context).record
-        if r is not None:
-            output.set_value(r)
+        output.set_value(NO_RECORD if r is None else r)

@@ -33,9 +33,12 @@ KEPT_BAD_INPUT = 4       # NaN/inf or flagged-stale observation; not entered, wi
 HIGH_RESIDUAL = 5        # the window's best fit leaves a high residual; alpha per
                          # estimator.high_residual (kept, held or discounted)
 
-STATUS_NAMES = {WINDOW_FILLING: "WINDOW_FILLING", UPDATED: "UPDATED",
-                KEPT_DEGENERATE: "KEPT_DEGENERATE", KEPT_SOLVER_FAILED: "KEPT_SOLVER_FAILED",
-                KEPT_BAD_INPUT: "KEPT_BAD_INPUT", HIGH_RESIDUAL: "HIGH_RESIDUAL"}
+# The package's status convention: a status port carries the code at index 0, the index into
+# the module's STATUS_NAMES; STATUS_CODES maps back.
+STATUS_NAMES = ("WINDOW_FILLING", "UPDATED", "KEPT_DEGENERATE", "KEPT_SOLVER_FAILED",
+                "KEPT_BAD_INPUT", "HIGH_RESIDUAL")
+STATUS_CODES = {name: i for i, name in enumerate(STATUS_NAMES)}
+assert STATUS_CODES["HIGH_RESIDUAL"] == HIGH_RESIDUAL and STATUS_CODES["KEPT_BAD_INPUT"] == KEPT_BAD_INPUT
 
 
 @dataclass(frozen=True)

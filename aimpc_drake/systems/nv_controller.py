@@ -25,8 +25,12 @@ from ..params import NvMpcParams, Scenario, VehicleParams
 NV_STATUS_OPTIMAL = 0
 NV_STATUS_SOFT_KEEPOUT = 1
 NV_STATUS_FALLBACK = 2
-STATUS_CODES = {STATUS_OPTIMAL: NV_STATUS_OPTIMAL, STATUS_SOFT_KEEPOUT: NV_STATUS_SOFT_KEEPOUT,
-                STATUS_FALLBACK: NV_STATUS_FALLBACK}
+# The package's status convention: the code at nv_status[0] is the index into STATUS_NAMES.
+STATUS_NAMES = (STATUS_OPTIMAL, STATUS_SOFT_KEEPOUT, STATUS_FALLBACK)
+STATUS_CODES = {name: i for i, name in enumerate(STATUS_NAMES)}
+assert (STATUS_CODES[STATUS_OPTIMAL], STATUS_CODES[STATUS_SOFT_KEEPOUT],
+        STATUS_CODES[STATUS_FALLBACK]) == (NV_STATUS_OPTIMAL, NV_STATUS_SOFT_KEEPOUT,
+                                           NV_STATUS_FALLBACK)
 
 
 class NvQcqpController(LeafSystem):
