@@ -38,7 +38,9 @@ HIGH_RESIDUAL = 5        # the window's best fit leaves a high residual; alpha p
 STATUS_NAMES = ("WINDOW_FILLING", "UPDATED", "KEPT_DEGENERATE", "KEPT_SOLVER_FAILED",
                 "KEPT_BAD_INPUT", "HIGH_RESIDUAL")
 STATUS_CODES = {name: i for i, name in enumerate(STATUS_NAMES)}
-assert STATUS_CODES["HIGH_RESIDUAL"] == HIGH_RESIDUAL and STATUS_CODES["KEPT_BAD_INPUT"] == KEPT_BAD_INPUT
+assert [STATUS_CODES[n] for n in STATUS_NAMES] == [WINDOW_FILLING, UPDATED, KEPT_DEGENERATE,
+                                                   KEPT_SOLVER_FAILED, KEPT_BAD_INPUT,
+                                                   HIGH_RESIDUAL]
 
 
 @dataclass(frozen=True)
