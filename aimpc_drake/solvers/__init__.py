@@ -15,8 +15,9 @@ from .extract import MiqpData, extract
 from .condense import condense, Condensed
 from .bnb import solve_bnb_data, REL_GAP, FEAS_TOL
 from .backends import (solve, solve_data, available_backends, BACKENDS,
-                       BackendUnavailableError)
+                       BackendUnavailableError, Backend, BackendOutput, SolveRequest,
+                       BACKEND_OBJECTS)
 
-__all__ = ["solve", "MiqpResult", "available_backends", "BACKENDS", "BackendUnavailableError",
+__all__ = ["solve", "MiqpResult", "available_backends", "BACKENDS", "BackendUnavailableError", "Backend", "BackendOutput", "SolveRequest", "BACKEND_OBJECTS",
            "STATUSES", "MiqpData", "extract", "condense", "Condensed", "solve_data",
            "solve_bnb_data", "REL_GAP", "FEAS_TOL"]

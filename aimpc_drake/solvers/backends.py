@@ -28,6 +28,8 @@ licence works and the model fits, possibly condensed), then bnb.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -38,7 +40,7 @@ from .bnb import solve_bnb_data, REL_GAP, FEAS_TOL
 from .condense import condense
 
 __all__ = ["solve", "available_backends", "BACKENDS", "BackendUnavailableError",
-           "solve_data"]
+           "solve_data", "Backend", "BackendOutput", "SolveRequest", "BACKEND_OBJECTS"]
 
 #: All backend names.
 BACKENDS = ("bnb", "gurobipy", "scip", "drake-gurobi", "drake-mosek", "drake-bnb")
@@ -496,6 +498,101 @@ def _solve_bnb(handler, data, time_limit_s, x0, branch_priority, node_limit, cac
     return solve_data(data, "bnb", time_limit_s, x0, branch_priority, node_limit, cache)
 
 
+# ----------------------------------------------------------------------------- interface
+class BackendOutput(NamedTuple):
+    """What every backend returns; :func:`solve` turns it into a :class:`MiqpResult`."""
+
+    x: np.ndarray | None   # full point in ``prog.decision_variables()`` order, or None
+    cost: float
+    status: str            # one of ``solvers.result.STATUSES``
+    nodes: int
+    bound: float           # proven lower bound (-inf if none)
+    detail: str
+
+
+@dataclass(frozen=True)
+class SolveRequest:
+    """One solve, as :func:`solve` hands it to a backend."""
+
+    prog: object                 # the MathematicalProgram
+    data: MiqpData               # its matrix form
+    time_limit_s: float | None
+    x0: np.ndarray | None        # checked initial guess
+    branch_priority: object
+    node_limit: int | None
+    condense: bool | None        # gurobipy only
+    structured: object           # bnb only (see :func:`solve`)
+
+
+class Backend:
+    """One solver behind the seam: :meth:`probe` says whether it is usable here,
+    :meth:`solve` returns a :class:`BackendOutput` (``_TooLarge`` if a size-limited licence
+    refuses the model)."""
+
+    name = ""
+
+    def probe(self) -> tuple[bool, str]:
+        return _probe(self.name)
+
+    def solve(self, req: SolveRequest) -> BackendOutput:
+        raise NotImplementedError
+
+
+class _BnbBackend(Backend):
+    name = "bnb"
+
+    def solve(self, req):
+        return BackendOutput(*_solve_bnb(req.structured, req.data, req.time_limit_s, req.x0,
+                                         req.branch_priority, req.node_limit,
+                                         req.data.meta["structure"].solver_cache))
+
+
+class _GurobipyBackend(Backend):
+    name = "gurobipy"
+
+    def solve(self, req):
+        return BackendOutput(*_solve_gurobipy(req.data, req.time_limit_s, req.x0,
+                                              req.branch_priority, req.node_limit,
+                                              req.condense))
+
+
+class _ScipBackend(Backend):
+    name = "scip"
+
+    def solve(self, req):
+        return BackendOutput(*_solve_scip(req.data, req.time_limit_s, req.x0,
+                                          req.branch_priority, req.node_limit))
+
+
+class _DrakeSolverBackend(Backend):
+    def __init__(self, name: str):
+        self.name = name
+
+    def solve(self, req):
+        return BackendOutput(*_solve_drake(req.prog, self.name, req.time_limit_s, req.x0,
+                                           req.node_limit))
+
+
+class _DrakeBnbBackend(Backend):
+    name = "drake-bnb"
+
+    def solve(self, req):
+        try:
+            return BackendOutput(*_solve_drake_bnb(req.prog, req.node_limit))
+        except Exception as e:  # noqa: BLE001 - reported as the step's status
+            return BackendOutput(None, float("inf"), "error", 0, -float("inf"),
+                                 f"MixedIntegerBranchAndBound failed: {type(e).__name__}: {e}")
+
+
+#: The backend objects by name (one per entry of :data:`BACKENDS`).
+BACKEND_OBJECTS: dict[str, Backend] = {b.name: b for b in (
+    _BnbBackend(), _GurobipyBackend(), _ScipBackend(), _DrakeSolverBackend("drake-gurobi"),
+    _DrakeSolverBackend("drake-mosek"), _DrakeBnbBackend())}
+assert tuple(BACKEND_OBJECTS) == BACKENDS
+#: What ``backend="auto"`` tries, in order (the first usable one; gurobipy may refuse a model).
+AUTO_ORDER = ("drake-gurobi", "drake-mosek", "gurobipy", "bnb")
+
+
 def solve(prog, backend="auto", time_limit_s=None, initial_guess=None, branch_priority=None,
           node_limit=None, condense=None, structured=None):
     """Solve a mixed-binary convex QP given as a Drake ``MathematicalProgram``.
@@ -558,51 +655,29 @@ def solve(prog, backend="auto", time_limit_s=None, initial_guess=None, branch_pr
     data = extract(prog)
     s = data.meta["structure"]
     x0 = _checked_guess(data.n, initial_guess, branch_priority)
+    req = SolveRequest(prog, data, time_limit_s, x0, branch_priority, node_limit, condense,
+                       structured)
     notes = ""
+    out = None
     if backend == "auto":
-        order = ["drake-gurobi", "drake-mosek", "gurobipy", "bnb"]
-        chosen = None
-        for name in order:
+        for name in AUTO_ORDER:
             if not _probe(name)[0]:
                 continue
-            if name == "gurobipy":
-                try:
-                    out = _solve_gurobipy(data, time_limit_s, x0, branch_priority, node_limit,
-                                          condense)
-                    chosen = "gurobipy"
-                    break
-                except _TooLarge as e:
-                    notes = f"gurobipy refused the model even condensed ({e}); "
-                    continue
-            chosen = name
+            try:
+                out = BACKEND_OBJECTS[name].solve(req)
+            except _TooLarge as e:  # gurobipy's licence: try the next backend
+                notes = f"gurobipy refused the model even condensed ({e}); "
+                continue
+            backend = name
             break
-        backend = chosen
-        if backend in ("drake-gurobi", "drake-mosek"):
-            out = _solve_drake(prog, backend, time_limit_s, x0, node_limit)
-        elif backend == "bnb":
-            out = _solve_bnb(structured, data, time_limit_s, x0, branch_priority, node_limit,
-                             s.solver_cache)
-    elif backend in ("drake-gurobi", "drake-mosek"):
-        out = _solve_drake(prog, backend, time_limit_s, x0, node_limit)
-    elif backend == "drake-bnb":
-        try:
-            out = _solve_drake_bnb(prog, node_limit)
-        except Exception as e:
-            out = (None, float("inf"), "error", 0, -float("inf"),
-                   f"MixedIntegerBranchAndBound failed: {type(e).__name__}: {e}")
-    elif backend == "gurobipy":
-        try:
-            out = _solve_gurobipy(data, time_limit_s, x0, branch_priority, node_limit,
-                                  condense)
-        except _TooLarge as e:
-            out = (None, float("inf"), "error", 0, -float("inf"),
-                   f"gurobipy licence refuses the model even condensed: {e}")
-    elif backend == "bnb":
-        out = _solve_bnb(structured, data, time_limit_s, x0, branch_priority, node_limit,
-                         s.solver_cache)
+        if out is None:
+            raise BackendUnavailableError(f"no backend of {AUTO_ORDER} is usable here")
     else:
-        out = solve_data(data, backend, time_limit_s, x0, branch_priority, node_limit,
-                         s.solver_cache)
+        try:
+            out = BACKEND_OBJECTS[backend].solve(req)
+        except _TooLarge as e:
+            out = BackendOutput(None, float("inf"), "error", 0, -float("inf"),
+                                f"gurobipy licence refuses the model even condensed: {e}")
     x, cost, status, nodes, bound, detail = out
     if x is not None and status not in ("optimal", "time_limit_incumbent",
                                         "node_limit_incumbent"):

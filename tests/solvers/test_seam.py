@@ -129,3 +129,24 @@ def test_gurobipy_infeasible_and_time_limit():
     prog.AddLinearConstraint(x[0] + x[1] <= 4)
     r = solve(prog, backend="gurobipy")
     assert r.status == "infeasible" and not r.is_success()
+
+
+def test_backends_are_objects_behind_one_interface():
+    """One Backend object per name; each returns a BackendOutput for a SolveRequest, and the
+    seam's MiqpResult is made from it (same point and cost as calling the object)."""
+    from aimpc_drake.solvers import BACKEND_OBJECTS, Backend, BackendOutput, SolveRequest
+
+    assert tuple(BACKEND_OBJECTS) == BACKENDS
+    assert all(isinstance(b, Backend) and b.name == n for n, b in BACKEND_OBJECTS.items())
+    d = random_miqp(4, nc=3, nb=4)
+    prog, _ = build_prog(d)
+    data = extract(prog)
+    usable = [n for n in ("bnb", "scip", "gurobipy") if n in available_backends()]
+    assert "bnb" in usable
+    for name in usable:
+        req = SolveRequest(prog, data, None, None, None, None, None, None)
+        out = BACKEND_OBJECTS[name].solve(req)
+        assert isinstance(out, BackendOutput) and out.status == "optimal"
+        res = solve(prog, backend=name)
+        assert isinstance(res, MiqpResult) and res.backend == name
+        assert res.get_optimal_cost() == pytest.approx(data.objective(out.x), rel=1e-5, abs=1e-6)
