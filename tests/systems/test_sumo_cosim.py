@@ -177,8 +177,9 @@ def test_ttc_agrees_with_sumos_ssm_device():
     assert stats[-1, 0] == 0
     ours = safety_measures(sc, t, ego, nv, in_lane_above=0.5)
     assert ssm["min_ttc_s"] is not None and ours.min_ttc_s is not None
-    assert ours.min_ttc_s == pytest.approx(ssm["min_ttc_s"], abs=0.15)
-    assert ours.max_drac_m_s2 == pytest.approx(ssm["max_drac_m_s2"], abs=0.1)
+    # SSM writes two decimals (measured: ours 1.025 s and 1.951 m/s^2, SSM 1.02 and 1.95).
+    assert ours.min_ttc_s == pytest.approx(ssm["min_ttc_s"], abs=0.05)
+    assert ours.max_drac_m_s2 == pytest.approx(ssm["max_drac_m_s2"], abs=0.05)
     # Counted from the body's overlap (our default) TTC can only be smaller or equal.
     assert safety_measures(sc, t, ego, nv).min_ttc_s <= ours.min_ttc_s + 1e-12
 
