@@ -117,17 +117,26 @@ def parse_ssm(path: str | Path) -> dict:
     return out
 
 
+def simulate_with_sumo(diagram, sumo: SumoCoSim, duration_s: float, setup=None) -> Simulator:
+    """Run ``diagram`` (which contains ``sumo``) for ``duration_s`` and always close SUMO, which
+    writes its SSM file; ``setup(context)`` may set initial states first."""
+    sim = Simulator(diagram)
+    if setup is not None:
+        setup(sim.get_mutable_context())
+    try:
+        sim.Initialize()
+        sim.AdvanceTo(duration_s)
+    finally:
+        sumo.close()
+    return sim
+
+
 def _free_travel(scenario: Scenario, nv_model: str, duration_s: float) -> float:
     """The SUMO NV's travel with no ego in the network (for the hindrance)."""
     builder = DiagramBuilder()
     sumo = builder.AddSystem(SumoCoSim(scenario, nv_model, with_ego=False))
     log = LogVectorOutput(sumo.GetOutputPort("nv_state"), builder, LOG_PERIOD_S)
-    diagram = builder.Build()
-    sim = Simulator(diagram)
-    try:
-        sim.AdvanceTo(duration_s)
-    finally:
-        sumo.close()
+    sim = simulate_with_sumo(builder.Build(), sumo, duration_s)
     data = log.FindLog(sim.get_context()).data()
     return float(data[0, -1] - data[0, 0])
 
@@ -143,12 +152,7 @@ def run_sumo(scenario: Scenario, method: str, nv_model: str = "krauss", backend:
     with tempfile.TemporaryDirectory(prefix="aimpc_ssm_") as tmp:
         ssm_file = Path(tmp) / "ssm.xml"
         loop = build_sumo_loop(scenario, method, nv_model, backend, time_limit_s, ssm_file)
-        sim = Simulator(loop.diagram)
-        try:
-            sim.Initialize()
-            sim.AdvanceTo(T)
-        finally:
-            loop.nv_plant.close()
+        sim = simulate_with_sumo(loop.diagram, loop.nv_plant, T)
         ssm = parse_ssm(ssm_file)
     ctx = sim.get_context()
 

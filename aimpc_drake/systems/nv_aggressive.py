@@ -12,8 +12,8 @@ symmetric keep-out ellipse makes its NV always get out of the ego's way; this on
 from __future__ import annotations
 
 from ..params import Scenario
-from ._nv_driver import NV_STATUS_RULE, _RuleDriver, ego_in_nv_lane
-from .nv_idm import clip_command, idm_acceleration, leader_gap
+from ._nv_driver import NV_STATUS_RULE, ego_in_nv_lane
+from .nv_idm import NvIdmDriver, clip_command, idm_acceleration
 
 
 def contesting(scenario: Scenario, x_nv, ego) -> bool:
@@ -24,23 +24,15 @@ def contesting(scenario: Scenario, x_nv, ego) -> bool:
                 and ego[0] >= x_nv[0] - 0.5 * L and rear_ahead <= p.aggr_range_m)
 
 
-class NvAggressiveDriver(_RuleDriver):
-    """Gap-closing driver with the ports of ``NvQcqpController``."""
-
-    def __init__(self, scenario: Scenario) -> None:
-        super().__init__(scenario, scenario.nv_driver.period_s, NV_STATUS_RULE)
-        self._p = scenario.nv_driver
-        self._v0 = scenario.nv_v_ref
+class NvAggressiveDriver(NvIdmDriver):
+    """Gap-closing driver with the ports of ``NvQcqpController``: IDM unless contesting."""
 
     def command(self, t, x_nv, ego, extra):
+        if not contesting(self._scenario, x_nv, ego):
+            return super().command(t, x_nv, ego, extra)
         v = float(x_nv[1])
         veh = self._scenario.vehicle
-        if contesting(self._scenario, x_nv, ego):
-            v_top = self._v0 + self._p.aggr_dv_m_s
-            u = veh.u_max(max(v, 0.0)) if v < v_top else idm_acceleration(v, v_top, None, 0.0,
-                                                                          self._p)
-            return clip_command(u, v, veh), NV_STATUS_RULE, True
-        lead = leader_gap(self._scenario, x_nv, ego)
-        u = idm_acceleration(v, self._v0, None if lead is None else lead[0],
-                             0.0 if lead is None else lead[1], self._p)
-        return clip_command(u, v, veh), NV_STATUS_RULE, lead is not None
+        v_top = self._v0 + self._p.aggr_dv_m_s
+        u = (veh.u_max(max(v, 0.0)) if v < v_top
+             else idm_acceleration(v, v_top, None, 0.0, self._p))
+        return clip_command(u, v, veh), NV_STATUS_RULE, True

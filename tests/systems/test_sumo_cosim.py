@@ -19,7 +19,7 @@ from pydrake.systems.framework import DiagramBuilder  # noqa: E402
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput  # noqa: E402
 
 from aimpc_drake.cli import main  # noqa: E402
-from aimpc_drake.cosim import build_sumo_loop, parse_ssm  # noqa: E402
+from aimpc_drake.cosim import build_sumo_loop, parse_ssm, simulate_with_sumo  # noqa: E402
 from aimpc_drake.metrics import compute_metrics  # noqa: E402
 from aimpc_drake.params import RoadParams, load_scenario  # noqa: E402
 from aimpc_drake.safety_measures import safety_measures  # noqa: E402
@@ -150,12 +150,7 @@ def _scripted(ego_x0, ego_u, nv_offset, nv_v0, duration, ssm_file=None, sigma=0.
     logs = {"ego": LogVectorOutput(ego.get_output_port(0), b, 0.05),
             "nv": LogVectorOutput(sumo.GetOutputPort("nv_state"), b, 0.05),
             "stats": LogVectorOutput(sumo.GetOutputPort("sumo_stats"), b, 0.1)}
-    d = b.Build()
-    sim = Simulator(d)
-    try:
-        sim.AdvanceTo(duration)
-    finally:
-        sumo.close()
+    sim = simulate_with_sumo(b.Build(), sumo, duration)
     out = {k: lg.FindLog(sim.get_context()) for k, lg in logs.items()}
     return sc, out["ego"].sample_times(), out["ego"].data().T, out["nv"].data().T, \
         out["stats"].data().T
@@ -185,14 +180,7 @@ def test_ttc_agrees_with_sumos_ssm_device():
 
 
 def _nv_log(loop, duration, setup=None):
-    sim = Simulator(loop.diagram)
-    if setup is not None:
-        setup(sim.get_mutable_context())
-    try:
-        sim.Initialize()
-        sim.AdvanceTo(duration)
-    finally:
-        loop.nv_plant.close()
+    sim = simulate_with_sumo(loop.diagram, loop.nv_plant, duration, setup)
     return loop.loggers["nv"].FindLog(sim.get_context()).data().T
 
 
