@@ -27,6 +27,7 @@ import argparse
 import contextlib
 import io
 import json
+import subprocess
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -206,8 +207,9 @@ def tables(paper_rows: list[dict], runs: list[dict]) -> str:
     # Imputed weights.
     lines += ["", "### What the estimator imputes (aiMPC runs)", "",
               "| NV driver | study | final alpha (q_s, q_v, q_a), median over offsets | "
-              "range of alpha_v | median settling time [s] (runs settled) | steps not identifiable |",
-              "|---|---|---|---|---|---|"]
+              "range of alpha_v | median settling time [s] (runs settled) | steps not identifiable | "
+              "steps with a high residual |",
+              "|---|---|---|---|---|---|---|"]
     for driver in dict.fromkeys(r["driver"] for r in runs):
         for study in ("A", "B", "C"):
             rs = [r for r in runs if r["driver"] == driver and r["study"] == study
@@ -220,10 +222,12 @@ def tables(paper_rows: list[dict], runs: list[dict]) -> str:
             settle = (f"{np.median(settled):.1f} ({len(settled)}/{len(rs)} settled)"
                       if settled else f"not settled (0/{len(rs)})")
             bad = sum(sum(v for k, v in r["estimator_status_counts"].items()
-                          if k not in ("UPDATED", "WINDOW_FILLING")) for r in rs)
+                          if k not in ("UPDATED", "WINDOW_FILLING", "HIGH_RESIDUAL"))
+                      for r in rs)
+            high = sum(r["estimator_status_counts"].get("HIGH_RESIDUAL", 0) for r in rs)
             lines.append(f"| {driver} | {study} | ({med[0]:.2f}, {med[1]:.2f}, {med[2]:.2f}) | "
                          f"{a[:, 1].min():.2f}-{a[:, 1].max():.2f} | {settle} | "
-                         f"{bad} |")
+                         f"{bad} | {high} |")
     return "\n".join(lines) + "\n"
 
 
@@ -253,7 +257,10 @@ def main(argv=None) -> int:
                     for off in offsets:
                         runs.append(run_one(study, driver, method, off, args.backend,
                                             replay[study] if driver == "replay" else None))
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                            cwd=Path(__file__).parent).stdout.strip() or None
     result = {"offsets_m": offsets, "drivers": drivers, "have_sumo": HAVE_SUMO,
+              "code_commit": commit,
               "replay_csv": {k: str(v) for k, v in replay.items()},
               "paper_rows": paper_rows, "runs": runs,
               "wall_time_s": time.perf_counter() - t_start}
