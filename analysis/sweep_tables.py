@@ -1,14 +1,25 @@
 """Markdown tables of a sweep's summary, for the README.
 
-    python analysis/sweep_tables.py results/sweep_default/summary.json > results/sweep_default/tables.md
+    python analysis/sweep_tables.py results/sweep_default > results/sweep_default/tables.md
 
-reads the ``summary.json`` that ``aimpc sweep --out DIR`` writes.
+reads the ``summary.json`` and ``rows.parquet`` that ``aimpc sweep --out DIR`` writes.  The last
+table restricts the rows to the paper's region: ego 8-13 m/s, NV 8-14 m/s (the studies' 10-12
+m/s, +-2 m/s) and an NV without a position weight (q_s = 0, as in all three studies).
 """
 
 from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from aimpc_drake.sweep.report import wilson  # noqa: E402
+from aimpc_drake.sweep.store import RowStore  # noqa: E402
+
+PAPER_REGION = {"p.initial.ego_v0_m_s": (8.0, 13.0), "p.initial.nv_v0_m_s": (8.0, 14.0),
+                "p.nv_mpc.q[0]": (0.0, 0.0)}
 
 
 def pct(x) -> str:
@@ -95,13 +106,40 @@ def tables(s: dict) -> str:
     return "\n".join(out)
 
 
+def region_table(rows, methods) -> str:
+    sel = [r for r in rows if r.get("status") == "ok" and all(
+        lo - 1e-9 <= r[k] <= hi + 1e-9 for k, (lo, hi) in PAPER_REGION.items())]
+    out = ["", "The paper's region (ego 8-13 m/s, NV 8-14 m/s, q_s = 0, any offset): "
+           f"{len({r['scenario_id'] for r in sel})} scenarios.", "",
+           "| method | merge rate | ahead | behind | off the ramp | stuck |",
+           "|---|---|---|---|---|---|"]
+    for m in methods:
+        rs = [r for r in sel if r["method"] == m]
+        n = len(rs)
+
+        def cell(pred):
+            k = sum(1 for r in rs if pred(r))
+            p, lo, hi = wilson(k, n)
+            return "n/a" if p is None else f"{100 * p:.1f} [{100 * lo:.1f}, {100 * hi:.1f}] ({k}/{n})"
+
+        out.append(f"| {m} | {cell(lambda r: r.get('merged'))} | "
+                   f"{cell(lambda r: r.get('outcome') == 'ahead')} | "
+                   f"{cell(lambda r: r.get('outcome') == 'behind')} | "
+                   f"{cell(lambda r: r.get('ran_off_ramp'))} | "
+                   f"{cell(lambda r: r.get('outcome') == 'stuck')} |")
+    return "\n".join(out)
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 1:
         print(__doc__, file=sys.stderr)
         return 2
-    with open(argv[0], encoding="utf-8") as f:
-        print(tables(json.load(f)))
+    d = Path(argv[0])
+    with open(d / "summary.json", encoding="utf-8") as f:
+        s = json.load(f)
+    print(tables(s))
+    print(region_table(RowStore(d).read_rows(), list(s["methods"])))
     return 0
 
 
