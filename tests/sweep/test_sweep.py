@@ -310,3 +310,29 @@ def test_methods_list_keeps_fixed_weights_together():
 
     assert _methods("aimpc,cv,fixed:0,1,0,ca") == ["aimpc", "cv", "fixed:0,1,0", "ca"]
     assert _methods("fixed:0.5,0.5,0,fixed:1,0,0") == ["fixed:0.5,0.5,0", "fixed:1,0,0"]
+
+
+def test_readme_tables_are_the_committed_default_study():
+    """The README's sweep tables are analysis/sweep_tables.py's output on the committed rows."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "sweep_tables", REPO_ROOT / "analysis" / "sweep_tables.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    d = REPO_ROOT / "results" / "sweep_default"
+    summary = json.loads((d / "summary.json").read_text())
+    rows = RowStore(d).read_rows()
+    assert len(rows) == 4000 and all(r["status"] == "ok" for r in rows)
+    # The committed summary is the report of the committed rows.
+    again = report.summarize(rows, list(summary["methods"]),  # rates and pairs need no
+                             st=SweepStats(bootstrap_resamples=100))  # bootstrap
+    assert again["methods"]["aimpc"]["rates"] == summary["methods"]["aimpc"]["rates"]
+    assert again["paired"] == summary["paired"]
+    text = mod.tables(summary)
+    readme = (REPO_ROOT / "README.md").read_text()
+    assert text[:text.index("Unable to merge, and what")].rstrip() in readme
+    region = mod.region_table(rows, list(summary["methods"]))
+    for line in region.splitlines():
+        if line.startswith("| aimpc") or line.startswith("| cv"):
+            assert line in readme
