@@ -157,10 +157,14 @@ class NvWeightEstimator(LeafSystem):
         args = (np.array(nvs), np.array(times), self._vehicle, self._dt, self._v_ref, s_ref0,
                 np.array(egos))
         if self._fit == "receding":
-            rh = impute_receding(*args, T=self._T, keepout=self._keepout,
-                                 nv_lane=self._nv_lane, grid=10)
-            status, fit_alpha, residual = rh.status, rh.alpha, rh.rms_u
-            high = bool(rh.rms_u > RH_FLAG_M_S2)
+            try:
+                rh = impute_receding(*args, T=self._T, keepout=self._keepout,
+                                     nv_lane=self._nv_lane, grid=10)
+                status, fit_alpha, residual = rh.status, rh.alpha, rh.rms_u
+                high = bool(rh.rms_u > RH_FLAG_M_S2)
+            except (ValueError, RuntimeError, ArithmeticError, np.linalg.LinAlgError):
+                # never a traceback mid-run: a failed fit keeps the previous estimate
+                status, fit_alpha, residual, high = "failed", alpha, float("nan"), False
         else:
             res = impute_weights(*args, ident_tol=self._ident_tol, keepout=self._keepout,
                                  nv_lane=self._nv_lane)

@@ -249,3 +249,15 @@ def test_faults_reach_the_estimator_only_through_its_port():
         ctx = run_system(est, inputs)
         code = est.GetOutputPort("estimator_status").Eval(ctx)[0]
         assert code == (WINDOW_FILLING if want is None else want), (flags, code)
+
+
+def test_receding_fit_failure_keeps_previous_estimate(monkeypatch):
+    def raising(*args, **kwargs):
+        raise ValueError("forced")
+    monkeypatch.setattr(est_mod, "impute_receding", raising)
+    h = Harness(NvWeightEstimator.from_scenario(SC.replace(estimator={"fit": "receding"})))
+    X = _optimal_window()
+    for k in range(R + 1):
+        alpha, status = h.step(X[k])
+    assert status[0] == KEPT_SOLVER_FAILED
+    np.testing.assert_allclose(alpha, ALPHA0)
