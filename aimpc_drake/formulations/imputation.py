@@ -689,7 +689,8 @@ def impute_csv(path: str | Path, dt: float, v_ref: float, window: int | str = 3,
     """Impute the NV's weights from a CSV of observed states.
 
     Columns ``t,s,v,a`` (s, m/s, m, m/s^2) are required; ``ego_s,ego_v,ego_l`` are optional and
-    only feed the keep-out proximity note.  Rows must be uniformly spaced by ``dt``.  The
+    put the NV's keep-out around the ego into the fit (lateral rate taken as 0).  Rows must be
+    uniformly spaced by ``dt``.  The
     reference is s_ref(t) = s(t0) + v_ref (t - t0), t0 the first row.
 
     Args:
