@@ -25,7 +25,7 @@ def cmd_impute(args) -> int:
         raise ValueError(f"--v-ref {args.v_ref}: allowed [0, {vmax:g}] m/s (admissible "
                          f"envelope)")
     with c_stdout_to_stderr():
-        out = impute_csv(args.csv, dt=args.dt, v_ref=args.v_ref, window=window)
+        out = impute_csv(args.csv, dt=args.dt, v_ref=args.v_ref, window=window, fit=args.fit)
     if args.json:
         print(json.dumps(jsonable(out)))
     else:
@@ -45,5 +45,8 @@ def add_parser(sub) -> None:
                     help="the NV's reference speed")
     im.add_argument("--window", default="3", metavar="R",
                     help="observation window r (samples r+1), or 'full' for one fit")
+    im.add_argument("--fit", default="window", choices=("window", "receding"),
+                    help="window: the paper's open-loop fit; receding: every command the first "
+                         "input of the NV's horizon-T MPC (exact for a receding-horizon NV)")
     im.add_argument("--json", action="store_true")
     im.set_defaults(func=cmd_impute)

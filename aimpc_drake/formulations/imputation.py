@@ -685,8 +685,13 @@ def _check_envelope(path, data: dict[str, np.ndarray], vehicle: VehicleParams) -
 
 def impute_csv(path: str | Path, dt: float, v_ref: float, window: int | str = 3, *,
                vehicle: VehicleParams | None = None,
-               alpha0: Sequence[float] = (1 / 3, 1 / 3, 1 / 3)) -> dict:
+               alpha0: Sequence[float] = (1 / 3, 1 / 3, 1 / 3),
+               fit: str = "window") -> dict:
     """Impute the NV's weights from a CSV of observed states.
+
+    ``fit``: "window" (the paper's open-loop window fit, :func:`impute_weights`) or
+    "receding" (:func:`impute_receding`, the NV's horizon ``NvMpcParams().T``; the residual
+    reported is then its RMS command error [m/s^2]).
 
     Columns ``t,s,v,a`` (s, m/s, m, m/s^2) are required; ``ego_s,ego_v,ego_l`` are optional and
     put the NV's keep-out around the ego into the fit (lateral rate taken as 0).  Rows must be
@@ -703,6 +708,8 @@ def impute_csv(path: str | Path, dt: float, v_ref: float, window: int | str = 3,
         a_a]), ``status_history`` (list of status strings) and ``residual_history``.
     """
     vehicle = vehicle or VehicleParams()
+    if fit not in ("window", "receding"):
+        raise ValueError(f"fit = {fit!r}: allowed 'window' or 'receding'")
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
         raise ValueError(f"dt = {dt!r} must be a number > 0")
     vmax = vehicle.v_admissible_max()
@@ -740,13 +747,19 @@ def impute_csv(path: str | Path, dt: float, v_ref: float, window: int | str = 3,
     history, statuses, residuals = [], [], []
     for k in range(r, n):
         sl = slice(k - r, k + 1)
-        res = impute_weights(states[sl], t[sl], vehicle, dt, v_ref, s_ref0,
-                             None if ego is None else ego[sl])
-        if res.status == "ok":
-            alpha = res.alpha
+        e = None if ego is None else ego[sl]
+        if fit == "receding":
+            rh = impute_receding(states[sl], t[sl], vehicle, dt, v_ref, s_ref0, e,
+                                 T=NvMpcParams().T)
+            status, est, resid = rh.status, rh.alpha, rh.rms_u
+        else:
+            res = impute_weights(states[sl], t[sl], vehicle, dt, v_ref, s_ref0, e)
+            status, est, resid = res.status, res.alpha, res.residual
+        if status == "ok":
+            alpha = est
         history.append([float(t[k]), *map(float, alpha)])
-        statuses.append(res.status)
-        residuals.append(res.residual)
+        statuses.append(status)
+        residuals.append(resid)
     return {"alpha_history": history, "alpha_final": [float(a) for a in alpha],
             "status_history": statuses, "residual_history": residuals}
 

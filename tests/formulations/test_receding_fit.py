@@ -4,9 +4,12 @@ weights to round-off; the paper's open-loop window fit does not."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
+from aimpc_drake.cli import main
 from aimpc_drake.formulations.imputation import (impute_receding, impute_weights,
                                                  nv_mpc_first_input)
 from aimpc_drake.formulations.nv_qcqp import NvQcqp
@@ -94,3 +97,19 @@ def test_receding_fit_short_window_and_bad_input():
         impute_receding(X, t, P, DT, V_REF, 0.0, np.zeros((4, 3)))
     with pytest.raises(ValueError, match="T ="):
         impute_receding(X, t, P, DT, V_REF, 0.0, T=0)
+
+
+def test_impute_cli_receding_fit(tmp_path, capsys):
+    q = (0.0, 0.5, 0.5)
+    X, _ = _closed_loop(q, [0.0, 10.0, 0.0], 8)
+    t = DT * np.arange(9)
+    path = tmp_path / "nv.csv"
+    path.write_text("t,s,v,a\n" + "\n".join(f"{ti:.17g},{x[0]:.17g},{x[1]:.17g},{x[2]:.17g}"
+                                            for ti, x in zip(t, X)) + "\n")
+    out = {}
+    for fit in ("receding", "window"):
+        assert main(["impute", str(path), "--dt", "0.4", "--v-ref", "16", "--window", "full",
+                     "--fit", fit, "--json"]) == 0
+        out[fit] = np.array(json.loads(capsys.readouterr().out)["alpha_final"])
+    assert np.max(np.abs(out["receding"] - q)) < 1e-7
+    assert np.max(np.abs(out["window"] - q)) > 0.02
