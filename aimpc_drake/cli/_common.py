@@ -22,6 +22,16 @@ class Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"aimpc: error: {message}\n")
 
 
+def floats3(text: str) -> tuple[float, float, float]:
+    try:
+        vals = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected three numbers QS,QV,QA") from None
+    if len(vals) != 3:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected three numbers QS,QV,QA")
+    return vals
+
+
 def finite_float(text: str) -> float:
     try:
         v = float(text)

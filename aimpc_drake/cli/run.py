@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 
 from ..params import NV_MODELS, FaultParams, builtin_scenarios, load_scenario, parse_fault
@@ -10,17 +9,7 @@ from ..simulate import run_closed_loop
 from ..solvers import BACKENDS
 from ..viz.plotting import plot_run
 from ._common import (METHOD_HELP, c_stdout_to_stderr, check_backend, check_time_limit,
-                      finite_float, jsonable, method_arg, prepare_out_dir)
-
-
-def _floats3(text: str) -> tuple[float, float, float]:
-    try:
-        vals = tuple(float(x) for x in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected three numbers QS,QV,QA") from None
-    if len(vals) != 3:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected three numbers QS,QV,QA")
-    return vals
+                      finite_float, floats3, jsonable, method_arg, prepare_out_dir)
 
 
 def scenario_with_overrides(args):
@@ -122,7 +111,7 @@ def add_parser(sub) -> None:
     r.add_argument("--nv-speed", type=finite_float, metavar="M_S")
     r.add_argument("--nv-offset", type=finite_float, metavar="M",
                    help="NV start position minus ego start position")
-    r.add_argument("--nv-weights", type=_floats3, metavar="QS,QV,QA")
+    r.add_argument("--nv-weights", type=floats3, metavar="QS,QV,QA")
     r.add_argument("--nv-model", choices=NV_MODELS, default=None,
                    help="the NV's driver (default: the scenario's nv_driver.model, qcqp)")
     r.add_argument("--nv-csv", metavar="FILE.csv",
@@ -136,7 +125,7 @@ def add_parser(sub) -> None:
                    help="inject a fault at RATE per control step (repeatable); KIND: "
                         "solver_fail, solver_none, solver_garbage, solver_timeout, "
                         "solver_timeout_incumbent, obs_noise, obs_drop, obs_hold")
-    r.add_argument("--obs-noise-sigma", type=_floats3, metavar="S,V,A",
+    r.add_argument("--obs-noise-sigma", type=floats3, metavar="S,V,A",
                    help="obs_noise standard deviations [m, m/s, m/s^2]")
     r.add_argument("--out", metavar="DIR", help="write figures here")
     r.add_argument("--json", action="store_true", help="print exactly one JSON object")

@@ -15,8 +15,9 @@ from ..diagram import METHODS
 from ..params import SUMO_NV_MODELS, builtin_scenarios
 from ..solvers import BACKENDS
 from ..systems.sumo_cosim import libsumo_module
-from ._common import c_stdout_to_stderr, check_backend, check_time_limit, finite_float, jsonable
-from .run import _floats3, print_run_summary, scenario_with_overrides
+from ._common import (c_stdout_to_stderr, check_backend, check_time_limit, finite_float, floats3,
+                      jsonable)
+from .run import print_run_summary, scenario_with_overrides
 
 
 def add_parser(sub) -> None:
@@ -31,7 +32,7 @@ def add_parser(sub) -> None:
     r.add_argument("--nv-speed", type=finite_float, metavar="M_S")
     r.add_argument("--nv-offset", type=finite_float, metavar="M",
                    help="NV start position minus ego start position")
-    r.add_argument("--nv-weights", type=_floats3, metavar="QS,QV,QA",
+    r.add_argument("--nv-weights", type=floats3, metavar="QS,QV,QA",
                    help="unused by SUMO's NV; accepted for symmetry with run")
     r.add_argument("--duration", type=finite_float, metavar="S")
     r.add_argument("--time-limit", type=finite_float, default=None, metavar="S",

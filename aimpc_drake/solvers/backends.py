@@ -34,7 +34,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
-from .extract import MiqpData, _check_supported, extract, get_structure
+from .extract import MiqpData, check_supported, extract, get_structure
 from .result import MiqpResult
 from .bnb import solve_bnb_data, REL_GAP, FEAS_TOL
 from .condense import condense
@@ -472,7 +472,7 @@ def _checked_guess(n, initial_guess, branch_priority):
 
 def _solve_structured_first(prog, handler, time_limit_s, initial_guess, branch_priority, t0):
     """The structured handler without extraction; None if it declines."""
-    _check_supported(prog)
+    check_supported(prog)
     s, _ = get_structure(prog)
     x0 = _checked_guess(s.n, initial_guess, branch_priority)
     out = handler(None, time_limit_s, x0)

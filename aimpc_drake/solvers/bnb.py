@@ -63,7 +63,7 @@ import numpy as np
 from .condense import condense
 from .daqp_qp import HAVE_DAQP, DaqpQP
 from .extract import MiqpData, check_finite
-from .osqp_qp import FEAS_TOL, OSQP_SETTINGS, _QP  # noqa: F401 (FEAS_TOL, OSQP_SETTINGS re-exported)
+from .osqp_qp import FEAS_TOL, OSQP_SETTINGS, OsqpQP  # noqa: F401 (FEAS_TOL, OSQP_SETTINGS re-exported)
 
 __all__ = ["solve_bnb_data", "BnbOutcome", "REL_GAP", "FEAS_TOL", "OSQP_SETTINGS"]
 
@@ -131,7 +131,7 @@ def solve_bnb_data(data: MiqpData, time_limit_s=None, initial_guess=None,
     use_daqp = engine == "daqp" or (engine == "auto" and HAVE_DAQP and 0 < data.n <= DAQP_MAX_N)
     if not use_daqp or data.binary.size == 0:
         return _solve_tree(data, time_limit_s, initial_guess, branch_priority, node_limit,
-                           cache, _QP)
+                           cache, OsqpQP)
     t0 = time.perf_counter()
     check_finite(data)
     has_eq = bool(np.any(np.isfinite(data.l) & (data.l == data.u)))
@@ -155,7 +155,7 @@ def solve_bnb_data(data: MiqpData, time_limit_s=None, initial_guess=None,
     def osqp_instead(why):
         left = None if time_limit_s is None else max(1e-3, time_limit_s - (time.perf_counter()
                                                                             - t0))
-        o2 = _solve_tree(data, left, initial_guess, branch_priority, node_limit, cache, _QP)
+        o2 = _solve_tree(data, left, initial_guess, branch_priority, node_limit, cache, OsqpQP)
         o2.detail = f"{label}: {why}: OSQP tree; " + o2.detail
         return o2
 

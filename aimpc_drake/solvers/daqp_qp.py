@@ -4,7 +4,7 @@ Used under the structured branch-and-bound (:mod:`aimpc_drake.solvers.merge_bnb`
 small and dense (2N variables).  An active-set method returns the exact optimum of such a QP (to
 round-off) in a few dozen pivots, where OSQP's ADMM needs hundreds of iterations and a polish.
 Lower bounds stay rigorous: they are computed from DAQP's multipliers by the same dual-bound
-formula as the OSQP path (:meth:`aimpc_drake.solvers.bnb._QP.dual_bound`), which is valid for any
+formula as the OSQP path (:meth:`aimpc_drake.solvers.bnb.OsqpQP.dual_bound`), which is valid for any
 multiplier vector.  OSQP remains available (``qp_engine="osqp"``) and is used when DAQP is not
 installed.
 """
@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linprog
 
-from .osqp_qp import _QP
+from .osqp_qp import OsqpQP
 
 try:  # optional dependency
     import daqp
@@ -37,8 +37,8 @@ class _NoSettings:
         pass
 
 
-class DaqpQP(_QP):
-    """``L <= [A; I_b] x <= U`` solved densely by DAQP; same attributes as `_QP`."""
+class DaqpQP(OsqpQP):
+    """``L <= [A; I_b] x <= U`` solved densely by DAQP; same attributes as `OsqpQP`."""
 
     def __init__(self, data, cache=None):  # noqa: D107 - see class docstring
         # The stacked rows depend only on A and on which variables have finite bounds: reuse
@@ -98,7 +98,7 @@ class DaqpQP(_QP):
 
     def _fallback(self, L, U, x0, y0):
         if self._osqp is None:
-            self._osqp = _QP(self.data, None)
+            self._osqp = OsqpQP(self.data, None)
         self.n_fallback += 1
         o = self._osqp
         o.L, o.U = L, U
@@ -132,7 +132,7 @@ class DaqpQP(_QP):
         if exitflag not in _EXIT_OPTIMAL:
             # Cycling, iteration limit, an overdetermined set of equalities (dependent or
             # contradictory rows), ...: this node goes to OSQP, whose infeasibility certificates
-            # are verified (see _QP.solve).
+            # are verified (see OsqpQP.solve).
             return self._fallback(L, U, x0, y0)
         x = np.asarray(x, dtype=float).copy()
         y = np.asarray(info["lam"], dtype=float).copy()

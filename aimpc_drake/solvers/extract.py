@@ -152,7 +152,7 @@ def _signature(prog, lists):
     return (prog.num_vars(),) + tuple(len(b) for b in lists)
 
 
-def _check_supported(prog):
+def check_supported(prog):
     bad = []
     for name, label in UNSUPPORTED_ACCESSORS:
         acc = getattr(prog, name, None)
@@ -249,7 +249,7 @@ def extract(prog, check_convex: bool = True) -> MiqpData:
         If the program contains unsupported constraints, costs or variable
         types, or a non-convex quadratic cost.
     """
-    _check_supported(prog)
+    check_supported(prog)
     s, (quad, lcost, lin, leq, bbox) = get_structure(prog)
     n = s.n
     P = np.zeros((n, n))

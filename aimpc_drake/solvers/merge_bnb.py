@@ -27,7 +27,7 @@ converges on poorly.  This module exploits what the merge MIQP is made of; it st
    (r, fixed sides), which sequences share.  Once the collision-free QP of some r is
    infeasible, every node with a larger r is too.  Nodes are pruned when their bound is
    within the relative gap ``REL_GAP`` of the incumbent.  Bounds come from the QP engine's
-   dual vector through the rigorous dual-bound formula (`_QP.dual_bound`); the commands have
+   dual vector through the rigorous dual-bound formula (`OsqpQP.dual_bound`); the commands have
    the implied bounds u_min <= u <= max over the speed range of min(m_i v + b_i), so the dual
    residual is cancelled exactly and the bounds need no radius assumption.
 5. **Leaves.**  A node whose QP solution keeps every group on one side (within FEAS_TOL / 2)
@@ -58,13 +58,13 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from .bnb import FEAS_TOL, OSQP_SETTINGS, REL_GAP, _QP
+from .bnb import FEAS_TOL, OSQP_SETTINGS, REL_GAP, OsqpQP
 from .daqp_qp import HAVE_DAQP, DaqpQP
 from .extract import MiqpData
 
 # The QP engine under the tree: DAQP (dense dual active set: exact node optima, ~3x faster here,
 # see docs/performance.md) when installed, else OSQP.  Per solver: ``StructuredMergeBnb.qp_engine``.
-QP_ENGINES = {"osqp": _QP, "daqp": DaqpQP}
+QP_ENGINES = {"osqp": OsqpQP, "daqp": DaqpQP}
 DEFAULT_QP_ENGINE = "daqp" if HAVE_DAQP else "osqp"
 
 

@@ -49,7 +49,7 @@ def _quiet_solve(model):
         return model.solve(raise_error=False)
 
 
-class _QP:
+class OsqpQP:
     """OSQP wrapper for the stacked form ``L <= [A; I_b] x <= U``."""
 
     def _stack(self, data: MiqpData) -> None:

@@ -9,7 +9,7 @@ into the closed loop in its place:
             compute time [s], reacting to the ego 0/1), both from discrete state only.
 
 A periodic unrestricted update every ``period_s`` (offset 0) computes the command with
-:meth:`_RuleDriver.command`.  Before the first update ``u`` is 0 and ``nv_status`` [code, 0, 0].
+:meth:`RuleDriver.command`.  Before the first update ``u`` is 0 and ``nv_status`` [code, 0, 0].
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ def ego_in_nv_lane(l: float, scenario: Scenario) -> bool:
     return bool(l > lane_thresholds(scenario.vehicle, scenario.road)[0])
 
 
-class _RuleDriver(LeafSystem):
+class RuleDriver(LeafSystem):
     """Discrete driver with the NV controller's ports; subclasses implement ``command``."""
 
     def __init__(self, scenario: Scenario, period_s: float, initial_code: int) -> None:

@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from ..params import NvDriverParams, Scenario, VehicleParams
-from ._nv_driver import NV_STATUS_RULE, _RuleDriver, ego_in_nv_lane
+from ._nv_driver import NV_STATUS_RULE, RuleDriver, ego_in_nv_lane
 
 
 def idm_acceleration(v: float, v0: float, gap_m: float | None, dv: float,
@@ -49,7 +49,7 @@ def leader_gap(scenario: Scenario, x_nv: np.ndarray, ego: np.ndarray) -> tuple[f
     return None
 
 
-class NvIdmDriver(_RuleDriver):
+class NvIdmDriver(RuleDriver):
     """IDM driver with the ports of ``NvQcqpController`` (period ``nv_driver.period_s``)."""
 
     def __init__(self, scenario: Scenario) -> None:

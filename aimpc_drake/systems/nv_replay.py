@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..params import Scenario
-from ._nv_driver import NV_STATUS_REPLAY, NV_STATUS_REPLAY_END, _RuleDriver
+from ._nv_driver import NV_STATUS_REPLAY, NV_STATUS_REPLAY_END, RuleDriver
 
 _COLUMNS = ("t", "s", "v", "a")
 
@@ -90,7 +90,7 @@ def replay_initial_state(scenario: Scenario) -> np.ndarray:
     return np.array([ini.ego_s0_m + ini.nv_offset_m, rec.v[0], rec.a[0]])
 
 
-class NvReplayDriver(_RuleDriver):
+class NvReplayDriver(RuleDriver):
     """Non-reactive NV that tracks ``scenario.nv_driver.replay_csv``.
 
     Discrete state ``extra``: [initialised 0/1, position shift s_nv(t1) - s_rec(t1) [m]].
