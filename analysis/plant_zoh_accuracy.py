@@ -1,0 +1,53 @@
+"""How closely one sampling period of the continuous plants (Drake's Simulator, a held command)
+matches the exact zero-order-hold model, at the Simulator's default integrator accuracy (what
+``run_closed_loop`` uses) and at a target accuracy of 1e-10 (what ``tests/test_models.py``
+uses).  Prints the largest absolute state error over random initial states and commands.
+
+    python analysis/plant_zoh_accuracy.py [--trials 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from aimpc_drake.models import DiscreteModels
+from aimpc_drake.params import VehicleParams
+from aimpc_drake.systems.ego_plant import EgoPlant
+from aimpc_drake.systems.nv_plant import NvPlant
+
+
+def worst_error(accuracy: float | None, trials: int, dt: float = 0.4, seed: int = 1) -> float:
+    veh = VehicleParams()
+    d = DiscreteModels.build(veh, dt)
+    rng = np.random.default_rng(seed)
+    worst = 0.0
+    for _ in range(trials):
+        for cls, n, m, Ad, Bd in ((EgoPlant, 5, 2, d.Ad, d.Bd), (NvPlant, 3, 1, d.Ad_nv, d.Bd_nv)):
+            x0 = rng.normal(size=n) + np.r_[0, 10, np.zeros(n - 2)]
+            u = rng.normal(size=m)
+            plant = cls(veh, x0)
+            sim = Simulator(plant)
+            if accuracy is not None:
+                sim.get_mutable_integrator().set_target_accuracy(accuracy)
+            plant.get_input_port(0).FixValue(sim.get_mutable_context(), u)
+            sim.AdvanceTo(dt)
+            x1 = sim.get_context().get_continuous_state_vector().CopyToVector()
+            worst = max(worst, float(np.abs(x1 - (Ad @ x0 + Bd @ u)).max()))
+    return worst
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--trials", type=int, default=20, help="random cases per plant")
+    a = ap.parse_args(argv)
+    for acc in (None, 1e-10):
+        print(f"target accuracy {acc or 'default'}: largest error "
+              f"{worst_error(acc, a.trials):.2g} over {2 * a.trials} periods")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
