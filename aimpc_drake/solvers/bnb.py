@@ -71,6 +71,7 @@ REL_GAP = 1e-6
 #: Largest final gap still reported as "optimal" when node QPs were inaccurate (see "Exactness").
 MAX_UNRESOLVED_GAP = 1e-3
 INT_TOL = 1e-6
+STRONG_CANDIDATES = 8  # per node: unscored binaries tried in both directions (DAQP engine only)
 
 
 class BnbOutcome:
@@ -135,7 +136,11 @@ def solve_bnb_data(data: MiqpData, time_limit_s=None, initial_guess=None,
     t0 = time.perf_counter()
     check_finite(data)
     has_eq = bool(np.any(np.isfinite(data.l) & (data.l == data.u)))
-    cd = condense(data) if has_eq else None
+    cd = None
+    if has_eq:  # the QR pivots of the elimination are reused across solves of one program
+        cd = condense(data, pivots=cache.get("condense_pivots") if cache is not None else None)
+        if cache is not None:
+            cache["condense_pivots"] = cd.pivots
     work = cd.data if cd is not None else data
     guess = prio = None
     if initial_guess is not None:
@@ -327,9 +332,50 @@ def _solve_tree(data: MiqpData, time_limit_s, initial_guess, branch_priority, no
     heap = []    # best-first afterwards
     unresolved = float("inf")
     # node: (lb, depth, bl, bu, x, y, solved_tuple_or_None)
-    root = (lb, 0, bl0, bu0, x, y, (kind, x, y, lb))
+    root = (lb, 0, bl0, bu0, x, y, (kind, x, y, lb), None)
     stack.append(root)
     limit_hit = None
+
+    # Pseudo-cost branching with strong-branching initialisation (cheap dense node QPs only):
+    # per binary and direction, the mean bound gain per unit change of its relaxed value.
+    strong = qp_class is not _QP and nbin > 1
+    pc_sum = np.zeros((2, nbin))
+    pc_cnt = np.zeros((2, nbin))
+
+    def choose(cand, xb, lb, bl, bu, x, y, pre):
+        nonlocal nodes
+        f = xb[cand]
+        order = cand[np.argsort(-np.abs(f - np.round(f)))]
+        n_strong = 0
+        for j in order:
+            if n_strong >= STRONG_CANDIDATES or timed_out() or (
+                    node_limit is not None and nodes + 2 > node_limit):
+                break
+            if pc_cnt[0, j] and pc_cnt[1, j]:
+                continue
+            n_strong += 1
+            for val in (0.0, 1.0):
+                cbl, cbu = bl.copy(), bu.copy()
+                cbl[j] = cbu[j] = val
+                sv = qp.solve(cbl, cbu, x, y)
+                nodes += 1
+                pre[(j, val)] = sv
+                d = abs(val - xb[j])
+                if sv[0] in ("ok", "approx") and d > INT_TOL:
+                    pc_sum[int(val), j] += max(0.0, sv[3] - lb) / d
+                    pc_cnt[int(val), j] += 1
+            a, b = pre[(j, 0.0)], pre[(j, 1.0)]
+            if a[0] == "infeasible" or b[0] == "infeasible":
+                return j  # one side closes at once
+        known = pc_cnt > 0
+        mean = np.array([pc_sum[k][known[k]].sum() / max(1, known[k].sum()) for k in (0, 1)])
+        best, jbest = -1.0, cand[0]
+        for j in cand:
+            g = [pc_sum[k, j] / pc_cnt[k, j] if pc_cnt[k, j] else mean[k] for k in (0, 1)]
+            sc = max(1e-6, g[0] * xb[j]) * max(1e-6, g[1] * (1.0 - xb[j]))
+            if sc > best:
+                best, jbest = sc, j
+        return jbest
 
     def push(node, near):
         if inc_x is None:
@@ -352,13 +398,17 @@ def _solve_tree(data: MiqpData, time_limit_s, initial_guess, branch_priority, no
             node = stack.pop()
         else:
             node = heapq.heappop(heap)[2]
-        plb, depth, bl, bu, px, py, solved = node
+        plb, depth, bl, bu, px, py, solved, how = node
         if plb >= inc_cost - tol():
             continue
         if solved is None:
             tl()
             kind, x, y, lb = qp.solve(bl, bu, px, py)
             nodes += 1
+            if strong and how is not None and kind in ("ok", "approx"):
+                jj, vv, dd, plb0 = how  # learn the pseudo-cost of the branching that made it
+                pc_sum[int(vv), jj] += max(0.0, lb - plb0) / dd
+                pc_cnt[int(vv), jj] += 1
         else:
             kind, x, y, lb = solved
         if kind == "infeasible":
@@ -396,14 +446,24 @@ def _solve_tree(data: MiqpData, time_limit_s, initial_guess, branch_priority, no
         if prio is not None:
             pmax = np.max(prio[cand])
             cand = cand[prio[cand] == pmax]
-        j = cand[np.argmax(frac[cand])] if cand.size > 1 else cand[0]
+        pre = {}  # child (j, val) -> its solved QP, from strong branching
+        if strong and cand.size > 1 and x is not None:
+            j = choose(cand, xb, lb, bl, bu, x, y, pre)
+        else:
+            j = cand[np.argmax(frac[cand])] if cand.size > 1 else cand[0]
         near = 1.0 if xb[j] >= 0.5 else 0.0
         for val in ((1.0 - near), near):  # far first so near is popped first (DFS)
             cbl = bl.copy()
             cbu = bu.copy()
             cbl[j] = val
             cbu[j] = val
-            push((lb, depth + 1, cbl, cbu, x, y, None), val == near)
+            sv = pre.get((j, val))
+            if sv is not None and sv[0] == "infeasible":
+                continue
+            clb = max(lb, sv[3]) if sv is not None and sv[0] in ("ok", "approx") else lb
+            d = abs(val - xb[j])
+            how = (j, val, d, lb) if sv is None and d > INT_TOL else None
+            push((clb, depth + 1, cbl, cbu, x, y, sv, how), val == near)
 
     open_lb = min([h[0] for h in heap] + [nd[0] for nd in stack], default=float("inf"))
     bound = min(open_lb, unresolved, inc_cost)

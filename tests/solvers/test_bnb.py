@@ -242,3 +242,50 @@ def test_repeated_solve_with_updated_coefficients():
         best = min(0.5 * (min(tgt, 1.0 + 0.1 * k) - tgt) ** 2,
                    0.5 * (min(tgt, 6.0 + 0.1 * k) - tgt) ** 2 + 0.5) - 0.5 * tgt ** 2
         assert abs(res.get_optimal_cost() - best) < 1e-6, (k, res.get_optimal_cost(), best)
+
+
+# ------------------------------------------------------------ node-QP engines of the generic tree
+@pytest.mark.parametrize("seed", range(6))
+def test_daqp_and_osqp_engines_agree_with_enumeration(seed):
+    """The default engine (DAQP on the condensed program) and the OSQP engine on the full one:
+    same status, same optimum as enumeration, both proven."""
+    from aimpc_drake.solvers.bnb import solve_bnb_data
+    from aimpc_drake.solvers.daqp_qp import HAVE_DAQP
+
+    if not HAVE_DAQP:
+        pytest.skip("daqp not installed")
+    d = random_miqp(300 + seed, nc=3 + seed % 3, nb=4 + seed % 4, n_ineq=5, n_eq=1 + seed % 2)
+    prog, x = build_prog(d)
+    data = extract(prog)
+    ref = _enumerate(d)
+    for engine in ("daqp", "osqp"):
+        o = solve_bnb_data(data, engine=engine)
+        assert o.status == "optimal" and o.mip_gap <= 1e-6, (engine, o.detail)
+        assert abs(o.cost - ref) <= 1e-5 * max(1.0, abs(ref)), engine
+        assert data.max_violation(o.x) <= 1e-6
+        assert ("DAQP" in o.detail) == (engine == "daqp")
+
+
+def test_engine_argument_checked():
+    from aimpc_drake.solvers.bnb import solve_bnb_data
+
+    d = random_miqp(1, nc=2, nb=2, n_ineq=2, n_eq=0)
+    with pytest.raises(ValueError, match="engine"):
+        solve_bnb_data(extract(build_prog(d)[0]), engine="cplex")
+
+
+@pytest.mark.skipif("gurobipy" not in available_backends(), reason="gurobipy unusable")
+def test_thirty_binaries_proven_and_equal_to_gurobipy():
+    """Programs with 30 binaries that the OSQP tree did not prove within 20 s (the hard random
+    MIQP; the MPC-like program with 30 big-M binaries and dynamics equalities): the default
+    generic tree proves them, with gurobipy's optimum.  (Their times: analysis/generic_bnb.py.)"""
+    from tests.solvers.miqp_gen import mpc_miqp
+
+    for prog in (_hard_instance()[1][0], mpc_miqp(0, N=30)[0]):
+        r1 = solve(prog, backend="bnb", time_limit_s=60)
+        r2 = solve(prog, backend="gurobipy", time_limit_s=60)
+        assert r1.status == "optimal" and r1.mip_gap <= 1e-6, r1.detail
+        assert r2.status == "optimal"
+        c2 = r2.get_optimal_cost()
+        assert abs(r1.get_optimal_cost() - c2) <= 1e-5 * max(1.0, abs(c2))
+        assert extract(prog).max_violation(r1.get_x_val()) <= 1e-6
