@@ -80,6 +80,19 @@ class DaqpQP(OsqpQP):
     def set_time_limit(self, seconds):
         pass
 
+    # Dense products for the dual bound (scipy.sparse's per-call overhead dominated here).
+    def _ATy(self, y):
+        return self._Adense.T @ y
+
+    def _Px(self, x):
+        return self._H @ x
+
+    def _Ax(self, x):
+        return self._Adense @ x
+
+    def _obj(self, x):
+        return float(0.5 * x @ (self._H @ x) + self._f @ x + self.data.c)
+
     def _lp_infeasible(self, L, U) -> bool:
         """Independent check of an infeasibility verdict: HiGHS's simplex on the feasibility LP
         L <= A x <= U (True only if HiGHS also proves it infeasible)."""

@@ -381,6 +381,8 @@ class StructuredMergeBnb:
             return float(np.sum(m._ego_w * p.q_l * (l - p.l_ref) ** 2)
                          + p.q_dul * (ul[0] - pre) ** 2)
 
+        consts = [lane_const(c[1], c[0]) for c in cands]
+
         # Root bound: the collision-free relaxation of the smallest r bounds every sequence (a
         # larger r only adds rows); each sequence's own relaxation is solved when it is popped.
         # Open nodes: (lower bound, tie, sequence index, side (N,), z of the QP whose bound
@@ -399,7 +401,7 @@ class StructuredMergeBnb:
             if kind0 != "infeasible":
                 for i, c in enumerate(cands):
                     own = c[5] == r0 and not np.any(c[6] >= 0) and z0 is not None
-                    heapq.heappush(heap, (lb0 + lane_const(c[1], c[0]), next(tie), i, c[6],
+                    heapq.heappush(heap, (lb0 + consts[i], next(tie), i, c[6],
                                           z0 if own else None))
 
         inc_cost, inc_x = np.inf, None
@@ -428,7 +430,7 @@ class StructuredMergeBnb:
                 break
             heapq.heappop(heap)
             ul, l, mu, rho, groups, r, _ = cands[i]
-            const = lane_const(l, ul)
+            const = consts[i]
             if z is None:  # solve this node's QP; re-queue it under its own bound
                 kind, z, lb = node_qp(r, side)
                 if kind in ("infeasible",):

@@ -131,9 +131,9 @@ class OsqpQP:
         y[Uinf & (y > 0)] = 0.0
         y[Linf & (y < 0)] = 0.0
         if cert:
-            r = self.AT @ y
+            r = self._ATy(y)
         else:
-            r = self.P @ x + self.data.q + self.AT @ y
+            r = self._Px(x) + self.data.q + self._ATy(y)
         j = self.bounded
         rows = self.row_of[j]
         ynew = y[rows] - r[j]
@@ -148,8 +148,21 @@ class OsqpQP:
         pen = float(np.abs(r).sum()) * R
         if cert:
             return -h - pen
-        fx = self.data.objective(x)
-        return fx + float(y @ (self.A @ x)) - h - pen
+        fx = self._obj(x)
+        return fx + float(y @ self._Ax(x)) - h - pen
+
+    # Matrix products of the dual bound (sparse here; the dense engine overrides them).
+    def _ATy(self, y):
+        return self.AT @ y
+
+    def _Px(self, x):
+        return self.P @ x
+
+    def _Ax(self, x):
+        return self.A @ x
+
+    def _obj(self, x):
+        return self.data.objective(x)
 
     def solve(self, bl, bu, x0=None, y0=None, retry=True):
         """Solve the node QP. Returns (kind, x, y, lb) with kind in
