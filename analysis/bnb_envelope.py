@@ -5,7 +5,8 @@ with ``bnb`` (per-step limit ``RUN_LIMIT_S``) records the ``JointMiqp.update`` i
 step, and the same programs are then solved again, in order, by ``bnb`` (limit ``BNB_LIMIT_S``)
 and by gurobipy (limit ``GRB_LIMIT_S``; condensed at N = 15, the pip licence), each warm-started
 from its own previous plan shifted by one step, as the controller does.  Per instance: both
-statuses, costs, solve times (the seam's wall time), and the load average.
+statuses, costs, solve times (the seam's wall time and the process CPU time), and the load
+average.
 
     python analysis/bnb_envelope.py run --sets 120 --out results/bnb_envelope   # resumable
     python analysis/bnb_envelope.py summary --out results/bnb_envelope          # table, JSON
@@ -101,10 +102,12 @@ def _solve_all(sc, mode, instances, backend, limit):
     for inst in instances:
         upd = m.update(**inst)
         guess = m.shifted_guess(prev) if prev is not None else None
+        c0 = time.process_time()
         res = solve(m.prog, backend=backend, time_limit_s=limit, initial_guess=guess,
                     branch_priority=prio, structured=merge.bound(upd))
+        cpu_ms = 1e3 * (time.process_time() - c0)
         prev = m.unpack(res.get_x_val(), inst["t0"]) if res.is_success() else None
-        out.append(dict(status=res.status, time_ms=1e3 * res.solve_time_s,
+        out.append(dict(status=res.status, time_ms=1e3 * res.solve_time_s, cpu_ms=cpu_ms,
                         cost=float(res.get_optimal_cost()) if res.is_success() else None,
                         gap=float(res.mip_gap), nodes=int(res.nodes),
                         detail=res.detail[:200]))
@@ -152,6 +155,16 @@ def _agree(rb, rg) -> tuple[bool, bool]:
     return st, c
 
 
+def cpu_stats(recs):
+    """Process CPU time per solve [ms] (all threads: gurobipy's count in full), where recorded:
+    unlike wall time it does not grow with the other sessions' load on the shared cores."""
+    c = np.array([r["cpu_ms"] for r in recs if "cpu_ms" in r])
+    if not c.size:
+        return None
+    return dict(n=int(c.size), median=float(np.median(c)), p95=float(np.percentile(c, 95)),
+                p99=float(np.percentile(c, 99)), max=float(c.max()))
+
+
 def summary(args) -> None:
     path = Path(args.out) / "instances.jsonl"
     sets = [json.loads(line) for line in path.read_text().splitlines()]
@@ -174,6 +187,8 @@ def summary(args) -> None:
         bnb_ms=dict(median=pct(tb, 50), p95=pct(tb, 95), p99=pct(tb, 99), max=float(tb.max())),
         grb_ms=dict(median=pct(tg, 50), p95=pct(tg, 95), p99=pct(tg, 99), max=float(tg.max())),
         median_ratio=pct(tg, 50) / pct(tb, 50),
+        bnb_cpu_ms=cpu_stats([rb for _, rb, _ in rows]),
+        grb_cpu_ms=cpu_stats([rg for _, _, rg in rows]),
         per_instance_ratio_median=float(np.median(tg / tb)),
         status_disagreements=st_dis, cost_disagreements=cost_dis,
         bnb_hit_limit=int(sum(rb["status"].startswith("time_limit") for _, rb, _ in rows)),
@@ -200,6 +215,15 @@ def summary(args) -> None:
         sts = ", ".join(f"{k} {v}" for k, v in sorted(st.items()))
         print(f"| {name} | {t['median']:.1f} | {t['p95']:.1f} | {t['p99']:.1f} | "
               f"{t['max']:.1f} | {sts} |")
+    cb, cg = res["bnb_cpu_ms"], res["grb_cpu_ms"]
+    if cb and cg:
+        print("\nCPU time per solve (process time, all threads) [ms]:\n")
+        print("| backend | median | p95 | p99 | max |")
+        print("|---|---|---|---|---|")
+        for name, c in (("bnb", cb), ("gurobipy", cg)):
+            print(f"| {name} | {c['median']:.1f} | {c['p95']:.1f} | {c['p99']:.1f} | "
+                  f"{c['max']:.1f} |")
+        print(f"\nCPU ratio of medians gurobipy / bnb: {cg['median'] / cb['median']:.1f}x")
     print(f"\nratio of medians gurobipy / bnb: {res['median_ratio']:.1f}x "
           f"(per-instance ratio, median: {res['per_instance_ratio_median']:.1f}x); "
           f"status disagreements: {len(st_dis)}; cost disagreements (> {REL_TOL:g} rel): "

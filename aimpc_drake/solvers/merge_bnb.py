@@ -343,23 +343,31 @@ class StructuredMergeBnb:
             L[self.r_coll] = np.where(act, e_coll, -np.inf)
             return L, U
 
-        infeasible_from = [N + 1]  # every node with r >= this is infeasible
+        infeasible_nodes: list = []  # (r, fixed-side mask, sides) of nodes proven infeasible
+
+        def dominated(r, side):
+            """A node is infeasible if a proven-infeasible node has r' <= r and a subset of its
+            fixed sides (a larger r only adds ramp rows, a fixed side only adds rows)."""
+            fixed = side >= 0
+            for r1, f1, s1 in infeasible_nodes:
+                if r1 <= r and np.all(fixed[f1]) and np.array_equal(side[f1], s1[f1]):
+                    return True
+            return False
 
         def node_qp(r, side):
             """(kind, z, lb) of the node QP, memoised: sequences with the same r and the same
-            fixed sides share it.  A larger r only adds ramp rows, so once the collision-free
-            QP of some r is infeasible, every node with a larger r is too."""
+            fixed sides share it; nodes dominated by an infeasible one are not solved."""
             nonlocal nodes
-            if r >= infeasible_from[0]:
-                return "infeasible", None, np.inf
             key = (r, side.tobytes())
             if key not in qp_memo:
+                if dominated(r, side):
+                    return "infeasible", None, np.inf
                 nodes += 1
                 qp.L, qp.U = bounds_for(r, side)
                 kind, z, _, lb = qp.solve(empty, empty)
                 qp_memo[key] = (kind, z, lb)
-                if kind == "infeasible" and not np.any(side >= 0):
-                    infeasible_from[0] = min(infeasible_from[0], r)
+                if kind == "infeasible":
+                    infeasible_nodes.append((r, side >= 0, side.copy()))
             return qp_memo[key]
 
         def tight(r, side):
