@@ -1,7 +1,28 @@
-"""Exact branch-and-bound for mixed-binary convex QPs over OSQP.
+"""Exact branch-and-bound for mixed-binary convex QPs (the generic ``bnb`` path).
 
-Algorithm
----------
+Node-QP engines (``solve_bnb_data(..., engine=)``)
+-------------------------------------------------
+* ``"daqp"`` (the default, ``engine="auto"``, when DAQP is installed and the program has at most
+  ``DAQP_MAX_N`` = 400 variables): the continuous variables defined by equality rows are first
+  eliminated (:func:`aimpc_drake.solvers.condense.condense`, QR pivots cached per program), and
+  every node QP of the condensed program is solved densely by DAQP's dual active-set method
+  (exact optima; a singular Hessian, e.g. a cost linear in the binaries, through DAQP's
+  proximal loop).  Rows with equal bounds are equalities.  DAQP's "infeasible" is accepted only
+  with a verified certificate or when HiGHS's simplex (scipy ``linprog``) also finds the node
+  infeasible; a node DAQP does not settle is solved by OSQP instead; a tree that ends in
+  ``error``, or whose point violates the *full* program by more than ``FEAS_TOL``, is re-run with
+  the OSQP engine.  Branching: pseudo-costs initialised by strong branching (both children of up
+  to ``STRONG_CANDIDATES`` = 8 unscored fractional binaries per node), product score.
+* ``"osqp"``: the tree described below on the full program, most-fractional branching.
+
+Limits: the search is exponential in the worst case; the random MIQPs of the tests with up to 30
+binaries, and an MPC-like program with 30 big-M binaries (214 variables), are proven
+(``analysis/generic_bnb.py``, numbers in docs/performance.md); above ``DAQP_MAX_N`` variables
+the OSQP engine is used, which was measured two orders of magnitude slower per node on
+state-space programs.
+
+OSQP engine
+-----------
 * One ``osqp.OSQP`` object is set up per problem structure (it is reused
   across calls when the sparsity patterns of ``P`` and ``A`` are unchanged,
   updating ``q, l, u, Px, Ax`` only).  Variable bounds are identity rows of

@@ -41,7 +41,15 @@ converges on poorly.  This module exploits what the merge MIQP is made of; it st
 7. **QP engine.**  Node QPs are small and dense, so they are solved by DAQP, a dense dual
    active-set method with exact optima, when it is installed (the default dependency), else by
    OSQP (``qp_engine``; both tested to agree).  Bounds from either come from the same rigorous
-   dual-bound formula applied to the solver's multipliers.
+   dual-bound formula applied to the solver's multipliers.  A DAQP "infeasible" is accepted
+   only when HiGHS's simplex agrees (or with a verified certificate), see
+   :mod:`aimpc_drake.solvers.daqp_qp`; nodes dominated by a proven-infeasible one (smaller r,
+   a subset of its fixed sides) are not solved.
+8. **Rows.**  The search models the rows JointMiqp has today (dynamics, admissibility, speed
+   bounds, collision per side, ramp end, lane discipline and linkage through the propagation).
+   A row family it does not model is still enforced by the final check against the program:
+   a point that violates it is rejected (status ``error`` at worst, never a wrong optimum,
+   since the search's QPs are then relaxations and its bounds stay valid).
 
 The returned point is assembled into the full decision vector of ``JointMiqp.prog`` and checked
 against that program's own constraints (violation <= ``FEAS_TOL``; through the extracted matrix
