@@ -48,8 +48,10 @@ converges on poorly.  This module exploits what the merge MIQP is made of; it st
 8. **Rows.**  The search models the rows JointMiqp has today (dynamics, admissibility, speed
    bounds, collision per side, ramp end, lane discipline and linkage through the propagation).
    A row family it does not model is still enforced by the final check against the program:
-   a point that violates it is rejected (status ``error`` at worst, never a wrong optimum,
-   since the search's QPs are then relaxations and its bounds stay valid).
+   a point that violates it is rejected and its node counts as unresolved in the bound (the
+   search's QPs are then relaxations, so its bounds stay valid): a final gap above REL_GAP is
+   flagged in ``detail``, above ``MAX_UNRESOLVED_GAP`` = 1e-3 the status is ``error`` without a
+   point, as in the generic tree; never a wrong "optimal".
 
 The returned point is assembled into the full decision vector of ``JointMiqp.prog`` and checked
 against that program's own constraints (violation <= ``FEAS_TOL``; through the extracted matrix
@@ -66,7 +68,7 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from .bnb import FEAS_TOL, OSQP_SETTINGS, REL_GAP, OsqpQP
+from .bnb import FEAS_TOL, MAX_UNRESOLVED_GAP, OSQP_SETTINGS, REL_GAP, OsqpQP
 from .daqp_qp import HAVE_DAQP, DaqpQP
 from .extract import MiqpData
 
@@ -522,6 +524,14 @@ class StructuredMergeBnb:
             if n_unverified:
                 return None, np.inf, "error", nodes, -np.inf, detail
             return None, np.inf, "infeasible", nodes, np.inf, detail
+        gap = max(0.0, (inc_cost - bound) / max(1.0, abs(inc_cost)))
+        if gap > MAX_UNRESOLVED_GAP:
+            # Nodes that could be neither solved nor pruned hold the bound down: the incumbent
+            # is feasible but not proven, so it is not claimed (as in the generic tree).
+            return (None, np.inf, "error", nodes, bound,
+                    detail + f"; unresolved gap {gap:.2g} (best feasible cost {inc_cost:.9g})")
+        if gap > REL_GAP:
+            detail += f"; WARNING: unresolved gap {gap:.2g}"
         return inc_x, inc_cost, "optimal", nodes, bound, detail
 
 
