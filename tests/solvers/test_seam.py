@@ -51,10 +51,12 @@ def test_extraction_matches_drake_and_is_fast():
     cost = sum(prog.EvalBinding(b, x)[0] for b in prog.GetAllCosts())
     assert abs(data.objective(x) - cost) < 1e-8 * max(1, abs(cost))
     extract(prog)
-    t = time.perf_counter()
+    # Process CPU time, not wall time: on the shared machine other processes' load inflated
+    # the wall time of this loop 4x (85 ms per call at a load average of 15 on 2 cores).
+    t = time.process_time()
     for _ in range(20):
         extract(prog)
-    per = (time.perf_counter() - t) / 20
+    per = (time.process_time() - t) / 20
     assert per < 0.02  # target ~2-3 ms; generous for loaded CI machines
 
 
