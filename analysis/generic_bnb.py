@@ -14,7 +14,8 @@ Programs (generators in tests/solvers/miqp_gen.py, as the tests build them):
 
 Each is solved by ``bnb`` (default engine: DAQP on the condensed program), by ``bnb`` with the
 OSQP engine (``solve_bnb_data(..., engine="osqp")``, limit 20 s) and by gurobipy.  Writes
-``OUT/generic_bnb.json`` and prints a table; the load average is recorded with it.
+``OUT/generic_bnb.json`` and prints a table; wall and process CPU time are recorded, and the
+load average with them.
 """
 
 from __future__ import annotations
@@ -61,8 +62,10 @@ def main() -> None:
     grb = "gurobipy" in available_backends()
     for name, nb, prog in programs():
         row = dict(name=name, binaries=nb, n=prog.num_vars())
+        c0 = time.process_time()
         r = solve(prog, backend="bnb")
         row.update(bnb_status=r.status, bnb_ms=1e3 * r.solve_time_s, bnb_nodes=int(r.nodes),
+                   bnb_cpu_ms=1e3 * (time.process_time() - c0),
                    bnb_cost=r.get_optimal_cost() if r.is_success() else None)
         data = extract(prog)
         t = time.perf_counter()
@@ -70,21 +73,27 @@ def main() -> None:
         row.update(osqp_status=o.status, osqp_ms=1e3 * (time.perf_counter() - t),
                    osqp_nodes=int(o.nodes))
         if grb:
+            c0 = time.process_time()
             g = solve(prog, backend="gurobipy", time_limit_s=60)
             row.update(grb_status=g.status, grb_ms=1e3 * g.solve_time_s,
+                       grb_cpu_ms=1e3 * (time.process_time() - c0),
                        grb_cost=g.get_optimal_cost() if g.is_success() else None)
             if row["bnb_cost"] is not None and row["grb_cost"] is not None:
                 row["rel_diff"] = abs(row["bnb_cost"] - row["grb_cost"]) / max(
                     1.0, abs(row["grb_cost"]))
         rows.append(row)
         print(f"{name:7s} {nb:2d} bin  bnb {r.status:8s} {row['bnb_ms']:8.1f} ms "
+              f"(cpu {row['bnb_cpu_ms']:7.1f}) "
               f"({row['bnb_nodes']} nodes)  osqp-engine {o.status:24s} {row['osqp_ms']:8.1f} ms"
               + (f"  gurobipy {row['grb_status']} {row['grb_ms']:.1f} ms" if grb else ""),
               flush=True)
     load1 = os.getloadavg()[0]
     t = np.array([r["bnb_ms"] for r in rows])
+    c = np.array([r["bnb_cpu_ms"] for r in rows])
     res = dict(load1=[load0, load1], rows=rows,
                bnb_ms=dict(median=float(np.median(t)), max=float(t.max())),
+               bnb_cpu_ms=dict(median=float(np.median(c)), max=float(c.max())),
+               n_over_1s_cpu=int(sum(r["bnb_cpu_ms"] > 1000 for r in rows)),
                n_proven=int(sum(r["bnb_status"] == "optimal" for r in rows)),
                n_over_1s=int(sum(r["bnb_ms"] > 1000 for r in rows)),
                max_rel_diff=max((r.get("rel_diff", 0.0) for r in rows), default=0.0))
@@ -92,7 +101,9 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     (out / "generic_bnb.json").write_text(json.dumps(res, indent=1))
     print(f"\n{len(rows)} programs; bnb proven {res['n_proven']}, over 1 s: {res['n_over_1s']}, "
-          f"median {res['bnb_ms']['median']:.1f} ms, max {res['bnb_ms']['max']:.1f} ms; "
+          f"median {res['bnb_ms']['median']:.1f} ms, max {res['bnb_ms']['max']:.1f} ms; CPU time: "
+          f"median {res['bnb_cpu_ms']['median']:.1f} ms, max {res['bnb_cpu_ms']['max']:.1f} ms, "
+          f"over 1 s: {res['n_over_1s_cpu']}; "
           f"largest cost difference to gurobipy {res['max_rel_diff']:.1e}; load average "
           f"{load0:.1f} -> {load1:.1f}")
 

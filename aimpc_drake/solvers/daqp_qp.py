@@ -69,7 +69,7 @@ class DaqpQP(OsqpQP):
                                  > 1e-9 * max(1.0, float(np.abs(self._H).max())))
         except np.linalg.LinAlgError:
             pd = False
-        self._opts = {} if pd else {"eps_prox": 1e-6}
+        self._opts = {} if pd else {"eps_prox": -1.0}  # DAQP picks the regularisation
         self.m_ = _NoSettings()
         self._osqp = None  # OSQP on the same rows, for nodes DAQP does not solve
         self.n_fallback = 0
