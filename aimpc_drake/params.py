@@ -171,8 +171,9 @@ class EgoMpcParams:
     max_lane_changes: int = 1     # lane command may change at most once per horizon (deviation)
     solve_time_limit_s: float = 1.0  # [s] per-step MIQP wall-time limit (`aimpc run`, controller)
                                      # unless --time-limit / time_limit_s is given: 2.5 periods,
-                                     # ~7x the slowest bnb step of the envelope audit; at the limit
-                                     # the best admissible incumbent is applied, else the ladder
+                                     # 14x the slowest bnb step's CPU time in the envelope
+                                     # audit; at the limit the best admissible incumbent is
+                                     # applied, else the fallback ladder
     soft_gap_fallback: bool = False  # after a proven-infeasible MIQP, re-solve with the gap of
                                      # the next 3 steps shrunk, before the safe stop; off: on the
                                      # 9 such steps of the sensitivity study it kept 0.16-0.34 m
