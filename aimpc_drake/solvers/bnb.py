@@ -359,7 +359,7 @@ def _solve_tree(data: MiqpData, time_limit_s, initial_guess, branch_priority, no
 
     # Pseudo-cost branching with strong-branching initialisation (cheap dense node QPs only):
     # per binary and direction, the mean bound gain per unit change of its relaxed value.
-    strong = qp_class is not _QP and nbin > 1
+    strong = qp_class is not OsqpQP and nbin > 1
     pc_sum = np.zeros((2, nbin))
     pc_cnt = np.zeros((2, nbin))
 
