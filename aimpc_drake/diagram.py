@@ -30,6 +30,7 @@ from .params import Scenario
 from .systems.ego_controller import AimpcController
 from .systems.ego_plant import EgoPlant
 from .systems.estimator import NvWeightEstimator
+from .systems.meshcat_view import MeshcatMergeView
 from .systems.nv_aggressive import NvAggressiveDriver
 from .systems.nv_controller import NvQcqpController
 from .systems.nv_idm import NvIdmDriver
@@ -37,6 +38,7 @@ from .systems.nv_replay import NvReplayDriver, replay_initial_state
 from .systems.nv_plant import NvPlant
 from .systems.observation_faults import NvObservationFaults
 from .systems.record_logger import AbstractLogger, log_abstract_output
+from .systems.plan_recorder import PlanRecorder
 
 METHODS = ("aimpc", "nonadaptive", "oracle", "cv", "ca")  # and "fixed:QS,QV,QA"
 FIXED_PREFIX = "fixed:"
@@ -57,6 +59,7 @@ class ClosedLoop:
     estimator: object | None
     loggers: dict[str, VectorLogSink]
     step_log: AbstractLogger | None = None  # the ego controller's step records
+    plans: PlanRecorder | None = None  # each step's plans (None: a loop built without one)
 
     def step_records(self, context) -> tuple:
         """The ego controller's step records of the run in ``context`` (from ``step_log``)."""
@@ -130,7 +133,7 @@ def parse_method(method: str, scenario: Scenario | None = None
 
 
 def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
-                      time_limit_s: float | None = None) -> ClosedLoop:
+                      time_limit_s: float | None = None, meshcat=None) -> ClosedLoop:
     """Build the closed-loop diagram for one method.
 
     ``method``: ``"aimpc"`` (joint MIQP with online-imputed NV weights), ``"nonadaptive"`` (joint
@@ -138,6 +141,8 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     ``"fixed:QS,QV,QA"`` (joint MIQP, those weights), ``"cv"`` / ``"ca"`` (constant-velocity /
     constant-acceleration NV prediction).  See :func:`parse_method`.  (``oracle`` uses
     ``nv_mpc.q``: the true weights only when ``nv_driver.model`` is ``qcqp``.)
+    ``meshcat``: a ``pydrake.geometry.Meshcat`` to draw the run in
+    (:class:`~aimpc_drake.systems.meshcat_view.MeshcatMergeView`), or None.
     """
     kind, fixed_alpha = parse_method(method, scenario)
     builder = DiagramBuilder()
@@ -186,6 +191,21 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
         loggers["estimator_status"] = LogVectorOutput(
             estimator.GetOutputPort("estimator_status"), builder, dt)
 
+    # Each MPC step's plans as they were at that step (and the alpha the step used).
+    plans = builder.AddSystem(PlanRecorder(scenario.ego_mpc.N, dt))
+    plans.set_name("log_plans")
+    builder.Connect(ctrl.GetOutputPort("ego_plan"), plans.GetInputPort("ego_plan"))
+    builder.Connect(ctrl.GetOutputPort("nv_plan"), plans.GetInputPort("nv_plan"))
+    if estimator is not None:
+        builder.Connect(estimator.GetOutputPort("alpha"), plans.GetInputPort("alpha"))
+    if meshcat is not None:
+        view = builder.AddSystem(MeshcatMergeView(meshcat, scenario, LOG_PERIOD_S))
+        view.set_name("meshcat_view")
+        builder.Connect(ego.GetOutputPort("state"), view.GetInputPort("ego_state"))
+        builder.Connect(nv.GetOutputPort("state"), view.GetInputPort("nv_state"))
+        builder.Connect(ctrl.GetOutputPort("ego_plan"), view.GetInputPort("ego_plan"))
+        builder.Connect(ctrl.GetOutputPort("nv_plan"), view.GetInputPort("nv_plan"))
+
     loggers["ego"] = LogVectorOutput(ego.GetOutputPort("state"), builder, LOG_PERIOD_S)
     loggers["nv"] = LogVectorOutput(nv.GetOutputPort("state"), builder, LOG_PERIOD_S)
     loggers["command"] = LogVectorOutput(ctrl.GetOutputPort("command"), builder, LOG_PERIOD_S)
@@ -199,4 +219,4 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     diagram = builder.Build()
     diagram.set_name(f"aimpc_closed_loop_{method.replace(':', '_').replace(',', '_')}")
     return ClosedLoop(diagram, scenario, method, ego, nv, ctrl, nvc, estimator, loggers,
-                      step_log)
+                      step_log, plans)

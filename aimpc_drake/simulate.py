@@ -44,6 +44,13 @@ class RunResult:
     estimator_status: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     nv_status: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     safety: SafetyMeasures | None = None
+    # Each MPC step's plans as they were at that step (PlanRecorder): step times (K,), the alpha
+    # the step used (K, 3; NaN for cv/ca), the ego plan (K, N+1, 5) and the predicted NV
+    # (K, N+1, 3); NaN rows where a step had no plan (safe stop).
+    plan_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    plan_alpha: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    ego_plans: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 5)))
+    nv_plans: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
     sumo: dict | None = None   # SUMO co-simulation only: collisions, SSM (aimpc_drake.cosim)
 
     @property
@@ -173,15 +180,34 @@ def _log(loop: ClosedLoop, context, name: str) -> tuple[np.ndarray, np.ndarray]:
 
 def run_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
                     time_limit_s: float | None = None, duration_s: float | None = None,
-                    hindrance: bool = True) -> RunResult:
-    """Build the diagram, run Drake's Simulator for the scenario's duration, compute metrics."""
-    loop = build_closed_loop(scenario, method, backend, time_limit_s)
+                    hindrance: bool = True, meshcat=None,
+                    realtime_rate: float | None = None, progress=None) -> RunResult:
+    """Build the diagram, run Drake's Simulator for the scenario's duration, compute metrics.
+
+    ``meshcat``: draw the run in this ``Meshcat`` (:mod:`aimpc_drake.viz.meshcat`);
+    ``realtime_rate``: the Simulator's target real-time rate (1.0 to watch it live);
+    ``progress``: a callable ``progress(t, T)`` called after each sampling period (the
+    Simulator then advances period by period, the same computation: the controllers' events
+    already end an integration step there).
+    """
+    loop = build_closed_loop(scenario, method, backend, time_limit_s, meshcat=meshcat)
     sim = Simulator(loop.diagram)
+    if realtime_rate is not None:
+        sim.set_target_realtime_rate(float(realtime_rate))
     sim.Initialize()
     T = scenario.sim.duration_s if duration_s is None else float(duration_s)
     if not T > 0:
         raise ValueError(f"duration {T!r} must be > 0 s")
-    sim.AdvanceTo(T)
+    if progress is None:
+        sim.AdvanceTo(T)
+    else:
+        dt, k = scenario.dt_s, 1
+        while k * dt < T - 1e-9:
+            sim.AdvanceTo(k * dt)
+            progress(k * dt, T)
+            k += 1
+        sim.AdvanceTo(T)
+        progress(T, T)
     return collect_result(loop, sim.get_context(), scenario, method, T, hindrance)
 
 
@@ -204,6 +230,13 @@ def collect_result(loop: ClosedLoop, ctx, scenario: Scenario, method: str, T: fl
     res = RunResult(scenario, method, metrics, t, ego, nv, cmd, nv_u[:, 0], steps,
                     safety=safety_measures(scenario, t, ego, nv))
     _, res.nv_status = _log(loop, ctx, "nv_status")
+    ctrl = loop.ego_controller
+    rec = loop.plans.assemble(loop.plans.GetMyContextFromRoot(ctx),
+                              ctrl.GetOutputPort("ego_plan").Eval(ctrl_ctx),
+                              ctrl.GetOutputPort("nv_plan").Eval(ctrl_ctx))
+    res.plan_t, res.plan_alpha, res.ego_plans, res.nv_plans = rec.t, rec.alpha, rec.ego, rec.nv
+    if method == "nonadaptive":
+        res.plan_alpha[:] = 1.0 / 3.0
     if method == "aimpc":
         res.alpha_t, res.alpha = _log(loop, ctx, "alpha")
         _, res.estimator_status = _log(loop, ctx, "estimator_status")

@@ -22,14 +22,21 @@ class Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"aimpc: error: {message}\n")
 
 
-def floats3(text: str) -> tuple[float, float, float]:
-    try:
-        vals = tuple(float(x) for x in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected three numbers QS,QV,QA") from None
-    if len(vals) != 3:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected three numbers QS,QV,QA")
-    return vals
+def floats3_of(names: str):
+    """An argparse type: three comma-separated numbers, called ``names`` in its message."""
+    def parse(text: str) -> tuple[float, float, float]:
+        try:
+            vals = tuple(float(x) for x in text.split(","))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r}: expected three numbers "
+                                             f"{names}") from None
+        if len(vals) != 3:
+            raise argparse.ArgumentTypeError(f"{text!r}: expected three numbers {names}")
+        return vals
+    return parse
+
+
+floats3 = floats3_of("QS,QV,QA")  # the NV weights
 
 
 def finite_float(text: str) -> float:

@@ -30,6 +30,7 @@ from ..formulations.joint_miqp import JointMiqp
 from ..params import N_MAX, load_scenario
 from ..solvers import BACKENDS, available_backends, solve
 from ..solvers.merge_bnb import DEFAULT_QP_ENGINE, StructuredMergeBnb
+from ..viz.progress import progress_bar
 from ._common import c_stdout_to_stderr, check_time_limit, finite_float, jsonable
 
 DEFAULT_HORIZONS = (10, 15, 20, 30, 45)
@@ -378,13 +379,15 @@ def cmd_bench(args) -> int:
         load_scenario(name)  # ValueError naming the bad one
     check_time_limit(args.time_limit)
 
-    def progress(line):
-        print(line, file=sys.stderr, flush=True)
+    n_rows = len(horizons) * len(args.backends or DEFAULT_BACKENDS)
+    with c_stdout_to_stderr(), progress_bar(n_rows, "bench", args.json, unit="rows") as bar:
+        def progress(line):  # each finished row: a line above the bar, on a terminal only
+            if not bar.disable:
+                bar.write(line, file=sys.stderr)
+            bar.update(1)
 
-    with c_stdout_to_stderr():
         result = benchmark(horizons=horizons, backends=args.backends, scenarios=scenarios,
-                           steps=steps, time_limit_s=args.time_limit,
-                           progress=None if args.json else progress)
+                           steps=steps, time_limit_s=args.time_limit, progress=progress)
     if args.json:
         print(json.dumps(jsonable(result)))
     else:

@@ -1,40 +1,39 @@
-"""``aimpc diagram``: render the closed-loop diagram (Graphviz)."""
+"""``aimpc diagram``: render the closed-loop diagram to SVG and PNG, with system Graphviz where it
+is installed and pip's ``graphviz-pure`` where not (:mod:`aimpc_drake.viz.render`)."""
 
 from __future__ import annotations
 
-import shutil
-import subprocess
 import sys
 
-from ..diagram import build_closed_loop
+from ..diagram import METHODS
 from ..params import load_scenario
+from ..viz.render import RENDERERS, write_diagrams
 from ._common import METHOD_HELP, method_arg, prepare_out_dir
+
+
+def _method_or_all(text: str) -> str:
+    return text if text == "all" else method_arg(text)
 
 
 def cmd_diagram(args) -> int:
     sc = load_scenario(args.scenario)
     out = prepare_out_dir(args.out)
-    loop = build_closed_loop(sc, args.method)
-    dot_src = loop.diagram.GetGraphvizString(max_depth=1)
-    stem = out / f"closed_loop_{args.method.replace(':', '_').replace(',', '_')}"
-    stem.with_suffix(".dot").write_text(dot_src)
-    written = [stem.with_suffix(".dot")]
-    dot = shutil.which("dot")
-    if dot is None:
-        print(f"wrote {written[0]}; Graphviz 'dot' is not installed, so no SVG/PNG "
-              "(install graphviz, e.g. apt-get install graphviz)", file=sys.stderr)
-        return 1
-    for fmt in ("svg", "png"):
-        path = stem.with_suffix(f".{fmt}")
-        subprocess.run([dot, f"-T{fmt}", "-o", str(path)], input=dot_src.encode(), check=True)
-        written.append(path)
+    methods = METHODS if args.method == "all" else (args.method,)
+    renderer, written = write_diagrams(sc, methods, out, args.renderer)
     print("\n".join(str(p) for p in written))
+    print(f"rendered with {renderer}", file=sys.stderr)
     return 0
 
 
 def add_parser(sub) -> None:
-    d = sub.add_parser("diagram", help="render the closed-loop diagram (SVG, PNG)")
+    d = sub.add_parser("diagram", help="render the closed-loop diagram (SVG, PNG): the full "
+                       "diagram and the loop only")
     d.add_argument("--out", default="diagrams", metavar="DIR")
     d.add_argument("--scenario", default="A")
-    d.add_argument("--method", default="aimpc", type=method_arg, help=METHOD_HELP)
+    d.add_argument("--method", default="aimpc", type=_method_or_all,
+                   help=f"{METHOD_HELP}; or all: {', '.join(METHODS)} (`--method all` "
+                        f"regenerates the committed diagrams/)")
+    d.add_argument("--renderer", default="auto", choices=RENDERERS,
+                   help="auto: Graphviz 'dot' if on the PATH, else graphviz-pure (installed "
+                        "with aimpc-drake)")
     d.set_defaults(func=cmd_diagram)

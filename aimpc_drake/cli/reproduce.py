@@ -17,6 +17,7 @@ from ..params import load_scenario
 from ..simulate import RunResult, run_closed_loop
 from ..solvers import BACKENDS
 from ..viz.plotting import EGO_COLOR, plot_run
+from ..viz.progress import progress_bar
 from ._common import (c_stdout_to_stderr, check_backend, check_time_limit, finite_float,
                       jsonable, prepare_out_dir)
 
@@ -37,8 +38,9 @@ def _outcome(run: RunResult) -> str:
 
 
 def run_studies(backend: str = "auto", time_limit_s: float | None = 5.0,
-                studies=("A", "B", "C")) -> dict:
-    """Run every row; return ``{"tables": [...], "runs": {(study, method): RunResult}, ...}``."""
+                studies=("A", "B", "C"), progress=None) -> dict:
+    """Run every row; return ``{"tables": [...], "runs": {(study, method): RunResult}, ...}``.
+    ``progress``: called with ``(study, method)`` after each row."""
     runs: dict[tuple[str, str], RunResult] = {}
     tables = []
     t0 = time.perf_counter()
@@ -47,6 +49,8 @@ def run_studies(backend: str = "auto", time_limit_s: float | None = 5.0,
         for method in STUDIES[study]:
             run = run_closed_loop(sc, method, backend=backend, time_limit_s=time_limit_s)
             runs[(study, method)] = run
+            if progress is not None:
+                progress(study, method)
             m = run.metrics
             alpha_final = [float(a) for a in run.alpha[-1]] if len(run.alpha) else None
             tables.append({
@@ -201,8 +205,11 @@ def cmd_reproduce(args) -> int:
     check_backend(args.backend)
     check_time_limit(args.time_limit)
     prepare_out_dir(args.out)
-    with c_stdout_to_stderr():
-        result = run_studies(backend=args.backend, time_limit_s=args.time_limit)
+    n_rows = sum(len(m) for m in STUDIES.values())
+    with c_stdout_to_stderr(), progress_bar(n_rows, "reproduce", args.json, unit="rows") as bar:
+        result = run_studies(backend=args.backend, time_limit_s=args.time_limit,
+                             progress=lambda study, method: (
+                                 bar.set_postfix_str(f"{study} {method}"), bar.update(1)))
         if args.out:
             result["figures"] = make_figures(result, args.out)
     if args.json:

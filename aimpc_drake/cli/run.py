@@ -3,13 +3,67 @@
 from __future__ import annotations
 
 import json
+import sys
+from pathlib import Path
+
+from pydrake.geometry import Meshcat
 
 from ..params import NV_MODELS, FaultParams, builtin_scenarios, load_scenario, parse_fault
 from ..simulate import run_closed_loop
 from ..solvers import BACKENDS
+from ..viz.animate import check_animation_path, write_animation
+from ..viz.meshcat import finish_recording, start_recording, write_static_html
 from ..viz.plotting import plot_run
+from ..viz.progress import progress_bar, sim_progress
 from ._common import (METHOD_HELP, c_stdout_to_stderr, check_backend, check_time_limit,
-                      finite_float, floats3, jsonable, method_arg, prepare_out_dir)
+                      finite_float, floats3, floats3_of, jsonable, method_arg,
+                      prepare_out_dir)
+
+
+def effective_settings(args, sc) -> dict:
+    """What this run used beyond the scenario's name: the command-line overrides, the faults
+    (with seeds) and the time limit; recorded in ``--json`` and in the figure's title."""
+    overrides = {k: getattr(args, k) for k in ("ego_speed", "nv_speed", "nv_offset",
+                                                "nv_weights", "duration")
+                 if getattr(args, k, None) is not None}
+    return {
+        "scenario_source": args.scenario,
+        "overrides": {k: list(v) if isinstance(v, tuple) else v for k, v in overrides.items()},
+        "faults": {k: {"rate": v.rate, "seed": v.seed} for k, v in sc.faults.specs.items()},
+        "obs_noise_sigma": (list(sc.faults.obs_noise_sigma)
+                            if sc.faults.rate("obs_noise") > 0 else None),
+        "backend_requested": args.backend,
+        "time_limit_s": (args.time_limit if args.time_limit is not None
+                         else sc.ego_mpc.solve_time_limit_s),
+        "initial": {"ego_v0_m_s": sc.initial.ego_v0_m_s, "nv_v0_m_s": sc.initial.nv_v0_m_s,
+                    "nv_offset_m": sc.initial.nv_offset_m},
+        "nv_q": list(sc.nv_mpc.q),
+        "duration_s": sc.sim.duration_s,
+    }
+
+
+def settings_line(settings: dict) -> str:
+    """The overrides and faults in one line, for a figure's title ('' when there are none)."""
+    parts = [f"{k.replace('_', '-')} {v}" for k, v in settings["overrides"].items()]
+    parts += [f"fault {k} rate {v['rate']:g} seed {v['seed']}"
+              for k, v in settings["faults"].items()]
+    if settings["obs_noise_sigma"] is not None:
+        parts.append(f"obs-noise-sigma {settings['obs_noise_sigma']}")
+    return "; ".join(parts)
+
+
+def figure_stem(args, sc) -> str:
+    """``{scenario}_{method}``, plus the overrides, so variants of one scenario do not overwrite
+    each other's figures (e.g. ``A_aimpc_nv-offset-5``)."""
+    parts = [f"{sc.name}_{args.method}"]
+    for k in ("ego_speed", "nv_speed", "nv_offset", "nv_weights", "duration"):
+        v = getattr(args, k, None)
+        if v is not None:
+            v = "-".join(f"{x:g}" for x in v) if isinstance(v, tuple) else f"{v:g}"
+            parts.append(f"{k.replace('_', '-')}{v}")
+    for kind, spec in sorted(sc.faults.specs.items()):
+        parts.append(f"{kind}{spec.rate:g}s{spec.seed}")
+    return "_".join(parts)
 
 
 def scenario_with_overrides(args):
@@ -47,20 +101,61 @@ def cmd_run(args) -> int:
         sigma = (sc.faults.obs_noise_sigma if args.obs_noise_sigma is None
                  else tuple(args.obs_noise_sigma))
         sc = sc.replace(faults=FaultParams(specs=specs, obs_noise_sigma=sigma))
+        if args.obs_noise_sigma is not None and sc.faults.rate("obs_noise") == 0:
+            raise ValueError("--obs-noise-sigma sets the obs_noise fault's standard "
+                             "deviations, but no obs_noise fault is on (add --fault "
+                             "obs_noise:RATE[:SEED])")
     check_time_limit(args.time_limit)
     check_backend(args.backend)
     prepare_out_dir(args.out)
+    if args.animate:
+        check_animation_path(args.animate)
+    if args.meshcat_html:
+        check_html_path(args.meshcat_html)
+    meshcat = None
     with c_stdout_to_stderr():
-        run = run_closed_loop(sc, args.method, backend=args.backend,
-                              time_limit_s=args.time_limit)
+        if args.meshcat or args.meshcat_html:
+            meshcat = Meshcat()
+            start_recording(meshcat)
+            if args.meshcat:
+                print(f"Meshcat: open {meshcat.web_url()} (the run plays in real time)",
+                      file=sys.stderr, flush=True)
+        with progress_bar(sc.sim.duration_s, f"{sc.name} {args.method}", args.json,
+                          unit="s simulated") as bar:
+            run = run_closed_loop(sc, args.method, backend=args.backend,
+                                  time_limit_s=args.time_limit, meshcat=meshcat,
+                                  realtime_rate=1.0 if args.meshcat else None,
+                                  progress=sim_progress(bar))
         out = run.to_json()
+        out["settings"] = effective_settings(args, sc)
         if args.out:
-            paths = plot_run(run, args.out)
+            paths = plot_run(run, args.out, stem=figure_stem(args, sc),
+                             subtitle=settings_line(out["settings"]))
             out["figures"] = [str(p) for p in paths]
+        if args.animate:
+            out["animation"] = str(write_animation(run, args.animate))
+        if meshcat is not None:
+            finish_recording(meshcat)
+            if args.meshcat_html:
+                write_static_html(meshcat, args.meshcat_html)
+                out["meshcat_html"] = str(args.meshcat_html)
+    for w in run_warnings(run, args, sc):
+        print(f"aimpc: warning: {w}", file=sys.stderr)
     if args.json:
         print(json.dumps(jsonable(out)))
     else:
-        print_run_summary(sc, args.method, run, out, bool(args.out))
+        print_run_summary(sc, args.method, run, out, bool(args.out),
+                          auto_backend=args.backend == "auto")
+        if args.animate:
+            print(f"  animation: {out['animation']}")
+        if args.meshcat_html:
+            print(f"  Meshcat page: {out['meshcat_html']}")
+    if args.meshcat and not args.json and sys.stdin.isatty():
+        try:
+            input(f"Meshcat at {meshcat.web_url()} (the recording replays there); "
+                  "press Enter to exit ")
+        except EOFError:
+            pass
     return 0
 
 
@@ -74,7 +169,8 @@ def format_safety(sm: dict) -> str:
             f"ramp margin {f('ramp_margin_m', 'm', '.1f')}")
 
 
-def print_run_summary(sc, method: str, run, out: dict, figures: bool = False) -> None:
+def print_run_summary(sc, method: str, run, out: dict, figures: bool = False,
+                      auto_backend: bool = False) -> None:
     """The human-readable summary of one run (``aimpc run`` and ``aimpc sumo``)."""
     m = run.metrics
     st = out["solve_time_ms"]
@@ -92,13 +188,42 @@ def print_run_summary(sc, method: str, run, out: dict, figures: bool = False) ->
     print(f"  ego jerk RMS {m.ego_rms_jerk:.2f} m/s^3, peak {m.ego_max_jerk:.2f} m/s^3")
     print(f"  safety: {format_safety(out['safety'])}")
     if st["n"]:
+        chose = (f" (backend auto chose {out['backend']}; --backend bnb is the licence-free "
+                 f"solver the README times)" if auto_backend else "")
         print(f"  solve time [ms]: median {st['median']:.1f}, p95 {st['p95']:.1f}, "
-              f"max {st['max']:.1f} over {st['n']} steps")
+              f"max {st['max']:.1f} over {st['n']} steps{chose}")
     print(f"  step status: {out['solver_status_counts']}")
     if out["faults_injected"]:
         print(f"  faults injected: {out['faults_injected']}")
     if figures:
         print(f"  figures: {', '.join(out['figures'])}")
+
+
+def run_warnings(run, args, sc) -> list[str]:
+    """Things a user should not miss: every MPC step a fallback (e.g. a --time-limit too small
+    for any solve), or no step solved at all."""
+    out = []
+    steps = run.steps
+    if steps and not any(s.status in ("optimal", "time_limit_incumbent") for s in steps):
+        tl = args.time_limit if args.time_limit is not None else sc.ego_mpc.solve_time_limit_s
+        counts = run.status_counts()
+        out.append(f"no MPC step was solved ({counts}); the ego drove on fallbacks only"
+                   + (f" (per-step time limit {tl:g} s: too small?)" if tl is not None else ""))
+    return out
+
+
+def check_html_path(path) -> None:
+    """``ValueError`` (one line) unless ``path`` ends in .html and its folder can be created."""
+    p = Path(path)
+    if p.suffix.lower() not in (".html", ".htm"):
+        raise ValueError(f"--meshcat-html {str(path)[:120]!r}: the file must end in .html")
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"--meshcat-html {str(path)[:120]!r}: cannot create its folder "
+                         f"({exc.strerror or exc})") from None
+    if p.is_dir():
+        raise ValueError(f"--meshcat-html {str(path)[:120]!r} is a directory")
 
 
 def add_parser(sub) -> None:
@@ -125,8 +250,15 @@ def add_parser(sub) -> None:
                    help="inject a fault at RATE per control step (repeatable); KIND: "
                         "solver_fail, solver_none, solver_garbage, solver_timeout, "
                         "solver_timeout_incumbent, obs_noise, obs_drop, obs_hold")
-    r.add_argument("--obs-noise-sigma", type=floats3, metavar="S,V,A",
-                   help="obs_noise standard deviations [m, m/s, m/s^2]")
+    r.add_argument("--obs-noise-sigma", type=floats3_of("S,V,A"), metavar="S,V,A",
+                   help="obs_noise standard deviations [m, m/s, m/s^2]; needs --fault "
+                        "obs_noise:RATE (or an obs_noise fault in the scenario file)")
     r.add_argument("--out", metavar="DIR", help="write figures here")
+    r.add_argument("--animate", metavar="FILE.gif|FILE.mp4",
+                   help="write an animation: top view to scale with each MPC step's plans")
+    r.add_argument("--meshcat", action="store_true",
+                   help="show the run live in Drake's Meshcat (in real time; prints the URL)")
+    r.add_argument("--meshcat-html", metavar="FILE.html",
+                   help="record the Meshcat view and save it as one self-contained page")
     r.add_argument("--json", action="store_true", help="print exactly one JSON object")
     r.set_defaults(func=cmd_run)

@@ -1,1 +1,1 @@
-"""Figures of runs (matplotlib)."""
+"""Seeing a run: figures (matplotlib), diagram rendering, animations, Meshcat, progress."""

@@ -1,7 +1,6 @@
 """The command line: JSON fields, exit status 2 on bad input, the diagram."""
 
 import json
-import shutil
 import subprocess
 import sys
 
@@ -32,7 +31,10 @@ def test_run_json_fields(capsys, tmp_path):
     rec = d["trajectory"][0]
     assert {"t", "ego_s", "ego_v", "ego_a", "ego_l", "nv_s", "nv_v", "nv_a"} <= set(rec)
     assert rec["ego_v"] == pytest.approx(10.0) and rec["nv_v"] == pytest.approx(12.0)
-    assert (tmp_path / "A_cv.png").stat().st_size > 10_000
+    # The figure's name carries the override, so variants do not overwrite each other.
+    assert (tmp_path / "A_cv_duration2.png").stat().st_size > 10_000
+    assert d["settings"]["overrides"] == {"duration": 2.0}
+    assert d["settings"]["backend_requested"] == TEST_BACKEND
 
 
 @pytest.mark.parametrize("argv,needle", [
@@ -61,7 +63,6 @@ def test_malformed_scenario_file(tmp_path, capsys):
     assert "unknown key" in capsys.readouterr().err
 
 
-@pytest.mark.skipif(shutil.which("dot") is None, reason="Graphviz 'dot' not installed")
 def test_diagram_renders(tmp_path):
     r = subprocess.run([sys.executable, "-m", "aimpc_drake.cli", "diagram", "--out",
                         str(tmp_path)], capture_output=True, text=True, timeout=120)

@@ -1,0 +1,72 @@
+"""``PlanRecorder``: what the ego controller planned at each MPC step, as it was at that step.
+
+Inputs: ``ego_plan`` ((N+1)*5) and ``nv_plan`` ((N+1)*3) from the ego controller, and ``alpha``
+(3, optional: the imputed NV weights; unconnected means none).  One periodic unrestricted update
+at the controller's own times ``k dt`` writes into the recorder's abstract state.  All
+unrestricted updates at one time see the same context, so at ``k dt`` the recorder reads the
+``alpha`` that the controller's update at ``k dt`` uses, and the plans of step ``k - 1`` (which
+that update is about to replace).  `assemble` shifts them back by one step and takes the last
+step's plans from the controller's outputs after the run.
+
+An update at the controller's own times adds no integration step boundary, so recording changes
+no number of the run (tested: trajectories identical with and without it).  A step whose
+controller had no plan (a safe stop) records NaN plans.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+
+@dataclass(frozen=True)
+class RecordedPlans:
+    t: np.ndarray      # (K,) step times t_k
+    alpha: np.ndarray  # (K, 3) alpha used at t_k (NaN where none is connected)
+    ego: np.ndarray    # (K, N+1, 5) the ego plan made at t_k
+    nv: np.ndarray     # (K, N+1, 3) the NV prediction made at t_k
+
+
+@dataclass(frozen=True)
+class _Log:
+    t: tuple = ()
+    alpha: tuple = ()
+    ego_prev: tuple = ()  # plans of the previous step, as read at t_k
+    nv_prev: tuple = ()
+
+
+class PlanRecorder(LeafSystem):
+    def __init__(self, N: int, dt_s: float):
+        super().__init__()
+        self.N = int(N)
+        self._ego_in = self.DeclareVectorInputPort("ego_plan", (self.N + 1) * 5)
+        self._nv_in = self.DeclareVectorInputPort("nv_plan", (self.N + 1) * 3)
+        self._alpha_in = self.DeclareVectorInputPort("alpha", 3)
+        self._state = self.DeclareAbstractState(AbstractValue.Make(_Log()))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(dt_s, 0.0, self._record)
+
+    def _record(self, context, state) -> None:
+        r = context.get_abstract_state(self._state).get_value()
+        a = (np.asarray(self._alpha_in.Eval(context), float).copy()
+             if self._alpha_in.HasValue(context) else np.full(3, np.nan))
+        ego = np.asarray(self._ego_in.Eval(context), float).reshape(self.N + 1, 5).copy()
+        nv = np.asarray(self._nv_in.Eval(context), float).reshape(self.N + 1, 3).copy()
+        new = _Log(r.t + (float(context.get_time()),), r.alpha + (a,), r.ego_prev + (ego,),
+                   r.nv_prev + (nv,))
+        state.get_mutable_abstract_state(self._state).set_value(new)
+
+    def assemble(self, context, ego_plan_now: np.ndarray, nv_plan_now: np.ndarray
+                 ) -> RecordedPlans:
+        """The per-step plans; ``*_plan_now``: the controller's plan outputs at the end of the
+        run (the plans of the last step)."""
+        r = context.get_abstract_state(self._state).get_value()
+        K, n1 = len(r.t), self.N + 1
+        if K == 0:
+            return RecordedPlans(np.zeros(0), np.zeros((0, 3)), np.zeros((0, n1, 5)),
+                                 np.zeros((0, n1, 3)))
+        ego = np.array(r.ego_prev[1:] + (np.asarray(ego_plan_now, float).reshape(n1, 5),))
+        nv = np.array(r.nv_prev[1:] + (np.asarray(nv_plan_now, float).reshape(n1, 3),))
+        return RecordedPlans(np.array(r.t), np.array(r.alpha), ego, nv)

@@ -1,0 +1,109 @@
+"""Render the closed-loop diagram (Drake's Graphviz string) to SVG and PNG.
+
+Two renderers, the same ``dot`` command line: the system's Graphviz ``dot`` where it is on the
+PATH, else ``graphviz-pure`` (a self-contained Rust port of Graphviz 16.1.0 that ``pip install``
+brings along as a core dependency; wheels for Linux x86-64/aarch64, macOS and Windows).  So
+``aimpc diagram`` works after ``pip install -e .`` on a machine without system Graphviz.
+
+Two views are written per method: ``closed_loop_{method}`` (every system of the diagram, loggers
+included, full class names: what Drake built) and ``closed_loop_{method}_loop`` (the feedback loop
+only: the loggers left out and class names without their module path, about 3.5:1, for a README).
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+from ..diagram import build_closed_loop
+
+RENDERERS = ("auto", "dot", "graphviz-pure")
+FORMATS = ("svg", "png")
+_NODE = re.compile(r"^(s\w+) \[shape=none.*?^>\];\n", re.S | re.M)
+
+
+def closed_loop_dot(scenario, method: str) -> str:
+    """Drake's Graphviz string of the closed loop of ``method`` (depth 1: the LeafSystems)."""
+    return build_closed_loop(scenario, method).diagram.GetGraphvizString(max_depth=1)
+
+
+def loop_only(dot_src: str) -> str:
+    """The same graph without the loggers (``VectorLogSink``, ``PlanRecorder``) and the edges into
+    them, class names shortened to their last component."""
+    logs = {m.group(1) for m in _NODE.finditer(dot_src)
+            if "<B>VectorLogSink</B>" in m.group(0) or "PlanRecorder</B>" in m.group(0)}
+    out = _NODE.sub(lambda m: "" if m.group(1) in logs else m.group(0), dot_src)
+    lines = [ln for ln in out.split("\n")
+             if not ("->" in ln and ln.split("->")[1].strip().split(":")[0] in logs)]
+    return re.sub(r"<B>aimpc_drake\.[\w.]*\.(\w+)</B>", r"<B>\1</B>", "\n".join(lines))
+
+
+def _graphviz_pure() -> str | None:
+    """The ``graphviz-pure`` executable: on the PATH, or next to this interpreter (a venv that
+    was not activated)."""
+    found = shutil.which("graphviz-pure")
+    if found:
+        return found
+    exe = "graphviz-pure.exe" if sys.platform == "win32" else "graphviz-pure"
+    for d in (sysconfig.get_path("scripts"), str(Path(sys.executable).parent)):
+        p = Path(d) / exe
+        if p.is_file():
+            return str(p)
+    return None
+
+
+def find_renderer(prefer: str = "auto") -> tuple[str, str]:
+    """``(name, executable)`` of the renderer to use; ``ValueError`` (one line) if none is."""
+    if prefer not in RENDERERS:
+        raise ValueError(f"--renderer {prefer!r}: allowed {', '.join(RENDERERS)}")
+    if prefer in ("auto", "dot"):
+        dot = shutil.which("dot")
+        if dot:
+            return "dot", dot
+        if prefer == "dot":
+            raise ValueError("--renderer dot: Graphviz 'dot' is not on the PATH (use --renderer "
+                             "auto or graphviz-pure)")
+    gp = _graphviz_pure()
+    if gp:
+        return "graphviz-pure", gp
+    raise ValueError("no Graphviz renderer: neither 'dot' nor 'graphviz-pure' is installed "
+                     "(pip install graphviz-pure, a dependency of aimpc-drake)")
+
+
+def render(dot_src: str, path: str | Path, fmt: str, executable: str,
+           timeout_s: float = 120.0) -> Path:
+    """Run ``executable -T{fmt}`` on ``dot_src``, writing ``path``; ``OSError`` on failure."""
+    if fmt not in FORMATS:
+        raise ValueError(f"format {fmt!r}: allowed {', '.join(FORMATS)}")
+    path = Path(path)
+    r = subprocess.run([executable, f"-T{fmt}", "-o", str(path)], input=dot_src.encode(),
+                       capture_output=True, timeout=timeout_s)
+    if r.returncode != 0 or not path.is_file():
+        msg = r.stderr.decode(errors="replace").strip().splitlines()
+        raise OSError(f"{Path(executable).name} -T{fmt} failed (status {r.returncode})"
+                      + (f": {msg[-1][:200]}" if msg else ""))
+    return path
+
+
+def write_diagrams(scenario, methods, out_dir: str | Path, renderer: str = "auto"
+                   ) -> tuple[str, list[Path]]:
+    """Write ``.dot``, ``.svg`` and ``.png`` of both views for each method into ``out_dir``.
+    Returns ``(renderer used, paths)``."""
+    renderer_name, exe = find_renderer(renderer)
+    out = Path(out_dir)
+    written: list[Path] = []
+    for method in methods:
+        full = closed_loop_dot(scenario, method)
+        name = method.replace(":", "_").replace(",", "_")  # fixed:QS,QV,QA -> a file name
+        for stem, src in ((f"closed_loop_{name}", full),
+                          (f"closed_loop_{name}_loop", loop_only(full))):
+            dot_path = out / f"{stem}.dot"
+            dot_path.write_text(src)
+            written.append(dot_path)
+            for fmt in FORMATS:
+                written.append(render(src, out / f"{stem}.{fmt}", fmt, exe))
+    return renderer_name, written

@@ -1,0 +1,226 @@
+"""Seeing a run: the diagram without system Graphviz, the recorded plans, the animation, the
+Meshcat page, progress bars."""
+
+import base64
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from aimpc_drake.cli import main
+from aimpc_drake.params import load_scenario
+from aimpc_drake.simulate import run_closed_loop
+from aimpc_drake.viz import render
+from aimpc_drake.viz.animate import FRAME_PX, frame_times, render_frames, write_animation
+from aimpc_drake.viz.progress import progress_bar, progress_enabled
+
+from tests.helpers import REPO_ROOT, TEST_BACKEND
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _png_size(path: Path) -> tuple[int, int]:
+    data = path.read_bytes()
+    assert data[:8] == PNG_MAGIC
+    return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+# ---------------------------------------------------------------- diagram
+def test_diagram_renders_without_system_graphviz(tmp_path, monkeypatch):
+    """Even where Graphviz is installed: hide `dot`, the pip renderer must do it all."""
+    real_which = shutil.which
+    monkeypatch.setattr(render.shutil, "which",
+                        lambda name, *a, **k: None if name == "dot" else real_which(name, *a, **k))
+    name, exe = render.find_renderer("auto")
+    assert name == "graphviz-pure"
+    with pytest.raises(ValueError, match="not on the PATH"):
+        render.find_renderer("dot")
+    used, paths = render.write_diagrams(load_scenario("A"), ("aimpc", "cv"), tmp_path)
+    assert used == "graphviz-pure"
+    assert len(paths) == 2 * 2 * 3  # methods x views x (dot, svg, png)
+    full = (tmp_path / "closed_loop_aimpc.svg").read_text()
+    for sys_name in ("ego_controller", "nv_controller", "nv_weight_estimator", "ego_plant",
+                     "log_plans"):
+        assert sys_name in full
+    loop = (tmp_path / "closed_loop_aimpc_loop.svg").read_text()
+    assert "nv_weight_estimator" in loop and "VectorLogSink" not in loop
+    assert "PlanRecorder" not in loop and "aimpc_drake.systems" not in loop
+    # cv has no estimator
+    assert "nv_weight_estimator" not in (tmp_path / "closed_loop_cv.svg").read_text()
+    w_full, h_full = _png_size(tmp_path / "closed_loop_aimpc.png")
+    w_loop, h_loop = _png_size(tmp_path / "closed_loop_aimpc_loop.png")
+    assert w_loop < 0.7 * w_full and w_loop / h_loop < 4.5  # fits a README column
+
+
+def test_cli_diagram_with_path_lacking_dot(tmp_path):
+    """A fresh machine: no `dot` on the PATH, graphviz-pure found next to the interpreter."""
+    env = dict(os.environ, PATH=str(tmp_path / "empty"),
+               PYTHONPATH=str(REPO_ROOT))
+    r = subprocess.run([sys.executable, "-m", "aimpc_drake.cli", "diagram", "--out",
+                        str(tmp_path / "d")], capture_output=True, text=True, timeout=120,
+                       env=env)
+    assert r.returncode == 0, r.stderr
+    assert "graphviz-pure" in r.stderr
+    assert _png_size(tmp_path / "d" / "closed_loop_aimpc.png")[0] > 500
+
+
+def test_loop_only_drops_loggers_and_their_edges():
+    src = render.closed_loop_dot(load_scenario("A"), "aimpc")
+    out = render.loop_only(src)
+    n_edges = lambda s: len(re.findall(r"->", s))  # noqa: E731
+    # 7 VectorLogSinks + 1 PlanRecorder in aimpc: their input edges go, the loop's stay.
+    assert src.count("<B>VectorLogSink</B>") == 8 and out.count("VectorLogSink") == 0
+    assert n_edges(src) - n_edges(out) == 8 + 3
+
+
+# ---------------------------------------------------------------- recorded plans
+@pytest.fixture(scope="module")
+def run_a():
+    # 2.4 s of study A with aiMPC: includes the safe stop at t = 2.0 s.
+    return run_closed_loop(load_scenario("A"), "aimpc", backend=TEST_BACKEND, duration_s=2.4,
+                           hindrance=False)
+
+
+def test_plans_are_those_of_each_step(run_a):
+    r = run_a
+    N = r.scenario.ego_mpc.N
+    assert r.ego_plans.shape == (len(r.steps), N + 1, 5)
+    assert r.nv_plans.shape == (len(r.steps), N + 1, 3)
+    np.testing.assert_allclose(r.plan_t, [s.t for s in r.steps], atol=1e-12)
+    statuses = [s.status for s in r.steps]
+    assert "fallback_safe_stop" in statuses
+    for k, st in enumerate(r.steps):
+        i = int(np.argmin(np.abs(r.t - st.t)))
+        if st.status == "fallback_safe_stop":
+            assert np.all(np.isnan(r.ego_plans[k]))
+            continue
+        # A plan starts at the states measured at its own step (not the previous step's).
+        np.testing.assert_allclose(r.ego_plans[k, 0, :4], r.ego[i, :4], atol=1e-9)
+        np.testing.assert_allclose(r.nv_plans[k, 0], r.nv[i], atol=1e-9)
+        # Its first input is the command the step applied.
+        assert abs(r.steps[k].command[0] - r.ego_plans[k, 1, 2]) < 10  # finite, sane
+    # The weights each step used are the estimator's output at that step.
+    np.testing.assert_allclose(r.plan_alpha, r.alpha[:len(r.plan_alpha)], atol=1e-12)
+    # Consecutive plans differ (they are not one plan repeated).
+    assert not np.allclose(r.ego_plans[0], r.ego_plans[1])
+
+
+# ---------------------------------------------------------------- animation
+def test_animation_frames(run_a, tmp_path):
+    frames = render_frames(run_a, fps=5.0)
+    n = int(np.floor(run_a.t[-1] * 5.0 + 1e-6)) + 1  # 0, 0.2, ... up to the last sample
+    assert len(frames) == len(frame_times(run_a, 5.0)) == n >= 12
+    assert frames[0].shape == (FRAME_PX[1], FRAME_PX[0], 3)
+    # The cars move, so the frames differ; the ego's blue (tab:blue 31,119,180) is drawn.
+    assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).sum() > 0
+    blue = np.all(np.abs(frames[0].astype(int) - (31, 119, 180)) < 12, axis=2)
+    assert blue.sum() > 200
+    p = write_animation(run_a, tmp_path / "a.gif", fps=5.0)
+    import imageio.v3 as iio
+
+    back = iio.imread(p)
+    assert back.shape[0] == n and back.shape[1:3] == (FRAME_PX[1], FRAME_PX[0])
+
+
+def test_animation_mp4(run_a, tmp_path):
+    pytest.importorskip("imageio_ffmpeg")
+    p = write_animation(run_a, tmp_path / "a.mp4", fps=5.0)
+    import imageio.v2 as iio2
+
+    with iio2.get_reader(p, format="FFMPEG") as rd:
+        n = sum(1 for _ in rd)
+    assert n == len(frame_times(run_a, 5.0))
+
+
+def test_cli_animate_and_bad_extension(tmp_path, capsys):
+    rc = main(["run", "--scenario", "A", "--method", "cv", "--backend", TEST_BACKEND,
+               "--duration", "0.8", "--animate", str(tmp_path / "x.gif")])
+    assert rc == 0 and (tmp_path / "x.gif").stat().st_size > 10_000
+    assert main(["run", "--duration", "0.8", "--animate", str(tmp_path / "x.avi")]) == 2
+    err = capsys.readouterr().err
+    assert "must end in .gif or .mp4" in err and "Traceback" not in err
+    assert main(["run", "--duration", "0.8", "--meshcat-html", str(tmp_path / "x.txt")]) == 2
+
+
+# ---------------------------------------------------------------- Meshcat
+def _meshcat_messages(html: str) -> list[bytes]:
+    return [base64.b64decode(m) for m in
+            re.findall(r'data:application/octet-binary;base64,([A-Za-z0-9+/=]+)', html)]
+
+
+def test_meshcat_html_contains_the_recording(tmp_path):
+    msgpack = pytest.importorskip("msgpack")
+    page = tmp_path / "b.html"
+    rc = main(["run", "--scenario", "B", "--method", "aimpc", "--backend", TEST_BACKEND,
+               "--duration", "2.0", "--meshcat-html", str(page), "--json"])
+    assert rc == 0
+    html = page.read_text()
+    assert 500_000 < len(html) < 10_000_000
+    assert "<script src=\"http" not in html  # self-contained: no external script
+    msgs = [msgpack.unpackb(b, raw=False) for b in _meshcat_messages(html)]
+    anims = [m for m in msgs if m.get("type") == "set_animation"]
+    assert len(anims) == 1
+    tracks = {a["path"]: a["clip"]["tracks"] for a in anims[0]["animations"]}
+    # The cars move in the recording: one keyframe per 0.05 s publish, positions changing.
+    ego = tracks["/cars/ego"]
+    pos = [t for t in ego if t["name"] == ".position"][0]["keys"]
+    assert len(pos) == 41  # 0 .. 2.0 s
+    assert pos[-1]["value"][0] > pos[0]["value"][0] + 15  # the ego drove > 15 m
+    # One plan object per step with a plan, each shown at its own step.
+    plan_paths = sorted(p for p in tracks if p.startswith("/plans/step_"))
+    assert len(plan_paths) == 5  # steps at 0, 0.4, ..., 1.6 s
+    objects = {m["path"] for m in msgs if m.get("type") == "set_object"}
+    assert "/plans/step_004/ego" in objects and "/cars/nv" in objects
+
+
+@pytest.mark.skipif(shutil.which("chromium") is None, reason="chromium is not installed")
+def test_meshcat_page_screenshot(tmp_path):
+    page = tmp_path / "b.html"
+    assert main(["run", "--scenario", "B", "--method", "aimpc", "--backend", TEST_BACKEND,
+                 "--duration", "1.2", "--meshcat-html", str(page), "--json"]) == 0
+    shot = tmp_path / "shot.png"
+    r = subprocess.run(["chromium", "--headless=new", "--no-sandbox", "--use-angle=swiftshader",
+                        "--enable-unsafe-swiftshader", "--window-size=1000,600",
+                        "--virtual-time-budget=5000", f"--screenshot={shot}",
+                        page.as_uri()], capture_output=True, timeout=180)
+    assert shot.exists(), r.stderr[-500:]
+    import imageio.v3 as iio
+
+    img = iio.imread(shot)[..., :3].astype(int)
+    # The scene is drawn: the grey road and the orange ramp-end wall cover real areas.
+    grey = np.all(np.abs(img - img.mean(axis=2, keepdims=True)) < 6, axis=2) & (
+        img[..., 0] < 140)
+    assert grey.mean() > 0.02
+    assert (img.std(axis=(0, 1)) > 5).all()
+
+
+# ---------------------------------------------------------------- progress
+def test_progress_silent_unless_terminal(tmp_path):
+    with open(tmp_path / "log", "w") as f:
+        assert not progress_enabled(False, f)
+        with progress_bar(10, "x", stream=f) as bar:
+            bar.update(10)
+    assert (tmp_path / "log").read_text() == ""
+    import fcntl
+    import select
+    import struct
+    import termios
+
+    master, slave = os.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+    with os.fdopen(slave, "w") as tty:
+        assert progress_enabled(False, tty)
+        assert not progress_enabled(True, tty)  # --json
+        with progress_bar(4, "sim", stream=tty) as bar:
+            for _ in range(4):
+                bar.update(1)
+        tty.flush()
+        ready, _, _ = select.select([master], [], [], 5.0)
+        out = os.read(master, 10_000).decode(errors="replace") if ready else ""
+    os.close(master)
+    assert "sim" in out and "/4" in out
