@@ -84,6 +84,8 @@ def example_scenario_yaml() -> str:
              "name: example", 'description: "every key at its default"', "paper_result:",
              '  aimpc: "text printed beside this method\'s row by aimpc reproduce"']
     for section, cls in SECTIONS:
+        if section not in params._SECTIONS:  # e.g. the sweep's ranges: not scenario keys
+            continue
         notes = _comments(cls)
         lines.append(f"{section}:")
         default = cls()

@@ -58,6 +58,30 @@ initial:
   nv_offset_m: 0.0  # NV start minus ego start; open: side by side (ambiguous case)
 sim:
   duration_s: 8.0  # paper Table "Simulation parameters"
+nv_driver:
+  model: 'qcqp'  # qcqp | idm | aggressive | replay (see NV_MODELS)
+  period_s: 0.1  # [s] update period of idm/aggressive/replay: SUMO's step, a human's reaction scale, 4 updates per ego period
+  idm_a_m_s2: 1.5  # [m/s^2] IDM maximum acceleration a; Treiber's highway value
+  idm_b_m_s2: 2.0  # [m/s^2] IDM comfortable deceleration b; Treiber's value
+  idm_T_s: 1.5  # [s] IDM desired time headway T; Treiber's highway value
+  idm_s0_m: 2.0  # [m] IDM jam distance s0 (bumper to bumper); Treiber's value
+  idm_delta: 4.0  # IDM acceleration exponent delta; Treiber's value
+  aggr_range_m: 15.0  # [m] the aggressive NV contests a cut-in whose rear bumper is at most this far ahead of its front (about 1 s at 16 m/s)
+  aggr_dv_m_s: 4.0  # [m/s] it speeds up to at most v_ref + this while contesting
+  aggr_commit_lanes: 0.1  # [lane] the ego's lateral progress out of the acceleration lane (l above this) that the NV reads as a cut-in attempt
+  replay_csv: ''  # CSV path (t,s,v,a; t uniform from the first row) for replay; positions are shifted so row 1 is the NV's start
+  replay_k_s: 0.5  # [1/s^2] replay tracker position gain (drift correction)
+  replay_k_v: 1.5  # [1/s] replay tracker speed gain (critically damped with k_s)
+sumo:
+  step_s: 0.1  # [s] SUMO step; 4 per ego period (SUMO's default is 1 s, too coarse for a 0.4 s controller)
+  seed: 42  # SUMO's random seed (Krauss dawdling), fixed: reproducible
+  lateral_resolution_m: 0.1  # [m] sublane width: the ego's lateral motion is ours to 0.1 m, and a straddling ego is the NV's leader
+  krauss_sigma: 0.5  # Krauss driver imperfection; SUMO's default
+  krauss_tau_s: 1.0  # [s] Krauss reaction time / desired headway; SUMO's default
+  nv_accel_m_s2: 2.6  # [m/s^2] NV maximum acceleration (Krauss); SUMO's default
+  nv_decel_m_s2: 4.5  # [m/s^2] NV comfortable deceleration (Krauss); SUMO's default
+  nv_min_gap_m: 2.5  # [m] NV standstill gap (Krauss); SUMO's default
+  ssm_range_m: 100.0  # [m] SSM device detection range; covers every encounter here
 faults:  # off by default; KIND: {rate: probability per MPC step, seed: int}
   solver_fail: {rate: 0.0, seed: 0}
   solver_none: {rate: 0.0, seed: 0}

@@ -39,7 +39,8 @@ def loop_only(dot_src: str) -> str:
     out = _NODE.sub(lambda m: "" if m.group(1) in logs else m.group(0), dot_src)
     lines = [ln for ln in out.split("\n")
              if not ("->" in ln and ln.split("->")[1].strip().split(":")[0] in logs)]
-    return re.sub(r"<B>aimpc_drake\.[\w.]*\.(\w+)</B>", r"<B>\1</B>", "\n".join(lines))
+    return re.sub(r"<B>aimpc_drake\.[\w.]*\.(\w+?)(_\[float\])?</B>", r"<B>\1</B>",
+                  "\n".join(lines))
 
 
 def _graphviz_pure() -> str | None:

@@ -224,3 +224,62 @@ def test_progress_silent_unless_terminal(tmp_path):
         out = os.read(master, 10_000).decode(errors="replace") if ready else ""
     os.close(master)
     assert "sim" in out and "/4" in out
+
+
+# ---------------------------------------------------------------- newcomer's papercuts
+def test_example_scenario_file_is_complete_and_current():
+    from dataclasses import fields
+
+    from aimpc_drake import paramdoc, params
+    from aimpc_drake.params import Scenario
+
+    path = REPO_ROOT / "docs" / "scenario-example.yaml"
+    assert path.read_text() == paramdoc.example_scenario_yaml(), \
+        "regenerate: python -m aimpc_drake.paramdoc --example > docs/scenario-example.yaml"
+    sc = load_scenario(path)
+    d = Scenario()
+    # Every key at its default: the loaded scenario is the default one (bar name and faults).
+    assert sc.replace(name=d.name, description=d.description, paper_result=d.paper_result,
+                      faults=d.faults) == d
+    assert set(sc.faults.specs) == set(params.FAULT_KINDS)
+    assert all(spec.rate == 0.0 for spec in sc.faults.specs.values())
+    import yaml
+
+    data = yaml.safe_load(path.read_text())
+    for section, cls in params._SECTIONS.items():  # every section and field is shown
+        assert {f.name for f in fields(cls)} == set(data[section]), section
+
+
+def test_obs_noise_sigma_without_the_fault_is_refused(capsys):
+    assert main(["run", "--duration", "0.4", "--obs-noise-sigma", "0.3,0.1,0.1"]) == 2
+    err = capsys.readouterr().err
+    assert "no obs_noise fault is on" in err
+    with pytest.raises(SystemExit) as exc:  # argparse's own error: exit 2, one line
+        main(["run", "--duration", "0.4", "--obs-noise-sigma", "1,2"])
+    assert exc.value.code == 2
+    assert "S,V,A" in capsys.readouterr().err  # not QS,QV,QA
+
+
+def test_tiny_time_limit_warns_and_settings_recorded(capsys):
+    import json
+
+    rc = main(["run", "--scenario", "A", "--backend", TEST_BACKEND, "--duration", "0.8",
+               "--time-limit", "1e-9", "--nv-offset", "-2", "--fault", "obs_drop:0.5:7",
+               "--json"])
+    assert rc == 0
+    cap = capsys.readouterr()
+    d = json.loads(cap.out)
+    assert "optimal" not in d["solver_status_counts"]
+    assert "warning: no MPC step was solved" in cap.err and "1e-09 s" in cap.err
+    s = d["settings"]
+    assert s["overrides"] == {"nv_offset": -2.0, "duration": 0.8}
+    assert s["faults"] == {"obs_drop": {"rate": 0.5, "seed": 7}}
+    assert s["time_limit_s"] == 1e-9 and s["initial"]["nv_offset_m"] == -2.0
+
+
+def test_figure_names_differ_per_variant(tmp_path):
+    for off in ("-3", "3"):
+        assert main(["run", "--scenario", "A", "--method", "cv", "--backend", TEST_BACKEND,
+                     "--duration", "0.8", "--nv-offset", off, "--out", str(tmp_path)]) == 0
+    names = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert names == ["A_cv_nv-offset-3_duration0.8.png", "A_cv_nv-offset3_duration0.8.png"]
