@@ -48,7 +48,15 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--speeds", action="store_true", help="also perturb both speeds by +-1 m/s")
     ap.add_argument("--backend", default="bnb")
+    ap.add_argument("--plot-only", action="store_true",
+                    help="redraw sensitivity.png from the sensitivity.json in --out; run nothing")
     args = ap.parse_args(argv)
+    if args.plot_only:
+        src = Path(args.out) / "sensitivity.json"
+        if not src.is_file():
+            ap.error(f"--plot-only: {src} does not exist (run the study first)")
+        _plot(json.loads(src.read_text()), Path(args.out) / "sensitivity.png")
+        return 0
     offsets = np.linspace(-10, 10, 5 if args.quick else 21)
     dv = (-1.0, 0.0, 1.0) if args.speeds else (0.0,)
     out = Path(args.out)
@@ -134,7 +142,7 @@ def _plot(rows, path) -> None:
         recs = [r for r in row["records"] if r["dv_ego"] == 0 and r["dv_nv"] == 0]
         x = [r["offset"] for r in recs]
         y = [levels[r["outcome"]] for r in recs]
-        ax.plot(x, y, "o-", ms=3)
+        ax.plot(x, y, "o", ms=4)  # categories: points, no lines between outcomes
         ax.axhline(levels[row["paper"]], color="tab:green", ls="--", lw=1)
         ax.set_yticks(range(4), list(levels))
         ax.set_ylim(-0.5, 3.5)

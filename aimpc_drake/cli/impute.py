@@ -29,10 +29,22 @@ def cmd_impute(args) -> int:
     if args.json:
         print(json.dumps(jsonable(out)))
     else:
-        for row in out["alpha_history"]:
-            print(f"t = {row[0]:7.2f} s  alpha = ({row[1]:.3f}, {row[2]:.3f}, {row[3]:.3f})")
+        statuses = out.get("status_history") or [None] * len(out["alpha_history"])
+        held = 0
+        for row, status in zip(out["alpha_history"], statuses):
+            note = ""
+            if status is not None and status != "ok":  # the previous estimate is kept
+                held += 1
+                note = f"  held: this window was not fitted ({status})"
+            print(f"t = {row[0]:7.2f} s  alpha = ({row[1]:.3f}, {row[2]:.3f}, "
+                  f"{row[3]:.3f}){note}")
         a = out["alpha_final"]
         print(f"final: alpha_s = {a[0]:.3f}, alpha_v = {a[1]:.3f}, alpha_a = {a[2]:.3f}")
+        if held:
+            prior = (" (windows before the first fit hold the initial estimate, equal weights)"
+                     if statuses[0] != "ok" else "")
+            print(f"{held} of {len(statuses)} windows were not fitted and hold the previous "
+                  f"estimate{prior}")
     return 0
 
 

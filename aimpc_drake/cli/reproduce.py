@@ -151,12 +151,17 @@ def make_figures(result: dict, out_dir: str | Path) -> list[Path]:
         for i, (name, c) in enumerate(zip(("alpha_s", "alpha_v", "alpha_a"),
                                           ("tab:green", "tab:orange", "tab:purple"))):
             ax.step(run.alpha_t, run.alpha[:, i], where="post", color=c, label=name)
-            ax.axhline(q[i], color=c, ls="--", lw=1)
+        for i, (name, c) in enumerate(zip(("alpha_s", "alpha_v", "alpha_a"),
+                                          ("tab:green", "tab:orange", "tab:purple"))):
+            # Dashes offset per weight, so true weights that coincide (C: 0.5, 0.5) show both
+            # colours alternating instead of the last one drawn.
+            ax.axhline(q[i], color=c, lw=1.4, linestyle=(4 * i, (4, 8)),
+                       label=f"true {name} = {q[i]:.2f}")
         ax.set_ylim(-0.05, 1.05)
         ax.set_xlabel("t [s]")
         ax.set_ylabel("imputed weight")
         ax.set_title(f"Study {study}: online imputation (true weights dashed)", fontsize=9)
-        ax.legend(fontsize=7, ncol=3)
+        ax.legend(fontsize=7, ncol=2)
         fig.tight_layout()
         p = out / f"study{study}_imputation.png"
         fig.savefig(p, dpi=110)

@@ -596,8 +596,22 @@ def run_case(c):
 
 
 def main():
-    only = sys.argv[1:]
+    import argparse
+
+    ap = argparse.ArgumentParser(description="Adversarial audit of the aimpc CLI (about 390 "
+                                 "invocations). Writes results.json to $CLI_AUDIT_DIR "
+                                 f"(now {ROOT}).")
+    ap.add_argument("only", nargs="*", metavar="NAME_PART",
+                    help="run only the cases whose name contains one of these")
+    ap.add_argument("--list", action="store_true", help="list the case names and exit")
+    args = ap.parse_args()
+    only = args.only
     cases = [c for c in CASES if not only or any(o in c["name"] for o in only)]
+    if args.list:
+        print("\n".join(c["name"] for c in cases))
+        return
+    if not cases:
+        sys.exit(f"no case name contains any of {only}; nothing run, nothing written")
     names = [c["name"] for c in cases]
     assert len(set(names)) == len(names), [n for n in names if names.count(n) > 1]
     print(f"{len(cases)} cases", flush=True)

@@ -283,3 +283,12 @@ def test_figure_names_differ_per_variant(tmp_path):
                      "--duration", "0.8", "--nv-offset", off, "--out", str(tmp_path)]) == 0
     names = sorted(p.name for p in tmp_path.glob("*.png"))
     assert names == ["A_cv_nv-offset-3_duration0.8.png", "A_cv_nv-offset3_duration0.8.png"]
+
+
+def test_impute_says_which_windows_were_not_fitted(tmp_path, capsys):
+    p = tmp_path / "const.csv"  # constant speed at v_ref: nothing to identify
+    p.write_text("t,s,v,a\n" + "".join(f"{0.4 * k},{14 * 0.4 * k},14,0\n" for k in range(8)))
+    assert main(["impute", str(p), "--dt", "0.4", "--v-ref", "14"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("held: this window was not fitted") == 5
+    assert "5 of 5 windows were not fitted" in out
