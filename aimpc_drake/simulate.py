@@ -230,13 +230,15 @@ def collect_result(loop: ClosedLoop, ctx, scenario: Scenario, method: str, T: fl
     res = RunResult(scenario, method, metrics, t, ego, nv, cmd, nv_u[:, 0], steps,
                     safety=safety_measures(scenario, t, ego, nv))
     _, res.nv_status = _log(loop, ctx, "nv_status")
-    ctrl = loop.ego_controller
-    rec = loop.plans.assemble(loop.plans.GetMyContextFromRoot(ctx),
-                              ctrl.GetOutputPort("ego_plan").Eval(ctrl_ctx),
-                              ctrl.GetOutputPort("nv_plan").Eval(ctrl_ctx))
-    res.plan_t, res.plan_alpha, res.ego_plans, res.nv_plans = rec.t, rec.alpha, rec.ego, rec.nv
-    if method == "nonadaptive":
-        res.plan_alpha[:] = 1.0 / 3.0
+    if loop.plans is not None:
+        ctrl = loop.ego_controller
+        rec = loop.plans.assemble(loop.plans.GetMyContextFromRoot(ctx),
+                                  ctrl.GetOutputPort("ego_plan").Eval(ctrl_ctx),
+                                  ctrl.GetOutputPort("nv_plan").Eval(ctrl_ctx))
+        res.plan_t, res.plan_alpha, res.ego_plans, res.nv_plans = (rec.t, rec.alpha, rec.ego,
+                                                                  rec.nv)
+        if method == "nonadaptive":
+            res.plan_alpha[:] = 1.0 / 3.0
     if method == "aimpc":
         res.alpha_t, res.alpha = _log(loop, ctx, "alpha")
         _, res.estimator_status = _log(loop, ctx, "estimator_status")

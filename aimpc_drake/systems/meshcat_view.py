@@ -71,7 +71,7 @@ class MeshcatMergeView(LeafSystem):
         meshcat.SetProperty("/Grid", "visible", False)
         meshcat.SetProperty("/Axes", "visible", False)
         # A fixed camera over the first ~140 m, where an 8 s merge happens.
-        meshcat.SetCameraPose([70.0, -45.0, 38.0], [70.0, 3.7, 0.0])
+        meshcat.SetCameraPose([35.0, -32.0, 24.0], [75.0, 3.7, 0.0])
 
     def _publish(self, context) -> None:
         t = float(context.get_time())
