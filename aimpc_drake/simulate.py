@@ -237,8 +237,9 @@ def collect_result(loop: ClosedLoop, ctx, scenario: Scenario, method: str, T: fl
                                   ctrl.GetOutputPort("nv_plan").Eval(ctrl_ctx))
         res.plan_t, res.plan_alpha, res.ego_plans, res.nv_plans = (rec.t, rec.alpha, rec.ego,
                                                                   rec.nv)
-        if method == "nonadaptive":
-            res.plan_alpha[:] = 1.0 / 3.0
+        _, fixed_alpha = parse_method(method, scenario)
+        if fixed_alpha is not None:  # nonadaptive, oracle, fixed:...: the weights it used
+            res.plan_alpha[:] = fixed_alpha
     if method == "aimpc":
         res.alpha_t, res.alpha = _log(loop, ctx, "alpha")
         _, res.estimator_status = _log(loop, ctx, "estimator_status")

@@ -51,6 +51,9 @@ nv_mpc:
 estimator:
   r: 3  # observation window (1.2 s); paper
   alpha0: [0.3333333333333333, 0.3333333333333333, 0.3333333333333333]  # initial estimate; paper Figs.
+  fit: 'window'  # the paper's window fit; "receding" is exact but ~1 s/update
+  high_residual: 'keep'  # high-residual windows: keep the fit (open; chosen on the attribution study)
+  discount: 0.25  # fraction of the step taken on a high-residual window (open)
 initial:
   ego_v0_m_s: 10.0
   nv_v0_m_s: 12.0

@@ -55,7 +55,7 @@ def settings_line(settings: dict) -> str:
 def figure_stem(args, sc) -> str:
     """``{scenario}_{method}``, plus the overrides, so variants of one scenario do not overwrite
     each other's figures (e.g. ``A_aimpc_nv-offset-5``)."""
-    parts = [f"{sc.name}_{args.method}"]
+    parts = [f"{sc.name}_{args.method.replace(':', '_').replace(',', '_')}"]
     for k in ("ego_speed", "nv_speed", "nv_offset", "nv_weights", "duration"):
         v = getattr(args, k, None)
         if v is not None:
