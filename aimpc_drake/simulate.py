@@ -232,6 +232,7 @@ def collect_result(loop: ClosedLoop, ctx, scenario: Scenario, method: str, T: fl
     _, res.nv_status = _log(loop, ctx, "nv_status")
     if loop.plans is not None:
         ctrl = loop.ego_controller
+        ctrl_ctx = ctrl.GetMyContextFromRoot(ctx)
         rec = loop.plans.assemble(loop.plans.GetMyContextFromRoot(ctx),
                                   ctrl.GetOutputPort("ego_plan").Eval(ctrl_ctx),
                                   ctrl.GetOutputPort("nv_plan").Eval(ctrl_ctx))
