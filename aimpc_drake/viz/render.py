@@ -32,10 +32,10 @@ def closed_loop_dot(scenario, method: str) -> str:
 
 
 def loop_only(dot_src: str) -> str:
-    """The same graph without the loggers (``VectorLogSink``, ``PlanRecorder``) and the edges into
-    them, class names shortened to their last component."""
+    """The same graph without the loggers (``VectorLogSink``, ``AbstractLogger``,
+    ``PlanRecorder``) and the edges into them, class names shortened to their last component."""
     logs = {m.group(1) for m in _NODE.finditer(dot_src)
-            if "<B>VectorLogSink</B>" in m.group(0) or "PlanRecorder</B>" in m.group(0)}
+            if re.search(r"<B>[^<]*(LogSink|Logger|Recorder)[^<]*</B>", m.group(0))}
     out = _NODE.sub(lambda m: "" if m.group(1) in logs else m.group(0), dot_src)
     lines = [ln for ln in out.split("\n")
              if not ("->" in ln and ln.split("->")[1].strip().split(":")[0] in logs)]

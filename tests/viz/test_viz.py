@@ -72,10 +72,13 @@ def test_cli_diagram_with_path_lacking_dot(tmp_path):
 def test_loop_only_drops_loggers_and_their_edges():
     src = render.closed_loop_dot(load_scenario("A"), "aimpc")
     out = render.loop_only(src)
-    n_edges = lambda s: len(re.findall(r"->", s))  # noqa: E731
-    # 7 VectorLogSinks + 1 PlanRecorder in aimpc: their input edges go, the loop's stay.
-    assert src.count("<B>VectorLogSink</B>") == 8 and out.count("VectorLogSink") == 0
-    assert n_edges(src) - n_edges(out) == 8 + 3
+    nodes = dict(re.findall(r"^(s\w+) \[shape=none.*?<B>([^<]*)</B>", src, re.S | re.M))
+    logs = {n for n, cls in nodes.items() if re.search("LogSink|Logger|Recorder", cls)}
+    assert src.count("<B>VectorLogSink</B>") == 8 and "PlanRecorder" in src and len(logs) >= 9
+    edges = re.findall(r"^(s\w+):\w+:e -> (s\w+):", src, re.M)
+    kept = [e for e in edges if e[1] not in logs]
+    assert len(re.findall(r"->", out)) == len(kept) == 9  # the loop's 9 edges all stay
+    assert not re.search("LogSink|Logger|Recorder", out)
 
 
 # ---------------------------------------------------------------- recorded plans
