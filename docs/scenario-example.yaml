@@ -38,7 +38,7 @@ ego_mpc:
   terminal_weight: 5.0  # J^Terminal = terminal_weight * stage cost at x(N) (open)
   gap_m: 3.0  # "gap" in L + gap; open: ~1/4 s at merge speed
   max_lane_changes: 1  # lane command may change at most once per horizon (deviation)
-  solve_time_limit_s: 1.0  # [s] per-step MIQP wall-time limit (`aimpc run`, controller) unless --time-limit / time_limit_s is given: 2.5 periods, ~7x the slowest bnb step of the envelope audit; at the limit the best admissible incumbent is applied, else the ladder
+  solve_time_limit_s: 1.0  # [s] per-step MIQP wall-time limit (`aimpc run`, controller) unless --time-limit / time_limit_s is given: 2.5 periods, 14x the slowest bnb step's CPU time in the envelope audit; at the limit the best admissible incumbent is applied, else the fallback ladder
   soft_gap_fallback: false  # after a proven-infeasible MIQP, re-solve with the gap of the next 3 steps shrunk, before the safe stop; off: on the 9 such steps of the sensitivity study it kept 0.16-0.34 m less bumper gap than the safe stop (RMS jerk lower in 7)
 nv_mpc:
   dt_s: 0.4  # paper
