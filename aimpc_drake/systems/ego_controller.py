@@ -55,6 +55,7 @@ from ..faults import OBS_KINDS, SOLVER_KINDS, FaultInjector
 from ..formulations.joint_miqp import JointMiqp, MiqpUpdate, Plan
 from ..models import ego_continuous, zoh
 from ..params import EgoMpcParams, FaultParams, RoadParams, Scenario, VehicleParams
+from ..policy.references import first_reference
 from ..solvers import BACKENDS, solve
 from ..solvers.faulty import faulty_solve
 from ..solvers.merge_bnb import StructuredMergeBnb
@@ -360,13 +361,16 @@ class AimpcController(LeafSystem):
         x_ego = np.asarray(self._ego_in.Eval(context), float)
         x_nv = np.asarray(self._nv_in.Eval(context), float)
         alpha = self._alpha(context)
-        ego_s_ref0 = s.ego_s_ref0 if s.ego_s_ref0 is not None else float(x_ego[0])
-        nv_s_ref0 = s.nv_s_ref0 if s.nv_s_ref0 is not None else float(x_nv[0])
         ul_applied = int(round(s.command[1]))
         plan, res, detail, solver_status = None, None, "", "not_solved"
         update = None
         faults = self._obs_faults(context)
         notes = []
+        # The reference positions are fixed by the first *valid* observation (never by a NaN or
+        # a stale one), backed off to t = 0 along the reference speed (see policy.references).
+        ego_s_ref0 = first_reference(s.ego_s_ref0, x_ego, t, self.scenario.ego_mpc.v_ref_m_s)
+        nv_s_ref0 = first_reference(s.nv_s_ref0, None if "obs_hold" in faults else x_nv, t,
+                                    self.scenario.nv_v_ref)
 
         predicted = False
         if "obs_hold" in faults:  # stale, known from the (deterministic) schedule
@@ -382,6 +386,9 @@ class AimpcController(LeafSystem):
             predicted = True
         finite = (np.all(np.isfinite(x_ego)) and np.all(np.isfinite(x_nv))
                   and np.all(np.isfinite(alpha)))
+        if finite and nv_s_ref0 is None:
+            # The NV state is the plan's stand-in and no observation has been valid yet.
+            nv_s_ref0 = first_reference(None, x_nv, t, self.scenario.nv_v_ref)
         if finite:
             try:
                 update = self.miqp.update(t, x_ego, x_nv, ul_applied, alpha, ego_s_ref0,

@@ -1,0 +1,1 @@
+"""Pure decision functions of the ego controller (no LeafSystem): references, fallback, stop."""

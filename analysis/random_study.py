@@ -1,0 +1,214 @@
+"""Random closed-loop safety study: seeded, resumable, one command.
+
+Scenario i (i = 0..n-1) is drawn from ``numpy.random.default_rng([seed, i])`` on top of scenario A
+(every other parameter at its default): ego and NV initial speeds uniform in [5, 25] m/s, NV
+offset uniform in [-25, 25] m, NV weights on the simplex (a vertex with probability 0.2, an edge
+point with 0.2, a Dirichlet(1, 1, 1) interior point otherwise), all rounded to 4 decimals so that
+the printed ``aimpc run`` command reproduces the run exactly.  Every scenario is run once per
+method (aimpc, nonadaptive, cv, ca) with the ``bnb`` backend for the scenario's full 8 s.
+
+Safety is judged from the dense logs only, by :func:`aimpc_drake.metrics.safety_checks`
+(rectangle overlap, lane-band intrusion with overlapping bumpers, ramp overrun, v < 0), not
+from the controller's flags.
+
+Each finished run is appended as one JSON line to ``OUT/runs.jsonl``; a rerun skips the (i,
+method) pairs already there, so the study resumes where it stopped.  ``OUT/summary.json`` and
+``OUT/table.md`` (the table of docs/robustness.md) are rewritten at the end.
+
+Usage::
+
+    nice -n 10 python analysis/random_study.py --n 2000 --out out/random_study [--workers 2]
+    python analysis/random_study.py --out out/random_study --summary-only
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+METHODS = ("aimpc", "nonadaptive", "cv", "ca")
+SPEED_RANGE = (5.0, 25.0)   # [m/s]
+OFFSET_RANGE = (-25.0, 25.0)  # [m]
+
+
+def draw(seed: int, i: int) -> dict:
+    """Scenario i's initial speeds, offset and NV weights (deterministic in (seed, i))."""
+    rng = np.random.default_rng([seed, i])
+    ev, nv = (round(float(x), 2) for x in rng.uniform(*SPEED_RANGE, 2))
+    off = round(float(rng.uniform(*OFFSET_RANGE)), 2)
+    kind = rng.uniform()
+    if kind < 0.2:
+        q = np.eye(3)[rng.integers(3)]
+    elif kind < 0.4:
+        q = np.zeros(3)
+        j = rng.choice(3, 2, replace=False)
+        w = rng.uniform()
+        q[j[0]], q[j[1]] = w, 1 - w
+    else:
+        q = rng.dirichlet(np.ones(3))
+    q = np.round(q, 4)
+    q[np.argmax(q)] += round(1.0 - float(q.sum()), 4)
+    return {"i": i, "ego_speed": ev, "nv_speed": nv, "nv_offset": off,
+            "nv_weights": [round(float(x), 4) for x in q]}
+
+
+def command(sc: dict, method: str) -> str:
+    w = ",".join(f"{x:g}" for x in sc["nv_weights"])
+    return (f"aimpc run --scenario A --method {method} --backend bnb --ego-speed {sc['ego_speed']}"
+            f" --nv-speed {sc['nv_speed']} --nv-offset {sc['nv_offset']} --nv-weights {w} --json")
+
+
+def run_one(job: tuple[int, dict, str]) -> dict:
+    """One closed loop; returns its record (never raises: an exception is recorded)."""
+    seed, sc, method = job
+    from aimpc_drake.metrics import safety_checks
+    from aimpc_drake.params import load_scenario
+    from aimpc_drake.simulate import run_closed_loop
+
+    base = load_scenario("A")
+    scen = base.replace(initial={"ego_v0_m_s": sc["ego_speed"], "nv_v0_m_s": sc["nv_speed"],
+                                 "nv_offset_m": sc["nv_offset"]},
+                        nv_mpc={"q": tuple(sc["nv_weights"])})
+    rec = {"seed": seed, **sc, "method": method}
+    t0 = time.perf_counter()
+    try:
+        r = run_closed_loop(scen, method, backend="bnb", hindrance=False)
+    except Exception as exc:  # noqa: BLE001 - a study records, it does not stop
+        rec.update(error=f"{type(exc).__name__}: {exc}", wall_s=time.perf_counter() - t0)
+        return rec
+    chk = safety_checks(scen, r.t, r.ego, r.nv, r.command[:, 0])
+    m = r.metrics
+    rec.update(merged=m.merged, merge_position=m.merge_position, merge_time_s=m.merge_time_s,
+               statuses=r.status_counts(),
+               solver_statuses=dict(Counter(s.solver_status for s in r.steps)),
+               wall_s=round(time.perf_counter() - t0, 3), **chk)
+    return rec
+
+
+def _done(path: Path) -> set[tuple[int, str]]:
+    out = set()
+    if path.exists():
+        for line in path.read_text().splitlines():
+            try:
+                d = json.loads(line)
+            except json.JSONDecodeError:
+                continue  # a line cut by an interrupted run: redone
+            out.add((d["i"], d["method"]))
+    return out
+
+
+def summarise(path: Path, n: int | None = None) -> dict:
+    """Per-method totals over the runs in ``path`` (scenarios i < n if given)."""
+    recs = [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
+    if n is not None:
+        recs = [r for r in recs if r["i"] < n]
+    # Only scenarios run by every method count, so methods are compared on the same instances.
+    by_i: dict[int, set] = {}
+    for r in recs:
+        by_i.setdefault(r["i"], set()).add(r["method"])
+    common = {i for i, ms in by_i.items() if set(METHODS) <= ms}
+    out = {"scenarios": len(common), "methods": {}}
+    for meth in METHODS:
+        rs = [r for r in recs if r["method"] == meth and r["i"] in common]
+        ok = [r for r in rs if "error" not in r]
+        hw = [r["min_time_headway_s"] for r in ok if r.get("min_time_headway_s") is not None]
+        gaps = [r["min_gap_m"] for r in ok if r.get("min_gap_m") is not None]
+        speeds = [r["overrun_speed_m_s"] for r in ok if r.get("ramp_overrun")]
+        st = Counter()
+        for r in ok:
+            st.update(r["statuses"])
+        out["methods"][meth] = {
+            "runs": len(rs), "errors": len(rs) - len(ok),
+            "merged": sum(r["merged"] for r in ok),
+            "collisions": sum(r["collision"] for r in ok),
+            "ramp_overruns": sum(r["ramp_overrun"] for r in ok),
+            "overrun_speed_median_m_s": float(np.median(speeds)) if speeds else None,
+            "lane_band_intrusions": sum(r["lane_band_intrusion"] for r in ok),
+            "reversed": sum(r["reversed"] for r in ok),
+            "min_speed_m_s": min((r["min_speed_m_s"] for r in ok), default=None),
+            "min_gap_m": min(gaps, default=None),
+            "min_time_headway_p5_s": float(np.percentile(hw, 5)) if hw else None,
+            "min_time_headway_s": min(hw, default=None),
+            "runs_with_infeasible_step": sum(
+                r["solver_statuses"].get("infeasible", 0) > 0 for r in ok),
+            "step_statuses": dict(st),
+        }
+    return out
+
+
+def table(summary: dict) -> str:
+    rows = ["| method | runs | merged | collisions | off the ramp end | lane-band intrusions "
+            "| v < 0 | smallest gap [m] | 5th pct. / min time headway [s] "
+            "| runs with an infeasible step |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+
+    def f(x, nd=2):
+        return "–" if x is None else f"{x:.{nd}f}"
+
+    for meth, s in summary["methods"].items():
+        rows.append(f"| {meth} | {s['runs']} | {s['merged']} ({100 * s['merged'] / max(s['runs'], 1):.1f} %) "
+                    f"| {s['collisions']} | {s['ramp_overruns']} | {s['lane_band_intrusions']} "
+                    f"| {s['reversed']} | {f(s['min_gap_m'])} "
+                    f"| {f(s['min_time_headway_p5_s'])} / {f(s['min_time_headway_s'])} "
+                    f"| {s['runs_with_infeasible_step']} |")
+    return "\n".join(rows) + "\n"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--n", type=int, default=2000, help="number of scenarios (default 2000)")
+    p.add_argument("--seed", type=int, default=20261215)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--methods", default=",".join(METHODS))
+    p.add_argument("--summary-only", action="store_true")
+    args = p.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "runs.jsonl"
+    if not args.summary_only:
+        methods = [m for m in args.methods.split(",") if m]
+        done = _done(path)
+        jobs = [(args.seed, draw(args.seed, i), m) for i in range(args.n) for m in methods
+                if (i, m) not in done]
+        print(f"{len(done)} runs done, {len(jobs)} to go", file=sys.stderr)
+        t0 = time.perf_counter()
+        with open(path, "a") as fh:
+            if args.workers > 1:
+                import multiprocessing as mp
+
+                with mp.get_context("fork").Pool(args.workers) as pool:
+                    for k, rec in enumerate(pool.imap_unordered(run_one, jobs, chunksize=4)):
+                        fh.write(json.dumps(rec) + "\n")
+                        fh.flush()
+                        if k % 100 == 0:
+                            print(f"{k}/{len(jobs)} {time.perf_counter() - t0:.0f} s",
+                                  file=sys.stderr)
+            else:
+                for rec in map(run_one, jobs):
+                    fh.write(json.dumps(rec) + "\n")
+                    fh.flush()
+    s = summarise(path, args.n)
+    s["seed"] = args.seed
+    s["load"] = os.getloadavg()
+    (args.out / "summary.json").write_text(json.dumps(s, indent=1))
+    (args.out / "table.md").write_text(table(s))
+    print(table(s))
+    bad = [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
+    bad = [r for r in bad if r["i"] < args.n and ("error" in r or r["collision"]
+           or r["ramp_overrun"] or r["lane_band_intrusion"] or r["reversed"])]
+    (args.out / "flagged.txt").write_text("".join(
+        f"{r['method']} i={r['i']}: " + ("error " + r["error"] if "error" in r else ",".join(
+            k for k in ("collision", "ramp_overrun", "lane_band_intrusion", "reversed") if r[k]))
+        + f"\n  {command(r, r['method'])}\n" for r in bad))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
