@@ -174,6 +174,12 @@ class EgoMpcParams:
                                      # 14x the slowest bnb step's CPU time in the envelope
                                      # audit; at the limit the best admissible incumbent is
                                      # applied, else the fallback ladder
+    ramp_stop_margin_m: float = 1.0  # [m] the ego's planned way out (a stop, issue 9) ends this
+                                     # far before the ramp end at the latest: 1 m on top of the
+                                     # rows' own over-estimate of the stopping distance (<= 6 m)
+    way_out_steps: int = 1        # predicted steps k = 1..this that carry the ramp-end way-out
+                                  # rows; 1 is what the guarantee needs (the next state is the
+                                  # one realised) and keeps more merges than N (docs/robustness)
     soft_gap_fallback: bool = False  # after a proven-infeasible MIQP, re-solve with the gap of
                                      # the next 3 steps shrunk, before the safe stop; off: on the
                                      # 9 such steps of the sensitivity study it kept 0.16-0.34 m
@@ -190,7 +196,8 @@ class EgoMpcParams:
                f"[{DT_RANGE_S[0]:g}, {DT_RANGE_S[1]:g}] s", self.dt_s)
         _check(_is_int(self.N) and 1 <= self.N <= N_MAX, "ego_mpc.N",
                f"integer in [1, {N_MAX}]", self.N)
-        for name in ("q_s", "q_v", "q_a", "q_ua", "q_l", "q_dul", "terminal_weight", "gap_m"):
+        for name in ("q_s", "q_v", "q_a", "q_ua", "q_l", "q_dul", "terminal_weight", "gap_m",
+                     "ramp_stop_margin_m"):
             _check(getattr(self, name) >= 0, f"ego_mpc.{name}", ">= 0", getattr(self, name))
         _check(self.solve_time_limit_s > 0, "ego_mpc.solve_time_limit_s", "> 0 s",
                self.solve_time_limit_s)
@@ -198,6 +205,8 @@ class EgoMpcParams:
         _check(self.v_ref_m_s >= 0, "ego_mpc.v_ref_m_s", ">= 0 m/s", self.v_ref_m_s)
         _check(_is_int(self.l_ref) and self.l_ref in (0, 1), "ego_mpc.l_ref", "0 or 1",
                self.l_ref)
+        _check(_is_int(self.way_out_steps) and 1 <= self.way_out_steps <= self.N,
+               "ego_mpc.way_out_steps", f"integer in [1, N = {self.N}]", self.way_out_steps)
         _check(_is_int(self.max_lane_changes) and self.max_lane_changes == 1,
                "ego_mpc.max_lane_changes", "1", self.max_lane_changes)
 

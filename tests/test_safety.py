@@ -57,7 +57,10 @@ def test_one_bad_observation_early_merges_like_fault_free(method, kind, k, fault
     assert r.metrics.merged == free.metrics.merged
     if free.metrics.merged:
         assert r.metrics.merge_position == free.metrics.merge_position
-        assert abs(r.metrics.merge_time_s - free.metrics.merge_time_s) <= 1.0
+        # A gap restarts aiMPC's estimation window (r + 1 consecutive samples): its estimate,
+        # and with it the merge, may come up to (r + 1) dt later.
+        slack = (sc.estimator.r + 1) * sc.dt_s if method == "aimpc" else 0.5
+        assert abs(r.metrics.merge_time_s - free.metrics.merge_time_s) <= slack + 1e-9
     assert not r.metrics.collision and not r.metrics.ran_off_ramp
 
 

@@ -54,14 +54,39 @@ from typing import Literal
 import numpy as np
 from pydrake.solvers import MathematicalProgram
 
-from ..models import DiscreteModels
+from ..models import DiscreteModels, ego_continuous, zoh
 from ..params import EgoMpcParams, RoadParams, VehicleParams
+from ..policy.fallback import stop_rows
 from ..road import lane_thresholds
 
 Mode = Literal["joint", "cv", "ca"]
 NV_U_REG = 1e-3  # [1/(m/s^2)^2] keeps the NV's predicted command unique when alpha_a = 0
 M_MARGIN_M = 2.0  # [m] added to reachable-set big-M values (samples vs continuous time)
 ALPHA_SNAP = 1e-9  # NV weights below this fraction of their sum are set to exactly 0 (see update)
+LANE_SUB = 8  # lane-band rows: l checked at 8 sub-steps per period (0.05 s) as well as at samples
+NOREV_TANGENTS = 5  # no-reversing rows: tangents of the lag's convex term, 4 breakpoints/period
+
+
+def norev_breakpoints(tau: float, dt: float, n_tangents: int = NOREV_TANGENTS
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """(phi_b, T_b) such that  v + a tau phi_b + u T_b >= 0  for every b (and v >= 0 at both
+    ends of the period) implies  v(t) >= 0  on the whole period under a held command u.
+
+    With phi(t) = 1 - exp(-t/tau), v(t) = v + a tau phi + u psi(phi), psi(phi) =
+    -tau ln(1 - phi) - tau phi, convex with psi(0) = 0.  The tangents of psi at n points of
+    [0, phi(dt)] (the first at 0) have a maximum PL <= psi that is piecewise linear with its
+    kinks at the tangents' intersections phi_b.  For u >= 0, v(t) >= v + a tau phi + u PL(phi),
+    a piecewise-linear function of phi whose minimum is at a kink or an end; for u < 0, v(t) is
+    concave in phi (minimum at an end) and each row is implied by the ends.  So the rows are
+    sufficient, and exact at the tangent points."""
+    ph_end = 1.0 - np.exp(-dt / tau)
+    pts = np.linspace(0.0, ph_end, n_tangents)
+    psi = -tau * np.log1p(-pts) - tau * pts
+    dpsi = tau * pts / (1.0 - pts)
+    # Intersection of the tangents at pts[j] and pts[j+1].
+    phb = (psi[1:] - dpsi[1:] * pts[1:] - psi[:-1] + dpsi[:-1] * pts[:-1]) / (dpsi[:-1] - dpsi[1:])
+    tb = psi[:-1] + dpsi[:-1] * (phb - pts[:-1])
+    return phb, tb
 
 
 def _own(v):
@@ -107,6 +132,8 @@ class MiqpUpdate:
     rho_lb: np.ndarray
     ego_s_ref: np.ndarray
     nv_s_ref: np.ndarray | None = None
+    mu_req: np.ndarray | None = None   # (N+1, N) per lane sequence: mu_k needed (issue 9)
+    spacing_dip_m: float = 0.0         # what d adds for the spacing between samples [m]
 
     def __post_init__(self):
         for f in fields(self):
@@ -194,6 +221,23 @@ class JointMiqp:
         self.l_in, self.l_clear = lane_thresholds(vehicle, road)
         self.d_safe = vehicle.length_m + ego_mpc.gap_m
         self.s_end = road.ramp_end_m - 0.5 * vehicle.length_m  # ego centre limit before the end
+        # Ramp-end way out: planes over-estimating the safe stop's distance (policy.fallback).
+        self.stop_C, self.stop_f, _ = stop_rows(vehicle, dt)
+        self.s_stop = self.s_end - ego_mpc.ramp_stop_margin_m
+        # Lateral response inside a period: l(t_p + i h) = lat_maps[i] @ [l, r_l, u_l](p).
+        A, B = ego_continuous(vehicle)
+        h = dt / LANE_SUB
+        maps = []
+        for i in range(LANE_SUB + 1):
+            if i == 0:
+                maps.append(np.array([1.0, 0.0, 0.0]))
+                continue
+            Ai, Bi = zoh(A[3:, 3:], B[3:, 1:], i * h)
+            maps.append(np.array([Ai[0, 0], Ai[0, 1], Bi[0, 0]]))
+        self.lat_maps = np.array(maps)  # (LANE_SUB + 1, 3)
+        self.norev_phi, self.norev_T = norev_breakpoints(vehicle.tau_s, dt)
+        # Inside a period the bumper distance differs from the line between its sampled values
+        # by at most max|a_e - a_n| dt^2 / 8: the spacing rows are tightened by that (see update).
 
         prog = self.prog = MathematicalProgram()
         self.xe = prog.NewContinuousVariables(N + 1, 5, "xe")
@@ -285,6 +329,54 @@ class JointMiqp:
         self.ramp_l = prog.AddLinearConstraint(
             np.hstack([np.eye(N), -np.eye(N)]), np.full(N, -np.inf), np.full(N, np.inf),
             np.concatenate([xe[1:, 3], self.rho]))
+        # Ramp-end way out (issue 9): at every step k the ego is not clear of the ramp, the safe
+        # stop from x(k) must end before s_stop: s(k) + c_v v(k) + c_a a(k) + f <= s_stop for
+        # every plane (c_v, c_a, f) of policy.fallback.stop_rows, unless rho_k (M set per solve).
+        K = len(self.stop_f)
+        self.n_stop = K
+        A_stop = np.zeros((N * K, 4 * N))
+        for k in range(N):
+            for i in range(K):
+                r = k * K + i
+                A_stop[r, k] = 1.0
+                A_stop[r, N + k] = self.stop_C[i, 0]
+                A_stop[r, 2 * N + k] = self.stop_C[i, 1]
+        self._stop_A0 = A_stop
+        self._stop_vars = np.concatenate([se, xe[1:, 1], xe[1:, 2], self.rho])
+        self.ramp_stop = prog.AddLinearConstraint(
+            A_stop, np.full(N * K, -np.inf), self.stop_ub(), self._stop_vars)
+        # Lane band between samples: mu_k = 0 forces l <= l_in on both periods next to step k
+        # (8 sub-steps each), so that the spacing rows hold wherever the ego's body is in the
+        # NV's lane, not only at the samples.  Row: maps[i] . [l, r_l, u_l](p) - M mu <= l_in.
+        rows, gates = [], []
+        for p_ in range(N):
+            for i in range(LANE_SUB + 1):
+                a = np.zeros(3 * N)
+                a[p_], a[N + p_], a[2 * N + p_] = self.lat_maps[i]
+                if i < LANE_SUB:           # gate: step p+1 (mu index p)
+                    rows.append(a)
+                    gates.append(p_)
+                if i > 0 and p_ >= 1:      # gate: step p (mu index p-1)
+                    rows.append(a.copy())
+                    gates.append(p_ - 1)
+        self._band_A0 = np.array(rows)
+        self._band_gate = np.array(gates)
+        self._band_vars = np.concatenate([xe[:N, 3], xe[:N, 4], ul, self.mu])
+        self.lane_band = prog.AddLinearConstraint(
+            self._band_A(np.ones(N)), np.full(len(rows), -np.inf),
+            np.full(len(rows), self.l_in), self._band_vars)
+        # No reversing inside a period (v >= 0 at the samples is a bound above):
+        # v(p) + tau phi_b a(p) + T_b u_a(p) >= 0 (see norev_breakpoints).
+        nb = len(self.norev_phi)
+        A_nr = np.zeros((N * nb, 3 * N))
+        for p_ in range(N):
+            for b in range(nb):
+                A_nr[p_ * nb + b, p_] = 1.0
+                A_nr[p_ * nb + b, N + p_] = veh.tau_s * self.norev_phi[b]
+                A_nr[p_ * nb + b, 2 * N + p_] = self.norev_T[b]
+        self.no_reverse = prog.AddLinearConstraint(
+            A_nr, np.zeros(N * nb), np.full(N * nb, np.inf),
+            np.concatenate([xe[:N, 1], xe[:N, 2], ua]))
         # Lane-command discipline: lb <= ul[j+1] - ul[j] <= ub, (lb, ub) set from the applied one.
         D = np.zeros((N - 1, N))
         for j in range(N - 1):
@@ -314,6 +406,33 @@ class JointMiqp:
             nv_vars = np.concatenate([xn[1:, 0], xn[1:, 1], xn[1:, 2], self.un])
             self.nv_cost = prog.AddQuadraticCost(np.eye(4 * N), np.zeros(4 * N), 0.0, nv_vars,
                                                  is_convex=True)
+
+    def stop_ub(self) -> np.ndarray:
+        """Upper bounds of the way-out rows: s_stop - f at steps 1..way_out_steps, inf after."""
+        ub = np.tile(self.s_stop - self.stop_f, self.N)
+        ub[self.p.way_out_steps * self.n_stop:] = np.inf
+        return ub
+
+    def _band_A(self, M: np.ndarray) -> np.ndarray:
+        A = np.hstack([self._band_A0, np.zeros((len(self._band_gate), self.N))])
+        A[np.arange(len(self._band_gate)), 3 * self.N + self._band_gate] = -M[self._band_gate]
+        return A
+
+    def lateral_fine(self, lat0: np.ndarray, ul_applied: int) -> np.ndarray:
+        """l at the sub-steps of every period for every admissible lane-command sequence:
+        shape (N+1, N, LANE_SUB+1), [j, p, i] = l(t_p + i dt / LANE_SUB) if the command switches
+        at step j (row N: never)."""
+        N = self.N
+        Ad, Bd = self.models.Ad[3:, 3:], self.models.Bd[3:, 1]
+        other = 1 - ul_applied
+        out = np.empty((N + 1, N, LANE_SUB + 1))
+        for j in range(N + 1):
+            x = np.array(lat0, float)
+            for k in range(N):
+                u = other if k >= j else ul_applied
+                out[j, k] = self.lat_maps @ np.array([x[0], x[1], u])
+                x = Ad @ x + Bd * u
+        return out
 
     def _collision_A(self, M: np.ndarray) -> np.ndarray:
         N = self.N
@@ -389,6 +508,16 @@ class JointMiqp:
                     or np.any(d < L - 1e-12) or np.any(d > self.d_safe + 1e-12)):
                 raise ValueError(f"spacing_m = {d}: need {N} values in [L, L + gap] = "
                                  f"[{L}, {self.d_safe}] m")
+        # Continuous time (issue 9): inside a period the bumper distance is at least the smaller
+        # of its sampled values minus max|a_e - a_n| dt^2 / 8 (its second derivative is
+        # a_e - a_n), so the sampled spacing is raised by that; both samples of every period the
+        # ego's body spends in the NV's lane carry a spacing row (the lane-band rows).
+        a_hi = max(veh.b1_m_s2, veh.b2_m_s2)
+        ae_lo, ae_hi = min(x_ego[2], veh.u_min_m_s2), max(x_ego[2], a_hi)
+        an_lo, an_hi = min(x_nv[2], veh.u_min_m_s2), max(x_nv[2], a_hi)
+        dip = max(ae_hi - an_lo, an_hi - ae_lo) * dt * dt / 8.0
+        d = d + dip
+        last["spacing_dip_m"] = dip
         # Big-M for eq. (3): M_k >= d_k + max |s_e - s_n| over the reachable sets.
         s_lo_e, s_hi_e, v_lo_e, v_hi_e = _reachable_bounds(x_ego[:3], dt, N, veh)
         ds_max = np.maximum(np.abs(s_hi_e - s_lo_n), np.abs(s_lo_e - s_hi_n))
@@ -417,9 +546,22 @@ class JointMiqp:
         Ml = np.maximum(l_max - self.l_in, 0.0) + 0.05
         self.lane_link.evaluator().UpdateCoefficients(
             np.hstack([np.eye(N), -np.diag(Ml)]), np.full(N, -np.inf), np.full(N, self.l_in))
-        # mu_k = 1 is forced where every sequence puts the ego's body in the NV's lane.
-        self.mu_bounds.evaluator().set_bounds((l_min > self.l_in + 1e-9).astype(float),
-                                              np.ones(N))
+        # Between samples: mu_k is needed wherever l > l_in anywhere on the periods next to
+        # step k (mu_req per sequence: what the structured search propagates).
+        fine = self.lateral_fine(x_ego[3:5], ul_applied)
+        touch = fine.max(axis=2) > self.l_in          # (N+1, N): period p enters the band
+        mu_req = touch.copy()
+        mu_req[:, :-1] |= touch[:, 1:]
+        per_period = fine.max(axis=(0, 2))            # largest l per period over sequences
+        near = per_period.copy()
+        near[:-1] = np.maximum(near[:-1], per_period[1:])
+        Mb = np.maximum(near - self.l_in, 0.0) + 0.05
+        self.lane_band.evaluator().UpdateCoefficients(
+            self._band_A(Mb), np.full(len(self._band_gate), -np.inf),
+            np.full(len(self._band_gate), self.l_in))
+        # mu_k = 1 is forced where every sequence needs it.
+        self.mu_bounds.evaluator().set_bounds(mu_req.all(axis=0).astype(float), np.ones(N))
+        last["mu_req"] = mu_req
         Ms = np.maximum(s_hi_e - self.s_end, 0.0) + M_MARGIN_M
         clear0 = bool(x_ego[3] >= self.l_clear)
         shift = np.zeros((N, N - 1))
@@ -429,6 +571,16 @@ class JointMiqp:
         self.ramp_s.evaluator().UpdateCoefficients(
             np.hstack([np.eye(N), -shift]), np.full(N, -np.inf), ub_ramp)
         last["clear0"] = clear0
+        # Way-out rows: M_k bounds the left side over the reachable set (coefficients >= 0).
+        C, f = self.stop_C, self.stop_f
+        lhs_hi = s_hi_e + (C[:, 0][None, :] * v_hi_e[:, None] + C[:, 1][None, :] * ae_hi
+                           + f[None, :]).max(axis=1)
+        Mst = np.maximum(lhs_hi - self.s_stop, 0.0) + M_MARGIN_M
+        A_stop = self._stop_A0.copy()
+        K = self.n_stop
+        A_stop[np.arange(N * K), 3 * N + np.repeat(np.arange(N), K)] = -np.repeat(Mst, K)
+        self.ramp_stop.evaluator().UpdateCoefficients(
+            A_stop, np.full(N * K, -np.inf), self.stop_ub())
         Mr = np.maximum(self.l_clear - l_min, 0.0) + 0.05
         self.ramp_l.evaluator().UpdateCoefficients(
             np.hstack([np.eye(N), -np.diag(Mr)]), self.l_clear - Mr, np.full(N, np.inf))

@@ -8,9 +8,12 @@ converges on poorly.  This module exploits what the merge MIQP is made of; it st
    command has only N + 1 feasible sequences (switch at step j = 0..N-1, or never).  The lateral
    dynamics do not depend on u_a, so each sequence fixes l(k) over the horizon.
 2. **Propagate.**  With l fixed, the other binaries are decided by dominance, not by search:
-   mu_k = 1 exactly where l(k) > l_in (mu = 1 only adds constraints, so mu = 0 is optimal wherever
-   it is allowed); rho_k = 1 exactly where l(j) >= l_clear for all j >= k (rho = 1 only relaxes the
-   ramp-end bound; the suffix form satisfies the monotone cut); beta_k = 0 where mu_k = 0.
+   mu_k = 1 exactly where l > l_in anywhere on the two periods next to step k (sampled at 8
+   sub-steps each, ``MiqpUpdate.mu_req``; mu = 1 only adds constraints, so mu = 0
+   is optimal wherever it is allowed); rho_k = 1 exactly where l(j) >= l_clear for all j >= k
+   (rho = 1 only relaxes the ramp-end and way-out bounds; the suffix form satisfies the monotone
+   cut); beta_k = 0 where mu_k = 0.  The way-out rows (gated by rho like the ramp rows) and the
+   no-reversing rows (always on) are rows of every node QP.
 3. **Branch on the side** (ahead / behind) of *side groups*: runs of consecutive in-lane steps
    whose side cannot differ.  Two in-lane steps k, k+1 are linked when a flip between them
    would need |Δs| to change by d_k + d_k+1 (their spacings) in one period, more than the
@@ -113,7 +116,6 @@ class StructuredMergeBnb:
         nz = 2 * N if self.joint else N
         self.nz = nz
         S, V = self.Gam[:, 0, :], self.Gam[:, 1, :]
-        Z = np.zeros((N, N))
         # Rows: ego admissibility (2N), ego speed (N), [NV admissibility (2N), NV speed (N)],
         # collision (N), ramp (N).  u >= u_min (and the implied upper bound) are variable bounds.
         Vfull = np.vstack([np.zeros((1, N)), V[:-1]])  # v(k), k = 0..N-1
@@ -121,8 +123,9 @@ class StructuredMergeBnb:
         blocks = []
 
         def pad(M, which):
-            return np.hstack([M, Z]) if (self.joint and which == "e") else (
-                np.hstack([Z, M]) if which == "n" else M)
+            Zm = np.zeros((M.shape[0], N))
+            return np.hstack([M, Zm]) if (self.joint and which == "e") else (
+                np.hstack([Zm, M]) if which == "n" else M)
 
         I = np.eye(N)
         for mi in (veh.m1_1_s, veh.m2_1_s):
@@ -142,10 +145,29 @@ class StructuredMergeBnb:
         # of a step's fixed side is active at a node.
         blocks += [Cc, -Cc]
         blocks.append(pad(S, "e"))
-        self.C = np.vstack(blocks)
-        nrow = self.C.shape[0]
+        nrow = sum(b.shape[0] for b in blocks)
         self.r_coll = slice(nrow - 3 * N, nrow - N)  # [ahead rows; behind rows]
         self.r_ramp = slice(nrow - N, nrow)
+        # Issue 9 rows (see JointMiqp._build): the ramp-end way out, rho-gated like the ramp
+        # rows (bounds set per node from r), and no reversing inside a period (fixed bounds).
+        Ac = self.Gam[:, 2, :]
+        Cs, K = m.stop_C, m.n_stop
+        self._stop_coef = Cs
+        stop = np.vstack([S[k] + Cs[i, 0] * V[k] + Cs[i, 1] * Ac[k]
+                          for k in range(N) for i in range(K)])
+        blocks.append(pad(stop, "e"))
+        self.r_stop = slice(nrow, nrow + N * K)
+        phi, Tb = m.norev_phi, m.norev_T
+        nb = len(phi)
+        nr = np.zeros((N * nb, N))
+        for p_ in range(N):
+            for b in range(nb):
+                if p_ > 0:
+                    nr[p_ * nb + b] = V[p_ - 1] + veh.tau_s * phi[b] * Ac[p_ - 1]
+                nr[p_ * nb + b, p_] += Tb[b]
+        blocks.append(pad(nr, "e"))
+        self.r_norev = slice(nrow + N * K, nrow + N * K + N * nb)
+        self.C = np.vstack(blocks)
         self.C_coll = self.C[self.r_coll]  # (2N, nz)
         self._Csp = sp.csc_matrix(self.C)
         self._cache: dict = {}
@@ -206,6 +228,17 @@ class StructuredMergeBnb:
             hi.append(veh.v_max_m_s - fn[:, 1])
         lo += [np.full(3 * N, -np.inf)]  # collision (ahead, behind) and ramp rows
         hi += [np.full(3 * N, np.inf)]
+        # Way-out rows (upper bounds set per node) and no-reversing rows.
+        Cs, K = self._stop_coef, m.n_stop
+        stop_free = (fe[:, 0][:, None] + Cs[:, 0][None, :] * fe[:, 1][:, None]
+                     + Cs[:, 1][None, :] * fe[:, 2][:, None]).reshape(-1)
+        lo.append(np.full(N * K, -np.inf))
+        hi.append(np.full(N * K, np.inf))
+        x_p = np.vstack([x_e[None, :3], fe[:-1]])  # free (s, v, a) at the periods' starts
+        nr_free = (x_p[:, 1][:, None] + veh.tau_s * m.norev_phi[None, :] * x_p[:, 2][:, None]
+                   ).reshape(-1)
+        lo.append(-nr_free)
+        hi.append(np.full(nr_free.size, np.inf))
         l = np.concatenate(lo)
         u = np.concatenate(hi)
         # A dense CSC pattern (explicit zeros kept) so OSQP's setup is reused across solves.
@@ -216,7 +249,7 @@ class StructuredMergeBnb:
                         xl=np.full(self.nz, veh.u_min_m_s2), xu=xu,
                         binary=np.zeros(0, dtype=int))
         ds0 = fe[:, 0] - (fn[:, 0] if self.joint else st.nv_pred[:, 0])
-        return data, {"fe": fe, "fn": fn, "ds0": ds0}
+        return data, {"fe": fe, "fn": fn, "ds0": ds0, "stop_free": stop_free}
 
     def _view(self, st) -> dict:
         """Everything the search reads from the update (``MiqpUpdate``), in one place."""
@@ -224,7 +257,7 @@ class StructuredMergeBnb:
         return {"d": np.asarray(st.d, float), "side_link": np.asarray(st.side_link, bool),
                 "ds_lo": np.asarray(ds_lo, float), "ds_hi": np.asarray(ds_hi, float),
                 "clear0": bool(st.clear0), "ul_applied": st.ul_applied, "reach": st.reach,
-                "rho_lb": st.rho_lb}
+                "rho_lb": st.rho_lb, "mu_req": st.mu_req}
 
     def _candidates(self, view):
         """Per lane-command sequence: (ul, l, mu, rho, groups, r, side0) after propagation.
@@ -244,7 +277,8 @@ class StructuredMergeBnb:
         for j in range(N + 1):
             ul = np.where(steps >= j, 1 - p, p).astype(float)
             l = reach[j]
-            mu = (l > m.l_in).astype(float)
+            # mu_k = 1 wherever l > l_in on a period next to step k (between samples too).
+            mu = (l > m.l_in if view["mu_req"] is None else view["mu_req"][j]).astype(float)
             clear = l >= m.l_clear
             # rho_k = 1 iff l(j) >= l_clear for every j >= k (a suffix).
             rho = np.flip(np.cumprod(np.flip(clear))).astype(float)
@@ -334,6 +368,7 @@ class StructuredMergeBnb:
         e_coll = np.concatenate([d - ds0, d + ds0])
         C_coll = self.C_coll
         fe_s = ctx["fe"][:, 0]
+        stop_ub = m.stop_ub() - ctx["stop_free"]
         clear0 = view["clear0"]
         rho_prev0 = 1.0 if clear0 else 0.0
         empty = np.zeros(0)
@@ -349,6 +384,7 @@ class StructuredMergeBnb:
             # Row j bounds s(j+1) unless the ego is clear at step j (see JointMiqp's ramp rows).
             rho_prev = np.concatenate([[rho_prev0], (np.arange(N - 1) >= r).astype(float)])
             U[self.r_ramp] = np.where(rho_prev > 0.5, np.inf, m.s_end - fe_s)
+            U[self.r_stop] = np.where(np.repeat(np.arange(N) >= r, m.n_stop), np.inf, stop_ub)
             act = np.concatenate([side == 1, side == 0])
             L[self.r_coll] = np.where(act, e_coll, -np.inf)
             return L, U

@@ -55,6 +55,7 @@ from ..faults import OBS_KINDS, SOLVER_KINDS, FaultInjector
 from ..formulations.joint_miqp import JointMiqp, MiqpUpdate, Plan
 from ..models import ego_continuous, zoh
 from ..params import EgoMpcParams, FaultParams, RoadParams, Scenario, VehicleParams
+from ..policy.fallback import ramp_stop_command, stop_command
 from ..policy.references import first_reference
 from ..solvers import BACKENDS, solve
 from ..solvers.faulty import faulty_solve
@@ -223,13 +224,14 @@ class AimpcController(LeafSystem):
                 return (hard_stop, lane)
             if s > s_n and v_n > v:    # ahead and the NV closing from behind: speed away
                 return (veh.u_max(v), lane)
-        # Acceleration-lane side: no contact with the NV possible; stop before the ramp end.
-        # Distance left after the lag (the command takes ~tau to act) and a 2 m margin.
-        dist = self.miqp.s_end - s - v * veh.tau_s - 2.0
-        if dist <= 0.5:
-            return (hard_stop, lane)
-        need = -1.2 * v * v / (2.0 * dist)
-        return (max(hard_stop, min(0.0, need)), lane)
+        # Acceleration-lane side: no contact with the NV possible; stop before the ramp end,
+        # gently if a verified gentle stop exists (policy.fallback.ramp_stop_command), with the
+        # MIQP's margin if possible, else at the end itself, else the hard stop.
+        for limit in (self.miqp.s_stop, self.miqp.s_end):
+            u, kept = ramp_stop_command(s, v, a, limit, veh, self.ego_mpc.dt_s)
+            if kept:
+                return (u, lane)
+        return (hard_stop, lane)
 
     def _lateral_peak(self, l0: float, r0: float, cmd: float) -> float:
         """Largest l over the next ``LATERAL_LOOKAHEAD_S`` under a held lane command, from the
@@ -242,32 +244,8 @@ class AimpcController(LeafSystem):
         return peak
 
     def _stop_command(self, v0: float, a0: float) -> float:
-        """The smallest admissible held command (>= u_min, <= u_max(v0)) that keeps the speed
-        >= 0 over the next period and after it (coasting with u = 0) under the first-order lag:
-        u_min while far from standstill, then just enough to stop at v = 0 instead of reversing
-        (the plant does not clamp v).
-        v(t) = v0 + u t + (a0 - u) tau (1 - exp(-t/tau)) is increasing in u."""
-        veh = self.vehicle
-        tau, dt = veh.tau_s, self.ego_mpc.dt_s
-        t = np.linspace(0.0, dt, 41)
-        lag = tau * (1.0 - np.exp(-t / tau))
-
-        def v_min(u: float) -> float:
-            # Speed over the period, and the speed the car coasts down to afterwards with u = 0
-            # (v + a tau): both >= 0 means the next step can always hold the car at rest.
-            v_t = v0 + u * t + (a0 - u) * lag
-            a_dt = u + (a0 - u) * np.exp(-dt / tau)
-            return float(min(np.min(v_t), v_t[-1] + a_dt * tau))
-
-        lo, hi = veh.u_min_m_s2, max(veh.u_min_m_s2, veh.u_max(max(v0, 0.0)))
-        if v_min(lo) >= 0.0:
-            return lo
-        if v_min(hi) < 0.0:
-            return hi
-        for _ in range(50):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (lo, mid) if v_min(mid) >= 0.0 else (mid, hi)
-        return float(hi)
+        """The hardest admissible held command that never reverses (policy.fallback)."""
+        return float(stop_command(v0, a0, self.vehicle, self.ego_mpc.dt_s))
 
     def _usable(self, res, x_ego) -> str:
         """Why a "successful" result cannot be applied ("" if it can): a finite point whose first
@@ -368,9 +346,9 @@ class AimpcController(LeafSystem):
         notes = []
         # The reference positions are fixed by the first *valid* observation (never by a NaN or
         # a stale one), backed off to t = 0 along the reference speed (see policy.references).
-        ego_s_ref0 = first_reference(s.ego_s_ref0, x_ego, t, self.scenario.ego_mpc.v_ref_m_s)
+        ego_s_ref0 = first_reference(s.ego_s_ref0, x_ego, t, self.ego_mpc.v_ref_m_s)
         nv_s_ref0 = first_reference(s.nv_s_ref0, None if "obs_hold" in faults else x_nv, t,
-                                    self.scenario.nv_v_ref)
+                                    self.nv_v_ref_m_s)
 
         predicted = False
         if "obs_hold" in faults:  # stale, known from the (deterministic) schedule
@@ -388,7 +366,7 @@ class AimpcController(LeafSystem):
                   and np.all(np.isfinite(alpha)))
         if finite and nv_s_ref0 is None:
             # The NV state is the plan's stand-in and no observation has been valid yet.
-            nv_s_ref0 = first_reference(None, x_nv, t, self.scenario.nv_v_ref)
+            nv_s_ref0 = first_reference(None, x_nv, t, self.nv_v_ref_m_s)
         if finite:
             try:
                 update = self.miqp.update(t, x_ego, x_nv, ul_applied, alpha, ego_s_ref0,

@@ -39,6 +39,12 @@ def collision_rows_ok(m, k, ds, beta, mu):
 @pytest.mark.parametrize("k", [0, 7, 14])
 def test_big_m_semantics(miqp, k):
     eps = 0.1
+    # The sampled spacing is L + gap raised by what the bodies can close between samples
+    # (max|a_e - a_n| dt^2 / 8, issue 9), so the gap holds in continuous time.
+    D_SAFE = miqp.last_update["d"][k]
+    veh, dt = SC.vehicle, SC.dt_s
+    dip = (max(veh.b1_m_s2, veh.b2_m_s2) - veh.u_min_m_s2) * dt**2 / 8
+    assert D_SAFE == pytest.approx(SC.vehicle.length_m + SC.ego_mpc.gap_m + dip)
     # Ahead (beta = 1, mu = 1): binds s_e - s_n >= L + gap.
     assert collision_rows_ok(miqp, k, D_SAFE + eps, 1, 1)
     assert not collision_rows_ok(miqp, k, D_SAFE - eps, 1, 1)

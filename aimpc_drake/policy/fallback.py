@@ -1,0 +1,164 @@
+"""The safe stop as pure functions: stopping without reversing, the exact stopping distance of
+that policy, its linear over-estimate for the MIQP (the ramp-end "way out" rows) and the gentlest
+stop that still ends before the end of the acceleration lane.
+
+Longitudinal model (paper Section II-B): s' = v, v' = a, a' = (u - a) / tau, the command u held
+over each sampling period dt.  With u held from (s0, v0, a0), e(t) = 1 - exp(-t / tau):
+
+    a(t) = u + (a0 - u) (1 - e(t)),  v(t) = v0 + u t + (a0 - u) tau e(t),
+    s(t) = s0 + v0 t + u t^2 / 2 + (a0 - u) tau (t - tau e(t)).
+
+The plant does not clamp v, so "stop" means: bring v to 0 and keep it there, never below.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from scipy.optimize import linprog
+
+from ..params import VehicleParams
+
+STOP_GRID = 41          # points per period on which v >= 0 is checked by `stop_command`
+STOP_MAX_STEPS = 60     # a stop from v_max at u_min takes < 8 s = 20 periods; bound the loop
+ROWS_V_BREAKS = (0.0, 2.0, 5.0, 8.0, 11.0, 14.0, 17.0, 20.0, 23.0, 26.0, 30.0, 36.0)  # [m/s]
+ROWS_GRID_DV = 0.25     # [m/s] grid on which the rows are fitted and checked
+ROWS_GRID_DA = 0.5      # [m/s^2]
+
+
+def propagate(s0, v0, a0, u, t, tau):
+    """(s, v, a) at time t after (s0, v0, a0) with u held (numpy-broadcast)."""
+    e = 1.0 - np.exp(-t / tau)
+    a = u + (a0 - u) * (1.0 - e)
+    v = v0 + u * t + (a0 - u) * tau * e
+    s = s0 + v0 * t + 0.5 * u * t * t + (a0 - u) * tau * (t - tau * e)
+    return s, v, a
+
+
+def stop_command(v0, a0, veh: VehicleParams, dt: float):
+    """The hardest admissible held command (>= u_min, <= u_max(v0)) that keeps the speed >= 0 over
+    the next period and after it (v + a tau >= 0 at the period's end: the next command can hold
+    the car at rest): u_min while far from standstill, then just enough to stop at v = 0.
+    Vectorised over arrays v0, a0 (v(t) is increasing in u, so bisection is exact)."""
+    v0 = np.asarray(v0, float)
+    a0 = np.asarray(a0, float)
+    tau = veh.tau_s
+    t = np.linspace(0.0, dt, STOP_GRID)
+    lag = tau * (1.0 - np.exp(-t / tau))
+    ed = np.exp(-dt / tau)
+
+    def vmin(u, v0, a0):
+        vt = v0[..., None] + u[..., None] * t + (a0 - u)[..., None] * lag
+        a_dt = u + (a0 - u) * ed
+        return np.minimum(vt.min(axis=-1), vt[..., -1] + a_dt * tau)
+
+    lo = np.full(v0.shape, veh.u_min_m_s2)
+    hi = np.maximum(veh.u_min_m_s2, np.minimum(veh.m1_1_s * np.maximum(v0, 0) + veh.b1_m_s2,
+                                               veh.m2_1_s * np.maximum(v0, 0) + veh.b2_m_s2))
+    out = lo.copy()
+    need = vmin(lo, v0, a0) < 0.0  # u_min would reverse: bisect on these only
+    if np.any(need):
+        vn, an, a, b = v0[need], a0[need], lo[need], hi[need]
+        bad_hi = vmin(b, vn, an) < 0.0
+        for _ in range(30):
+            mid = 0.5 * (a + b)
+            good = vmin(mid, vn, an) >= 0.0
+            b = np.where(good, mid, b)
+            a = np.where(good, a, mid)
+        out[need] = np.where(bad_hi, hi[need], b)
+    return out if out.ndim else float(out)
+
+
+def stopping_distance(v0, a0, veh: VehicleParams, dt: float):
+    """Distance travelled until standstill under `stop_command` applied every period (exact
+    model), from speed v0 >= 0 and acceleration a0 (vectorised)."""
+    v = np.array(v0, float, ndmin=1)
+    a = np.array(a0, float, ndmin=1)
+    s = np.zeros_like(v)
+    for _ in range(STOP_MAX_STEPS):
+        moving = v > 1e-6  # at rest (the last command left v + a tau >= 0, a -> 0)
+        if not np.any(moving):
+            break
+        u = np.asarray(stop_command(v, a, veh, dt))
+        s2, v2, a2 = propagate(s, v, a, u, dt, veh.tau_s)
+        s, v, a = (np.where(moving, s2, s), np.where(moving, v2, v), np.where(moving, a2, a))
+    return s if np.ndim(v0) else float(s[0])
+
+
+@lru_cache(maxsize=16)
+def stop_rows(veh: VehicleParams, dt: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Planes (c_v, c_a, f), one per speed segment of ``ROWS_V_BREAKS``, whose maximum
+    over-estimates `stopping_distance` on v in [0, v_max], a in [u_min, max(b1, b2)]:
+
+        D(v, a) <= max_i (c_v[i] v + c_a[i] a + f[i]),
+
+    so the MIQP rows  s + c_v[i] v + c_a[i] a + f[i] <= s_end  (all i) imply that the safe stop
+    from (s, v, a) ends before s_end.  D is non-decreasing in v and in a, so on a grid cell
+    [v_j, v_j+1] x [a_m, a_m+1] it is at most D(v_j+1, a_m+1); a plane with c_v, c_a >= 0 is at
+    least its value at (v_j, a_m) there.  Each segment's plane is the LP-tightest one with
+    plane(v_j, a_m) >= D(v_j+1, a_m+1) on every cell of the segment: a bound that holds on the
+    whole box, not only on the grid (for the running maximum of D, which is >= D).  Returns (C (K, 2), f (K,), slack), slack the largest
+    over-estimate at the grid points [m] (the rows' conservatism)."""
+    vmax = veh.v_max_m_s
+    a_hi = max(veh.b1_m_s2, veh.b2_m_s2)
+    vg = np.linspace(0.0, vmax, int(round(vmax / ROWS_GRID_DV)) + 1)
+    ag = np.linspace(veh.u_min_m_s2, a_hi, int(np.ceil((a_hi - veh.u_min_m_s2) / ROWS_GRID_DA)) + 1)
+    V, A = np.meshgrid(vg, ag, indexing="ij")
+    D = stopping_distance(V.ravel(), A.ravel(), veh, dt).reshape(V.shape)
+    # D is non-decreasing in v and a except near standstill with a < 0 (v + a tau < 0: a car
+    # that reverses whatever it does, < 1 m); the running maximum over both axes is a monotone
+    # upper bound of D, and the planes bound that.
+    D = np.maximum.accumulate(np.maximum.accumulate(D, axis=0), axis=1)
+    breaks = [b for b in ROWS_V_BREAKS if b < vmax] + [vmax]
+    C, f = [], []
+    Vc, Ac, Dc = V[:-1, :-1], A[:-1, :-1], D[1:, 1:]  # cell corners and cell maxima
+    for v_lo, v_hi in zip(breaks[:-1], breaks[1:]):
+        m = (Vc >= v_lo - 1e-9) & (Vc < v_hi - 1e-9)
+        pv, pa, pd = Vc[m], Ac[m], Dc[m]
+        res = linprog(c=[pv.sum(), pa.sum(), float(pv.size)],
+                      A_ub=-np.column_stack([pv, pa, np.ones_like(pv)]), b_ub=-pd,
+                      bounds=[(0, None), (0, None), (None, None)], method="highs")
+        if res.status != 0:
+            raise RuntimeError(f"stop_rows: LP failed on [{v_lo}, {v_hi}] m/s: {res.message}")
+        C.append(res.x[:2])
+        f.append(res.x[2])
+    C, f = np.array(C), np.array(f)
+    plane = (C[:, 0][:, None] * V.ravel() + C[:, 1][:, None] * A.ravel() + f[:, None]).max(0)
+    if not np.all(plane >= D.ravel() - 1e-9):
+        raise RuntimeError("stop_rows: the planes do not cover the stopping distance")
+    return C, f, float((plane - D.ravel()).max())
+
+
+def ramp_stop_command(s: float, v: float, a: float, s_limit: float, veh: VehicleParams,
+                      dt: float) -> tuple[float, bool]:
+    """A stop that ends at or before ``s_limit`` (the ego's centre), gentle when it can be.
+
+    The preferred command is the constant deceleration that stops in the distance left (after
+    the lag's v tau and 2 m), with a 20 % margin, never accelerating.  It is used if, after it is
+    held this period, the hard stop (`stop_command` every period) from the resulting state still
+    ends before ``s_limit``; otherwise the gentlest command between the hard stop and the
+    preferred one that does (bisection: the end point is monotone in the command).  Returns
+    (command, kept): kept is False when even the hard stop cannot end before ``s_limit`` (then
+    the hard stop is returned).  If s + stopping_distance(v, a) <= s_limit (what the MIQP's
+    way-out rows guarantee for the realised state), kept is True."""
+    hard = float(stop_command(v, a, veh, dt))
+    t = np.linspace(0.0, dt, STOP_GRID)
+
+    def end(u: float) -> float:
+        if float(np.min(propagate(0.0, v, a, u, t, veh.tau_s)[1])) < 0.0:
+            return np.inf  # would reverse within the period
+        s1, v1, a1 = propagate(s, v, a, u, dt, veh.tau_s)
+        return float(s1 + stopping_distance(max(float(v1), 0.0), float(a1), veh, dt))
+
+    if end(hard) > s_limit + 1e-9:
+        return hard, False
+    dist = s_limit - s - v * veh.tau_s - 2.0
+    pref = hard if dist <= 0.5 else max(hard, min(0.0, -1.2 * v * v / (2.0 * dist)))
+    if end(pref) <= s_limit:
+        return float(pref), True
+    lo, hi = hard, pref  # end(lo) within the limit, end(hi) not
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if end(mid) <= s_limit else (lo, mid)
+    return float(lo), True
