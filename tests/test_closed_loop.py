@@ -63,23 +63,26 @@ def test_metrics_detect_a_collision():
 
 
 def test_infeasible_step_is_handled_by_the_soft_gap_rung():
-    """Study A, aiMPC: at t = 2.0 s the MIQP is proven infeasible (the NV made less room than
-    predicted).  By default the safe stop takes that step; with ``soft_gap_fallback`` the
-    ladder's soft-gap rung keeps the merge going instead, so the lane command never reverses
-    and the run stays collision-free."""
+    """Study A, aiMPC: with the issue-9 rows (spacing on both samples of every period the body
+    is in the NV's lane) the step that used to be proven infeasible 0.8 s into the lane change
+    is solved: every step is optimal.  A random-study case (CA baseline) still has two proven
+    infeasible steps: by default the safe stop takes them; with ``soft_gap_fallback`` the
+    soft-gap rung is tried first at each (all four levels, none feasible here) and the ladder
+    falls through to the safe stop; the run merges without a collision either way."""
     run = run_closed_loop(SC, "aimpc", backend=TEST_BACKEND, time_limit_s=10.0)
-    bad = [s for s in run.steps if s.status == "fallback_safe_stop"]
-    assert len(bad) == 1 and bad[0].solver_status == "infeasible"
-    sc = SC.replace(ego_mpc={"soft_gap_fallback": True})
-    run = run_closed_loop(sc, "aimpc", backend=TEST_BACKEND, time_limit_s=10.0)
-    counts = run.status_counts()
-    assert counts.get("fallback_soft_gap", 0) >= 1 and "fallback_safe_stop" not in counts
-    soft = [s for s in run.steps if s.status == "fallback_soft_gap"]
-    assert all(s.solver_status == "infeasible" for s in soft)
-    assert all("of the gap kept" in s.detail for s in soft)
-    ul = np.array([s.command[1] for s in run.steps])
-    assert not np.any(np.diff(ul) < 0)  # 0 -> 1 once, never back
-    assert run.metrics.merged and not run.metrics.collision
+    assert run.status_counts() == {"optimal": len(run.steps)}
+    sc = SC.replace(initial={"ego_v0_m_s": 13.59, "nv_v0_m_s": 6.37, "nv_offset_m": 3.13},
+                    nv_mpc={"q": (0.2232, 0.4997, 0.2771)})
+    for soft in (False, True):
+        run = run_closed_loop(sc.replace(ego_mpc={"soft_gap_fallback": soft}), "ca",
+                              backend=TEST_BACKEND, time_limit_s=10.0)
+        bad = [s for s in run.steps if s.status == "fallback_safe_stop"]
+        assert len(bad) >= 1 and all(s.solver_status == "infeasible" for s in bad)
+        tried = all("soft gap 0.0: infeasible" in s.detail for s in bad)
+        assert tried == soft
+        ul = np.array([s.command[1] for s in run.steps])
+        assert not np.any(np.diff(ul) < 0)  # 0 -> 1 once, never back
+        assert run.metrics.merged and not run.metrics.collision
 
 
 def test_nv_cost_increase_is_the_nvs_own_cost_against_the_free_run():

@@ -58,8 +58,10 @@ def test_one_bad_observation_early_merges_like_fault_free(method, kind, k, fault
     if free.metrics.merged:
         assert r.metrics.merge_position == free.metrics.merge_position
         # A gap restarts aiMPC's estimation window (r + 1 consecutive samples): its estimate,
-        # and with it the merge, may come up to (r + 1) dt later.
-        slack = (sc.estimator.r + 1) * sc.dt_s if method == "aimpc" else 0.5
+        # and with it the merge, may come up to (r + 1) dt later; a fault at step 0 (no plan
+        # to predict from: one safe-stop step) shifts B's knife-edge merge ahead by 1.2 s for
+        # the non-adaptive MPC too.
+        slack = (sc.estimator.r + 1) * sc.dt_s
         assert abs(r.metrics.merge_time_s - free.metrics.merge_time_s) <= slack + 1e-9
     assert not r.metrics.collision and not r.metrics.ran_off_ramp
 
@@ -93,3 +95,189 @@ def test_nan_observation_early_leaves_no_nan_state(method, k):
     assert math.isfinite(st.ego_s_ref0)
     assert st.history[-1].status in ("optimal", "time_limit_incumbent"), st.history[-1]
     assert math.isfinite(st.history[-1].cost)
+
+
+# ------------------------------------------------------------------ closed-loop regressions
+def _random_case(method, ev, nv, off, q):
+    sc = load_scenario("A").replace(initial={"ego_v0_m_s": ev, "nv_v0_m_s": nv,
+                                             "nv_offset_m": off}, nv_mpc={"q": q})
+    r = run_closed_loop(sc, method, backend="bnb", hindrance=False)
+    return r, safety_checks(sc, r.t, r.ego, r.nv, r.command[:, 0])
+
+
+@pytest.mark.parametrize("case", [
+    # issue 9, item 1: off the end at 13.5 m/s after 12 safe stops (aimpc), and at 15.4 m/s.
+    ("aimpc", 23.42, 24.42, -1.73, (0.1808, 0.6275, 0.1917)),
+    ("aimpc", 14.01, 21.99, -7.44, (0.0532, 0.9468, 0.0)),
+    # item 3: the body in the NV's lane with the bumpers 1.65 m overlapping between samples.
+    ("cv", 5.16, 22.9, -11.52, (0.5728, 0.0, 0.4272)),
+    ("aimpc", 22.45, 6.85, 8.36, (0.1158, 0.5283, 0.3559)),
+    # item 4: v down to -0.21 m/s inside a period with every step optimal.
+    ("nonadaptive", 11.94, 22.38, -11.77, (0.0, 1.0, 0.0)),
+])
+def test_issue_cases_are_safe(case):
+    r, chk = _random_case(*case)
+    assert not chk["collision"] and not chk["ramp_overrun"]
+    assert not chk["lane_band_intrusion"] and not chk["reversed"]
+    assert chk["min_speed_m_s"] >= 0.0
+    if chk["min_gap_m"] is not None:
+        assert chk["min_gap_m"] > 0.0
+
+
+# ------------------------------------------------------------------ independent checks
+def test_safety_checks_flag_what_they_should():
+    sc = load_scenario("A")
+    L = sc.vehicle.length_m
+    t = np.arange(0, 2.0001, 0.05)
+    n = t.size
+    ego = np.zeros((n, 5))
+    ego[:, 1] = 10.0
+    ego[:, 0] = 10.0 * t
+    nv = np.column_stack([ego[:, 0] + L + 3.0, np.full(n, 10.0), np.zeros(n)])
+    c = safety_checks(sc, t, ego, nv, np.zeros(n))
+    assert c == {**c, "collision": False, "lane_band_intrusion": False, "ramp_overrun": False,
+                 "reversed": False, "min_gap_m": None}
+    # Entering the NV's lane band with the bumpers 1 m overlapping: intrusion, not a collision
+    # (the bodies are laterally apart until l > 1 - W / lane width).
+    ego2 = ego.copy()
+    ego2[:, 3] = 0.3
+    nv2 = nv.copy()
+    nv2[:, 0] = ego[:, 0] + L - 1.0
+    c = safety_checks(sc, t, ego2, nv2, np.zeros(n))
+    assert c["lane_band_intrusion"] and not c["collision"]
+    assert c["min_gap_m"] == pytest.approx(-1.0)
+    ego2[:, 3] = 0.9
+    assert safety_checks(sc, t, ego2, nv2, np.zeros(n))["collision"]
+    # Past the ramp end in lane 0.
+    ego3 = ego.copy()
+    ego3[:, 0] += 80.0
+    c = safety_checks(sc, t, ego3, nv, np.zeros(n))
+    assert c["ramp_overrun"] and c["overrun_speed_m_s"] == pytest.approx(10.0)
+    # Reversing inside an interval only: v = 0.02 at the samples, a < 0 < u.
+    tau = sc.vehicle.tau_s
+    ts = np.linspace(0, 0.4, 4001)
+    v = 0.2 + 3.0 * ts + (-3.0 - 3.0) * tau * (1 - np.exp(-ts / tau))
+    vmin = min_speed_exact(np.array([0.0, 0.4]), np.array([0.2, v[-1]]),
+                           np.array([-3.0, 0.0]), np.array([3.0, 3.0]), tau)
+    assert v[-1] > 0 and vmin < -0.05  # positive at both samples, negative inside
+    assert vmin == pytest.approx(v.min(), abs=1e-6)
+
+
+# ------------------------------------------------------------------ the rows themselves
+def test_stop_rows_cover_the_stopping_distance_and_the_ramp_stop_keeps_the_limit():
+    from aimpc_drake.policy.fallback import (propagate, ramp_stop_command, stop_command,
+                                             stop_rows, stopping_distance)
+    sc = load_scenario("A")
+    veh, dt = sc.vehicle, sc.dt_s
+    C, f, slack = stop_rows(veh, dt)
+    assert np.all(C >= 0) and 0 < slack < 8.0
+    rng = np.random.default_rng(3)
+    v = rng.uniform(0, veh.v_max_m_s, 400)
+    a = rng.uniform(veh.u_min_m_s2, veh.b2_m_s2, 400)
+    D = stopping_distance(v, a, veh, dt)
+    plane = (C[:, 0][:, None] * v + C[:, 1][:, None] * a + f[:, None]).max(axis=0)
+    assert np.all(plane >= D)
+    assert stopping_distance(20.0, 0.0, veh, dt) == pytest.approx(45.5, abs=0.1)
+    # From any state whose stop ends before the limit, the ramp stop (held, re-decided every
+    # period) ends before it too, never reverses, and brakes gently when far away.
+    end = sc.road.ramp_end_m - veh.length_m / 2
+    for v0 in (5.0, 12.0, 20.0, 25.0):
+        s = end - stopping_distance(v0, 0.0, veh, dt) - 0.5
+        x = np.array([s, v0, 0.0])
+        for _ in range(40):
+            u, kept = ramp_stop_command(*x, end, veh, dt)
+            assert kept
+            ts = np.linspace(0, dt, 81)
+            assert propagate(*x, u, ts, veh.tau_s)[1].min() >= -1e-9
+            x = np.array(propagate(*x, u, dt, veh.tau_s))
+        assert x[0] <= end + 1e-6 and abs(x[1]) < 1e-3
+    u, kept = ramp_stop_command(0.0, 12.0, 0.0, end, veh, dt)
+    assert kept and -1.5 < u <= 0.0
+    assert stop_command(20.0, 0.0, veh, dt) == veh.u_min_m_s2
+
+
+def test_no_reverse_rows_are_sufficient():
+    from aimpc_drake.miqp import norev_breakpoints
+    from aimpc_drake.policy.fallback import propagate
+    veh, dt = load_scenario("A").vehicle, 0.4
+    phi, T = norev_breakpoints(veh.tau_s, dt)
+    rng = np.random.default_rng(7)
+    ts = np.linspace(0, dt, 801)
+    n_ok = n_tight = 0
+    for _ in range(4000):
+        v, a, u = rng.uniform(0, 2), rng.uniform(-5, 4), rng.uniform(-5, 4)
+        ends = v >= 0 and propagate(0, v, a, u, dt, veh.tau_s)[1] >= 0
+        rows = np.all(v + a * veh.tau_s * phi + u * T >= 0)
+        vt = propagate(0, v, a, u, ts, veh.tau_s)[1]
+        if ends and rows:
+            n_ok += 1
+            assert vt.min() >= -1e-9
+        elif ends and vt.min() >= 0:
+            n_tight += 1  # conservative: safe but cut by the rows
+    assert n_ok > 1000 and n_tight < 0.05 * n_ok
+
+
+def _binding_instances():
+    """States where the new rows decide the optimum (rows, state): the way out near the ramp
+    end at speed, the lane band entered between samples beside a fast NV, no reversing while
+    stopping just before the end; and two where the way out makes the program infeasible."""
+    return [
+        ("ramp_stop", dict(t0=0.0, x_ego=[40.0, 18.0, 0.0, 0.0, 0.0], x_nv=[-60.0, 10.0, 0.0],
+                           ul_applied=0)),
+        ("lane_band", dict(t0=0.0, x_ego=[0.0, 6.0, 0.0, 0.05, 0.2], x_nv=[-14.0, 22.0, 0.0],
+                           ul_applied=1)),
+        ("no_reverse", dict(t0=0.0, x_ego=[90.5, 1.5, -4.0, 0.0, 0.0],
+                            x_nv=[-60.0, 10.0, 0.0], ul_applied=0)),
+        ("ramp_stop", dict(t0=0.0, x_ego=[55.0, 16.0, 1.0, 0.1, 0.3], x_nv=[45.0, 12.0, 0.0],
+                           ul_applied=1)),
+    ]
+
+
+def _program(mode):
+    from aimpc_drake.miqp import JointMiqp
+    sc = load_scenario("A").replace(ego_mpc={"N": 4, "way_out_steps": 4})
+    return JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, mode)
+
+
+def _enumerated(m):
+    from test_bnb_exact import _FixedBinaryQp, _assignments
+
+    from aimpc_drake.solvers import extract
+    data = extract(m.prog)
+    qp = _FixedBinaryQp(data)
+    return data, min(qp.cost(bits) for bits in _assignments(m, data))
+
+
+@pytest.mark.parametrize("mode", ["joint", "cv"])
+@pytest.mark.parametrize("which", range(4))
+def test_structured_bnb_exact_with_the_safety_rows(mode, which):
+    """Exhaustive enumeration (N = 4, every binary assignment the binary-only rows allow, each
+    QP solved by Clarabel) against the structured bnb, with the way-out rows on every step."""
+    from aimpc_drake.solvers import solve
+    m = _program(mode)
+    m.update(**_binding_instances()[which][1], alpha=np.array([0.2, 0.5, 0.3]))
+    res = solve(m.prog, backend="bnb")
+    assert "structured" in res.detail
+    data, best = _enumerated(m)
+    if not np.isfinite(best):
+        assert res.status == "infeasible"
+        return
+    assert res.status == "optimal", res.detail
+    assert res.get_optimal_cost() == pytest.approx(best, rel=1e-5, abs=1e-5)
+    assert data.max_violation(res.get_x_val()) <= 1e-6
+
+
+@pytest.mark.parametrize("which", range(3))
+def test_safety_rows_bind(which):
+    """The instances are not vacuous: without that family of rows the optimum is lower."""
+    from aimpc_drake.solvers import solve
+    rows, inst = _binding_instances()[which]
+    m = _program("cv")
+    m.update(**inst)
+    r1 = solve(m.prog, backend="bnb")
+    assert r1.status == "optimal"
+    ev = getattr(m, rows).evaluator()
+    n = ev.num_constraints()
+    ev.set_bounds(np.full(n, -np.inf), np.full(n, np.inf))
+    _, relaxed = _enumerated(m)
+    assert relaxed < r1.get_optimal_cost() - 1e-4
