@@ -82,7 +82,8 @@ def test_total_solver_failure_brakes_in_lane():
     assert run.status_counts() == {"fallback_safe_stop": STEPS}
     # On the acceleration-lane side the ego cannot touch the NV: it brakes just enough to stop
     # before the ramp end (20 % margin), never accelerates, and keeps lane 0 throughout.
-    s_end = sc.road.ramp_end_m - 0.5 * sc.vehicle.length_m
+    s_end = (sc.road.ramp_end_m - 0.5 * sc.vehicle.length_m
+             - sc.ego_mpc.ramp_stop_margin_m)  # aimed the way-out margin before the end
     v0 = sc.initial.ego_v0_m_s
     d = s_end - v0 * sc.vehicle.tau_s - 2.0
     assert run.steps[0].command[0] == pytest.approx(-1.2 * v0**2 / (2 * d))

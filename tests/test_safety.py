@@ -197,7 +197,7 @@ def test_stop_rows_cover_the_stopping_distance_and_the_ramp_stop_keeps_the_limit
 
 
 def test_no_reverse_rows_are_sufficient():
-    from aimpc_drake.miqp import norev_breakpoints
+    from aimpc_drake.formulations.joint_miqp import norev_breakpoints
     from aimpc_drake.policy.fallback import propagate
     veh, dt = load_scenario("A").vehicle, 0.4
     phi, T = norev_breakpoints(veh.tau_s, dt)
@@ -234,13 +234,13 @@ def _binding_instances():
 
 
 def _program(mode):
-    from aimpc_drake.miqp import JointMiqp
+    from aimpc_drake.formulations.joint_miqp import JointMiqp
     sc = load_scenario("A").replace(ego_mpc={"N": 4, "way_out_steps": 4})
     return JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, mode)
 
 
 def _enumerated(m):
-    from test_bnb_exact import _FixedBinaryQp, _assignments
+    from tests.solvers.test_merge_bnb import _FixedBinaryQp, _assignments
 
     from aimpc_drake.solvers import extract
     data = extract(m.prog)

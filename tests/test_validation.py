@@ -312,7 +312,9 @@ def test_ego_controller_reports_non_finite_input_and_commands_finite(bad, where)
     else:
         # Own state known, on the acceleration-lane side: the NV cannot be touched whatever its
         # state; brake just enough to stop before the ramp end.
-        s_end = SC.road.ramp_end_m - 0.5 * SC.vehicle.length_m
+        # (the MIQP's way-out margin kept: the stop is aimed ramp_stop_margin_m before the end)
+        s_end = (SC.road.ramp_end_m - 0.5 * SC.vehicle.length_m
+                 - SC.ego_mpc.ramp_stop_margin_m)
         d = s_end - 10.0 * SC.vehicle.tau_s - 2.0
         assert cmd[0] == pytest.approx(-1.2 * 10.0**2 / (2 * d)) and cmd[1] == 0.0
 
