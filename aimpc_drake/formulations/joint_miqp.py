@@ -34,7 +34,14 @@ Constraints, with k = 1..N the predicted steps (all linear; binaries through big
   command currently applied (``0 <= ul[j+1] - ul[j] <= 1`` if the applied command is 0, the mirror
   if it is 1).  Taken literally, the MIQP chatters u_l = 0,1,1,0,1,... so that the second-order
   lateral model holds the ego on the lane line; with a single switch this is impossible;
-* valid cuts that keep the optimum: ``beta_k <= mu_k`` and ``rho_k <= rho_{k+1}``.
+* valid cuts that keep the optimum: ``beta_k <= mu_k`` and ``rho_k <= rho_{k+1}``;
+* safety rows (issue 9, proofs in docs/safety.md): the ramp-end **way out**
+  ``s(k) + c_v,i v(k) + c_a,i a(k) + f_i - M rho_k <= s_end - margin`` (k = 1..way_out_steps, the
+  planes of ``policy.fallback.stop_rows`` over-estimate the safe stop's distance); the **lane band
+  between samples** ``maps_i . [l, r_l, u_l](p) - M mu <= l_in`` at 8 sub-steps of both periods
+  next to each step (so the spacing rows hold wherever the body is in the NV's lane), with the
+  sampled spacing raised by ``max|a_e - a_n| dt^2 / 8``; and **no reversing** inside a period
+  ``v(p) + tau phi_b a(p) + T_b u_a(p) >= 0`` (``norev_breakpoints``).
 
 Cost: J_ego over k = 1..N (state terms at x(k), command terms at u(k-1)), the NV's J_NV(alpha) over
 k = 1..N, J^Terminal = ``terminal_weight`` times the ego's state stage cost at x(N), a lane-command

@@ -29,7 +29,9 @@ finite or not admissible):
      * if it is on the acceleration-lane side (l <= l_in, so it cannot touch the NV): brake just
        enough to stop before the end of the acceleration lane (20 % margin on the deceleration,
        the lag's distance v tau and 2 m off the distance; never accelerate), instead of an
-       emergency stop that only adds jerk.
+       emergency stop that only adds jerk -- verified by `policy.fallback.ramp_stop_command`:
+       if that gentle command would leave no stop before the end (exact model), the gentlest
+       one that does (the MIQP's way-out rows guarantee one exists, docs/safety.md).
 Non-finite inputs: a non-finite NV observation with a previous plan is replaced by the NV state that
 plan predicted for now (status ``predicted_nv``, the ladder as above on that stand-in; a safe stop
 is still reported as ``fallback_safe_stop``), for at most ``MAX_PREDICTED_STEPS`` steps in a row;

@@ -88,7 +88,10 @@ def test_reproduce_json_tables(reproduced):
     for base in ("cv", "ca"):
         cb, ca = row[("A", base)]["nv_cost_increase"], row[("A", "aimpc")]["nv_cost_increase"]
         got = d["comparisons"][f"A_nv_cost_increase_reduction_vs_{base}_pct"]
-        assert got == pytest.approx(100 * (cb - ca) / cb)
+        if cb <= 1e-9:  # the baseline does not disturb the NV: nothing to reduce
+            assert got is None
+        else:
+            assert got == pytest.approx(100 * (cb - ca) / cb)
     # The imputation tends to the dominant true weight in A (alpha_v) and B (alpha_a).
     final = {r["study"]: r["alpha_final"] for r in rows if r["method"] == "aimpc"}
     assert int(np.argmax(final["A"])) == 1

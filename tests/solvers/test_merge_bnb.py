@@ -284,12 +284,14 @@ def _short_car_miqp(N, gap_m, mode="joint"):
 
 
 # (mode, instance, NV offset [m], NV speed minus ego speed [m/s], gap [m]): NV beside the ego,
-# chosen so that the relaxations cross the NV and the search branches (3 to 8 side branchings);
-# the first keeps the ego ahead at step 1 and behind from step 2 (a side flip inside one run of
-# in-lane steps); the last two are infeasible.
-FLIP_CASES = [("joint", 6, -3.0, 4.0, 0.2), ("joint", 9, -3.0, 4.0, 0.2),
-              ("joint", 6, 2.0, -2.0, 0.2), ("cv", 6, 2.0, -2.0, 0.2),
-              ("joint", 9, -1.0, 2.0, 1.0), ("cv", 9, -3.0, 4.0, 0.2)]
+# chosen so that the relaxations cross the NV and the search branches (2 to 8 side branchings);
+# the last two are infeasible.  (Issue 9: with the spacing required on both samples of every
+# period the ego's body is in the NV's lane, the former cases whose optimum flipped sides inside
+# one in-lane run -- the NV passing through the ego between two samples -- no longer choose that;
+# these cases were re-selected by a search over offsets and speeds.)
+FLIP_CASES = [("joint", 6, -4.0, 4.0, 0.2), ("joint", 9, -4.0, 4.0, 0.2),
+              ("joint", 6, 3.0, -2.0, 0.2), ("cv", 6, -4.0, 4.0, 0.2),
+              ("joint", 9, -1.0, 2.0, 0.2), ("joint", 9, 0.0, 2.0, 0.2)]
 
 
 @pytest.mark.parametrize("mode,which,off,dv,gap", FLIP_CASES)
@@ -311,8 +313,9 @@ def test_side_flips_match_exhaustive_enumeration(instances, mode, which, off, dv
     assert res.status == "optimal" and res.mip_gap <= 1e-6
     assert res.get_optimal_cost() == pytest.approx(best, rel=1e-5, abs=1e-5)
     assert data.max_violation(res.get_x_val()) <= 1e-6
-    if (which, off) == (6, -3.0) and mode == "joint":
+    if (which, off) == (6, 3.0) and mode == "joint":
         plan = m.unpack(res.get_x_val(), 0.0)
+<<<<<<< HEAD
         assert plan.mu.tolist() == [1, 1, 1, 1] and plan.beta.tolist() == [1, 0, 0, 0]
 
 
@@ -341,3 +344,6 @@ def test_structured_solver_is_used_only_when_handed_to_the_seam(instances):
     np.testing.assert_array_equal(again.reach, upd.reach)
     assert solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(again)
                  ).get_optimal_cost() == pytest.approx(with_s.get_optimal_cost(), rel=1e-9)
+=======
+        assert plan.mu.tolist() == [1, 1, 1, 1] and plan.beta.tolist() == [0, 0, 0, 0]
+>>>>>>> 8a4d69b (Issue 9 docs (docs/safety.md: proofs; deviations, robustness, README paper table re-measured), figures regenerated; side-flip test cases re-selected; reproduce test: no reduction when the baseline does not disturb the NV)
