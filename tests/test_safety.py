@@ -12,6 +12,7 @@ from aimpc_drake.metrics import min_speed_exact, safety_checks
 from aimpc_drake.params import FaultParams, FaultSpec, load_scenario
 from aimpc_drake.policy.references import first_reference
 from aimpc_drake.simulate import run_closed_loop
+from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
 from aimpc_drake.systems.ego_controller import AimpcController
 
 METHODS = ("aimpc", "nonadaptive", "cv", "ca")
@@ -239,13 +240,13 @@ def _program(mode):
     return JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, mode)
 
 
-def _enumerated(m):
+def _enumerated(m, upd):
     from tests.solvers.test_merge_bnb import _FixedBinaryQp, _assignments
 
     from aimpc_drake.solvers import extract
     data = extract(m.prog)
     qp = _FixedBinaryQp(data)
-    return data, min(qp.cost(bits) for bits in _assignments(m, data))
+    return data, min(qp.cost(bits) for bits in _assignments(m, data, upd))
 
 
 @pytest.mark.parametrize("mode", ["joint", "cv"])
@@ -255,10 +256,10 @@ def test_structured_bnb_exact_with_the_safety_rows(mode, which):
     QP solved by Clarabel) against the structured bnb, with the way-out rows on every step."""
     from aimpc_drake.solvers import solve
     m = _program(mode)
-    m.update(**_binding_instances()[which][1], alpha=np.array([0.2, 0.5, 0.3]))
-    res = solve(m.prog, backend="bnb")
+    upd = m.update(**_binding_instances()[which][1], alpha=np.array([0.2, 0.5, 0.3]))
+    res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     assert "structured" in res.detail
-    data, best = _enumerated(m)
+    data, best = _enumerated(m, upd)
     if not np.isfinite(best):
         assert res.status == "infeasible"
         return
@@ -273,11 +274,11 @@ def test_safety_rows_bind(which):
     from aimpc_drake.solvers import solve
     rows, inst = _binding_instances()[which]
     m = _program("cv")
-    m.update(**inst)
-    r1 = solve(m.prog, backend="bnb")
+    upd = m.update(**inst)
+    r1 = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     assert r1.status == "optimal"
     ev = getattr(m, rows).evaluator()
     n = ev.num_constraints()
     ev.set_bounds(np.full(n, -np.inf), np.full(n, np.inf))
-    _, relaxed = _enumerated(m)
+    _, relaxed = _enumerated(m, upd)
     assert relaxed < r1.get_optimal_cost() - 1e-4

@@ -315,8 +315,7 @@ def test_side_flips_match_exhaustive_enumeration(instances, mode, which, off, dv
     assert data.max_violation(res.get_x_val()) <= 1e-6
     if (which, off) == (6, 3.0) and mode == "joint":
         plan = m.unpack(res.get_x_val(), 0.0)
-<<<<<<< HEAD
-        assert plan.mu.tolist() == [1, 1, 1, 1] and plan.beta.tolist() == [1, 0, 0, 0]
+        assert plan.mu.tolist() == [1, 1, 1, 1] and plan.beta.tolist() == [0, 0, 0, 0]
 
 
 def test_structured_solver_is_used_only_when_handed_to_the_seam(instances):
@@ -344,6 +343,3 @@ def test_structured_solver_is_used_only_when_handed_to_the_seam(instances):
     np.testing.assert_array_equal(again.reach, upd.reach)
     assert solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(again)
                  ).get_optimal_cost() == pytest.approx(with_s.get_optimal_cost(), rel=1e-9)
-=======
-        assert plan.mu.tolist() == [1, 1, 1, 1] and plan.beta.tolist() == [0, 0, 0, 0]
->>>>>>> 8a4d69b (Issue 9 docs (docs/safety.md: proofs; deviations, robustness, README paper table re-measured), figures regenerated; side-flip test cases re-selected; reproduce test: no reduction when the baseline does not disturb the NV)
