@@ -36,6 +36,7 @@ import numpy as np
 METHODS = ("aimpc", "nonadaptive", "cv", "ca")
 SPEED_RANGE = (5.0, 25.0)   # [m/s]
 OFFSET_RANGE = (-25.0, 25.0)  # [m]
+STEP_TIME_LIMIT_S = 30.0  # [s] per MIQP step (see run_one)
 
 
 def draw(seed: int, i: int) -> dict:
@@ -79,7 +80,10 @@ def run_one(job: tuple[int, dict, str]) -> dict:
     rec = {"seed": seed, **sc, "method": method}
     t0 = time.perf_counter()
     try:
-        r = run_closed_loop(scen, method, backend="bnb", hindrance=False)
+        # A generous per-step limit: the study measures the formulation and the ladder, not
+        # the machine's load (at load 14 on 2 cores the default 1 s limit was hit).
+        r = run_closed_loop(scen, method, backend="bnb", hindrance=False,
+                            time_limit_s=STEP_TIME_LIMIT_S)
     except Exception as exc:  # noqa: BLE001 - a study records, it does not stop
         rec.update(error=f"{type(exc).__name__}: {exc}", wall_s=time.perf_counter() - t0)
         return rec

@@ -414,6 +414,25 @@ class JointMiqp:
             self.nv_cost = prog.AddQuadraticCost(np.eye(4 * N), np.zeros(4 * N), 0.0, nv_vars,
                                                  is_convex=True)
 
+    def clear_before_end(self, s: float, v: float, a: float, l: float, r: float, lane: float,
+                         u: float, horizon_s: float = 6.0) -> bool:
+        """Whether the ego, holding lane command ``lane`` and acceleration command ``u``, is
+        fully in the main lane (l >= l_clear) before its centre passes ``s_end`` (exact models
+        on a 0.05 s grid, speed floored at 0; False if not clear within ``horizon_s``)."""
+        from ..policy.fallback import propagate
+        h = 0.05
+        A, B = ego_continuous(self.vehicle)
+        Al, Bl = zoh(A[3:, 3:], B[3:, 1:], h)
+        x = np.array([l, r], float)
+        for i in range(1, int(round(horizon_s / h)) + 1):
+            x = Al @ x + Bl[:, 0] * lane
+            si = float(propagate(s, v, a, u, i * h, self.vehicle.tau_s)[0])
+            if si > self.s_end:
+                return False
+            if x[0] >= self.l_clear:
+                return True
+        return False
+
     def stop_ub(self) -> np.ndarray:
         """Upper bounds of the way-out rows: s_stop - f at steps 1..way_out_steps, inf after."""
         ub = np.tile(self.s_stop - self.stop_f, self.N)

@@ -211,7 +211,7 @@ class AimpcController(LeafSystem):
         nv_known = x_nv is not None and np.all(np.isfinite(x_nv))
         if l > self.miqp.l_in:
             if nv_known and s > float(x_nv[0]):
-                return (veh.u_max(v), lane)
+                return self._ahead_in_band(x_ego, lane, hard_stop)
             return (hard_stop, lane)
         # Lateral momentum: a car on the acceleration-lane side but moving left can still put its
         # body into the NV's lane before the return command takes effect.  Then, if the gap to
@@ -225,12 +225,29 @@ class AimpcController(LeafSystem):
             if s <= s_n and v > v_n:   # behind and closing: brake hard
                 return (hard_stop, lane)
             if s > s_n and v_n > v:    # ahead and the NV closing from behind: speed away
-                return (veh.u_max(v), lane)
+                return self._ahead_in_band(x_ego, lane, hard_stop)
         # Acceleration-lane side: no contact with the NV possible; stop before the ramp end,
         # gently if a verified gentle stop exists (policy.fallback.ramp_stop_command), with the
         # MIQP's margin if possible, else at the end itself, else the hard stop.
         for limit in (self.miqp.s_stop, self.miqp.s_end):
             u, kept = ramp_stop_command(s, v, a, limit, veh, self.ego_mpc.dt_s)
+            if kept:
+                return (u, lane)
+        return (hard_stop, lane)
+
+    def _ahead_in_band(self, x_ego, lane: float, hard_stop: float) -> tuple[float, float]:
+        """Ahead of the NV with the body in (or entering) its lane: speed away (braking would
+        close the gap) -- but only if the ego is then clear of the acceleration lane before its
+        front reaches the end (exact lateral model, the lane command held, the admissible
+        maximum held); otherwise the ramp end comes first: the verified ramp stop (issue 9: a
+        safe stop after a timed-out solve ran off the end at 24.7 m/s accelerating here)."""
+        veh = self.scenario.vehicle
+        s, v, a, l, r = (float(x) for x in x_ego[:5])
+        u = veh.u_max(v)
+        if self.miqp.clear_before_end(s, v, a, l, r, lane, u):
+            return (u, lane)
+        for limit in (self.miqp.s_stop, self.miqp.s_end):
+            u, kept = ramp_stop_command(s, v, a, limit, veh, self.scenario.dt_s)
             if kept:
                 return (u, lane)
         return (hard_stop, lane)
