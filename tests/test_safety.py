@@ -282,3 +282,20 @@ def test_safety_rows_bind(which):
     ev.set_bounds(np.full(n, -np.inf), np.full(n, np.inf))
     _, relaxed = _enumerated(m, upd)
     assert relaxed < r1.get_optimal_cost() - 1e-4
+
+
+def test_safe_stop_ahead_in_band_keeps_the_way_out():
+    """Ahead of the NV with the body in its lane, the safe stop speeds away only if the ego is
+    then clear of the acceleration lane before the ramp end; otherwise the verified ramp stop
+    (a study run after a timed-out solve ran off the end at 24.7 m/s here)."""
+    sc = load_scenario("A")
+    c = AimpcController(sc, mode="cv", backend="bnb")
+    veh = sc.vehicle
+    nv = np.array([20.0, 12.0, 0.0])
+    u, lane = c._safe_command(np.array([30.0, 12.0, 0.0, 0.8, 0.0]), nv)
+    assert u == pytest.approx(veh.u_max(12.0)) and lane == 1.0  # clear long before the end
+    # Returning to lane 0 (l < 0.5) 28 m before the end at 14 m/s: never clear, so it stops.
+    u, lane = c._safe_command(np.array([65.0, 14.0, 0.0, 0.3, 0.0]), np.array([50.0, 12.0, 0.0]))
+    assert lane == 0.0 and u < 0.0
+    from aimpc_drake.policy.fallback import stopping_distance
+    assert 65.0 + stopping_distance(14.0, 0.0, veh, sc.dt_s) <= c.miqp.s_end
