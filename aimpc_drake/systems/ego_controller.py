@@ -57,7 +57,7 @@ from ..faults import OBS_KINDS, SOLVER_KINDS, FaultInjector
 from ..formulations.joint_miqp import JointMiqp, MiqpUpdate, Plan
 from ..models import ego_continuous, zoh
 from ..params import EgoMpcParams, FaultParams, RoadParams, Scenario, VehicleParams
-from ..policy.fallback import ramp_stop_command, stop_command
+from ..policy.fallback import propagate, ramp_stop_command, stop_command, stopping_distance
 from ..policy.references import first_reference
 from ..solvers import BACKENDS, solve
 from ..solvers.faulty import faulty_solve
@@ -239,15 +239,22 @@ class AimpcController(LeafSystem):
         """Ahead of the NV with the body in (or entering) its lane: speed away (braking would
         close the gap) -- but only if the ego is then clear of the acceleration lane before its
         front reaches the end (exact lateral model, the lane command held, the admissible
-        maximum held); otherwise the ramp end comes first: the verified ramp stop (issue 9: a
+        maximum held), or if after one period of it the hard stop still ends before the end;
+        otherwise the ramp end comes first: the verified ramp stop (issue 9: a
         safe stop after a timed-out solve ran off the end at 24.7 m/s accelerating here)."""
-        veh = self.scenario.vehicle
+        veh = self.vehicle
         s, v, a, l, r = (float(x) for x in x_ego[:5])
         u = veh.u_max(v)
         if self.miqp.clear_before_end(s, v, a, l, r, lane, u):
             return (u, lane)
+        # Or: after one period at u the hard stop still ends before the end (the way out is
+        # kept for the next step, which decides again).
+        s1, v1, a1 = propagate(s, v, a, u, self.ego_mpc.dt_s, veh.tau_s)
+        if s1 + stopping_distance(max(float(v1), 0.0), float(a1), veh,
+                                  self.ego_mpc.dt_s) <= self.miqp.s_stop:
+            return (u, lane)
         for limit in (self.miqp.s_stop, self.miqp.s_end):
-            u, kept = ramp_stop_command(s, v, a, limit, veh, self.scenario.dt_s)
+            u, kept = ramp_stop_command(s, v, a, limit, veh, self.ego_mpc.dt_s)
             if kept:
                 return (u, lane)
         return (hard_stop, lane)
