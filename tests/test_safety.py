@@ -73,7 +73,7 @@ def test_nan_observation_early_leaves_no_nan_state(method, k):
     """A NaN NV observation (no fault schedule: the controller cannot know it is coming) at step
     k: the controller's reference positions are finite afterwards and the next step solves."""
     sc = SC_B
-    ctrl = AimpcController(sc, mode="cv" if method == "cv" else "ca" if method == "ca"
+    ctrl = AimpcController.from_scenario(sc, mode="cv" if method == "cv" else "ca" if method == "ca"
                            else "joint", backend="bnb")
     ctx = ctrl.CreateDefaultContext()
     x_ego = np.array([0.0, sc.initial.ego_v0_m_s, 0.0, 0.0, 0.0])
@@ -90,12 +90,12 @@ def test_nan_observation_early_leaves_no_nan_state(method, k):
         ctrl.GetInputPort("ego_state").FixValue(ctx, x_e)
         ctrl.GetInputPort("nv_state").FixValue(ctx, x_n)
         sim.AdvanceTo(t + 1e-6)  # the update at t_j reads these inputs
-    assert len(ctx.get_abstract_state(0).get_value().history) == k + 2
+    assert ctx.get_abstract_state(0).get_value().record.t == pytest.approx((k + 1) * dt)
     st = ctx.get_abstract_state(0).get_value()
     assert st.nv_s_ref0 is not None and math.isfinite(st.nv_s_ref0)
     assert math.isfinite(st.ego_s_ref0)
-    assert st.history[-1].status in ("optimal", "time_limit_incumbent"), st.history[-1]
-    assert math.isfinite(st.history[-1].cost)
+    assert st.record.status in ("optimal", "time_limit_incumbent"), st.record
+    assert math.isfinite(st.record.cost)
 
 
 # ------------------------------------------------------------------ closed-loop regressions
@@ -289,7 +289,7 @@ def test_safe_stop_ahead_in_band_keeps_the_way_out():
     then clear of the acceleration lane before the ramp end; otherwise the verified ramp stop
     (a study run after a timed-out solve ran off the end at 24.7 m/s here)."""
     sc = load_scenario("A")
-    c = AimpcController(sc, mode="cv", backend="bnb")
+    c = AimpcController.from_scenario(sc, mode="cv", backend="bnb")
     veh = sc.vehicle
     nv = np.array([20.0, 12.0, 0.0])
     u, lane = c._safe_command(np.array([30.0, 12.0, 0.0, 0.8, 0.0]), nv)
