@@ -39,6 +39,8 @@ ego_mpc:
   gap_m: 3.0  # "gap" in L + gap; open: ~1/4 s at merge speed
   max_lane_changes: 1  # lane command may change at most once per horizon (deviation)
   solve_time_limit_s: 1.0  # [s] per-step MIQP wall-time limit (`aimpc run`, controller) unless --time-limit / time_limit_s is given: 2.5 periods, 14x the slowest bnb step's CPU time in the envelope audit; at the limit the best admissible incumbent is applied, else the fallback ladder
+  ramp_stop_margin_m: 1.0  # [m] the ego's planned way out (a stop, issue 9) ends this far before the ramp end at the latest: 1 m on top of the rows' own over-estimate of the stopping distance (<= 6 m)
+  way_out_steps: 1  # predicted steps k = 1..this that carry the ramp-end way-out rows; 1 is what the guarantee needs (the next state is the one realised) and keeps more merges than N (docs/robustness)
   soft_gap_fallback: false  # after a proven-infeasible MIQP, re-solve with the gap of the next 3 steps shrunk, before the safe stop; off: on the 9 such steps of the sensitivity study it kept 0.16-0.34 m less bumper gap than the safe stop (RMS jerk lower in 7)
 nv_mpc:
   dt_s: 0.4  # paper
