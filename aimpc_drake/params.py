@@ -43,7 +43,7 @@ _repr.maxlist = _repr.maxtuple = _repr.maxdict = 6
 _repr.maxlong = 24
 
 
-def _short(value: Any) -> str:
+def short_repr(value: Any) -> str:
     """A repr of at most a line, for error messages (a value may be a 20000-element list)."""
     try:
         return _repr.repr(value)
@@ -53,12 +53,12 @@ def _short(value: Any) -> str:
 
 def _key_list(keys) -> str:
     """Keys for an error message, each on the message's one line (a key may be "\\n")."""
-    return ", ".join(k if k.isprintable() else _short(k) for k in keys)
+    return ", ".join(k if k.isprintable() else short_repr(k) for k in keys)
 
 
 def _check(cond: bool, name: str, allowed: str, value: Any) -> None:
     if not cond:
-        raise ValueError(f"{name} = {_short(value)} is out of range: allowed {allowed}")
+        raise ValueError(f"{name} = {short_repr(value)} is out of range: allowed {allowed}")
 
 
 def _is_int(value: Any) -> bool:
@@ -571,7 +571,7 @@ def _as_float(name: str, value: Any) -> float:
     try:
         return float(value)
     except OverflowError:  # an integer too large for a float
-        raise ValueError(f"{name} = {_short(value)} is out of range: allowed a finite number "
+        raise ValueError(f"{name} = {short_repr(value)} is out of range: allowed a finite number "
                          f"with |x| <= {MAX_ABS:g}") from None
 
 
@@ -590,19 +590,19 @@ def _coerce(section: str, cls: type, data: Any) -> Any:
         if (section, key) in _TUPLE_FIELDS:
             if not isinstance(value, (list, tuple)) or not all(
                     isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
-                raise ValueError(f"{name} must be a list of three numbers, got {_short(value)}")
+                raise ValueError(f"{name} must be a list of three numbers, got {short_repr(value)}")
             value = tuple(_as_float(name, v) for v in value)
         elif isinstance(default, bool):
             if not isinstance(value, bool):
-                raise ValueError(f"{name} must be true/false, got {_short(value)}")
+                raise ValueError(f"{name} must be true/false, got {short_repr(value)}")
         elif isinstance(default, int):
             if isinstance(value, bool) or not isinstance(value, int):
-                raise ValueError(f"{name} must be an integer, got {_short(value)}")
+                raise ValueError(f"{name} must be an integer, got {short_repr(value)}")
         elif isinstance(default, float) or default is None:
             if value is None and (default is None or (section, key) in _OPTIONAL_FIELDS):
                 pass
             elif isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"{name} must be a number, got {_short(value)}")
+                raise ValueError(f"{name} must be a number, got {short_repr(value)}")
             else:
                 value = _as_float(name, value)
         kwargs[key] = value
@@ -636,8 +636,8 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         if not isinstance(driver, Mapping):
             raise ValueError(f"section 'nv_driver' must be a mapping, got {type(driver).__name__}")
         if "model" in driver and driver["model"] != model:
-            raise ValueError(f"nv_model = {_short(model)} contradicts nv_driver.model = "
-                             f"{_short(driver['model'])}: give one of them")
+            raise ValueError(f"nv_model = {short_repr(model)} contradicts nv_driver.model = "
+                             f"{short_repr(driver['model'])}: give one of them")
         sections["nv_driver"] = {**driver, "model": model}
     for section, cls in _SECTIONS.items():
         if section in sections:
@@ -667,7 +667,7 @@ def faults_from_dict(data: Any) -> FaultParams:
             if not isinstance(value, (list, tuple)) or not all(
                     isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
                 raise ValueError(f"faults.obs_noise_sigma must be a list of three numbers, "
-                                 f"got {_short(value)}")
+                                 f"got {short_repr(value)}")
             kwargs["obs_noise_sigma"] = tuple(_as_float("faults.obs_noise_sigma", v)
                                               for v in value)
             continue
@@ -701,7 +701,7 @@ def _fault_spec(kind: str, make) -> FaultSpec:
         raise ValueError(msg) from None
 
 
-class _StrictLoader(yaml.SafeLoader):
+class StrictLoader(yaml.SafeLoader):
     """SafeLoader that refuses duplicate keys (PyYAML silently keeps the last one)."""
 
 
@@ -721,19 +721,19 @@ def _mapping_no_duplicates(loader, node, deep=False):
     return loader.construct_mapping(node, deep=deep)
 
 
-_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
+StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
                               _mapping_no_duplicates)
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 
 
-def _yaml_message(exc: Exception) -> str:
+def yaml_message(exc: Exception) -> str:
     """PyYAML's error as one line: the problem and where (its own text spans several lines)."""
     problem = getattr(exc, "problem", None) or getattr(exc, "context", None)
     mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
     if problem is None:
         lines = [s.strip() for s in str(exc).splitlines() if s.strip()]
-        return _short(lines[0] if lines else type(exc).__name__)
+        return short_repr(lines[0] if lines else type(exc).__name__)
     where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
     return f"{problem}{where}"
 
@@ -752,16 +752,16 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     except (OSError, ValueError):  # e.g. a name too long for the file system, a NUL byte
         is_file = False
     if not is_file:
-        raise ValueError(f"scenario {_short(str(name_or_path))} is neither a built-in scenario "
+        raise ValueError(f"scenario {short_repr(str(name_or_path))} is neither a built-in scenario "
                          f"({', '.join(builtin_scenarios())}) nor a readable file")
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: cannot read the scenario file as UTF-8 text: {exc}") from None
     try:
-        data = yaml.load(text, Loader=_StrictLoader)
+        data = yaml.load(text, Loader=StrictLoader)
     except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: not valid YAML: {_yaml_message(exc)}") from None
+        raise ValueError(f"{path}: not valid YAML: {yaml_message(exc)}") from None
     except RecursionError:
         raise ValueError(f"{path}: not valid YAML for a scenario: nested too deeply") from None
     if data is None:

@@ -33,7 +33,7 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
-from ..params import (FaultParams, Scenario, SweepSpace, _StrictLoader, _short, _yaml_message,
+from ..params import (FaultParams, Scenario, SweepSpace, StrictLoader, short_repr, yaml_message,
                       load_scenario, scenario_from_dict)
 
 ALIASES = {
@@ -78,7 +78,7 @@ def _set(data: dict, path: str, value: Any) -> None:
     path = ALIASES.get(path, path)
     parts = path.split(".")
     if len(parts) > 2 or not all(parts):
-        raise ValueError(f"sweep dimension {_short(path)}: expected 'section.field', a top-level "
+        raise ValueError(f"sweep dimension {short_repr(path)}: expected 'section.field', a top-level "
                          f"key or one of {', '.join(ALIASES)}")
     if len(parts) == 1:
         data[parts[0]] = value
@@ -132,7 +132,7 @@ def _axis(name: str, spec: Any) -> list:
     if isinstance(spec, list) and spec:
         return list(spec)
     raise ValueError(f"grid.{name}: a non-empty list of values, {{start, stop, num}} or "
-                     f"{{start, stop, step}}, got {_short(spec)}")
+                     f"{{start, stop, step}}, got {short_repr(spec)}")
 
 
 def load_grid(path: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]], dict]:
@@ -140,11 +140,11 @@ def load_grid(path: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]], d
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
-        spec = yaml.load(text, Loader=_StrictLoader)
+        spec = yaml.load(text, Loader=StrictLoader)
     except (OSError, UnicodeDecodeError) as exc:
-        raise ValueError(f"--grid {_short(str(path))}: cannot read the file ({exc})") from None
+        raise ValueError(f"--grid {short_repr(str(path))}: cannot read the file ({exc})") from None
     except yaml.YAMLError as exc:
-        raise ValueError(f"--grid {p}: not valid YAML: {_yaml_message(exc)}") from None
+        raise ValueError(f"--grid {p}: not valid YAML: {yaml_message(exc)}") from None
     if not isinstance(spec, Mapping) or not isinstance(spec.get("grid"), Mapping) \
             or not spec["grid"]:
         raise ValueError(f"--grid {p}: expected a mapping with a non-empty 'grid:' mapping "
@@ -213,7 +213,7 @@ def build_scenarios(*, grid: str | Path | None = None, samples: int | None = Non
     for i, ov in enumerate(points):
         data = apply(base_map, ov)
         data["name"] = f"{prefix}{i}"
-        validate(data, f"scenario {i} ({', '.join(f'{k}={_short(v)}' for k, v in ov.items())})")
+        validate(data, f"scenario {i} ({', '.join(f'{k}={short_repr(v)}' for k, v in ov.items())})")
         out.append({"scenario_id": f"{prefix}{i}", "index": i,
                     "seed": seed if kind == "random" else None,
                     "overrides": ov, "scenario": data, "hash": scenario_hash(data)})
