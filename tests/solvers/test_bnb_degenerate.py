@@ -476,7 +476,7 @@ def test_non_finite_miqp_data_raises(field):
 # ----------------------------------------------------------------------------- limits
 @pytest.fixture(scope="module")
 def hard():
-    d = random_miqp(1, nc=20, nb=30, n_ineq=40, n_eq=3)  # minutes to prove optimal
+    d = random_miqp(1, nc=20, nb=30, n_ineq=40, n_eq=3)  # hundreds of nodes to prove optimal
     return d, build_prog(d)[0]
 
 
@@ -505,6 +505,11 @@ def test_tiny_time_limit_returns_promptly(hard, tl):
 
 
 def test_time_limit_beats_node_limit_on_hard_instance(hard):
+    # The proof takes ~0.3 s and hundreds of nodes with the DAQP engine on an idle machine, so a
+    # limit of a few nodes' worth of time must stop it first, whatever the machine's speed.
     d, prog = hard
-    res = _solve(prog, tl=0.3, nl=10**6)
+    full = _solve(prog, tl=None, nl=10**6)
+    assert full.status == "optimal" and full.nodes > 50, full.detail
+    res = _solve(prog, tl=0.005, nl=10**6)
     assert res.status.startswith("time_limit_"), res.detail
+    assert res.nodes < full.nodes
