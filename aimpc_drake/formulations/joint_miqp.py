@@ -152,6 +152,11 @@ class MiqpUpdate:
                     if isinstance(a, np.ndarray):
                         a.flags.writeable = False
 
+    def __deepcopy__(self, memo):
+        # Frozen with read-only arrays: sharing is a copy.  Drake copies abstract state values
+        # (here inside the step records a logger keeps in the Context) on every update.
+        return self
+
     def inputs(self) -> dict:
         """The keyword arguments of the :meth:`JointMiqp.update` call that made this record
         (re-solve the same instance elsewhere, e.g. in a benchmark)."""

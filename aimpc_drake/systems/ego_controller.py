@@ -95,6 +95,11 @@ class StepRecord:
     # as nested tuples); () when no plan was applied (safe stop, bad input).
     nv_plan: tuple = ()
 
+    def __deepcopy__(self, memo):
+        # Frozen, and every field is immutable (MiqpUpdate's arrays are read-only): Drake copies
+        # abstract values on every update of the step-record log, so sharing keeps that O(1).
+        return self
+
 
 NO_RECORD = StepRecord(0.0, "none", "none", "none", 0.0, 0, math.nan, (0.0, 0.0))  # before step 0
 

@@ -37,6 +37,11 @@ class _Log:
     ego_prev: tuple = ()  # plans of the previous step, as read at t_k
     nv_prev: tuple = ()
 
+    def __deepcopy__(self, memo):
+        # Frozen tuples of read-only arrays (see _record): Drake copies abstract state on every
+        # update, and sharing the immutable log avoids copying every earlier plan each step.
+        return self
+
 
 class PlanRecorder(LeafSystem):
     def __init__(self, N: int, dt_s: float):
@@ -54,6 +59,8 @@ class PlanRecorder(LeafSystem):
              if self._alpha_in.HasValue(context) else np.full(3, np.nan))
         ego = np.asarray(self._ego_in.Eval(context), float).reshape(self.N + 1, 5).copy()
         nv = np.asarray(self._nv_in.Eval(context), float).reshape(self.N + 1, 3).copy()
+        for arr in (a, ego, nv):
+            arr.flags.writeable = False
         new = _Log(r.t + (float(context.get_time()),), r.alpha + (a,), r.ego_prev + (ego,),
                    r.nv_prev + (nv,))
         state.get_mutable_abstract_state(self._state).set_value(new)
