@@ -68,3 +68,30 @@ def LinearPlant_(T):
 
 
 LinearPlant = LinearPlant_[None]
+
+
+def vehicle_plant(template_name: str, model, state_names: tuple[str, ...], default_name: str,
+                  doc: str, scope=None):
+    """A scalar-convertible plant template on :class:`LinearPlant_` whose (A, B) come from
+    ``model(vehicle)`` (``VehicleParams``); constructor ``(vehicle, x0=None, name=default_name)``,
+    input ``u``.  ``scope``: the module the template belongs to."""
+
+    @TemplateSystem.define(template_name, scope=scope)
+    def Plant_(T):
+
+        class Impl(LinearPlant_[T]):
+            __doc__ = doc
+
+            def _construct(self, vehicle, x0=None, name: str = default_name, converter=None):
+                A, B = model(vehicle)
+                LinearPlant_[T].__init__(self, A, B, "u", state_names, x0, name,
+                                         converter=converter)
+                self.vehicle = vehicle
+
+            def _construct_copy(self, other, converter=None):
+                Impl._construct(self, other.vehicle, other.default_x0, other.get_name(),
+                                converter=converter)
+
+        return Impl
+
+    return Plant_
