@@ -51,8 +51,7 @@ def build_sumo_loop(scenario: Scenario, method: str, nv_model: str = "krauss",
     mode = method if method in ("cv", "ca") else "joint"
     ctrl = builder.AddSystem(AimpcController.from_scenario(
         scenario, mode=mode, backend=backend, time_limit_s=time_limit_s))
-    sumo = builder.AddSystem(SumoCoSim(scenario, nv_model, ssm_file=ssm_file))
-    sumo.set_name("sumo")
+    sumo = builder.AddSystem(SumoCoSim.from_scenario(scenario, nv_model, ssm_file=ssm_file))
     nv_out = sumo.GetOutputPort("nv_state")
     builder.Connect(ego.GetOutputPort("state"), ctrl.GetInputPort("ego_state"))
     builder.Connect(nv_out, ctrl.GetInputPort("nv_state"))
@@ -81,7 +80,6 @@ def build_sumo_loop(scenario: Scenario, method: str, nv_model: str = "krauss",
                                    name="log_step_record")
     for name, logger in loggers.items():
         logger.set_name(f"log_{name}")
-    ego.set_name("ego_plant")
     diagram = builder.Build()
     diagram.set_name(f"aimpc_sumo_{method}_{nv_model}")
     return ClosedLoop(diagram, scenario, method, ego, sumo, ctrl, sumo, estimator, loggers,
@@ -134,7 +132,7 @@ def simulate_with_sumo(diagram, sumo: SumoCoSim, duration_s: float, setup=None) 
 def _free_travel(scenario: Scenario, nv_model: str, duration_s: float) -> float:
     """The SUMO NV's travel with no ego in the network (for the hindrance)."""
     builder = DiagramBuilder()
-    sumo = builder.AddSystem(SumoCoSim(scenario, nv_model, with_ego=False))
+    sumo = builder.AddSystem(SumoCoSim.from_scenario(scenario, nv_model, with_ego=False))
     log = LogVectorOutput(sumo.GetOutputPort("nv_state"), builder, LOG_PERIOD_S)
     sim = simulate_with_sumo(builder.Build(), sumo, duration_s)
     data = log.FindLog(sim.get_context()).data()

@@ -83,19 +83,19 @@ def initial_states(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     return x_ego, x_nv
 
 
-def nv_driver_system(scenario: Scenario):
-    """The NV's driver selected by ``scenario.nv_driver.model`` (all have the ports of
-    :class:`NvQcqpController`: inputs ``nv_state``, ``ego_state``; outputs ``u``,
+def nv_driver_system(scenario: Scenario, name: str = "nv_controller"):
+    """The NV's driver selected by ``scenario.nv_driver.model``, named ``name`` (all have the
+    ports of :class:`NvQcqpController`: inputs ``nv_state``, ``ego_state``; outputs ``u``,
     ``nv_status``)."""
     model = scenario.nv_driver.model
     if model == "qcqp":
-        return NvQcqpController.from_scenario(scenario)
+        return NvQcqpController.from_scenario(scenario, name=name)
     if model == "idm":
-        return NvIdmDriver(scenario)
+        return NvIdmDriver.from_scenario(scenario, name=name)
     if model == "aggressive":
-        return NvAggressiveDriver(scenario)
+        return NvAggressiveDriver.from_scenario(scenario, name=name)
     if model == "replay":
-        return NvReplayDriver(scenario)
+        return NvReplayDriver.from_scenario(scenario, name=name)
     raise ValueError(f"nv_driver.model {model!r}: allowed qcqp, idm, aggressive, replay")
 
 
@@ -153,7 +153,6 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     ctrl = builder.AddSystem(AimpcController.from_scenario(
         scenario, mode=mode, backend=backend, time_limit_s=time_limit_s))
     nvc = builder.AddSystem(nv_driver_system(scenario))
-    nvc.set_name("nv_controller")
 
     # What the ego observes of the NV: the true state, or through the observation faults.
     nv_seen = nv.GetOutputPort("state")

@@ -64,7 +64,7 @@ def record_replay(study: str, out: Path, duration_s: float) -> Path:
     T = duration_s + 2.0
     builder = DiagramBuilder()
     if HAVE_SUMO:
-        nv = builder.AddSystem(SumoCoSim(sc, "krauss", with_ego=False))
+        nv = builder.AddSystem(SumoCoSim.from_scenario(sc, "krauss", with_ego=False))
         port = nv.GetOutputPort("nv_state")
         source = "sumo-krauss"
     else:

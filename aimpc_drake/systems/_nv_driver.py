@@ -10,6 +10,10 @@ into the closed loop in its place:
 
 A periodic unrestricted update every ``period_s`` (offset 0) computes the command with
 :meth:`RuleDriver.command`.  Before the first update ``u`` is 0 and ``nv_status`` [code, 0, 0].
+
+Each driver is constructed from the parameter sections it reads (``vehicle``, ``road``,
+``nv_driver``, ...) and has ``from_scenario(scenario, **kw)`` that picks them from a
+:class:`~aimpc_drake.params.Scenario`; its name is settable (default ``"nv_driver"``).
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import time
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ..params import Scenario
+from ..params import RoadParams, VehicleParams
 from ..road import lane_thresholds
 
 #: ``nv_status[0]`` codes of the drivers (the QCQP controller uses 0-2).
@@ -33,17 +37,25 @@ DRIVER_STATUS_NAMES = {NV_STATUS_RULE: "rule", NV_STATUS_REPLAY: "replay",
                        NV_STATUS_BAD_INPUT: "bad_input"}
 
 
-def ego_in_nv_lane(l: float, scenario: Scenario) -> bool:
+def ego_in_nv_lane(l: float, vehicle: VehicleParams, road: RoadParams) -> bool:
     """The ego's body overlaps the NV's lane laterally (l > l_in, the metrics' definition)."""
-    return bool(l > lane_thresholds(scenario.vehicle, scenario.road)[0])
+    return bool(l > lane_thresholds(vehicle, road)[0])
 
 
 class RuleDriver(LeafSystem):
-    """Discrete driver with the NV controller's ports; subclasses implement ``command``."""
+    """Discrete driver with the NV controller's ports; subclasses implement ``command``.
 
-    def __init__(self, scenario: Scenario, period_s: float, initial_code: int) -> None:
+    Args:
+        vehicle, road: the NV's model and the road (the ego's lane test); period_s: update
+            period [s]; initial_code: ``nv_status[0]`` before the first update; name: the
+            system's name (unique in a diagram).
+    """
+
+    def __init__(self, vehicle: VehicleParams, road: RoadParams, period_s: float,
+                 initial_code: int, *, name: str = "nv_driver") -> None:
         super().__init__()
-        self._scenario = scenario
+        self.set_name(name)
+        self._vehicle, self._road = vehicle, road
         self._period = float(period_s)
         self._nv_port = self.DeclareVectorInputPort("nv_state", BasicVector(3))
         self._ego_port = self.DeclareVectorInputPort("ego_state", BasicVector(5))

@@ -7,7 +7,7 @@ ahead of the NV's; otherwise it cruises towards its desired speed ``v0 = scenari
 
 with ``g`` the bumper-to-bumper gap s_ego - s_nv - L and ``dv = v - v_ego`` (closing speed).  The
 command is clipped to the vehicle's admissible range [u_min, u_max(v)] and is never negative at
-standstill.  Parameters: ``scenario.nv_driver`` (``idm_*``, ``period_s``).  Ports: see
+standstill.  Parameters: ``nv_driver`` (``idm_*``, ``period_s``), ``vehicle``, ``road``.  Ports: see
 :mod:`aimpc_drake.systems._nv_driver`.
 """
 
@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from ..params import NvDriverParams, Scenario, VehicleParams
+from ..params import NvDriverParams, RoadParams, Scenario, VehicleParams
 from ._nv_driver import NV_STATUS_RULE, RuleDriver, ego_in_nv_lane
 
 
@@ -42,24 +42,39 @@ def clip_command(u: float, v: float, vehicle: VehicleParams) -> float:
     return max(u, 0.0) if v <= 0.0 else u
 
 
-def leader_gap(scenario: Scenario, x_nv: np.ndarray, ego: np.ndarray) -> tuple[float, float] | None:
+def leader_gap(vehicle: VehicleParams, road: RoadParams, x_nv: np.ndarray,
+               ego: np.ndarray) -> tuple[float, float] | None:
     """(gap [m], closing speed [m/s]) to the ego if it leads the NV in the NV's lane, else None."""
-    if ego_in_nv_lane(float(ego[3]), scenario) and ego[0] > x_nv[0]:
-        return float(ego[0] - x_nv[0] - scenario.vehicle.length_m), float(x_nv[1] - ego[1])
+    if ego_in_nv_lane(float(ego[3]), vehicle, road) and ego[0] > x_nv[0]:
+        return float(ego[0] - x_nv[0] - vehicle.length_m), float(x_nv[1] - ego[1])
     return None
 
 
 class NvIdmDriver(RuleDriver):
-    """IDM driver with the ports of ``NvQcqpController`` (period ``nv_driver.period_s``)."""
+    """IDM driver with the ports of ``NvQcqpController`` (period ``nv_driver.period_s``).
 
-    def __init__(self, scenario: Scenario) -> None:
-        super().__init__(scenario, scenario.nv_driver.period_s, NV_STATUS_RULE)
-        self._p = scenario.nv_driver
-        self._v0 = scenario.nv_v_ref
+    Args:
+        vehicle, road: the NV's model and the road; nv_driver: ``idm_*``, ``period_s`` (and
+            ``aggr_*`` for :class:`~aimpc_drake.systems.nv_aggressive.NvAggressiveDriver`);
+        nv_v_ref_m_s: the desired speed v0 [m/s]; name: the system's name.
+        From a Scenario: :meth:`from_scenario`.
+    """
+
+    def __init__(self, vehicle: VehicleParams, road: RoadParams, nv_driver: NvDriverParams,
+                 nv_v_ref_m_s: float, *, name: str = "nv_driver") -> None:
+        super().__init__(vehicle, road, nv_driver.period_s, NV_STATUS_RULE, name=name)
+        self._p = nv_driver
+        self._v0 = float(nv_v_ref_m_s)
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, **kwargs):
+        """The driver of a Scenario: ``vehicle``, ``road``, ``nv_driver`` and ``nv_v_ref``."""
+        return cls(scenario.vehicle, scenario.road, scenario.nv_driver, scenario.nv_v_ref,
+                   **kwargs)
 
     def command(self, t, x_nv, ego, extra):
         v = float(x_nv[1])
-        lead = leader_gap(self._scenario, x_nv, ego)
+        lead = leader_gap(self._vehicle, self._road, x_nv, ego)
         u = idm_acceleration(v, self._v0, None if lead is None else lead[0],
                              0.0 if lead is None else lead[1], self._p)
-        return clip_command(u, v, self._scenario.vehicle), NV_STATUS_RULE, lead is not None
+        return clip_command(u, v, self._vehicle), NV_STATUS_RULE, lead is not None

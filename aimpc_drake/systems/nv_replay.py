@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..params import Scenario
+from ..params import NvDriverParams, RoadParams, Scenario, VehicleParams
 from ._nv_driver import NV_STATUS_REPLAY, NV_STATUS_REPLAY_END, RuleDriver
 
 _COLUMNS = ("t", "s", "v", "a")
@@ -91,17 +91,28 @@ def replay_initial_state(scenario: Scenario) -> np.ndarray:
 
 
 class NvReplayDriver(RuleDriver):
-    """Non-reactive NV that tracks ``scenario.nv_driver.replay_csv``.
+    """Non-reactive NV that tracks ``nv_driver.replay_csv``.
+
+    Args:
+        vehicle: the NV's model (``tau_s``); road: the road; nv_driver: ``replay_csv``,
+            ``replay_k_s``, ``replay_k_v``, ``period_s``; recording: the trajectory (None: read
+            ``nv_driver.replay_csv``); name: the system's name.
+        From a Scenario: :meth:`from_scenario`.
 
     Discrete state ``extra``: [initialised 0/1, position shift s_nv(t1) - s_rec(t1) [m]].
     """
 
-    def __init__(self, scenario: Scenario, recording: Recording | None = None) -> None:
-        self._rec = recording or read_recording(scenario.nv_driver.replay_csv)
-        super().__init__(scenario, scenario.nv_driver.period_s, NV_STATUS_REPLAY)
-        p = scenario.nv_driver
-        self._k_s, self._k_v = p.replay_k_s, p.replay_k_v
-        self._decay = math.exp(-self._period / scenario.vehicle.tau_s)
+    def __init__(self, vehicle: VehicleParams, road: RoadParams, nv_driver: NvDriverParams,
+                 recording: Recording | None = None, *, name: str = "nv_driver") -> None:
+        self._rec = recording or read_recording(nv_driver.replay_csv)
+        super().__init__(vehicle, road, nv_driver.period_s, NV_STATUS_REPLAY, name=name)
+        self._k_s, self._k_v = nv_driver.replay_k_s, nv_driver.replay_k_v
+        self._decay = math.exp(-self._period / vehicle.tau_s)
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, **kwargs) -> "NvReplayDriver":
+        """The replay driver of a Scenario: ``vehicle``, ``road`` and ``nv_driver``."""
+        return cls(scenario.vehicle, scenario.road, scenario.nv_driver, **kwargs)
 
     @property
     def recording(self) -> Recording:

@@ -40,7 +40,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..models import ego_continuous, zoh
-from ..params import SUMO_NV_MODELS, Scenario
+from ..params import (SUMO_NV_MODELS, InitialState, NvDriverParams, RoadParams, Scenario,
+                      SumoParams, VehicleParams)
 from ..sumo.network import (MAIN_END_X_M, MAIN_START_X_M, MERGE_START_X_M, lane_y,
                             network_for)
 from ._nv_driver import NV_STATUS_SUMO
@@ -64,33 +65,41 @@ class SumoCoSim(LeafSystem):
     """SUMO co-simulation of the NV (see the module docstring).
 
     Args:
-        scenario: uses ``vehicle``, ``road``, ``initial``, ``sumo``, ``nv_driver`` (IDM
-            parameters) and ``nv_v_ref`` (the NV's desired speed).
+        vehicle, road, initial: the cars' model, the road and the initial state; sumo: the
+            co-simulation's ``sumo`` section (step, sublane resolution, Krauss, SSM);
+            nv_driver: the IDM parameters (``idm_*``); nv_v_ref_m_s: the NV's desired speed
+            [m/s].
         nv_model: SUMO car-following model of the NV, ``krauss`` or ``idm``.
         with_ego: False runs the NV alone (the undisturbed reference run).
         ssm_file: where SUMO's SSM device writes its XML (None: no SSM device).
+        name: the system's name (unique in a diagram).
+        From a Scenario: :meth:`from_scenario`.
     """
 
-    def __init__(self, scenario: Scenario, nv_model: str = "krauss", *, with_ego: bool = True,
-                 ssm_file: str | Path | None = None) -> None:
+    def __init__(self, vehicle: VehicleParams, road: RoadParams, initial: InitialState,
+                 sumo: SumoParams, nv_driver: NvDriverParams, nv_v_ref_m_s: float,
+                 nv_model: str = "krauss", *, with_ego: bool = True,
+                 ssm_file: str | Path | None = None, name: str = "sumo") -> None:
         super().__init__()
         if nv_model not in SUMO_NV_MODELS:
             raise ValueError(f"--nv-model {nv_model!r}: allowed for sumo "
                              f"{', '.join(SUMO_NV_MODELS)}")
+        self.set_name(name)
         self._ls = libsumo_module()
-        self._scenario = scenario
+        self._vehicle, self._road, self._initial = vehicle, road, initial
+        self._sumo, self._nv_driver, self._v_ref = sumo, nv_driver, float(nv_v_ref_m_s)
         self._model = nv_model
         self._with_ego = with_ego
         self._ssm_file = None if ssm_file is None else str(ssm_file)
-        self._h = scenario.sumo.step_s
-        self._net = network_for(scenario.road, scenario.initial.ego_s0_m)
-        self._s0 = scenario.initial.ego_s0_m   # SUMO x = s - s0
+        self._h = sumo.step_s
+        self._net = network_for(road, initial.ego_s0_m)
+        self._s0 = initial.ego_s0_m   # SUMO x = s - s0
         self._running = False
-        ini = scenario.initial
+        ini = initial
         x_nv0 = np.array([ini.ego_s0_m + ini.nv_offset_m, ini.nv_v0_m_s, 0.0])
         self._ego_port = self.DeclareVectorInputPort("ego_state", BasicVector(5))
         self._cmd_port = self.DeclareVectorInputPort("ego_command", BasicVector(2))
-        self._Ad, self._Bd = zoh(*ego_continuous(scenario.vehicle), self._h)
+        self._Ad, self._Bd = zoh(*ego_continuous(vehicle), self._h)
         # nv: [t_prev, s, v, a (at t_prev), s, v, a (at t_prev + h)]
         self._nv_index = self.DeclareDiscreteState(np.array([0.0, *x_nv0, *x_nv0]))
         self._status_index = self.DeclareDiscreteState(np.array([float(NV_STATUS_SUMO), 0, 0]))
@@ -103,9 +112,17 @@ class SumoCoSim(LeafSystem):
         self.DeclareStateOutputPort("nv_status", self._status_index)
         self.DeclareStateOutputPort("sumo_stats", self._stats_index)
 
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, nv_model: str = "krauss",
+                      **kwargs) -> "SumoCoSim":
+        """The co-simulation of a Scenario: ``vehicle``, ``road``, ``initial``, ``sumo``,
+        ``nv_driver`` and ``nv_v_ref``."""
+        return cls(scenario.vehicle, scenario.road, scenario.initial, scenario.sumo,
+                   scenario.nv_driver, scenario.nv_v_ref, nv_model, **kwargs)
+
     # -- SUMO's side ------------------------------------------------------------------------
     def _sumo_args(self) -> list[str]:
-        sp = self._scenario.sumo
+        sp = self._sumo
         args = ["sumo", "-n", str(self._net), "--step-length", f"{self._h:g}",
                 "--lateral-resolution", f"{sp.lateral_resolution_m:g}",
                 "--collision.action", "warn", "--collision.check-junctions", "true",
@@ -124,8 +141,7 @@ class SumoCoSim(LeafSystem):
         """SUMO additional file with the two vTypes: the ego's limits are ours (speed mode 0
         lifts SUMO's checks anyway); the NV is SUMO's passenger car with our size, its desired
         speed ``nv_v_ref`` and its car-following model (Krauss or IDM with ``nv_driver.idm_*``)."""
-        sc = self._scenario
-        veh, sp, p = sc.vehicle, sc.sumo, sc.nv_driver
+        veh, sp, p = self._vehicle, self._sumo, self._nv_driver
         common = (f'length="{veh.length_m:g}" width="{veh.width_m:g}" speedFactor="1" '
                   f'speedDev="0" emergencyDecel="{-veh.u_min_m_s2:g}"')
         ego = (f'<vType id="{EGO_ID}" {common} maxSpeed="{veh.v_max_m_s:g}" '
@@ -139,14 +155,14 @@ class SumoCoSim(LeafSystem):
             cf = (f'carFollowModel="Krauss" accel="{sp.nv_accel_m_s2:g}" '
                   f'decel="{sp.nv_decel_m_s2:g}" tau="{sp.krauss_tau_s:g}" '
                   f'minGap="{sp.nv_min_gap_m:g}" sigma="{sp.krauss_sigma:g}"')
-        nv = f'<vType id="{NV_ID}" {common} maxSpeed="{max(sc.nv_v_ref, 0.1):g}" {cf}/>'
+        nv = f'<vType id="{NV_ID}" {common} maxSpeed="{max(self._v_ref, 0.1):g}" {cf}/>'
         return f"<additional>\n  {ego}\n  {nv}\n</additional>\n"
 
     def _place(self, s_centre: float, l: float) -> tuple[str, float, int]:
         """(edge, lane position of the front bumper, lane index) of a car at (s, l)."""
-        L = self._scenario.vehicle.length_m
+        L = self._vehicle.length_m
         x = s_centre - self._s0 + 0.5 * L
-        edge, pos, lane = self._ls.simulation.convertRoad(x, lane_y(l, self._scenario.road))
+        edge, pos, lane = self._ls.simulation.convertRoad(x, lane_y(l, self._road))
         if edge.startswith(":") or edge == "ramp":
             raise ValueError(f"SUMO co-simulation: SUMO cannot insert a car at s = {s_centre:g} "
                              f"m, lane {l:g}: its front is on the ramp junction (about 18 m "
@@ -155,22 +171,22 @@ class SumoCoSim(LeafSystem):
         return edge, pos, lane
 
     def _start(self, context, state) -> None:
-        ls, sc = self._ls, self._scenario
+        ls = self._ls
         self.close()
         vtypes = Path(tempfile.mkdtemp(prefix="aimpc_sumo_")) / "vtypes.add.xml"
         vtypes.write_text(self.vtypes_xml())
         ls.start([*self._sumo_args(), "-a", str(vtypes)])
         self._running = True
-        ini = sc.initial
+        ini = self._initial
         # The NV's initial state is the one in the Context (the scenario's, or set_state's).
         s_nv0, v_nv0 = context.get_discrete_state(self._nv_index).get_value()[4:6]
-        edge, pos, lane = self._place(s_nv0, sc.road.nv_lane)
+        edge, pos, lane = self._place(s_nv0, self._road.nv_lane)
         ls.route.add("r_nv", list(ls.simulation.findRoute(edge, "main_down").edges))
         # Insert exactly where the scenario says, at its speed, without SUMO's safety checks.
         ls.vehicle.add(NV_ID, "r_nv", typeID=NV_ID, departLane=str(lane), departPos=f"{pos:.6f}",
                        departSpeed=f"{max(0.0, v_nv0):.6f}")
         if self._with_ego:
-            edge, pos, lane = self._place(ini.ego_s0_m, sc.road.ego_lane0)
+            edge, pos, lane = self._place(ini.ego_s0_m, self._road.ego_lane0)
             ls.route.add("r_ego", list(ls.simulation.findRoute(edge, "main_down").edges))
             ls.vehicle.add(EGO_ID, "r_ego", typeID=EGO_ID, departLane=str(lane),
                            departPos=f"{pos:.6f}", departSpeed=f"{ini.ego_v0_m_s:.6f}")
@@ -200,7 +216,7 @@ class SumoCoSim(LeafSystem):
             self._nv_index, np.array([0.0, *x, *x]))
 
     def _read_nv(self) -> np.ndarray:
-        ls, L = self._ls, self._scenario.vehicle.length_m
+        ls, L = self._ls, self._vehicle.length_m
         x_front = ls.vehicle.getPosition(NV_ID)[0]
         return np.array([x_front - 0.5 * L + self._s0, ls.vehicle.getSpeed(NV_ID),
                          ls.vehicle.getAcceleration(NV_ID)])
@@ -208,8 +224,8 @@ class SumoCoSim(LeafSystem):
     def _step(self, context, state) -> None:
         if not self._running:  # e.g. a Context copied after close(): restart from the scenario
             self._start(context, state)
-        ls, sc = self._ls, self._scenario
-        h, L = self._h, sc.vehicle.length_m
+        ls = self._ls
+        h, L = self._h, self._vehicle.length_m
         t = context.get_time()
         nv = context.get_discrete_state(self._nv_index).get_value()
         stats = context.get_discrete_state(self._stats_index).get_value().copy()
@@ -222,7 +238,7 @@ class SumoCoSim(LeafSystem):
             if np.all(np.isfinite(ego)) and np.all(np.isfinite(cmd)):
                 s1, v1, _, l1, _ = self._Ad @ ego + self._Bd @ cmd  # the plant at t + h
                 v1 = max(0.0, v1)
-                y = lane_y(l1, sc.road)
+                y = lane_y(l1, self._road)
                 try:
                     ls.vehicle.moveToXY(EGO_ID, "", -1, s1 - self._s0 + 0.5 * L, y, 90.0, 1)
                     ls.vehicle.setSpeed(EGO_ID, v1)

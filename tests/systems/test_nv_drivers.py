@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
 
 from aimpc_drake.cli import main
 from aimpc_drake.diagram import build_closed_loop, nv_driver_system
@@ -14,7 +15,7 @@ from aimpc_drake.simulate import run_closed_loop
 from aimpc_drake.systems.nv_aggressive import NvAggressiveDriver, contesting
 from aimpc_drake.systems.nv_controller import NvQcqpController
 from aimpc_drake.systems.nv_idm import NvIdmDriver, idm_acceleration
-from aimpc_drake.systems.nv_replay import read_recording
+from aimpc_drake.systems.nv_replay import NvReplayDriver, read_recording
 
 from tests.helpers import TEST_BACKEND
 
@@ -56,6 +57,31 @@ def test_driver_ports_match_the_qcqp_controller(model, recorded_csv):
             assert not drv.HasDirectFeedthrough(i, o)
 
 
+def test_drivers_take_their_sections_and_a_settable_name(recorded_csv):
+    """Built from the sections they read (no Scenario) they command what from_scenario's do,
+    and two of them with their own names sit in one diagram."""
+    sc = A.replace(nv_driver={"model": "aggressive", "replay_csv": str(recorded_csv[0])})
+    nv, ego = [0.0, 14.0, 0.0], [8.0, 14.0, 0.0, 0.2, 0.3]
+    veh, road, p = sc.vehicle, sc.road, sc.nv_driver
+    for direct, helper in (
+            (NvIdmDriver(veh, road, p, sc.nv_v_ref, name="idm_a"),
+             NvIdmDriver.from_scenario(sc)),
+            (NvAggressiveDriver(veh, road, p, sc.nv_v_ref, name="aggr_a"),
+             NvAggressiveDriver.from_scenario(sc)),
+            (NvReplayDriver(veh, road, p, name="replay_a"), NvReplayDriver.from_scenario(sc))):
+        assert helper.get_name() == "nv_driver" and direct.get_name().endswith("_a")
+        u_d, st_d = _driver_command(direct, nv, ego, t_end=0.3)
+        u_h, st_h = _driver_command(helper, nv, ego, t_end=0.3)
+        assert u_d == u_h and st_d[0] == st_h[0]
+    # The aggressive and IDM commands differ here (a contested cut-in): the sections matter.
+    assert (_driver_command(NvAggressiveDriver.from_scenario(sc), nv, ego)[0]
+            > _driver_command(NvIdmDriver.from_scenario(sc), nv, ego)[0] + 1.0)
+    b = DiagramBuilder()
+    b.AddSystem(NvIdmDriver(veh, road, p, sc.nv_v_ref, name="nv_1"))
+    b.AddSystem(NvIdmDriver(veh, road, p, sc.nv_v_ref, name="nv_2"))
+    assert [s.get_name() for s in b.Build().GetSystems()] == ["nv_1", "nv_2"]
+
+
 def test_idm_known_answers():
     # Free road: a at standstill, 0 at the desired speed, -a at twice... (1 - 2^4) a.
     assert idm_acceleration(0.0, 16.0, None, 0.0, P) == pytest.approx(P.idm_a_m_s2)
@@ -84,9 +110,10 @@ def _driver_command(driver, x_nv, ego, t_end=0.0):
 def test_idm_follows_the_ego_only_when_it_is_in_its_lane_ahead():
     sc = A.replace(nv_driver={"model": "idm"})
     nv = [0.0, 14.0, 0.0]
-    u_free, st_free = _driver_command(NvIdmDriver(sc), nv, [10.0, 10.0, 0.0, 0.0, 0.0])
-    u_lead, st_lead = _driver_command(NvIdmDriver(sc), nv, [10.0, 10.0, 0.0, 0.9, 0.0])
-    u_behind, _ = _driver_command(NvIdmDriver(sc), nv, [-10.0, 10.0, 0.0, 1.0, 0.0])
+    idm = NvIdmDriver.from_scenario
+    u_free, st_free = _driver_command(idm(sc), nv, [10.0, 10.0, 0.0, 0.0, 0.0])
+    u_lead, st_lead = _driver_command(idm(sc), nv, [10.0, 10.0, 0.0, 0.9, 0.0])
+    u_behind, _ = _driver_command(idm(sc), nv, [-10.0, 10.0, 0.0, 1.0, 0.0])
     assert u_free == pytest.approx(idm_acceleration(14.0, 16.0, None, 0.0, sc.nv_driver))
     assert u_behind == pytest.approx(u_free)  # a car behind is no leader
     assert st_free[2] == 0 and st_lead[2] == 1
@@ -99,18 +126,18 @@ def test_aggressive_contests_a_cut_in_and_yields_once_it_lost():
     sc = A.replace(nv_driver={"model": "aggressive"})
     nv = [0.0, 14.0, 0.0]
     attempting = [8.0, 14.0, 0.0, 0.2, 0.3]   # ego ahead, moving out of the acceleration lane
-    assert contesting(sc, nv, attempting)
-    u, st = _driver_command(NvAggressiveDriver(sc), nv, attempting)
+    assert contesting(sc.vehicle, sc.road, sc.nv_driver, nv, attempting)
+    u, st = _driver_command(NvAggressiveDriver.from_scenario(sc), nv, attempting)
     assert u == pytest.approx(A.vehicle.u_max(14.0)) and st[2] == 1
-    u_idm, _ = _driver_command(NvIdmDriver(sc.replace(nv_driver={"model": "idm"})), nv,
-                               attempting)
+    idm = NvIdmDriver.from_scenario(sc.replace(nv_driver={"model": "idm"}))
+    u_idm, _ = _driver_command(idm, nv, attempting)
     assert u > u_idm + 1.0  # IDM ignores a car that is not yet in its lane
     # Far ahead, still on the ramp without intent, or already in its lane: no contest.
-    assert not contesting(sc, nv, [40.0, 14.0, 0.0, 0.2, 0.3])
-    assert not contesting(sc, nv, [8.0, 14.0, 0.0, 0.0, 0.0])
+    assert not contesting(sc.vehicle, sc.road, sc.nv_driver, nv, [40.0, 14.0, 0.0, 0.2, 0.3])
+    assert not contesting(sc.vehicle, sc.road, sc.nv_driver, nv, [8.0, 14.0, 0.0, 0.0, 0.0])
     in_lane = [8.0, 14.0, 0.0, 0.9, 0.3]
-    assert not contesting(sc, nv, in_lane)
-    u_lost, _ = _driver_command(NvAggressiveDriver(sc), nv, in_lane)
+    assert not contesting(sc.vehicle, sc.road, sc.nv_driver, nv, in_lane)
+    u_lost, _ = _driver_command(NvAggressiveDriver.from_scenario(sc), nv, in_lane)
     assert u_lost < 0  # follows the ego by IDM: brakes for a 3.5 m gap
 
 

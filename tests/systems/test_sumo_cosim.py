@@ -76,7 +76,7 @@ def test_network_geometry_is_our_road():
 
 
 def test_sumo_cosim_ports():
-    s = SumoCoSim(A, "krauss")
+    s = SumoCoSim.from_scenario(A, "krauss")
     ins = {s.get_input_port(i).get_name(): s.get_input_port(i).size()
            for i in range(s.num_input_ports())}
     outs = {s.get_output_port(i).get_name(): s.get_output_port(i).size()
@@ -87,7 +87,7 @@ def test_sumo_cosim_ports():
         for o in range(s.num_output_ports()):
             assert not s.HasDirectFeedthrough(i, o)
     with pytest.raises(ValueError, match="allowed for sumo krauss, idm"):
-        SumoCoSim(A, "qcqp")
+        SumoCoSim.from_scenario(A, "qcqp")
 
 
 @pytest.mark.parametrize("nv_model", ["krauss", "idm"])
@@ -143,7 +143,7 @@ def _scripted(ego_x0, ego_u, nv_offset, nv_v0, duration, ssm_file=None, sigma=0.
     b = DiagramBuilder()
     ego = b.AddSystem(EgoPlant(sc.vehicle, np.asarray(ego_x0, float)))
     u = b.AddSystem(ConstantVectorSource(np.asarray(ego_u, float)))
-    sumo = b.AddSystem(SumoCoSim(sc, "krauss", ssm_file=ssm_file))
+    sumo = b.AddSystem(SumoCoSim.from_scenario(sc, "krauss", ssm_file=ssm_file))
     b.Connect(u.get_output_port(0), ego.get_input_port(0))
     b.Connect(ego.get_output_port(0), sumo.GetInputPort("ego_state"))
     b.Connect(u.get_output_port(0), sumo.GetInputPort("ego_command"))
