@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common.containers import namedview
 from scipy.linalg import expm
 
 from .params import VehicleParams
@@ -16,6 +17,12 @@ EGO_STATE_NAMES = ("s", "v", "a", "l", "r_l")
 EGO_INPUT_NAMES = ("u_a", "u_l")
 NV_STATE_NAMES = ("s", "v", "a")
 NV_INPUT_NAMES = ("u",)
+
+#: Named views (Drake's ``namedview``) of the plants' state vectors and commands:
+#: ``EgoState(x).v`` reads x[1]; ``EgoState(x).l = 1.0`` writes through to x.
+EgoState = namedview("EgoState", EGO_STATE_NAMES)
+EgoCommand = namedview("EgoCommand", EGO_INPUT_NAMES)
+NvState = namedview("NvState", NV_STATE_NAMES)
 
 
 def ego_continuous(p: VehicleParams) -> tuple[np.ndarray, np.ndarray]:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..params import RoadParams, VehicleParams
@@ -35,6 +36,10 @@ NV_STATUS_BAD_INPUT = 7  # a measurement was not finite: the last command is hel
 DRIVER_STATUS_NAMES = {NV_STATUS_RULE: "rule", NV_STATUS_REPLAY: "replay",
                        NV_STATUS_REPLAY_END: "replay_end", NV_STATUS_SUMO: "sumo",
                        NV_STATUS_BAD_INPUT: "bad_input"}
+
+
+#: Named view of a driver's ``nv_status`` output / state: [code, compute time s, reacting 0/1].
+DriverStatus = namedview("DriverStatus", ("code", "compute_time_s", "reacting"))
 
 
 def ego_in_nv_lane(l: float, vehicle: VehicleParams, road: RoadParams) -> bool:
@@ -95,5 +100,6 @@ class RuleDriver(LeafSystem):
         elapsed = time.perf_counter() - t0
         extra_state.set_value(extra)
         state.get_mutable_discrete_state(self._u_index).set_value([float(u)])
-        state.get_mutable_discrete_state(self._status_index).set_value(
-            [float(code), elapsed, float(reacting)])
+        status = DriverStatus(np.zeros(3))
+        status.code, status.compute_time_s, status.reacting = code, elapsed, float(reacting)
+        state.get_mutable_discrete_state(self._status_index).set_value(status[:])

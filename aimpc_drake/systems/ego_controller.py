@@ -50,6 +50,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
@@ -74,6 +75,9 @@ STATUS_NAMES = ("optimal", "time_limit_incumbent", "fallback_shifted", "fallback
 SOFT_GAP_STEPS = 3  # softened fallback: the gap may shrink in the first 3 steps (1.2 s) only
 SOFT_GAP_LEVELS = (0.75, 0.5, 0.25, 0.0)  # fraction of the gap kept at step 1, tried in order
 STATUS_CODES = {name: i for i, name in enumerate(STATUS_NAMES)}
+#: Named view of the ``solver_stats`` output (and its log): ``SolverStats(v).solve_time_s``.
+SolverStats = namedview("SolverStats", ("status_code", "solve_time_s", "nodes", "cost",
+                                        "backend_index"))
 
 
 @dataclass(frozen=True)
@@ -132,7 +136,8 @@ class AimpcController(LeafSystem):
     Output ports (all from state: no direct feedthrough, one solve per period):
         command (2): [u_a m/s^2, u_l lane command 0/1], held until the next update.
         ego_plan ((N+1)*5), nv_plan ((N+1)*3): the plan's states, row-major (N+1, 5) / (N+1, 3).
-        solver_stats (5): [status code (index in ``STATUS_NAMES``; -1 before the first step),
+        solver_stats (5, named by ``SolverStats``): [status code (index in ``STATUS_NAMES``;
+            -1 before the first step),
             solve time s, nodes, cost, backend index in ``BACKENDS``].
         step_record (abstract ``StepRecord``): this step's record; log it (e.g.
             ``systems.record_logger``) for a history.
@@ -495,9 +500,11 @@ class AimpcController(LeafSystem):
         if r is None:
             output.SetFromVector(np.array([-1.0, 0.0, 0.0, math.nan, -1.0]))
             return
-        b = BACKENDS.index(r.backend) if r.backend in BACKENDS else -1
-        output.SetFromVector(np.array([STATUS_CODES[r.status], r.solve_time_s, r.nodes, r.cost,
-                                       b], float))
+        stats = SolverStats(np.zeros(5))
+        stats.status_code, stats.solve_time_s = STATUS_CODES[r.status], r.solve_time_s
+        stats.nodes, stats.cost = r.nodes, r.cost
+        stats.backend_index = BACKENDS.index(r.backend) if r.backend in BACKENDS else -1
+        output.SetFromVector(stats[:])
 
     def _calc_record(self, context, output) -> None:
         # Always set: an output's storage is reused, so leaving it would show a stale record

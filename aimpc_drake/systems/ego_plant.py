@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import sys
 
-from ..models import EGO_STATE_NAMES, ego_continuous
+from ..models import EgoState, ego_continuous
 from .linear_plant import vehicle_plant
 
 EgoPlant_ = vehicle_plant(
-    "EgoPlant_", ego_continuous, EGO_STATE_NAMES, "ego_plant",
+    "EgoPlant_", ego_continuous, EgoState, "ego_plant",
     """Ego car: state [s, v, a, l, r_l] (m, m/s, m/s^2, lane, lane/s), output port
-    ``state`` (5); input ``u`` = [u_a (m/s^2), u_l (lane command 0 or 1)].  Reads
-    ``VehicleParams`` only.""", scope=sys.modules[__name__])
+    ``state`` (5, named by ``models.EgoState``); input ``u`` = [u_a (m/s^2), u_l (lane command
+    0 or 1)] (``models.EgoCommand``).  Reads ``VehicleParams`` only.""", scope=sys.modules[__name__])
 
 EgoPlant = EgoPlant_[None]

@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import Context, LeafSystem, State
 
@@ -41,6 +42,10 @@ STATUS_CODES = {name: i for i, name in enumerate(STATUS_NAMES)}
 assert [STATUS_CODES[n] for n in STATUS_NAMES] == [WINDOW_FILLING, UPDATED, KEPT_DEGENERATE,
                                                    KEPT_SOLVER_FAILED, KEPT_BAD_INPUT,
                                                    HIGH_RESIDUAL]
+
+#: Named views of the outputs (= the discrete states): ``alpha`` and ``estimator_status``.
+NvWeights = namedview("NvWeights", ("alpha_s", "alpha_v", "alpha_a"))
+EstimatorStatus = namedview("EstimatorStatus", ("code", "samples", "residual"))
 
 
 @dataclass(frozen=True)
@@ -73,8 +78,8 @@ class NvWeightEstimator(LeafSystem):
             held observation is stale and treated like a missing one; unconnected: none.
 
     Output ports:
-        alpha (3): current estimate.
-        estimator_status (3): [code, samples in window, residual of this update's fit (NaN if no
+        alpha (3, named by ``NvWeights``): current estimate.
+        estimator_status (3, named by ``EstimatorStatus``): [code, samples in window, residual of this update's fit (NaN if no
             fit was made)].
     """
 

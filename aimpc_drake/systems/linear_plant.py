@@ -59,6 +59,11 @@ def LinearPlant_(T):
             x0 = _checked_state(x0, self._A.shape[0], self.state_names)
             self.GetMyMutableContextFromRoot(context).SetContinuousState(x0)
 
+        def get_state(self, context) -> np.ndarray:
+            """A copy of this plant's state in ``context`` (its own or the root context)."""
+            return self.GetMyContextFromRoot(context).get_continuous_state_vector(
+            ).CopyToVector()
+
         def DoCalcTimeDerivatives(self, context, derivatives):
             x = context.get_continuous_state_vector().CopyToVector()
             u = self._u.Eval(context)
@@ -70,17 +75,25 @@ def LinearPlant_(T):
 LinearPlant = LinearPlant_[None]
 
 
-def vehicle_plant(template_name: str, model, state_names: tuple[str, ...], default_name: str,
+def vehicle_plant(template_name: str, model, state_view, default_name: str,
                   doc: str, scope=None):
     """A scalar-convertible plant template on :class:`LinearPlant_` whose (A, B) come from
     ``model(vehicle)`` (``VehicleParams``); constructor ``(vehicle, x0=None, name=default_name)``,
-    input ``u``.  ``scope``: the module the template belongs to."""
+    input ``u``; ``state_view`` is the ``namedview`` of its state (class attribute ``State``;
+    :meth:`named_state` returns the named state of a context).  ``scope``: the module the
+    template belongs to."""
+    state_names = state_view.get_fields()
 
     @TemplateSystem.define(template_name, scope=scope)
     def Plant_(T):
 
         class Impl(LinearPlant_[T]):
             __doc__ = doc
+            State = state_view
+
+            def named_state(self, context):
+                """This plant's state in ``context`` as a ``State`` view (of a copy)."""
+                return state_view(self.get_state(context))
 
             def _construct(self, vehicle, x0=None, name: str = default_name, converter=None):
                 A, B = model(vehicle)

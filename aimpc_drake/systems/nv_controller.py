@@ -16,6 +16,7 @@ the statistics and the plan (the next warm start) in discrete state.  Before the
 from __future__ import annotations
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..formulations.nv_qcqp import STATUS_FALLBACK, STATUS_OPTIMAL, STATUS_SOFT_KEEPOUT, NvQcqp
@@ -28,6 +29,16 @@ NV_STATUS_FALLBACK = 2
 # The package's status convention: the code at nv_status[0] is the index into STATUS_NAMES.
 STATUS_NAMES = (STATUS_OPTIMAL, STATUS_SOFT_KEEPOUT, STATUS_FALLBACK)
 STATUS_CODES = {name: i for i, name in enumerate(STATUS_NAMES)}
+#: Named view of the ``nv_status`` output / state: [code, solve time s, keep-out active 0/1].
+NvStatus = namedview("NvStatus", ("code", "solve_time_s", "keepout_active"))
+
+
+def plan_view(T: int):
+    """Named view of the controller's ``plan`` state (2 + T): initialised 0/1, the reference
+    origin s_ref0 [m] and the planned inputs u_0..u_{T-1} [m/s^2]."""
+    return namedview("NvQcqpPlan", ("initialised", "s_ref0_m") + tuple(f"u_{k}" for k in range(T)))
+
+
 assert (STATUS_CODES[STATUS_OPTIMAL], STATUS_CODES[STATUS_SOFT_KEEPOUT],
         STATUS_CODES[STATUS_FALLBACK]) == (NV_STATUS_OPTIMAL, NV_STATUS_SOFT_KEEPOUT,
                                            NV_STATUS_FALLBACK)
@@ -49,8 +60,9 @@ class NvQcqpController(LeafSystem):
     The reference origin is taken at the first update at time ``t1`` with NV position ``s1``:
     ``s_ref0 = s1 - v_ref t1``, so that ``s_ref(t1) = s1`` (``s_ref0 = s1`` when ``t1 = 0``).
 
-    Discrete state groups: ``u`` (1), ``status`` (3), ``plan`` (2 + T:
-    [initialised 0/1, s_ref0 [m], u_plan(0..T-1) [m/s^2]]).
+    Discrete state groups: ``u`` (1), ``status`` (3, named by ``NvStatus``), ``plan`` (2 + T:
+    [initialised 0/1, s_ref0 [m], u_plan(0..T-1) [m/s^2]], named by :attr:`Plan`).
+    ``nv_status`` is named by ``NvStatus``.
     """
 
     def __init__(self, vehicle: VehicleParams, nv_mpc: NvMpcParams, nv_v_ref_m_s: float,
@@ -62,6 +74,7 @@ class NvQcqpController(LeafSystem):
         self._v_ref = float(nv_v_ref_m_s)
         self._qcqp = NvQcqp(vehicle, nv_mpc, self._v_ref, 0.0, nv_lane, solver=solver)
         self._T = nv_mpc.T
+        self.Plan = plan_view(self._T)
         self._nv_port = self.DeclareVectorInputPort("nv_state", BasicVector(3))
         self._ego_port = self.DeclareVectorInputPort("ego_state", BasicVector(5))
         self._u_index = self.DeclareDiscreteState(np.zeros(1))
@@ -88,22 +101,25 @@ class NvQcqpController(LeafSystem):
         x_nv = np.asarray(self._nv_port.Eval(context), dtype=float)
         ego = np.asarray(self._ego_port.Eval(context), dtype=float)
         plan = state.get_mutable_discrete_state(self._plan_index)
-        p = plan.get_value().copy()
-        if p[0] == 0.0:
+        values = plan.get_value().copy()
+        p = self.Plan(values)
+        if p.initialised == 0.0:
             # First update: fix the reference origin (retried while the measurement is NaN).
             s_ref0 = float(x_nv[0] - self._v_ref * t)
             u_guess = np.zeros(self._T)
             if np.isfinite(s_ref0):
-                p[0], p[1] = 1.0, s_ref0
+                p.initialised, p.s_ref0_m = 1.0, s_ref0
         else:
-            s_ref0 = float(p[1])
-            u_prev = p[2:]
+            s_ref0 = float(p.s_ref0_m)
+            u_prev = values[2:]
             u_guess = np.append(u_prev[1:], u_prev[-1])  # shift by one step
         sol = self._qcqp.solve(x_nv, t, ego, u_guess=u_guess,
                                s_ref0=s_ref0 if np.isfinite(s_ref0) else 0.0)
         if np.all(np.isfinite(sol.u)):
-            p[2:] = sol.u
-        plan.set_value(p)
+            values[2:] = sol.u
+        plan.set_value(values)
         state.get_mutable_discrete_state(self._u_index).set_value([sol.u0])
-        state.get_mutable_discrete_state(self._status_index).set_value(
-            [STATUS_CODES[sol.status], sol.solve_time_s, float(sol.keepout_active)])
+        status = NvStatus(np.zeros(3))
+        status.code, status.solve_time_s = STATUS_CODES[sol.status], sol.solve_time_s
+        status.keepout_active = float(sol.keepout_active)
+        state.get_mutable_discrete_state(self._status_index).set_value(status[:])

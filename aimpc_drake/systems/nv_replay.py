@@ -18,11 +18,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.containers import namedview
 
 from ..params import NvDriverParams, RoadParams, Scenario, VehicleParams
 from ._nv_driver import NV_STATUS_REPLAY, NV_STATUS_REPLAY_END, RuleDriver
 
 _COLUMNS = ("t", "s", "v", "a")
+#: Named view of the replay driver's own discrete state (``extra``).
+ReplayMemory = namedview("ReplayMemory", ("initialised", "shift_m"))
 
 
 @dataclass(frozen=True)
@@ -99,7 +102,8 @@ class NvReplayDriver(RuleDriver):
             ``nv_driver.replay_csv``); name: the system's name.
         From a Scenario: :meth:`from_scenario`.
 
-    Discrete state ``extra``: [initialised 0/1, position shift s_nv(t1) - s_rec(t1) [m]].
+    Discrete state ``extra`` (named by ``ReplayMemory``): [initialised 0/1, position shift
+    s_nv(t1) - s_rec(t1) [m]].
     """
 
     def __init__(self, vehicle: VehicleParams, road: RoadParams, nv_driver: NvDriverParams,
@@ -122,11 +126,12 @@ class NvReplayDriver(RuleDriver):
         return 2
 
     def command(self, t, x_nv, ego, extra):
-        if extra[0] == 0.0:
-            extra[0], extra[1] = 1.0, float(x_nv[0]) - self._rec.at(t)[0]
+        mem = ReplayMemory(extra)  # aliases ``extra``: writes go to the discrete state
+        if mem.initialised == 0.0:
+            mem.initialised, mem.shift_m = 1.0, float(x_nv[0]) - self._rec.at(t)[0]
         s_rec, v_rec, _, inside = self._rec.at(t)
         a_next = self._rec.at(t + self._period)[2]
         # Exact ZOH input for a(t + h) = a_next under a' = (u - a) / tau, then drift correction.
         u = (a_next - self._decay * float(x_nv[2])) / (1.0 - self._decay)
-        u += self._k_s * (s_rec + extra[1] - float(x_nv[0])) + self._k_v * (v_rec - float(x_nv[1]))
+        u += self._k_s * (s_rec + mem.shift_m - float(x_nv[0])) + self._k_v * (v_rec - float(x_nv[1]))
         return u, NV_STATUS_REPLAY if inside else NV_STATUS_REPLAY_END, False

@@ -3,10 +3,16 @@
 from __future__ import annotations
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..faults import OBS_KINDS, FaultInjector
 from ..params import FaultParams, Scenario
+
+#: Named views: the ``obs_faults`` flags / ``fault_counts`` (one entry per kind of
+#: ``faults.OBS_KINDS``) and the held-observation state.
+ObsFaults = namedview("ObsFaults", OBS_KINDS)
+LastObservation = namedview("LastObservation", ("valid", "s", "v", "a"))
 
 
 class NvObservationFaults(LeafSystem):
@@ -28,7 +34,7 @@ class NvObservationFaults(LeafSystem):
         self.set_name(name)
         self._inj = FaultInjector(faults, dt_s)
         self._in = self.DeclareVectorInputPort("nv_state", 3)
-        # [valid 0/1, s, v, a] of the last delivered finite observation.
+        # [valid 0/1, s, v, a] of the last delivered finite observation (LastObservation).
         self._last = self.DeclareDiscreteState(np.array([0.0, np.nan, np.nan, np.nan]))
         self._counts = self.DeclareDiscreteState(np.zeros(len(OBS_KINDS)))
         self.DeclareVectorOutputPort("nv_observed", 3, self._calc_obs)
@@ -51,8 +57,8 @@ class NvObservationFaults(LeafSystem):
         if drop:
             return np.full(3, np.nan)
         if hold:
-            last = context.get_discrete_state(self._last).value()
-            return last[1:].copy() if last[0] == 1.0 else x
+            last = LastObservation(context.get_discrete_state(self._last).value())
+            return np.array([last.s, last.v, last.a]) if last.valid == 1.0 else x
         if noise:
             return x + self._inj.noise(self._inj.step(context.get_time()))
         return x

@@ -37,6 +37,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..models import ego_continuous, zoh
@@ -47,6 +48,11 @@ from ..sumo.network import (MAIN_END_X_M, MAIN_START_X_M, MERGE_START_X_M, lane_
 from ._nv_driver import NV_STATUS_SUMO
 
 EGO_ID, NV_ID = "ego", "nv"
+#: Named views of the discrete states: the NV at the last two SUMO steps (interpolated by the
+#: ``nv_state`` output) and the ``sumo_stats`` output.
+SumoNvMemory = namedview("SumoNvMemory", ("t_prev", "s", "v", "a", "s_next", "v_next",
+                                          "a_next"))
+SumoStats = namedview("SumoStats", ("collisions", "steps"))
 
 
 def libsumo_module():
@@ -179,7 +185,8 @@ class SumoCoSim(LeafSystem):
         self._running = True
         ini = self._initial
         # The NV's initial state is the one in the Context (the scenario's, or set_state's).
-        s_nv0, v_nv0 = context.get_discrete_state(self._nv_index).get_value()[4:6]
+        memory = SumoNvMemory(context.get_discrete_state(self._nv_index).get_value())
+        s_nv0, v_nv0 = memory.s_next, memory.v_next
         edge, pos, lane = self._place(s_nv0, self._road.nv_lane)
         ls.route.add("r_nv", list(ls.simulation.findRoute(edge, "main_down").edges))
         # Insert exactly where the scenario says, at its speed, without SUMO's safety checks.
@@ -245,8 +252,9 @@ class SumoCoSim(LeafSystem):
                 except ls.TraCIException:
                     pass  # SUMO could not map the ego (e.g. off the road): metrics say so
         ls.simulation.step()
-        stats[0] += len(ls.simulation.getCollisions())
-        stats[1] += 1
+        counts = SumoStats(stats)  # aliases ``stats``
+        counts.collisions += len(ls.simulation.getCollisions())
+        counts.steps += 1
         if NV_ID in ls.vehicle.getIDList():
             x_next = self._read_nv()
             lead = ls.vehicle.getLeader(NV_ID, 200.0)
