@@ -63,7 +63,7 @@ from pydrake.solvers import MathematicalProgram
 
 from ..models import DiscreteModels, ego_continuous, zoh
 from ..params import EgoMpcParams, RoadParams, VehicleParams
-from ..policy.fallback import stop_rows
+from ..policy.fallback import propagate, stop_rows
 from ..road import lane_thresholds
 
 Mode = Literal["joint", "cv", "ca"]
@@ -424,7 +424,6 @@ class JointMiqp:
         """Whether the ego, holding lane command ``lane`` and acceleration command ``u``, is
         fully in the main lane (l >= l_clear) before its centre passes ``s_end`` (exact models
         on a 0.05 s grid, speed floored at 0; False if not clear within ``horizon_s``)."""
-        from ..policy.fallback import propagate
         h = 0.05
         A, B = ego_continuous(self.vehicle)
         Al, Bl = zoh(A[3:, 3:], B[3:, 1:], h)

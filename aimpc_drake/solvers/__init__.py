@@ -4,6 +4,9 @@
 >>> res = solve(prog, backend="auto", time_limit_s=None, initial_guess=None,
 ...             branch_priority=None, node_limit=None)      # doctest: +SKIP
 
+:mod:`aimpc_drake.solvers.backends` is the registry; each backend is one module
+(``backend_bnb``, ``backend_gurobipy``, ``backend_scip``, ``backend_drake``) implementing
+:class:`~aimpc_drake.solvers.backend_base.Backend`.
 See :mod:`aimpc_drake.solvers.result` for the status strings,
 :mod:`aimpc_drake.solvers.bnb` for the exact OSQP branch-and-bound and
 :mod:`aimpc_drake.solvers.condense` for the condensed formulation used with
