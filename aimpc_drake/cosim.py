@@ -22,7 +22,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from .diagram import LOG_PERIOD_S, METHODS, ClosedLoop, initial_states
+from .diagram import LOG_PERIOD_S, ClosedLoop, initial_states
+from .methods import METHODS
 from .metrics import compute_metrics
 from .params import SUMO_DURATION_MAX_S, SUMO_NV_MODELS, Scenario
 from .safety_measures import safety_measures
@@ -48,9 +49,8 @@ def build_sumo_loop(scenario: Scenario, method: str, nv_model: str = "krauss",
     builder = DiagramBuilder()
     x_ego0, _ = initial_states(scenario)
     ego = builder.AddSystem(EgoPlant(scenario.vehicle, x_ego0))
-    mode = method if method in ("cv", "ca") else "joint"
     ctrl = builder.AddSystem(AimpcController.from_scenario(
-        scenario, mode=mode, backend=backend, time_limit_s=time_limit_s))
+        scenario, method=method, backend=backend, time_limit_s=time_limit_s))
     sumo = builder.AddSystem(SumoCoSim.from_scenario(scenario, nv_model, ssm_file=ssm_file))
     nv_out = sumo.GetOutputPort("nv_state")
     builder.Connect(ego.GetOutputPort("state"), ctrl.GetInputPort("ego_state"))

@@ -26,6 +26,8 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
 
 from .faults import OBS_KINDS
+# METHODS, FIXED_PREFIX are re-exported here for callers that took them from the diagram.
+from .methods import FIXED_PREFIX, METHODS, parse_method  # noqa: F401
 from .params import Scenario
 from .systems.ego_controller import AimpcController
 from .systems.ego_plant import EgoPlant
@@ -40,8 +42,6 @@ from .systems.observation_faults import NvObservationFaults
 from .systems.record_logger import AbstractLogger, log_abstract_output
 from .systems.plan_recorder import PlanRecorder
 
-METHODS = ("aimpc", "nonadaptive", "oracle", "cv", "ca")  # and "fixed:QS,QV,QA"
-FIXED_PREFIX = "fixed:"
 LOG_PERIOD_S = 0.05  # dense logging for collision checks, jerk and plots
 
 
@@ -99,39 +99,6 @@ def nv_driver_system(scenario: Scenario, name: str = "nv_controller"):
     raise ValueError(f"nv_driver.model {model!r}: allowed qcqp, idm, aggressive, replay")
 
 
-def parse_method(method: str, scenario: Scenario | None = None
-                 ) -> tuple[str, np.ndarray | None]:
-    """``method`` -> (kind, the fixed NV weights the joint MIQP uses, or None).
-
-    Kinds: ``"aimpc"`` (weights from the estimator, None), ``"joint"`` (the joint MIQP with
-    fixed weights: ``nonadaptive`` = (1/3, 1/3, 1/3), ``oracle`` = the scenario's true NV
-    weights ``nv_mpc.q``, ``fixed:QS,QV,QA`` = those, >= 0, normalised to sum 1), ``"cv"`` /
-    ``"ca"`` (None).  ``ValueError`` with one line for anything else.
-    """
-    allowed = f"allowed {', '.join(METHODS)} or {FIXED_PREFIX}QS,QV,QA"
-    if not isinstance(method, str):
-        raise ValueError(f"method {method!r}: {allowed}")
-    if method in ("aimpc", "cv", "ca"):
-        return method, None
-    if method == "nonadaptive":
-        return "joint", np.full(3, 1.0 / 3.0)
-    if method == "oracle":
-        if scenario is None:
-            return "joint", None
-        return "joint", np.asarray(scenario.nv_mpc.q, dtype=float)
-    if method.startswith(FIXED_PREFIX):
-        try:
-            q = np.array([float(x) for x in method[len(FIXED_PREFIX):].split(",")])
-        except ValueError:
-            q = np.zeros(0)
-        if (q.shape != (3,) or not np.all(np.isfinite(q)) or np.any(q < 0)
-                or not q.sum() > 0):
-            raise ValueError(f"method {method[:60]!r}: {FIXED_PREFIX}QS,QV,QA needs three "
-                             f"finite weights >= 0, not all 0")
-        return "joint", q / q.sum()
-    raise ValueError(f"method {method[:60]!r}: {allowed}")
-
-
 def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
                       time_limit_s: float | None = None, meshcat=None) -> ClosedLoop:
     """Build the closed-loop diagram for one method.
@@ -144,14 +111,13 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     ``meshcat``: a ``pydrake.geometry.Meshcat`` to draw the run in
     (:class:`~aimpc_drake.systems.meshcat_view.MeshcatMergeView`), or None.
     """
-    kind, fixed_alpha = parse_method(method, scenario)
+    _, fixed_alpha = parse_method(method, scenario)
     builder = DiagramBuilder()
     x_ego0, x_nv0 = initial_states(scenario)
     ego = builder.AddSystem(EgoPlant(scenario.vehicle, x_ego0))
     nv = builder.AddSystem(NvPlant(scenario.vehicle, x_nv0))
-    mode = kind if kind in ("cv", "ca") else "joint"
     ctrl = builder.AddSystem(AimpcController.from_scenario(
-        scenario, mode=mode, backend=backend, time_limit_s=time_limit_s))
+        scenario, method=method, backend=backend, time_limit_s=time_limit_s))
     nvc = builder.AddSystem(nv_driver_system(scenario))
 
     # What the ego observes of the NV: the true state, or through the observation faults.

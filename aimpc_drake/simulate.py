@@ -10,9 +10,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from .diagram import (ClosedLoop, build_closed_loop, initial_states, nv_driver_system,
-                      parse_method)
+from .diagram import ClosedLoop, build_closed_loop, initial_states, nv_driver_system
 from .faults import faults_injected
+from .methods import parse_method
 from .metrics import (Metrics, compute_metrics, nv_prediction_error, nv_stage_cost,
                       time_stats_ms, weight_error)
 from .params import Scenario

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from aimpc_drake.cli import main
-from aimpc_drake.diagram import parse_method
+from aimpc_drake.methods import parse_method
 from aimpc_drake.metrics import nv_prediction_error, weight_error
 from aimpc_drake.params import load_scenario
 from aimpc_drake.simulate import run_closed_loop

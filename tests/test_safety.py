@@ -73,8 +73,7 @@ def test_nan_observation_early_leaves_no_nan_state(method, k):
     """A NaN NV observation (no fault schedule: the controller cannot know it is coming) at step
     k: the controller's reference positions are finite afterwards and the next step solves."""
     sc = SC_B
-    ctrl = AimpcController.from_scenario(sc, mode="cv" if method == "cv" else "ca" if method == "ca"
-                           else "joint", backend="bnb")
+    ctrl = AimpcController.from_scenario(sc, method=method, backend="bnb")
     ctx = ctrl.CreateDefaultContext()
     x_ego = np.array([0.0, sc.initial.ego_v0_m_s, 0.0, 0.0, 0.0])
     nv_v = sc.initial.nv_v0_m_s
@@ -289,7 +288,7 @@ def test_safe_stop_ahead_in_band_keeps_the_way_out():
     then clear of the acceleration lane before the ramp end; otherwise the verified ramp stop
     (a study run after a timed-out solve ran off the end at 24.7 m/s here)."""
     sc = load_scenario("A")
-    c = AimpcController.from_scenario(sc, mode="cv", backend="bnb")
+    c = AimpcController.from_scenario(sc, method="cv", backend="bnb")
     veh = sc.vehicle
     nv = np.array([20.0, 12.0, 0.0])
     u, lane = c._safe_command(np.array([30.0, 12.0, 0.0, 0.8, 0.0]), nv)

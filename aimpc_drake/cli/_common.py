@@ -11,7 +11,7 @@ import os
 import sys
 from pathlib import Path
 
-from ..diagram import METHODS, parse_method
+from ..methods import METHODS, parse_method
 from ..solvers import BACKENDS, available_backends
 
 EXIT_BAD_INPUT = 2

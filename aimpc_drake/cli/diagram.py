@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import sys
 
-from ..diagram import METHODS
+from ..methods import METHODS
 from ..params import load_scenario
 from ..viz.render import RENDERERS, write_diagrams
 from ._common import METHOD_HELP, method_arg, prepare_out_dir

@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 
 from ..cosim import run_sumo
-from ..diagram import METHODS
+from ..methods import METHODS
 from ..params import SUMO_NV_MODELS, builtin_scenarios
 from ..solvers import BACKENDS
 from ..systems.sumo_cosim import libsumo_module

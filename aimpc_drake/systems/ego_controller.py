@@ -56,6 +56,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..faults import OBS_KINDS, SOLVER_KINDS, FaultInjector
 from ..formulations.joint_miqp import JointMiqp, MiqpUpdate, Plan
+from ..methods import nv_prediction
 from ..models import ego_continuous, zoh
 from ..params import EgoMpcParams, FaultParams, RoadParams, Scenario, VehicleParams
 from ..policy.fallback import propagate, ramp_stop_command, stop_command, stopping_distance
@@ -122,7 +123,10 @@ class AimpcController(LeafSystem):
     """Joint-MIQP ego controller (paper eq. (1)), a discrete system of period ``ego_mpc.dt_s``.
 
     Parameters: ``vehicle`` (both cars), ``road``, ``ego_mpc`` and the NV reference speed the ego
-    assumes [m/s]; ``mode`` "joint" | "cv" | "ca"; ``backend`` / ``time_limit_s`` for the solver
+    assumes [m/s]; ``method``: the method's name as ``aimpc run --method`` takes it (``aimpc``,
+    ``nonadaptive``, ``oracle``, ``fixed:QS,QV,QA``: the joint MIQP, weights from the ``alpha``
+    port; ``cv``, ``ca``: an extrapolated NV; :mod:`aimpc_drake.methods`); ``mode`` is its old
+    name and also takes the formulation's NV model ("joint" | "cv" | "ca"); ``backend`` / ``time_limit_s`` for the solver
     seam (None: ``ego_mpc.solve_time_limit_s``); ``solver_faults`` (only its ``solver_*`` kinds,
     for robustness studies); ``name`` (unique in a diagram).  From a Scenario:
     :meth:`from_scenario`.
@@ -144,21 +148,27 @@ class AimpcController(LeafSystem):
     """
 
     def __init__(self, vehicle: VehicleParams, road: RoadParams, ego_mpc: EgoMpcParams,
-                 nv_v_ref_m_s: float, *, mode: str = "joint", backend: str = "auto",
+                 nv_v_ref_m_s: float, *, method: str = "aimpc", mode: str | None = None,
+                 backend: str = "auto",
                  time_limit_s: float | None = None, warm_start: bool = True,
                  solver_faults: FaultParams | None = None, name: str = "ego_controller"):
         super().__init__()
         self.set_name(name)
         self.vehicle, self.road, self.ego_mpc = vehicle, road, ego_mpc
         self.nv_v_ref_m_s = float(nv_v_ref_m_s)
-        self.mode = mode
+        if mode is not None:
+            if method != "aimpc" and nv_prediction(method) != nv_prediction(mode):
+                raise ValueError(f"method {method!r} and mode {mode!r} disagree: give one")
+            method = mode
+        self.method = method
+        self.mode = nv_prediction(method)  # the formulation's NV model: joint | cv | ca
         self.backend = backend
         # Per-step MIQP time limit: the caller's, else the scenario's default (never none: a
         # pathological solve must not look like a hang; see README "Per-step time limit").
         self.time_limit_s = (float(time_limit_s) if time_limit_s is not None
                              else float(ego_mpc.solve_time_limit_s))
         self.warm_start = warm_start
-        self.miqp = JointMiqp(vehicle, road, ego_mpc, self.nv_v_ref_m_s, mode)
+        self.miqp = JointMiqp(vehicle, road, ego_mpc, self.nv_v_ref_m_s, self.mode)
         self._priority = self.miqp.branch_priority()
         self._merge_bnb = StructuredMergeBnb(self.miqp)  # handed to the seam per solve
         A, B = ego_continuous(vehicle)

@@ -29,12 +29,34 @@ def test_controller_ports_and_feedthrough():
             assert not c.HasDirectFeedthrough(i, o)
 
 
+@pytest.mark.parametrize("method, model", [
+    ("aimpc", "joint"), ("nonadaptive", "joint"), ("oracle", "joint"), ("fixed:1,0,0", "joint"),
+    ("cv", "cv"), ("ca", "ca")])
+def test_controller_takes_the_cli_method_names(method, model):
+    """One vocabulary: the controller takes the method names of `aimpc run --method`; the
+    formulation's NV model follows from it (and the old mode= names are still accepted)."""
+    c = AimpcController.from_scenario(SC, method=method)
+    assert (c.method, c.mode, c.miqp.mode) == (method, model, model)
+    old = AimpcController.from_scenario(SC, mode=model)
+    assert (old.method, old.mode) == (model, model)
+    # The extrapolating models have no NV decision variables; the joint one has N of them.
+    assert (c.miqp.un is None) == (model != "joint")
+
+
+def test_controller_method_errors_are_one_line():
+    with pytest.raises(ValueError, match="method 'bogus'") as e:
+        AimpcController.from_scenario(SC, method="bogus")
+    assert "\n" not in str(e.value)
+    with pytest.raises(ValueError, match="disagree"):
+        AimpcController.from_scenario(SC, method="cv", mode="joint")
+
+
 def _step(controller, x_ego, x_nv, t_end=0.0):
     return run_system(controller, {"ego_state": x_ego, "nv_state": x_nv}, t_end)
 
 
 def test_controller_update_solves_once_and_holds():
-    c = AimpcController.from_scenario(SC, mode="cv", backend="auto", time_limit_s=30)
+    c = AimpcController.from_scenario(SC, method="cv", backend="auto", time_limit_s=30)
     ctx = _step(c, [0, 10, 0, 0, 0], [0, 12, 0])
     cmd = c.GetOutputPort("command").Eval(ctx)
     stats = c.GetOutputPort("solver_stats").Eval(ctx)
@@ -51,7 +73,7 @@ def test_controller_update_solves_once_and_holds():
 
 
 def test_controller_nan_input_is_reported_and_safe():
-    c = AimpcController.from_scenario(SC, mode="cv")
+    c = AimpcController.from_scenario(SC, method="cv")
     ctx = _step(c, [0, np.nan, 0, 0, 0], [0, 12, 0])
     rec = c.GetOutputPort("step_record").Eval(ctx)
     assert rec.status == "bad_input"
@@ -60,7 +82,7 @@ def test_controller_nan_input_is_reported_and_safe():
 
 
 def test_controller_infeasible_falls_back_to_braking_in_lane():
-    c = AimpcController.from_scenario(SC, mode="cv")
+    c = AimpcController.from_scenario(SC, method="cv")
     # Ego in the NV's lane, overlapping it: infeasible; no previous plan -> safe stop.
     ctx = _step(c, [0, 12, 0, 1.0, 0], [0.5, 12, 0])
     rec = c.GetOutputPort("step_record").Eval(ctx)
@@ -81,7 +103,7 @@ def test_diagram_is_named_and_wired(method):
 
 
 def test_safe_action_depends_on_where_the_ego_is():
-    c = AimpcController.from_scenario(SC, mode="cv")
+    c = AimpcController.from_scenario(SC, method="cv")
     veh = SC.vehicle
     nv = np.array([20.0, 12.0, 0.0])
     # In the NV's lane, ahead of it: accelerate away (braking would close the gap).
@@ -121,11 +143,11 @@ def test_observation_faults_reach_the_controller_only_through_its_port():
 
     faulty = SC.replace(faults=FaultParams({"obs_hold": FaultSpec(1.0)}))
     x_ego, x_nv = [0, 10, 0, 0, 0], [-20, 12, 0]
-    c = AimpcController.from_scenario(faulty, mode="cv")
+    c = AimpcController.from_scenario(faulty, method="cv")
     rec = c.GetOutputPort("step_record").Eval(run_system(
         c, {"ego_state": x_ego, "nv_state": x_nv}))
     assert rec.faults == () and rec.status == "optimal"
-    c = AimpcController.from_scenario(faulty, mode="cv")
+    c = AimpcController.from_scenario(faulty, method="cv")
     rec = c.GetOutputPort("step_record").Eval(run_system(
         c, {"ego_state": x_ego, "nv_state": x_nv, "obs_faults": [0, 0, 1]}))
     assert rec.faults == ("obs_hold",) and "stale NV observation" in rec.detail
