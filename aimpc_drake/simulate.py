@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import hashlib
 from collections import Counter
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
@@ -130,13 +132,27 @@ class RunResult:
         }
 
 
-_FREE_NV_CACHE: dict[str, tuple[float, float]] = {}
+#: (travel, stage cost) of the undisturbed NV per scenario: a pure cache (the run is a function
+#: of the frozen Scenario, plus the replayed file's bytes for ``nv_driver.model: replay``).
+_FREE_NV_CACHE: dict[tuple[str, str], tuple[float, float]] = {}
+
+
+def _free_nv_key(scenario: Scenario) -> tuple[str, str]:
+    """The cache key: the Scenario's full repr and, for a replay, a hash of the file it reads
+    (the same path may hold another recording later)."""
+    content = ""
+    if scenario.nv_driver.model == "replay":
+        try:
+            content = hashlib.sha256(Path(scenario.nv_driver.replay_csv).read_bytes()).hexdigest()
+        except OSError:
+            content = "unreadable"  # the run itself reports the error
+    return repr(scenario), content
 
 
 def _free_nv(scenario: Scenario) -> tuple[float, float]:
     """(travel, own stage cost) of the scenario's NV driving undisturbed (the ego out of its
     keep-out zone)."""
-    key = repr(scenario)
+    key = _free_nv_key(scenario)
     if key not in _FREE_NV_CACHE:
         _FREE_NV_CACHE[key] = _simulate_free_nv(scenario)
     return _FREE_NV_CACHE[key]

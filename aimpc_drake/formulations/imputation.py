@@ -173,11 +173,15 @@ def _qp_data(x0: np.ndarray, t0: float, alpha: np.ndarray, vehicle: VehicleParam
     return H, f, C, d, F, G
 
 
-_CONDENSED: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+# Module-level caches of this file (_CONDENSED, _MODELS, _PROGRAMS, _PROGRAMS_SUMMED) are pure
+# caches: keyed by immutable values, each entry a function of its key only (the fit programs'
+# cost and bounds are fully re-set at every solve, with no warm start), so no result depends
+# on what was computed before (tests/test_caches.py).
+_CONDENSED: dict[tuple[bytes, bytes, int], tuple[np.ndarray, np.ndarray]] = {}
 
 
 def _condensed_cached(m: DiscreteModels, r: int) -> tuple[np.ndarray, np.ndarray]:
-    key = (id(m), r)
+    key = (m.Ad_nv.tobytes(), m.Bd_nv.tobytes(), r)  # by value: never a reused object id
     if key not in _CONDENSED:
         _CONDENSED[key] = _condensed(m.Ad_nv, m.Bd_nv, r)
     return _CONDENSED[key]

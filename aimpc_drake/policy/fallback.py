@@ -127,6 +127,8 @@ def stop_rows(veh: VehicleParams, dt: float) -> tuple[np.ndarray, np.ndarray, fl
     plane = (C[:, 0][:, None] * V.ravel() + C[:, 1][:, None] * A.ravel() + f[:, None]).max(0)
     if not np.all(plane >= D.ravel() - 1e-9):
         raise RuntimeError("stop_rows: the planes do not cover the stopping distance")
+    C.setflags(write=False)  # shared by the lru_cache: a pure cache only if nobody mutates it
+    f.setflags(write=False)
     return C, f, float((plane - D.ravel()).max())
 
 
