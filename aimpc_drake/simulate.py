@@ -59,6 +59,15 @@ class RunResult:
     def backends_used(self) -> list[str]:
         return sorted({s.backend for s in self.steps if s.backend != "none"})
 
+    def observations(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(t (K,), NV states (K, 3), ego states (K, 5)) at the sampling instants k dt of the
+        dense log: the true states the estimator observes without faults (the rows of
+        ``aimpc run --impute-csv``)."""
+        dt = self.scenario.dt_s
+        steps = np.arange(int(np.floor(self.t[-1] / dt + 1e-9)) + 1) * dt
+        idx = np.array([int(np.argmin(np.abs(self.t - tk))) for tk in steps])
+        return self.t[idx].copy(), self.nv[idx].copy(), self.ego[idx].copy()
+
     def solve_time_ms(self) -> dict:
         return time_stats_ms(s.solve_time_s for s in self.steps if s.backend != "none")
 

@@ -118,6 +118,23 @@ def check_time_limit(value: float | None) -> None:
                          f"number > 0 s (omit it for the scenario's ego_mpc.solve_time_limit_s)")
 
 
+def check_output_file(option: str, path, suffixes: tuple[str, ...]) -> Path:
+    """``ValueError`` (one line) unless ``path`` ends in one of ``suffixes`` and its folder
+    can be created; called before a run so a typo costs nothing."""
+    p = Path(path)
+    if p.suffix.lower() not in suffixes:
+        raise ValueError(f"{option} {str(path)[:120]!r}: the file must end in "
+                         f"{' or '.join(suffixes)}")
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"{option} {str(path)[:120]!r}: cannot create its folder "
+                         f"({exc.strerror or exc})") from None
+    if p.is_dir():
+        raise ValueError(f"{option} {str(path)[:120]!r} is a directory")
+    return p
+
+
 def prepare_out_dir(path: str | os.PathLike | None) -> Path | None:
     """Create ``--out`` before any work is done; ``ValueError`` if it cannot be written."""
     if path is None:

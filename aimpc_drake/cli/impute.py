@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from ..formulations.imputation import impute_csv
+from ..formulations.imputation import KEEPOUT_CLOSE, impute_csv
 from ..params import DT_RANGE_S, VehicleParams
 from ._common import c_stdout_to_stderr, finite_float, jsonable
 
@@ -29,23 +29,43 @@ def cmd_impute(args) -> int:
     if args.json:
         print(json.dumps(jsonable(out)))
     else:
-        statuses = out.get("status_history") or [None] * len(out["alpha_history"])
-        held = 0
-        for row, status in zip(out["alpha_history"], statuses):
-            note = ""
-            if status is not None and status != "ok":  # the previous estimate is kept
-                held += 1
-                note = f"  held: this window was not fitted ({status})"
-            print(f"t = {row[0]:7.2f} s  alpha = ({row[1]:.3f}, {row[2]:.3f}, "
-                  f"{row[3]:.3f}){note}")
-        a = out["alpha_final"]
-        print(f"final: alpha_s = {a[0]:.3f}, alpha_v = {a[1]:.3f}, alpha_a = {a[2]:.3f}")
-        if held:
-            prior = (" (windows before the first fit hold the initial estimate, equal weights)"
-                     if statuses[0] != "ok" else "")
-            print(f"{held} of {len(statuses)} windows were not fitted and hold the previous "
-                  f"estimate{prior}")
+        print_impute_summary(out)
     return 0
+
+
+def print_impute_summary(out: dict) -> None:
+    """One line per window (its estimate and, as in ``aimpc run --json``, its status name),
+    then what was held and the keep-out note."""
+    statuses = out["status_history"]
+    near = out["keepout_near_history"]
+    held = 0
+    for row, status, close in zip(out["alpha_history"], statuses, near):
+        note = f"  {status}"
+        if status.startswith("KEPT_"):  # the previous estimate is kept
+            held += 1
+            note += ": held, this window was not fitted"
+        elif status == "HIGH_RESIDUAL":
+            note += ": fitted, but the fit leaves a high residual"
+        if close:
+            note += "; ego near the keep-out"
+        print(f"t = {row[0]:7.2f} s  alpha = ({row[1]:.3f}, {row[2]:.3f}, "
+              f"{row[3]:.3f}){note}")
+    a = out["alpha_final"]
+    print(f"final: alpha_s = {a[0]:.3f}, alpha_v = {a[1]:.3f}, alpha_a = {a[2]:.3f}")
+    if held:
+        prior = (" (windows before the first fit hold the initial estimate, equal weights)"
+                 if statuses[0].startswith("KEPT_") else "")
+        print(f"{held} of {len(statuses)} windows were not fitted and hold the previous "
+              f"estimate{prior}")
+    n_near = sum(bool(c) for c in near)
+    if not out["keepout_in_fit"]:
+        print("warning: no ego_s,ego_v,ego_l columns: the NV's keep-out around the ego is not "
+              "in the fit; a window in which it acted is fitted as if it had not (add the ego "
+              "columns, e.g. from `aimpc run --impute-csv`)")
+    elif n_near:
+        print(f"warning: in {n_near} of {len(statuses)} windows the ego came near the NV's "
+              f"keep-out (ellipse value < {KEEPOUT_CLOSE:g}): it is in the fit, linearised at "
+              f"the observed point; its estimate is as good as that linearisation")
 
 
 def add_parser(sub) -> None:

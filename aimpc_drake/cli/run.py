@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import json
 import sys
-from pathlib import Path
 
 from pydrake.geometry import Meshcat
 
+from ..formulations.imputation import write_observation_csv
 from ..params import NV_MODELS, FaultParams, builtin_scenarios, load_scenario, parse_fault
 from ..simulate import run_closed_loop
 from ..solvers import BACKENDS
@@ -15,9 +15,9 @@ from ..viz.animate import check_animation_path, write_animation
 from ..viz.meshcat import finish_recording, start_recording, write_static_html
 from ..viz.plotting import plot_run
 from ..viz.progress import progress_bar, sim_progress
-from ._common import (METHOD_HELP, c_stdout_to_stderr, check_backend, check_time_limit,
-                      finite_float, floats3, floats3_of, jsonable, method_arg,
-                      prepare_out_dir)
+from ._common import (METHOD_HELP, c_stdout_to_stderr, check_backend, check_output_file,
+                      check_time_limit, finite_float, floats3, floats3_of, jsonable,
+                      method_arg, prepare_out_dir)
 
 
 def effective_settings(args, sc) -> dict:
@@ -112,6 +112,8 @@ def cmd_run(args) -> int:
         check_animation_path(args.animate)
     if args.meshcat_html:
         check_html_path(args.meshcat_html)
+    if args.impute_csv:
+        check_output_file("--impute-csv", args.impute_csv, (".csv",))
     meshcat = None
     with c_stdout_to_stderr():
         if args.meshcat or args.meshcat_html:
@@ -134,6 +136,8 @@ def cmd_run(args) -> int:
             out["figures"] = [str(p) for p in paths]
         if args.animate:
             out["animation"] = str(write_animation(run, args.animate))
+        if args.impute_csv:
+            out["impute_csv"] = str(write_observation_csv(args.impute_csv, *run.observations()))
         if meshcat is not None:
             finish_recording(meshcat)
             if args.meshcat_html:
@@ -150,6 +154,9 @@ def cmd_run(args) -> int:
             print(f"  animation: {out['animation']}")
         if args.meshcat_html:
             print(f"  Meshcat page: {out['meshcat_html']}")
+        if args.impute_csv:
+            print(f"  impute-ready CSV: {out['impute_csv']} (aimpc impute {out['impute_csv']} "
+                  f"--dt {sc.dt_s:g} --v-ref {sc.nv_v_ref:g})")
     if args.meshcat and not args.json and sys.stdin.isatty():
         try:
             input(f"Meshcat at {meshcat.web_url()} (the recording replays there); "
@@ -214,16 +221,7 @@ def run_warnings(run, args, sc) -> list[str]:
 
 def check_html_path(path) -> None:
     """``ValueError`` (one line) unless ``path`` ends in .html and its folder can be created."""
-    p = Path(path)
-    if p.suffix.lower() not in (".html", ".htm"):
-        raise ValueError(f"--meshcat-html {str(path)[:120]!r}: the file must end in .html")
-    try:
-        p.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ValueError(f"--meshcat-html {str(path)[:120]!r}: cannot create its folder "
-                         f"({exc.strerror or exc})") from None
-    if p.is_dir():
-        raise ValueError(f"--meshcat-html {str(path)[:120]!r} is a directory")
+    check_output_file("--meshcat-html", path, (".html", ".htm"))
 
 
 def add_parser(sub) -> None:
@@ -260,5 +258,8 @@ def add_parser(sub) -> None:
                    help="show the run live in Drake's Meshcat (in real time; prints the URL)")
     r.add_argument("--meshcat-html", metavar="FILE.html",
                    help="record the Meshcat view and save it as one self-contained page")
+    r.add_argument("--impute-csv", metavar="FILE.csv",
+                   help="write the NV's and the ego's states at each sampling instant as the "
+                        "CSV `aimpc impute` reads (t,s,v,a,ego_s,ego_v,ego_l; true states)")
     r.add_argument("--json", action="store_true", help="print exactly one JSON object")
     r.set_defaults(func=cmd_run)

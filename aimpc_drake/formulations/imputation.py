@@ -616,6 +616,40 @@ def residual_at_alpha(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams,
 
 _REQUIRED = ("t", "s", "v", "a")
 _EGO = ("ego_s", "ego_v", "ego_l")
+#: The columns :func:`write_observation_csv` writes and :func:`impute_csv` reads.
+CSV_COLUMNS = _REQUIRED + _EGO
+
+#: What became of a window's estimate: the online estimator's names (its ``estimator_status``
+#: codes index this tuple; ``aimpc run --json`` counts them), also used by :func:`impute_csv`.
+ESTIMATE_STATUSES = ("WINDOW_FILLING", "UPDATED", "KEPT_DEGENERATE", "KEPT_SOLVER_FAILED",
+                     "KEPT_BAD_INPUT", "HIGH_RESIDUAL")
+
+
+def estimate_status(fit_status: str, high_residual: bool) -> str:
+    """The estimator's name for a fitted window (with its default policy ``keep``): ``UPDATED``
+    or ``HIGH_RESIDUAL`` (the estimate is updated, flagged), ``KEPT_DEGENERATE`` /
+    ``KEPT_SOLVER_FAILED`` (not fitted: the previous estimate is held)."""
+    if fit_status == "ok":
+        return "HIGH_RESIDUAL" if high_residual else "UPDATED"
+    return "KEPT_DEGENERATE" if fit_status == "degenerate" else "KEPT_SOLVER_FAILED"
+
+
+def write_observation_csv(path: str | Path, t, nv, ego=None) -> Path:
+    """Write observed NV states (and the ego's, for the keep-out) as the CSV :func:`impute_csv`
+    reads: ``t,s,v,a[,ego_s,ego_v,ego_l]``; ``nv`` (n, 3), ``ego`` (n, 5) ego states [s, v, a,
+    l, r_l] or None.  Full precision (``%.17g``), so the round trip is exact."""
+    path = Path(path)
+    t, nv = np.asarray(t, float).reshape(-1), np.asarray(nv, float).reshape(-1, 3)
+    cols = [t, nv[:, 0], nv[:, 1], nv[:, 2]]
+    header = list(_REQUIRED)
+    if ego is not None:
+        ego = np.asarray(ego, float).reshape(-1, 5)
+        cols += [ego[:, 0], ego[:, 1], ego[:, 3]]
+        header += list(_EGO)
+    rows = np.column_stack(cols)
+    path.write_text(",".join(header) + "\n" + "".join(
+        ",".join(f"{x:.17g}" for x in row) + "\n" for row in rows))
+    return path
 V_NOISE_M_S = 0.5   # recorded speeds may leave [0, v_max] by this much (measurement noise)
 A_MAX_ABS_M_S2 = 20.0  # |recorded acceleration|: 2 g, beyond any car
 L_RANGE = (-1.0, 3.0)  # recorded ego lane position [lane units]: the road is lanes 0..2
@@ -709,7 +743,12 @@ def impute_csv(path: str | Path, dt: float, v_ref: float, window: int | str = 3,
 
     Returns:
         dict with ``alpha_history`` (list of [t, a_s, a_v, a_a]), ``alpha_final`` ([a_s, a_v,
-        a_a]), ``status_history`` (list of status strings) and ``residual_history``.
+        a_a]), ``status_history`` (per window, the estimator's names of
+        :func:`estimate_status`: ``UPDATED``, ``HIGH_RESIDUAL``, ``KEPT_DEGENERATE``,
+        ``KEPT_SOLVER_FAILED``), ``fit_status_history`` (the fit's own "ok" / "degenerate" /
+        "solver_failed" / "failed"), ``residual_history``, ``keepout_near_history`` (per
+        window: the ego came near the NV's keep-out, ``KEEPOUT_CLOSE``; None without ego
+        columns or for the receding fit) and ``keepout_in_fit`` (ego columns were given).
     """
     vehicle = vehicle or VehicleParams()
     if fit not in ("window", "receding"):
@@ -748,7 +787,7 @@ def impute_csv(path: str | Path, dt: float, v_ref: float, window: int | str = 3,
     # Reference origin at t = 0 such that s_ref(t0) = s(t0).
     s_ref0 = float(states[0, 0] - v_ref * t[0])
     alpha = np.asarray(alpha0, dtype=float)
-    history, statuses, residuals = [], [], []
+    history, statuses, fit_statuses, residuals, near = [], [], [], [], []
     for k in range(r, n):
         sl = slice(k - r, k + 1)
         e = None if ego is None else ego[sl]
@@ -756,16 +795,22 @@ def impute_csv(path: str | Path, dt: float, v_ref: float, window: int | str = 3,
             rh = impute_receding(states[sl], t[sl], vehicle, dt, v_ref, s_ref0, e,
                                  T=NvMpcParams().T)
             status, est, resid = rh.status, rh.alpha, rh.rms_u
+            high, close = bool(rh.rms_u > RH_FLAG_M_S2), None
         else:
             res = impute_weights(states[sl], t[sl], vehicle, dt, v_ref, s_ref0, e)
             status, est, resid = res.status, res.alpha, res.residual
+            high, close = res.high_residual, (None if e is None else bool(res.keepout_near))
         if status == "ok":
             alpha = est
         history.append([float(t[k]), *map(float, alpha)])
-        statuses.append(status)
+        statuses.append(estimate_status(status, high))
+        fit_statuses.append(status)
         residuals.append(resid)
+        near.append(close)
     return {"alpha_history": history, "alpha_final": [float(a) for a in alpha],
-            "status_history": statuses, "residual_history": residuals}
+            "status_history": statuses, "fit_status_history": fit_statuses,
+            "residual_history": residuals, "keepout_near_history": near,
+            "keepout_in_fit": ego is not None}
 
 
 # ---------------------------------------------------------------------------------------------

@@ -21,7 +21,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import Context, LeafSystem, State
 
 from ..faults import OBS_KINDS
-from ..formulations.imputation import IDENT_TOL, RH_FLAG_M_S2, impute_receding, impute_weights
+from ..formulations.imputation import (ESTIMATE_STATUSES, IDENT_TOL, RH_FLAG_M_S2,
+                                       impute_receding, impute_weights)
 from ..params import EstimatorParams, NvMpcParams, Scenario, VehicleParams
 
 # Codes of estimator_status[0].
@@ -36,8 +37,7 @@ HIGH_RESIDUAL = 5        # the window's best fit leaves a high residual; alpha p
 
 # The package's status convention: a status port carries the code at index 0, the index into
 # the module's STATUS_NAMES; STATUS_CODES maps back.
-STATUS_NAMES = ("WINDOW_FILLING", "UPDATED", "KEPT_DEGENERATE", "KEPT_SOLVER_FAILED",
-                "KEPT_BAD_INPUT", "HIGH_RESIDUAL")
+STATUS_NAMES = ESTIMATE_STATUSES  # (also the names `aimpc impute` reports)
 STATUS_CODES = {name: i for i, name in enumerate(STATUS_NAMES)}
 assert [STATUS_CODES[n] for n in STATUS_NAMES] == [WINDOW_FILLING, UPDATED, KEPT_DEGENERATE,
                                                    KEPT_SOLVER_FAILED, KEPT_BAD_INPUT,

@@ -258,7 +258,8 @@ def test_csv_sliding_window_and_full(tmp_path):
     ego = np.column_stack([X[:, 0] - 40.0, X[:, 1], np.zeros(4)])
     _write_csv(f, t, X, ego)
     out = impute_csv(f, DT, V_REF, 3)
-    assert len(out["alpha_history"]) == 1 and out["status_history"] == ["ok"]
+    assert len(out["alpha_history"]) == 1 and out["status_history"] == ["UPDATED"]
+    assert out["fit_status_history"] == ["ok"] and out["keepout_in_fit"] is True
     assert out["alpha_history"][0][0] == pytest.approx(t[-1])
     np.testing.assert_allclose(out["alpha_final"], alpha, atol=1e-3)
 

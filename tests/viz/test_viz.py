@@ -295,5 +295,5 @@ def test_impute_says_which_windows_were_not_fitted(tmp_path, capsys):
     p.write_text("t,s,v,a\n" + "".join(f"{0.4 * k},{14 * 0.4 * k},14,0\n" for k in range(8)))
     assert main(["impute", str(p), "--dt", "0.4", "--v-ref", "14"]) == 0
     out = capsys.readouterr().out
-    assert out.count("held: this window was not fitted") == 5
+    assert out.count("KEPT_DEGENERATE: held, this window was not fitted") == 5
     assert "5 of 5 windows were not fitted" in out
