@@ -1,7 +1,6 @@
 """The command line: JSON fields, exit status 2 on bad input, the diagram."""
 
 import json
-import subprocess
 import sys
 
 import pytest
@@ -63,11 +62,3 @@ def test_malformed_scenario_file(tmp_path, capsys):
     assert "unknown key" in capsys.readouterr().err
 
 
-def test_diagram_renders(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "aimpc_drake.cli", "diagram", "--out",
-                        str(tmp_path)], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr
-    svg = (tmp_path / "closed_loop_aimpc.svg").read_text()
-    for name in ("ego_controller", "nv_controller", "nv_weight_estimator", "ego_plant"):
-        assert name in svg
-    assert (tmp_path / "closed_loop_aimpc.png").stat().st_size > 5_000

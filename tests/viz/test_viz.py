@@ -67,6 +67,10 @@ def test_cli_diagram_with_path_lacking_dot(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "graphviz-pure" in r.stderr
     assert _png_size(tmp_path / "d" / "closed_loop_aimpc.png")[0] > 500
+    svg = (tmp_path / "d" / "closed_loop_aimpc.svg").read_text()
+    for name in ("ego_controller", "nv_controller", "nv_weight_estimator", "ego_plant"):
+        assert name in svg
+    assert (tmp_path / "d" / "closed_loop_aimpc.png").stat().st_size > 5_000
 
 
 def test_loop_only_drops_loggers_and_their_edges():
