@@ -176,6 +176,12 @@ def format_safety(sm: dict) -> str:
             f"ramp margin {f('ramp_margin_m', 'm', '.1f')}")
 
 
+def _fixed2(x: float) -> str:
+    """Two decimals without a "-0.00" (a round-off below the last digit is not a sign)."""
+    text = f"{x:.2f}"
+    return "0.00" if text == "-0.00" else text
+
+
 def print_run_summary(sc, method: str, run, out: dict, figures: bool = False,
                       auto_backend: bool = False) -> None:
     """The human-readable summary of one run (``aimpc run`` and ``aimpc sumo``)."""
@@ -188,8 +194,8 @@ def print_run_summary(sc, method: str, run, out: dict, figures: bool = False,
                if m.merged else "unable to merge")
     print(f"  outcome: {outcome}; collision: {'YES' if m.collision else 'no'}")
     gap = "n/a" if m.min_gap_m is None else f"{m.min_gap_m:.2f} m"
-    dj = "n/a" if m.nv_cost_increase is None else f"{m.nv_cost_increase:.2f}"
-    hind = "n/a" if m.nv_hindrance_m is None else f"{m.nv_hindrance_m:.2f} m"
+    dj = "n/a" if m.nv_cost_increase is None else _fixed2(m.nv_cost_increase)
+    hind = "n/a" if m.nv_hindrance_m is None else f"{_fixed2(m.nv_hindrance_m)} m"
     print(f"  min gap in the NV's lane: {gap}; NV travel {m.nv_travel_m:.2f} m, "
           f"hindrance {hind}, NV cost increase {dj}")
     print(f"  ego jerk RMS {m.ego_rms_jerk:.2f} m/s^3, peak {m.ego_max_jerk:.2f} m/s^3")
