@@ -41,7 +41,10 @@ def _solve(prog, backend="bnb", tl=TL, nl=NL, **kw):
     t = time.perf_counter()
     res = solve(prog, backend=backend, time_limit_s=tl, node_limit=nl, **kw)
     el = time.perf_counter() - t
-    assert el < (tl if tl is not None else 0.0) + SLACK_S, (el, res.status, res.detail)
+    # The limit must be honoured; without one there is nothing to honour (an unlimited proof's
+    # wall time only measures the machine's load).
+    if tl is not None:
+        assert el < tl + SLACK_S, (el, res.status, res.detail)
     return res
 
 
