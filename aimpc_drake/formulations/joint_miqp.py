@@ -71,6 +71,7 @@ NV_U_REG = 1e-3  # [1/(m/s^2)^2] keeps the NV's predicted command unique when al
 M_MARGIN_M = 2.0  # [m] added to reachable-set big-M values (samples vs continuous time)
 ALPHA_SNAP = 1e-9  # NV weights below this fraction of their sum are set to exactly 0 (see update)
 LANE_SUB = 8  # lane-band rows: l checked at 8 sub-steps per period (0.05 s) as well as at samples
+NV_SPACING_SLACK_M = 1e-3  # [m] NV-NV rows ask this much less than the witness keeps (round-off)
 NOREV_TANGENTS = 5  # no-reversing rows: tangents of the lag's convex term, 4 breakpoints/period
 
 
@@ -110,15 +111,24 @@ class MiqpUpdate:
     """What one :meth:`JointMiqp.update` set: its inputs and the data derived from them that a
     structured solver needs (``aimpc_drake.solvers.merge_bnb``).  Frozen, arrays read-only.
 
-    Inputs: ``t0`` [s], ``x_ego`` (5), ``x_nv`` (3), ``ul_applied`` (0/1), ``alpha`` (3, after
-    snapping tiny weights to 0; None unless mode "joint"), ``ego_s_ref0`` / ``nv_s_ref0`` [m]
-    (reference origins), ``spacing_m`` (the caller's per-step spacing, None for L + gap).
-    Derived: ``nv_pred`` (N, 3) the fixed NV prediction (cv/ca; None for joint), ``d`` (N) the
-    spacing used [m], ``side_link`` (N-1) whether the side cannot flip between collision rows k
-    and k+1, ``blocks_ok`` (all linked), ``ds_range`` (lower, upper bounds of s_e - s_n per step
-    over the reachable sets [m]), ``clear0`` (ego already clear of the acceleration lane),
-    ``reach`` (N+1, N) lateral positions per lane-command switch time, ``rho_lb`` (N) forced
-    ramp binaries, ``ego_s_ref`` / ``nv_s_ref`` (N) position references [m].
+    Every per-NV field has the K-NV shape, also for a program in the single-NV form (K = 1);
+    ``single`` says which form the call used (``inputs()`` gives the call's own shapes back).
+    K1 is the number of NVs in the ego's target lane (lane 1), ``JointMiqp.in_lane``.
+
+    Inputs: ``t0`` [s], ``x_ego`` (5), ``x_nv`` (K, 3), ``ul_applied`` (0/1), ``alpha`` (K, 3,
+    after snapping tiny weights to 0; None unless mode "joint"), ``ego_s_ref0`` [m],
+    ``nv_s_ref0`` (K) [m] (reference origins), ``spacing_m`` (the caller's per-step spacing,
+    None for L + gap).
+    Derived: ``nv_pred`` (K, N, 3) the fixed NV predictions (cv/ca; None for joint), ``d``
+    (K1, N) the ego-NV spacing used per target-lane NV [m], ``side_link`` (K1, N-1) whether the
+    side cannot flip between collision rows k and k+1, ``blocks_ok`` (all linked), ``ds_range``
+    (lower, upper bounds of s_e - s_n per target-lane NV and step over the reachable sets, each
+    (K1, N) [m]), ``clear0`` (ego already clear of the acceleration lane), ``reach`` (N+1, N)
+    lateral positions per lane-command switch time, ``rho_lb`` (N) forced ramp binaries,
+    ``ego_s_ref`` (N) / ``nv_s_ref`` (K, N) position references [m], ``mu_req`` (N+1, N) per
+    lane sequence whether mu_k is needed, ``spacing_dip_m`` (K1) what d adds for the spacing
+    between samples [m], ``nv_spacing`` (P, N) the NV-NV spacing of each leader/follower pair
+    of ``JointMiqp.nv_pairs`` (joint mode) [m].
     """
 
     t0: float
@@ -127,7 +137,7 @@ class MiqpUpdate:
     ul_applied: int
     alpha: np.ndarray | None
     ego_s_ref0: float
-    nv_s_ref0: float
+    nv_s_ref0: np.ndarray
     spacing_m: np.ndarray | None
     nv_pred: np.ndarray | None
     d: np.ndarray
@@ -139,8 +149,10 @@ class MiqpUpdate:
     rho_lb: np.ndarray
     ego_s_ref: np.ndarray
     nv_s_ref: np.ndarray | None = None
-    mu_req: np.ndarray | None = None   # (N+1, N) per lane sequence: mu_k needed (issue 9)
-    spacing_dip_m: float = 0.0         # what d adds for the spacing between samples [m]
+    mu_req: np.ndarray | None = None
+    spacing_dip_m: np.ndarray | None = None
+    nv_spacing: np.ndarray | None = None
+    single: bool = True
 
     def __post_init__(self):
         for f in fields(self):
@@ -157,26 +169,37 @@ class MiqpUpdate:
         # (here inside the step records a logger keeps in the Context) on every update.
         return self
 
+    @property
+    def K(self) -> int:
+        """Number of NVs."""
+        return int(self.x_nv.shape[0])
+
     def inputs(self) -> dict:
         """The keyword arguments of the :meth:`JointMiqp.update` call that made this record
-        (re-solve the same instance elsewhere, e.g. in a benchmark)."""
-        return dict(t0=self.t0, x_ego=np.array(self.x_ego), x_nv=np.array(self.x_nv),
-                    ul_applied=self.ul_applied,
-                    alpha=None if self.alpha is None else np.array(self.alpha),
-                    ego_s_ref0=self.ego_s_ref0, nv_s_ref0=self.nv_s_ref0,
+        (re-solve the same instance elsewhere, e.g. in a benchmark), in the call's shapes."""
+        x_nv, alpha = np.array(self.x_nv), None if self.alpha is None else np.array(self.alpha)
+        nv_s_ref0 = np.array(self.nv_s_ref0)
+        if self.single:
+            x_nv, nv_s_ref0 = x_nv[0], float(nv_s_ref0[0])
+            alpha = None if alpha is None else alpha[0]
+        return dict(t0=self.t0, x_ego=np.array(self.x_ego), x_nv=x_nv,
+                    ul_applied=self.ul_applied, alpha=alpha,
+                    ego_s_ref0=self.ego_s_ref0, nv_s_ref0=nv_s_ref0,
                     spacing_m=None if self.spacing_m is None else np.array(self.spacing_m))
 
 
 @dataclass(frozen=True)
 class Plan:
-    """A solved MIQP, unpacked."""
+    """A solved MIQP, unpacked.  Shapes of the single-NV form; in the K-NV form the NV fields
+    gain a leading NV axis: ``nv_states`` (K, N+1, 3), ``nv_inputs`` (K, N), ``beta`` (K, N)
+    (0 for NVs outside the ego's target lane)."""
 
     t0: float
     ego_states: np.ndarray   # (N+1, 5)
     ego_inputs: np.ndarray   # (N, 2) [u_a, u_l]
-    nv_states: np.ndarray    # (N+1, 3)
-    nv_inputs: np.ndarray    # (N,)
-    beta: np.ndarray         # (N,)
+    nv_states: np.ndarray    # (N+1, 3)      K-NV form: (K, N+1, 3)
+    nv_inputs: np.ndarray    # (N,)          K-NV form: (K, N)
+    beta: np.ndarray         # (N,)          K-NV form: (K, N)
     mu: np.ndarray           # (N,)
     rho: np.ndarray          # (N,)
     x: np.ndarray            # full decision vector (for warm starts)
@@ -205,32 +228,99 @@ def _reachable_bounds(x0: np.ndarray, dt: float, N: int, vehicle: VehicleParams
     return s_lo[k] - pad, s_hi[k] + pad, v_lo[k], v_hi[k]
 
 
+MAX_NVS = 6  # NVs a program accepts (issue 11: K = 1..4, 6 accepted)
+
+
+def _default_leaders(lanes: tuple[int, ...]) -> tuple[int, ...]:
+    """Same-lane NVs listed leader first: each NV's leader is the previous NV of its lane."""
+    last: dict[int, int] = {}
+    out = []
+    for i, ln in enumerate(lanes):
+        out.append(last.get(ln, -1))
+        last[ln] = i
+    return tuple(out)
+
+
 class JointMiqp:
     """The joint MIQP of one ego controller, built once.
 
     Parameters
     ----------
     vehicle, road, ego_mpc:
-        Parameters (both cars share ``vehicle``).
+        Parameters (all cars share ``vehicle``).
     nv_v_ref:
-        The NV's reference speed as the ego assumes it [m/s].
+        The NV's reference speed as the ego assumes it [m/s]: a float builds the paper's
+        single-NV program (the **single-NV form**: ``update`` takes ``x_nv`` (3,), ``alpha``
+        (3,), plans have the shapes of :class:`Plan`); a sequence of K floats (K = 1..6) builds
+        the **K-NV form** (``x_nv`` (K, 3), ``alpha`` (K, 3), NV fields of plans with a leading
+        NV axis).  At K = 1 in lane 1 both forms are the same program.
     mode:
-        ``"joint"``: the NV is a decision-making agent with cost J_NV(alpha) (aiMPC and the
-        non-adaptive baseline); ``"cv"`` / ``"ca"``: the NV's future is fixed to a constant-velocity
-        / constant-acceleration extrapolation of its current state (non-interactive baselines).
+        ``"joint"``: the NVs are decision-making agents with costs J_NV(alpha_i) (aiMPC and the
+        non-adaptive baseline); ``"cv"`` / ``"ca"``: each NV's future is fixed to a
+        constant-velocity / constant-acceleration extrapolation of its current state
+        (non-interactive baselines).
+    nv_lanes:
+        K-NV form: each NV's lane, 1 (the right main lane, the ego's target) or 2 (the left
+        lane, which the ego may not enter); default all 1.
+    nv_leaders:
+        K-NV form: index of each NV's leader in its lane, or -1 (default: same-lane NVs are
+        listed leader first).  In joint mode a follower keeps ``L + nv_follow_gap_m`` behind its
+        leader in the prediction.
+    nv_follow_gap_m:
+        The NV-NV gap of the prediction [m] (default ``ego_mpc.gap_m``).
     """
 
     def __init__(self, vehicle: VehicleParams, road: RoadParams, ego_mpc: EgoMpcParams,
-                 nv_v_ref: float, mode: Mode = "joint"):
+                 nv_v_ref, mode: Mode = "joint", *, nv_lanes=None, nv_leaders=None,
+                 nv_follow_gap_m: float | None = None):
         if mode not in ("joint", "cv", "ca"):
             raise ValueError(f"mode = {mode!r}: allowed 'joint', 'cv', 'ca'")
         self.vehicle, self.road, self.p, self.mode = vehicle, road, ego_mpc, mode
-        self.nv_v_ref = float(nv_v_ref)
+        self.single = np.ndim(nv_v_ref) == 0
+        v_refs = np.atleast_1d(np.asarray(nv_v_ref, float))
+        K = self.K = int(v_refs.size)
+        if v_refs.ndim != 1 or not 1 <= K <= MAX_NVS or not np.all(np.isfinite(v_refs)):
+            raise ValueError(f"nv_v_ref = {nv_v_ref!r}: need a finite speed or 1..{MAX_NVS} "
+                             "finite speeds [m/s]")
+        self.nv_v_ref = float(v_refs[0]) if self.single else tuple(map(float, v_refs))
+        self.nv_v_refs = v_refs
+        lanes = (road.nv_lane,) * K if nv_lanes is None else tuple(nv_lanes)
+        if len(lanes) != K or any(ln not in (1, 2) for ln in lanes) or (
+                self.single and lanes != (road.nv_lane,)):
+            raise ValueError(f"nv_lanes = {nv_lanes!r}: need {K} lanes, each 1 (right) or 2 "
+                             "(left)" + (" (single-NV form: 1)" if self.single else ""))
+        self.nv_lanes = tuple(int(ln) for ln in lanes)
+        leaders = _default_leaders(self.nv_lanes) if nv_leaders is None else tuple(
+            int(j) for j in nv_leaders)
+        if len(leaders) != K or any(
+                j != -1 and not (0 <= j < K and j != i and self.nv_lanes[j] == self.nv_lanes[i])
+                for i, j in enumerate(leaders)) or len({j for j in leaders if j >= 0}) != sum(
+                j >= 0 for j in leaders):
+            raise ValueError(f"nv_leaders = {nv_leaders!r}: need {K} indices, each -1 or "
+                             "another NV of the same lane, no NV leading two")
+        for i in range(K):  # no cycle: following leaders ends at -1
+            j, seen = i, set()
+            while j >= 0:
+                if j in seen:
+                    raise ValueError(f"nv_leaders = {nv_leaders!r}: a cycle")
+                seen.add(j)
+                j = leaders[j]
+        self.nv_leaders = leaders
+        #: (leader, follower) pairs whose spacing the joint prediction keeps.
+        self.nv_pairs = tuple((j, i) for i, j in enumerate(leaders) if j >= 0)
+        #: NVs in the ego's target lane (lane 1): each has ego-NV ahead/behind binaries.
+        self.in_lane = tuple(i for i in range(K) if self.nv_lanes[i] == 1)
+        self.K1 = len(self.in_lane)
+        gap_nn = ego_mpc.gap_m if nv_follow_gap_m is None else float(nv_follow_gap_m)
+        if not (np.isfinite(gap_nn) and gap_nn >= 0):
+            raise ValueError(f"nv_follow_gap_m = {nv_follow_gap_m!r}: need a finite gap >= 0 m")
+        self.d_nv = vehicle.length_m + gap_nn
         self.nv_u_reg = NV_U_REG
         self.N = N = ego_mpc.N
         self.dt = dt = ego_mpc.dt_s
         self.models = DiscreteModels.build(vehicle, dt)
         self.l_in, self.l_clear = lane_thresholds(vehicle, road)
+        self.l_left = 1.0 + self.l_in  # the ego's body enters the left lane above this
         self.d_safe = vehicle.length_m + ego_mpc.gap_m
         self.s_end = road.ramp_end_m - 0.5 * vehicle.length_m  # ego centre limit before the end
         # Ramp-end way out: planes over-estimating the safe stop's distance (policy.fallback).
@@ -251,37 +341,64 @@ class JointMiqp:
         # Inside a period the bumper distance differs from the line between its sampled values
         # by at most max|a_e - a_n| dt^2 / 8: the spacing rows are tightened by that (see update).
 
+        # Variables in the order of the module docstring; NV i's blocks are named "xn", "un"
+        # for i = 0 (the single-NV names) and "xn{i}", "un{i}" after; "beta" per target-lane NV.
         prog = self.prog = MathematicalProgram()
         self.xe = prog.NewContinuousVariables(N + 1, 5, "xe")
         self.ua = prog.NewContinuousVariables(N, "ua")
         self.ul = prog.NewBinaryVariables(N, "ul")
-        self.xn = prog.NewContinuousVariables(N + 1, 3, "xn")
-        self.un = prog.NewContinuousVariables(N, "un") if mode == "joint" else None
-        self.beta = prog.NewBinaryVariables(N, "beta")
+        sfx = lambda i: "" if i == 0 else str(i)  # noqa: E731
+        self.xns = [prog.NewContinuousVariables(N + 1, 3, "xn" + sfx(i)) for i in range(K)]
+        self.uns = ([prog.NewContinuousVariables(N, "un" + sfx(i)) for i in range(K)]
+                    if mode == "joint" else None)
+        self.betas = [prog.NewBinaryVariables(N, "beta" + sfx(j)) for j in range(self.K1)]
         self.mu = prog.NewBinaryVariables(N, "mu")
         self.rho = prog.NewBinaryVariables(N, "rho")
+        # Single-NV names (the paper's one NV).
+        self.xn = self.xns[0]
+        self.un = self.uns[0] if self.uns is not None else None
+        self.beta = self.betas[0] if self.betas else None
         self.num_vars = prog.num_vars()
         self._slices = self._make_slices()
         self._build()
 
     # ------------------------------------------------------------------ structure
     def _make_slices(self) -> dict[str, slice]:
-        N = self.N
-        sizes = [("xe", 5 * (N + 1)), ("ua", N), ("ul", N), ("xn", 3 * (N + 1))]
+        """Contiguous blocks of the decision vector: "xe", "ua", "ul", "xn" (all NVs, NV i's
+        (N+1, 3) block column-major after NV i-1's), "un" (K N, joint), "beta" (K1 N), "mu",
+        "rho"; and per NV "xn{i}", "un{i}", per target-lane NV "beta{j}"."""
+        N, K = self.N, self.K
+        sizes = [("xe", 5 * (N + 1)), ("ua", N), ("ul", N), ("xn", 3 * (N + 1) * K)]
         if self.mode == "joint":
-            sizes.append(("un", N))
-        sizes += [("beta", N), ("mu", N), ("rho", N)]
+            sizes.append(("un", N * K))
+        sizes += [("beta", N * self.K1), ("mu", N), ("rho", N)]
         out, i = {}, 0
         for name, n in sizes:
             out[name] = slice(i, i + n)
             i += n
         assert i == self.num_vars
+        for name, width, count in (("xn", 3 * (N + 1), K), ("un", N, K), ("beta", N, self.K1)):
+            if name in out:
+                s0 = out[name].start
+                for j in range(count):
+                    out[f"{name}{j}"] = slice(s0 + j * width, s0 + (j + 1) * width)
         return out
+
+    def nv_states_of(self, x: np.ndarray) -> np.ndarray:
+        """The NVs' states in a decision vector: (K, N+1, 3)."""
+        return np.asarray(x, float)[self._slices["xn"]].reshape(self.K, 3, self.N + 1
+                                                                 ).transpose(0, 2, 1).copy()
+
+    def set_nv_states(self, x: np.ndarray, xn: np.ndarray) -> None:
+        """Write the NVs' states (K, N+1, 3) into a decision vector (in place)."""
+        x[self._slices["xn"]] = np.asarray(xn, float).reshape(self.K, self.N + 1, 3
+                                                               ).transpose(0, 2, 1).reshape(-1)
 
     def _build(self) -> None:
         prog, N, veh, p = self.prog, self.N, self.vehicle, self.p
         Ad, Bd, Adn, Bdn = self.models.Ad, self.models.Bd, self.models.Ad_nv, self.models.Bd_nv
-        xe, ua, ul, xn = self.xe, self.ua, self.ul, self.xn
+        xe, ua, ul = self.xe, self.ua, self.ul
+        K, xns, uns = self.K, self.xns, self.uns
 
         # Ego dynamics: x(k+1) - Ad x(k) - Bd [ua(k), ul(k)] = 0.
         Aeq = np.hstack([np.eye(5), -Ad, -Bd])
@@ -290,14 +407,17 @@ class JointMiqp:
                 Aeq, np.zeros(5), np.concatenate([xe[k + 1], xe[k], [ua[k], ul[k]]]))
         self.ego_x0 = prog.AddBoundingBoxConstraint(np.zeros(5), np.zeros(5), xe[0])
 
-        # NV: dynamics (joint) or fixed prediction (cv/ca), initial state by bounds.
+        # NVs: dynamics (joint) or fixed prediction (cv/ca), initial state by bounds.
         if self.mode == "joint":
             Aeq_n = np.hstack([np.eye(3), -Adn, -Bdn])
-            for k in range(N):
-                prog.AddLinearEqualityConstraint(
-                    Aeq_n, np.zeros(3), np.concatenate([xn[k + 1], xn[k], [self.un[k]]]))
-        self.nv_x = prog.AddBoundingBoxConstraint(
+            for xn, un in zip(xns, uns):
+                for k in range(N):
+                    prog.AddLinearEqualityConstraint(
+                        Aeq_n, np.zeros(3), np.concatenate([xn[k + 1], xn[k], [un[k]]]))
+        self.nv_xs = [prog.AddBoundingBoxConstraint(
             np.full(3 * (N + 1), -np.inf), np.full(3 * (N + 1), np.inf), xn.reshape(-1))
+            for xn in xns]
+        self.nv_x = self.nv_xs[0]
 
         # Speeds within [0, v_max] at predicted steps.
         vmax = veh.v_max_m_s
@@ -310,20 +430,34 @@ class JointMiqp:
                                      np.array([ua[k], xe[k, 1]]))
         prog.AddBoundingBoxConstraint(np.full(N, veh.u_min_m_s2), np.full(N, np.inf), ua)
         if self.mode == "joint":
-            for k in range(N):
-                prog.AddLinearConstraint(A_adm, np.full(2, -np.inf), ub_adm,
-                                         np.array([self.un[k], xn[k, 1]]))
-            prog.AddBoundingBoxConstraint(np.full(N, veh.u_min_m_s2), np.full(N, np.inf),
-                                          self.un)
-            self.nv_speed = prog.AddBoundingBoxConstraint(np.zeros(N), np.full(N, vmax),
-                                                          xn[1:, 1])
+            self.nv_speeds = []
+            for xn, un in zip(xns, uns):
+                for k in range(N):
+                    prog.AddLinearConstraint(A_adm, np.full(2, -np.inf), ub_adm,
+                                             np.array([un[k], xn[k, 1]]))
+                prog.AddBoundingBoxConstraint(np.full(N, veh.u_min_m_s2), np.full(N, np.inf),
+                                              un)
+                self.nv_speeds.append(prog.AddBoundingBoxConstraint(
+                    np.zeros(N), np.full(N, vmax), xn[1:, 1]))
+            self.nv_speed = self.nv_speeds[0]
 
-        # Collision avoidance, paper eq. (3), per-step M (coefficients updated each solve).
-        se, sn = xe[1:, 0], xn[1:, 0]
-        self._coll_vars = np.concatenate([se, sn, self.beta, self.mu])
-        self.collision = prog.AddLinearConstraint(
+        # Collision avoidance, paper eq. (3), per target-lane NV, per-step M (coefficients
+        # updated each solve); the lane-occupancy binary mu is the ego's, shared by the NVs of
+        # its target lane (they share the lane).
+        se = xe[1:, 0]
+        self.collisions = [prog.AddLinearConstraint(
             self._collision_A(np.ones(N)), np.zeros(2 * N), np.full(2 * N, np.inf),
-            self._coll_vars)
+            np.concatenate([se, xns[i][1:, 0], beta, self.mu]))
+            for i, beta in zip(self.in_lane, self.betas)]
+        self.collision = self.collisions[0] if self.collisions else None
+        # NV-NV spacing in the joint prediction: s_leader(k) - s_follower(k) >= d_nn(k).
+        self.nv_spacings = []
+        if self.mode == "joint":
+            I = np.eye(N)
+            for j, i in self.nv_pairs:
+                self.nv_spacings.append(prog.AddLinearConstraint(
+                    np.hstack([I, -I]), np.full(N, self.d_nv), np.full(N, np.inf),
+                    np.concatenate([xns[j][1:, 0], xns[i][1:, 0]])))
 
         # Lane linkage: l(k) - Ml_k mu_k <= l_in.
         self._lane_vars = np.concatenate([xe[1:, 3], self.mu])
@@ -389,6 +523,18 @@ class JointMiqp:
         self.no_reverse = prog.AddLinearConstraint(
             A_nr, np.zeros(N * nb), np.full(N * nb, np.inf),
             np.concatenate([xe[:N, 1], xe[:N, 2], ua]))
+        # The left lane (K-NV form with an NV in lane 2): the ego may not enter it, its body
+        # stays below l_left = 1 + l_in at every sample and sub-step (no binaries: with the
+        # binary lane command every lane sequence either keeps it or not).
+        self.left_band = None
+        if 2 in self.nv_lanes:
+            A_lb = np.zeros((N * LANE_SUB, 3 * N))
+            for p_ in range(N):
+                for i in range(1, LANE_SUB + 1):
+                    A_lb[p_ * LANE_SUB + i - 1, [p_, N + p_, 2 * N + p_]] = self.lat_maps[i]
+            self.left_band = prog.AddLinearConstraint(
+                A_lb, np.full(N * LANE_SUB, -np.inf), np.full(N * LANE_SUB, self.l_left),
+                np.concatenate([xe[:N, 3], xe[:N, 4], ul]))
         # Lane-command discipline: lb <= ul[j+1] - ul[j] <= ub, (lb, ub) set from the applied one.
         D = np.zeros((N - 1, N))
         for j in range(N - 1):
@@ -396,8 +542,9 @@ class JointMiqp:
         self.lane_switch = (prog.AddLinearConstraint(D, np.zeros(N - 1), np.ones(N - 1), ul)
                             if N > 1 else None)
         # Valid cuts: beta_k <= mu_k, rho_k <= rho_{k+1}.
-        prog.AddLinearConstraint(np.hstack([np.eye(N), -np.eye(N)]), np.full(N, -np.inf),
-                                 np.zeros(N), np.concatenate([self.beta, self.mu]))
+        for beta in self.betas:
+            prog.AddLinearConstraint(np.hstack([np.eye(N), -np.eye(N)]), np.full(N, -np.inf),
+                                     np.zeros(N), np.concatenate([beta, self.mu]))
         if N > 1:
             prog.AddLinearConstraint(-D, np.full(N - 1, -np.inf), np.zeros(N - 1), self.rho)
         # Binaries whose value is implied by the lane commands (set per solve through bounds).
@@ -414,10 +561,12 @@ class JointMiqp:
         self.ego_cost = prog.AddQuadraticCost(2 * np.diag(diag), np.zeros(5 * N), 0.0, ego_vars,
                                               is_convex=True)
         self.lane_change_cost = prog.AddLinearCost(np.zeros(1), 0.0, ul[:1])
-        if self.mode == "joint":
-            nv_vars = np.concatenate([xn[1:, 0], xn[1:, 1], xn[1:, 2], self.un])
-            self.nv_cost = prog.AddQuadraticCost(np.eye(4 * N), np.zeros(4 * N), 0.0, nv_vars,
-                                                 is_convex=True)
+        if self.mode == "joint":  # one J_NV(alpha_i) per NV
+            self.nv_costs = [prog.AddQuadraticCost(
+                np.eye(4 * N), np.zeros(4 * N), 0.0,
+                np.concatenate([xn[1:, 0], xn[1:, 1], xn[1:, 2], un]), is_convex=True)
+                for xn, un in zip(xns, uns)]
+            self.nv_cost = self.nv_costs[0]
 
     def clear_before_end(self, s: float, v: float, a: float, l: float, r: float, lane: float,
                          u: float, horizon_s: float = 6.0) -> bool:
@@ -488,22 +637,46 @@ class JointMiqp:
                 out[j, k] = x[0]
         return out
 
+    def _nv_inputs(self, x_nv, alpha, nv_s_ref0):
+        """The per-NV inputs of an update in the K-NV shapes: (K, 3), (K, 3) or None, (K,)."""
+        K = self.K
+        X = np.asarray(x_nv, float)
+        want = (3,) if self.single else (K, 3)
+        if X.shape != want:
+            raise ValueError(f"x_nv shape {X.shape}: need {want} (s, v, a per NV)")
+        X = X.reshape(K, 3)
+        A = None
+        if alpha is not None:
+            A = np.asarray(alpha, float)
+            if A.shape != want:
+                raise ValueError(f"alpha shape {A.shape}: need {want} (three weights per NV)")
+            A = A.reshape(K, 3)
+        R = np.asarray(nv_s_ref0, float)
+        if R.ndim == 0:
+            R = np.full(K, float(R))
+        if R.shape != (K,) or not np.all(np.isfinite(R)):
+            raise ValueError(f"nv_s_ref0 = {nv_s_ref0!r}: need a finite position or {K} [m]")
+        return X, A, R
+
     def update(self, t0: float, x_ego: np.ndarray, x_nv: np.ndarray, ul_applied: int,
                alpha: np.ndarray | None = None, ego_s_ref0: float = 0.0,
-               nv_s_ref0: float = 0.0, spacing_m: np.ndarray | None = None) -> MiqpUpdate:
+               nv_s_ref0=0.0, spacing_m: np.ndarray | None = None) -> MiqpUpdate:
         """Set the initial states, references, NV weights and big-M values for one solve;
         returns what was set (:class:`MiqpUpdate`; hand it to a structured solver).
 
-        ``spacing_m`` (N,) replaces the centre-to-centre spacing L + gap of eq. (3) per step
-        (the ego controller's softened fallback); each value must lie in [L, L + gap], so the
-        bodies still never overlap.  ``MiqpUpdate.side_link[k]`` says whether the side
-        (ahead / behind) provably cannot flip between collision rows k and k+1,
+        Single-NV form: ``x_nv`` (3,) [s, v, a], ``alpha`` (3,) or None, ``nv_s_ref0`` [m];
+        K-NV form: ``x_nv`` (K, 3), ``alpha`` (K, 3) or None (1/3 each), ``nv_s_ref0`` (K,) or
+        one value for all.  ``spacing_m`` (N,) replaces the centre-to-centre spacing L + gap of
+        eq. (3) per step for every target-lane NV (the ego controller's softened fallback); each
+        value must lie in [L, L + gap], so the bodies still never overlap.
+        ``MiqpUpdate.side_link[j, k]`` says whether the side (ahead / behind) of target-lane NV
+        j provably cannot flip between collision rows k and k+1,
         d_k + d_k+1 > (largest relative speed in that period) dt (``blocks_ok``: all of them);
         the structured branch-and-bound branches on linked steps together."""
-        N, dt, p, veh = self.N, self.dt, self.p, self.vehicle
+        N, dt, p, veh, K = self.N, self.dt, self.p, self.vehicle, self.K
         x_ego = np.asarray(x_ego, float)
-        x_nv = np.asarray(x_nv, float)
-        if not (np.all(np.isfinite(x_ego)) and np.all(np.isfinite(x_nv))):
+        X, alpha_in, R0 = self._nv_inputs(x_nv, alpha, nv_s_ref0)
+        if not (np.all(np.isfinite(x_ego)) and np.all(np.isfinite(X))):
             raise ValueError(f"non-finite state: ego {x_ego}, NV {x_nv}")
         ul_applied = int(round(ul_applied))
         if ul_applied not in (0, 1):
@@ -511,32 +684,38 @@ class JointMiqp:
         tk = t0 + dt * np.arange(1, N + 1)
         self.ego_x0.evaluator().set_bounds(x_ego, x_ego)
 
-        # NV prediction (cv/ca) or initial state (joint).
-        lb = np.full((N + 1, 3), -np.inf)
-        ub = np.full((N + 1, 3), np.inf)
-        lb[0] = ub[0] = x_nv
-        if self.mode == "joint":
-            s_lo_n, s_hi_n, v_lo_n, v_hi_n = _reachable_bounds(x_nv, dt, N, veh)
-        else:
-            pred = self.extrapolate(x_nv, self.mode)
-            lb[1:] = ub[1:] = pred
-            s_lo_n = s_hi_n = pred[:, 0]
-        self.nv_x.evaluator().set_bounds(lb.reshape(-1), ub.reshape(-1))
-        last = {"t0": float(t0), "x_ego": x_ego.copy(), "x_nv": x_nv.copy(),
+        # NV predictions (cv/ca) or initial states (joint); reachable positions and speeds.
+        s_lo_n, s_hi_n, v_lo_n, v_hi_n = (np.empty((K, N)) for _ in range(4))
+        pred = np.empty((K, N, 3)) if self.mode != "joint" else None
+        for i in range(K):
+            lb = np.full((N + 1, 3), -np.inf)
+            ub = np.full((N + 1, 3), np.inf)
+            lb[0] = ub[0] = X[i]
+            if self.mode == "joint":
+                s_lo_n[i], s_hi_n[i], v_lo_n[i], v_hi_n[i] = _reachable_bounds(X[i], dt, N, veh)
+            else:
+                pred[i] = self.extrapolate(X[i], self.mode)
+                lb[1:] = ub[1:] = pred[i]
+                s_lo_n[i] = s_hi_n[i] = pred[i][:, 0]
+                v_pred = np.concatenate([[X[i, 1]], pred[i][:, 1]])
+                v_lo_n[i] = np.minimum(v_pred[:-1], v_pred[1:])
+                v_hi_n[i] = np.maximum(v_pred[:-1], v_pred[1:])
+            self.nv_xs[i].evaluator().set_bounds(lb.reshape(-1), ub.reshape(-1))
+        last = {"t0": float(t0), "x_ego": x_ego.copy(), "x_nv": X.copy(),
                 "ul_applied": ul_applied, "alpha": None, "ego_s_ref0": float(ego_s_ref0),
-                "nv_s_ref0": float(nv_s_ref0),
+                "nv_s_ref0": R0.copy(),
                 "spacing_m": None if spacing_m is None else np.array(spacing_m, float),
-                "nv_pred": None if self.mode == "joint" else pred}
+                "nv_pred": pred, "single": self.single}
 
         # Spacing per step: L + gap, or the caller's softened values in [L, L + gap].
         if spacing_m is None:
-            d = np.full(N, self.d_safe)
+            d0 = np.full(N, self.d_safe)
         else:
-            d = np.asarray(spacing_m, float)
+            d0 = np.asarray(spacing_m, float)
             L = veh.length_m
-            if (d.shape != (N,) or not np.all(np.isfinite(d))
-                    or np.any(d < L - 1e-12) or np.any(d > self.d_safe + 1e-12)):
-                raise ValueError(f"spacing_m = {d}: need {N} values in [L, L + gap] = "
+            if (d0.shape != (N,) or not np.all(np.isfinite(d0))
+                    or np.any(d0 < L - 1e-12) or np.any(d0 > self.d_safe + 1e-12)):
+                raise ValueError(f"spacing_m = {d0}: need {N} values in [L, L + gap] = "
                                  f"[{L}, {self.d_safe}] m")
         # Continuous time (issue 9): inside a period the bumper distance is at least the smaller
         # of its sampled values minus max|a_e - a_n| dt^2 / 8 (its second derivative is
@@ -544,31 +723,41 @@ class JointMiqp:
         # ego's body spends in the NV's lane carry a spacing row (the lane-band rows).
         a_hi = max(veh.b1_m_s2, veh.b2_m_s2)
         ae_lo, ae_hi = min(x_ego[2], veh.u_min_m_s2), max(x_ego[2], a_hi)
-        an_lo, an_hi = min(x_nv[2], veh.u_min_m_s2), max(x_nv[2], a_hi)
-        dip = max(ae_hi - an_lo, an_hi - ae_lo) * dt * dt / 8.0
-        d = d + dip
-        last["spacing_dip_m"] = dip
-        # Big-M for eq. (3): M_k >= d_k + max |s_e - s_n| over the reachable sets.
         s_lo_e, s_hi_e, v_lo_e, v_hi_e = _reachable_bounds(x_ego[:3], dt, N, veh)
-        ds_max = np.maximum(np.abs(s_hi_e - s_lo_n), np.abs(s_lo_e - s_hi_n))
-        M = d + ds_max + M_MARGIN_M
-        self.M_collision = M
-        self.collision.evaluator().UpdateCoefficients(
-            self._collision_A(M), np.concatenate([d - 2 * M, d - M]),
-            np.full(2 * N, np.inf))
-        # Can the side flip between collision rows k and k+1 (steps k+1, k+2: period k+1)?
-        if self.mode != "joint":
-            v_pred = np.concatenate([[x_nv[1]], pred[:, 1]])
-            v_lo_n = np.minimum(v_pred[:-1], v_pred[1:])
-            v_hi_n = np.maximum(v_pred[:-1], v_pred[1:])
-        v_rel = np.minimum(np.maximum(v_hi_e - v_lo_n, v_hi_n - v_lo_e), veh.v_max_m_s)
-        last["d"] = d
-        # side_link[k]: the side cannot flip between collision rows k and k+1 (the structured
-        # search then branches on both steps at once); ds range: reachable s_e - s_n per step.
-        side_link = d[:-1] + d[1:] > v_rel[1:] * dt
-        last["side_link"] = side_link
-        last["blocks_ok"] = bool(np.all(side_link))
-        last["ds_range"] = (s_lo_e - s_hi_n, s_hi_e - s_lo_n)
+        K1 = self.K1
+        d_all, dips, links = np.empty((K1, N)), np.empty(K1), np.empty((K1, N - 1), bool)
+        ds_lo, ds_hi = np.empty((K1, N)), np.empty((K1, N))
+        self.M_collision = np.empty((K1, N))
+        for j, i in enumerate(self.in_lane):
+            an_lo, an_hi = min(X[i, 2], veh.u_min_m_s2), max(X[i, 2], a_hi)
+            dip = max(ae_hi - an_lo, an_hi - ae_lo) * dt * dt / 8.0
+            d = d0 + dip
+            # Big-M for eq. (3): M_k >= d_k + max |s_e - s_n| over the reachable sets.
+            ds_max = np.maximum(np.abs(s_hi_e - s_lo_n[i]), np.abs(s_lo_e - s_hi_n[i]))
+            M = d + ds_max + M_MARGIN_M
+            self.M_collision[j] = M
+            self.collisions[j].evaluator().UpdateCoefficients(
+                self._collision_A(M), np.concatenate([d - 2 * M, d - M]),
+                np.full(2 * N, np.inf))
+            # side_link[k]: the side cannot flip between collision rows k and k+1 (steps k+1,
+            # k+2: period k+1; the structured search then branches on both steps at once).
+            v_rel = np.minimum(np.maximum(v_hi_e - v_lo_n[i], v_hi_n[i] - v_lo_e),
+                               veh.v_max_m_s)
+            links[j] = d[:-1] + d[1:] > v_rel[1:] * dt
+            d_all[j], dips[j] = d, dip
+            ds_lo[j], ds_hi[j] = s_lo_e - s_hi_n[i], s_hi_e - s_lo_n[i]
+        last.update(d=d_all, spacing_dip_m=dips, side_link=links,
+                    blocks_ok=bool(np.all(links)), ds_range=(ds_lo, ds_hi))
+        # NV-NV spacing (joint prediction): L + follow gap, lowered where even the witness of
+        # `nv_witness` (followers braking, heads coasting: admissible for every NV) keeps less,
+        # so that these rows never make the NVs' part of the program infeasible.
+        if self.mode == "joint" and self.nv_pairs:
+            wit = self.nv_witness(X)
+            nn = np.empty((len(self.nv_pairs), N))
+            for q, (j, i) in enumerate(self.nv_pairs):
+                nn[q] = np.minimum(self.d_nv, wit[j] - wit[i] - NV_SPACING_SLACK_M)
+                self.nv_spacings[q].evaluator().set_bounds(nn[q], np.full(N, np.inf))
+            last["nv_spacing"] = nn
 
         # Lateral reach: exact l(k) range over all admissible lane-command sequences.
         reach = self.lateral_reach(x_ego[3:5], ul_applied)
@@ -607,10 +796,10 @@ class JointMiqp:
                            + f[None, :]).max(axis=1)
         Mst = np.maximum(lhs_hi - self.s_stop, 0.0) + M_MARGIN_M
         A_stop = self._stop_A0.copy()
-        K = self.n_stop
-        A_stop[np.arange(N * K), 3 * N + np.repeat(np.arange(N), K)] = -np.repeat(Mst, K)
+        Ks = self.n_stop
+        A_stop[np.arange(N * Ks), 3 * N + np.repeat(np.arange(N), Ks)] = -np.repeat(Mst, Ks)
         self.ramp_stop.evaluator().UpdateCoefficients(
-            A_stop, np.full(N * K, -np.inf), self.stop_ub())
+            A_stop, np.full(N * Ks, -np.inf), self.stop_ub())
         Mr = np.maximum(self.l_clear - l_min, 0.0) + 0.05
         self.ramp_l.evaluator().UpdateCoefficients(
             np.hstack([np.eye(N), -np.diag(Mr)]), self.l_clear - Mr, np.full(N, np.inf))
@@ -628,7 +817,6 @@ class JointMiqp:
             np.array([p.q_dul * (1 - 2 * ul_applied)]), p.q_dul * ul_applied)
 
         # Ego references: s_ref(t) = s_ref0 + v_ref t, v_ref, l_ref.
-        w = self._ego_w
         s_ref = ego_s_ref0 + p.v_ref_m_s * tk
         ref = np.concatenate([s_ref, np.full(N, p.v_ref_m_s), np.zeros(N), np.full(N, p.l_ref),
                               np.zeros(N)])
@@ -638,22 +826,46 @@ class JointMiqp:
         last["ego_s_ref"] = s_ref
 
         if self.mode == "joint":
-            a = np.asarray(alpha if alpha is not None else np.full(3, 1 / 3), float)
-            if a.shape != (3,) or not np.all(np.isfinite(a)) or np.any(a < 0):
-                raise ValueError(f"alpha = {a}: need three finite weights >= 0")
+            A = np.full((K, 3), 1 / 3) if alpha_in is None else alpha_in
+            if not np.all(np.isfinite(A)) or np.any(A < 0):
+                raise ValueError(f"alpha = {alpha}: need three finite weights >= 0 per NV")
             # The estimator returns weights like 1e-13 where the true weight is 0.  Such a
             # coefficient beside O(1..1e3) ones made Gurobi's presolve report wrong "optimal"
             # plans (an audit: 12 instances, all with such weights, costs up to 23x the
             # optimum; bnb was right on all).  Zeroing changes the cost by ~1e-13 (s - s_ref)^2.
-            a = np.where(a < ALPHA_SNAP * max(float(a.sum()), 1e-300), 0.0, a)
-            s_ref_n = nv_s_ref0 + self.nv_v_ref * tk
-            ref_n = np.concatenate([s_ref_n, np.full(N, self.nv_v_ref), np.zeros(N), np.zeros(N)])
-            d = np.concatenate([np.full(N, a[0]), np.full(N, a[1]), np.full(N, a[2]),
-                                np.full(N, NV_U_REG)])
-            self.nv_cost.evaluator().UpdateCoefficients(
-                2 * np.diag(d), -2 * d * ref_n, float(np.sum(d * ref_n**2)), is_convex=True)
-            last.update(alpha=a.copy(), nv_s_ref=s_ref_n)
+            tot = np.maximum(A.sum(axis=1, keepdims=True), 1e-300)
+            A = np.where(A < ALPHA_SNAP * tot, 0.0, A)
+            s_ref_n = R0[:, None] + self.nv_v_refs[:, None] * tk[None, :]
+            for i in range(K):
+                ref_n = np.concatenate([s_ref_n[i], np.full(N, self.nv_v_refs[i]), np.zeros(N),
+                                        np.zeros(N)])
+                w_n = np.concatenate([np.full(N, A[i, 0]), np.full(N, A[i, 1]),
+                                      np.full(N, A[i, 2]), np.full(N, NV_U_REG)])
+                self.nv_costs[i].evaluator().UpdateCoefficients(
+                    2 * np.diag(w_n), -2 * w_n * ref_n, float(np.sum(w_n * ref_n**2)),
+                    is_convex=True)
+            last.update(alpha=A.copy(), nv_s_ref=s_ref_n)
         return MiqpUpdate(**{k: _own(v) for k, v in last.items()})
+
+    def nv_witness(self, X: np.ndarray) -> np.ndarray:
+        """Positions s_i(k), k = 1..N, of one admissible joint NV trajectory: every follower
+        brakes (command u_min) and every chain head coasts (command 0), each command clipped
+        into its admissible range and into what keeps 0 <= v <= v_max at the next sample.
+        Shape (K, N) [m].  The NV-NV spacing rows never ask more than this trajectory keeps."""
+        N, veh = self.N, self.vehicle
+        Ad, b = self.models.Ad_nv, self.models.Bd_nv[:, 0]
+        out = np.empty((self.K, N))
+        for i in range(self.K):
+            x = np.array(X[i], float)
+            target = veh.u_min_m_s2 if self.nv_leaders[i] >= 0 else 0.0
+            for k in range(N):
+                free = Ad @ x
+                lo = max(veh.u_min_m_s2, -free[1] / b[1])
+                hi = min(veh.u_max(x[1]), (veh.v_max_m_s - free[1]) / b[1])
+                u = min(max(target, lo), hi) if lo <= hi else hi
+                x = free + b * u
+                out[i, k] = x[0]
+        return out
 
     def extrapolate(self, x_nv: np.ndarray, mode: str) -> np.ndarray:
         """Constant-velocity or constant-acceleration NV prediction at k = 1..N, shape (N, 3).
@@ -674,18 +886,24 @@ class JointMiqp:
 
     # ------------------------------------------------------------------ results
     def unpack(self, x: np.ndarray, t0: float) -> Plan:
-        N, sl = self.N, self._slices
+        """A decision vector as a :class:`Plan` (NV fields in the form's shapes)."""
+        N, K, sl = self.N, self.K, self._slices
         x = np.asarray(x, float)
         ul = np.round(x[sl["ul"]])
         ua = x[sl["ua"]]
-        un = x[sl["un"]] if "un" in sl else np.zeros(N)
+        un = x[sl["un"]].reshape(K, N) if "un" in sl else np.zeros((K, N))
+        beta = np.zeros((K, N))
+        beta[list(self.in_lane)] = np.round(x[sl["beta"]]).reshape(self.K1, N)
+        xn = self.nv_states_of(x)
+        if self.single:
+            xn, un, beta = xn[0], un[0], beta[0]
         return Plan(
             t0=t0,
             ego_states=x[sl["xe"]].reshape(5, N + 1).T.copy(),
             ego_inputs=np.column_stack([ua, ul]),
-            nv_states=x[sl["xn"]].reshape(3, N + 1).T.copy(),
+            nv_states=xn,
             nv_inputs=un,
-            beta=np.round(x[sl["beta"]]),
+            beta=beta,
             mu=np.round(x[sl["mu"]]),
             rho=np.round(x[sl["rho"]]),
             x=x.copy(),
@@ -702,8 +920,13 @@ class JointMiqp:
             out[sl[name]] = np.vstack([block[1:], block[-1:]]).T.reshape(-1)
 
         shift("xe", 5)
-        shift("xn", 3)
-        for name in ("ua", "ul", "beta", "mu", "rho") + (("un",) if "un" in sl else ()):
+        for i in range(self.K):
+            shift(f"xn{i}", 3)
+            if "un" in sl:
+                shift(f"un{i}", 1)
+        for j in range(self.K1):
+            shift(f"beta{j}", 1)
+        for name in ("ua", "ul", "mu", "rho"):
             shift(name, 1)
         return out
 
@@ -713,7 +936,7 @@ class JointMiqp:
         N, sl = self.N, self._slices
         pr = np.zeros(self.num_vars, dtype=int)
         pr[sl["ul"]] = 3 * N + np.arange(N, 0, -1)
-        pr[sl["beta"]] = 2 * N + np.arange(N, 0, -1)
+        pr[sl["beta"]] = 2 * N + np.tile(np.arange(N, 0, -1), self.K1)
         pr[sl["mu"]] = N + np.arange(N, 0, -1)
         pr[sl["rho"]] = np.arange(N, 0, -1)
         return pr

@@ -106,6 +106,9 @@ class StructuredMergeBnb:
                              f"{[k for k in QP_ENGINES if k != 'daqp' or HAVE_DAQP]}")
         self.qp_engine = qp_engine
         self.m = m = miqp
+        #: One NV, in the ego's target lane (the paper's program): the search below.  Other
+        #: K-NV programs are declined (``solve_update`` returns None: the generic tree runs).
+        self.supported = m.K == 1 and m.K1 == 1
         N, veh = m.N, m.vehicle
         self.N = N
         self.joint = m.mode == "joint"
@@ -185,7 +188,7 @@ class StructuredMergeBnb:
     def _qp_data(self, st) -> tuple[MiqpData, dict]:
         """Condensed Hessian, gradient and fixed row bounds for the current update."""
         m, N, veh, p = self.m, self.N, self.m.vehicle, self.m.p
-        x_e, x_n = st.x_ego, st.x_nv
+        x_e, x_n = st.x_ego, st.x_nv[0]
         fe = np.einsum("kij,j->ki", self.Phi, x_e[:3])  # free response (N, 3)
         S, V, A = self.Gam[:, 0, :], self.Gam[:, 1, :], self.Gam[:, 2, :]
         w = m._ego_w
@@ -203,9 +206,9 @@ class StructuredMergeBnb:
         fn = np.einsum("kij,j->ki", self.Phi_n, x_n)
         xu = np.full(self.nz, self._u_upper(float(x_e[1])))
         if self.joint:
-            a = st.alpha
+            a = st.alpha[0]
             Sn, Vn, An = self.Gam_n[:, 0, :], self.Gam_n[:, 1, :], self.Gam_n[:, 2, :]
-            ns, nv, na = fn[:, 0] - st.nv_s_ref, fn[:, 1] - m.nv_v_ref, fn[:, 2]
+            ns, nv, na = fn[:, 0] - st.nv_s_ref[0], fn[:, 1] - m.nv_v_refs[0], fn[:, 2]
             H[N:, N:] = 2 * (a[0] * Sn.T @ Sn + a[1] * Vn.T @ Vn + a[2] * An.T @ An
                              + m.nv_u_reg * np.eye(N))
             g[N:] = 2 * (a[0] * Sn.T @ ns + a[1] * Vn.T @ nv + a[2] * An.T @ na)
@@ -248,14 +251,14 @@ class StructuredMergeBnb:
         data = MiqpData(P=Hp, q=g, c=c, A=self._Csp, l=l, u=u,
                         xl=np.full(self.nz, veh.u_min_m_s2), xu=xu,
                         binary=np.zeros(0, dtype=int))
-        ds0 = fe[:, 0] - (fn[:, 0] if self.joint else st.nv_pred[:, 0])
+        ds0 = fe[:, 0] - (fn[:, 0] if self.joint else st.nv_pred[0, :, 0])
         return data, {"fe": fe, "fn": fn, "ds0": ds0, "stop_free": stop_free}
 
     def _view(self, st) -> dict:
         """Everything the search reads from the update (``MiqpUpdate``), in one place."""
         ds_lo, ds_hi = st.ds_range
-        return {"d": np.asarray(st.d, float), "side_link": np.asarray(st.side_link, bool),
-                "ds_lo": np.asarray(ds_lo, float), "ds_hi": np.asarray(ds_hi, float),
+        return {"d": np.asarray(st.d[0], float), "side_link": np.asarray(st.side_link[0], bool),
+                "ds_lo": np.asarray(ds_lo[0], float), "ds_hi": np.asarray(ds_hi[0], float),
                 "clear0": bool(st.clear0), "ul_applied": st.ul_applied, "reach": st.reach,
                 "rho_lb": st.rho_lb, "mu_req": st.mu_req}
 
@@ -319,14 +322,14 @@ class StructuredMergeBnb:
         for k in range(N):
             xe[k + 1] = Ad @ xe[k] + Bd @ np.array([ua[k], ul[k]])
         xn = np.empty((N + 1, 3))
-        xn[0] = st.x_nv
+        xn[0] = st.x_nv[0]
         if self.joint:
             un = z[N:]
             for k in range(N):
                 xn[k + 1] = m.models.Ad_nv @ xn[k] + m.models.Bd_nv[:, 0] * un[k]
             x[sl["un"]] = un
         else:
-            xn[1:] = st.nv_pred
+            xn[1:] = st.nv_pred[0]
         x[sl["xe"]] = xe.T.reshape(-1)
         x[sl["xn"]] = xn.T.reshape(-1)
         x[sl["ua"]] = ua
@@ -356,6 +359,8 @@ class StructuredMergeBnb:
     def solve_update(self, st, data_full: MiqpData | None, time_limit_s=None, x0=None):
         """Solve the program as set by the update ``st``; ``(x, cost, status, nodes, bound,
         detail)`` like the generic branch-and-bound."""
+        if not self.supported:
+            return None  # K-NV programs: the generic branch-and-bound (declined cleanly)
         t_start = time.perf_counter()
         m, N = self.m, self.N
         view = self._view(st)

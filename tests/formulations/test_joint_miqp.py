@@ -42,7 +42,7 @@ def test_big_m_semantics(miqp, k):
     eps = 0.1
     # The sampled spacing is L + gap raised by what the bodies can close between samples
     # (max|a_e - a_n| dt^2 / 8, issue 9), so the gap holds in continuous time.
-    D_SAFE = miqp.test_update.d[k]
+    D_SAFE = miqp.test_update.d[0, k]  # (target-lane NV, step)
     veh, dt = SC.vehicle, SC.dt_s
     dip = (max(veh.b1_m_s2, veh.b2_m_s2) - veh.u_min_m_s2) * dt**2 / 8
     assert D_SAFE == pytest.approx(SC.vehicle.length_m + SC.ego_mpc.gap_m + dip)
@@ -55,7 +55,7 @@ def test_big_m_semantics(miqp, k):
     assert not collision_rows_ok(miqp, k, -D_SAFE + eps, 0, 1)
     assert not collision_rows_ok(miqp, k, D_SAFE + eps, 0, 1)
     # Other lane (mu = 0): both relaxed for any gap the horizon can produce.
-    reach = miqp.M_collision[k] - D_SAFE
+    reach = miqp.M_collision[0, k] - D_SAFE
     assert reach > D_SAFE + eps  # the cases above lie inside the reachable set
     for ds in np.linspace(-reach, reach, 13):
         assert collision_rows_ok(miqp, k, ds, 0, 0)
@@ -80,7 +80,7 @@ def test_big_m_exceeds_reachable_gap_error(miqp):
                     u = max(u, 0.0)
                 x[:] = d.Ad_nv @ x + d.Bd_nv[:, 0] * u
             worst[k] = abs(xe[0] - xn[0])
-        assert np.all(D_SAFE + worst < miqp.M_collision)
+        assert np.all(D_SAFE + worst < miqp.M_collision[0])
 
 
 def test_lane_thresholds_keep_bodies_apart():

@@ -269,7 +269,7 @@ def test_spacing_is_validated_and_side_argument_checked(instances):
     # there instead of declining.
     upd = m.update(**instances[0], spacing_m=np.full(15, L))
     assert not upd.blocks_ok
-    link = upd.side_link
+    link = upd.side_link[0]
     assert link[0] and not link[-1]
     res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     assert "structured" in res.detail and res.status == "optimal" and res.mip_gap <= 1e-6
