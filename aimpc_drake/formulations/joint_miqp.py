@@ -8,9 +8,11 @@ block        shape          meaning
 ``xe``       (N+1, 5)       ego states [s, v, a, l, r_l], ``xe[0]`` fixed to the measurement
 ``ua``       (N,)           ego acceleration command [m/s^2]
 ``ul``       (N,)           ego lane command, binary: 0 = acceleration lane, 1 = NV's lane
-``xn``       (N+1, 3)       NV states [s, v, a] (predicted; fixed by bounds in CV/CA modes)
-``un``       (N,)           NV acceleration command (joint mode only)
-``beta``     (N,)           ego-ahead indicator at step k+1 (paper's beta_l^NV)
+``xn``       (N+1, 3)       NV states [s, v, a] (predicted; fixed by bounds in CV/CA modes);
+                            K NVs: K such blocks
+``un``       (N,)           NV acceleration command (joint mode only); K NVs: K blocks
+``beta``     (N,)           ego-ahead indicator at step k+1 (paper's beta_l^NV); K NVs: one
+                            block per NV in the ego's target lane
 ``mu``       (N,)           ego-in-NV-lane indicator at step k+1 (paper's mu_l)
 ``rho``      (N,)           "past the end of the acceleration lane" indicator at step k+1
 ===========  =============  ==========================================================
@@ -47,6 +49,13 @@ Cost: J_ego over k = 1..N (state terms at x(k), command terms at u(k-1)), the NV
 k = 1..N, J^Terminal = ``terminal_weight`` times the ego's state stage cost at x(N), a lane-command
 change cost ``q_dul (ul[0] - ul_applied)^2`` (hysteresis across steps), and a regulariser
 ``NV_U_REG * un^2`` so that the NV's predicted command is unique when alpha_a = 0.
+
+**K neighbours** (issue 11, docs/deviations.md "Several neighbouring vehicles"): with
+``nv_v_ref`` a sequence of K speeds the program has one ``xn``/``un`` block per NV (in NV order,
+contiguous), one ``beta`` block per NV of the ego's target lane (``in_lane``), the ego's one
+``mu`` shared by those NVs, the sum of the NVs' costs, NV-NV spacing rows per leader/follower
+pair (``nv_pairs``, joint mode) and, with a left-lane NV, rows keeping the ego's body out of
+the left lane.  With one NV in lane 1 it is the single-NV program above, row for row.
 
 Big-M values are computed per step from reachable sets and updated every solve (tighter than one
 global M, same optimum).  ``JointMiqp.update`` changes only bounds and coefficients; the program's

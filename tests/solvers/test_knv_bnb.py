@@ -49,7 +49,10 @@ def test_generic_bnb_is_exact_on_k_nv_programs(lanes, mode, seed):
         if mode != "joint":
             st["alpha"] = None
         upd = m.update(**st)
-        res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
+        handler = StructuredMergeBnb(m)
+        res = solve(m.prog, backend="bnb", structured=handler.bound(upd))
+        # Until the structured search covers K NVs it declines and the generic tree runs.
+        assert ("structured" in res.detail) == handler.supported
         feasible += _check_against_enumeration(m, st, res)
     assert feasible >= 1  # not only infeasible instances
 
