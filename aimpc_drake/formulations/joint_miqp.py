@@ -137,7 +137,8 @@ class MiqpUpdate:
     ``ego_s_ref`` (N) / ``nv_s_ref`` (K, N) position references [m], ``mu_req`` (N+1, N) per
     lane sequence whether mu_k is needed, ``spacing_dip_m`` (K1) what d adds for the spacing
     between samples [m], ``nv_spacing`` (P, N) the NV-NV spacing of each leader/follower pair
-    of ``JointMiqp.nv_pairs`` (joint mode) [m].
+    of ``JointMiqp.nv_pairs`` (joint mode) [m], ``lane_seq_ok`` (N+1) whether each lane
+    sequence keeps the ego's body out of the left lane (None without a left-lane NV).
     """
 
     t0: float
@@ -161,6 +162,7 @@ class MiqpUpdate:
     mu_req: np.ndarray | None = None
     spacing_dip_m: np.ndarray | None = None
     nv_spacing: np.ndarray | None = None
+    lane_seq_ok: np.ndarray | None = None
     single: bool = True
 
     def __post_init__(self):
@@ -787,6 +789,8 @@ class JointMiqp:
         self.lane_band.evaluator().UpdateCoefficients(
             self._band_A(Mb), np.full(len(self._band_gate), -np.inf),
             np.full(len(self._band_gate), self.l_in))
+        if self.left_band is not None:  # which lane sequences stay out of the left lane
+            last["lane_seq_ok"] = fine.max(axis=(1, 2)) <= self.l_left
         # mu_k = 1 is forced where every sequence needs it.
         self.mu_bounds.evaluator().set_bounds(mu_req.all(axis=0).astype(float), np.ones(N))
         last["mu_req"] = mu_req

@@ -14,8 +14,16 @@ converges on poorly.  This module exploits what the merge MIQP is made of; it st
    (rho = 1 only relaxes the ramp-end and way-out bounds; the suffix form satisfies the monotone
    cut); beta_k = 0 where mu_k = 0.  The way-out rows (gated by rho like the ramp rows) and the
    no-reversing rows (always on) are rows of every node QP.
-3. **Branch on the side** (ahead / behind) of *side groups*: runs of consecutive in-lane steps
-   whose side cannot differ.  Two in-lane steps k, k+1 are linked when a flip between them
+3. **Branch on the side** (ahead / behind) of *side groups*, per NV of the ego's target lane
+   (K NVs: ``JointMiqp.in_lane``; left-lane NVs have no sides, and lane sequences whose lateral
+   response would put the ego's body into the left lane are dropped, ``lane_seq_ok``): runs of
+   consecutive in-lane steps whose side cannot differ.  With several target-lane NVs the sides
+   at one step form a **slot** (which gap of the lane the ego is in): for a leader a and its
+   follower b whose spacing (the NV-NV row of the joint prediction, or the fixed CV/CA
+   prediction) keeps s_a - s_b > -(d_a + d_b), the ego cannot be ahead of a and behind b, so
+   "ahead of a" implies "ahead of b" and "behind b" implies "behind a".  These implications
+   are propagated to a fixpoint after every branching (a conflict drops the node), so a
+   branching on one NV's side splits the remaining slots in two and fixes the others.  Two in-lane steps k, k+1 are linked when a flip between them
    would need |Δs| to change by d_k + d_k+1 (their spacings) in one period, more than the
    largest relative speed from the reachable sets allows (``side_link`` of the update, any
    per-step spacing); with the default spacing every pair is linked (2 (L + gap) > v_max dt)
@@ -38,8 +46,8 @@ converges on poorly.  This module exploits what the merge MIQP is made of; it st
    better side is branched on (two children: ahead, behind).  The proven bound reported is the
    minimum over the open nodes, the unresolved nodes and the dual bounds of the leaves, so
    ``status == "optimal"`` means a proven relative gap.
-6. **Condense.**  Every node QP has only the 2N (joint) or N (CV/CA) acceleration commands as
-   variables: the states are eliminated through the exact discrete dynamics, once.  The Hessian
+6. **Condense.**  Every node QP has only the (1 + K) N (joint) or N (CV/CA) acceleration
+   commands as variables: the states are eliminated through the exact discrete dynamics, once.  The Hessian
    and constraint matrix are the same for all nodes; nodes differ only in row bounds.
 7. **QP engine.**  Node QPs are small and dense, so they are solved by DAQP, a dense dual
    active-set method with exact optima, when it is installed (the default dependency), else by
@@ -106,60 +114,69 @@ class StructuredMergeBnb:
                              f"{[k for k in QP_ENGINES if k != 'daqp' or HAVE_DAQP]}")
         self.qp_engine = qp_engine
         self.m = m = miqp
-        #: One NV, in the ego's target lane (the paper's program): the search below.  Other
-        #: K-NV programs are declined (``solve_update`` returns None: the generic tree runs).
-        self.supported = m.K == 1 and m.K1 == 1
-        N, veh = m.N, m.vehicle
-        self.N = N
+        N, veh, K = m.N, m.vehicle, m.K
+        self.N, self.K, self.K1 = N, K, m.K1
+        self.in_lane = m.in_lane
         self.joint = m.mode == "joint"
         Ad, Bd = m.models.Ad, m.models.Bd
         assert np.allclose(Ad[:3, 3:], 0) and np.allclose(Bd[:3, 1], 0)
         self.Phi, self.Gam = _prediction(Ad[:3, :3], Bd[:3, 0], N)
         self.Phi_n, self.Gam_n = _prediction(m.models.Ad_nv, m.models.Bd_nv[:, 0], N)
-        nz = 2 * N if self.joint else N
+        # Variables z: the ego's commands u_a (N), then (joint) each NV's commands (N each).
+        nz = N * (1 + K) if self.joint else N
         self.nz = nz
         S, V = self.Gam[:, 0, :], self.Gam[:, 1, :]
-        # Rows: ego admissibility (2N), ego speed (N), [NV admissibility (2N), NV speed (N)],
-        # collision (N), ramp (N).  u >= u_min (and the implied upper bound) are variable bounds.
+        Sn, Vn = self.Gam_n[:, 0, :], self.Gam_n[:, 1, :]
+
+        def place(M, car):
+            """M (rows, N) in the columns of car -1 (the ego) or NV i."""
+            out = np.zeros((M.shape[0], nz))
+            c0 = 0 if car < 0 else N * (1 + car)
+            out[:, c0:c0 + N] = M
+            return out
+
+        # Rows: ego admissibility (2N), ego speed (N), [per NV: admissibility (2N), speed (N)],
+        # [NV-NV spacing (N per leader/follower pair)], collision (2N per target-lane NV:
+        # ahead rows then behind rows), ramp (N), way out (N K_s), no reversing (N n_b).
+        # u >= u_min (and the implied upper bound) are variable bounds.
         Vfull = np.vstack([np.zeros((1, N)), V[:-1]])  # v(k), k = 0..N-1
+        Vnfull = np.vstack([np.zeros((1, N)), Vn[:-1]])
         self._Vfull = Vfull
         blocks = []
-
-        def pad(M, which):
-            Zm = np.zeros((M.shape[0], N))
-            return np.hstack([M, Zm]) if (self.joint and which == "e") else (
-                np.hstack([Zm, M]) if which == "n" else M)
-
         I = np.eye(N)
         for mi in (veh.m1_1_s, veh.m2_1_s):
-            blocks.append(pad(I - mi * Vfull, "e"))
-        blocks.append(pad(V, "e"))
+            blocks.append(place(I - mi * Vfull, -1))
+        blocks.append(place(V, -1))
         if self.joint:
-            Sn, Vn = self.Gam_n[:, 0, :], self.Gam_n[:, 1, :]
-            Vnfull = np.vstack([np.zeros((1, N)), Vn[:-1]])
-            for mi in (veh.m1_1_s, veh.m2_1_s):
-                blocks.append(pad(I - mi * Vnfull, "n"))
-            blocks.append(pad(Vn, "n"))
-            Cc = np.hstack([S, -Sn])
-        else:
-            Cc = S
-        # Collision rows: one family per side, row k of a family belongs to step k + 1
-        # (ahead: ds_k >= d_k, behind: -ds_k >= d_k, ds_k = ds0_k + Cc[k] z).  Only the family
-        # of a step's fixed side is active at a node.
-        blocks += [Cc, -Cc]
-        blocks.append(pad(S, "e"))
+            for i in range(K):
+                for mi in (veh.m1_1_s, veh.m2_1_s):
+                    blocks.append(place(I - mi * Vnfull, i))
+                blocks.append(place(Vn, i))
+            for j, i in m.nv_pairs:  # s_leader - s_follower >= d_nn
+                blocks.append(place(Sn, j) - place(Sn, i))
         nrow = sum(b.shape[0] for b in blocks)
-        self.r_coll = slice(nrow - 3 * N, nrow - N)  # [ahead rows; behind rows]
-        self.r_ramp = slice(nrow - N, nrow)
+        self.r_pairs = slice(nrow - N * len(m.nv_pairs) if self.joint else nrow, nrow)
+        # Collision rows: one family per side and target-lane NV, row k of a family belongs to
+        # step k + 1 (ahead: ds_k >= d_k, behind: -ds_k >= d_k, ds_k = ds0_k + Cc[k] z, ds the
+        # ego's position minus the NV's).  Only the family of a step's fixed side is active.
+        Cc = [place(S, -1) - (place(Sn, i) if self.joint else 0.0) for i in m.in_lane]
+        coll = [np.vstack([c, -c]) for c in Cc]
+        blocks += coll
+        self.r_coll = slice(nrow, nrow + 2 * N * self.K1)  # per NV j: [ahead; behind]
+        nrow += 2 * N * self.K1
+        blocks.append(place(S, -1))
+        self.r_ramp = slice(nrow, nrow + N)
+        nrow += N
         # Issue 9 rows (see JointMiqp._build): the ramp-end way out, rho-gated like the ramp
         # rows (bounds set per node from r), and no reversing inside a period (fixed bounds).
         Ac = self.Gam[:, 2, :]
-        Cs, K = m.stop_C, m.n_stop
+        Cs, Ks = m.stop_C, m.n_stop
         self._stop_coef = Cs
         stop = np.vstack([S[k] + Cs[i, 0] * V[k] + Cs[i, 1] * Ac[k]
-                          for k in range(N) for i in range(K)])
-        blocks.append(pad(stop, "e"))
-        self.r_stop = slice(nrow, nrow + N * K)
+                          for k in range(N) for i in range(Ks)])
+        blocks.append(place(stop, -1))
+        self.r_stop = slice(nrow, nrow + N * Ks)
+        nrow += N * Ks
         phi, Tb = m.norev_phi, m.norev_T
         nb = len(phi)
         nr = np.zeros((N * nb, N))
@@ -168,10 +185,10 @@ class StructuredMergeBnb:
                 if p_ > 0:
                     nr[p_ * nb + b] = V[p_ - 1] + veh.tau_s * phi[b] * Ac[p_ - 1]
                 nr[p_ * nb + b, p_] += Tb[b]
-        blocks.append(pad(nr, "e"))
-        self.r_norev = slice(nrow + N * K, nrow + N * K + N * nb)
+        blocks.append(place(nr, -1))
+        self.r_norev = slice(nrow, nrow + N * nb)
         self.C = np.vstack(blocks)
-        self.C_coll = self.C[self.r_coll]  # (2N, nz)
+        self.C_coll = self.C[self.r_coll]  # (2 N K1, nz)
         self._Csp = sp.csc_matrix(self.C)
         self._cache: dict = {}
         self._bindings = None  # (constraints, costs) of the program, read once
@@ -187,8 +204,8 @@ class StructuredMergeBnb:
 
     def _qp_data(self, st) -> tuple[MiqpData, dict]:
         """Condensed Hessian, gradient and fixed row bounds for the current update."""
-        m, N, veh, p = self.m, self.N, self.m.vehicle, self.m.p
-        x_e, x_n = st.x_ego, st.x_nv[0]
+        m, N, veh, p, K = self.m, self.N, self.m.vehicle, self.m.p, self.K
+        x_e, X = st.x_ego, st.x_nv
         fe = np.einsum("kij,j->ki", self.Phi, x_e[:3])  # free response (N, 3)
         S, V, A = self.Gam[:, 0, :], self.Gam[:, 1, :], self.Gam[:, 2, :]
         w = m._ego_w
@@ -203,17 +220,20 @@ class StructuredMergeBnb:
         c += float(np.sum(w * (p.q_s * es**2 + p.q_v * ev**2 + p.q_a * ea**2)))
         H[:N, :N] = He
         g[:N] = ge
-        fn = np.einsum("kij,j->ki", self.Phi_n, x_n)
+        fn = np.einsum("kab,ib->ika", self.Phi_n, X)  # (K, N, 3) free responses of the NVs
         xu = np.full(self.nz, self._u_upper(float(x_e[1])))
+        Sn, Vn, An = self.Gam_n[:, 0, :], self.Gam_n[:, 1, :], self.Gam_n[:, 2, :]
         if self.joint:
-            a = st.alpha[0]
-            Sn, Vn, An = self.Gam_n[:, 0, :], self.Gam_n[:, 1, :], self.Gam_n[:, 2, :]
-            ns, nv, na = fn[:, 0] - st.nv_s_ref[0], fn[:, 1] - m.nv_v_refs[0], fn[:, 2]
-            H[N:, N:] = 2 * (a[0] * Sn.T @ Sn + a[1] * Vn.T @ Vn + a[2] * An.T @ An
-                             + m.nv_u_reg * np.eye(N))
-            g[N:] = 2 * (a[0] * Sn.T @ ns + a[1] * Vn.T @ nv + a[2] * An.T @ na)
-            c += float(a[0] * ns @ ns + a[1] * nv @ nv + a[2] * na @ na)
-            xu[N:] = self._u_upper(float(x_n[1]))
+            for i in range(K):
+                a = st.alpha[i]
+                ns, nv, na = fn[i, :, 0] - st.nv_s_ref[i], fn[i, :, 1] - m.nv_v_refs[i], \
+                    fn[i, :, 2]
+                b = slice(N * (1 + i), N * (2 + i))
+                H[b, b] = 2 * (a[0] * Sn.T @ Sn + a[1] * Vn.T @ Vn + a[2] * An.T @ An
+                               + m.nv_u_reg * np.eye(N))
+                g[b] = 2 * (a[0] * Sn.T @ ns + a[1] * Vn.T @ nv + a[2] * An.T @ na)
+                c += float(a[0] * ns @ ns + a[1] * nv @ nv + a[2] * na @ na)
+                xu[b] = self._u_upper(float(X[i, 1]))
         # Row bounds (collision and ramp rows are set per node).
         lo, hi = [], []
         f_vfull = np.concatenate([[x_e[1]], fe[:-1, 1]])
@@ -223,20 +243,24 @@ class StructuredMergeBnb:
         lo.append(-fe[:, 1])
         hi.append(veh.v_max_m_s - fe[:, 1])
         if self.joint:
-            fn_vfull = np.concatenate([[x_n[1]], fn[:-1, 1]])
-            for mi, bi in ((veh.m1_1_s, veh.b1_m_s2), (veh.m2_1_s, veh.b2_m_s2)):
-                lo.append(np.full(N, -np.inf))
-                hi.append(bi + mi * fn_vfull)
-            lo.append(-fn[:, 1])
-            hi.append(veh.v_max_m_s - fn[:, 1])
-        lo += [np.full(3 * N, -np.inf)]  # collision (ahead, behind) and ramp rows
-        hi += [np.full(3 * N, np.inf)]
+            for i in range(K):
+                fn_vfull = np.concatenate([[X[i, 1]], fn[i, :-1, 1]])
+                for mi, bi in ((veh.m1_1_s, veh.b1_m_s2), (veh.m2_1_s, veh.b2_m_s2)):
+                    lo.append(np.full(N, -np.inf))
+                    hi.append(bi + mi * fn_vfull)
+                lo.append(-fn[i, :, 1])
+                hi.append(veh.v_max_m_s - fn[i, :, 1])
+            for q, (j, i) in enumerate(m.nv_pairs):
+                lo.append(st.nv_spacing[q] - (fn[j, :, 0] - fn[i, :, 0]))
+                hi.append(np.full(N, np.inf))
+        lo += [np.full((2 * self.K1 + 1) * N, -np.inf)]  # collision (per NV) and ramp rows
+        hi += [np.full((2 * self.K1 + 1) * N, np.inf)]
         # Way-out rows (upper bounds set per node) and no-reversing rows.
-        Cs, K = self._stop_coef, m.n_stop
+        Cs, Ks = self._stop_coef, m.n_stop
         stop_free = (fe[:, 0][:, None] + Cs[:, 0][None, :] * fe[:, 1][:, None]
                      + Cs[:, 1][None, :] * fe[:, 2][:, None]).reshape(-1)
-        lo.append(np.full(N * K, -np.inf))
-        hi.append(np.full(N * K, np.inf))
+        lo.append(np.full(N * Ks, -np.inf))
+        hi.append(np.full(N * Ks, np.inf))
         x_p = np.vstack([x_e[None, :3], fe[:-1]])  # free (s, v, a) at the periods' starts
         nr_free = (x_p[:, 1][:, None] + veh.tau_s * m.norev_phi[None, :] * x_p[:, 2][:, None]
                    ).reshape(-1)
@@ -251,26 +275,49 @@ class StructuredMergeBnb:
         data = MiqpData(P=Hp, q=g, c=c, A=self._Csp, l=l, u=u,
                         xl=np.full(self.nz, veh.u_min_m_s2), xu=xu,
                         binary=np.zeros(0, dtype=int))
-        ds0 = fe[:, 0] - (fn[:, 0] if self.joint else st.nv_pred[0, :, 0])
+        # ds0 (K1, N): the ego's free position minus each target-lane NV's (free or predicted).
+        sn = fn[:, :, 0] if self.joint else st.nv_pred[:, :, 0]
+        ds0 = fe[None, :, 0] - sn[list(self.in_lane)] if self.K1 else np.zeros((0, N))
         return data, {"fe": fe, "fn": fn, "ds0": ds0, "stop_free": stop_free}
 
     def _view(self, st) -> dict:
         """Everything the search reads from the update (``MiqpUpdate``), in one place."""
         ds_lo, ds_hi = st.ds_range
-        return {"d": np.asarray(st.d[0], float), "side_link": np.asarray(st.side_link[0], bool),
-                "ds_lo": np.asarray(ds_lo[0], float), "ds_hi": np.asarray(ds_hi[0], float),
+        m, N = self.m, self.N
+        # Leader/follower pairs of the target lane whose order excludes "ego ahead of the
+        # leader and behind the follower" at step k: s_f - s_l >= d_l + d_f is impossible when
+        # the pair's spacing row (joint) or fixed prediction (cv/ca) keeps s_l - s_f > -(d_l +
+        # d_f) (with a margin of 1e-3 m over the solvers' tolerances).
+        pos = {i: j for j, i in enumerate(self.in_lane)}
+        order = []
+        d = np.asarray(st.d, float)
+        for q, (a, b) in enumerate(m.nv_pairs):
+            if a not in pos:
+                continue
+            ja, jb = pos[a], pos[b]
+            if self.joint:
+                sep = np.asarray(st.nv_spacing[q], float)
+            else:
+                sep = st.nv_pred[a, :, 0] - st.nv_pred[b, :, 0]
+            order.append((ja, jb, sep + d[ja] + d[jb] > 1e-3))
+        return {"d": d, "side_link": np.asarray(st.side_link, bool),
+                "ds_lo": np.asarray(ds_lo, float), "ds_hi": np.asarray(ds_hi, float),
                 "clear0": bool(st.clear0), "ul_applied": st.ul_applied, "reach": st.reach,
-                "rho_lb": st.rho_lb, "mu_req": st.mu_req}
+                "rho_lb": st.rho_lb, "mu_req": st.mu_req, "order": order,
+                "lane_ok": (np.ones(N + 1, bool) if st.lane_seq_ok is None
+                            else np.asarray(st.lane_seq_ok, bool))}
 
     def _candidates(self, view):
-        """Per lane-command sequence: (ul, l, mu, rho, groups, r, side0) after propagation.
+        """Per lane-command sequence: (ul, l, mu, rho, groups, gid, r, side0) after propagation.
 
-        r is the first step with rho = 1 (N if none).  ``groups`` partitions the in-lane steps
-        into runs whose side (ahead / behind) is shared: consecutive in-lane steps k, k+1 with
-        ``side_link[k]`` cannot have different sides (see `JointMiqp.update`).  ``side0`` (N,)
-        holds the sides forced by the reachable ds range (1 ahead, 0 behind, -1 free); a group
-        with neither side reachable makes the sequence infeasible (dropped)."""
-        m, N = self.m, self.N
+        r is the first step with rho = 1 (N if none).  ``groups[j]`` partitions the in-lane
+        steps into runs whose side (ahead / behind) of target-lane NV j is shared: consecutive
+        in-lane steps k, k+1 with ``side_link[j, k]`` cannot have different sides (see
+        `JointMiqp.update`); ``gid`` (K1, N) is each step's group index (-1: not in the lane).
+        ``side0`` (K1, N) holds the sides forced by the reachable ds ranges and by the order of
+        the NVs (1 ahead, 0 behind, -1 free); a sequence whose sides conflict, or whose lateral
+        response enters a lane the ego may not enter, is dropped."""
+        m, N, K1 = self.m, self.N, self.K1
         p, reach, rho_lb = view["ul_applied"], view["reach"], view["rho_lb"]
         d, link = view["d"], view["side_link"]
         can_ahead = view["ds_hi"] >= d - FEAS_TOL
@@ -278,6 +325,8 @@ class StructuredMergeBnb:
         out = []
         steps = np.arange(N)
         for j in range(N + 1):
+            if not view["lane_ok"][j]:
+                continue  # the body would enter the left lane
             ul = np.where(steps >= j, 1 - p, p).astype(float)
             l = reach[j]
             # mu_k = 1 wherever l > l_in on a period next to step k (between samples too).
@@ -288,31 +337,69 @@ class StructuredMergeBnb:
             if np.any(rho < rho_lb):
                 continue  # surely past the ramp end but not clear of the ramp: infeasible
             r = int(N - rho.sum())
-            groups, k = [], 0
-            while k < N:
-                if mu[k]:
-                    k0 = k
-                    k += 1
-                    while k < N and mu[k] and link[k - 1]:
+            groups, gid = [], np.full((K1, N), -1, dtype=int)
+            for q in range(K1):
+                gq, k = [], 0
+                while k < N:
+                    if mu[k]:
+                        k0 = k
                         k += 1
-                    groups.append((k0, k))
-                else:
-                    k += 1
-            side0 = np.full(N, -1, dtype=int)
+                        while k < N and mu[k] and link[q, k - 1]:
+                            k += 1
+                        gid[q, k0:k] = len(gq)
+                        gq.append((k0, k))
+                    else:
+                        k += 1
+                groups.append(gq)
+            side0 = np.full((K1, N), -1, dtype=int)
             ok = True
-            for k0, k1 in groups:
-                a, b = bool(can_ahead[k0:k1].all()), bool(can_behind[k0:k1].all())
-                if not (a or b):
-                    ok = False
+            for q in range(K1):
+                for k0, k1 in groups[q]:
+                    a, b = bool(can_ahead[q, k0:k1].all()), bool(can_behind[q, k0:k1].all())
+                    if not (a or b):
+                        ok = False
+                        break
+                    if a != b:
+                        side0[q, k0:k1] = 1 if a else 0
+                if not ok:
                     break
-                if a != b:
-                    side0[k0:k1] = 1 if a else 0
             if ok:
-                out.append((ul, l, mu, rho, groups, r, side0))
+                side0 = self._propagate(side0, groups, gid, view["order"])
+            if ok and side0 is not None:
+                out.append((ul, l, mu, rho, groups, gid, r, side0))
         return out
 
+    @staticmethod
+    def _propagate(side, groups, gid, order):
+        """Close the fixed sides under the target lane's order: for a leader a and its
+        follower b at a step where their spacing forbids it (``order``), the ego cannot be
+        ahead of a and behind b: ahead of a implies ahead of b, behind b implies behind a (each
+        implied side fixed on its whole group).  A copy; None on a conflict (no slot left)."""
+        side = side.copy()
+        changed = True
+        while changed:
+            changed = False
+            for a, b, valid in order:
+                for k in np.flatnonzero(valid & (gid[a] >= 0)):
+                    sa, sb = side[a, k], side[b, k]
+                    if sa == 1 and sb == 0:
+                        return None
+                    if sa == 1 and sb < 0:
+                        k0, k1 = groups[b][gid[b, k]]
+                        if np.any(side[b, k0:k1] == 0):
+                            return None
+                        side[b, k0:k1] = 1
+                        changed = True
+                    elif sb == 0 and sa < 0:
+                        k0, k1 = groups[a][gid[a, k]]
+                        if np.any(side[a, k0:k1] == 1):
+                            return None
+                        side[a, k0:k1] = 0
+                        changed = True
+        return side
+
     def _assemble(self, st, z, ul, mu, rho, beta) -> np.ndarray:
-        m, N = self.m, self.N
+        m, N, K = self.m, self.N, self.K
         sl = m._slices
         x = np.zeros(m.num_vars)
         ua = z[:N]
@@ -321,20 +408,20 @@ class StructuredMergeBnb:
         Ad, Bd = m.models.Ad, m.models.Bd
         for k in range(N):
             xe[k + 1] = Ad @ xe[k] + Bd @ np.array([ua[k], ul[k]])
-        xn = np.empty((N + 1, 3))
-        xn[0] = st.x_nv[0]
+        xn = np.empty((K, N + 1, 3))
+        xn[:, 0] = st.x_nv
         if self.joint:
-            un = z[N:]
+            un = z[N:].reshape(K, N)
             for k in range(N):
-                xn[k + 1] = m.models.Ad_nv @ xn[k] + m.models.Bd_nv[:, 0] * un[k]
-            x[sl["un"]] = un
+                xn[:, k + 1] = xn[:, k] @ m.models.Ad_nv.T + un[:, k, None] * m.models.Bd_nv[:, 0]
+            x[sl["un"]] = un.reshape(-1)
         else:
-            xn[1:] = st.nv_pred[0]
+            xn[:, 1:] = st.nv_pred
         x[sl["xe"]] = xe.T.reshape(-1)
-        x[sl["xn"]] = xn.T.reshape(-1)
+        m.set_nv_states(x, xn)
         x[sl["ua"]] = ua
         x[sl["ul"]] = ul
-        x[sl["beta"]] = beta
+        x[sl["beta"]] = beta.reshape(-1)
         x[sl["mu"]] = mu
         x[sl["rho"]] = rho
         return x
@@ -359,8 +446,6 @@ class StructuredMergeBnb:
     def solve_update(self, st, data_full: MiqpData | None, time_limit_s=None, x0=None):
         """Solve the program as set by the update ``st``; ``(x, cost, status, nodes, bound,
         detail)`` like the generic branch-and-bound."""
-        if not self.supported:
-            return None  # K-NV programs: the generic branch-and-bound (declined cleanly)
         t_start = time.perf_counter()
         m, N = self.m, self.N
         view = self._view(st)
@@ -369,8 +454,10 @@ class StructuredMergeBnb:
         qp = QP_ENGINES[self.qp_engine](qd, self._cache)
         L0, U0 = qp.L.copy(), qp.U.copy()
         d, ds0 = view["d"], ctx["ds0"]
-        # Collision rows z-offsets: ahead Cc z >= d - ds0, behind -Cc z >= d + ds0.
-        e_coll = np.concatenate([d - ds0, d + ds0])
+        # Collision rows z-offsets per target-lane NV j: ahead Cc_j z >= d_j - ds0_j, behind
+        # -Cc_j z >= d_j + ds0_j (rows [ahead_0; behind_0; ahead_1; ...]).
+        e_coll = np.concatenate([np.concatenate([d[q] - ds0[q], d[q] + ds0[q]])
+                                 for q in range(self.K1)]) if self.K1 else np.zeros(0)
         C_coll = self.C_coll
         fe_s = ctx["fe"][:, 0]
         stop_ub = m.stop_ub() - ctx["stop_free"]
@@ -390,7 +477,8 @@ class StructuredMergeBnb:
             rho_prev = np.concatenate([[rho_prev0], (np.arange(N - 1) >= r).astype(float)])
             U[self.r_ramp] = np.where(rho_prev > 0.5, np.inf, m.s_end - fe_s)
             U[self.r_stop] = np.where(np.repeat(np.arange(N) >= r, m.n_stop), np.inf, stop_ub)
-            act = np.concatenate([side == 1, side == 0])
+            act = np.concatenate([np.concatenate([sq == 1, sq == 0]) for sq in side]
+                                 ) if self.K1 else np.zeros(0, bool)
             L[self.r_coll] = np.where(act, e_coll, -np.inf)
             return L, U
 
@@ -450,8 +538,8 @@ class StructuredMergeBnb:
         heap = []
         timed_out = False
         if cands:
-            r0 = min(c[5] for c in cands)
-            kind0, z0, lb0 = node_qp(r0, np.full(N, -1, dtype=int))
+            r0 = min(c[6] for c in cands)
+            kind0, z0, lb0 = node_qp(r0, np.full((self.K1, N), -1, dtype=int))
             if kind0 == "unbounded":
                 return None
             if kind0 == "error":
@@ -459,8 +547,8 @@ class StructuredMergeBnb:
                 lb0 = -np.inf
             if kind0 != "infeasible":
                 for i, c in enumerate(cands):
-                    own = c[5] == r0 and not np.any(c[6] >= 0) and z0 is not None
-                    heapq.heappush(heap, (lb0 + consts[i], next(tie), i, c[6],
+                    own = c[6] == r0 and not np.any(c[7] >= 0) and z0 is not None
+                    heapq.heappush(heap, (lb0 + consts[i], next(tie), i, c[7],
                                           z0 if own else None))
 
         inc_cost, inc_x = np.inf, None
@@ -488,7 +576,7 @@ class StructuredMergeBnb:
             if lb_i >= inc_cost - REL_GAP * max(1.0, abs(inc_cost)):
                 break
             heapq.heappop(heap)
-            ul, l, mu, rho, groups, r, _ = cands[i]
+            ul, l, mu, rho, groups, gid, r, _ = cands[i]
             const = consts[i]
             if z is None:  # solve this node's QP; re-queue it under its own bound
                 kind, z, lb = node_qp(r, side)
@@ -500,26 +588,27 @@ class StructuredMergeBnb:
                     continue
                 heapq.heappush(heap, (max(lb_i, lb + const), next(tie), i, side, z))
                 continue
-            # Which groups does z leave on no single side?
-            g = C_coll @ z - e_coll  # >= 0: that side's row holds
-            ga, gb = g[:N], g[N:]
-            beta = np.zeros(N)
+            # Which groups (of which target-lane NV) does z leave on no single side?
+            g = (C_coll @ z - e_coll).reshape(self.K1, 2, N)
+            beta = np.zeros((self.K1, N))  # >= 0 above: that side's row holds
             worst, pick = 0.0, None
-            for k0, k1 in groups:
-                s0 = side[k0]
-                if s0 >= 0:
-                    beta[k0:k1] = s0
-                    continue
-                va = max(0.0, -float(ga[k0:k1].min()))
-                vb = max(0.0, -float(gb[k0:k1].min()))
-                if va <= tol_feas:
-                    beta[k0:k1] = 1.0
-                elif vb <= tol_feas:
-                    beta[k0:k1] = 0.0
-                else:
-                    v = min(va, vb)
-                    if pick is None or v > worst:
-                        worst, pick = v, (k0, k1)
+            for q in range(self.K1):
+                ga, gb = g[q, 0], g[q, 1]
+                for k0, k1 in groups[q]:
+                    s0 = side[q, k0]
+                    if s0 >= 0:
+                        beta[q, k0:k1] = s0
+                        continue
+                    va = max(0.0, -float(ga[k0:k1].min()))
+                    vb = max(0.0, -float(gb[k0:k1].min()))
+                    if va <= tol_feas:
+                        beta[q, k0:k1] = 1.0
+                    elif vb <= tol_feas:
+                        beta[q, k0:k1] = 0.0
+                    else:
+                        v = min(va, vb)
+                        if pick is None or v > worst:
+                            worst, pick = v, (q, k0, k1)
             if pick is None:  # z keeps one side per group: the node's optimum
                 if accept(z, ul, mu, rho, beta, lb_i, r, side, const):
                     n_direct += 1
@@ -531,12 +620,16 @@ class StructuredMergeBnb:
                 n_unverified += 1
                 unresolved = min(unresolved, lb_i)
                 continue
+            # Branch on the side of the worst group, i.e. split the slots (which gap of the
+            # target lane the ego takes) in two; the order of the NVs fixes the implied sides.
             n_branch += 1
-            k0, k1 = pick
+            q, k0, k1 = pick
             for val in (1, 0):
                 child = side.copy()
-                child[k0:k1] = val
-                heapq.heappush(heap, (lb_i, next(tie), i, child, None))
+                child[q, k0:k1] = val
+                child = self._propagate(child, groups, gid, view["order"])
+                if child is not None:
+                    heapq.heappush(heap, (lb_i, next(tie), i, child, None))
 
         def bound_now():
             return min([unresolved, inc_cost] + [h[0] for h in heap] + [f[0] for f in leaves])
@@ -553,7 +646,7 @@ class StructuredMergeBnb:
                     if kind == "infeasible":  # cannot be: the leaf had a feasible point
                         f[0] = -np.inf
             bound = bound_now()
-        n_groups = max((len(c[4]) for c in cands), default=0)
+        n_groups = max((sum(map(len, c[4])) for c in cands), default=0)
         detail = (f"structured bnb: {len(cands)} lane sequences, "
                   f"{nodes} QPs, {n_branch} side branchings (up to {n_groups} side groups), "
                   f"{n_direct} leaves"
