@@ -1,0 +1,251 @@
+"""How the exact structured branch-and-bound scales with the number of NVs (issue 11).
+
+For each NV count K (lane configurations below) the script records closed-loop-like K-NV
+programs at N = 15 and solves every one of them, in the same run and interleaved instance by
+instance, with ``bnb`` (the structured merge branch-and-bound, as the ego controller calls
+it), gurobipy (the seam condenses where the pip licence's size limit needs it) and, on every
+``--scip-every``-th instance, SCIP.  Per instance: statuses, costs, the seam's wall time and
+nodes, and the load average.
+
+Instances: receding-horizon rollouts of the K-NV MIQP itself from random merge situations (the
+ego on the ramp at 10..16 m/s, the target-lane NVs listed leader first with gaps of
+L + gap + 0..12 m around it, left-lane NVs anywhere, speeds 10..16 m/s, true weights uniform on
+the simplex).  At each 0.4 s step the ego applies its plan's first command and every NV its own
+planned first command plus N(0, 0.3^2) m/s^2 (clipped to its admissible range), so the states
+are those of a closed loop whose NVs behave nearly as the ego predicts; a step without a plan
+brakes the ego (-2 m/s^2, lane held) and lets the NVs cruise.  20 steps (8 s) per episode.
+
+    python analysis/k_scaling.py run --out results/k_scaling [--episodes 8] [--quick]
+    python analysis/k_scaling.py summary --out results/k_scaling    # table for performance.md
+
+``run`` appends one JSON line per instance to ``OUT/instances.jsonl`` and skips episodes
+already there (resumable).  ``summary`` writes ``OUT/summary.json`` and prints the table.
+
+==========  =====================  ==========================================
+row         lanes of the NVs       situation
+==========  =====================  ==========================================
+K = 1       1                      the paper's single NV
+K = 2       1, 1                   a leader and a follower (gap)
+K = 3       1, 1, 1                a platoon of three
+K = 4       1, 1, 1, 2             a platoon and a left-lane car
+K = 6       1, 1, 1, 1, 2, 2       four in the target lane, two in the left
+K = 2L      1, 2                   one NV per main lane (two_lanes)
+K = 4R      1, 1, 1, 1             four in the target lane
+==========  =====================  ==========================================
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from aimpc_drake.formulations.joint_miqp import JointMiqp
+from aimpc_drake.params import load_scenario
+from aimpc_drake.solvers import available_backends, solve
+from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
+
+N = 15
+STEPS = 20
+SEED = 20261215
+CONFIGS = {"1": (1,), "2": (1, 1), "3": (1, 1, 1), "4": (1, 1, 1, 2),
+           "6": (1, 1, 1, 1, 2, 2), "2L": (1, 2), "4R": (1, 1, 1, 1)}
+NV_NOISE = 0.3       # [m/s^2] std of the NVs' command deviation from the ego's prediction
+GRB_LIMIT_S = 60.0   # long enough to prove every instance (the summary counts time limits)
+SCIP_LIMIT_S = 60.0
+REL_TOL = 1e-6       # costs agree to this, relative
+
+
+def _scenario():
+    return load_scenario("A").replace(ego_mpc={"N": N})
+
+
+def _initial(rng, m):
+    veh = m.vehicle
+    x_ego = np.array([rng.uniform(0.0, 10.0), rng.uniform(10.0, 16.0), 0.0, 0.0, 0.0])
+    X = np.empty((m.K, 3))
+    for i in range(m.K):
+        lead = m.nv_leaders[i]
+        if lead < 0:
+            s = x_ego[0] + (rng.uniform(-5.0, 30.0) if m.nv_lanes[i] == 1
+                            else rng.uniform(-20.0, 20.0))
+        else:
+            s = X[lead, 0] - (m.d_nv + rng.uniform(0.0, 12.0))
+        X[i] = (s, rng.uniform(10.0, 16.0), 0.0)
+    alpha = rng.dirichlet(np.ones(3), size=m.K)
+    return x_ego, X, alpha, veh
+
+
+def rollout(m, rng):
+    """The update inputs of one episode (list of dicts, JSON-ready)."""
+    x_ego, X, alpha, veh = _initial(rng, m)
+    s_ref0, nv_ref0 = float(x_ego[0]), X[:, 0].copy()
+    handler = StructuredMergeBnb(m)
+    Ad, Bd, Adn, Bdn = m.models.Ad, m.models.Bd, m.models.Ad_nv, m.models.Bd_nv[:, 0]
+    ul, out = 0, []
+    for k in range(STEPS):
+        t = k * m.dt
+        inst = dict(t0=t, x_ego=x_ego.tolist(), x_nv=X.tolist(), ul_applied=ul,
+                    alpha=alpha.tolist(), ego_s_ref0=s_ref0, nv_s_ref0=nv_ref0.tolist())
+        out.append(inst)
+        upd = m.update(**{k_: (np.array(v) if isinstance(v, list) else v)
+                          for k_, v in inst.items()})
+        res = solve(m.prog, backend="bnb", structured=handler.bound(upd))
+        if res.is_success():
+            plan = m.unpack(res.get_x_val(), t)
+            u_e = plan.ego_inputs[0]
+            u_n = plan.nv_inputs[:, 0] + rng.normal(0.0, NV_NOISE, m.K)
+        else:
+            u_e = np.array([-2.0, ul])
+            u_n = np.zeros(m.K)
+        u_n = np.array([np.clip(u, veh.u_min_m_s2, veh.u_max(v)) for u, v in zip(u_n, X[:, 1])])
+        x_ego = Ad @ x_ego + Bd @ u_e
+        x_ego[1] = max(x_ego[1], 0.0)
+        X = X @ Adn.T + u_n[:, None] * Bdn
+        X[:, 1] = np.maximum(X[:, 1], 0.0)
+        ul = int(round(u_e[1]))
+    return out
+
+
+def _solve_all(m, handler, inst, scip):
+    upd = m.update(**{k: (np.array(v) if isinstance(v, list) else v) for k, v in inst.items()})
+    rec = {"load1": os.getloadavg()[0]}
+    runs = [("bnb", dict(backend="bnb", structured=handler.bound(upd))),
+            ("gurobipy", dict(backend="gurobipy", time_limit_s=GRB_LIMIT_S))]
+    if scip:
+        runs.append(("scip", dict(backend="scip", time_limit_s=SCIP_LIMIT_S)))
+    for name, kw in runs:
+        t0 = time.perf_counter()
+        r = solve(m.prog, **kw)
+        rec[name] = {"status": r.status, "wall_s": time.perf_counter() - t0,
+                     "solve_s": r.solve_time_s, "nodes": int(r.nodes),
+                     "cost": float(r.get_optimal_cost()) if r.is_success() else None,
+                     "gap": float(r.mip_gap) if np.isfinite(r.mip_gap) else None}
+    return rec
+
+
+def cmd_run(args):
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "instances.jsonl"
+    done = set()
+    if path.exists():
+        for line in path.read_text().splitlines():
+            r = json.loads(line)
+            done.add((r["config"], r["episode"]))
+    have = available_backends()
+    if "gurobipy" not in have:
+        raise SystemExit("gurobipy is not usable here: the comparison needs it")
+    scip_ok = "scip" in have
+    sc = _scenario()
+    configs = args.configs.split(",")
+    episodes = 1 if args.quick else args.episodes
+    with path.open("a") as f:
+        for ep in range(episodes):
+            for name in configs:
+                if (name, ep) in done:
+                    continue
+                lanes = CONFIGS[name]
+                m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, [sc.nv_v_ref] * len(lanes),
+                              "joint", nv_lanes=lanes)
+                rng = np.random.default_rng([SEED, ep, len(lanes), sum(lanes)])
+                insts = rollout(m, rng)
+                handler = StructuredMergeBnb(m)
+                for step, inst in enumerate(insts):
+                    rec = _solve_all(m, handler, inst,
+                                     scip_ok and step % args.scip_every == 0)
+                    rec.update(config=name, K=len(lanes), lanes=list(lanes), episode=ep,
+                               step=step, instance=inst)
+                    f.write(json.dumps(rec) + "\n")
+                    f.flush()
+                b = [json.loads(x) for x in path.read_text().splitlines()[-len(insts):]]
+                print(f"K={name} episode {ep}: bnb median "
+                      f"{1e3 * np.median([r['bnb']['wall_s'] for r in b]):.1f} ms, "
+                      f"statuses {sorted({r['bnb']['status'] for r in b})}", flush=True)
+
+
+def _agree(a, b):
+    if a["status"] != b["status"]:
+        return False
+    if a["cost"] is None or b["cost"] is None:
+        return a["cost"] is None and b["cost"] is None
+    return abs(a["cost"] - b["cost"]) <= REL_TOL * max(1.0, abs(b["cost"]))
+
+
+def summarise(records):
+    rows = {}
+    for name in CONFIGS:
+        rs = [r for r in records if r["config"] == name]
+        if not rs:
+            continue
+        bt = np.array([r["bnb"]["wall_s"] for r in rs]) * 1e3
+        gt = np.array([r["gurobipy"]["wall_s"] for r in rs]) * 1e3
+        nodes = np.array([r["bnb"]["nodes"] for r in rs])
+        sc = [r for r in rs if "scip" in r]
+        st = np.array([r["scip"]["wall_s"] for r in sc]) * 1e3
+        proven = sum(r["bnb"]["status"] in ("optimal", "infeasible") for r in rs)
+        rows[name] = {
+            "K": rs[0]["K"], "lanes": rs[0]["lanes"], "n": len(rs),
+            "feasible": sum(r["bnb"]["status"] == "optimal" for r in rs),
+            "bnb_proven": proven,
+            "bnb_ms": [float(np.median(bt)), float(np.percentile(bt, 95)), float(bt.max())],
+            "bnb_nodes": [float(np.median(nodes)), float(nodes.max())],
+            "gurobipy_ms": [float(np.median(gt)), float(np.percentile(gt, 95)), float(gt.max())],
+            "ratio_median": float(np.median(gt) / np.median(bt)),
+            "ratio_per_instance_median": float(np.median(gt / bt)),
+            "gurobipy_disagree": sum(not _agree(r["bnb"], r["gurobipy"]) for r in rs),
+            "gurobipy_statuses": sorted({r["gurobipy"]["status"] for r in rs}),
+            "scip_n": len(sc),
+            "scip_ms": [float(np.median(st)), float(st.max())] if len(sc) else None,
+            "scip_disagree": sum(not _agree(r["bnb"], r["scip"]) for r in sc),
+            "load1": [float(min(r["load1"] for r in rs)), float(max(r["load1"] for r in rs))],
+        }
+    return rows
+
+
+def table(rows):
+    lines = ["| K | lanes | programs (feasible) | bnb median / p95 / max [ms] | bnb nodes median / max "
+             "| gurobipy median / p95 / max [ms] | median ratio | disagreements gurobipy | "
+             "SCIP: programs, median [ms], disagreements |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for name, r in rows.items():
+        b, g, nd = r["bnb_ms"], r["gurobipy_ms"], r["bnb_nodes"]
+        s = (f"{r['scip_n']}, {r['scip_ms'][0]:.0f}, {r['scip_disagree']}"
+             if r["scip_n"] else "—")
+        lines.append(f"| {name} | {','.join(map(str, r['lanes']))} | {r['n']} ({r['feasible']}) | "
+                     f"{b[0]:.1f} / {b[1]:.1f} / {b[2]:.1f} | {nd[0]:.0f} / {nd[1]:.0f} | "
+                     f"{g[0]:.0f} / {g[1]:.0f} / {g[2]:.0f} | {r['ratio_median']:.1f}x | "
+                     f"{r['gurobipy_disagree']} | {s} |")
+    return "\n".join(lines)
+
+
+def cmd_summary(args):
+    out = Path(args.out)
+    records = [json.loads(x) for x in (out / "instances.jsonl").read_text().splitlines()]
+    rows = summarise(records)
+    (out / "summary.json").write_text(json.dumps(rows, indent=1))
+    print(table(rows))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run")
+    r.add_argument("--out", default="results/k_scaling")
+    r.add_argument("--episodes", type=int, default=8)
+    r.add_argument("--configs", default="1,2,3,4,6,2L,4R")
+    r.add_argument("--scip-every", type=int, default=4)
+    r.add_argument("--quick", action="store_true", help="one episode per K")
+    s = sub.add_parser("summary")
+    s.add_argument("--out", default="results/k_scaling")
+    args = ap.parse_args()
+    {"run": cmd_run, "summary": cmd_summary}[args.cmd](args)
+
+
+if __name__ == "__main__":
+    main()
