@@ -23,13 +23,14 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import (ConstantVectorSource, LogVectorOutput, Multiplexer,
+                                        VectorLogSink)
 
 from .faults import OBS_KINDS
 # METHODS, FIXED_PREFIX are re-exported here for callers that took them from the diagram.
 from .methods import FIXED_PREFIX, METHODS, parse_method  # noqa: F401
 from .params import Scenario
-from .systems.ego_controller import AimpcController
+from .systems.ego_controller import AimpcController, single_nv_program
 from .systems.ego_plant import EgoPlant
 from .systems.estimator import NvWeightEstimator
 from .systems.meshcat_view import MeshcatMergeView
@@ -60,17 +61,27 @@ class ClosedLoop:
     loggers: dict[str, VectorLogSink]
     step_log: AbstractLogger | None = None  # the ego controller's step records
     plans: PlanRecorder | None = None  # each step's plans (None: a loop built without one)
+    # All K NVs' systems, NV 1 first (nv_plant / nv_controller / estimator are NV 1's).
+    nv_plants: tuple = ()
+    nv_controllers: tuple = ()
+    estimators: tuple = ()
 
     def step_records(self, context) -> tuple:
         """The ego controller's step records of the run in ``context`` (from ``step_log``)."""
         return self.step_log.records(context)
 
     def set_initial_states(self, context, x_ego, x_nv) -> None:
-        """Set both plants' states in ``context`` (a context of :attr:`diagram`): the diagram is
+        """Set the plants' states in ``context`` (a context of :attr:`diagram`): the diagram is
         built once and re-run from other initial states without rebuilding.  The controllers'
-        memory starts empty in every new context."""
+        memory starts empty in every new context.  ``x_nv``: NV 1's state (3,) or all NVs'
+        (K, 3)."""
         self.ego_plant.set_state(context, x_ego)
-        self.nv_plant.set_state(context, x_nv)
+        x_nv = np.asarray(x_nv, float)
+        if x_nv.ndim == 1:
+            self.nv_plant.set_state(context, x_nv)
+            return
+        for plant, x in zip(self.nv_plants or (self.nv_plant,), x_nv):
+            plant.set_state(context, x)
 
 
 def initial_states(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
@@ -99,6 +110,33 @@ def nv_driver_system(scenario: Scenario, name: str = "nv_controller"):
     raise ValueError(f"nv_driver.model {model!r}: allowed qcqp, idm, aggressive, replay")
 
 
+def fixed_weights(method: str, scenario: Scenario) -> np.ndarray | None:
+    """The NV weights a fixed-weight method gives the joint MIQP, (K, 3) with NV 1 first
+    (``oracle``: each NV's true ``q``; ``nonadaptive`` / ``fixed:``: the same for every NV),
+    or None (``aimpc``, ``cv``, ``ca``)."""
+    kind, alpha = parse_method(method, scenario)
+    if alpha is None:
+        return None
+    specs = scenario.nv_specs()
+    if method == "oracle":
+        return np.array([np.asarray(n.q, float) for n in specs])
+    return np.tile(alpha, (len(specs), 1))
+
+
+def initial_nv_states(scenario: Scenario) -> np.ndarray:
+    """Every NV's initial state [s, v, a], (K, 3), NV 1 first (= :func:`initial_states`' NV)."""
+    _, x_nv1 = initial_states(scenario)
+    s0 = scenario.initial.ego_s0_m
+    rest = [[s0 + n.offset_m, n.v0_m_s, 0.0] for n in scenario.nv_specs()[1:]]
+    return np.array([x_nv1, *rest], float)
+
+
+def nv_system_name(base: str, i: int, scenario: Scenario) -> str:
+    """``base`` for the single-NV loop (the paper's diagram keeps its names), else
+    ``base_<i+1>`` (``nv_plant_1``, ``nv_plant_2``, ...)."""
+    return base if single_nv_program(scenario) else f"{base}_{i + 1}"
+
+
 def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
                       time_limit_s: float | None = None, meshcat=None) -> ClosedLoop:
     """Build the closed-loop diagram for one method.
@@ -110,78 +148,138 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     ``nv_mpc.q``: the true weights only when ``nv_driver.model`` is ``qcqp``.)
     ``meshcat``: a ``pydrake.geometry.Meshcat`` to draw the run in
     (:class:`~aimpc_drake.systems.meshcat_view.MeshcatMergeView`), or None.
+
+    K NVs (``scenario.nvs``): one NV plant, one NV controller (following its leader NV, see
+    ``nv_leaders``) and, for aiMPC, one estimator per NV, named ``nv_plant_i`` etc.;
+    multiplexers stack their states (and weights) into the ego controller's ``nv_state``
+    (``alpha``) port.  Loggers: ``nv``, ``nv_u``, ``nv_status``, ``alpha``,
+    ``estimator_status`` are NV 1's, ``nv_2``, ``nv_u_2``, ... the others'.
     """
-    _, fixed_alpha = parse_method(method, scenario)
+    single = single_nv_program(scenario)
+    specs = scenario.nv_specs()
+    K = len(specs)
+    if not single and scenario.nv_driver.model != "qcqp":
+        raise ValueError(f"nv_driver.model = {scenario.nv_driver.model!r} with K = {K} NVs: "
+                         "allowed qcqp (the other drivers move one NV only)")
+    if not single and meshcat is not None:
+        raise ValueError(f"Meshcat shows one NV only; this scenario has K = {K} (use "
+                         "--animate for the top view of all NVs)")
     builder = DiagramBuilder()
-    x_ego0, x_nv0 = initial_states(scenario)
+    x_ego0, _ = initial_states(scenario)
+    x_nv0 = initial_nv_states(scenario)
     ego = builder.AddSystem(EgoPlant(scenario.vehicle, x_ego0))
-    nv = builder.AddSystem(NvPlant(scenario.vehicle, x_nv0))
+    nvs = [builder.AddSystem(NvPlant(scenario.vehicle, x_nv0[i],
+                                     name=nv_system_name("nv_plant", i, scenario)))
+           for i in range(K)]
     ctrl = builder.AddSystem(AimpcController.from_scenario(
         scenario, method=method, backend=backend, time_limit_s=time_limit_s))
-    nvc = builder.AddSystem(nv_driver_system(scenario))
+    if single:
+        nvcs = [builder.AddSystem(nv_driver_system(scenario))]
+    else:
+        nvcs = [builder.AddSystem(NvQcqpController.from_scenario(scenario, nv=i))
+                for i in range(K)]
+    for i, nvc in enumerate(nvcs):
+        nvc.set_name(nv_system_name("nv_controller", i, scenario))
 
-    # What the ego observes of the NV: the true state, or through the observation faults.
-    nv_seen = nv.GetOutputPort("state")
-    obs = None
+    def stacked(ports, size: int, name: str):
+        """One port for one NV; a Multiplexer stacking K of them (NV 1 first)."""
+        if single:
+            return ports[0]
+        mux = builder.AddSystem(Multiplexer([size] * K))
+        mux.set_name(name)
+        for i, port in enumerate(ports):
+            builder.Connect(port, mux.get_input_port(i))
+        return mux.get_output_port(0)
+
+    # What the ego observes of the NVs: the true states, or through the observation faults.
+    nv_seen = [nv.GetOutputPort("state") for nv in nvs]
+    obs = []
     if any(scenario.faults.rate(k) > 0 for k in OBS_KINDS):
-        obs = builder.AddSystem(NvObservationFaults.from_scenario(scenario))
-        builder.Connect(nv.GetOutputPort("state"), obs.GetInputPort("nv_state"))
-        nv_seen = obs.GetOutputPort("nv_observed")
-        builder.Connect(obs.GetOutputPort("obs_faults"), ctrl.GetInputPort("obs_faults"))
+        for i, nv in enumerate(nvs):
+            o = builder.AddSystem(NvObservationFaults.from_scenario(
+                scenario, name=nv_system_name("nv_observation_faults", i, scenario)))
+            builder.Connect(nv.GetOutputPort("state"), o.GetInputPort("nv_state"))
+            obs.append(o)
+        nv_seen = [o.GetOutputPort("nv_observed") for o in obs]
+        builder.Connect(stacked([o.GetOutputPort("obs_faults") for o in obs], len(OBS_KINDS),
+                                "nv_obs_faults_mux"), ctrl.GetInputPort("obs_faults"))
     builder.Connect(ego.GetOutputPort("state"), ctrl.GetInputPort("ego_state"))
-    builder.Connect(nv_seen, ctrl.GetInputPort("nv_state"))
+    builder.Connect(stacked(nv_seen, 3, "nv_states_mux"), ctrl.GetInputPort("nv_state"))
     builder.Connect(ctrl.GetOutputPort("command"), ego.GetInputPort("u"))
-    builder.Connect(ego.GetOutputPort("state"), nvc.GetInputPort("ego_state"))
-    builder.Connect(nv.GetOutputPort("state"), nvc.GetInputPort("nv_state"))
-    builder.Connect(nvc.GetOutputPort("u"), nv.GetInputPort("u"))
+    leaders = scenario.nv_leaders()
+    for i, (nv, nvc) in enumerate(zip(nvs, nvcs)):
+        builder.Connect(ego.GetOutputPort("state"), nvc.GetInputPort("ego_state"))
+        builder.Connect(nv.GetOutputPort("state"), nvc.GetInputPort("nv_state"))
+        builder.Connect(nvc.GetOutputPort("u"), nv.GetInputPort("u"))
+        if not single and leaders[i] >= 0:
+            builder.Connect(nvs[leaders[i]].GetOutputPort("state"),
+                            nvc.GetInputPort("leader_state"))
 
-    estimator = None
+    estimators = []
     dt = scenario.dt_s
     loggers: dict[str, VectorLogSink] = {}
-    if fixed_alpha is not None and method != "nonadaptive":
+    weights = fixed_weights(method, scenario)
+    if weights is not None and method != "nonadaptive":
         # oracle / fixed: the weights as a constant source (nonadaptive leaves the port
         # unconnected, which the controller reads as equal weights).
-        weights = builder.AddSystem(ConstantVectorSource(fixed_alpha))
-        weights.set_name("fixed_nv_weights")
-        builder.Connect(weights.get_output_port(0), ctrl.GetInputPort("alpha"))
+        src = builder.AddSystem(ConstantVectorSource(weights.reshape(-1)))
+        src.set_name("fixed_nv_weights")
+        builder.Connect(src.get_output_port(0), ctrl.GetInputPort("alpha"))
+    alpha_port = None
     if method == "aimpc":
-        estimator = builder.AddSystem(NvWeightEstimator.from_scenario(scenario))
-        if obs is not None:
-            builder.Connect(obs.GetOutputPort("obs_faults"),
-                            estimator.GetInputPort("obs_faults"))
-        builder.Connect(ego.GetOutputPort("state"), estimator.GetInputPort("ego_state"))
-        builder.Connect(nv_seen, estimator.GetInputPort("nv_state"))
-        builder.Connect(estimator.GetOutputPort("alpha"), ctrl.GetInputPort("alpha"))
-        loggers["alpha"] = LogVectorOutput(estimator.GetOutputPort("alpha"), builder, dt)
-        loggers["estimator_status"] = LogVectorOutput(
-            estimator.GetOutputPort("estimator_status"), builder, dt)
+        for i in range(K):
+            est = builder.AddSystem(NvWeightEstimator.from_scenario(
+                scenario, nv=i, name=nv_system_name("nv_weight_estimator", i, scenario)))
+            if obs:
+                builder.Connect(obs[i].GetOutputPort("obs_faults"),
+                                est.GetInputPort("obs_faults"))
+            builder.Connect(ego.GetOutputPort("state"), est.GetInputPort("ego_state"))
+            builder.Connect(nv_seen[i], est.GetInputPort("nv_state"))
+            estimators.append(est)
+        alpha_port = stacked([e.GetOutputPort("alpha") for e in estimators], 3, "nv_alpha_mux")
+        builder.Connect(alpha_port, ctrl.GetInputPort("alpha"))
+        for i, est in enumerate(estimators):
+            suffix = "" if i == 0 else f"_{i + 1}"
+            loggers["alpha" + suffix] = LogVectorOutput(est.GetOutputPort("alpha"), builder, dt)
+            loggers["estimator_status" + suffix] = LogVectorOutput(
+                est.GetOutputPort("estimator_status"), builder, dt)
 
     # Each MPC step's plans as they were at that step (and the alpha the step used).
-    plans = builder.AddSystem(PlanRecorder(scenario.ego_mpc.N, dt))
+    plans = builder.AddSystem(PlanRecorder(scenario.ego_mpc.N, dt, n_nv=K))
     plans.set_name("log_plans")
     builder.Connect(ctrl.GetOutputPort("ego_plan"), plans.GetInputPort("ego_plan"))
     builder.Connect(ctrl.GetOutputPort("nv_plan"), plans.GetInputPort("nv_plan"))
-    if estimator is not None:
-        builder.Connect(estimator.GetOutputPort("alpha"), plans.GetInputPort("alpha"))
+    if alpha_port is not None:
+        builder.Connect(alpha_port, plans.GetInputPort("alpha"))
     if meshcat is not None:
         view = builder.AddSystem(MeshcatMergeView(meshcat, scenario, LOG_PERIOD_S))
         view.set_name("meshcat_view")
         builder.Connect(ego.GetOutputPort("state"), view.GetInputPort("ego_state"))
-        builder.Connect(nv.GetOutputPort("state"), view.GetInputPort("nv_state"))
+        builder.Connect(nvs[0].GetOutputPort("state"), view.GetInputPort("nv_state"))
         builder.Connect(ctrl.GetOutputPort("ego_plan"), view.GetInputPort("ego_plan"))
         builder.Connect(ctrl.GetOutputPort("nv_plan"), view.GetInputPort("nv_plan"))
 
     loggers["ego"] = LogVectorOutput(ego.GetOutputPort("state"), builder, LOG_PERIOD_S)
-    loggers["nv"] = LogVectorOutput(nv.GetOutputPort("state"), builder, LOG_PERIOD_S)
-    loggers["command"] = LogVectorOutput(ctrl.GetOutputPort("command"), builder, LOG_PERIOD_S)
-    loggers["nv_u"] = LogVectorOutput(nvc.GetOutputPort("u"), builder, LOG_PERIOD_S)
+    for i, (nv, nvc) in enumerate(zip(nvs, nvcs)):
+        suffix = "" if i == 0 else f"_{i + 1}"
+        loggers["nv" + suffix] = LogVectorOutput(nv.GetOutputPort("state"), builder,
+                                                 LOG_PERIOD_S)
+        if i == 0:
+            loggers["command"] = LogVectorOutput(ctrl.GetOutputPort("command"), builder,
+                                                 LOG_PERIOD_S)
+        loggers["nv_u" + suffix] = LogVectorOutput(nvc.GetOutputPort("u"), builder,
+                                                   LOG_PERIOD_S)
     loggers["solver_stats"] = LogVectorOutput(ctrl.GetOutputPort("solver_stats"), builder, dt)
-    loggers["nv_status"] = LogVectorOutput(nvc.GetOutputPort("nv_status"), builder, dt)
+    for i, nvc in enumerate(nvcs):
+        suffix = "" if i == 0 else f"_{i + 1}"
+        loggers["nv_status" + suffix] = LogVectorOutput(nvc.GetOutputPort("nv_status"),
+                                                        builder, dt)
     step_log = log_abstract_output(ctrl.GetOutputPort("step_record"), builder, dt,
                                    name="log_step_record")
     for name, logger in loggers.items():
         logger.set_name(f"log_{name}")
     diagram = builder.Build()
     diagram.set_name(f"aimpc_closed_loop_{method.replace(':', '_').replace(',', '_')}")
-    return ClosedLoop(diagram, scenario, method, ego, nv, ctrl, nvc, estimator, loggers,
-                      step_log, plans)
+    return ClosedLoop(diagram, scenario, method, ego, nvs[0], ctrl, nvcs[0],
+                      estimators[0] if estimators else None, loggers, step_log, plans,
+                      tuple(nvs), tuple(nvcs), tuple(estimators))

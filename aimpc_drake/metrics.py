@@ -42,23 +42,33 @@ from .road import collides, lane_thresholds
 
 @dataclass(frozen=True)
 class Metrics:
+    """The measures above.  K NVs (issue 11, :func:`compute_metrics_k`): ``nv_travel_m``,
+    ``nv_hindrance_m``, ``nv_cost_increase`` are tuples (one per NV, NV 1 first);
+    ``collision`` and ``min_gap_m`` are over every NV; ``merge_position`` is "ahead" / "behind"
+    all right-lane NVs or "between"; ``merge_slot`` the number of right-lane NVs ahead of the
+    ego at the merge time and ``merge_gap`` the same in words; ``nv_collision`` whether two
+    NVs' bodies overlap.  All three are None for one NV."""
+
     merged: bool
     merge_position: str | None
     merge_time_s: float | None
     ran_off_ramp: bool
     collision: bool
     min_gap_m: float | None
-    nv_travel_m: float
-    nv_hindrance_m: float | None
+    nv_travel_m: float | tuple
+    nv_hindrance_m: float | tuple | None
     ego_rms_jerk: float
     ego_max_jerk: float
-    nv_cost_increase: float | None = None
+    nv_cost_increase: float | tuple | None = None
+    merge_slot: int | None = None
+    merge_gap: str | None = None
+    nv_collision: bool | None = None
 
 
-def nv_stage_cost(scenario: Scenario, t: np.ndarray, nv: np.ndarray) -> float:
-    """The NV's own stage cost (true weights) summed at the sampling instants k dt, k >= 1,
-    that lie in the log ``t`` (n,), ``nv`` (n, 3)."""
-    q, v_ref, dt = scenario.nv_mpc.q, scenario.nv_v_ref, scenario.dt_s
+def nv_stage_cost(scenario: Scenario, t: np.ndarray, nv: np.ndarray, i: int = 0) -> float:
+    """NV ``i``'s own stage cost (its true weights) summed at the sampling instants k dt,
+    k >= 1, that lie in the log ``t`` (n,), ``nv`` (n, 3)."""
+    q, v_ref, dt = scenario.nv_specs()[i].q, scenario.nv_v_ref_of(i), scenario.dt_s
     K = int(np.floor(t[-1] / dt + 1e-9))
     if K < 1:
         return 0.0
@@ -111,6 +121,79 @@ def compute_metrics(scenario: Scenario, t: np.ndarray, ego: np.ndarray, nv: np.n
                                      else nv_stage_cost(scenario, t, nv) - nv_free_cost))
 
 
+def _merge(t: np.ndarray, ego: np.ndarray, scenario: Scenario):
+    """(merged, merge index or None, ran off the ramp) of the ego's log."""
+    veh, road = scenario.vehicle, scenario.road
+    _, l_clear = lane_thresholds(veh, road)
+    se, le = ego[:, 0], ego[:, 3]
+    in_main = le >= l_clear
+    ran_off = bool(np.any((se + 0.5 * veh.length_m > road.ramp_end_m) & ~in_main))
+    merge_idx = None
+    if in_main[-1]:
+        not_main = np.flatnonzero(~in_main)
+        merge_idx = 0 if not_main.size == 0 else int(not_main[-1] + 1)
+    merged = merge_idx is not None and not ran_off
+    return merged, (merge_idx if merged else None), ran_off
+
+
+def merge_gap_name(slot: int, right: list[int]) -> str:
+    """The gap a merge took, in words: ``slot`` right-lane NVs ahead of the ego (indices
+    ``right``, front to back)."""
+    if slot == 0:
+        return f"ahead of NV {right[0] + 1}"
+    if slot == len(right):
+        return f"behind NV {right[-1] + 1}"
+    return f"between NV {right[slot - 1] + 1} and NV {right[slot] + 1}"
+
+
+def compute_metrics_k(scenario: Scenario, t: np.ndarray, ego: np.ndarray, nvs: np.ndarray,
+                      u_a: np.ndarray, nv_free_travel_m=None, nv_free_cost=None) -> Metrics:
+    """:func:`compute_metrics` for K NVs: ``nvs`` (K, n, 3) NV 1 first; ``nv_free_travel_m`` /
+    ``nv_free_cost`` (K,) from the undisturbed NVs (None: not computed).  Per-NV measures are
+    tuples; the ego is judged against every NV (collision, min gap) and the gap it took is
+    counted among the right-lane NVs (see :class:`Metrics`)."""
+    veh, road = scenario.vehicle, scenario.road
+    l_in, _ = lane_thresholds(veh, road)
+    specs = scenario.nv_specs()
+    se, le, ae = ego[:, 0], ego[:, 3], ego[:, 2]
+    merged, idx, ran_off = _merge(t, ego, scenario)
+    at = idx if idx is not None else 0
+    right = sorted((i for i, n in enumerate(specs) if n.lane == road.nv_lane),
+                   key=lambda i: -nvs[i, at, 0])
+    slot = pos = gap_name = None
+    if merged and right:
+        slot = int(sum(nvs[i, idx, 0] >= se[idx] for i in right))
+        pos = "ahead" if slot == 0 else "behind" if slot == len(right) else "between"
+        gap_name = merge_gap_name(slot, right)
+    elif merged:
+        pos = "ahead"
+    collision, gaps = False, []
+    for i, n in enumerate(specs):
+        sn = nvs[i, :, 0]
+        collision |= bool(np.any(collides(se, le, sn, float(n.lane), veh, road)))
+        if n.lane == road.nv_lane:
+            gaps.extend(np.abs(se - sn)[le > l_in] - veh.length_m)
+    nv_coll = False
+    for i in range(len(specs)):
+        for j in range(i + 1, len(specs)):
+            if specs[i].lane == specs[j].lane:
+                nv_coll |= bool(np.any(np.abs(nvs[i, :, 0] - nvs[j, :, 0]) < veh.length_m))
+    travel = tuple(float(nvs[i, -1, 0] - nvs[i, 0, 0]) for i in range(len(specs)))
+    hind = (None if nv_free_travel_m is None
+            else tuple(float(f - tr) for f, tr in zip(nv_free_travel_m, travel)))
+    cost = (None if nv_free_cost is None or any(c is None for c in nv_free_cost)
+            else tuple(nv_stage_cost(scenario, t, nvs[i], i) - nv_free_cost[i]
+                       for i in range(len(specs))))
+    jerk = (u_a - ae) / veh.tau_s
+    return Metrics(merged=merged, merge_position=pos,
+                   merge_time_s=float(t[idx]) if merged else None, ran_off_ramp=ran_off,
+                   collision=collision, min_gap_m=float(min(gaps)) if gaps else None,
+                   nv_travel_m=travel, nv_hindrance_m=hind,
+                   ego_rms_jerk=float(np.sqrt(np.mean(jerk**2))),
+                   ego_max_jerk=float(np.max(np.abs(jerk))), nv_cost_increase=cost,
+                   merge_slot=slot, merge_gap=gap_name, nv_collision=nv_coll)
+
+
 PREDICTION_HORIZONS_S = (1.2, 2.4, 4.8)  # 3, 6, 12 steps at dt = 0.4 s; 12 <= N = 15
 
 
@@ -122,13 +205,15 @@ def _err_stats(err: np.ndarray) -> dict[str, float | None]:
 
 
 def nv_prediction_error(steps, t: np.ndarray, nv: np.ndarray, dt: float,
-                        horizons_s=PREDICTION_HORIZONS_S) -> dict[str, dict]:
+                        horizons_s=PREDICTION_HORIZONS_S, nv_index: int | None = None
+                        ) -> dict[str, dict]:
     """Error of each step's planned NV motion against the NV's logged motion.
 
     ``steps``: the controller's StepRecords (``t``, ``nv_plan`` (N+1, 3) or ()); ``t`` (n,),
     ``nv`` (n, 3): the dense log.  Returns {f"{h:g}": {"position_m": stats, "speed_m_s":
     stats, "n": steps compared}} with stats from :func:`_err_stats`.  A horizon beyond the
-    plan (h > N dt) or beyond the run has n = 0 and None stats.
+    plan (h > N dt) or beyond the run has n = 0 and None stats.  K NVs: ``nv_index`` i picks
+    NV i's prediction from each plan (K, N+1, 3) and ``nv`` is NV i's log.
     """
     out = {}
     for h in horizons_s:
@@ -136,7 +221,7 @@ def nv_prediction_error(steps, t: np.ndarray, nv: np.ndarray, dt: float,
         ds, dv = [], []
         if abs(i * dt - h) <= 1e-9 * max(1.0, h):
             for s in steps:
-                plan = s.nv_plan
+                plan = s.nv_plan if nv_index is None or not s.nv_plan else s.nv_plan[nv_index]
                 if len(plan) <= i or s.t + h > t[-1] + 1e-9:
                     continue
                 j = int(np.argmin(np.abs(t - (s.t + h))))

@@ -15,7 +15,7 @@ SECTIONS = [("vehicle", params.VehicleParams), ("road", params.RoadParams),
             ("ego_mpc", params.EgoMpcParams), ("nv_mpc", params.NvMpcParams),
             ("estimator", params.EstimatorParams), ("initial", params.InitialState),
             ("sim", params.SimParams), ("nv_driver", params.NvDriverParams),
-            ("sumo", params.SumoParams),
+            ("sumo", params.SumoParams), ("nvs[i]", params.NvSpec),
             ("sweep", params.SweepSpace), ("sweep_stats", params.SweepStats)]
 
 

@@ -225,7 +225,11 @@ class NvMpcParams:
                                   # beyond the ego's planned gap, so a close cut-in makes the NV react
     ellipse_b_lanes: float = 0.8  # semi-minor axis b in lane units; open: < 1 so a car in the
                                   # next lane (|dl| = 1) is outside, > 0.5 so a straddler is inside
-    ego_slack_weight: float = 1e4  # soft keep-out penalty, only used if the hard QCQP fails
+    ego_slack_weight: float = 1e4  # soft keep-out penalty, only used if the hard QCQP fails;
+                                   # also the exact L1 penalty of the leader-following rows
+    follow_gap_m: float = 3.0     # [m] a follower NV keeps its centre L + this behind its
+                                  # leader's projection (K NVs, issue 11): the
+                                  # ego's own gap_m, so the joint MIQP predicts the same rule
 
     def __post_init__(self) -> None:
         _finite("nv_mpc.dt_s", self.dt_s)
@@ -250,6 +254,8 @@ class NvMpcParams:
         _finite("nv_mpc.ego_slack_weight", self.ego_slack_weight)
         _check(self.ego_slack_weight > 0, "nv_mpc.ego_slack_weight", "> 0",
                self.ego_slack_weight)
+        _finite("nv_mpc.follow_gap_m", self.follow_gap_m)
+        _check(self.follow_gap_m >= 0, "nv_mpc.follow_gap_m", ">= 0 m", self.follow_gap_m)
 
 
 @dataclass(frozen=True)
@@ -304,6 +310,51 @@ class InitialState:
                f"[-{OFFSET_MAX_ABS_M:g}, {OFFSET_MAX_ABS_M:g}] m", self.nv_offset_m)
         _check(self.ego_v0_m_s >= 0, "initial.ego_v0_m_s", ">= 0 m/s", self.ego_v0_m_s)
         _check(self.nv_v0_m_s >= 0, "initial.nv_v0_m_s", ">= 0 m/s", self.nv_v0_m_s)
+
+
+#: Neighbouring vehicles a scenario may hold (``nvs:``): 1..4 is the studied range (issue 11), 6
+#: is accepted (the joint MIQP grows ~K, the branch-and-bound's slots K + 1).
+NV_COUNT_RANGE = (1, 6)
+NV_LANES = (1, 2)  # main lanes: 1 = right (the ego merges into it), 2 = left (never entered)
+
+
+@dataclass(frozen=True)
+class NvSpec:
+    """One neighbouring vehicle of a K-NV scenario (``nvs:`` list, issue 11; not in the paper).
+
+    NV 1 is ``nvs[0]``: its fields are the single-NV fields ``initial.nv_offset_m``,
+    ``initial.nv_v0_m_s``, ``nv_mpc.q``, ``nv_mpc.v_ref_m_s`` (a file without ``nvs`` has K = 1).
+    NVs of one lane are listed front to back: each follows the one listed before it in its lane.
+    """
+
+    lane: int = 1                 # 1 = right main lane (the ego's target), 2 = left main lane
+    offset_m: float = 0.0         # [m] start minus the ego's start (as initial.nv_offset_m)
+    v0_m_s: float = 12.0          # [m/s] initial speed (as initial.nv_v0_m_s)
+    q: tuple[float, float, float] = (1 / 3, 1 / 3, 1 / 3)  # true weights (q_s, q_v, q_a), as nv_mpc.q
+    v_ref_m_s: float | None = 16.0  # [m/s] reference speed (as nv_mpc.v_ref_m_s); None: v0
+
+    def __post_init__(self) -> None:
+        _check(_is_int(self.lane) and self.lane in NV_LANES, "nvs.lane",
+               "1 (right main lane) or 2 (left main lane)", self.lane)
+        _finite("nvs.offset_m", self.offset_m)
+        _check(abs(self.offset_m) <= OFFSET_MAX_ABS_M, "nvs.offset_m",
+               f"[-{OFFSET_MAX_ABS_M:g}, {OFFSET_MAX_ABS_M:g}] m", self.offset_m)
+        _finite("nvs.v0_m_s", self.v0_m_s)
+        _check(self.v0_m_s >= 0, "nvs.v0_m_s", ">= 0 m/s", self.v0_m_s)
+        _check(isinstance(self.q, (tuple, list)) and len(self.q) == 3, "nvs.q",
+               "three weights (q_s, q_v, q_a)", self.q)
+        for w in self.q:
+            _finite("nvs.q", w)
+        _check(all(w >= 0 for w in self.q) and abs(sum(self.q) - 1.0) <= 1e-6, "nvs.q",
+               "three weights >= 0 summing to 1", self.q)
+        if self.v_ref_m_s is not None:
+            _finite("nvs.v_ref_m_s", self.v_ref_m_s)
+            _check(self.v_ref_m_s >= 0, "nvs.v_ref_m_s", ">= 0 m/s", self.v_ref_m_s)
+
+    @property
+    def v_ref(self) -> float:
+        """The reference speed: given, or the initial speed."""
+        return self.v0_m_s if self.v_ref_m_s is None else float(self.v_ref_m_s)
 
 
 @dataclass(frozen=True)
@@ -494,6 +545,9 @@ class Scenario:
     faults: FaultParams = field(default_factory=FaultParams)
     nv_driver: NvDriverParams = field(default_factory=NvDriverParams)
     sumo: SumoParams = field(default_factory=SumoParams)
+    # K-NV scenarios (issue 11): all NVs, NV 1 first; () means the single NV of ``initial`` /
+    # ``nv_mpc`` (see :meth:`nv_specs`).
+    nvs: tuple[NvSpec, ...] = ()
 
     def __post_init__(self) -> None:
         for name, cls in (*_SECTIONS.items(), ("faults", FaultParams)):
@@ -527,6 +581,72 @@ class Scenario:
         # length would let the ego's centre closer than L, i.e. the bodies would overlap.
         _check(self.nv_mpc.ellipse_a_m >= veh.length_m, "nv_mpc.ellipse_a_m",
                f">= vehicle.length_m = {veh.length_m} m", self.nv_mpc.ellipse_a_m)
+        self._check_nvs(vmax)
+
+    def _check_nvs(self, vmax: float) -> None:
+        """The ``nvs`` list: K in range, NV 1 = the single-NV fields, speeds admissible, and per
+        lane front to back with the bodies apart (one-line errors naming the NV)."""
+        nvs = self.nvs
+        _check(isinstance(nvs, tuple) and all(isinstance(n, NvSpec) for n in nvs), "nvs",
+               "a list of NV entries", type(nvs).__name__)
+        if not nvs:
+            return
+        lo, hi = NV_COUNT_RANGE
+        _check(lo <= len(nvs) <= hi, "nvs", f"{lo} to {hi} NVs (got {len(nvs)})", len(nvs))
+        first, ini, mpc = nvs[0], self.initial, self.nv_mpc
+        _check((first.offset_m, first.v0_m_s) == (ini.nv_offset_m, ini.nv_v0_m_s)
+               and tuple(first.q) == tuple(mpc.q) and first.v_ref_m_s == mpc.v_ref_m_s,
+               "nvs[0]", "NV 1 equal to initial.nv_offset_m, initial.nv_v0_m_s, nv_mpc.q and "
+               "nv_mpc.v_ref_m_s (give NV 1 in one place)",
+               (first.offset_m, first.v0_m_s, first.q, first.v_ref_m_s))
+        L = self.vehicle.length_m
+        last: dict[int, tuple[int, float]] = {}
+        for i, nv in enumerate(nvs):
+            _check(nv.v0_m_s <= vmax, f"nvs[{i}].v0_m_s", f"[0, {vmax:g}] m/s (admissible "
+                   "envelope)", nv.v0_m_s)
+            _check(nv.v_ref <= vmax, f"nvs[{i}].v_ref_m_s", f"[0, {vmax:g}] m/s (admissible "
+                   "envelope)", nv.v_ref)
+            if nv.lane in last:
+                j, s_j = last[nv.lane]
+                _check(nv.offset_m < s_j, f"nvs[{i}].offset_m", f"< nvs[{j}].offset_m = "
+                       f"{s_j:g} m (NVs of one lane are listed front to back)", nv.offset_m)
+                _check(s_j - nv.offset_m >= L, f"nvs[{i}].offset_m", f"<= nvs[{j}].offset_m - "
+                       f"L = {s_j - L:g} m (the NVs' bodies overlap at the start)", nv.offset_m)
+            last[nv.lane] = (i, nv.offset_m)
+
+    @property
+    def n_nv(self) -> int:
+        """K, the number of neighbouring vehicles."""
+        return max(1, len(self.nvs))
+
+    def nv_specs(self) -> tuple[NvSpec, ...]:
+        """The K NVs, NV 1 first; without ``nvs`` the single NV of ``initial`` / ``nv_mpc``
+        (in ``road.nv_lane``)."""
+        if self.nvs:
+            return self.nvs
+        ini, mpc = self.initial, self.nv_mpc
+        return (NvSpec(lane=self.road.nv_lane, offset_m=ini.nv_offset_m, v0_m_s=ini.nv_v0_m_s,
+                       q=tuple(mpc.q), v_ref_m_s=mpc.v_ref_m_s),)
+
+    def nv_mpc_of(self, i: int) -> NvMpcParams:
+        """``nv_mpc`` with NV ``i``'s true weights and reference speed (i = 0: ``nv_mpc``)."""
+        nv = self.nv_specs()[i]
+        if i == 0:
+            return self.nv_mpc
+        return dataclasses.replace(self.nv_mpc, q=tuple(nv.q), v_ref_m_s=nv.v_ref_m_s)
+
+    def nv_v_ref_of(self, i: int) -> float:
+        """NV ``i``'s reference speed [m/s] (i = 0: :attr:`nv_v_ref`)."""
+        return self.nv_v_ref if i == 0 else self.nv_specs()[i].v_ref
+
+    def nv_leaders(self) -> tuple[int, ...]:
+        """Per NV, the index of the NV it follows (the one listed before it in its lane), or
+        -1 for the first NV of a lane."""
+        out, last = [], {}
+        for i, nv in enumerate(self.nv_specs()):
+            out.append(last.get(nv.lane, -1))
+            last[nv.lane] = i
+        return tuple(out)
 
     @property
     def dt_s(self) -> float:
@@ -547,6 +667,13 @@ class Scenario:
                 kwargs[key] = dataclasses.replace(getattr(self, key), **dict(value))
             else:
                 kwargs[key] = value
+        if self.nvs and "nvs" not in kwargs:
+            # NV 1's fields live in initial / nv_mpc too: a change there is a change of NV 1.
+            ini, mpc = kwargs.get("initial", self.initial), kwargs.get("nv_mpc", self.nv_mpc)
+            nv1 = dataclasses.replace(self.nvs[0], offset_m=ini.nv_offset_m,
+                                      v0_m_s=ini.nv_v0_m_s, q=tuple(mpc.q),
+                                      v_ref_m_s=mpc.v_ref_m_s)
+            kwargs["nvs"] = (nv1, *self.nvs[1:])
         return dataclasses.replace(self, **kwargs)
 
 
@@ -561,10 +688,10 @@ _SECTIONS = {
     "nv_driver": NvDriverParams,
     "sumo": SumoParams,
 }
-_TOP_KEYS = tuple(sorted({"name", "description", "paper_result", "faults", "nv_model",
+_TOP_KEYS = tuple(sorted({"name", "description", "paper_result", "faults", "nv_model", "nvs",
                           *_SECTIONS}))
-_TUPLE_FIELDS = {("nv_mpc", "q"), ("estimator", "alpha0")}
-_OPTIONAL_FIELDS = {("nv_mpc", "v_ref_m_s")}  # null in YAML means the documented None
+_TUPLE_FIELDS = {("nv_mpc", "q"), ("estimator", "alpha0"), ("nvs", "q")}
+_OPTIONAL_FIELDS = {("nv_mpc", "v_ref_m_s"), ("nvs", "v_ref_m_s")}  # null in YAML means the documented None
 
 
 def _as_float(name: str, value: Any) -> float:
@@ -645,7 +772,43 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
                                       else sections[section])
     if "faults" in data:
         kwargs["faults"] = faults_from_dict(data["faults"])
+    if "nvs" in data:
+        kwargs.update(_nvs_from_list(data["nvs"], sections, kwargs))
     return Scenario(**kwargs)
+
+
+def _nvs_from_list(items: Any, sections: Mapping[str, Any], kwargs: dict) -> dict:
+    """``nvs:`` -> {"nvs": (NvSpec, ...), "initial": ..., "nv_mpc": ...}: NV 1's fields are also
+    the single-NV fields; giving one of those with another value is refused (one place only)."""
+    lo, hi = NV_COUNT_RANGE
+    if not isinstance(items, (list, tuple)) or not lo <= len(items) <= hi:
+        raise ValueError(f"nvs must be a list of {lo} to {hi} NV entries (lane, offset_m, "
+                         f"v0_m_s, q, v_ref_m_s), got {short_repr(items)}")
+    nvs = []
+    for i, item in enumerate(items):
+        try:
+            nvs.append(_coerce("nvs", NvSpec, {} if item is None else item))
+        except ValueError as exc:
+            raise ValueError(str(exc).replace("'nvs'", f"'nvs[{i}]'")
+                             .replace("nvs.", f"nvs[{i}].", 1)) from None
+    first = nvs[0]
+    ini = kwargs.get("initial", InitialState())
+    mpc = kwargs.get("nv_mpc", NvMpcParams())
+    given_ini = dict(sections.get("initial") or {})
+    given_mpc = dict(sections.get("nv_mpc") or {})
+    for given, key, value in ((given_ini, "nv_offset_m", first.offset_m),
+                              (given_ini, "nv_v0_m_s", first.v0_m_s),
+                              (given_mpc, "q", first.q), (given_mpc, "v_ref_m_s", first.v_ref_m_s)):
+        if key in given:
+            mine = tuple(given[key]) if key == "q" else given[key]
+            if mine != (tuple(value) if key == "q" else value):
+                sec = "initial" if given is given_ini else "nv_mpc"
+                raise ValueError(f"{sec}.{key} = {short_repr(given[key])} contradicts nvs[0] "
+                                 f"(NV 1) = {short_repr(value)}: give NV 1 in one place")
+    return {"nvs": tuple(nvs),
+            "initial": dataclasses.replace(ini, nv_offset_m=first.offset_m,
+                                           nv_v0_m_s=first.v0_m_s),
+            "nv_mpc": dataclasses.replace(mpc, q=tuple(first.q), v_ref_m_s=first.v_ref_m_s)}
 
 
 def faults_from_dict(data: Any) -> FaultParams:

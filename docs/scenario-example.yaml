@@ -49,7 +49,8 @@ nv_mpc:
   v_ref_m_s: 16.0  # NV reference speed [m/s]: the same schedule speed, so an NV's nature shows in how it accelerates towards it; None: its initial speed
   ellipse_a_m: 12.0  # semi-major axis a [m]: L + gap + 4.5 m (0.75 s at 16 m/s), beyond the ego's planned gap, so a close cut-in makes the NV react
   ellipse_b_lanes: 0.8  # semi-minor axis b in lane units; open: < 1 so a car in the next lane (|dl| = 1) is outside, > 0.5 so a straddler is inside
-  ego_slack_weight: 10000.0  # soft keep-out penalty, only used if the hard QCQP fails
+  ego_slack_weight: 10000.0  # soft keep-out penalty, only used if the hard QCQP fails; also the exact L1 penalty of the leader-following rows
+  follow_gap_m: 3.0  # [m] a follower NV keeps its centre L + this behind its leader's projection (K NVs, issue 11): the ego's own gap_m, so the joint MIQP predicts the same rule
 estimator:
   r: 3  # observation window (1.2 s); paper
   alpha0: [0.3333333333333333, 0.3333333333333333, 0.3333333333333333]  # initial estimate; paper Figs.

@@ -189,17 +189,32 @@ def print_run_summary(sc, method: str, run, out: dict, figures: bool = False,
     st = out["solve_time_ms"]
     print(f"scenario {sc.name}, method {method}, backend {out['backend']}, "
           f"NV driver {out['nv_model']}")
-    where = "ahead of" if m.merge_position == "ahead" else "behind"
-    outcome = (f"merged {where} the NV at t = {m.merge_time_s:.2f} s"
+    where = ("ahead of the NV" if m.merge_position == "ahead" else "behind the NV"
+             ) if m.merge_gap is None else m.merge_gap
+    outcome = (f"merged {where} at t = {m.merge_time_s:.2f} s"
                if m.merged else "unable to merge")
-    print(f"  outcome: {outcome}; collision: {'YES' if m.collision else 'no'}")
+    nv_coll = ("" if m.nv_collision is None
+               else f"; NV-NV collision: {'YES' if m.nv_collision else 'no'}")
+    print(f"  outcome: {outcome}; collision: {'YES' if m.collision else 'no'}{nv_coll}")
     gap = "n/a" if m.min_gap_m is None else f"{m.min_gap_m:.2f} m"
-    dj = "n/a" if m.nv_cost_increase is None else _fixed2(m.nv_cost_increase)
-    hind = "n/a" if m.nv_hindrance_m is None else f"{_fixed2(m.nv_hindrance_m)} m"
-    print(f"  min gap in the NV's lane: {gap}; NV travel {m.nv_travel_m:.2f} m, "
-          f"hindrance {hind}, NV cost increase {dj}")
+
+    def each(v, unit=""):  # one NV: a number; K NVs: a list, NV 1 first
+        if v is None:
+            return "n/a"
+        if isinstance(v, tuple):
+            return "[" + ", ".join(_fixed2(x) for x in v) + "]" + unit
+        return f"{_fixed2(v)}{unit}"
+    travel = (f"{m.nv_travel_m:.2f} m" if not isinstance(m.nv_travel_m, tuple)
+              else each(m.nv_travel_m, " m"))
+    print(f"  min gap in the NV's lane: {gap}; NV travel {travel}, "
+          f"hindrance {each(m.nv_hindrance_m, ' m')}, NV cost increase "
+          f"{each(m.nv_cost_increase)}")
     print(f"  ego jerk RMS {m.ego_rms_jerk:.2f} m/s^3, peak {m.ego_max_jerk:.2f} m/s^3")
-    print(f"  safety: {format_safety(out['safety'])}")
+    safety = out["safety"]
+    for i, sm in enumerate(safety if isinstance(safety, list) else [safety]):
+        if sm is not None:
+            print(f"  safety{'' if not isinstance(safety, list) else f' (NV {i + 1})'}: "
+                  f"{format_safety(sm)}")
     if st["n"]:
         chose = (f" (backend auto chose {out['backend']}; --backend bnb is the licence-free "
                  f"solver the README times)" if auto_backend else "")

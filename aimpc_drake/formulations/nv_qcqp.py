@@ -12,11 +12,21 @@ Problem (horizon ``T``, sampling ``dt``, measured NV state ``x(0) = [s, v, a]`` 
          u(i) >= u_min,  u(i) <= m1 v(i) + b1,  u(i) <= m2 v(i) + b2     (i = 0..T-1)
          0 <= v(i) <= v_max                                       (i = 1..T)
          (s(i) - s_ego(i))^2 / a^2 + (l_nv - l_ego(i))^2 / b^2 + sigma(i) >= 1   (i = 1..T)
+         s(i) - phi(i) <= s_lead(i) - (L + follow_gap)   (i = 1..T; only for a follower NV)
 
 with ``s_ref(t) = s_ref0 + v_ref t`` (``t`` absolute time) and the ego projected at constant
 speed and constant lateral rate from its observed state (the paper's ``g_projection``)::
 
     s_ego(i) = s_ego(0) + v_ego(0) i dt,   l_ego(i) = l_ego(0) + r_l(0) i dt.
+
+A follower NV (K NVs, issue 11; ``leader=True``) also keeps its centre ``L + follow_gap`` behind
+its leader NV, projected at its current acceleration (stopping, never reversing), ``s_lead(i)
+= s_lead(0) + v_lead(0) t_i + a_lead(0) t_i^2 / 2`` with ``t_i = i dt`` capped at the stop (a
+constant-speed projection, as for the ego, let a follower 2 m/s faster than a leader braking at
+2 m/s^2 come within 2.1 m; this one keeps 5.1 m, ``tests/formulations/test_nv_qcqp_leader.py``);
+the rows are softened by ``phi(i) >= 0`` with the exact L1 penalty ``w_slack sum phi``
+(zero whenever the rows can hold), so a start closer than the spacing is not infeasible.  With
+``leader=False`` (K = 1, the first NV of a lane) the program is exactly the paper's.
 
 ``l`` is in lane units and ``l_nv`` is the NV's (constant) lane.  In the normal ("hard") solve the
 slacks are fixed to 0 by their bounds; only if that fails is the keep-out softened
@@ -153,11 +163,13 @@ class NvQcqp:
         nv_lane: NV lane (lane units).
         solver: ``"auto"`` (SNOPT, IPOPT fallback), ``"snopt"`` or ``"ipopt"``.
         multi_start: if the keep-out is relevant, also try accelerate/brake initial guesses.
+        leader: the NV follows a leader NV (``solve(..., leader_state0=...)``), keeping
+            ``vehicle.length_m + nv_params.follow_gap_m`` behind its projection.
     """
 
     def __init__(self, vehicle: VehicleParams, nv_params: NvMpcParams, v_ref: float,
                  s_ref0: float = 0.0, nv_lane: float = 1.0, *, solver: str = "auto",
-                 multi_start: bool = True) -> None:
+                 multi_start: bool = True, leader: bool = False) -> None:
         for name, value in (("v_ref", v_ref), ("s_ref0", s_ref0), ("nv_lane", nv_lane)):
             if not (isinstance(value, (int, float)) and math.isfinite(float(value))):
                 raise ValueError(f"{name} = {value!r} must be a finite number")
@@ -169,6 +181,9 @@ class NvQcqp:
         self.s_ref0 = float(s_ref0)
         self.nv_lane = float(nv_lane)
         self.multi_start = multi_start
+        self.leader = bool(leader)
+        self.follow_spacing_m = vehicle.length_m + nv_params.follow_gap_m
+        self._lead_proj = np.full(nv_params.T, np.inf)  # this call's leader projection - spacing
         self.T = T = nv_params.T
         self.dt = dt = nv_params.dt_s
         models = DiscreteModels.build(vehicle, dt)
@@ -236,6 +251,14 @@ class NvQcqp:
                 [self.d_var[i], self.w_var[i], self.sigma_var[i]],
                 QuadraticConstraint.HessianType.kPositiveSemidefinite)
             for i in range(T)]
+        if self.leader:
+            # Leader following, softened: s(i) - phi(i) <= s_lead(i) - spacing (ub per call).
+            self.phi_var = prog.NewContinuousVariables(T, "phi")
+            prog.AddBoundingBoxConstraint(0.0, np.inf, self.phi_var)
+            prog.AddLinearCost(p.ego_slack_weight * np.ones(T), 0.0, self.phi_var)
+            self._follow = [prog.AddLinearConstraint(
+                np.array([[1.0, -1.0]]), [-np.inf], [np.inf], [self.x_var[i, 0], self.phi_var[i]])
+                for i in range(T)]
         self._nz = prog.num_vars()
 
     # ----------------------------------------------------------------------------- helpers
@@ -287,9 +310,34 @@ class NvQcqp:
         return self.vehicle.u_min_m_s2, self.vehicle.u_max(v0)
 
     # ----------------------------------------------------------------------------- update
+    def leader_projection(self, leader_state0) -> np.ndarray:
+        """The highest position s(i), i = 1..T, the follow rows allow: the leader's projection
+        minus the spacing (+inf without a leader or with a non-finite one)."""
+        if not self.leader or leader_state0 is None:
+            return np.full(self.T, np.inf)
+        x = np.asarray(leader_state0, dtype=float).reshape(-1)
+        if x.shape != (3,) or not np.all(np.isfinite(x)):
+            return np.full(self.T, np.inf)
+        # The leader at its current acceleration, stopping rather than reversing (a leader that
+        # brakes is followed from the first observation of it, not one horizon late).
+        k = np.arange(1, self.T + 1) * self.dt
+        v, a = max(float(x[1]), 0.0), float(x[2])
+        if a < 0:
+            k = np.minimum(k, v / -a)
+        return x[0] + v * k + 0.5 * a * k**2 - self.follow_spacing_m
+
+    def follow_violation(self, states: np.ndarray) -> float:
+        """Sum over i = 1..T of how far s(i) is past the allowed position [m] (0: the rows
+        hold); uses this call's leader projection."""
+        over = np.asarray(states)[1:, 0] - self._lead_proj
+        return float(np.sum(np.maximum(over[np.isfinite(over)], 0.0)))
+
     def _update(self, x0: np.ndarray, t0: float, ego_state0: np.ndarray, s_ref0: float) -> bool:
         """Write the per-call data into the program; return whether the keep-out is relevant."""
         T, p = self.T, self.params
+        if self.leader:
+            for i, binding in enumerate(self._follow):
+                binding.evaluator().set_bounds([-np.inf], [self._lead_proj[i]])
         self._dyn0.evaluator().set_bounds(self.Ad @ x0, self.Ad @ x0)
         lo, hi = self._u_bounds(x0[1])
         self._u0_box.evaluator().set_bounds([lo], [hi])
@@ -326,13 +374,16 @@ class NvQcqp:
             guess[self.w_var[i]] = (self.nv_lane - l_e[i]) ** 2 / self.params.ellipse_b_lanes ** 2
             if soft:
                 guess[self.sigma_var[i]] = max(0.0, 1.0 - ell[i])
+            if self.leader:
+                over = xs[i + 1, 0] - self._lead_proj[i]
+                guess[self.phi_var[i]] = max(0.0, over) if np.isfinite(over) else 0.0
         for var, val in guess.items():
             z[self.prog.FindDecisionVariableIndex(var)] = val
         return z
 
     # ----------------------------------------------------------------------------- solve
     def solve(self, x_nv0, t0: float, ego_state0, *, u_guess=None,
-              s_ref0: float | None = None) -> NvQcqpSolution:
+              s_ref0: float | None = None, leader_state0=None) -> NvQcqpSolution:
         """Solve the NV's QCQP from the measured state ``x_nv0 = [s, v, a]`` at time ``t0`` [s].
 
         Args:
@@ -342,6 +393,8 @@ class NvQcqp:
             u_guess: warm start u(0..T-1); default the previous plan of this object shifted by
                 one step (or zero acceleration on the first call).
             s_ref0: override of the reference origin (default ``self.s_ref0``).
+            leader_state0: the leader NV's observed state [s, v, a] (``leader=True`` only;
+                None or non-finite: no follow rows this call).
 
         Never raises on bad numbers: returns status ``"fallback"`` with a ``detail``.
         """
@@ -364,6 +417,7 @@ class NvQcqp:
                 u_warm = np.asarray(u_guess, dtype=float).reshape(-1)
                 if u_warm.shape != (self.T,) or not np.all(np.isfinite(u_warm)):
                     u_warm = np.zeros(self.T)
+            self._lead_proj = self.leader_projection(leader_state0)
             relevant = self._update(x0, t0, ego, s_ref0)
             guesses = [("warm", u_warm)]
             if relevant and self.multi_start:
@@ -431,7 +485,9 @@ class NvQcqp:
                 reasons.append(f"{name} accepted-check failed: {why}")
                 continue
             slack = np.asarray(result.GetSolution(self.sigma_var)) if soft else np.zeros(self.T)
-            return (self.cost(states, t0, s_ref0), u, states, name, float(np.sum(slack)))
+            # The follow rows' penalty counts like the keep-out's (same weight) in the ranking.
+            return (self.cost(states, t0, s_ref0), u, states, name,
+                    float(np.sum(slack)) + self.follow_violation(states))
         return ", ".join(reasons) if reasons else "no solver"
 
     def _binding(self, states: np.ndarray, ego: np.ndarray) -> np.ndarray:
@@ -475,9 +531,13 @@ class NvQcqp:
                     [[x0[0]], x0[0] + x0[1] * np.arange(1, T + 1) * self.dt])
                 ego_ahead_close = bool(np.any(rel & (gap >= 0.0)
                                               & (gap <= self.params.ellipse_a_m)))
-            if ego_ahead_close:
+            # A follower whose constant-speed motion would pass its leader's allowed position.
+            lead_close = bool(np.any(x0[0] + x0[1] * np.arange(1, T + 1) * self.dt
+                                     > self._lead_proj))
+            if ego_ahead_close or lead_close:
                 u_cmd = float(np.clip(max(veh.u_min_m_s2, self._u_stop(x0)), lo, hi))
-                what = f"brake u = {u_cmd:.3g} (ego ahead and close)"
+                what = (f"brake u = {u_cmd:.3g} ("
+                        + ("ego ahead and close" if ego_ahead_close else "leader close") + ")")
                 active = True
             else:
                 u_cmd = float(np.clip(0.0, lo, hi))

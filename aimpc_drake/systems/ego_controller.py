@@ -106,6 +106,11 @@ class StepRecord:
         return self
 
 
+def _nested(a: np.ndarray):
+    """An array as nested tuples (immutable, for a frozen record)."""
+    return tuple(map(_nested, a)) if a.ndim > 1 else tuple(map(float, a))
+
+
 NO_RECORD = StepRecord(0.0, "none", "none", "none", 0.0, 0, math.nan, (0.0, 0.0))  # before step 0
 
 
@@ -117,6 +122,13 @@ class ControllerState:
     ego_s_ref0: float | None = None
     nv_s_ref0: float | None = None
     predicted_run: int = 0  # consecutive steps on a predicted NV state
+
+
+def single_nv_program(scenario: Scenario) -> bool:
+    """Whether a scenario runs the paper's single-NV program (K = 1 with the NV in the right
+    lane: every scenario without ``nvs``) rather than the K-NV one."""
+    specs = scenario.nv_specs()
+    return len(specs) == 1 and specs[0].lane == scenario.road.nv_lane
 
 
 class AimpcController(LeafSystem):
@@ -131,15 +143,21 @@ class AimpcController(LeafSystem):
     for robustness studies); ``name`` (unique in a diagram).  From a Scenario:
     :meth:`from_scenario`.
 
+    K NVs (issue 11): ``nv_v_ref_m_s`` a sequence of K reference speeds, with ``nv_lanes``
+    (1 right, 2 left), ``nv_leaders`` (index of each NV's leader in its lane, -1 none) and
+    ``nv_follow_gap_m``; the ports below then carry all K NVs, stacked NV 1 first (a float
+    ``nv_v_ref_m_s``: K = 1, the paper's program).
+
     Input ports:
         ego_state (5): [s m, v m/s, a m/s^2, l lane, r_l lane/s].
-        nv_state (3): the NV as observed [s m, v m/s, a m/s^2] (NaN: missing).
-        alpha (3): NV weights (alpha_s, alpha_v, alpha_a); unconnected: (1/3, 1/3, 1/3).
-        obs_faults (3): flags (noise, drop, hold) of the observation at this step, from
+        nv_state (3K): the NVs as observed, [s m, v m/s, a m/s^2] each (NaN: missing).
+        alpha (3K): NV weights (alpha_s, alpha_v, alpha_a) each; unconnected: 1/3 each.
+        obs_faults (3K): flags (noise, drop, hold) of each NV's observation at this step, from
             ``NvObservationFaults``; a held observation is treated as missing; unconnected: none.
     Output ports (all from state: no direct feedthrough, one solve per period):
         command (2): [u_a m/s^2, u_l lane command 0/1], held until the next update.
-        ego_plan ((N+1)*5), nv_plan ((N+1)*3): the plan's states, row-major (N+1, 5) / (N+1, 3).
+        ego_plan ((N+1)*5), nv_plan ((N+1)*3K): the plan's states, row-major (N+1, 5) and
+            (K, N+1, 3).
         solver_stats (5, named by ``SolverStats``): [status code (index in ``STATUS_NAMES``;
             -1 before the first step),
             solve time s, nodes, cost, backend index in ``BACKENDS``].
@@ -148,14 +166,20 @@ class AimpcController(LeafSystem):
     """
 
     def __init__(self, vehicle: VehicleParams, road: RoadParams, ego_mpc: EgoMpcParams,
-                 nv_v_ref_m_s: float, *, method: str = "aimpc", mode: str | None = None,
+                 nv_v_ref_m_s, *, method: str = "aimpc", mode: str | None = None,
                  backend: str = "auto",
                  time_limit_s: float | None = None, warm_start: bool = True,
-                 solver_faults: FaultParams | None = None, name: str = "ego_controller"):
+                 solver_faults: FaultParams | None = None, nv_lanes=None, nv_leaders=None,
+                 nv_follow_gap_m: float | None = None, name: str = "ego_controller"):
         super().__init__()
         self.set_name(name)
         self.vehicle, self.road, self.ego_mpc = vehicle, road, ego_mpc
-        self.nv_v_ref_m_s = float(nv_v_ref_m_s)
+        # One NV (a float): the paper's program and ports; K NVs (a sequence of K reference
+        # speeds): the K-NV joint MIQP, ports of size 3K.
+        self.single = np.ndim(nv_v_ref_m_s) == 0
+        self.nv_v_refs = np.atleast_1d(np.asarray(nv_v_ref_m_s, float)).copy()
+        self.K = K = len(self.nv_v_refs)
+        self.nv_v_ref_m_s = float(self.nv_v_refs[0])
         if mode is not None:
             if method != "aimpc" and nv_prediction(method) != nv_prediction(mode):
                 raise ValueError(f"method {method!r} and mode {mode!r} disagree: give one")
@@ -168,7 +192,14 @@ class AimpcController(LeafSystem):
         self.time_limit_s = (float(time_limit_s) if time_limit_s is not None
                              else float(ego_mpc.solve_time_limit_s))
         self.warm_start = warm_start
-        self.miqp = JointMiqp(vehicle, road, ego_mpc, self.nv_v_ref_m_s, self.mode)
+        if self.single:
+            self.miqp = JointMiqp(vehicle, road, ego_mpc, self.nv_v_ref_m_s, self.mode)
+            self.nv_lanes, self.nv_leaders = (road.nv_lane,), (-1,)
+        else:
+            self.miqp = JointMiqp(vehicle, road, ego_mpc, tuple(self.nv_v_refs), self.mode,
+                                  nv_lanes=nv_lanes, nv_leaders=nv_leaders,
+                                  nv_follow_gap_m=nv_follow_gap_m)
+            self.nv_lanes, self.nv_leaders = tuple(self.miqp.nv_lanes), tuple(self.miqp.nv_leaders)
         self._priority = self.miqp.branch_priority()
         self._merge_bnb = StructuredMergeBnb(self.miqp)  # handed to the seam per solve
         A, B = ego_continuous(vehicle)
@@ -179,9 +210,9 @@ class AimpcController(LeafSystem):
         dt = ego_mpc.dt_s
 
         self._ego_in = self.DeclareVectorInputPort("ego_state", 5)
-        self._nv_in = self.DeclareVectorInputPort("nv_state", 3)
-        self._alpha_in = self.DeclareVectorInputPort("alpha", 3)
-        self._obs_faults_in = self.DeclareVectorInputPort("obs_faults", len(OBS_KINDS))
+        self._nv_in = self.DeclareVectorInputPort("nv_state", 3 * K)
+        self._alpha_in = self.DeclareVectorInputPort("alpha", 3 * K)
+        self._obs_faults_in = self.DeclareVectorInputPort("obs_faults", len(OBS_KINDS) * K)
         self._injector = (FaultInjector(solver_faults, dt)
                           if solver_faults is not None
                           and any(solver_faults.rate(k) > 0 for k in SOLVER_KINDS) else None)
@@ -192,7 +223,7 @@ class AimpcController(LeafSystem):
                                      prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("ego_plan", (N + 1) * 5, self._calc_ego_plan,
                                      prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("nv_plan", (N + 1) * 3, self._calc_nv_plan,
+        self.DeclareVectorOutputPort("nv_plan", (N + 1) * 3 * K, self._calc_nv_plan,
                                      prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("solver_stats", 5, self._calc_stats,
                                      prerequisites_of_calc=deps)
@@ -204,19 +235,58 @@ class AimpcController(LeafSystem):
         """The controller for a :class:`~aimpc_drake.params.Scenario`: its ``vehicle``,
         ``road``, ``ego_mpc``, the NV reference speed the ego assumes (``scenario.nv_v_ref``:
         ``nv_mpc.v_ref_m_s``, or the NV's initial speed when that is None) and the ``solver_*``
-        kinds of ``faults``; keyword arguments as for the constructor."""
+        kinds of ``faults``; keyword arguments as for the constructor.  A K-NV scenario
+        (``nvs``, see :func:`single_nv_program`) gives the K-NV program: every NV's reference
+        speed, lane and leader, and ``nv_mpc.follow_gap_m``."""
         kwargs.setdefault("solver_faults", scenario.faults)
-        return cls(scenario.vehicle, scenario.road, scenario.ego_mpc, scenario.nv_v_ref,
-                   **kwargs)
+        if single_nv_program(scenario):
+            return cls(scenario.vehicle, scenario.road, scenario.ego_mpc, scenario.nv_v_ref,
+                       **kwargs)
+        specs = scenario.nv_specs()
+        return cls(scenario.vehicle, scenario.road, scenario.ego_mpc,
+                   tuple(scenario.nv_v_ref_of(i) for i in range(len(specs))),
+                   nv_lanes=tuple(n.lane for n in specs), nv_leaders=scenario.nv_leaders(),
+                   nv_follow_gap_m=scenario.nv_mpc.follow_gap_m, **kwargs)
 
     # ------------------------------------------------------------------ helpers
     def _get(self, context) -> ControllerState:
         return context.get_abstract_state(self._state_index).get_value()
 
     def _alpha(self, context) -> np.ndarray:
+        """The NV weights, (K, 3); unconnected: 1/3 each."""
         if self._alpha_in.HasValue(context):
-            return np.asarray(self._alpha_in.Eval(context), float)
-        return np.full(3, 1.0 / 3.0)
+            return np.asarray(self._alpha_in.Eval(context), float).reshape(self.K, 3).copy()
+        return np.full((self.K, 3), 1.0 / 3.0)
+
+    def _x_nv(self, context) -> np.ndarray:
+        """The NVs as observed, (K, 3)."""
+        return np.asarray(self._nv_in.Eval(context), float).reshape(self.K, 3).copy()
+
+    def _nv_args(self, x_nv: np.ndarray, alpha: np.ndarray, nv_s_ref0) -> dict:
+        """The NV arguments of ``JointMiqp.update``: one NV's (3,) / scalar shapes for the
+        single-NV program, (K, 3) / (K,) for the K-NV one."""
+        if self.single:
+            return dict(x_nv=x_nv[0], alpha=alpha[0], nv_s_ref0=float(nv_s_ref0[0]))
+        return dict(x_nv=x_nv, alpha=alpha, nv_s_ref0=np.asarray(nv_s_ref0, float))
+
+    def _plan_nv_states(self, plan: Plan) -> np.ndarray:
+        """A plan's NV states as (K, N+1, 3)."""
+        xn = np.asarray(plan.nv_states, float)
+        return xn[None] if self.single else xn
+
+    def _nearest_nv(self, x_ego: np.ndarray, x_nv: np.ndarray | None) -> np.ndarray | None:
+        """The NV the safe stop reacts to: the right-lane NV nearest to the ego along the road
+        (None if any right-lane NV is unknown; the left lane is never entered).  Without a
+        right-lane NV, a stand-in far behind (nothing to brake for)."""
+        if x_nv is None:
+            return None
+        right = [i for i, lane in enumerate(self.nv_lanes) if lane == self.road.nv_lane]
+        if not right:
+            return np.array([float(x_ego[0]) - 1e6, 0.0, 0.0])
+        xs = np.asarray(x_nv, float)[right]
+        if not np.all(np.isfinite(xs)):
+            return None
+        return xs[int(np.argmin(np.abs(xs[:, 0] - float(x_ego[0]))))]
 
     def _safe_command(self, x_ego: np.ndarray, x_nv: np.ndarray | None = None
                       ) -> tuple[float, float]:
@@ -308,19 +378,19 @@ class AimpcController(LeafSystem):
             return f"solver's lane command {u_l:.4g} is not 0 or 1"
         return ""
 
-    def _obs_faults(self, context) -> tuple[str, ...]:
-        """Observation faults flagged on the ``obs_faults`` port at this step (from
-        ``NvObservationFaults``; unconnected: none)."""
+    def _obs_flags(self, context) -> np.ndarray:
+        """Observation-fault flags on the ``obs_faults`` port at this step, (K, kinds) bool
+        (from ``NvObservationFaults``, one per NV; unconnected: none)."""
         if not self._obs_faults_in.HasValue(context):
-            return ()
-        flags = self._obs_faults_in.Eval(context)
-        return tuple(n for n, f in zip(OBS_KINDS, flags) if f > 0.5)
+            return np.zeros((self.K, len(OBS_KINDS)), bool)
+        return np.asarray(self._obs_faults_in.Eval(context), float).reshape(self.K, -1) > 0.5
 
     def _shifted_if_feasible(self, prev: Plan | None, x_ego, x_nv) -> Plan | None:
         """The previous plan's inputs shifted one step and re-simulated from the measured states;
         returned only if every constraint of the (already updated) program holds to 1e-6."""
         if prev is None or not (np.all(np.isfinite(x_ego)) and np.all(np.isfinite(x_nv))):
             return None
+        x_nv = np.asarray(x_nv, float).reshape(self.K, 3)
         m = self.miqp
         x = m.shifted_guess(prev)
         plan = m.unpack(x, prev.t0 + m.dt)
@@ -328,16 +398,21 @@ class AimpcController(LeafSystem):
         xe[0] = x_ego
         for k in range(self.N):
             xe[k + 1] = m.models.Ad @ xe[k] + m.models.Bd @ plan.ego_inputs[k]
-        xn = np.empty_like(plan.nv_states)
-        xn[0] = x_nv
-        if self.mode == "joint":
-            for k in range(self.N):
-                xn[k + 1] = m.models.Ad_nv @ xn[k] + m.models.Bd_nv[:, 0] * plan.nv_inputs[k]
-        else:
-            xn[1:] = m.extrapolate(x_nv, self.mode)
+        xn = np.empty_like(self._plan_nv_states(plan))
+        un = np.asarray(plan.nv_inputs, float).reshape(self.K, -1)
+        for i in range(self.K):
+            xn[i, 0] = x_nv[i]
+            if self.mode == "joint":
+                for k in range(self.N):
+                    xn[i, k + 1] = m.models.Ad_nv @ xn[i, k] + m.models.Bd_nv[:, 0] * un[i, k]
+            else:
+                xn[i, 1:] = m.extrapolate(x_nv[i], self.mode)
         sl = m._slices
         x[sl["xe"]] = xe.T.reshape(-1)
-        x[sl["xn"]] = xn.T.reshape(-1)
+        if self.single:
+            x[sl["xn"]] = xn[0].T.reshape(-1)
+        else:
+            m.set_nv_states(x, xn)
         prog = m.prog
         if not prog.CheckSatisfied(prog.GetAllConstraints(), x, 1e-6):
             return None
@@ -359,8 +434,8 @@ class AimpcController(LeafSystem):
         for theta in SOFT_GAP_LEVELS:
             spacing = L + gap * np.minimum(1.0, theta + (1 - theta) * k / (SOFT_GAP_STEPS + 1))
             try:
-                upd = m.update(t, x_ego, x_nv, ul_applied, alpha, ego_s_ref0, nv_s_ref0,
-                               spacing_m=spacing)
+                upd = m.update(t, x_ego, ul_applied=ul_applied, ego_s_ref0=ego_s_ref0,
+                               spacing_m=spacing, **self._nv_args(x_nv, alpha, nv_s_ref0))
             except ValueError as exc:
                 notes.append(f"soft gap: {exc}")
                 return None
@@ -383,45 +458,54 @@ class AimpcController(LeafSystem):
         s = self._get(context)
         t = context.get_time()
         x_ego = np.asarray(self._ego_in.Eval(context), float)
-        x_nv = np.asarray(self._nv_in.Eval(context), float)
-        alpha = self._alpha(context)
+        x_nv = self._x_nv(context)        # (K, 3)
+        alpha = self._alpha(context)      # (K, 3)
         ul_applied = int(round(s.command[1]))
         plan, res, detail, solver_status = None, None, "", "not_solved"
         update = None
-        faults = self._obs_faults(context)
+        flags = self._obs_flags(context)  # (K, kinds)
+        faults = tuple(n for j, n in enumerate(OBS_KINDS) if flags[:, j].any())
+        held = flags[:, OBS_KINDS.index("obs_hold")]
         notes = []
         # The reference positions are fixed by the first *valid* observation (never by a NaN or
         # a stale one), backed off to t = 0 along the reference speed (see policy.references).
         ego_s_ref0 = first_reference(s.ego_s_ref0, x_ego, t, self.ego_mpc.v_ref_m_s)
-        nv_s_ref0 = first_reference(s.nv_s_ref0, None if "obs_hold" in faults else x_nv, t,
-                                    self.nv_v_ref_m_s)
+        prev_refs = ((s.nv_s_ref0,) if self.single else s.nv_s_ref0) or (None,) * self.K
+        nv_s_ref0 = [first_reference(prev_refs[i], None if held[i] else x_nv[i], t,
+                                     self.nv_v_refs[i]) for i in range(self.K)]
 
         predicted = False
-        if "obs_hold" in faults:  # stale, known from the (deterministic) schedule
-            x_nv = np.full(3, np.nan)
+        if held.any():  # stale, known from the (deterministic) schedule
+            x_nv[held] = np.nan
             notes.append("stale NV observation (obs_hold)")
-        if (not np.all(np.isfinite(x_nv)) and np.all(np.isfinite(x_ego))
-                and np.all(np.isfinite(alpha)) and s.plan is not None
+        missing = ~np.all(np.isfinite(x_nv), axis=1)
+        prev_nv = self._plan_nv_states(s.plan) if s.plan is not None else None
+        if (missing.any() and np.all(np.isfinite(x_ego))
+                and np.all(np.isfinite(alpha)) and prev_nv is not None
                 and s.predicted_run < MAX_PREDICTED_STEPS
-                and np.all(np.isfinite(s.plan.nv_states[1]))):
-            notes.append(f"non-finite NV observation {x_nv}: using the previous plan's "
-                         f"prediction {s.plan.nv_states[1]}")
-            x_nv = np.asarray(s.plan.nv_states[1], float).copy()
+                and np.all(np.isfinite(prev_nv[missing, 1]))):
+            shown = x_nv[0] if self.single else x_nv
+            notes.append(f"non-finite NV observation {shown}: using the previous plan's "
+                         f"prediction {prev_nv[0, 1] if self.single else prev_nv[missing, 1]}")
+            x_nv[missing] = prev_nv[missing, 1]
             predicted = True
         finite = (np.all(np.isfinite(x_ego)) and np.all(np.isfinite(x_nv))
                   and np.all(np.isfinite(alpha)))
-        if finite and nv_s_ref0 is None:
-            # The NV state is the plan's stand-in and no observation has been valid yet.
-            nv_s_ref0 = first_reference(None, x_nv, t, self.nv_v_ref_m_s)
+        if finite:
+            # An NV whose state is the plan's stand-in and had no valid observation yet.
+            nv_s_ref0 = [first_reference(r, x_nv[i], t, self.nv_v_refs[i]) if r is None else r
+                         for i, r in enumerate(nv_s_ref0)]
         if finite:
             try:
-                update = self.miqp.update(t, x_ego, x_nv, ul_applied, alpha, ego_s_ref0,
-                                          nv_s_ref0)
+                update = self.miqp.update(t, x_ego, ul_applied=ul_applied,
+                                          ego_s_ref0=ego_s_ref0,
+                                          **self._nv_args(x_nv, alpha, nv_s_ref0))
             except ValueError as exc:
                 finite = False
                 notes.append(str(exc))
         else:
-            notes.append(f"non-finite input: ego {x_ego}, nv {x_nv}, alpha {alpha}")
+            shown = (x_nv[0], alpha[0]) if self.single else (x_nv, alpha)
+            notes.append(f"non-finite input: ego {x_ego}, nv {shown[0]}, alpha {shown[1]}")
         if finite:
             guess = (self.miqp.shifted_guess(s.plan)
                      if (self.warm_start and s.plan is not None) else None)
@@ -467,7 +551,7 @@ class AimpcController(LeafSystem):
         if plan is not None:
             command = (float(plan.ego_inputs[0, 0]), float(plan.ego_inputs[0, 1]))
         else:
-            command = self._safe_command(x_ego, x_nv)
+            command = self._safe_command(x_ego, self._nearest_nv(x_ego, x_nv))
         if res is not None and res.detail:
             notes.append(res.detail)
         detail = "; ".join(notes)
@@ -480,10 +564,10 @@ class AimpcController(LeafSystem):
             nodes=int(res.nodes) if res is not None else 0,
             cost=float(res.get_optimal_cost()) if usable else math.nan,
             command=command, detail=detail, faults=faults, miqp_update=update,
-            nv_plan=(tuple(map(tuple, np.asarray(plan.nv_states, float)))
-                     if plan is not None else ()))
+            nv_plan=(_nested(np.asarray(plan.nv_states, float)) if plan is not None else ()))
         new = ControllerState(command=command, plan=plan if plan is not None else None,
-                              record=record, ego_s_ref0=ego_s_ref0, nv_s_ref0=nv_s_ref0,
+                              record=record, ego_s_ref0=ego_s_ref0,
+                              nv_s_ref0=nv_s_ref0[0] if self.single else tuple(nv_s_ref0),
                               predicted_run=s.predicted_run + 1 if predicted else 0)
         state.get_mutable_abstract_state(self._state_index).set_value(new)
 
@@ -493,7 +577,7 @@ class AimpcController(LeafSystem):
 
     def _plan_or_hold(self, context, which: str) -> np.ndarray:
         s = self._get(context)
-        n = 5 if which == "ego" else 3
+        n = 5 if which == "ego" else 3 * self.K
         if s.plan is None:
             return np.full((self.N + 1) * n, np.nan)
         arr = s.plan.ego_states if which == "ego" else s.plan.nv_states

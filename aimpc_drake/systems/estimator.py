@@ -114,12 +114,14 @@ class NvWeightEstimator(LeafSystem):
         self.DeclareStateOutputPort("estimator_status", self._status_index)
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario, **kwargs) -> "NvWeightEstimator":
-        """The estimator for a Scenario: ``vehicle``, ``dt_s``, ``estimator``, ``nv_mpc``
-        (horizon and keep-out of the receding-horizon fit), ``nv_v_ref`` (``nv_mpc.v_ref_m_s``,
-        or the NV's initial speed when that is None) and ``road.nv_lane``."""
+    def from_scenario(cls, scenario: Scenario, nv: int = 0, **kwargs) -> "NvWeightEstimator":
+        """The estimator of NV ``nv`` (0 = NV 1) of a Scenario: ``vehicle``, ``dt_s``,
+        ``estimator``, ``nv_mpc`` (horizon and keep-out of the receding-horizon fit), the NV's
+        reference speed (``scenario.nv_v_ref_of(nv)``; NV 1: ``nv_mpc.v_ref_m_s``, or its
+        initial speed when that is None) and its lane (NV 1 of a single-NV scenario:
+        ``road.nv_lane``).  The fit does not model a follower's leader rows (issue 11)."""
         return cls(scenario.vehicle, scenario.dt_s, scenario.estimator, scenario.nv_mpc,
-                   scenario.nv_v_ref, scenario.road.nv_lane, **kwargs)
+                   scenario.nv_v_ref_of(nv), scenario.nv_specs()[nv].lane, **kwargs)
 
     @property
     def r(self) -> int:

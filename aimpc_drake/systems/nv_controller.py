@@ -53,7 +53,8 @@ class NvQcqpController(LeafSystem):
         solver: QCQP solver choice passed to :class:`~aimpc_drake.formulations.nv_qcqp.NvQcqp`.
         name: the system's name (unique in a diagram).  From a Scenario: :meth:`from_scenario`.
 
-    Input ports: ``nv_state`` (3: s m, v m/s, a m/s^2), ``ego_state`` (5: s, v, a, l, r_l).
+    Input ports: ``nv_state`` (3: s m, v m/s, a m/s^2), ``ego_state`` (5: s, v, a, l, r_l),
+    and with ``leader=True`` ``leader_state`` (3: the leader NV's s, v, a; K NVs, issue 11).
     Output ports: ``u`` (1: acceleration command m/s^2, held), ``nv_status`` (3: [code, ...],
     code in ``STATUS_CODES``).
 
@@ -66,17 +67,21 @@ class NvQcqpController(LeafSystem):
     """
 
     def __init__(self, vehicle: VehicleParams, nv_mpc: NvMpcParams, nv_v_ref_m_s: float,
-                 nv_lane: float, dt_s: float, *, solver: str = "auto",
+                 nv_lane: float, dt_s: float, *, solver: str = "auto", leader: bool = False,
                  name: str = "nv_controller") -> None:
         super().__init__()
         self.set_name(name)
         self._dt = float(dt_s)
         self._v_ref = float(nv_v_ref_m_s)
-        self._qcqp = NvQcqp(vehicle, nv_mpc, self._v_ref, 0.0, nv_lane, solver=solver)
+        self._qcqp = NvQcqp(vehicle, nv_mpc, self._v_ref, 0.0, nv_lane, solver=solver,
+                            leader=leader)
         self._T = nv_mpc.T
         self.Plan = plan_view(self._T)
         self._nv_port = self.DeclareVectorInputPort("nv_state", BasicVector(3))
         self._ego_port = self.DeclareVectorInputPort("ego_state", BasicVector(5))
+        # A follower NV (K NVs): its leader's state; the QCQP keeps L + follow_gap behind it.
+        self._leader_port = (self.DeclareVectorInputPort("leader_state", BasicVector(3))
+                             if leader else None)
         self._u_index = self.DeclareDiscreteState(np.zeros(1))
         self._status_index = self.DeclareDiscreteState(np.zeros(3))
         self._plan_index = self.DeclareDiscreteState(np.zeros(2 + self._T))
@@ -85,11 +90,15 @@ class NvQcqpController(LeafSystem):
         self.DeclareStateOutputPort("nv_status", self._status_index)
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario, **kwargs) -> "NvQcqpController":
-        """The NV controller of a Scenario: ``vehicle``, ``nv_mpc``, ``nv_v_ref``,
-        ``road.nv_lane`` and ``dt_s``."""
-        return cls(scenario.vehicle, scenario.nv_mpc, scenario.nv_v_ref, scenario.road.nv_lane,
-                   scenario.dt_s, **kwargs)
+    def from_scenario(cls, scenario: Scenario, nv: int = 0, **kwargs) -> "NvQcqpController":
+        """The controller of NV ``nv`` (0 = NV 1) of a Scenario: ``vehicle``, ``nv_mpc`` with
+        that NV's weights and reference speed (``scenario.nv_mpc_of(nv)``), its lane, ``dt_s``,
+        and a ``leader_state`` input if it follows another NV (``scenario.nv_leaders()``).
+        For a single-NV scenario: ``nv_mpc``, ``nv_v_ref``, ``road.nv_lane``, no leader."""
+        spec = scenario.nv_specs()[nv]
+        kwargs.setdefault("leader", scenario.nv_leaders()[nv] >= 0)
+        return cls(scenario.vehicle, scenario.nv_mpc_of(nv), scenario.nv_v_ref_of(nv),
+                   spec.lane, scenario.dt_s, **kwargs)
 
     @property
     def qcqp(self) -> NvQcqp:
@@ -113,8 +122,11 @@ class NvQcqpController(LeafSystem):
             s_ref0 = float(p.s_ref0_m)
             u_prev = values[2:]
             u_guess = np.append(u_prev[1:], u_prev[-1])  # shift by one step
+        leader = (np.asarray(self._leader_port.Eval(context), dtype=float)
+                  if self._leader_port is not None else None)
         sol = self._qcqp.solve(x_nv, t, ego, u_guess=u_guess,
-                               s_ref0=s_ref0 if np.isfinite(s_ref0) else 0.0)
+                               s_ref0=s_ref0 if np.isfinite(s_ref0) else 0.0,
+                               leader_state0=leader)
         if np.all(np.isfinite(sol.u)):
             values[2:] = sol.u
         plan.set_value(values)

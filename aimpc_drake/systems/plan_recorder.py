@@ -25,9 +25,10 @@ from pydrake.systems.framework import LeafSystem
 @dataclass(frozen=True)
 class RecordedPlans:
     t: np.ndarray      # (K,) step times t_k
-    alpha: np.ndarray  # (K, 3) alpha used at t_k (NaN where none is connected)
-    ego: np.ndarray    # (K, N+1, 5) the ego plan made at t_k
-    nv: np.ndarray     # (K, N+1, 3) the NV prediction made at t_k
+    alpha: np.ndarray  # (steps, 3 n_nv) alpha used at t_k (NaN where none is connected)
+    ego: np.ndarray    # (steps, N+1, 5) the ego plan made at t_k
+    nv: np.ndarray     # (steps, N+1, 3) the NV prediction made at t_k; (steps, n_nv, N+1, 3)
+                       # for n_nv > 1 NVs
 
 
 @dataclass(frozen=True)
@@ -44,21 +45,22 @@ class _Log:
 
 
 class PlanRecorder(LeafSystem):
-    def __init__(self, N: int, dt_s: float):
+    def __init__(self, N: int, dt_s: float, n_nv: int = 1):
         super().__init__()
         self.N = int(N)
+        self.K = K = int(n_nv)
         self._ego_in = self.DeclareVectorInputPort("ego_plan", (self.N + 1) * 5)
-        self._nv_in = self.DeclareVectorInputPort("nv_plan", (self.N + 1) * 3)
-        self._alpha_in = self.DeclareVectorInputPort("alpha", 3)
+        self._nv_in = self.DeclareVectorInputPort("nv_plan", (self.N + 1) * 3 * K)
+        self._alpha_in = self.DeclareVectorInputPort("alpha", 3 * K)
         self._state = self.DeclareAbstractState(AbstractValue.Make(_Log()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(dt_s, 0.0, self._record)
 
     def _record(self, context, state) -> None:
         r = context.get_abstract_state(self._state).get_value()
         a = (np.asarray(self._alpha_in.Eval(context), float).copy()
-             if self._alpha_in.HasValue(context) else np.full(3, np.nan))
+             if self._alpha_in.HasValue(context) else np.full(3 * self.K, np.nan))
         ego = np.asarray(self._ego_in.Eval(context), float).reshape(self.N + 1, 5).copy()
-        nv = np.asarray(self._nv_in.Eval(context), float).reshape(self.N + 1, 3).copy()
+        nv = self._nv(self._nv_in.Eval(context))
         for arr in (a, ego, nv):
             arr.flags.writeable = False
         new = _Log(r.t + (float(context.get_time()),), r.alpha + (a,), r.ego_prev + (ego,),
@@ -70,10 +72,15 @@ class PlanRecorder(LeafSystem):
         """The per-step plans; ``*_plan_now``: the controller's plan outputs at the end of the
         run (the plans of the last step)."""
         r = context.get_abstract_state(self._state).get_value()
-        K, n1 = len(r.t), self.N + 1
-        if K == 0:
-            return RecordedPlans(np.zeros(0), np.zeros((0, 3)), np.zeros((0, n1, 5)),
-                                 np.zeros((0, n1, 3)))
+        n, n1 = len(r.t), self.N + 1
+        if n == 0:
+            return RecordedPlans(np.zeros(0), np.zeros((0, 3 * self.K)), np.zeros((0, n1, 5)),
+                                 np.zeros((0, n1, 3) if self.K == 1 else (0, self.K, n1, 3)))
         ego = np.array(r.ego_prev[1:] + (np.asarray(ego_plan_now, float).reshape(n1, 5),))
-        nv = np.array(r.nv_prev[1:] + (np.asarray(nv_plan_now, float).reshape(n1, 3),))
+        nv = np.array(r.nv_prev[1:] + (self._nv(nv_plan_now),))
         return RecordedPlans(np.array(r.t), np.array(r.alpha), ego, nv)
+
+    def _nv(self, flat) -> np.ndarray:
+        """The NV plan port as (N+1, 3) for one NV, (K, N+1, 3) for K."""
+        shape = (self.N + 1, 3) if self.K == 1 else (self.K, self.N + 1, 3)
+        return np.asarray(flat, float).reshape(shape).copy()

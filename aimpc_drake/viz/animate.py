@@ -21,6 +21,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
+from .plotting import nv_tracks  # noqa: E402
+
 FORMATS = (".gif", ".mp4")
 EGO_COLOR, NV_COLOR = "tab:blue", "tab:red"
 RAMP_END_COLOR = "darkorange"
@@ -72,6 +74,10 @@ def _alpha_text(run, k: int) -> str:
         return ""
     a = run.plan_alpha[k]
     kind = "imputed" if run.method == "aimpc" else "fixed"
+    if len(a) > 3:  # K NVs: one triple each
+        return f"{kind} NV weights used (a_s, a_v, a_a): " + "  ".join(
+            f"NV {i + 1} ({a[3 * i]:.2f}, {a[3 * i + 1]:.2f}, {a[3 * i + 2]:.2f})"
+            for i in range(len(a) // 3))
     return f"{kind} NV weights used (a_s, a_v, a_a) = ({a[0]:.2f}, {a[1]:.2f}, {a[2]:.2f})"
 
 
@@ -89,19 +95,21 @@ class _Scene:
         sc = run.scenario
         self.W = W = sc.road.lane_width_m
         self.veh = sc.vehicle
-        self.y_nv = sc.road.nv_lane * W
+        self.tracks = tracks = nv_tracks(run)
+        self.y_nv = [lane * W for _, _, lane, _, _ in tracks]
+        nv_s = np.array([x[:, 0] for _, _, _, x, _ in tracks])  # (K, n)
         w, h = FRAME_PX
         self.fig = fig = plt.figure(figsize=(w / dpi, h / dpi), dpi=dpi)
         # The window's width is fixed for the whole run (the cars' largest spread plus the
         # margins), and the axes' height matches it at equal scale: no rescaling between frames.
-        spread = float(np.max(np.abs(run.ego[:, 0] - run.nv[:, 0])))
+        spread = float(np.max(np.abs(run.ego[None, :, 0] - nv_s)))
         self.view_m = spread + VIEW_BEHIND_M + VIEW_AHEAD_M
         self.y_lim = (-0.5 * W - 0.6, 2.5 * W + 0.6)
         ax_h = AX_WIDTH * w * (self.y_lim[1] - self.y_lim[0]) / self.view_m / h
         self.ax = ax = fig.add_axes((AX_LEFT, AX_BOTTOM, AX_WIDTH, ax_h))
         self.ax_top = AX_BOTTOM + ax_h
-        s_lo = min(run.ego[:, 0].min(), run.nv[:, 0].min()) - VIEW_BEHIND_M - 10
-        s_hi = max(run.ego[:, 0].max(), run.nv[:, 0].max()) + VIEW_AHEAD_M + 10
+        s_lo = min(run.ego[:, 0].min(), nv_s.min()) - VIEW_BEHIND_M - 10
+        s_hi = max(run.ego[:, 0].max(), nv_s.max()) + VIEW_AHEAD_M + 10
         end = sc.road.ramp_end_m
         # Road surface: main lanes everywhere, the acceleration lane up to its end.
         ax.fill_between([s_lo, s_hi], 0.5 * W, 2.5 * W, color=ROAD_COLOR, lw=0, zorder=0)
@@ -121,19 +129,22 @@ class _Scene:
         ax.tick_params(axis="x", labelsize=7, pad=1)
         L, Wc = self.veh.length_m, self.veh.width_m
         self.trail_ego, = ax.plot([], [], color=EGO_COLOR, lw=1, alpha=0.35, zorder=2)
-        self.trail_nv, = ax.plot([], [], color=NV_COLOR, lw=1, alpha=0.35, zorder=2)
+        self.trail_nv = [ax.plot([], [], color=c, lw=1, alpha=0.35, zorder=2)[0]
+                         for _, c, _, _, _ in tracks]
         self.plan_ego, = ax.plot([], [], "o--", color=EGO_COLOR, ms=2.5, lw=1.2, zorder=3,
                                  label="ego plan at the latest step")
-        # The predicted NV: its footprint at each predicted step (outlines, to scale).
-        self.plan_nv = [ax.add_patch(Rectangle((0, 0), L, Wc, fill=False, ec=NV_COLOR, lw=0.7,
-                                               alpha=0.8, zorder=3, visible=False))
-                        for _ in range(run.scenario.ego_mpc.N + 1)]
+        # Each predicted NV: its footprint at each predicted step (outlines, to scale).
+        self.plan_nv = [[ax.add_patch(Rectangle((0, 0), L, Wc, fill=False, ec=c, lw=0.7,
+                                                alpha=0.8, zorder=3, visible=False))
+                         for _ in range(run.scenario.ego_mpc.N + 1)] for _, c, _, _, _ in tracks]
         self.box_ego = ax.add_patch(Rectangle((0, 0), L, Wc, color=EGO_COLOR, zorder=4))
-        self.box_nv = ax.add_patch(Rectangle((0, 0), L, Wc, color=NV_COLOR, zorder=4))
+        self.box_nv = [ax.add_patch(Rectangle((0, 0), L, Wc, color=c, zorder=4))
+                       for _, c, _, _, _ in tracks]
         self.lab_ego = ax.text(0, 0, "ego", color="white", fontsize=6, ha="center",
                                va="center", zorder=5, fontweight="bold")
-        self.lab_nv = ax.text(0, 0, "NV", color="white", fontsize=6, ha="center",
-                              va="center", zorder=5, fontweight="bold")
+        self.lab_nv = [ax.text(0, 0, name, color="white", fontsize=6, ha="center",
+                               va="center", zorder=5, fontweight="bold")
+                       for name, _, _, _, _ in tracks]
         handles = [ax.lines[0], self.plan_ego,
                    Rectangle((0, 0), 1, 1, fill=False, ec=NV_COLOR, lw=0.7)]
         ax.legend(handles, [h.get_label() for h in handles[:2]]
@@ -142,7 +153,8 @@ class _Scene:
                   borderaxespad=0.1)
         m = run.metrics
         if m.merged:
-            outcome = f"merged {m.merge_position} the NV at t = {m.merge_time_s:.2f} s"
+            where = m.merge_gap or f"{m.merge_position} the NV"
+            outcome = f"merged {where} at t = {m.merge_time_s:.2f} s"
         else:
             outcome = "unable to merge"
         if m.collision:
@@ -156,24 +168,28 @@ class _Scene:
         run, W = self.run, self.W
         i = int(np.argmin(np.abs(run.t - t)))
         se, ye = run.ego[i, 0], run.ego[i, 3] * W
-        sn = run.nv[i, 0]
         L, Wc = self.veh.length_m, self.veh.width_m
         self.box_ego.set_xy((se - L / 2, ye - Wc / 2))
-        self.box_nv.set_xy((sn - L / 2, self.y_nv - Wc / 2))
         self.lab_ego.set_position((se, ye))
-        self.lab_nv.set_position((sn, self.y_nv))
         self.trail_ego.set_data(run.ego[: i + 1, 0], run.ego[: i + 1, 3] * W)
-        self.trail_nv.set_data(run.nv[: i + 1, 0], np.full(i + 1, self.y_nv))
+        for j, (_, _, _, x, _) in enumerate(self.tracks):
+            self.box_nv[j].set_xy((x[i, 0] - L / 2, self.y_nv[j] - Wc / 2))
+            self.lab_nv[j].set_position((x[i, 0], self.y_nv[j]))
+            self.trail_nv[j].set_data(x[: i + 1, 0], np.full(i + 1, self.y_nv[j]))
+        # The nearest NV (along the road) sets the window with the ego.
+        sn = min((x[i, 0] for _, _, _, x, _ in self.tracks), key=lambda v: abs(v - se))
         k = _step_index(run.plan_t, t)
         if 0 <= k < len(run.ego_plans) and np.all(np.isfinite(run.ego_plans[k])):
             self.plan_ego.set_data(run.ego_plans[k][:, 0], run.ego_plans[k][:, 3] * W)
         else:
             self.plan_ego.set_data([], [])
         nv_ok = 0 <= k < len(run.nv_plans) and np.all(np.isfinite(run.nv_plans[k]))
-        for j, box in enumerate(self.plan_nv):
-            box.set_visible(bool(nv_ok) and j > 0)  # j = 0 is where the NV is now
-            if nv_ok and j > 0:
-                box.set_xy((run.nv_plans[k][j, 0] - L / 2, self.y_nv - Wc / 2))
+        plans = (run.nv_plans[k].reshape(len(self.tracks), -1, 3) if nv_ok else None)
+        for n, boxes in enumerate(self.plan_nv):
+            for j, box in enumerate(boxes):
+                box.set_visible(bool(nv_ok) and j > 0)  # j = 0 is where the NV is now
+                if nv_ok and j > 0:
+                    box.set_xy((plans[n][j, 0] - L / 2, self.y_nv[n] - Wc / 2))
         lo = min(se, sn) - VIEW_BEHIND_M
         self.ax.set_xlim(lo, lo + self.view_m)
         self.txt_time.set_text(f"t = {t:5.2f} s   {_status_text(run, k)}")

@@ -15,6 +15,17 @@ EGO_COLOR, NV_COLOR = "tab:blue", "tab:red"
 RAMP_END_COLOR = "darkorange"   # the end of the acceleration lane (not a shade of grey)
 FALLBACK_COLOR = "darkorange"   # steps that were not solved to a proven optimum
 SOLVED = ("optimal", "time_limit_incumbent")
+NV_COLORS = ("tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
+
+
+def nv_tracks(run) -> list[tuple[str, str, float, np.ndarray, np.ndarray]]:
+    """Every NV of a run as (label, colour, lane, dense log (n, 3), command (n,)), NV 1 first;
+    one NV: the label "NV" in ``NV_COLOR``."""
+    sc = run.scenario
+    if not len(run.nvs):
+        return [("NV", NV_COLOR, float(sc.road.nv_lane), run.nv, run.nv_u)]
+    return [(f"NV {i + 1}", NV_COLORS[i % len(NV_COLORS)], float(n.lane), run.nvs[i],
+             run.nv_us[i]) for i, n in enumerate(sc.nv_specs())]
 
 
 def draw_road(ax, scenario, s_max: float) -> None:
@@ -43,16 +54,18 @@ def top_view(ax, run, n_snapshots: int = 6, subtitle: str = "") -> None:
     may overlap without touching in time: the labels say when), ego labels above the ego, NV
     labels below the NV."""
     sc, W, veh = run.scenario, run.scenario.road.lane_width_m, run.scenario.vehicle
-    s_max = max(run.ego[:, 0].max(), run.nv[:, 0].max()) + 10
+    tracks = nv_tracks(run)
+    s_max = max(run.ego[:, 0].max(), *(x[:, 0].max() for _, _, _, x, _ in tracks)) + 10
     draw_road(ax, sc, s_max)
     ax.plot(run.ego[:, 0], run.ego[:, 3] * W, color=EGO_COLOR, label="ego", lw=1)
-    ax.plot(run.nv[:, 0], np.full(len(run.nv), sc.road.nv_lane * W), color=NV_COLOR, label="NV",
-            lw=1)
+    for label, color, lane, x, _ in tracks:
+        ax.plot(x[:, 0], np.full(len(x), lane * W), color=color, label=label, lw=1)
     idx = np.linspace(0, len(run.t) - 1, n_snapshots).astype(int)
     box = dict(boxstyle="round,pad=0.1", fc="white", ec="none", alpha=0.85)
     for j, i in enumerate(idx):
-        for s, y, c, dy, va in ((run.ego[i, 0], run.ego[i, 3] * W, EGO_COLOR, 1, "bottom"),
-                                (run.nv[i, 0], sc.road.nv_lane * W, NV_COLOR, -1, "top")):
+        cars = [(run.ego[i, 0], run.ego[i, 3] * W, EGO_COLOR, 1, "bottom")]
+        cars += [(x[i, 0], lane * W, color, -1, "top") for _, color, lane, x, _ in tracks]
+        for s, y, c, dy, va in cars:
             ax.add_patch(Rectangle((s - veh.length_m / 2, y - veh.width_m / 2), veh.length_m,
                                    veh.width_m, fill=False, ec=c, lw=1.3, zorder=3))
             ax.annotate(f"{run.t[i]:.1f}s", (s, y + dy * (veh.width_m / 2 + 0.15)),
@@ -62,12 +75,13 @@ def top_view(ax, run, n_snapshots: int = 6, subtitle: str = "") -> None:
         ii = [int(np.argmin(np.abs(run.t - t))) for t in fb]
         ax.plot(run.ego[ii, 0], run.ego[ii, 3] * W, "x", color=FALLBACK_COLOR, ms=7, mew=2,
                 zorder=5, label="ego at a fallback step")
-    ax.set_xlim(min(run.ego[0, 0], run.nv[0, 0]) - 8, s_max)
+    ax.set_xlim(min(run.ego[0, 0], *(x[0, 0] for _, _, _, x, _ in tracks)) - 8, s_max)
     ax.set_ylim(-0.5 * W - 0.5, 2.5 * W + 0.5)
     ax.set_xlabel("s [m]")
     ax.set_ylabel("lateral [m]")
     m = run.metrics
-    outcome = (f"merged {m.merge_position} at {m.merge_time_s:.2f} s" if m.merged
+    where = m.merge_gap or m.merge_position
+    outcome = (f"merged {where} at {m.merge_time_s:.2f} s" if m.merged
                else "unable to merge")
     ax.set_title(f"Scenario {sc.name}, {run.method}: {outcome}"
                  + (", COLLISION" if m.collision else "")
@@ -78,16 +92,18 @@ def top_view(ax, run, n_snapshots: int = 6, subtitle: str = "") -> None:
 def time_plots(axes, run) -> None:
     t, tau = run.t, run.scenario.vehicle.tau_s
     jerk = (run.command[:, 0] - run.ego[:, 2]) / tau
-    nv_jerk = (run.nv_u - run.nv[:, 2]) / tau
+    tracks = nv_tracks(run)
     series = [
-        ("speed [m/s]", run.ego[:, 1], run.nv[:, 1]),
-        ("acceleration [m/s²]", run.ego[:, 2], run.nv[:, 2]),
-        ("jerk [m/s³]", jerk, nv_jerk),
-        ("lane position [lane]", run.ego[:, 3], np.full_like(t, run.scenario.road.nv_lane)),
+        ("speed [m/s]", run.ego[:, 1], [x[:, 1] for _, _, _, x, _ in tracks]),
+        ("acceleration [m/s²]", run.ego[:, 2], [x[:, 2] for _, _, _, x, _ in tracks]),
+        ("jerk [m/s³]", jerk, [(u - x[:, 2]) / tau for _, _, _, x, u in tracks]),
+        ("lane position [lane]", run.ego[:, 3],
+         [np.full_like(t, lane) for _, _, lane, _, _ in tracks]),
     ]
-    for ax, (label, e, n) in zip(axes, series):
+    for ax, (label, e, ns) in zip(axes, series):
         ax.plot(t, e, color=EGO_COLOR, label="ego")
-        ax.plot(t, n, color=NV_COLOR, label="NV")
+        for (name, color, _, _, _), n in zip(tracks, ns):
+            ax.plot(t, n, color=color, label=name)
         ax.set_ylabel(label, fontsize=8)
         ax.grid(alpha=0.3)
     for t_fb in _fallback_times(run):

@@ -1,0 +1,109 @@
+"""K-NV scenarios (issue 11): the ``nvs`` schema, its validation, the built-in scenarios."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from aimpc_drake.params import (NV_COUNT_RANGE, NvSpec, Scenario, load_scenario,
+                                scenario_from_dict)
+from aimpc_drake.systems.ego_controller import single_nv_program
+
+from tests.helpers import REPO_ROOT
+
+
+def nv(offset, lane=1, v0=12.0, q=(0.0, 0.5, 0.5)):
+    return {"lane": lane, "offset_m": offset, "v0_m_s": v0, "q": list(q)}
+
+
+@pytest.mark.parametrize("name", ["A", "B", "C"])
+def test_single_nv_files_unchanged(name):
+    sc = load_scenario(name)
+    assert sc.nvs == () and sc.n_nv == 1 and single_nv_program(sc)
+    (spec,) = sc.nv_specs()
+    assert (spec.lane, spec.offset_m, spec.v0_m_s, spec.q, spec.v_ref_m_s) == (
+        sc.road.nv_lane, sc.initial.nv_offset_m, sc.initial.nv_v0_m_s, tuple(sc.nv_mpc.q),
+        sc.nv_mpc.v_ref_m_s)
+    assert sc.nv_leaders() == (-1,)
+
+
+def test_one_nv_list_means_the_single_nv_fields():
+    a = load_scenario("A")
+    b = scenario_from_dict({"name": "A", "initial": {"ego_v0_m_s": 10.0},
+                            "nvs": [nv(0.0, v0=12.0, q=(0.0, 1.0, 0.0))]})
+    assert b.initial == a.initial and b.nv_mpc == a.nv_mpc
+    assert single_nv_program(b) and b.n_nv == 1
+
+
+@pytest.mark.parametrize("name, K, leaders, lanes", [
+    ("gap", 2, (-1, 0), (1, 1)),
+    ("platoon", 3, (-1, 0, 1), (1, 1, 1)),
+    ("two_lanes", 2, (-1, -1), (1, 2)),
+])
+def test_builtin_knv_scenarios(name, K, leaders, lanes):
+    sc = load_scenario(name)
+    assert sc.n_nv == K and sc.nv_leaders() == leaders and not single_nv_program(sc)
+    assert tuple(n.lane for n in sc.nv_specs()) == lanes
+    first = sc.nv_specs()[0]
+    assert (sc.initial.nv_offset_m, sc.initial.nv_v0_m_s, tuple(sc.nv_mpc.q)) == (
+        first.offset_m, first.v0_m_s, first.q)
+    # Same-lane NVs front to back, at least a car length apart (validated).
+    for i, j in enumerate(leaders):
+        if j >= 0:
+            assert sc.nv_specs()[j].offset_m - sc.nv_specs()[i].offset_m >= sc.vehicle.length_m
+
+
+def test_six_nvs_accepted_and_leaders_per_lane():
+    items = [nv(40.0 - 10 * i) for i in range(4)] + [nv(5.0, lane=2), nv(-20.0, lane=2)]
+    sc = scenario_from_dict({"nvs": items})
+    assert sc.n_nv == NV_COUNT_RANGE[1] == 6
+    assert sc.nv_leaders() == (-1, 0, 1, 2, -1, 4)
+    assert sc.nv_mpc_of(3).q == (0.0, 0.5, 0.5) and sc.nv_v_ref_of(3) == 16.0
+
+
+def test_replace_of_nv1_fields_moves_nv1():
+    sc = load_scenario("platoon")
+    moved = sc.replace(initial={"nv_v0_m_s": 9.0}, nv_mpc={"q": (1.0, 0.0, 0.0)})
+    assert moved.nvs[0].v0_m_s == 9.0 and moved.nvs[0].q == (1.0, 0.0, 0.0)
+    assert moved.nvs[1:] == sc.nvs[1:]
+
+
+@pytest.mark.parametrize("data, message", [
+    ({"nvs": []}, "nvs must be a list of 1 to 6"),
+    ({"nvs": [nv(60.0 - 9 * i) for i in range(7)]}, "nvs must be a list of 1 to 6"),
+    ({"nvs": "abc"}, "nvs must be a list"),
+    ({"nvs": [nv(0.0), nv(3.0)]}, "nvs[1].offset_m = 3.0 is out of range: allowed < nvs[0]"),
+    ({"nvs": [nv(0.0), nv(-2.0)]}, "nvs[1].offset_m = -2.0 is out of range: allowed <= nvs[0]"
+                                   ".offset_m - L"),
+    ({"nvs": [nv(0.0), nv(-10.0, lane=3)]}, "nvs[1].lane = 3 is out of range"),
+    ({"nvs": [nv(0.0), {"offset": 1.0}]}, "unknown key(s) in 'nvs[1]': offset"),
+    ({"nvs": [nv(0.0, q=(1.0, 1.0, 1.0))]}, "nvs[0].q = (1.0, 1.0, 1.0) is out of range"),
+    ({"nvs": [nv(0.0, v0=37.0)]}, "initial.nv_v0_m_s = 37.0 is out of range"),
+    ({"nvs": [nv(0.0), nv(-10.0, v0=37.0)]}, "nvs[1].v0_m_s = 37.0 is out of range"),
+    ({"nvs": [nv(0.0)], "initial": {"nv_offset_m": 5.0}},
+     "initial.nv_offset_m = 5.0 contradicts nvs[0] (NV 1) = 0.0"),
+    ({"nvs": [nv(0.0)], "nv_mpc": {"q": [1.0, 0.0, 0.0]}}, "nv_mpc.q = [1.0, 0.0, 0.0] "
+                                                           "contradicts nvs[0]"),
+])
+def test_bad_nvs_one_line_errors(data, message):
+    with pytest.raises(ValueError) as exc:
+        scenario_from_dict(data)
+    assert message in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_scenario_constructed_directly_is_validated():
+    with pytest.raises(ValueError, match="nvs\\[0\\]"):
+        Scenario(nvs=(NvSpec(offset_m=3.0),))   # NV 1 disagrees with initial.nv_offset_m
+
+
+def test_cli_bad_nv_list_exits_2(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("nvs:\n  - {offset_m: 0.0}\n  - {offset_m: 2.0}\n")
+    proc = subprocess.run([sys.executable, "-m", "aimpc_drake.cli", "run", "--scenario",
+                           str(path), "--json"], capture_output=True, text=True, cwd=REPO_ROOT,
+                          timeout=120)
+    assert proc.returncode == 2 and proc.stdout == ""
+    err = proc.stderr.strip().splitlines()
+    assert len(err) == 1 and "nvs[1].offset_m = 2.0" in err[0]
