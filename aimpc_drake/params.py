@@ -781,6 +781,8 @@ def _nvs_from_list(items: Any, sections: Mapping[str, Any], kwargs: dict) -> dic
     """``nvs:`` -> {"nvs": (NvSpec, ...), "initial": ..., "nv_mpc": ...}: NV 1's fields are also
     the single-NV fields; giving one of those with another value is refused (one place only)."""
     lo, hi = NV_COUNT_RANGE
+    if items is None or (isinstance(items, (list, tuple)) and not items):
+        return {}   # no list: the single NV of initial / nv_mpc (what a dumped Scenario has)
     if not isinstance(items, (list, tuple)) or not lo <= len(items) <= hi:
         raise ValueError(f"nvs must be a list of {lo} to {hi} NV entries (lane, offset_m, "
                          f"v0_m_s, q, v_ref_m_s), got {short_repr(items)}")

@@ -55,6 +55,12 @@ def test_builtin_knv_scenarios(name, K, leaders, lanes):
             assert sc.nv_specs()[j].offset_m - sc.nv_specs()[i].offset_m >= sc.vehicle.length_m
 
 
+@pytest.mark.parametrize("empty", [[], None])
+def test_an_empty_list_is_the_single_nv(empty):
+    """What a dumped single-NV Scenario carries (``nvs: []``) loads back to it."""
+    assert scenario_from_dict({"nvs": empty}) == scenario_from_dict({})
+
+
 def test_six_nvs_accepted_and_leaders_per_lane():
     items = [nv(40.0 - 10 * i) for i in range(4)] + [nv(5.0, lane=2), nv(-20.0, lane=2)]
     sc = scenario_from_dict({"nvs": items})
@@ -71,7 +77,6 @@ def test_replace_of_nv1_fields_moves_nv1():
 
 
 @pytest.mark.parametrize("data, message", [
-    ({"nvs": []}, "nvs must be a list of 1 to 6"),
     ({"nvs": [nv(60.0 - 9 * i) for i in range(7)]}, "nvs must be a list of 1 to 6"),
     ({"nvs": "abc"}, "nvs must be a list"),
     ({"nvs": [nv(0.0), nv(3.0)]}, "nvs[1].offset_m = 3.0 is out of range: allowed < nvs[0]"),

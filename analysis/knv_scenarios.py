@@ -1,0 +1,83 @@
+"""The K-NV scenarios of issue 11 (``gap``, ``platoon``, ``two_lanes``) with every method: the
+README's table and one figure per scenario.
+
+Each scenario x method is one closed loop (``aimpc_drake.simulate.run_closed_loop``, the same
+code as ``aimpc run``), with the per-step wall-clock limit given by ``--time-limit`` (default
+600 s: effectively none, so the outcome does not depend on the machine's load).  Writes into
+``--out``: ``knv_{scenario}_{method}.png`` (top view with all NVs and time histories; the aiMPC
+one is the README's figure) and ``knv_scenarios.json`` (per run: merged, the gap taken, merge
+time, collisions with any NV and between NVs, min gap, per-NV hindrance and cost increase, RMS
+jerk, step statuses, solve times median/p95/max).  Resumable: runs already in the JSON are kept.
+
+Usage::
+
+    python analysis/knv_scenarios.py --backend bnb --out docs/figures
+    python analysis/knv_scenarios.py --scenarios gap --methods aimpc --quick --out /tmp/k
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+from aimpc_drake.cli import jsonable  # noqa: E402
+from aimpc_drake.params import load_scenario  # noqa: E402
+from aimpc_drake.simulate import run_closed_loop  # noqa: E402
+from aimpc_drake.viz.plotting import plot_run  # noqa: E402
+
+SCENARIOS = ("gap", "platoon", "two_lanes")
+METHODS = ("aimpc", "nonadaptive", "oracle", "cv", "ca")
+KEYS = ("n_nv", "backend", "merged", "merge_position", "merge_gap", "merge_slot", "merge_time_s",
+        "ran_off_ramp", "collision", "nv_collision", "min_gap_m", "nv_hindrance_m",
+        "nv_cost_increase", "ego_rms_jerk", "weight_error", "solver_status_counts",
+        "solve_time_ms")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default="docs/figures", metavar="DIR")
+    ap.add_argument("--scenarios", default=",".join(SCENARIOS))
+    ap.add_argument("--methods", default=",".join(METHODS))
+    ap.add_argument("--backend", default="bnb")
+    ap.add_argument("--time-limit", type=float, default=600.0, metavar="S")
+    ap.add_argument("--quick", action="store_true", help="4 s runs, no figures")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "knv_scenarios.json"
+    table = json.loads(path.read_text()) if path.is_file() and not args.quick else {}
+    for name in args.scenarios.split(","):
+        sc = load_scenario(name)
+        if args.quick:
+            sc = sc.replace(sim={"duration_s": 4.0})
+        for method in args.methods.split(","):
+            key = f"{name}/{method}"
+            if key in table and table[key].get("backend_requested") == args.backend:
+                continue
+            start = time.perf_counter()
+            run = run_closed_loop(sc, method, backend=args.backend,
+                                  time_limit_s=args.time_limit)
+            j = run.to_json()
+            row = {k: j.get(k) for k in KEYS}
+            row.update(backend_requested=args.backend, time_limit_s=args.time_limit,
+                       wall_s=round(time.perf_counter() - start, 1))
+            table[key] = jsonable(row)
+            if not args.quick:
+                plot_run(run, out, stem=f"knv_{name}_{method}")
+                path.write_text(json.dumps(table, indent=1, sort_keys=True) + "\n")
+            print(key, {k: row[k] for k in ("merged", "merge_gap", "collision",
+                                             "nv_collision", "min_gap_m")}, flush=True)
+    if args.quick:
+        print(json.dumps(table, indent=1, sort_keys=True))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
