@@ -1,0 +1,88 @@
+"""Closed loops with K NVs (issue 11): aiMPC merges into each new scenario with no collision
+(the per-step wall-clock limit disabled, so the outcome does not depend on the machine's load),
+and ``aimpc run --json`` gives the single-NV keys with per-NV values as lists."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from aimpc_drake.params import load_scenario
+from aimpc_drake.simulate import run_closed_loop
+
+from tests.helpers import REPO_ROOT, TEST_BACKEND, assert_ego_admissible
+
+NO_LIMIT_S = 600.0  # per-step wall-clock limit: never reached, the test is load-independent
+# The gap each scenario's aiMPC merge takes (measured, analysis/knv_scenarios.py).
+GAPS = {"gap": "between NV 1 and NV 2", "platoon": "between NV 1 and NV 2",
+        "two_lanes": "behind NV 1"}
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return {name: run_closed_loop(load_scenario(name), "aimpc", backend=TEST_BACKEND,
+                                  time_limit_s=NO_LIMIT_S)
+            for name in GAPS}
+
+
+@pytest.mark.parametrize("name", list(GAPS))
+def test_aimpc_merges_without_collision(runs, name):
+    run = runs[name]
+    sc, m = run.scenario, run.metrics
+    assert m.merged and not m.ran_off_ramp and m.merge_gap == GAPS[name]
+    assert not m.collision and m.nv_collision is False
+    assert m.min_gap_m is not None and m.min_gap_m > 0
+    assert run.status_counts() == {"optimal": len(run.steps)}
+    assert_ego_admissible(run, sc.vehicle)
+    # Every pair of same-lane NVs keeps its bodies apart, the left lane is never entered.
+    L = sc.vehicle.length_m
+    for i, j in enumerate(sc.nv_leaders()):
+        if j >= 0:
+            assert np.min(run.nvs[j, :, 0] - run.nvs[i, :, 0]) > L
+    assert np.max(run.ego[:, 3]) < 1.5
+    # The per-NV logs start where the scenario puts the NVs.
+    for spec, x in zip(sc.nv_specs(), run.nvs):
+        np.testing.assert_allclose(x[0], [spec.offset_m, spec.v0_m_s, 0.0], atol=1e-9)
+
+
+def test_json_per_nv_fields_are_lists(runs):
+    run = runs["platoon"]
+    j = run.to_json()
+    single = run_closed_loop(load_scenario("A").replace(sim={"duration_s": 0.8}), "aimpc",
+                             backend=TEST_BACKEND, time_limit_s=NO_LIMIT_S,
+                             hindrance=False).to_json()
+    # The same keys as one NV, plus the K-NV ones.
+    assert set(single) <= set(j)
+    assert set(j) - set(single) == {"n_nv", "nv_lanes", "merge_slot", "merge_gap",
+                                    "nv_collision"}
+    K = 3
+    assert j["n_nv"] == K and j["nv_lanes"] == [1, 1, 1]
+    for key in ("nv_travel_m", "nv_hindrance_m", "nv_cost_increase", "safety",
+                "nv_prediction_error", "weight_error", "nv_status_counts",
+                "estimator_status_counts"):
+        assert isinstance(j[key], list) and len(j[key]) == K, key
+    assert all(len(row) == 1 + 3 * K for row in j["alpha_history"])
+    assert all(len(p["nv_s"]) == K for p in j["trajectory"])
+    assert j["merge_slot"] == 1 and j["merge_position"] == "between"
+    # The free NVs are the same loop without the ego: hindrance is what the ego cost them.
+    # NV 2 fell back to open the gap, NV 1 (ahead of it) was pushed ahead by its keep-out;
+    # both paid for it in their own cost, NV 3 (18 m behind NV 2) did not.
+    h, c = j["nv_hindrance_m"], j["nv_cost_increase"]
+    assert h[1] > 1.0 and h[0] < -1.0 and abs(h[2]) < 0.1
+    assert c[0] > 1.0 and c[1] > 1.0 and abs(c[2]) < 1e-6
+
+
+def test_cli_run_json_knv():
+    proc = subprocess.run(
+        [sys.executable, "-m", "aimpc_drake.cli", "run", "--scenario", "two_lanes", "--method",
+         "cv", "--backend", TEST_BACKEND, "--time-limit", str(NO_LIMIT_S), "--duration", "1.6",
+         "--json"], capture_output=True, text=True, cwd=REPO_ROOT, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    j = json.loads(proc.stdout)
+    assert j["scenario"] == "two_lanes" and j["n_nv"] == 2 and j["nv_lanes"] == [1, 2]
+    assert len(j["nv_travel_m"]) == 2 and j["safety"][1] is None  # the left lane: no conflict
+    assert j["steps"] == 4 and not j["collision"]
