@@ -86,19 +86,12 @@ def compute_metrics(scenario: Scenario, t: np.ndarray, ego: np.ndarray, nv: np.n
     """``t`` (n,), ``ego`` (n, 5), ``nv`` (n, 3), ``u_a`` (n,) held ego command at ``t``;
     ``nv_free_travel_m`` and ``nv_free_cost`` from the undisturbed NV run (None: not computed)."""
     veh, road = scenario.vehicle, scenario.road
-    l_in, l_clear = lane_thresholds(veh, road)
+    l_in, _ = lane_thresholds(veh, road)
     se, le, ae = ego[:, 0], ego[:, 3], ego[:, 2]
     sn = nv[:, 0]
     ln = float(road.nv_lane)
 
-    in_main = le >= l_clear
-    ran_off = bool(np.any((se + 0.5 * veh.length_m > road.ramp_end_m) & ~in_main))
-    # First index from which the ego stays in the main lane.
-    merge_idx = None
-    if in_main[-1]:
-        not_main = np.flatnonzero(~in_main)
-        merge_idx = 0 if not_main.size == 0 else int(not_main[-1] + 1)
-    merged = merge_idx is not None and not ran_off
+    merged, merge_idx, ran_off = _merge(t, ego, scenario)
     merge_time = float(t[merge_idx]) if merged else None
     merge_pos = None
     if merged:
@@ -128,7 +121,7 @@ def _merge(t: np.ndarray, ego: np.ndarray, scenario: Scenario):
     se, le = ego[:, 0], ego[:, 3]
     in_main = le >= l_clear
     ran_off = bool(np.any((se + 0.5 * veh.length_m > road.ramp_end_m) & ~in_main))
-    merge_idx = None
+    merge_idx = None  # the first index from which the ego stays in the main lane
     if in_main[-1]:
         not_main = np.flatnonzero(~in_main)
         merge_idx = 0 if not_main.size == 0 else int(not_main[-1] + 1)
