@@ -13,6 +13,7 @@ Usage::
 
     python analysis/knv_scenarios.py --backend bnb --out docs/figures
     python analysis/knv_scenarios.py --scenarios gap --methods aimpc --quick --out /tmp/k
+    python analysis/knv_scenarios.py --table --out docs/figures    # the README's table
 """
 
 from __future__ import annotations
@@ -48,11 +49,16 @@ def main(argv=None) -> int:
     ap.add_argument("--backend", default="bnb")
     ap.add_argument("--time-limit", type=float, default=600.0, metavar="S")
     ap.add_argument("--quick", action="store_true", help="4 s runs, no figures")
+    ap.add_argument("--table", action="store_true",
+                    help="print the README's table from --out's knv_scenarios.json; run nothing")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "knv_scenarios.json"
     table = json.loads(path.read_text()) if path.is_file() and not args.quick else {}
+    if args.table:
+        print(markdown_table(table))
+        return 0
     for name in args.scenarios.split(","):
         sc = load_scenario(name)
         if args.quick:
@@ -77,6 +83,36 @@ def main(argv=None) -> int:
     if args.quick:
         print(json.dumps(table, indent=1, sort_keys=True))
     return 0
+
+
+def _fmt(v, nd=2) -> str:
+    if v is None:
+        return "n/a"
+    if isinstance(v, list):
+        return "[" + ", ".join(_fmt(x, nd) for x in v) + "]"
+    return f"{v:.{nd}f}" if isinstance(v, float) else str(v)
+
+
+def markdown_table(table: dict) -> str:
+    """One row per scenario x method: the outcome, safety, per-NV hindrance, jerk, steps."""
+    rows = ["| scenario | method | outcome | collision (ego-NV / NV-NV) | min gap [m] | "
+            "NV hindrance [m] | NV cost increase | ego RMS jerk [m/s³] | steps | "
+            "solve ms median / max |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for key in sorted(table, key=lambda k: (SCENARIOS.index(k.split("/")[0]),
+                                            METHODS.index(k.split("/")[1]))):
+        r = table[key]
+        name, method = key.split("/")
+        outcome = (f"merged {r['merge_gap']} at {r['merge_time_s']:.2f} s" if r["merged"]
+                   else "unable to merge")
+        steps = ", ".join(f"{n} {k}" for k, n in sorted(r["solver_status_counts"].items()))
+        st = r["solve_time_ms"]
+        rows.append(f"| {name} | {method} | {outcome} | "
+                    f"{'YES' if r['collision'] else 'no'} / "
+                    f"{'YES' if r['nv_collision'] else 'no'} | {_fmt(r['min_gap_m'])} | "
+                    f"{_fmt(r['nv_hindrance_m'], 1)} | {_fmt(r['nv_cost_increase'], 1)} | "
+                    f"{_fmt(r['ego_rms_jerk'])} | {steps} | "
+                    f"{_fmt(st['median'], 1)} / {_fmt(st['max'], 1)} |")
+    return "\n".join(rows)
 
 
 if __name__ == "__main__":
