@@ -9,6 +9,7 @@ import pytest
 
 from aimpc_drake.params import (NV_COUNT_RANGE, NvSpec, Scenario, load_scenario,
                                 scenario_from_dict)
+from aimpc_drake.sweep.space import scenario_to_dict
 from aimpc_drake.systems.ego_controller import single_nv_program
 
 from tests.helpers import REPO_ROOT
@@ -112,3 +113,10 @@ def test_cli_bad_nv_list_exits_2(tmp_path):
     assert proc.returncode == 2 and proc.stdout == ""
     err = proc.stderr.strip().splitlines()
     assert len(err) == 1 and "nvs[1].offset_m = 2.0" in err[0]
+
+
+@pytest.mark.parametrize("name", ["A", "gap", "platoon", "two_lanes"])
+def test_yaml_form_round_trip(name):
+    """The mapping a sweep ships to its workers loads back to the same K-NV scenario."""
+    sc = load_scenario(name)
+    assert scenario_from_dict(scenario_to_dict(sc)) == sc

@@ -63,6 +63,9 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
                            for k, v in dataclasses.asdict(value).items()}
         elif isinstance(value, Mapping):
             out[f.name] = dict(value)
+        elif f.name == "nvs":   # K NVs: a list of NV mappings (empty: the single NV)
+            out[f.name] = [{k: (list(v) if isinstance(v, tuple) else v)
+                            for k, v in dataclasses.asdict(n).items()} for n in value]
         else:
             out[f.name] = value
     return out
