@@ -90,7 +90,10 @@ def _fmt(v, nd=2) -> str:
         return "n/a"
     if isinstance(v, list):
         return "[" + ", ".join(_fmt(x, nd) for x in v) + "]"
-    return f"{v:.{nd}f}" if isinstance(v, float) else str(v)
+    if isinstance(v, float):
+        text = f"{v:.{nd}f}"
+        return text[1:] if text.startswith("-") and float(text) == 0 else text  # no "-0.0"
+    return str(v)
 
 
 def markdown_table(table: dict) -> str:
