@@ -257,7 +257,7 @@ def build_free_nvs(scenario: Scenario):
     return builder.Build(), logs
 
 
-def _free_nvs(scenario: Scenario) -> tuple[tuple, tuple]:
+def free_nvs(scenario: Scenario) -> tuple[tuple, tuple]:
     """((travel per NV), (own stage cost per NV)) of a K-NV scenario's NVs undisturbed."""
     key = (repr(scenario), "K NVs")
     if key not in _FREE_NV_CACHE:
@@ -401,7 +401,7 @@ def _collect_result_k(loop: ClosedLoop, ctx, scenario: Scenario, method: str, T:
     if free is None:
         free = (None, None)
         if hindrance:
-            free = _free_nvs(scenario if T == scenario.sim.duration_s
+            free = free_nvs(scenario if T == scenario.sim.duration_s
                              else scenario.replace(sim={"duration_s": T}))
     metrics = compute_metrics_k(scenario, t, ego, nvs, cmd[:, 0], *free)
     res = RunResult(scenario, method, metrics, t, ego, nvs[0], cmd, nv_us[0], steps,

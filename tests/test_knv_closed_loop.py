@@ -86,3 +86,27 @@ def test_cli_run_json_knv():
     assert j["scenario"] == "two_lanes" and j["n_nv"] == 2 and j["nv_lanes"] == [1, 2]
     assert len(j["nv_travel_m"]) == 2 and j["safety"][1] is None  # the left lane: no conflict
     assert j["steps"] == 4 and not j["collision"]
+
+
+def test_sweep_grid_on_a_knv_base(tmp_path):
+    """``aimpc sweep --grid`` with a K-NV base scenario: the row is the same closed loop as
+    ``run_closed_loop`` (per-NV values as lists), not a failed row."""
+    pq = pytest.importorskip("pyarrow.parquet", reason="the sweep extra (pyarrow) is absent")
+    grid = tmp_path / "grid.yaml"
+    grid.write_text("base: two_lanes\ngrid:\n  ego_speed: [10.0, 11.0]\n"
+                    "set:\n  sim.duration_s: 1.6\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "aimpc_drake.cli", "sweep", "--grid", str(grid), "--methods",
+         "cv", "--backend", TEST_BACKEND, "--time-limit", str(NO_LIMIT_S), "--workers", "1",
+         "--out", str(tmp_path / "out"), "--json"],
+        capture_output=True, text=True, cwd=REPO_ROOT, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["execution"]["failed"] == 0
+    rows = pq.read_table(next((tmp_path / "out").glob("*.parquet"))).to_pydict()
+    assert rows["status"] == ["ok", "ok"]
+    sc = load_scenario("two_lanes").replace(initial={"ego_v0_m_s": 11.0},
+                                            sim={"duration_s": 1.6})
+    want = run_closed_loop(sc, "cv", backend=TEST_BACKEND, time_limit_s=NO_LIMIT_S).metrics
+    i = rows["p.initial.ego_v0_m_s"].index(11.0)
+    assert rows["nv_travel_m"][i] == pytest.approx(list(want.nv_travel_m))
+    assert rows["ego_rms_jerk"][i] == pytest.approx(want.ego_rms_jerk)

@@ -13,13 +13,14 @@ receive plain scenario dictionaries and return plain rows.
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 from pydrake.systems.analysis import Simulator
 
 from ..diagram import ClosedLoop, build_closed_loop, initial_states
 from ..params import InitialState, Scenario
-from ..simulate import RunResult, build_free_nv, collect_result, free_nv_from_log
+from ..simulate import RunResult, build_free_nv, collect_result, free_nv_from_log, free_nvs
+from ..systems.ego_controller import single_nv_program
 
 MAX_CACHED_LOOPS = 32  # diagrams kept per worker (each ~1 MB); LRU beyond that
 
@@ -27,7 +28,15 @@ MAX_CACHED_LOOPS = 32  # diagrams kept per worker (each ~1 MB); LRU beyond that
 def structure_key(scenario: Scenario) -> str:
     """What the systems of a closed loop read at construction: the scenario without its initial
     state, duration and labels (the NV's reference speed resolved, since ``v_ref_m_s: null``
-    means the NV's initial speed)."""
+    means the NV's initial speed).  K NVs: NV 1's start goes with ``initial``; NVs 2..K stay in
+    the key, so a reused diagram's default states for them are this scenario's."""
+    if scenario.nvs:   # the fields themselves: a Scenario with NV 1 moved may not validate
+        nv1 = scenario.nvs[0]
+        rest = {f.name: getattr(scenario, f.name) for f in fields(scenario)
+                if f.name not in ("name", "description", "paper_result", "initial", "sim",
+                                  "nvs")}
+        return (f"{rest!r}|nv1={(nv1.lane, nv1.q, nv1.v_ref_m_s)!r}|nvs={scenario.nvs[1:]!r}"
+                f"|nv_v_ref={scenario.nv_v_ref!r}")
     base = replace(scenario, name="", description="", paper_result={},
                    initial=InitialState(), sim=type(scenario.sim)())
     return f"{base!r}|nv_v_ref={scenario.nv_v_ref!r}"
@@ -88,7 +97,10 @@ class LoopRunner:
         return entry
 
     def free_nv(self, scenario: Scenario) -> tuple[float, float]:
-        """(travel, own cost) of the scenario's NV undisturbed, on a cached diagram."""
+        """(travel, own cost) of the scenario's NV undisturbed, on a cached diagram (K NVs:
+        per-NV tuples, :func:`aimpc_drake.simulate.free_nvs`)."""
+        if not single_nv_program(scenario):
+            return free_nvs(scenario)
         vkey = repr(scenario)
         if vkey in self._free_values:
             return self._free_values[vkey]
