@@ -4,8 +4,8 @@ For each NV count K (lane configurations below) the script records closed-loop-l
 programs at N = 15 and solves every one of them, in the same run and interleaved instance by
 instance, with ``bnb`` (the structured merge branch-and-bound, as the ego controller calls
 it), gurobipy (the seam condenses where the pip licence's size limit needs it) and, on every
-``--scip-every``-th instance, SCIP.  Per instance: statuses, costs, the seam's wall time and
-nodes, and the load average.
+``--scip-every``-th instance, SCIP.  Per instance: statuses, costs, the seam's wall time, the
+process CPU time and nodes, and the load average.
 
 Instances: receding-horizon rollouts of the K-NV MIQP itself from random merge situations (the
 ego on the ramp at 10..16 m/s, the target-lane NVs listed leader first with gaps of
@@ -15,8 +15,8 @@ planned first command plus N(0, 0.3^2) m/s^2 (clipped to its admissible range), 
 are those of a closed loop whose NVs behave nearly as the ego predicts; a step without a plan
 brakes the ego (-2 m/s^2, lane held) and lets the NVs cruise.  20 steps (8 s) per episode.
 
-    python analysis/k_scaling.py run --out results/k_scaling [--episodes 8] [--quick]
-    python analysis/k_scaling.py summary --out results/k_scaling    # table for performance.md
+    PYTHONPATH=. python analysis/k_scaling.py run --out results/k_scaling [--episodes 4] [--quick]
+    PYTHONPATH=. python analysis/k_scaling.py summary --out results/k_scaling  # performance.md
 
 ``run`` appends one JSON line per instance to ``OUT/instances.jsonl`` and skips episodes
 already there (resumable).  ``summary`` writes ``OUT/summary.json`` and prints the table.
@@ -48,6 +48,7 @@ from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.params import load_scenario
 from aimpc_drake.solvers import available_backends, solve
 from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
+from tests.solvers.knv_gen import rollout
 
 N = 15
 STEPS = 20
@@ -64,53 +65,6 @@ def _scenario():
     return load_scenario("A").replace(ego_mpc={"N": N})
 
 
-def _initial(rng, m):
-    veh = m.vehicle
-    x_ego = np.array([rng.uniform(0.0, 10.0), rng.uniform(10.0, 16.0), 0.0, 0.0, 0.0])
-    X = np.empty((m.K, 3))
-    for i in range(m.K):
-        lead = m.nv_leaders[i]
-        if lead < 0:
-            s = x_ego[0] + (rng.uniform(-5.0, 30.0) if m.nv_lanes[i] == 1
-                            else rng.uniform(-20.0, 20.0))
-        else:
-            s = X[lead, 0] - (m.d_nv + rng.uniform(0.0, 12.0))
-        X[i] = (s, rng.uniform(10.0, 16.0), 0.0)
-    alpha = rng.dirichlet(np.ones(3), size=m.K)
-    return x_ego, X, alpha, veh
-
-
-def rollout(m, rng):
-    """The update inputs of one episode (list of dicts, JSON-ready)."""
-    x_ego, X, alpha, veh = _initial(rng, m)
-    s_ref0, nv_ref0 = float(x_ego[0]), X[:, 0].copy()
-    handler = StructuredMergeBnb(m)
-    Ad, Bd, Adn, Bdn = m.models.Ad, m.models.Bd, m.models.Ad_nv, m.models.Bd_nv[:, 0]
-    ul, out = 0, []
-    for k in range(STEPS):
-        t = k * m.dt
-        inst = dict(t0=t, x_ego=x_ego.tolist(), x_nv=X.tolist(), ul_applied=ul,
-                    alpha=alpha.tolist(), ego_s_ref0=s_ref0, nv_s_ref0=nv_ref0.tolist())
-        out.append(inst)
-        upd = m.update(**{k_: (np.array(v) if isinstance(v, list) else v)
-                          for k_, v in inst.items()})
-        res = solve(m.prog, backend="bnb", structured=handler.bound(upd))
-        if res.is_success():
-            plan = m.unpack(res.get_x_val(), t)
-            u_e = plan.ego_inputs[0]
-            u_n = plan.nv_inputs[:, 0] + rng.normal(0.0, NV_NOISE, m.K)
-        else:
-            u_e = np.array([-2.0, ul])
-            u_n = np.zeros(m.K)
-        u_n = np.array([np.clip(u, veh.u_min_m_s2, veh.u_max(v)) for u, v in zip(u_n, X[:, 1])])
-        x_ego = Ad @ x_ego + Bd @ u_e
-        x_ego[1] = max(x_ego[1], 0.0)
-        X = X @ Adn.T + u_n[:, None] * Bdn
-        X[:, 1] = np.maximum(X[:, 1], 0.0)
-        ul = int(round(u_e[1]))
-    return out
-
-
 def _solve_all(m, handler, inst, scip):
     upd = m.update(**{k: (np.array(v) if isinstance(v, list) else v) for k, v in inst.items()})
     rec = {"load1": os.getloadavg()[0]}
@@ -119,9 +73,10 @@ def _solve_all(m, handler, inst, scip):
     if scip:
         runs.append(("scip", dict(backend="scip", time_limit_s=SCIP_LIMIT_S)))
     for name, kw in runs:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         r = solve(m.prog, **kw)
         rec[name] = {"status": r.status, "wall_s": time.perf_counter() - t0,
+                     "cpu_s": time.process_time() - c0,
                      "solve_s": r.solve_time_s, "nodes": int(r.nodes),
                      "cost": float(r.get_optimal_cost()) if r.is_success() else None,
                      "gap": float(r.mip_gap) if np.isfinite(r.mip_gap) else None}
@@ -153,7 +108,7 @@ def cmd_run(args):
                 m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, [sc.nv_v_ref] * len(lanes),
                               "joint", nv_lanes=lanes)
                 rng = np.random.default_rng([SEED, ep, len(lanes), sum(lanes)])
-                insts = rollout(m, rng)
+                insts = rollout(m, rng, STEPS, NV_NOISE)
                 handler = StructuredMergeBnb(m)
                 for step, inst in enumerate(insts):
                     rec = _solve_all(m, handler, inst,
@@ -183,6 +138,7 @@ def summarise(records):
         if not rs:
             continue
         bt = np.array([r["bnb"]["wall_s"] for r in rs]) * 1e3
+        bc = np.array([r["bnb"]["cpu_s"] for r in rs]) * 1e3
         gt = np.array([r["gurobipy"]["wall_s"] for r in rs]) * 1e3
         nodes = np.array([r["bnb"]["nodes"] for r in rs])
         sc = [r for r in rs if "scip" in r]
@@ -193,6 +149,7 @@ def summarise(records):
             "feasible": sum(r["bnb"]["status"] == "optimal" for r in rs),
             "bnb_proven": proven,
             "bnb_ms": [float(np.median(bt)), float(np.percentile(bt, 95)), float(bt.max())],
+            "bnb_cpu_ms": [float(np.median(bc)), float(np.percentile(bc, 95)), float(bc.max())],
             "bnb_nodes": [float(np.median(nodes)), float(nodes.max())],
             "gurobipy_ms": [float(np.median(gt)), float(np.percentile(gt, 95)), float(gt.max())],
             "ratio_median": float(np.median(gt) / np.median(bt)),

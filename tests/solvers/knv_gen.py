@@ -6,7 +6,8 @@ random gaps (sometimes closer than L + gap), left-lane NVs anywhere, random spee
 accelerations and imputed weights.  ``enumerate_optimum(miqp, update)`` fixes every binary
 assignment the program's binary-only rows allow (single-switch lane commands, monotone rho,
 beta_j <= mu, forced bounds) and solves each remaining QP with Clarabel: the MIQP's optimum by
-brute force, independent of any branch-and-bound.
+brute force, independent of any branch-and-bound.  ``rollout(miqp, rng, steps)`` gives the
+update inputs of a closed-loop-like episode (also used by analysis/k_scaling.py).
 """
 
 import itertools
@@ -14,7 +15,8 @@ import itertools
 import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram
 
-from aimpc_drake.solvers import extract
+from aimpc_drake.solvers import extract, solve
+from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
 
 
 def random_state(rng, miqp, t0=None):
@@ -45,6 +47,58 @@ def random_state(rng, miqp, t0=None):
     nv_s_ref0 = X[:, 0] - miqp.nv_v_refs * t0 + rng.uniform(-3.0, 3.0, K)
     return dict(t0=t0, x_ego=x_ego, x_nv=X, ul_applied=int(x_ego[3] > 0), alpha=alpha,
                 ego_s_ref0=float(x_ego[0] - miqp.p.v_ref_m_s * t0), nv_s_ref0=nv_s_ref0)
+
+
+def _initial_merge(rng, m):
+    veh = m.vehicle
+    x_ego = np.array([rng.uniform(0.0, 10.0), rng.uniform(10.0, 16.0), 0.0, 0.0, 0.0])
+    X = np.empty((m.K, 3))
+    for i in range(m.K):
+        lead = m.nv_leaders[i]
+        if lead < 0:
+            s = x_ego[0] + (rng.uniform(-5.0, 30.0) if m.nv_lanes[i] == 1
+                            else rng.uniform(-20.0, 20.0))
+        else:
+            s = X[lead, 0] - (m.d_nv + rng.uniform(0.0, 12.0))
+        X[i] = (s, rng.uniform(10.0, 16.0), 0.0)
+    alpha = rng.dirichlet(np.ones(3), size=m.K)
+    return x_ego, X, alpha, veh
+
+
+def rollout(m, rng, steps=20, nv_noise=0.3):
+    """The update inputs of one closed-loop-like episode (list of dicts, JSON-ready): a
+    receding-horizon rollout of the MIQP ``m`` from a random merge situation (the ego on the
+    ramp, target-lane NVs leader first at gaps of L + gap + 0..12 m around it, left-lane NVs
+    anywhere, true weights on the simplex), in which the ego applies its plan's first command
+    and every NV its own planned first command plus N(0, nv_noise^2) m/s^2, clipped to its
+    admissible range; a step without a plan brakes the ego and lets the NVs cruise."""
+    x_ego, X, alpha, veh = _initial_merge(rng, m)
+    s_ref0, nv_ref0 = float(x_ego[0]), X[:, 0].copy()
+    handler = StructuredMergeBnb(m)
+    Ad, Bd, Adn, Bdn = m.models.Ad, m.models.Bd, m.models.Ad_nv, m.models.Bd_nv[:, 0]
+    ul, out = 0, []
+    for k in range(steps):
+        t = k * m.dt
+        inst = dict(t0=t, x_ego=x_ego.tolist(), x_nv=X.tolist(), ul_applied=ul,
+                    alpha=alpha.tolist(), ego_s_ref0=s_ref0, nv_s_ref0=nv_ref0.tolist())
+        out.append(inst)
+        upd = m.update(**{k_: (np.array(v) if isinstance(v, list) else v)
+                          for k_, v in inst.items()})
+        res = solve(m.prog, backend="bnb", structured=handler.bound(upd))
+        if res.is_success():
+            plan = m.unpack(res.get_x_val(), t)
+            u_e = plan.ego_inputs[0]
+            u_n = plan.nv_inputs[:, 0] + rng.normal(0.0, nv_noise, m.K)
+        else:
+            u_e = np.array([-2.0, ul])
+            u_n = np.zeros(m.K)
+        u_n = np.array([np.clip(u, veh.u_min_m_s2, veh.u_max(v)) for u, v in zip(u_n, X[:, 1])])
+        x_ego = Ad @ x_ego + Bd @ u_e
+        x_ego[1] = max(x_ego[1], 0.0)
+        X = X @ Adn.T + u_n[:, None] * Bdn
+        X[:, 1] = np.maximum(X[:, 1], 0.0)
+        ul = int(round(u_e[1]))
+    return out
 
 
 class FixedBinaryQp:

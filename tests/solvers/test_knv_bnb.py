@@ -14,7 +14,7 @@ from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.params import load_scenario
 from aimpc_drake.solvers import available_backends, extract, solve
 from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
-from tests.solvers.knv_gen import enumerate_optimum, random_state
+from tests.solvers.knv_gen import enumerate_optimum, random_state, rollout
 
 SC = load_scenario("A")
 
@@ -150,3 +150,29 @@ def test_structured_bnb_matches_gurobipy(lanes, N):
             assert r1.mip_gap <= 1e-6
             compared += 1
     assert compared >= 1
+
+
+def _closed_loop_against_enumeration(lanes, seed, steps, check_every):
+    m = _miqp(lanes)
+    rng = np.random.default_rng(seed)
+    insts = rollout(m, rng, steps)
+    handler = StructuredMergeBnb(m)
+    feasible = 0
+    for inst in insts[::check_every]:
+        st = {k: (np.array(v) if isinstance(v, list) else v) for k, v in inst.items()}
+        res = solve(m.prog, backend="bnb", structured=handler.bound(m.update(**st)))
+        feasible += _check_against_enumeration(m, st, res)
+    return feasible
+
+
+def test_structured_bnb_is_exact_on_closed_loop_like_k_nv_programs():
+    """States of a receding-horizon rollout (the NVs nearly as predicted), K = 2 and 3."""
+    assert _closed_loop_against_enumeration((1, 1), 41, steps=12, check_every=6) >= 1
+    assert _closed_loop_against_enumeration((1, 1, 2), 42, steps=12, check_every=6) >= 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("lanes,seed", [((1,), 50), ((1, 1), 51), ((1, 1, 2), 52),
+                                        ((1, 1, 1), 53), ((1, 1, 2, 2), 54)])
+def test_structured_bnb_is_exact_on_more_closed_loop_like_programs(lanes, seed):
+    _closed_loop_against_enumeration(lanes, seed, steps=20, check_every=2)
