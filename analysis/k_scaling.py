@@ -110,9 +110,9 @@ def cmd_run(args):
                 rng = np.random.default_rng([SEED, ep, len(lanes), sum(lanes)])
                 insts = rollout(m, rng, STEPS, NV_NOISE)
                 handler = StructuredMergeBnb(m)
+                every = max(1, args.scip_every // 2) if len(lanes) >= 6 else args.scip_every
                 for step, inst in enumerate(insts):
-                    rec = _solve_all(m, handler, inst,
-                                     scip_ok and step % args.scip_every == 0)
+                    rec = _solve_all(m, handler, inst, scip_ok and step % every == 0)
                     rec.update(config=name, K=len(lanes), lanes=list(lanes), episode=ep,
                                step=step, instance=inst)
                     f.write(json.dumps(rec) + "\n")
@@ -123,12 +123,34 @@ def cmd_run(args):
                       f"statuses {sorted({r['bnb']['status'] for r in b})}", flush=True)
 
 
-def _agree(a, b):
-    if a["status"] != b["status"]:
-        return False
-    if a["cost"] is None or b["cost"] is None:
-        return a["cost"] is None and b["cost"] is None
-    return abs(a["cost"] - b["cost"]) <= REL_TOL * max(1.0, abs(b["cost"]))
+PROVEN = ("optimal", "infeasible")
+
+
+def _compare(bnb, other):
+    """How another solver's answer relates to bnb's: 'agree' (same status and, if feasible,
+    the same optimum to REL_TOL), 'unproven' (a time limit), 'refused' (an error, e.g. the pip
+    licence refusing the model even condensed), 'other_wrong' (its proven optimum is above
+    bnb's verified feasible point, or it calls a program infeasible that bnb solved), or
+    'bnb_wrong' (anything else: its optimum below bnb's, or bnb's status unproven)."""
+    if other["status"] == "error":
+        return "refused"
+    if other["status"] not in PROVEN:
+        return "unproven"
+    if bnb["status"] == other["status"] and (
+            bnb["cost"] is None or abs(bnb["cost"] - other["cost"])
+            <= REL_TOL * max(1.0, abs(other["cost"]))):
+        return "agree"
+    if bnb["status"] == "optimal" and (other["status"] == "infeasible"
+                                       or other["cost"] > bnb["cost"]):
+        return "other_wrong"
+    return "bnb_wrong"
+
+
+def _counts(pairs):
+    out = {k: 0 for k in ("agree", "unproven", "refused", "other_wrong", "bnb_wrong")}
+    for b, o in pairs:
+        out[_compare(b, o)] += 1
+    return out
 
 
 def summarise(records):
@@ -138,8 +160,10 @@ def summarise(records):
         if not rs:
             continue
         bt = np.array([r["bnb"]["wall_s"] for r in rs]) * 1e3
-        bc = np.array([r["bnb"]["cpu_s"] for r in rs]) * 1e3
-        gt = np.array([r["gurobipy"]["wall_s"] for r in rs]) * 1e3
+        bc = np.array([r["bnb"].get("cpu_s", np.nan) for r in rs]) * 1e3
+        ok = [r for r in rs if r["gurobipy"]["status"] != "error"]  # the licence refused
+        gt = np.array([r["gurobipy"]["wall_s"] for r in ok]) * 1e3
+        bt_ok = np.array([r["bnb"]["wall_s"] for r in ok]) * 1e3
         nodes = np.array([r["bnb"]["nodes"] for r in rs])
         sc = [r for r in rs if "scip" in r]
         st = np.array([r["scip"]["wall_s"] for r in sc]) * 1e3
@@ -151,32 +175,38 @@ def summarise(records):
             "bnb_ms": [float(np.median(bt)), float(np.percentile(bt, 95)), float(bt.max())],
             "bnb_cpu_ms": [float(np.median(bc)), float(np.percentile(bc, 95)), float(bc.max())],
             "bnb_nodes": [float(np.median(nodes)), float(nodes.max())],
-            "gurobipy_ms": [float(np.median(gt)), float(np.percentile(gt, 95)), float(gt.max())],
-            "ratio_median": float(np.median(gt) / np.median(bt)),
-            "ratio_per_instance_median": float(np.median(gt / bt)),
-            "gurobipy_disagree": sum(not _agree(r["bnb"], r["gurobipy"]) for r in rs),
-            "gurobipy_statuses": sorted({r["gurobipy"]["status"] for r in rs}),
+            "gurobipy_ms": ([float(np.median(gt)), float(np.percentile(gt, 95)),
+                             float(gt.max())] if len(ok) else None),
+            "ratio_median": float(np.median(gt) / np.median(bt_ok)) if len(ok) else None,
+            "ratio_per_instance_median": float(np.median(gt / bt_ok)) if len(ok) else None,
+            "gurobipy": _counts((r["bnb"], r["gurobipy"]) for r in rs),
             "scip_n": len(sc),
             "scip_ms": [float(np.median(st)), float(st.max())] if len(sc) else None,
-            "scip_disagree": sum(not _agree(r["bnb"], r["scip"]) for r in sc),
+            "scip": _counts((r["bnb"], r["scip"]) for r in sc),
             "load1": [float(min(r["load1"] for r in rs)), float(max(r["load1"] for r in rs))],
         }
     return rows
 
 
 def table(rows):
-    lines = ["| K | lanes | programs (feasible) | bnb median / p95 / max [ms] | bnb nodes median / max "
-             "| gurobipy median / p95 / max [ms] | median ratio | disagreements gurobipy | "
-             "SCIP: programs, median [ms], disagreements |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| K | lanes | programs (feasible) | bnb wall median / p95 / max [ms] | bnb CPU "
+             "median / p95 / max [ms] | nodes median / max | gurobipy median / p95 / max [ms] "
+             "| median ratio | gurobipy: agree / refused / unproven / wrong | SCIP: programs, "
+             "median [ms], agree / unproven / wrong | bnb wrong |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, r in rows.items():
-        b, g, nd = r["bnb_ms"], r["gurobipy_ms"], r["bnb_nodes"]
-        s = (f"{r['scip_n']}, {r['scip_ms'][0]:.0f}, {r['scip_disagree']}"
-             if r["scip_n"] else "—")
-        lines.append(f"| {name} | {','.join(map(str, r['lanes']))} | {r['n']} ({r['feasible']}) | "
-                     f"{b[0]:.1f} / {b[1]:.1f} / {b[2]:.1f} | {nd[0]:.0f} / {nd[1]:.0f} | "
-                     f"{g[0]:.0f} / {g[1]:.0f} / {g[2]:.0f} | {r['ratio_median']:.1f}x | "
-                     f"{r['gurobipy_disagree']} | {s} |")
+        b, c, nd, g = r["bnb_ms"], r["bnb_cpu_ms"], r["bnb_nodes"], r["gurobipy_ms"]
+        gc, scc = r["gurobipy"], r["scip"]
+        gtxt = f"{g[0]:.0f} / {g[1]:.0f} / {g[2]:.0f}" if g else "refused"
+        rtxt = f"{r['ratio_median']:.0f}x" if r["ratio_median"] else "—"
+        stxt = (f"{r['scip_n']}, {r['scip_ms'][0]:.0f}, {scc['agree']} / {scc['unproven']} / "
+                f"{scc['other_wrong']}" if r["scip_n"] else "—")
+        lines.append(
+            f"| {name} | {','.join(map(str, r['lanes']))} | {r['n']} ({r['feasible']}) | "
+            f"{b[0]:.1f} / {b[1]:.1f} / {b[2]:.1f} | {c[0]:.1f} / {c[1]:.1f} / {c[2]:.1f} | "
+            f"{nd[0]:.0f} / {nd[1]:.0f} | {gtxt} | {rtxt} | {gc['agree']} / {gc['refused']} / "
+            f"{gc['unproven']} / {gc['other_wrong']} | {stxt} | "
+            f"{gc['bnb_wrong'] + scc['bnb_wrong']} |")
     return "\n".join(lines)
 
 

@@ -376,6 +376,15 @@ class StructuredMergeBnb:
         ahead of a and behind b: ahead of a implies ahead of b, behind b implies behind a (each
         implied side fixed on its whole group).  A copy; None on a conflict (no slot left)."""
         side = side.copy()
+
+        def fix(q, k, val):
+            """Fix NV q's side to val on the group of step k; False on a conflict."""
+            k0, k1 = groups[q][gid[q, k]]
+            if np.any(side[q, k0:k1] == 1 - val):
+                return False
+            side[q, k0:k1] = val
+            return True
+
         changed = True
         while changed:
             changed = False
@@ -384,17 +393,10 @@ class StructuredMergeBnb:
                     sa, sb = side[a, k], side[b, k]
                     if sa == 1 and sb == 0:
                         return None
-                    if sa == 1 and sb < 0:
-                        k0, k1 = groups[b][gid[b, k]]
-                        if np.any(side[b, k0:k1] == 0):
+                    if (sa == 1 and sb < 0) or (sb == 0 and sa < 0):
+                        q, val = (b, 1) if sa == 1 else (a, 0)
+                        if not fix(q, k, val):
                             return None
-                        side[b, k0:k1] = 1
-                        changed = True
-                    elif sb == 0 and sa < 0:
-                        k0, k1 = groups[a][gid[a, k]]
-                        if np.any(side[a, k0:k1] == 1):
-                            return None
-                        side[a, k0:k1] = 0
                         changed = True
         return side
 

@@ -13,13 +13,13 @@ import itertools
 
 import numpy as np
 import pytest
-from pydrake.solvers import ClarabelSolver, MathematicalProgram
 
 from aimpc_drake.cli.bench import record_instances
 from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.params import load_scenario
 from aimpc_drake.solvers import available_backends, extract, solve
 from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
+from tests.solvers.knv_gen import FixedBinaryQp
 
 SC = load_scenario("A")
 
@@ -32,28 +32,6 @@ def instances():
 def _miqp(N, mode="joint", scenario=SC):
     sc = scenario.replace(ego_mpc={"N": N})
     return JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, mode)
-
-
-class _FixedBinaryQp:
-    """The program's matrix form as a continuous QP whose binaries are fixed by bounds."""
-
-    def __init__(self, data):
-        self.data = data
-        p = MathematicalProgram()
-        x = p.NewContinuousVariables(data.n, "x")
-        p.AddQuadraticCost(data.P.toarray(), data.q, data.c, x, is_convex=True)
-        fin = np.isfinite(data.l) | np.isfinite(data.u)
-        p.AddLinearConstraint(data.A.toarray()[fin], data.l[fin], data.u[fin], x)
-        self.box = p.AddBoundingBoxConstraint(data.xl, data.xu, x)
-        self.prog = p
-        self.solver = ClarabelSolver()
-
-    def cost(self, bits):
-        xl, xu = self.data.xl.copy(), self.data.xu.copy()
-        xl[self.data.binary] = xu[self.data.binary] = bits
-        self.box.evaluator().set_bounds(xl, xu)
-        r = self.solver.Solve(self.prog)
-        return r.get_optimal_cost() if r.is_success() else np.inf
 
 
 def _assignments(m, data, upd):
@@ -85,7 +63,7 @@ def test_structured_matches_exhaustive_enumeration(instances, mode, which):
     res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     assert "structured" in res.detail
     data = extract(m.prog)
-    qp = _FixedBinaryQp(data)
+    qp = FixedBinaryQp(data)
     best, count = np.inf, 0
     for bits in _assignments(m, data, upd):
         best = min(best, qp.cost(bits))
@@ -225,7 +203,7 @@ def test_soft_spacing_matches_exhaustive_enumeration(instances, which):
         res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
         assert "structured" in res.detail
         data = extract(m.prog)
-        qp = _FixedBinaryQp(data)
+        qp = FixedBinaryQp(data)
         best = min(qp.cost(bits) for bits in _assignments(m, data, upd))
         checked += 1
         if not np.isfinite(best):
@@ -305,7 +283,7 @@ def test_side_flips_match_exhaustive_enumeration(instances, mode, which, off, dv
     res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     assert "structured" in res.detail and " 0 side branchings" not in res.detail
     data = extract(m.prog)
-    qp = _FixedBinaryQp(data)
+    qp = FixedBinaryQp(data)
     best = min(qp.cost(bits) for bits in _assignments(m, data, upd))
     if not np.isfinite(best):
         assert res.status == "infeasible"
