@@ -924,7 +924,7 @@ class JointMiqp:
 
     def shifted_guess(self, plan: Plan) -> np.ndarray:
         """The previous plan shifted one step (last step repeated): a first incumbent."""
-        N, sl = self.N, self._slices
+        sl = self._slices
         out = plan.x.copy()
 
         def shift(name: str, width: int) -> None:
