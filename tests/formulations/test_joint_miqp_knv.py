@@ -202,3 +202,19 @@ def test_left_lane_nv_has_no_ego_binaries_and_the_ego_never_enters_its_lane():
     m1 = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, [16.0])
     upd1 = m1.update(0.0, fast, x_nv[:1], 1, None, 0.0, x_nv[:1, 0])
     assert _solve(m1, upd1).is_success()
+
+
+def test_shifted_guess_shifts_every_nvs_blocks(two_nv):
+    m = two_nv
+    x_nv = np.array([[45.0, 14.0, 0.3], [20.0, 15.0, -0.2]])
+    upd = m.update(0.0, [10, 13, 0.5, 0, 0], x_nv, 0, None, 0.0, x_nv[:, 0])
+    plan = m.unpack(_solve(m, upd).get_x_val(), 0.0)
+    shifted = m.unpack(m.shifted_guess(plan), 0.4)
+    np.testing.assert_array_equal(shifted.nv_states[:, :-1], plan.nv_states[:, 1:])
+    np.testing.assert_array_equal(shifted.nv_states[:, -1], plan.nv_states[:, -1])
+    np.testing.assert_array_equal(shifted.nv_inputs[:, :-1], plan.nv_inputs[:, 1:])
+    np.testing.assert_array_equal(shifted.beta[:, :-1], plan.beta[:, 1:])
+    np.testing.assert_array_equal(shifted.ego_states[:-1], plan.ego_states[1:])
+    x = m.shifted_guess(plan)
+    m.set_nv_states(x, plan.nv_states)
+    np.testing.assert_array_equal(m.nv_states_of(x), plan.nv_states)
