@@ -18,6 +18,8 @@ brakes the ego (-2 m/s^2, lane held) and lets the NVs cruise.  20 steps (8 s) pe
     PYTHONPATH=. python analysis/k_scaling.py run --out results/k_scaling [--episodes 4] [--quick]
     PYTHONPATH=. python analysis/k_scaling.py summary --out results/k_scaling  # performance.md
 
+    PYTHONPATH=. python analysis/k_scaling.py retime --out results/k_scaling   # bnb alone again
+
 ``run`` appends one JSON line per instance to ``OUT/instances.jsonl`` and skips episodes
 already there (resumable).  ``summary`` writes ``OUT/summary.json`` and prints the table.
 
@@ -218,6 +220,46 @@ def cmd_summary(args):
     print(table(rows))
 
 
+def cmd_retime(args):
+    """bnb alone on the recorded programs again (e.g. on a quieter machine or after a change):
+    wall and CPU median / p95 / max per K and whether every status and cost is reproduced."""
+    out = Path(args.out)
+    records = [json.loads(x) for x in (out / "instances.jsonl").read_text().splitlines()]
+    sc = _scenario()
+    res = {}
+    for name in CONFIGS:
+        rs = [r for r in records if r["config"] == name]
+        if not rs:
+            continue
+        lanes = CONFIGS[name]
+        m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, [sc.nv_v_ref] * len(lanes), "joint",
+                      nv_lanes=lanes)
+        handler = StructuredMergeBnb(m)
+        wall, cpu, same = [], [], 0
+        for r in rs:
+            upd = m.update(**{k: (np.array(v) if isinstance(v, list) else v)
+                              for k, v in r["instance"].items()})
+            t0, c0 = time.perf_counter(), time.process_time()
+            x = solve(m.prog, backend="bnb", structured=handler.bound(upd))
+            wall.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
+            b = r["bnb"]
+            same += x.status == b["status"] and (
+                b["cost"] is None or abs(x.get_optimal_cost() - b["cost"])
+                <= REL_TOL * max(1.0, abs(b["cost"])))
+        w, c = 1e3 * np.array(wall), 1e3 * np.array(cpu)
+        res[name] = {"n": len(rs), "reproduced": int(same),
+                     "wall_ms": [float(np.median(w)), float(np.percentile(w, 95)), float(w.max())],
+                     "cpu_ms": [float(np.median(c)), float(np.percentile(c, 95)), float(c.max())],
+                     "load1": os.getloadavg()[0]}
+        print(f"K={name}: {len(rs)} programs, {same} reproduced; wall "
+              f"{res[name]['wall_ms'][0]:.1f} / {res[name]['wall_ms'][1]:.1f} / "
+              f"{res[name]['wall_ms'][2]:.1f} ms, CPU {res[name]['cpu_ms'][0]:.1f} / "
+              f"{res[name]['cpu_ms'][1]:.1f} / {res[name]['cpu_ms'][2]:.1f} ms, load "
+              f"{res[name]['load1']:.1f}", flush=True)
+    (out / "retime.json").write_text(json.dumps(res, indent=1))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -230,8 +272,10 @@ def main():
     r.add_argument("--quick", action="store_true", help="one episode per K")
     s = sub.add_parser("summary")
     s.add_argument("--out", default="results/k_scaling")
+    t = sub.add_parser("retime", help="bnb alone on the recorded programs again")
+    t.add_argument("--out", default="results/k_scaling")
     args = ap.parse_args()
-    {"run": cmd_run, "summary": cmd_summary}[args.cmd](args)
+    {"run": cmd_run, "summary": cmd_summary, "retime": cmd_retime}[args.cmd](args)
 
 
 if __name__ == "__main__":
