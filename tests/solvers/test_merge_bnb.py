@@ -21,6 +21,8 @@ from aimpc_drake.solvers import available_backends, extract, solve
 from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
 from tests.solvers.knv_gen import FixedBinaryQp
 
+_FixedBinaryQp = FixedBinaryQp  # the name tests/test_safety.py imports
+
 SC = load_scenario("A")
 
 
