@@ -29,6 +29,7 @@ TAU_MIN_S = 0.01         # longitudinal lag: below 10 ms the ZOH model is numeri
 OMEGA_MAX_RAD_S = 100.0  # lateral natural frequency: far above any car's (paper: 1.091)
 N_MAX = 200              # ego horizon steps: the MIQP grows ~N^2; 200 steps is 80 s at 0.4 s
 T_MAX = 50               # NV horizon steps: the QCQP is solved many times a step
+TIME_GAP_MAX_S = 3.0     # speed-dependent spacing: 3 s is beyond every highway rule (2 s)
 R_MAX = 100              # estimator window samples
 DURATION_MAX_S = 3600.0  # one hour of simulated driving
 S0_MAX_ABS_M = 1e4       # |ego start| [m]: positions far from 0 lose float precision in the MIQP
@@ -168,6 +169,9 @@ class EgoMpcParams:
     l_ref: int = 1                # ego reference lane: the right main lane
     terminal_weight: float = 5.0  # J^Terminal = terminal_weight * stage cost at x(N) (open)
     gap_m: float = 3.0            # "gap" in L + gap; open: ~1/4 s at merge speed
+    time_gap_s: float = 0.0       # [s] speed-dependent spacing (issue 9): bumper gap >= gap +
+                                  # time_gap x follower speed (the ego when behind, the NV when
+                                  # ahead), at the samples; 0 = the paper's constant spacing
     max_lane_changes: int = 1     # lane command may change at most once per horizon (deviation)
     solve_time_limit_s: float = 1.0  # [s] per-step MIQP wall-time limit (`aimpc run`, controller)
                                      # unless --time-limit / time_limit_s is given: 2.5 periods,
@@ -197,8 +201,10 @@ class EgoMpcParams:
         _check(_is_int(self.N) and 1 <= self.N <= N_MAX, "ego_mpc.N",
                f"integer in [1, {N_MAX}]", self.N)
         for name in ("q_s", "q_v", "q_a", "q_ua", "q_l", "q_dul", "terminal_weight", "gap_m",
-                     "ramp_stop_margin_m"):
+                     "time_gap_s", "ramp_stop_margin_m"):
             _check(getattr(self, name) >= 0, f"ego_mpc.{name}", ">= 0", getattr(self, name))
+        _check(self.time_gap_s <= TIME_GAP_MAX_S, "ego_mpc.time_gap_s",
+               f"<= {TIME_GAP_MAX_S:g} s", self.time_gap_s)
         _check(self.solve_time_limit_s > 0, "ego_mpc.solve_time_limit_s", "> 0 s",
                self.solve_time_limit_s)
         _check(self.q_ua > 0, "ego_mpc.q_ua", "> 0 (keeps the QP strictly convex in u)", self.q_ua)

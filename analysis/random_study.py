@@ -68,7 +68,8 @@ def command(sc: dict, method: str) -> str:
 
 def run_one(job: tuple[int, dict, str]) -> dict:
     """One closed loop; returns its record (never raises: an exception is recorded)."""
-    seed, sc, method = job
+    seed, sc, method = job[:3]
+    ego_mpc = job[3] if len(job) > 3 else {}
     from aimpc_drake.metrics import safety_checks
     from aimpc_drake.params import load_scenario
     from aimpc_drake.simulate import run_closed_loop
@@ -76,8 +77,8 @@ def run_one(job: tuple[int, dict, str]) -> dict:
     base = load_scenario("A")
     scen = base.replace(initial={"ego_v0_m_s": sc["ego_speed"], "nv_v0_m_s": sc["nv_speed"],
                                  "nv_offset_m": sc["nv_offset"]},
-                        nv_mpc={"q": tuple(sc["nv_weights"])})
-    rec = {"seed": seed, **sc, "method": method}
+                        nv_mpc={"q": tuple(sc["nv_weights"])}, ego_mpc=ego_mpc)
+    rec = {"seed": seed, **sc, "method": method, **{f"ego_mpc.{k}": v for k, v in ego_mpc.items()}}
     t0 = time.perf_counter()
     try:
         # A generous per-step limit: the study measures the formulation and the ladder, not
@@ -173,14 +174,17 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--methods", default=",".join(METHODS))
     p.add_argument("--summary-only", action="store_true")
+    p.add_argument("--time-gap", type=float, default=None,
+                   help="ego_mpc.time_gap_s for every run (default: the parameter's default)")
     args = p.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "runs.jsonl"
     if not args.summary_only:
         methods = [m for m in args.methods.split(",") if m]
         done = _done(path)
-        jobs = [(args.seed, draw(args.seed, i), m) for i in range(args.n) for m in methods
-                if (i, m) not in done]
+        ego_mpc = {} if args.time_gap is None else {"time_gap_s": args.time_gap}
+        jobs = [(args.seed, draw(args.seed, i), m, ego_mpc) for i in range(args.n)
+                for m in methods if (i, m) not in done]
         print(f"{len(done)} runs done, {len(jobs)} to go", file=sys.stderr)
         t0 = time.perf_counter()
         with open(path, "a") as fh:

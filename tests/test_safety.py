@@ -298,3 +298,84 @@ def test_safe_stop_ahead_in_band_keeps_the_way_out():
     assert lane == 0.0 and u < 0.0
     from aimpc_drake.policy.fallback import stopping_distance
     assert 65.0 + stopping_distance(14.0, 0.0, veh, sc.dt_s) <= c.miqp.s_end
+
+
+# ------------------------------------------------------------------ speed-dependent spacing
+# Closing on an NV in its lane (behind, ahead) and entering its lane behind it: the time gap
+# makes the rows bind in the joint mode (the cost rises), as checked in the binding test.
+_TIME_GAP_INSTANCES = [
+    dict(t0=0.0, x_ego=[10.0, 14.0, 0.0, 0.3, 0.5], x_nv=[25.0, 14.0, 0.0], ul_applied=1),
+    dict(t0=0.0, x_ego=[0.0, 15.0, 0.0, 1.0, 0.0], x_nv=[30.0, 12.0, 0.0], ul_applied=1),
+    dict(t0=0.0, x_ego=[40.0, 14.0, 0.0, 1.0, 0.0], x_nv=[10.0, 17.0, 0.0], ul_applied=1),
+    dict(t0=0.0, x_ego=[0.0, 15.0, 0.0, 0.2, 0.5], x_nv=[30.0, 12.0, 0.0], ul_applied=1),
+]
+
+
+def _time_gap_program(mode, T, N=4):
+    from aimpc_drake.formulations.joint_miqp import JointMiqp
+    sc = load_scenario("A").replace(ego_mpc={"N": N, "way_out_steps": N, "time_gap_s": T})
+    return JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, mode)
+
+
+@pytest.mark.parametrize("T", [0.3, 1.0])
+@pytest.mark.parametrize("mode", ["joint", "cv"])
+@pytest.mark.parametrize("which", range(len(_TIME_GAP_INSTANCES)))
+def test_structured_bnb_exact_with_a_time_gap(T, mode, which):
+    """The time-gap rows (follower speed on each side's family) keep the structured search
+    exact: enumeration of every binary assignment (N = 4, Clarabel per QP) agrees."""
+    from aimpc_drake.solvers import solve
+    m = _time_gap_program(mode, T)
+    upd = m.update(**_TIME_GAP_INSTANCES[which], alpha=np.array([0.2, 0.5, 0.3]))
+    res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
+    data, best = _enumerated(m, upd)
+    if not np.isfinite(best):
+        assert res.status == "infeasible"
+        return
+    assert res.status == "optimal", res.detail
+    assert res.get_optimal_cost() == pytest.approx(best, rel=1e-6, abs=1e-6)
+    assert data.max_violation(res.get_x_val()) <= 1e-6
+
+
+@pytest.mark.parametrize("which, T", [(0, 0.3), (1, 1.0), (3, 1.0)])
+def test_time_gap_binds_and_holds_in_the_plan(which, T):
+    """In the plan, wherever the ego is in the NV's lane (mu = 1), the bumper gap is at least
+    gap + T x the follower's speed; without the time gap the optimum breaks that (the rows
+    are not vacuous) and costs less."""
+    from aimpc_drake.solvers import solve
+    inst = _TIME_GAP_INSTANCES[which]
+
+    def plan(T_):
+        m = _time_gap_program("joint", T_)
+        upd = m.update(**inst, alpha=np.array([0.2, 0.5, 0.3]))
+        res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
+        assert res.status == "optimal", res.detail
+        return m, m.unpack(res.get_x_val(), 0.0), res.get_optimal_cost()
+
+    def worst(m, p):
+        xe, xn = p.ego_states[1:], p.nv_states[1:]
+        ahead = xe[:, 0] > xn[:, 0]
+        bumper = np.abs(xe[:, 0] - xn[:, 0]) - m.vehicle.length_m
+        need = m.p.gap_m + T * np.where(ahead, xn[:, 1], xe[:, 1])
+        return float(np.min(np.where(p.mu > 0.5, bumper - need, np.inf)))
+
+    m, p, cost = plan(T)
+    assert worst(m, p) >= -1e-6
+    m0, p0, cost0 = plan(0.0)
+    assert worst(m0, p0) < -1e-3
+    assert cost0 < cost - 1e-4
+
+
+def test_zero_time_gap_is_the_paper_program():
+    """time_gap_s = 0 builds exactly today's program (same variables, same matrices)."""
+    from aimpc_drake.formulations.joint_miqp import JointMiqp
+    from aimpc_drake.solvers import extract
+    sc = load_scenario("A")
+    inst = _TIME_GAP_INSTANCES[1]
+    a = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, "joint")
+    b, c = (JointMiqp(sc.vehicle, sc.road, s.ego_mpc, sc.nv_v_ref, "joint")
+            for s in (sc.replace(ego_mpc={"time_gap_s": T}) for T in (0.0, 0.5)))
+    for m in (a, b, c):
+        m.update(**inst, alpha=np.array([0.2, 0.5, 0.3]))
+    da, db, dc = (extract(m.prog) for m in (a, b, c))
+    assert (da.A != db.A).nnz == 0 and np.array_equal(da.l, db.l) and np.array_equal(da.u, db.u)
+    assert dc.A.nnz == da.A.nnz + 2 * sc.ego_mpc.N  # one speed coefficient per collision row

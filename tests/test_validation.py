@@ -69,6 +69,8 @@ BAD_DICTS = [
     ("neg-terminal", {"ego_mpc": {"terminal_weight": -5}}, "ego_mpc.terminal_weight"),
     ("zero-qua", {"ego_mpc": {"q_ua": 0.0}}, "ego_mpc.q_ua = 0.0"),
     ("neg-gap", {"ego_mpc": {"gap_m": -1.0}}, "ego_mpc.gap_m"),
+    ("neg-time-gap", {"ego_mpc": {"time_gap_s": -0.5}}, "ego_mpc.time_gap_s"),
+    ("huge-time-gap", {"ego_mpc": {"time_gap_s": 5.0}}, "ego_mpc.time_gap_s"),
     ("neg-vref", {"ego_mpc": {"v_ref_m_s": -1.0}}, "ego_mpc.v_ref_m_s"),
     ("vref-above-envelope", {"ego_mpc": {"v_ref_m_s": 50.0}}, "ego_mpc.v_ref_m_s = 50.0"),
     ("nv-vref-above-envelope", {"nv_mpc": {"v_ref_m_s": 40.0}}, "nv_mpc.v_ref_m_s = 40.0"),

@@ -23,6 +23,8 @@ Constraints, with k = 1..N the predicted steps (all linear; binaries through big
 * paper eq. (3) exactly, with a per-step M_k:
   ``s_e - s_n - M_k beta - M_k mu >= (L + gap) - 2 M_k`` (ego ahead, binds for beta = mu = 1) and
   ``s_n - s_e + M_k beta - M_k mu >= (L + gap) - M_k`` (ego behind, binds for beta = 0, mu = 1);
+  with ``ego_mpc.time_gap_s`` T > 0 (issue 9) the left sides also carry ``- T v_n`` (ahead: the NV
+  follows) and ``- T v_e`` (behind: the ego follows), still linear; T = 0 is exactly the paper's;
 * lane linkage (open in the paper): ``l - M^l_k mu <= l_in``, i.e. mu = 0 forces the ego's body to
   stay out of the NV's lane, l_in = 0.5 - (W/2)/lane_width;
 * ramp end (open in the paper): ``s_e(k+1) - M^s_k rho_k <= s_end - L/2`` (one step ahead, so the
@@ -333,6 +335,9 @@ class JointMiqp:
         self.l_in, self.l_clear = lane_thresholds(vehicle, road)
         self.l_left = 1.0 + self.l_in  # the ego's body enters the left lane above this
         self.d_safe = vehicle.length_m + ego_mpc.gap_m
+        # Speed-dependent spacing (issue 9): the collision rows also carry -time_gap x the
+        # follower's speed (0: exactly the paper's rows, same variables, same coefficients).
+        self.time_gap = float(ego_mpc.time_gap_s)
         self.s_end = road.ramp_end_m - 0.5 * vehicle.length_m  # ego centre limit before the end
         # Ramp-end way out: planes over-estimating the safe stop's distance (policy.fallback).
         self.stop_C, self.stop_f, _ = stop_rows(vehicle, dt)
@@ -458,7 +463,8 @@ class JointMiqp:
         se = xe[1:, 0]
         self.collisions = [prog.AddLinearConstraint(
             self._collision_A(np.ones(N)), np.zeros(2 * N), np.full(2 * N, np.inf),
-            np.concatenate([se, xns[i][1:, 0], beta, self.mu]))
+            np.concatenate([se, xns[i][1:, 0], beta, self.mu]
+                           + ([xe[1:, 1], xns[i][1:, 1]] if self.time_gap > 0 else [])))
             for i, beta in zip(self.in_lane, self.betas)]
         self.collision = self.collisions[0] if self.collisions else None
         # NV-NV spacing in the joint prediction: s_leader(k) - s_follower(k) >= d_nn(k).
@@ -625,11 +631,18 @@ class JointMiqp:
         return out
 
     def _collision_A(self, M: np.ndarray) -> np.ndarray:
+        """Rows over [s_e, s_n, beta, mu] (and [v_e, v_n] with a time gap T): ahead
+        s_e - s_n - T v_n - M beta - M mu >= d - 2M, behind s_n - s_e - T v_e + M beta - M mu
+        >= d - M (the follower is the NV when the ego is ahead, the ego when behind)."""
         N = self.N
         I, DM = np.eye(N), np.diag(M)
-        ahead = np.hstack([I, -I, -DM, -DM])
-        behind = np.hstack([-I, I, DM, -DM])
-        return np.vstack([ahead, behind])
+        ahead = [I, -I, -DM, -DM]
+        behind = [-I, I, DM, -DM]
+        if self.time_gap > 0:
+            Z, TI = np.zeros((N, N)), self.time_gap * np.eye(N)
+            ahead += [Z, -TI]
+            behind += [-TI, Z]
+        return np.vstack([np.hstack(ahead), np.hstack(behind)])
 
     # ------------------------------------------------------------------ per-step update
     def lateral_reach(self, lat0: np.ndarray, ul_applied: int) -> np.ndarray:
@@ -746,6 +759,9 @@ class JointMiqp:
             # Big-M for eq. (3): M_k >= d_k + max |s_e - s_n| over the reachable sets.
             ds_max = np.maximum(np.abs(s_hi_e - s_lo_n[i]), np.abs(s_lo_e - s_hi_n[i]))
             M = d + ds_max + M_MARGIN_M
+            if self.time_gap > 0:
+                # The rows stay slack off their side for any follower speed the sets allow.
+                M = M + self.time_gap * np.maximum(v_hi_e, v_hi_n[i])
             self.M_collision[j] = M
             self.collisions[j].evaluator().UpdateCoefficients(
                 self._collision_A(M), np.concatenate([d - 2 * M, d - M]),

@@ -160,7 +160,15 @@ class StructuredMergeBnb:
         # step k + 1 (ahead: ds_k >= d_k, behind: -ds_k >= d_k, ds_k = ds0_k + Cc[k] z, ds the
         # ego's position minus the NV's).  Only the family of a step's fixed side is active.
         Cc = [place(S, -1) - (place(Sn, i) if self.joint else 0.0) for i in m.in_lane]
-        coll = [np.vstack([c, -c]) for c in Cc]
+        # With a time gap T (JointMiqp.time_gap) the follower's speed joins its side's rows:
+        # ahead ds_k - T v_n(k+1) >= d_k, behind -ds_k - T v_e(k+1) >= d_k (offsets in
+        # solve_update); T = 0: exactly the rows above.
+        self.time_gap = T = m.time_gap
+        if T > 0:
+            coll = [np.vstack([c - (T * place(Vn, i) if self.joint else 0.0),
+                               -c - T * place(V, -1)]) for c, i in zip(Cc, m.in_lane)]
+        else:
+            coll = [np.vstack([c, -c]) for c in Cc]
         blocks += coll
         self.r_coll = slice(nrow, nrow + 2 * N * self.K1)  # per NV j: [ahead; behind]
         nrow += 2 * N * self.K1
@@ -278,7 +286,11 @@ class StructuredMergeBnb:
         # ds0 (K1, N): the ego's free position minus each target-lane NV's (free or predicted).
         sn = fn[:, :, 0] if self.joint else st.nv_pred[:, :, 0]
         ds0 = fe[None, :, 0] - sn[list(self.in_lane)] if self.K1 else np.zeros((0, N))
-        return data, {"fe": fe, "fn": fn, "ds0": ds0, "stop_free": stop_free}
+        # Follower speeds' free responses at steps 1..N (the time-gap terms of the rows): each
+        # target-lane NV's (K1, N) and the ego's (N).
+        vn = fn[:, :, 1] if self.joint else st.nv_pred[:, :, 1]
+        vf0 = (vn[list(self.in_lane)] if self.K1 else np.zeros((0, N)), fe[:, 1])
+        return data, {"fe": fe, "fn": fn, "ds0": ds0, "vf0": vf0, "stop_free": stop_free}
 
     def _view(self, st) -> dict:
         """Everything the search reads from the update (``MiqpUpdate``), in one place."""
@@ -458,7 +470,9 @@ class StructuredMergeBnb:
         d, ds0 = view["d"], ctx["ds0"]
         # Collision rows z-offsets per target-lane NV j: ahead Cc_j z >= d_j - ds0_j, behind
         # -Cc_j z >= d_j + ds0_j (rows [ahead_0; behind_0; ahead_1; ...]).
-        e_coll = np.concatenate([np.concatenate([d[q] - ds0[q], d[q] + ds0[q]])
+        tg_n, tg_e = ((self.time_gap * ctx["vf0"][0], self.time_gap * ctx["vf0"][1])
+                      if self.time_gap > 0 else (np.zeros((self.K1, N)), np.zeros(N)))
+        e_coll = np.concatenate([np.concatenate([d[q] - ds0[q] + tg_n[q], d[q] + ds0[q] + tg_e])
                                  for q in range(self.K1)]) if self.K1 else np.zeros(0)
         C_coll = self.C_coll
         fe_s = ctx["fe"][:, 0]
