@@ -366,11 +366,18 @@ class NvSpec:
 @dataclass(frozen=True)
 class SimParams:
     duration_s: float = 8.0       # paper Table "Simulation parameters"
+    integrator_accuracy: float = 1e-7  # Simulator's target accuracy for the plants: at Drake's
+                                       # default a plan that brakes to v = 0 at a sample was
+                                       # realised as v = -2e-6 m/s (6 "reversals" of the random
+                                       # study); at 1e-7 the plant follows the plan to ~2e-9
 
     def __post_init__(self) -> None:
         _finite("sim.duration_s", self.duration_s)
         _check(0 < self.duration_s <= DURATION_MAX_S, "sim.duration_s",
                f"(0, {DURATION_MAX_S:g}] s", self.duration_s)
+        _finite("sim.integrator_accuracy", self.integrator_accuracy)
+        _check(1e-12 <= self.integrator_accuracy <= 1e-1, "sim.integrator_accuracy",
+               "[1e-12, 0.1]", self.integrator_accuracy)
 
 
 #: NV driver models selectable by ``nv_driver.model`` (``--nv-model``): ``qcqp`` is the

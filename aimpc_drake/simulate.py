@@ -299,9 +299,17 @@ def free_nv_from_log(scenario: Scenario, log) -> tuple[float, float]:
     return float(data[0, -1] - data[0, 0]), cost
 
 
+def make_simulator(diagram, scenario: Scenario) -> Simulator:
+    """Drake's Simulator for ``diagram`` at the scenario's integrator accuracy
+    (``sim.integrator_accuracy``): every closed loop and free-NV run is integrated alike."""
+    sim = Simulator(diagram)
+    sim.get_mutable_integrator().set_target_accuracy(scenario.sim.integrator_accuracy)
+    return sim
+
+
 def _simulate_free_nv(scenario: Scenario) -> tuple[float, float]:
     diagram, _, log = build_free_nv(scenario)
-    sim = Simulator(diagram)
+    sim = make_simulator(diagram, scenario)
     sim.AdvanceTo(scenario.sim.duration_s)
     return free_nv_from_log(scenario, log.FindLog(sim.get_context()))
 
@@ -324,7 +332,7 @@ def run_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     already end an integration step there).
     """
     loop = build_closed_loop(scenario, method, backend, time_limit_s, meshcat=meshcat)
-    sim = Simulator(loop.diagram)
+    sim = make_simulator(loop.diagram, scenario)
     if realtime_rate is not None:
         sim.set_target_realtime_rate(float(realtime_rate))
     sim.Initialize()

@@ -1,7 +1,7 @@
 """How closely one sampling period of the continuous plants (Drake's Simulator, a held command)
-matches the exact zero-order-hold model, at the Simulator's default integrator accuracy (what
-``run_closed_loop`` uses) and at a target accuracy of 1e-10 (what ``tests/test_models.py``
-uses).  Prints the largest absolute state error over random initial states and commands.
+matches the exact zero-order-hold model, at the Simulator's default integrator accuracy, at
+``sim.integrator_accuracy`` (what ``run_closed_loop`` uses) and at a target accuracy of 1e-10
+(what ``tests/test_models.py`` uses).  Prints the largest absolute state error over random initial states and commands.
 
     python analysis/plant_zoh_accuracy.py [--trials 20]
 """
@@ -14,7 +14,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from aimpc_drake.models import DiscreteModels
-from aimpc_drake.params import VehicleParams
+from aimpc_drake.params import SimParams, VehicleParams
 from aimpc_drake.systems.ego_plant import EgoPlant
 from aimpc_drake.systems.nv_plant import NvPlant
 
@@ -43,7 +43,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=20, help="random cases per plant")
     a = ap.parse_args(argv)
-    for acc in (None, 1e-10):
+    for acc in (None, SimParams().integrator_accuracy, 1e-10):
         print(f"target accuracy {acc or 'default'}: largest error "
               f"{worst_error(acc, a.trials):.2g} over {2 * a.trials} periods")
     return 0

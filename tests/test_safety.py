@@ -379,3 +379,19 @@ def test_zero_time_gap_is_the_paper_program():
     da, db, dc = (extract(m.prog) for m in (a, b, c))
     assert (da.A != db.A).nnz == 0 and np.array_equal(da.l, db.l) and np.array_equal(da.u, db.u)
     assert dc.A.nnz == da.A.nnz + 2 * sc.ego_mpc.N  # one speed coefficient per collision row
+
+
+@pytest.mark.parametrize("method, ev, nv, off, w", [
+    ("cv", 21.75, 13.65, 11.9, (0.0, 0.0, 1.0)),
+    ("cv", 14.64, 14.51, -1.2, (0.0, 0.2099, 0.7901)),
+])
+def test_planned_standstill_is_not_realised_as_reversing(method, ev, nv, off, w):
+    """Random-study runs where a plan brakes to v = 0 at a sample: at Drake's default integrator
+    accuracy the plant reached v = -2e-6 m/s (flagged as reversing); at
+    ``sim.integrator_accuracy`` it follows the plan (v >= -1e-8 m/s)."""
+    sc = load_scenario("A").replace(initial={"ego_v0_m_s": ev, "nv_v0_m_s": nv,
+                                             "nv_offset_m": off}, nv_mpc={"q": w})
+    r = run_closed_loop(sc, method, backend="bnb", hindrance=False, time_limit_s=600)
+    chk = safety_checks(sc, r.t, r.ego, r.nv, r.command[:, 0])
+    assert chk["min_speed_m_s"] < 0.05  # the ego does come to a standstill
+    assert chk["min_speed_m_s"] >= -1e-8 and not chk["reversed"]

@@ -23,11 +23,11 @@ import sys
 import time
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
 
 from ..diagram import build_closed_loop
 from ..formulations.joint_miqp import JointMiqp
 from ..params import N_MAX, load_scenario
+from ..simulate import make_simulator
 from ..solvers import BACKENDS, available_backends, solve
 from ..solvers.merge_bnb import DEFAULT_QP_ENGINE, StructuredMergeBnb
 from ..viz.progress import progress_bar
@@ -50,7 +50,7 @@ def record_instances(scenario_name, steps: int | None = None, method: str = "non
     to that many controller steps (None: the scenario's duration)."""
     sc = scenario_name if hasattr(scenario_name, "ego_mpc") else load_scenario(scenario_name)
     loop = build_closed_loop(sc, method, "bnb", time_limit_s=time_limit_s)
-    sim = Simulator(loop.diagram)
+    sim = make_simulator(loop.diagram, sc)
     sim.Initialize()
     T = sc.sim.duration_s
     if steps is not None:
@@ -108,7 +108,7 @@ def aimpc_step_timing(scenario_name: str = "A", N: int = 15, backend: str = "bnb
     """A whole aiMPC step (estimator + MIQP + LeafSystem overhead) from a closed-loop run."""
     sc = load_scenario(scenario_name).replace(ego_mpc={"N": N})
     loop = build_closed_loop(sc, "aimpc", backend)
-    sim = Simulator(loop.diagram)
+    sim = make_simulator(loop.diagram, sc)
     sim.Initialize()
     T = sc.sim.duration_s if steps is None else min(sc.sim.duration_s, (steps - 0.5) * sc.dt_s)
     t0 = time.perf_counter()

@@ -19,7 +19,8 @@ from pydrake.systems.analysis import Simulator
 
 from ..diagram import ClosedLoop, build_closed_loop, initial_states
 from ..params import InitialState, Scenario
-from ..simulate import RunResult, build_free_nv, collect_result, free_nv_from_log, free_nvs
+from ..simulate import (RunResult, build_free_nv, collect_result, free_nv_from_log, free_nvs,
+                        make_simulator)
 from ..systems.ego_controller import single_nv_program
 
 MAX_CACHED_LOOPS = 32  # diagrams kept per worker (each ~1 MB); LRU beyond that
@@ -89,11 +90,13 @@ class LoopRunner:
         entry = self._loops.get(key)
         if entry is None:
             loop = build_closed_loop(scenario, method, self.backend, self.time_limit_s)
-            entry = _Entry(loop, Simulator(loop.diagram))
+            entry = _Entry(loop, make_simulator(loop.diagram, scenario))
             self.builds += 1
             self._lru_put(self._loops, key, entry, self.max_cached)
         else:
             self._loops.move_to_end(key)
+            entry.sim.get_mutable_integrator().set_target_accuracy(
+                scenario.sim.integrator_accuracy)
         return entry
 
     def free_nv(self, scenario: Scenario) -> tuple[float, float]:
@@ -108,10 +111,11 @@ class LoopRunner:
         cached = self._free.get(skey)
         if cached is None:
             diagram, nv, log = build_free_nv(scenario)
-            cached = (diagram, nv, log, Simulator(diagram))
+            cached = (diagram, nv, log, make_simulator(diagram, scenario))
             self.free_builds += 1
             self._lru_put(self._free, skey, cached, self.max_cached)
         diagram, nv, log, sim = cached
+        sim.get_mutable_integrator().set_target_accuracy(scenario.sim.integrator_accuracy)
         _, x_nv0 = initial_states(scenario)
         _reset(sim, diagram, lambda ctx: nv.set_state(ctx, x_nv0), [log])
         sim.AdvanceTo(scenario.sim.duration_s)

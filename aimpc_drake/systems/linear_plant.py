@@ -10,7 +10,8 @@ context, so a diagram is built once and re-run from many initial states.
 One sampling period of a plant with a held command equals the exact zero-order-hold model
 (``aimpc_drake.models``) to the integrator's accuracy: largest error 1.1e-11 at a target accuracy
 of 1e-10 (``tests/test_models.py`` checks 1e-6), 1.1e-5 with the Simulator's default accuracy
-that ``run_closed_loop`` uses (40 random periods each).
+(40 random periods each).  ``run_closed_loop`` and the sweep integrate at
+``sim.integrator_accuracy`` (1e-7 by default, ``simulate.make_simulator``).
 """
 
 from __future__ import annotations
