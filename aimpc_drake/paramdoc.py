@@ -72,6 +72,9 @@ def _yaml_value(v) -> str:
         return "true" if v else "false"
     if isinstance(v, tuple):
         return "[" + ", ".join(repr(float(x)) for x in v) + "]"
+    if isinstance(v, float) and "e" in repr(v) and "." not in repr(v):
+        # YAML 1.1 reads 1e-07 as a string: write 1.0e-07.
+        return repr(v).replace("e", ".0e", 1)
     return repr(v)
 
 

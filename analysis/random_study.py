@@ -109,6 +109,13 @@ def _done(path: Path) -> set[tuple[int, str]]:
     return out
 
 
+PLANNED_GAP_M = 3.0  # ego_mpc.gap_m at its default: the study keeps every other parameter
+
+
+def _below(r: dict) -> bool:
+    return r.get("min_gap_m") is not None and r["min_gap_m"] < PLANNED_GAP_M - 1e-6
+
+
 def summarise(path: Path, n: int | None = None) -> dict:
     """Per-method totals over the runs in ``path`` (scenarios i < n if given)."""
     recs = [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
@@ -143,6 +150,14 @@ def summarise(path: Path, n: int | None = None) -> dict:
             "min_time_headway_s": min(hw, default=None),
             "runs_with_infeasible_step": sum(
                 r["solver_statuses"].get("infeasible", 0) > 0 for r in ok),
+            # Item 5 of issue 9: does the realised gap fall below the planned one only where a
+            # step was infeasible (the NV left the prediction the plan rode on)?
+            "runs_gap_below_planned": sum(_below(r) for r in ok),
+            "runs_gap_below_planned_with_infeasible_step": sum(
+                _below(r) and r["solver_statuses"].get("infeasible", 0) > 0 for r in ok),
+            "min_gap_all_steps_optimal_m": min(
+                (r["min_gap_m"] for r in ok if r.get("min_gap_m") is not None
+                 and r["solver_statuses"].get("infeasible", 0) == 0), default=None),
             "step_statuses": dict(st),
         }
     return out
