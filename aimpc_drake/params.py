@@ -171,7 +171,11 @@ class EgoMpcParams:
     gap_m: float = 3.0            # "gap" in L + gap; open: ~1/4 s at merge speed
     time_gap_s: float = 0.0       # [s] speed-dependent spacing (issue 9): bumper gap >= gap +
                                   # time_gap x follower speed (the ego when behind, the NV when
-                                  # ahead), at the samples; 0 = the paper's constant spacing
+                                  # ahead), at the samples. 0 (the paper's spacing): on 59
+                                  # random scenarios 0.3/0.6/1.0 s cut aiMPC's merges 100 % ->
+                                  # 97/93/92 % and gave 5-7 runs an infeasible step (0 at 0), for
+                                  # a 5th-pct. headway 0.23 -> 0.39/0.64/0.83 s; the rows bind on
+                                  # the NV behind, which the ego cannot hold back (docs/safety.md)
     max_lane_changes: int = 1     # lane command may change at most once per horizon (deviation)
     solve_time_limit_s: float = 1.0  # [s] per-step MIQP wall-time limit (`aimpc run`, controller)
                                      # unless --time-limit / time_limit_s is given: 2.5 periods,

@@ -382,8 +382,8 @@ def test_zero_time_gap_is_the_paper_program():
 
 
 @pytest.mark.parametrize("method, ev, nv, off, w", [
-    ("cv", 21.75, 13.65, 11.9, (0.0, 0.0, 1.0)),
     ("cv", 14.64, 14.51, -1.2, (0.0, 0.2099, 0.7901)),
+    ("aimpc", 23.45, 5.99, 24.04, (0.0, 0.5421, 0.4579)),
 ])
 def test_planned_standstill_is_not_realised_as_reversing(method, ev, nv, off, w):
     """Random-study runs where a plan brakes to v = 0 at a sample: at Drake's default integrator
@@ -395,3 +395,15 @@ def test_planned_standstill_is_not_realised_as_reversing(method, ev, nv, off, w)
     chk = safety_checks(sc, r.t, r.ego, r.nv, r.command[:, 0])
     assert chk["min_speed_m_s"] < 0.05  # the ego does come to a standstill
     assert chk["min_speed_m_s"] >= -1e-8 and not chk["reversed"]
+
+
+def test_safe_stop_merged_ahead_speeds_away_past_the_ramp_end():
+    """Merged (body in the main lane) ahead of a faster NV near the ramp end: the safe stop used
+    to brake for the ramp end it no longer needs (clear_before_end looked at s before l), and
+    the NV rear-ended the ego (time-gap study, scenario 7 at time_gap_s = 0.3)."""
+    sc = load_scenario("A")
+    c = AimpcController.from_scenario(sc, mode="joint", backend="bnb")
+    x_ego = np.array([92.54, 17.50, 0.06, 0.98, 0.0])
+    u, lane = c._safe_command(x_ego, np.array([76.54, 22.51, 0.5]))
+    assert lane == 1.0 and u == pytest.approx(sc.vehicle.u_max(17.5))
+

@@ -21,7 +21,8 @@ finite or not admissible):
      * if the ego's body is in the NV's lane (l > l_in) and it is behind the NV, or the NV's
        state is unknown: brake as hard as admissible without reversing;
      * if it is in the NV's lane ahead of the NV: accelerate at the admissible maximum (braking in
-       front of the NV is what would close the gap);
+       front of the NV is what would close the gap); once clear of the acceleration lane there
+       is no ramp end to stop for, so always;
      * if it is on the acceleration-lane side (l <= l_in) but its lateral momentum will still
        carry its body into the NV's lane under that command (the peak of l over the next 3 s,
        exact lateral model): as in the NV's lane when the gap is closing (behind and faster, or
@@ -335,6 +336,11 @@ class AimpcController(LeafSystem):
         veh = self.vehicle
         s, v, a, l, r = (float(x) for x in x_ego[:5])
         u = veh.u_max(v)
+        if l >= self.miqp.l_clear and lane == 1.0:
+            # Already clear of the acceleration lane: no ramp end to stop for (a hard stop here
+            # put a merged ego in front of a faster NV: a rear-end collision in the time-gap
+            # study, scenario 7 at time_gap_s = 0.3).
+            return (u, lane)
         if self.miqp.clear_before_end(s, v, a, l, r, lane, u):
             return (u, lane)
         # Or: after one period at u the hard stop still ends before the end (the way out is
