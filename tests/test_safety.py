@@ -253,9 +253,14 @@ def _enumerated(m, upd):
 def test_structured_bnb_exact_with_the_safety_rows(mode, which):
     """Exhaustive enumeration (N = 4, every binary assignment the binary-only rows allow, each
     QP solved by Clarabel) against the structured bnb, with the way-out rows on every step."""
-    from aimpc_drake.solvers import solve
     m = _program(mode)
     upd = m.update(**_binding_instances()[which][1], alpha=np.array([0.2, 0.5, 0.3]))
+    _assert_bnb_is_the_enumerated_optimum(m, upd, tol=1e-5)
+
+
+def _assert_bnb_is_the_enumerated_optimum(m, upd, tol):
+    """The structured bnb's status and cost are those of the exhaustive enumeration."""
+    from aimpc_drake.solvers import solve
     res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     assert "structured" in res.detail
     data, best = _enumerated(m, upd)
@@ -263,7 +268,7 @@ def test_structured_bnb_exact_with_the_safety_rows(mode, which):
         assert res.status == "infeasible"
         return
     assert res.status == "optimal", res.detail
-    assert res.get_optimal_cost() == pytest.approx(best, rel=1e-5, abs=1e-5)
+    assert res.get_optimal_cost() == pytest.approx(best, rel=tol, abs=tol)
     assert data.max_violation(res.get_x_val()) <= 1e-6
 
 
@@ -323,17 +328,9 @@ def _time_gap_program(mode, T, N=4):
 def test_structured_bnb_exact_with_a_time_gap(T, mode, which):
     """The time-gap rows (follower speed on each side's family) keep the structured search
     exact: enumeration of every binary assignment (N = 4, Clarabel per QP) agrees."""
-    from aimpc_drake.solvers import solve
     m = _time_gap_program(mode, T)
     upd = m.update(**_TIME_GAP_INSTANCES[which], alpha=np.array([0.2, 0.5, 0.3]))
-    res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
-    data, best = _enumerated(m, upd)
-    if not np.isfinite(best):
-        assert res.status == "infeasible"
-        return
-    assert res.status == "optimal", res.detail
-    assert res.get_optimal_cost() == pytest.approx(best, rel=1e-6, abs=1e-6)
-    assert data.max_violation(res.get_x_val()) <= 1e-6
+    _assert_bnb_is_the_enumerated_optimum(m, upd, tol=1e-6)
 
 
 @pytest.mark.parametrize("which, T", [(0, 0.3), (1, 1.0), (3, 1.0)])
