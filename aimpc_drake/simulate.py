@@ -262,7 +262,7 @@ def free_nvs(scenario: Scenario) -> tuple[tuple, tuple]:
     key = (repr(scenario), "K NVs")
     if key not in _FREE_NV_CACHE:
         diagram, logs = build_free_nvs(scenario)
-        sim = Simulator(diagram)
+        sim = make_simulator(diagram, scenario)
         sim.AdvanceTo(scenario.sim.duration_s)
         ctx = sim.get_context()
         travel, cost = [], []
