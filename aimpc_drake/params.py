@@ -974,9 +974,26 @@ class SweepSpace:
     weight_lattice: int = 6       # NV weights (q_s, q_v, q_a) = (i, j, k)/6, i+j+k = 6: 28 natures,
                                   # incl. the paper's (0,1,0), (0,0,1), (0,.5,.5) and (1/3,1/3,1/3);
                                   # a lattice so that each worker builds one NV controller per nature
+    # K NVs (issue 14; not in the paper).  NV 1 is the NV drawn above.  NVs 2..K join it in the
+    # target lane as a platoon NV 1 leads (a lane's NVs are listed front to back): NV i starts a
+    # spacing behind NV i-1, at NV 1's speed plus a spread (clipped to the admissible
+    # envelope), with its own weights from the lattice and NV 1's reference speed.  The draws for
+    # NVs 2..K come after NV 1's and are made for the largest K, so sample i keeps NV 1 whatever
+    # K is, and K = (1, 1) draws nothing (the samples of the single-NV study, unchanged).
+    n_nv: tuple[int, int] = (1, 1)   # K drawn uniformly from these integers (1..6, the range
+                                     # Scenario.nvs accepts; 1..4 is the one studied in issue 11)
+    nv_spacing_m: tuple[float, float] = (12.0, 36.0)  # [m] front to front behind the NV ahead:
+                                     # 12 m leaves no room to merge between (two keep-out
+                                     # semi-axes are 24 m; the platoon scenario has 18 m), 36 m
+                                     # leaves room (3 s at 12 m/s); above L + follow gap (7.5 m)
+    nv_speed_delta_m_s: tuple[float, float] = (-2.0, 2.0)  # [m/s] NV i's minus NV 1's initial
+                                     # speed: a platoon closing or opening by up to 2 m/s
+    # An --grid point with ``n_nv: K`` uses the midpoints of the two ranges (24 m, 0 m/s) unless
+    # it gives ``nv_spacing`` / ``nv_speed_delta``; NVs 2..K then take NV 1's weights.
 
     def __post_init__(self) -> None:
-        for name in ("ego_v0_m_s", "nv_v0_m_s", "nv_offset_m"):
+        for name in ("ego_v0_m_s", "nv_v0_m_s", "nv_offset_m", "nv_spacing_m",
+                     "nv_speed_delta_m_s"):
             lo_hi = getattr(self, name)
             _check(isinstance(lo_hi, (tuple, list)) and len(lo_hi) == 2, f"sweep.{name}",
                    "a pair (low, high)", lo_hi)
@@ -985,6 +1002,29 @@ class SweepSpace:
             _check(lo_hi[0] <= lo_hi[1], f"sweep.{name}", "low <= high", lo_hi)
         _check(_is_int(self.weight_lattice) and 1 <= self.weight_lattice <= 100,
                "sweep.weight_lattice", "an integer in [1, 100]", self.weight_lattice)
+        lo, hi = NV_COUNT_RANGE
+        _check(isinstance(self.n_nv, (tuple, list)) and len(self.n_nv) == 2
+               and all(_is_int(k) and lo <= k <= hi for k in self.n_nv)
+               and self.n_nv[0] <= self.n_nv[1], "sweep.n_nv",
+               f"a pair (low, high) of integers {lo} <= low <= high <= {hi}", self.n_nv)
+        _check(self.nv_spacing_m[0] > 0, "sweep.nv_spacing_m", "> 0 m", self.nv_spacing_m)
+
+    def grid_nv_spacing_m(self) -> float:
+        """[m] NVs 2..K's spacing at a grid point that does not give ``nv_spacing``."""
+        return 0.5 * (self.nv_spacing_m[0] + self.nv_spacing_m[1])
+
+    def grid_nv_speed_delta_m_s(self) -> float:
+        """[m/s] NVs 2..K's speed spread at a grid point that does not give ``nv_speed_delta``."""
+        return 0.5 * (self.nv_speed_delta_m_s[0] + self.nv_speed_delta_m_s[1])
+
+    def spec(self) -> dict:
+        """What the samples depend on (a sweep's manifest): the K-NV ranges only where K can
+        exceed 1, so a single-NV study's manifest is the one it always was (``--resume``)."""
+        out = dataclasses.asdict(self)
+        if tuple(self.n_nv) == (1, 1):
+            for name in ("n_nv", "nv_spacing_m", "nv_speed_delta_m_s"):
+                out.pop(name)
+        return out
 
     def weight_points(self) -> list[tuple[float, float, float]]:
         n = self.weight_lattice

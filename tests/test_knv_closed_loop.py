@@ -108,5 +108,7 @@ def test_sweep_grid_on_a_knv_base(tmp_path):
                                             sim={"duration_s": 1.6})
     want = run_closed_loop(sc, "cv", backend=TEST_BACKEND, time_limit_s=NO_LIMIT_S).metrics
     i = rows["p.initial.ego_v0_m_s"].index(11.0)
-    assert rows["nv_travel_m"][i] == pytest.approx(list(want.nv_travel_m))
+    assert [rows[f"nv_travel_m[{k}]"][i] for k in range(2)] == pytest.approx(
+        list(want.nv_travel_m))
+    assert rows["nv_travel_m"][i] == pytest.approx(sum(want.nv_travel_m))  # the NVs' total
     assert rows["ego_rms_jerk"][i] == pytest.approx(want.ego_rms_jerk)

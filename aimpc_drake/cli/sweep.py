@@ -8,6 +8,7 @@ import math
 import os
 import sys
 
+from ..params import SweepSpace
 from ..solvers import BACKENDS
 from ..sweep.report import format_text, summarize
 from ..sweep.store import RowStore
@@ -48,6 +49,15 @@ def _methods(text: str) -> list[str]:
     return ms
 
 
+def _n_nv(text: str) -> tuple[int, int]:
+    """``2`` -> (2, 2), ``1-3`` -> (1, 3) (checked by params.SweepSpace)."""
+    lo, sep, hi = text.partition("-")
+    try:
+        return (int(lo), int(hi) if sep else int(lo))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: an integer K or a range LO-HI") from None
+
+
 def add_parser(sub) -> None:
     s = sub.add_parser("sweep", help="many closed loops over a grid or random scenarios, "
                        "paired across methods, with a statistical report")
@@ -58,6 +68,9 @@ def add_parser(sub) -> None:
     s.add_argument("--seed", type=_pos_int, default=0, metavar="S", help="random study seed")
     s.add_argument("--base", metavar="SCENARIO",
                    help="base scenario of --samples (built-in or YAML; default: the defaults)")
+    s.add_argument("--n-nv", type=_n_nv, default=None, metavar="K|LO-HI",
+                   help="--samples: K NVs, or K drawn uniformly from LO..HI (1..6; default 1; "
+                        "NVs 2..K by the rule of params.SweepSpace); a grid has its n_nv key")
     s.add_argument("--methods", type=_methods, default=["aimpc", "nonadaptive", "cv", "ca"],
                    metavar="M1,M2,...", help="methods, each run on every scenario "
                    "(default aimpc,nonadaptive,cv,ca)")
@@ -106,6 +119,11 @@ def cmd_sweep(args) -> int:
         if args.dask_local == 0:
             raise ValueError("--dask-local 0: allowed an integer >= 1")
         check_backend(args.backend)
+        space = None
+        if args.n_nv is not None:
+            if args.grid is not None:
+                raise ValueError("--n-nv is for --samples; a grid gives n_nv as a dimension")
+            space = SweepSpace(n_nv=args.n_nv)
         with c_stdout_to_stderr():
             stats = run_sweep(out, grid=args.grid, samples=args.samples, seed=args.seed,
                               base=args.base, methods=args.methods, backend=args.backend,
@@ -113,7 +131,7 @@ def cmd_sweep(args) -> int:
                               resume=args.resume, retry_failed=args.retry_failed,
                               workers=args.workers, scheduler=args.scheduler,
                               dask_local=args.dask_local, quiet=args.json,
-                              run_timeout_s=args.run_timeout)
+                              run_timeout_s=args.run_timeout, space=space)
     rows = RowStore(out).read_rows()
     if not rows:
         raise ValueError(f"--out {str(out)!r} holds no sweep rows")

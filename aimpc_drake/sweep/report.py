@@ -27,6 +27,7 @@ RATES = (  # name, predicate on a completed row
     ("merged", lambda r: bool(r.get("merged"))),
     ("ahead", lambda r: r.get("outcome") == "ahead"),
     ("behind", lambda r: r.get("outcome") == "behind"),
+    ("between", lambda r: r.get("outcome") == "between"),   # K NVs: into a gap between two
     ("collision", lambda r: bool(r.get("collision"))),
     ("off_ramp", lambda r: bool(r.get("ran_off_ramp"))),
     ("stuck", lambda r: r.get("outcome") == "stuck"),
@@ -46,7 +47,7 @@ NOT_MEASURES = {
     "index", "seed", "time_limit_s", "wall_s", "worker_builds", "steps", "steps_optimal",
     "steps_not_optimal", "solve_ms_p50", "solve_ms_p95", "solve_ms_max", "nv_travel_m",
     "merged", "collision", "ran_off_ramp", "alpha_final[0]", "alpha_final[1]", "alpha_final[2]",
-    "imputation_error_mean",
+    "imputation_error_mean", "n_nv", "merge_slot",
 }
 
 
@@ -99,7 +100,8 @@ def measure_columns(rows: list[Mapping[str, Any]]) -> list[str]:
     seen = set()
     for r in rows:
         for k, v in r.items():
-            if _is_num(v) and not k.startswith("p.") and k not in NOT_MEASURES:
+            if (_is_num(v) and not k.startswith("p.") and k not in NOT_MEASURES
+                    and not k.endswith("]")):   # per-NV [i] columns: in the totals
                 seen.add(k)
     return [k for k in MEANS if k in seen] + sorted(seen - set(MEANS))
 
@@ -121,47 +123,74 @@ def _compare(a, b, name: str, tol: float) -> int | None:
     return 1 if (a < b) == lower_better else -1
 
 
+def _rates(rows: list[Mapping[str, Any]]):
+    """The rates that apply: "between" only where a row has K > 1 NVs (the single-NV reports
+    keep the rates they always had)."""
+    many = any((r.get("n_nv") or 1) > 1 for r in rows)
+    return [(n, p) for n, p in RATES if n != "between" or many]
+
+
+def _n_nv(r: Mapping[str, Any]) -> int:
+    return int(r.get("n_nv") or 1)   # rows of sweeps before K was a dimension: one NV
+
+
+def method_entry(rs: list[Mapping[str, Any]], measures: list[str], rates,
+                 st: SweepStats) -> dict[str, Any]:
+    """One method's report over its rows ``rs``: counts, rates (Wilson), means (bootstrap) with
+    min / p5 / median / max, solve times."""
+    ok = [r for r in rs if r.get("status") == "ok"]
+    entry: dict[str, Any] = {"rows": len(rs), "runs": len(ok), "failed": len(rs) - len(ok)}
+    errors = Counter(str(r.get("error") or "").split("\n")[0][:120]
+                     for r in rs if r.get("status") != "ok")
+    entry["failure_reasons"] = dict(errors.most_common(5))
+    entry["rates"] = {}
+    for name, pred in rates:
+        k = sum(1 for r in ok if pred(r))
+        p, lo, hi = wilson(k, len(ok), st.confidence)
+        entry["rates"][name] = {"k": k, "n": len(ok), "rate": p, "low": lo, "high": hi}
+    steps = sum(int(r.get("steps") or 0) for r in ok)
+    bad = sum(int(r.get("steps_not_optimal") or 0) for r in ok)
+    entry["steps"] = {"total": steps, "not_optimal": bad}
+    entry["means"] = {}
+    for name in measures:
+        mean, lo, hi, n = bootstrap_mean((r.get(name) for r in ok), st)
+        if n == 0:
+            continue
+        vals = np.asarray([r[name] for r in ok if _is_num(r.get(name))], float)
+        entry["means"][name] = {"mean": mean, "low": lo, "high": hi, "n": n,
+                                "min": float(vals.min()), "p05": float(np.quantile(vals, .05)),
+                                "median": float(np.median(vals)), "max": float(vals.max())}
+    times = np.asarray([t for r in ok for t in (r.get("solve_ms") or [])], float)
+    entry["solve_ms"] = ({"p50": float(np.median(times)),
+                          "p95": float(np.percentile(times, 95)),
+                          "max": float(times.max()), "n": int(times.size)}
+                         if times.size else None)
+    return entry
+
+
 def summarize(rows: list[Mapping[str, Any]], methods: list[str] | None = None,
               reference: str = "aimpc", st: SweepStats = SweepStats()) -> dict[str, Any]:
-    """The report of a sweep's rows (a JSON-able dict)."""
+    """The report of a sweep's rows (a JSON-able dict).  Rows of more than one K (number of
+    NVs) add ``by_n_nv``: per K and method, the same entry over that K's rows."""
     by_method: dict[str, list] = defaultdict(list)
     for r in rows:
         by_method[r["method"]].append(r)
     methods = methods or sorted(by_method, key=lambda m: (m != reference, m))
     ok_rows = [r for r in rows if r.get("status") == "ok"]
     measures = measure_columns(ok_rows)
+    rates = _rates(rows)
     out: dict[str, Any] = {"confidence": st.confidence, "reference": reference,
                            "scenarios": len({r["scenario_id"] for r in rows}), "methods": {}}
     for m in methods:
-        rs = by_method.get(m, [])
-        ok = [r for r in rs if r.get("status") == "ok"]
-        entry: dict[str, Any] = {"rows": len(rs), "runs": len(ok), "failed": len(rs) - len(ok)}
-        errors = Counter(str(r.get("error") or "").split("\n")[0][:120]
-                         for r in rs if r.get("status") != "ok")
-        entry["failure_reasons"] = dict(errors.most_common(5))
-        entry["rates"] = {}
-        for name, pred in RATES:
-            k = sum(1 for r in ok if pred(r))
-            p, lo, hi = wilson(k, len(ok), st.confidence)
-            entry["rates"][name] = {"k": k, "n": len(ok), "rate": p, "low": lo, "high": hi}
-        steps = sum(int(r.get("steps") or 0) for r in ok)
-        bad = sum(int(r.get("steps_not_optimal") or 0) for r in ok)
-        entry["steps"] = {"total": steps, "not_optimal": bad}
-        entry["means"] = {}
-        for name in measures:
-            mean, lo, hi, n = bootstrap_mean((r.get(name) for r in ok), st)
-            if n == 0:
-                continue
-            vals = np.asarray([r[name] for r in ok if _is_num(r.get(name))], float)
-            entry["means"][name] = {"mean": mean, "low": lo, "high": hi, "n": n,
-                                    "min": float(vals.min()), "p05": float(np.quantile(vals, .05)),
-                                    "median": float(np.median(vals)), "max": float(vals.max())}
-        times = np.asarray([t for r in ok for t in (r.get("solve_ms") or [])], float)
-        entry["solve_ms"] = ({"p50": float(np.median(times)),
-                              "p95": float(np.percentile(times, 95)),
-                              "max": float(times.max()), "n": int(times.size)}
-                             if times.size else None)
-        out["methods"][m] = entry
+        out["methods"][m] = method_entry(by_method.get(m, []), measures, rates, st)
+    ks = sorted({_n_nv(r) for r in rows})
+    if len(ks) > 1:
+        out["by_n_nv"] = {
+            str(k): {"scenarios": len({r["scenario_id"] for r in rows if _n_nv(r) == k}),
+                     "methods": {m: method_entry([r for r in by_method.get(m, [])
+                                                  if _n_nv(r) == k], measures, rates, st)
+                                 for m in methods}}
+            for k in ks}
     out["paired"] = paired(rows, reference, methods, st)
     out["failure_region"] = failure_region(rows, reference, methods, st)
     return out
@@ -268,13 +297,11 @@ def format_text(summary: Mapping[str, Any]) -> str:
     conf = int(round(100 * summary["confidence"]))
     lines = [f"{summary['scenarios']} scenarios; {conf} % intervals (Wilson for rates, "
              f"bootstrap for means)"]
-    rate_names = [n for n, _ in RATES]
     for m, e in summary["methods"].items():
         lines.append(f"\n{m}: {e['runs']} runs, {e['failed']} failed")
         for reason, n in e["failure_reasons"].items():
             lines.append(f"  failed x{n}: {reason}")
-        for n in rate_names:
-            r = e["rates"][n]
+        for n, r in e["rates"].items():
             lines.append(f"  {n:<22} {r['k']:>6}/{r['n']:<6} {_ci(r, pct=True)}")
         s = e["steps"]
         lines.append(f"  {'steps not optimal':<22} {s['not_optimal']:>6}/{s['total']}")
@@ -285,6 +312,12 @@ def format_text(summary: Mapping[str, Any]) -> str:
             t = e["solve_ms"]
             lines.append(f"  {'solve time [ms]':<22} p50 {t['p50']:.1f}, p95 {t['p95']:.1f}, "
                          f"max {t['max']:.1f} over {t['n']} steps")
+    for k, g in (summary.get("by_n_nv") or {}).items():
+        lines.append(f"\nK = {k} NVs ({g['scenarios']} scenarios):")
+        for m, e in g["methods"].items():
+            shares = ", ".join(f"{n} {_ci(r, pct=True)}" for n, r in e["rates"].items()
+                               if n in ("merged", "between", "collision", "stuck"))
+            lines.append(f"  {m:<12} {e['runs']:>5} runs: {shares}")
     ref = summary["reference"]
     for m, e in summary["paired"].items():
         lines.append(f"\npaired {ref} vs {m} on {e['scenarios']} scenarios "

@@ -3,6 +3,13 @@
 Every field of :class:`~aimpc_drake.metrics.Metrics` and of the run's
 :class:`~aimpc_drake.safety_measures.SafetyMeasures` becomes a column, so a measure another module
 adds to either appears in the sweep without a change here.
+
+K NVs (``n_nv`` > 1): every column keeps one number per run, so that rows of any K share one
+schema and one report.  A per-NV measure's column is the traffic's total (:data:`PER_NV_SUM`:
+sum over the NVs of travel, hindrance and cost increase), a safety measure's is the worst over
+the target-lane NVs (:data:`SAFETY_WORST`), the imputation error is the mean over the NVs;
+the per-NV values are in ``name[i]`` columns (i = 0 .. K-1, NV 1 first; None for a left-lane
+NV's safety measures), which single-NV rows do not have.
 """
 
 from __future__ import annotations
@@ -14,8 +21,15 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..safety_measures import safety_measures
+
 
 KEY = ("scenario_id", "method")
+PER_NV_SUM = ("nv_travel_m", "nv_hindrance_m", "nv_cost_increase")
+SAFETY_WORST = {"lane_entry_time_s": min, "min_time_headway_s": min, "min_ttc_s": min,
+                "max_drac_m_s2": max, "pet_s": min, "ramp_margin_m": min}
+SAFETY_PER_NV = ("min_time_headway_s", "min_ttc_s", "max_drac_m_s2", "pet_s")  # the others
+                                                          # are the ego's (lane entry, ramp)
 
 
 def flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -62,7 +76,10 @@ def result_row(res, scenario_data: Mapping[str, Any]) -> dict[str, Any]:
     m = res.metrics
     row: dict[str, Any] = {}
     row.update({k: _num(v) for k, v in dataclasses.asdict(m).items()})
-    if res.safety is not None:
+    row["n_nv"] = res.scenario.n_nv
+    if res.scenario.n_nv > 1:
+        row.update(_per_nv_columns(res))
+    elif res.safety is not None:
         row.update({k: _num(v) for k, v in res.safety.to_json().items()})
     row["outcome"] = outcome(m)
     status = res.status_counts()
@@ -79,7 +96,9 @@ def result_row(res, scenario_data: Mapping[str, Any]) -> dict[str, Any]:
     rob = res.robustness_counts()
     row["robustness_counts"] = json.dumps(rob, sort_keys=True, default=str)
     q = np.asarray(res.scenario.nv_mpc.q, float)
-    if len(res.alpha):
+    if res.scenario.n_nv > 1:
+        row.update(_imputation_k(res))
+    elif len(res.alpha):
         a = np.asarray(res.alpha, float)
         last = a[-1]
         for i, x in enumerate(last):
@@ -92,3 +111,50 @@ def result_row(res, scenario_data: Mapping[str, Any]) -> dict[str, Any]:
             row[f"alpha_final[{i}]"] = None
         row["imputation_error_final"] = row["imputation_error_mean"] = None
     return row
+
+
+def _per_nv_columns(res) -> dict[str, Any]:
+    """Totals, worst safety measures and ``name[i]`` columns of a K-NV run (module docstring)."""
+    m, sc = res.metrics, res.scenario
+    out: dict[str, Any] = {}
+    for name in PER_NV_SUM:
+        vals = getattr(m, name)
+        if vals is None:
+            out[name] = None
+            continue
+        vals = [_num(float(v)) for v in vals]
+        for i, v in enumerate(vals):
+            out[f"{name}[{i}]"] = v
+        out[name] = None if any(v is None for v in vals) else float(sum(vals))
+    per_nv = [safety_measures(sc, res.t, res.ego, res.nvs[i]).to_json()
+              if spec.lane == sc.road.nv_lane else None
+              for i, spec in enumerate(sc.nv_specs())]
+    for name, worst in SAFETY_WORST.items():
+        vals = [None if s is None else _num(s[name]) for s in per_nv]
+        if name in SAFETY_PER_NV:
+            for i, v in enumerate(vals):
+                out[f"{name}[{i}]"] = v
+        known = [v for v in vals if v is not None]
+        out[name] = worst(known) if known else None
+    return out
+
+
+def _imputation_k(res) -> dict[str, Any]:
+    """The final weight estimates of NV 1 and the L1 imputation error per NV and its mean over
+    the NVs (None without estimates, e.g. the cv and ca baselines)."""
+    specs = res.scenario.nv_specs()
+    out: dict[str, Any] = {}
+    alphas = np.asarray(res.alphas, float)
+    if alphas.ndim != 3 or alphas.shape[0] != len(specs) or alphas.shape[1] == 0:
+        for i in range(3):
+            out[f"alpha_final[{i}]"] = None
+        out["imputation_error_final"] = out["imputation_error_mean"] = None
+        return out
+    for i, x in enumerate(alphas[0, -1]):
+        out[f"alpha_final[{i}]"] = _num(float(x))
+    errs = [np.abs(alphas[i] - np.asarray(s.q, float)).sum(axis=1) for i, s in enumerate(specs)]
+    for i, e in enumerate(errs):
+        out[f"imputation_error_final[{i}]"] = _num(float(e[-1]))
+    out["imputation_error_final"] = _num(float(np.mean([e[-1] for e in errs])))
+    out["imputation_error_mean"] = _num(float(np.mean([np.mean(e) for e in errs])))
+    return out

@@ -18,6 +18,15 @@ Grid file::
       road.ramp_end_m: [80, 95]
     set:                         # optional: fixed overrides for every point
       sim.duration_s: 8.0
+
+Two kinds of dimension are not scenario fields (:data:`POINT_DIMENSIONS`): ``scenario`` (the
+base of each point, instead of ``base:``: ``scenario: [A, gap, platoon, my.yaml]``) and the NV
+count ``n_nv`` (with ``nv_spacing`` [m] and ``nv_speed_delta`` [m/s]): a point with ``n_nv: K``
+has NV 1 as its scenario says and NVs 2..K placed by :func:`place_nvs`, the rule of
+:class:`SweepSpace` (a platoon behind NV 1 in the target lane), replacing a base's own NVs 2..K.
+``nv_offset``, ``nv_speed`` and ``nv_weights`` always mean NV 1 (on a K-NV base too: they move
+NV 1, whose fields are also ``nvs[0]``); with ``n_nv`` the platoon moves with NV 1 and takes its
+weights.
 """
 
 from __future__ import annotations
@@ -33,8 +42,8 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
-from ..params import (FaultParams, Scenario, SweepSpace, StrictLoader, short_repr, yaml_message,
-                      load_scenario, scenario_from_dict)
+from ..params import (NV_COUNT_RANGE, FaultParams, Scenario, SweepSpace, StrictLoader,
+                      short_repr, yaml_message, load_scenario, scenario_from_dict)
 
 ALIASES = {
     "ego_speed": "initial.ego_v0_m_s",
@@ -47,6 +56,13 @@ ALIASES = {
     "duration": "sim.duration_s",
 }
 MAX_POINTS = 1_000_000  # a grid larger than this is refused before anything is built
+# Point dimensions that are not scenario fields: the base scenario, and the K-NV rule's inputs.
+SCENARIO_DIM = "scenario"
+NV_DIMS = ("n_nv", "nv_spacing", "nv_speed_delta", "nvs_q")
+POINT_DIMENSIONS = (SCENARIO_DIM, *NV_DIMS)
+# NV 1's single-NV fields and their names in ``nvs[0]`` (kept equal there, one NV in one place).
+NV1_FIELDS = {"initial.nv_offset_m": "offset_m", "initial.nv_v0_m_s": "v0_m_s",
+              "nv_mpc.q": "q", "nv_mpc.v_ref_m_s": "v_ref_m_s"}
 
 
 def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
@@ -79,6 +95,8 @@ def scenario_hash(data: Mapping[str, Any]) -> str:
 
 def _set(data: dict, path: str, value: Any) -> None:
     path = ALIASES.get(path, path)
+    if path in NV1_FIELDS and data.get("nvs"):
+        data["nvs"][0][NV1_FIELDS[path]] = value   # a K-NV scenario: NV 1 moves
     parts = path.split(".")
     if len(parts) > 2 or not all(parts):
         raise ValueError(f"sweep dimension {short_repr(path)}: expected 'section.field', a top-level "
@@ -100,6 +118,52 @@ def apply(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, An
     for path, value in overrides.items():
         _set(data, str(path), value)
     return data
+
+
+def place_nvs(data: dict, k: int, spacing_m, speed_delta_m_s, weights=None) -> None:
+    """Set ``data["nvs"]`` to K NVs: NV 1 from the single-NV fields, NVs 2..K in NV 1's lane
+    behind it, NV i ``spacing_m[i-2]`` behind NV i-1 at NV 1's speed plus
+    ``speed_delta_m_s[i-2]`` (clipped to [0, the admissible envelope]), with ``weights[i-2]``
+    (default NV 1's) and NV 1's reference speed (:class:`SweepSpace`).  A scalar spacing or
+    spread is the same for every NV; K = 1 leaves the single NV (no ``nvs``)."""
+    if k == 1:
+        data["nvs"] = []
+        return
+    ini, mpc, road = data["initial"], data["nv_mpc"], data.get("road") or {}
+    vmax = scenario_from_dict({**data, "nvs": []}).vehicle.v_admissible_max()
+    nv1 = {"lane": road.get("nv_lane", 1), "offset_m": ini["nv_offset_m"],
+           "v0_m_s": ini["nv_v0_m_s"], "q": list(mpc["q"]), "v_ref_m_s": mpc["v_ref_m_s"]}
+
+    def nth(x, i):
+        return x[i] if isinstance(x, (list, tuple)) else x
+
+    nvs, s = [nv1], float(nv1["offset_m"])
+    for i in range(k - 1):
+        s -= float(nth(spacing_m, i))
+        v = min(max(float(nv1["v0_m_s"]) + float(nth(speed_delta_m_s, i)), 0.0), vmax)
+        nvs.append({"lane": nv1["lane"], "offset_m": round(s, 4), "v0_m_s": round(v, 4),
+                    "q": list(weights[i]) if weights is not None else list(nv1["q"]),
+                    "v_ref_m_s": nv1["v_ref_m_s"]})
+    data["nvs"] = nvs
+
+
+def materialize(base: Mapping[str, Any], point: Mapping[str, Any],
+                space: SweepSpace) -> dict[str, Any]:
+    """A point's scenario mapping: ``base`` with the point's field overrides, then (``n_nv``)
+    its NVs 2..K placed by :func:`place_nvs` (grid defaults: the ranges' midpoints)."""
+    fields_ = {k: v for k, v in point.items() if k not in POINT_DIMENSIONS}
+    data = apply(base, fields_)
+    if "n_nv" in point:
+        place_nvs(data, int(point["n_nv"]),
+                  point.get("nv_spacing", space.grid_nv_spacing_m()),
+                  point.get("nv_speed_delta", space.grid_nv_speed_delta_m_s()),
+                  point.get("nvs_q"))
+    return data
+
+
+def n_nv_of(data: Mapping[str, Any]) -> int:
+    """K of a scenario mapping."""
+    return max(1, len(data.get("nvs") or ()))
 
 
 def validate(data: Mapping[str, Any], where: str) -> Scenario:
@@ -138,8 +202,49 @@ def _axis(name: str, spec: Any) -> list:
                      f"{{start, stop, step}}, got {short_repr(spec)}")
 
 
-def load_grid(path: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]], dict]:
-    """Read a grid file -> (base mapping, [overrides per point], the file's spec)."""
+def _point_axis(name: str, values: list) -> list:
+    """Check the values of a point dimension (one-line errors naming the key)."""
+    lo, hi = NV_COUNT_RANGE
+    out = []
+    for v in values:
+        if name == SCENARIO_DIM:
+            if not isinstance(v, str) or not v:
+                raise ValueError(f"grid.scenario: a list of built-in scenario names or YAML "
+                                 f"files, got {short_repr(v)}")
+            out.append(v)
+            continue
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+        if name == "n_nv":
+            if not (ok and float(v).is_integer() and lo <= v <= hi):
+                raise ValueError(f"grid.n_nv: allowed integers {lo} to {hi} (the number of "
+                                 f"NVs), got {short_repr(v)}")
+            v = int(v)
+        elif name == "nv_spacing":
+            if not (ok and v > 0):
+                raise ValueError(f"grid.nv_spacing: allowed numbers > 0 m, got {short_repr(v)}")
+        elif name == "nv_speed_delta":
+            if not ok:
+                raise ValueError(f"grid.nv_speed_delta: allowed finite numbers [m/s], got "
+                                 f"{short_repr(v)}")
+        else:
+            raise ValueError(f"grid.{name}: not a grid dimension (NV 2..K weights are NV 1's "
+                             f"in a grid)")
+        out.append(float(v) if name != "n_nv" else v)
+    return out
+
+
+def _load_base(name: str, where: str) -> dict[str, Any]:
+    try:
+        return scenario_to_dict(load_scenario(name))
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from None
+
+
+def load_grid(path: str | Path) -> tuple[dict[str | None, dict], list[dict[str, Any]], dict]:
+    """Read a grid file -> ({base name: base mapping}, [overrides per point], the file's spec).
+
+    A point's base is ``bases[point.get("scenario")]`` (no ``scenario`` dimension: key None,
+    the file's ``base:`` or the defaults)."""
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -156,20 +261,38 @@ def load_grid(path: str | Path) -> tuple[dict[str, Any], list[dict[str, Any]], d
     if unknown:
         raise ValueError(f"--grid {p}: unknown key(s) {', '.join(unknown)}; allowed: base, grid, "
                          f"set")
-    base_sc = load_scenario(spec["base"]) if spec.get("base") is not None else Scenario()
-    base = scenario_to_dict(base_sc)
     fixed = spec.get("set") or {}
     if not isinstance(fixed, Mapping):
         raise ValueError(f"--grid {p}: 'set:' must be a mapping dimension -> value")
-    base = apply(base, fixed)
     names = [str(k) for k in spec["grid"]]
-    axes = [_axis(n, spec["grid"][n]) for n in names]
+    if SCENARIO_DIM in names and spec.get("base") is not None:
+        raise ValueError(f"--grid {p}: give the base scenario once, as 'base:' or as the grid "
+                         f"dimension 'scenario:', not both")
+    if SCENARIO_DIM in fixed:
+        raise ValueError(f"--grid {p}: set.scenario: give a fixed base scenario as 'base:'")
+    fixed_point = {str(k): v for k, v in fixed.items() if str(k) in NV_DIMS}
+    fixed_fields = {str(k): v for k, v in fixed.items() if str(k) not in NV_DIMS}
+    for k, v in fixed_point.items():
+        fixed_point[k] = _point_axis(k, [v])[0]
+    axes = [_point_axis(n, _axis(n, spec["grid"][n])) if n in POINT_DIMENSIONS
+            else _axis(n, spec["grid"][n]) for n in names]
+    given = set(names) | set(fixed_point)
+    for extra in ("nv_spacing", "nv_speed_delta"):
+        if extra in given and "n_nv" not in given:
+            raise ValueError(f"--grid {p}: {extra} places NVs 2..K: give n_nv too (grid or set)")
     total = math.prod(len(a) for a in axes)
     if total > MAX_POINTS:
         raise ValueError(f"--grid {p}: {total} points; allowed at most {MAX_POINTS}")
-    points = [dict(zip(names, combo)) for combo in itertools.product(*axes)]
-    return base, points, {"grid": {n: a for n, a in zip(names, axes)}, "set": dict(fixed),
-                          "base": spec.get("base")}
+    if SCENARIO_DIM in names:
+        bases = {n: apply(_load_base(n, "grid.scenario"), fixed_fields)
+                 for n in axes[names.index(SCENARIO_DIM)]}
+    else:
+        base_sc = (_load_base(spec["base"], "base") if spec.get("base") is not None
+                   else scenario_to_dict(Scenario()))
+        bases = {None: apply(base_sc, fixed_fields)}
+    points = [{**fixed_point, **dict(zip(names, combo))} for combo in itertools.product(*axes)]
+    return bases, points, {"grid": {n: a for n, a in zip(names, axes)}, "set": dict(fixed),
+                           "base": spec.get("base")}
 
 
 def random_overrides(space: SweepSpace, seed: int, index: int) -> dict[str, Any]:
@@ -178,12 +301,27 @@ def random_overrides(space: SweepSpace, seed: int, index: int) -> dict[str, Any]
     rng = np.random.default_rng([int(seed), int(index)])
     weights = space.weight_points()
     q = weights[int(rng.integers(len(weights)))]
-    return {
+    out: dict[str, Any] = {
         "initial.ego_v0_m_s": round(float(rng.uniform(*space.ego_v0_m_s)), 4),
         "initial.nv_v0_m_s": round(float(rng.uniform(*space.nv_v0_m_s)), 4),
         "initial.nv_offset_m": round(float(rng.uniform(*space.nv_offset_m)), 4),
         "nv_mpc.q": [round(w, 12) for w in q],
     }
+    lo, hi = space.n_nv
+    if (lo, hi) == (1, 1):
+        return out   # the single-NV study: nothing more drawn
+    k = int(rng.integers(lo, hi + 1))
+    # NVs 2..hi drawn always (then cut to K), so NV 2 of sample i is the same for every K.
+    draws = [(round(float(rng.uniform(*space.nv_spacing_m)), 4),
+              round(float(rng.uniform(*space.nv_speed_delta_m_s)), 4),
+              [round(w, 12) for w in weights[int(rng.integers(len(weights)))]])
+             for _ in range(hi - 1)][:k - 1]
+    out["n_nv"] = k
+    if k > 1:
+        out["nv_spacing"] = [d[0] for d in draws]
+        out["nv_speed_delta"] = [d[1] for d in draws]
+        out["nvs_q"] = [d[2] for d in draws]
+    return out
 
 
 def build_scenarios(*, grid: str | Path | None = None, samples: int | None = None,
@@ -194,31 +332,40 @@ def build_scenarios(*, grid: str | Path | None = None, samples: int | None = Non
     Exactly one of ``grid`` and ``samples``.  Every scenario is validated here."""
     if (grid is None) == (samples is None):
         raise ValueError("give exactly one of --grid FILE.yaml and --samples N")
+    space = space or SweepSpace()
     if grid is not None:
-        base_map, points, spec = load_grid(grid)
+        bases, points, spec = load_grid(grid)
         kind, prefix = "grid", "g"
+        if space != SweepSpace():
+            spec["space"] = space.spec()
     else:
         if not (isinstance(samples, int) and 1 <= samples <= MAX_POINTS):
             raise ValueError(f"--samples {samples!r}: allowed an integer in [1, {MAX_POINTS}]")
         if not (isinstance(seed, int) and 0 <= seed < 2**63):
             raise ValueError(f"--seed {seed!r}: allowed an integer >= 0")
-        space = space or SweepSpace()
-        base_sc = load_scenario(base) if base is not None else Scenario(name="random")
-        base_map = scenario_to_dict(base_sc)
+        base_sc = (_load_base(base, "--base") if base is not None
+                   else scenario_to_dict(Scenario(name="random")))
+        bases = {None: base_sc}
         points = [random_overrides(space, seed, i) for i in range(samples)]
-        spec = {"samples": samples, "seed": seed, "base": base,
-                "space": dataclasses.asdict(space)}
+        spec = {"samples": samples, "seed": seed, "base": base, "space": space.spec()}
         kind, prefix = "random", f"s{seed}-"
     if duration_s is not None:
-        base_map = apply(base_map, {"sim.duration_s": duration_s})
+        bases = {k: apply(b, {"sim.duration_s": duration_s}) for k, b in bases.items()}
         spec["duration_s"] = duration_s
+    default_base = spec.get("base")
     out = []
     for i, ov in enumerate(points):
-        data = apply(base_map, ov)
+        where = f"scenario {i} ({', '.join(f'{k}={short_repr(v)}' for k, v in ov.items())})"
+        name = ov.get(SCENARIO_DIM)
+        try:
+            data = materialize(bases[name], ov, space)
+        except (ValueError, TypeError) as exc:
+            raise ValueError(f"{where}: {exc}") from None
         data["name"] = f"{prefix}{i}"
-        validate(data, f"scenario {i} ({', '.join(f'{k}={short_repr(v)}' for k, v in ov.items())})")
+        validate(data, where)
         out.append({"scenario_id": f"{prefix}{i}", "index": i,
                     "seed": seed if kind == "random" else None,
+                    "base_scenario": name if name is not None else default_base,
                     "overrides": ov, "scenario": data, "hash": scenario_hash(data)})
     spec["kind"] = kind
     return out, spec

@@ -16,9 +16,9 @@ from typing import Any, Mapping
 
 from .. import __version__
 from ..diagram import build_closed_loop
-from ..params import scenario_from_dict
+from ..params import SweepSpace, scenario_from_dict
 from .engine import DEFAULT_TASK_FN, execute
-from .space import build_scenarios
+from .space import build_scenarios, n_nv_of
 from .store import RowStore
 
 MANIFEST = "sweep.json"
@@ -64,6 +64,17 @@ def check_methods(methods: list[str], scenario: Mapping[str, Any], backend: str)
             raise ValueError(f"--methods: {exc}") from None
 
 
+def check_methods_all(methods: list[str], scenarios: list[Mapping[str, Any]],
+                      backend: str) -> None:
+    """:func:`check_methods` on the first scenario of each (base scenario, K): a method the
+    closed loop refuses for one of them is one line before the sweep, not failed rows."""
+    firsts = {}
+    for s in scenarios:
+        firsts.setdefault((s.get("base_scenario"), n_nv_of(s["scenario"])), s["scenario"])
+    for sc in firsts.values():
+        check_methods(methods, sc, backend)
+
+
 def _group_key(task: Mapping[str, Any]) -> str:
     """Tasks that share every constructed system (all but the initial state) run next to each
     other, so each worker re-uses its diagrams instead of rebuilding them."""
@@ -74,7 +85,8 @@ def _group_key(task: Mapping[str, Any]) -> str:
 
 def plan(scenarios: list[Mapping], methods: list[str], backend: str,
          time_limit_s: float | None, meta: Mapping[str, Any]) -> list[dict[str, Any]]:
-    tasks = [{**{k: s[k] for k in ("scenario_id", "index", "seed", "scenario", "hash")},
+    tasks = [{**{k: s.get(k) for k in ("scenario_id", "index", "seed", "scenario", "hash",
+                                       "base_scenario")},
               "method": m, "backend": backend, "time_limit_s": time_limit_s, "meta": dict(meta)}
              for s in scenarios for m in methods]
     order = {k: i for i, k in enumerate(dict.fromkeys(_group_key(t) for t in tasks))}
@@ -100,11 +112,11 @@ def run_sweep(out_dir: str | os.PathLike, *, grid=None, samples=None, seed: int 
               resume: bool = False, retry_failed: bool = False, workers: int | None = None,
               scheduler: str | None = None, dask_local: int | None = None,
               quiet: bool = False, run_timeout_s: float | None = None,
-              fn_path: str | None = None) -> dict[str, Any]:
+              fn_path: str | None = None, space: SweepSpace | None = None) -> dict[str, Any]:
     """Run (or continue) a sweep into ``out_dir``; returns the execution statistics."""
     scenarios, spec = build_scenarios(grid=grid, samples=samples, seed=seed, base=base,
-                                      duration_s=duration_s)
-    check_methods(methods, scenarios[0]["scenario"], backend)
+                                      duration_s=duration_s, space=space)
+    check_methods_all(methods, scenarios, backend)
     out = Path(out_dir)
     store = RowStore(out)
     manifest = {"spec": spec, "methods": methods, "backend": backend,

@@ -21,6 +21,7 @@ from typing import Any, Mapping
 from ..params import scenario_from_dict
 from .rows import result_row, scenario_columns
 from .runner import LoopRunner
+from .space import n_nv_of
 
 _local = threading.local()
 ERROR_MAX_CHARS = 2000  # a failed row keeps the error's last frames, not megabytes
@@ -42,6 +43,7 @@ def base_row(task: Mapping[str, Any]) -> dict[str, Any]:
         "scenario_id": task["scenario_id"], "method": task["method"],
         "index": task["index"], "seed": task.get("seed"), "scenario_hash": task["hash"],
         "backend": task["backend"], "time_limit_s": task.get("time_limit_s"),
+        "base_scenario": task.get("base_scenario"), "n_nv": n_nv_of(task["scenario"]),
         **{k: v for k, v in (task.get("meta") or {}).items()},
         "scenario_json": json.dumps(task["scenario"], sort_keys=True),
     }

@@ -1,5 +1,6 @@
 """Figures of a sweep: outcome maps over (ego speed, NV speed) and over the offset, per method,
-and distributions of the per-run measures."""
+and distributions of the per-run measures.  K NVs: speeds and offset are NV 1's; the outcome map
+over speeds marks each K with its own marker where rows of several K are present."""
 
 from __future__ import annotations
 
@@ -12,9 +13,11 @@ import numpy as np
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-OUTCOMES = ("ahead", "behind", "stuck", "off_ramp", "collision", "failed")
-COLOURS = {"ahead": "tab:blue", "behind": "tab:green", "stuck": "tab:orange",
-           "off_ramp": "tab:red", "collision": "black", "failed": "tab:gray"}
+OUTCOMES = ("ahead", "behind", "between", "stuck", "off_ramp", "collision", "failed")
+COLOURS = {"ahead": "tab:blue", "behind": "tab:green", "between": "tab:purple",
+           "stuck": "tab:orange", "off_ramp": "tab:red", "collision": "black",
+           "failed": "tab:gray"}
+MARKERS = ("o", "s", "^", "D", "v", "P")  # K = 1..6
 
 
 def _outcome(r: Mapping[str, Any]) -> str:
@@ -34,18 +37,22 @@ def plot_outcome_maps(rows: list[Mapping[str, Any]], out_dir: str | Path,
     # (ego speed, NV speed)
     fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 3.6), squeeze=False, sharex=True,
                              sharey=True)
+    ks = sorted({int(r.get("n_nv") or 1) for r in rows})
     for ax, m in zip(axes[0], methods):
         rs = [r for r in rows if r["method"] == m]
         for oc in OUTCOMES:
-            sel = [r for r in rs if _outcome(r) == oc]
-            if sel:
-                ax.scatter([r["p.initial.ego_v0_m_s"] for r in sel],
-                           [r["p.initial.nv_v0_m_s"] for r in sel], s=6, c=COLOURS[oc],
-                           label=f"{oc} ({len(sel)})", alpha=0.8, linewidths=0)
+            for k in ks:
+                sel = [r for r in rs if _outcome(r) == oc and int(r.get("n_nv") or 1) == k]
+                if sel:
+                    label = f"{oc} ({len(sel)})" if len(ks) == 1 else f"{oc}, K={k} ({len(sel)})"
+                    ax.scatter([r["p.initial.ego_v0_m_s"] for r in sel],
+                               [r["p.initial.nv_v0_m_s"] for r in sel], s=6, c=COLOURS[oc],
+                               marker=MARKERS[(k - 1) % len(MARKERS)], label=label,
+                               alpha=0.8, linewidths=0)
         ax.set_title(m)
         ax.set_xlabel("ego initial speed [m/s]")
         ax.legend(fontsize=6, loc="upper left", markerscale=2)
-    axes[0][0].set_ylabel("NV initial speed [m/s]")
+    axes[0][0].set_ylabel("NV initial speed [m/s]" if ks == [1] else "NV 1 initial speed [m/s]")
     fig.tight_layout()
     p = out_dir / "outcome_map_speeds.png"
     fig.savefig(p, dpi=120)
