@@ -305,6 +305,56 @@ def test_safe_stop_ahead_in_band_keeps_the_way_out():
     assert 65.0 + stopping_distance(14.0, 0.0, veh, sc.dt_s) <= c.miqp.s_end
 
 
+@pytest.mark.parametrize("x_ego, x_nv", [
+    # Sweep s0-951 at 3.2 s: the body in the NV's lane (l 0.38 > l_in), 8.5 m ahead of it, no
+    # stop before the end left: the old rule returned (l < 0.5) and braked at u_min.
+    ([61.4368, 16.8032, -4.3835, 0.3764, 0.3857], [52.9341, 15.5449, 0.0554]),
+    # Random study 514 at 2.8 s: l 0.23 <= l_in but moving left (entering), ahead of a slower NV.
+    ([60.4878, 17.1222, -4.6172, 0.2304, 0.2956], [51.481, 13.8824, 1.9678]),
+])
+def test_safe_stop_ahead_commits_to_the_merge_when_that_clears_before_the_end(x_ego, x_nv):
+    """Ahead of the NV (bodies apart), where speeding away loses the stop before the ramp end
+    but a merge clears the acceleration lane before it: the safe stop commits to the merge (u_max, lane 1)
+    instead of braking half in the NV's lane in front of it (the collision of sweep s0-951 and
+    the lane-band intrusions of random-study scenarios 369 and 514)."""
+    from aimpc_drake.policy.fallback import propagate, stopping_distance
+    sc = load_scenario("A")
+    veh = sc.vehicle
+    c = AimpcController.from_scenario(sc, method="aimpc", backend="bnb")
+    x_ego, x_nv = np.array(x_ego), np.array(x_nv)
+    s, v, a = x_ego[:3]
+    # What the old rule checked first fails: one period at u_max loses the stop before the end
+    # (so it braked, in the NV's lane band, in front of the NV).
+    s1, v1, a1 = propagate(s, v, a, veh.u_max(v), sc.dt_s, veh.tau_s)
+    assert s1 + stopping_distance(float(v1), float(a1), veh, sc.dt_s) > c.miqp.s_stop
+    u, lane = c._safe_command(x_ego, x_nv)
+    assert lane == 1.0 and u == pytest.approx(veh.u_max(v))
+    assert c.miqp.clear_before_end(*x_ego[:5], 1.0, u)
+    # The same state with the NV's body beside the ego's (s - s_n < L): no commitment.
+    beside = x_nv.copy()
+    beside[0] = s - 0.5 * veh.length_m
+    u, lane = c._safe_command(x_ego, beside)
+    assert not (lane == 1.0 and u > 0.0)
+
+
+@pytest.mark.parametrize("ev, nv, off, w", [
+    (19.231, 7.2685, 15.7363, (0.0, 0.833333333333, 0.166666666667)),  # sweep s0-951: collision
+    (23.45, 5.99, 24.04, (0.0, 0.5421, 0.4579)),                        # random study 514
+])
+def test_overtaking_a_slow_nv_near_the_ramp_end_is_safe(ev, nv, off, w):
+    """Closed loops that collided (s0-951, bumper overlap -0.42 m at 5.6-6.0 s) or put the
+    ego's body in the NV's lane with the bumpers overlapping (514) on the old safe stop: now
+    no collision, no lane-band intrusion, no overrun, and the ego merges."""
+    sc = load_scenario("A").replace(initial={"ego_v0_m_s": ev, "nv_v0_m_s": nv,
+                                             "nv_offset_m": off}, nv_mpc={"q": w})
+    r = run_closed_loop(sc, "aimpc", backend="bnb", hindrance=False, time_limit_s=600)
+    chk = safety_checks(sc, r.t, r.ego, r.nv, r.command[:, 0])
+    assert not chk["collision"] and not chk["lane_band_intrusion"]
+    assert not chk["ramp_overrun"] and not chk["reversed"]
+    assert chk["min_gap_m"] > 0.0
+    assert r.metrics.merged
+
+
 # ------------------------------------------------------------------ speed-dependent spacing
 # Closing on an NV in its lane (behind, ahead) and entering its lane behind it: the time gap
 # makes the rows bind in the joint mode (the cost rises), as checked in the binding test.

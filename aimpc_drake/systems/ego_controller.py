@@ -302,7 +302,7 @@ class AimpcController(LeafSystem):
         nv_known = x_nv is not None and np.all(np.isfinite(x_nv))
         if l > self.miqp.l_in:
             if nv_known and s > float(x_nv[0]):
-                return self._ahead_in_band(x_ego, lane, hard_stop)
+                return self._ahead_in_band(x_ego, lane, hard_stop, float(x_nv[0]))
             return (hard_stop, lane)
         # Lateral momentum: a car on the acceleration-lane side but moving left can still put its
         # body into the NV's lane before the return command takes effect.  Then, if the gap to
@@ -316,7 +316,11 @@ class AimpcController(LeafSystem):
             if s <= s_n and v > v_n:   # behind and closing: brake hard
                 return (hard_stop, lane)
             if s > s_n and v_n > v:    # ahead and the NV closing from behind: speed away
-                return self._ahead_in_band(x_ego, lane, hard_stop)
+                return self._ahead_in_band(x_ego, lane, hard_stop, s_n)
+            if s > s_n:                # ahead of a slower NV: braking would still close the gap
+                commit = self._commit_ahead(x_ego, s_n)
+                if commit is not None:
+                    return commit
         # Acceleration-lane side: no contact with the NV possible; stop before the ramp end,
         # gently if a verified gentle stop exists (policy.fallback.ramp_stop_command), with the
         # MIQP's margin if possible, else at the end itself, else the hard stop.
@@ -326,13 +330,27 @@ class AimpcController(LeafSystem):
                 return (u, lane)
         return (hard_stop, lane)
 
-    def _ahead_in_band(self, x_ego, lane: float, hard_stop: float) -> tuple[float, float]:
+    def _commit_ahead(self, x_ego, s_n: float) -> tuple[float, float] | None:
+        """Commit to the merge ahead of the NV: (u_max, lane command 1), if the ego's body is
+        wholly ahead of the NV's (s - s_n > L) and, so held, the ego is clear of the
+        acceleration lane before its front reaches the end (exact models); else None.  Holding
+        it keeps this true at the next step: a smaller u (u_max falls with v) only reaches the
+        end later, and the lateral motion does not depend on u."""
+        s, v, a, l, r = (float(x) for x in x_ego[:5])
+        u = self.vehicle.u_max(v)
+        if s - s_n > self.vehicle.length_m and self.miqp.clear_before_end(s, v, a, l, r, 1.0, u):
+            return (u, 1.0)
+        return None
+
+    def _ahead_in_band(self, x_ego, lane: float, hard_stop: float,
+                       s_n: float) -> tuple[float, float]:
         """Ahead of the NV with the body in (or entering) its lane: speed away (braking would
         close the gap) -- but only if the ego is then clear of the acceleration lane before its
         front reaches the end (exact lateral model, the lane command held, the admissible
-        maximum held), or if after one period of it the hard stop still ends before the end;
-        otherwise the ramp end comes first: the verified ramp stop (issue 9: a
-        safe stop after a timed-out solve ran off the end at 24.7 m/s accelerating here)."""
+        maximum held), or if after one period of it the hard stop still ends before the end, or
+        if committing to the merge (lane command 1) clears before the end; otherwise the ramp
+        end comes first: the verified ramp stop (issue 9: a safe stop after a timed-out solve
+        ran off the end at 24.7 m/s accelerating here)."""
         veh = self.vehicle
         s, v, a, l, r = (float(x) for x in x_ego[:5])
         u = veh.u_max(v)
@@ -349,6 +367,13 @@ class AimpcController(LeafSystem):
         if s1 + stopping_distance(max(float(v1), 0.0), float(a1), veh,
                                   self.ego_mpc.dt_s) <= self.miqp.s_stop:
             return (u, lane)
+        # Or: commit to the merge ahead (lane command 1).  Returning (l < 0.5) while no stop
+        # before the end is left meant braking for the ramp end half in the NV's lane, in front
+        # of it: the NV rear-ended the ego (sweep s0-951) or its bumper overlapped the ego's
+        # body (random study 369, 514).
+        commit = self._commit_ahead(x_ego, s_n) if lane == 0.0 else None
+        if commit is not None:
+            return commit
         for limit in (self.miqp.s_stop, self.miqp.s_end):
             u, kept = ramp_stop_command(s, v, a, limit, veh, self.ego_mpc.dt_s)
             if kept:
