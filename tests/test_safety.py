@@ -428,14 +428,40 @@ def test_zero_time_gap_is_the_paper_program():
     assert dc.A.nnz == da.A.nnz + 2 * sc.ego_mpc.N  # one speed coefficient per collision row
 
 
+def test_stop_command_never_reverses_between_grid_points():
+    """Near standstill with a < 0, the hard stop's held command u > 0 has its speed minimum
+    inside the period (where a(t) = 0).  The old 41-point grid missed it: at the state of
+    random-study scenario 1783 (CA) at 6.8 s the command let v reach -4.9e-6 m/s."""
+    from aimpc_drake.policy import fallback
+    from aimpc_drake.policy.fallback import propagate, stop_command
+    sc = load_scenario("A")
+    veh, dt = sc.vehicle, sc.dt_s
+    rng = np.random.default_rng(3)
+    states = [(0.00460366, -0.16317099)] + [(rng.uniform(0, 0.5), rng.uniform(-5, 0))
+                                            for _ in range(200)]
+    t = np.linspace(0.0, dt, 40001)
+    checked = 0
+    for v0, a0 in states:
+        if propagate(0.0, v0, a0, veh.u_max(v0), t, veh.tau_s)[1].min() < 0.0:
+            continue  # reverses whatever it does (v + a tau < 0 already): not a stop's task
+        checked += 1
+        u = stop_command(v0, a0, veh, dt)
+        dense = propagate(0.0, v0, a0, u, t, veh.tau_s)[1].min()
+        assert dense >= -1e-10, (v0, a0, u, dense)
+        assert fallback.min_speed_in_period(v0, a0, u, dt, veh.tau_s) == pytest.approx(
+            dense, abs=1e-9)
+    assert checked > 50
+
+
 @pytest.mark.parametrize("method, ev, nv, off, w", [
-    ("cv", 14.64, 14.51, -1.2, (0.0, 0.2099, 0.7901)),
-    ("aimpc", 23.45, 5.99, 24.04, (0.0, 0.5421, 0.4579)),
+    ("ca", 23.79, 24.61, 2.63, (0.8904, 0.0967, 0.0129)),
 ])
 def test_planned_standstill_is_not_realised_as_reversing(method, ev, nv, off, w):
-    """Random-study runs where a plan brakes to v = 0 at a sample: at Drake's default integrator
-    accuracy the plant reached v = -2e-6 m/s (flagged as reversing); at
-    ``sim.integrator_accuracy`` it follows the plan (v >= -1e-8 m/s)."""
+    """A random-study run (1783) that brakes to a standstill at the ramp end: at Drake's
+    default integrator accuracy planned stops were realised at v = -2e-6 m/s, and the safe
+    stop's grid-checked command at -4.9e-6 m/s (flagged as reversing); now v >= -1e-8 m/s.
+    (The two runs this test used before, 185 and 514, merge since the safe stop commits to a
+    merge ahead of the NV.)"""
     sc = load_scenario("A").replace(initial={"ego_v0_m_s": ev, "nv_v0_m_s": nv,
                                              "nv_offset_m": off}, nv_mpc={"q": w})
     r = run_closed_loop(sc, method, backend="bnb", hindrance=False, time_limit_s=600)

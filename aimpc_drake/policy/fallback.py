@@ -20,7 +20,6 @@ from scipy.optimize import linprog
 
 from ..params import VehicleParams
 
-STOP_GRID = 41          # points per period on which v >= 0 is checked by `stop_command`
 STOP_MAX_STEPS = 60     # a stop from v_max at u_min takes < 8 s = 20 periods; bound the loop
 ROWS_V_BREAKS = (0.0, 2.0, 5.0, 8.0, 11.0, 14.0, 17.0, 20.0, 23.0, 26.0, 30.0, 36.0)  # [m/s]
 ROWS_GRID_DV = 0.25     # [m/s] grid on which the rows are fitted and checked
@@ -36,6 +35,25 @@ def propagate(s0, v0, a0, u, t, tau):
     return s, v, a
 
 
+def min_speed_in_period(v0, a0, u, dt: float, tau: float):
+    """The exact smallest speed over [0, dt] with u held from (v0, a0) (numpy-broadcast): the
+    ends, and the interior minimum where a(t) = u + (a0 - u) e^{-t/tau} = 0, which exists only
+    if a0 < 0 < u, at t* = tau ln((u - a0) / u).  (A grid of 41 points missed the interior
+    minimum by up to ~3e-5 m/s: a safe stop at standstill reversed at -4.9e-6 m/s.)"""
+    v0, a0, u = np.broadcast_arrays(*(np.asarray(x, float) for x in (v0, a0, u)))
+    v_end = v0 + u * dt + (a0 - u) * tau * (1.0 - np.exp(-dt / tau))
+    out = np.minimum(v0, v_end)
+    m = (a0 < 0.0) & (u > 0.0)
+    if np.any(m):
+        ts = np.full(v0.shape, np.inf)
+        ts[m] = tau * np.log((u[m] - a0[m]) / u[m])
+        ok = m & (ts < dt)
+        tsk = np.where(ok, ts, 0.0)
+        vs = v0 + u * tsk + (a0 - u) * tau * (1.0 - np.exp(-tsk / tau))
+        out = np.where(ok, np.minimum(out, vs), out)
+    return out if out.ndim else float(out)
+
+
 def stop_command(v0, a0, veh: VehicleParams, dt: float):
     """The hardest admissible held command (>= u_min, <= u_max(v0)) that keeps the speed >= 0 over
     the next period and after it (v + a tau >= 0 at the period's end: the next command can hold
@@ -44,14 +62,12 @@ def stop_command(v0, a0, veh: VehicleParams, dt: float):
     v0 = np.asarray(v0, float)
     a0 = np.asarray(a0, float)
     tau = veh.tau_s
-    t = np.linspace(0.0, dt, STOP_GRID)
-    lag = tau * (1.0 - np.exp(-t / tau))
     ed = np.exp(-dt / tau)
 
     def vmin(u, v0, a0):
-        vt = v0[..., None] + u[..., None] * t + (a0 - u)[..., None] * lag
+        v_end = v0 + u * dt + (a0 - u) * tau * (1.0 - ed)
         a_dt = u + (a0 - u) * ed
-        return np.minimum(vt.min(axis=-1), vt[..., -1] + a_dt * tau)
+        return np.minimum(min_speed_in_period(v0, a0, u, dt, tau), v_end + a_dt * tau)
 
     lo = np.full(v0.shape, veh.u_min_m_s2)
     hi = np.maximum(veh.u_min_m_s2, np.minimum(veh.m1_1_s * np.maximum(v0, 0) + veh.b1_m_s2,
@@ -145,10 +161,9 @@ def ramp_stop_command(s: float, v: float, a: float, s_limit: float, veh: Vehicle
     the hard stop is returned).  If s + stopping_distance(v, a) <= s_limit (what the MIQP's
     way-out rows guarantee for the realised state), kept is True."""
     hard = float(stop_command(v, a, veh, dt))
-    t = np.linspace(0.0, dt, STOP_GRID)
 
     def end(u: float) -> float:
-        if float(np.min(propagate(0.0, v, a, u, t, veh.tau_s)[1])) < 0.0:
+        if min_speed_in_period(v, a, u, dt, veh.tau_s) < 0.0:
             return np.inf  # would reverse within the period
         s1, v1, a1 = propagate(s, v, a, u, dt, veh.tau_s)
         return float(s1 + stopping_distance(max(float(v1), 0.0), float(a1), veh, dt))
