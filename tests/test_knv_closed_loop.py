@@ -5,16 +5,15 @@ and ``aimpc run --json`` gives the single-NV keys with per-NV values as lists.""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
+from aimpc_drake.cli import main
 from aimpc_drake.params import load_scenario
 from aimpc_drake.simulate import run_closed_loop
 
-from tests.helpers import REPO_ROOT, TEST_BACKEND, assert_ego_admissible
+from tests.helpers import TEST_BACKEND, assert_ego_admissible
 
 NO_LIMIT_S = 600.0  # per-step wall-clock limit: never reached, the test is load-independent
 # The gap each scenario's aiMPC merge takes (measured, analysis/knv_scenarios.py).
@@ -76,32 +75,34 @@ def test_json_per_nv_fields_are_lists(runs):
     assert c[0] > 1.0 and c[1] > 1.0 and abs(c[2]) < 1e-6
 
 
-def test_cli_run_json_knv():
-    proc = subprocess.run(
-        [sys.executable, "-m", "aimpc_drake.cli", "run", "--scenario", "two_lanes", "--method",
-         "cv", "--backend", TEST_BACKEND, "--time-limit", str(NO_LIMIT_S), "--duration", "1.6",
-         "--json"], capture_output=True, text=True, cwd=REPO_ROOT, timeout=600)
-    assert proc.returncode == 0, proc.stderr
-    j = json.loads(proc.stdout)
+def test_cli_run_json_knv(capsys):
+    # In-process (``cli.main``): the JSON contract is tested, not process start-up (that is
+    # tests/test_validation.py's broken-pipe test, a real ``aimpc`` process).
+    rc = main(["run", "--scenario", "two_lanes", "--method", "cv", "--backend", TEST_BACKEND,
+               "--time-limit", str(NO_LIMIT_S), "--duration", "1.6", "--json"])
+    out, err = capsys.readouterr()
+    assert rc == 0, err
+    j = json.loads(out)
     assert j["scenario"] == "two_lanes" and j["n_nv"] == 2 and j["nv_lanes"] == [1, 2]
     assert len(j["nv_travel_m"]) == 2 and j["safety"][1] is None  # the left lane: no conflict
     assert j["steps"] == 4 and not j["collision"]
 
 
-def test_sweep_grid_on_a_knv_base(tmp_path):
+def test_sweep_grid_on_a_knv_base(tmp_path, capsys):
     """``aimpc sweep --grid`` with a K-NV base scenario: the row is the same closed loop as
     ``run_closed_loop`` (per-NV values as lists), not a failed row."""
     pq = pytest.importorskip("pyarrow.parquet", reason="the sweep extra (pyarrow) is absent")
     grid = tmp_path / "grid.yaml"
     grid.write_text("base: two_lanes\ngrid:\n  ego_speed: [10.0, 11.0]\n"
                     "set:\n  sim.duration_s: 1.6\n")
-    proc = subprocess.run(
-        [sys.executable, "-m", "aimpc_drake.cli", "sweep", "--grid", str(grid), "--methods",
-         "cv", "--backend", TEST_BACKEND, "--time-limit", str(NO_LIMIT_S), "--workers", "1",
-         "--out", str(tmp_path / "out"), "--json"],
-        capture_output=True, text=True, cwd=REPO_ROOT, timeout=600)
-    assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout)["execution"]["failed"] == 0
+    # In-process and inline (``--workers 0``): the row comes from the same plain task mapping a
+    # pool worker gets (sweep.worker.run_task); the pool itself is tests/sweep/test_sweep.py's.
+    rc = main(["sweep", "--grid", str(grid), "--methods", "cv", "--backend", TEST_BACKEND,
+               "--time-limit", str(NO_LIMIT_S), "--workers", "0",
+               "--out", str(tmp_path / "out"), "--no-plots", "--json"])
+    out, err = capsys.readouterr()
+    assert rc == 0, err
+    assert json.loads(out)["execution"]["failed"] == 0
     rows = pq.read_table(next((tmp_path / "out").glob("*.parquet"))).to_pydict()
     assert rows["status"] == ["ok", "ok"]
     sc = load_scenario("two_lanes").replace(initial={"ego_v0_m_s": 11.0},

@@ -2,17 +2,13 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
 
+from aimpc_drake.cli import main
 from aimpc_drake.params import (NV_COUNT_RANGE, NvSpec, Scenario, load_scenario,
                                 scenario_from_dict)
 from aimpc_drake.sweep.space import scenario_to_dict
 from aimpc_drake.systems.ego_controller import single_nv_program
-
-from tests.helpers import REPO_ROOT
 
 
 def nv(offset, lane=1, v0=12.0, q=(0.0, 0.5, 0.5)):
@@ -104,14 +100,13 @@ def test_scenario_constructed_directly_is_validated():
         Scenario(nvs=(NvSpec(offset_m=3.0),))   # NV 1 disagrees with initial.nv_offset_m
 
 
-def test_cli_bad_nv_list_exits_2(tmp_path):
+def test_cli_bad_nv_list_exits_2(tmp_path, capsys):
     path = tmp_path / "bad.yaml"
     path.write_text("nvs:\n  - {offset_m: 0.0}\n  - {offset_m: 2.0}\n")
-    proc = subprocess.run([sys.executable, "-m", "aimpc_drake.cli", "run", "--scenario",
-                           str(path), "--json"], capture_output=True, text=True, cwd=REPO_ROOT,
-                          timeout=120)
-    assert proc.returncode == 2 and proc.stdout == ""
-    err = proc.stderr.strip().splitlines()
+    rc = main(["run", "--scenario", str(path), "--json"])   # in-process: the CLI's contract
+    out, err = capsys.readouterr()
+    assert rc == 2 and out == ""
+    err = err.strip().splitlines()
     assert len(err) == 1 and "nvs[1].offset_m = 2.0" in err[0]
 
 

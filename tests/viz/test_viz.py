@@ -6,7 +6,6 @@ import os
 import re
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -57,15 +56,15 @@ def test_diagram_renders_without_system_graphviz(tmp_path, monkeypatch):
     assert w_loop < 0.7 * w_full and w_loop / h_loop < 4.5  # fits a README column
 
 
-def test_cli_diagram_with_path_lacking_dot(tmp_path):
-    """A fresh machine: no `dot` on the PATH, graphviz-pure found next to the interpreter."""
-    env = dict(os.environ, PATH=str(tmp_path / "empty"),
-               PYTHONPATH=str(REPO_ROOT))
-    r = subprocess.run([sys.executable, "-m", "aimpc_drake.cli", "diagram", "--out",
-                        str(tmp_path / "d")], capture_output=True, text=True, timeout=120,
-                       env=env)
-    assert r.returncode == 0, r.stderr
-    assert "graphviz-pure" in r.stderr
+def test_cli_diagram_with_path_lacking_dot(tmp_path, monkeypatch, capsys):
+    """A fresh machine: no `dot` on the PATH, graphviz-pure found next to the interpreter.
+    In-process (``cli.main``): the renderer is looked up in ``os.environ["PATH"]`` at the call."""
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))
+    assert render.find_renderer()[0] == "graphviz-pure"
+    rc = main(["diagram", "--out", str(tmp_path / "d")])
+    err = capsys.readouterr().err
+    assert rc == 0, err
+    assert "graphviz-pure" in err
     assert _png_size(tmp_path / "d" / "closed_loop_aimpc.png")[0] > 500
     svg = (tmp_path / "d" / "closed_loop_aimpc.svg").read_text()
     for name in ("ego_controller", "nv_controller", "nv_weight_estimator", "ego_plant"):
