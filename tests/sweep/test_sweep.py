@@ -237,7 +237,7 @@ def test_dask_local_cluster(tmp_path):
 
 # --- kill and resume -----------------------------------------------------------------------
 
-def test_kill_and_resume_loses_only_rows_in_flight(tmp_path):
+def test_kill_and_resume_loses_only_rows_in_flight(tmp_path, capsys):
     out = tmp_path / "sw"
     cmd = [sys.executable, "-m", "aimpc_drake.cli", "sweep", "--samples", "4", "--seed", "5",
            "--methods", "cv,ca", "--duration", "2.0", "--backend", TEST_BACKEND,
@@ -253,10 +253,13 @@ def test_kill_and_resume_loses_only_rows_in_flight(tmp_path):
     proc.wait()
     before = {(r["scenario_id"], r["method"]): r["wall_s"] for r in RowStore(out).read_rows()}
     assert 3 <= len(before) < 8, "the sweep must be killed mid-way"
-    r = subprocess.run(cmd + ["--resume"], env=_env(), capture_output=True, text=True,
-                       timeout=300)
-    assert r.returncode == 0, r.stderr
-    summary = json.loads(r.stdout)
+    # The resume in-process and inline (the killed sweep above is a real process with a pool
+    # worker; how the rest is run is not what is tested, and --workers is not the sweep's identity).
+    capsys.readouterr()
+    rc = main(cmd[3:] + ["--resume", "--workers", "0"])
+    text, err = capsys.readouterr()
+    assert rc == 0, err
+    summary = json.loads(text)
     ex = summary["execution"]
     assert ex["skipped_done"] == len(before) and ex["ran"] == 8 - len(before)
     rows = RowStore(out).read_rows()
