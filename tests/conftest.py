@@ -26,11 +26,27 @@ def pytest_cmdline_main(config):
     chose wins: ``-n N`` (``-n 0``: in this process), ``-p no:xdist``, test paths or node ids
     (``pytest tests/x.py::y`` runs here, without workers' start-up), ``--pdb``,
     ``--collect-only``.  Without pytest-xdist installed (it is in the ``[test]`` extra) the suite
-    runs in this process."""
-    if (hasattr(config, "workerinput")                       # an xdist worker itself
-            or not config.pluginmanager.hasplugin("xdist")
-            or config.option.numprocesses is not None
-            or config.args_source != pytest.Config.ArgsSource.TESTPATHS
-            or config.option.usepdb or config.option.collectonly):
+    runs in this process.  Workers are scheduled ``loadgroup`` unless ``--dist`` says otherwise
+    (see pytest_collection_modifyitems)."""
+    if hasattr(config, "workerinput") or not config.pluginmanager.hasplugin("xdist"):
+        return                                               # an xdist worker, or no xdist
+    if (config.option.numprocesses is None
+            and config.args_source == pytest.Config.ArgsSource.TESTPATHS
+            and not (config.option.usepdb or config.option.collectonly)):
+        config.option.numprocesses = DEFAULT_WORKERS
+    if config.option.numprocesses and config.option.dist == "no":
+        config.option.dist = "loadgroup"
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """Under xdist, the tests of a module that share a module- or class-scoped fixture (one
+    closed loop read by many tests) go to one worker (an ``xdist_group`` per module), so that
+    the fixture is computed once, not once per worker; the other tests are spread one by one."""
+    if not config.pluginmanager.hasplugin("xdist"):
         return
-    config.option.numprocesses = DEFAULT_WORKERS
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        defs = info.name2fixturedefs.values() if info is not None else ()
+        if any(d.scope in ("module", "class", "package") for ds in defs for d in ds):
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
