@@ -15,10 +15,19 @@ Each finished run is appended as one JSON line to ``OUT/runs.jsonl``; a rerun sk
 method) pairs already there, so the study resumes where it stopped.  ``OUT/summary.json`` and
 ``OUT/table.md`` (the table of docs/robustness.md) are rewritten at the end.
 
+``--reuse OLD`` takes a run of an earlier study (same seed) as it is if none of its steps used the
+safe stop (statuses ``fallback_safe_stop``, ``bad_input``: the only steps that call
+``AimpcController._safe_command``) and re-runs the rest.  That is exact for a change confined
+to the safe stop that leaves the MIQP's rows alone (e.g. the way-out planes of
+``policy.fallback.stop_rows`` bit for bit): until a run's first safe-stop step, old and new code
+compute the same thing.  ``--verify K`` re-runs K of the reused runs (seeded) and fails unless
+every recorded field but the wall time is equal; the result is in ``OUT/verify.json``.
+
 Usage::
 
     nice -n 10 python analysis/random_study.py --n 2000 --out out/random_study [--workers 2]
     python analysis/random_study.py --out out/random_study --summary-only
+    python analysis/random_study.py --n 2000 --out out/new --reuse out/old --verify 200
 """
 
 from __future__ import annotations
@@ -95,6 +104,29 @@ def run_one(job: tuple[int, dict, str]) -> dict:
                solver_statuses=dict(Counter(s.solver_status for s in r.steps)),
                wall_s=round(time.perf_counter() - t0, 3), **chk)
     return rec
+
+
+REUSE_UNLESS = ("fallback_safe_stop", "bad_input")  # statuses of steps that ran the safe stop
+
+
+def _reusable(rec: dict) -> bool:
+    return "error" not in rec and not any(k in rec.get("statuses", {}) for k in REUSE_UNLESS)
+
+
+def _same(old: dict, new: dict) -> bool:
+    skip = {"wall_s", "reused"}
+    return ({k: v for k, v in old.items() if k not in skip}
+            == {k: v for k, v in new.items() if k not in skip})
+
+
+def _run_all(jobs, workers: int):
+    if workers > 1:
+        import multiprocessing as mp
+
+        with mp.get_context("fork").Pool(workers) as pool:
+            yield from pool.imap_unordered(run_one, jobs, chunksize=4)
+    else:
+        yield from map(run_one, jobs)
 
 
 def _done(path: Path) -> set[tuple[int, str]]:
@@ -191,6 +223,11 @@ def main(argv=None) -> int:
     p.add_argument("--summary-only", action="store_true")
     p.add_argument("--time-gap", type=float, default=None,
                    help="ego_mpc.time_gap_s for every run (default: the parameter's default)")
+    p.add_argument("--reuse", type=Path, default=None,
+                   help="an earlier study's OUT: take its runs without a safe-stop step as they "
+                        "are (see the module docstring)")
+    p.add_argument("--verify", type=int, default=0,
+                   help="with --reuse: re-run this many reused runs and require equal records")
     args = p.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "runs.jsonl"
@@ -198,25 +235,45 @@ def main(argv=None) -> int:
         methods = [m for m in args.methods.split(",") if m]
         done = _done(path)
         ego_mpc = {} if args.time_gap is None else {"time_gap_s": args.time_gap}
+        reused = []
+        if args.reuse is not None:
+            if args.time_gap is not None:
+                p.error("--reuse takes the old runs' parameters: no --time-gap with it")
+            old = [json.loads(x) for x in (args.reuse / "runs.jsonl").read_text().splitlines()
+                   if x.strip()]
+            keep = [r for r in old if r["seed"] == args.seed and r["i"] < args.n
+                    and r["method"] in methods and (r["i"], r["method"]) not in done
+                    and _reusable(r)]
+            with open(path, "a") as fh:
+                for r in keep:
+                    fh.write(json.dumps({**r, "reused": True}) + "\n")
+                    done.add((r["i"], r["method"]))
+            reused = keep
+            print(f"{len(keep)} runs reused from {args.reuse}", file=sys.stderr)
         jobs = [(args.seed, draw(args.seed, i), m, ego_mpc) for i in range(args.n)
                 for m in methods if (i, m) not in done]
         print(f"{len(done)} runs done, {len(jobs)} to go", file=sys.stderr)
         t0 = time.perf_counter()
         with open(path, "a") as fh:
-            if args.workers > 1:
-                import multiprocessing as mp
-
-                with mp.get_context("fork").Pool(args.workers) as pool:
-                    for k, rec in enumerate(pool.imap_unordered(run_one, jobs, chunksize=4)):
-                        fh.write(json.dumps(rec) + "\n")
-                        fh.flush()
-                        if k % 100 == 0:
-                            print(f"{k}/{len(jobs)} {time.perf_counter() - t0:.0f} s",
-                                  file=sys.stderr)
-            else:
-                for rec in map(run_one, jobs):
-                    fh.write(json.dumps(rec) + "\n")
-                    fh.flush()
+            for k, rec in enumerate(_run_all(jobs, args.workers)):
+                fh.write(json.dumps(rec) + "\n")
+                fh.flush()
+                if k % 100 == 0:
+                    print(f"{k}/{len(jobs)} {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+        if args.verify and reused:
+            rng = np.random.default_rng([args.seed, 1])
+            pick = [reused[j] for j in rng.choice(len(reused), min(args.verify, len(reused)),
+                                                  replace=False)]
+            by_key = {(r["i"], r["method"]): r for r in pick}
+            vjobs = [(r["seed"], draw(r["seed"], r["i"]), r["method"], ego_mpc) for r in pick]
+            diff = [f"{rec['i']} {rec['method']}" for rec in _run_all(vjobs, args.workers)
+                    if not _same(by_key[(rec["i"], rec["method"])], rec)]
+            (args.out / "verify.json").write_text(json.dumps(
+                {"reused": len(reused), "verified": len(pick), "different": diff}, indent=1))
+            print(f"verify: {len(pick)} reused runs re-run, {len(diff)} different",
+                  file=sys.stderr)
+            if diff:
+                return 1
     s = summarise(path, args.n)
     s["seed"] = args.seed
     s["load"] = os.getloadavg()
