@@ -1,6 +1,7 @@
-"""The example commands of issue 9, run through the CLI exactly as the issue ran them, with
-assertions only on keys of `aimpc run --json` that existed when the issue was filed.  Each
-assertion fails on that code (commit fab7393: off the ramp, never merging after one dropped
+"""The example commands of issue 9 (its "What to build" items 1-4: way out at the ramp end,
+continuous-time spacing, no reversing, bad first observations), run through the CLI exactly as
+the issue ran them, with assertions only on keys of `aimpc run --json` that existed when the
+issue was filed.  Each assertion fails on that code (commit fab7393: off the ramp, never merging after one dropped
 observation, bumpers overlapping in the NV's lane, v < 0 at a sample) and holds now.
 To check: `git worktree add /tmp/fab fab7393 && cp tests/cli/test_issue9_examples.py /tmp/fab/tests/
 && cd /tmp/fab && PYTHONPATH=$PWD pytest tests/test_issue9_examples.py` (4 failed)."""
@@ -22,13 +23,13 @@ def _run(capsys, *args: str) -> dict:
     return json.loads(capsys.readouterr().out)
 
 
-def test_item1_no_run_off_the_ramp_end(capsys):
+def test_way_out_no_run_off_the_ramp_end(capsys):
     d = _run(capsys, "--scenario", "A", "--method", "aimpc", "--ego-speed", "23.42",
              "--nv-speed", "24.42", "--nv-offset", "-1.73", "--nv-weights", "0.1808,0.6275,0.1917")
     assert not d["ran_off_ramp"] and not d["collision"]
 
 
-def test_item2_one_dropped_first_observation_still_merges(capsys):
+def test_bad_first_observation_one_drop_still_merges(capsys):
     """Only step 0 (no observation, no plan yet to predict from) is a fallback; every later
     step is solved, and the run merges on the same side as the fault-free run (tests/
     test_safety.py checks the merge time for every method, kind and step of the fault)."""
@@ -40,13 +41,13 @@ def test_item2_one_dropped_first_observation_still_merges(capsys):
     assert not d["collision"]
 
 
-def test_item3_no_bumper_overlap_in_the_nv_lane(capsys):
+def test_continuous_spacing_no_bumper_overlap_in_the_nv_lane(capsys):
     d = _run(capsys, "--scenario", "A", "--method", "cv", "--ego-speed", "5.16",
              "--nv-speed", "22.9", "--nv-offset", "-11.52", "--nv-weights", "0.5728,0.0,0.4272")
     assert d["min_gap_m"] > 0.0 and not d["collision"]
 
 
-def test_item4_no_reversing(capsys):
+def test_no_reversing(capsys):
     d = _run(capsys, "--scenario", "A", "--method", "nonadaptive", "--ego-speed", "11.94",
              "--nv-speed", "22.38", "--nv-offset", "-11.77", "--nv-weights", "0.0,1.0,0.0")
     assert min(r["ego_v"] for r in d["trajectory"]) >= -1e-8
