@@ -4,7 +4,11 @@
 
 runs the same tasks (random scenarios, seed 11, the given methods, bnb) on: the calling process
 (``inline``, no pool), the local pool with 1 and 2 workers, and a Dask ``LocalCluster`` with 1
-and 2 workers.  For each it records the wall time with start-up, the time to the first row, the
+and 2 workers (``dask1``/``dask2``: the engine's worker settings,
+``engine.DASK_WORKER_CONFIG``; ``dask1-default``/``dask2-default``: Dask's default settings,
+for comparison).  ``--rounds R`` runs every configuration R times, interleaved (round 1: all
+configurations, round 2: all again, ...), so that a change of the machine's load hits each
+alike; the derived figures use the per-configuration median over the rounds.  For each it records the wall time with start-up, the time to the first row, the
 steady throughput (closed loops per minute between the first and the last completed row), the
 mean time of a run inside its worker (``wall_s`` of the rows), and the per-run overhead of the
 engine: the steady time per row times the workers, minus the mean run time, over the mean run
@@ -17,11 +21,15 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
+import psutil
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -31,25 +39,50 @@ from aimpc_drake.sweep.store import RowStore  # noqa: E402
 from aimpc_drake.sweep.study import plan, provenance  # noqa: E402
 
 
+def tree_cpu_s() -> float:
+    """CPU seconds used so far by this process and its live descendants (the pool's workers;
+    a LocalCluster's scheduler runs here, its nannies and workers are descendants)."""
+    me = psutil.Process()
+    total = 0.0
+    for p in [me, *me.children(recursive=True)]:
+        try:
+            t = p.cpu_times()
+            total += t.user + t.system
+        except psutil.Error:
+            pass
+    return total
+
+
 class TimedStore(RowStore):
-    """A RowStore that notes when each row arrived."""
+    """A RowStore that notes when each row arrived, and the CPU time of the process tree then."""
 
     def __init__(self, out_dir):
         super().__init__(out_dir)
         self.times: list[float] = []
+        self.cpu: list[float] = []
 
     def write(self, row):
         self.times.append(time.perf_counter())
+        self.cpu.append(tree_cpu_s())
         return super().write(row)
+
+
+def _cpu_s() -> float:
+    """CPU seconds of this process and of every descendant that has ended (pool workers, Dask
+    nannies and their workers are waited for when the executor closes)."""
+    a, b = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return a.ru_utime + a.ru_stime + b.ru_utime + b.ru_stime
 
 
 def measure(name: str, tasks, **kw) -> dict:
     tmp = Path(tempfile.mkdtemp(prefix=f"thr-{name}-"))
     store = TimedStore(tmp)
     load0 = os.getloadavg()
+    cpu0 = _cpu_s()
     t0 = time.perf_counter()
     stats = execute(tasks, store, quiet=True, **kw)
     wall = time.perf_counter() - t0
+    cpu_all = _cpu_s() - cpu0   # every process of the engine, once they have all ended
     rows = store.read_rows()
     load1 = os.getloadavg()
     shutil.rmtree(tmp, ignore_errors=True)
@@ -59,8 +92,15 @@ def measure(name: str, tasks, **kw) -> dict:
     run_s = [r["wall_s"] for r in rows if r.get("status") == "ok"]
     mean_run = sum(run_s) / len(run_s)
     workers = max(1, stats.workers)
+    cpu_run = [r["cpu_s"] for r in rows if r.get("status") == "ok"]
+    mean_cpu_run = sum(cpu_run) / len(cpu_run)
+    cpu_steady = (store.cpu[-1] - store.cpu[0]) / (n - 1) if n > 1 else float("nan")
     return {
         "executor": name, "workers": stats.workers, "rows": n, "failed": stats.failed,
+        "cpu_s_total_with_startup": cpu_all,
+        "cpu_s_per_row_steady": cpu_steady,
+        "cpu_s_per_run_in_worker": mean_cpu_run,
+        "cpu_overhead_per_run": (cpu_steady - mean_cpu_run) / mean_cpu_run,
         "wall_s": wall, "first_row_s": ts[0] - t0 if ts else None,
         "runs_per_min_wall": 60 * n / wall,
         "runs_per_min_steady": 60 / steady,
@@ -77,19 +117,30 @@ def main(argv=None) -> int:
     ap.add_argument("--methods", default="aimpc,cv")
     ap.add_argument("--seed", type=int, default=11)
     ap.add_argument("--configs", default="inline,local1,local2,dask1,dask2")
+    ap.add_argument("--rounds", type=int, default=1)
     ap.add_argument("--out", default="results/sweep_throughput")
     args = ap.parse_args(argv)
     scs, _ = build_scenarios(samples=args.samples, seed=args.seed)
     tasks = plan(scs, args.methods.split(","), "bnb", None, provenance())
     configs = {"inline": {"workers": 0}, "local1": {"workers": 1}, "local2": {"workers": 2},
-               "dask1": {"dask_local": 1}, "dask2": {"dask_local": 2}}
+               "dask1": {"dask_local": 1}, "dask2": {"dask_local": 2},
+               "dask1-default": {"dask_local": 1, "dask_worker_config": {}},
+               "dask2-default": {"dask_local": 2, "dask_worker_config": {}}}
     results = []
+    for rnd in range(args.rounds):
+        for name in args.configs.split(","):
+            res = measure(name, tasks, **configs[name])
+            res["round"] = rnd
+            results.append(res)
+            print(json.dumps(res), flush=True)
+    by = {}
     for name in args.configs.split(","):
-        res = measure(name, tasks, **configs[name])
-        results.append(res)
-        print(json.dumps(res), flush=True)
-    by = {r["executor"]: r for r in results}
-    derived = {}
+        rs = [r for r in results if r["executor"] == name]
+        by[name] = {k: float(np.median([r[k] for r in rs]))
+                    for k in ("runs_per_min_steady", "mean_run_s_in_worker", "overhead_per_run",
+                              "wall_s", "first_row_s", "cpu_s_per_row_steady",
+                              "cpu_s_per_run_in_worker", "cpu_overhead_per_run")}
+    derived = {"median_over_rounds": by}
     if "local1" in by and "local2" in by:
         derived["speedup_local_2_vs_1"] = (by["local2"]["runs_per_min_steady"]
                                            / by["local1"]["runs_per_min_steady"])
@@ -97,15 +148,23 @@ def main(argv=None) -> int:
         derived["speedup_dask_2_vs_1"] = (by["dask2"]["runs_per_min_steady"]
                                           / by["dask1"]["runs_per_min_steady"])
     for k in ("1", "2"):
-        if f"local{k}" in by and f"dask{k}" in by:
-            derived[f"dask_vs_local_time_per_run_{k}"] = (by[f"local{k}"]["runs_per_min_steady"]
-                                                          / by[f"dask{k}"]["runs_per_min_steady"]
-                                                          - 1)
+        for d in (f"dask{k}", f"dask{k}-default"):
+            if f"local{k}" in by and d in by:
+                tag = "" if d == f"dask{k}" else "_dask_default_config"
+                derived[f"dask_vs_local_time_per_run_{k}{tag}"] = (
+                    by[f"local{k}"]["runs_per_min_steady"] / by[d]["runs_per_min_steady"] - 1)
+    for k in ("1", "2"):
+        for d in (f"dask{k}", f"dask{k}-default"):
+            if f"local{k}" in by and d in by:
+                tag = "" if d == f"dask{k}" else "_dask_default_config"
+                derived[f"dask_vs_local_cpu_per_row_{k}{tag}"] = (
+                    by[d]["cpu_s_per_row_steady"] / by[f"local{k}"]["cpu_s_per_row_steady"] - 1)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     doc = {"command": " ".join(["python", "analysis/sweep_throughput.py", *sys.argv[1:]]),
            "tasks": len(tasks), "cpu_count": os.cpu_count(), "results": results,
            "derived": derived, **provenance()}
+    doc["uptime_after"] = os.getloadavg()
     (out / "throughput.json").write_text(json.dumps(doc, indent=1))
     print(json.dumps(derived))
     return 0

@@ -31,6 +31,21 @@ from .store import RowStore
 from .worker import failed_row
 
 DEFAULT_TASK_FN = "aimpc_drake.sweep.worker:run_task"
+# Dask settings of a LocalCluster started here (``--dask-local``).  A closed loop is a long
+# pure-Python task.  The worker's statistical profiler samples every thread's stack every 10 ms
+# under the GIL (a run's CPU time in a Dask worker was ~14 % above the local pool's with it,
+# ~5 % without), and the event loops' periodic checks (20 ms ticks, 100 ms memory monitor,
+# 500 ms system monitor) keep an idle 1-worker cluster at 4.9 % of a core (1.6 % with the
+# intervals below); docs/sweep.md "Scale".  None of them is needed by a sweep: no dashboard is
+# started, and a worker over its memory limit is still stopped within 1 s.  A remote cluster
+# (``--scheduler``) keeps its own configuration: set these in its workers' dask config.
+DASK_WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.system-monitor.gil.enabled": False,
+    "distributed.admin.tick.interval": "200ms",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 
 
 def resolve(fn_path: str) -> Callable:
@@ -221,10 +236,14 @@ def run_inline(tasks: list[Mapping], store: RowStore, progress: Progress,
 
 def run_dask(tasks: list[Mapping], store: RowStore, progress: Progress, *,
              scheduler: str | None = None, local_workers: int | None = None,
-             fn_path: str = DEFAULT_TASK_FN) -> RunStats:
+             fn_path: str = DEFAULT_TASK_FN,
+             worker_config: Mapping[str, Any] | None = None) -> RunStats:
+    """``worker_config``: dask settings of a LocalCluster (default :data:`DASK_WORKER_CONFIG`;
+    ``{}``: Dask's defaults)."""
     try:
         import logging
 
+        import dask
         from distributed import Client, LocalCluster, as_completed
     except ImportError:
         raise ValueError("the Dask executor needs dask[distributed]: pip install -e "
@@ -232,8 +251,11 @@ def run_dask(tasks: list[Mapping], store: RowStore, progress: Progress, *,
     cluster = None
     t_start = time.perf_counter()
     if local_workers is not None:
-        cluster = LocalCluster(n_workers=local_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+        config = DASK_WORKER_CONFIG if worker_config is None else worker_config
+        with dask.config.set(dict(config)):   # the nannies hand it to their workers
+            cluster = LocalCluster(n_workers=local_workers, threads_per_worker=1,
+                                   processes=True, dashboard_address=None,
+                                   silence_logs=logging.ERROR)
         client = Client(cluster)
     else:
         try:
@@ -270,7 +292,8 @@ def run_dask(tasks: list[Mapping], store: RowStore, progress: Progress, *,
 
 def execute(tasks: Iterable[Mapping], store: RowStore, *, workers: int | None = None,
             scheduler: str | None = None, dask_local: int | None = None, quiet: bool = False,
-            fn_path: str = DEFAULT_TASK_FN, run_timeout_s: float | None = None) -> RunStats:
+            fn_path: str = DEFAULT_TASK_FN, run_timeout_s: float | None = None,
+            dask_worker_config: Mapping[str, Any] | None = None) -> RunStats:
     """Run ``tasks`` on the chosen executor, writing each row to ``store`` as it completes."""
     tasks = list(tasks)
     progress = Progress(len(tasks), quiet=quiet)
@@ -278,7 +301,8 @@ def execute(tasks: Iterable[Mapping], store: RowStore, *, workers: int | None = 
     try:
         if scheduler is not None or dask_local is not None:
             stats = run_dask(tasks, store, progress, scheduler=scheduler,
-                             local_workers=dask_local, fn_path=fn_path)
+                             local_workers=dask_local, fn_path=fn_path,
+                             worker_config=dask_worker_config)
         elif workers == 0:
             stats = run_inline(tasks, store, progress, fn_path=fn_path)
         else:

@@ -44,7 +44,7 @@ PAIRED = ("merged", "collision", "ego_rms_jerk", "ego_max_jerk", "nv_cost_increa
 MAX_EXAMPLES = 10  # failing scenarios listed per method in the report
 # Row columns that are provenance or bookkeeping, not measures.
 NOT_MEASURES = {
-    "index", "seed", "time_limit_s", "wall_s", "worker_builds", "steps", "steps_optimal",
+    "index", "seed", "time_limit_s", "wall_s", "cpu_s", "worker_builds", "steps", "steps_optimal",
     "steps_not_optimal", "solve_ms_p50", "solve_ms_p95", "solve_ms_max", "nv_travel_m",
     "merged", "collision", "ran_off_ramp", "alpha_final[0]", "alpha_final[1]", "alpha_final[2]",
     "imputation_error_mean", "n_nv", "merge_slot",

@@ -60,7 +60,7 @@ def failed_row(task: Mapping[str, Any], error: str, wall_s: float | None = None)
 
 def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
     """Run one closed loop; never raises for a failing run (the row says ``failed``)."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     try:
         runner = _runner(task["backend"], task.get("time_limit_s"))
         scenario = scenario_from_dict(task["scenario"])
@@ -72,6 +72,7 @@ def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
         tb = traceback.format_exc(limit=-3)
         return failed_row(task, f"{type(exc).__name__}: {exc}\n{tb}", time.perf_counter() - t0)
     row["wall_s"] = time.perf_counter() - t0
+    row["cpu_s"] = time.thread_time() - c0   # this thread's CPU time: the run without waits
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
     row["worker_builds"] = runner.builds
     return row

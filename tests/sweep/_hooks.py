@@ -17,3 +17,13 @@ def raise_on_index_1(task):
     if task["index"] == 1:
         task = dict(task, method="no-such-method")
     return run_task(task)
+
+
+def dask_worker_settings(task):
+    """The real task's row, plus the dask settings the worker process runs with."""
+    import dask
+
+    row = run_task(task)
+    row["profile_enabled"] = bool(dask.config.get("distributed.worker.profile.enabled"))
+    row["tick_interval"] = str(dask.config.get("distributed.admin.tick.interval"))
+    return row

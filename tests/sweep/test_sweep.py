@@ -99,6 +99,19 @@ def test_grid_file(tmp_path):
     ("grid:\n  nv_weights: [[1, 1, 1]]\n", "nv_mpc.q"),
     ("grid:\n  no_such.field: [1]\n", "unknown scenario key"),
     ("grid:\n  x: [1]\nextra: 1\n", "unknown key(s) extra"),
+    # the base scenario and the number of NVs as dimensions (test_sweep_knv.py)
+    ("grid:\n  scenario: [A, nope]\n", "grid.scenario: scenario 'nope'"),
+    ("grid:\n  scenario: [1]\n", "grid.scenario"),
+    ("base: A\ngrid:\n  scenario: [B]\n", "not both"),
+    ("grid:\n  n_nv: [0, 2]\n", "grid.n_nv: allowed integers 1 to 6"),
+    ("grid:\n  n_nv: [7]\n", "grid.n_nv"),
+    ("grid:\n  n_nv: [1.5]\n", "grid.n_nv"),
+    ("grid:\n  n_nv: [true]\n", "grid.n_nv"),
+    ("grid:\n  nv_spacing: [20]\n", "give n_nv too"),
+    ("grid:\n  n_nv: [2]\n  nv_spacing: [-1]\n", "grid.nv_spacing"),
+    ("grid:\n  n_nv: [2]\n  nv_speed_delta: [.inf]\n", "grid.nv_speed_delta"),
+    ("grid:\n  n_nv: [2]\n  nv_spacing: [2]\n", "bodies overlap"),
+    ("base: gap\ngrid:\n  nv_offset: [-20]\n", "front to back"),
 ])
 def test_grid_errors_one_line(tmp_path, text, needle):
     g = tmp_path / "g.yaml"
@@ -233,6 +246,19 @@ def test_dask_local_cluster(tmp_path):
         assert rb[k]["status"] == "ok"
         assert rb[k]["ego_rms_jerk"] == ra[k]["ego_rms_jerk"]
         assert rb[k]["merge_time_s"] == ra[k]["merge_time_s"]
+        assert 0 < rb[k]["cpu_s"] <= rb[k]["wall_s"] + 0.05   # the run's own CPU time
+    # The LocalCluster's workers run with the engine's settings (the profiler off), or
+    # with Dask's defaults when asked.
+    from aimpc_drake.sweep.engine import DASK_WORKER_CONFIG
+
+    for cfg, profile in ((None, False), ({}, True)):
+        c = RowStore(tmp_path / f"c{profile}")
+        execute(tasks[:1], c, dask_local=1, quiet=True, fn_path=f"{HOOKS}:dask_worker_settings",
+                dask_worker_config=cfg)
+        (row,) = c.read_rows()
+        assert row["status"] == "ok" and row["profile_enabled"] is profile
+        if cfg is None:
+            assert row["tick_interval"] == DASK_WORKER_CONFIG["distributed.admin.tick.interval"]
 
 
 # --- kill and resume -----------------------------------------------------------------------

@@ -123,28 +123,6 @@ def test_grid_scenario_and_n_nv_dimensions(tmp_path):
     assert all(scenario_from_dict(s["scenario"]).nvs[1] == gap.nvs[1] for s in scs)
 
 
-@pytest.mark.parametrize("text, needle", [
-    ("grid:\n  scenario: [A, nope]\n", "grid.scenario: scenario 'nope'"),
-    ("grid:\n  scenario: [1]\n", "grid.scenario"),
-    ("base: A\ngrid:\n  scenario: [B]\n", "not both"),
-    ("grid:\n  n_nv: [0, 2]\n", "grid.n_nv: allowed integers 1 to 6"),
-    ("grid:\n  n_nv: [7]\n", "grid.n_nv"),
-    ("grid:\n  n_nv: [1.5]\n", "grid.n_nv"),
-    ("grid:\n  n_nv: [true]\n", "grid.n_nv"),
-    ("grid:\n  nv_spacing: [20]\n", "give n_nv too"),
-    ("grid:\n  n_nv: [2]\n  nv_spacing: [-1]\n", "grid.nv_spacing"),
-    ("grid:\n  n_nv: [2]\n  nv_speed_delta: [.inf]\n", "grid.nv_speed_delta"),
-    ("grid:\n  n_nv: [2]\n  nv_spacing: [2]\n", "bodies overlap"),
-    ("base: gap\ngrid:\n  nv_offset: [-20]\n", "front to back"),
-])
-def test_grid_k_errors_one_line(tmp_path, text, needle):
-    g = tmp_path / "g.yaml"
-    g.write_text(text)
-    with pytest.raises(ValueError) as exc:
-        build_scenarios(grid=g)
-    assert needle in str(exc.value) and "\n" not in str(exc.value)
-
-
 @pytest.mark.parametrize("argv, needle", [
     (["--samples", "2", "--n-nv", "7"], "sweep.n_nv"),
     (["--samples", "2", "--n-nv", "3-1"], "sweep.n_nv"),
