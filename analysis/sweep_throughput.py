@@ -33,7 +33,7 @@ import psutil
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from aimpc_drake.sweep.engine import execute  # noqa: E402
+from aimpc_drake.sweep.engine import DASK_WORKER_CONFIG, execute  # noqa: E402
 from aimpc_drake.sweep.space import build_scenarios  # noqa: E402
 from aimpc_drake.sweep.store import RowStore  # noqa: E402
 from aimpc_drake.sweep.study import plan, provenance  # noqa: E402
@@ -111,6 +111,27 @@ def measure(name: str, tasks, **kw) -> dict:
     }
 
 
+def idle_cluster_cpu(worker_config, seconds: float, workers: int = 1) -> float:
+    """CPU of an idle LocalCluster (scheduler, nannies, workers; no tasks), in cores."""
+    import logging
+
+    import dask
+    from distributed import Client, LocalCluster
+
+    with dask.config.set(dict(worker_config)):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
+    client = Client(cluster)
+    try:
+        time.sleep(2.0)   # past the start-up
+        c0, t0 = tree_cpu_s(), time.perf_counter()
+        time.sleep(seconds)
+        return (tree_cpu_s() - c0) / (time.perf_counter() - t0)
+    finally:
+        client.close()
+        cluster.close()
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--samples", type=int, default=30)
@@ -118,6 +139,10 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=11)
     ap.add_argument("--configs", default="inline,local1,local2,dask1,dask2")
     ap.add_argument("--rounds", type=int, default=1)
+    ap.add_argument("--idle", type=float, default=0.0, metavar="S",
+                    help="also measure an idle 1-worker LocalCluster's CPU for S seconds, with "
+                         "the engine's and with Dask's default settings")
+    ap.add_argument("--file", default="throughput.json", help="output file name in --out")
     ap.add_argument("--out", default="results/sweep_throughput")
     args = ap.parse_args(argv)
     scs, _ = build_scenarios(samples=args.samples, seed=args.seed)
@@ -141,6 +166,11 @@ def main(argv=None) -> int:
                               "wall_s", "first_row_s", "cpu_s_per_row_steady",
                               "cpu_s_per_run_in_worker", "cpu_overhead_per_run")}
     derived = {"median_over_rounds": by}
+    if args.idle > 0:
+        derived["idle_cluster_cores"] = {
+            "engine": idle_cluster_cpu(DASK_WORKER_CONFIG, args.idle),
+            "dask_default": idle_cluster_cpu({}, args.idle)}
+        print(json.dumps(derived["idle_cluster_cores"]), flush=True)
     if "local1" in by and "local2" in by:
         derived["speedup_local_2_vs_1"] = (by["local2"]["runs_per_min_steady"]
                                            / by["local1"]["runs_per_min_steady"])
@@ -162,10 +192,13 @@ def main(argv=None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     doc = {"command": " ".join(["python", "analysis/sweep_throughput.py", *sys.argv[1:]]),
+           "load_note": "wall-clock figures compare only within one invocation; CPU figures "
+                        "(process-tree CPU per row between the first and last row) are less "
+                        "sensitive to the machine's load",
            "tasks": len(tasks), "cpu_count": os.cpu_count(), "results": results,
            "derived": derived, **provenance()}
     doc["uptime_after"] = os.getloadavg()
-    (out / "throughput.json").write_text(json.dumps(doc, indent=1))
+    (out / args.file).write_text(json.dumps(doc, indent=1))
     print(json.dumps(derived))
     return 0
 

@@ -33,11 +33,12 @@ from .worker import failed_row
 DEFAULT_TASK_FN = "aimpc_drake.sweep.worker:run_task"
 # Dask settings of a LocalCluster started here (``--dask-local``).  A closed loop is a long
 # pure-Python task.  The worker's statistical profiler samples every thread's stack every 10 ms
-# under the GIL (a run's CPU time in a Dask worker was ~14 % above the local pool's with it,
-# ~5 % without), and the event loops' periodic checks (20 ms ticks, 100 ms memory monitor,
-# 500 ms system monitor) keep an idle 1-worker cluster at 4.9 % of a core (1.6 % with the
-# intervals below); docs/sweep.md "Scale".  None of them is needed by a sweep: no dashboard is
-# started, and a worker over its memory limit is still stopped within 1 s.  A remote cluster
+# under the GIL, and the event loops' periodic checks (20 ms ticks, 100 ms memory monitor, 500 ms
+# system monitor) run all the time: with Dask's defaults a row cost 20.2 % (1 worker) and 12.9 %
+# (2 workers) more CPU than in the local pool, with these 7.9 % and 6.3 %, and an idle 1-worker
+# cluster used 0.070 of a core against 0.016 (docs/sweep.md "Throughput",
+# results/sweep_throughput/dask_overhead.json).  None of them is needed by a sweep: no dashboard
+# is started, and a worker over its memory limit is still stopped within 1 s.  A remote cluster
 # (``--scheduler``) keeps its own configuration: set these in its workers' dask config.
 DASK_WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
