@@ -220,3 +220,24 @@ def test_knv_grid_runs_through_the_pool(tmp_path):
     assert set(s["by_n_nv"]) == {"1", "2"}
     assert s["by_n_nv"]["2"]["methods"]["aimpc"]["runs"] == 1
     assert len(s["figures"]) == 4
+
+
+def test_cli_random_k_nv_sweep_records_k_and_refuses_another_k_on_resume(tmp_path, capsys):
+    """--samples with --n-nv: the rows have K NVs (the closed loop ran them), the manifest
+    records the K range, and a resume with another range is refused in one line."""
+    out = tmp_path / "sw"
+    argv = ["sweep", "--samples", "2", "--seed", "4", "--n-nv", "2", "--methods", "cv",
+            "--duration", "1.6", "--backend", TEST_BACKEND, "--time-limit", str(NO_LIMIT_S),
+            "--workers", "0", "--no-plots", "--out", str(out), "--json"]
+    assert main(argv) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["execution"]["failed"] == 0 and "by_n_nv" not in s   # one K only
+    rows = RowStore(out).read_rows()
+    assert [r["n_nv"] for r in rows] == [2, 2]
+    assert all(r["nv_travel_m[1]"] is not None and r["nv_travel_m"] == pytest.approx(
+        r["nv_travel_m[0]"] + r["nv_travel_m[1]"]) for r in rows)
+    assert json.loads((out / MANIFEST).read_text())["spec"]["space"]["n_nv"] == [2, 2]
+    again = [a if a != "2" or argv[i - 1] != "--n-nv" else "3" for i, a in enumerate(argv)]
+    assert main([*again, "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert "holds a different sweep" in err and len(err.strip().splitlines()) == 1
