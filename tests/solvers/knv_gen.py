@@ -156,12 +156,18 @@ def assignments(miqp, data, ul_applied):
                         yield bits
 
 
-def enumerate_optimum(miqp, ul_applied):
-    """(optimal cost or inf, number of assignments) of the program as currently updated."""
-    data = extract(miqp.prog)
+def enumerated_min(data, bit_assignments):
+    """(smallest cost or inf, number of assignments) over the given binary assignments of the
+    extracted program ``data`` (each a QP with the binaries fixed)."""
     qp = FixedBinaryQp(data)
     best, count = np.inf, 0
-    for bits in assignments(miqp, data, ul_applied):
+    for bits in bit_assignments:
         best = min(best, qp.cost(bits))
         count += 1
     return best, count
+
+
+def enumerate_optimum(miqp, ul_applied):
+    """(optimal cost or inf, number of assignments) of the program as currently updated."""
+    data = extract(miqp.prog)
+    return enumerated_min(data, assignments(miqp, data, ul_applied))

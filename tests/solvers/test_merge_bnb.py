@@ -19,7 +19,7 @@ from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.params import load_scenario
 from aimpc_drake.solvers import available_backends, extract, solve
 from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
-from tests.solvers.knv_gen import FixedBinaryQp
+from tests.solvers.knv_gen import FixedBinaryQp, enumerated_min
 
 _FixedBinaryQp = FixedBinaryQp  # the name tests/test_safety.py imports
 
@@ -65,11 +65,7 @@ def test_structured_matches_exhaustive_enumeration(instances, mode, which):
     res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     assert "structured" in res.detail
     data = extract(m.prog)
-    qp = FixedBinaryQp(data)
-    best, count = np.inf, 0
-    for bits in _assignments(m, data, upd):
-        best = min(best, qp.cost(bits))
-        count += 1
+    best, count = enumerated_min(data, _assignments(m, data, upd))
     assert count > 100  # the enumeration is not vacuous
     if not np.isfinite(best):
         assert res.status == "infeasible"
