@@ -48,7 +48,8 @@ def build_sumo_loop(scenario: Scenario, method: str, nv_model: str = "krauss",
         raise ValueError("faults are not supported with SUMO (use aimpc run)")
     builder = DiagramBuilder()
     x_ego0, _ = initial_states(scenario)
-    ego = builder.AddSystem(EgoPlant(scenario.vehicle, x_ego0))
+    ego = builder.AddSystem(EgoPlant(scenario.vehicle, x_ego0,
+                                     exact=scenario.sim.exact_plants))
     ctrl = builder.AddSystem(AimpcController.from_scenario(
         scenario, method=method, backend=backend, time_limit_s=time_limit_s))
     sumo = builder.AddSystem(SumoCoSim.from_scenario(scenario, nv_model, ssm_file=ssm_file))

@@ -167,9 +167,11 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     builder = DiagramBuilder()
     x_ego0, _ = initial_states(scenario)
     x_nv0 = initial_nv_states(scenario)
-    ego = builder.AddSystem(EgoPlant(scenario.vehicle, x_ego0))
+    ego = builder.AddSystem(EgoPlant(scenario.vehicle, x_ego0,
+                                     exact=scenario.sim.exact_plants))
     nvs = [builder.AddSystem(NvPlant(scenario.vehicle, x_nv0[i],
-                                     name=nv_system_name("nv_plant", i, scenario)))
+                                     name=nv_system_name("nv_plant", i, scenario),
+                                     exact=scenario.sim.exact_plants))
            for i in range(K)]
     ctrl = builder.AddSystem(AimpcController.from_scenario(
         scenario, method=method, backend=backend, time_limit_s=time_limit_s))

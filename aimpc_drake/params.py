@@ -370,15 +370,23 @@ class NvSpec:
 @dataclass(frozen=True)
 class SimParams:
     duration_s: float = 8.0       # paper Table "Simulation parameters"
-    integrator_accuracy: float = 1e-7  # Simulator's target accuracy for the plants: at Drake's
-                                       # default a plan that brakes to v = 0 at a sample was
-                                       # realised as v = -2e-6 m/s (6 "reversals" of the random
-                                       # study); at 1e-7 the plant follows the plan to ~2e-9
+    exact_plants: bool = True     # plants move by the exact flow of their linear model under
+                                  # the held command (no integrator, systems/linear_plant.py):
+                                  # the plant is the MPC's ZOH model to round-off, and a closed
+                                  # loop costs ~40 % less; False integrates xdot = Ax + Bu
+                                  # (the paper's continuous plant) at integrator_accuracy
+    integrator_accuracy: float = 1e-7  # Simulator's target accuracy for continuous states (the
+                                       # plants with exact_plants = False, a composer's own
+                                       # continuous systems): at Drake's default a plan that
+                                       # brakes to v = 0 at a sample was realised as
+                                       # v = -2e-6 m/s; at 1e-7 the plant follows it to ~2e-9
 
     def __post_init__(self) -> None:
         _finite("sim.duration_s", self.duration_s)
         _check(0 < self.duration_s <= DURATION_MAX_S, "sim.duration_s",
                f"(0, {DURATION_MAX_S:g}] s", self.duration_s)
+        _check(isinstance(self.exact_plants, bool), "sim.exact_plants", "true or false",
+               self.exact_plants)
         _finite("sim.integrator_accuracy", self.integrator_accuracy)
         _check(1e-12 <= self.integrator_accuracy <= 1e-1, "sim.integrator_accuracy",
                "[1e-12, 0.1]", self.integrator_accuracy)

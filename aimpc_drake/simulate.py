@@ -242,7 +242,8 @@ def build_free_nvs(scenario: Scenario):
     far = builder.AddSystem(ConstantVectorSource(_FAR_EGO))
     plants, logs = [], []
     for i in range(len(x0)):
-        nv = builder.AddSystem(NvPlant(scenario.vehicle, x0[i], name=f"nv_plant_{i + 1}"))
+        nv = builder.AddSystem(NvPlant(scenario.vehicle, x0[i], name=f"nv_plant_{i + 1}",
+                                         exact=scenario.sim.exact_plants))
         nvc = builder.AddSystem(NvQcqpController.from_scenario(
             scenario, nv=i, name=f"nv_controller_{i + 1}"))
         builder.Connect(far.get_output_port(0), nvc.GetInputPort("ego_state"))
@@ -280,7 +281,8 @@ def build_free_nv(scenario: Scenario):
     Returns (diagram, nv_plant, logger)."""
     builder = DiagramBuilder()
     _, x_nv0 = initial_states(scenario)
-    nv = builder.AddSystem(NvPlant(scenario.vehicle, x_nv0))
+    nv = builder.AddSystem(NvPlant(scenario.vehicle, x_nv0,
+                                   exact=scenario.sim.exact_plants))
     nvc = builder.AddSystem(nv_driver_system(scenario))
     far = builder.AddSystem(ConstantVectorSource(_FAR_EGO))
     builder.Connect(far.get_output_port(0), nvc.GetInputPort("ego_state"))

@@ -65,7 +65,8 @@ initial:
   nv_offset_m: 0.0  # NV start minus ego start; open: side by side (ambiguous case)
 sim:
   duration_s: 8.0  # paper Table "Simulation parameters"
-  integrator_accuracy: 1.0e-07  # Simulator's target accuracy for the plants: at Drake's default a plan that brakes to v = 0 at a sample was realised as v = -2e-6 m/s (6 "reversals" of the random study); at 1e-7 the plant follows the plan to ~2e-9
+  exact_plants: true  # plants move by the exact flow of their linear model under the held command (no integrator, systems/linear_plant.py): the plant is the MPC's ZOH model to round-off, and a closed loop costs ~40 % less; False integrates xdot = Ax + Bu (the paper's continuous plant) at integrator_accuracy
+  integrator_accuracy: 1.0e-07  # Simulator's target accuracy for continuous states (the plants with exact_plants = False, a composer's own continuous systems): at Drake's default a plan that brakes to v = 0 at a sample was realised as v = -2e-6 m/s; at 1e-7 the plant follows it to ~2e-9
 nv_driver:
   model: 'qcqp'  # qcqp | idm | aggressive | replay (see NV_MODELS)
   period_s: 0.1  # [s] update period of idm/aggressive/replay: SUMO's step, a human's reaction scale, 4 updates per ego period

@@ -8,6 +8,7 @@ from pydrake.systems.analysis import Simulator
 
 from aimpc_drake.diagram import build_closed_loop, initial_states
 from aimpc_drake.params import load_scenario
+from aimpc_drake.simulate import run_closed_loop
 
 from tests.helpers import TEST_BACKEND
 
@@ -19,18 +20,18 @@ def _new_sim(loop, nv_offset_m):
     """A simulator on its own context whose NV starts ``nv_offset_m`` ahead of the default."""
     sim = Simulator(loop.diagram, loop.diagram.CreateDefaultContext())
     ctx = sim.get_mutable_context()
-    nv_ctx = loop.nv_plant.GetMyMutableContextFromRoot(ctx)
-    x = nv_ctx.get_continuous_state_vector().CopyToVector()
+    x = loop.nv_plant.get_state(ctx)
     x[0] += nv_offset_m
-    nv_ctx.SetContinuousState(x)
+    loop.nv_plant.set_state(ctx, x)
     sim.Initialize()
     return sim
 
 
 def _advance(sims, t_end):
     """Advance every simulator in turn, 0.3 s at a time (not a multiple of the control period:
-    the switches fall mid-period).  The same schedule for a run alone keeps the integrator's
-    steps identical, so equality is exact."""
+    the switches fall mid-period).  The same schedule for a run alone gives the same steps
+    (the exact plants have no integrator; the integrated ones the same step sizes), so equality
+    is exact."""
     t = 0.0
     while t < t_end - 1e-9:
         t = min(t + 0.3, t_end)
@@ -99,3 +100,21 @@ def test_step_records_are_logged_through_the_port_once_per_step():
     stats = loop.loggers["solver_stats"].FindLog(sim.get_context()).data()
     # solver_stats is logged at t_k before the update at t_k: column k+1 is step k.
     np.testing.assert_array_equal(stats[2, 1:5], [r.nodes for r in recs[:4]])
+
+
+def test_exact_and_integrated_plants_give_the_same_closed_loop():
+    """The exact plants (the default, no integrator) and the integrated ones (``sim.exact_plants
+    = false``, at a tight integrator accuracy) give the same run: the same outcome and solver
+    statuses, states within 1e-6."""
+    runs = [run_closed_loop(SC.replace(sim={"exact_plants": exact,
+                                            "integrator_accuracy": 1e-9}),
+                            "aimpc", backend=TEST_BACKEND, hindrance=False)
+            for exact in (True, False)]
+    exact, integrated = runs
+    assert exact.metrics.merge_time_s == integrated.metrics.merge_time_s
+    assert exact.metrics.merge_position == integrated.metrics.merge_position
+    assert [s.status for s in exact.steps] == [s.status for s in integrated.steps]
+    np.testing.assert_allclose(exact.ego, integrated.ego, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(exact.nv, integrated.nv, rtol=0, atol=1e-6)
+    # They are different computations (the integrated plant has an integration error).
+    assert np.abs(exact.ego - integrated.ego).max() > 0

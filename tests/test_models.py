@@ -46,15 +46,52 @@ def test_zoh_rejects_bad_dt():
         zoh(*nv_continuous(VEH), 0.0)
 
 
-@pytest.mark.parametrize("plant_cls,n,m", [(EgoPlant, 5, 2), (NvPlant, 3, 1)])
-def test_plant_one_period_equals_discrete_model(plant_cls, n, m):
+PLANTS = [(EgoPlant, 5, 2), (NvPlant, 3, 1)]
+
+
+def _discrete(n, dt):
+    d = DiscreteModels.build(VEH, dt)
+    return (d.Ad, d.Bd) if n == 5 else (d.Ad_nv, d.Bd_nv)
+
+
+@pytest.mark.parametrize("plant_cls,n,m", PLANTS)
+def test_exact_plant_follows_the_discrete_model_between_and_at_samples(plant_cls, n, m):
+    """The exact plant (no integrator; what the closed loops use): one period is the ZOH model
+    to round-off, at the end and at every instant in between (the state output between steps),
+    also when the Simulator stops in the middle of the period; its output depends on u
+    directly."""
+    rng = np.random.default_rng(1)
+    x0 = rng.normal(size=n) + np.r_[0, 10, np.zeros(n - 2)]
+    u = rng.normal(size=m)
+    plant = plant_cls(VEH, x0, exact=True)
+    assert plant.exact and plant.num_continuous_states() == 0
+    assert plant.get_input_port(0).get_name() == "u" and plant.get_input_port(0).size() == m
+    assert plant.get_output_port(0).get_name() == "state" and plant.get_output_port(0).size() == n
+    assert plant.HasDirectFeedthrough(0, 0)
+    sim = Simulator(plant)
+    ctx = sim.get_mutable_context()
+    plant.get_input_port(0).FixValue(ctx, u)
+    for t in (0.13, 0.3, 0.4):                      # steps of 0.13, 0.17 and 0.1 s
+        sim.AdvanceTo(t)
+        Ad, Bd = _discrete(n, t)
+        np.testing.assert_allclose(plant.get_state(ctx), Ad @ x0 + Bd @ u, rtol=0, atol=1e-12)
+        # Between steps the output is the flow from the last step start.
+        ctx_mid = ctx.Clone()
+        ctx_mid.SetTime(t + 0.05)
+        Ad, Bd = _discrete(n, t + 0.05)
+        np.testing.assert_allclose(plant.get_output_port(0).Eval(ctx_mid), Ad @ x0 + Bd @ u,
+                                   rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("plant_cls,n,m", PLANTS)
+def test_integrated_plant_one_period_equals_discrete_model(plant_cls, n, m):
+    """``exact=False`` (the constructor's default): continuous state integrated by the
+    Simulator, no feedthrough."""
     rng = np.random.default_rng(1)
     x0 = rng.normal(size=n) + np.r_[0, 10, np.zeros(n - 2)]
     u = rng.normal(size=m)
     plant = plant_cls(VEH, x0)
-    assert plant.get_input_port(0).get_name() == "u" and plant.get_input_port(0).size() == m
-    assert plant.get_output_port(0).get_name() == "state" and plant.get_output_port(0).size() == n
-    assert plant.num_continuous_states() == n
+    assert not plant.exact and plant.num_continuous_states() == n
     # The state output does not depend on the input directly.
     assert not plant.HasDirectFeedthrough(0, 0)
     sim = Simulator(plant)
@@ -63,36 +100,80 @@ def test_plant_one_period_equals_discrete_model(plant_cls, n, m):
     sim.get_mutable_integrator().set_target_accuracy(1e-10)
     sim.AdvanceTo(0.4)
     x1 = ctx.get_continuous_state_vector().CopyToVector()
-    d = DiscreteModels.build(VEH, 0.4)
-    Ad, Bd = (d.Ad, d.Bd) if n == 5 else (d.Ad_nv, d.Bd_nv)
+    Ad, Bd = _discrete(n, 0.4)
     np.testing.assert_allclose(x1, Ad @ x0 + Bd @ u, atol=1e-6)
+    np.testing.assert_array_equal(plant.get_state(ctx), x1)
 
 
 @pytest.mark.parametrize("plant_cls,A_of", [(EgoPlant, ego_continuous), (NvPlant, nv_continuous)])
 def test_plant_scalar_conversion_gives_the_model_jacobians(plant_cls, A_of):
-    """ToAutoDiffXd works and d(xdot)/d(x, u) is the model's (A, B) exactly."""
-    from pydrake.autodiffutils import AutoDiffXd, InitializeAutoDiff, ExtractGradient
+    """ToAutoDiffXd works for both forms: d(xdot)/d(x, u) of the integrated plant is the model's
+    (A, B) exactly; d(state(t))/d(x_k, u) of the exact plant a period after its last step start
+    is the ZOH model's (Ad, Bd)."""
+    from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, InitializeAutoDiff
 
     A, B = A_of(VEH)
     n, m = B.shape
-    plant = plant_cls(VEH, np.r_[0.0, 10.0, np.zeros(n - 2)]).ToAutoDiffXd()
-    ctx = plant.CreateDefaultContext()
+    x0 = np.r_[0.0, 10.0, np.zeros(n - 2)]
     xu = InitializeAutoDiff(np.arange(n + m, dtype=float) * 0.1)
+    plant = plant_cls(VEH, x0, exact=False).ToAutoDiffXd()
+    ctx = plant.CreateDefaultContext()
     ctx.SetContinuousState(xu[:n, 0])
     plant.get_input_port(0).FixValue(ctx, xu[n:, 0])
     xdot = plant.EvalTimeDerivatives(ctx).CopyToVector()
     assert isinstance(xdot[0], AutoDiffXd)
     np.testing.assert_array_equal(ExtractGradient(xdot), np.hstack([A, B]))
 
-
-def test_plant_state_is_set_in_the_context_not_the_constructor():
-    plant = NvPlant(VEH, [0.0, 10.0, 0.0])
+    plant = plant_cls(VEH, x0, exact=True).ToAutoDiffXd()
+    assert plant.exact
     ctx = plant.CreateDefaultContext()
-    np.testing.assert_array_equal(ctx.get_continuous_state_vector().CopyToVector(), [0, 10, 0])
+    ctx.SetDiscreteState(np.r_[xu[:n, 0], AutoDiffXd(0.0)])
+    plant.get_input_port(0).FixValue(ctx, xu[n:, 0])
+    ctx.SetTime(0.4)
+    x1 = plant.get_output_port(0).Eval(ctx)
+    assert isinstance(x1[0], AutoDiffXd)
+    Ad, Bd = _discrete(n, 0.4)
+    np.testing.assert_allclose(ExtractGradient(x1), np.hstack([Ad, Bd]), rtol=0, atol=1e-14)
+
+
+@pytest.mark.parametrize("exact", [True, False])
+def test_plant_state_is_set_in_the_context_not_the_constructor(exact):
+    plant = NvPlant(VEH, [0.0, 10.0, 0.0], exact=exact)
+    ctx = plant.CreateDefaultContext()
+    np.testing.assert_array_equal(plant.get_state(ctx), [0, 10, 0])
     plant.set_state(ctx, [5.0, 12.0, -1.0])
-    np.testing.assert_array_equal(ctx.get_continuous_state_vector().CopyToVector(), [5, 12, -1])
+    np.testing.assert_array_equal(plant.get_state(ctx), [5, 12, -1])
     with pytest.raises(ValueError, match="3 entries"):
         plant.set_state(ctx, [1.0, 2.0])
+    if exact:
+        # The state is set at the context's time; the flow runs from there, never backwards.
+        ctx.SetTime(2.0)
+        plant.get_input_port(0).FixValue(ctx, [0.0])
+        plant.set_state(ctx, [5.0, 12.0, 0.0])
+        ctx.SetTime(3.0)
+        np.testing.assert_allclose(plant.get_state(ctx), [17.0, 12.0, 0.0], atol=1e-12)
+        ctx.SetTime(1.0)
+        with pytest.raises(ValueError, match="before"):
+            plant.get_state(ctx)
+
+
+def test_exact_plant_with_a_feedthrough_controller_is_refused_at_build():
+    """A static feedback (direct feedthrough state -> u) closes an algebraic loop with the exact
+    plant; Drake refuses it at Build(), the integrated plant takes it."""
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import MatrixGain
+
+    for exact in (True, False):
+        b = DiagramBuilder()
+        plant = b.AddSystem(NvPlant(VEH, [0.0, 10.0, 0.0], exact=exact))
+        gain = b.AddSystem(MatrixGain(np.array([[0.0, -0.5, 0.0]])))
+        b.Connect(plant.get_output_port(0), gain.get_input_port(0))
+        b.Connect(gain.get_output_port(0), plant.get_input_port(0))
+        if exact:
+            with pytest.raises(RuntimeError, match="lgebraic loop"):
+                b.Build()
+        else:
+            b.Build()
 
 
 def test_plant_rejects_bad_initial_state():

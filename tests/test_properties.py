@@ -77,15 +77,16 @@ def check_envelope_run(sc, run):
     assert np.all(un >= veh.u_min_m_s2 - 1e-6)
     assert np.all(un <= np.minimum(veh.m1_1_s * vn + veh.b1_m_s2,
                                    veh.m2_1_s * vn + veh.b2_m_s2) + 1e-3)
-    # The plants match the exact discrete model between sampling instants (to the integrator's
-    # accuracy: the plants are continuous, a 1e-5 mismatch in a was seen in the long profile).
+    # The plants are the exact discrete model from sample to sample (to round-off: the exact
+    # plants compose eight flows of a log period per sampling period).
     md = DiscreteModels.build(veh, sc.dt_s)
     for j in range(len(idx) - 1):
         i, i1 = idx[j], idx[j + 1]
         ue = np.asarray(run.steps[j].command)
-        np.testing.assert_allclose(run.ego[i1], md.Ad @ run.ego[i] + md.Bd @ ue, atol=1e-4)
+        np.testing.assert_allclose(run.ego[i1], md.Ad @ run.ego[i] + md.Bd @ ue, rtol=0,
+                                   atol=1e-8)
         np.testing.assert_allclose(run.nv[i1], md.Ad_nv @ run.nv[i] + md.Bd_nv[:, 0] * un[j],
-                                   atol=1e-4)
+                                   rtol=0, atol=1e-8)
     assert sum(run.status_counts().values()) == len(run.steps)
 
 

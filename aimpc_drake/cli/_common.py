@@ -150,3 +150,9 @@ def prepare_out_dir(path: str | os.PathLike | None) -> Path | None:
         raise ValueError(f"--out {str(path)[:120]!r}: cannot create or write the directory "
                          f"({reason})") from None
     return out
+
+
+def fixed2(x: float) -> str:
+    """Two decimals without a "-0.00" (a round-off below the last digit is not a sign)."""
+    text = f"{x:.2f}"
+    return "0.00" if text == "-0.00" else text

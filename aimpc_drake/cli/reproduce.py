@@ -19,7 +19,7 @@ from ..solvers import BACKENDS
 from ..viz.plotting import EGO_COLOR, plot_run
 from ..viz.progress import progress_bar
 from ._common import (c_stdout_to_stderr, check_backend, check_time_limit, finite_float,
-                      jsonable, prepare_out_dir)
+                      fixed2, jsonable, prepare_out_dir)
 
 NATURE = {"A": "Aggressive", "B": "Conservative", "C": "Moderate"}
 METHOD_LABEL = {"cv": "Constant velocity non-interactive",
@@ -112,9 +112,9 @@ def format_tables(tables: list[dict], comparisons_: dict) -> str:
             q = "(" + ", ".join(f"{x:g}" for x in r["q"]) + ")"
             al = ("-" if r["alpha_final"] is None else
                   "(" + ", ".join(f"{x:.2f}" for x in r["alpha_final"]) + ")")
-            h = "n/a" if r["nv_hindrance_m"] is None else f"{r['nv_hindrance_m']:.2f}"
+            h = "n/a" if r["nv_hindrance_m"] is None else fixed2(r["nv_hindrance_m"])
             dj = r.get("nv_cost_increase")
-            dj = "n/a" if dj is None else f"{dj:.2f}"
+            dj = "n/a" if dj is None else fixed2(dj)
             sc = r.get("solver_status_counts") or {}
             opt = f"{sc.get('optimal', 0)}/{sum(sc.values())}"
             lines.append(f"{r['nature']:<13}{q:<17}{r['v0_ego']:>7g}{r['v0_nv']:>7g}  "

@@ -16,7 +16,7 @@ from ..viz.meshcat import finish_recording, start_recording, write_static_html
 from ..viz.plotting import plot_run
 from ..viz.progress import progress_bar, sim_progress
 from ._common import (METHOD_HELP, c_stdout_to_stderr, check_backend, check_output_file,
-                      check_time_limit, finite_float, floats3, floats3_of, jsonable,
+                      check_time_limit, finite_float, fixed2, floats3, floats3_of, jsonable,
                       method_arg, prepare_out_dir)
 
 
@@ -176,12 +176,6 @@ def format_safety(sm: dict) -> str:
             f"ramp margin {f('ramp_margin_m', 'm', '.1f')}")
 
 
-def _fixed2(x: float) -> str:
-    """Two decimals without a "-0.00" (a round-off below the last digit is not a sign)."""
-    text = f"{x:.2f}"
-    return "0.00" if text == "-0.00" else text
-
-
 def print_run_summary(sc, method: str, run, out: dict, figures: bool = False,
                       auto_backend: bool = False) -> None:
     """The human-readable summary of one run (``aimpc run`` and ``aimpc sumo``)."""
@@ -202,8 +196,8 @@ def print_run_summary(sc, method: str, run, out: dict, figures: bool = False,
         if v is None:
             return "n/a"
         if isinstance(v, tuple):
-            return "[" + ", ".join(_fixed2(x) for x in v) + "]" + unit
-        return f"{_fixed2(v)}{unit}"
+            return "[" + ", ".join(fixed2(x) for x in v) + "]" + unit
+        return f"{fixed2(v)}{unit}"
     travel = (f"{m.nv_travel_m:.2f} m" if not isinstance(m.nv_travel_m, tuple)
               else each(m.nv_travel_m, " m"))
     print(f"  min gap in the NV's lane: {gap}; NV travel {travel}, "

@@ -1,24 +1,52 @@
-"""The linear plant behind the ego and NV plants: ``xdot = A x + B u`` as a continuous-time,
-scalar-convertible Drake system (``ToAutoDiffXd()``, ``ToSymbolic()`` work), integrated by Drake's
-Simulator.
+"""The linear plant behind the ego and NV plants: ``xdot = A x + B u`` with a held command, as a
+scalar-convertible Drake LeafSystem in one of two forms (constructor argument ``exact``):
 
-Ports: input ``u`` (size m, the held command), output ``state`` (size n, the continuous state;
-no direct feedthrough).  The state is in the Context: the constructor's ``x0`` is only the default
-(what ``CreateDefaultContext()`` holds); set another initial state with :meth:`set_state` on a
-context, so a diagram is built once and re-run from many initial states.
+``exact=True``, what the package's closed loops use (``SimParams.exact_plants``, default true):
+the exact solution, with no integrator.  The Context holds the state ``x_k`` at the time
+``t_k`` of the Simulator's last step start (discrete state ``[x_k, t_k]``); the output at time
+t is the flow of the model under the current input,
 
-One sampling period of a plant with a held command equals the exact zero-order-hold model
-(``aimpc_drake.models``) to the integrator's accuracy: largest error 1.1e-11 at a target accuracy
-of 1e-10 (``tests/test_models.py`` checks 1e-6), 1.1e-5 with the Simulator's default accuracy
-(40 random periods each).  ``run_closed_loop`` and the sweep integrate at
-``sim.integrator_accuracy`` (1e-7 by default, ``simulate.make_simulator``).
+    state(t) = Phi(t - t_k) x_k + Gamma(t - t_k) u,    (Phi, Gamma)(h) = the zero-order hold
+                                                     of (A, B) over h (``models.zoh``),
+
+and a per-step unrestricted update moves ``(x_k, t_k)`` to the start of every Simulator step.
+This is exact (to round-off) when the input is constant between the Simulator's steps, which
+holds when it comes from discrete-update systems, as every controller and driver of this
+package is: their state changes only at event times, and every event time starts a step.  The
+``state`` output depends directly on ``u`` (between steps), so a system with direct
+feedthrough from ``state`` to ``u`` (a static feedback) closes an algebraic loop, which Drake's
+``Build()`` refuses; a controller with continuous state changes ``u`` between steps, which
+this form does not see.  Scalar types: float and ``AutoDiffXd``; the flow needs the numeric
+step length, so not symbolic.
+
+``exact=False``, the constructor's default (works in any diagram): continuous state ``x`` with
+``xdot = A x + B u``, integrated by the Simulator's error-controlled integrator
+(``sim.integrator_accuracy`` in the package's closed loops); one sampling period equals the
+exact model to the integrator's accuracy (largest error 1.1e-8 at a target accuracy of 1e-7,
+1.1e-5 at Drake's default; ``analysis/plant_zoh_accuracy.py``).  No direct feedthrough.
+Scalar types: float and ``AutoDiffXd``.
+
+Ports (both forms): input ``u`` (size m, the held command), output ``state`` (size n).  The
+state is in the Context: the constructor's ``x0`` is only the default (what
+``CreateDefaultContext()`` holds); set another initial state with :meth:`set_state` on a context,
+so a diagram is built once and re-run from many initial states; read it with :meth:`get_state`.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
+
+from ..models import zoh
+
+#: Step lengths [s] are rounded to this many decimals before the flow (Phi, Gamma) is computed
+#: and memoised: event times come out of Drake as sums of floats, so one period appears as
+#: several neighbouring floats; rounding to 1e-12 s changes the state by ~1e-12 |xdot| (round-off)
+#: and makes the flow a function of the rounded length alone, whatever was computed before.
+FLOW_DECIMALS = 12
+_FLOW_MEMO_MAX = 256   # distinct step lengths memoised per plant (a run has a handful)
 
 
 def _checked_state(x0, n: int, state_names: tuple[str, ...]) -> np.ndarray:
@@ -30,42 +58,116 @@ def _checked_state(x0, n: int, state_names: tuple[str, ...]) -> np.ndarray:
     return x0
 
 
-@TemplateSystem.define("LinearPlant_")
+def _value(v) -> float:
+    """The float value of a float or an AutoDiffXd."""
+    return v.value() if isinstance(v, AutoDiffXd) else float(v)
+
+
+@TemplateSystem.define("LinearPlant_", T_list=(float, AutoDiffXd))
 def LinearPlant_(T):
 
     class Impl(LeafSystem_[T]):
-        """``xdot = A x + B u``; ports ``u`` (m) -> ``state`` (n); default state ``x0``."""
+        """``xdot = A x + B u``; ports ``u`` (m) -> ``state`` (n); default state ``x0``;
+        ``exact``: the exact flow between the Simulator's steps, or integrated (default)."""
 
         def _construct(self, A, B, input_name: str, state_names: tuple[str, ...], x0=None,
-                       name: str = "linear_plant", converter=None):
+                       name: str = "linear_plant", exact: bool = False, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self._A = np.asarray(A, float)
             self._B = np.asarray(B, float)
             n, m = self._B.shape
             self.state_names = tuple(state_names)
             self._input_name = input_name
+            self.exact = bool(exact)
             self.default_x0 = _checked_state(np.zeros(n) if x0 is None else x0, n,
                                              self.state_names)
             self._u = self.DeclareVectorInputPort(input_name, m)
-            state_index = self.DeclareContinuousState(BasicVector_[T](self.default_x0), 0, 0, n)
-            self.DeclareStateOutputPort("state", state_index)
+            if self.exact:
+                self._flows: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+                self._xk = self.DeclareDiscreteState(
+                    BasicVector_[T](np.r_[self.default_x0, 0.0]))
+                self.DeclareVectorOutputPort(
+                    "state", n, self._calc_state,
+                    prerequisites_of_calc={self.time_ticket(), self.xd_ticket(),
+                                           self._u.ticket()})
+                self.DeclarePerStepUnrestrictedUpdateEvent(self._to_step_start)
+            else:
+                state_index = self.DeclareContinuousState(BasicVector_[T](self.default_x0),
+                                                          0, 0, n)
+                self.DeclareStateOutputPort("state", state_index)
             self.set_name(name)
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._A, other._B, other._input_name, other.state_names,
-                            other.default_x0, other.get_name(), converter=converter)
+                            other.default_x0, other.get_name(), other.exact,
+                            converter=converter)
+
+        # -- the exact flow -----------------------------------------------------------------
+
+        def flow(self, h: float) -> tuple[np.ndarray, np.ndarray]:
+            """(Phi, Gamma) of the zero-order hold over ``h`` seconds (rounded to
+            ``FLOW_DECIMALS``); ``h = 0`` gives (I, 0).  Memoised: a pure function of h."""
+            h = round(float(h), FLOW_DECIMALS)
+            got = self._flows.get(h)
+            if got is None:
+                if h == 0.0:
+                    got = (np.eye(self._A.shape[0]), np.zeros_like(self._B))
+                elif h < 0.0:
+                    raise ValueError(f"{self.get_name()}: the context's time is {-h:g} s before "
+                                     "the plant's last step start; set the time before "
+                                     "set_state")
+                else:
+                    got = zoh(self._A, self._B, h)
+                if len(self._flows) >= _FLOW_MEMO_MAX:
+                    self._flows.clear()
+                self._flows[h] = got
+            return got
+
+        def _propagated(self, context):
+            z = context.get_discrete_state(self._xk).CopyToVector()
+            n = self._A.shape[0]
+            x = z[:n]
+            h = _value(context.get_time()) - _value(z[n])
+            if h == 0.0:
+                return x
+            Phi, Gam = self.flow(h)
+            return Phi @ x + Gam @ self._u.Eval(context)
+
+        def _calc_state(self, context, output):
+            output.SetFromVector(self._propagated(context))
+
+        def _to_step_start(self, context, state):
+            # An unrestricted update, like the controllers': Drake computes all unrestricted
+            # updates of a step start from the same (pre-update) context, so ``u`` here is the
+            # command held over the step that ends now, not the one a controller sets now.
+            # (Drake applies discrete updates after the unrestricted ones.)
+            x = self._propagated(context)
+            state.get_mutable_discrete_state().get_mutable_vector(self._xk).SetFromVector(
+                np.r_[x, context.get_time()])
+
+        # -- the state in a Context ---------------------------------------------------------
 
         def set_state(self, context, x0) -> None:
-            """Set this plant's state in ``context`` (its own or the diagram's root context)."""
+            """Set this plant's state in ``context`` (its own or the diagram's root context) at
+            the context's current time."""
             x0 = _checked_state(x0, self._A.shape[0], self.state_names)
-            self.GetMyMutableContextFromRoot(context).SetContinuousState(x0)
+            ctx = self.GetMyMutableContextFromRoot(context)
+            if self.exact:
+                ctx.SetDiscreteState(self._xk, np.r_[x0, _value(ctx.get_time())])
+            else:
+                ctx.SetContinuousState(x0)
 
         def get_state(self, context) -> np.ndarray:
-            """A copy of this plant's state in ``context`` (its own or the root context)."""
-            return self.GetMyContextFromRoot(context).get_continuous_state_vector(
-            ).CopyToVector()
+            """A copy of this plant's state in ``context`` (its own or the root context) at the
+            context's time."""
+            ctx = self.GetMyContextFromRoot(context)
+            if self.exact:
+                return self._propagated(ctx)
+            return ctx.get_continuous_state_vector().CopyToVector()
 
         def DoCalcTimeDerivatives(self, context, derivatives):
+            if self.exact:
+                return
             x = context.get_continuous_state_vector().CopyToVector()
             u = self._u.Eval(context)
             derivatives.get_mutable_vector().SetFromVector(self._A @ x + self._B @ u)
@@ -79,13 +181,13 @@ LinearPlant = LinearPlant_[None]
 def vehicle_plant(template_name: str, model, state_view, default_name: str,
                   doc: str, scope=None):
     """A scalar-convertible plant template on :class:`LinearPlant_` whose (A, B) come from
-    ``model(vehicle)`` (``VehicleParams``); constructor ``(vehicle, x0=None, name=default_name)``,
-    input ``u``; ``state_view`` is the ``namedview`` of its state (class attribute ``State``;
-    :meth:`named_state` returns the named state of a context).  ``scope``: the module the
-    template belongs to."""
+    ``model(vehicle)`` (``VehicleParams``); constructor ``(vehicle, x0=None, name=default_name,
+    exact=False)``, input ``u``; ``state_view`` is the ``namedview`` of its state (class
+    attribute ``State``; :meth:`named_state` returns the named state of a context).  ``scope``:
+    the module the template belongs to."""
     state_names = state_view.get_fields()
 
-    @TemplateSystem.define(template_name, scope=scope)
+    @TemplateSystem.define(template_name, T_list=(float, AutoDiffXd), scope=scope)
     def Plant_(T):
 
         class Impl(LinearPlant_[T]):
@@ -96,15 +198,16 @@ def vehicle_plant(template_name: str, model, state_view, default_name: str,
                 """This plant's state in ``context`` as a ``State`` view (of a copy)."""
                 return state_view(self.get_state(context))
 
-            def _construct(self, vehicle, x0=None, name: str = default_name, converter=None):
+            def _construct(self, vehicle, x0=None, name: str = default_name, exact: bool = False,
+                           converter=None):
                 A, B = model(vehicle)
-                LinearPlant_[T].__init__(self, A, B, "u", state_names, x0, name,
+                LinearPlant_[T].__init__(self, A, B, "u", state_names, x0, name, exact,
                                          converter=converter)
                 self.vehicle = vehicle
 
             def _construct_copy(self, other, converter=None):
                 Impl._construct(self, other.vehicle, other.default_x0, other.get_name(),
-                                converter=converter)
+                                other.exact, converter=converter)
 
         return Impl
 

@@ -67,5 +67,5 @@ def test_malformed_scenario_file(tmp_path, capsys):
 @pytest.mark.parametrize("x, text", [(-1e-9, "0.00"), (-0.004, "0.00"), (-1.234, "-1.23"),
                                      (0.0, "0.00"), (2.005, "2.00")])
 def test_summary_numbers_have_no_negative_zero(x, text):
-    from aimpc_drake.cli.run import _fixed2
-    assert _fixed2(x) == text
+    from aimpc_drake.cli._common import fixed2
+    assert fixed2(x) == text

@@ -173,10 +173,10 @@ def test_replay_follows_the_recording_and_does_not_react(recorded_csv):
     # Tracks the recording to centimetres although the ego drives differently ...
     assert np.max(np.abs(a.nv[:, 0] - rec_run.nv[:, 0])) < 0.05
     assert np.max(np.abs(a.nv[:, 1] - rec_run.nv[:, 1])) < 0.05
-    # ... and the same under two ego methods (to the integrator's error-controlled steps, which
-    # the ego's motion changes): the replayed NV does not react.
+    # ... and the same under two ego methods (to round-off: the exact plants step at the same
+    # event times in both runs): the replayed NV does not react.
     assert np.max(np.abs(a.ego[:, 0] - b.ego[:, 0])) > 0.5
-    np.testing.assert_allclose(a.nv, b.nv, atol=1e-4)
+    np.testing.assert_allclose(a.nv, b.nv, rtol=0, atol=1e-12)
     assert a.to_json()["nv_status_counts"] == {"replay": 21}
 
 
