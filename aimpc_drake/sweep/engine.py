@@ -1,10 +1,12 @@
 """Executors: run tasks, store each row as it completes.
 
 * ``inline``: in the calling process (``--workers 0``; debugging, tests).
-* ``local`` (the default): a pool of K worker processes (``spawn``), each given one task at a
-  time over a pipe, so the parent always knows which task a worker holds.  A worker that dies
-  (segfault, ``os._exit``, out of memory, killed) or exceeds ``run_timeout_s`` turns its task into
-  a failed row with the reason, is replaced, and the sweep goes on.
+* ``local`` (the default): a pool of K worker processes, each given one task at a time over a
+  pipe, so the parent always knows which task a worker holds.  The workers are forked from a
+  ``forkserver`` that has imported pydrake and this package once per calling process (where
+  the platform has one: Linux, macOS; else ``spawn``), see :func:`pool_context`.  A worker that
+  dies (segfault, ``os._exit``, out of memory, killed) or exceeds ``run_timeout_s`` turns its
+  task into a failed row with the reason, is replaced, and the sweep goes on.
 * ``dask``: Dask distributed, against a scheduler address (``--scheduler tcp://HOST:8786``) or a
   ``LocalCluster`` started here (``--dask-local K``, one thread per worker process).  The workers
   need this package installed; they build their Drake objects themselves (only plain task
@@ -31,6 +33,16 @@ from .store import RowStore
 from .worker import failed_row
 
 DEFAULT_TASK_FN = "aimpc_drake.sweep.worker:run_task"
+# How local pool workers (and a --dask-local cluster's workers) start.  ``spawn`` starts a fresh
+# interpreter per worker that imports pydrake and this package again (about 1 s of CPU time, at
+# every pool start and every replacement of a dead worker); a ``forkserver`` imports them once,
+# in a single-threaded server process started by the first pool, and forks each worker from it
+# in milliseconds (docs/sweep.md "Pool start-up").  None: ``spawn``.
+START_METHOD = "forkserver" if "forkserver" in mp.get_all_start_methods() else None
+# What the fork server imports before it forks (the worker's imports; ``distributed`` too when
+# the calling process uses it).  Not ``__main__``: a script's own imports may start threads; each
+# worker imports the main module itself, as under ``spawn``.
+FORKSERVER_PRELOAD = ("aimpc_drake.sweep.engine", "aimpc_drake.sweep.worker")
 # Dask settings of a LocalCluster started here (``--dask-local``).  A closed loop is a long
 # pure-Python task.  The worker's statistical profiler samples every thread's stack every 10 ms
 # under the GIL, and the event loops' periodic checks (20 ms ticks, 100 ms memory monitor, 500 ms
@@ -46,6 +58,9 @@ DASK_WORKER_CONFIG = {
     "distributed.admin.tick.interval": "200ms",
     "distributed.admin.system-monitor.interval": "2s",
     "distributed.worker.memory.monitor-interval": "1s",
+    # Forked from the pool's fork server (pydrake imported there), not spawned: a LocalCluster
+    # after the first in a process starts in about 0.1 s, not 1.2 s (docs/sweep.md).
+    "distributed.worker.multiprocessing-method": START_METHOD or "spawn",
 }
 
 
@@ -105,7 +120,39 @@ class RunStats:
     extra: dict = field(default_factory=dict)
 
 
-def _pool_main(conn, fn_path: str) -> None:  # pragma: no cover - runs in the child
+def pool_context():
+    """The multiprocessing context of the local pool's workers: :data:`START_METHOD`, or
+    ``spawn`` when ``OPENBLAS_NUM_THREADS`` is not 1.
+
+    For ``forkserver``: the server, one per calling process, is started here if it is not
+    running yet, preloading :data:`FORKSERVER_PRELOAD` (and ``distributed`` if this process has
+    imported it), so that a later pool, or a Dask nanny asking for its own preload list, finds
+    it running.  It is a fresh interpreter that imports only those modules, and so is
+    single-threaded when it forks, as long as OpenBLAS runs one thread
+    (``OPENBLAS_NUM_THREADS=1``, this package's default; with more, OpenBLAS starts its threads
+    at import, and the workers are spawned instead).  A worker gets the caller's current
+    working directory, ``sys.path`` and main module as under ``spawn``, and the caller's
+    environment at the pool's start (:func:`_pool_main`); what the preloaded modules read at
+    import keeps the server's values."""
+    method = START_METHOD or "spawn"
+    if method == "forkserver" and os.environ.get("OPENBLAS_NUM_THREADS") != "1":
+        method = "spawn"
+    ctx = mp.get_context(method)
+    if method == "forkserver":
+        from multiprocessing import forkserver
+
+        mods = list(FORKSERVER_PRELOAD)
+        if "distributed" in sys.modules:
+            mods.append("distributed")
+        ctx.set_forkserver_preload(mods)
+        forkserver.ensure_running()
+    return ctx
+
+
+def _pool_main(conn, fn_path: str, environ=None) -> None:  # pragma: no cover - in the child
+    if environ is not None and environ != os.environ:   # a forked worker: the caller's now
+        os.environ.clear()
+        os.environ.update(environ)
     quiet_stdout()
     fn = resolve(fn_path)
     while True:
@@ -121,7 +168,8 @@ def _pool_main(conn, fn_path: str) -> None:  # pragma: no cover - runs in the ch
 class _Worker:
     def __init__(self, ctx, fn_path: str) -> None:
         self.conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=_pool_main, args=(child, fn_path), daemon=True)
+        environ = dict(os.environ) if ctx.get_start_method() != "spawn" else None
+        self.proc = ctx.Process(target=_pool_main, args=(child, fn_path, environ), daemon=True)
         self.proc.start()
         child.close()
         self.task: Mapping | None = None
@@ -161,7 +209,7 @@ def _death(proc) -> str:
 def run_local(tasks: list[Mapping], store: RowStore, workers: int, progress: Progress,
               fn_path: str = DEFAULT_TASK_FN, run_timeout_s: float | None = None) -> RunStats:
     stats = RunStats("local", workers)
-    ctx = mp.get_context("spawn")
+    ctx = pool_context()
     pending = deque(tasks)
     pool = [_Worker(ctx, fn_path) for _ in range(min(workers, len(tasks)) or 0)]
 
@@ -253,6 +301,9 @@ def run_dask(tasks: list[Mapping], store: RowStore, progress: Progress, *,
     t_start = time.perf_counter()
     if local_workers is not None:
         config = DASK_WORKER_CONFIG if worker_config is None else worker_config
+        method = "distributed.worker.multiprocessing-method"
+        if config.get(method) == "forkserver":   # the fork server, pydrake and distributed in
+            config = {**config, method: pool_context().get_start_method()}
         with dask.config.set(dict(config)):   # the nannies hand it to their workers
             cluster = LocalCluster(n_workers=local_workers, threads_per_worker=1,
                                    processes=True, dashboard_address=None,

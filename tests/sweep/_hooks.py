@@ -27,3 +27,14 @@ def dask_worker_settings(task):
     row["profile_enabled"] = bool(dask.config.get("distributed.worker.profile.enabled"))
     row["tick_interval"] = str(dask.config.get("distributed.admin.tick.interval"))
     return row
+
+
+def environment_row(task):
+    """A task's key columns without a closed loop, and where it ran: the worker's process id,
+    its parent's, and the variable AIMPC_TEST_MARK of its environment."""
+    from aimpc_drake.sweep.worker import base_row
+
+    row = base_row(task)
+    row.update(status="ok", pid=os.getpid(), ppid=os.getppid(),
+               mark=os.environ.get("AIMPC_TEST_MARK"))
+    return row

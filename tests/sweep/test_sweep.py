@@ -232,12 +232,53 @@ def test_pool_rows_equal_inline_rows(tmp_path):
         assert {c: ra[k][c] for c in keys} == {c: rb[k][c] for c in keys}
 
 
+def test_pool_workers_fork_from_one_single_threaded_server(tmp_path, monkeypatch):
+    """Where the platform has a fork server, the local pool's workers are forked from one per
+    calling process (pydrake imported there once, the second pool reuses it), the server runs
+    a single thread, and each worker sees the caller's environment at its pool's start; with
+    OpenBLAS threads asked for, the workers are spawned instead."""
+    import multiprocessing as mp
+    from multiprocessing import forkserver
+
+    from aimpc_drake.sweep import engine
+
+    if "forkserver" not in mp.get_all_start_methods():
+        assert engine.START_METHOD is None and engine.pool_context().get_start_method() == "spawn"
+        return
+    assert engine.START_METHOD == "forkserver"
+    tasks = _tasks(2)
+    parents = set()
+    for mark in ("one", "two"):
+        monkeypatch.setenv("AIMPC_TEST_MARK", mark)
+        st = RowStore(tmp_path / mark)
+        stats = execute(tasks, st, workers=2, quiet=True, fn_path=f"{HOOKS}:environment_row")
+        rows = st.read_rows()
+        assert stats.rows == 2 and [r["mark"] for r in rows] == [mark, mark]
+        assert len({r["pid"] for r in rows}) == 2 and os.getpid() not in {r["pid"] for r in rows}
+        parents |= {r["ppid"] for r in rows}
+    server = getattr(forkserver._forkserver, "_forkserver_pid", None)   # CPython's, private
+    assert len(parents) == 1 and os.getpid() not in parents
+    if server is not None:
+        assert parents == {server}
+        proc = Path(f"/proc/{server}")
+        if proc.exists():   # Linux
+            threads = [x for x in (proc / "status").read_text().splitlines()
+                       if x.startswith("Threads:")]
+            assert threads == ["Threads:\t1"]
+            assert "pydrake" in (proc / "maps").read_text()   # preloaded
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
+    assert engine.pool_context().get_start_method() == "spawn"
+
+
 def test_dask_local_cluster(tmp_path):
     pytest.importorskip("distributed", reason="the Dask executor needs the [sweep] extra")
+    from aimpc_drake.sweep.engine import DASK_WORKER_CONFIG
+
     tasks = _tasks(2, methods=("cv",))
     a, b = RowStore(tmp_path / "a"), RowStore(tmp_path / "b")
     execute(tasks, a, workers=0, quiet=True)
-    stats = execute(tasks, b, dask_local=1, quiet=True)
+    # The real task's rows, with the dask settings of the worker that ran them (one cluster).
+    stats = execute(tasks, b, dask_local=1, quiet=True, fn_path=f"{HOOKS}:dask_worker_settings")
     assert stats.executor == "dask" and stats.workers == 1 and stats.rows == 2
     ra = {r["scenario_id"]: r for r in a.read_rows()}
     rb = {r["scenario_id"]: r for r in b.read_rows()}
@@ -247,18 +288,15 @@ def test_dask_local_cluster(tmp_path):
         assert rb[k]["ego_rms_jerk"] == ra[k]["ego_rms_jerk"]
         assert rb[k]["merge_time_s"] == ra[k]["merge_time_s"]
         assert 0 < rb[k]["cpu_s"] <= rb[k]["wall_s"] + 0.05   # the run's own CPU time
-    # The LocalCluster's workers run with the engine's settings (the profiler off), or
-    # with Dask's defaults when asked.
-    from aimpc_drake.sweep.engine import DASK_WORKER_CONFIG
-
-    for cfg, profile in ((None, False), ({}, True)):
-        c = RowStore(tmp_path / f"c{profile}")
-        execute(tasks[:1], c, dask_local=1, quiet=True, fn_path=f"{HOOKS}:dask_worker_settings",
-                dask_worker_config=cfg)
-        (row,) = c.read_rows()
-        assert row["status"] == "ok" and row["profile_enabled"] is profile
-        if cfg is None:
-            assert row["tick_interval"] == DASK_WORKER_CONFIG["distributed.admin.tick.interval"]
+        # The LocalCluster's workers run with the engine's settings (the profiler off) ...
+        assert rb[k]["profile_enabled"] is False
+        assert rb[k]["tick_interval"] == DASK_WORKER_CONFIG["distributed.admin.tick.interval"]
+    # ... or with Dask's defaults when asked.
+    c = RowStore(tmp_path / "c")
+    execute(tasks[:1], c, dask_local=1, quiet=True, fn_path=f"{HOOKS}:dask_worker_settings",
+            dask_worker_config={})
+    (row,) = c.read_rows()
+    assert row["status"] == "ok" and row["profile_enabled"] is True
 
 
 # --- kill and resume -----------------------------------------------------------------------
