@@ -1,6 +1,7 @@
 """Start-up of the local pool (``aimpc sweep --workers K``): time to the first row, cold and warm.
 
     OPENBLAS_NUM_THREADS=1 python analysis/pool_startup.py --workers 2 --pools 3
+    OPENBLAS_NUM_THREADS=1 python analysis/pool_startup.py --dask --workers 1 --pools 3
 
 starts ``--pools`` pools of K workers one after the other in this process, each given K trivial
 tasks (a task's key columns, ``worker.base_row``, no closed loop), and prints for each: the time
@@ -9,7 +10,9 @@ worker's process CPU time when it answered: with ``spawn`` the interpreter's sta
 imports of pydrake and this package, with ``forkserver`` only what the forked worker did), and
 the CPU time the fork server used meanwhile (its imports, once per process, go to the first
 pool).  The first pool is "cold", the others "warm".  ``--start-method`` forces one
-(``engine.START_METHOD``).
+(``engine.START_METHOD``).  ``--dask``: a Dask ``LocalCluster`` of K workers per "pool"
+(``--dask-local K``, the engine's worker settings with that start method), and the time the
+cluster took to start.
 """
 
 from __future__ import annotations
@@ -68,9 +71,13 @@ def main() -> None:
     ap.add_argument("--pools", type=int, default=3)
     ap.add_argument("--start-method", default=None, help="spawn, forkserver (default: the "
                     "engine's)")
+    ap.add_argument("--dask", action="store_true", help="a Dask LocalCluster per pool")
     args = ap.parse_args()
     if args.start_method:
         engine.START_METHOD = args.start_method
+    method = engine.START_METHOD or "spawn"
+    dask_config = {**engine.DASK_WORKER_CONFIG,
+                   "distributed.worker.multiprocessing-method": method}
     scs, _ = build_scenarios(samples=args.workers, seed=3, duration_s=0.8)
     tasks = plan(scs, ["cv"], "bnb", 600.0, provenance())
     for i in range(args.pools):
@@ -78,16 +85,23 @@ def main() -> None:
             st = FirstRow(Path(d))
             s0 = server_cpu_s()
             t0 = time.perf_counter()
-            engine.execute(tasks, st, workers=args.workers, quiet=True,
-                           fn_path="pool_startup:startup_task")
+            if args.dask:
+                stats = engine.execute(tasks, st, dask_local=args.workers, quiet=True,
+                                       fn_path="pool_startup:startup_task",
+                                       dask_worker_config=dask_config)
+            else:
+                stats = engine.execute(tasks, st, workers=args.workers, quiet=True,
+                                       fn_path="pool_startup:startup_task")
             t1 = time.perf_counter()
             rows = st.read_rows()
             assert len(rows) == len(tasks) and all(r["status"] == "ok" for r in rows), rows
             workers_cpu = sum(r["proc_cpu_s"] for r in rows)
+            cluster = (f", cluster start {stats.extra['cluster_start_s']:.3f} s"
+                       if args.dask else "")
             print(f"{'cold' if i == 0 else 'warm'}: first row {st.t_first - t0:.3f} s, "
-                  f"pool end {t1 - t0:.3f} s, workers' CPU {workers_cpu:.2f} s, "
+                  f"pool end {t1 - t0:.3f} s{cluster}, workers' CPU {workers_cpu:.2f} s, "
                   f"fork server CPU {server_cpu_s() - s0:.2f} s", flush=True)
-    print(f"start method {engine.pool_context().get_start_method()}, {args.workers} workers")
+    print(f"start method {method}, {args.workers} {'Dask ' if args.dask else ''}workers")
 
 
 if __name__ == "__main__":
