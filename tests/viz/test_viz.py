@@ -128,21 +128,23 @@ def test_animation_frames(run_a, tmp_path):
     assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).sum() > 0
     blue = np.all(np.abs(frames[0].astype(int) - (31, 119, 180)) < 12, axis=2)
     assert blue.sum() > 200
-    p = write_animation(run_a, tmp_path / "a.gif", fps=5.0)
+    # The GIF holds one frame per frame time (at 2 fps: 5 frames to render, not 12 again).
+    p = write_animation(run_a, tmp_path / "a.gif", fps=2.0)
     import imageio.v3 as iio
 
     back = iio.imread(p)
-    assert back.shape[0] == n and back.shape[1:3] == (FRAME_PX[1], FRAME_PX[0])
+    assert back.shape[0] == len(frame_times(run_a, 2.0)) >= 5
+    assert back.shape[1:3] == (FRAME_PX[1], FRAME_PX[0])
 
 
 def test_animation_mp4(run_a, tmp_path):
     pytest.importorskip("imageio_ffmpeg")
-    p = write_animation(run_a, tmp_path / "a.mp4", fps=5.0)
+    p = write_animation(run_a, tmp_path / "a.mp4", fps=2.0)   # 5 frames
     import imageio.v2 as iio2
 
     with iio2.get_reader(p, format="FFMPEG") as rd:
         n = sum(1 for _ in rd)
-    assert n == len(frame_times(run_a, 5.0))
+    assert n == len(frame_times(run_a, 2.0)) >= 5
 
 
 def test_cli_animate_and_bad_extension(tmp_path, capsys):
