@@ -56,11 +56,15 @@ def _imports():
     return out
 
 
-IMPORTS = _imports()
+@pytest.fixture(scope="module")
+def imports():
+    """The package's imports, parsed once per module run (not at collection: every xdist
+    worker collects the suite)."""
+    return _imports()
 
 
-def test_no_import_circle():
-    graph = {m: {t for t, _, _ in deps if t in IMPORTS and t != m} for m, deps in IMPORTS.items()}
+def test_no_import_circle(imports):
+    graph = {m: {t for t, _, _ in deps if t in imports and t != m} for m, deps in imports.items()}
     # A package's __init__ re-exporting its submodules is not a circle of the layers.
     for m in graph:
         graph[m] = {t for t in graph[m] if not m.startswith(t + ".")}
@@ -83,10 +87,10 @@ def test_no_import_circle():
             visit(m)
 
 
-def test_no_package_import_inside_a_function_and_no_private_cross_module_name():
-    inside = [(m, t) for m, deps in IMPORTS.items() for t, _, f in deps if f]
+def test_no_package_import_inside_a_function_and_no_private_cross_module_name(imports):
+    inside = [(m, t) for m, deps in imports.items() for t, _, f in deps if f]
     assert inside == []
-    private = [(m, t, n) for m, deps in IMPORTS.items() for t, names, _ in deps for n in names
+    private = [(m, t, n) for m, deps in imports.items() for t, names, _ in deps for n in names
                if n.startswith("_") and not n.startswith("__")]
     assert private == []
 
@@ -98,19 +102,19 @@ def test_no_package_import_inside_a_function_and_no_private_cross_module_name():
     ("aimpc_drake.systems", "aimpc_drake.cli"),
     ("aimpc_drake.solvers", "aimpc_drake.diagram"),
 ])
-def test_lower_layers_do_not_import_upper_ones(lower, upper):
-    bad = [(m, t) for m, deps in IMPORTS.items() if m.startswith(lower)
+def test_lower_layers_do_not_import_upper_ones(lower, upper, imports):
+    bad = [(m, t) for m, deps in imports.items() if m.startswith(lower)
            for t, _, _ in deps if t.startswith(upper)]
     assert bad == []
 
 
-def test_one_module_per_backend_behind_the_registry():
+def test_one_module_per_backend_behind_the_registry(imports):
     from aimpc_drake.solvers import BACKEND_OBJECTS
     modules = {type(b).__module__ for b in BACKEND_OBJECTS.values()}
     assert modules == {"aimpc_drake.solvers.backend_bnb", "aimpc_drake.solvers.backend_gurobipy",
                        "aimpc_drake.solvers.backend_scip", "aimpc_drake.solvers.backend_drake"}
     # The backend modules know the interface, not the registry or each other.
     for m in modules:
-        assert {t for t, _, _ in IMPORTS[m]} <= {
+        assert {t for t, _, _ in imports[m]} <= {
             "aimpc_drake.solvers.backend_base", "aimpc_drake.solvers.bnb",
             "aimpc_drake.solvers.condense", "aimpc_drake.solvers.extract"}, m
