@@ -321,11 +321,16 @@ class AimpcController(LeafSystem):
                 commit = self._commit_ahead(x_ego, s_n)
                 if commit is not None:
                     return commit
-        # Acceleration-lane side: no contact with the NV possible; stop before the ramp end,
-        # gently if a verified gentle stop exists (policy.fallback.ramp_stop_command), with the
-        # MIQP's margin if possible, else at the end itself, else the hard stop.
+        # Acceleration-lane side: no contact with the NV possible; stop before the ramp end.
+        return self._ramp_stop(s, v, a, lane, hard_stop)
+
+    def _ramp_stop(self, s: float, v: float, a: float, lane: float,
+                   hard_stop: float) -> tuple[float, float]:
+        """Stop before the ramp end, gently if a verified gentle stop exists
+        (policy.fallback.ramp_stop_command), with the MIQP's margin if possible, else at the end
+        itself, else the hard stop."""
         for limit in (self.miqp.s_stop, self.miqp.s_end):
-            u, kept = ramp_stop_command(s, v, a, limit, veh, self.ego_mpc.dt_s)
+            u, kept = ramp_stop_command(s, v, a, limit, self.vehicle, self.ego_mpc.dt_s)
             if kept:
                 return (u, lane)
         return (hard_stop, lane)
@@ -374,11 +379,7 @@ class AimpcController(LeafSystem):
         commit = self._commit_ahead(x_ego, s_n) if lane == 0.0 else None
         if commit is not None:
             return commit
-        for limit in (self.miqp.s_stop, self.miqp.s_end):
-            u, kept = ramp_stop_command(s, v, a, limit, veh, self.ego_mpc.dt_s)
-            if kept:
-                return (u, lane)
-        return (hard_stop, lane)
+        return self._ramp_stop(s, v, a, lane, hard_stop)
 
     def _lateral_peak(self, l0: float, r0: float, cmd: float) -> float:
         """Largest l over the next ``LATERAL_LOOKAHEAD_S`` under a held lane command, from the
