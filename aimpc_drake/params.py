@@ -173,8 +173,8 @@ class EgoMpcParams:
                                   # time_gap x follower speed (the ego when behind, the NV when
                                   # ahead), at the samples. 0 (the paper's spacing): on 59
                                   # random scenarios 0.3/0.6/1.0 s cut aiMPC's merges 100 % ->
-                                  # 97/93/92 % and gave 5-7 runs an infeasible step (0 at 0), for
-                                  # a 5th-pct. headway 0.23 -> 0.39/0.64/0.83 s; the rows bind on
+                                  # 97/95/92 % and gave 5-7 runs an infeasible step (0 at 0), for
+                                  # a 5th-pct. headway 0.23 -> 0.43/0.69/0.92 s; the rows bind on
                                   # the NV behind, which the ego cannot hold back (docs/safety.md)
     max_lane_changes: int = 1     # lane command may change at most once per horizon (deviation)
     solve_time_limit_s: float = 1.0  # [s] per-step MIQP wall-time limit (`aimpc run`, controller)
@@ -277,8 +277,8 @@ class EstimatorParams:
     # Inverse problem: "window" = the paper's (KKT residuals of one open-loop problem over the
     # window, the NV's keep-out included); "receding" = each observed command is the first input
     # of the NV's horizon-T MPC from that step's state (docs/imputation.md; exact for the
-    # simulated NV, ~1 s per update on a loaded machine, so not the default).
-    fit: str = "window"           # the paper's window fit; "receding" is exact but ~1 s/update
+    # simulated NV, about 30 ms more per update here, so an option, not the default).
+    fit: str = "window"           # the paper's window fit; "receding" is exact, ~30 ms more/update
     # What a window whose best fit leaves a high residual (imputation.RESIDUAL_FLAG, the data
     # are not explained by the fit problem) does to the estimate: "keep" it (the paper: no
     # such test), "hold" the previous estimate, or "discount" (move a fraction

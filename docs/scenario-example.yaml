@@ -37,7 +37,7 @@ ego_mpc:
   l_ref: 1  # ego reference lane: the right main lane
   terminal_weight: 5.0  # J^Terminal = terminal_weight * stage cost at x(N) (open)
   gap_m: 3.0  # "gap" in L + gap; open: ~1/4 s at merge speed
-  time_gap_s: 0.0  # [s] speed-dependent spacing (issue 9): bumper gap >= gap + time_gap x follower speed (the ego when behind, the NV when ahead), at the samples. 0 (the paper's spacing): on 59 random scenarios 0.3/0.6/1.0 s cut aiMPC's merges 100 % -> 97/93/92 % and gave 5-7 runs an infeasible step (0 at 0), for a 5th-pct. headway 0.23 -> 0.39/0.64/0.83 s; the rows bind on the NV behind, which the ego cannot hold back (docs/safety.md)
+  time_gap_s: 0.0  # [s] speed-dependent spacing (issue 9): bumper gap >= gap + time_gap x follower speed (the ego when behind, the NV when ahead), at the samples. 0 (the paper's spacing): on 59 random scenarios 0.3/0.6/1.0 s cut aiMPC's merges 100 % -> 97/95/92 % and gave 5-7 runs an infeasible step (0 at 0), for a 5th-pct. headway 0.23 -> 0.43/0.69/0.92 s; the rows bind on the NV behind, which the ego cannot hold back (docs/safety.md)
   max_lane_changes: 1  # lane command may change at most once per horizon (deviation)
   solve_time_limit_s: 1.0  # [s] per-step MIQP wall-time limit (`aimpc run`, controller) unless --time-limit / time_limit_s is given: 2.5 periods, 14x the slowest bnb step's CPU time in the envelope audit; at the limit the best admissible incumbent is applied, else the fallback ladder
   ramp_stop_margin_m: 1.0  # [m] the ego's planned way out (a stop, issue 9) ends this far before the ramp end at the latest: 1 m on top of the rows' own over-estimate of the stopping distance (<= 6 m)
@@ -55,7 +55,7 @@ nv_mpc:
 estimator:
   r: 3  # observation window (1.2 s); paper
   alpha0: [0.3333333333333333, 0.3333333333333333, 0.3333333333333333]  # initial estimate; paper Figs.
-  fit: 'window'  # the paper's window fit; "receding" is exact but ~1 s/update
+  fit: 'window'  # the paper's window fit; "receding" is exact, ~30 ms more/update
   high_residual: 'keep'  # high-residual windows: keep the fit (open; chosen on the attribution study)
   discount: 0.25  # fraction of the step taken on a high-residual window (open)
 initial:
