@@ -15,6 +15,9 @@ from aimpc_drake.simulate import run_closed_loop
 
 from tests.helpers import TEST_BACKEND, assert_ego_admissible
 
+# A RuntimeWarning here was a silent NaN (imputation._polish divided by a zero weight sum).
+pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
+
 NO_LIMIT_S = 600.0  # per-step wall-clock limit: never reached, the test is load-independent
 # The gap each scenario's aiMPC merge takes (measured, analysis/knv_scenarios.py).
 GAPS = {"gap": "between NV 1 and NV 2", "platoon": "between NV 1 and NV 2",

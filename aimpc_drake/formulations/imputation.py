@@ -427,7 +427,10 @@ def _polish(M: np.ndarray, z: np.ndarray, r: int, tol: float = 1e-7) -> np.ndarr
             free[worst] = False
             continue
         zp[bounded] = np.maximum(zp[bounded], 0.0)
-        zp[:3] /= zp[:3].sum()
+        total = zp[:3].sum()
+        if not total > 0.0:   # every weight at 0: no polished point on the simplex, keep z
+            break             # (dividing gave NaNs, which the comparison below rejected)
+        zp[:3] /= total
         obj = float(np.sum((M @ zp) ** 2))
         if obj <= best_obj + 1e-14:
             best = zp
