@@ -126,6 +126,15 @@ class OsqpQP:
         return value is ``-h(y) - |r|_1 R`` (positive => infeasibility proven).
         """
         y = y.copy()
+        if cert:
+            # A certificate's test is positively homogeneous in y (h and |A^T y|_1 scale with
+            # it): scale it to max |y| = 1 so that a huge ray (a solver's ~1e300) cannot
+            # overflow to inf - inf; a non-finite y proves nothing.
+            scale = float(np.max(np.abs(y))) if y.size else 0.0
+            if not np.isfinite(scale):
+                return -np.inf
+            if scale > 0.0:
+                y /= scale
         Linf = ~np.isfinite(L)
         Uinf = ~np.isfinite(U)
         y[Uinf & (y > 0)] = 0.0
