@@ -32,6 +32,7 @@ from aimpc_drake.sweep.space import build_scenarios  # noqa: E402
 from aimpc_drake.sweep.store import RowStore  # noqa: E402
 from aimpc_drake.sweep.study import plan, provenance  # noqa: E402
 from aimpc_drake.sweep.worker import base_row  # noqa: E402
+from sweep_throughput import processes_cpu_s  # noqa: E402  (analysis/, the script's folder)
 
 
 def startup_task(task):
@@ -55,14 +56,7 @@ class FirstRow(RowStore):
 
 def server_cpu_s() -> float:
     """CPU time of this process's children other than pool workers (the fork server)."""
-    total = 0.0
-    for p in psutil.Process().children():
-        try:
-            t = p.cpu_times()
-            total += t.user + t.system
-        except psutil.Error:
-            pass
-    return total
+    return processes_cpu_s(psutil.Process().children())
 
 
 def main() -> None:

@@ -39,18 +39,24 @@ from aimpc_drake.sweep.store import RowStore  # noqa: E402
 from aimpc_drake.sweep.study import plan, provenance  # noqa: E402
 
 
-def tree_cpu_s() -> float:
-    """CPU seconds used so far by this process and its live descendants (the pool's workers;
-    a LocalCluster's scheduler runs here, its nannies and workers are descendants)."""
-    me = psutil.Process()
+def processes_cpu_s(processes) -> float:
+    """CPU seconds (user + system) used so far by these live processes (ones that have
+    exited meanwhile count 0)."""
     total = 0.0
-    for p in [me, *me.children(recursive=True)]:
+    for p in processes:
         try:
             t = p.cpu_times()
             total += t.user + t.system
         except psutil.Error:
             pass
     return total
+
+
+def tree_cpu_s() -> float:
+    """CPU seconds used so far by this process and its live descendants (the pool's workers;
+    a LocalCluster's scheduler runs here, its nannies and workers are descendants)."""
+    me = psutil.Process()
+    return processes_cpu_s([me, *me.children(recursive=True)])
 
 
 class TimedStore(RowStore):
