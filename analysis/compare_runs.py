@@ -40,6 +40,8 @@ def compare(old: dict, new: dict) -> tuple[list[str], bool]:
     lines.append(f"{len(old)} runs against {len(new)}; in one only: {len(missing)}")
     ok &= not missing
     common = [k for k in old if k in new]
+    if not common:
+        return lines + ["no run in both"], False
     for field in OUTCOMES + STATUSES:
         if field not in old[common[0]]:
             continue

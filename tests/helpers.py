@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 from pathlib import Path
 
@@ -11,6 +12,14 @@ from pydrake.systems.analysis import Simulator
 # The licence-free backend is what CI must prove; AIMPC_TEST_BACKEND overrides it.
 TEST_BACKEND = os.environ.get("AIMPC_TEST_BACKEND", "bnb")
 REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+def analysis_module(name: str):
+    """The script ``analysis/{name}.py`` loaded as a module (analysis/ is not a package)."""
+    spec = importlib.util.spec_from_file_location(name, REPO_ROOT / "analysis" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def sample_indices(run) -> list[int]:

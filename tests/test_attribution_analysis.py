@@ -1,15 +1,11 @@
 """``analysis/attribution.py``: the paired counts, and the committed summary and README table are
 what the script makes from its runs.jsonl."""
 
-import importlib.util
 import json
 
-from tests.helpers import REPO_ROOT
+from tests.helpers import REPO_ROOT, analysis_module
 
-_path = REPO_ROOT / "analysis" / "attribution.py"
-_spec = importlib.util.spec_from_file_location("attribution", _path)
-mod = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(mod)
+mod = analysis_module("attribution")
 
 
 def _rec(scenario, method, jerk, outcome="behind", pred=1.0, werr=0.1):

@@ -1,17 +1,8 @@
 """analysis/compare_runs.py: an outcome that differs fails, value changes are reported."""
 
-import importlib.util
 import json
 
-from tests.helpers import REPO_ROOT
-
-
-def _module():
-    spec = importlib.util.spec_from_file_location("compare_runs",
-                                                  REPO_ROOT / "analysis" / "compare_runs.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from tests.helpers import analysis_module
 
 
 def _write(path, runs):
@@ -20,7 +11,7 @@ def _write(path, runs):
 
 
 def test_outcome_change_fails_and_value_change_is_measured(tmp_path, capsys):
-    mod = _module()
+    mod = analysis_module("compare_runs")
     run = {"i": 0, "method": "aimpc", "merged": True, "merge_position": "behind",
            "merge_time_s": 4.0, "collision": False, "statuses": ["optimal"], "min_gap_m": 3.0}
     old = _write(tmp_path / "old.jsonl", [run, {**run, "i": 1}])
@@ -32,3 +23,6 @@ def test_outcome_change_fails_and_value_change_is_measured(tmp_path, capsys):
     assert "merged: 1 differ [(1, 'aimpc')]" in capsys.readouterr().out
     fewer = _write(tmp_path / "fewer.jsonl", [run])
     assert mod.main([str(old), str(fewer)]) == 1
+    disjoint = _write(tmp_path / "disjoint.jsonl", [{**run, "i": 7}])
+    assert mod.main([str(old), str(disjoint)]) == 1
+    assert "no run in both" in capsys.readouterr().out

@@ -1,18 +1,14 @@
 """``analysis/unmodelled_drivers.py``: settling time, paired counts, and the committed tables
 (results/unmodelled_drivers, the README) are what the script makes from its runs.json."""
 
-import importlib.util
 import json
 
 import numpy as np
 import pytest
 
-from tests.helpers import REPO_ROOT
+from tests.helpers import REPO_ROOT, analysis_module
 
-_path = REPO_ROOT / "analysis" / "unmodelled_drivers.py"
-_spec = importlib.util.spec_from_file_location("unmodelled_drivers", _path)
-mod = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(mod)
+mod = analysis_module("unmodelled_drivers")
 
 
 def test_settle_time():

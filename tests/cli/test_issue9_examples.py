@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import json
 
-import pytest
-
 from aimpc_drake.cli import main
 
 # No wall-clock limit per step: the outcome must not depend on the machine's load.

@@ -1,7 +1,6 @@
 """`aimpc impute` and `aimpc reproduce`: the CLI contracts of the paper-reproduction issue."""
 
 import contextlib
-import importlib.util
 import io
 import json
 import math
@@ -13,7 +12,7 @@ from aimpc_drake.cli import main
 from aimpc_drake.formulations.imputation import forward_nv_window
 from aimpc_drake.params import VehicleParams
 
-from tests.helpers import REPO_ROOT, TEST_BACKEND
+from tests.helpers import REPO_ROOT, TEST_BACKEND, analysis_module
 
 
 def _write_csv(path, alpha, n=12, dt=0.4, v_ref=14.0):
@@ -158,10 +157,7 @@ def test_aimpc_outcomes_are_the_papers(reproduced):
 def test_analysis_reproduce_script(tmp_path, capsys):
     """``analysis/reproduce_figures.py`` (the script behind docs/figures) writes the study's
     figures, a JSON whose rows are the text table's, and rejects an unknown study."""
-    path = REPO_ROOT / "analysis" / "reproduce_figures.py"
-    spec = importlib.util.spec_from_file_location("reproduce_figures", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = analysis_module("reproduce_figures")
     assert mod.main(["--studies", "B", "--out", str(tmp_path), "--backend", TEST_BACKEND]) == 0
     d = json.loads((tmp_path / "reproduce.json").read_text())
     assert [r["method"] for r in d["tables"]] == ["nonadaptive", "aimpc"]
@@ -180,10 +176,7 @@ def test_analysis_reproduce_script(tmp_path, capsys):
 
 def test_sensitivity_pairs_aimpc_against_each_baseline():
     """``analysis/sensitivity.py``'s paired comparison of the NV's cost increase in study A."""
-    path = REPO_ROOT / "analysis" / "sensitivity.py"
-    spec = importlib.util.spec_from_file_location("sensitivity", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = analysis_module("sensitivity")
 
     def rec(off, j):
         return {"offset": off, "dv_ego": 0.0, "dv_nv": 0.0, "nv_cost_increase": j}

@@ -1,6 +1,5 @@
 """The joint MIQP's constraints on hand-built cases (no solver needed) and on solved plans."""
 
-import itertools
 
 import numpy as np
 import pytest

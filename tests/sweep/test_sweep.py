@@ -2,7 +2,6 @@
 failed rows, kill-and-resume, Dask LocalCluster, the command line."""
 
 import json
-import math
 import os
 import signal
 import subprocess
@@ -21,11 +20,11 @@ from aimpc_drake.simulate import run_closed_loop  # noqa: E402
 from aimpc_drake.sweep import report  # noqa: E402
 from aimpc_drake.sweep.engine import execute  # noqa: E402
 from aimpc_drake.sweep.runner import LoopRunner, structure_key  # noqa: E402
-from aimpc_drake.sweep.space import build_scenarios, load_grid, random_overrides  # noqa: E402
+from aimpc_drake.sweep.space import build_scenarios, random_overrides  # noqa: E402
 from aimpc_drake.sweep.store import RowStore  # noqa: E402
-from aimpc_drake.sweep.study import plan, provenance, run_sweep  # noqa: E402
+from aimpc_drake.sweep.study import plan, provenance  # noqa: E402
 
-from tests.helpers import REPO_ROOT, TEST_BACKEND  # noqa: E402
+from tests.helpers import REPO_ROOT, TEST_BACKEND, analysis_module  # noqa: E402
 
 HOOKS = "tests.sweep._hooks"
 # Runs compared for equality must not depend on wall time: a per-step limit far above any solve
@@ -381,12 +380,7 @@ def test_methods_list_keeps_fixed_weights_together():
 
 def test_readme_tables_are_the_committed_default_study():
     """The README's sweep tables are analysis/sweep_tables.py's output on the committed rows."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location(
-        "sweep_tables", REPO_ROOT / "analysis" / "sweep_tables.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = analysis_module("sweep_tables")
     d = REPO_ROOT / "results" / "sweep_default"
     summary = json.loads((d / "summary.json").read_text())
     rows = RowStore(d).read_rows()

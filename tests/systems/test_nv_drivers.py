@@ -9,7 +9,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from aimpc_drake.cli import main
-from aimpc_drake.diagram import build_closed_loop, nv_driver_system
+from aimpc_drake.diagram import nv_driver_system
 from aimpc_drake.params import NvDriverParams, load_scenario, scenario_from_dict
 from aimpc_drake.simulate import run_closed_loop
 from aimpc_drake.systems.nv_aggressive import NvAggressiveDriver, contesting
