@@ -82,8 +82,8 @@ def LinearPlant_(T):
             self.default_x0 = _checked_state(np.zeros(n) if x0 is None else x0, n,
                                              self.state_names)
             self._u = self.DeclareVectorInputPort(input_name, m)
+            self._flows: dict[float, tuple[np.ndarray, np.ndarray]] = {}
             if self.exact:
-                self._flows: dict[float, tuple[np.ndarray, np.ndarray]] = {}
                 self._xk = self.DeclareDiscreteState(
                     BasicVector_[T](np.r_[self.default_x0, 0.0]))
                 self.DeclareVectorOutputPort(
@@ -165,9 +165,7 @@ def LinearPlant_(T):
                 return self._propagated(ctx)
             return ctx.get_continuous_state_vector().CopyToVector()
 
-        def DoCalcTimeDerivatives(self, context, derivatives):
-            if self.exact:
-                return
+        def DoCalcTimeDerivatives(self, context, derivatives):   # exact=False only
             x = context.get_continuous_state_vector().CopyToVector()
             u = self._u.Eval(context)
             derivatives.get_mutable_vector().SetFromVector(self._A @ x + self._B @ u)
