@@ -1,25 +1,36 @@
 """The closed loop as a Drake diagram (paper Fig. "simulation process flow of information").
 
-    ego_plant --ego_state--> ego_controller, nv_controller, estimator
-    nv_plant  --nv_state---> ego_controller, nv_controller, estimator
-    estimator --alpha------> ego_controller            (aiMPC only)
-    ego_controller --command--> ego_plant
-    nv_controller  --u--------> nv_plant
+One builder, :func:`build_closed_loop`, for K = 1..6 NVs and every NV driver::
 
-``nv_controller`` is the paper's NV QCQP or, by ``scenario.nv_driver.model``, a driver the ego
-did not model (IDM, aggressive, replay; :func:`nv_driver_system`).
+    ego_plant --state--> ego_controller.ego_state, nv_controller_i.ego_state,
+                         nv_weight_estimator_i.ego_state
+    nv_plant_i --state--> nv_controller_i.nv_state, (nv_observation_faults_i) ->
+                          nv_states_mux -> ego_controller.nv_state (3K),
+                          nv_weight_estimator_i.nv_state
+    nv_plant_j --state--> nv_controller_i.leader_state      (j: the NV before i in its lane)
+    nv_weight_estimator_i.alpha --> nv_alpha_mux --> ego_controller.alpha (3K, aiMPC only)
+    ego_controller.command --> ego_plant.u;  nv_controller_i.u --> nv_plant_i.u
 
-With observation faults configured (``scenario.faults``, kinds ``obs_*``) an
-``nv_observation_faults`` system sits between ``nv_plant`` and the two systems that observe the NV
-(ego_controller, estimator); the NV controller and the plants keep the true state.
+``nv_controller_i`` is the paper's NV QCQP or, by ``scenario.nv_driver.model``, a driver the ego
+did not model (IDM, aggressive, replay; :func:`nv_driver_system`).  With SUMO (``sumo=``) one
+:class:`~aimpc_drake.systems.sumo_cosim.SumoCoSim` is both NV 1's plant and its driver (it also
+reads the ego's command).  The method -> weights rule is :mod:`aimpc_drake.methods`': aiMPC has
+one estimator per NV on the controller's ``alpha`` port; a fixed-weight method gives the
+controller its weights as a parameter; cv / ca use none.
 
-plus loggers: dense (``LOG_PERIOD_S``) for the plant states and commands, per sampling period for
-alpha, solver statistics, NV and estimator status.
+With observation faults (``scenario.faults``, kinds ``obs_*``) an ``nv_observation_faults_i``
+sits between NV i and the two systems that observe it (ego controller, estimator); the NV
+drivers and the plants keep the true states.
+
+Loggers: dense (``LOG_PERIOD_S``) ``ego``, ``command``, ``nv_i``, ``nv_u_i``; per sampling period
+``solver_stats``, ``nv_status_i`` and (aiMPC) ``alpha_i``, ``estimator_status_i``; the
+controller's step records and each step's plans (``log_plans``).  ``i`` = 1..K.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
@@ -27,10 +38,9 @@ from pydrake.systems.primitives import (ConstantVectorSource, LogVectorOutput, M
                                         VectorLogSink)
 
 from .faults import OBS_KINDS
-# METHODS, FIXED_PREFIX are re-exported here for callers that took them from the diagram.
-from .methods import FIXED_PREFIX, METHODS, parse_method  # noqa: F401
-from .params import Scenario
-from .systems.ego_controller import AimpcController, single_nv_program
+from .methods import fixed_weights, parse_method
+from .params import SUMO_NV_MODELS, Scenario
+from .systems.ego_controller import AimpcController
 from .systems.ego_plant import EgoPlant
 from .systems.estimator import NvWeightEstimator
 from .systems.meshcat_view import MeshcatMergeView
@@ -40,31 +50,51 @@ from .systems.nv_idm import NvIdmDriver
 from .systems.nv_replay import NvReplayDriver, replay_initial_state
 from .systems.nv_plant import NvPlant
 from .systems.observation_faults import NvObservationFaults
-from .systems.record_logger import AbstractLogger, log_abstract_output
 from .systems.plan_recorder import PlanRecorder
+from .systems.record_logger import AbstractLogger, log_abstract_output
+from .systems.sumo_cosim import SumoCoSim
 
 LOG_PERIOD_S = 0.05  # dense logging for collision checks, jerk and plots
+
+# Where the ego is put for the undisturbed-NV reference run: far away in a lane the keep-out
+# ellipse never reaches.
+FAR_EGO = np.array([-1e4, 0.0, 0.0, -10.0, 0.0])
+
+
+@dataclass(frozen=True)
+class SumoNv:
+    """NV 1 driven by SUMO: its car-following model and where SUMO writes its SSM output."""
+
+    nv_model: str = "krauss"
+    ssm_file: str | Path | None = None
+
+    def __post_init__(self) -> None:
+        if self.nv_model not in SUMO_NV_MODELS:
+            raise ValueError(f"--nv-model {self.nv_model!r}: allowed for sumo "
+                             f"{', '.join(SUMO_NV_MODELS)}")
 
 
 @dataclass
 class ClosedLoop:
-    """The built diagram and handles to its parts."""
+    """The built diagram and handles to its parts (per-NV tuples NV 1 first)."""
 
     diagram: Diagram
     scenario: Scenario
     method: str
     ego_plant: EgoPlant
-    nv_plant: NvPlant
     ego_controller: AimpcController
-    nv_controller: object  # NvQcqpController or a driver of nv_driver_system
-    estimator: object | None
     loggers: dict[str, VectorLogSink]
-    step_log: AbstractLogger | None = None  # the ego controller's step records
-    plans: PlanRecorder | None = None  # each step's plans (None: a loop built without one)
-    # All K NVs' systems, NV 1 first (nv_plant / nv_controller / estimator are NV 1's).
-    nv_plants: tuple = ()
-    nv_controllers: tuple = ()
-    estimators: tuple = ()
+    step_log: AbstractLogger
+    plans: PlanRecorder
+    nv_plants: tuple = ()        # NvPlant, or the SumoCoSim
+    nv_controllers: tuple = ()   # NvQcqpController or another driver, or the SumoCoSim
+    estimators: tuple = ()       # aiMPC only
+    sumo: SumoCoSim | None = None
+    meshcat_view: MeshcatMergeView | None = field(default=None)
+
+    @property
+    def n_nv(self) -> int:
+        return len(self.nv_plants)
 
     def step_records(self, context) -> tuple:
         """The ego controller's step records of the run in ``context`` (from ``step_log``)."""
@@ -73,215 +103,215 @@ class ClosedLoop:
     def set_initial_states(self, context, x_ego, x_nv) -> None:
         """Set the plants' states in ``context`` (a context of :attr:`diagram`): the diagram is
         built once and re-run from other initial states without rebuilding.  The controllers'
-        memory starts empty in every new context.  ``x_nv``: NV 1's state (3,) or all NVs'
-        (K, 3)."""
+        memory starts empty in every new context.  ``x_nv``: (K, 3), NV 1 first."""
         self.ego_plant.set_state(context, x_ego)
-        x_nv = np.asarray(x_nv, float)
-        if x_nv.ndim == 1:
-            self.nv_plant.set_state(context, x_nv)
-            return
-        for plant, x in zip(self.nv_plants or (self.nv_plant,), x_nv):
+        x_nv = np.asarray(x_nv, float).reshape(-1, 3)
+        if len(x_nv) != self.n_nv:
+            raise ValueError(f"x_nv: {len(x_nv)} NV states for {self.n_nv} NVs")
+        for plant, x in zip(self.nv_plants, x_nv):
             plant.set_state(context, x)
 
 
-def initial_states(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    """(x_ego0, x_nv0) of a scenario: the plants' default states in the built diagram."""
+def initial_ego_state(scenario: Scenario) -> np.ndarray:
+    """The ego's initial state [s, v, a, l, r_l]."""
     ini = scenario.initial
-    x_ego = np.array([ini.ego_s0_m, ini.ego_v0_m_s, 0.0, float(scenario.road.ego_lane0), 0.0])
-    if scenario.nv_driver.model == "replay":
-        return x_ego, replay_initial_state(scenario)
-    x_nv = np.array([ini.ego_s0_m + ini.nv_offset_m, ini.nv_v0_m_s, 0.0])
-    return x_ego, x_nv
-
-
-def nv_driver_system(scenario: Scenario, name: str = "nv_controller"):
-    """The NV's driver selected by ``scenario.nv_driver.model``, named ``name`` (all have the
-    ports of :class:`NvQcqpController`: inputs ``nv_state``, ``ego_state``; outputs ``u``,
-    ``nv_status``)."""
-    model = scenario.nv_driver.model
-    if model == "qcqp":
-        return NvQcqpController.from_scenario(scenario, name=name)
-    if model == "idm":
-        return NvIdmDriver.from_scenario(scenario, name=name)
-    if model == "aggressive":
-        return NvAggressiveDriver.from_scenario(scenario, name=name)
-    if model == "replay":
-        return NvReplayDriver.from_scenario(scenario, name=name)
-    raise ValueError(f"nv_driver.model {model!r}: allowed qcqp, idm, aggressive, replay")
-
-
-def fixed_weights(method: str, scenario: Scenario) -> np.ndarray | None:
-    """The NV weights a fixed-weight method gives the joint MIQP, (K, 3) with NV 1 first
-    (``oracle``: each NV's true ``q``; ``nonadaptive`` / ``fixed:``: the same for every NV),
-    or None (``aimpc``, ``cv``, ``ca``)."""
-    kind, alpha = parse_method(method, scenario)
-    if alpha is None:
-        return None
-    specs = scenario.nv_specs()
-    if method == "oracle":
-        return np.array([np.asarray(n.q, float) for n in specs])
-    return np.tile(alpha, (len(specs), 1))
+    return np.array([ini.ego_s0_m, ini.ego_v0_m_s, 0.0, float(scenario.road.ego_lane0), 0.0])
 
 
 def initial_nv_states(scenario: Scenario) -> np.ndarray:
-    """Every NV's initial state [s, v, a], (K, 3), NV 1 first (= :func:`initial_states`' NV)."""
-    _, x_nv1 = initial_states(scenario)
+    """Every NV's initial state [s, v, a], (K, 3), NV 1 first (a replayed NV 1 starts at its
+    recording's first speed and acceleration)."""
     s0 = scenario.initial.ego_s0_m
-    rest = [[s0 + n.offset_m, n.v0_m_s, 0.0] for n in scenario.nv_specs()[1:]]
-    return np.array([x_nv1, *rest], float)
+    x = np.array([[s0 + n.offset_m, n.v0_m_s, 0.0] for n in scenario.nvs], float)
+    if scenario.nv_driver.model == "replay":
+        x[0] = replay_initial_state(scenario)
+    return x
 
 
-def nv_system_name(base: str, i: int, scenario: Scenario) -> str:
-    """``base`` for the single-NV loop (the paper's diagram keeps its names), else
-    ``base_<i+1>`` (``nv_plant_1``, ``nv_plant_2``, ...)."""
-    return base if single_nv_program(scenario) else f"{base}_{i + 1}"
+def nv_driver_system(scenario: Scenario, i: int = 0, name: str | None = None):
+    """NV ``i``'s driver selected by ``scenario.nv_driver.model`` (all have the ports of
+    :class:`NvQcqpController`: inputs ``nv_state``, ``ego_state`` (and ``leader_state`` for a
+    QCQP follower); outputs ``u``, ``nv_status``), named ``name`` (default
+    ``nv_controller_<i+1>``)."""
+    model = scenario.nv_driver.model
+    name = name or f"nv_controller_{i + 1}"
+    if model == "qcqp":
+        return NvQcqpController.from_scenario(scenario, nv=i, name=name)
+    if scenario.n_nv > 1:
+        raise ValueError(f"nv_driver.model = {model!r} with K = {scenario.n_nv} NVs: allowed "
+                         "qcqp (the other drivers move one NV only)")
+    if model == "idm":
+        return NvIdmDriver.from_scenario(scenario, nv=i, name=name)
+    if model == "aggressive":
+        return NvAggressiveDriver.from_scenario(scenario, nv=i, name=name)
+    if model == "replay":
+        return NvReplayDriver.from_scenario(scenario, nv=i, name=name)
+    raise ValueError(f"nv_driver.model {model!r}: allowed qcqp, idm, aggressive, replay")
+
+
+def _add_nvs(builder: DiagramBuilder, scenario: Scenario, ego_port, sumo: SumoNv | None,
+             with_ego: bool = True):
+    """The K NVs (plants and drivers, leaders connected) or SUMO's NV, driven against
+    ``ego_port`` (the ego's state).  Returns (plants, drivers, state ports, command ports,
+    status ports, the SumoCoSim or None)."""
+    if sumo is not None:
+        if scenario.n_nv > 1:
+            raise ValueError(f"sumo drives one NV; this scenario has K = {scenario.n_nv}")
+        co = builder.AddSystem(SumoCoSim.from_scenario(scenario, sumo.nv_model,
+                                                       ssm_file=sumo.ssm_file,
+                                                       with_ego=with_ego))
+        if with_ego:
+            builder.Connect(ego_port, co.GetInputPort("ego_state"))
+        state = co.GetOutputPort("nv_state")
+        # SUMO's NV has no command port: its acceleration is its command's effect.
+        return (co,), (co,), [state], [None], [co.GetOutputPort("nv_status")], co
+    x0 = initial_nv_states(scenario)
+    plants = tuple(builder.AddSystem(NvPlant(scenario.vehicle, x0[i], name=f"nv_plant_{i + 1}",
+                                             exact=scenario.sim.exact_plants))
+                   for i in range(scenario.n_nv))
+    drivers = tuple(builder.AddSystem(nv_driver_system(scenario, i))
+                    for i in range(scenario.n_nv))
+    for plant, drv in zip(plants, drivers):
+        builder.Connect(ego_port, drv.GetInputPort("ego_state"))
+        builder.Connect(plant.GetOutputPort("state"), drv.GetInputPort("nv_state"))
+        builder.Connect(drv.GetOutputPort("u"), plant.GetInputPort("u"))
+    for i, lead in enumerate(scenario.nv_leaders()):
+        if lead >= 0:
+            builder.Connect(plants[lead].GetOutputPort("state"),
+                            drivers[i].GetInputPort("leader_state"))
+    return (plants, drivers, [p.GetOutputPort("state") for p in plants],
+            [d.GetOutputPort("u") for d in drivers],
+            [d.GetOutputPort("nv_status") for d in drivers], None)
+
+
+def _stacked(builder: DiagramBuilder, ports, size: int, name: str):
+    """The ports stacked NV 1 first by a Multiplexer named ``name``."""
+    mux = builder.AddSystem(Multiplexer([size] * len(ports)))
+    mux.set_name(name)
+    for i, port in enumerate(ports):
+        builder.Connect(port, mux.get_input_port(i))
+    return mux.get_output_port(0)
 
 
 def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
-                      time_limit_s: float | None = None, meshcat=None) -> ClosedLoop:
-    """Build the closed-loop diagram for one method.
+                      time_limit_s: float | None = None, meshcat=None,
+                      sumo: SumoNv | None = None) -> ClosedLoop:
+    """Build the closed-loop diagram for one method (:mod:`aimpc_drake.methods`: ``aimpc``,
+    ``nonadaptive``, ``oracle``, ``fixed:QS,QV,QA``, ``cv``, ``ca``).
 
-    ``method``: ``"aimpc"`` (joint MIQP with online-imputed NV weights), ``"nonadaptive"`` (joint
-    MIQP, alpha fixed to equal weights), ``"oracle"`` (joint MIQP given the NV's true weights),
-    ``"fixed:QS,QV,QA"`` (joint MIQP, those weights), ``"cv"`` / ``"ca"`` (constant-velocity /
-    constant-acceleration NV prediction).  See :func:`parse_method`.  (``oracle`` uses
-    ``nv_mpc.q``: the true weights only when ``nv_driver.model`` is ``qcqp``.)
     ``meshcat``: a ``pydrake.geometry.Meshcat`` to draw the run in
-    (:class:`~aimpc_drake.systems.meshcat_view.MeshcatMergeView`), or None.
-
-    K NVs (``scenario.nvs``): one NV plant, one NV controller (following its leader NV, see
-    ``nv_leaders``) and, for aiMPC, one estimator per NV, named ``nv_plant_i`` etc.;
-    multiplexers stack their states (and weights) into the ego controller's ``nv_state``
-    (``alpha``) port.  Loggers: ``nv``, ``nv_u``, ``nv_status``, ``alpha``,
-    ``estimator_status`` are NV 1's, ``nv_2``, ``nv_u_2``, ... the others'.
+    (:class:`~aimpc_drake.systems.meshcat_view.MeshcatMergeView`), or None; ``sumo``: NV 1
+    driven by SUMO (:class:`SumoNv`) instead of ``scenario.nv_driver``.  Bad combinations
+    (``oracle`` against a driver without true weights, faults with SUMO, ...) raise a
+    one-line ``ValueError`` before anything is built.
     """
-    single = single_nv_program(scenario)
-    specs = scenario.nv_specs()
-    K = len(specs)
-    if not single and scenario.nv_driver.model != "qcqp":
-        raise ValueError(f"nv_driver.model = {scenario.nv_driver.model!r} with K = {K} NVs: "
-                         "allowed qcqp (the other drivers move one NV only)")
-    if not single and meshcat is not None:
-        raise ValueError(f"Meshcat shows one NV only; this scenario has K = {K} (use "
-                         "--animate for the top view of all NVs)")
+    parse_method(method)
+    weights = fixed_weights(method, scenario, true_weights=sumo is None)
+    if sumo is not None and scenario.faults.active:
+        raise ValueError("faults are not supported with SUMO (use aimpc run)")
+    K = scenario.n_nv
     builder = DiagramBuilder()
-    x_ego0, _ = initial_states(scenario)
-    x_nv0 = initial_nv_states(scenario)
-    ego = builder.AddSystem(EgoPlant(scenario.vehicle, x_ego0,
-                                     exact=scenario.sim.exact_plants))
-    nvs = [builder.AddSystem(NvPlant(scenario.vehicle, x_nv0[i],
-                                     name=nv_system_name("nv_plant", i, scenario),
-                                     exact=scenario.sim.exact_plants))
-           for i in range(K)]
+    ego = builder.AddSystem(EgoPlant(scenario.vehicle, initial_ego_state(scenario),
+                                     name="ego_plant", exact=scenario.sim.exact_plants))
+    ego_state = ego.GetOutputPort("state")
     ctrl = builder.AddSystem(AimpcController.from_scenario(
-        scenario, method=method, backend=backend, time_limit_s=time_limit_s))
-    if single:
-        nvcs = [builder.AddSystem(nv_driver_system(scenario))]
-    else:
-        nvcs = [builder.AddSystem(NvQcqpController.from_scenario(scenario, nv=i))
-                for i in range(K)]
-    for i, nvc in enumerate(nvcs):
-        nvc.set_name(nv_system_name("nv_controller", i, scenario))
-
-    def stacked(ports, size: int, name: str):
-        """One port for one NV; a Multiplexer stacking K of them (NV 1 first)."""
-        if single:
-            return ports[0]
-        mux = builder.AddSystem(Multiplexer([size] * K))
-        mux.set_name(name)
-        for i, port in enumerate(ports):
-            builder.Connect(port, mux.get_input_port(i))
-        return mux.get_output_port(0)
+        scenario, method=method, nv_weights=weights, backend=backend,
+        time_limit_s=time_limit_s, name="ego_controller"))
+    plants, drivers, nv_true, nv_u, nv_status, co = _add_nvs(builder, scenario, ego_state, sumo)
+    if co is not None:
+        builder.Connect(ctrl.GetOutputPort("command"), co.GetInputPort("ego_command"))
 
     # What the ego observes of the NVs: the true states, or through the observation faults.
-    nv_seen = [nv.GetOutputPort("state") for nv in nvs]
-    obs = []
+    nv_seen, obs = list(nv_true), []
     if any(scenario.faults.rate(k) > 0 for k in OBS_KINDS):
-        for i, nv in enumerate(nvs):
+        for i, port in enumerate(nv_true):
             o = builder.AddSystem(NvObservationFaults.from_scenario(
-                scenario, name=nv_system_name("nv_observation_faults", i, scenario)))
-            builder.Connect(nv.GetOutputPort("state"), o.GetInputPort("nv_state"))
+                scenario, name=f"nv_observation_faults_{i + 1}"))
+            builder.Connect(port, o.GetInputPort("nv_state"))
             obs.append(o)
         nv_seen = [o.GetOutputPort("nv_observed") for o in obs]
-        builder.Connect(stacked([o.GetOutputPort("obs_faults") for o in obs], len(OBS_KINDS),
-                                "nv_obs_faults_mux"), ctrl.GetInputPort("obs_faults"))
-    builder.Connect(ego.GetOutputPort("state"), ctrl.GetInputPort("ego_state"))
-    builder.Connect(stacked(nv_seen, 3, "nv_states_mux"), ctrl.GetInputPort("nv_state"))
+        builder.Connect(_stacked(builder, [o.GetOutputPort("obs_faults") for o in obs],
+                                 len(OBS_KINDS), "nv_obs_faults_mux"),
+                        ctrl.GetInputPort("obs_faults"))
+    builder.Connect(ego_state, ctrl.GetInputPort("ego_state"))
+    builder.Connect(_stacked(builder, nv_seen, 3, "nv_states_mux"),
+                    ctrl.GetInputPort("nv_state"))
     builder.Connect(ctrl.GetOutputPort("command"), ego.GetInputPort("u"))
-    leaders = scenario.nv_leaders()
-    for i, (nv, nvc) in enumerate(zip(nvs, nvcs)):
-        builder.Connect(ego.GetOutputPort("state"), nvc.GetInputPort("ego_state"))
-        builder.Connect(nv.GetOutputPort("state"), nvc.GetInputPort("nv_state"))
-        builder.Connect(nvc.GetOutputPort("u"), nv.GetInputPort("u"))
-        if not single and leaders[i] >= 0:
-            builder.Connect(nvs[leaders[i]].GetOutputPort("state"),
-                            nvc.GetInputPort("leader_state"))
 
-    estimators = []
     dt = scenario.dt_s
     loggers: dict[str, VectorLogSink] = {}
-    weights = fixed_weights(method, scenario)
-    if weights is not None and method != "nonadaptive":
-        # oracle / fixed: the weights as a constant source (nonadaptive leaves the port
-        # unconnected, which the controller reads as equal weights).
-        src = builder.AddSystem(ConstantVectorSource(weights.reshape(-1)))
-        src.set_name("fixed_nv_weights")
-        builder.Connect(src.get_output_port(0), ctrl.GetInputPort("alpha"))
-    alpha_port = None
-    if method == "aimpc":
+    estimators, alpha_port = [], None
+    if ctrl.adaptive:
         for i in range(K):
-            est = builder.AddSystem(NvWeightEstimator.from_scenario(
-                scenario, nv=i, name=nv_system_name("nv_weight_estimator", i, scenario)))
+            est = builder.AddSystem(NvWeightEstimator.from_scenario(scenario, nv=i))
             if obs:
                 builder.Connect(obs[i].GetOutputPort("obs_faults"),
                                 est.GetInputPort("obs_faults"))
-            builder.Connect(ego.GetOutputPort("state"), est.GetInputPort("ego_state"))
+            builder.Connect(ego_state, est.GetInputPort("ego_state"))
             builder.Connect(nv_seen[i], est.GetInputPort("nv_state"))
             estimators.append(est)
-        alpha_port = stacked([e.GetOutputPort("alpha") for e in estimators], 3, "nv_alpha_mux")
-        builder.Connect(alpha_port, ctrl.GetInputPort("alpha"))
-        for i, est in enumerate(estimators):
-            suffix = "" if i == 0 else f"_{i + 1}"
-            loggers["alpha" + suffix] = LogVectorOutput(est.GetOutputPort("alpha"), builder, dt)
-            loggers["estimator_status" + suffix] = LogVectorOutput(
+            loggers[f"alpha_{i + 1}"] = LogVectorOutput(est.GetOutputPort("alpha"), builder, dt)
+            loggers[f"estimator_status_{i + 1}"] = LogVectorOutput(
                 est.GetOutputPort("estimator_status"), builder, dt)
+        alpha_port = _stacked(builder, [e.GetOutputPort("alpha") for e in estimators], 3,
+                              "nv_alpha_mux")
+        builder.Connect(alpha_port, ctrl.GetInputPort("alpha"))
+    elif weights is not None:
+        # The weights the MIQP uses, on a port, for the plan recorder (and a composer's view).
+        src = builder.AddSystem(ConstantVectorSource(weights.reshape(-1)))
+        src.set_name("fixed_nv_weights")
+        alpha_port = src.get_output_port(0)
 
-    # Each MPC step's plans as they were at that step (and the alpha the step used).
-    plans = builder.AddSystem(PlanRecorder(scenario.ego_mpc.N, dt, n_nv=K))
-    plans.set_name("log_plans")
+    # Each MPC step's plans as they were at that step (and the weights the step used).
+    plans = builder.AddSystem(PlanRecorder(scenario.ego_mpc.N, dt, n_nv=K,
+                                           name="log_plans"))
     builder.Connect(ctrl.GetOutputPort("ego_plan"), plans.GetInputPort("ego_plan"))
     builder.Connect(ctrl.GetOutputPort("nv_plan"), plans.GetInputPort("nv_plan"))
     if alpha_port is not None:
         builder.Connect(alpha_port, plans.GetInputPort("alpha"))
+    view = None
     if meshcat is not None:
-        view = builder.AddSystem(MeshcatMergeView(meshcat, scenario, LOG_PERIOD_S))
-        view.set_name("meshcat_view")
-        builder.Connect(ego.GetOutputPort("state"), view.GetInputPort("ego_state"))
-        builder.Connect(nvs[0].GetOutputPort("state"), view.GetInputPort("nv_state"))
+        view = builder.AddSystem(MeshcatMergeView(meshcat, scenario, LOG_PERIOD_S,
+                                                  name="meshcat_view"))
+        builder.Connect(ego_state, view.GetInputPort("ego_state"))
+        builder.Connect(_stacked(builder, nv_true, 3, "meshcat_nv_mux"),
+                        view.GetInputPort("nv_state"))
         builder.Connect(ctrl.GetOutputPort("ego_plan"), view.GetInputPort("ego_plan"))
         builder.Connect(ctrl.GetOutputPort("nv_plan"), view.GetInputPort("nv_plan"))
 
-    loggers["ego"] = LogVectorOutput(ego.GetOutputPort("state"), builder, LOG_PERIOD_S)
-    for i, (nv, nvc) in enumerate(zip(nvs, nvcs)):
-        suffix = "" if i == 0 else f"_{i + 1}"
-        loggers["nv" + suffix] = LogVectorOutput(nv.GetOutputPort("state"), builder,
-                                                 LOG_PERIOD_S)
-        if i == 0:
-            loggers["command"] = LogVectorOutput(ctrl.GetOutputPort("command"), builder,
-                                                 LOG_PERIOD_S)
-        loggers["nv_u" + suffix] = LogVectorOutput(nvc.GetOutputPort("u"), builder,
-                                                   LOG_PERIOD_S)
+    loggers["ego"] = LogVectorOutput(ego_state, builder, LOG_PERIOD_S)
+    loggers["command"] = LogVectorOutput(ctrl.GetOutputPort("command"), builder, LOG_PERIOD_S)
+    for i in range(len(nv_true)):
+        loggers[f"nv_{i + 1}"] = LogVectorOutput(nv_true[i], builder, LOG_PERIOD_S)
+        if nv_u[i] is not None:
+            loggers[f"nv_u_{i + 1}"] = LogVectorOutput(nv_u[i], builder, LOG_PERIOD_S)
+        loggers[f"nv_status_{i + 1}"] = LogVectorOutput(nv_status[i], builder, dt)
     loggers["solver_stats"] = LogVectorOutput(ctrl.GetOutputPort("solver_stats"), builder, dt)
-    for i, nvc in enumerate(nvcs):
-        suffix = "" if i == 0 else f"_{i + 1}"
-        loggers["nv_status" + suffix] = LogVectorOutput(nvc.GetOutputPort("nv_status"),
-                                                        builder, dt)
+    if co is not None:
+        loggers["sumo_stats"] = LogVectorOutput(co.GetOutputPort("sumo_stats"), builder,
+                                                scenario.sumo.step_s)
     step_log = log_abstract_output(ctrl.GetOutputPort("step_record"), builder, dt,
                                    name="log_step_record")
     for name, logger in loggers.items():
         logger.set_name(f"log_{name}")
     diagram = builder.Build()
-    diagram.set_name(f"aimpc_closed_loop_{method.replace(':', '_').replace(',', '_')}")
-    return ClosedLoop(diagram, scenario, method, ego, nvs[0], ctrl, nvcs[0],
-                      estimators[0] if estimators else None, loggers, step_log, plans,
-                      tuple(nvs), tuple(nvcs), tuple(estimators))
+    label = method.replace(":", "_").replace(",", "_")
+    diagram.set_name(f"aimpc_closed_loop_{label}" if co is None
+                     else f"aimpc_sumo_{label}_{sumo.nv_model}")
+    return ClosedLoop(diagram, scenario, method, ego, ctrl, loggers, step_log, plans,
+                      tuple(plants), tuple(drivers), tuple(estimators), co, view)
+
+
+def build_free_nvs(scenario: Scenario, sumo: SumoNv | None = None):
+    """The undisturbed-NVs diagram: every NV and its driver (followers still follow their
+    leaders) with the ego held far away (SUMO: no ego in the network).  Returns (diagram,
+    NV plants, loggers (K, NV 1 first), the SumoCoSim or None)."""
+    builder = DiagramBuilder()
+    far = builder.AddSystem(ConstantVectorSource(FAR_EGO))
+    far.set_name("far_ego")
+    plants, _, states, _, _, co = _add_nvs(builder, scenario, far.get_output_port(0), sumo,
+                                           with_ego=False)
+    logs = [LogVectorOutput(port, builder, LOG_PERIOD_S) for port in states]
+    for i, lg in enumerate(logs):
+        lg.set_name(f"log_nv_{i + 1}")
+    return builder.Build(), plants, logs, co

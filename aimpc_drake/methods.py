@@ -6,7 +6,7 @@ method          NV model in the ego's MIQP            NV weights (``alpha`` port
 =============== ===================================== ===============================
 ``aimpc``       the NV's own MPC, jointly (``joint``)  imputed online by the estimator
 ``nonadaptive`` ``joint``                             fixed (1/3, 1/3, 1/3)
-``oracle``      ``joint``                             the NV's true ``nv_mpc.q``
+``oracle``      ``joint``                             each NV's true ``q`` (QCQP NVs)
 ``fixed:Q,Q,Q`` ``joint``                             those, normalised to sum 1
 ``cv``          constant-velocity extrapolation       -
 ``ca``          constant-acceleration extrapolation   -
@@ -14,8 +14,9 @@ method          NV model in the ego's MIQP            NV weights (``alpha`` port
 
 The formulation (:class:`~aimpc_drake.formulations.joint_miqp.JointMiqp`) knows only the NV
 model, its ``mode`` ``"joint"`` | ``"cv"`` | ``"ca"`` (:data:`NV_PREDICTIONS`); systems and
-the CLI take the method.  :func:`nv_prediction` maps one to the other and also accepts the
-three model names themselves (the controller's old ``mode=`` values).
+the CLI take the method.  :func:`nv_prediction` maps one to the other.  The method -> weights
+rule lives here only: :func:`fixed_weights` (from a scenario), :func:`method_weights` (a
+controller's).
 """
 
 from __future__ import annotations
@@ -30,14 +31,14 @@ FIXED_PREFIX = "fixed:"
 NV_PREDICTIONS = ("joint", "cv", "ca")
 
 
-def parse_method(method: str, scenario: Scenario | None = None
-                 ) -> tuple[str, np.ndarray | None]:
-    """``method`` -> (kind, the fixed NV weights the joint MIQP uses, or None).
+def parse_method(method: str) -> tuple[str, np.ndarray | None]:
+    """``method`` -> (kind, the fixed NV weights its name gives, or None).
 
     Kinds: ``"aimpc"`` (weights from the estimator, None), ``"joint"`` (the joint MIQP with
-    fixed weights: ``nonadaptive`` = (1/3, 1/3, 1/3), ``oracle`` = the scenario's true NV
-    weights ``nv_mpc.q``, ``fixed:QS,QV,QA`` = those, >= 0, normalised to sum 1), ``"cv"`` /
-    ``"ca"`` (None).  ``ValueError`` with one line for anything else.
+    fixed weights: ``nonadaptive`` = (1/3, 1/3, 1/3), ``fixed:QS,QV,QA`` = those, >= 0,
+    normalised to sum 1, ``oracle`` = None here: each NV's true weights, from the scenario,
+    :func:`fixed_weights`), ``"cv"`` / ``"ca"`` (None).  ``ValueError`` with one line for
+    anything else.
     """
     allowed = f"allowed {', '.join(METHODS)} or {FIXED_PREFIX}QS,QV,QA"
     if not isinstance(method, str):
@@ -47,9 +48,7 @@ def parse_method(method: str, scenario: Scenario | None = None
     if method == "nonadaptive":
         return "joint", np.full(3, 1.0 / 3.0)
     if method == "oracle":
-        if scenario is None:
-            return "joint", None
-        return "joint", np.asarray(scenario.nv_mpc.q, dtype=float)
+        return "joint", None
     if method.startswith(FIXED_PREFIX):
         try:
             q = np.array([float(x) for x in method[len(FIXED_PREFIX):].split(",")])
@@ -61,6 +60,46 @@ def parse_method(method: str, scenario: Scenario | None = None
                              f"finite weights >= 0, not all 0")
         return "joint", q / q.sum()
     raise ValueError(f"method {method[:60]!r}: {allowed}")
+
+
+def fixed_weights(method: str, scenario: Scenario, true_weights: bool = True
+                  ) -> np.ndarray | None:
+    """The NV weights a fixed-weight method gives the joint MIQP, (K, 3) with NV 1 first
+    (``oracle``: each NV's true ``q``; ``nonadaptive`` / ``fixed:``: the same for every NV),
+    or None (``aimpc``, ``cv``, ``ca``).  ``true_weights``: whether the NVs' drivers have the
+    weights ``oracle`` reads (only the QCQP NV does: ``nv_driver.model: qcqp``; an IDM, rule,
+    replay or SUMO NV has none, and ``oracle`` is refused with one line)."""
+    kind, alpha = parse_method(method)
+    if kind != "joint":
+        return None
+    K = scenario.n_nv
+    if method == "oracle":
+        if not true_weights or scenario.nv_driver.model != "qcqp":
+            driver = (f"the NV driver {scenario.nv_driver.model!r}" if true_weights
+                      else "SUMO's NV")
+            raise ValueError(f"method 'oracle' gives the joint MIQP the NVs' true weights, and "
+                             f"{driver} has none; use {FIXED_PREFIX}QS,QV,QA")
+        return np.array([np.asarray(n.q, float) for n in scenario.nvs])
+    return np.tile(alpha, (K, 1))
+
+
+def method_weights(method: str, nv_weights, K: int) -> np.ndarray:
+    """The (K, 3) weights a controller of a fixed-weight ``method`` uses: ``nv_weights`` for
+    ``oracle`` (required), the name's for ``nonadaptive`` / ``fixed:`` (``nv_weights``, if
+    given, must be the same: a method name is never silently overridden)."""
+    _, alpha = parse_method(method)
+    if alpha is None:
+        if nv_weights is None:
+            raise ValueError(f"method {method!r} needs nv_weights (K, 3): the NVs' true weights")
+        w = np.asarray(nv_weights, float)
+    else:
+        w = np.tile(alpha, (K, 1))
+        if nv_weights is not None and not np.allclose(np.asarray(nv_weights, float), w):
+            raise ValueError(f"nv_weights {np.asarray(nv_weights).tolist()} contradict method "
+                             f"{method!r}: give one of them")
+    if w.shape != (K, 3) or not np.all(np.isfinite(w)) or np.any(w < 0):
+        raise ValueError(f"nv_weights shape {w.shape}: need ({K}, 3) finite weights >= 0")
+    return w
 
 
 def nv_prediction(method: str) -> str:

@@ -42,12 +42,11 @@ from .road import collides, lane_thresholds
 
 @dataclass(frozen=True)
 class Metrics:
-    """The measures above.  K NVs (issue 11, :func:`compute_metrics_k`): ``nv_travel_m``,
-    ``nv_hindrance_m``, ``nv_cost_increase`` are tuples (one per NV, NV 1 first);
-    ``collision`` and ``min_gap_m`` are over every NV; ``merge_position`` is "ahead" / "behind"
-    all right-lane NVs or "between"; ``merge_slot`` the number of right-lane NVs ahead of the
-    ego at the merge time and ``merge_gap`` the same in words; ``nv_collision`` whether two
-    NVs' bodies overlap.  All three are None for one NV."""
+    """The measures above, for K NVs (NV 1 first): ``nv_travel_m``, ``nv_hindrance_m`` and
+    ``nv_cost_increase`` are tuples, one value per NV; ``collision`` and ``min_gap_m`` are over
+    every NV; ``merge_position`` is "ahead" / "behind" all target-lane NVs or "between";
+    ``merge_slot`` the number of target-lane NVs ahead of the ego at the merge time and
+    ``merge_gap`` the same in words; ``nv_collision`` whether two NVs' bodies overlap."""
 
     merged: bool
     merge_position: str | None
@@ -55,20 +54,21 @@ class Metrics:
     ran_off_ramp: bool
     collision: bool
     min_gap_m: float | None
-    nv_travel_m: float | tuple
-    nv_hindrance_m: float | tuple | None
+    nv_travel_m: tuple
+    nv_hindrance_m: tuple | None
     ego_rms_jerk: float
     ego_max_jerk: float
-    nv_cost_increase: float | tuple | None = None
+    nv_cost_increase: tuple | None = None
     merge_slot: int | None = None
     merge_gap: str | None = None
-    nv_collision: bool | None = None
+    nv_collision: bool = False
 
 
 def nv_stage_cost(scenario: Scenario, t: np.ndarray, nv: np.ndarray, i: int = 0) -> float:
     """NV ``i``'s own stage cost (its true weights) summed at the sampling instants k dt,
     k >= 1, that lie in the log ``t`` (n,), ``nv`` (n, 3)."""
-    q, v_ref, dt = scenario.nv_specs()[i].q, scenario.nv_v_ref_of(i), scenario.dt_s
+    spec, dt = scenario.nvs[i], scenario.dt_s
+    q, v_ref = spec.q, spec.v_ref
     K = int(np.floor(t[-1] / dt + 1e-9))
     if K < 1:
         return 0.0
@@ -78,40 +78,6 @@ def nv_stage_cost(scenario: Scenario, t: np.ndarray, nv: np.ndarray, i: int = 0)
     x = nv[idx]
     return float(np.sum(q[0] * (x[:, 0] - s_ref) ** 2 + q[1] * (x[:, 1] - v_ref) ** 2
                         + q[2] * x[:, 2] ** 2))
-
-
-def compute_metrics(scenario: Scenario, t: np.ndarray, ego: np.ndarray, nv: np.ndarray,
-                    u_a: np.ndarray, nv_free_travel_m: float | None,
-                    nv_free_cost: float | None = None) -> Metrics:
-    """``t`` (n,), ``ego`` (n, 5), ``nv`` (n, 3), ``u_a`` (n,) held ego command at ``t``;
-    ``nv_free_travel_m`` and ``nv_free_cost`` from the undisturbed NV run (None: not computed)."""
-    veh, road = scenario.vehicle, scenario.road
-    l_in, _ = lane_thresholds(veh, road)
-    se, le, ae = ego[:, 0], ego[:, 3], ego[:, 2]
-    sn = nv[:, 0]
-    ln = float(road.nv_lane)
-
-    merged, merge_idx, ran_off = _merge(t, ego, scenario)
-    merge_time = float(t[merge_idx]) if merged else None
-    merge_pos = None
-    if merged:
-        merge_pos = "ahead" if se[merge_idx] > sn[merge_idx] else "behind"
-
-    collision = bool(np.any(collides(se, le, sn, ln, veh, road)))
-    ego_in_nv_lane = le > l_in
-    gaps = np.abs(se - sn)[ego_in_nv_lane] - veh.length_m
-    min_gap = float(gaps.min()) if gaps.size else None
-
-    travel = float(sn[-1] - sn[0])
-    hindrance = None if nv_free_travel_m is None else float(nv_free_travel_m - travel)
-    jerk = (u_a - ae) / veh.tau_s
-    return Metrics(merged=merged, merge_position=merge_pos, merge_time_s=merge_time,
-                   ran_off_ramp=ran_off, collision=collision, min_gap_m=min_gap,
-                   nv_travel_m=travel, nv_hindrance_m=hindrance,
-                   ego_rms_jerk=float(np.sqrt(np.mean(jerk**2))),
-                   ego_max_jerk=float(np.max(np.abs(jerk))),
-                   nv_cost_increase=(None if nv_free_cost is None
-                                     else nv_stage_cost(scenario, t, nv) - nv_free_cost))
 
 
 def _merge(t: np.ndarray, ego: np.ndarray, scenario: Scenario):
@@ -130,7 +96,7 @@ def _merge(t: np.ndarray, ego: np.ndarray, scenario: Scenario):
 
 
 def merge_gap_name(slot: int, right: list[int]) -> str:
-    """The gap a merge took, in words: ``slot`` right-lane NVs ahead of the ego (indices
+    """The gap a merge took, in words: ``slot`` target-lane NVs ahead of the ego (indices
     ``right``, front to back)."""
     if slot == 0:
         return f"ahead of NV {right[0] + 1}"
@@ -139,15 +105,15 @@ def merge_gap_name(slot: int, right: list[int]) -> str:
     return f"between NV {right[slot - 1] + 1} and NV {right[slot] + 1}"
 
 
-def compute_metrics_k(scenario: Scenario, t: np.ndarray, ego: np.ndarray, nvs: np.ndarray,
-                      u_a: np.ndarray, nv_free_travel_m=None, nv_free_cost=None) -> Metrics:
-    """:func:`compute_metrics` for K NVs: ``nvs`` (K, n, 3) NV 1 first; ``nv_free_travel_m`` /
-    ``nv_free_cost`` (K,) from the undisturbed NVs (None: not computed).  Per-NV measures are
-    tuples; the ego is judged against every NV (collision, min gap) and the gap it took is
-    counted among the right-lane NVs (see :class:`Metrics`)."""
+def compute_metrics(scenario: Scenario, t: np.ndarray, ego: np.ndarray, nvs: np.ndarray,
+                    u_a: np.ndarray, nv_free_travel_m=None, nv_free_cost=None) -> Metrics:
+    """``t`` (n,), ``ego`` (n, 5), ``nvs`` (K, n, 3) NV 1 first, ``u_a`` (n,) held ego command
+    at ``t``; ``nv_free_travel_m`` / ``nv_free_cost`` (K,) from the undisturbed NVs (None:
+    not computed; a cost of None: that NV has no stage cost, so no cost increase)."""
     veh, road = scenario.vehicle, scenario.road
     l_in, _ = lane_thresholds(veh, road)
-    specs = scenario.nv_specs()
+    specs = scenario.nvs
+    nvs = np.asarray(nvs, float)
     se, le, ae = ego[:, 0], ego[:, 3], ego[:, 2]
     merged, idx, ran_off = _merge(t, ego, scenario)
     at = idx if idx is not None else 0
@@ -170,7 +136,9 @@ def compute_metrics_k(scenario: Scenario, t: np.ndarray, ego: np.ndarray, nvs: n
     for i in range(len(specs)):
         for j in range(i + 1, len(specs)):
             if specs[i].lane == specs[j].lane:
-                nv_coll |= bool(np.any(np.abs(nvs[i, :, 0] - nvs[j, :, 0]) < veh.length_m))
+                nv_coll |= bool(np.any(collides(nvs[i, :, 0], float(specs[i].lane),
+                                                nvs[j, :, 0], float(specs[j].lane), veh,
+                                                road)))
     travel = tuple(float(nvs[i, -1, 0] - nvs[i, 0, 0]) for i in range(len(specs)))
     hind = (None if nv_free_travel_m is None
             else tuple(float(f - tr) for f, tr in zip(nv_free_travel_m, travel)))
@@ -198,15 +166,14 @@ def _err_stats(err: np.ndarray) -> dict[str, float | None]:
 
 
 def nv_prediction_error(steps, t: np.ndarray, nv: np.ndarray, dt: float,
-                        horizons_s=PREDICTION_HORIZONS_S, nv_index: int | None = None
+                        horizons_s=PREDICTION_HORIZONS_S, nv_index: int = 0
                         ) -> dict[str, dict]:
     """Error of each step's planned NV motion against the NV's logged motion.
 
-    ``steps``: the controller's StepRecords (``t``, ``nv_plan`` (N+1, 3) or ()); ``t`` (n,),
-    ``nv`` (n, 3): the dense log.  Returns {f"{h:g}": {"position_m": stats, "speed_m_s":
+    ``steps``: the controller's StepRecords (``t``, ``nv_plan`` (K, N+1, 3) or ()); ``t`` (n,),
+    ``nv`` (n, 3): NV ``nv_index``'s dense log.  Returns {f"{h:g}": {"position_m": stats, "speed_m_s":
     stats, "n": steps compared}} with stats from :func:`_err_stats`.  A horizon beyond the
-    plan (h > N dt) or beyond the run has n = 0 and None stats.  K NVs: ``nv_index`` i picks
-    NV i's prediction from each plan (K, N+1, 3) and ``nv`` is NV i's log.
+    plan (h > N dt) or beyond the run has n = 0 and None stats.
     """
     out = {}
     for h in horizons_s:
@@ -214,7 +181,7 @@ def nv_prediction_error(steps, t: np.ndarray, nv: np.ndarray, dt: float,
         ds, dv = [], []
         if abs(i * dt - h) <= 1e-9 * max(1.0, h):
             for s in steps:
-                plan = s.nv_plan if nv_index is None or not s.nv_plan else s.nv_plan[nv_index]
+                plan = s.nv_plan[nv_index] if s.nv_plan else ()
                 if len(plan) <= i or s.t + h > t[-1] + 1e-9:
                     continue
                 j = int(np.argmin(np.abs(t - (s.t + h))))
@@ -299,7 +266,7 @@ def safety_checks(scenario: Scenario, t: np.ndarray, ego: np.ndarray, nv: np.nda
     """
     veh, road = scenario.vehicle, scenario.road
     l_in, l_clear = lane_thresholds(veh, road)
-    L, W = veh.length_m, veh.width_m
+    L = veh.length_m
     n = SAFETY_REFINE
     se = _hermite(t, ego[:, 0], ego[:, 1], n)
     le = _hermite(t, ego[:, 3], ego[:, 4], n)
@@ -308,7 +275,6 @@ def safety_checks(scenario: Scenario, t: np.ndarray, ego: np.ndarray, nv: np.nda
     vn = _hermite(t, nv[:, 1], nv[:, 2], n)
     ln = float(road.nv_lane)
     ds = se - sn
-    lat = np.abs(le - ln) * road.lane_width_m < W
     lon = np.abs(ds) < L
     band = le > l_in
     over = (se + 0.5 * L > road.ramp_end_m) & (le < l_clear)
@@ -323,7 +289,7 @@ def safety_checks(scenario: Scenario, t: np.ndarray, ego: np.ndarray, nv: np.nda
             h = np.where(follower_v > 1e-6, g / np.maximum(follower_v, 1e-6),
                          np.where(g > 0, np.inf, -np.inf))
         hw = float(h.min())
-    return {"collision": bool(np.any(lat & lon)),
+    return {"collision": bool(np.any(collides(se, le, sn, ln, veh, road))),
             "lane_band_intrusion": bool(np.any(band & lon)),
             "ramp_overrun": bool(np.any(over)),
             "overrun_speed_m_s": over_speed,

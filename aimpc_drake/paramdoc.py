@@ -54,9 +54,10 @@ HEADER = """# Parameters
 
 Generated from `aimpc_drake/params.py` by `python -m aimpc_drake.paramdoc > docs/parameters.md`
 (a test checks that this file is current).  "paper" marks values the paper gives; every other
-value is open in the paper and chosen here once, with the reason on its line.  Scenario files
-(`aimpc_drake/scenarios/*.yaml`) override only the NV's weights `nv_mpc.q` and the initial speeds,
-as the paper's tables do.
+value is open in the paper and chosen here once, with the reason on its line.  The paper's
+scenario files (`aimpc_drake/scenarios/A.yaml`, ...) override only the NV's weights and the
+initial speeds, as the paper's tables do; they spell NV 1 (`nvs[0]`) by its single-NV names
+`nv_mpc.q`, `nv_mpc.v_ref_m_s`, `initial.nv_v0_m_s`, `initial.nv_offset_m`.
 
 """
 
@@ -96,6 +97,13 @@ def example_scenario_yaml() -> str:
             note = notes.get(f.name, "")
             lines.append(f"  {f.name}: {_yaml_value(getattr(default, f.name))}"
                          + (f"  # {note}" if note else ""))
+    notes = _comments(params.NvSpec)
+    lines.append("nvs:  # the K NVs, NV 1 first (one here); a lane's NVs front to back")
+    spec = params.NvSpec()
+    for j, f in enumerate(fields(params.NvSpec)):
+        note = notes.get(f.name, "")
+        lines.append(f"  {'- ' if j == 0 else '  '}{f.name}: {_yaml_value(getattr(spec, f.name))}"
+                     + (f"  # {note}" if note else ""))
     faults = params.FaultParams()
     lines.append("faults:  # off by default; KIND: {rate: probability per MPC step, seed: int}")
     for kind in params.FAULT_KINDS:

@@ -223,14 +223,11 @@ class EgoMpcParams:
 
 @dataclass(frozen=True)
 class NvMpcParams:
-    """The NV's own QCQP MPC (paper Section II-E)."""
+    """The NVs' own QCQP MPC (paper Section II-E), shared by every NV; each NV's true weights
+    and reference speed are its own (:class:`NvSpec`)."""
 
     dt_s: float = 0.4             # paper
     T: int = 3                    # NV horizon (1.2 s); paper
-    q: tuple[float, float, float] = (1 / 3, 1 / 3, 1 / 3)  # (q_s, q_v, q_a), scenario-specific
-    v_ref_m_s: float | None = 16.0  # NV reference speed [m/s]: the same schedule speed, so an
-                                    # NV's nature shows in how it accelerates towards it;
-                                    # None: its initial speed
     ellipse_a_m: float = 12.0     # semi-major axis a [m]: L + gap + 4.5 m (0.75 s at 16 m/s),
                                   # beyond the ego's planned gap, so a close cut-in makes the NV react
     ellipse_b_lanes: float = 0.8  # semi-minor axis b in lane units; open: < 1 so a car in the
@@ -238,8 +235,8 @@ class NvMpcParams:
     ego_slack_weight: float = 1e4  # soft keep-out penalty, only used if the hard QCQP fails;
                                    # also the exact L1 penalty of the leader-following rows
     follow_gap_m: float = 3.0     # [m] a follower NV keeps its centre L + this behind its
-                                  # leader's projection (K NVs, issue 11): the
-                                  # ego's own gap_m, so the joint MIQP predicts the same rule
+                                  # leader's projection: the ego's own gap_m,
+                                  # so the joint MIQP predicts the same rule
 
     def __post_init__(self) -> None:
         _finite("nv_mpc.dt_s", self.dt_s)
@@ -247,15 +244,6 @@ class NvMpcParams:
                f"[{DT_RANGE_S[0]:g}, {DT_RANGE_S[1]:g}] s", self.dt_s)
         _check(_is_int(self.T) and 1 <= self.T <= T_MAX, "nv_mpc.T",
                f"integer in [1, {T_MAX}]", self.T)
-        _check(isinstance(self.q, (tuple, list)) and len(self.q) == 3, "nv_mpc.q",
-               "three weights (q_s, q_v, q_a)", self.q)
-        for w in self.q:
-            _finite("nv_mpc.q", w)
-        _check(all(w >= 0 for w in self.q), "nv_mpc.q", "each weight >= 0", self.q)
-        _check(abs(sum(self.q) - 1.0) <= 1e-6, "nv_mpc.q", "weights summing to 1", self.q)
-        if self.v_ref_m_s is not None:
-            _finite("nv_mpc.v_ref_m_s", self.v_ref_m_s)
-            _check(self.v_ref_m_s >= 0, "nv_mpc.v_ref_m_s", ">= 0 m/s", self.v_ref_m_s)
         _finite("nv_mpc.ellipse_a_m", self.ellipse_a_m)
         _finite("nv_mpc.ellipse_b_lanes", self.ellipse_b_lanes)
         _check(self.ellipse_a_m > 0, "nv_mpc.ellipse_a_m", "> 0 m", self.ellipse_a_m)
@@ -304,44 +292,46 @@ class EstimatorParams:
 
 @dataclass(frozen=True)
 class InitialState:
-    """Initial conditions of the scenario (the paper gives only the speeds)."""
+    """The ego's initial conditions (the paper gives only the speeds); each NV's are its own
+    (:class:`NvSpec`)."""
 
-    ego_v0_m_s: float = 10.0
-    nv_v0_m_s: float = 12.0
-    ego_s0_m: float = 0.0
-    nv_offset_m: float = 0.0      # NV start minus ego start; open: side by side (ambiguous case)
+    ego_v0_m_s: float = 10.0      # [m/s] the paper's studies start the ego at 10-11 m/s
+    ego_s0_m: float = 0.0         # [m] the origin of s
 
     def __post_init__(self) -> None:
         for f in fields(self):
             _finite(f"initial.{f.name}", getattr(self, f.name))
         _check(abs(self.ego_s0_m) <= S0_MAX_ABS_M, "initial.ego_s0_m",
                f"[-{S0_MAX_ABS_M:g}, {S0_MAX_ABS_M:g}] m", self.ego_s0_m)
-        _check(abs(self.nv_offset_m) <= OFFSET_MAX_ABS_M, "initial.nv_offset_m",
-               f"[-{OFFSET_MAX_ABS_M:g}, {OFFSET_MAX_ABS_M:g}] m", self.nv_offset_m)
         _check(self.ego_v0_m_s >= 0, "initial.ego_v0_m_s", ">= 0 m/s", self.ego_v0_m_s)
-        _check(self.nv_v0_m_s >= 0, "initial.nv_v0_m_s", ">= 0 m/s", self.nv_v0_m_s)
 
 
-#: Neighbouring vehicles a scenario may hold (``nvs:``): 1..4 is the studied range (issue 11), 6
-#: is accepted (the joint MIQP grows ~K, the branch-and-bound's slots K + 1).
+#: Neighbouring vehicles a scenario may hold (``nvs:``): 1..4 is the studied range, 6 is
+#: accepted (the joint MIQP grows ~K, the branch-and-bound's slots K + 1).
 NV_COUNT_RANGE = (1, 6)
 NV_LANES = (1, 2)  # main lanes: 1 = right (the ego merges into it), 2 = left (never entered)
+#: NV 1's fields in the single-NV spelling of scenario files, sweep dimensions and
+#: :meth:`Scenario.replace` ((section, key) -> :class:`NvSpec` field). NV 1 is stored once,
+#: in ``Scenario.nvs[0]``; these names only read and write it.
+NV1_ALIASES = {("initial", "nv_offset_m"): "offset_m", ("initial", "nv_v0_m_s"): "v0_m_s",
+               ("nv_mpc", "q"): "q", ("nv_mpc", "v_ref_m_s"): "v_ref_m_s"}
 
 
 @dataclass(frozen=True)
 class NvSpec:
-    """One neighbouring vehicle of a K-NV scenario (``nvs:`` list, issue 11; not in the paper).
+    """One neighbouring vehicle (an entry of ``Scenario.nvs``, NV 1 first; the paper has one).
 
-    NV 1 is ``nvs[0]``: its fields are the single-NV fields ``initial.nv_offset_m``,
-    ``initial.nv_v0_m_s``, ``nv_mpc.q``, ``nv_mpc.v_ref_m_s`` (a file without ``nvs`` has K = 1).
-    NVs of one lane are listed front to back: each follows the one listed before it in its lane.
+    A scenario file gives the NVs as an ``nvs:`` list, or NV 1 alone in the single-NV spelling
+    of :data:`NV1_ALIASES` (``initial.nv_offset_m``, ``initial.nv_v0_m_s``, ``nv_mpc.q``,
+    ``nv_mpc.v_ref_m_s``). NVs of one lane are listed front to back: each follows the one
+    listed before it in its lane.
     """
 
     lane: int = 1                 # 1 = right main lane (the ego's target), 2 = left main lane
-    offset_m: float = 0.0         # [m] start minus the ego's start (as initial.nv_offset_m)
-    v0_m_s: float = 12.0          # [m/s] initial speed (as initial.nv_v0_m_s)
-    q: tuple[float, float, float] = (1 / 3, 1 / 3, 1 / 3)  # true weights (q_s, q_v, q_a), as nv_mpc.q
-    v_ref_m_s: float | None = 16.0  # [m/s] reference speed (as nv_mpc.v_ref_m_s); None: v0
+    offset_m: float = 0.0         # [m] start minus the ego's start; open: side by side (the ambiguous case)
+    v0_m_s: float = 12.0          # [m/s] initial speed; the paper's studies start the NV at 10-12 m/s
+    q: tuple[float, float, float] = (1 / 3, 1 / 3, 1 / 3)  # true weights (q_s, q_v, q_a) of its QCQP, scenario-specific
+    v_ref_m_s: float | None = 16.0  # [m/s] reference speed: the ego's schedule speed, so an NV's nature shows in how it accelerates towards it; None: v0
 
     def __post_init__(self) -> None:
         _check(_is_int(self.lane) and self.lane in NV_LANES, "nvs.lane",
@@ -355,8 +345,8 @@ class NvSpec:
                "three weights (q_s, q_v, q_a)", self.q)
         for w in self.q:
             _finite("nvs.q", w)
-        _check(all(w >= 0 for w in self.q) and abs(sum(self.q) - 1.0) <= 1e-6, "nvs.q",
-               "three weights >= 0 summing to 1", self.q)
+        _check(all(w >= 0 for w in self.q), "nvs.q", "each weight >= 0", self.q)
+        _check(abs(sum(self.q) - 1.0) <= 1e-6, "nvs.q", "weights summing to 1", self.q)
         if self.v_ref_m_s is not None:
             _finite("nvs.v_ref_m_s", self.v_ref_m_s)
             _check(self.v_ref_m_s >= 0, "nvs.v_ref_m_s", ">= 0 m/s", self.v_ref_m_s)
@@ -570,9 +560,8 @@ class Scenario:
     faults: FaultParams = field(default_factory=FaultParams)
     nv_driver: NvDriverParams = field(default_factory=NvDriverParams)
     sumo: SumoParams = field(default_factory=SumoParams)
-    # K-NV scenarios (issue 11): all NVs, NV 1 first; () means the single NV of ``initial`` /
-    # ``nv_mpc`` (see :meth:`nv_specs`).
-    nvs: tuple[NvSpec, ...] = ()
+    # The K neighbouring vehicles, NV 1 first (K = 1: the paper's single NV).
+    nvs: tuple[NvSpec, ...] = (NvSpec(),)
 
     def __post_init__(self) -> None:
         for name, cls in (*_SECTIONS.items(), ("faults", FaultParams)):
@@ -587,14 +576,10 @@ class Scenario:
                f"<= ego start + {RAMP_MAX_M:g} m", self.road.ramp_end_m)
         # Speeds: the admissible envelope [0, v_adm], v_adm = min(v_max, speed where u_max = 0).
         vmax = self.vehicle.v_admissible_max()
-        for name in ("ego_v0_m_s", "nv_v0_m_s"):
-            v = getattr(self.initial, name)
-            _check(v <= vmax, f"initial.{name}", f"[0, {vmax:g}] m/s (admissible envelope)", v)
+        v = self.initial.ego_v0_m_s
+        _check(v <= vmax, "initial.ego_v0_m_s", f"[0, {vmax:g}] m/s (admissible envelope)", v)
         _check(self.ego_mpc.v_ref_m_s <= vmax, "ego_mpc.v_ref_m_s",
                f"[0, {vmax:g}] m/s (admissible envelope)", self.ego_mpc.v_ref_m_s)
-        if self.nv_mpc.v_ref_m_s is not None:
-            _check(self.nv_mpc.v_ref_m_s <= vmax, "nv_mpc.v_ref_m_s",
-                   f"[0, {vmax:g}] m/s (admissible envelope)", self.nv_mpc.v_ref_m_s)
         # A start inside the other car: the cars start one lane apart, so their rectangles are
         # disjoint iff a lane is wider than a car (then |nv_offset| is free); a road whose lanes
         # are narrower than the cars puts the ego inside the NV whenever |offset| < L.
@@ -609,21 +594,13 @@ class Scenario:
         self._check_nvs(vmax)
 
     def _check_nvs(self, vmax: float) -> None:
-        """The ``nvs`` list: K in range, NV 1 = the single-NV fields, speeds admissible, and per
-        lane front to back with the bodies apart (one-line errors naming the NV)."""
+        """The ``nvs`` list: K in range, speeds admissible, and per lane front to back with the
+        bodies apart (one-line errors naming the NV)."""
         nvs = self.nvs
         _check(isinstance(nvs, tuple) and all(isinstance(n, NvSpec) for n in nvs), "nvs",
                "a list of NV entries", type(nvs).__name__)
-        if not nvs:
-            return
         lo, hi = NV_COUNT_RANGE
         _check(lo <= len(nvs) <= hi, "nvs", f"{lo} to {hi} NVs (got {len(nvs)})", len(nvs))
-        first, ini, mpc = nvs[0], self.initial, self.nv_mpc
-        _check((first.offset_m, first.v0_m_s) == (ini.nv_offset_m, ini.nv_v0_m_s)
-               and tuple(first.q) == tuple(mpc.q) and first.v_ref_m_s == mpc.v_ref_m_s,
-               "nvs[0]", "NV 1 equal to initial.nv_offset_m, initial.nv_v0_m_s, nv_mpc.q and "
-               "nv_mpc.v_ref_m_s (give NV 1 in one place)",
-               (first.offset_m, first.v0_m_s, first.q, first.v_ref_m_s))
         L = self.vehicle.length_m
         last: dict[int, tuple[int, float]] = {}
         for i, nv in enumerate(nvs):
@@ -642,33 +619,13 @@ class Scenario:
     @property
     def n_nv(self) -> int:
         """K, the number of neighbouring vehicles."""
-        return max(1, len(self.nvs))
-
-    def nv_specs(self) -> tuple[NvSpec, ...]:
-        """The K NVs, NV 1 first; without ``nvs`` the single NV of ``initial`` / ``nv_mpc``
-        (in ``road.nv_lane``)."""
-        if self.nvs:
-            return self.nvs
-        ini, mpc = self.initial, self.nv_mpc
-        return (NvSpec(lane=self.road.nv_lane, offset_m=ini.nv_offset_m, v0_m_s=ini.nv_v0_m_s,
-                       q=tuple(mpc.q), v_ref_m_s=mpc.v_ref_m_s),)
-
-    def nv_mpc_of(self, i: int) -> NvMpcParams:
-        """``nv_mpc`` with NV ``i``'s true weights and reference speed (i = 0: ``nv_mpc``)."""
-        nv = self.nv_specs()[i]
-        if i == 0:
-            return self.nv_mpc
-        return dataclasses.replace(self.nv_mpc, q=tuple(nv.q), v_ref_m_s=nv.v_ref_m_s)
-
-    def nv_v_ref_of(self, i: int) -> float:
-        """NV ``i``'s reference speed [m/s] (i = 0: :attr:`nv_v_ref`)."""
-        return self.nv_v_ref if i == 0 else self.nv_specs()[i].v_ref
+        return len(self.nvs)
 
     def nv_leaders(self) -> tuple[int, ...]:
         """Per NV, the index of the NV it follows (the one listed before it in its lane), or
         -1 for the first NV of a lane."""
         out, last = [], {}
-        for i, nv in enumerate(self.nv_specs()):
+        for i, nv in enumerate(self.nvs):
             out.append(last.get(nv.lane, -1))
             last[nv.lane] = i
         return tuple(out)
@@ -677,29 +634,33 @@ class Scenario:
     def dt_s(self) -> float:
         return self.ego_mpc.dt_s
 
-    @property
-    def nv_v_ref(self) -> float:
-        """The NV's reference speed: given, or its initial speed."""
-        v = self.nv_mpc.v_ref_m_s
-        return self.initial.nv_v0_m_s if v is None else v
-
     def replace(self, **sections: Any) -> "Scenario":
         """Copy with whole sections or section fields replaced, e.g.
-        ``replace(initial={"ego_v0_m_s": 11.0})`` or ``replace(sim=SimParams(4.0))``."""
-        kwargs = {}
+        ``replace(initial={"ego_v0_m_s": 11.0})`` or ``replace(sim=SimParams(4.0))``; NV 1's
+        fields also by their single-NV names (:data:`NV1_ALIASES`), e.g.
+        ``replace(initial={"nv_offset_m": 5.0})``, ``replace(nv_mpc={"q": (0, 1, 0)})``."""
+        kwargs, nv1 = {}, {}
         for key, value in sections.items():
             if isinstance(value, Mapping) and key != "paper_result":
-                kwargs[key] = dataclasses.replace(getattr(self, key), **dict(value))
+                value = dict(value)
+                for (sec, alias), name in NV1_ALIASES.items():
+                    if sec == key and alias in value:
+                        nv1[name] = value.pop(alias)
+                kwargs[key] = dataclasses.replace(getattr(self, key), **value)
             else:
                 kwargs[key] = value
-        if self.nvs and "nvs" not in kwargs:
-            # NV 1's fields live in initial / nv_mpc too: a change there is a change of NV 1.
-            ini, mpc = kwargs.get("initial", self.initial), kwargs.get("nv_mpc", self.nv_mpc)
-            nv1 = dataclasses.replace(self.nvs[0], offset_m=ini.nv_offset_m,
-                                      v0_m_s=ini.nv_v0_m_s, q=tuple(mpc.q),
-                                      v_ref_m_s=mpc.v_ref_m_s)
-            kwargs["nvs"] = (nv1, *self.nvs[1:])
-        return dataclasses.replace(self, **kwargs)
+        if nv1:
+            nvs = kwargs.get("nvs", self.nvs)
+            if "q" in nv1:
+                nv1["q"] = tuple(nv1["q"])
+            try:
+                kwargs["nvs"] = (dataclasses.replace(nvs[0], **nv1), *nvs[1:])
+            except ValueError as exc:  # in the names the caller used
+                raise ValueError(_nv1_names(str(exc))) from None
+        try:
+            return dataclasses.replace(self, **kwargs)
+        except ValueError as exc:
+            raise ValueError(_nv1_names(str(exc)) if nv1 else str(exc)) from None
 
 
 _SECTIONS = {
@@ -715,8 +676,8 @@ _SECTIONS = {
 }
 _TOP_KEYS = tuple(sorted({"name", "description", "paper_result", "faults", "nv_model", "nvs",
                           *_SECTIONS}))
-_TUPLE_FIELDS = {("nv_mpc", "q"), ("estimator", "alpha0"), ("nvs", "q")}
-_OPTIONAL_FIELDS = {("nv_mpc", "v_ref_m_s"), ("nvs", "v_ref_m_s")}  # null in YAML means the documented None
+_TUPLE_FIELDS = {("estimator", "alpha0"), ("nvs", "q")}
+_OPTIONAL_FIELDS = {("nvs", "v_ref_m_s")}  # null in YAML means the documented None
 
 
 def _as_float(name: str, value: Any) -> float:
@@ -733,8 +694,9 @@ def _coerce(section: str, cls: type, data: Any) -> Any:
     known = {f.name: f for f in fields(cls)}
     unknown = sorted(map(str, set(data) - set(known)))
     if unknown:
+        aliases = [a for (sec, a) in NV1_ALIASES if sec == section]
         raise ValueError(f"unknown key(s) in '{section}': {_key_list(unknown)}; "
-                         f"allowed: {', '.join(known)}")
+                         f"allowed: {', '.join([*known, *aliases])}")
     kwargs = {}
     for key, value in data.items():
         default = getattr(cls(), key)
@@ -791,23 +753,45 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
             raise ValueError(f"nv_model = {short_repr(model)} contradicts nv_driver.model = "
                              f"{short_repr(driver['model'])}: give one of them")
         sections["nv_driver"] = {**driver, "model": model}
+    # NV 1 in the single-NV spelling (initial.nv_offset_m, ...): taken out of its sections.
+    nv1: dict[str, Any] = {}
+    for (sec, alias), name in NV1_ALIASES.items():
+        if isinstance(sections.get(sec), Mapping) and alias in sections[sec]:
+            sections[sec] = dict(sections[sec])
+            nv1[name] = sections[sec].pop(alias)
     for section, cls in _SECTIONS.items():
         if section in sections:
             kwargs[section] = _coerce(section, cls, {} if sections[section] is None
                                       else sections[section])
     if "faults" in data:
         kwargs["faults"] = faults_from_dict(data["faults"])
-    if "nvs" in data:
-        kwargs.update(_nvs_from_list(data["nvs"], sections, kwargs))
-    return Scenario(**kwargs)
-
-
-def _nvs_from_list(items: Any, sections: Mapping[str, Any], kwargs: dict) -> dict:
-    """``nvs:`` -> {"nvs": (NvSpec, ...), "initial": ..., "nv_mpc": ...}: NV 1's fields are also
-    the single-NV fields; giving one of those with another value is refused (one place only)."""
-    lo, hi = NV_COUNT_RANGE
+    items = data.get("nvs")
     if items is None or (isinstance(items, (list, tuple)) and not items):
-        return {}   # no list: the single NV of initial / nv_mpc (what a dumped Scenario has)
+        lane = kwargs["road"].nv_lane if "road" in kwargs else RoadParams().nv_lane
+        try:
+            kwargs["nvs"] = (_coerce("nvs", NvSpec, {"lane": lane, **nv1}),)
+        except ValueError as exc:
+            raise ValueError(_nv1_names(str(exc))) from None
+    else:
+        kwargs["nvs"] = _nvs_from_list(items, nv1)
+    try:
+        return Scenario(**kwargs)
+    except ValueError as exc:
+        raise ValueError(_nv1_names(str(exc)) if "nvs" not in data else str(exc)) from None
+
+
+def _nv1_names(message: str) -> str:
+    """An error about NV 1 in the names of its single-NV spelling (what the file said)."""
+    for (sec, alias), name in NV1_ALIASES.items():
+        for prefix in ("nvs[0].", "nvs."):
+            message = message.replace(f"{prefix}{name}", f"{sec}.{alias}")
+    return message
+
+
+def _nvs_from_list(items: Any, nv1: Mapping[str, Any]) -> tuple[NvSpec, ...]:
+    """``nvs:`` -> (NvSpec, ...); NV 1 given also in the single-NV spelling (``nv1``, NvSpec
+    field -> value) must say the same (one NV, one place)."""
+    lo, hi = NV_COUNT_RANGE
     if not isinstance(items, (list, tuple)) or not lo <= len(items) <= hi:
         raise ValueError(f"nvs must be a list of {lo} to {hi} NV entries (lane, offset_m, "
                          f"v0_m_s, q, v_ref_m_s), got {short_repr(items)}")
@@ -818,24 +802,15 @@ def _nvs_from_list(items: Any, sections: Mapping[str, Any], kwargs: dict) -> dic
         except ValueError as exc:
             raise ValueError(str(exc).replace("'nvs'", f"'nvs[{i}]'")
                              .replace("nvs.", f"nvs[{i}].", 1)) from None
-    first = nvs[0]
-    ini = kwargs.get("initial", InitialState())
-    mpc = kwargs.get("nv_mpc", NvMpcParams())
-    given_ini = dict(sections.get("initial") or {})
-    given_mpc = dict(sections.get("nv_mpc") or {})
-    for given, key, value in ((given_ini, "nv_offset_m", first.offset_m),
-                              (given_ini, "nv_v0_m_s", first.v0_m_s),
-                              (given_mpc, "q", first.q), (given_mpc, "v_ref_m_s", first.v_ref_m_s)):
-        if key in given:
-            mine = tuple(given[key]) if key == "q" else given[key]
-            if mine != (tuple(value) if key == "q" else value):
-                sec = "initial" if given is given_ini else "nv_mpc"
-                raise ValueError(f"{sec}.{key} = {short_repr(given[key])} contradicts nvs[0] "
-                                 f"(NV 1) = {short_repr(value)}: give NV 1 in one place")
-    return {"nvs": tuple(nvs),
-            "initial": dataclasses.replace(ini, nv_offset_m=first.offset_m,
-                                           nv_v0_m_s=first.v0_m_s),
-            "nv_mpc": dataclasses.replace(mpc, q=tuple(first.q), v_ref_m_s=first.v_ref_m_s)}
+    names = {name: key for key, name in NV1_ALIASES.items()}
+    for name, given in nv1.items():
+        value = getattr(nvs[0], name)
+        mine = tuple(given) if name == "q" and isinstance(given, (list, tuple)) else given
+        if mine != (tuple(value) if name == "q" else value):
+            sec, alias = names[name]
+            raise ValueError(f"{sec}.{alias} = {short_repr(given)} contradicts nvs[0] "
+                             f"(NV 1) = {short_repr(value)}: give NV 1 in one place")
+    return tuple(nvs)
 
 
 def faults_from_dict(data: Any) -> FaultParams:

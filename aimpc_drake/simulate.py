@@ -1,4 +1,4 @@
-"""Run a closed loop with Drake's Simulator and collect logs and metrics."""
+"""Run a closed loop with Drake's Simulator and collect logs and metrics (any K, any driver)."""
 
 from __future__ import annotations
 
@@ -9,78 +9,80 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from .diagram import (ClosedLoop, build_closed_loop, fixed_weights, initial_nv_states,
-                      initial_states, nv_driver_system)
+from .diagram import ClosedLoop, SumoNv, build_closed_loop, build_free_nvs
 from .faults import faults_injected
-from .methods import parse_method
-from .metrics import (Metrics, compute_metrics, compute_metrics_k, nv_prediction_error,
-                      nv_stage_cost, time_stats_ms, weight_error)
+from .metrics import (Metrics, compute_metrics, nv_prediction_error, nv_stage_cost,
+                      time_stats_ms, weight_error)
 from .params import Scenario
 from .safety_measures import SafetyMeasures, safety_measures
-from .systems.ego_controller import StepRecord, single_nv_program
+from .systems.ego_controller import StepRecord
 from .systems._nv_driver import DRIVER_STATUS_NAMES
 from .systems.estimator import STATUS_NAMES as EST_STATUS_NAMES
 from .systems.nv_controller import STATUS_NAMES as NV_STATUS_NAMES
-from .systems.nv_controller import NvQcqpController
-from .systems.nv_plant import NvPlant
 
-# Where the ego is put for the "undisturbed NV" reference run: far away in a lane the keep-out
-# ellipse never reaches.
-_FAR_EGO = np.array([-1e4, 0.0, 0.0, -10.0, 0.0])
+#: Version of the ``run --json`` schema (docs/json.md).
+JSON_SCHEMA = 2
 
 
 @dataclass
 class RunResult:
+    """One closed-loop run.  Per-NV arrays have a leading NV axis (K, NV 1 first)."""
+
     scenario: Scenario
     method: str
     metrics: Metrics
     t: np.ndarray              # dense log times (n,)
     ego: np.ndarray            # (n, 5)
-    nv: np.ndarray             # (n, 3)
     command: np.ndarray        # (n, 2) held ego command
-    nv_u: np.ndarray           # (n,)
+    nv: np.ndarray             # (K, n, 3)
+    nv_u: np.ndarray           # (K, n) each NV's command (SUMO: its acceleration)
     steps: tuple[StepRecord, ...]
+    nv_status: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))  # (K, m, 3)
+    # The weights the joint MIQP used at each step (aimpc: the estimators' outputs), per NV:
+    # times (m,) and (K, m, 3); empty for cv / ca.
     alpha_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    alpha: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    estimator_status: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    nv_status: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    safety: SafetyMeasures | None = None
-    # Each MPC step's plans as they were at that step (PlanRecorder): step times (K,), the alpha
-    # the step used (K, 3; NaN for cv/ca), the ego plan (K, N+1, 5) and the predicted NV
-    # (K, N+1, 3); NaN rows where a step had no plan (safe stop).
+    alpha: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    estimator_status: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    # Surrogate safety measures against each target-lane NV (None for a left-lane NV).
+    safety: tuple[SafetyMeasures | None, ...] = ()
+    # Each MPC step's plans as they were at that step (PlanRecorder): step times (S,), the
+    # weights the step used (S, K, 3; NaN for cv/ca), the ego plan (S, N+1, 5) and the
+    # predicted NVs (S, K, N+1, 3); NaN where a step had no plan (safe stop).
     plan_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    plan_alpha: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    plan_alpha: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
     ego_plans: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 5)))
-    nv_plans: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    nv_plans: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0, 3)))
     sumo: dict | None = None   # SUMO co-simulation only: collisions, SSM (aimpc_drake.cosim)
-    # K NVs (issue 11): every NV's dense log (K, n, 3) and command (K, n), NV 1 first (``nv``,
-    # ``nv_u`` are NV 1's); the per-NV weights (K, steps, 3) and statuses follow the same order.
-    # Empty for the single-NV loop.
-    nvs: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
-    nv_us: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
-    alphas: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
-    nv_statuses: tuple = ()
-    estimator_statuses: tuple = ()
+    sumo_stats: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # SUMO's log
 
     @property
     def n_nv(self) -> int:
-        return max(1, len(self.nvs))
+        return len(self.nv)
 
     @property
     def backends_used(self) -> list[str]:
         return sorted({s.backend for s in self.steps if s.backend != "none"})
 
+    @property
+    def nv_model(self) -> str:
+        return (self.scenario.nv_driver.model if self.sumo is None
+                else f"sumo-{self.sumo['nv_model']}")
+
+    @property
+    def true_weights(self) -> bool:
+        """Whether the NVs have true weights (the QCQP NV driver; not SUMO)."""
+        return self.sumo is None and not len(self.sumo_stats) and (
+            self.scenario.nv_driver.model == "qcqp")
+
     def observations(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(t (K,), NV states (K, 3), ego states (K, 5)) at the sampling instants k dt of the
-        dense log: the true states the estimator observes without faults (the rows of
+        """(t (m,), NV states (K, m, 3), ego states (m, 5)) at the sampling instants k dt of
+        the dense log: the true states the estimators observe without faults (the rows of
         ``aimpc run --impute-csv``)."""
         dt = self.scenario.dt_s
         steps = np.arange(int(np.floor(self.t[-1] / dt + 1e-9)) + 1) * dt
         idx = np.array([int(np.argmin(np.abs(self.t - tk))) for tk in steps])
-        return self.t[idx].copy(), self.nv[idx].copy(), self.ego[idx].copy()
+        return self.t[idx].copy(), self.nv[:, idx].copy(), self.ego[idx].copy()
 
     def solve_time_ms(self) -> dict:
         return time_stats_ms(s.solve_time_s for s in self.steps if s.backend != "none")
@@ -96,209 +98,124 @@ class RunResult:
             counts[names.get(int(code), str(int(code))) if np.isfinite(code) else "none"] += 1
         return dict(counts)
 
-    def robustness_counts(self) -> dict:
-        """What faults were injected, and the NV controller's and the estimator's statuses."""
+    def nv_status_counts(self, i: int) -> dict[str, int]:
         names = dict(enumerate(NV_STATUS_NAMES))
         names.update(DRIVER_STATUS_NAMES)
-        out = {"faults_injected": faults_injected(self.steps),
-               "nv_status_counts": self._code_counts(self.nv_status, names)}
-        if self.method == "aimpc":
-            out["estimator_status_counts"] = self._code_counts(self.estimator_status,
-                                                                dict(enumerate(EST_STATUS_NAMES)))
-        return out
+        return self._code_counts(self.nv_status[i], names)
 
-    def to_json(self) -> dict:
-        if len(self.nvs):
-            return self._to_json_k()
-        m = self.metrics
-        # Per control step (the sampling instants): the dense log at t_k.
-        idx = [int(np.argmin(np.abs(self.t - s.t))) for s in self.steps]
-        traj = [{"t": round(float(self.t[i]), 6),
-                 "ego_s": float(self.ego[i, 0]), "ego_v": float(self.ego[i, 1]),
-                 "ego_a": float(self.ego[i, 2]), "ego_l": float(self.ego[i, 3]),
-                 "nv_s": float(self.nv[i, 0]), "nv_v": float(self.nv[i, 1]),
-                 "nv_a": float(self.nv[i, 2]),
-                 "u_a": float(self.steps[j].command[0]), "u_l": float(self.steps[j].command[1]),
-                 "status": self.steps[j].status}
-                for j, i in enumerate(idx)]
+    def estimator_status_counts(self, i: int) -> dict[str, int] | None:
+        if not len(self.estimator_status):
+            return None
+        return self._code_counts(self.estimator_status[i], dict(enumerate(EST_STATUS_NAMES)))
+
+    def weight_error(self, i: int) -> dict | None:
+        """NV ``i``'s weight error (:func:`metrics.weight_error`, the max-abs norm), or None
+        where the NV has no true weights (a driver other than the QCQP, SUMO) or the method
+        uses none (cv, ca)."""
+        if not len(self.alpha) or not self.true_weights:
+            return None
+        return weight_error(self.alpha[i], self.scenario.nvs[i].q)
+
+    def nv_json(self, i: int) -> dict:
+        """NV ``i``'s entry of ``to_json()["nvs"]``."""
+        m, spec = self.metrics, self.scenario.nvs[i]
+        safety = self.safety[i] if i < len(self.safety) else None
         return {
-            "scenario": self.scenario.name,
-            "method": self.method,
-            "nv_model": (self.scenario.nv_driver.model if self.sumo is None
-                         else f"sumo-{self.sumo['nv_model']}"),
-            "backend": ",".join(self.backends_used) or "none",
-            "merged": m.merged,
-            "merge_position": m.merge_position,
-            "merge_time_s": m.merge_time_s,
-            "ran_off_ramp": m.ran_off_ramp,
-            "collision": m.collision,
-            "min_gap_m": m.min_gap_m,
-            "nv_travel_m": m.nv_travel_m,
-            "nv_hindrance_m": m.nv_hindrance_m,
-            "nv_cost_increase": m.nv_cost_increase,
-            "ego_rms_jerk": m.ego_rms_jerk,
-            "ego_max_jerk": m.ego_max_jerk,
-            "safety": (safety_measures(self.scenario, self.t, self.ego, self.nv)
-                       if self.safety is None else self.safety).to_json(),
-            "alpha_history": [[float(t), *map(float, a)] for t, a in zip(self.alpha_t, self.alpha)],
+            "index": i + 1, "lane": spec.lane,
+            "travel_m": m.nv_travel_m[i],
+            "hindrance_m": None if m.nv_hindrance_m is None else m.nv_hindrance_m[i],
+            "cost_increase": None if m.nv_cost_increase is None else m.nv_cost_increase[i],
+            "safety": None if safety is None else safety.to_json(),
+            "alpha_history": ([[float(t), *map(float, a)]
+                               for t, a in zip(self.alpha_t, self.alpha[i])]
+                              if len(self.alpha) else []),
             # Does the MIQP predict the NV, and how far are its weights from the truth?
-            "nv_prediction_error": nv_prediction_error(self.steps, self.t, self.nv,
-                                                       self.scenario.dt_s),
-            # (only for the QCQP NV driver: other drivers have no weights to be compared with)
-            "weight_error": (weight_error(self.alpha, self.scenario.nv_mpc.q)
-                             if len(self.alpha) and self.scenario.nv_driver.model == "qcqp"
-                             else None),
-            "solve_time_ms": self.solve_time_ms(),
-            "solver_status_counts": self.status_counts(),
-            "steps": len(self.steps),
-            **self.robustness_counts(),
-            **({} if self.sumo is None else {"sumo": self.sumo}),
-            "trajectory": traj,
+            "nv_prediction_error": nv_prediction_error(self.steps, self.t, self.nv[i],
+                                                       self.scenario.dt_s, nv_index=i),
+            "weight_error": self.weight_error(i),
+            "nv_status_counts": self.nv_status_counts(i),
+            "estimator_status_counts": self.estimator_status_counts(i),
         }
 
-
-    def _to_json_k(self) -> dict:
-        """:meth:`to_json` for K NVs: the same keys, per-NV values as lists (NV 1 first), plus
-        ``n_nv``, ``nv_lanes``, ``merge_slot``, ``merge_gap`` and ``nv_collision``."""
-        m, sc, K = self.metrics, self.scenario, len(self.nvs)
-        specs = sc.nv_specs()
+    def to_json(self) -> dict:
+        """The run as one JSON object (schema :data:`JSON_SCHEMA`, docs/json.md): aggregates
+        over the NVs at the top, each NV's details in ``nvs`` (NV 1 first)."""
+        m = self.metrics
         idx = [int(np.argmin(np.abs(self.t - s.t))) for s in self.steps]
         traj = [{"t": round(float(self.t[i]), 6),
                  "ego_s": float(self.ego[i, 0]), "ego_v": float(self.ego[i, 1]),
                  "ego_a": float(self.ego[i, 2]), "ego_l": float(self.ego[i, 3]),
-                 "nv_s": [float(x) for x in self.nvs[:, i, 0]],
-                 "nv_v": [float(x) for x in self.nvs[:, i, 1]],
-                 "nv_a": [float(x) for x in self.nvs[:, i, 2]],
+                 "nv_s": [float(x) for x in self.nv[:, i, 0]],
+                 "nv_v": [float(x) for x in self.nv[:, i, 1]],
+                 "nv_a": [float(x) for x in self.nv[:, i, 2]],
                  "u_a": float(self.steps[j].command[0]), "u_l": float(self.steps[j].command[1]),
                  "status": self.steps[j].status}
                 for j, i in enumerate(idx)]
-        names = dict(enumerate(NV_STATUS_NAMES))
-        alpha_t = self.alpha_t
         return {
-            "scenario": sc.name, "method": self.method, "nv_model": sc.nv_driver.model,
-            "n_nv": K, "nv_lanes": [n.lane for n in specs],
-            "backend": ",".join(self.backends_used) or "none",
+            "schema": JSON_SCHEMA,
+            "scenario": self.scenario.name, "method": self.method, "nv_model": self.nv_model,
+            "n_nv": self.n_nv, "backend": ",".join(self.backends_used) or "none",
             "merged": m.merged, "merge_position": m.merge_position,
             "merge_slot": m.merge_slot, "merge_gap": m.merge_gap,
             "merge_time_s": m.merge_time_s, "ran_off_ramp": m.ran_off_ramp,
             "collision": m.collision, "nv_collision": m.nv_collision, "min_gap_m": m.min_gap_m,
-            "nv_travel_m": list(m.nv_travel_m),
-            "nv_hindrance_m": None if m.nv_hindrance_m is None else list(m.nv_hindrance_m),
-            "nv_cost_increase": (None if m.nv_cost_increase is None
-                                 else list(m.nv_cost_increase)),
             "ego_rms_jerk": m.ego_rms_jerk, "ego_max_jerk": m.ego_max_jerk,
-            "safety": [safety_measures(sc, self.t, self.ego, self.nvs[i]).to_json()
-                       if specs[i].lane == sc.road.nv_lane else None for i in range(K)],
-            "alpha_history": [[float(t), *map(float, self.alphas[:, j].reshape(-1))]
-                              for j, t in enumerate(alpha_t)] if len(self.alphas) else [],
-            "nv_prediction_error": [nv_prediction_error(self.steps, self.t, self.nvs[i],
-                                                        sc.dt_s, nv_index=i) for i in range(K)],
-            "weight_error": ([weight_error(self.alphas[i], specs[i].q) for i in range(K)]
-                             if len(self.alphas) and self.alphas.shape[1] else None),
             "solve_time_ms": self.solve_time_ms(),
             "solver_status_counts": self.status_counts(),
             "steps": len(self.steps),
             "faults_injected": faults_injected(self.steps),
-            "nv_status_counts": [self._code_counts(st, names) for st in self.nv_statuses],
-            **({"estimator_status_counts": [
-                self._code_counts(st, dict(enumerate(EST_STATUS_NAMES)))
-                for st in self.estimator_statuses]} if self.method == "aimpc" else {}),
+            **({} if self.sumo is None else {"sumo": self.sumo}),
+            "nvs": [self.nv_json(i) for i in range(self.n_nv)],
             "trajectory": traj,
         }
 
 
-#: (travel, stage cost) of the undisturbed NV per scenario: a pure cache (the run is a function
-#: of the frozen Scenario, plus the replayed file's bytes for ``nv_driver.model: replay``).
-_FREE_NV_CACHE: dict[tuple[str, str], tuple[float, float]] = {}
+#: ((travel per NV), (own stage cost per NV or None)) of the undisturbed NVs per scenario: a
+#: pure cache (the run is a function of the frozen Scenario and the NV source, plus the
+#: replayed file's bytes for ``nv_driver.model: replay``).
+_FREE_NV_CACHE: dict[tuple, tuple[tuple, tuple]] = {}
 
 
-def _free_nv_key(scenario: Scenario) -> tuple[str, str]:
-    """The cache key: the Scenario's full repr and, for a replay, a hash of the file it reads
-    (the same path may hold another recording later)."""
+def _free_nv_key(scenario: Scenario, sumo: SumoNv | None) -> tuple:
+    """The cache key: the Scenario's full repr, the SUMO model and, for a replay, a hash of
+    the file it reads (the same path may hold another recording later)."""
     content = ""
     if scenario.nv_driver.model == "replay":
         try:
             content = hashlib.sha256(Path(scenario.nv_driver.replay_csv).read_bytes()).hexdigest()
         except OSError:
             content = "unreadable"  # the run itself reports the error
-    return repr(scenario), content
+    return repr(scenario), None if sumo is None else sumo.nv_model, content
 
 
-def _free_nv(scenario: Scenario) -> tuple[float, float]:
-    """(travel, own stage cost) of the scenario's NV driving undisturbed (the ego out of its
-    keep-out zone)."""
-    key = _free_nv_key(scenario)
+def free_nv_values(scenario: Scenario, logs, context, sumo: SumoNv | None = None
+                   ) -> tuple[tuple, tuple]:
+    """((travel per NV), (own stage cost per NV)) from the undisturbed NVs' logs in
+    ``context``.  The stage cost is the QCQP NV's own; other drivers have none (None)."""
+    travel, cost = [], []
+    qcqp = sumo is None and scenario.nv_driver.model == "qcqp"
+    for i, lg in enumerate(logs):
+        log = lg.FindLog(context)
+        data = log.data()
+        travel.append(float(data[0, -1] - data[0, 0]))
+        cost.append(nv_stage_cost(scenario, log.sample_times(), data.T, i) if qcqp else None)
+    return tuple(travel), tuple(cost)
+
+
+def free_nvs(scenario: Scenario, sumo: SumoNv | None = None) -> tuple[tuple, tuple]:
+    """:func:`free_nv_values` of the scenario's NVs driving undisturbed (the ego out of their
+    keep-out zones; SUMO: no ego in the network), cached per scenario."""
+    key = _free_nv_key(scenario, sumo)
     if key not in _FREE_NV_CACHE:
-        _FREE_NV_CACHE[key] = _simulate_free_nv(scenario)
-    return _FREE_NV_CACHE[key]
-
-
-def build_free_nvs(scenario: Scenario):
-    """The undisturbed-NVs diagram of a K-NV scenario: every NV plant and its controller
-    (followers still follow their leaders), the ego held far away.  Returns (diagram, loggers
-    (K, NV 1 first))."""
-    builder = DiagramBuilder()
-    x0 = initial_nv_states(scenario)
-    far = builder.AddSystem(ConstantVectorSource(_FAR_EGO))
-    plants, logs = [], []
-    for i in range(len(x0)):
-        nv = builder.AddSystem(NvPlant(scenario.vehicle, x0[i], name=f"nv_plant_{i + 1}",
-                                         exact=scenario.sim.exact_plants))
-        nvc = builder.AddSystem(NvQcqpController.from_scenario(
-            scenario, nv=i, name=f"nv_controller_{i + 1}"))
-        builder.Connect(far.get_output_port(0), nvc.GetInputPort("ego_state"))
-        builder.Connect(nv.GetOutputPort("state"), nvc.GetInputPort("nv_state"))
-        builder.Connect(nvc.GetOutputPort("u"), nv.GetInputPort("u"))
-        plants.append((nv, nvc))
-        logs.append(LogVectorOutput(nv.GetOutputPort("state"), builder, 0.05))
-    for i, lead in enumerate(scenario.nv_leaders()):
-        if lead >= 0:
-            builder.Connect(plants[lead][0].GetOutputPort("state"),
-                            plants[i][1].GetInputPort("leader_state"))
-    return builder.Build(), logs
-
-
-def free_nvs(scenario: Scenario) -> tuple[tuple, tuple]:
-    """((travel per NV), (own stage cost per NV)) of a K-NV scenario's NVs undisturbed."""
-    key = (repr(scenario), "K NVs")
-    if key not in _FREE_NV_CACHE:
-        diagram, logs = build_free_nvs(scenario)
+        diagram, _, logs, co = build_free_nvs(scenario, sumo)
         sim = make_simulator(diagram, scenario)
-        sim.AdvanceTo(scenario.sim.duration_s)
-        ctx = sim.get_context()
-        travel, cost = [], []
-        for i, lg in enumerate(logs):
-            log = lg.FindLog(ctx)
-            data = log.data()
-            travel.append(float(data[0, -1] - data[0, 0]))
-            cost.append(nv_stage_cost(scenario, log.sample_times(), data.T, i))
-        _FREE_NV_CACHE[key] = (tuple(travel), tuple(cost))
+        try:
+            sim.AdvanceTo(scenario.sim.duration_s)
+        finally:
+            if co is not None:
+                co.close()
+        _FREE_NV_CACHE[key] = free_nv_values(scenario, logs, sim.get_context(), sumo)
     return _FREE_NV_CACHE[key]
-
-
-def build_free_nv(scenario: Scenario):
-    """The undisturbed-NV diagram: the NV plant and its controller, the ego held far away.
-    Returns (diagram, nv_plant, logger)."""
-    builder = DiagramBuilder()
-    _, x_nv0 = initial_states(scenario)
-    nv = builder.AddSystem(NvPlant(scenario.vehicle, x_nv0,
-                                   exact=scenario.sim.exact_plants))
-    nvc = builder.AddSystem(nv_driver_system(scenario))
-    far = builder.AddSystem(ConstantVectorSource(_FAR_EGO))
-    builder.Connect(far.get_output_port(0), nvc.GetInputPort("ego_state"))
-    builder.Connect(nv.GetOutputPort("state"), nvc.GetInputPort("nv_state"))
-    builder.Connect(nvc.GetOutputPort("u"), nv.GetInputPort("u"))
-    log = LogVectorOutput(nv.GetOutputPort("state"), builder, 0.05)
-    return builder.Build(), nv, log
-
-
-def free_nv_from_log(scenario: Scenario, log) -> tuple[float, float]:
-    """(travel, own stage cost) from the undisturbed NV's log."""
-    data = log.data()
-    # The stage cost is the QCQP NV's own; other drivers have no such cost (None).
-    cost = (nv_stage_cost(scenario, log.sample_times(), data.T)
-            if scenario.nv_driver.model == "qcqp" else None)
-    return float(data[0, -1] - data[0, 0]), cost
 
 
 def make_simulator(diagram, scenario: Scenario) -> Simulator:
@@ -309,11 +226,51 @@ def make_simulator(diagram, scenario: Scenario) -> Simulator:
     return sim
 
 
-def _simulate_free_nv(scenario: Scenario) -> tuple[float, float]:
-    diagram, _, log = build_free_nv(scenario)
-    sim = make_simulator(diagram, scenario)
-    sim.AdvanceTo(scenario.sim.duration_s)
-    return free_nv_from_log(scenario, log.FindLog(sim.get_context()))
+def advance(sim: Simulator, scenario: Scenario, T: float, progress=None) -> None:
+    """Advance ``sim`` to ``T`` (``progress(t, T)`` after each sampling period, if given: the
+    same computation, the controllers' events already end an integration step there)."""
+    if not T > 0:
+        raise ValueError(f"duration {T!r} must be > 0 s")
+    if progress is None:
+        sim.AdvanceTo(T)
+        return
+    dt, k = scenario.dt_s, 1
+    while k * dt < T - 1e-9:
+        sim.AdvanceTo(k * dt)
+        progress(k * dt, T)
+        k += 1
+    sim.AdvanceTo(T)
+    progress(T, T)
+
+
+def run_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
+                    time_limit_s: float | None = None, duration_s: float | None = None,
+                    hindrance: bool = True, meshcat=None,
+                    realtime_rate: float | None = None, progress=None,
+                    sumo: SumoNv | None = None) -> RunResult:
+    """Build the diagram, run Drake's Simulator for the scenario's duration, compute metrics.
+
+    ``meshcat``: draw the run in this ``Meshcat`` (:mod:`aimpc_drake.viz.meshcat`);
+    ``realtime_rate``: the Simulator's target real-time rate (1.0 to watch it live);
+    ``progress``: a callable ``progress(t, T)`` called after each sampling period;
+    ``sumo``: NV 1 driven by SUMO (:func:`aimpc_drake.cosim.run_sumo` adds SUMO's own
+    measures).
+    """
+    T = scenario.sim.duration_s if duration_s is None else float(duration_s)
+    if not T > 0:
+        raise ValueError(f"duration {T!r} must be > 0 s")
+    loop = build_closed_loop(scenario, method, backend, time_limit_s, meshcat=meshcat,
+                             sumo=sumo)
+    sim = make_simulator(loop.diagram, scenario)
+    if realtime_rate is not None:
+        sim.set_target_realtime_rate(float(realtime_rate))
+    try:
+        sim.Initialize()
+        advance(sim, scenario, T, progress)
+    finally:
+        if loop.sumo is not None:
+            loop.sumo.close()
+    return collect_result(loop, sim.get_context(), T, hindrance)
 
 
 def _log(loop: ClosedLoop, context, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -321,120 +278,48 @@ def _log(loop: ClosedLoop, context, name: str) -> tuple[np.ndarray, np.ndarray]:
     return lg.sample_times().copy(), lg.data().T.copy()
 
 
-def run_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
-                    time_limit_s: float | None = None, duration_s: float | None = None,
-                    hindrance: bool = True, meshcat=None,
-                    realtime_rate: float | None = None, progress=None) -> RunResult:
-    """Build the diagram, run Drake's Simulator for the scenario's duration, compute metrics.
-
-    ``meshcat``: draw the run in this ``Meshcat`` (:mod:`aimpc_drake.viz.meshcat`);
-    ``realtime_rate``: the Simulator's target real-time rate (1.0 to watch it live);
-    ``progress``: a callable ``progress(t, T)`` called after each sampling period (the
-    Simulator then advances period by period, the same computation: the controllers' events
-    already end an integration step there).
-    """
-    loop = build_closed_loop(scenario, method, backend, time_limit_s, meshcat=meshcat)
-    sim = make_simulator(loop.diagram, scenario)
-    if realtime_rate is not None:
-        sim.set_target_realtime_rate(float(realtime_rate))
-    sim.Initialize()
-    T = scenario.sim.duration_s if duration_s is None else float(duration_s)
-    if not T > 0:
-        raise ValueError(f"duration {T!r} must be > 0 s")
-    if progress is None:
-        sim.AdvanceTo(T)
-    else:
-        dt, k = scenario.dt_s, 1
-        while k * dt < T - 1e-9:
-            sim.AdvanceTo(k * dt)
-            progress(k * dt, T)
-            k += 1
-        sim.AdvanceTo(T)
-        progress(T, T)
-    return collect_result(loop, sim.get_context(), scenario, method, T, hindrance)
-
-
-def collect_result(loop: ClosedLoop, ctx, scenario: Scenario, method: str, T: float,
-                   hindrance: bool = True, free: tuple[float, float] | None = None) -> RunResult:
+def collect_result(loop: ClosedLoop, ctx, T: float, hindrance: bool = True,
+                   free: tuple | None = None, scenario: Scenario | None = None) -> RunResult:
     """The :class:`RunResult` of a closed loop simulated to ``T`` in the root context ``ctx``
-    (``free``: the undisturbed NV's (travel, cost), computed here if None and ``hindrance``)."""
-    duration_s = None if T == scenario.sim.duration_s else T
-    if not single_nv_program(scenario):
-        return _collect_result_k(loop, ctx, scenario, method, T, hindrance, free)
+    (``free``: the undisturbed NVs' ((travel,), (cost,)), computed here if None and
+    ``hindrance``; ``scenario``: the one the context was set up for, default the loop's)."""
+    scenario = loop.scenario if scenario is None else scenario
+    method, K = loop.method, loop.n_nv
     t, ego = _log(loop, ctx, "ego")
-    _, nv = _log(loop, ctx, "nv")
     _, cmd = _log(loop, ctx, "command")
-    _, nv_u = _log(loop, ctx, "nv_u")
+    nvs = np.array([_log(loop, ctx, f"nv_{i + 1}")[1] for i in range(K)])
+    nv_u = np.array([_log(loop, ctx, f"nv_u_{i + 1}")[1][:, 0]
+                     if f"nv_u_{i + 1}" in loop.loggers else nvs[i, :, 2] for i in range(K)])
     steps = loop.step_records(ctx)
-    if free is None:
-        free = (None, None)
-        if hindrance:
-            free = _free_nv(scenario if duration_s is None
-                            else scenario.replace(sim={"duration_s": T}))
-    metrics = compute_metrics(scenario, t, ego, nv, cmd[:, 0], *free)
-    res = RunResult(scenario, method, metrics, t, ego, nv, cmd, nv_u[:, 0], steps,
-                    safety=safety_measures(scenario, t, ego, nv))
-    _, res.nv_status = _log(loop, ctx, "nv_status")
-    if loop.plans is not None:
-        ctrl = loop.ego_controller
-        ctrl_ctx = ctrl.GetMyContextFromRoot(ctx)
-        rec = loop.plans.assemble(loop.plans.GetMyContextFromRoot(ctx),
-                                  ctrl.GetOutputPort("ego_plan").Eval(ctrl_ctx),
-                                  ctrl.GetOutputPort("nv_plan").Eval(ctrl_ctx))
-        res.plan_t, res.plan_alpha, res.ego_plans, res.nv_plans = (rec.t, rec.alpha, rec.ego,
-                                                                  rec.nv)
-        _, fixed_alpha = parse_method(method, scenario)
-        if fixed_alpha is not None:  # nonadaptive, oracle, fixed:...: the weights it used
-            res.plan_alpha[:] = fixed_alpha
-    if method == "aimpc":
-        res.alpha_t, res.alpha = _log(loop, ctx, "alpha")
-        _, res.estimator_status = _log(loop, ctx, "estimator_status")
-    else:
-        # The weights the joint MIQP used (fixed) or none (cv/ca) at each step.
-        _, fixed = parse_method(method, scenario)
-        if fixed is not None:
-            res.alpha_t = np.array([s.t for s in steps])
-            res.alpha = np.tile(fixed, (len(steps), 1))
-    return res
-
-
-def _collect_result_k(loop: ClosedLoop, ctx, scenario: Scenario, method: str, T: float,
-                      hindrance: bool, free) -> RunResult:
-    """:func:`collect_result` of a K-NV loop (per-NV logs; see :class:`RunResult`)."""
-    K = scenario.n_nv
-    sfx = [""] + [f"_{i + 1}" for i in range(1, K)]
-    t, ego = _log(loop, ctx, "ego")
-    nvs = np.array([_log(loop, ctx, "nv" + x)[1] for x in sfx])
-    nv_us = np.array([_log(loop, ctx, "nv_u" + x)[1][:, 0] for x in sfx])
-    _, cmd = _log(loop, ctx, "command")
-    steps = loop.step_records(ctx)
+    sumo = None if loop.sumo is None else SumoNv(loop.sumo.nv_model)
     if free is None:
         free = (None, None)
         if hindrance:
             free = free_nvs(scenario if T == scenario.sim.duration_s
-                             else scenario.replace(sim={"duration_s": T}))
-    metrics = compute_metrics_k(scenario, t, ego, nvs, cmd[:, 0], *free)
-    res = RunResult(scenario, method, metrics, t, ego, nvs[0], cmd, nv_us[0], steps,
-                    nvs=nvs, nv_us=nv_us)
-    res.nv_statuses = tuple(_log(loop, ctx, "nv_status" + x)[1] for x in sfx)
-    res.nv_status = res.nv_statuses[0]
+                            else scenario.replace(sim={"duration_s": T}), sumo)
+    metrics = compute_metrics(scenario, t, ego, nvs, cmd[:, 0], *free)
+    safety = tuple(safety_measures(scenario, t, ego, nvs[i])
+                   if n.lane == scenario.road.nv_lane else None
+                   for i, n in enumerate(scenario.nvs))
+    res = RunResult(scenario, method, metrics, t, ego, cmd, nvs, nv_u, steps, safety=safety)
+    res.nv_status = np.array([_log(loop, ctx, f"nv_status_{i + 1}")[1] for i in range(K)])
+    if "sumo_stats" in loop.loggers:
+        res.sumo_stats = _log(loop, ctx, "sumo_stats")[1]
     ctrl = loop.ego_controller
     ctrl_ctx = ctrl.GetMyContextFromRoot(ctx)
     rec = loop.plans.assemble(loop.plans.GetMyContextFromRoot(ctx),
                               ctrl.GetOutputPort("ego_plan").Eval(ctrl_ctx),
                               ctrl.GetOutputPort("nv_plan").Eval(ctrl_ctx))
     res.plan_t, res.plan_alpha, res.ego_plans, res.nv_plans = rec.t, rec.alpha, rec.ego, rec.nv
-    weights = fixed_weights(method, scenario)
-    if weights is not None:
-        res.plan_alpha[:] = weights.reshape(-1)
-    if method == "aimpc":
-        logs = [_log(loop, ctx, "alpha" + x) for x in sfx]
+    if loop.estimators:
+        logs = [_log(loop, ctx, f"alpha_{i + 1}") for i in range(K)]
         res.alpha_t = logs[0][0]
-        res.alphas = np.array([a for _, a in logs])
-        res.estimator_statuses = tuple(_log(loop, ctx, "estimator_status" + x)[1] for x in sfx)
-        res.alpha, res.estimator_status = res.alphas[0], res.estimator_statuses[0]
-    elif weights is not None:
+        res.alpha = np.array([a for _, a in logs])
+        res.estimator_status = np.array([_log(loop, ctx, f"estimator_status_{i + 1}")[1]
+                                         for i in range(K)])
+    elif ctrl.nv_weights is not None:  # the weights of a fixed-weight method, every step
         res.alpha_t = np.array([s.t for s in steps])
-        res.alphas = np.repeat(weights[:, None, :], len(steps), axis=1)
-        res.alpha = res.alphas[0]
+        res.alpha = np.repeat(np.asarray(ctrl.nv_weights, float)[:, None, :], len(steps),
+                              axis=1)
     return res
+

@@ -82,19 +82,20 @@ def one_run(sc, label: str, backend: str) -> dict:
         r = run_closed_loop(sc, method, backend=backend, time_limit_s=5.0)
     js = r.to_json()
     m = r.metrics
-    pe = js["nv_prediction_error"]
-    return {"scenario": sc.name, "method": label, "q": list(sc.nv_mpc.q),
-            "ego_v0": sc.initial.ego_v0_m_s, "nv_v0": sc.initial.nv_v0_m_s,
-            "offset": sc.initial.nv_offset_m,
+    nv = js["nvs"][0]    # one NV in these studies
+    pe = nv["nv_prediction_error"]
+    return {"scenario": sc.name, "method": label, "q": list(sc.nvs[0].q),
+            "ego_v0": sc.initial.ego_v0_m_s, "nv_v0": sc.nvs[0].v0_m_s,
+            "offset": sc.nvs[0].offset_m,
             "outcome": outcome(m), "merge_time_s": m.merge_time_s,
             "rms_jerk": m.ego_rms_jerk, "max_jerk": m.ego_max_jerk,
-            "hindrance_m": m.nv_hindrance_m, "nv_cost_increase": m.nv_cost_increase,
+            "hindrance_m": nv["hindrance_m"], "nv_cost_increase": nv["cost_increase"],
             "min_gap_m": m.min_gap_m,
             "pred_pos": {h: pe[h]["position_m"]["mean_abs"] for h in pe},
             "pred_speed": {h: pe[h]["speed_m_s"]["mean_abs"] for h in pe},
-            "weight_error_mean": (js["weight_error"] or {}).get("mean"),
+            "weight_error_mean": (nv["weight_error"] or {}).get("mean"),
             "status_counts": js["solver_status_counts"],
-            "estimator_status_counts": js.get("estimator_status_counts"),
+            "estimator_status_counts": nv["estimator_status_counts"],
             "wall_s": time.perf_counter() - t0}
 
 

@@ -28,7 +28,7 @@ def main(argv=None) -> int:
     b_times, d_times = [], []
     for study in "ABC":
         sc = load_scenario(study)
-        m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, "joint")
+        m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nvs[0].v_ref, "joint")
         for inst in record_instances(study, steps=20)[:2]:
             upd = m.update(**inst)
             with contextlib.redirect_stdout(io.StringIO()):

@@ -107,7 +107,7 @@ def cmd_run(args):
                 if (name, ep) in done:
                     continue
                 lanes = CONFIGS[name]
-                m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, [sc.nv_v_ref] * len(lanes),
+                m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, [sc.nvs[0].v_ref] * len(lanes),
                               "joint", nv_lanes=lanes)
                 rng = np.random.default_rng([SEED, ep, len(lanes), sum(lanes)])
                 insts = rollout(m, rng, STEPS, NV_NOISE)
@@ -232,7 +232,7 @@ def cmd_retime(args):
         if not rs:
             continue
         lanes = CONFIGS[name]
-        m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, [sc.nv_v_ref] * len(lanes), "joint",
+        m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, [sc.nvs[0].v_ref] * len(lanes), "joint",
                       nv_lanes=lanes)
         handler = StructuredMergeBnb(m)
         wall, cpu, same = [], [], 0

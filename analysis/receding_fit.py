@@ -29,14 +29,14 @@ from aimpc_drake.simulate import run_closed_loop
 
 def study(name: str, method: str, backend: str) -> dict:
     sc = load_scenario(name)
-    veh, dt, v_ref, q = sc.vehicle, sc.dt_s, sc.nv_v_ref, np.asarray(sc.nv_mpc.q)
+    veh, dt, v_ref, q = sc.vehicle, sc.dt_s, sc.nvs[0].v_ref, np.asarray(sc.nvs[0].q)
     ko = (sc.nv_mpc.ellipse_a_m, sc.nv_mpc.ellipse_b_lanes)
     run = run_closed_loop(sc, method, backend=backend)
     idx = [int(np.argmin(np.abs(run.t - s.t))) for s in run.steps] + [len(run.t) - 1]
-    t, X, E = run.t[idx], run.nv[idx], run.ego[idx]
+    t, X, E = run.t[idx], run.nv[0][idx], run.ego[idx]
     s_ref0 = float(X[0, 0] - v_ref * t[0])
     out = {"scenario": name, "method": method, "truth": q.tolist(),
-           "nv_status_counts": run.robustness_counts()["nv_status_counts"]}
+           "nv_status_counts": run.nv_status_counts(0)}
     t0 = time.perf_counter()
     f = impute_receding(X, t, veh, dt, v_ref, s_ref0, E, T=sc.nv_mpc.T, keepout=ko)
     out["receding_full"] = {"alpha": f.alpha.tolist(), "err": float(np.max(np.abs(f.alpha - q))),

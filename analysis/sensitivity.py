@@ -70,14 +70,14 @@ def main(argv=None) -> int:
                 sc = base.replace(initial={
                     "nv_offset_m": float(off),
                     "ego_v0_m_s": base.initial.ego_v0_m_s + de,
-                    "nv_v0_m_s": base.initial.nv_v0_m_s + dn})
+                    "nv_v0_m_s": base.nvs[0].v0_m_s + dn})
                 with contextlib.redirect_stdout(io.StringIO()):
                     r = run_closed_loop(sc, method, backend=args.backend, time_limit_s=5.0)
                 m = r.metrics
                 records.append({"offset": float(off), "dv_ego": de, "dv_nv": dn,
-                                "outcome": outcome(m), "hindrance": m.nv_hindrance_m,
+                                "outcome": outcome(m), "hindrance": m.nv_hindrance_m[0],
                                 "rms_jerk": m.ego_rms_jerk,
-                                "nv_cost_increase": m.nv_cost_increase,
+                                "nv_cost_increase": m.nv_cost_increase[0],
                                 "collision": m.collision,
                                 "status_counts": r.status_counts()})
             counts = Counter(rec["outcome"] for rec in records)

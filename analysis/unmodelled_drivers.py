@@ -37,7 +37,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from aimpc_drake.diagram import initial_states, nv_driver_system
+from aimpc_drake.diagram import FAR_EGO, initial_nv_states, nv_driver_system
 from aimpc_drake.params import load_scenario
 from aimpc_drake.simulate import run_closed_loop
 from aimpc_drake.systems.nv_plant import NvPlant
@@ -55,7 +55,6 @@ PAPER_ROWS = [("A", "cv"), ("A", "ca"), ("A", "aimpc"), ("B", "nonadaptive"), ("
               ("C", "nonadaptive"), ("C", "aimpc")]
 METHODS = ("aimpc", "nonadaptive", "cv")
 SETTLE_TOL = 0.05
-FAR_EGO = np.array([-1e4, 0.0, 0.0, -10.0, 0.0])
 
 
 def record_replay(study: str, out: Path, duration_s: float) -> Path:
@@ -69,7 +68,7 @@ def record_replay(study: str, out: Path, duration_s: float) -> Path:
         source = "sumo-krauss"
     else:
         sc_idm = sc.replace(nv_driver={"model": "idm"})
-        _, x_nv0 = initial_states(sc_idm)
+        x_nv0 = initial_nv_states(sc_idm)[0]
         plant = builder.AddSystem(NvPlant(sc.vehicle, x_nv0))
         drv = builder.AddSystem(nv_driver_system(sc_idm))
         far = builder.AddSystem(ConstantVectorSource(FAR_EGO))
@@ -114,17 +113,20 @@ def record(run, study: str, driver: str, offset: float, wall_s: float) -> dict:
            "outcome": ("collision" if m.collision else m.merge_position if m.merged
                        else "unable"),
            "collision": m.collision, "merged": m.merged, "min_gap_m": m.min_gap_m,
-           "nv_hindrance_m": m.nv_hindrance_m, "nv_cost_increase": m.nv_cost_increase,
+           "nv_hindrance_m": None if m.nv_hindrance_m is None else m.nv_hindrance_m[0],
+           "nv_cost_increase": (None if m.nv_cost_increase is None
+                                else m.nv_cost_increase[0]),
            "ego_rms_jerk": m.ego_rms_jerk, "ego_max_jerk": m.ego_max_jerk,
-           "safety": js["safety"], "solver_status_counts": js["solver_status_counts"],
+           "safety": js["nvs"][0]["safety"],
+           "solver_status_counts": js["solver_status_counts"],
            "wall_s": wall_s}
     if "sumo" in js:
         rec["sumo_collisions"] = js["sumo"]["collisions"]
         rec["sumo_ssm"] = js["sumo"]["ssm"]
     if run.method == "aimpc" and len(run.alpha):
-        rec["alpha_final"] = [float(x) for x in run.alpha[-1]]
-        rec["alpha_settle_s"] = settle_time(run.alpha_t, run.alpha)
-        rec["estimator_status_counts"] = js.get("estimator_status_counts", {})
+        rec["alpha_final"] = [float(x) for x in run.alpha[0][-1]]
+        rec["alpha_settle_s"] = settle_time(run.alpha_t, run.alpha[0])
+        rec["estimator_status_counts"] = js["nvs"][0]["estimator_status_counts"] or {}
     return rec
 
 

@@ -46,12 +46,10 @@ ego_mpc:
 nv_mpc:
   dt_s: 0.4  # paper
   T: 3  # NV horizon (1.2 s); paper
-  q: [0.3333333333333333, 0.3333333333333333, 0.3333333333333333]  # (q_s, q_v, q_a), scenario-specific
-  v_ref_m_s: 16.0  # NV reference speed [m/s]: the same schedule speed, so an NV's nature shows in how it accelerates towards it; None: its initial speed
   ellipse_a_m: 12.0  # semi-major axis a [m]: L + gap + 4.5 m (0.75 s at 16 m/s), beyond the ego's planned gap, so a close cut-in makes the NV react
   ellipse_b_lanes: 0.8  # semi-minor axis b in lane units; open: < 1 so a car in the next lane (|dl| = 1) is outside, > 0.5 so a straddler is inside
   ego_slack_weight: 10000.0  # soft keep-out penalty, only used if the hard QCQP fails; also the exact L1 penalty of the leader-following rows
-  follow_gap_m: 3.0  # [m] a follower NV keeps its centre L + this behind its leader's projection (K NVs, issue 11): the ego's own gap_m, so the joint MIQP predicts the same rule
+  follow_gap_m: 3.0  # [m] a follower NV keeps its centre L + this behind its leader's projection: the ego's own gap_m, so the joint MIQP predicts the same rule
 estimator:
   r: 3  # observation window (1.2 s); paper
   alpha0: [0.3333333333333333, 0.3333333333333333, 0.3333333333333333]  # initial estimate; paper Figs.
@@ -59,10 +57,8 @@ estimator:
   high_residual: 'keep'  # high-residual windows: keep the fit (open; chosen on the attribution study)
   discount: 0.25  # fraction of the step taken on a high-residual window (open)
 initial:
-  ego_v0_m_s: 10.0
-  nv_v0_m_s: 12.0
-  ego_s0_m: 0.0
-  nv_offset_m: 0.0  # NV start minus ego start; open: side by side (ambiguous case)
+  ego_v0_m_s: 10.0  # [m/s] the paper's studies start the ego at 10-11 m/s
+  ego_s0_m: 0.0  # [m] the origin of s
 sim:
   duration_s: 8.0  # paper Table "Simulation parameters"
   exact_plants: true  # plants move by the exact flow of their linear model under the held command (no integrator, systems/linear_plant.py): the plant is the MPC's ZOH model to round-off, and a closed loop costs ~40 % less; False integrates xdot = Ax + Bu (the paper's continuous plant) at integrator_accuracy
@@ -91,6 +87,12 @@ sumo:
   nv_decel_m_s2: 4.5  # [m/s^2] NV comfortable deceleration (Krauss); SUMO's default
   nv_min_gap_m: 2.5  # [m] NV standstill gap (Krauss); SUMO's default
   ssm_range_m: 100.0  # [m] SSM device detection range; covers every encounter here
+nvs:  # the K NVs, NV 1 first (one here); a lane's NVs front to back
+  - lane: 1  # 1 = right main lane (the ego's target), 2 = left main lane
+    offset_m: 0.0  # [m] start minus the ego's start; open: side by side (the ambiguous case)
+    v0_m_s: 12.0  # [m/s] initial speed; the paper's studies start the NV at 10-12 m/s
+    q: [0.3333333333333333, 0.3333333333333333, 0.3333333333333333]  # true weights (q_s, q_v, q_a) of its QCQP, scenario-specific
+    v_ref_m_s: 16.0  # [m/s] reference speed: the ego's schedule speed, so an NV's nature shows in how it accelerates towards it; None: v0
 faults:  # off by default; KIND: {rate: probability per MPC step, seed: int}
   solver_fail: {rate: 0.0, seed: 0}
   solver_none: {rate: 0.0, seed: 0}

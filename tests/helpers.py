@@ -54,3 +54,23 @@ def run_system(system, inputs: dict, t_end: float = 0.0):
     sim.Initialize()
     sim.AdvanceTo(t_end)
     return ctx
+
+
+def k1(kwargs: dict) -> dict:
+    """``JointMiqp.update`` arguments of one NV in the per-NV shapes the program takes:
+    ``x_nv`` and ``alpha`` (1, 3), ``nv_s_ref0`` (1,)."""
+    out = dict(kwargs)
+    for key in ("x_nv", "alpha"):
+        if out.get(key) is not None:
+            out[key] = np.asarray(out[key], float).reshape(-1, 3)
+    if out.get("nv_s_ref0") is not None:
+        out["nv_s_ref0"] = np.atleast_1d(np.asarray(out["nv_s_ref0"], float))
+    return out
+
+
+def update1(m, *args, **kwargs):
+    """``m.update(*args, **kwargs)`` with one NV's arguments given in their own shapes
+    (:func:`k1`)."""
+    import inspect
+    bound = inspect.signature(m.update).bind(*args, **kwargs)
+    return m.update(**k1(dict(bound.arguments)))

@@ -27,14 +27,14 @@ def windows():
                               duration_s=4.0, hindrance=False)
         idx = [int(np.argmin(np.abs(run.t - (3 + k) * sc.dt_s)))
                for k in range(sc.estimator.r + 1)]
-        out.append((sc, run.nv[idx], run.t[idx], run.ego[idx]))
+        out.append((sc, run.nv[0][idx], run.t[idx], run.ego[idx]))
     return out
 
 
 def _fit(sc, nv, t, ego):
     dt = sc.dt_s
-    s_ref0 = float(nv[0, 0] - sc.nv_v_ref * t[0])
-    return imputation.impute_weights(nv, t, sc.vehicle, dt, sc.nv_v_ref, s_ref0, ego,
+    s_ref0 = float(nv[0, 0] - sc.nvs[0].v_ref * t[0])
+    return imputation.impute_weights(nv, t, sc.vehicle, dt, sc.nvs[0].v_ref, s_ref0, ego,
                                      keepout=(sc.nv_mpc.ellipse_a_m, sc.nv_mpc.ellipse_b_lanes),
                                      nv_lane=sc.road.nv_lane)
 
@@ -69,19 +69,20 @@ def test_free_nv_cache_is_keyed_by_the_whole_scenario_and_the_replayed_file(tmp_
                                                                             monkeypatch):
     monkeypatch.setattr(simulate, "_FREE_NV_CACHE", {})
     short = A.replace(sim={"duration_s": 2.0})
-    cached = simulate._free_nv(short)
-    assert cached == simulate._simulate_free_nv(short)
-    faster = short.replace(initial={"nv_v0_m_s": short.initial.nv_v0_m_s + 2.0})
-    assert simulate._free_nv(faster)[0] > cached[0]
+    cached = simulate.free_nvs(short)
+    monkeypatch.setattr(simulate, "_FREE_NV_CACHE", {})
+    assert cached == simulate.free_nvs(short)
+    faster = short.replace(initial={"nv_v0_m_s": short.nvs[0].v0_m_s + 2.0})
+    assert simulate.free_nvs(faster)[0][0] > cached[0][0]
     # Same path, new recording: a new entry, not the old travel.
     path = tmp_path / "nv.csv"
     rows = lambda v: "t,s,v,a\n" + "".join(f"{k * 0.1:.1f},{v * k * 0.1:.6f},{v},0\n"  # noqa: E731
                                            for k in range(30))
     path.write_text(rows(10.0))
     replay = short.replace(nv_driver={"model": "replay", "replay_csv": str(path)})
-    slow = simulate._free_nv(replay)
+    slow = simulate.free_nvs(replay)[0]
     path.write_text(rows(14.0))
-    fast = simulate._free_nv(replay)
+    fast = simulate.free_nvs(replay)[0]
     assert fast[0] == pytest.approx(slow[0] * 1.4, rel=0.05)
 
 

@@ -42,7 +42,7 @@ def test_lane_command_is_integer_and_ego_never_straddles_beside_nv(run):
     ul = run.command[:, 1]
     assert set(np.unique(ul)) <= {0.0, 1.0}
     # Straddling the lane line next to the NV for long is what the chattering prototype did.
-    beside = (np.abs(run.ego[:, 0] - run.nv[:, 0]) < SC.vehicle.length_m)
+    beside = (np.abs(run.ego[:, 0] - run.nv[0][:, 0]) < SC.vehicle.length_m)
     straddle = (run.ego[:, 3] > 0.3) & (run.ego[:, 3] < 0.7)
     assert np.count_nonzero(beside & straddle) == 0
 
@@ -54,11 +54,11 @@ def test_metrics_detect_a_collision():
     ego[:, 3] = np.linspace(0, 1, 11)
     nv = np.zeros((11, 3))
     nv[:, 0] = 10 * t + 1.0
-    m = compute_metrics(SC, t, ego, nv, np.zeros(11), nv_free_travel_m=12.0)
+    m = compute_metrics(SC, t, ego, nv[None], np.zeros(11), nv_free_travel_m=(12.0,))
     assert m.collision
-    assert m.nv_hindrance_m == pytest.approx(2.0)
+    assert m.nv_hindrance_m == pytest.approx((2.0,))
     nv[:, 0] += 20
-    m = compute_metrics(SC, t, ego, nv, np.zeros(11), nv_free_travel_m=None)
+    m = compute_metrics(SC, t, ego, nv[None], np.zeros(11), nv_free_travel_m=None)
     assert not m.collision and m.merged and m.merge_position == "behind"
 
 
@@ -91,7 +91,7 @@ def test_nv_cost_increase_is_the_nvs_own_cost_against_the_free_run():
     from aimpc_drake.metrics import nv_stage_cost
 
     sc = load_scenario("C")  # q = (0, 0.5, 0.5), v_ref 16
-    v_ref, dt = sc.nv_v_ref, sc.dt_s
+    v_ref, dt = sc.nvs[0].v_ref, sc.dt_s
     t = np.arange(0, 8.0 + 1e-9, 0.05)
     on_ref = np.column_stack([3.0 + v_ref * t, np.full_like(t, v_ref), np.zeros_like(t)])
     assert nv_stage_cost(sc, t, on_ref) == pytest.approx(0.0, abs=1e-9)
@@ -102,7 +102,7 @@ def test_nv_cost_increase_is_the_nvs_own_cost_against_the_free_run():
     assert nv_stage_cost(sc, t, slow) == pytest.approx(K * (0.5 * 4.0 + 0.5 * 1.0))
     ego = np.zeros((t.size, 5))
     ego[:, 0] = -100.0
-    m = compute_metrics(sc, t, ego, slow, np.zeros(t.size), nv_free_travel_m=None,
-                        nv_free_cost=0.0)
-    assert m.nv_cost_increase == pytest.approx(K * 2.5)
-    assert compute_metrics(sc, t, ego, slow, np.zeros(t.size), None).nv_cost_increase is None
+    m = compute_metrics(sc, t, ego, slow[None], np.zeros(t.size), nv_free_travel_m=None,
+                        nv_free_cost=(0.0,))
+    assert m.nv_cost_increase == pytest.approx((K * 2.5,))
+    assert compute_metrics(sc, t, ego, slow[None], np.zeros(t.size), None).nv_cost_increase is None

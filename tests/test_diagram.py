@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from aimpc_drake.diagram import build_closed_loop, initial_states
+from aimpc_drake.diagram import build_closed_loop, initial_ego_state, initial_nv_states
 from aimpc_drake.params import load_scenario
 from aimpc_drake.simulate import run_closed_loop
 
@@ -20,9 +20,9 @@ def _new_sim(loop, nv_offset_m):
     """A simulator on its own context whose NV starts ``nv_offset_m`` ahead of the default."""
     sim = Simulator(loop.diagram, loop.diagram.CreateDefaultContext())
     ctx = sim.get_mutable_context()
-    x = loop.nv_plant.get_state(ctx)
+    x = loop.nv_plants[0].get_state(ctx)
     x[0] += nv_offset_m
-    loop.nv_plant.set_state(ctx, x)
+    loop.nv_plants[0].set_state(ctx, x)
     sim.Initialize()
     return sim
 
@@ -42,7 +42,7 @@ def _advance(sims, t_end):
 def _trace(loop, sim):
     ctx = sim.get_context()
     return tuple(loop.loggers[name].FindLog(ctx).data().copy()
-                 for name in ("ego", "nv", "command", "solver_stats"))
+                 for name in ("ego", "nv_1", "command", "solver_stats"))
 
 
 @pytest.mark.parametrize("method", ["aimpc", "nonadaptive"])
@@ -70,7 +70,7 @@ def test_two_contexts_interleaved_equal_separate_runs(method):
 def test_built_once_rerun_from_new_initial_states_equals_a_fresh_build():
     """``ClosedLoop.set_initial_states`` on a new context of one diagram gives the run a diagram
     built for those initial states gives (what a sweep needs)."""
-    other = SC.replace(initial={"nv_offset_m": SC.initial.nv_offset_m - 6.0,
+    other = SC.replace(initial={"nv_offset_m": SC.nvs[0].offset_m - 6.0,
                                 "ego_v0_m_s": SC.initial.ego_v0_m_s + 1.0})
     fresh = build_closed_loop(other, "nonadaptive", TEST_BACKEND)
     sim = Simulator(fresh.diagram)
@@ -80,7 +80,8 @@ def test_built_once_rerun_from_new_initial_states_equals_a_fresh_build():
     first = Simulator(loop.diagram)  # one run from the default states first
     _advance([first], T_END)
     sim = Simulator(loop.diagram, loop.diagram.CreateDefaultContext())
-    loop.set_initial_states(sim.get_mutable_context(), *initial_states(other))
+    loop.set_initial_states(sim.get_mutable_context(), initial_ego_state(other),
+                            initial_nv_states(other))
     _advance([sim], T_END)
     got = _trace(loop, sim)
     for g, w in zip(got[:3], want[:3]):

@@ -17,7 +17,7 @@ from aimpc_drake.solvers import solve
 from aimpc_drake.solvers.faulty import faulty_solve
 from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
 
-from tests.helpers import TEST_BACKEND, assert_ego_admissible
+from tests.helpers import update1, TEST_BACKEND, assert_ego_admissible
 
 SC = load_scenario("A")
 DURATION_S = 3.0
@@ -103,7 +103,7 @@ def test_dropped_observation_uses_the_prediction_then_stops():
         else:
             assert s.status not in ("predicted_nv", "bad_input")
     # The estimator did not enter the dropped samples.
-    est = run.estimator_status[:, 0]
+    est = run.estimator_status[0][:, 0]
     assert np.count_nonzero(est == 4) == sum("obs_drop" in s.faults for s in run.steps)
 
 
@@ -120,8 +120,8 @@ def test_same_seed_same_run_other_seed_other_schedule():
 
 
 def test_faulty_solve_semantics():
-    m = JointMiqp(SC.vehicle, SC.road, SC.ego_mpc, SC.nv_v_ref, "cv")
-    upd = m.update(0.0, np.array([0, 10, 0, 0, 0.0]), np.array([0, 12, 0.0]), 0,
+    m = JointMiqp.from_scenario(SC, "cv")
+    upd = update1(m, 0.0, np.array([0, 10, 0, 0, 0.0]), np.array([0, 12, 0.0]), 0,
                    np.full(3, 1 / 3), 0.0, 0.0)
     kw = dict(backend=TEST_BACKEND, structured=StructuredMergeBnb(m).bound(upd))
 
@@ -170,16 +170,16 @@ def test_cli_fault_options_show_in_json(capsys):
     assert d["faults_injected"] == {"solver_fail": 5, "obs_noise": 5}
     assert d["solver_status_counts"] == {"fallback_safe_stop": 5}
     assert d["collision"] is False
-    assert set(d["nv_status_counts"]) <= {"optimal", "soft_keepout", "fallback"}
-    assert sum(d["estimator_status_counts"].values()) >= 5  # logged at 0, 0.4, ..., 2.0
+    assert set(d["nvs"][0]["nv_status_counts"]) <= {"optimal", "soft_keepout", "fallback"}
+    assert sum(d["nvs"][0]["estimator_status_counts"].values()) >= 5  # logged at 0, 0.4, ..., 2.0
 
 
 def test_no_faults_no_fault_system():
     from aimpc_drake.diagram import build_closed_loop
 
     names = {s.get_name() for s in build_closed_loop(SC, "aimpc").diagram.GetSystems()}
-    assert "nv_observation_faults" not in names
+    assert "nv_observation_faults_1" not in names
     for kind in OBS_KINDS:
         names = {s.get_name() for s in build_closed_loop(with_faults(SC, kind, 0.2),
                                                           "aimpc").diagram.GetSystems()}
-        assert "nv_observation_faults" in names
+        assert "nv_observation_faults_1" in names

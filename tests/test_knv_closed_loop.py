@@ -44,10 +44,10 @@ def test_aimpc_merges_without_collision(runs, name):
     L = sc.vehicle.length_m
     for i, j in enumerate(sc.nv_leaders()):
         if j >= 0:
-            assert np.min(run.nvs[j, :, 0] - run.nvs[i, :, 0]) > L
+            assert np.min(run.nv[j, :, 0] - run.nv[i, :, 0]) > L
     assert np.max(run.ego[:, 3]) < 1.5
     # The per-NV logs start where the scenario puts the NVs.
-    for spec, x in zip(sc.nv_specs(), run.nvs):
+    for spec, x in zip(sc.nvs, run.nv):
         np.testing.assert_allclose(x[0], [spec.offset_m, spec.v0_m_s, 0.0], atol=1e-9)
 
 
@@ -57,23 +57,21 @@ def test_json_per_nv_fields_are_lists(runs):
     single = run_closed_loop(load_scenario("A").replace(sim={"duration_s": 0.8}), "aimpc",
                              backend=TEST_BACKEND, time_limit_s=NO_LIMIT_S,
                              hindrance=False).to_json()
-    # The same keys as one NV, plus the K-NV ones.
-    assert set(single) <= set(j)
-    assert set(j) - set(single) == {"n_nv", "nv_lanes", "merge_slot", "merge_gap",
-                                    "nv_collision"}
+    # One schema for every K: the same keys, one entry per NV in ``nvs``.
+    assert set(single) == set(j)
+    assert set(single["nvs"][0]) == set(j["nvs"][0])
     K = 3
-    assert j["n_nv"] == K and j["nv_lanes"] == [1, 1, 1]
-    for key in ("nv_travel_m", "nv_hindrance_m", "nv_cost_increase", "safety",
-                "nv_prediction_error", "weight_error", "nv_status_counts",
-                "estimator_status_counts"):
-        assert isinstance(j[key], list) and len(j[key]) == K, key
-    assert all(len(row) == 1 + 3 * K for row in j["alpha_history"])
+    assert j["n_nv"] == K and [n["lane"] for n in j["nvs"]] == [1, 1, 1]
+    assert len(single["nvs"]) == 1 and len(j["nvs"]) == K
+    assert [n["index"] for n in j["nvs"]] == [1, 2, 3]
+    assert all(len(row) == 4 for n in j["nvs"] for row in n["alpha_history"])
     assert all(len(p["nv_s"]) == K for p in j["trajectory"])
     assert j["merge_slot"] == 1 and j["merge_position"] == "between"
     # The free NVs are the same loop without the ego: hindrance is what the ego cost them.
     # NV 2 fell back to open the gap, NV 1 (ahead of it) was pushed ahead by its keep-out;
     # both paid for it in their own cost, NV 3 (18 m behind NV 2) did not.
-    h, c = j["nv_hindrance_m"], j["nv_cost_increase"]
+    h = [n["hindrance_m"] for n in j["nvs"]]
+    c = [n["cost_increase"] for n in j["nvs"]]
     assert h[1] > 1.0 and h[0] < -1.0 and abs(h[2]) < 0.1
     assert c[0] > 1.0 and c[1] > 1.0 and abs(c[2]) < 1e-6
 
@@ -86,8 +84,9 @@ def test_cli_run_json_knv(capsys):
     out, err = capsys.readouterr()
     assert rc == 0, err
     j = json.loads(out)
-    assert j["scenario"] == "two_lanes" and j["n_nv"] == 2 and j["nv_lanes"] == [1, 2]
-    assert len(j["nv_travel_m"]) == 2 and j["safety"][1] is None  # the left lane: no conflict
+    assert j["scenario"] == "two_lanes" and j["n_nv"] == 2
+    assert [n["lane"] for n in j["nvs"]] == [1, 2]
+    assert j["nvs"][1]["safety"] is None  # the left lane: no conflict
     assert j["steps"] == 4 and not j["collision"]
 
 

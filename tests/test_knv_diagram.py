@@ -27,14 +27,16 @@ def wiring(loop):
 
 
 @pytest.mark.parametrize("method", ["aimpc", "nonadaptive", "cv"])
-def test_single_nv_diagram_keeps_its_names(method):
+def test_one_nv_is_the_same_diagram_with_one_nv(method):
+    """K = 1 is K: the paper's loop has the names, muxes and ports of any K."""
     loop = build_closed_loop(load_scenario("A"), method, TEST_BACKEND)
     n = names(loop)
-    assert {"nv_plant", "nv_controller"} <= n
-    assert not any(x.endswith("_mux") or x.startswith("nv_plant_") for x in n)
-    assert ("nv_weight_estimator" in n) == (method == "aimpc")
+    assert {"nv_plant_1", "nv_controller_1", "nv_states_mux"} <= n
+    assert not any(x in n for x in ("nv_plant", "nv_controller", "nv_plant_2"))
+    assert ("nv_weight_estimator_1" in n) == (method == "aimpc")
+    assert ("nv_alpha_mux" in n) == (method == "aimpc")
     assert loop.ego_controller.GetInputPort("nv_state").size() == 3
-    assert loop.nv_plants == (loop.nv_plant,)
+    assert len(loop.nv_plants) == len(loop.nv_controllers) == loop.n_nv == 1
 
 
 @pytest.mark.parametrize("name, K", [("gap", 2), ("platoon", 3), ("two_lanes", 2)])
@@ -64,7 +66,7 @@ def test_knv_diagram_shape(name, K):
             assert not loop.nv_controllers[i].HasInputPort("leader_state")
     # Initial states: every NV where its spec puts it.
     ctx = loop.diagram.CreateDefaultContext()
-    for plant, spec in zip(loop.nv_plants, sc.nv_specs()):
+    for plant, spec in zip(loop.nv_plants, sc.nvs):
         x = plant.GetOutputPort("state").Eval(plant.GetMyContextFromRoot(ctx))
         np.testing.assert_allclose(x, [spec.offset_m, spec.v0_m_s, 0.0])
 
@@ -75,7 +77,7 @@ def test_knv_fixed_weights_and_cv_have_no_estimators():
     assert not any(x.startswith("nv_weight_estimator") for x in names(oracle))
     src = oracle.diagram.GetSubsystemByName("fixed_nv_weights")
     np.testing.assert_allclose(src.get_output_port(0).Eval(src.CreateDefaultContext()),
-                               np.concatenate([n.q for n in sc.nv_specs()]))
+                               np.concatenate([n.q for n in sc.nvs]))
     cv = build_closed_loop(sc, "cv", TEST_BACKEND)
     assert "nv_alpha_mux" not in names(cv) and "fixed_nv_weights" not in names(cv)
 
@@ -85,5 +87,9 @@ def test_knv_refuses_other_drivers_and_meshcat_in_one_line():
     with pytest.raises(ValueError, match="allowed qcqp") as exc:
         build_closed_loop(sc.replace(nv_driver={"model": "idm"}), "aimpc", TEST_BACKEND)
     assert "\n" not in str(exc.value)
-    with pytest.raises(ValueError, match="Meshcat shows one NV only"):
-        build_closed_loop(sc, "aimpc", TEST_BACKEND, meshcat=object())
+    # Meshcat shows every NV (one box and one predicted path per NV).
+    from pydrake.geometry import Meshcat
+    mc = Meshcat()
+    loop = build_closed_loop(sc, "cv", TEST_BACKEND, meshcat=mc)
+    assert loop.meshcat_view.GetInputPort("nv_state").size() == 3 * sc.n_nv
+    assert mc.HasPath("/cars/nv_1") and mc.HasPath("/cars/nv_2")

@@ -1,14 +1,17 @@
-"""K-NV scenarios (issue 11): the ``nvs`` schema, its validation, the built-in scenarios."""
+"""Scenarios with K NVs: the ``nvs`` schema, NV 1's single-NV spelling, validation, the
+built-in scenarios."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
+import yaml
 
 from aimpc_drake.cli import main
 from aimpc_drake.params import (NV_COUNT_RANGE, NvSpec, Scenario, load_scenario,
                                 scenario_from_dict)
 from aimpc_drake.sweep.space import scenario_to_dict
-from aimpc_drake.systems.ego_controller import single_nv_program
 
 
 def nv(offset, lane=1, v0=12.0, q=(0.0, 0.5, 0.5)):
@@ -16,22 +19,30 @@ def nv(offset, lane=1, v0=12.0, q=(0.0, 0.5, 0.5)):
 
 
 @pytest.mark.parametrize("name", ["A", "B", "C"])
-def test_single_nv_files_unchanged(name):
+def test_single_nv_files_load_as_nv_1(name):
+    """The paper's files spell NV 1 in the single-NV keys (initial.nv_v0_m_s, nv_mpc.q, ...):
+    it is stored once, as ``nvs[0]``, and dumps back to the same keys."""
     sc = load_scenario(name)
-    assert sc.nvs == () and sc.n_nv == 1 and single_nv_program(sc)
-    (spec,) = sc.nv_specs()
-    assert (spec.lane, spec.offset_m, spec.v0_m_s, spec.q, spec.v_ref_m_s) == (
-        sc.road.nv_lane, sc.initial.nv_offset_m, sc.initial.nv_v0_m_s, tuple(sc.nv_mpc.q),
-        sc.nv_mpc.v_ref_m_s)
+    assert sc.n_nv == 1 and len(sc.nvs) == 1
+    (spec,) = sc.nvs
+    text = (Path(__file__).parents[1] / "aimpc_drake" / "scenarios" / f"{name}.yaml").read_text()
+    data = yaml.safe_load(text)
+    assert spec.lane == sc.road.nv_lane
+    assert spec.v0_m_s == data["initial"]["nv_v0_m_s"]
+    assert list(spec.q) == list(data["nv_mpc"]["q"])
+    assert not hasattr(sc.initial, "nv_v0_m_s") and not hasattr(sc.nv_mpc, "q")
     assert sc.nv_leaders() == (-1,)
+    d = scenario_to_dict(sc)
+    assert d["initial"]["nv_v0_m_s"] == spec.v0_m_s and d["nvs"] == []
+    assert scenario_from_dict(d) == sc
 
 
 def test_one_nv_list_means_the_single_nv_fields():
     a = load_scenario("A")
     b = scenario_from_dict({"name": "A", "initial": {"ego_v0_m_s": 10.0},
                             "nvs": [nv(0.0, v0=12.0, q=(0.0, 1.0, 0.0))]})
-    assert b.initial == a.initial and b.nv_mpc == a.nv_mpc
-    assert single_nv_program(b) and b.n_nv == 1
+    assert b.initial == a.initial and b.nv_mpc == a.nv_mpc and b.nvs == a.nvs
+    assert b.n_nv == 1
 
 
 @pytest.mark.parametrize("name, K, leaders, lanes", [
@@ -41,15 +52,15 @@ def test_one_nv_list_means_the_single_nv_fields():
 ])
 def test_builtin_knv_scenarios(name, K, leaders, lanes):
     sc = load_scenario(name)
-    assert sc.n_nv == K and sc.nv_leaders() == leaders and not single_nv_program(sc)
-    assert tuple(n.lane for n in sc.nv_specs()) == lanes
-    first = sc.nv_specs()[0]
-    assert (sc.initial.nv_offset_m, sc.initial.nv_v0_m_s, tuple(sc.nv_mpc.q)) == (
+    assert sc.n_nv == K and sc.nv_leaders() == leaders
+    assert tuple(n.lane for n in sc.nvs) == lanes
+    first = sc.nvs[0]
+    assert (sc.nvs[0].offset_m, sc.nvs[0].v0_m_s, tuple(sc.nvs[0].q)) == (
         first.offset_m, first.v0_m_s, first.q)
     # Same-lane NVs front to back, at least a car length apart (validated).
     for i, j in enumerate(leaders):
         if j >= 0:
-            assert sc.nv_specs()[j].offset_m - sc.nv_specs()[i].offset_m >= sc.vehicle.length_m
+            assert sc.nvs[j].offset_m - sc.nvs[i].offset_m >= sc.vehicle.length_m
 
 
 @pytest.mark.parametrize("empty", [[], None])
@@ -63,7 +74,7 @@ def test_six_nvs_accepted_and_leaders_per_lane():
     sc = scenario_from_dict({"nvs": items})
     assert sc.n_nv == NV_COUNT_RANGE[1] == 6
     assert sc.nv_leaders() == (-1, 0, 1, 2, -1, 4)
-    assert sc.nv_mpc_of(3).q == (0.0, 0.5, 0.5) and sc.nv_v_ref_of(3) == 16.0
+    assert sc.nvs[3].q == (0.0, 0.5, 0.5) and sc.nvs[3].v_ref == 16.0
 
 
 def test_replace_of_nv1_fields_moves_nv1():
@@ -82,7 +93,8 @@ def test_replace_of_nv1_fields_moves_nv1():
     ({"nvs": [nv(0.0), nv(-10.0, lane=3)]}, "nvs[1].lane = 3 is out of range"),
     ({"nvs": [nv(0.0), {"offset": 1.0}]}, "unknown key(s) in 'nvs[1]': offset"),
     ({"nvs": [nv(0.0, q=(1.0, 1.0, 1.0))]}, "nvs[0].q = (1.0, 1.0, 1.0) is out of range"),
-    ({"nvs": [nv(0.0, v0=37.0)]}, "initial.nv_v0_m_s = 37.0 is out of range"),
+    ({"nvs": [nv(0.0, v0=37.0)]}, "nvs[0].v0_m_s = 37.0 is out of range"),
+    ({"initial": {"nv_v0_m_s": 37.0}}, "initial.nv_v0_m_s = 37.0 is out of range"),
     ({"nvs": [nv(0.0), nv(-10.0, v0=37.0)]}, "nvs[1].v0_m_s = 37.0 is out of range"),
     ({"nvs": [nv(0.0)], "initial": {"nv_offset_m": 5.0}},
      "initial.nv_offset_m = 5.0 contradicts nvs[0] (NV 1) = 0.0"),
@@ -96,8 +108,9 @@ def test_bad_nvs_one_line_errors(data, message):
 
 
 def test_scenario_constructed_directly_is_validated():
-    with pytest.raises(ValueError, match="nvs\\[0\\]"):
-        Scenario(nvs=(NvSpec(offset_m=3.0),))   # NV 1 disagrees with initial.nv_offset_m
+    with pytest.raises(ValueError, match="1 to 6 NVs"):
+        Scenario(nvs=())   # a scenario has at least NV 1
+    assert Scenario(nvs=(NvSpec(offset_m=3.0),)).nvs[0].offset_m == 3.0
 
 
 def test_cli_bad_nv_list_exits_2(tmp_path, capsys):

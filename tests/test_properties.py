@@ -65,15 +65,15 @@ def _scenario(ex):
 
 def check_envelope_run(sc, run):
     m = run.metrics
-    assert not m.collision, f"COLLISION (real finding) in {sc.initial}, q = {sc.nv_mpc.q}"
+    assert not m.collision, f"COLLISION (real finding) in {sc.initial}, q = {sc.nvs[0].q}"
     veh = sc.vehicle
     idx = sample_indices(run)
     assert_ego_admissible(run, veh)
-    assert np.all(run.nv[idx, 1] >= -1e-6)
+    assert np.all(run.nv[0][idx, 1] >= -1e-6)
     # NV admissibility at the sampling instants: its held command is logged densely; the sample
     # at t_k still shows the command before the update at t_k, so read the next log instant.
-    un = run.nv_u[np.minimum(np.asarray(idx) + 1, len(run.t) - 1)]
-    vn = run.nv[idx, 1]
+    un = run.nv_u[0][np.minimum(np.asarray(idx) + 1, len(run.t) - 1)]
+    vn = run.nv[0][idx, 1]
     assert np.all(un >= veh.u_min_m_s2 - 1e-6)
     assert np.all(un <= np.minimum(veh.m1_1_s * vn + veh.b1_m_s2,
                                    veh.m2_1_s * vn + veh.b2_m_s2) + 1e-3)
@@ -85,7 +85,7 @@ def check_envelope_run(sc, run):
         ue = np.asarray(run.steps[j].command)
         np.testing.assert_allclose(run.ego[i1], md.Ad @ run.ego[i] + md.Bd @ ue, rtol=0,
                                    atol=1e-8)
-        np.testing.assert_allclose(run.nv[i1], md.Ad_nv @ run.nv[i] + md.Bd_nv[:, 0] * un[j],
+        np.testing.assert_allclose(run.nv[0][i1], md.Ad_nv @ run.nv[0][i] + md.Bd_nv[:, 0] * un[j],
                                    rtol=0, atol=1e-8)
     assert sum(run.status_counts().values()) == len(run.steps)
 

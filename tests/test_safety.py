@@ -14,6 +14,7 @@ from aimpc_drake.policy.references import first_reference
 from aimpc_drake.simulate import run_closed_loop
 from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
 from aimpc_drake.systems.ego_controller import AimpcController
+from tests.helpers import update1
 
 METHODS = ("aimpc", "nonadaptive", "cv", "ca")
 SC_B = load_scenario("B")
@@ -76,7 +77,7 @@ def test_nan_observation_early_leaves_no_nan_state(method, k):
     ctrl = AimpcController.from_scenario(sc, method=method, backend="bnb")
     ctx = ctrl.CreateDefaultContext()
     x_ego = np.array([0.0, sc.initial.ego_v0_m_s, 0.0, 0.0, 0.0])
-    nv_v = sc.initial.nv_v0_m_s
+    nv_v = sc.nvs[0].v0_m_s
     sim = Simulator(ctrl, ctx)
     if method == "aimpc":
         ctrl.GetInputPort("alpha").FixValue(ctx, np.array([0.0, 1.0, 0.0]))
@@ -85,13 +86,13 @@ def test_nan_observation_early_leaves_no_nan_state(method, k):
         t = j * dt
         x_e = x_ego + np.array([x_ego[1] * t, 0, 0, 0, 0])
         x_n = (np.full(3, np.nan) if j == k
-               else np.array([sc.initial.nv_offset_m + nv_v * t, nv_v, 0.0]))
+               else np.array([sc.nvs[0].offset_m + nv_v * t, nv_v, 0.0]))
         ctrl.GetInputPort("ego_state").FixValue(ctx, x_e)
         ctrl.GetInputPort("nv_state").FixValue(ctx, x_n)
         sim.AdvanceTo(t + 1e-6)  # the update at t_j reads these inputs
     assert ctx.get_abstract_state(0).get_value().record.t == pytest.approx((k + 1) * dt)
     st = ctx.get_abstract_state(0).get_value()
-    assert st.nv_s_ref0 is not None and math.isfinite(st.nv_s_ref0)
+    assert st.nv_s_ref0 is not None and math.isfinite(st.nv_s_ref0[0])
     assert math.isfinite(st.ego_s_ref0)
     assert st.record.status in ("optimal", "time_limit_incumbent"), st.record
     assert math.isfinite(st.record.cost)
@@ -102,7 +103,7 @@ def _random_case(method, ev, nv, off, q):
     sc = load_scenario("A").replace(initial={"ego_v0_m_s": ev, "nv_v0_m_s": nv,
                                              "nv_offset_m": off}, nv_mpc={"q": q})
     r = run_closed_loop(sc, method, backend="bnb", hindrance=False)
-    return r, safety_checks(sc, r.t, r.ego, r.nv, r.command[:, 0])
+    return r, safety_checks(sc, r.t, r.ego, r.nv[0], r.command[:, 0])
 
 
 @pytest.mark.parametrize("case", [
@@ -236,7 +237,7 @@ def _binding_instances():
 def _program(mode):
     from aimpc_drake.formulations.joint_miqp import JointMiqp
     sc = load_scenario("A").replace(ego_mpc={"N": 4, "way_out_steps": 4})
-    return JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, mode)
+    return JointMiqp.from_scenario(sc, mode)
 
 
 def _enumerated(m, upd):
@@ -254,7 +255,7 @@ def test_structured_bnb_exact_with_the_safety_rows(mode, which):
     """Exhaustive enumeration (N = 4, every binary assignment the binary-only rows allow, each
     QP solved by Clarabel) against the structured bnb, with the way-out rows on every step."""
     m = _program(mode)
-    upd = m.update(**_binding_instances()[which][1], alpha=np.array([0.2, 0.5, 0.3]))
+    upd = update1(m, **_binding_instances()[which][1], alpha=np.array([0.2, 0.5, 0.3]))
     _assert_bnb_is_the_enumerated_optimum(m, upd, tol=1e-5)
 
 
@@ -278,7 +279,7 @@ def test_safety_rows_bind(which):
     from aimpc_drake.solvers import solve
     rows, inst = _binding_instances()[which]
     m = _program("cv")
-    upd = m.update(**inst)
+    upd = update1(m, **inst)
     r1 = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     assert r1.status == "optimal"
     ev = getattr(m, rows).evaluator()
@@ -348,7 +349,7 @@ def test_overtaking_a_slow_nv_near_the_ramp_end_is_safe(ev, nv, off, w):
     sc = load_scenario("A").replace(initial={"ego_v0_m_s": ev, "nv_v0_m_s": nv,
                                              "nv_offset_m": off}, nv_mpc={"q": w})
     r = run_closed_loop(sc, "aimpc", backend="bnb", hindrance=False, time_limit_s=600)
-    chk = safety_checks(sc, r.t, r.ego, r.nv, r.command[:, 0])
+    chk = safety_checks(sc, r.t, r.ego, r.nv[0], r.command[:, 0])
     assert not chk["collision"] and not chk["lane_band_intrusion"]
     assert not chk["ramp_overrun"] and not chk["reversed"]
     assert chk["min_gap_m"] > 0.0
@@ -369,7 +370,7 @@ _TIME_GAP_INSTANCES = [
 def _time_gap_program(mode, T, N=4):
     from aimpc_drake.formulations.joint_miqp import JointMiqp
     sc = load_scenario("A").replace(ego_mpc={"N": N, "way_out_steps": N, "time_gap_s": T})
-    return JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, mode)
+    return JointMiqp.from_scenario(sc, mode)
 
 
 @pytest.mark.parametrize("T", [0.3, 1.0])
@@ -379,7 +380,7 @@ def test_structured_bnb_exact_with_a_time_gap(T, mode, which):
     """The time-gap rows (follower speed on each side's family) keep the structured search
     exact: enumeration of every binary assignment (N = 4, Clarabel per QP) agrees."""
     m = _time_gap_program(mode, T)
-    upd = m.update(**_TIME_GAP_INSTANCES[which], alpha=np.array([0.2, 0.5, 0.3]))
+    upd = update1(m, **_TIME_GAP_INSTANCES[which], alpha=np.array([0.2, 0.5, 0.3]))
     _assert_bnb_is_the_enumerated_optimum(m, upd, tol=1e-6)
 
 
@@ -393,13 +394,13 @@ def test_time_gap_binds_and_holds_in_the_plan(which, T):
 
     def plan(T_):
         m = _time_gap_program("joint", T_)
-        upd = m.update(**inst, alpha=np.array([0.2, 0.5, 0.3]))
+        upd = update1(m, **inst, alpha=np.array([0.2, 0.5, 0.3]))
         res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
         assert res.status == "optimal", res.detail
         return m, m.unpack(res.get_x_val(), 0.0), res.get_optimal_cost()
 
     def worst(m, p):
-        xe, xn = p.ego_states[1:], p.nv_states[1:]
+        xe, xn = p.ego_states[1:], p.nv_states[0, 1:]
         ahead = xe[:, 0] > xn[:, 0]
         bumper = np.abs(xe[:, 0] - xn[:, 0]) - m.vehicle.length_m
         need = m.p.gap_m + T * np.where(ahead, xn[:, 1], xe[:, 1])
@@ -418,11 +419,11 @@ def test_zero_time_gap_is_the_paper_program():
     from aimpc_drake.solvers import extract
     sc = load_scenario("A")
     inst = _TIME_GAP_INSTANCES[1]
-    a = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, "joint")
-    b, c = (JointMiqp(sc.vehicle, sc.road, s.ego_mpc, sc.nv_v_ref, "joint")
+    a = JointMiqp.from_scenario(sc, "joint")
+    b, c = (JointMiqp.from_scenario(sc, "joint", ego_mpc=s.ego_mpc)
             for s in (sc.replace(ego_mpc={"time_gap_s": T}) for T in (0.0, 0.5)))
     for m in (a, b, c):
-        m.update(**inst, alpha=np.array([0.2, 0.5, 0.3]))
+        update1(m, **inst, alpha=np.array([0.2, 0.5, 0.3]))
     da, db, dc = (extract(m.prog) for m in (a, b, c))
     assert (da.A != db.A).nnz == 0 and np.array_equal(da.l, db.l) and np.array_equal(da.u, db.u)
     assert dc.A.nnz == da.A.nnz + 2 * sc.ego_mpc.N  # one speed coefficient per collision row
@@ -465,7 +466,7 @@ def test_planned_standstill_is_not_realised_as_reversing(method, ev, nv, off, w)
     sc = load_scenario("A").replace(initial={"ego_v0_m_s": ev, "nv_v0_m_s": nv,
                                              "nv_offset_m": off}, nv_mpc={"q": w})
     r = run_closed_loop(sc, method, backend="bnb", hindrance=False, time_limit_s=600)
-    chk = safety_checks(sc, r.t, r.ego, r.nv, r.command[:, 0])
+    chk = safety_checks(sc, r.t, r.ego, r.nv[0], r.command[:, 0])
     assert chk["min_speed_m_s"] < 0.05  # the ego does come to a standstill
     assert chk["min_speed_m_s"] >= -1e-8 and not chk["reversed"]
 
@@ -475,7 +476,7 @@ def test_safe_stop_merged_ahead_speeds_away_past_the_ramp_end():
     to brake for the ramp end it no longer needs (clear_before_end looked at s before l), and
     the NV rear-ended the ego (time-gap study, scenario 7 at time_gap_s = 0.3)."""
     sc = load_scenario("A")
-    c = AimpcController.from_scenario(sc, mode="joint", backend="bnb")
+    c = AimpcController.from_scenario(sc, method="nonadaptive", backend="bnb")
     x_ego = np.array([92.54, 17.50, 0.06, 0.98, 0.0])
     u, lane = c._safe_command(x_ego, np.array([76.54, 22.51, 0.5]))
     assert lane == 1.0 and u == pytest.approx(sc.vehicle.u_max(17.5))

@@ -203,7 +203,7 @@ def test_bad_scenario_text(text, needle, tmp_path, capsys):
 def test_null_nv_reference_speed_means_its_initial_speed(tmp_path):
     """``nv_mpc.v_ref_m_s: null`` is the documented "None: its initial speed"."""
     sc = load_scenario(_write(tmp_path, "nv_mpc:\n  v_ref_m_s: null\n"))
-    assert sc.nv_mpc.v_ref_m_s is None and sc.nv_v_ref == sc.initial.nv_v0_m_s
+    assert sc.nvs[0].v_ref_m_s is None and sc.nvs[0].v_ref == sc.nvs[0].v0_m_s
 
 
 def test_unusable_scenario_names(tmp_path, capsys):
@@ -231,7 +231,7 @@ def test_missing_file_directory_and_binary(tmp_path, capsys):
 def test_missing_fields_take_documented_defaults():
     # Missing keys are not errors: every field has a documented default (params.py).
     sc = scenario_from_dict({"initial": {"ego_v0_m_s": 11.0}})
-    assert sc.initial.ego_v0_m_s == 11.0 and sc.initial.nv_v0_m_s == 12.0
+    assert sc.initial.ego_v0_m_s == 11.0 and sc.nvs[0].v0_m_s == 12.0
     assert scenario_from_dict({"vehicle": None}).vehicle == VehicleParams()
 
 
@@ -303,7 +303,7 @@ def test_ego_controller_reports_non_finite_input_and_commands_finite(bad, where)
     target, i = {"ego_s": (ego, 0), "ego_v": (ego, 1), "ego_l": (ego, 3), "nv_s": (nv, 0),
                  "nv_v": (nv, 1), "alpha": (alpha, 0)}[where]
     target[i] = bad
-    c = AimpcController.from_scenario(SC, mode="joint", backend="bnb")
+    c = AimpcController.from_scenario(SC, method="aimpc", backend="bnb")
     ctx = run_system(c, {"ego_state": ego, "nv_state": nv, "alpha": alpha})
     rec = c.GetOutputPort("step_record").Eval(ctx)
     assert rec.status == "bad_input" and "non-finite" in rec.detail

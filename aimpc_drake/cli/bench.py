@@ -69,7 +69,7 @@ def _solve_sequence(scenario_name, N, instances, backend, time_limit_s, node_lim
     """Solve ``instances`` in order with one JointMiqp of horizon N; one dict per instance."""
 
     sc = load_scenario(scenario_name).replace(ego_mpc={"N": N})
-    miqp = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, "joint")
+    miqp = JointMiqp.from_scenario(sc, "joint")
     prio = miqp.branch_priority()
     merge_bnb = StructuredMergeBnb(miqp)
     out, prev = [], None

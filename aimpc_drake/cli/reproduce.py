@@ -51,15 +51,17 @@ def run_studies(backend: str = "auto", time_limit_s: float | None = 5.0,
             runs[(study, method)] = run
             if progress is not None:
                 progress(study, method)
-            m = run.metrics
-            alpha_final = [float(a) for a in run.alpha[-1]] if len(run.alpha) else None
+            m, nv = run.metrics, sc.nvs[0]   # the paper's studies have one NV
+            alpha_final = [float(a) for a in run.alpha[0, -1]] if len(run.alpha) else None
             tables.append({
                 "study": study, "nature": NATURE[study],
-                "q": list(sc.nv_mpc.q),
-                "v0_ego": sc.initial.ego_v0_m_s, "v0_nv": sc.initial.nv_v0_m_s,
+                "q": list(nv.q),
+                "v0_ego": sc.initial.ego_v0_m_s, "v0_nv": nv.v0_m_s,
                 "method": method, "merged": m.merged, "merge_position": m.merge_position,
                 "merge_time_s": m.merge_time_s, "collision": m.collision,
-                "nv_hindrance_m": m.nv_hindrance_m, "nv_cost_increase": m.nv_cost_increase,
+                "nv_hindrance_m": None if m.nv_hindrance_m is None else m.nv_hindrance_m[0],
+                "nv_cost_increase": (None if m.nv_cost_increase is None
+                                     else m.nv_cost_increase[0]),
                 "ego_rms_jerk": m.ego_rms_jerk,
                 "ego_max_jerk": m.ego_max_jerk, "alpha_final": alpha_final,
                 "result": _outcome(run),
@@ -147,10 +149,10 @@ def make_figures(result: dict, out_dir: str | Path) -> list[Path]:
         if run is None or not len(run.alpha):
             continue
         fig, ax = plt.subplots(figsize=(6, 3.2))
-        q = run.scenario.nv_mpc.q
+        q = run.scenario.nvs[0].q
         for i, (name, c) in enumerate(zip(("alpha_s", "alpha_v", "alpha_a"),
                                           ("tab:green", "tab:orange", "tab:purple"))):
-            ax.step(run.alpha_t, run.alpha[:, i], where="post", color=c, label=name)
+            ax.step(run.alpha_t, run.alpha[0, :, i], where="post", color=c, label=name)
         for i, (name, c) in enumerate(zip(("alpha_s", "alpha_v", "alpha_a"),
                                           ("tab:green", "tab:orange", "tab:purple"))):
             # Dashes offset per weight, so true weights that coincide (C: 0.5, 0.5) show both

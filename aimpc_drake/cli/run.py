@@ -35,9 +35,9 @@ def effective_settings(args, sc) -> dict:
         "backend_requested": args.backend,
         "time_limit_s": (args.time_limit if args.time_limit is not None
                          else sc.ego_mpc.solve_time_limit_s),
-        "initial": {"ego_v0_m_s": sc.initial.ego_v0_m_s, "nv_v0_m_s": sc.initial.nv_v0_m_s,
-                    "nv_offset_m": sc.initial.nv_offset_m},
-        "nv_q": list(sc.nv_mpc.q),
+        "initial": {"ego_v0_m_s": sc.initial.ego_v0_m_s},
+        "nvs": [{"lane": n.lane, "offset_m": n.offset_m, "v0_m_s": n.v0_m_s, "q": list(n.q),
+                 "v_ref_m_s": n.v_ref} for n in sc.nvs],
         "duration_s": sc.sim.duration_s,
     }
 
@@ -137,7 +137,9 @@ def cmd_run(args) -> int:
         if args.animate:
             out["animation"] = str(write_animation(run, args.animate))
         if args.impute_csv:
-            out["impute_csv"] = str(write_observation_csv(args.impute_csv, *run.observations()))
+            t_obs, nv_obs, ego_obs = run.observations()  # NV 1's
+            out["impute_csv"] = str(write_observation_csv(args.impute_csv, t_obs, nv_obs[0],
+                                                          ego_obs))
         if meshcat is not None:
             finish_recording(meshcat)
             if args.meshcat_html:
@@ -156,7 +158,7 @@ def cmd_run(args) -> int:
             print(f"  Meshcat page: {out['meshcat_html']}")
         if args.impute_csv:
             print(f"  impute-ready CSV: {out['impute_csv']} (aimpc impute {out['impute_csv']} "
-                  f"--dt {sc.dt_s:g} --v-ref {sc.nv_v_ref:g})")
+                  f"--dt {sc.dt_s:g} --v-ref {sc.nvs[0].v_ref:g})")
     if args.meshcat and not args.json and sys.stdin.isatty():
         try:
             input(f"Meshcat at {meshcat.web_url()} (the recording replays there); "
@@ -183,32 +185,28 @@ def print_run_summary(sc, method: str, run, out: dict, figures: bool = False,
     st = out["solve_time_ms"]
     print(f"scenario {sc.name}, method {method}, backend {out['backend']}, "
           f"NV driver {out['nv_model']}")
-    where = ("ahead of the NV" if m.merge_position == "ahead" else "behind the NV"
-             ) if m.merge_gap is None else m.merge_gap
+    where = m.merge_gap or "ahead of the NVs"
     outcome = (f"merged {where} at t = {m.merge_time_s:.2f} s"
                if m.merged else "unable to merge")
-    nv_coll = ("" if m.nv_collision is None
+    nv_coll = ("" if run.n_nv == 1
                else f"; NV-NV collision: {'YES' if m.nv_collision else 'no'}")
     print(f"  outcome: {outcome}; collision: {'YES' if m.collision else 'no'}{nv_coll}")
     gap = "n/a" if m.min_gap_m is None else f"{m.min_gap_m:.2f} m"
 
-    def each(v, unit=""):  # one NV: a number; K NVs: a list, NV 1 first
+    def each(v, unit=""):  # per NV: one value for K = 1, a list (NV 1 first) for K > 1
         if v is None:
             return "n/a"
-        if isinstance(v, tuple):
-            return "[" + ", ".join(fixed2(x) for x in v) + "]" + unit
-        return f"{fixed2(v)}{unit}"
-    travel = (f"{m.nv_travel_m:.2f} m" if not isinstance(m.nv_travel_m, tuple)
-              else each(m.nv_travel_m, " m"))
-    print(f"  min gap in the NV's lane: {gap}; NV travel {travel}, "
+        if len(v) == 1:
+            return f"{fixed2(v[0])}{unit}"
+        return "[" + ", ".join(fixed2(x) for x in v) + "]" + unit
+    print(f"  min gap in the NV's lane: {gap}; NV travel {each(m.nv_travel_m, ' m')}, "
           f"hindrance {each(m.nv_hindrance_m, ' m')}, NV cost increase "
           f"{each(m.nv_cost_increase)}")
     print(f"  ego jerk RMS {m.ego_rms_jerk:.2f} m/s^3, peak {m.ego_max_jerk:.2f} m/s^3")
-    safety = out["safety"]
-    for i, sm in enumerate(safety if isinstance(safety, list) else [safety]):
-        if sm is not None:
-            print(f"  safety{'' if not isinstance(safety, list) else f' (NV {i + 1})'}: "
-                  f"{format_safety(sm)}")
+    for nv in out["nvs"]:
+        if nv["safety"] is not None:
+            label = "" if run.n_nv == 1 else f" (NV {nv['index']})"
+            print(f"  safety{label}: {format_safety(nv['safety'])}")
     if st["n"]:
         chose = (f" (backend auto chose {out['backend']}; --backend bnb is the licence-free "
                  f"solver the README times)" if auto_backend else "")

@@ -11,12 +11,11 @@ from __future__ import annotations
 import json
 
 from ..cosim import run_sumo
-from ..methods import METHODS
 from ..params import SUMO_NV_MODELS, builtin_scenarios
 from ..solvers import BACKENDS
 from ..systems.sumo_cosim import libsumo_module
-from ._common import (c_stdout_to_stderr, check_backend, check_time_limit, finite_float, floats3,
-                      jsonable)
+from ._common import (METHOD_HELP, c_stdout_to_stderr, check_backend, check_time_limit,
+                      finite_float, floats3, jsonable, method_arg)
 from .run import print_run_summary, scenario_with_overrides
 
 
@@ -24,7 +23,8 @@ def add_parser(sub) -> None:
     r = sub.add_parser("sumo", help="one merge co-simulated with SUMO (the NV is SUMO's)")
     r.add_argument("--scenario", default="A",
                    help=f"built-in scenario ({', '.join(builtin_scenarios())}) or a YAML file")
-    r.add_argument("--method", default="aimpc", choices=METHODS)
+    r.add_argument("--method", default="aimpc", type=method_arg,
+                   help=METHOD_HELP + "; oracle is refused: SUMO's NV has no weights")
     r.add_argument("--nv-model", dest="sumo_nv_model", default="krauss", choices=SUMO_NV_MODELS,
                    help="SUMO's car-following model for the NV (default krauss)")
     r.add_argument("--backend", default="auto", choices=("auto", *BACKENDS))
@@ -33,7 +33,7 @@ def add_parser(sub) -> None:
     r.add_argument("--nv-offset", type=finite_float, metavar="M",
                    help="NV start position minus ego start position")
     r.add_argument("--nv-weights", type=floats3, metavar="QS,QV,QA",
-                   help="unused by SUMO's NV; accepted for symmetry with run")
+                   help="refused: SUMO's NV has no weights (its model is --nv-model)")
     r.add_argument("--duration", type=finite_float, metavar="S")
     r.add_argument("--time-limit", type=finite_float, default=None, metavar="S",
                    help="per-step MIQP time limit (default: none, solve to optimality)")
@@ -43,6 +43,9 @@ def add_parser(sub) -> None:
 
 
 def cmd_sumo(args) -> int:
+    if args.nv_weights is not None:
+        raise ValueError("--nv-weights sets a QCQP NV's weights; SUMO's NV has none (its "
+                         "car-following model is --nv-model)")
     sc = scenario_with_overrides(args)
     if args.seed is not None:
         sc = sc.replace(sumo={"seed": args.seed})

@@ -52,12 +52,12 @@ k = 1..N, J^Terminal = ``terminal_weight`` times the ego's state stage cost at x
 change cost ``q_dul (ul[0] - ul_applied)^2`` (hysteresis across steps), and a regulariser
 ``NV_U_REG * un^2`` so that the NV's predicted command is unique when alpha_a = 0.
 
-**K neighbours** (issue 11, docs/deviations.md "Several neighbouring vehicles"): with
-``nv_v_ref`` a sequence of K speeds the program has one ``xn``/``un`` block per NV (in NV order,
+**K neighbours** (docs/deviations.md "Several neighbouring vehicles"): with K reference
+speeds in ``nv_v_ref`` the program has one ``xn``/``un`` block per NV (in NV order,
 contiguous), one ``beta`` block per NV of the ego's target lane (``in_lane``), the ego's one
 ``mu`` shared by those NVs, the sum of the NVs' costs, NV-NV spacing rows per leader/follower
 pair (``nv_pairs``, joint mode) and, with a left-lane NV, rows keeping the ego's body out of
-the left lane.  With one NV in lane 1 it is the single-NV program above, row for row.
+the left lane.  With one NV in lane 1 it is the paper's program above, row for row.
 
 Big-M values are computed per step from reachable sets and updated every solve (tighter than one
 global M, same optimum).  ``JointMiqp.update`` changes only bounds and coefficients; the program's
@@ -122,9 +122,7 @@ class MiqpUpdate:
     """What one :meth:`JointMiqp.update` set: its inputs and the data derived from them that a
     structured solver needs (``aimpc_drake.solvers.merge_bnb``).  Frozen, arrays read-only.
 
-    Every per-NV field has the K-NV shape, also for a program in the single-NV form (K = 1);
-    ``single`` says which form the call used (``inputs()`` gives the call's own shapes back).
-    K1 is the number of NVs in the ego's target lane (lane 1), ``JointMiqp.in_lane``.
+    Per-NV fields have a leading NV axis (K = 1 included).  K1 is the number of NVs in the ego's target lane (lane 1), ``JointMiqp.in_lane``.
 
     Inputs: ``t0`` [s], ``x_ego`` (5), ``x_nv`` (K, 3), ``ul_applied`` (0/1), ``alpha`` (K, 3,
     after snapping tiny weights to 0; None unless mode "joint"), ``ego_s_ref0`` [m],
@@ -165,7 +163,6 @@ class MiqpUpdate:
     spacing_dip_m: np.ndarray | None = None
     nv_spacing: np.ndarray | None = None
     lane_seq_ok: np.ndarray | None = None
-    single: bool = True
 
     def __post_init__(self):
         for f in fields(self):
@@ -189,12 +186,9 @@ class MiqpUpdate:
 
     def inputs(self) -> dict:
         """The keyword arguments of the :meth:`JointMiqp.update` call that made this record
-        (re-solve the same instance elsewhere, e.g. in a benchmark), in the call's shapes."""
+        (re-solve the same instance elsewhere, e.g. in a benchmark)."""
         x_nv, alpha = np.array(self.x_nv), None if self.alpha is None else np.array(self.alpha)
         nv_s_ref0 = np.array(self.nv_s_ref0)
-        if self.single:
-            x_nv, nv_s_ref0 = x_nv[0], float(nv_s_ref0[0])
-            alpha = None if alpha is None else alpha[0]
         return dict(t0=self.t0, x_ego=np.array(self.x_ego), x_nv=x_nv,
                     ul_applied=self.ul_applied, alpha=alpha,
                     ego_s_ref0=self.ego_s_ref0, nv_s_ref0=nv_s_ref0,
@@ -203,16 +197,15 @@ class MiqpUpdate:
 
 @dataclass(frozen=True)
 class Plan:
-    """A solved MIQP, unpacked.  Shapes of the single-NV form; in the K-NV form the NV fields
-    gain a leading NV axis: ``nv_states`` (K, N+1, 3), ``nv_inputs`` (K, N), ``beta`` (K, N)
-    (0 for NVs outside the ego's target lane)."""
+    """A solved MIQP, unpacked; the NV fields have a leading NV axis (``beta`` is 0 for NVs
+    outside the ego's target lane)."""
 
     t0: float
     ego_states: np.ndarray   # (N+1, 5)
     ego_inputs: np.ndarray   # (N, 2) [u_a, u_l]
-    nv_states: np.ndarray    # (N+1, 3)      K-NV form: (K, N+1, 3)
-    nv_inputs: np.ndarray    # (N,)          K-NV form: (K, N)
-    beta: np.ndarray         # (N,)          K-NV form: (K, N)
+    nv_states: np.ndarray    # (K, N+1, 3)
+    nv_inputs: np.ndarray    # (K, N)
+    beta: np.ndarray         # (K, N)
     mu: np.ndarray           # (N,)
     rho: np.ndarray          # (N,)
     x: np.ndarray            # full decision vector (for warm starts)
@@ -262,26 +255,35 @@ class JointMiqp:
     vehicle, road, ego_mpc:
         Parameters (all cars share ``vehicle``).
     nv_v_ref:
-        The NV's reference speed as the ego assumes it [m/s]: a float builds the paper's
-        single-NV program (the **single-NV form**: ``update`` takes ``x_nv`` (3,), ``alpha``
-        (3,), plans have the shapes of :class:`Plan`); a sequence of K floats (K = 1..6) builds
-        the **K-NV form** (``x_nv`` (K, 3), ``alpha`` (K, 3), NV fields of plans with a leading
-        NV axis).  At K = 1 in lane 1 both forms are the same program.
+        The K NVs' reference speeds as the ego assumes them [m/s], K = 1..6 (a float: K = 1);
+        ``update`` takes ``x_nv`` (K, 3) and ``alpha`` (K, 3), plans have a leading NV axis.
     mode:
         ``"joint"``: the NVs are decision-making agents with costs J_NV(alpha_i) (aiMPC and the
         non-adaptive baseline); ``"cv"`` / ``"ca"``: each NV's future is fixed to a
         constant-velocity / constant-acceleration extrapolation of its current state
         (non-interactive baselines).
     nv_lanes:
-        K-NV form: each NV's lane, 1 (the right main lane, the ego's target) or 2 (the left
+        Each NV's lane, 1 (the right main lane, the ego's target) or 2 (the left
         lane, which the ego may not enter); default all 1.
     nv_leaders:
-        K-NV form: index of each NV's leader in its lane, or -1 (default: same-lane NVs are
+        Index of each NV's leader in its lane, or -1 (default: same-lane NVs are
         listed leader first).  In joint mode a follower keeps ``L + nv_follow_gap_m`` behind its
         leader in the prediction.
     nv_follow_gap_m:
         The NV-NV gap of the prediction [m] (default ``ego_mpc.gap_m``).
     """
+
+    @classmethod
+    def from_scenario(cls, scenario, mode: Mode = "joint", **kwargs) -> "JointMiqp":
+        """The program of a :class:`~aimpc_drake.params.Scenario`: its ``vehicle``, ``road``,
+        ``ego_mpc``, every NV's reference speed, lane and leader (``nvs``) and
+        ``nv_mpc.follow_gap_m``; ``kwargs`` override any of them."""
+        kwargs.setdefault("nv_lanes", tuple(n.lane for n in scenario.nvs))
+        kwargs.setdefault("nv_leaders", scenario.nv_leaders())
+        kwargs.setdefault("nv_follow_gap_m", scenario.nv_mpc.follow_gap_m)
+        ego_mpc = kwargs.pop("ego_mpc", scenario.ego_mpc)
+        return cls(scenario.vehicle, scenario.road, ego_mpc,
+                   tuple(n.v_ref for n in scenario.nvs), mode, **kwargs)
 
     def __init__(self, vehicle: VehicleParams, road: RoadParams, ego_mpc: EgoMpcParams,
                  nv_v_ref, mode: Mode = "joint", *, nv_lanes=None, nv_leaders=None,
@@ -289,19 +291,17 @@ class JointMiqp:
         if mode not in ("joint", "cv", "ca"):
             raise ValueError(f"mode = {mode!r}: allowed 'joint', 'cv', 'ca'")
         self.vehicle, self.road, self.p, self.mode = vehicle, road, ego_mpc, mode
-        self.single = np.ndim(nv_v_ref) == 0
         v_refs = np.atleast_1d(np.asarray(nv_v_ref, float))
         K = self.K = int(v_refs.size)
         if v_refs.ndim != 1 or not 1 <= K <= MAX_NVS or not np.all(np.isfinite(v_refs)):
             raise ValueError(f"nv_v_ref = {nv_v_ref!r}: need a finite speed or 1..{MAX_NVS} "
                              "finite speeds [m/s]")
-        self.nv_v_ref = float(v_refs[0]) if self.single else tuple(map(float, v_refs))
+        self.nv_v_ref = tuple(map(float, v_refs))
         self.nv_v_refs = v_refs
         lanes = (road.nv_lane,) * K if nv_lanes is None else tuple(nv_lanes)
-        if len(lanes) != K or any(ln not in (1, 2) for ln in lanes) or (
-                self.single and lanes != (road.nv_lane,)):
+        if len(lanes) != K or any(ln not in (1, 2) for ln in lanes):
             raise ValueError(f"nv_lanes = {nv_lanes!r}: need {K} lanes, each 1 (right) or 2 "
-                             "(left)" + (" (single-NV form: 1)" if self.single else ""))
+                             "(left)")
         self.nv_lanes = tuple(int(ln) for ln in lanes)
         leaders = _default_leaders(self.nv_lanes) if nv_leaders is None else tuple(
             int(j) for j in nv_leaders)
@@ -358,7 +358,7 @@ class JointMiqp:
         # by at most max|a_e - a_n| dt^2 / 8: the spacing rows are tightened by that (see update).
 
         # Variables in the order of the module docstring; NV i's blocks are named "xn", "un"
-        # for i = 0 (the single-NV names) and "xn{i}", "un{i}" after; "beta" per target-lane NV.
+        # for i = 0 (the paper's names) and "xn{i}", "un{i}" after; "beta" per target-lane NV.
         prog = self.prog = MathematicalProgram()
         self.xe = prog.NewContinuousVariables(N + 1, 5, "xe")
         self.ua = prog.NewContinuousVariables(N, "ua")
@@ -370,10 +370,6 @@ class JointMiqp:
         self.betas = [prog.NewBinaryVariables(N, "beta" + sfx(j)) for j in range(self.K1)]
         self.mu = prog.NewBinaryVariables(N, "mu")
         self.rho = prog.NewBinaryVariables(N, "rho")
-        # Single-NV names (the paper's one NV).
-        self.xn = self.xns[0]
-        self.un = self.uns[0] if self.uns is not None else None
-        self.beta = self.betas[0] if self.betas else None
         self.num_vars = prog.num_vars()
         self._slices = self._make_slices()
         self._build()
@@ -540,7 +536,7 @@ class JointMiqp:
         self.no_reverse = prog.AddLinearConstraint(
             A_nr, np.zeros(N * nb), np.full(N * nb, np.inf),
             np.concatenate([xe[:N, 1], xe[:N, 2], ua]))
-        # The left lane (K-NV form with an NV in lane 2): the ego may not enter it, its body
+        # The left lane (with an NV in lane 2): the ego may not enter it, its body
         # stays below l_left = 1 + l_in at every sample and sub-step (no binaries: with the
         # binary lane command every lane sequence either keeps it or not).
         self.left_band = None
@@ -665,7 +661,7 @@ class JointMiqp:
         """The per-NV inputs of an update in the K-NV shapes: (K, 3), (K, 3) or None, (K,)."""
         K = self.K
         X = np.asarray(x_nv, float)
-        want = (3,) if self.single else (K, 3)
+        want = (K, 3)
         if X.shape != want:
             raise ValueError(f"x_nv shape {X.shape}: need {want} (s, v, a per NV)")
         X = X.reshape(K, 3)
@@ -688,9 +684,8 @@ class JointMiqp:
         """Set the initial states, references, NV weights and big-M values for one solve;
         returns what was set (:class:`MiqpUpdate`; hand it to a structured solver).
 
-        Single-NV form: ``x_nv`` (3,) [s, v, a], ``alpha`` (3,) or None, ``nv_s_ref0`` [m];
-        K-NV form: ``x_nv`` (K, 3), ``alpha`` (K, 3) or None (1/3 each), ``nv_s_ref0`` (K,) or
-        one value for all.  ``spacing_m`` (N,) replaces the centre-to-centre spacing L + gap of
+        ``x_nv`` (K, 3) [s, v, a per NV], ``alpha`` (K, 3) or None (1/3 each), ``nv_s_ref0``
+        (K,) [m] or one value for all.  ``spacing_m`` (N,) replaces the centre-to-centre spacing L + gap of
         eq. (3) per step for every target-lane NV (the ego controller's softened fallback); each
         value must lie in [L, L + gap], so the bodies still never overlap.
         ``MiqpUpdate.side_link[j, k]`` says whether the side (ahead / behind) of target-lane NV
@@ -729,7 +724,7 @@ class JointMiqp:
                 "ul_applied": ul_applied, "alpha": None, "ego_s_ref0": float(ego_s_ref0),
                 "nv_s_ref0": R0.copy(),
                 "spacing_m": None if spacing_m is None else np.array(spacing_m, float),
-                "nv_pred": pred, "single": self.single}
+                "nv_pred": pred}
 
         # Spacing per step: L + gap, or the caller's softened values in [L, L + gap].
         if spacing_m is None:
@@ -915,7 +910,7 @@ class JointMiqp:
 
     # ------------------------------------------------------------------ results
     def unpack(self, x: np.ndarray, t0: float) -> Plan:
-        """A decision vector as a :class:`Plan` (NV fields in the form's shapes)."""
+        """A decision vector as a :class:`Plan`."""
         N, K, sl = self.N, self.K, self._slices
         x = np.asarray(x, float)
         ul = np.round(x[sl["ul"]])
@@ -924,8 +919,6 @@ class JointMiqp:
         beta = np.zeros((K, N))
         beta[list(self.in_lane)] = np.round(x[sl["beta"]]).reshape(self.K1, N)
         xn = self.nv_states_of(x)
-        if self.single:
-            xn, un, beta = xn[0], un[0], beta[0]
         return Plan(
             t0=t0,
             ego_states=x[sl["xe"]].reshape(5, N + 1).T.copy(),

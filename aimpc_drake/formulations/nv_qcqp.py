@@ -157,8 +157,9 @@ class NvQcqp:
 
     Args:
         vehicle: NV dynamics and admissibility.
-        nv_params: horizon, weights, ellipse axes, slack weight.
+        nv_params: horizon, ellipse axes, slack weight.
         v_ref: NV reference speed [m/s].
+        q: the NV's weights (q_s, q_v, q_a) (``NvSpec.q``).
         s_ref0: NV reference position at t = 0 [m]; ``s_ref(t) = s_ref0 + v_ref t``.
         nv_lane: NV lane (lane units).
         solver: ``"auto"`` (SNOPT, IPOPT fallback), ``"snopt"`` or ``"ipopt"``.
@@ -168,15 +169,19 @@ class NvQcqp:
     """
 
     def __init__(self, vehicle: VehicleParams, nv_params: NvMpcParams, v_ref: float,
-                 s_ref0: float = 0.0, nv_lane: float = 1.0, *, solver: str = "auto",
-                 multi_start: bool = True, leader: bool = False) -> None:
+                 s_ref0: float = 0.0, nv_lane: float = 1.0, *, q,
+                 solver: str = "auto", multi_start: bool = True, leader: bool = False) -> None:
         for name, value in (("v_ref", v_ref), ("s_ref0", s_ref0), ("nv_lane", nv_lane)):
             if not (isinstance(value, (int, float)) and math.isfinite(float(value))):
                 raise ValueError(f"{name} = {value!r} must be a finite number")
         if v_ref < 0:
             raise ValueError(f"v_ref = {v_ref!r} must be >= 0 m/s")
+        q = tuple(float(w) for w in q)
+        if len(q) != 3 or not all(math.isfinite(w) and w >= 0 for w in q):
+            raise ValueError(f"q = {q!r} must be three finite weights >= 0")
         self.vehicle = vehicle
         self.params = nv_params
+        self.q = q
         self.v_ref = float(v_ref)
         self.s_ref0 = float(s_ref0)
         self.nv_lane = float(nv_lane)
@@ -225,7 +230,7 @@ class NvQcqp:
                                          [self.u_var[i], self.x_var[i - 1, 1]])
         prog.AddBoundingBoxConstraint(0.0, veh.v_max_m_s, self.x_var[:, 1])
         # Cost: one quadratic on the stacked x(1..T), linear/constant terms updated per call.
-        q_s, q_v, q_a = p.q
+        q_s, q_v, q_a = self.q
         self._xflat = self.x_var.reshape(-1)
         self._cost_Q = np.diag(np.tile(2.0 * np.array([q_s, q_v, q_a]), T))
         self._cost = prog.AddQuadraticCost(self._cost_Q, np.zeros(3 * T), 0.0, self._xflat,
@@ -278,7 +283,7 @@ class NvQcqp:
     def cost(self, states: np.ndarray, t0: float, s_ref0: float | None = None) -> float:
         """NV objective of a planned trajectory ``states`` (T+1, 3) starting at time t0."""
         s_ref0 = self.s_ref0 if s_ref0 is None else s_ref0
-        q_s, q_v, q_a = self.params.q
+        q_s, q_v, q_a = self.q
         t = t0 + np.arange(1, self.T + 1) * self.dt
         x = np.asarray(states)[1:]
         return float(np.sum(q_s * (x[:, 0] - s_ref0 - self.v_ref * t) ** 2
@@ -341,7 +346,7 @@ class NvQcqp:
         self._dyn0.evaluator().set_bounds(self.Ad @ x0, self.Ad @ x0)
         lo, hi = self._u_bounds(x0[1])
         self._u0_box.evaluator().set_bounds([lo], [hi])
-        q_s, q_v, _ = p.q
+        q_s, q_v, _ = self.q
         t = t0 + np.arange(1, T + 1) * self.dt
         s_ref = s_ref0 + self.v_ref * t
         b = np.zeros((T, 3))

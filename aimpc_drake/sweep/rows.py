@@ -4,12 +4,11 @@ Every field of :class:`~aimpc_drake.metrics.Metrics` and of the run's
 :class:`~aimpc_drake.safety_measures.SafetyMeasures` becomes a column, so a measure another module
 adds to either appears in the sweep without a change here.
 
-K NVs (``n_nv`` > 1): every column keeps one number per run, so that rows of any K share one
-schema and one report.  A per-NV measure's column is the traffic's total (:data:`PER_NV_SUM`:
+Every column keeps one number per run, so that rows of any K share one schema and one report.  A per-NV measure's column is the traffic's total (:data:`PER_NV_SUM`:
 sum over the NVs of travel, hindrance and cost increase), a safety measure's is the worst over
 the target-lane NVs (:data:`SAFETY_WORST`), the imputation error is the mean over the NVs;
 the per-NV values are in ``name[i]`` columns (i = 0 .. K-1, NV 1 first; None for a left-lane
-NV's safety measures), which single-NV rows do not have.
+NV's safety measures).
 """
 
 from __future__ import annotations
@@ -21,7 +20,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..safety_measures import safety_measures
+from ..faults import faults_injected
 
 
 KEY = ("scenario_id", "method")
@@ -72,15 +71,12 @@ def outcome(m) -> str:
 
 
 def result_row(res, scenario_data: Mapping[str, Any]) -> dict[str, Any]:
-    """The metric columns of one :class:`~aimpc_drake.simulate.RunResult`."""
+    """The metric columns of one :class:`~aimpc_drake.simulate.RunResult` (any K)."""
     m = res.metrics
     row: dict[str, Any] = {}
-    row.update({k: _num(v) for k, v in dataclasses.asdict(m).items()})
-    row["n_nv"] = res.scenario.n_nv
-    if res.scenario.n_nv > 1:
-        row.update(_per_nv_columns(res))
-    elif res.safety is not None:
-        row.update({k: _num(v) for k, v in res.safety.to_json().items()})
+    row.update({k: _num(v) for k, v in dataclasses.asdict(m).items() if k not in PER_NV_SUM})
+    row["n_nv"] = res.n_nv
+    row.update(_per_nv_columns(res))
     row["outcome"] = outcome(m)
     status = res.status_counts()
     row["steps"] = len(res.steps)
@@ -93,29 +89,19 @@ def result_row(res, scenario_data: Mapping[str, Any]) -> dict[str, Any]:
     st = res.solve_time_ms()
     row["solve_ms_p50"], row["solve_ms_p95"], row["solve_ms_max"] = (
         st["median"], st["p95"], st["max"])
-    rob = res.robustness_counts()
+    rob = {"faults_injected": faults_injected(res.steps),
+           "nv_status_counts": [res.nv_status_counts(i) for i in range(res.n_nv)]}
+    if len(res.estimator_status):
+        rob["estimator_status_counts"] = [res.estimator_status_counts(i)
+                                          for i in range(res.n_nv)]
     row["robustness_counts"] = json.dumps(rob, sort_keys=True, default=str)
-    q = np.asarray(res.scenario.nv_mpc.q, float)
-    if res.scenario.n_nv > 1:
-        row.update(_imputation_k(res))
-    elif len(res.alpha):
-        a = np.asarray(res.alpha, float)
-        last = a[-1]
-        for i, x in enumerate(last):
-            row[f"alpha_final[{i}]"] = _num(float(x))
-        err = np.abs(a - q).sum(axis=1)
-        row["imputation_error_final"] = _num(float(err[-1]))
-        row["imputation_error_mean"] = _num(float(np.mean(err)))
-    else:
-        for i in range(3):
-            row[f"alpha_final[{i}]"] = None
-        row["imputation_error_final"] = row["imputation_error_mean"] = None
+    row.update(_imputation(res))
     return row
 
 
 def _per_nv_columns(res) -> dict[str, Any]:
-    """Totals, worst safety measures and ``name[i]`` columns of a K-NV run (module docstring)."""
-    m, sc = res.metrics, res.scenario
+    """Totals, worst safety measures and ``name[i]`` columns of a run (module docstring)."""
+    m = res.metrics
     out: dict[str, Any] = {}
     for name in PER_NV_SUM:
         vals = getattr(m, name)
@@ -126,9 +112,7 @@ def _per_nv_columns(res) -> dict[str, Any]:
         for i, v in enumerate(vals):
             out[f"{name}[{i}]"] = v
         out[name] = None if any(v is None for v in vals) else float(sum(vals))
-    per_nv = [safety_measures(sc, res.t, res.ego, res.nvs[i]).to_json()
-              if spec.lane == sc.road.nv_lane else None
-              for i, spec in enumerate(sc.nv_specs())]
+    per_nv = [None if sm is None else sm.to_json() for sm in res.safety]
     for name, worst in SAFETY_WORST.items():
         vals = [None if s is None else _num(s[name]) for s in per_nv]
         if name in SAFETY_PER_NV:
@@ -139,22 +123,23 @@ def _per_nv_columns(res) -> dict[str, Any]:
     return out
 
 
-def _imputation_k(res) -> dict[str, Any]:
-    """The final weight estimates of NV 1 and the L1 imputation error per NV and its mean over
-    the NVs (None without estimates, e.g. the cv and ca baselines)."""
-    specs = res.scenario.nv_specs()
+def _imputation(res) -> dict[str, Any]:
+    """NV 1's final weight estimate and the weight error (``metrics.weight_error``, the max-abs
+    norm, 0..1) per NV and its mean over the NVs (None without estimates, e.g. the cv and ca
+    baselines, or without true weights)."""
     out: dict[str, Any] = {}
-    alphas = np.asarray(res.alphas, float)
-    if alphas.ndim != 3 or alphas.shape[0] != len(specs) or alphas.shape[1] == 0:
+    errs = [res.weight_error(i) for i in range(res.n_nv)]
+    if not len(res.alpha) or res.alpha.shape[1] == 0:
         for i in range(3):
             out[f"alpha_final[{i}]"] = None
+    else:
+        for i, x in enumerate(res.alpha[0, -1]):
+            out[f"alpha_final[{i}]"] = _num(float(x))
+    if any(e is None or e["final"] is None for e in errs):
         out["imputation_error_final"] = out["imputation_error_mean"] = None
         return out
-    for i, x in enumerate(alphas[0, -1]):
-        out[f"alpha_final[{i}]"] = _num(float(x))
-    errs = [np.abs(alphas[i] - np.asarray(s.q, float)).sum(axis=1) for i, s in enumerate(specs)]
     for i, e in enumerate(errs):
-        out[f"imputation_error_final[{i}]"] = _num(float(e[-1]))
-    out["imputation_error_final"] = _num(float(np.mean([e[-1] for e in errs])))
-    out["imputation_error_mean"] = _num(float(np.mean([np.mean(e) for e in errs])))
+        out[f"imputation_error_final[{i}]"] = _num(e["final"])
+    out["imputation_error_final"] = _num(float(np.mean([e["final"] for e in errs])))
+    out["imputation_error_mean"] = _num(float(np.mean([e["mean"] for e in errs])))
     return out

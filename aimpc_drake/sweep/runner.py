@@ -13,34 +13,28 @@ receive plain scenario dictionaries and return plain rows.
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 
 from pydrake.systems.analysis import Simulator
 
-from ..diagram import ClosedLoop, build_closed_loop, initial_states
-from ..params import InitialState, Scenario
-from ..simulate import (RunResult, build_free_nv, collect_result, free_nv_from_log, free_nvs,
-                        make_simulator)
-from ..systems.ego_controller import single_nv_program
+from ..diagram import (ClosedLoop, build_closed_loop, build_free_nvs, initial_ego_state,
+                       initial_nv_states)
+from ..params import Scenario
+from ..simulate import RunResult, collect_result, free_nv_values, make_simulator
 
 MAX_CACHED_LOOPS = 32  # diagrams kept per worker (each ~1 MB); LRU beyond that
 
 
 def structure_key(scenario: Scenario) -> str:
     """What the systems of a closed loop read at construction: the scenario without its initial
-    state, duration and labels (the NV's reference speed resolved, since ``v_ref_m_s: null``
-    means the NV's initial speed).  K NVs: NV 1's start goes with ``initial``; NVs 2..K stay in
-    the key, so a reused diagram's default states for them are this scenario's."""
-    if scenario.nvs:   # the fields themselves: a Scenario with NV 1 moved may not validate
-        nv1 = scenario.nvs[0]
-        rest = {f.name: getattr(scenario, f.name) for f in fields(scenario)
-                if f.name not in ("name", "description", "paper_result", "initial", "sim",
-                                  "nvs")}
-        return (f"{rest!r}|nv1={(nv1.lane, nv1.q, nv1.v_ref_m_s)!r}|nvs={scenario.nvs[1:]!r}"
-                f"|nv_v_ref={scenario.nv_v_ref!r}")
-    base = replace(scenario, name="", description="", paper_result={},
-                   initial=InitialState(), sim=type(scenario.sim)())
-    return f"{base!r}|nv_v_ref={scenario.nv_v_ref!r}"
+    state, duration and labels.  NV 1's start goes with ``initial`` (its lane, weights and
+    resolved reference speed stay: ``v_ref_m_s: null`` means its initial speed); NVs 2..K
+    stay in the key, so a reused diagram's default states for them are this scenario's."""
+    nv1 = scenario.nvs[0]
+    rest = {f.name: getattr(scenario, f.name) for f in fields(scenario)
+            if f.name not in ("name", "description", "paper_result", "initial", "sim", "nvs")}
+    return (f"{rest!r}|ego_s0={scenario.initial.ego_s0_m!r}"
+            f"|nv1={(nv1.lane, nv1.q, nv1.v_ref_m_s, nv1.v_ref)!r}|nvs={scenario.nvs[1:]!r}")
 
 
 @dataclass
@@ -99,27 +93,30 @@ class LoopRunner:
                 scenario.sim.integrator_accuracy)
         return entry
 
-    def free_nv(self, scenario: Scenario) -> tuple[float, float]:
-        """(travel, own cost) of the scenario's NV undisturbed, on a cached diagram (K NVs:
-        per-NV tuples, :func:`aimpc_drake.simulate.free_nvs`)."""
-        if not single_nv_program(scenario):
-            return free_nvs(scenario)
+    def free_nv(self, scenario: Scenario) -> tuple[tuple, tuple]:
+        """((travel,), (own cost,)) of the scenario's NVs undisturbed, on a cached diagram
+        (:func:`aimpc_drake.simulate.free_nvs`)."""
         vkey = repr(scenario)
         if vkey in self._free_values:
             return self._free_values[vkey]
         skey = structure_key(scenario)
         cached = self._free.get(skey)
         if cached is None:
-            diagram, nv, log = build_free_nv(scenario)
-            cached = (diagram, nv, log, make_simulator(diagram, scenario))
+            diagram, plants, logs, _ = build_free_nvs(scenario)
+            cached = (diagram, plants, logs, make_simulator(diagram, scenario))
             self.free_builds += 1
             self._lru_put(self._free, skey, cached, self.max_cached)
-        diagram, nv, log, sim = cached
+        diagram, plants, logs, sim = cached
         sim.get_mutable_integrator().set_target_accuracy(scenario.sim.integrator_accuracy)
-        _, x_nv0 = initial_states(scenario)
-        _reset(sim, diagram, lambda ctx: nv.set_state(ctx, x_nv0), [log])
+        x_nv0 = initial_nv_states(scenario)
+
+        def set_states(ctx):
+            for plant, x in zip(plants, x_nv0):
+                plant.set_state(ctx, x)
+
+        _reset(sim, diagram, set_states, logs)
         sim.AdvanceTo(scenario.sim.duration_s)
-        value = free_nv_from_log(scenario, log.FindLog(sim.get_context()))
+        value = free_nv_values(scenario, logs, sim.get_context())
         self._lru_put(self._free_values, vkey, value, 4 * self.max_cached)
         return value
 
@@ -127,10 +124,10 @@ class LoopRunner:
         """The same closed loop as :func:`aimpc_drake.simulate.run_closed_loop`."""
         entry = self._entry(scenario, method)
         loop, sim = entry.loop, entry.sim
-        x_ego0, x_nv0 = initial_states(scenario)
+        x_ego0, x_nv0 = initial_ego_state(scenario), initial_nv_states(scenario)
         _reset(sim, loop.diagram, lambda ctx: loop.set_initial_states(ctx, x_ego0, x_nv0),
                loop.loggers.values())
         T = scenario.sim.duration_s
         sim.AdvanceTo(T)
         free = self.free_nv(scenario) if hindrance else (None, None)
-        return collect_result(loop, sim.get_context(), scenario, method, T, hindrance, free)
+        return collect_result(loop, sim.get_context(), T, hindrance, free, scenario=scenario)

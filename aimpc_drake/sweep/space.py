@@ -42,7 +42,7 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
-from ..params import (NV_COUNT_RANGE, FaultParams, Scenario, SweepSpace, StrictLoader,
+from ..params import (NV1_ALIASES, NV_COUNT_RANGE, FaultParams, Scenario, SweepSpace, StrictLoader,
                       short_repr, yaml_message, load_scenario, scenario_from_dict)
 
 ALIASES = {
@@ -60,13 +60,15 @@ MAX_POINTS = 1_000_000  # a grid larger than this is refused before anything is 
 SCENARIO_DIM = "scenario"
 NV_DIMS = ("n_nv", "nv_spacing", "nv_speed_delta", "nvs_q")
 POINT_DIMENSIONS = (SCENARIO_DIM, *NV_DIMS)
-# NV 1's single-NV fields and their names in ``nvs[0]`` (kept equal there, one NV in one place).
-NV1_FIELDS = {"initial.nv_offset_m": "offset_m", "initial.nv_v0_m_s": "v0_m_s",
-              "nv_mpc.q": "q", "nv_mpc.v_ref_m_s": "v_ref_m_s"}
+# NV 1's single-NV spelling as dimension names -> its ``nvs[0]`` fields (params.NV1_ALIASES).
+NV1_FIELDS = {f"{sec}.{alias}": name for (sec, alias), name in NV1_ALIASES.items()}
 
 
 def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
-    """The YAML form of a scenario (inverse of :func:`scenario_from_dict`)."""
+    """The YAML form of a scenario (inverse of :func:`scenario_from_dict`).  NV 1 is written in
+    its single-NV spelling (:data:`~aimpc_drake.params.NV1_ALIASES`: ``initial.nv_offset_m``,
+    ...), which the sweep's dimensions name; K > 1 NVs (or one in the left lane) also as the
+    ``nvs`` list, NV 1 equal in both places."""
     out: dict[str, Any] = {}
     for f in dataclasses.fields(sc):
         value = getattr(sc, f.name)
@@ -79,11 +81,17 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
                            for k, v in dataclasses.asdict(value).items()}
         elif isinstance(value, Mapping):
             out[f.name] = dict(value)
-        elif f.name == "nvs":   # K NVs: a list of NV mappings (empty: the single NV)
-            out[f.name] = [{k: (list(v) if isinstance(v, tuple) else v)
-                            for k, v in dataclasses.asdict(n).items()} for n in value]
+        elif f.name == "nvs":
+            single = len(value) == 1 and value[0].lane == sc.road.nv_lane
+            out[f.name] = [] if single else [
+                {k: (list(v) if isinstance(v, tuple) else v)
+                 for k, v in dataclasses.asdict(n).items()} for n in value]
         else:
             out[f.name] = value
+    nv1 = sc.nvs[0]
+    for (sec, alias), name in NV1_ALIASES.items():
+        v = getattr(nv1, name)
+        out[sec][alias] = list(v) if isinstance(v, tuple) else v
     return out
 
 

@@ -26,6 +26,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..params import RoadParams, VehicleParams
 from ..road import lane_thresholds
+from ._naming import default_name
 
 #: ``nv_status[0]`` codes of the drivers (the QCQP controller uses 0-2).
 NV_STATUS_RULE = 3      # a closed-form driver model (IDM, aggressive) computed the command
@@ -57,9 +58,9 @@ class RuleDriver(LeafSystem):
     """
 
     def __init__(self, vehicle: VehicleParams, road: RoadParams, period_s: float,
-                 initial_code: int, *, name: str = "nv_driver") -> None:
+                 initial_code: int, *, name: str | None = None) -> None:
         super().__init__()
-        self.set_name(name)
+        self.set_name(name or default_name("nv_driver"))
         self._vehicle, self._road = vehicle, road
         self._period = float(period_s)
         self._nv_port = self.DeclareVectorInputPort("nv_state", BasicVector(3))

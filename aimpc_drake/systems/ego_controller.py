@@ -5,9 +5,11 @@ and stores the command, the plan (the next warm start) and the solver statistics
 every output is computed from that state, so the diagram has no algebraic loop and exactly one
 solve per period.
 
-Modes: ``"joint"`` (aiMPC when ``alpha`` is connected to the estimator; the non-adaptive baseline
-when it is left unconnected, which means alpha = (1/3, 1/3, 1/3)), ``"cv"`` and ``"ca"``
-(non-interactive baselines: the NV's future is extrapolated, not optimised).
+Methods (:mod:`aimpc_drake.methods`): ``aimpc`` reads the NV weights from its ``alpha`` port
+(the estimator's output; the port must be connected); ``nonadaptive``, ``oracle`` and
+``fixed:QS,QV,QA`` take their weights as a constructor parameter and have no ``alpha`` port;
+``cv`` and ``ca`` (non-interactive baselines: the NV's future is extrapolated, not optimised)
+use no weights.
 
 Fallback ladder when a step's solve gives no usable point (infeasible, error, an exception, no
 result at all, time limit without incumbent, or a "successful" point whose first command is not
@@ -57,7 +59,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..faults import OBS_KINDS, SOLVER_KINDS, FaultInjector
 from ..formulations.joint_miqp import JointMiqp, MiqpUpdate, Plan
-from ..methods import nv_prediction
+from ..methods import fixed_weights, method_weights, nv_prediction, parse_method
 from ..models import ego_continuous, zoh
 from ..params import EgoMpcParams, FaultParams, RoadParams, Scenario, VehicleParams
 from ..policy.fallback import propagate, ramp_stop_command, stop_command, stopping_distance
@@ -65,6 +67,7 @@ from ..policy.references import first_reference
 from ..solvers import BACKENDS, solve
 from ..solvers.faulty import faulty_solve
 from ..solvers.merge_bnb import StructuredMergeBnb
+from ._naming import default_name
 
 CMD_TOL = 1e-4  # [m/s^2] admissibility tolerance when vetting a solver's first command
 MAX_PREDICTED_STEPS = 3  # dead reckoning on the plan's NV prediction for at most 1.2 s
@@ -121,38 +124,28 @@ class ControllerState:
     plan: Plan | None = None
     record: StepRecord | None = None
     ego_s_ref0: float | None = None
-    nv_s_ref0: float | None = None
+    nv_s_ref0: tuple | None = None  # per NV, None until its first valid observation
     predicted_run: int = 0  # consecutive steps on a predicted NV state
-
-
-def single_nv_program(scenario: Scenario) -> bool:
-    """Whether a scenario runs the paper's single-NV program (K = 1 with the NV in the right
-    lane: every scenario without ``nvs``) rather than the K-NV one."""
-    specs = scenario.nv_specs()
-    return len(specs) == 1 and specs[0].lane == scenario.road.nv_lane
 
 
 class AimpcController(LeafSystem):
     """Joint-MIQP ego controller (paper eq. (1)), a discrete system of period ``ego_mpc.dt_s``.
 
-    Parameters: ``vehicle`` (both cars), ``road``, ``ego_mpc`` and the NV reference speed the ego
-    assumes [m/s]; ``method``: the method's name as ``aimpc run --method`` takes it (``aimpc``,
-    ``nonadaptive``, ``oracle``, ``fixed:QS,QV,QA``: the joint MIQP, weights from the ``alpha``
-    port; ``cv``, ``ca``: an extrapolated NV; :mod:`aimpc_drake.methods`); ``mode`` is its old
-    name and also takes the formulation's NV model ("joint" | "cv" | "ca"); ``backend`` / ``time_limit_s`` for the solver
-    seam (None: ``ego_mpc.solve_time_limit_s``); ``solver_faults`` (only its ``solver_*`` kinds,
-    for robustness studies); ``name`` (unique in a diagram).  From a Scenario:
-    :meth:`from_scenario`.
-
-    K NVs (issue 11): ``nv_v_ref_m_s`` a sequence of K reference speeds, with ``nv_lanes``
-    (1 right, 2 left), ``nv_leaders`` (index of each NV's leader in its lane, -1 none) and
-    ``nv_follow_gap_m``; the ports below then carry all K NVs, stacked NV 1 first (a float
-    ``nv_v_ref_m_s``: K = 1, the paper's program).
+    Parameters: ``vehicle`` (all cars), ``road``, ``ego_mpc``; ``nv_v_ref_m_s``: the K NVs'
+    reference speeds as the ego assumes them [m/s] (a float: K = 1), with ``nv_lanes`` (1 right,
+    2 left; default all 1), ``nv_leaders`` (index of each NV's leader in its lane, -1 none) and
+    ``nv_follow_gap_m``; ``method``: the method's name as ``aimpc run --method`` takes it
+    (:mod:`aimpc_drake.methods`); ``nv_weights`` (K, 3): the weights of a fixed-weight method
+    (``oracle`` needs them; ``nonadaptive`` and ``fixed:`` take them from the name);
+    ``backend`` / ``time_limit_s`` for the solver seam (None: ``ego_mpc.solve_time_limit_s``);
+    ``solver_faults`` (only its ``solver_*`` kinds, for robustness studies); ``name`` (unique
+    in a diagram; default ``ego_controller``).  From a Scenario: :meth:`from_scenario`.
 
     Input ports:
         ego_state (5): [s m, v m/s, a m/s^2, l lane, r_l lane/s].
         nv_state (3K): the NVs as observed, [s m, v m/s, a m/s^2] each (NaN: missing).
-        alpha (3K): NV weights (alpha_s, alpha_v, alpha_a) each; unconnected: 1/3 each.
+        alpha (3K, method ``aimpc`` only, required): NV weights (alpha_s, alpha_v, alpha_a)
+            each, from the estimators.
         obs_faults (3K): flags (noise, drop, hold) of each NV's observation at this step, from
             ``NvObservationFaults``; a held observation is treated as missing; unconnected: none.
     Output ports (all from state: no direct feedthrough, one solve per period):
@@ -167,40 +160,33 @@ class AimpcController(LeafSystem):
     """
 
     def __init__(self, vehicle: VehicleParams, road: RoadParams, ego_mpc: EgoMpcParams,
-                 nv_v_ref_m_s, *, method: str = "aimpc", mode: str | None = None,
+                 nv_v_ref_m_s, *, method: str = "aimpc", nv_weights=None,
                  backend: str = "auto",
                  time_limit_s: float | None = None, warm_start: bool = True,
                  solver_faults: FaultParams | None = None, nv_lanes=None, nv_leaders=None,
-                 nv_follow_gap_m: float | None = None, name: str = "ego_controller"):
+                 nv_follow_gap_m: float | None = None, name: str | None = None):
         super().__init__()
-        self.set_name(name)
+        self.set_name(name or default_name("ego_controller"))
         self.vehicle, self.road, self.ego_mpc = vehicle, road, ego_mpc
-        # One NV (a float): the paper's program and ports; K NVs (a sequence of K reference
-        # speeds): the K-NV joint MIQP, ports of size 3K.
-        self.single = np.ndim(nv_v_ref_m_s) == 0
         self.nv_v_refs = np.atleast_1d(np.asarray(nv_v_ref_m_s, float)).copy()
         self.K = K = len(self.nv_v_refs)
-        self.nv_v_ref_m_s = float(self.nv_v_refs[0])
-        if mode is not None:
-            if method != "aimpc" and nv_prediction(method) != nv_prediction(mode):
-                raise ValueError(f"method {method!r} and mode {mode!r} disagree: give one")
-            method = mode
         self.method = method
         self.mode = nv_prediction(method)  # the formulation's NV model: joint | cv | ca
+        kind, _ = parse_method(method)
+        self.adaptive = kind == "aimpc"
+        # The weights of a fixed-weight method, (K, 3); None for aimpc (the port) and cv/ca.
+        self.nv_weights = (None if self.adaptive or self.mode != "joint"
+                           else method_weights(method, nv_weights, K))
         self.backend = backend
         # Per-step MIQP time limit: the caller's, else the scenario's default (never none: a
-        # pathological solve must not look like a hang; see README "Per-step time limit").
+        # pathological solve must not look like a hang; see docs "Per-step time limit").
         self.time_limit_s = (float(time_limit_s) if time_limit_s is not None
                              else float(ego_mpc.solve_time_limit_s))
         self.warm_start = warm_start
-        if self.single:
-            self.miqp = JointMiqp(vehicle, road, ego_mpc, self.nv_v_ref_m_s, self.mode)
-            self.nv_lanes, self.nv_leaders = (road.nv_lane,), (-1,)
-        else:
-            self.miqp = JointMiqp(vehicle, road, ego_mpc, tuple(self.nv_v_refs), self.mode,
-                                  nv_lanes=nv_lanes, nv_leaders=nv_leaders,
-                                  nv_follow_gap_m=nv_follow_gap_m)
-            self.nv_lanes, self.nv_leaders = tuple(self.miqp.nv_lanes), tuple(self.miqp.nv_leaders)
+        self.miqp = JointMiqp(vehicle, road, ego_mpc, tuple(self.nv_v_refs), self.mode,
+                              nv_lanes=nv_lanes, nv_leaders=nv_leaders,
+                              nv_follow_gap_m=nv_follow_gap_m)
+        self.nv_lanes, self.nv_leaders = tuple(self.miqp.nv_lanes), tuple(self.miqp.nv_leaders)
         self._priority = self.miqp.branch_priority()
         self._merge_bnb = StructuredMergeBnb(self.miqp)  # handed to the seam per solve
         A, B = ego_continuous(vehicle)
@@ -212,7 +198,8 @@ class AimpcController(LeafSystem):
 
         self._ego_in = self.DeclareVectorInputPort("ego_state", 5)
         self._nv_in = self.DeclareVectorInputPort("nv_state", 3 * K)
-        self._alpha_in = self.DeclareVectorInputPort("alpha", 3 * K)
+        self._alpha_in = (self.DeclareVectorInputPort("alpha", 3 * K) if self.adaptive
+                          else None)
         self._obs_faults_in = self.DeclareVectorInputPort("obs_faults", len(OBS_KINDS) * K)
         self._injector = (FaultInjector(solver_faults, dt)
                           if solver_faults is not None
@@ -234,19 +221,18 @@ class AimpcController(LeafSystem):
     @classmethod
     def from_scenario(cls, scenario: Scenario, **kwargs) -> "AimpcController":
         """The controller for a :class:`~aimpc_drake.params.Scenario`: its ``vehicle``,
-        ``road``, ``ego_mpc``, the NV reference speed the ego assumes (``scenario.nv_v_ref``:
-        ``nv_mpc.v_ref_m_s``, or the NV's initial speed when that is None) and the ``solver_*``
-        kinds of ``faults``; keyword arguments as for the constructor.  A K-NV scenario
-        (``nvs``, see :func:`single_nv_program`) gives the K-NV program: every NV's reference
-        speed, lane and leader, and ``nv_mpc.follow_gap_m``."""
+        ``road``, ``ego_mpc``, every NV's reference speed, lane and leader (``nvs``),
+        ``nv_mpc.follow_gap_m``, the ``solver_*`` kinds of ``faults`` and, for a fixed-weight
+        method, its weights (``oracle``: each NV's true ``q``; :func:`methods.fixed_weights`);
+        keyword arguments as for the constructor."""
         kwargs.setdefault("solver_faults", scenario.faults)
-        if single_nv_program(scenario):
-            return cls(scenario.vehicle, scenario.road, scenario.ego_mpc, scenario.nv_v_ref,
-                       **kwargs)
-        specs = scenario.nv_specs()
+        method = kwargs.setdefault("method", "aimpc")
+        if "nv_weights" not in kwargs:
+            kwargs["nv_weights"] = fixed_weights(method, scenario)
         return cls(scenario.vehicle, scenario.road, scenario.ego_mpc,
-                   tuple(scenario.nv_v_ref_of(i) for i in range(len(specs))),
-                   nv_lanes=tuple(n.lane for n in specs), nv_leaders=scenario.nv_leaders(),
+                   tuple(n.v_ref for n in scenario.nvs),
+                   nv_lanes=tuple(n.lane for n in scenario.nvs),
+                   nv_leaders=scenario.nv_leaders(),
                    nv_follow_gap_m=scenario.nv_mpc.follow_gap_m, **kwargs)
 
     # ------------------------------------------------------------------ helpers
@@ -254,26 +240,25 @@ class AimpcController(LeafSystem):
         return context.get_abstract_state(self._state_index).get_value()
 
     def _alpha(self, context) -> np.ndarray:
-        """The NV weights, (K, 3); unconnected: 1/3 each."""
-        if self._alpha_in.HasValue(context):
-            return np.asarray(self._alpha_in.Eval(context), float).reshape(self.K, 3).copy()
-        return np.full((self.K, 3), 1.0 / 3.0)
+        """The NV weights, (K, 3): the ``alpha`` port (aimpc), the method's fixed weights, or
+        equal weights where the NV model uses none (cv, ca)."""
+        if self._alpha_in is None:
+            w = self.nv_weights if self.nv_weights is not None else np.full((self.K, 3), 1 / 3)
+            return np.array(w, float)
+        if not self._alpha_in.HasValue(context):
+            raise RuntimeError(f"{self.get_name()}: method {self.method!r} reads the NV weights "
+                               "from its 'alpha' port, which is not connected (connect an "
+                               "NvWeightEstimator's 'alpha', or use a fixed-weight method)")
+        return np.asarray(self._alpha_in.Eval(context), float).reshape(self.K, 3).copy()
 
     def _x_nv(self, context) -> np.ndarray:
         """The NVs as observed, (K, 3)."""
         return np.asarray(self._nv_in.Eval(context), float).reshape(self.K, 3).copy()
 
-    def _nv_args(self, x_nv: np.ndarray, alpha: np.ndarray, nv_s_ref0) -> dict:
-        """The NV arguments of ``JointMiqp.update``: one NV's (3,) / scalar shapes for the
-        single-NV program, (K, 3) / (K,) for the K-NV one."""
-        if self.single:
-            return dict(x_nv=x_nv[0], alpha=alpha[0], nv_s_ref0=float(nv_s_ref0[0]))
+    @staticmethod
+    def _nv_args(x_nv: np.ndarray, alpha: np.ndarray, nv_s_ref0) -> dict:
+        """The NV arguments of ``JointMiqp.update``: (K, 3), (K, 3), (K,)."""
         return dict(x_nv=x_nv, alpha=alpha, nv_s_ref0=np.asarray(nv_s_ref0, float))
-
-    def _plan_nv_states(self, plan: Plan) -> np.ndarray:
-        """A plan's NV states as (K, N+1, 3)."""
-        xn = np.asarray(plan.nv_states, float)
-        return xn[None] if self.single else xn
 
     def _nearest_nv(self, x_ego: np.ndarray, x_nv: np.ndarray | None) -> np.ndarray | None:
         """The NV the safe stop reacts to: the right-lane NV nearest to the ego along the road
@@ -430,7 +415,7 @@ class AimpcController(LeafSystem):
         xe[0] = x_ego
         for k in range(self.N):
             xe[k + 1] = m.models.Ad @ xe[k] + m.models.Bd @ plan.ego_inputs[k]
-        xn = np.empty_like(self._plan_nv_states(plan))
+        xn = np.empty_like(np.asarray(plan.nv_states, float))
         un = np.asarray(plan.nv_inputs, float).reshape(self.K, -1)
         for i in range(self.K):
             xn[i, 0] = x_nv[i]
@@ -441,10 +426,7 @@ class AimpcController(LeafSystem):
                 xn[i, 1:] = m.extrapolate(x_nv[i], self.mode)
         sl = m._slices
         x[sl["xe"]] = xe.T.reshape(-1)
-        if self.single:
-            x[sl["xn"]] = xn[0].T.reshape(-1)
-        else:
-            m.set_nv_states(x, xn)
+        m.set_nv_states(x, xn)
         prog = m.prog
         if not prog.CheckSatisfied(prog.GetAllConstraints(), x, 1e-6):
             return None
@@ -502,7 +484,7 @@ class AimpcController(LeafSystem):
         # The reference positions are fixed by the first *valid* observation (never by a NaN or
         # a stale one), backed off to t = 0 along the reference speed (see policy.references).
         ego_s_ref0 = first_reference(s.ego_s_ref0, x_ego, t, self.ego_mpc.v_ref_m_s)
-        prev_refs = ((s.nv_s_ref0,) if self.single else s.nv_s_ref0) or (None,) * self.K
+        prev_refs = s.nv_s_ref0 or (None,) * self.K
         nv_s_ref0 = [first_reference(prev_refs[i], None if held[i] else x_nv[i], t,
                                      self.nv_v_refs[i]) for i in range(self.K)]
 
@@ -511,14 +493,13 @@ class AimpcController(LeafSystem):
             x_nv[held] = np.nan
             notes.append("stale NV observation (obs_hold)")
         missing = ~np.all(np.isfinite(x_nv), axis=1)
-        prev_nv = self._plan_nv_states(s.plan) if s.plan is not None else None
+        prev_nv = np.asarray(s.plan.nv_states, float) if s.plan is not None else None
         if (missing.any() and np.all(np.isfinite(x_ego))
                 and np.all(np.isfinite(alpha)) and prev_nv is not None
                 and s.predicted_run < MAX_PREDICTED_STEPS
                 and np.all(np.isfinite(prev_nv[missing, 1]))):
-            shown = x_nv[0] if self.single else x_nv
-            notes.append(f"non-finite NV observation {shown}: using the previous plan's "
-                         f"prediction {prev_nv[0, 1] if self.single else prev_nv[missing, 1]}")
+            notes.append(f"non-finite NV observation {x_nv}: using the previous plan's "
+                         f"prediction {prev_nv[missing, 1]}")
             x_nv[missing] = prev_nv[missing, 1]
             predicted = True
         finite = (np.all(np.isfinite(x_ego)) and np.all(np.isfinite(x_nv))
@@ -536,8 +517,7 @@ class AimpcController(LeafSystem):
                 finite = False
                 notes.append(str(exc))
         else:
-            shown = (x_nv[0], alpha[0]) if self.single else (x_nv, alpha)
-            notes.append(f"non-finite input: ego {x_ego}, nv {shown[0]}, alpha {shown[1]}")
+            notes.append(f"non-finite input: ego {x_ego}, nv {x_nv}, alpha {alpha}")
         if finite:
             guess = (self.miqp.shifted_guess(s.plan)
                      if (self.warm_start and s.plan is not None) else None)
@@ -599,7 +579,7 @@ class AimpcController(LeafSystem):
             nv_plan=(_nested(np.asarray(plan.nv_states, float)) if plan is not None else ()))
         new = ControllerState(command=command, plan=plan if plan is not None else None,
                               record=record, ego_s_ref0=ego_s_ref0,
-                              nv_s_ref0=nv_s_ref0[0] if self.single else tuple(nv_s_ref0),
+                              nv_s_ref0=tuple(nv_s_ref0),
                               predicted_run=s.predicted_run + 1 if predicted else 0)
         state.get_mutable_abstract_state(self._state_index).set_value(new)
 

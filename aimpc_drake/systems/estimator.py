@@ -24,6 +24,7 @@ from ..faults import OBS_KINDS
 from ..formulations.imputation import (ESTIMATE_STATUSES, IDENT_TOL, RH_FLAG_M_S2,
                                        impute_receding, impute_weights)
 from ..params import EstimatorParams, NvMpcParams, Scenario, VehicleParams
+from ._naming import default_name
 
 # Codes of estimator_status[0].
 WINDOW_FILLING = 0       # fewer than r+1 consecutive samples; alpha = alpha0 or the last estimate
@@ -85,9 +86,9 @@ class NvWeightEstimator(LeafSystem):
 
     def __init__(self, vehicle: VehicleParams, dt_s: float, estimator: EstimatorParams,
                  nv_mpc: NvMpcParams, nv_v_ref_m_s: float, nv_lane: float, *,
-                 ident_tol: float = IDENT_TOL, name: str = "nv_weight_estimator"):
+                 ident_tol: float = IDENT_TOL, name: str | None = None):
         super().__init__()
-        self.set_name(name)
+        self.set_name(name or default_name("nv_weight_estimator"))
         self._vehicle = vehicle
         self._dt = float(dt_s)
         self._r = int(estimator.r)
@@ -117,11 +118,12 @@ class NvWeightEstimator(LeafSystem):
     def from_scenario(cls, scenario: Scenario, nv: int = 0, **kwargs) -> "NvWeightEstimator":
         """The estimator of NV ``nv`` (0 = NV 1) of a Scenario: ``vehicle``, ``dt_s``,
         ``estimator``, ``nv_mpc`` (horizon and keep-out of the receding-horizon fit), the NV's
-        reference speed (``scenario.nv_v_ref_of(nv)``; NV 1: ``nv_mpc.v_ref_m_s``, or its
-        initial speed when that is None) and its lane (NV 1 of a single-NV scenario:
-        ``road.nv_lane``).  The fit does not model a follower's leader rows (issue 11)."""
+        reference speed and lane (``scenario.nvs[nv]``); default name
+        ``nv_weight_estimator_<nv+1>``.  The fit does not model a follower's leader rows."""
+        spec = scenario.nvs[nv]
+        kwargs.setdefault("name", f"nv_weight_estimator_{nv + 1}")
         return cls(scenario.vehicle, scenario.dt_s, scenario.estimator, scenario.nv_mpc,
-                   scenario.nv_v_ref_of(nv), scenario.nv_specs()[nv].lane, **kwargs)
+                   spec.v_ref, spec.lane, **kwargs)
 
     @property
     def r(self) -> int:

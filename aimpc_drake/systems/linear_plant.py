@@ -40,6 +40,7 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ..models import zoh
+from ._naming import default_name as _default_name
 
 #: Step lengths [s] are rounded to this many decimals before the flow (Phi, Gamma) is computed
 #: and memoised: event times come out of Drake as sums of floats, so one period appears as
@@ -196,10 +197,11 @@ def vehicle_plant(template_name: str, model, state_view, default_name: str,
                 """This plant's state in ``context`` as a ``State`` view (of a copy)."""
                 return state_view(self.get_state(context))
 
-            def _construct(self, vehicle, x0=None, name: str = default_name, exact: bool = False,
+            def _construct(self, vehicle, x0=None, name: str | None = None, exact: bool = False,
                            converter=None):
                 A, B = model(vehicle)
-                LinearPlant_[T].__init__(self, A, B, "u", state_names, x0, name, exact,
+                LinearPlant_[T].__init__(self, A, B, "u", state_names, x0,
+                                         name or _default_name(default_name), exact,
                                          converter=converter)
                 self.vehicle = vehicle
 

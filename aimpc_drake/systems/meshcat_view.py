@@ -1,10 +1,11 @@
-"""``MeshcatMergeView``: Drake's ``Meshcat`` view of a merge.  The road, the two cars as boxes,
-each MPC step's plans as lines (the ego's planned path, the NV path the ego predicted), live while
+"""``MeshcatMergeView``: Drake's ``Meshcat`` view of a merge.  The road, the ego and the K NVs as
+boxes, each MPC step's plans as lines (the ego's planned path, each NV's path as the ego
+predicted it), live while
 simulating and recorded into a Meshcat animation that ``StaticHtml()`` exports as one
 self-contained page (``aimpc_drake.viz.meshcat``).
 
-``MeshcatMergeView`` is a LeafSystem (inputs ``ego_state``, ``nv_state``, ``ego_plan``,
-``nv_plan``) with a periodic publish every ``period_s``.  Each publish sets the cars' poses with
+``MeshcatMergeView`` is a LeafSystem (inputs ``ego_state`` (5), ``nv_state`` (3K, NV 1 first),
+``ego_plan`` ((N+1) 5), ``nv_plan`` ((N+1) 3K)) with a periodic publish every ``period_s``.  Each publish sets the cars' poses with
 ``time_in_recording`` = the simulation time, so the same calls drive the live view and the
 recording.  A new plan (it changes once per MPC step) is drawn as its own line object, shown from
 that step on and hidden at the next: the recording replays the plans of each step as they were.
@@ -18,6 +19,8 @@ import numpy as np
 from pydrake.geometry import Box, Meshcat, Rgba
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
+
+from ._naming import default_name
 
 EGO_RGBA = Rgba(0.12, 0.47, 0.71, 1.0)
 NV_RGBA = Rgba(0.84, 0.15, 0.16, 1.0)
@@ -51,15 +54,18 @@ def draw_road(meshcat: Meshcat, scenario, s_min: float, s_max: float) -> None:
 
 class MeshcatMergeView(LeafSystem):
     def __init__(self, meshcat: Meshcat, scenario, period_s: float = 0.05,
-                 s_range: tuple[float, float] = (-20.0, 200.0)):
+                 s_range: tuple[float, float] = (-20.0, 200.0), *, name: str | None = None):
         super().__init__()
+        self.set_name(name or default_name("meshcat_view"))
         self.meshcat = meshcat
         self.scenario = scenario
         N = self.N = scenario.ego_mpc.N
+        K = self.K = scenario.n_nv
+        self._lanes = [float(n.lane) for n in scenario.nvs]
         self._ego_in = self.DeclareVectorInputPort("ego_state", 5)
-        self._nv_in = self.DeclareVectorInputPort("nv_state", 3)
+        self._nv_in = self.DeclareVectorInputPort("nv_state", 3 * K)
         self._ego_plan_in = self.DeclareVectorInputPort("ego_plan", (N + 1) * 5)
-        self._nv_plan_in = self.DeclareVectorInputPort("nv_plan", (N + 1) * 3)
+        self._nv_plan_in = self.DeclareVectorInputPort("nv_plan", (N + 1) * 3 * K)
         self.DeclarePeriodicPublishEvent(period_s, 0.0, self._publish)
         self._last_plan = None  # (ego_plan, nv_plan) last drawn
         self._shown = None      # path suffix of the plans shown now
@@ -67,7 +73,9 @@ class MeshcatMergeView(LeafSystem):
         veh = scenario.vehicle
         draw_road(meshcat, scenario, *s_range)
         meshcat.SetObject("/cars/ego", Box(veh.length_m, veh.width_m, CAR_HEIGHT_M), EGO_RGBA)
-        meshcat.SetObject("/cars/nv", Box(veh.length_m, veh.width_m, CAR_HEIGHT_M), NV_RGBA)
+        for i in range(K):
+            meshcat.SetObject(f"/cars/nv_{i + 1}", Box(veh.length_m, veh.width_m, CAR_HEIGHT_M),
+                              NV_RGBA)
         meshcat.SetProperty("/Grid", "visible", False)
         meshcat.SetProperty("/Axes", "visible", False)
         # A fixed camera over the first ~140 m, where an 8 s merge happens.
@@ -77,14 +85,15 @@ class MeshcatMergeView(LeafSystem):
         t = float(context.get_time())
         W = self.scenario.road.lane_width_m
         x_ego = self._ego_in.Eval(context)
-        x_nv = self._nv_in.Eval(context)
+        x_nv = np.asarray(self._nv_in.Eval(context)).reshape(self.K, 3)
         mc = self.meshcat
         mc.SetTransform("/cars/ego", RigidTransform([x_ego[0], x_ego[3] * W,
                                                       0.5 * CAR_HEIGHT_M]), t)
-        mc.SetTransform("/cars/nv", RigidTransform([x_nv[0], self.scenario.road.nv_lane * W,
-                                                     0.5 * CAR_HEIGHT_M]), t)
+        for i in range(self.K):
+            mc.SetTransform(f"/cars/nv_{i + 1}", RigidTransform(
+                [x_nv[i, 0], self._lanes[i] * W, 0.5 * CAR_HEIGHT_M]), t)
         ego_plan = np.asarray(self._ego_plan_in.Eval(context)).reshape(self.N + 1, 5)
-        nv_plan = np.asarray(self._nv_plan_in.Eval(context)).reshape(self.N + 1, 3)
+        nv_plan = np.asarray(self._nv_plan_in.Eval(context)).reshape(self.K, self.N + 1, 3)
         if self._last_plan is not None and np.array_equal(
                 self._last_plan[0], ego_plan, equal_nan=True) and np.array_equal(
                 self._last_plan[1], nv_plan, equal_nan=True):
@@ -100,10 +109,11 @@ class MeshcatMergeView(LeafSystem):
         z = np.full(self.N + 1, PLAN_Z_M)
         mc.SetLine(f"/plans/{name}/ego", np.vstack([ego_plan[:, 0], ego_plan[:, 3] * W, z]),
                    line_width=4.0, rgba=EGO_PLAN_RGBA)
-        if np.all(np.isfinite(nv_plan)):
-            y = np.full(self.N + 1, self.scenario.road.nv_lane * W + 0.3)
-            mc.SetLine(f"/plans/{name}/nv", np.vstack([nv_plan[:, 0], y, z]),
-                       line_width=4.0, rgba=NV_PLAN_RGBA)
+        for i in range(self.K):
+            if np.all(np.isfinite(nv_plan[i])):
+                y = np.full(self.N + 1, self._lanes[i] * W + 0.3)
+                mc.SetLine(f"/plans/{name}/nv_{i + 1}", np.vstack([nv_plan[i, :, 0], y, z]),
+                           line_width=4.0, rgba=NV_PLAN_RGBA)
         # Hidden before its step (a recording replays from t = 0), shown from now on.
         if t > 0:
             mc.SetProperty(f"/plans/{name}", "visible", False, 0.0)

@@ -21,6 +21,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..formulations.nv_qcqp import STATUS_FALLBACK, STATUS_OPTIMAL, STATUS_SOFT_KEEPOUT, NvQcqp
 from ..params import NvMpcParams, Scenario, VehicleParams
+from ._naming import default_name
 
 #: ``nv_status[0]`` codes.
 NV_STATUS_OPTIMAL = 0
@@ -48,8 +49,9 @@ class NvQcqpController(LeafSystem):
     """Discrete NV controller (period ``dt_s``) solving the NV's QCQP.
 
     Args:
-        vehicle, nv_mpc: the NV's model and MPC (true weights ``nv_mpc.q``); nv_v_ref_m_s: its
-            reference speed [m/s]; nv_lane: its lane [lane units]; dt_s: period [s].
+        vehicle, nv_mpc: the NV's model and MPC; nv_v_ref_m_s: its reference speed [m/s];
+            nv_lane: its lane [lane units]; dt_s: period [s]; q: its true weights (q_s, q_v,
+            q_a).
         solver: QCQP solver choice passed to :class:`~aimpc_drake.formulations.nv_qcqp.NvQcqp`.
         name: the system's name (unique in a diagram).  From a Scenario: :meth:`from_scenario`.
 
@@ -67,13 +69,13 @@ class NvQcqpController(LeafSystem):
     """
 
     def __init__(self, vehicle: VehicleParams, nv_mpc: NvMpcParams, nv_v_ref_m_s: float,
-                 nv_lane: float, dt_s: float, *, solver: str = "auto", leader: bool = False,
-                 name: str = "nv_controller") -> None:
+                 nv_lane: float, dt_s: float, *, q, solver: str = "auto", leader: bool = False,
+                 name: str | None = None) -> None:
         super().__init__()
-        self.set_name(name)
+        self.set_name(name or default_name("nv_controller"))
         self._dt = float(dt_s)
         self._v_ref = float(nv_v_ref_m_s)
-        self._qcqp = NvQcqp(vehicle, nv_mpc, self._v_ref, 0.0, nv_lane, solver=solver,
+        self._qcqp = NvQcqp(vehicle, nv_mpc, self._v_ref, 0.0, nv_lane, q=q, solver=solver,
                             leader=leader)
         self._T = nv_mpc.T
         self.Plan = plan_view(self._T)
@@ -91,14 +93,15 @@ class NvQcqpController(LeafSystem):
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, nv: int = 0, **kwargs) -> "NvQcqpController":
-        """The controller of NV ``nv`` (0 = NV 1) of a Scenario: ``vehicle``, ``nv_mpc`` with
-        that NV's weights and reference speed (``scenario.nv_mpc_of(nv)``), its lane, ``dt_s``,
-        and a ``leader_state`` input if it follows another NV (``scenario.nv_leaders()``).
-        For a single-NV scenario: ``nv_mpc``, ``nv_v_ref``, ``road.nv_lane``, no leader."""
-        spec = scenario.nv_specs()[nv]
+        """The controller of NV ``nv`` (0 = NV 1) of a Scenario: ``vehicle``, ``nv_mpc``, the
+        NV's weights, reference speed and lane (``scenario.nvs[nv]``), ``dt_s``, and a
+        ``leader_state`` input if it follows another NV (``scenario.nv_leaders()``); default
+        name ``nv_controller_<nv+1>``."""
+        spec = scenario.nvs[nv]
         kwargs.setdefault("leader", scenario.nv_leaders()[nv] >= 0)
-        return cls(scenario.vehicle, scenario.nv_mpc_of(nv), scenario.nv_v_ref_of(nv),
-                   spec.lane, scenario.dt_s, **kwargs)
+        kwargs.setdefault("name", f"nv_controller_{nv + 1}")
+        return cls(scenario.vehicle, scenario.nv_mpc, spec.v_ref, spec.lane, scenario.dt_s,
+                   q=spec.q, **kwargs)
 
     @property
     def qcqp(self) -> NvQcqp:

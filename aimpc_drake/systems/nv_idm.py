@@ -1,7 +1,7 @@
 """The NV as an Intelligent Driver Model (IDM) driver (Treiber, Hennecke & Helbing 2000).
 
 The ego is its leader once the ego's body is in the NV's lane (l > l_in) and the ego's centre is
-ahead of the NV's; otherwise it cruises towards its desired speed ``v0 = scenario.nv_v_ref``:
+ahead of the NV's; otherwise it cruises towards its desired speed ``v0 = NvSpec.v_ref``:
 
     u = a [1 - (v / v0)^delta - (s*(v, dv) / g)^2],   s* = s0 + max(0, v T + v dv / (2 sqrt(a b)))
 
@@ -61,16 +61,18 @@ class NvIdmDriver(RuleDriver):
     """
 
     def __init__(self, vehicle: VehicleParams, road: RoadParams, nv_driver: NvDriverParams,
-                 nv_v_ref_m_s: float, *, name: str = "nv_driver") -> None:
+                 nv_v_ref_m_s: float, *, name: str | None = None) -> None:
         super().__init__(vehicle, road, nv_driver.period_s, NV_STATUS_RULE, name=name)
         self._p = nv_driver
         self._v0 = float(nv_v_ref_m_s)
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario, **kwargs):
-        """The driver of a Scenario: ``vehicle``, ``road``, ``nv_driver`` and ``nv_v_ref``."""
-        return cls(scenario.vehicle, scenario.road, scenario.nv_driver, scenario.nv_v_ref,
-                   **kwargs)
+    def from_scenario(cls, scenario: Scenario, nv: int = 0, **kwargs):
+        """The driver of NV ``nv`` of a Scenario: ``vehicle``, ``road``, ``nv_driver`` and the
+        NV's reference speed (``nvs[nv].v_ref``)."""
+        kwargs.setdefault("name", f"nv_driver_{nv + 1}")
+        return cls(scenario.vehicle, scenario.road, scenario.nv_driver,
+                   scenario.nvs[nv].v_ref, **kwargs)
 
     def command(self, t, x_nv, ego, extra):
         v = float(x_nv[1])

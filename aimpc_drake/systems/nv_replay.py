@@ -2,7 +2,7 @@
 and does not react to the ego.
 
 Simulation time 0 is the file's first row; positions are shifted so that the recording starts
-where the NV starts (``initial.nv_offset_m`` still places it), and the NV starts with the first
+where the NV starts (NV 1's ``offset_m`` still places it), and the NV starts with the first
 row's speed and acceleration (:func:`replay_initial_state`).  Every ``nv_driver.period_s`` the
 command is the exact zero-order-hold input that makes the plant's first-order acceleration lag
 reach the recorded acceleration at the end of the period, plus a drift correction
@@ -90,7 +90,7 @@ def replay_initial_state(scenario: Scenario) -> np.ndarray:
     """The NV's initial [s, v, a] for ``replay``: the scenario's position, the first row's v, a."""
     rec = read_recording(scenario.nv_driver.replay_csv)
     ini = scenario.initial
-    return np.array([ini.ego_s0_m + ini.nv_offset_m, rec.v[0], rec.a[0]])
+    return np.array([ini.ego_s0_m + scenario.nvs[0].offset_m, rec.v[0], rec.a[0]])
 
 
 class NvReplayDriver(RuleDriver):
@@ -107,15 +107,17 @@ class NvReplayDriver(RuleDriver):
     """
 
     def __init__(self, vehicle: VehicleParams, road: RoadParams, nv_driver: NvDriverParams,
-                 recording: Recording | None = None, *, name: str = "nv_driver") -> None:
+                 recording: Recording | None = None, *, name: str | None = None) -> None:
         self._rec = recording or read_recording(nv_driver.replay_csv)
         super().__init__(vehicle, road, nv_driver.period_s, NV_STATUS_REPLAY, name=name)
         self._k_s, self._k_v = nv_driver.replay_k_s, nv_driver.replay_k_v
         self._decay = math.exp(-self._period / vehicle.tau_s)
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario, **kwargs) -> "NvReplayDriver":
-        """The replay driver of a Scenario: ``vehicle``, ``road`` and ``nv_driver``."""
+    def from_scenario(cls, scenario: Scenario, nv: int = 0, **kwargs) -> "NvReplayDriver":
+        """The replay driver of a Scenario: ``vehicle``, ``road`` and ``nv_driver`` (one
+        recording: NV 1)."""
+        kwargs.setdefault("name", f"nv_driver_{nv + 1}")
         return cls(scenario.vehicle, scenario.road, scenario.nv_driver, **kwargs)
 
     @property

@@ -8,6 +8,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..faults import OBS_KINDS, FaultInjector
 from ..params import FaultParams, Scenario
+from ._naming import default_name
 
 #: Named views: the ``obs_faults`` flags / ``fault_counts`` (one entry per kind of
 #: ``faults.OBS_KINDS``) and the held-observation state.
@@ -29,9 +30,9 @@ class NvObservationFaults(LeafSystem):
     so what it stores is exactly what the controllers saw at t_k.
     """
 
-    def __init__(self, faults: FaultParams, dt_s: float, *, name: str = "nv_observation_faults"):
+    def __init__(self, faults: FaultParams, dt_s: float, *, name: str | None = None):
         super().__init__()
-        self.set_name(name)
+        self.set_name(name or default_name("nv_observation_faults"))
         self._inj = FaultInjector(faults, dt_s)
         self._in = self.DeclareVectorInputPort("nv_state", 3)
         # [valid 0/1, s, v, a] of the last delivered finite observation (LastObservation).

@@ -1,7 +1,7 @@
 """``PlanRecorder``: what the ego controller planned at each MPC step, as it was at that step.
 
-Inputs: ``ego_plan`` ((N+1)*5) and ``nv_plan`` ((N+1)*3) from the ego controller, and ``alpha``
-(3, optional: the imputed NV weights; unconnected means none).  One periodic unrestricted update
+Inputs: ``ego_plan`` ((N+1)*5) and ``nv_plan`` ((N+1)*3K) from the ego controller, and
+``alpha`` (3K, optional: the NV weights the controller uses; unconnected means none).  One periodic unrestricted update
 at the controller's own times ``k dt`` writes into the recorder's abstract state.  All
 unrestricted updates at one time see the same context, so at ``k dt`` the recorder reads the
 ``alpha`` that the controller's update at ``k dt`` uses, and the plans of step ``k - 1`` (which
@@ -21,14 +21,15 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
+from ._naming import default_name
+
 
 @dataclass(frozen=True)
 class RecordedPlans:
-    t: np.ndarray      # (K,) step times t_k
-    alpha: np.ndarray  # (steps, 3 n_nv) alpha used at t_k (NaN where none is connected)
+    t: np.ndarray      # (steps,) step times t_k
+    alpha: np.ndarray  # (steps, K, 3) alpha used at t_k (NaN where none is connected)
     ego: np.ndarray    # (steps, N+1, 5) the ego plan made at t_k
-    nv: np.ndarray     # (steps, N+1, 3) the NV prediction made at t_k; (steps, n_nv, N+1, 3)
-                       # for n_nv > 1 NVs
+    nv: np.ndarray     # (steps, K, N+1, 3) the NV predictions made at t_k
 
 
 @dataclass(frozen=True)
@@ -45,8 +46,9 @@ class _Log:
 
 
 class PlanRecorder(LeafSystem):
-    def __init__(self, N: int, dt_s: float, n_nv: int = 1):
+    def __init__(self, N: int, dt_s: float, n_nv: int = 1, *, name: str | None = None):
         super().__init__()
+        self.set_name(name or default_name("plan_recorder"))
         self.N = int(N)
         self.K = K = int(n_nv)
         self._ego_in = self.DeclareVectorInputPort("ego_plan", (self.N + 1) * 5)
@@ -74,13 +76,12 @@ class PlanRecorder(LeafSystem):
         r = context.get_abstract_state(self._state).get_value()
         n, n1 = len(r.t), self.N + 1
         if n == 0:
-            return RecordedPlans(np.zeros(0), np.zeros((0, 3 * self.K)), np.zeros((0, n1, 5)),
-                                 np.zeros((0, n1, 3) if self.K == 1 else (0, self.K, n1, 3)))
+            return RecordedPlans(np.zeros(0), np.zeros((0, self.K, 3)), np.zeros((0, n1, 5)),
+                                 np.zeros((0, self.K, n1, 3)))
         ego = np.array(r.ego_prev[1:] + (np.asarray(ego_plan_now, float).reshape(n1, 5),))
         nv = np.array(r.nv_prev[1:] + (self._nv(nv_plan_now),))
-        return RecordedPlans(np.array(r.t), np.array(r.alpha), ego, nv)
+        return RecordedPlans(np.array(r.t), np.array(r.alpha).reshape(n, self.K, 3), ego, nv)
 
     def _nv(self, flat) -> np.ndarray:
-        """The NV plan port as (N+1, 3) for one NV, (K, N+1, 3) for K."""
-        shape = (self.N + 1, 3) if self.K == 1 else (self.K, self.N + 1, 3)
-        return np.asarray(flat, float).reshape(shape).copy()
+        """The NV plan port as (K, N+1, 3)."""
+        return np.asarray(flat, float).reshape(self.K, self.N + 1, 3).copy()

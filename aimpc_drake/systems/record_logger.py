@@ -15,6 +15,7 @@ from typing import Callable
 
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
+from ._naming import default_name
 
 
 class AbstractLogger(LeafSystem):
@@ -23,9 +24,9 @@ class AbstractLogger(LeafSystem):
     def __init__(self, period_s: float, model_value, *,
                  key: Callable = lambda v: getattr(v, "t", None),
                  skip: Callable = lambda v: getattr(v, "status", None) == "none",
-                 name: str = "abstract_logger"):
+                 name: str | None = None):
         super().__init__()
-        self.set_name(name)
+        self.set_name(name or default_name("abstract_logger"))
         self._key, self._skip = key, skip
         self._in = self.DeclareAbstractInputPort("value", AbstractValue.Make(model_value))
         self._log = self.DeclareAbstractState(AbstractValue.Make(()))

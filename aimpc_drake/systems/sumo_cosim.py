@@ -41,11 +41,12 @@ from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..models import ego_continuous, zoh
-from ..params import (SUMO_NV_MODELS, InitialState, NvDriverParams, RoadParams, Scenario,
+from ..params import (SUMO_NV_MODELS, InitialState, NvDriverParams, NvSpec, RoadParams, Scenario,
                       SumoParams, VehicleParams)
 from ..sumo.network import (MAIN_END_X_M, MAIN_START_X_M, MERGE_START_X_M, lane_y,
                             network_for)
 from ._nv_driver import NV_STATUS_SUMO
+from ._naming import default_name
 
 EGO_ID, NV_ID = "ego", "nv"
 #: Named views of the discrete states: the NV at the last two SUMO steps (interpolated by the
@@ -73,7 +74,7 @@ class SumoCoSim(LeafSystem):
     Args:
         vehicle, road, initial: the cars' model, the road and the initial state; sumo: the
             co-simulation's ``sumo`` section (step, sublane resolution, Krauss, SSM);
-            nv_driver: the IDM parameters (``idm_*``); nv_v_ref_m_s: the NV's desired speed
+            nv_driver: the IDM parameters (``idm_*``); nv: the NV (start, speed, desired speed ``v_ref``)
             [m/s].
         nv_model: SUMO car-following model of the NV, ``krauss`` or ``idm``.
         with_ego: False runs the NV alone (the undisturbed reference run).
@@ -83,17 +84,17 @@ class SumoCoSim(LeafSystem):
     """
 
     def __init__(self, vehicle: VehicleParams, road: RoadParams, initial: InitialState,
-                 sumo: SumoParams, nv_driver: NvDriverParams, nv_v_ref_m_s: float,
+                 sumo: SumoParams, nv_driver: NvDriverParams, nv: NvSpec,
                  nv_model: str = "krauss", *, with_ego: bool = True,
-                 ssm_file: str | Path | None = None, name: str = "sumo") -> None:
+                 ssm_file: str | Path | None = None, name: str | None = None) -> None:
         super().__init__()
         if nv_model not in SUMO_NV_MODELS:
             raise ValueError(f"--nv-model {nv_model!r}: allowed for sumo "
                              f"{', '.join(SUMO_NV_MODELS)}")
-        self.set_name(name)
+        self.set_name(name or default_name("sumo"))
         self._ls = libsumo_module()
         self._vehicle, self._road, self._initial = vehicle, road, initial
-        self._sumo, self._nv_driver, self._v_ref = sumo, nv_driver, float(nv_v_ref_m_s)
+        self._sumo, self._nv_driver, self._v_ref = sumo, nv_driver, float(nv.v_ref)
         self._model = nv_model
         self._with_ego = with_ego
         self._ssm_file = None if ssm_file is None else str(ssm_file)
@@ -102,7 +103,7 @@ class SumoCoSim(LeafSystem):
         self._s0 = initial.ego_s0_m   # SUMO x = s - s0
         self._running = False
         ini = initial
-        x_nv0 = np.array([ini.ego_s0_m + ini.nv_offset_m, ini.nv_v0_m_s, 0.0])
+        x_nv0 = np.array([ini.ego_s0_m + nv.offset_m, nv.v0_m_s, 0.0])
         self._ego_port = self.DeclareVectorInputPort("ego_state", BasicVector(5))
         self._cmd_port = self.DeclareVectorInputPort("ego_command", BasicVector(2))
         self._Ad, self._Bd = zoh(*ego_continuous(vehicle), self._h)
@@ -118,13 +119,18 @@ class SumoCoSim(LeafSystem):
         self.DeclareStateOutputPort("nv_status", self._status_index)
         self.DeclareStateOutputPort("sumo_stats", self._stats_index)
 
+    @property
+    def nv_model(self) -> str:
+        """SUMO's car-following model of the NV (``krauss`` or ``idm``)."""
+        return self._model
+
     @classmethod
     def from_scenario(cls, scenario: Scenario, nv_model: str = "krauss",
                       **kwargs) -> "SumoCoSim":
         """The co-simulation of a Scenario: ``vehicle``, ``road``, ``initial``, ``sumo``,
-        ``nv_driver`` and ``nv_v_ref``."""
+        ``nv_driver`` and NV 1 (``nvs[0]``: start, speed, reference speed)."""
         return cls(scenario.vehicle, scenario.road, scenario.initial, scenario.sumo,
-                   scenario.nv_driver, scenario.nv_v_ref, nv_model, **kwargs)
+                   scenario.nv_driver, scenario.nvs[0], nv_model, **kwargs)
 
     # -- SUMO's side ------------------------------------------------------------------------
     def _sumo_args(self) -> list[str]:

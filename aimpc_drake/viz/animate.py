@@ -72,7 +72,7 @@ def _alpha_text(run, k: int) -> str:
         return f"NV predicted at constant {'velocity' if run.method == 'cv' else 'acceleration'}"
     if k < 0 or k >= len(run.plan_alpha) or not np.all(np.isfinite(run.plan_alpha[k])):
         return ""
-    a = run.plan_alpha[k]
+    a = np.asarray(run.plan_alpha[k]).reshape(-1)
     kind = "imputed" if run.method == "aimpc" else "fixed"
     if len(a) > 3:  # K NVs: one triple each
         return f"{kind} NV weights used (a_s, a_v, a_a): " + "  ".join(

@@ -19,13 +19,12 @@ NV_COLORS = ("tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab
 
 
 def nv_tracks(run) -> list[tuple[str, str, float, np.ndarray, np.ndarray]]:
-    """Every NV of a run as (label, colour, lane, dense log (n, 3), command (n,)), NV 1 first;
-    one NV: the label "NV" in ``NV_COLOR``."""
+    """Every NV of a run as (label, colour, lane, dense log (n, 3), command (n,)), NV 1 first
+    (one NV is labelled "NV", in ``NV_COLOR``)."""
     sc = run.scenario
-    if not len(run.nvs):
-        return [("NV", NV_COLOR, float(sc.road.nv_lane), run.nv, run.nv_u)]
-    return [(f"NV {i + 1}", NV_COLORS[i % len(NV_COLORS)], float(n.lane), run.nvs[i],
-             run.nv_us[i]) for i, n in enumerate(sc.nv_specs())]
+    return [("NV" if run.n_nv == 1 else f"NV {i + 1}",
+             NV_COLOR if run.n_nv == 1 else NV_COLORS[i % len(NV_COLORS)], float(n.lane),
+             run.nv[i], run.nv_u[i]) for i, n in enumerate(sc.nvs)]
 
 
 def draw_road(ax, scenario, s_max: float) -> None:

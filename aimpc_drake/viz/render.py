@@ -20,7 +20,6 @@ import sysconfig
 from pathlib import Path
 
 from ..diagram import build_closed_loop
-from ..systems.ego_controller import single_nv_program
 
 RENDERERS = ("auto", "dot", "graphviz-pure")
 FORMATS = ("svg", "png")
@@ -101,7 +100,7 @@ def write_diagrams(scenario, methods, out_dir: str | Path, renderer: str = "auto
     for method in methods:
         full = closed_loop_dot(scenario, method)
         name = method.replace(":", "_").replace(",", "_")  # fixed:QS,QV,QA -> a file name
-        if not single_nv_program(scenario):   # K NVs: the scenario in the name, e.g.
+        if scenario.n_nv > 1:   # K NVs: the scenario in the name, e.g.
             name = f"{scenario.name}_{name}"   # closed_loop_platoon_aimpc (K = 1: the paper's)
         for stem, src in ((f"closed_loop_{name}", full),
                           (f"closed_loop_{name}_loop", loop_only(full))):

@@ -36,7 +36,7 @@ for name, v, N in jobs:
     base = load_scenario(name).replace(ego_mpc={"N": N})
     if True:
         ini = dict(nv_offset_m=float(v["off"]), ego_v0_m_s=base.initial.ego_v0_m_s + v["dve"],
-                   nv_v0_m_s=base.initial.nv_v0_m_s + v["dvn"])
+                   nv_v0_m_s=base.nvs[0].v0_m_s + v["dvn"])
         sc = base.replace(initial=ini)
         for method in ("nonadaptive", "cv", "ca", "aimpc"):
             rec, mode = record(sc, method)

@@ -7,7 +7,7 @@ K = int(sys.argv[1])
 r = [x for x in R if x["k"] == K][0]
 N = r["N"]
 sc = load_scenario(r["scenario"]).replace(ego_mpc={"N": N})
-m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, r["mode"])
+m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nvs[0].v_ref, r["mode"])
 m.update(r["t0"], np.array(r["x_ego"]), np.array(r["x_nv"]), r["ul_applied"], None if r["alpha"] is None else np.array(r["alpha"]), r["ego_s_ref0"], r["nv_s_ref0"])
 d = prog_matrices(m.prog)
 xb, xo = r["bnb_x"], r["own_x"]

@@ -19,7 +19,7 @@ for r in sample:
     key = (r["scenario"], r["mode"], r["N"])
     if key not in models:
         sc = load_scenario(r["scenario"]).replace(ego_mpc={"N": r["N"]})
-        m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, r["mode"])
+        m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nvs[0].v_ref, r["mode"])
         xe = np.arange(m._slices["xe"].start, m._slices["xe"].stop).reshape(5, r["N"] + 1)
         models[key] = (m, Checker(m.prog), np.concatenate([xe[3, 1:], xe[4, 1:]]))
     m, chk, elim = models[key]

@@ -14,7 +14,7 @@ def get_model(scen, mode, N):
     key = (scen, mode, N)
     if key not in models:
         sc = load_scenario(scen).replace(ego_mpc={"N": N})
-        m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, mode)
+        m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nvs[0].v_ref, mode)
         sl = m._slices
         xe = np.arange(sl["xe"].start, sl["xe"].stop).reshape(5, N + 1)
         models[key] = (m, Checker(m.prog), np.concatenate([xe[3, 1:], xe[4, 1:]]))

@@ -10,7 +10,7 @@ for mm in S["mismatches"]:
     if mm["mode"] != "joint": continue
     N = mm["N"]
     sc = load_scenario(mm["scenario"]).replace(ego_mpc={"N": N})
-    m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, "joint")
+    m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nvs[0].v_ref, "joint")
     chk = Checker(m.prog)
     xe = np.arange(m._slices["xe"].start, m._slices["xe"].stop).reshape(5, N + 1)
     elim = np.concatenate([xe[3, 1:], xe[4, 1:]])

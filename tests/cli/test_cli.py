@@ -9,10 +9,13 @@ from aimpc_drake.cli import main
 
 from tests.helpers import TEST_BACKEND
 
-FIELDS = {"scenario", "method", "backend", "merged", "merge_position", "merge_time_s",
-          "collision", "min_gap_m", "nv_travel_m", "nv_hindrance_m", "ego_rms_jerk",
-          "ego_max_jerk", "alpha_history", "solve_time_ms", "solver_status_counts",
-          "trajectory"}
+FIELDS = {"schema", "scenario", "method", "backend", "n_nv", "merged", "merge_position",
+          "merge_slot", "merge_gap", "merge_time_s", "ran_off_ramp", "collision", "nv_collision",
+          "min_gap_m", "ego_rms_jerk", "ego_max_jerk", "solve_time_ms", "solver_status_counts",
+          "steps", "faults_injected", "nvs", "trajectory"}
+NV_FIELDS = {"index", "lane", "travel_m", "hindrance_m", "cost_increase", "safety",
+             "alpha_history", "nv_prediction_error", "weight_error", "nv_status_counts",
+             "estimator_status_counts"}
 
 
 def test_run_json_fields(capsys, tmp_path):
@@ -21,7 +24,8 @@ def test_run_json_fields(capsys, tmp_path):
     assert rc == 0
     out = capsys.readouterr().out
     d = json.loads(out)  # exactly one JSON object on stdout
-    assert FIELDS <= set(d)
+    assert FIELDS <= set(d) and len(d["nvs"]) == d["n_nv"] == 1
+    assert set(d["nvs"][0]) == NV_FIELDS
     assert d["scenario"] == "A" and d["method"] == "cv" and d["backend"] == TEST_BACKEND
     assert isinstance(d["merged"], bool) and isinstance(d["collision"], bool)
     assert d["merge_position"] in ("ahead", "behind", None)
@@ -29,7 +33,7 @@ def test_run_json_fields(capsys, tmp_path):
     assert len(d["trajectory"]) == 5
     rec = d["trajectory"][0]
     assert {"t", "ego_s", "ego_v", "ego_a", "ego_l", "nv_s", "nv_v", "nv_a"} <= set(rec)
-    assert rec["ego_v"] == pytest.approx(10.0) and rec["nv_v"] == pytest.approx(12.0)
+    assert rec["ego_v"] == pytest.approx(10.0) and rec["nv_v"] == pytest.approx([12.0])
     # The figure's name carries the override, so variants do not overwrite each other.
     assert (tmp_path / "A_cv_duration2.png").stat().st_size > 10_000
     assert d["settings"]["overrides"] == {"duration": 2.0}

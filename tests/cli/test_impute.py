@@ -43,6 +43,7 @@ def test_run_writes_the_csv_that_run_observed(tmp_path, capsys, run_a):
     assert lines[0] == ",".join(CSV_COLUMNS)
     rows = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
     t, nv, ego = run_a.observations()
+    nv = nv[0]
     assert rows.shape == (int(DURATION_S / A.dt_s) + 1, 7)
     np.testing.assert_allclose(rows[:, 0], A.dt_s * np.arange(rows.shape[0]), atol=1e-9)
     np.testing.assert_array_equal(rows, np.column_stack([t, nv, ego[:, [0, 1, 3]]]))
@@ -51,12 +52,13 @@ def test_run_writes_the_csv_that_run_observed(tmp_path, capsys, run_a):
 def test_impute_of_the_run_csv_gives_the_estimators_estimates(tmp_path, run_a):
     """The round trip: the offline fit of the written file reproduces, window by window, the
     online estimator's alpha and status (same windows, keep-out and reference)."""
-    path = write_observation_csv(tmp_path / "a.csv", *run_a.observations())
-    out = impute_csv(path, dt=A.dt_s, v_ref=A.nv_v_ref, window=A.estimator.r)
+    t, nv, ego = run_a.observations()
+    path = write_observation_csv(tmp_path / "a.csv", t, nv[0], ego)
+    out = impute_csv(path, dt=A.dt_s, v_ref=A.nvs[0].v_ref, window=A.estimator.r)
     assert out["keepout_in_fit"] is True
     hist = np.array(out["alpha_history"])
     logged = {round(float(tk), 6): (a, int(st[0]))
-              for tk, a, st in zip(run_a.alpha_t, run_a.alpha, run_a.estimator_status)}
+              for tk, a, st in zip(run_a.alpha_t, run_a.alpha[0], run_a.estimator_status[0])}
     assert len(hist) == len(run_a.observations()[0]) - A.estimator.r
     # A logger sample at t_k+1 shows the state before the updates at t_k+1: the estimate of
     # the window ending at t_k.
@@ -74,9 +76,10 @@ def test_impute_of_the_run_csv_gives_the_estimators_estimates(tmp_path, run_a):
 
 def test_impute_text_names_held_windows_and_warns_about_the_keep_out(tmp_path, capsys, run_a):
     t, nv, ego = run_a.observations()
+    nv = nv[0]
     with_ego = write_observation_csv(tmp_path / "ego.csv", t, nv, ego)
     without = write_observation_csv(tmp_path / "nv.csv", t, nv)
-    args = ["--dt", str(A.dt_s), "--v-ref", str(A.nv_v_ref)]
+    args = ["--dt", str(A.dt_s), "--v-ref", str(A.nvs[0].v_ref)]
     assert main(["impute", str(with_ego), *args, "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert main(["impute", str(with_ego), *args]) == 0

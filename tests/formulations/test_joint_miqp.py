@@ -10,6 +10,7 @@ from aimpc_drake.params import load_scenario
 from aimpc_drake.road import lane_thresholds
 from aimpc_drake.solvers import solve
 from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
+from tests.helpers import update1
 
 SC = load_scenario("A")
 D_SAFE = SC.vehicle.length_m + SC.ego_mpc.gap_m
@@ -17,9 +18,9 @@ D_SAFE = SC.vehicle.length_m + SC.ego_mpc.gap_m
 
 @pytest.fixture(scope="module")
 def miqp():
-    m = JointMiqp(SC.vehicle, SC.road, SC.ego_mpc, SC.nv_v_ref, "joint")
+    m = JointMiqp.from_scenario(SC, "joint")
     # NV 10 m behind: "ahead" is reachable from the first predicted step on.
-    upd = m.update(0.0, [0, 10, 0, 0, 0], [-10, 12, 0], 0, np.full(3, 1 / 3))
+    upd = update1(m, 0.0, [0, 10, 0, 0, 0], [-10, 12, 0], 0, np.full(3, 1 / 3))
     m.test_update = upd  # the update's derived data (issue 9: the spacing used)
     return m
 
@@ -103,14 +104,14 @@ def test_lane_link_and_ramp_rows(miqp):
 
 def test_rejects_nonfinite_state(miqp):
     with pytest.raises(ValueError, match="non-finite"):
-        miqp.update(0.0, [0, np.nan, 0, 0, 0], [0, 12, 0], 0)
+        update1(miqp, 0.0, [0, np.nan, 0, 0, 0], [0, 12, 0], 0)
     with pytest.raises(ValueError):
-        JointMiqp(SC.vehicle, SC.road, SC.ego_mpc, SC.nv_v_ref, "bogus")
+        JointMiqp.from_scenario(SC, "bogus")
 
 
 @pytest.mark.parametrize("mode", ["cv", "ca"])
 def test_extrapolation(mode):
-    m = JointMiqp(SC.vehicle, SC.road, SC.ego_mpc, SC.nv_v_ref, mode)
+    m = JointMiqp.from_scenario(SC, mode)
     pred = m.extrapolate(np.array([5.0, 10.0, -1.0]), mode)
     t = SC.dt_s * np.arange(1, m.N + 1)
     if mode == "cv":
@@ -136,8 +137,8 @@ def test_lateral_reach_enumerates_single_switch_sequences(miqp):
 # ---------------------------------------------------------------- solved plans
 @pytest.fixture(scope="module")
 def solved():
-    m = JointMiqp(SC.vehicle, SC.road, SC.ego_mpc, SC.nv_v_ref, "joint")
-    upd = m.update(0.0, [0, 10, 0, 0, 0], [0, 12, 0], 0, np.full(3, 1 / 3))
+    m = JointMiqp.from_scenario(SC, "joint")
+    upd = update1(m, 0.0, [0, 10, 0, 0, 0], [0, 12, 0], 0, np.full(3, 1 / 3))
     res = solve(m.prog, backend="auto", structured=StructuredMergeBnb(m).bound(upd),
                 branch_priority=m.branch_priority(), time_limit_s=60)
     assert res.is_success(), res.detail
@@ -160,15 +161,15 @@ def test_plan_respects_model(solved):
     assert np.count_nonzero(np.diff(ul)) <= 1
     # Wherever the ego's body is in the NV's lane, the gap constraint holds.
     l_in, _ = lane_thresholds(SC.vehicle, SC.road)
-    ds = plan.ego_states[1:, 0] - plan.nv_states[1:, 0]
+    ds = plan.ego_states[1:, 0] - plan.nv_states[0, 1:, 0]
     in_lane = plan.ego_states[1:, 3] > l_in + 1e-6
     assert np.all(np.abs(ds[in_lane]) >= D_SAFE - 1e-4)
 
 
 def test_infeasible_overlap_is_reported_not_raised():
-    m = JointMiqp(SC.vehicle, SC.road, SC.ego_mpc, SC.nv_v_ref, "cv")
+    m = JointMiqp.from_scenario(SC, "cv")
     # Ego already in the NV's lane, right beside it, same speed: no plan can separate them.
-    upd = m.update(0.0, [0, 12, 0, 1.0, 0], [0.5, 12, 0], 1)
+    upd = update1(m, 0.0, [0, 12, 0, 1.0, 0], [0.5, 12, 0], 1)
     res = solve(m.prog, backend="auto", structured=StructuredMergeBnb(m).bound(upd),
                 time_limit_s=30)
     assert not res.is_success()

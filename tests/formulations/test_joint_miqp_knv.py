@@ -30,35 +30,24 @@ def _reference_cases():
 
 
 @pytest.mark.parametrize("case", range(0, 35, 3))
-def test_k1_gives_the_single_nv_plans_recorded_before_the_k_nv_formulation(case):
-    """Plans of the single-NV program at commit ea97dad (closed-loop states of A, B, C; joint,
-    CV and CA; tests/formulations/data/make_k1_reference.py): both forms of today's program
-    give them again, and both forms are the same matrices."""
+def test_k1_gives_the_paper_program_plans_of_the_reference(case):
+    """Plans of the paper's one-NV program recorded in the reference file (closed-loop states
+    of A, B, C; joint, CV and CA; tests/formulations/data/make_k1_reference.py): the program
+    with K = 1 gives them again, to 1e-9 in cost and 1e-7 in the point."""
     r = _reference_cases()[case]
     sc = load_scenario(r["scenario"])
     inputs = {k: (np.array(v) if isinstance(v, list) else v) for k, v in r["inputs"].items()}
-    single = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, r["mode"])
-    k_form = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, [sc.nv_v_ref], r["mode"])
-    assert single.single and not k_form.single and k_form.K == 1
-    u1 = single.update(**inputs)
-    uk = k_form.update(**_k_form(inputs))
-    d1, dk = extract(single.prog), extract(k_form.prog)
-    for f in ("q", "l", "u", "xl", "xu", "binary"):
-        np.testing.assert_array_equal(getattr(d1, f), getattr(dk, f))
-    assert (d1.P != dk.P).nnz == 0 and (d1.A != dk.A).nnz == 0 and d1.c == dk.c
-    for m, u in ((single, u1), (k_form, uk)):
-        res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(u))
-        assert res.status == r["status"] == "optimal"
-        assert res.get_optimal_cost() == pytest.approx(r["cost"], rel=1e-9, abs=1e-9)
-        np.testing.assert_allclose(res.get_x_val(), r["x"], rtol=0, atol=1e-7)
-    plan1, plank = single.unpack(r["x"], 0.0), k_form.unpack(r["x"], 0.0)
-    assert plan1.nv_states.shape == (sc.ego_mpc.N + 1, 3)
-    assert plank.nv_states.shape == (1, sc.ego_mpc.N + 1, 3)
-    np.testing.assert_array_equal(plank.nv_states[0], plan1.nv_states)
-    np.testing.assert_array_equal(plank.beta[0], plan1.beta)
-    # The record replays the call in its own shapes.
-    assert np.shape(u1.inputs()["x_nv"]) == (3,) and np.shape(uk.inputs()["x_nv"]) == (1, 3)
-    assert u1.x_nv.shape == uk.x_nv.shape == (1, 3)
+    m = JointMiqp.from_scenario(sc, r["mode"])
+    assert m.K == 1
+    u = m.update(**_k_form(inputs))
+    res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(u))
+    assert res.status == r["status"] == "optimal"
+    assert res.get_optimal_cost() == pytest.approx(r["cost"], rel=1e-9, abs=1e-9)
+    np.testing.assert_allclose(res.get_x_val(), r["x"], rtol=0, atol=1e-7)
+    plan = m.unpack(r["x"], 0.0)
+    assert plan.nv_states.shape == (1, sc.ego_mpc.N + 1, 3)
+    assert plan.beta.shape == (1, sc.ego_mpc.N)
+    assert np.shape(u.inputs()["x_nv"]) == (1, 3) and u.x_nv.shape == (1, 3)
 
 
 @pytest.mark.parametrize("kwargs,match", [
@@ -67,7 +56,7 @@ def test_k1_gives_the_single_nv_plans_recorded_before_the_k_nv_formulation(case)
     (dict(nv_v_ref=[16.0, np.nan]), "nv_v_ref"),
     (dict(nv_v_ref=[16.0, 16.0], nv_lanes=(1, 3)), "nv_lanes"),
     (dict(nv_v_ref=[16.0, 16.0], nv_lanes=(1,)), "nv_lanes"),
-    (dict(nv_v_ref=16.0, nv_lanes=(2,)), "nv_lanes"),
+    (dict(nv_v_ref=16.0, nv_lanes=(3,)), "nv_lanes"),
     (dict(nv_v_ref=[16.0, 16.0], nv_lanes=(1, 2), nv_leaders=(-1, 0)), "nv_leaders"),
     (dict(nv_v_ref=[16.0, 16.0], nv_leaders=(1, 0)), "nv_leaders"),
     (dict(nv_v_ref=[16.0] * 3, nv_leaders=(-1, 0, 0)), "nv_leaders"),
@@ -89,9 +78,9 @@ def test_bad_update_shapes_are_one_clear_error():
         m.update(0.0, x_ego, [[10, 12, 0], [0, 12, 0]], 0, nv_s_ref0=[0.0, 1.0, 2.0])
     with pytest.raises(ValueError, match="non-finite"):
         m.update(0.0, x_ego, [[10, 12, 0], [np.nan, 12, 0]], 0)
-    single = JointMiqp(SC.vehicle, SC.road, SC.ego_mpc, 16.0)
+    one = JointMiqp(SC.vehicle, SC.road, SC.ego_mpc, 16.0)   # a float: K = 1
     with pytest.raises(ValueError, match="x_nv shape"):
-        single.update(0.0, x_ego, [[10, 12, 0]], 0)
+        one.update(0.0, x_ego, [10, 12, 0], 0)    # per-NV arrays, also for one NV
 
 
 def test_default_leaders_follow_the_listed_order_per_lane():

@@ -30,12 +30,12 @@ FAR_EGO = np.array([-40.0, 12.0, 0.0, 0.0, 0.0])   # acceleration lane, no later
 
 def make(q=(1 / 3, 1 / 3, 1 / 3), v_ref=12.0, s_ref0=0.0, **kw) -> NvQcqp:
     # The keep-out axes these tests were built on (a = 9 m), independent of the tuned default.
-    return NvQcqp(VEH, NvMpcParams(q=q, ellipse_a_m=9.0), v_ref, s_ref0, 1, **kw)
+    return NvQcqp(VEH, NvMpcParams(ellipse_a_m=9.0), v_ref, s_ref0, 1, q=q, **kw)
 
 
 def convex_qp_u(q, x0, t0, v_ref, s_ref0, solver) -> np.ndarray:
     """The same NV problem without the keep-out, written independently (symbolic) as a QP."""
-    p = NvMpcParams(q=q, ellipse_a_m=9.0)
+    p = NvMpcParams(ellipse_a_m=9.0)
     m = DiscreteModels.build(VEH, p.dt_s)
     Ad, Bd = m.Ad_nv, m.Bd_nv[:, 0]
     prog = MathematicalProgram()
@@ -231,8 +231,8 @@ def test_controller_holds_first_control_of_direct_solve(ego):
     ctrl.GetInputPort("nv_state").FixValue(ctx, x_nv)
     ctrl.GetInputPort("ego_state").FixValue(ctx, ego)
     assert ctrl.GetOutputPort("u").Eval(ctx)[0] == 0.0      # before the first update
-    direct = NvQcqp(scenario.vehicle, scenario.nv_mpc, scenario.nv_v_ref, s_ref0=x_nv[0],
-                    nv_lane=scenario.road.nv_lane)
+    direct = NvQcqp(scenario.vehicle, scenario.nv_mpc, scenario.nvs[0].v_ref, s_ref0=x_nv[0],
+                    nv_lane=scenario.road.nv_lane, q=scenario.nvs[0].q)
     sim = Simulator(ctrl, ctx)
     dt = scenario.dt_s
     sim.AdvanceTo(0.5 * dt)

@@ -20,7 +20,7 @@ NEAR_EGO = np.array([13.0, 12.0, 0.0, 0.9, 0.1])  # entering the NV's lane ahead
 
 
 def make(leader, q=(0.0, 1.0, 0.0)):
-    return NvQcqp(VEH, NvMpcParams(q=q), 16.0, 0.0, 1, leader=leader)
+    return NvQcqp(VEH, NvMpcParams(), 16.0, 0.0, 1, q=q, leader=leader)
 
 
 @pytest.mark.parametrize("q", [(0.0, 1.0, 0.0), (0.0, 0.5, 0.5), (1 / 3, 1 / 3, 1 / 3)])
@@ -76,7 +76,7 @@ def test_controller_leader_port_from_scenario():
     for i in (1, 2):
         c = NvQcqpController.from_scenario(sc, nv=i)
         assert c.GetInputPort("leader_state").size() == 3
-        assert c.qcqp.params.q == sc.nv_specs()[i].q and c.qcqp.leader
+        assert c.qcqp.q == sc.nvs[i].q and c.qcqp.leader
     # K = 1 scenario: the paper's NV, no leader port.
     assert not NvQcqpController.from_scenario(load_scenario("A")).HasInputPort("leader_state")
 
@@ -91,8 +91,8 @@ def test_follower_never_hits_a_braking_leader():
     brake = b.AddSystem(ConstantVectorSource([-2.0]))
     b.Connect(brake.get_output_port(0), lead.GetInputPort("u"))
     fol = b.AddSystem(NvPlant(VEH, [0.0, 14.0, 0.0], name="follower"))
-    ctrl = b.AddSystem(NvQcqpController(VEH, NvMpcParams(q=(0.0, 1.0, 0.0)), 16.0, 1,
-                                        sc.dt_s, leader=True))
+    ctrl = b.AddSystem(NvQcqpController(VEH, NvMpcParams(), 16.0, 1, sc.dt_s,
+                                        q=(0.0, 1.0, 0.0), leader=True))
     far = b.AddSystem(ConstantVectorSource(FAR_EGO))
     b.Connect(far.get_output_port(0), ctrl.GetInputPort("ego_state"))
     b.Connect(fol.GetOutputPort("state"), ctrl.GetInputPort("nv_state"))

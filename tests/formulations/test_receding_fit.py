@@ -43,7 +43,7 @@ def _closed_loop(alpha, x0, n, ego0=None, T=3):
 def test_nv_mpc_first_input_is_the_simulated_nvs_command(q):
     """The model the receding fit inverts is the simulated NV's QCQP (SNOPT, 1e-9)."""
     rng = np.random.default_rng(3)
-    qcqp = NvQcqp(P, NvMpcParams(q=q), V_REF)
+    qcqp = NvQcqp(P, NvMpcParams(), V_REF, q=q)
     worst = 0.0
     for _ in range(12):
         x0 = np.array([rng.uniform(-5, 5), rng.uniform(6, 16), rng.uniform(-1, 1)])

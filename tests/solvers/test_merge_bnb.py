@@ -20,6 +20,7 @@ from aimpc_drake.params import load_scenario
 from aimpc_drake.solvers import available_backends, extract, solve
 from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
 from tests.solvers.knv_gen import FixedBinaryQp, enumerated_min
+from tests.helpers import update1
 
 _FixedBinaryQp = FixedBinaryQp  # the name tests/test_safety.py imports
 
@@ -33,7 +34,7 @@ def instances():
 
 def _miqp(N, mode="joint", scenario=SC):
     sc = scenario.replace(ego_mpc={"N": N})
-    return JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, mode)
+    return JointMiqp.from_scenario(sc, mode)
 
 
 def _assignments(m, data, upd):
@@ -61,7 +62,7 @@ def _assignments(m, data, upd):
 @pytest.mark.parametrize("mode,which", [("joint", 0), ("joint", 6), ("joint", 9), ("cv", 6)])
 def test_structured_matches_exhaustive_enumeration(instances, mode, which):
     m = _miqp(4, mode)
-    upd = m.update(**instances[which])
+    upd = update1(m, **instances[which])
     res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     assert "structured" in res.detail
     data = extract(m.prog)
@@ -82,7 +83,7 @@ def test_structured_matches_generic_bnb(instances, N):
     m = _miqp(N)
     compared = 0
     for inst in instances[::4]:
-        upd = m.update(**inst)
+        upd = update1(m, **inst)
         r1 = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
         r2 = solve(m.prog, backend="bnb", node_limit=10**6)  # a node limit selects the generic
         assert "structured" in r1.detail and "structured" not in r2.detail
@@ -104,7 +105,7 @@ def test_structured_matches_generic_bnb(instances, N):
 def test_structured_matches_gurobipy(instances, N):
     m = _miqp(N)
     for inst in instances[::2] if N == 15 else instances:
-        upd = m.update(**inst)
+        upd = update1(m, **inst)
         r1 = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
         r2 = solve(m.prog, backend="gurobipy")
         assert r1.status == r2.status, (r1.detail, r2.detail)
@@ -116,7 +117,7 @@ def test_structured_matches_gurobipy(instances, N):
 
 def test_structured_path_skips_extraction_but_checks_the_program(instances):
     m = _miqp(6)
-    upd = m.update(**instances[3])
+    upd = update1(m, **instances[3])
     res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     x = res.get_x_val()
     assert m.prog.CheckSatisfied(m.prog.GetAllConstraints(), x, 1e-6)
@@ -135,7 +136,7 @@ def test_qp_engines_agree(instances, N):
         pytest.skip("daqp not installed")
     m = _miqp(N)
     for inst in instances:
-        upd = m.update(**inst)
+        upd = update1(m, **inst)
         out = {}
         for engine in ("osqp", "daqp"):
             out[engine] = solve(m.prog, backend="bnb",
@@ -168,8 +169,8 @@ def test_tiny_imputed_weights_do_not_fool_gurobi(case):
 
     sc = load_scenario("B")
     sc = sc.replace(ego_mpc={"N": case["N"]})
-    m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, "joint")
-    upd = m.update(case["t0"], case["x_ego"], case["x_nv"], case["ul"],
+    m = JointMiqp.from_scenario(sc, "joint")
+    upd = update1(m, case["t0"], case["x_ego"], case["x_nv"], case["ul"],
                    np.array(case["alpha"]), 0.0, case["n0"])
     assert np.all((upd.alpha == 0) | (upd.alpha > ALPHA_SNAP))
     rb = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
@@ -197,7 +198,7 @@ def test_soft_spacing_matches_exhaustive_enumeration(instances, which):
     rng = np.random.default_rng(which)
     checked = 0
     for spacing in _soft_spacings(m, rng):
-        upd = m.update(**instances[which], spacing_m=spacing)
+        upd = update1(m, **instances[which], spacing_m=spacing)
         res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
         assert "structured" in res.detail
         data = extract(m.prog)
@@ -220,7 +221,7 @@ def test_soft_spacing_matches_gurobipy(instances):
     compared = 0
     for inst in instances[::3]:
         for spacing in _soft_spacings(m, rng):
-            upd = m.update(**inst, spacing_m=spacing)
+            upd = update1(m, **inst, spacing_m=spacing)
             r1 = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
             r2 = solve(m.prog, backend="gurobipy")
             assert r1.status == r2.status, (r1.detail, r2.detail)
@@ -237,13 +238,13 @@ def test_spacing_is_validated_and_side_argument_checked(instances):
     for bad in (np.full(15, L - 0.1), np.full(15, m.d_safe + 0.1), np.full(14, L),
                 np.full(15, np.nan)):
         with pytest.raises(ValueError, match="spacing_m"):
-            m.update(**instances[0], spacing_m=bad)
-    upd = m.update(**instances[0])
+            update1(m, **instances[0], spacing_m=bad)
+    upd = update1(m, **instances[0])
     assert upd.blocks_ok  # default spacing: 2 (L + gap) > v_max dt
     # Spacing L all along: late in the horizon the reachable speeds differ by more than
     # 2 L / dt, so a side flip cannot be excluded: the structured search branches per step
     # there instead of declining.
-    upd = m.update(**instances[0], spacing_m=np.full(15, L))
+    upd = update1(m, **instances[0], spacing_m=np.full(15, L))
     assert not upd.blocks_ok
     link = upd.side_link[0]
     assert link[0] and not link[-1]
@@ -256,7 +257,7 @@ def _short_car_miqp(N, gap_m, mode="joint"):
     """Cars of length 1 m: 2 (L + gap) < v_rel dt early in the horizon, so the side of an
     in-lane run may flip between two steps, and small N already exercises per-step branching."""
     sc = SC.replace(vehicle={"length_m": 1.0}, ego_mpc={"N": N, "gap_m": gap_m})
-    return JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, mode)
+    return JointMiqp.from_scenario(sc, mode)
 
 
 # (mode, instance, NV offset [m], NV speed minus ego speed [m/s], gap [m]): NV beside the ego,
@@ -276,7 +277,7 @@ def test_side_flips_match_exhaustive_enumeration(instances, mode, which, off, dv
     inst = dict(instances[which])
     xe = inst["x_ego"]
     inst["x_nv"] = np.array([xe[0] + off, xe[1] + dv, 0.0])
-    upd = m.update(**inst)
+    upd = update1(m, **inst)
     assert not upd.side_link.all()
     res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     assert "structured" in res.detail and " 0 side branchings" not in res.detail
@@ -291,7 +292,7 @@ def test_side_flips_match_exhaustive_enumeration(instances, mode, which, off, dv
     assert data.max_violation(res.get_x_val()) <= 1e-6
     if (which, off) == (6, 3.0) and mode == "joint":
         plan = m.unpack(res.get_x_val(), 0.0)
-        assert plan.mu.tolist() == [1, 1, 1, 1] and plan.beta.tolist() == [0, 0, 0, 0]
+        assert plan.mu.tolist() == [1, 1, 1, 1] and plan.beta[0].tolist() == [0, 0, 0, 0]
 
 
 def test_structured_solver_is_used_only_when_handed_to_the_seam(instances):
@@ -300,14 +301,14 @@ def test_structured_solver_is_used_only_when_handed_to_the_seam(instances):
     import dataclasses
 
     m = _miqp(6)
-    upd = m.update(**instances[3])
+    upd = update1(m, **instances[3])
     with_s = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     without = solve(m.prog, backend="bnb")
     assert "structured" in with_s.detail and "structured" not in without.detail
     assert with_s.status == without.status == "optimal"
     assert with_s.get_optimal_cost() == pytest.approx(without.get_optimal_cost(), rel=1e-6)
     other = _miqp(6)
-    upd_other = other.update(**instances[3])
+    upd_other = update1(other, **instances[3])
     with pytest.raises(ValueError, match="another program"):
         solve(m.prog, backend="bnb", structured=StructuredMergeBnb(other).bound(upd_other))
     with pytest.raises(dataclasses.FrozenInstanceError):
@@ -315,7 +316,7 @@ def test_structured_solver_is_used_only_when_handed_to_the_seam(instances):
     with pytest.raises(ValueError, match="read-only"):
         upd.x_ego[0] = 1.0
     # The record replays its own update: same program, same optimum.
-    again = m.update(**upd.inputs())
+    again = update1(m, **upd.inputs())
     np.testing.assert_array_equal(again.reach, upd.reach)
     assert solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(again)
                  ).get_optimal_cost() == pytest.approx(with_s.get_optimal_cost(), rel=1e-9)

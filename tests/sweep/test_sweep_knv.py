@@ -109,9 +109,9 @@ def test_grid_scenario_and_n_nv_dimensions(tmp_path):
         assert data["initial"]["ego_v0_m_s"] == base.initial.ego_v0_m_s
         assert data["road"]["ramp_end_m"] == base.road.ramp_end_m
         sc = scenario_from_dict(data)
-        assert sc.n_nv == ov["n_nv"] and sc.initial.nv_offset_m == ov["nv_offset"]
+        assert sc.n_nv == ov["n_nv"] and sc.nvs[0].offset_m == ov["nv_offset"]
         # NVs 2..K: 20 m apart behind NV 1, at its speed (spread midpoint 0) and weights.
-        specs = sc.nv_specs()
+        specs = sc.nvs
         assert [n.offset_m for n in specs] == [ov["nv_offset"] - 20.0 * i
                                                for i in range(ov["n_nv"])]
         assert all(n.v0_m_s == specs[0].v0_m_s and n.q == specs[0].q for n in specs)
@@ -188,8 +188,9 @@ def test_knv_grid_runs_through_the_pool(tmp_path):
     sc2 = scenario_from_dict(next(s for s in scs if s["overrides"]["n_nv"] == 2)["scenario"])
     sid2 = next(s["scenario_id"] for s in scs if s["overrides"]["n_nv"] == 2)
     sid1 = next(s["scenario_id"] for s in scs if s["overrides"]["n_nv"] == 1)
-    assert "nv_hindrance_m[0]" not in rows[(sid1, "aimpc")] or \
-        rows[(sid1, "aimpc")]["nv_hindrance_m[0]"] is None   # single-NV rows: no [i] columns
+    one = rows[(sid1, "aimpc")]   # one NV: the same columns, one [i] per NV
+    assert one["nv_hindrance_m[0]"] == pytest.approx(one["nv_hindrance_m"])
+    assert one.get("nv_hindrance_m[1]") is None
     for method in ("aimpc", "cv"):
         r = rows[(sid2, method)]
         want = run_closed_loop(sc2, method, TEST_BACKEND, time_limit_s=NO_LIMIT_S)
@@ -200,15 +201,15 @@ def test_knv_grid_runs_through_the_pool(tmp_path):
             list(m.nv_hindrance_m))
         assert r["nv_hindrance_m"] == pytest.approx(sum(m.nv_hindrance_m))
         assert r["nv_cost_increase"] == pytest.approx(sum(m.nv_cost_increase))
-        per = [safety_measures(sc2, want.t, want.ego, want.nvs[i]) for i in range(2)]
+        per = [safety_measures(sc2, want.t, want.ego, want.nv[i]) for i in range(2)]
         thw = [p.min_time_headway_s for p in per]
         assert [r[f"min_time_headway_s[{i}]"] for i in range(2)] == pytest.approx(thw)
         known = [x for x in thw if x is not None]
         assert r["min_time_headway_s"] == (pytest.approx(min(known)) if known else None)
         ttc = [p.min_ttc_s for p in per if p.min_ttc_s is not None]
         assert r["min_ttc_s"] == (pytest.approx(min(ttc)) if ttc else None)
-        if method == "aimpc":   # the estimates of both NVs against their true weights
-            errs = [float(np.abs(want.alphas[i][-1] - np.asarray(sc2.nv_specs()[i].q)).sum())
+        if method == "aimpc":   # the estimates of both NVs against their true weights (max-abs)
+            errs = [float(np.abs(want.alpha[i][-1] - np.asarray(sc2.nvs[i].q)).max())
                     for i in range(2)]
             assert [r[f"imputation_error_final[{i}]"] for i in range(2)] == pytest.approx(errs)
             assert r["imputation_error_final"] == pytest.approx(np.mean(errs))

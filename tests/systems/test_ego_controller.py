@@ -13,11 +13,16 @@ SC = load_scenario("A")
 N = SC.ego_mpc.N
 
 
-def test_controller_ports_and_feedthrough():
-    c = AimpcController.from_scenario(SC, mode="joint")
+@pytest.mark.parametrize("method, alpha_port", [("aimpc", True), ("nonadaptive", False),
+                                                 ("cv", False)])
+def test_controller_ports_and_feedthrough(method, alpha_port):
+    """Only aiMPC has an ``alpha`` port (its weights come from the estimators); a fixed-weight
+    method takes them as a parameter, cv / ca use none."""
+    c = AimpcController.from_scenario(SC, method=method)
     ins = {c.get_input_port(i).get_name(): c.get_input_port(i).size()
            for i in range(c.num_input_ports())}
-    assert ins == {"ego_state": 5, "nv_state": 3, "alpha": 3, "obs_faults": 3}
+    assert ins == {"ego_state": 5, "nv_state": 3, "obs_faults": 3,
+                   **({"alpha": 3} if alpha_port else {})}
     outs = {c.get_output_port(i).get_name() for i in range(c.num_output_ports())}
     assert outs == {"command", "ego_plan", "nv_plan", "solver_stats", "step_record"}
     assert c.GetOutputPort("command").size() == 2
@@ -29,26 +34,49 @@ def test_controller_ports_and_feedthrough():
             assert not c.HasDirectFeedthrough(i, o)
 
 
-@pytest.mark.parametrize("method, model", [
-    ("aimpc", "joint"), ("nonadaptive", "joint"), ("oracle", "joint"), ("fixed:1,0,0", "joint"),
-    ("cv", "cv"), ("ca", "ca")])
-def test_controller_takes_the_cli_method_names(method, model):
+@pytest.mark.parametrize("method, model, weights", [
+    ("aimpc", "joint", None), ("nonadaptive", "joint", [1 / 3] * 3),
+    ("oracle", "joint", list(SC.nvs[0].q)), ("fixed:1,0,0", "joint", [1, 0, 0]),
+    ("fixed:0,2,2", "joint", [0, 0.5, 0.5]), ("cv", "cv", None), ("ca", "ca", None)])
+def test_controller_takes_the_cli_method_names(method, model, weights):
     """One vocabulary: the controller takes the method names of `aimpc run --method`; the
-    formulation's NV model follows from it (and the old mode= names are still accepted)."""
+    formulation's NV model and a fixed-weight method's weights follow from it."""
     c = AimpcController.from_scenario(SC, method=method)
     assert (c.method, c.mode, c.miqp.mode) == (method, model, model)
-    old = AimpcController.from_scenario(SC, mode=model)
-    assert (old.method, old.mode) == (model, model)
+    if weights is None:
+        assert c.nv_weights is None
+    else:
+        np.testing.assert_allclose(c.nv_weights, [weights], atol=1e-12)
     # The extrapolating models have no NV decision variables; the joint one has N of them.
-    assert (c.miqp.un is None) == (model != "joint")
+    assert (c.miqp.uns is None) == (model != "joint")
 
 
 def test_controller_method_errors_are_one_line():
     with pytest.raises(ValueError, match="method 'bogus'") as e:
         AimpcController.from_scenario(SC, method="bogus")
     assert "\n" not in str(e.value)
-    with pytest.raises(ValueError, match="disagree"):
-        AimpcController.from_scenario(SC, method="cv", mode="joint")
+    with pytest.raises(ValueError, match="contradict"):
+        AimpcController.from_scenario(SC, method="fixed:1,0,0", nv_weights=[[0, 1, 0]])
+    with pytest.raises(ValueError, match="needs nv_weights"):
+        AimpcController(SC.vehicle, SC.road, SC.ego_mpc, 16.0, method="oracle")
+    idm = SC.replace(nv_driver={"model": "idm"})
+    with pytest.raises(ValueError, match="'oracle'.*has none"):
+        AimpcController.from_scenario(idm, method="oracle")
+
+
+def test_fixed_method_uses_its_weights_in_a_composed_diagram():
+    """A composer's controller with ``fixed:0,1,0`` and nothing on any weight port solves the
+    MIQP with (0, 1, 0), not equal weights."""
+    c = AimpcController.from_scenario(SC, method="fixed:0,1,0", backend="bnb")
+    ctx = _step(c, [0, 10, 0, 0, 0], [0, 12, 0])
+    rec = c.GetOutputPort("step_record").Eval(ctx)
+    np.testing.assert_allclose(rec.miqp_update.alpha, [[0.0, 1.0, 0.0]])
+
+
+def test_aimpc_without_an_estimator_refuses_to_run():
+    c = AimpcController.from_scenario(SC, method="aimpc", backend="bnb")
+    with pytest.raises(RuntimeError, match="'alpha' port, which is not connected"):
+        _step(c, [0, 10, 0, 0, 0], [0, 12, 0])
 
 
 def _step(controller, x_ego, x_nv, t_end=0.0):
@@ -96,10 +124,11 @@ def test_controller_infeasible_falls_back_to_braking_in_lane():
 def test_diagram_is_named_and_wired(method):
     loop = build_closed_loop(SC, method)
     names = {s.get_name() for s in loop.diagram.GetSystems()}
-    assert {"ego_plant", "nv_plant", "ego_controller", "nv_controller"} <= names
-    assert ("nv_weight_estimator" in names) == (method == "aimpc")
+    assert {"ego_plant", "nv_plant_1", "ego_controller", "nv_controller_1"} <= names
+    assert ("nv_weight_estimator_1" in names) == (method == "aimpc")
+    assert ("fixed_nv_weights" in names) == (method == "nonadaptive")
     dot = loop.diagram.GetGraphvizString(max_depth=1)
-    assert "ego_controller" in dot and "nv_controller" in dot
+    assert "ego_controller" in dot and "nv_controller_1" in dot
 
 
 def test_safe_action_depends_on_where_the_ego_is():

@@ -22,7 +22,7 @@ SC = Scenario()
 DT = SC.dt_s
 R = SC.estimator.r
 ALPHA0 = np.asarray(SC.estimator.alpha0)
-V_REF = SC.nv_v_ref
+V_REF = SC.nvs[0].v_ref
 EGO_FAR = np.array([-60.0, 10.0, 0.0, 0.0, 0.0])
 TRUTH = np.array([0.2, 0.3, 0.5])
 

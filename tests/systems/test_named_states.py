@@ -74,21 +74,21 @@ def test_named_fields_read_what_the_closed_loop_computed():
             loop.ego_controller.GetMyContextFromRoot(ctx)))
     assert ego_controller.STATUS_NAMES[int(stats.status_code)] == rec.status
     assert stats.solve_time_s == rec.solve_time_s and stats.nodes == rec.nodes
-    nv_ctx = loop.nv_controller.GetMyContextFromRoot(ctx)
-    status = nv_controller.NvStatus(loop.nv_controller.GetOutputPort("nv_status").Eval(nv_ctx))
+    nv_ctx = loop.nv_controllers[0].GetMyContextFromRoot(ctx)
+    status = nv_controller.NvStatus(loop.nv_controllers[0].GetOutputPort("nv_status").Eval(nv_ctx))
     assert nv_controller.STATUS_NAMES[int(status.code)] == "optimal"
     # The plan's reference origin is the NV's start (first update at t = 0, s_ref0 = s1).
-    plan = loop.nv_controller.Plan(nv_ctx.get_discrete_state(2).get_value())
+    plan = loop.nv_controllers[0].Plan(nv_ctx.get_discrete_state(2).get_value())
     assert plan.initialised == 1.0
-    assert plan.s_ref0_m == pytest.approx(A.initial.ego_s0_m + A.initial.nv_offset_m)
-    est_ctx = loop.estimator.GetMyContextFromRoot(ctx)
+    assert plan.s_ref0_m == pytest.approx(A.initial.ego_s0_m + A.nvs[0].offset_m)
+    est_ctx = loop.estimators[0].GetMyContextFromRoot(ctx)
     est_status = estimator.EstimatorStatus(
-        loop.estimator.GetOutputPort("estimator_status").Eval(est_ctx))
+        loop.estimators[0].GetOutputPort("estimator_status").Eval(est_ctx))
     assert est_status.samples == A.estimator.r + 1
-    alpha = estimator.NvWeights(loop.estimator.GetOutputPort("alpha").Eval(est_ctx))
+    alpha = estimator.NvWeights(loop.estimators[0].GetOutputPort("alpha").Eval(est_ctx))
     assert alpha.alpha_s + alpha.alpha_v + alpha.alpha_a == pytest.approx(1.0)
-    nv = loop.nv_plant.named_state(ctx)
-    assert nv.s > A.initial.ego_s0_m + A.initial.nv_offset_m and nv.v > 0
+    nv = loop.nv_plants[0].named_state(ctx)
+    assert nv.s > A.initial.ego_s0_m + A.nvs[0].offset_m and nv.v > 0
 
 
 def test_driver_status_view_names_the_rule_drivers_output():

@@ -43,7 +43,7 @@ def recorded_csv(tmp_path_factory):
     """The QCQP NV's trajectory of study A under aiMPC, sampled at 0.05 s."""
     run = run_closed_loop(A, "aimpc", backend=TEST_BACKEND, hindrance=False)
     path = tmp_path_factory.mktemp("replay") / "nv.csv"
-    _write_csv(path, run.t, run.nv[:, 0], run.nv[:, 1], run.nv[:, 2])
+    _write_csv(path, run.t, run.nv[0][:, 0], run.nv[0][:, 1], run.nv[0][:, 2])
     return path, run
 
 
@@ -64,12 +64,12 @@ def test_drivers_take_their_sections_and_a_settable_name(recorded_csv):
     nv, ego = [0.0, 14.0, 0.0], [8.0, 14.0, 0.0, 0.2, 0.3]
     veh, road, p = sc.vehicle, sc.road, sc.nv_driver
     for direct, helper in (
-            (NvIdmDriver(veh, road, p, sc.nv_v_ref, name="idm_a"),
+            (NvIdmDriver(veh, road, p, sc.nvs[0].v_ref, name="idm_a"),
              NvIdmDriver.from_scenario(sc)),
-            (NvAggressiveDriver(veh, road, p, sc.nv_v_ref, name="aggr_a"),
+            (NvAggressiveDriver(veh, road, p, sc.nvs[0].v_ref, name="aggr_a"),
              NvAggressiveDriver.from_scenario(sc)),
             (NvReplayDriver(veh, road, p, name="replay_a"), NvReplayDriver.from_scenario(sc))):
-        assert helper.get_name() == "nv_driver" and direct.get_name().endswith("_a")
+        assert helper.get_name() == "nv_driver_1" and direct.get_name().endswith("_a")
         u_d, st_d = _driver_command(direct, nv, ego, t_end=0.3)
         u_h, st_h = _driver_command(helper, nv, ego, t_end=0.3)
         assert u_d == u_h and st_d[0] == st_h[0]
@@ -77,8 +77,8 @@ def test_drivers_take_their_sections_and_a_settable_name(recorded_csv):
     assert (_driver_command(NvAggressiveDriver.from_scenario(sc), nv, ego)[0]
             > _driver_command(NvIdmDriver.from_scenario(sc), nv, ego)[0] + 1.0)
     b = DiagramBuilder()
-    b.AddSystem(NvIdmDriver(veh, road, p, sc.nv_v_ref, name="nv_1"))
-    b.AddSystem(NvIdmDriver(veh, road, p, sc.nv_v_ref, name="nv_2"))
+    b.AddSystem(NvIdmDriver(veh, road, p, sc.nvs[0].v_ref, name="nv_1"))
+    b.AddSystem(NvIdmDriver(veh, road, p, sc.nvs[0].v_ref, name="nv_2"))
     assert [s.get_name() for s in b.Build().GetSystems()] == ["nv_1", "nv_2"]
 
 
@@ -158,10 +158,10 @@ def test_aimpc_merges_against_unmodelled_drivers_without_collision(study, model)
         assert run.metrics.merged or (run.ego[-1, 0] + sc.vehicle.length_m / 2
                                       < sc.road.ramp_end_m and run.ego[-1, 4] > 0)
     js = run.to_json()
-    assert js["nv_model"] == model and js["nv_cost_increase"] is None
-    assert set(js["nv_status_counts"]) == {"rule"}
+    assert js["nv_model"] == model and js["nvs"][0]["cost_increase"] is None
+    assert set(js["nvs"][0]["nv_status_counts"]) == {"rule"}
     # The rule drivers never exceed the vehicle's command limits or their desired speed much.
-    assert np.all(run.nv[:, 1] <= sc.nv_v_ref + (sc.nv_driver.aggr_dv_m_s if model ==
+    assert np.all(run.nv[0][:, 1] <= sc.nvs[0].v_ref + (sc.nv_driver.aggr_dv_m_s if model ==
                                                   "aggressive" else 0.0) + 0.2)
 
 
@@ -171,13 +171,13 @@ def test_replay_follows_the_recording_and_does_not_react(recorded_csv):
     a = run_closed_loop(sc, "cv", backend=TEST_BACKEND, hindrance=False)
     b = run_closed_loop(sc, "aimpc", backend=TEST_BACKEND, hindrance=False)
     # Tracks the recording to centimetres although the ego drives differently ...
-    assert np.max(np.abs(a.nv[:, 0] - rec_run.nv[:, 0])) < 0.05
-    assert np.max(np.abs(a.nv[:, 1] - rec_run.nv[:, 1])) < 0.05
+    assert np.max(np.abs(a.nv[0][:, 0] - rec_run.nv[0][:, 0])) < 0.05
+    assert np.max(np.abs(a.nv[0][:, 1] - rec_run.nv[0][:, 1])) < 0.05
     # ... and the same under two ego methods (to round-off: the exact plants step at the same
     # event times in both runs): the replayed NV does not react.
     assert np.max(np.abs(a.ego[:, 0] - b.ego[:, 0])) > 0.5
     np.testing.assert_allclose(a.nv, b.nv, rtol=0, atol=1e-12)
-    assert a.to_json()["nv_status_counts"] == {"replay": 21}
+    assert a.to_json()["nvs"][0]["nv_status_counts"] == {"replay": 21}
 
 
 def test_replay_shifts_to_the_nv_start_and_holds_speed_after_the_end(tmp_path):
@@ -187,9 +187,9 @@ def test_replay_shifts_to_the_nv_start_and_holds_speed_after_the_end(tmp_path):
     sc = A.replace(nv_driver={"model": "replay", "replay_csv": str(path)},
                    initial={"nv_offset_m": 5.0, "nv_v0_m_s": 9.0}, sim={"duration_s": 4.0})
     run = run_closed_loop(sc, "cv", backend=TEST_BACKEND, hindrance=False)
-    assert run.nv[0, 0] == pytest.approx(5.0) and run.nv[0, 1] == pytest.approx(12.0)
-    np.testing.assert_allclose(run.nv[:, 0], 5.0 + 12.0 * run.t, atol=1e-6)
-    counts = run.to_json()["nv_status_counts"]
+    assert run.nv[0][0, 0] == pytest.approx(5.0) and run.nv[0][0, 1] == pytest.approx(12.0)
+    np.testing.assert_allclose(run.nv[0][:, 0], 5.0 + 12.0 * run.t, atol=1e-6)
+    counts = run.to_json()["nvs"][0]["nv_status_counts"]
     assert counts.get("replay_end", 0) >= 4  # t > 2 s: past the recording
 
 
@@ -237,6 +237,6 @@ def test_nv_driver_section_and_cli(capsys, tmp_path, recorded_csv):
     assert rc == 0
     d = json.loads(capsys.readouterr().out)
     assert d["nv_model"] == "idm" and d["merged"] and not d["collision"]
-    assert set(d["safety"]) == {"lane_entry_time_s", "min_time_headway_s", "min_ttc_s",
+    assert set(d["nvs"][0]["safety"]) == {"lane_entry_time_s", "min_time_headway_s", "min_ttc_s",
                                 "max_drac_m_s2", "pet_s", "ramp_margin_m"}
-    assert d["safety"]["min_time_headway_s"] > 0
+    assert d["nvs"][0]["safety"]["min_time_headway_s"] > 0

@@ -19,7 +19,8 @@ from pydrake.systems.framework import DiagramBuilder  # noqa: E402
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput  # noqa: E402
 
 from aimpc_drake.cli import main  # noqa: E402
-from aimpc_drake.cosim import build_sumo_loop, parse_ssm, simulate_with_sumo  # noqa: E402
+from aimpc_drake.cosim import parse_ssm, simulate_with_sumo  # noqa: E402
+from aimpc_drake.diagram import SumoNv, build_closed_loop  # noqa: E402
 from aimpc_drake.metrics import compute_metrics  # noqa: E402
 from aimpc_drake.params import RoadParams, load_scenario  # noqa: E402
 from aimpc_drake.safety_measures import safety_measures  # noqa: E402
@@ -100,15 +101,16 @@ def test_aimpc_sumo_merges_without_collision(capsys, nv_model):
     assert d["nv_model"] == f"sumo-{nv_model}"
     assert d["merged"] and not d["collision"]
     assert d["sumo"]["collisions"] == 0 and d["sumo"]["steps"] == 80
-    assert d["safety"]["min_time_headway_s"] > 0 and d["safety"]["ramp_margin_m"] > 0
+    assert (d["nvs"][0]["safety"]["min_time_headway_s"] > 0
+            and d["nvs"][0]["safety"]["ramp_margin_m"] > 0)
     assert d["sumo"]["ssm"]["conflicts"] >= 1   # SUMO's SSM device saw the encounter
-    assert d["nv_status_counts"] == {"sumo": 21}
+    assert d["nvs"][0]["nv_status_counts"] == {"sumo": 21}
 
 
 def test_sumo_ego_follows_our_plant_and_nv_state_is_sumos():
     """SUMO's ego is where our EgoPlant is (longitudinally and laterally, on the sublane
     model), and the NV state the controller sees is SUMO's at each step."""
-    loop = build_sumo_loop(A, "cv", "krauss", backend=TEST_BACKEND)
+    loop = build_closed_loop(A, "cv", TEST_BACKEND, sumo=SumoNv("krauss"))
     sim = Simulator(loop.diagram)
     ctx = sim.get_mutable_context()
     sim.Initialize()
@@ -122,11 +124,11 @@ def test_sumo_ego_follows_our_plant_and_nv_state_is_sumos():
             errs_s.append(abs(x - 0.5 * L - ego[0]))
             errs_y.append(abs(y - network.lane_y(ego[3], A.road)))
             lanes.add(ls.vehicle.getLaneIndex(EGO_ID))
-            nv = loop.nv_plant.GetOutputPort("nv_state").Eval(
-                loop.nv_plant.GetMyContextFromRoot(ctx))
+            nv = loop.sumo.GetOutputPort("nv_state").Eval(
+                loop.sumo.GetMyContextFromRoot(ctx))
             errs_nv.append(abs(nv[0] - (ls.vehicle.getPosition(NV_ID)[0] - 0.5 * L)))
     finally:
-        loop.nv_plant.close()
+        loop.sumo.close()
     # Exact but in the steps that start at a controller update: SUMO reads the command held
     # before it (Drake's simultaneous updates), a few millimetres for one step.
     assert np.median(errs_s) < 1e-5 and np.median(errs_y) < 1e-5
@@ -159,7 +161,7 @@ def _scripted(ego_x0, ego_u, nv_offset, nv_v0, duration, ssm_file=None, sigma=0.
 def test_unsafe_lane_change_beside_the_nv_collides_in_sumo():
     sc, t, ego, nv, stats = _scripted([0, 12, 0, 0, 0], [0, 1], 0.0, 12.0, 3.0)
     assert stats[-1, 0] > 0                       # SUMO reports the collision ...
-    assert compute_metrics(sc, t, ego, nv, np.zeros(t.size), None).collision  # ... and so do we
+    assert compute_metrics(sc, t, ego, nv[None], np.zeros(t.size), None).collision  # ... and so do we
 
 
 def test_ttc_agrees_with_sumos_ssm_device():
@@ -180,18 +182,18 @@ def test_ttc_agrees_with_sumos_ssm_device():
 
 
 def _nv_log(loop, duration, setup=None):
-    sim = simulate_with_sumo(loop.diagram, loop.nv_plant, duration, setup)
-    return loop.loggers["nv"].FindLog(sim.get_context()).data().T
+    sim = simulate_with_sumo(loop.diagram, loop.sumo, duration, setup)
+    return loop.loggers["nv_1"].FindLog(sim.get_context()).data().T
 
 
 def test_initial_states_set_in_the_context_equal_a_fresh_build():
     """ClosedLoop.set_initial_states re-runs a built SUMO loop from another NV start."""
-    fresh = _nv_log(build_sumo_loop(A.replace(initial={"nv_offset_m": -5.0}), "cv", "krauss",
-                                    backend=TEST_BACKEND), 2.0)
-    loop = build_sumo_loop(A, "cv", "krauss", backend=TEST_BACKEND)
+    fresh = _nv_log(build_closed_loop(A.replace(initial={"nv_offset_m": -5.0}), "cv",
+                                      TEST_BACKEND, sumo=SumoNv("krauss")), 2.0)
+    loop = build_closed_loop(A, "cv", TEST_BACKEND, sumo=SumoNv("krauss"))
     x_ego0 = np.array([0.0, 10.0, 0.0, 0.0, 0.0])
     reset = _nv_log(loop, 2.0, lambda ctx: loop.set_initial_states(ctx, x_ego0, [-5.0, 12, 0]))
     assert reset[0, 0] == pytest.approx(-5.0)
     np.testing.assert_allclose(reset, fresh, atol=1e-9)
     with pytest.raises(ValueError, match="3 finite numbers"):
-        loop.nv_plant.set_state(loop.diagram.CreateDefaultContext(), [0.0, np.nan, 0.0])
+        loop.sumo.set_state(loop.diagram.CreateDefaultContext(), [0.0, np.nan, 0.0])

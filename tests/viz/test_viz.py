@@ -80,7 +80,9 @@ def test_loop_only_drops_loggers_and_their_edges():
     assert src.count("<B>VectorLogSink</B>") == 8 and "PlanRecorder" in src and len(logs) >= 9
     edges = re.findall(r"^(s\w+):\w+:e -> (s\w+):", src, re.M)
     kept = [e for e in edges if e[1] not in logs]
-    assert len(re.findall(r"->", out)) == len(kept) == 9  # the loop's 9 edges all stay
+    # The loop's 11 edges all stay: ego -> controller, NV driver, estimator; NV -> driver,
+    # estimator, states mux -> controller; estimator -> alpha mux -> controller; the commands.
+    assert len(re.findall(r"->", out)) == len(kept) == 11
     assert not re.search("LogSink|Logger|Recorder", out)
 
 
@@ -96,11 +98,10 @@ def test_plans_are_those_of_each_step(run_a):
     r = run_a
     N = r.scenario.ego_mpc.N
     assert r.ego_plans.shape == (len(r.steps), N + 1, 5)
-    assert r.nv_plans.shape == (len(r.steps), N + 1, 3)
+    assert r.nv_plans.shape == (len(r.steps), 1, N + 1, 3)
     np.testing.assert_allclose(r.plan_t, [s.t for s in r.steps], atol=1e-12)
     statuses = [s.status for s in r.steps]
-    # (Issue 9 removed study A's one infeasible step: every step is optimal now; a safe-stop
-    # step, where one occurs, has no plan.)
+    # (A safe-stop step, where one occurs, has no plan.)
     assert set(statuses) <= {"optimal", "time_limit_incumbent", "fallback_safe_stop"}
     for k, st in enumerate(r.steps):
         i = int(np.argmin(np.abs(r.t - st.t)))
@@ -109,11 +110,11 @@ def test_plans_are_those_of_each_step(run_a):
             continue
         # A plan starts at the states measured at its own step (not the previous step's).
         np.testing.assert_allclose(r.ego_plans[k, 0, :4], r.ego[i, :4], atol=1e-9)
-        np.testing.assert_allclose(r.nv_plans[k, 0], r.nv[i], atol=1e-9)
+        np.testing.assert_allclose(r.nv_plans[k, 0, 0], r.nv[0][i], atol=1e-9)
         # Its first input is the command the step applied.
         assert abs(r.steps[k].command[0] - r.ego_plans[k, 1, 2]) < 10  # finite, sane
     # The weights each step used are the estimator's output at that step.
-    np.testing.assert_allclose(r.plan_alpha, r.alpha[:len(r.plan_alpha)], atol=1e-12)
+    np.testing.assert_allclose(r.plan_alpha[:, 0], r.alpha[0][:len(r.plan_alpha)], atol=1e-12)
     # Consecutive plans differ (they are not one plan repeated).
     assert not np.allclose(r.ego_plans[0], r.ego_plans[1])
 
@@ -185,7 +186,7 @@ def test_meshcat_html_contains_the_recording(tmp_path):
     plan_paths = sorted(p for p in tracks if p.startswith("/plans/step_"))
     assert len(plan_paths) == 5  # steps at 0, 0.4, ..., 1.6 s
     objects = {m["path"] for m in msgs if m.get("type") == "set_object"}
-    assert "/plans/step_004/ego" in objects and "/cars/nv" in objects
+    assert "/plans/step_004/ego" in objects and "/cars/nv_1" in objects
 
 
 @pytest.mark.skipif(shutil.which("chromium") is None, reason="chromium is not installed")
@@ -284,7 +285,7 @@ def test_tiny_time_limit_warns_and_settings_recorded(capsys):
     s = d["settings"]
     assert s["overrides"] == {"nv_offset": -2.0, "duration": 0.8}
     assert s["faults"] == {"obs_drop": {"rate": 0.5, "seed": 7}}
-    assert s["time_limit_s"] == 1e-9 and s["initial"]["nv_offset_m"] == -2.0
+    assert s["time_limit_s"] == 1e-9 and s["nvs"][0]["offset_m"] == -2.0
 
 
 def test_figure_names_differ_per_variant(tmp_path):

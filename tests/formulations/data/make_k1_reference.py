@@ -13,7 +13,7 @@ for name, method in (("A", "aimpc"), ("B", "aimpc"), ("C", "cv")):
     sc = load_scenario(name)
     insts = record_instances(name, steps=20, method=method)
     for mode in (("joint", "cv", "ca") if name == "A" else ("joint",) if method != "cv" else ("cv",)):
-        m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nv_v_ref, mode)
+        m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nvs[0].v_ref, mode)
         for i in range(0, len(insts), 3):
             inst = dict(insts[i])
             if mode != "joint":
