@@ -9,7 +9,9 @@ previous plan shifted one step, as the controller does.
 Per (backend, N) the result holds median / p95 / max solve time [ms] (``MiqpResult.solve_time_s``:
 the seam's wall time, extraction included), median nodes, the number of proven optima (and of
 proven infeasible instances), and the largest cost difference to the best backend on the same
-instance.  ``drake-bnb`` runs with a node limit on a subset of the instances (its rows say so);
+instance.  "Proven" means status ``optimal`` within the time limit with a gap of at most
+``REL_GAP`` (1e-6) and a cost within that gap of the best backend's: ``drake-bnb`` stops at
+Drake's fixed gap of 1e-2 and proves none.  ``drake-bnb`` runs with a node limit on a subset of the instances (its rows say so);
 ``gurobipy`` skips a horizon whose condensed model its licence refuses.  A whole aiMPC step
 (estimator + MIQP + LeafSystem overhead) is timed from a closed-loop ``aimpc`` run: wall time of
 ``Simulator.AdvanceTo`` divided by the number of steps, and the per-step solve times.
@@ -29,6 +31,7 @@ from ..formulations.joint_miqp import JointMiqp
 from ..params import N_MAX, load_scenario
 from ..simulate import make_simulator
 from ..solvers import BACKENDS, available_backends, solve
+from ..solvers.bnb import REL_GAP
 from ..solvers.merge_bnb import DEFAULT_QP_ENGINE, StructuredMergeBnb
 from ..viz.progress import progress_bar
 from ._common import c_stdout_to_stderr, check_time_limit, finite_float, jsonable
@@ -89,17 +92,29 @@ def _solve_sequence(scenario_name, N, instances, backend, time_limit_s, node_lim
     return out
 
 
+def _proven_optimal(r) -> bool:
+    """Proven optimal to ``REL_GAP`` within the time limit (``drake-bnb``'s own stopping gap
+    of 1e-2 is not such a proof: its ``mip_gap`` says so)."""
+    return r["status"] == "optimal" and r["mip_gap"] <= REL_GAP
+
+
+def _cost_tol(best: float) -> float:
+    """How far above the best cost on an instance a proven optimum may lie: the gap
+    ``REL_GAP``, relative as the backends measure it."""
+    return REL_GAP * max(1.0, abs(best))
+
+
 def _row(backend, N, results, note=""):
     t = np.array([r["time_ms"] for r in results], float)
     nodes = np.array([r["nodes"] for r in results], float)
-    n_opt = sum(r["status"] == "optimal" and r["mip_gap"] <= 1e-6 for r in results)
+    n_opt = sum(_proven_optimal(r) for r in results)
     n_inf = sum(r["status"] == "infeasible" for r in results)
     return dict(backend=backend, N=N, n_instances=len(results),
                 median_ms=float(np.median(t)) if t.size else None,
                 p95_ms=float(np.percentile(t, 95)) if t.size else None,
                 max_ms=float(t.max()) if t.size else None,
                 median_nodes=float(np.median(nodes)) if nodes.size else None,
-                n_optimal=int(n_opt), n_infeasible=int(n_inf), n_proven=int(n_opt + n_inf),
+                n_optimal=int(n_opt), n_infeasible=int(n_inf), n_proven=int(n_opt + n_inf), n_optimal_off=0,
                 max_cost_diff=None, note=note)
 
 
@@ -188,7 +203,8 @@ def benchmark(horizons=DEFAULT_HORIZONS, backends=None, scenarios=("A", "B", "C"
                     continue
                 node_limit = drake_bnb_node_limit
                 note = (f"node limit {node_limit}, first {drake_bnb_instances} instances "
-                        "per scenario; Clarabel QPs")
+                        "per scenario; Clarabel QPs; stops at Drake's gap of 1e-2, so proves "
+                        "no optimum to 1e-6")
             skipped = False
             for s in scenarios:
                 inst = instances[s]
@@ -214,12 +230,13 @@ def benchmark(horizons=DEFAULT_HORIZONS, backends=None, scenarios=("A", "B", "C"
             table.append(row)
             if progress is not None:
                 progress(_format_row(row))
-    # Cost differences to the best backend on each instance.
+    # Cost differences to the best backend on each instance; a claimed optimum above the best
+    # cost by more than the gap tolerance is not counted as proven.
     for row in table:
         key = (row["backend"], row["N"])
         if key not in per:
             continue
-        worst = 0.0
+        worst, off = 0.0, 0
         for s, results in per[key].items():
             for i, r in enumerate(results):
                 if r["cost"] is None:
@@ -227,8 +244,17 @@ def benchmark(horizons=DEFAULT_HORIZONS, backends=None, scenarios=("A", "B", "C"
                 others = [per[(b, row["N"])][s][i]["cost"] for b in backends
                           if (b, row["N"]) in per and i < len(per[(b, row["N"])][s])
                           and per[(b, row["N"])][s][i]["cost"] is not None]
-                worst = max(worst, r["cost"] - min(others))
+                best = min(others)
+                worst = max(worst, r["cost"] - best)
+                if _proven_optimal(r) and r["cost"] - best > _cost_tol(best):
+                    off += 1
         row["max_cost_diff"] = worst
+        row["n_optimal_off"] = off
+        if off:
+            row["n_optimal"] -= off
+            row["n_proven"] -= off
+            row["note"] += (f"; {off} 'optimal' above the best cost by more than the gap "
+                            "tolerance (not counted as proven)")
     out = dict(settings=dict(horizons=horizons, backends=backends, scenarios=list(scenarios),
                              steps=steps, time_limit_s=time_limit_s,
                              drake_bnb_node_limit=drake_bnb_node_limit,

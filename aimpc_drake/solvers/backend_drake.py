@@ -1,6 +1,14 @@
 """Backends of Drake's own solvers: ``drake-gurobi``, ``drake-mosek`` (when ``available()``
 and ``enabled()``) and ``drake-bnb``, pydrake's ``MixedIntegerBranchAndBound`` over Clarabel
-(a reference only: ~1 s per solve)."""
+(a reference only: ~1 s per solve).
+
+``drake-bnb`` takes no time limit (``MixedIntegerBranchAndBound`` has none; the seam marks a
+result that comes after the limit, see :func:`aimpc_drake.solvers.solve`), and its
+``kSolutionFound`` is not a proof to our gap ``REL_GAP``: Drake's search stops once the
+incumbent is within an absolute gap of 1e-2 *or* a relative gap of 1e-2 of its lower bound
+(``absolute_gap_tol_``, ``relative_gap_tol_`` in ``branch_and_bound.h``; pydrake exposes neither,
+nor the bound).  Such a result keeps status ``optimal`` with the gap its tolerance allows as
+``mip_gap`` (about 1e-2), so it does not count as proven to ``REL_GAP``."""
 
 from __future__ import annotations
 
@@ -47,6 +55,21 @@ def solve_drake(prog, name, time_limit_s, x0, node_limit):
     return (x if has else None), cost, status, 0, -float("inf"), f"drake {sr}"
 
 
+#: Drake's fixed stopping tolerances of ``MixedIntegerBranchAndBound`` (``branch_and_bound.h``):
+#: it stops when ``upper - lower < 1e-2`` or ``(upper - lower) / |lower| < 1e-2``.
+DRAKE_BNB_ABS_GAP = 1e-2
+DRAKE_BNB_REL_GAP = 1e-2
+
+
+def drake_bnb_bound(cost: float) -> float:
+    """The lowest optimal cost Drake's stopping rule leaves possible for an incumbent ``cost``.
+
+    Either the absolute gap is below ``DRAKE_BNB_ABS_GAP``, or the gap is below
+    ``DRAKE_BNB_REL_GAP * |lower|`` and ``|lower| <= |cost| + gap``, so the gap is at most
+    ``max(abs, rel |cost| / (1 - rel))``."""
+    return cost - max(DRAKE_BNB_ABS_GAP, DRAKE_BNB_REL_GAP * abs(cost) / (1 - DRAKE_BNB_REL_GAP))
+
+
 def solve_drake_bnb(prog, node_limit):
     opts = MixedIntegerBranchAndBound.Options()
     if node_limit is not None:
@@ -55,7 +78,9 @@ def solve_drake_bnb(prog, node_limit):
     sr = bnb.Solve()
     if sr == SolutionResult.kSolutionFound:
         x = np.asarray(bnb.GetSolution(prog.decision_variables()), dtype=float).reshape(-1)
-        return x, float(bnb.GetOptimalCost()), "optimal", 0, -float("inf"), f"drake-bnb {sr}"
+        cost = float(bnb.GetOptimalCost())
+        return x, cost, "optimal", 0, drake_bnb_bound(cost), \
+            f"drake-bnb {sr} (Drake's stopping gap: 1e-2 absolute or relative)"
     if sr == SolutionResult.kInfeasibleConstraints:
         return None, float("inf"), "infeasible", 0, float("inf"), f"drake-bnb {sr}"
     if sr == SolutionResult.kUnbounded:

@@ -136,16 +136,40 @@ def _solve_structured_first(prog, handler, time_limit_s, initial_guess, branch_p
     out = handler(None, time_limit_s, x0)
     if out is None:
         return None
+    return _result(out, "bnb", s.var_index, s.n, time_limit_s, t0)
+
+
+def _result(out: BackendOutput, backend, var_index, n, time_limit_s, t0, objective=None,
+            notes="") -> MiqpResult:
+    """A backend's output as a :class:`MiqpResult`: the point only with a usable status, its
+    cost from ``objective`` (if given), the relative gap from the bound, and the time limit
+    checked after the fact.
+
+    A backend that cannot stop at the limit (``drake-bnb``) or overruns it may still prove its
+    point optimal: that point is the solver's optimum, but it came after the limit, so its
+    status is ``time_limit_incumbent`` (with the same point, gap and bound) and ``detail`` says
+    by how much.  ``MiqpResult.over_time_limit`` flags every result that took longer than the
+    limit, whatever its status."""
     x, cost, status, nodes, bound, detail = out
     if x is not None and status not in ("optimal", "time_limit_incumbent",
                                         "node_limit_incumbent"):
         x = None
+    if x is not None and objective is not None:
+        cost = objective(x)
     gap = (float("inf") if x is None else
            max(0.0, (cost - bound) / max(1.0, abs(cost))) if np.isfinite(bound) else
            (0.0 if status == "optimal" else float("inf")))
-    return MiqpResult(x, cost, status, "bnb", s.var_index, n=s.n,
-                      solve_time_s=time.perf_counter() - t0, nodes=nodes, detail=detail,
-                      mip_gap=gap, bound=bound)
+    elapsed = time.perf_counter() - t0
+    over = time_limit_s is not None and elapsed > time_limit_s
+    if over:
+        late = f"over the time limit: {elapsed:.3g} s > {time_limit_s:g} s"
+        if status == "optimal":
+            status = "time_limit_incumbent"
+            late += " (the backend's optimum, returned late)"
+        detail = f"{detail}; {late}" if detail else late
+    return MiqpResult(x, cost, status, backend, var_index, n=n, solve_time_s=elapsed,
+                      nodes=nodes, detail=notes + detail, mip_gap=gap, bound=bound,
+                      time_limit_s=time_limit_s)
 
 
 
@@ -173,7 +197,9 @@ def solve(prog, backend="auto", time_limit_s=None, initial_guess=None, branch_pr
     backend : str, optional
         ``'auto'`` (default) or one of :data:`BACKENDS`.
     time_limit_s : float, optional
-        Wall-time limit of the solver.
+        Wall-time limit of the solve (extraction included).  Checked again on the result: a
+        point proven optimal after the limit has status ``time_limit_incumbent`` (``detail``
+        says by how much; ``drake-bnb`` cannot stop at a limit, so it is only checked).
     initial_guess : array_like, optional
         Full vector in ``prog.decision_variables()`` order (e.g. the shifted
         previous plan), used as first incumbent / MIP start.
@@ -243,15 +269,5 @@ def solve(prog, backend="auto", time_limit_s=None, initial_guess=None, branch_pr
         except ModelTooLarge as e:
             out = BackendOutput(None, float("inf"), "error", 0, -float("inf"),
                                 f"gurobipy licence refuses the model even condensed: {e}")
-    x, cost, status, nodes, bound, detail = out
-    if x is not None and status not in ("optimal", "time_limit_incumbent",
-                                        "node_limit_incumbent"):
-        x = None
-    if x is not None and backend != "bnb":
-        cost = data.objective(x)
-    gap = (float("inf") if x is None else
-           max(0.0, (cost - bound) / max(1.0, abs(cost))) if np.isfinite(bound) else
-           (0.0 if status == "optimal" else float("inf")))
-    return MiqpResult(x, cost, status, backend, s.var_index, n=data.n,
-                      solve_time_s=time.perf_counter() - t0, nodes=nodes,
-                      detail=notes + detail, mip_gap=gap, bound=bound)
+    return _result(out, backend, s.var_index, data.n, time_limit_s, t0,
+                   objective=None if backend == "bnb" else data.objective, notes=notes)

@@ -21,6 +21,12 @@ status                        is_success()  get_solution_result()
 ``is_success()`` is True exactly when a feasible point is available (note:
 this differs from Drake, where it means "proven optimal"; test
 ``status == "optimal"`` for that).
+
+``optimal`` means the backend proved the point optimal *within the time limit*, to its gap
+tolerance; ``mip_gap`` is the gap that proof leaves: at most ``REL_GAP`` = 1e-6 for ``bnb``,
+``gurobipy``, ``scip``, ``drake-gurobi``, ``drake-mosek``, about 1e-2 for ``drake-bnb`` (Drake's
+fixed stopping tolerance).  A point proven optimal after the limit is ``time_limit_incumbent``;
+``over_time_limit`` flags any result that took longer than ``time_limit_s``.
 """
 
 from __future__ import annotations
@@ -76,10 +82,13 @@ class MiqpResult:
         (``inf`` if no incumbent).
     bound : float
         Best proven lower bound on the optimal cost (``-inf`` if unknown).
+    time_limit_s : float or None
+        The time limit the solve was given (None: none).
     """
 
     def __init__(self, x, cost, status, backend, var_index, n=None, solve_time_s=0.0,
-                 nodes=0, detail="", mip_gap=float("inf"), bound=-float("inf")):
+                 nodes=0, detail="", mip_gap=float("inf"), bound=-float("inf"),
+                 time_limit_s=None):
         if status not in _SR:
             raise ValueError(f"unknown status {status!r}")
         if x is None:
@@ -95,6 +104,12 @@ class MiqpResult:
         self.detail = detail
         self.mip_gap = float(mip_gap)
         self.bound = float(bound)
+        self.time_limit_s = None if time_limit_s is None else float(time_limit_s)
+
+    @property
+    def over_time_limit(self) -> bool:
+        """Whether the solve took longer than its time limit (False without one)."""
+        return self.time_limit_s is not None and self.solve_time_s > self.time_limit_s
 
     # ------------------------------------------------------------------ Drake-like
     def is_success(self) -> bool:

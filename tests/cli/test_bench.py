@@ -49,3 +49,37 @@ def test_two_exact_backends_agree_and_speedup_is_the_ratio_of_medians():
     assert sp["backend"] == "scip" and sp["n_instances"] == 4
     assert sp["ratio_of_medians"] == pytest.approx(
         np.median(rows["scip"]["times_ms"]) / np.median(rows["bnb"]["times_ms"]))
+
+
+@pytest.mark.skipif("drake-bnb" not in available_backends(), reason="no Clarabel")
+def test_drake_bnb_off_the_optimum_is_not_proven():
+    """Scenario B's first instance at N = 10: Drake's branch-and-bound stops 0.24 above the
+    optimum (within its own 1e-2 relative gap): bench does not count it as proven."""
+    res = benchmark(horizons=(10,), backends=("bnb", "drake-bnb"), scenarios=("B",), steps=1,
+                    aimpc_step=False, drake_bnb_instances=1)
+    rows = {r["backend"]: r for r in res["table"]}
+    assert rows["bnb"]["n_proven"] == 1 and rows["bnb"]["max_cost_diff"] == 0.0
+    assert rows["drake-bnb"]["max_cost_diff"] > 1e-3
+    assert rows["drake-bnb"]["n_proven"] == 0 and rows["drake-bnb"]["n_optimal"] == 0
+    assert " 0/1 " in format_table(res).splitlines()[3]
+
+
+@pytest.mark.skipif("drake-bnb" not in available_backends(), reason="no Clarabel")
+def test_claimed_optimum_off_the_best_cost_is_not_proven(monkeypatch):
+    """A backend that claims a proof (gap 0) at a cost above the best by more than the gap
+    tolerance is caught by the cross-check."""
+    import aimpc_drake.cli.bench as bench
+
+    def claims_proof(prog, backend, **kw):
+        r = real(prog, backend=backend, **kw)
+        if backend == "drake-bnb":
+            r.mip_gap = 0.0
+        return r
+
+    real = bench.solve
+    monkeypatch.setattr(bench, "solve", claims_proof)
+    res = benchmark(horizons=(10,), backends=("bnb", "drake-bnb"), scenarios=("B",), steps=1,
+                    aimpc_step=False, drake_bnb_instances=1)
+    row = {r["backend"]: r for r in res["table"]}["drake-bnb"]
+    assert row["n_optimal_off"] == 1 and row["n_proven"] == 0
+    assert "not counted as proven" in row["note"]

@@ -152,3 +152,55 @@ def test_backends_are_objects_behind_one_interface():
         res = solve(prog, backend=name)
         assert isinstance(res, MiqpResult) and res.backend == name
         assert res.get_optimal_cost() == pytest.approx(data.objective(out.x), rel=1e-5, abs=1e-6)
+
+
+@pytest.mark.skipif("drake-bnb" not in available_backends(), reason="no Clarabel")
+def test_drake_bnb_optimum_carries_drakes_stopping_gap():
+    """Drake's MixedIntegerBranchAndBound stops at a gap of 1e-2 (absolute or relative): its
+    "optimal" is not proven to REL_GAP, and the result's gap and bound say so."""
+    from aimpc_drake.solvers.bnb import REL_GAP
+
+    d = random_miqp(5, nc=3, nb=3)
+    prog, _ = build_prog(d)
+    r = solve(prog, backend="drake-bnb")
+    ref = solve(prog, backend="bnb")
+    assert r.status == "optimal" and ref.status == "optimal"
+    assert r.mip_gap > 100 * REL_GAP and ref.mip_gap <= REL_GAP
+    assert r.bound <= ref.get_optimal_cost() <= r.get_optimal_cost() + 1e-6
+    assert "1e-2" in r.detail
+
+
+@pytest.mark.skipif("drake-bnb" not in available_backends(), reason="no Clarabel")
+def test_optimum_after_the_time_limit_is_not_reported_as_optimal():
+    """drake-bnb cannot stop at a time limit: a point it proves after the limit is the
+    limit's incumbent (same point), flagged over the limit, and the detail says by how much."""
+    d = random_miqp(5, nc=3, nb=3)
+    prog, _ = build_prog(d)
+    free = solve(prog, backend="drake-bnb")
+    late = solve(prog, backend="drake-bnb", time_limit_s=1e-6)
+    assert free.status == "optimal" and not free.over_time_limit
+    assert late.status == "time_limit_incumbent" and late.is_success() and late.over_time_limit
+    assert late.solve_time_s > late.time_limit_s == 1e-6
+    assert "over the time limit" in late.detail
+    np.testing.assert_allclose(late.get_x_val(), free.get_x_val(), atol=1e-6)
+    within = solve(prog, backend="bnb", time_limit_s=60.0)
+    assert within.status == "optimal" and not within.over_time_limit
+
+
+@pytest.mark.skipif("drake-bnb" not in available_backends(), reason="no Clarabel")
+def test_controller_step_over_the_time_limit_is_recorded_as_such():
+    """One closed-loop step with drake-bnb and a limit it cannot keep: the step record says
+    time_limit_incumbent (not optimal) and why."""
+    from aimpc_drake.diagram import build_closed_loop
+    from aimpc_drake.params import load_scenario
+    from aimpc_drake.simulate import make_simulator
+
+    sc = load_scenario("A").replace(ego_mpc={"N": 4})
+    loop = build_closed_loop(sc, "nonadaptive", "drake-bnb", time_limit_s=1e-3)
+    sim = make_simulator(loop.diagram, sc)
+    sim.Initialize()
+    sim.AdvanceTo(0.5 * sc.dt_s)
+    recs = loop.step_records(sim.get_context())
+    assert recs and recs[0].backend == "drake-bnb"
+    assert recs[0].status == "time_limit_incumbent"
+    assert "over the time limit" in recs[0].detail
