@@ -27,9 +27,92 @@ FORMATS = ("svg", "png")
 _NODE = re.compile(r"^(s\w+) \[shape=none.*?^>\];\n", re.S | re.M)
 
 
+_EDGE = re.compile(r"^s(\d+):(\w+):(\w+) -> s(\d+):(\w+):(\w+)$")
+_PORT = re.compile(r"([uy])(\d+)")
+
+
+def canonical_dot(dot_src: str) -> str:
+    """The same graph written the same way every time: Drake emits the edges in the order of an
+    unordered map and numbers the systems by a process-wide counter, so the string of one
+    diagram changes between runs (and between two builds in one process).  Here the diagram is
+    numbered 0, the systems 1, 2, ... in the order Drake lists them (the order they were added)
+    and the edges are sorted by (source system, port, destination system, port)."""
+    lines = dot_src.split("\n")
+    m = re.match(r"digraph _(\d+) \{", lines[0]) if lines else None
+    if m:
+        did = m.group(1)
+        lines = [re.sub(rf"^(digraph _|subgraph cluster){did}(?!\d)", r"\g<1>0", ln)
+                 for ln in lines]
+    ids: dict[str, str] = {}
+    for ln in lines:
+        n = re.match(r"^s(\d+) \[", ln)
+        if n:
+            ids.setdefault(n.group(1), str(len(ids) + 1))
+    out, edges = [], []
+
+    def port_key(p):
+        q = _PORT.fullmatch(p)
+        return (q.group(1), int(q.group(2))) if q else (p, -1)
+
+    def flush():
+        edges.sort(key=lambda e: (int(e[0]), port_key(e[1]), int(e[3]), port_key(e[4])))
+        out.extend(f"s{a}:{b}:{c} -> s{d}:{e}:{f}" for a, b, c, d, e, f in edges)
+        edges.clear()
+
+    for ln in lines:
+        e = _EDGE.match(ln)
+        if e:
+            g = list(e.groups())
+            g[0], g[3] = ids.get(g[0], g[0]), ids.get(g[3], g[3])
+            edges.append(g)
+            continue
+        flush()
+        out.append(re.sub(r"^s(\d+) \[", lambda n: f"s{ids[n.group(1)]} [", ln))
+    flush()
+    return "\n".join(out)
+
+
+def free_feedback_ends(dot_src: str) -> str:
+    """The feedback edges without compass points.
+
+    Drake writes every edge from the east side of an output to the west side of an input
+    (``s3:y0:e -> s1:u0:w``).  Left to right, an edge that closes a loop (the controller's
+    command back into the plant) then has to go round its target and is routed outside the
+    diagram's frame.  The back edges are found as Graphviz breaks cycles (depth first from each
+    system in the order listed, an edge to a system on the stack is a back edge); only those lose
+    their ``:e`` / ``:w``, so Graphviz may attach them on any side."""
+    edges = [(m.group(1), m.group(4), m) for m in
+             (_EDGE.match(ln) for ln in dot_src.split("\n")) if m]
+    nodes = [n.group(1) for n in (re.match(r"^s(\d+) \[", ln) for ln in dot_src.split("\n"))
+             if n]
+    succ: dict[str, list] = {n: [] for n in nodes}
+    for a, b, m in edges:
+        succ.setdefault(a, []).append((b, m.group(0)))
+    state: dict[str, int] = {}  # 1: on the stack, 2: done
+    back: set[str] = set()
+
+    def visit(n):
+        state[n] = 1
+        for b, line in succ.get(n, ()):
+            if state.get(b) == 1:
+                back.add(line)
+            elif b not in state:
+                visit(b)
+        state[n] = 2
+
+    for n in nodes:
+        if n not in state:
+            visit(n)
+    return "\n".join(re.sub(r"^(s\d+:\w+):\w+ -> (s\d+:\w+):\w+$", r"\1 -> \2", ln)
+                     if ln in back else ln for ln in dot_src.split("\n"))
+
+
 def closed_loop_dot(scenario, method: str) -> str:
-    """Drake's Graphviz string of the closed loop of ``method`` (depth 1: the LeafSystems)."""
-    return build_closed_loop(scenario, method).diagram.GetGraphvizString(max_depth=1)
+    """Drake's Graphviz string of the closed loop of ``method`` (depth 1: the LeafSystems),
+    canonical (:func:`canonical_dot`): the same diagram gives the same string; the feedback
+    edges are routed inside the frame (:func:`free_feedback_ends`)."""
+    return free_feedback_ends(canonical_dot(
+        build_closed_loop(scenario, method).diagram.GetGraphvizString(max_depth=1)))
 
 
 def loop_only(dot_src: str) -> str:

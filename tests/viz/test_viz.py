@@ -78,10 +78,44 @@ def test_loop_only_drops_loggers_and_their_edges():
     nodes = dict(re.findall(r"^(s\w+) \[shape=none.*?<B>([^<]*)</B>", src, re.S | re.M))
     logs = {n for n, cls in nodes.items() if re.search("LogSink|Logger|Recorder", cls)}
     assert src.count("<B>VectorLogSink</B>") == 8 and "PlanRecorder" in src and len(logs) >= 9
-    edges = re.findall(r"^(s\w+):\w+:e -> (s\w+):", src, re.M)
+    edges = re.findall(r"^(s\w+):\w+(?::e)? -> (s\w+):", src, re.M)
     kept = [e for e in edges if e[1] not in logs]
     assert len(re.findall(r"->", out)) == len(kept) == 9  # the loop's 9 edges all stay
     assert not re.search("LogSink|Logger|Recorder", out)
+
+
+def test_diagram_is_the_same_every_time(tmp_path):
+    """Drake lists the edges in hash order and numbers systems per process: the rendered files
+    are canonical, byte for byte the same for the same graph (two builds, two renders)."""
+    sc = load_scenario("A")
+    for d in ("one", "two"):
+        (tmp_path / d).mkdir()
+        render.write_diagrams(sc, ("aimpc",), tmp_path / d)
+    files = sorted(p.name for p in (tmp_path / "one").iterdir())
+    assert len(files) == 6
+    for name in files:
+        assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes(), \
+            name
+    # Any edge order in gives the same string out.
+    from aimpc_drake.diagram import build_closed_loop
+
+    raw = build_closed_loop(sc, "aimpc").diagram.GetGraphvizString(max_depth=1).split("\n")
+    edges = [i for i, ln in enumerate(raw) if "->" in ln]
+    shuffled = list(raw)
+    for i, j in zip(edges, reversed(edges)):
+        shuffled[i] = raw[j]
+    assert render.canonical_dot("\n".join(shuffled)) == render.canonical_dot("\n".join(raw))
+
+
+def test_feedback_edges_stay_inside_the_frame():
+    """The loops' closing edges (command -> ego plant, NV plant -> NV controller) are the only
+    ones without compass points, so Graphviz does not route them round the frame."""
+    src = render.closed_loop_dot(load_scenario("A"), "aimpc")
+    names = dict(re.findall(r"^(s\d+) \[shape=none.*?name=(\w+)", src, re.S | re.M))
+    free = re.findall(r"^(s\d+):(\w+) -> (s\d+):(\w+)$", src, re.M)
+    assert sorted((names[a], names[c]) for a, _, c, _ in free) == [
+        ("ego_controller", "ego_plant"), ("nv_plant", "nv_controller")]
+    assert len(re.findall(r":e -> s\d+:\w+:w$", src, re.M)) == src.count("->") - 2
 
 
 # ---------------------------------------------------------------- recorded plans
