@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
+import re
 import sys
+from pathlib import Path
 
 from pydrake.geometry import Meshcat
 
@@ -52,21 +55,61 @@ def settings_line(settings: dict) -> str:
     return "; ".join(parts)
 
 
+#: Longest figure stem [characters]; a longer one keeps its first characters and ends in a
+#: hash of the whole, so the name stays readable, short and unique.
+MAX_FIGURE_STEM = 64
+
+
+def _name_part(text: str) -> str:
+    """``text`` with every character outside ``[A-Za-z0-9.-]`` as ``-`` (a portable file name)."""
+    return re.sub(r"[^A-Za-z0-9.-]+", "-", text).strip("-") or "x"
+
+
+def _short_hash(text: str, n: int = 6) -> str:
+    return hashlib.sha1(text.encode()).hexdigest()[:n]
+
+
 def figure_stem(args, sc) -> str:
-    """``{scenario}_{method}``, plus the overrides, so variants of one scenario do not overwrite
-    each other's figures (e.g. ``A_aimpc_nv-offset-5``)."""
-    parts = [f"{sc.name}_{args.method.replace(':', '_').replace(',', '_')}"]
+    """The figure's file name (without ``.png``): one per (scenario, method, NV driver, replay
+    CSV, overrides, active faults, time limit), so runs into one ``--out`` do not overwrite
+    each other.
+
+    ``{scenario}_{method}``, then only what differs from the scenario's defaults:
+    ``nv-{model}`` for a driver other than ``qcqp``, ``csv-{file stem}-{hash of its path}`` for a
+    replayed CSV, the command-line overrides (``nv-offset-5``, ``duration0.8``), each fault that
+    is on (``obs_drop0.5s7``: rate 0.5, seed 7) and ``tl{S}`` for ``--time-limit``.  The scenario
+    is its built-in name or the YAML file's stem.  Longer than ``MAX_FIGURE_STEM`` characters:
+    cut, and the last 7 are ``_`` and a hash of the whole name.  E.g. ``A_aimpc``,
+    ``A_cv_nv-idm_nv-offset-3``, ``scenario-example_aimpc``."""
+    source = str(getattr(args, "scenario", "") or sc.name)
+    scen = sc.name if source in builtin_scenarios() else Path(source).stem
+    parts = [_name_part(scen), _name_part(args.method)]
+    drv = sc.nv_driver
+    if drv.model != "qcqp":
+        parts.append(f"nv-{drv.model}")
+    if drv.replay_csv:
+        csv = Path(drv.replay_csv)
+        parts.append(f"csv-{_name_part(csv.stem)}-{_short_hash(str(csv.resolve()))}")
     for k in ("ego_speed", "nv_speed", "nv_offset", "nv_weights", "duration"):
         v = getattr(args, k, None)
         if v is not None:
             v = "-".join(f"{x:g}" for x in v) if isinstance(v, tuple) else f"{v:g}"
             parts.append(f"{k.replace('_', '-')}{v}")
     for kind, spec in sorted(sc.faults.specs.items()):
-        parts.append(f"{kind}{spec.rate:g}s{spec.seed}")
-    return "_".join(parts)
+        if spec.rate > 0:
+            parts.append(f"{kind}{spec.rate:g}s{spec.seed}")
+    if sc.faults.rate("obs_noise") > 0 and getattr(args, "obs_noise_sigma", None) is not None:
+        parts.append("sigma" + "-".join(f"{x:g}" for x in sc.faults.obs_noise_sigma))
+    if getattr(args, "time_limit", None) is not None:
+        parts.append(f"tl{args.time_limit:g}")
+    stem = "_".join(parts)
+    if len(stem) > MAX_FIGURE_STEM:
+        stem = f"{stem[:MAX_FIGURE_STEM - 7].rstrip('_-')}_{_short_hash(stem)}"
+    return stem
 
 
 def scenario_with_overrides(args):
+    """The scenario of ``--scenario`` with the command line's overrides, NV driver and faults."""
     sc = load_scenario(args.scenario)
     initial = {}
     if args.ego_speed is not None:
@@ -90,11 +133,7 @@ def scenario_with_overrides(args):
         driver.setdefault("model", "replay")
     if driver:
         changes["nv_driver"] = driver
-    return sc.replace(**changes) if changes else sc
-
-
-def cmd_run(args) -> int:
-    sc = scenario_with_overrides(args)
+    sc = sc.replace(**changes) if changes else sc
     if getattr(args, "fault", None) or getattr(args, "obs_noise_sigma", None) is not None:
         specs = dict(sc.faults.specs)
         specs.update(parse_fault(text) for text in (args.fault or ()))
@@ -105,6 +144,11 @@ def cmd_run(args) -> int:
             raise ValueError("--obs-noise-sigma sets the obs_noise fault's standard "
                              "deviations, but no obs_noise fault is on (add --fault "
                              "obs_noise:RATE[:SEED])")
+    return sc
+
+
+def cmd_run(args) -> int:
+    sc = scenario_with_overrides(args)
     check_time_limit(args.time_limit)
     check_backend(args.backend)
     prepare_out_dir(args.out)
@@ -266,7 +310,10 @@ def add_parser(sub) -> None:
     r.add_argument("--obs-noise-sigma", type=floats3_of("S,V,A"), metavar="S,V,A",
                    help="obs_noise standard deviations [m, m/s, m/s^2]; needs --fault "
                         "obs_noise:RATE (or an obs_noise fault in the scenario file)")
-    r.add_argument("--out", metavar="DIR", help="write figures here")
+    r.add_argument("--out", metavar="DIR",
+                   help="write the figure here, named by scenario, method, NV driver, replay CSV "
+                        "and what else differs from the scenario (e.g. A_cv_nv-idm.png; at most "
+                        f"{MAX_FIGURE_STEM} characters before .png)")
     r.add_argument("--animate", metavar="FILE.gif|FILE.mp4",
                    help="write an animation: top view to scale with each MPC step's plans")
     r.add_argument("--meshcat", action="store_true",

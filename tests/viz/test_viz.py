@@ -329,6 +329,41 @@ def test_figure_names_differ_per_variant(tmp_path):
     assert names == ["A_cv_nv-offset-3_duration0.8.png", "A_cv_nv-offset3_duration0.8.png"]
 
 
+def test_figure_names_are_short_and_unique_per_driver_and_csv(tmp_path):
+    """The example scenario file (every fault listed at rate 0) gives a short name; the NV
+    driver and the replayed CSV are in it; an over-long name ends in a hash of the whole."""
+    from aimpc_drake.cli import build_parser
+    from aimpc_drake.cli.run import MAX_FIGURE_STEM, figure_stem, scenario_with_overrides
+
+    def stem(*argv):
+        args = build_parser().parse_args(["run", *argv])
+        return figure_stem(args, scenario_with_overrides(args))
+
+    example = str(REPO_ROOT / "docs" / "scenario-example.yaml")
+    assert stem("--scenario", example) == "scenario-example_aimpc"
+    csvs = []
+    for d in ("a", "b"):
+        (tmp_path / d).mkdir()
+        csvs.append(tmp_path / d / "nv.csv")
+        csvs[-1].write_text("t,s,v,a\n0,0,14,0\n0.4,5.6,14,0\n")
+    names = [stem("--scenario", "A"), stem("--scenario", "A", "--nv-model", "idm"),
+             stem("--scenario", "A", "--nv-model", "aggressive"),
+             stem("--scenario", "A", "--nv-csv", str(csvs[0])),
+             stem("--scenario", "A", "--nv-csv", str(csvs[1])),
+             stem("--scenario", "A", "--time-limit", "0.5"),
+             stem("--scenario", "A", "--fault", "obs_drop:0.5:7")]
+    assert names[:3] == ["A_aimpc", "A_aimpc_nv-idm", "A_aimpc_nv-aggressive"]
+    assert names[3].startswith("A_aimpc_nv-replay_csv-nv-") and names[5] == "A_aimpc_tl0.5"
+    assert names[6] == "A_aimpc_obs_drop0.5s7"
+    assert len(set(names)) == len(names)
+    long = [stem("--scenario", "A", "--method", "fixed:0.25,0.5,0.25", "--nv-model", "idm",
+                 "--ego-speed", "15.5", "--nv-speed", "14.25", "--nv-offset", "-3.5",
+                 "--duration", f"{d}", "--fault", "obs_hold:0.25:3") for d in (7.5, 7.6)]
+    assert all(MAX_FIGURE_STEM - 3 <= len(n) <= MAX_FIGURE_STEM for n in long)
+    assert long[0] != long[1]
+    assert all(re.fullmatch(r"[A-Za-z0-9._-]+", n) for n in names + long)
+
+
 def test_impute_says_which_windows_were_not_fitted(tmp_path, capsys):
     p = tmp_path / "const.csv"  # constant speed at v_ref: nothing to identify
     p.write_text("t,s,v,a\n" + "".join(f"{0.4 * k},{14 * 0.4 * k},14,0\n" for k in range(8)))
