@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 
 from ..formulations.imputation import KEEPOUT_CLOSE, impute_csv
 from ..params import DT_RANGE_S, VehicleParams
@@ -26,16 +27,36 @@ def cmd_impute(args) -> int:
                          f"envelope)")
     with c_stdout_to_stderr():
         out = impute_csv(args.csv, dt=args.dt, v_ref=args.v_ref, window=window, fit=args.fit)
+    out["warnings"] = impute_warnings(out)
     if args.json:
         print(json.dumps(jsonable(out)))
     else:
         print_impute_summary(out)
+        for w in out["warnings"]:
+            print(f"aimpc: warning: {w}", file=sys.stderr)
     return 0
+
+
+def impute_warnings(out: dict) -> list[str]:
+    """What a user of the estimate should not miss: the keep-out around the ego missing from
+    the fit (no ego columns), or the ego near it in some windows.  In ``--json`` the
+    ``warnings`` list; in text, lines on stderr."""
+    near = out["keepout_near_history"]
+    n_near = sum(bool(c) for c in near)
+    if not out["keepout_in_fit"]:
+        return ["no ego_s,ego_v,ego_l columns: the NV's keep-out around the ego is not in the "
+                "fit; a window in which it acted is fitted as if it had not (add the ego "
+                "columns, e.g. from `aimpc run --impute-csv`)"]
+    if n_near:
+        return [f"in {n_near} of {len(near)} windows the ego came near the NV's keep-out "
+                f"(ellipse value < {KEEPOUT_CLOSE:g}): it is in the fit, linearised at the "
+                f"observed point; its estimate is as good as that linearisation"]
+    return []
 
 
 def print_impute_summary(out: dict) -> None:
     """One line per window (its estimate and, as in ``aimpc run --json``, its status name),
-    then what was held and the keep-out note."""
+    then what was held (the warnings go to stderr: :func:`impute_warnings`)."""
     statuses = out["status_history"]
     near = out["keepout_near_history"]
     held = 0
@@ -57,15 +78,6 @@ def print_impute_summary(out: dict) -> None:
                  if statuses[0].startswith("KEPT_") else "")
         print(f"{held} of {len(statuses)} windows were not fitted and hold the previous "
               f"estimate{prior}")
-    n_near = sum(bool(c) for c in near)
-    if not out["keepout_in_fit"]:
-        print("warning: no ego_s,ego_v,ego_l columns: the NV's keep-out around the ego is not "
-              "in the fit; a window in which it acted is fitted as if it had not (add the ego "
-              "columns, e.g. from `aimpc run --impute-csv`)")
-    elif n_near:
-        print(f"warning: in {n_near} of {len(statuses)} windows the ego came near the NV's "
-              f"keep-out (ellipse value < {KEEPOUT_CLOSE:g}): it is in the fit, linearised at "
-              f"the observed point; its estimate is as good as that linearisation")
 
 
 def add_parser(sub) -> None:

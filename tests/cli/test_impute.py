@@ -80,17 +80,26 @@ def test_impute_text_names_held_windows_and_warns_about_the_keep_out(tmp_path, c
     assert main(["impute", str(with_ego), *args, "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert main(["impute", str(with_ego), *args]) == 0
-    text = capsys.readouterr().out
+    cap = capsys.readouterr()
+    text, err = cap.out, cap.err
     rows = [line for line in text.splitlines() if line.startswith("t = ")]
     assert len(rows) == len(d["status_history"])
     for line, status in zip(rows, d["status_history"]):
         assert f"  {status}" in line
         assert ("held, this window was not fitted" in line) == status.startswith("KEPT_")
     n_near = sum(bool(x) for x in d["keepout_near_history"])
-    assert ("came near the NV's keep-out" in text) == (n_near > 0)
-    assert "not in the fit" not in text
+    # The warnings: in the JSON's list, and on stderr (not in stdout's table) in text mode.
+    assert n_near > 0 and len(d["warnings"]) == 1
+    assert "came near the NV's keep-out" in d["warnings"][0]
+    assert f"aimpc: warning: {d['warnings'][0]}" in err and "warning" not in text
+    assert "not in the fit" not in err
+    assert main(["impute", str(without), *args, "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert len(d["warnings"]) == 1 and d["warnings"][0].startswith("no ego_s,ego_v,ego_l")
     assert main(["impute", str(without), *args]) == 0
-    assert "warning: no ego_s,ego_v,ego_l columns" in capsys.readouterr().out
+    cap = capsys.readouterr()
+    assert "aimpc: warning: no ego_s,ego_v,ego_l columns" in cap.err
+    assert "warning" not in cap.out
 
 
 def test_impute_csv_option_errors_are_one_line(tmp_path, capsys):
