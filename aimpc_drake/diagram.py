@@ -33,7 +33,7 @@ from .params import Scenario
 from .systems.ego_controller import AimpcController, single_nv_program
 from .systems.ego_plant import EgoPlant
 from .systems.estimator import NvWeightEstimator
-from .systems.meshcat_view import MeshcatMergeView
+from .systems.meshcat_view import MeshcatMergeView, check_meshcat_scenario
 from .systems.nv_aggressive import NvAggressiveDriver
 from .systems.nv_controller import NvQcqpController
 from .systems.nv_idm import NvIdmDriver
@@ -161,9 +161,8 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     if not single and scenario.nv_driver.model != "qcqp":
         raise ValueError(f"nv_driver.model = {scenario.nv_driver.model!r} with K = {K} NVs: "
                          "allowed qcqp (the other drivers move one NV only)")
-    if not single and meshcat is not None:
-        raise ValueError(f"Meshcat shows one NV only; this scenario has K = {K} (use "
-                         "--animate for the top view of all NVs)")
+    if meshcat is not None:
+        check_meshcat_scenario(scenario)
     builder = DiagramBuilder()
     x_ego0, _ = initial_states(scenario)
     x_nv0 = initial_nv_states(scenario)

@@ -14,6 +14,7 @@ from ..formulations.imputation import write_observation_csv
 from ..params import NV_MODELS, FaultParams, builtin_scenarios, load_scenario, parse_fault
 from ..simulate import run_closed_loop
 from ..solvers import BACKENDS
+from ..systems.meshcat_view import check_meshcat_scenario
 from ..viz.animate import check_animation_path, write_animation
 from ..viz.meshcat import finish_recording, start_recording, write_static_html
 from ..viz.plotting import plot_run
@@ -156,6 +157,8 @@ def cmd_run(args) -> int:
         check_animation_path(args.animate)
     if args.meshcat_html:
         check_html_path(args.meshcat_html)
+    if args.meshcat or args.meshcat_html:
+        check_meshcat_scenario(sc)  # before a Meshcat server is started
     if args.impute_csv:
         check_output_file("--impute-csv", args.impute_csv, (".csv",))
     meshcat = None

@@ -19,6 +19,8 @@ from pydrake.geometry import Box, Meshcat, Rgba
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
+from .ego_controller import single_nv_program
+
 EGO_RGBA = Rgba(0.12, 0.47, 0.71, 1.0)
 NV_RGBA = Rgba(0.84, 0.15, 0.16, 1.0)
 EGO_PLAN_RGBA = Rgba(0.12, 0.47, 0.71, 1.0)
@@ -26,6 +28,15 @@ NV_PLAN_RGBA = Rgba(0.84, 0.15, 0.16, 1.0)
 RAMP_END_RGBA = Rgba(1.0, 0.6, 0.0, 1.0)
 CAR_HEIGHT_M = 1.5
 PLAN_Z_M = 0.05  # plans drawn just above the road surface
+
+
+def check_meshcat_scenario(scenario) -> None:
+    """``ValueError`` (one line) unless this view can show ``scenario``: it draws the paper's
+    one NV in the right lane.  Callers check before they start a ``Meshcat`` server."""
+    if not single_nv_program(scenario):
+        raise ValueError(f"Meshcat shows one NV only; this scenario has K = "
+                         f"{len(scenario.nv_specs())} (use --animate for the top view of all "
+                         "NVs)")
 
 
 def draw_road(meshcat: Meshcat, scenario, s_min: float, s_max: float) -> None:

@@ -371,3 +371,15 @@ def test_impute_says_which_windows_were_not_fitted(tmp_path, capsys):
     out = capsys.readouterr().out
     assert out.count("KEPT_DEGENERATE: held, this window was not fitted") == 5
     assert "5 of 5 windows were not fitted" in out
+
+
+def test_meshcat_refusal_comes_before_the_server_starts(tmp_path, capsys, monkeypatch):
+    """A scenario Meshcat cannot show (K NVs) is refused before a Meshcat server is started."""
+    import aimpc_drake.cli.run as run_cli
+
+    started = []
+    monkeypatch.setattr(run_cli, "Meshcat", lambda *a, **k: started.append(1))
+    for flag in (["--meshcat-html", str(tmp_path / "m.html")], ["--meshcat"]):
+        assert main(["run", "--scenario", "platoon", "--duration", "0.4", *flag]) == 2
+        assert "Meshcat shows one NV only" in capsys.readouterr().err
+    assert started == [] and not (tmp_path / "m.html").exists()
