@@ -12,7 +12,7 @@ from ..params import SweepSpace
 from ..solvers import BACKENDS
 from ..sweep.report import format_text, summarize
 from ..sweep.store import RowStore
-from ..sweep.study import MANIFEST, SUMMARY, run_sweep
+from ..sweep.study import MANIFEST, SUMMARY, SUMMARY_TEXT, run_sweep
 from ..viz.sweep_plots import make_figures
 from ._common import (c_stdout_to_stderr, check_backend, check_time_limit, finite_float,
                       jsonable, prepare_out_dir)
@@ -89,7 +89,7 @@ def add_parser(sub) -> None:
     s.add_argument("--run-timeout", type=finite_float, default=None, metavar="S",
                    help="local pool: a run longer than S s is killed and recorded as failed")
     s.add_argument("--out", default="out/sweep", metavar="DIR",
-                   help="rows (Parquet), summary.json, figures (default out/sweep)")
+                   help="rows (Parquet), summary.json, summary.txt, figures (default out/sweep)")
     s.add_argument("--resume", action="store_true", help="continue the sweep in --out, "
                    "skipping the rows it already has")
     s.add_argument("--retry-failed", action="store_true", help="with --resume: re-run failed rows")
@@ -152,18 +152,21 @@ def cmd_sweep(args) -> int:
             summary["execution"] = stats
         if not args.no_plots:
             summary["figures"] = [str(p) for p in make_figures(rows, out, methods, ref)]
-    tmp = out / (SUMMARY + ".tmp")
-    tmp.write_text(json.dumps(jsonable(summary), indent=1))
-    os.replace(tmp, out / SUMMARY)
+    text = format_text(summary)
+    if stats is not None:
+        text += (f"\n\n{stats['ran']} runs ({stats['failed']} failed, {stats['skipped_done']} "
+                 f"already done) in {stats['wall_s']:.1f} s on {stats['executor']} with "
+                 f"{stats['workers']} workers")
+    for name, content in ((SUMMARY, json.dumps(jsonable(summary), indent=1)),
+                          (SUMMARY_TEXT, text + "\n")):
+        tmp = out / (name + ".tmp")
+        tmp.write_text(content)
+        os.replace(tmp, out / name)
     if args.json:
         print(json.dumps(jsonable(summary)))
     else:
-        print(format_text(summary))
-        if stats is not None:
-            print(f"\n{stats['ran']} runs ({stats['failed']} failed, {stats['skipped_done']} "
-                  f"already done) in {stats['wall_s']:.1f} s on {stats['executor']} with "
-                  f"{stats['workers']} workers")
-        print(f"rows: {out / 'rows.parquet'}; summary: {out / SUMMARY}")
+        print(text)
+        print(f"rows: {out / 'rows.parquet'}; summary: {out / SUMMARY}, {out / SUMMARY_TEXT}")
         for p in summary.get("figures", []):
             print(f"figure: {p}")
     sys.stdout.flush()

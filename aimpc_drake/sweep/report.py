@@ -330,8 +330,12 @@ def format_text(summary: Mapping[str, Any]) -> str:
                 lines.append(f"  {n:<20} {x['wins']:>5}/{x['ties']:>5}/{x['losses']:>5}  "
                              f"p = {p}{md}")
     for m, e in summary["failure_region"].items():
-        if f"{ref}_merges_there" in e:
+        if not e["not_merged"]:
+            lines.append(f"\n{m}: no failures (merges in all {e['runs']} runs)")
+        elif f"{ref}_merges_there" in e:
             x = e[f"{ref}_merges_there"]
             lines.append(f"\n{m} unable to merge in {e['not_merged']}/{e['runs']}; {ref} merges "
                          f"in {x['k']}/{x['n']} of those ({_ci(x, pct=True)})")
+        else:
+            lines.append(f"\n{m} unable to merge in {e['not_merged']}/{e['runs']}")
     return "\n".join(lines)

@@ -23,6 +23,7 @@ from .store import RowStore
 
 MANIFEST = "sweep.json"
 SUMMARY = "summary.json"
+SUMMARY_TEXT = "summary.txt"  # the report as ``aimpc sweep`` prints it (tables, no paths)
 
 
 def provenance() -> dict[str, Any]:

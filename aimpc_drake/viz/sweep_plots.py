@@ -115,7 +115,8 @@ def plot_distributions(rows: list[Mapping[str, Any]], out_dir: str | Path,
 def plot_failure_map(rows: list[Mapping[str, Any]], out_dir: str | Path,
                      methods: list[str] | None = None, reference: str = "aimpc") -> Path | None:
     """Per method other than the reference: the scenarios it fails to merge, over (NV minus ego
-    initial speed, offset), marked by what the reference does there; all scenarios in grey."""
+    initial speed, offset), marked by what the reference does there; all scenarios in grey.
+    A method with no failures says so on its panel ("no failures")."""
     methods = [m for m in _methods(rows, methods) if m != reference]
     ref = {r["scenario_id"]: r for r in rows if r["method"] == reference
            and r.get("status") == "ok"}
@@ -141,7 +142,11 @@ def plot_failure_map(rows: list[Mapping[str, Any]], out_dir: str | Path,
         if both:
             ax.scatter(*xy(both), s=9, c="tab:red", marker="x", linewidths=0.8,
                        label=f"both fail ({len(both)})")
-        ax.set_title(f"{m}: unable to merge")
+        if not fails:
+            ax.text(0.5, 0.5, f"no failures:\n{m} merges in all {len(rs)} runs",
+                    transform=ax.transAxes, ha="center", va="center", fontsize=9,
+                    bbox={"boxstyle": "round", "fc": "white", "ec": "0.6"})
+        ax.set_title(f"{m}: unable to merge ({len(fails)} of {len(rs)})")
         ax.set_xlabel("NV minus ego initial speed [m/s]")
         ax.legend(fontsize=6, loc="upper left", markerscale=1.5)
     axes[0][0].set_ylabel("NV offset [m]")

@@ -170,6 +170,28 @@ def test_summary_paired_and_failure_region():
     assert s["methods"]["aimpc"]["solve_ms"]["max"] == 2.0
     text = report.format_text(s)
     assert "cv unable to merge in 7/10; aimpc merges in 7/7" in text
+    assert "aimpc: no failures (merges in all 10 runs)" in text
+
+
+def test_failure_map_without_failures_says_so(tmp_path):
+    """Every run merges: the failure map's panel and the text report say "no failures"."""
+    from aimpc_drake.viz import sweep_plots
+
+    rows = [_row(f"s{i}", m, True, 1.0) for i in range(4) for m in ("aimpc", "cv")]
+    said = []
+    real_text = sweep_plots.plt.Axes.text
+
+    def text(ax, x, y, s, *a, **k):
+        said.append(s)
+        return real_text(ax, x, y, s, *a, **k)
+
+    import unittest.mock as um
+    with um.patch.object(sweep_plots.plt.Axes, "text", text):
+        p = sweep_plots.plot_failure_map(rows, tmp_path, ["aimpc", "cv"], "aimpc")
+    assert p is not None and p.stat().st_size > 1000
+    assert said == ["no failures:\ncv merges in all 4 runs"]
+    assert "cv: no failures (merges in all 4 runs)" in report.format_text(
+        report.summarize(rows, ["aimpc", "cv"]))
 
 
 # --- rows on disk --------------------------------------------------------------------------
@@ -350,6 +372,9 @@ def test_cli_sweep_json_and_figures(tmp_path, capsys):
     for f in s["figures"]:
         assert Path(f).stat().st_size > 1000
     assert json.loads((out / "summary.json").read_text())["scenarios"] == 2
+    txt = (out / "summary.txt").read_text()  # the report's text, as printed without --json
+    assert txt.startswith(report.format_text(s))
+    assert "paired aimpc vs cv" in txt and "runs (0 failed" in txt
     # Refuses to mix into an existing sweep without --resume; --report-only re-reads it.
     assert main(["sweep", "--samples", "2", "--seed", "1", "--methods", "cv", "--out",
                  str(out)]) == 2
