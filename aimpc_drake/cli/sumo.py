@@ -56,7 +56,7 @@ def cmd_sumo(args) -> int:
     if args.json:
         print(json.dumps(jsonable(out)))
     else:
-        print_run_summary(sc, args.method, run, out)
+        print_run_summary(sc, args.method, run, out, auto_backend=args.backend == "auto")
         s = out["sumo"]
         ssm = s["ssm"]
 

@@ -5,6 +5,7 @@ without it.
 """
 
 import json
+import re
 import tempfile
 from pathlib import Path
 
@@ -23,6 +24,7 @@ from aimpc_drake.cosim import build_sumo_loop, parse_ssm, simulate_with_sumo  # 
 from aimpc_drake.metrics import compute_metrics  # noqa: E402
 from aimpc_drake.params import RoadParams, load_scenario  # noqa: E402
 from aimpc_drake.safety_measures import safety_measures  # noqa: E402
+from aimpc_drake.solvers import BACKENDS  # noqa: E402
 from aimpc_drake.sumo import network  # noqa: E402
 from aimpc_drake.systems.ego_plant import EgoPlant  # noqa: E402
 from aimpc_drake.systems.sumo_cosim import EGO_ID, NV_ID, SumoCoSim, libsumo_module  # noqa: E402
@@ -195,3 +197,12 @@ def test_initial_states_set_in_the_context_equal_a_fresh_build():
     np.testing.assert_allclose(reset, fresh, atol=1e-9)
     with pytest.raises(ValueError, match="3 finite numbers"):
         loop.nv_plant.set_state(loop.diagram.CreateDefaultContext(), [0.0, np.nan, 0.0])
+
+
+def test_sumo_text_says_which_backend_auto_chose(capsys):
+    """As `aimpc run` does: with --backend auto the summary names the backend it chose."""
+    assert main(["sumo", "--scenario", "A", "--duration", "1.2"]) == 0
+    out = capsys.readouterr().out
+    chosen = re.search(r"backend auto chose (\S+);", out)
+    assert chosen and chosen.group(1) in BACKENDS
+    assert f"backend {chosen.group(1)}," in out.splitlines()[0]
