@@ -23,3 +23,9 @@ def test_compose_your_own_diagram_block_runs_and_merges():
     assert scope["lane"][-1] >= l_clear
     printed = re.search(r"ego lane at the end: ([0-9.]+)", out.getvalue()).group(1)
     assert f"`ego lane at the end: {printed}`" in text  # the README quotes what it prints
+
+
+def test_virtual_environments_are_ignored():
+    """The README's `python -m venv .venv` (and the CI's .ci-venv) never show in `git status`."""
+    patterns = {ln.strip() for ln in (REPO_ROOT / ".gitignore").read_text().splitlines()}
+    assert {".venv/", ".ci-venv/"} <= patterns
