@@ -10,6 +10,7 @@ import sys
 
 from ..params import SweepSpace
 from ..solvers import BACKENDS
+from ..sweep.engine import DASK_TLS_KEYS
 from ..sweep.report import format_text, summarize
 from ..sweep.store import RowStore
 from ..sweep.study import MANIFEST, SUMMARY, SUMMARY_TEXT, run_sweep
@@ -83,9 +84,17 @@ def add_parser(sub) -> None:
     ex.add_argument("--workers", type=_pos_int, default=None, metavar="K",
                     help="local worker processes (default: the cores there are; 0: in this "
                          "process)")
-    ex.add_argument("--scheduler", metavar="tcp://HOST:8786", help="a Dask scheduler")
+    ex.add_argument("--scheduler", metavar="tls://HOST:8786",
+                    help="a Dask scheduler; it runs whatever any client that reaches it sends, "
+                         "so on a shared network use tls:// with --tls-* (docs/sweep.md)")
     ex.add_argument("--dask-local", type=_pos_int, default=None, metavar="K",
                     help="start a Dask LocalCluster of K worker processes")
+    s.add_argument("--tls-ca-file", metavar="CA.pem",
+                   help="--scheduler tls://: the CA certificate the scheduler's is signed by")
+    s.add_argument("--tls-cert", metavar="CLIENT.pem",
+                   help="--scheduler tls://: this client's certificate (PEM; may hold the key)")
+    s.add_argument("--tls-key", metavar="CLIENT.key",
+                   help="--scheduler tls://: this client's private key (if not in --tls-cert)")
     s.add_argument("--run-timeout", type=finite_float, default=None, metavar="S",
                    help="local pool: a run longer than S s is killed and recorded as failed")
     s.add_argument("--out", default="out/sweep", metavar="DIR",
@@ -103,6 +112,40 @@ def add_parser(sub) -> None:
     s.set_defaults(func=cmd_sweep)
 
 
+def tls_settings(args) -> dict[str, str | None] | None:
+    """The client's TLS files for ``--scheduler tls://...`` (None: Dask's configuration gives
+    them); ``ValueError`` (one line) for an inconsistent or missing setting.  A ``tls://``
+    scheduler needs a CA file and a client certificate, from the options or from Dask's
+    configuration (``engine.DASK_TLS_KEYS``)."""
+    given = {k: getattr(args, f"tls_{k}") for k in ("ca_file", "cert", "key")}
+    any_given = any(v is not None for v in given.values())
+    tls = bool(args.scheduler) and args.scheduler.startswith("tls://")
+    if any_given and not tls:
+        raise ValueError("--tls-ca-file, --tls-cert, --tls-key are for --scheduler "
+                         "tls://HOST:PORT")
+    if not tls:
+        return None
+    if not any_given:
+        try:
+            import dask.config
+        except ImportError:
+            raise ValueError("the Dask executor needs dask[distributed]: pip install -e "
+                             "\".[sweep]\"") from None
+
+        if all(dask.config.get(k, None) for k in DASK_TLS_KEYS[:2]):
+            return None
+        raise ValueError(f"--scheduler {args.scheduler}: give --tls-ca-file and --tls-cert "
+                         "(and --tls-key), or set them in Dask's configuration "
+                         "(distributed.comm.tls.ca-file, distributed.comm.tls.client.cert)")
+    for k in ("ca_file", "cert"):
+        if given[k] is None:
+            raise ValueError(f"--scheduler tls://: --tls-{k.replace('_', '-')} is missing")
+    for k, v in given.items():
+        if v is not None and not os.path.isfile(v):
+            raise ValueError(f"--tls-{k.replace('_', '-')} {v!r}: no such file")
+    return given
+
+
 def cmd_sweep(args) -> int:
     out = prepare_out_dir(args.out)
     for name in ("time_limit", "duration", "run_timeout"):
@@ -110,6 +153,7 @@ def cmd_sweep(args) -> int:
         if v is not None and not (math.isfinite(v) and v > 0):
             raise ValueError(f"--{name.replace('_', '-')} = {v!r}: allowed a number > 0 s")
     check_time_limit(args.time_limit)
+    tls = tls_settings(args)
     stats = None
     if not args.report_only:
         if args.grid is None and args.samples is None:
@@ -131,7 +175,7 @@ def cmd_sweep(args) -> int:
                               resume=args.resume, retry_failed=args.retry_failed,
                               workers=args.workers, scheduler=args.scheduler,
                               dask_local=args.dask_local, quiet=args.json,
-                              run_timeout_s=args.run_timeout, space=space)
+                              run_timeout_s=args.run_timeout, space=space, dask_tls=tls)
     rows = RowStore(out).read_rows()
     if not rows:
         raise ValueError(f"--out {str(out)!r} holds no sweep rows")

@@ -7,7 +7,8 @@
   the platform has one: Linux, macOS; else ``spawn``), see :func:`pool_context`.  A worker that
   dies (segfault, ``os._exit``, out of memory, killed) or exceeds ``run_timeout_s`` turns its
   task into a failed row with the reason, is replaced, and the sweep goes on.
-* ``dask``: Dask distributed, against a scheduler address (``--scheduler tcp://HOST:8786``) or a
+* ``dask``: Dask distributed, against a scheduler address (``--scheduler tcp://HOST:8786``, or
+  ``tls://HOST:8786`` with the client's certificates: :func:`dask_security`) or a
   ``LocalCluster`` started here (``--dask-local K``, one thread per worker process).  The workers
   need this package installed; they build their Drake objects themselves (only plain task
   mappings and rows travel).  A task whose workers keep dying ends as ``KilledWorker``, which
@@ -283,12 +284,35 @@ def run_inline(tasks: list[Mapping], store: RowStore, progress: Progress,
     return stats
 
 
+#: Dask's configuration keys of a client's TLS settings (also settable as environment variables
+#: ``DASK_DISTRIBUTED__COMM__TLS__CA_FILE``, ``..._TLS__CLIENT__CERT``, ``..._TLS__CLIENT__KEY``).
+DASK_TLS_KEYS = ("distributed.comm.tls.ca-file", "distributed.comm.tls.client.cert",
+                 "distributed.comm.tls.client.key")
+
+
+def dask_security(tls: Mapping[str, str | None] | None):
+    """The client's ``distributed.security.Security`` for a ``tls://`` scheduler.
+
+    ``tls``: ``{"ca_file", "cert", "key"}`` (PEM files; ``key`` None when the key is in the
+    certificate file), or None: Dask's configuration (:data:`DASK_TLS_KEYS`), which is what a
+    ``Client`` without ``security`` uses.  Encryption is required either way: the client does
+    not fall back to an unencrypted connection."""
+    from distributed.security import Security
+
+    if tls is None:
+        return Security(require_encryption=True)
+    return Security(tls_ca_file=tls["ca_file"], tls_client_cert=tls["cert"],
+                    tls_client_key=tls.get("key"), require_encryption=True)
+
+
 def run_dask(tasks: list[Mapping], store: RowStore, progress: Progress, *,
              scheduler: str | None = None, local_workers: int | None = None,
              fn_path: str = DEFAULT_TASK_FN,
-             worker_config: Mapping[str, Any] | None = None) -> RunStats:
+             worker_config: Mapping[str, Any] | None = None,
+             tls: Mapping[str, str | None] | None = None) -> RunStats:
     """``worker_config``: dask settings of a LocalCluster (default :data:`DASK_WORKER_CONFIG`;
-    ``{}``: Dask's defaults)."""
+    ``{}``: Dask's defaults).  ``tls``: the client's certificates for a ``tls://`` scheduler
+    (:func:`dask_security`)."""
     try:
         import logging
 
@@ -310,8 +334,10 @@ def run_dask(tasks: list[Mapping], store: RowStore, progress: Progress, *,
                                    silence_logs=logging.ERROR)
         client = Client(cluster)
     else:
+        kw = ({"security": dask_security(tls)} if str(scheduler).startswith("tls://")
+              else {})
         try:
-            client = Client(scheduler, timeout=30)
+            client = Client(scheduler, timeout=30, **kw)
         except (OSError, TimeoutError, ValueError) as exc:
             raise ValueError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
     n_workers = len(client.scheduler_info().get("workers", {}))
@@ -345,7 +371,8 @@ def run_dask(tasks: list[Mapping], store: RowStore, progress: Progress, *,
 def execute(tasks: Iterable[Mapping], store: RowStore, *, workers: int | None = None,
             scheduler: str | None = None, dask_local: int | None = None, quiet: bool = False,
             fn_path: str = DEFAULT_TASK_FN, run_timeout_s: float | None = None,
-            dask_worker_config: Mapping[str, Any] | None = None) -> RunStats:
+            dask_worker_config: Mapping[str, Any] | None = None,
+            dask_tls: Mapping[str, str | None] | None = None) -> RunStats:
     """Run ``tasks`` on the chosen executor, writing each row to ``store`` as it completes."""
     tasks = list(tasks)
     progress = Progress(len(tasks), quiet=quiet)
@@ -354,7 +381,7 @@ def execute(tasks: Iterable[Mapping], store: RowStore, *, workers: int | None = 
         if scheduler is not None or dask_local is not None:
             stats = run_dask(tasks, store, progress, scheduler=scheduler,
                              local_workers=dask_local, fn_path=fn_path,
-                             worker_config=dask_worker_config)
+                             worker_config=dask_worker_config, tls=dask_tls)
         elif workers == 0:
             stats = run_inline(tasks, store, progress, fn_path=fn_path)
         else:

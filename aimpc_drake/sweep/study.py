@@ -113,8 +113,11 @@ def run_sweep(out_dir: str | os.PathLike, *, grid=None, samples=None, seed: int 
               resume: bool = False, retry_failed: bool = False, workers: int | None = None,
               scheduler: str | None = None, dask_local: int | None = None,
               quiet: bool = False, run_timeout_s: float | None = None,
-              fn_path: str | None = None, space: SweepSpace | None = None) -> dict[str, Any]:
-    """Run (or continue) a sweep into ``out_dir``; returns the execution statistics."""
+              fn_path: str | None = None, space: SweepSpace | None = None,
+              dask_tls: dict[str, str | None] | None = None) -> dict[str, Any]:
+    """Run (or continue) a sweep into ``out_dir``; returns the execution statistics.
+    ``dask_tls``: the client's certificates for a ``tls://`` scheduler
+    (:func:`aimpc_drake.sweep.engine.dask_security`)."""
     scenarios, spec = build_scenarios(grid=grid, samples=samples, seed=seed, base=base,
                                       duration_s=duration_s, space=space)
     check_methods_all(methods, scenarios, backend)
@@ -152,7 +155,8 @@ def run_sweep(out_dir: str | os.PathLike, *, grid=None, samples=None, seed: int 
         todo.append(t)
     t0 = time.perf_counter()
     stats = execute(todo, store, workers=workers, scheduler=scheduler, dask_local=dask_local,
-                    quiet=quiet, fn_path=fn_path or DEFAULT_TASK_FN, run_timeout_s=run_timeout_s)
+                    quiet=quiet, fn_path=fn_path or DEFAULT_TASK_FN, run_timeout_s=run_timeout_s,
+                    dask_tls=dask_tls)
     store.compact()
     return {"executor": stats.executor, "workers": stats.workers, "tasks": len(tasks),
             "skipped_done": skipped, "ran": stats.rows, "failed": stats.failed,

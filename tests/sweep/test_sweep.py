@@ -320,6 +320,76 @@ def test_dask_local_cluster(tmp_path):
     assert row["status"] == "ok" and row["profile_enabled"] is True
 
 
+def test_dask_scheduler_over_tls(tmp_path, capsys):
+    """A TLS scheduler and worker on 127.0.0.1 (Dask's temporary self-signed certificates, which
+    need the cryptography package); the sweep connects with --tls-* and runs through it.  Bounded:
+    the cluster is closed on the way out and an alarm stops the test after 120 s."""
+    pytest.importorskip("distributed", reason="the Dask executor needs the [sweep] extra")
+    pytest.importorskip("cryptography", reason="Security.temporary() needs cryptography")
+    import logging
+
+    from distributed import LocalCluster
+    from distributed.security import Security
+
+    sec = Security.temporary()
+    pem = {"ca": sec.tls_ca_file, "cert": sec.tls_client_cert, "key": sec.tls_client_key}
+    files = {}
+    for name, text in pem.items():
+        files[name] = tmp_path / f"{name}.pem"
+        files[name].write_text(text)
+
+    def too_long(*_):
+        raise TimeoutError("the TLS sweep took longer than 120 s")
+
+    old = signal.signal(signal.SIGALRM, too_long)
+    signal.alarm(120)
+    try:
+        with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, protocol="tls://",
+                          host="127.0.0.1", security=sec, dashboard_address=None,
+                          silence_logs=logging.ERROR) as cluster:
+            addr = cluster.scheduler_address
+            assert addr.startswith("tls://127.0.0.1:")
+            rc = main(["sweep", "--samples", "1", "--seed", "1", "--methods", "cv",
+                       "--duration", "0.8", "--backend", TEST_BACKEND, "--scheduler", addr,
+                       "--tls-ca-file", str(files["ca"]), "--tls-cert", str(files["cert"]),
+                       "--tls-key", str(files["key"]), "--out", str(tmp_path / "sw"),
+                       "--json", "--no-plots"])
+            # The scheduler checks client certificates: one its CA did not sign does not get in.
+            from distributed import Client
+
+            stranger = Security.temporary()
+            with pytest.raises((OSError, TimeoutError)):
+                Client(addr, timeout=2, security=Security(
+                    tls_ca_file=pem["ca"], tls_client_cert=stranger.tls_client_cert,
+                    tls_client_key=stranger.tls_client_key, require_encryption=True))
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    ex = json.loads(cap.out)["execution"]
+    assert ex["executor"] == "dask" and ex["workers"] == 1
+    assert ex["ran"] == 1 and ex["failed"] == 0
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--scheduler", "tls://127.0.0.1:1"], "give --tls-ca-file and --tls-cert"),
+    (["--scheduler", "tcp://127.0.0.1:1", "--tls-cert", "c.pem"], "are for --scheduler tls://"),
+    (["--tls-ca-file", "ca.pem"], "are for --scheduler tls://"),
+    (["--scheduler", "tls://127.0.0.1:1", "--tls-cert", "c.pem"], "--tls-ca-file is missing"),
+    (["--scheduler", "tls://127.0.0.1:1", "--tls-ca-file", "/no/ca.pem", "--tls-cert",
+      "/no/c.pem"], "no such file"),
+])
+def test_tls_settings_refused_in_one_line_before_connecting(tmp_path, capsys, monkeypatch, argv,
+                                                           needle):
+    for k in ("CA_FILE", "CLIENT__CERT", "CLIENT__KEY"):
+        monkeypatch.delenv(f"DASK_DISTRIBUTED__COMM__TLS__{k}", raising=False)
+    rc = main(["sweep", "--samples", "1", "--methods", "cv", *argv, "--out",
+               str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 2 and needle in err and len(err.strip().splitlines()) == 1
+
+
 # --- kill and resume -----------------------------------------------------------------------
 
 def test_kill_and_resume_loses_only_rows_in_flight(tmp_path, capsys):
