@@ -2,7 +2,9 @@
 
 Each frame shows the road (the acceleration lane, the two main lanes, the end of the acceleration
 lane hatched in orange), both cars as rectangles of the vehicle's length and width, the paths
-driven so far, the ego's planned path and the NV path the ego predicted at the latest MPC step, and
+driven so far, the ego's planned path and the NV path the ego predicted at the latest MPC step (each
+NV in its own colour, named in the legend; where several NVs' outlines meet, the later NV's nest
+inside), and
 as text the time, the step, its status (with backend and solve time) and the NV weights that step
 used.  The view follows the cars; x and y have the same scale.
 
@@ -21,7 +23,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
-from .plotting import nv_tracks  # noqa: E402
+from .plotting import nv_footprint, nv_tracks  # noqa: E402
 
 FORMATS = (".gif", ".mp4")
 EGO_COLOR, NV_COLOR = "tab:blue", "tab:red"
@@ -133,10 +135,15 @@ class _Scene:
                          for _, c, _, _, _ in tracks]
         self.plan_ego, = ax.plot([], [], "o--", color=EGO_COLOR, ms=2.5, lw=1.2, zorder=3,
                                  label="ego plan at the latest step")
-        # Each predicted NV: its footprint at each predicted step (outlines, to scale).
-        self.plan_nv = [[ax.add_patch(Rectangle((0, 0), L, Wc, fill=False, ec=c, lw=0.7,
-                                                alpha=0.8, zorder=3, visible=False))
-                         for _ in range(run.scenario.ego_mpc.N + 1)] for _, c, _, _, _ in tracks]
+        # Each predicted NV: its footprint at each predicted step (outlines in the NV's colour,
+        # NV k's nested inside NV k-1's where they meet: plotting.nv_footprint).
+        self.plan_nv = []
+        for k, (_, c, _, _, _) in enumerate(tracks):
+            _, Lk, Wk = nv_footprint(0.0, 0.0, self.veh, k)
+            self.plan_nv.append([ax.add_patch(Rectangle((0, 0), Lk, Wk, fill=False, ec=c,
+                                                        lw=0.9, alpha=0.9, zorder=3,
+                                                        visible=False))
+                                 for _ in range(run.scenario.ego_mpc.N + 1)])
         self.box_ego = ax.add_patch(Rectangle((0, 0), L, Wc, color=EGO_COLOR, zorder=4))
         self.box_nv = [ax.add_patch(Rectangle((0, 0), L, Wc, color=c, zorder=4))
                        for _, c, _, _, _ in tracks]
@@ -145,12 +152,16 @@ class _Scene:
         self.lab_nv = [ax.text(0, 0, name, color="white", fontsize=6, ha="center",
                                va="center", zorder=5, fontweight="bold")
                        for name, _, _, _, _ in tracks]
-        handles = [ax.lines[0], self.plan_ego,
-                   Rectangle((0, 0), 1, 1, fill=False, ec=NV_COLOR, lw=0.7)]
-        ax.legend(handles, [h.get_label() for h in handles[:2]]
-                  + ["NV as the ego predicted it (each step)"], loc="lower left",
-                  bbox_to_anchor=(0.0, 1.0), ncol=3, fontsize=7, frameon=False,
-                  borderaxespad=0.1)
+        # One legend entry per NV for its predicted outlines, in its colour.
+        handles = [ax.lines[0], self.plan_ego]
+        labels = [h.get_label() for h in handles]
+        for name, c, _, _, _ in tracks:
+            handles.append(Rectangle((0, 0), 1, 1, fill=False, ec=c, lw=0.9))
+            labels.append(f"{name} as the ego predicted it" + (" (each step)"
+                                                               if len(tracks) == 1 else ""))
+        ax.legend(handles, labels, loc="lower left", bbox_to_anchor=(0.0, 1.0),
+                  ncol=min(len(handles), 5), fontsize=7, frameon=False, borderaxespad=0.1,
+                  columnspacing=1.2, handlelength=1.6)
         m = run.metrics
         if m.merged:
             where = m.merge_gap or f"{m.merge_position} the NV"
@@ -189,7 +200,7 @@ class _Scene:
             for j, box in enumerate(boxes):
                 box.set_visible(bool(nv_ok) and j > 0)  # j = 0 is where the NV is now
                 if nv_ok and j > 0:
-                    box.set_xy((plans[n][j, 0] - L / 2, self.y_nv[n] - Wc / 2))
+                    box.set_xy(nv_footprint(plans[n][j, 0], self.y_nv[n], self.veh, n)[0])
         lo = min(se, sn) - VIEW_BEHIND_M
         self.ax.set_xlim(lo, lo + self.view_m)
         self.txt_time.set_text(f"t = {t:5.2f} s   {_status_text(run, k)}")

@@ -28,6 +28,57 @@ def nv_tracks(run) -> list[tuple[str, str, float, np.ndarray, np.ndarray]]:
              run.nv_us[i]) for i, n in enumerate(sc.nv_specs())]
 
 
+#: [m] each further NV's footprints are drawn this much smaller on every side, so that outlines of
+#: several NVs at one place (a platoon: NV 2 later where NV 1 was) nest instead of coinciding.
+NV_INSET_M = 0.22
+
+
+def nv_footprint(s: float, y: float, vehicle, k: int) -> tuple[tuple[float, float], float, float]:
+    """``(corner, length, width)`` of NV ``k``'s (0-based) outline centred at (s, y): the car's
+    size less ``k * NV_INSET_M`` on every side (NV 1 to scale)."""
+    d = k * NV_INSET_M
+    L, W = vehicle.length_m - 2 * d, max(vehicle.width_m - 2 * d, 0.3)
+    return (s - L / 2, y - W / 2), L, W
+
+
+def place_labels(ax, labels, fontsize: float = 6.0, max_rows: int = 4) -> list:
+    """Annotate ``labels`` = ``[(s, y, direction, text, colour), ...]`` so that no two overlap.
+
+    ``direction`` +1 puts a label above its anchor, -1 below.  Labels are taken in order of s;
+    each goes in the first row (0, 1, ... label heights further out) where its box clears every
+    label already placed (the text's extent estimated from the font size at the axes' current
+    size, with a margin); with ``max_rows`` rows full, in the least crowded one.  A label moved
+    off its first row has a thin leader line to its anchor.  Returns the annotations."""
+    bbox = ax.get_window_extent()
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    px_per_pt = ax.figure.dpi / 72.0
+    m_per_px_x = (x1 - x0) / max(bbox.width, 1.0)
+    m_per_px_y = (y1 - y0) / max(bbox.height, 1.0)
+    row_h = 1.45 * fontsize * px_per_pt * m_per_px_y
+    placed: list[tuple[float, float, float, float]] = []
+    box = dict(boxstyle="round,pad=0.1", fc="white", ec="none", alpha=0.85)
+    out = []
+    for s, y, d, text, color in sorted(labels, key=lambda lab: lab[0]):
+        half_w = 0.5 * (0.62 * len(text) + 0.8) * fontsize * px_per_pt * m_per_px_x
+        best, best_hits = 0, None
+        for r in range(max_rows):
+            lo = y + d * r * row_h if d > 0 else y - (r + 1) * row_h
+            rect = (s - half_w, s + half_w, lo, lo + row_h)
+            hits = sum(not (rect[1] <= p[0] or p[1] <= rect[0] or rect[3] <= p[2]
+                            or p[3] <= rect[2]) for p in placed)
+            if best_hits is None or hits < best_hits:
+                best, best_hits = r, hits
+            if hits == 0:
+                break
+        lo = y + d * best * row_h if d > 0 else y - (best + 1) * row_h
+        placed.append((s - half_w, s + half_w, lo, lo + row_h))
+        leader = dict(arrowstyle="-", color=color, lw=0.5, shrinkA=0, shrinkB=0) if best else None
+        out.append(ax.annotate(text, (s, y), xytext=(s, lo + 0.5 * row_h), fontsize=fontsize,
+                               ha="center", va="center", color=color, bbox=box, zorder=4,
+                               arrowprops=leader))
+    return out
+
+
 def draw_road(ax, scenario, s_max: float) -> None:
     road, W = scenario.road, scenario.road.lane_width_m
     s_end = road.ramp_end_m
@@ -51,8 +102,9 @@ def _fallback_times(run) -> list[float]:
 
 def top_view(ax, run, n_snapshots: int = 6, subtitle: str = "") -> None:
     """The paths, and the cars at ``n_snapshots`` times as outlines (outlines of different times
-    may overlap without touching in time: the labels say when), ego labels above the ego, NV
-    labels below the NV."""
+    may overlap without touching in time: the labels say when), each label below its car, placed so that they do not overlap (:func:`place_labels`).  Each NV
+    has its colour (legend); NV k's outlines are drawn ``NV_INSET_M`` smaller per NV before it
+    (:func:`nv_footprint`), so outlines of two NVs at one place stay apart."""
     sc, W, veh = run.scenario, run.scenario.road.lane_width_m, run.scenario.vehicle
     tracks = nv_tracks(run)
     s_max = max(run.ego[:, 0].max(), *(x[:, 0].max() for _, _, _, x, _ in tracks)) + 10
@@ -61,15 +113,17 @@ def top_view(ax, run, n_snapshots: int = 6, subtitle: str = "") -> None:
     for label, color, lane, x, _ in tracks:
         ax.plot(x[:, 0], np.full(len(x), lane * W), color=color, label=label, lw=1)
     idx = np.linspace(0, len(run.t) - 1, n_snapshots).astype(int)
-    box = dict(boxstyle="round,pad=0.1", fc="white", ec="none", alpha=0.85)
-    for j, i in enumerate(idx):
-        cars = [(run.ego[i, 0], run.ego[i, 3] * W, EGO_COLOR, 1, "bottom")]
-        cars += [(x[i, 0], lane * W, color, -1, "top") for _, color, lane, x, _ in tracks]
-        for s, y, c, dy, va in cars:
-            ax.add_patch(Rectangle((s - veh.length_m / 2, y - veh.width_m / 2), veh.length_m,
-                                   veh.width_m, fill=False, ec=c, lw=1.3, zorder=3))
-            ax.annotate(f"{run.t[i]:.1f}s", (s, y + dy * (veh.width_m / 2 + 0.15)),
-                        fontsize=6, ha="center", va=va, color=c, bbox=box, zorder=4)
+    labels = []
+    for i in idx:
+        s, y = run.ego[i, 0], run.ego[i, 3] * W
+        ax.add_patch(Rectangle((s - veh.length_m / 2, y - veh.width_m / 2), veh.length_m,
+                               veh.width_m, fill=False, ec=EGO_COLOR, lw=1.3, zorder=3))
+        labels.append((s, y - veh.width_m / 2 - 0.15, -1, f"{run.t[i]:.1f}s", EGO_COLOR))
+        for k, (_, color, lane, x, _) in enumerate(tracks):
+            corner, L, Wk = nv_footprint(x[i, 0], lane * W, veh, k)
+            ax.add_patch(Rectangle(corner, L, Wk, fill=False, ec=color, lw=1.3, zorder=3))
+            labels.append((x[i, 0], lane * W - veh.width_m / 2 - 0.15, -1, f"{run.t[i]:.1f}s",
+                           color))
     fb = _fallback_times(run)
     if fb:
         ii = [int(np.argmin(np.abs(run.t - t))) for t in fb]
@@ -77,6 +131,7 @@ def top_view(ax, run, n_snapshots: int = 6, subtitle: str = "") -> None:
                 zorder=5, label="ego at a fallback step")
     ax.set_xlim(min(run.ego[0, 0], *(x[0, 0] for _, _, _, x, _ in tracks)) - 8, s_max)
     ax.set_ylim(-0.5 * W - 0.5, 2.5 * W + 0.5)
+    place_labels(ax, labels)
     ax.set_xlabel("s [m]")
     ax.set_ylabel("lateral [m]")
     m = run.metrics

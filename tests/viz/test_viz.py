@@ -126,6 +126,70 @@ def run_a():
                            hindrance=False)
 
 
+@pytest.fixture(scope="module")
+def run_platoon():
+    # 1.6 s of the 3-NV platoon (one lane): enough for crowded snapshots and plans.
+    return run_closed_loop(load_scenario("platoon"), "aimpc", backend=TEST_BACKEND,
+                           duration_s=1.6, hindrance=False)
+
+
+def test_knv_top_view_labels_apart_and_nv_outlines_nested(run_platoon):
+    """K NVs in one lane: the time labels do not overlap each other, every NV has its colour
+    in the legend, and NV k's outlines are smaller than NV k-1's (never coincide)."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import to_rgba
+    from matplotlib.text import Text
+
+    from aimpc_drake.viz.plotting import NV_INSET_M, nv_tracks, top_view
+
+    fig, ax = plt.subplots(figsize=(10, 2.5))
+    top_view(ax, run_platoon, n_snapshots=8)
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    labels = [a for a in ax.texts if re.fullmatch(r"\d+\.\ds", a.get_text())]
+    assert len(labels) == 8 * 4  # ego + 3 NVs at 8 times
+    boxes = [Text.get_window_extent(a, r) for a in labels]  # the text, not its leader
+    clashes = [(labels[i].get_text(), labels[j].get_text()) for i in range(len(boxes))
+               for j in range(i) if boxes[i].overlaps(boxes[j])]
+    assert clashes == []
+    tracks = nv_tracks(run_platoon)
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert all(name in legend for name, *_ in tracks)
+    veh = run_platoon.scenario.vehicle
+    for k, (_, color, *_) in enumerate(tracks):
+        heights = {round(p.get_height(), 6) for p in ax.patches
+                   if not p.get_fill() and p.get_edgecolor() == to_rgba(color)}
+        assert heights == {round(veh.width_m - 2 * k * NV_INSET_M, 6)}
+    plt.close(fig)
+
+
+def test_knv_animation_gives_each_nv_its_predicted_colour(run_platoon):
+    """The animation's predicted outlines: one legend entry per NV in its colour, and the
+    outlines drawn in that colour, nested by NV."""
+    from matplotlib.colors import to_rgba
+
+    from aimpc_drake.viz.animate import _Scene
+    from aimpc_drake.viz.plotting import nv_tracks
+
+    scene = _Scene(run_platoon)
+    try:
+        scene.draw(1.0)
+        tracks = nv_tracks(run_platoon)
+        leg = scene.ax.get_legend()
+        entries = {t.get_text(): h for t, h in zip(leg.get_texts(), leg.legend_handles)}
+        for name, color, *_ in tracks:
+            h = entries[f"{name} as the ego predicted it"]
+            assert h.get_edgecolor() == to_rgba(color)
+        sizes = []
+        for (name, color, *_), boxes in zip(tracks, scene.plan_nv):
+            shown = [b for b in boxes if b.get_visible()]
+            assert shown and all(b.get_edgecolor()[:3] == to_rgba(color)[:3] for b in shown)
+            sizes.append(shown[0].get_height())
+        assert sizes == sorted(sizes, reverse=True) and len(set(sizes)) == len(sizes)
+    finally:
+        scene.close()
+
+
 def test_plans_are_those_of_each_step(run_a):
     r = run_a
     N = r.scenario.ego_mpc.N
