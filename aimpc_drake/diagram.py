@@ -193,6 +193,22 @@ def _stacked(builder: DiagramBuilder, ports, size: int, name: str):
     return mux.get_output_port(0)
 
 
+def check_loop(scenario: Scenario, method: str, sumo: SumoNv | None = None) -> None:
+    """Every refusal of :func:`build_closed_loop` (one-line ``ValueError``), without building
+    anything: a caller checks before it starts something expensive (a Meshcat server)."""
+    parse_method(method)
+    fixed_weights(method, scenario, true_weights=sumo is None)
+    if sumo is not None:
+        if scenario.faults.active:
+            raise ValueError("faults are not supported with SUMO (use aimpc run)")
+        if scenario.n_nv > 1:
+            raise ValueError(f"sumo drives one NV; this scenario has K = {scenario.n_nv}")
+    elif scenario.nv_driver.model != "qcqp" and scenario.n_nv > 1:
+        raise ValueError(f"nv_driver.model = {scenario.nv_driver.model!r} with K = "
+                         f"{scenario.n_nv} NVs: allowed qcqp (the other drivers move one NV "
+                         "only)")
+
+
 def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
                       time_limit_s: float | None = None, meshcat=None,
                       sumo: SumoNv | None = None) -> ClosedLoop:
@@ -205,10 +221,8 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     (``oracle`` against a driver without true weights, faults with SUMO, ...) raise a
     one-line ``ValueError`` before anything is built.
     """
-    parse_method(method)
+    check_loop(scenario, method, sumo)
     weights = fixed_weights(method, scenario, true_weights=sumo is None)
-    if sumo is not None and scenario.faults.active:
-        raise ValueError("faults are not supported with SUMO (use aimpc run)")
     K = scenario.n_nv
     builder = DiagramBuilder()
     ego = builder.AddSystem(EgoPlant(scenario.vehicle, initial_ego_state(scenario),

@@ -78,12 +78,46 @@ def test_loop_only_drops_loggers_and_their_edges():
     nodes = dict(re.findall(r"^(s\w+) \[shape=none.*?<B>([^<]*)</B>", src, re.S | re.M))
     logs = {n for n, cls in nodes.items() if re.search("LogSink|Logger|Recorder", cls)}
     assert src.count("<B>VectorLogSink</B>") == 8 and "PlanRecorder" in src and len(logs) >= 9
-    edges = re.findall(r"^(s\w+):\w+:e -> (s\w+):", src, re.M)
+    edges = re.findall(r"^(s\w+):\w+(?::e)? -> (s\w+):", src, re.M)
     kept = [e for e in edges if e[1] not in logs]
     # The loop's 11 edges all stay: ego -> controller, NV driver, estimator; NV -> driver,
     # estimator, states mux -> controller; estimator -> alpha mux -> controller; the commands.
     assert len(re.findall(r"->", out)) == len(kept) == 11
     assert not re.search("LogSink|Logger|Recorder", out)
+
+
+def test_diagram_is_the_same_every_time(tmp_path):
+    """Drake lists the edges in hash order and numbers systems per process: the rendered files
+    are canonical, byte for byte the same for the same graph (two builds, two renders)."""
+    sc = load_scenario("A")
+    for d in ("one", "two"):
+        (tmp_path / d).mkdir()
+        render.write_diagrams(sc, ("aimpc",), tmp_path / d)
+    files = sorted(p.name for p in (tmp_path / "one").iterdir())
+    assert len(files) == 6
+    for name in files:
+        assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes(), \
+            name
+    # Any edge order in gives the same string out.
+    from aimpc_drake.diagram import build_closed_loop
+
+    raw = build_closed_loop(sc, "aimpc").diagram.GetGraphvizString(max_depth=1).split("\n")
+    edges = [i for i, ln in enumerate(raw) if "->" in ln]
+    shuffled = list(raw)
+    for i, j in zip(edges, reversed(edges)):
+        shuffled[i] = raw[j]
+    assert render.canonical_dot("\n".join(shuffled)) == render.canonical_dot("\n".join(raw))
+
+
+def test_feedback_edges_stay_inside_the_frame():
+    """The loops' closing edges (command -> ego plant, NV plant -> NV controller) are the only
+    ones without compass points, so Graphviz does not route them round the frame."""
+    src = render.closed_loop_dot(load_scenario("A"), "aimpc")
+    names = dict(re.findall(r"^(s\d+) \[shape=none.*?name=(\w+)", src, re.S | re.M))
+    free = re.findall(r"^(s\d+):(\w+) -> (s\d+):(\w+)$", src, re.M)
+    assert sorted((names[a], names[c]) for a, _, c, _ in free) == [
+        ("ego_controller", "ego_plant"), ("nv_plant_1", "nv_controller_1")]
+    assert len(re.findall(r":e -> s\d+:\w+:w$", src, re.M)) == src.count("->") - 2
 
 
 # ---------------------------------------------------------------- recorded plans
@@ -92,6 +126,70 @@ def run_a():
     # 2.4 s of study A with aiMPC: includes the safe stop at t = 2.0 s.
     return run_closed_loop(load_scenario("A"), "aimpc", backend=TEST_BACKEND, duration_s=2.4,
                            hindrance=False)
+
+
+@pytest.fixture(scope="module")
+def run_platoon():
+    # 1.6 s of the 3-NV platoon (one lane): enough for crowded snapshots and plans.
+    return run_closed_loop(load_scenario("platoon"), "aimpc", backend=TEST_BACKEND,
+                           duration_s=1.6, hindrance=False)
+
+
+def test_knv_top_view_labels_apart_and_nv_outlines_nested(run_platoon):
+    """K NVs in one lane: the time labels do not overlap each other, every NV has its colour
+    in the legend, and NV k's outlines are smaller than NV k-1's (never coincide)."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import to_rgba
+    from matplotlib.text import Text
+
+    from aimpc_drake.viz.plotting import NV_INSET_M, nv_tracks, top_view
+
+    fig, ax = plt.subplots(figsize=(10, 2.5))
+    top_view(ax, run_platoon, n_snapshots=8)
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    labels = [a for a in ax.texts if re.fullmatch(r"\d+\.\ds", a.get_text())]
+    assert len(labels) == 8 * 4  # ego + 3 NVs at 8 times
+    boxes = [Text.get_window_extent(a, r) for a in labels]  # the text, not its leader
+    clashes = [(labels[i].get_text(), labels[j].get_text()) for i in range(len(boxes))
+               for j in range(i) if boxes[i].overlaps(boxes[j])]
+    assert clashes == []
+    tracks = nv_tracks(run_platoon)
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert all(name in legend for name, *_ in tracks)
+    veh = run_platoon.scenario.vehicle
+    for k, (_, color, *_) in enumerate(tracks):
+        heights = {round(p.get_height(), 6) for p in ax.patches
+                   if not p.get_fill() and p.get_edgecolor() == to_rgba(color)}
+        assert heights == {round(veh.width_m - 2 * k * NV_INSET_M, 6)}
+    plt.close(fig)
+
+
+def test_knv_animation_gives_each_nv_its_predicted_colour(run_platoon):
+    """The animation's predicted outlines: one legend entry per NV in its colour, and the
+    outlines drawn in that colour, nested by NV."""
+    from matplotlib.colors import to_rgba
+
+    from aimpc_drake.viz.animate import _Scene
+    from aimpc_drake.viz.plotting import nv_tracks
+
+    scene = _Scene(run_platoon)
+    try:
+        scene.draw(1.0)
+        tracks = nv_tracks(run_platoon)
+        leg = scene.ax.get_legend()
+        entries = {t.get_text(): h for t, h in zip(leg.get_texts(), leg.legend_handles)}
+        for name, color, *_ in tracks:
+            h = entries[f"{name} as the ego predicted it"]
+            assert h.get_edgecolor() == to_rgba(color)
+        sizes = []
+        for (name, color, *_), boxes in zip(tracks, scene.plan_nv):
+            shown = [b for b in boxes if b.get_visible()]
+            assert shown and all(b.get_edgecolor()[:3] == to_rgba(color)[:3] for b in shown)
+            sizes.append(shown[0].get_height())
+        assert sizes == sorted(sizes, reverse=True) and len(set(sizes)) == len(sizes)
+    finally:
+        scene.close()
 
 
 def test_plans_are_those_of_each_step(run_a):
@@ -296,6 +394,41 @@ def test_figure_names_differ_per_variant(tmp_path):
     assert names == ["A_cv_nv-offset-3_duration0.8.png", "A_cv_nv-offset3_duration0.8.png"]
 
 
+def test_figure_names_are_short_and_unique_per_driver_and_csv(tmp_path):
+    """The example scenario file (every fault listed at rate 0) gives a short name; the NV
+    driver and the replayed CSV are in it; an over-long name ends in a hash of the whole."""
+    from aimpc_drake.cli import build_parser
+    from aimpc_drake.cli.run import MAX_FIGURE_STEM, figure_stem, scenario_with_overrides
+
+    def stem(*argv):
+        args = build_parser().parse_args(["run", *argv])
+        return figure_stem(args, scenario_with_overrides(args))
+
+    example = str(REPO_ROOT / "docs" / "scenario-example.yaml")
+    assert stem("--scenario", example) == "scenario-example_aimpc"
+    csvs = []
+    for d in ("a", "b"):
+        (tmp_path / d).mkdir()
+        csvs.append(tmp_path / d / "nv.csv")
+        csvs[-1].write_text("t,s,v,a\n0,0,14,0\n0.4,5.6,14,0\n")
+    names = [stem("--scenario", "A"), stem("--scenario", "A", "--nv-model", "idm"),
+             stem("--scenario", "A", "--nv-model", "aggressive"),
+             stem("--scenario", "A", "--nv-csv", str(csvs[0])),
+             stem("--scenario", "A", "--nv-csv", str(csvs[1])),
+             stem("--scenario", "A", "--time-limit", "0.5"),
+             stem("--scenario", "A", "--fault", "obs_drop:0.5:7")]
+    assert names[:3] == ["A_aimpc", "A_aimpc_nv-idm", "A_aimpc_nv-aggressive"]
+    assert names[3].startswith("A_aimpc_nv-replay_csv-nv-") and names[5] == "A_aimpc_tl0.5"
+    assert names[6] == "A_aimpc_obs_drop0.5s7"
+    assert len(set(names)) == len(names)
+    long = [stem("--scenario", "A", "--method", "fixed:0.25,0.5,0.25", "--nv-model", "idm",
+                 "--ego-speed", "15.5", "--nv-speed", "14.25", "--nv-offset", "-3.5",
+                 "--duration", f"{d}", "--fault", "obs_hold:0.25:3") for d in (7.5, 7.6)]
+    assert all(MAX_FIGURE_STEM - 3 <= len(n) <= MAX_FIGURE_STEM for n in long)
+    assert long[0] != long[1]
+    assert all(re.fullmatch(r"[A-Za-z0-9._-]+", n) for n in names + long)
+
+
 def test_impute_says_which_windows_were_not_fitted(tmp_path, capsys):
     p = tmp_path / "const.csv"  # constant speed at v_ref: nothing to identify
     p.write_text("t,s,v,a\n" + "".join(f"{0.4 * k},{14 * 0.4 * k},14,0\n" for k in range(8)))
@@ -303,3 +436,17 @@ def test_impute_says_which_windows_were_not_fitted(tmp_path, capsys):
     out = capsys.readouterr().out
     assert out.count("KEPT_DEGENERATE: held, this window was not fitted") == 5
     assert "5 of 5 windows were not fitted" in out
+
+
+def test_meshcat_refusal_comes_before_the_server_starts(tmp_path, capsys, monkeypatch):
+    """A loop that cannot be built (here K NVs with a one-NV driver) is refused before a
+    Meshcat server is started."""
+    import aimpc_drake.cli.run as run_cli
+
+    started = []
+    monkeypatch.setattr(run_cli, "Meshcat", lambda *a, **k: started.append(1))
+    for flag in (["--meshcat-html", str(tmp_path / "m.html")], ["--meshcat"]):
+        assert main(["run", "--scenario", "platoon", "--nv-model", "idm", "--duration", "0.4",
+                     *flag]) == 2
+        assert "allowed qcqp" in capsys.readouterr().err
+    assert started == [] and not (tmp_path / "m.html").exists()
