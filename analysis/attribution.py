@@ -17,11 +17,11 @@ Scenarios: the paper's rows A, B, C and ``--random`` random ones (seeded): ego a
 speeds uniform in [8, 14] m/s, NV offset uniform in [-10, 10] m, NV weights uniform on the
 simplex (Dirichlet(1, 1, 1)); everything else the library defaults.
 
-    python analysis/attribution.py --out analysis/attribution            # A, B, C + 30 random
+    python analysis/attribution.py --out results/attribution              # A, B, C + 30 random
     python analysis/attribution.py --random 4 --out /tmp/attr            # quick
 
 Writes ``runs.jsonl`` (one line per run; resumable: existing (scenario, method) lines are
-kept), ``summary.json`` and ``summary.md`` (the README table) into ``--out``.
+kept), ``summary.json`` and ``summary.md`` (the table of docs/attribution.md) into ``--out``.
 """
 
 from __future__ import annotations
@@ -212,7 +212,7 @@ def markdown(summary: dict) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", default="analysis/attribution")
+    ap.add_argument("--out", default="results/attribution")
     ap.add_argument("--random", type=int, default=30)
     ap.add_argument("--backend", default="bnb")
     ap.add_argument("--methods", default=";".join(ALL),

@@ -3,7 +3,7 @@ gurobipy and its own OSQP engine, in one run (issue 8's target: each proven unde
 
     python analysis/generic_bnb.py [--out results/generic_bnb]
 
-Programs (generators in tests/solvers/miqp_gen.py, as the tests build them):
+Programs (``aimpc_drake.solvers.random_miqp``, as the tests build them):
 
 * ``enum<s>``: tests/solvers/test_bnb.py::test_bnb_matches_enumeration, seeds 0-9 (4-8 binaries);
 * ``cmp<s>``: the gurobipy/SCIP comparison instances, seeds 0-2 (12 continuous, 30 binaries);
@@ -30,7 +30,7 @@ import numpy as np
 
 from aimpc_drake.solvers import available_backends, extract, solve
 from aimpc_drake.solvers.bnb import solve_bnb_data
-from tests.solvers.miqp_gen import build_prog, mpc_miqp, random_miqp
+from aimpc_drake.solvers.random_miqp import build_prog, mpc_miqp, random_miqp
 
 OSQP_LIMIT_S = 20.0
 

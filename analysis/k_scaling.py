@@ -15,10 +15,10 @@ planned first command plus N(0, 0.3^2) m/s^2 (clipped to its admissible range), 
 are those of a closed loop whose NVs behave nearly as the ego predicts; a step without a plan
 brakes the ego (-2 m/s^2, lane held) and lets the NVs cruise.  20 steps (8 s) per episode.
 
-    PYTHONPATH=. python analysis/k_scaling.py run --out results/k_scaling [--episodes 4] [--quick]
-    PYTHONPATH=. python analysis/k_scaling.py summary --out results/k_scaling  # performance.md
+    python analysis/k_scaling.py run --out results/k_scaling [--episodes 4] [--quick]
+    python analysis/k_scaling.py summary --out results/k_scaling  # performance.md
 
-    PYTHONPATH=. python analysis/k_scaling.py retime --out results/k_scaling   # bnb alone again
+    python analysis/k_scaling.py retime --out results/k_scaling   # bnb alone again
 
 ``run`` appends one JSON line per instance to ``OUT/instances.jsonl`` and skips episodes
 already there (resumable).  ``summary`` writes ``OUT/summary.json`` and prints the table.
@@ -50,7 +50,7 @@ from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.params import load_scenario
 from aimpc_drake.solvers import available_backends, solve
 from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
-from tests.solvers.knv_gen import rollout
+from aimpc_drake.solvers.merge_instances import rollout
 
 N = 15
 STEPS = 20

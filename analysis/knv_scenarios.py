@@ -1,11 +1,11 @@
 """The K-NV scenarios of issue 11 (``gap``, ``platoon``, ``two_lanes``) with every method: the
-README's table and one figure per scenario.
+table of docs/k-nvs.md and one figure per scenario.
 
 Each scenario x method is one closed loop (``aimpc_drake.simulate.run_closed_loop``, the same
 code as ``aimpc run``), with the per-step wall-clock limit given by ``--time-limit`` (default
 600 s: effectively none, so the outcome does not depend on the machine's load).  Writes into
 ``--out``: ``knv_{scenario}_{method}.png`` (top view with all NVs and time histories; the aiMPC
-one is the README's figure) and ``knv_scenarios.json`` (per run: merged, the gap taken, merge
+one is docs/k-nvs.md's figure) and ``knv_scenarios.json`` (per run: merged, the gap taken, merge
 time, collisions with any NV and between NVs, min gap, per-NV hindrance and cost increase, RMS
 jerk, step statuses, solve times median/p95/max).  Resumable: runs already in the JSON are kept.
 
@@ -13,7 +13,7 @@ Usage::
 
     python analysis/knv_scenarios.py --backend bnb --out docs/figures
     python analysis/knv_scenarios.py --scenarios gap --methods aimpc --quick --out /tmp/k
-    python analysis/knv_scenarios.py --table --out docs/figures    # the README's table
+    python analysis/knv_scenarios.py --table --out docs/figures    # the table of docs/k-nvs.md
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ def main(argv=None) -> int:
     ap.add_argument("--time-limit", type=float, default=600.0, metavar="S")
     ap.add_argument("--quick", action="store_true", help="4 s runs, no figures")
     ap.add_argument("--table", action="store_true",
-                    help="print the README's table from --out's knv_scenarios.json; run nothing")
+                    help="print the table of docs/k-nvs.md from --out's knv_scenarios.json; run nothing")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

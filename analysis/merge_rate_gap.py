@@ -7,7 +7,7 @@ aiMPC, the non-adaptive joint MIQP and the baseline again on them for ``--durati
 method merges (position, time) within the longer run, and the step statuses, so one can see
 whether aiMPC merges later, not at all, or after a failed solve.
 
-    nice -n 10 python analysis/merge_rate_gap.py results/random_study_final/runs.jsonl \
+    nice -n 10 python analysis/merge_rate_gap.py results/random_study/runs.jsonl \
         --duration 16 --out results/merge_rate_gap
 """
 

@@ -2,14 +2,16 @@
 exact zero-order-hold model: the exact plants (``exact=True``, what ``run_closed_loop`` uses,
 ``sim.exact_plants``), and the integrated ones at the Simulator's default integrator accuracy, at
 ``sim.integrator_accuracy`` and at a target accuracy of 1e-10 (what ``tests/test_models.py``
-uses).  Prints the largest absolute state error over random initial states and commands.
+uses).  Prints the largest absolute state error over random initial states and commands, and
+writes the same lines to ``OUT/plant_zoh_accuracy.txt``.
 
-    python analysis/plant_zoh_accuracy.py [--trials 20]
+    python analysis/plant_zoh_accuracy.py [--trials 20] [--out results/plant_zoh_accuracy]
 """
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
@@ -44,12 +46,18 @@ def worst_error(accuracy: float | None, trials: int, dt: float = 0.4, seed: int 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=20, help="random cases per plant")
+    ap.add_argument("--out", default="results/plant_zoh_accuracy", metavar="DIR")
     a = ap.parse_args(argv)
-    print(f"exact plants: largest error {worst_error(None, a.trials, exact=True):.2g} over "
-          f"{2 * a.trials} periods")
+    lines = [f"exact plants: largest error {worst_error(None, a.trials, exact=True):.2g} over "
+             f"{2 * a.trials} periods"]
+    print(lines[-1], flush=True)
     for acc in (None, SimParams().integrator_accuracy, 1e-10):
-        print(f"integrated, target accuracy {acc or 'default'}: largest error "
-              f"{worst_error(acc, a.trials):.2g} over {2 * a.trials} periods")
+        lines.append(f"integrated, target accuracy {acc or 'default'}: largest error "
+                     f"{worst_error(acc, a.trials):.2g} over {2 * a.trials} periods")
+        print(lines[-1], flush=True)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "plant_zoh_accuracy.txt").write_text("\n".join(lines) + "\n")
     return 0
 
 

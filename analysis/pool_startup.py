@@ -1,7 +1,7 @@
 """Start-up of the local pool (``aimpc sweep --workers K``): time to the first row, cold and warm.
 
-    OPENBLAS_NUM_THREADS=1 python analysis/pool_startup.py --workers 2 --pools 3
-    OPENBLAS_NUM_THREADS=1 python analysis/pool_startup.py --dask --workers 1 --pools 3
+    OPENBLAS_NUM_THREADS=1 python analysis/pool_startup.py --workers 2 --pools 3 --out DIR
+    OPENBLAS_NUM_THREADS=1 python analysis/pool_startup.py --dask --workers 1 --pools 3 --out DIR
 
 starts ``--pools`` pools of K workers one after the other in this process, each given K trivial
 tasks (a task's key columns, ``worker.base_row``, no closed loop), and prints for each: the time
@@ -12,7 +12,7 @@ the CPU time the fork server used meanwhile (its imports, once per process, go t
 pool).  The first pool is "cold", the others "warm".  ``--start-method`` forces one
 (``engine.START_METHOD``).  ``--dask``: a Dask ``LocalCluster`` of K workers per "pool"
 (``--dask-local K``, the engine's worker settings with that start method), and the time the
-cluster took to start.
+cluster took to start.  The printed lines also go to ``OUT/pool_startup.txt``.
 """
 
 from __future__ import annotations
@@ -66,7 +66,9 @@ def main() -> None:
     ap.add_argument("--start-method", default=None, help="spawn, forkserver (default: the "
                     "engine's)")
     ap.add_argument("--dask", action="store_true", help="a Dask LocalCluster per pool")
+    ap.add_argument("--out", default="results/pool_startup", metavar="DIR")
     args = ap.parse_args()
+    lines = []
     if args.start_method:
         engine.START_METHOD = args.start_method
     method = engine.START_METHOD or "spawn"
@@ -92,10 +94,15 @@ def main() -> None:
             workers_cpu = sum(r["proc_cpu_s"] for r in rows)
             cluster = (f", cluster start {stats.extra['cluster_start_s']:.3f} s"
                        if args.dask else "")
-            print(f"{'cold' if i == 0 else 'warm'}: first row {st.t_first - t0:.3f} s, "
-                  f"pool end {t1 - t0:.3f} s{cluster}, workers' CPU {workers_cpu:.2f} s, "
-                  f"fork server CPU {server_cpu_s() - s0:.2f} s", flush=True)
-    print(f"start method {method}, {args.workers} {'Dask ' if args.dask else ''}workers")
+            lines.append(f"{'cold' if i == 0 else 'warm'}: first row {st.t_first - t0:.3f} s, "
+                         f"pool end {t1 - t0:.3f} s{cluster}, workers' CPU {workers_cpu:.2f} s, "
+                         f"fork server CPU {server_cpu_s() - s0:.2f} s")
+            print(lines[-1], flush=True)
+    lines.append(f"start method {method}, {args.workers} {'Dask ' if args.dask else ''}workers")
+    print(lines[-1])
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "pool_startup.txt").write_text("\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

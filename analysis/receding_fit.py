@@ -1,4 +1,4 @@
-"""Which inverse problem explains closed-loop data?  (issue 13)
+"""Which inverse problem explains closed-loop data?
 
 Runs a scenario closed loop, takes the NV's states and the ego's states at the sampling instants,
 and fits the NV's weights three ways against the truth ``nv_mpc.q``:
@@ -8,10 +8,12 @@ and fits the NV's weights three ways against the truth ``nv_mpc.q``:
 * the paper's open-loop window fit (``impute_weights``, keep-out included) over the whole run;
 * both on every sliding window of r = 3 and r = 6 (as the online estimator sees them).
 
-    python analysis/receding_fit.py --scenario C            # C's NV (0, 0.5, 0.5)
-    python analysis/receding_fit.py --scenario A --method cv
+    python analysis/receding_fit.py --out results/receding_fit    # A, B, C (docs/imputation.md)
+    python analysis/receding_fit.py --scenario C --out /tmp/fit    # C's NV (0, 0.5, 0.5)
+    python analysis/receding_fit.py --scenario A --method cv --out /tmp/fit
 
-Prints one block per scenario; ``--json FILE`` also writes the numbers.
+Prints one block per scenario and writes them to ``OUT/receding_fit.txt``, the numbers to
+``OUT/receding_fit.json``.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -100,16 +103,18 @@ def main(argv=None) -> int:
     ap.add_argument("--scenario", action="append", help="repeatable; default A, B, C")
     ap.add_argument("--method", default="aimpc")
     ap.add_argument("--backend", default="bnb")
-    ap.add_argument("--json", metavar="FILE")
+    ap.add_argument("--out", default="results/receding_fit", metavar="DIR")
     args = ap.parse_args(argv)
-    res = []
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    res, text = [], []
     for name in args.scenario or ["A", "B", "C"]:
         o = study(name, args.method, args.backend)
         res.append(o)
-        print(report(o), flush=True)
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(res, fh, indent=1)
+        text.append(report(o))
+        print(text[-1], flush=True)
+    (out / "receding_fit.txt").write_text("\n".join(text) + "\n")
+    (out / "receding_fit.json").write_text(json.dumps(res, indent=1))
     return 0
 
 

@@ -1,4 +1,4 @@
-"""Markdown tables of a sweep's summary, for the README.
+"""Markdown tables of a sweep's summary, for docs/sweep.md.
 
     python analysis/sweep_tables.py results/sweep_default > results/sweep_default/tables.md
 

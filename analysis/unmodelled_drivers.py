@@ -17,7 +17,7 @@ the IDM driver's undisturbed run).  The CSVs are written next to the results.
     python analysis/unmodelled_drivers.py --out results/unmodelled_drivers
     python analysis/unmodelled_drivers.py --quick --out /tmp/drivers     # offset 0 only
 
-Writes ``runs.json`` (one record per run), ``tables.md`` (the README's tables) and the replay
+Writes ``runs.json`` (one record per run), ``tables.md`` (the tables of docs/drivers.md) and the replay
 CSVs into ``--out``.
 """
 

@@ -1,4 +1,4 @@
-"""``analysis/attribution.py``: the paired counts, and the committed summary and README table are
+"""``analysis/attribution.py``: the paired counts, and the committed summary and the table of docs/attribution.md are
 what the script makes from its runs.jsonl."""
 
 import json
@@ -32,13 +32,13 @@ def test_paired_counts():
 
 
 def test_committed_summary_is_made_from_the_committed_runs():
-    out = REPO_ROOT / "analysis" / "attribution"
+    out = REPO_ROOT / "results" / "attribution"
     runs = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines() if line]
     assert (out / "summary.md").read_text() == mod.markdown(mod.summarise(runs))
-    # every paper row and method present, and the README carries the random-scenario table
+    # every paper row and method present, and docs/attribution.md carries the random-scenario table
     assert {(r["scenario"], r["method"]) for r in runs} >= {
         (n, m) for n in mod.PAPER_ROWS for m in mod.ALL}
-    readme = (REPO_ROOT / "README.md").read_text()
+    page = (REPO_ROOT / "docs" / "attribution.md").read_text()
     for line in mod.markdown(mod.summarise(runs)).splitlines():
         if line.startswith("| oracle | ") or line.startswith("| cv | "):
-            assert line in readme
+            assert line in page

@@ -192,11 +192,6 @@ def test_parameter_docs_are_current():
 
     root = Path(__file__).resolve().parents[1]
     assert (root / "docs" / "parameters.md").read_text() == document()
-    from aimpc_drake.paramdoc import parameter_table
-
-    readme = (root / "README.md").read_text()
-    begin, end = "<!-- parameter-table:begin -->\n", "\n<!-- parameter-table:end -->"
-    assert readme[readme.index(begin) + len(begin):readme.index(end)] == parameter_table()
     # Every open value carries a reason on its line.
     for line in document().splitlines():
         if line.startswith("| `"):

@@ -1,5 +1,5 @@
 """``analysis/unmodelled_drivers.py``: settling time, paired counts, and the committed tables
-(results/unmodelled_drivers, the README) are what the script makes from its runs.json."""
+(results/unmodelled_drivers, docs/drivers.md) are what the script makes from its runs.json."""
 
 import json
 
@@ -46,5 +46,4 @@ def test_committed_tables_are_the_scripts_output():
     assert (out / "tables.md").read_text() == text
     assert len(d["runs"]) == 3 * 3 * len(d["offsets_m"]) * len(d["drivers"])
     assert not any(r["collision"] for r in d["runs"] + d["paper_rows"])
-    readme = (REPO_ROOT / "README.md").read_text()
-    assert text.replace("### ", "#### ") in readme
+    assert text.rstrip() in (REPO_ROOT / "docs" / "drivers.md").read_text()

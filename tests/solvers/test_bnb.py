@@ -8,7 +8,7 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolutionResult
 
 from aimpc_drake.solvers import solve, available_backends, extract
 
-from tests.solvers.miqp_gen import random_miqp, build_prog
+from aimpc_drake.solvers.random_miqp import random_miqp, build_prog
 
 
 def _violation(d, x):
@@ -279,7 +279,7 @@ def test_thirty_binaries_proven_and_equal_to_gurobipy():
     """Programs with 30 binaries that the OSQP tree did not prove within 20 s (the hard random
     MIQP; the MPC-like program with 30 big-M binaries and dynamics equalities): the default
     generic tree proves them, with gurobipy's optimum.  (Their times: analysis/generic_bnb.py.)"""
-    from tests.solvers.miqp_gen import mpc_miqp
+    from aimpc_drake.solvers.random_miqp import mpc_miqp
 
     for prog in (_hard_instance()[1][0], mpc_miqp(0, N=30)[0]):
         r1 = solve(prog, backend="bnb", time_limit_s=60)

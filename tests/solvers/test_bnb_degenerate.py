@@ -29,7 +29,7 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram
 
 from aimpc_drake.solvers import available_backends, extract, solve, solve_data
 
-from tests.solvers.miqp_gen import random_miqp, build_prog
+from aimpc_drake.solvers.random_miqp import random_miqp, build_prog
 
 TL = 5.0          # time limit of every solve [s]
 NL = 2000         # node limit of every solve

@@ -2,7 +2,7 @@
 
 Small horizons (N = 2..3) keep the enumeration exhaustive: every binary assignment the
 program's binary-only rows allow is fixed and its QP solved with Clarabel
-(tests/solvers/knv_gen.py).  The structured search (lane sequence, then the slot among the
+(aimpc_drake/solvers/merge_instances.py).  The structured search (lane sequence, then the slot among the
 target lane's NVs, implied binaries propagated) must find the enumeration's optimum or prove
 infeasibility; so must the generic tree on the same programs.
 """
@@ -14,7 +14,7 @@ from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.params import load_scenario
 from aimpc_drake.solvers import available_backends, extract, solve
 from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
-from tests.solvers.knv_gen import enumerate_optimum, random_state, rollout
+from aimpc_drake.solvers.merge_instances import enumerate_optimum, random_state, rollout
 
 SC = load_scenario("A")
 

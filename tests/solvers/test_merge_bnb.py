@@ -19,7 +19,7 @@ from aimpc_drake.formulations.joint_miqp import JointMiqp
 from aimpc_drake.params import load_scenario
 from aimpc_drake.solvers import available_backends, extract, solve
 from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
-from tests.solvers.knv_gen import FixedBinaryQp, enumerated_min
+from aimpc_drake.solvers.merge_instances import FixedBinaryQp, enumerated_min
 
 _FixedBinaryQp = FixedBinaryQp  # the name tests/test_safety.py imports
 

@@ -8,7 +8,7 @@ from pydrake.solvers import MathematicalProgram
 from aimpc_drake.solvers import (BACKENDS, BackendUnavailableError, MiqpResult,  # noqa
                                  available_backends, condense, extract, solve, solve_data)
 
-from tests.solvers.miqp_gen import random_miqp, build_prog, mpc_miqp
+from aimpc_drake.solvers.random_miqp import random_miqp, build_prog, mpc_miqp
 
 HAVE_GRB = "gurobipy" in available_backends()
 

@@ -378,8 +378,8 @@ def test_methods_list_keeps_fixed_weights_together():
     assert _methods("fixed:0.5,0.5,0,fixed:1,0,0") == ["fixed:0.5,0.5,0", "fixed:1,0,0"]
 
 
-def test_readme_tables_are_the_committed_default_study():
-    """The README's sweep tables are analysis/sweep_tables.py's output on the committed rows."""
+def test_sweep_doc_tables_are_the_committed_default_study():
+    """docs/sweep.md's tables are analysis/sweep_tables.py's output on the committed rows."""
     mod = analysis_module("sweep_tables")
     d = REPO_ROOT / "results" / "sweep_default"
     summary = json.loads((d / "summary.json").read_text())
@@ -391,9 +391,9 @@ def test_readme_tables_are_the_committed_default_study():
     assert again["methods"]["aimpc"]["rates"] == summary["methods"]["aimpc"]["rates"]
     assert again["paired"] == summary["paired"]
     text = mod.tables(summary)
-    readme = (REPO_ROOT / "README.md").read_text()
-    assert text[:text.index("Unable to merge, and what")].rstrip() in readme
+    page = (REPO_ROOT / "docs" / "sweep.md").read_text()
+    assert text[:text.index("Unable to merge, and what")].rstrip() in page
     region = mod.region_table(rows, list(summary["methods"]))
     for line in region.splitlines():
         if line.startswith("| aimpc") or line.startswith("| cv"):
-            assert line in readme
+            assert line in page

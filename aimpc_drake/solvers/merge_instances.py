@@ -7,7 +7,8 @@ accelerations and imputed weights.  ``enumerate_optimum(miqp, update)`` fixes ev
 assignment the program's binary-only rows allow (single-switch lane commands, monotone rho,
 beta_j <= mu, forced bounds) and solves each remaining QP with Clarabel: the MIQP's optimum by
 brute force, independent of any branch-and-bound.  ``rollout(miqp, rng, steps)`` gives the
-update inputs of a closed-loop-like episode (also used by analysis/k_scaling.py).
+update inputs of a closed-loop-like episode.  The solver tests check the structured
+branch-and-bound against the enumeration on these; ``analysis/k_scaling.py`` times it on them.
 """
 
 import itertools

@@ -1,4 +1,6 @@
-"""Random MIQP generator shared by the solver tests (not a test module)."""
+"""Random MIQPs as plain numpy data and as Drake programs: enumeration-sized ones with big-M
+binaries, and MPC-like programs with dynamics equalities (`mpc_miqp`).  The instances the
+solver tests check every backend on, and `analysis/generic_bnb.py` times."""
 import numpy as np
 from pydrake.solvers import MathematicalProgram
 
