@@ -1,4 +1,4 @@
-"""Does adaptation cause the gains?  A paired attribution study (issue 13).
+"""Does adaptation cause the gains?  A paired attribution study.
 
 Every scenario is run with every method, so differences between methods are paired (same
 initial state, same NV):

@@ -1,4 +1,4 @@
-"""Exactness and speed of ``bnb`` across the parameter envelope, against gurobipy (issue 8).
+"""Exactness and speed of ``bnb`` across the parameter envelope, against gurobipy.
 
 Random parameter sets over documented plausible ranges (below); for each, one closed-loop run
 with ``bnb`` (per-step limit ``RUN_LIMIT_S``) records the ``JointMiqp.update`` inputs of every

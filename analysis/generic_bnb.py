@@ -1,5 +1,5 @@
 """The generic branch-and-bound on the random MIQPs of the tests (up to 30 binaries), against
-gurobipy and its own OSQP engine, in one run (issue 8's target: each proven under a second).
+gurobipy and its own OSQP engine, in one run (the target: each proven under a second of CPU).
 
     python analysis/generic_bnb.py [--out results/generic_bnb]
 

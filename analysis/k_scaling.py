@@ -1,4 +1,4 @@
-"""How the exact structured branch-and-bound scales with the number of NVs (issue 11).
+"""How the exact structured branch-and-bound scales with the number of NVs.
 
 For each NV count K (lane configurations below) the script records closed-loop-like K-NV
 programs at N = 15 and solves every one of them, in the same run and interleaved instance by

@@ -1,4 +1,4 @@
-"""The K-NV scenarios of issue 11 (``gap``, ``platoon``, ``two_lanes``) with every method: the
+"""The built-in K-NV scenarios (``gap``, ``platoon``, ``two_lanes``) with every method: the
 table of docs/k-nvs.md and one figure per scenario.
 
 Each scenario x method is one closed loop (``aimpc_drake.simulate.run_closed_loop``, the same

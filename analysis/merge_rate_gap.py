@@ -1,4 +1,4 @@
-"""Why aiMPC merges less often than the best baseline in the random safety study (issue 9).
+"""Why aiMPC merges less often than the best baseline in the random safety study.
 
 Reads a study's ``runs.jsonl`` (``analysis/random_study.py``), takes the scenarios where
 ``--baseline`` merges within the scenario's 8 s and aiMPC does not (and the reverse), and runs

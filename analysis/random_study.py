@@ -15,12 +15,12 @@ Each finished run is appended as one JSON line to ``OUT/runs.jsonl``; a rerun sk
 method) pairs already there, so the study resumes where it stopped.  ``OUT/summary.json`` and
 ``OUT/table.md`` (the table of docs/robustness.md) are rewritten at the end.
 
-``--reuse OLD`` takes a run of an earlier study (same seed) as it is if none of its steps used the
+``--reuse OLD`` takes a run of another study (same seed) as it is if none of its steps used the
 safe stop (statuses ``fallback_safe_stop``, ``bad_input``: the only steps that call
 ``AimpcController._safe_command``) and re-runs the rest.  That is exact for a change confined
 to the safe stop that leaves the MIQP's rows alone (e.g. the way-out planes of
-``policy.fallback.stop_rows`` bit for bit): until a run's first safe-stop step, old and new code
-compute the same thing.  ``--verify K`` re-runs K of the reused runs (seeded) and fails unless
+``policy.fallback.stop_rows`` bit for bit): until a run's first safe-stop step, both versions
+of the code compute the same thing.  ``--verify K`` re-runs K of the reused runs (seeded) and fails unless
 every recorded field but the wall time is equal; the result is in ``OUT/verify.json``.
 
 Usage::
@@ -91,7 +91,7 @@ def run_one(job: tuple[int, dict, str]) -> dict:
     t0 = time.perf_counter()
     try:
         # A generous per-step limit: the study measures the formulation and the ladder, not
-        # the machine's load (at load 14 on 2 cores the default 1 s limit was hit).
+        # the machine's load (on a busy 2-core machine the default 1 s limit can be hit).
         r = run_closed_loop(scen, method, backend="bnb", hindrance=False,
                             time_limit_s=STEP_TIME_LIMIT_S)
     except Exception as exc:  # noqa: BLE001 - a study records, it does not stop
@@ -182,7 +182,7 @@ def summarise(path: Path, n: int | None = None) -> dict:
             "min_time_headway_s": min(hw, default=None),
             "runs_with_infeasible_step": sum(
                 r["solver_statuses"].get("infeasible", 0) > 0 for r in ok),
-            # Item 5 of issue 9: does the realised gap fall below the planned one only where a
+            # Does the realised gap fall below the planned one only where a
             # step was infeasible (the NV left the prediction the plan rode on)?
             "runs_gap_below_planned": sum(_below(r) for r in ok),
             "runs_gap_below_planned_with_infeasible_step": sum(
@@ -224,7 +224,7 @@ def main(argv=None) -> int:
     p.add_argument("--time-gap", type=float, default=None,
                    help="ego_mpc.time_gap_s for every run (default: the parameter's default)")
     p.add_argument("--reuse", type=Path, default=None,
-                   help="an earlier study's OUT: take its runs without a safe-stop step as they "
+                   help="another study's OUT: take its runs without a safe-stop step as they "
                         "are (see the module docstring)")
     p.add_argument("--verify", type=int, default=0,
                    help="with --reuse: re-run this many reused runs and require equal records")

@@ -1,4 +1,4 @@
-"""Merge rate against the smallest realised time headway over ``ego_mpc.time_gap_s`` (issue 9).
+"""Merge rate against the smallest realised time headway over ``ego_mpc.time_gap_s``.
 
 Runs ``analysis/random_study.py`` once per time gap (same seeded scenarios, its checks, its
 resumable ``runs.jsonl`` in ``OUT/T<value>/``) and prints, per method and time gap, over the
@@ -6,7 +6,7 @@ scenarios every time gap has finished: merges, runs with an infeasible step, fla
 (collision, ramp overrun, lane-band intrusion, v < 0) and the time headway (min, 5th percentile,
 median of each run's smallest headway while the body is in the NV's lane).
 
-    nice -n 10 python analysis/time_gap_study.py --n 300 --gaps 0,0.3,0.6,1.0 \
+    python analysis/time_gap_study.py --n 59 --gaps 0,0.3,0.6,1.0 \
         --methods aimpc,cv --out results/time_gap_study
     python analysis/time_gap_study.py --out results/time_gap_study --summary-only
 """

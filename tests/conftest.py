@@ -15,10 +15,9 @@ import matplotlib  # noqa: E402
 matplotlib.use("Agg")
 
 # Workers of a plain ``pytest`` (the README's command, the suite from ``testpaths``): two, the
-# cores of the machine it is timed on (README "Tests"), when they are free.  Measured on this
-# 2-core machine (README): idle, two workers cut the wall time; at a load average of 6-7 they
-# did not (the cores are taken) and cost about a quarter more CPU time than one process, so a
-# busy machine runs the suite in one process.  Not ``-n auto``: a container may report the
+# cores of the machine it is timed on (docs/testing.md), when they are free.  On a 2-core
+# machine, idle, two workers cut the wall time; when the cores are taken they do not, and cost
+# more CPU time than one process, so a busy machine runs the suite in one process.  Not ``-n auto``: a container may report the
 # host's cores, and each worker holds its own pydrake (about 0.5 GB).
 DEFAULT_WORKERS = 2
 _CHOICE: list[str] = []       # the line pytest_report_header prints

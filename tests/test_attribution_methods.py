@@ -1,5 +1,5 @@
 """The attribution methods (``oracle``, ``fixed:QS,QV,QA``) and the per-run prediction and
-weight errors (issue 13)."""
+weight errors."""
 
 import json
 

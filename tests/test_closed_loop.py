@@ -63,9 +63,8 @@ def test_metrics_detect_a_collision():
 
 
 def test_infeasible_step_is_handled_by_the_soft_gap_rung():
-    """Study A, aiMPC: with the issue-9 rows (spacing on both samples of every period the body
-    is in the NV's lane) the step that used to be proven infeasible 0.8 s into the lane change
-    is solved: every step is optimal.  A random-study case (CA baseline) still has two proven
+    """Study A, aiMPC: with the spacing required on both samples of every period the body is
+    in the NV's lane, the step 0.8 s into the lane change is solved: every step is optimal.  A random-study case (CA baseline) still has two proven
     infeasible steps: by default the safe stop takes them; with ``soft_gap_fallback`` the
     soft-gap rung is tried first at each (all four levels, none feasible here) and the ladder
     falls through to the safe stop; the run merges without a collision either way."""

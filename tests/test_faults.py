@@ -1,4 +1,4 @@
-"""Fault injection (issue 5): under every fault kind the closed loop completes, the faults are
+"""Fault injection: under every fault kind the closed loop completes, the faults are
 visible in the step records and the CLI's JSON, every command is finite and admissible, and the
 ego does not collide (scenario A, 3 s, the licence-free bnb backend)."""
 

@@ -1,4 +1,4 @@
-"""Closed loops with K NVs (issue 11): aiMPC merges into each new scenario with no collision
+"""Closed loops with K NVs: aiMPC merges into each built-in K-NV scenario with no collision
 (the per-step wall-clock limit disabled, so the outcome does not depend on the machine's load),
 and ``aimpc run --json`` gives the single-NV keys with per-NV values as lists."""
 
@@ -15,7 +15,7 @@ from aimpc_drake.simulate import run_closed_loop
 
 from tests.helpers import TEST_BACKEND, assert_ego_admissible
 
-# A RuntimeWarning here was a silent NaN (imputation._polish divided by a zero weight sum).
+# A RuntimeWarning here would be a silent NaN (e.g. a division by a zero weight sum).
 pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
 
 NO_LIMIT_S = 600.0  # per-step wall-clock limit: never reached, the test is load-independent

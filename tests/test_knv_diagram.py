@@ -1,4 +1,4 @@
-"""The closed-loop diagram grows with K (issue 11): one plant, controller and estimator per NV,
+"""The closed-loop diagram grows with K: one plant, controller and estimator per NV,
 built by build_closed_loop, unique names, stacked ports into the ego controller; K = 1 keeps
 the paper's diagram."""
 

@@ -1,4 +1,4 @@
-"""Metrics of a K-NV run (issue 11) on hand-built logs: the gap the ego took, collisions with
+"""Metrics of a K-NV run on hand-built logs: the gap the ego took, collisions with
 any NV and between NVs, per-NV hindrance and cost; one NV gives the single-NV metrics."""
 
 from __future__ import annotations

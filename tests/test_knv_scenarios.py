@@ -1,4 +1,4 @@
-"""K-NV scenarios (issue 11): the ``nvs`` schema, its validation, the built-in scenarios."""
+"""K-NV scenarios: the ``nvs`` schema, its validation, the built-in scenarios."""
 
 from __future__ import annotations
 

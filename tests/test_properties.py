@@ -1,4 +1,4 @@
-"""Property-based tests (issue 5), hypothesis.
+"""Property-based tests, hypothesis.
 
 * random scenarios inside the operational envelope (speeds 8-14 m/s, NV offset -15..15 m, NV
   weights on the simplex) never give a collision, a speed below 0 or a violated admissibility

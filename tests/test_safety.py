@@ -1,4 +1,4 @@
-"""Safety by construction (issue 9): bad first observations, ramp end, continuous-time spacing,
+"""Safety by construction: bad first observations, ramp end, continuous-time spacing,
 no reversing; the independent safety checks on dense logs."""
 
 import math
@@ -106,7 +106,7 @@ def _random_case(method, ev, nv, off, q):
 
 
 @pytest.mark.parametrize("case", [
-    # issue 9, item 1: off the end at 13.5 m/s after 12 safe stops (aimpc), and at 15.4 m/s.
+    # without the way-out rows: off the end at 13.5 m/s after 12 safe stops (aimpc), and at 15.4 m/s.
     ("aimpc", 23.42, 24.42, -1.73, (0.1808, 0.6275, 0.1917)),
     ("aimpc", 14.01, 21.99, -7.44, (0.0532, 0.9468, 0.0)),
     # item 3: the body in the NV's lane with the bumpers 1.65 m overlapping between samples.
@@ -307,7 +307,7 @@ def test_safe_stop_ahead_in_band_keeps_the_way_out():
 
 @pytest.mark.parametrize("x_ego, x_nv", [
     # Sweep s0-951 at 3.2 s: the body in the NV's lane (l 0.38 > l_in), 8.5 m ahead of it, no
-    # stop before the end left: the old rule returned (l < 0.5) and braked at u_min.
+    # stop before the end left: returning (l < 0.5) and braking at u_min would be unsafe here.
     ([61.4368, 16.8032, -4.3835, 0.3764, 0.3857], [52.9341, 15.5449, 0.0554]),
     # Random study 514 at 2.8 s: l 0.23 <= l_in but moving left (entering), ahead of a slower NV.
     ([60.4878, 17.1222, -4.6172, 0.2304, 0.2956], [51.481, 13.8824, 1.9678]),
@@ -323,8 +323,8 @@ def test_safe_stop_ahead_commits_to_the_merge_when_that_clears_before_the_end(x_
     c = AimpcController.from_scenario(sc, method="aimpc", backend="bnb")
     x_ego, x_nv = np.array(x_ego), np.array(x_nv)
     s, v, a = x_ego[:3]
-    # What the old rule checked first fails: one period at u_max loses the stop before the end
-    # (so it braked, in the NV's lane band, in front of the NV).
+    # Speeding away fails here: one period at u_max loses the stop before the end (so a rule
+    # without the commit would brake, in the NV's lane band, in front of the NV).
     s1, v1, a1 = propagate(s, v, a, veh.u_max(v), sc.dt_s, veh.tau_s)
     assert s1 + stopping_distance(float(v1), float(a1), veh, sc.dt_s) > c.miqp.s_stop
     u, lane = c._safe_command(x_ego, x_nv)
@@ -342,9 +342,10 @@ def test_safe_stop_ahead_commits_to_the_merge_when_that_clears_before_the_end(x_
     (23.45, 5.99, 24.04, (0.0, 0.5421, 0.4579)),                        # random study 514
 ])
 def test_overtaking_a_slow_nv_near_the_ramp_end_is_safe(ev, nv, off, w):
-    """Closed loops that collided (s0-951, bumper overlap -0.42 m at 5.6-6.0 s) or put the
-    ego's body in the NV's lane with the bumpers overlapping (514) on the old safe stop: now
-    no collision, no lane-band intrusion, no overrun, and the ego merges."""
+    """Closed loops where a safe stop that brakes for the ramp end ahead of the NV collides
+    (s0-951, bumper overlap -0.42 m at 5.6-6.0 s) or puts the ego's body in the NV's lane with
+    the bumpers overlapping (514): no collision, no lane-band intrusion, no overrun, and the ego
+    merges."""
     sc = load_scenario("A").replace(initial={"ego_v0_m_s": ev, "nv_v0_m_s": nv,
                                              "nv_offset_m": off}, nv_mpc={"q": w})
     r = run_closed_loop(sc, "aimpc", backend="bnb", hindrance=False, time_limit_s=600)
@@ -430,8 +431,8 @@ def test_zero_time_gap_is_the_paper_program():
 
 def test_stop_command_never_reverses_between_grid_points():
     """Near standstill with a < 0, the hard stop's held command u > 0 has its speed minimum
-    inside the period (where a(t) = 0).  The old 41-point grid missed it: at the state of
-    random-study scenario 1783 (CA) at 6.8 s the command let v reach -4.9e-6 m/s."""
+    inside the period (where a(t) = 0).  A 41-point grid misses it: at the state of random-study
+    scenario 1783 (CA) at 6.8 s a grid-checked command lets v reach -4.9e-6 m/s."""
     from aimpc_drake.policy import fallback
     from aimpc_drake.policy.fallback import propagate, stop_command
     sc = load_scenario("A")
@@ -458,10 +459,9 @@ def test_stop_command_never_reverses_between_grid_points():
 ])
 def test_planned_standstill_is_not_realised_as_reversing(method, ev, nv, off, w):
     """A random-study run (1783) that brakes to a standstill at the ramp end: at Drake's
-    default integrator accuracy planned stops were realised at v = -2e-6 m/s, and the safe
-    stop's grid-checked command at -4.9e-6 m/s (flagged as reversing); now v >= -1e-8 m/s.
-    (The two runs this test used before, 185 and 514, merge since the safe stop commits to a
-    merge ahead of the NV.)"""
+    default integrator accuracy a planned stop is realised at v = -2e-6 m/s, and a safe-stop
+    command checked on a grid of points reaches -4.9e-6 m/s (flagged as reversing); here
+    v >= -1e-8 m/s."""
     sc = load_scenario("A").replace(initial={"ego_v0_m_s": ev, "nv_v0_m_s": nv,
                                              "nv_offset_m": off}, nv_mpc={"q": w})
     r = run_closed_loop(sc, method, backend="bnb", hindrance=False, time_limit_s=600)
@@ -471,9 +471,9 @@ def test_planned_standstill_is_not_realised_as_reversing(method, ev, nv, off, w)
 
 
 def test_safe_stop_merged_ahead_speeds_away_past_the_ramp_end():
-    """Merged (body in the main lane) ahead of a faster NV near the ramp end: the safe stop used
-    to brake for the ramp end it no longer needs (clear_before_end looked at s before l), and
-    the NV rear-ended the ego (time-gap study, scenario 7 at time_gap_s = 0.3)."""
+    """Merged (body in the main lane) ahead of a faster NV near the ramp end: braking for the
+    ramp end it no longer needs would let the NV rear-end the ego (time-gap study, scenario 7
+    at time_gap_s = 0.3), so the safe stop speeds away."""
     sc = load_scenario("A")
     c = AimpcController.from_scenario(sc, mode="joint", backend="bnb")
     x_ego = np.array([92.54, 17.50, 0.06, 0.98, 0.0])

@@ -1,4 +1,4 @@
-"""Input validation (issue 5): every bad scenario input or CLI argument gives one clear message
+"""Input validation: every bad scenario input or CLI argument gives one clear message
 naming the field and the allowed range; ValueError from the library, exit status 2 from the CLI,
 never a traceback.  Each case below is a row of the table in docs/robustness.md."""
 

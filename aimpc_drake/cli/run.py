@@ -211,7 +211,7 @@ def print_run_summary(sc, method: str, run, out: dict, figures: bool = False,
                   f"{format_safety(sm)}")
     if st["n"]:
         chose = (f" (backend auto chose {out['backend']}; --backend bnb is the licence-free "
-                 f"solver the README times)" if auto_backend else "")
+                 f"solver docs/performance.md times)" if auto_backend else "")
         print(f"  solve time [ms]: median {st['median']:.1f}, p95 {st['p95']:.1f}, "
               f"max {st['max']:.1f} over {st['n']} steps{chose}")
     print(f"  step status: {out['solver_status_counts']}")

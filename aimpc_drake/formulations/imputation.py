@@ -928,7 +928,7 @@ def impute_receding(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, d
                     v_ref: float, s_ref0: float, ego_states: np.ndarray | None = None, *,
                     T: int = 3, keepout: tuple[float, float] | None = None,
                     nv_lane: float | None = None, grid: int = 20) -> RecedingFit:
-    """Fit the NV's weights to a RECEDING-HORIZON driver (issue 13, docs/imputation.md).
+    """Fit the NV's weights to a RECEDING-HORIZON driver (docs/imputation.md).
 
     Each observed command u_obs(j) = (a(j+1) - e a(j)) / (1 - e), j = 0..r-1, is taken as the
     first input of the NV's horizon-T MPC solved from the observed x(j) at t(j) (with the ego

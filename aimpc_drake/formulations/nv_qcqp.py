@@ -19,7 +19,7 @@ speed and constant lateral rate from its observed state (the paper's ``g_project
 
     s_ego(i) = s_ego(0) + v_ego(0) i dt,   l_ego(i) = l_ego(0) + r_l(0) i dt.
 
-A follower NV (K NVs, issue 11; ``leader=True``) also keeps its centre ``L + follow_gap`` behind
+A follower NV (K NVs; ``leader=True``) also keeps its centre ``L + follow_gap`` behind
 its leader NV, projected at its current acceleration (stopping, never reversing), ``s_lead(i)
 = s_lead(0) + v_lead(0) t_i + a_lead(0) t_i^2 / 2`` with ``t_i = i dt`` capped at the stop (a
 constant-speed projection, as for the ego, let a follower 2 m/s faster than a leader braking at

@@ -18,8 +18,8 @@ Node-QP engines (``solve_bnb_data(..., engine=)``)
 Limits: the search is exponential in the worst case; the random MIQPs of the tests with up to 30
 binaries, and an MPC-like program with 30 big-M binaries (214 variables), are proven
 (``analysis/generic_bnb.py``, numbers in docs/performance.md); above ``DAQP_MAX_N`` variables
-the OSQP engine is used, which was measured two orders of magnitude slower per node on
-state-space programs.
+the OSQP engine is used, about two orders of magnitude slower per node on state-space
+programs.
 
 OSQP engine
 -----------
@@ -330,7 +330,7 @@ def _solve_tree(data: MiqpData, time_limit_s, initial_guess, branch_priority, no
         if sol is None:
             # fixed_solve's second value is then the failure kind; only OSQP's own
             # infeasibility verdict means infeasible (an inaccurate point, e.g. under a
-            # huge big-M, used to be reported as "infeasible" for a feasible program).
+            # huge big-M, is not a proof: the program may be feasible).
             if cost == "infeasible":
                 return BnbOutcome(None, float("inf"), "infeasible", nodes, float("inf"),
                                   "all binaries fixed by bounds; QP infeasible")
@@ -506,8 +506,8 @@ def _solve_tree(data: MiqpData, time_limit_s, initial_guess, branch_priority, no
     out = BnbOutcome(inc_x, inc_cost, "optimal", nodes, bound, info)
     if out.mip_gap > MAX_UNRESOLVED_GAP:
         # Some nodes could be neither solved accurately nor pruned (typically a huge big-M):
-        # the incumbent is feasible but far from proven optimal, and was seen to be wrong
-        # (big-M 1e8: cost -13 reported "optimal" against a true -15.5).  Do not claim it.
+        # the incumbent is feasible but far from proven optimal, and can be wrong (big-M 1e8:
+        # cost -13 against a true -15.5, tests/solvers/test_bnb_degenerate.py).  Do not claim it.
         return BnbOutcome(None, float("inf"), "error", nodes, bound,
                           f"unresolved gap {out.mip_gap:.2g} > {MAX_UNRESOLVED_GAP:g} (inaccurate "
                           f"node QPs; best feasible cost {inc_cost:.9g}, bound {bound:.9g}); "

@@ -131,7 +131,7 @@ def _rates(rows: list[Mapping[str, Any]]):
 
 
 def _n_nv(r: Mapping[str, Any]) -> int:
-    return int(r.get("n_nv") or 1)   # rows of sweeps before K was a dimension: one NV
+    return int(r.get("n_nv") or 1)   # rows without n_nv: one NV
 
 
 def method_entry(rs: list[Mapping[str, Any]], measures: list[str], rates,

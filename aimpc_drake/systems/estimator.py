@@ -119,7 +119,7 @@ class NvWeightEstimator(LeafSystem):
         ``estimator``, ``nv_mpc`` (horizon and keep-out of the receding-horizon fit), the NV's
         reference speed (``scenario.nv_v_ref_of(nv)``; NV 1: ``nv_mpc.v_ref_m_s``, or its
         initial speed when that is None) and its lane (NV 1 of a single-NV scenario:
-        ``road.nv_lane``).  The fit does not model a follower's leader rows (issue 11)."""
+        ``road.nv_lane``).  The fit does not model a follower's leader rows."""
         return cls(scenario.vehicle, scenario.dt_s, scenario.estimator, scenario.nv_mpc,
                    scenario.nv_v_ref_of(nv), scenario.nv_specs()[nv].lane, **kwargs)
 

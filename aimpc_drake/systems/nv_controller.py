@@ -54,7 +54,7 @@ class NvQcqpController(LeafSystem):
         name: the system's name (unique in a diagram).  From a Scenario: :meth:`from_scenario`.
 
     Input ports: ``nv_state`` (3: s m, v m/s, a m/s^2), ``ego_state`` (5: s, v, a, l, r_l),
-    and with ``leader=True`` ``leader_state`` (3: the leader NV's s, v, a; K NVs, issue 11).
+    and with ``leader=True`` ``leader_state`` (3: the leader NV's s, v, a; K NVs).
     Output ports: ``u`` (1: acceleration command m/s^2, held), ``nv_status`` (3: [code, ...],
     code in ``STATUS_CODES``).
 

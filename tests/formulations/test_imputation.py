@@ -203,7 +203,7 @@ def test_keepout_proximity_only_where_the_ego_is_laterally_inside():
     X, _ = forward_nv_window([-3.0, 11.0, 0.2], 0.0, alpha, P, DT, 3, V_REF, 0.0)
     t = DT * np.arange(4)
     # An ego on the ramp right beside the NV: lateral term (1/0.8)^2 = 1.56 > 1 at every step,
-    # so the keep-out can never bind (the old diagnostic, ellipse value < 2, fired here).
+    # so the keep-out can never bind (a diagnostic on the ellipse value < 2 would fire here).
     ramp = np.column_stack([X[:, 0], X[:, 1], X[:, 2], np.zeros(4), np.zeros(4)])
     near = np.column_stack([X[:, 0] + 2.0, X[:, 1], X[:, 2], np.full(4, 0.6), np.zeros(4)])
     r_ramp = impute_weights(X, t, P, DT, V_REF, 0.0, ramp)

@@ -20,7 +20,7 @@ def miqp():
     m = JointMiqp(SC.vehicle, SC.road, SC.ego_mpc, SC.nv_v_ref, "joint")
     # NV 10 m behind: "ahead" is reachable from the first predicted step on.
     upd = m.update(0.0, [0, 10, 0, 0, 0], [-10, 12, 0], 0, np.full(3, 1 / 3))
-    m.test_update = upd  # the update's derived data (issue 9: the spacing used)
+    m.test_update = upd  # the update's derived data (the spacing used)
     return m
 
 
@@ -40,7 +40,7 @@ def collision_rows_ok(m, k, ds, beta, mu):
 def test_big_m_semantics(miqp, k):
     eps = 0.1
     # The sampled spacing is L + gap raised by what the bodies can close between samples
-    # (max|a_e - a_n| dt^2 / 8, issue 9), so the gap holds in continuous time.
+    # (max|a_e - a_n| dt^2 / 8), so the gap holds in continuous time.
     D_SAFE = miqp.test_update.d[0, k]  # (target-lane NV, step)
     veh, dt = SC.vehicle, SC.dt_s
     dip = (max(veh.b1_m_s2, veh.b2_m_s2) - veh.u_min_m_s2) * dt**2 / 8

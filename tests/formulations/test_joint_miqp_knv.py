@@ -31,9 +31,9 @@ def _reference_cases():
 
 @pytest.mark.parametrize("case", range(0, 35, 3))
 def test_k1_gives_the_single_nv_plans_recorded_before_the_k_nv_formulation(case):
-    """Plans of the single-NV program at commit ea97dad (closed-loop states of A, B, C; joint,
-    CV and CA; tests/formulations/data/make_k1_reference.py): both forms of today's program
-    give them again, and both forms are the same matrices."""
+    """Recorded plans of the single-NV program (closed-loop states of A, B, C; joint, CV and CA;
+    tests/formulations/data/make_k1_reference.py): both forms of the program (a float
+    ``nv_v_ref`` and K = 1) give them, and both are the same matrices."""
     r = _reference_cases()[case]
     sc = load_scenario(r["scenario"])
     inputs = {k: (np.array(v) if isinstance(v, list) else v) for k, v in r["inputs"].items()}

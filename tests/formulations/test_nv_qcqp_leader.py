@@ -1,4 +1,4 @@
-"""The NV's QCQP following a leader NV (K NVs, issue 11): K = 1 unchanged, the follow rows
+"""The NV's QCQP following a leader NV (K NVs): K = 1 unchanged, the follow rows
 hold when they can and are minimally violated when they cannot, the LeafSystem's port."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The receding-horizon inverse problem (issue 13): each observed command is the first input of
+"""The receding-horizon inverse problem: each observed command is the first input of
 the NV's horizon-T MPC from that step's state.  Exact receding-horizon data give back the
 weights to round-off; the paper's open-loop window fit does not."""
 

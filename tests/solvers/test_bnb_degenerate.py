@@ -420,7 +420,7 @@ def nan_linear_cost():
     return p
 
 
-def nan_cost_constant():  # used to come back as "infeasible" (every point's cost was NaN)
+def nan_cost_constant():  # every point's cost is NaN: an error, not "infeasible"
     p, x, b = _cont_bin()
     p.AddLinearCost(np.array([1.0]), np.nan, x)
     return p
@@ -432,7 +432,7 @@ def nan_quadratic_vector():
     return p
 
 
-def nan_hessian():  # used to raise OSQPException from OSQP's setup
+def nan_hessian():  # OSQP's setup would raise OSQPException
     p, x, b = _cont_bin()
     p.AddQuadraticCost(np.array([[np.nan]]), np.array([0.0]), x, is_convex=True)
     return p

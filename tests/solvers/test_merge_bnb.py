@@ -147,10 +147,10 @@ def test_qp_engines_agree(instances, N):
             assert b.mip_gap <= 1e-6
 
 
-# Two instances from an audit of 5270 closed-loop MIQPs (scenario B, aiMPC): the estimate had a
-# weight of ~1e-13 where the true one is 0, and gurobipy reported "optimal" with a cost 3 % and
-# 19 % above bnb's (verified feasible) optimum.  JointMiqp.update now zeroes such weights
-# (ALPHA_SNAP); both solvers must agree.
+# Two closed-loop MIQPs (scenario B, aiMPC) whose estimate has a weight of ~1e-13 where the true
+# one is 0: with that coefficient gurobipy reports "optimal" with a cost 3 % and 19 % above
+# bnb's (verified feasible) optimum.  JointMiqp.update zeroes such weights (ALPHA_SNAP); both
+# solvers must agree.
 TINY_ALPHA_CASES = [
     dict(N=10, t0=2.4, x_ego=[29.15664162659945, 13.912640224859214, 2.109511451767101, 0, 0],
          x_nv=[29.00000000000001, 10.0, 0.0], ul=0,
@@ -261,10 +261,10 @@ def _short_car_miqp(N, gap_m, mode="joint"):
 
 # (mode, instance, NV offset [m], NV speed minus ego speed [m/s], gap [m]): NV beside the ego,
 # chosen so that the relaxations cross the NV and the search branches (2 to 8 side branchings);
-# the last two are infeasible.  (Issue 9: with the spacing required on both samples of every
-# period the ego's body is in the NV's lane, the former cases whose optimum flipped sides inside
-# one in-lane run -- the NV passing through the ego between two samples -- no longer choose that;
-# these cases were re-selected by a search over offsets and speeds.)
+# the last two are infeasible.  (With the spacing required on both samples of every period the
+# ego's body is in the NV's lane, an optimum cannot flip sides inside one in-lane run -- the NV
+# passing through the ego between two samples; these cases come from a search over offsets and
+# speeds.)
 FLIP_CASES = [("joint", 6, -4.0, 4.0, 0.2), ("joint", 9, -4.0, 4.0, 0.2),
               ("joint", 6, 3.0, -2.0, 0.2), ("cv", 6, -4.0, 4.0, 0.2),
               ("joint", 9, -1.0, 2.0, 0.2), ("joint", 9, 0.0, 2.0, 0.2)]

@@ -51,8 +51,8 @@ def test_extraction_matches_drake_and_is_fast():
     cost = sum(prog.EvalBinding(b, x)[0] for b in prog.GetAllCosts())
     assert abs(data.objective(x) - cost) < 1e-8 * max(1, abs(cost))
     extract(prog)
-    # Process CPU time, not wall time: on the shared machine other processes' load inflated
-    # the wall time of this loop 4x (85 ms per call at a load average of 15 on 2 cores).
+    # Process CPU time, not wall time: on a shared machine other processes' load inflates
+    # the wall time of this loop several fold.
     t = time.process_time()
     for _ in range(20):
         extract(prog)

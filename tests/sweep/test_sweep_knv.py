@@ -23,11 +23,11 @@ from tests.helpers import REPO_ROOT, TEST_BACKEND  # noqa: E402
 
 NO_LIMIT_S = 600.0  # compared runs must not depend on wall time
 # sha256 of json.dumps([random_overrides(SweepSpace(), 0, i) for i in range(50)], sort_keys=True)
-# computed with the sampler before K was a dimension (main at 5133f78).
+# of the single-NV sampler (K = 1 draws nothing more).
 DEFAULT_SAMPLES_SHA = "eb4cc8923e4b33759a4b9632e01dac7de7eabebf80e1f54a625318b445926080"
 
 
-# --- the default sampler is the one the committed study was drawn with ----------------------
+# --- the default sampler draws the committed study's scenarios ----------------------------
 
 def test_default_sampler_unchanged_and_default_study_resumes():
     got = [random_overrides(SweepSpace(), 0, i) for i in range(50)]
@@ -89,7 +89,7 @@ def test_space_validation_one_line():
         assert "sweep.n_nv" in str(exc.value) and "\n" not in str(exc.value)
     with pytest.raises(ValueError, match="sweep.nv_spacing_m"):
         SweepSpace(nv_spacing_m=(0.0, 5.0))
-    # The single-NV space's manifest entry is what it always was (no K-NV keys).
+    # The single-NV space's manifest entry has no K-NV keys.
     assert set(SweepSpace().spec()) == {"ego_v0_m_s", "nv_v0_m_s", "nv_offset_m",
                                         "weight_lattice"}
 

@@ -34,7 +34,7 @@ def test_controller_ports_and_feedthrough():
     ("cv", "cv"), ("ca", "ca")])
 def test_controller_takes_the_cli_method_names(method, model):
     """One vocabulary: the controller takes the method names of `aimpc run --method`; the
-    formulation's NV model follows from it (and the old mode= names are still accepted)."""
+    formulation's NV model follows from it (the formulation's mode= names are accepted too)."""
     c = AimpcController.from_scenario(SC, method=method)
     assert (c.method, c.mode, c.miqp.mode) == (method, model, model)
     old = AimpcController.from_scenario(SC, mode=model)

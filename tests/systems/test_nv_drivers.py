@@ -151,7 +151,7 @@ def test_aimpc_merges_against_unmodelled_drivers_without_collision(study, model)
     if study == "A":
         assert run.metrics.merged
     else:
-        # B and C (issue 9): the rule drivers do not yield as the joint model predicts; with
+        # B and C: the rule drivers do not yield as the joint model predicts; with
         # the spacing required on both samples of every period the ego's body is in the NV's
         # lane, the merge ahead is given up, the ramp-end way out brakes the ego and it merges
         # behind after 8 s: it must still be on the ramp, before its end, moving into lane 1.

@@ -99,8 +99,7 @@ def test_plans_are_those_of_each_step(run_a):
     assert r.nv_plans.shape == (len(r.steps), N + 1, 3)
     np.testing.assert_allclose(r.plan_t, [s.t for s in r.steps], atol=1e-12)
     statuses = [s.status for s in r.steps]
-    # (Issue 9 removed study A's one infeasible step: every step is optimal now; a safe-stop
-    # step, where one occurs, has no plan.)
+    # (Every step of study A is optimal; a safe-stop step, where one occurs, has no plan.)
     assert set(statuses) <= {"optimal", "time_limit_incumbent", "fallback_safe_stop"}
     for k, st in enumerate(r.steps):
         i = int(np.argmin(np.abs(r.t - st.t)))

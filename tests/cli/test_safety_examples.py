@@ -1,10 +1,8 @@
-"""The example commands of issue 9 (its "What to build" items 1-4: way out at the ramp end,
-continuous-time spacing, no reversing, bad first observations), run through the CLI exactly as
-the issue ran them, with assertions only on keys of `aimpc run --json` that existed when the
-issue was filed.  Each assertion fails on that code (commit fab7393: off the ramp, never merging after one dropped
-observation, bumpers overlapping in the NV's lane, v < 0 at a sample) and holds now.
-To check: `git worktree add /tmp/fab fab7393 && cp tests/cli/test_issue9_examples.py /tmp/fab/tests/
-&& cd /tmp/fab && PYTHONPATH=$PWD pytest tests/test_issue9_examples.py` (4 failed)."""
+"""Four commands a user would try, through the CLI: the way out at the ramp end, the
+continuous-time spacing, no reversing, bad first observations.  Each asserts on keys of
+`aimpc run --json` what the safety rows and the safe stop guarantee (docs/safety.md): not off
+the ramp, merging after one dropped observation, no bumper overlap in the NV's lane, v >= 0 at
+the samples."""
 
 from __future__ import annotations
 
