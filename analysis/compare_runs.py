@@ -2,7 +2,7 @@
 measured values moved in the others.  For a change that should not change behaviour (e.g. the
 exact plants against the integrated ones).
 
-    python analysis/compare_runs.py OLD NEW
+    python analysis/compare_runs.py OLD NEW [--out DIR]
 
 OLD and NEW are sweep row files (``rows.parquet`` of ``aimpc sweep --out DIR``; the run's key
 is ``(scenario_id, method)``) or random-study run files (``runs.jsonl`` of
@@ -63,9 +63,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("old", type=Path)
     ap.add_argument("new", type=Path)
+    ap.add_argument("--out", type=Path, default=None, metavar="DIR",
+                    help="also write the report to DIR/compare_runs.txt")
     a = ap.parse_args(argv)
     lines, ok = compare(load(a.old), load(a.new))
     print("\n".join(lines))
+    if a.out is not None:
+        a.out.mkdir(parents=True, exist_ok=True)
+        (a.out / "compare_runs.txt").write_text("\n".join(lines) + "\n")
     return 0 if ok else 1
 
 

@@ -1,14 +1,16 @@
 """Markdown tables of a sweep's summary, for docs/sweep.md.
 
-    python analysis/sweep_tables.py results/sweep_default > results/sweep_default/tables.md
+    python analysis/sweep_tables.py results/sweep_default [--out DIR]
 
-reads the ``summary.json`` and ``rows.parquet`` that ``aimpc sweep --out DIR`` writes.  The last
+reads the ``summary.json`` and ``rows.parquet`` that ``aimpc sweep --out SWEEP`` writes, prints
+the tables and writes them to ``DIR/tables.md`` (default: the sweep's own folder).  The last
 table restricts the rows to the paper's region: ego 8-13 m/s, NV 8-14 m/s (the studies' 10-12
 m/s, +-2 m/s) and an NV without a position weight (q_s = 0, as in all three studies).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from pathlib import Path
@@ -131,15 +133,19 @@ def region_table(rows, methods) -> str:
 
 
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 1:
-        print(__doc__, file=sys.stderr)
-        return 2
-    d = Path(argv[0])
-    with open(d / "summary.json", encoding="utf-8") as f:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("sweep", type=Path, help="the folder aimpc sweep --out wrote")
+    ap.add_argument("--out", type=Path, default=None, metavar="DIR",
+                    help="write DIR/tables.md (default: the sweep's folder)")
+    a = ap.parse_args(argv)
+    with open(a.sweep / "summary.json", encoding="utf-8") as f:
         s = json.load(f)
-    print(tables(s))
-    print(region_table(RowStore(d).read_rows(), list(s["methods"])))
+    text = tables(s) + "\n" + region_table(RowStore(a.sweep).read_rows(), list(s["methods"])) + "\n"
+    print(text, end="")
+    out = a.out or a.sweep
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "tables.md").write_text(text)
     return 0
 
 
