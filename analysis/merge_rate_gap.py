@@ -1,4 +1,4 @@
-"""Why aiMPC merges less often than the best baseline in the random safety study (issue 9).
+"""Why aiMPC merges less often than the best baseline in the random safety study.
 
 Reads a study's ``runs.jsonl`` (``analysis/random_study.py``), takes the scenarios where
 ``--baseline`` merges within the scenario's 8 s and aiMPC does not (and the reverse), and runs
@@ -7,7 +7,7 @@ aiMPC, the non-adaptive joint MIQP and the baseline again on them for ``--durati
 method merges (position, time) within the longer run, and the step statuses, so one can see
 whether aiMPC merges later, not at all, or after a failed solve.
 
-    nice -n 10 python analysis/merge_rate_gap.py results/random_study_final/runs.jsonl \
+    nice -n 10 python analysis/merge_rate_gap.py results/random_study/runs.jsonl \
         --duration 16 --out results/merge_rate_gap
 """
 
