@@ -122,9 +122,10 @@ class HilLog:
         truck_s: the stopped truck's position s_obs [m]: its first logged value other than the
             planner's initial 150 (None if the truck's position never arrived).
         alphas: (n, 2) logged weights at the tick's row, or None (layout without them).
-        rows: (m, n_fields) the file's rows after the placeholders, as read.
-        first_row: file row index (0-based) of ``rows[0]``.
-        tick_rows: (n,) index into ``rows`` of each tick's row.
+        rows: (m, n_fields) every row of the file as read, placeholders included (the authors'
+            imputer counted its windows from the first row).
+        first_row: index (0-based) of the first row after the placeholders.
+        tick_rows: (n,) row index (into ``rows``) of each tick.
         n_placeholder: rows skipped at the start.
     """
 
@@ -247,11 +248,11 @@ def read_log(path: str | Path, experiment: str | None = None) -> HilLog:
     nv_raw = rows[:, nv_c:nv_c + lay.groups[2]]
     change = np.ones(rows.shape[0], dtype=bool)
     change[1:] = np.any(nv_raw[1:] != nv_raw[:-1], axis=1)
-    tick_rows = np.flatnonzero(change)
+    tick_rows = np.flatnonzero(change) + first
     if tick_rows.size < 3:
         raise ValueError(f"{_short(path)}: only {tick_rows.size} NV tick(s) after the "
                          f"placeholders; a run needs at least 3")
-    nvt = nv_raw[tick_rows]
+    nvt = arr[tick_rows, nv_c:nv_c + lay.groups[2]]
     n = tick_rows.size
     t = TICK_S * np.arange(n)
     s, v = nvt[:, 0], nvt[:, 1]
@@ -260,18 +261,18 @@ def read_log(path: str | Path, experiment: str | None = None) -> HilLog:
         a, l_nv = dv, nvt[:, 2]
     else:
         a, l_nv = np.abs(nvt[:, 2]) * np.where(dv < 0, -1.0, 1.0), nvt[:, 3]
-    ego = rows[tick_rows, ego_c:ego_c + 5].copy()
+    ego = arr[tick_rows, ego_c:ego_c + 5].copy()
     ego[:, 3] -= 1.0
     alphas = None
     if lay.has_alphas:
         c = lay.group_start(4)
-        alphas = _ro(rows[tick_rows, c:c + 2])
+        alphas = _ro(arr[tick_rows, c:c + 2])
     obs = rows[:, obs_c]
     real = obs[obs != NV_PLACEHOLDER_S]
     exp = experiment if experiment is not None else _experiment_of(path)
     return HilLog(path=path, experiment=exp, name=path.stem, layout=lay, t=_ro(t),
                   nv=_ro(np.column_stack([s, v, a])), nv_l=_ro(l_nv - 1.0), ego=_ro(ego),
-                  truck_s=float(real[0]) if real.size else None, alphas=alphas, rows=_ro(rows),
+                  truck_s=float(real[0]) if real.size else None, alphas=alphas, rows=_ro(arr),
                   first_row=first, tick_rows=_ro(tick_rows).astype(int), n_placeholder=first)
 
 

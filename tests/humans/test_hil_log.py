@@ -34,7 +34,8 @@ def test_expt4_log_fields_time_base_and_lanes():
     assert log.experiment == "expt4" and log.alpha_meaning == ("proximity", "acceleration")
     assert log.layout.n_fields == 27 and log.n_placeholder == 6
     # the first row after the placeholders, as written by the authors' logger
-    assert log.rows[0, 14] == pytest.approx(log.nv[0, 0])
+    assert log.rows[log.first_row, 14] == pytest.approx(log.nv[0, 0])
+    assert log.tick_rows[0] == log.first_row
     # ticks: one per new NV state, 0.05 s apart; the NV travels v dt per tick
     assert np.allclose(np.diff(log.t), TICK_S)
     ds = np.diff(log.nv[:, 0])
