@@ -1058,3 +1058,42 @@ class SweepStats:
         _check(_is_int(self.bootstrap_seed) and self.bootstrap_seed >= 0, "sweep.bootstrap_seed",
                "an integer >= 0", self.bootstrap_seed)
         _check(0 <= self.tie_rel_tol < 1, "sweep.tie_rel_tol", "[0, 1)", self.tie_rel_tol)
+
+
+@dataclass(frozen=True)
+class HumansParams:
+    """The human-prediction benchmark on the authors' logs (``aimpc humans``); not in the paper."""
+
+    dt_s: float = 0.4             # sampling of the NV models and of the prediction origins [s]:
+                                  # the paper's MPC step, so the models run as in closed loop
+    horizons_s: tuple[float, float, float] = (1.2, 2.4, 4.8)  # prediction horizons [s]: the
+                                  # NV's MPC horizon (T dt), twice it, four times it
+    window: int = 3               # observation window r (r + 1 samples, 1.2 s) of the fits: the
+                                  # estimator's default
+    v_ref_m_s: float = 10.0       # the NV model's reference speed [m/s]: the authors' (their
+                                  # jointmpc.h vref and imputer vref_), the logs' speed range
+    v_move_m_s: float = 0.5       # origins start once the human NV has first exceeded this
+                                  # speed [m/s]: before it, it stands at its spawn point
+    receding_grid: int = 10       # simplex grid step 1/10 of the receding fit: 66 points, the
+                                  # fit's own analysis grid (analysis/receding_fit.py)
+    human_keepout_m: float = 5.0  # keep-out semi-axis a [m] of the people model: one car length,
+                                  # the ~5 m gaps people accept in the logs (12 m: the paper's NV)
+    vref_grid_m_s: tuple[float, ...] = (2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 14.0)  # reference
+                                  # speeds the people model may impute [m/s]: the logs' 2-14 m/s
+
+    def __post_init__(self) -> None:
+        _check(DT_RANGE_S[0] <= self.dt_s <= DT_RANGE_S[1], "humans.dt_s",
+               f"[{DT_RANGE_S[0]:g}, {DT_RANGE_S[1]:g}] s", self.dt_s)
+        for h in self.horizons_s:
+            _check(h > 0 and abs(round(h / self.dt_s) * self.dt_s - h) < 1e-9,
+                   "humans.horizons_s", "multiples of dt_s", self.horizons_s)
+        _check(_is_int(self.window) and self.window >= 1, "humans.window", "an integer >= 1",
+               self.window)
+        _check(self.v_ref_m_s >= 0 and self.v_move_m_s >= 0, "humans.v_ref_m_s",
+               ">= 0 m/s", self.v_ref_m_s)
+        _check(_is_int(self.receding_grid) and self.receding_grid >= 2, "humans.receding_grid",
+               "an integer >= 2", self.receding_grid)
+        _check(self.human_keepout_m > 0, "humans.human_keepout_m", "> 0 m",
+               self.human_keepout_m)
+        _check(len(self.vref_grid_m_s) >= 1 and min(self.vref_grid_m_s) >= 0,
+               "humans.vref_grid_m_s", "speeds >= 0 m/s", self.vref_grid_m_s)

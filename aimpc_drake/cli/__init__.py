@@ -1,4 +1,5 @@
-"""Command-line interface: ``aimpc run | sumo | diagram | impute | reproduce | bench | sweep``.
+"""Command-line interface: ``aimpc run | sumo | diagram | impute | reproduce | bench | sweep |
+humans``.
 
 One module per command (``add_parser`` registers it, ``cmd_*`` runs it); shared helpers in
 :mod:`aimpc_drake.cli._common`.  Bad input (scenario files, arguments) gives one line on stderr
@@ -11,7 +12,7 @@ import argparse
 import os
 import sys
 
-from . import bench, diagram, impute, reproduce, run, sumo, sweep
+from . import bench, diagram, humans, impute, reproduce, run, sumo, sweep
 from ._common import (EXIT_BAD_INPUT, Parser, c_stdout_to_stderr, check_backend,
                       check_time_limit, finite_float, jsonable, prepare_out_dir)
 
@@ -23,7 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = Parser(prog="aimpc", description="Adaptive interactive mixed-integer MPC for "
                "highway merging, on Drake.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
-    for command in (run, sumo, diagram, impute, reproduce, bench, sweep):
+    for command in (run, sumo, diagram, impute, reproduce, bench, sweep, humans):
         command.add_parser(sub)
     return p
 

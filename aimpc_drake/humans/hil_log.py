@@ -157,9 +157,23 @@ class HilLog:
         c = self.layout.group_start(i)
         return self.rows[:, c:c + self.layout.groups[i]]
 
-    def nv_csv_rows(self) -> list[tuple[float, float, float, float]]:
-        """``(t, s, v, a)`` per tick: the format of ``aimpc impute`` and the replay driver."""
-        return [(float(t), *map(float, x)) for t, x in zip(self.t, self.nv)]
+    def write_csv(self, path: str | Path, start_s: float = 0.0) -> Path:
+        """The NV's ticks from ``start_s`` on (and the ego's) as the CSV ``t,s,v,a,ego_s,ego_v,
+        ego_l`` that ``aimpc impute`` reads and the ``replay`` NV driver follows (``t`` from
+        0).  A recorded human NV drives a scenario with ``nv_driver: {model: replay,
+        replay_csv: FILE}``."""
+        from ..formulations.imputation import write_observation_csv
+
+        keep = self.t >= start_s - 1e-9
+        if not np.any(keep):
+            raise ValueError(f"start_s = {start_s}: the run ends at {self.duration_s:g} s")
+        t = self.t[keep] - self.t[keep][0]
+        return write_observation_csv(path, t, self.nv[keep], self.ego[keep])
+
+    def first_moving_s(self, v_min: float) -> float:
+        """Time [s] at which the NV first reaches ``v_min`` (the end of the run if never)."""
+        k = np.flatnonzero(self.nv[:, 1] >= v_min)
+        return float(self.t[k[0]]) if k.size else self.duration_s
 
 
 def _short(path) -> str:
