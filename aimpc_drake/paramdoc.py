@@ -16,7 +16,8 @@ SECTIONS = [("vehicle", params.VehicleParams), ("road", params.RoadParams),
             ("estimator", params.EstimatorParams), ("initial", params.InitialState),
             ("sim", params.SimParams), ("nv_driver", params.NvDriverParams),
             ("sumo", params.SumoParams), ("nvs[i]", params.NvSpec),
-            ("sweep", params.SweepSpace), ("sweep_stats", params.SweepStats)]
+            ("sweep", params.SweepSpace), ("sweep_stats", params.SweepStats),
+            ("humans", params.HumansParams)]
 
 
 def _comments(cls) -> dict[str, str]:

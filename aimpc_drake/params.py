@@ -1078,8 +1078,8 @@ class HumansParams:
                                   # fit's own analysis grid (analysis/receding_fit.py)
     human_keepout_m: float = 5.0  # keep-out semi-axis a [m] of the people model: one car length,
                                   # the ~5 m gaps people accept in the logs (12 m: the paper's NV)
-    vref_grid_m_s: tuple[float, ...] = (2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 14.0)  # reference
-                                  # speeds the people model may impute [m/s]: the logs' 2-14 m/s
+    people_q: tuple[float, float, float] = (0.0, 0.5, 0.5)  # the people model's weights: the
+                                  # paper's intermediate NV, chosen on expt1-4 (docs/humans.md)
 
     def __post_init__(self) -> None:
         _check(DT_RANGE_S[0] <= self.dt_s <= DT_RANGE_S[1], "humans.dt_s",
@@ -1095,5 +1095,6 @@ class HumansParams:
                "an integer >= 2", self.receding_grid)
         _check(self.human_keepout_m > 0, "humans.human_keepout_m", "> 0 m",
                self.human_keepout_m)
-        _check(len(self.vref_grid_m_s) >= 1 and min(self.vref_grid_m_s) >= 0,
-               "humans.vref_grid_m_s", "speeds >= 0 m/s", self.vref_grid_m_s)
+        _check(len(self.people_q) == 3 and min(self.people_q) >= 0
+               and abs(sum(self.people_q) - 1) < 1e-9, "humans.people_q",
+               "three weights >= 0 summing to 1", self.people_q)

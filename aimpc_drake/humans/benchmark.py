@@ -22,9 +22,10 @@ Models (:data:`MODELS`):
   (:func:`~aimpc_drake.humans.authors.authors_impute`, the last 6 log rows) gives (alpha_1,
   alpha_2); their planner used alpha_1 on the speed term and alpha_2 on acceleration, so the
   model gets (0, alpha_1, alpha_2) / 100.
-* ``mpc_people``: the people model (``docs/humans.md``): the window fit with the reference
-  speed imputed too (every v_ref of ``HumansParams.vref_grid_m_s``, the one whose fit leaves
-  the smallest residual), and a keep-out of ``HumansParams.human_keepout_m``.
+* ``mpc_people``: the people model (``docs/humans.md``), chosen on expt1-4: the same MPC whose
+  reference speed is the one the person shows, the NV's speed at the origin (imputed afresh at
+  every origin), with the weights ``HumansParams.people_q`` and a keep-out of
+  ``HumansParams.human_keepout_m`` (people accept gaps of about a car length).
 
 The ego's future states in the roll-outs are the logged ones (the ego's planner knows its own
 plan).  The roll-out solves the NV's MPC every 0.4 s from the predicted state, with the ego at
@@ -111,23 +112,10 @@ class _RunState:
 
     window: np.ndarray = field(default_factory=lambda: EQUAL.copy())
     receding: np.ndarray = field(default_factory=lambda: EQUAL.copy())
-    people: tuple = (EQUAL.copy(), None)
     window_status: list = field(default_factory=list)
     receding_status: list = field(default_factory=list)
     people_vref: list = field(default_factory=list)
-
-
-def _people_fit(X, t, E, vehicle, dt, hp: HumansParams):
-    best = None
-    ko = (hp.human_keepout_m, NvMpcParams().ellipse_b_lanes)
-    for v_ref in hp.vref_grid_m_s:
-        s_ref0 = float(X[0, 0] - v_ref * t[0])
-        res = impute_weights(X, t, vehicle, dt, v_ref, s_ref0, E, keepout=ko)
-        if res.status != "ok" or not math.isfinite(res.residual):
-            continue
-        if best is None or res.residual < best[0]:
-            best = (res.residual, res.alpha, v_ref)
-    return best
+    pairs: list = field(default_factory=list)  # (authors' alpha (2,), window fit's alpha (3,))
 
 
 def authors_rows_nv(log: HilLog) -> np.ndarray:
@@ -184,6 +172,7 @@ def predict_run(log: HilLog, models=MODELS, hp: HumansParams = HumansParams(),
             if res.status == "ok":
                 st.window = res.alpha
             st.window_status.append(estimate_status(res.status, res.high_residual))
+            window_fit = res
             pred["mpc_window"] = mpc(st.window)
         if "mpc_receding" in models:
             rh = impute_receding(X, t, vehicle, dt, hp.v_ref_m_s, s_ref0, E, T=T,
@@ -197,18 +186,18 @@ def predict_run(log: HilLog, models=MODELS, hp: HumansParams = HumansParams(),
             row = int(log.tick_rows[k])
             sl = slice(max(0, row - R_ROWS + 1), row + 1)
             fit = authors_impute(nv_auth[sl], ego_auth[sl])
+            if "mpc_window" in models and fit.unique and window_fit.status == "ok":
+                st.pairs.append((fit.alpha.tolist(), window_fit.alpha.tolist()))
             a = np.array([0.0, fit.alpha[0], fit.alpha[1]]) / 100.0
             pred["mpc_authors"] = mpc(a if a.sum() > 0 else EQUAL)
         if "mpc_people" in models:
-            best = _people_fit(X, t, E, vehicle, dt, hp)
-            if best is not None:
-                st.people = (best[1], best[2])
-            alpha, v_ref = st.people
-            v_ref = hp.v_ref_m_s if v_ref is None else v_ref
+            v_ref = float(max(0.0, x0[1]))
             st.people_vref.append(v_ref)
-            pred["mpc_people"] = mpc(alpha, v_ref, float(X[0, 0] - v_ref * t[0]),
+            pred["mpc_people"] = mpc(np.asarray(hp.people_q), v_ref,
+                                     float(x0[0] - v_ref * t0),
                                      (hp.human_keepout_m, NvMpcParams().ellipse_b_lanes))
         for m_, p in pred.items():
             err[m_][i] = p - truth
     return {"origins": int(ticks.size), "err": err, "window_status": st.window_status,
-            "receding_status": st.receding_status, "people_vref": st.people_vref}
+            "receding_status": st.receding_status, "people_vref": st.people_vref,
+            "alpha_pairs": st.pairs}

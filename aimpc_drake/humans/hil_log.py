@@ -96,7 +96,8 @@ LAYOUTS: dict[int, Layout] = {lay.n_fields: lay for lay in (
 )}
 
 #: What the two logged weights weigh, per experiment (the authors' imputer of that folder).
-ALPHA_MEANING = {"expt3": ("speed", "acceleration"), "expt4": ("proximity", "acceleration")}
+ALPHA_MEANING = {"expt3": ("speed", "acceleration"), "expt4": ("proximity", "acceleration"),
+                 "expt5": ("proximity", "acceleration")}
 EXPERIMENTS = ("expt1", "expt2", "expt3", "expt4")
 
 

@@ -8,6 +8,8 @@ from collections import Counter
 
 import numpy as np
 
+from scipy import stats as sps
+
 from ..params import HumansParams, SweepStats
 from ..sweep.report import bootstrap_mean, sign_test, wilson
 from .benchmark import MODELS
@@ -19,7 +21,7 @@ LABELS = {
     "mpc_window": "MPC, window fit",
     "mpc_receding": "MPC, receding fit",
     "mpc_authors": "MPC, the authors' fit",
-    "mpc_people": "MPC, people model (v_ref imputed, 5 m keep-out)",
+    "mpc_people": "MPC, people model (v_ref = own speed, 5 m keep-out)",
 }
 RECOMMENDED = "mpc_people"
 
@@ -80,12 +82,25 @@ def summarise(runs: dict, hp: HumansParams = HumansParams(), st: SweepStats = Sw
         status[key] = {k: {"count": v, "share": wilson(v, n, st.confidence)[0],
                            "ci": list(wilson(v, n, st.confidence)[1:])}
                        for k, v in sorted(c.items())}
+    pairs = [p for r in runs.values() for p in r.get("alpha_pairs", [])]
+    relation = None
+    if len(pairs) >= 3:
+        au = np.array([p[0] for p in pairs]) / 100.0
+        win = np.array([p[1] for p in pairs])
+        rho = sps.spearmanr(au[:, 1], win[:, 2])
+        relation = {"windows": len(pairs),
+                    "authors_accel_median": float(np.median(au[:, 1])),
+                    "window_alpha_median": np.median(win, axis=0).tolist(),
+                    "spearman_accel": float(rho.statistic), "spearman_p": float(rho.pvalue),
+                    "abs_diff_accel_median": float(np.median(np.abs(au[:, 1] - win[:, 2])))}
     vrefs = [v for r in runs.values() for v in r.get("people_vref", [])]
     return {"runs": len(runs), "origins": int(sum(r["origins"] for r in runs.values())),
             "horizons_s": list(hp.horizons_s), "models": models, "pooled": pooled,
             "per_run_median": per_run, "reference": reference, "paired": paired,
-            "status": status,
-            "people_vref": dict(sorted(Counter(vrefs).items())) if vrefs else {}}
+            "status": status, "alpha_relation": relation,
+            "people_vref": ({"median": float(np.median(vrefs)),
+                             "p10": float(np.percentile(vrefs, 10)),
+                             "p90": float(np.percentile(vrefs, 90))} if vrefs else {})}
 
 
 def _f(x, d=2):
@@ -124,7 +139,17 @@ def format_markdown(s: dict) -> str:
         if c:
             lines += ["", f"Status of the {name} on the human windows: " + ", ".join(
                 f"{k} {v['share'] * 100:.1f} % ({v['count']})" for k, v in c.items())]
+    rel = s.get("alpha_relation")
+    if rel:
+        lines += ["", f"The authors' weights and the window fit's on the same {rel['windows']} "
+                      f"origins: authors' acceleration share median "
+                      f"{rel['authors_accel_median']:.2f}, the window fit's (alpha_s, alpha_v, "
+                      f"alpha_a) median ({', '.join(f'{x:.2f}' for x in rel['window_alpha_median'])}); "
+                      f"Spearman rank correlation of the two acceleration weights "
+                      f"{rel['spearman_accel']:.2f} (p = {rel['spearman_p']:.2g}), median "
+                      f"|difference| {rel['abs_diff_accel_median']:.2f}"]
     if s.get("people_vref"):
-        lines += ["", "Reference speed the people model imputed [m/s]: " + ", ".join(
-            f"{k:g}: {v}" for k, v in s["people_vref"].items())]
+        v = s["people_vref"]
+        lines += ["", f"Reference speed the people model imputed [m/s]: median {v['median']:.2f} "
+                      f"(p10 {v['p10']:.2f}, p90 {v['p90']:.2f})"]
     return "\n".join(lines)
