@@ -7,7 +7,7 @@ import json
 import sys
 import time
 
-from ..humans.authors import cross_check, summarise as summarise_check
+from ..humans.authors import IMPUTER_OF, cross_check, summarise as summarise_check
 from ..humans.benchmark import MODELS, predict_run
 from ..humans.hil_log import find_logs, read_log
 from ..humans.report import format_markdown, summarise
@@ -43,7 +43,7 @@ def cmd_humans(args) -> int:
     with c_stdout_to_stderr():
         for i, log in enumerate(logs):
             runs[f"{log.experiment}/{log.name}"] = predict_run(log, models, hp)
-            if log.alphas is not None and log.experiment in ("expt3", "expt4"):
+            if log.alphas is not None and log.experiment in IMPUTER_OF:
                 checks.setdefault(log.experiment, []).extend(cross_check(log))
             if args.progress:
                 print(f"[{i + 1}/{len(logs)}] {log.experiment}/{log.name} "

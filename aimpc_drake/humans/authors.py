@@ -54,6 +54,8 @@ DT_S = 0.2              # jointmpc.h: dt, the sampling time their KKT rows assum
 TAU_S = 0.275           # jointmpc.h: tau, the acceleration lag
 V_REF_M_S = 10.0        # imputer.h (expt3): vref_
 EXPT3, EXPT4 = "expt3", "expt4"
+#: The imputer program each experiment's planner ran (expt5's imputer.cpp is expt4's).
+IMPUTER_OF = {"expt3": EXPT3, "expt4": EXPT4, "expt5": EXPT4}
 #: A + B below which the program has no unique optimum in practice: its objective then varies
 #: by less than (A + B) 100^2 = 1e-4 over the whole simplex, below Gurobi's tolerances, so every
 #: split is optimal to the solver (windows with a NV behind the ego and |a| ~ 1e-5 m/s^2).
@@ -176,7 +178,7 @@ def cross_check(log: HilLog, variant: str | None = None, seed: int = 0) -> list[
     bounds of :class:`WindowCheck` (``seed`` draws the rounding perturbations)."""
     if log.alphas is None:
         raise ValueError(f"{log.path}: layout {log.layout.name} has no logged alphas")
-    variant = variant or log.experiment
+    variant = variant or IMPUTER_OF.get(log.experiment or "", log.experiment)
     if variant not in (EXPT3, EXPT4):
         raise ValueError(f"{log.path}: which imputer wrote it? experiment {log.experiment!r}; "
                          f"pass variant 'expt3' or 'expt4'")

@@ -111,4 +111,9 @@ def test_every_shared_log_parses_with_its_layout():
             assert log.layout is LAYOUTS[width], f
             assert (log.alphas is not None) == (exp in ("expt3", "expt4")), f
             assert log.t.size >= 100, f
+            ds = np.diff(log.nv[:, 0])
+            vm = 0.5 * (log.nv[1:, 1] + log.nv[:-1, 1])
+            fast = vm > 2.0
+            assert np.median(ds[fast] / (vm[fast] * TICK_S)) == pytest.approx(1.0, abs=0.01), f
+            assert log.truck_s is not None and 30 <= log.truck_s <= 90, f
     assert n == 135
