@@ -16,8 +16,10 @@ SECTIONS = [("vehicle", params.VehicleParams), ("road", params.RoadParams),
             ("estimator", params.EstimatorParams), ("initial", params.InitialState),
             ("sim", params.SimParams), ("nv_driver", params.NvDriverParams),
             ("sumo", params.SumoParams), ("nvs[i]", params.NvSpec),
-            ("sweep", params.SweepSpace), ("sweep_stats", params.SweepStats),
-            ("humans", params.HumansParams)]
+            ("sweep", params.SweepSpace), ("sweep_stats", params.SweepStats)]
+# Settings of a tool, not of a scenario or a study of the paper's method: in
+# docs/parameters.md, not in the README's table.
+TOOL_SECTIONS = [("humans", params.HumansParams)]
 
 
 def _comments(cls) -> dict[str, str]:
@@ -37,9 +39,9 @@ def _comments(cls) -> dict[str, str]:
     return out
 
 
-def parameter_table() -> str:
+def parameter_table(sections=None) -> str:
     rows = ["| section.field | default | unit, source and reason |", "|---|---|---|"]
-    for section, cls in SECTIONS:
+    for section, cls in SECTIONS if sections is None else sections:
         notes = _comments(cls)
         default = cls()
         for f in fields(cls):
@@ -63,7 +65,7 @@ as the paper's tables do.
 
 
 def document() -> str:
-    return HEADER + parameter_table() + "\n"
+    return HEADER + parameter_table(SECTIONS + TOOL_SECTIONS) + "\n"
 
 
 def _yaml_value(v) -> str:

@@ -51,7 +51,8 @@ def cmd_humans(args) -> int:
     summary = summarise(runs, hp)
     summary["cross_check"] = {e: {k: v for k, v in summarise_check(c).items()}
                               for e, c in checks.items()}
-    summary["command"] = " ".join(["aimpc"] + sys.argv[1:]) if args.record_argv else None
+    summary["options"] = {"logs": str(args.logs), "experiments": sorted(found),
+                          "models": models, "max_runs": args.max_runs}
     summary["wall_s"] = time.perf_counter() - t0
     text = format_markdown(summary)
     for e, c in summary["cross_check"].items():
@@ -86,4 +87,4 @@ def add_parser(sub) -> None:
     p.add_argument("--out", metavar="DIR", help="write humans.json and humans.md here")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--progress", action="store_true", help="one line per run on stderr")
-    p.set_defaults(func=cmd_humans, record_argv=True)
+    p.set_defaults(func=cmd_humans)

@@ -36,29 +36,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
 from ..formulations.imputation import (estimate_status, impute_receding, impute_weights,
                                        nv_mpc_first_input, RH_FLAG_M_S2)
 from ..models import DiscreteModels
-from ..params import HumansParams, NvMpcParams, SweepStats, VehicleParams
-from ..sweep.report import bootstrap_mean, sign_test, wilson
+from ..params import HumansParams, NvMpcParams, VehicleParams
 from .authors import R_ROWS, authors_impute
 from .hil_log import TICK_S, HilLog
 
 MODELS = ("cv", "ca", "mpc_equal", "mpc_window", "mpc_receding", "mpc_authors", "mpc_people")
 EQUAL = np.full(3, 1.0 / 3.0)
 NV_LANE = 1.0
-
-
-@dataclass
-class Origins:
-    """The prediction origins of one run: tick indices and the sampled series around them."""
-
-    ticks: np.ndarray
-    step: int              # ticks per sample (dt / TICK_S)
 
 
 def origin_ticks(log: HilLog, hp: HumansParams) -> tuple[np.ndarray, int]:

@@ -50,6 +50,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..formulations.imputation import write_observation_csv
+
 #: CARLA's simulation step of the logs [s] (the authors' ``fixed_delta_seconds``): one NV tick.
 TICK_S = 0.05
 SEPARATOR = 11111.0
@@ -163,8 +165,6 @@ class HilLog:
         ego_l`` that ``aimpc impute`` reads and the ``replay`` NV driver follows (``t`` from
         0).  A recorded human NV drives a scenario with ``nv_driver: {model: replay,
         replay_csv: FILE}``."""
-        from ..formulations.imputation import write_observation_csv
-
         keep = self.t >= start_s - 1e-9
         if not np.any(keep):
             raise ValueError(f"start_s = {start_s}: the run ends at {self.duration_s:g} s")

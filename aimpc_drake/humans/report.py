@@ -130,8 +130,8 @@ def format_markdown(s: dict) -> str:
             for h in hz:
                 c = by_h[h]
                 ci = c["mean_diff_ci"]
-                cells.append(f"{c['wins']}-{c['ties']}-{c['losses']}, p = "
-                             f"{_f(c['p'], 3) if c['p'] is None or c['p'] >= 1e-3 else '%.0e' % c['p']}, "
+                p = _f(c["p"], 3) if c["p"] is None or c["p"] >= 1e-3 else f"{c['p']:.0e}"
+                cells.append(f"{c['wins']}-{c['ties']}-{c['losses']}, p = {p}, "
                              f"{_f(c['mean_diff_m'])} [{_f(ci[0])}, {_f(ci[1])}]")
             lines.append(f"| {LABELS.get(m, m)} | " + " | ".join(cells) + " |")
     for key, name in (("window_status", "window fit"), ("receding_status", "receding fit")):
@@ -141,10 +141,11 @@ def format_markdown(s: dict) -> str:
                 f"{k} {v['share'] * 100:.1f} % ({v['count']})" for k, v in c.items())]
     rel = s.get("alpha_relation")
     if rel:
+        med = ", ".join(f"{x:.2f}" for x in rel["window_alpha_median"])
         lines += ["", f"The authors' weights and the window fit's on the same {rel['windows']} "
                       f"origins: authors' acceleration share median "
                       f"{rel['authors_accel_median']:.2f}, the window fit's (alpha_s, alpha_v, "
-                      f"alpha_a) median ({', '.join(f'{x:.2f}' for x in rel['window_alpha_median'])}); "
+                      f"alpha_a) median ({med}); "
                       f"Spearman rank correlation of the two acceleration weights "
                       f"{rel['spearman_accel']:.2f} (p = {rel['spearman_p']:.2g}), median "
                       f"|difference| {rel['abs_diff_accel_median']:.2f}"]

@@ -50,3 +50,21 @@ def test_reproduces_the_logged_expt4_weights_on_every_shared_log():
     s = summarise(checks)
     assert s["matched_fraction"] >= 0.9
     assert s["unmatched_explained"] >= 0.95 * s["unmatched"]
+
+
+@pytest.mark.slow
+def test_benchmark_on_shared_expt4_people_model_beats_equal_weights():
+    """Two shared expt4 runs through the whole benchmark (about a minute)."""
+    from aimpc_drake.humans.benchmark import predict_run
+    from aimpc_drake.humans.report import summarise as summarise_bench
+
+    root = shared_hil()
+    if root is None:
+        pytest.skip("shared/data/hil not found beside the repository (set AIMPC_HIL_LOGS)")
+    files = find_logs(root)["expt4"][:2]
+    runs = {f.stem: predict_run(read_log(f)) for f in files}
+    s = summarise_bench(runs)
+    for h in ("1.2", "2.4", "4.8"):
+        assert s["pooled"]["mpc_people"][h]["median"] < s["pooled"]["mpc_equal"][h]["median"]
+    assert sum(s["status"]["window_status"][k]["count"]
+               for k in s["status"]["window_status"]) == s["origins"]
