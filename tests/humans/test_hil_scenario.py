@@ -14,7 +14,7 @@ def test_hil_scenario_maps_the_logs():
     sc = load_scenario("hil")
     # the ego's lane ends 10 m before the truck at 50 m (the authors' stop line)
     assert sc.road.ramp_end_m == pytest.approx(50.0 - 10.0)
-    assert sc.initial.ego_v0_m_s < 5 and 3 <= sc.nv_v_ref <= 9   # the logs' slow speeds
+    assert sc.initial.ego_v0_m_s < 5 and 3 <= sc.nvs[0].v_ref <= 9   # the logs' slow speeds
 
 
 def _human_scenario(tmp_path):
@@ -41,7 +41,7 @@ def test_a_recorded_human_drives_the_hil_scenario(tmp_path):
     ok = run.t <= rec.t[-1]
     # the human's speed is followed (the replay driver's drift correction holds the position
     # to about a metre against ticks that CARLA logged with up to 10 m/s^2 of noise)
-    np.testing.assert_allclose(run.nv[ok, 1], np.interp(run.t[ok], rec.t, rec.v), atol=0.3)
-    drift = run.nv[ok, 0] - np.interp(run.t[ok], rec.t, rec.s)
+    np.testing.assert_allclose(run.nv[0][ok, 1], np.interp(run.t[ok], rec.t, rec.v), atol=0.3)
+    drift = run.nv[0][ok, 0] - np.interp(run.t[ok], rec.t, rec.s)
     assert np.ptp(drift) < 1.5
-    assert set(run.to_json()["nv_status_counts"]) <= {"replay", "replay_end"}
+    assert set(run.to_json()["nvs"][0]["nv_status_counts"]) <= {"replay", "replay_end"}
