@@ -38,6 +38,7 @@ import numpy as np
 
 from .params import Scenario
 from .road import collides, lane_thresholds
+from .stopping import interior_speed_min
 
 
 @dataclass(frozen=True)
@@ -230,22 +231,14 @@ def _hermite(t: np.ndarray, x: np.ndarray, dx: np.ndarray, n: int) -> np.ndarray
 
 def min_speed_exact(t: np.ndarray, v: np.ndarray, a: np.ndarray, u: np.ndarray,
                     tau: float) -> float:
-    """The smallest speed over the log, inside every interval too: with the command u held over
-    [t_i, t_i+1], a(t) = u + (a_i - u) e^{-t/tau} and v(t) = v_i + u t + (a_i - u) tau
-    (1 - e^{-t/tau}); the interior minimum is where a(t) = 0, i.e. t* = tau ln((u - a_i) / u)
-    (only if a_i < 0 < u)."""
-    out = float(np.min(v))
-    h = np.diff(t)
-    vi, ai, ui = v[:-1], a[:-1], u[:-1]
-    m = (ai < 0) & (ui > 0)
-    if np.any(m):
-        ts = tau * np.log((ui[m] - ai[m]) / ui[m])
-        ok = ts < h[m]
-        ts = ts[ok]
-        vs = vi[m][ok] + ui[m][ok] * ts + (ai[m][ok] - ui[m][ok]) * tau * (1 - np.exp(-ts / tau))
-        if vs.size:
-            out = min(out, float(vs.min()))
-    return out
+    """The smallest speed over the log, inside every interval too: the logged speeds and, with
+    the command u held over [t_i, t_i+1], each interval's interior minimum
+    (:func:`stopping.interior_speed_min`)."""
+    t, v, a, u = (np.asarray(x, float) for x in (t, v, a, u))
+    if len(t) < 2:
+        return float(np.min(v))
+    inside = interior_speed_min(v[:-1], a[:-1], u[:-1], np.diff(t), tau)
+    return float(min(np.min(v), np.min(inside)))
 
 
 def safety_checks(scenario: Scenario, t: np.ndarray, ego: np.ndarray, nv: np.ndarray,

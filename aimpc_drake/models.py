@@ -6,6 +6,7 @@ Ego state x = [s, v, a, l, r_l], input u = [u_a, u_l]; NV state x = [s, v, a], i
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from pydrake.common.containers import namedview
@@ -85,3 +86,28 @@ class DiscreteModels:
 def accel_lag_factor(p: VehicleParams, dt: float) -> float:
     """e = exp(-dt/tau): a(i+1) = e a(i) + (1 - e) u(i) under a held command."""
     return float(np.exp(-dt / p.tau_s))
+
+
+@lru_cache(maxsize=16)
+def _lateral_step(p: VehicleParams, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """The lateral model's exact step of length h: (Ad (2, 2), Bd (2,)), read-only."""
+    A, B = ego_continuous(p)
+    Ad, Bd = zoh(A[3:5, 3:5], B[3:5, 1:2], h)
+    Bd = Bd[:, 0].copy()
+    Ad.setflags(write=False)
+    Bd.setflags(write=False)
+    return Ad, Bd
+
+
+def lateral_path(p: VehicleParams, l0: float, r0: float, cmd: float, h: float,
+                 n: int) -> np.ndarray:
+    """The ego's lateral position l at t = h, 2h, ..., nh under a held lane command ``cmd``
+    from (l0, r0) (exact ZOH steps), shape (n,): the one lateral roll-out of a held command
+    (the safe stop's lateral peak, the ramp-end clearance test)."""
+    Ad, Bd = _lateral_step(p, float(h))
+    x = np.array([l0, r0], float)
+    out = np.empty(int(n))
+    for i in range(int(n)):
+        x = Ad @ x + Bd * cmd
+        out[i] = x[0]
+    return out

@@ -19,7 +19,7 @@ method) pairs already there, so the study resumes where it stopped.  ``OUT/summa
 safe stop (statuses ``fallback_safe_stop``, ``bad_input``: the only steps that call
 ``AimpcController._safe_command``) and re-runs the rest.  That is exact for a change confined
 to the safe stop that leaves the MIQP's rows alone (e.g. the way-out planes of
-``policy.fallback.stop_rows`` bit for bit): until a run's first safe-stop step, both versions
+``stopping.stop_rows`` bit for bit): until a run's first safe-stop step, both versions
 of the code compute the same thing.  ``--verify K`` re-runs K of the reused runs (seeded) and fails unless
 every recorded field but the wall time is equal; the result is in ``OUT/verify.json``.
 

@@ -8,7 +8,7 @@ import pytest
 from aimpc_drake import simulate
 from aimpc_drake.formulations import imputation
 from aimpc_drake.params import load_scenario
-from aimpc_drake.policy.fallback import stop_rows
+from aimpc_drake.stopping import stop_rows
 from aimpc_drake.simulate import run_closed_loop
 from aimpc_drake.solvers import backends
 

@@ -101,6 +101,9 @@ def test_no_package_import_inside_a_function_and_no_private_cross_module_name(im
     ("aimpc_drake.formulations", "aimpc_drake.systems"),
     ("aimpc_drake.systems", "aimpc_drake.cli"),
     ("aimpc_drake.solvers", "aimpc_drake.diagram"),
+    ("aimpc_drake.formulations", "aimpc_drake.policy"),   # policy uses programs, not back
+    ("aimpc_drake.policy", "aimpc_drake.systems"),
+    ("aimpc_drake.stopping", "aimpc_drake.formulations"),
 ])
 def test_lower_layers_do_not_import_upper_ones(lower, upper, imports):
     bad = [(m, t) for m, deps in imports.items() if m.startswith(lower)
@@ -118,3 +121,19 @@ def test_one_module_per_backend_behind_the_registry(imports):
         assert {t for t, _, _ in imports[m]} <= {
             "aimpc_drake.solvers.backend_base", "aimpc_drake.solvers.bnb",
             "aimpc_drake.solvers.condense", "aimpc_drake.solvers.extract"}, m
+
+
+def test_the_fallback_ladder_is_pure_policy():
+    """The rules of the ladder live in policy/ and are called by the controller: the controller
+    holds no safe-stop arithmetic of its own."""
+    import inspect
+
+    from aimpc_drake.policy import fallback
+    from aimpc_drake.systems import ego_controller
+    for name in ("safe_command", "shifted_plan", "soft_gap_spacings", "unusable_reason",
+                 "nearest_nv", "commit_ahead", "ahead_in_band", "ramp_stop", "lateral_peak"):
+        assert callable(getattr(fallback, name)), name
+    src = inspect.getsource(ego_controller)
+    for gone in ("def _commit_ahead", "def _ahead_in_band", "def _lateral_peak",
+                 "def _shifted_if_feasible", "stopping_distance(", "ramp_stop_command("):
+        assert gone not in src, gone

@@ -166,7 +166,8 @@ def test_safety_checks_flag_what_they_should():
 
 # ------------------------------------------------------------------ the rows themselves
 def test_stop_rows_cover_the_stopping_distance_and_the_ramp_stop_keeps_the_limit():
-    from aimpc_drake.policy.fallback import (propagate, ramp_stop_command, stop_command,
+    from aimpc_drake.policy.fallback import ramp_stop_command
+    from aimpc_drake.stopping import (propagate, stop_command,
                                              stop_rows, stopping_distance)
     sc = load_scenario("A")
     veh, dt = sc.vehicle, sc.dt_s
@@ -199,7 +200,7 @@ def test_stop_rows_cover_the_stopping_distance_and_the_ramp_stop_keeps_the_limit
 
 def test_no_reverse_rows_are_sufficient():
     from aimpc_drake.formulations.joint_miqp import norev_breakpoints
-    from aimpc_drake.policy.fallback import propagate
+    from aimpc_drake.stopping import propagate
     veh, dt = load_scenario("A").vehicle, 0.4
     phi, T = norev_breakpoints(veh.tau_s, dt)
     rng = np.random.default_rng(7)
@@ -302,7 +303,7 @@ def test_safe_stop_ahead_in_band_keeps_the_way_out():
     # Returning to lane 0 (l < 0.5) 28 m before the end at 14 m/s: never clear, so it stops.
     u, lane = c._safe_command(np.array([65.0, 14.0, 0.0, 0.3, 0.0]), np.array([50.0, 12.0, 0.0]))
     assert lane == 0.0 and u < 0.0
-    from aimpc_drake.policy.fallback import stopping_distance
+    from aimpc_drake.stopping import stopping_distance
     assert 65.0 + stopping_distance(14.0, 0.0, veh, sc.dt_s) <= c.miqp.s_end
 
 
@@ -318,7 +319,7 @@ def test_safe_stop_ahead_commits_to_the_merge_when_that_clears_before_the_end(x_
     but a merge clears the acceleration lane before it: the safe stop commits to the merge (u_max, lane 1)
     instead of braking half in the NV's lane in front of it (the collision of sweep s0-951 and
     the lane-band intrusions of random-study scenarios 369 and 514)."""
-    from aimpc_drake.policy.fallback import propagate, stopping_distance
+    from aimpc_drake.stopping import propagate, stopping_distance
     sc = load_scenario("A")
     veh = sc.vehicle
     c = AimpcController.from_scenario(sc, method="aimpc", backend="bnb")
@@ -434,8 +435,8 @@ def test_stop_command_never_reverses_between_grid_points():
     """Near standstill with a < 0, the hard stop's held command u > 0 has its speed minimum
     inside the period (where a(t) = 0).  A 41-point grid misses it: at the state of random-study
     scenario 1783 (CA) at 6.8 s a grid-checked command lets v reach -4.9e-6 m/s."""
-    from aimpc_drake.policy import fallback
-    from aimpc_drake.policy.fallback import propagate, stop_command
+    from aimpc_drake import stopping as fallback
+    from aimpc_drake.stopping import propagate, stop_command
     sc = load_scenario("A")
     veh, dt = sc.vehicle, sc.dt_s
     rng = np.random.default_rng(3)

@@ -41,7 +41,7 @@ Constraints, with k = 1..N the predicted steps (all linear; binaries through big
 * valid cuts that keep the optimum: ``beta_k <= mu_k`` and ``rho_k <= rho_{k+1}``;
 * safety rows (issue 9, proofs in docs/safety.md): the ramp-end **way out**
   ``s(k) + c_v,i v(k) + c_a,i a(k) + f_i - M rho_k <= s_end - margin`` (k = 1..way_out_steps, the
-  planes of ``policy.fallback.stop_rows`` over-estimate the safe stop's distance); the **lane band
+  planes of ``stopping.stop_rows`` over-estimate the safe stop's distance); the **lane band
   between samples** ``maps_i . [l, r_l, u_l](p) - M mu <= l_in`` at 8 sub-steps of both periods
   next to each step (so the spacing rows hold wherever the body is in the NV's lane), with the
   sampled spacing raised by ``max|a_e - a_n| dt^2 / 8``; and **no reversing** inside a period
@@ -72,10 +72,10 @@ from typing import Literal
 import numpy as np
 from pydrake.solvers import MathematicalProgram
 
-from ..models import DiscreteModels, ego_continuous, zoh
+from ..models import DiscreteModels, ego_continuous, lateral_path, zoh
 from ..params import EgoMpcParams, RoadParams, VehicleParams
-from ..policy.fallback import propagate, stop_rows
 from ..road import lane_thresholds
+from ..stopping import propagate, stop_rows
 
 Mode = Literal["joint", "cv", "ca"]
 NV_U_REG = 1e-3  # [1/(m/s^2)^2] keeps the NV's predicted command unique when alpha_a = 0
@@ -339,7 +339,7 @@ class JointMiqp:
         # follower's speed (0: exactly the paper's rows, same variables, same coefficients).
         self.time_gap = float(ego_mpc.time_gap_s)
         self.s_end = road.ramp_end_m - 0.5 * vehicle.length_m  # ego centre limit before the end
-        # Ramp-end way out: planes over-estimating the safe stop's distance (policy.fallback).
+        # Ramp-end way out: planes over-estimating the safe stop's distance (aimpc_drake.stopping).
         self.stop_C, self.stop_f, _ = stop_rows(vehicle, dt)
         self.s_stop = self.s_end - ego_mpc.ramp_stop_margin_m
         # Lateral response inside a period: l(t_p + i h) = lat_maps[i] @ [l, r_l, u_l](p).
@@ -490,7 +490,7 @@ class JointMiqp:
             np.concatenate([xe[1:, 3], self.rho]))
         # Ramp-end way out (issue 9): at every step k the ego is not clear of the ramp, the safe
         # stop from x(k) must end before s_stop: s(k) + c_v v(k) + c_a a(k) + f <= s_stop for
-        # every plane (c_v, c_a, f) of policy.fallback.stop_rows, unless rho_k (M set per solve).
+        # every plane (c_v, c_a, f) of stopping.stop_rows, unless rho_k (M set per solve).
         K = len(self.stop_f)
         self.n_stop = K
         A_stop = np.zeros((N * K, 4 * N))
@@ -587,17 +587,13 @@ class JointMiqp:
         fully in the main lane (l >= l_clear) before its centre passes ``s_end`` (exact models
         on a 0.05 s grid, speed floored at 0; False if not clear within ``horizon_s``)."""
         h = 0.05
-        A, B = ego_continuous(self.vehicle)
-        Al, Bl = zoh(A[3:, 3:], B[3:, 1:], h)
-        x = np.array([l, r], float)
-        for i in range(1, int(round(horizon_s / h)) + 1):
-            x = Al @ x + Bl[:, 0] * lane
-            si = float(propagate(s, v, a, u, i * h, self.vehicle.tau_s)[0])
-            if si > self.s_end:
-                return False
-            if x[0] >= self.l_clear:
-                return True
-        return False
+        n = int(round(horizon_s / h))
+        lat = lateral_path(self.vehicle, l, r, lane, h, n)
+        pos = propagate(s, v, a, u, h * np.arange(1, n + 1), self.vehicle.tau_s)[0]
+        past = np.flatnonzero(pos > self.s_end)
+        clear = np.flatnonzero(lat >= self.l_clear)
+        # At each instant the end is checked first: clear only strictly before passing it.
+        return bool(clear.size) and (not past.size or clear[0] < past[0])
 
     def stop_ub(self) -> np.ndarray:
         """Upper bounds of the way-out rows: s_stop - f at steps 1..way_out_steps, inf after."""

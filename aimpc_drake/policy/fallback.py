@@ -1,151 +1,226 @@
-"""The safe stop as pure functions: stopping without reversing, the exact stopping distance of
-that policy, its linear over-estimate for the MIQP (the ramp-end "way out" rows) and the gentlest
-stop that still ends before the end of the acceleration lane.
+"""The fallback ladder as pure functions of the controller's program, the measured states and a
+solve's result (no Simulator, no LeafSystem; ``AimpcController`` reads its ports, solves, asks
+these rules and records what they chose).
 
-Longitudinal model (paper Section II-B): s' = v, v' = a, a' = (u - a) / tau, the command u held
-over each sampling period dt.  With u held from (s0, v0, a0), e(t) = 1 - exp(-t / tau):
+When a step's solve gives no usable point (:func:`unusable_reason`), the ladder is:
 
-    a(t) = u + (a0 - u) (1 - e(t)),  v(t) = v0 + u t + (a0 - u) tau e(t),
-    s(t) = s0 + v0 t + u t^2 / 2 + (a0 - u) tau (t - tau e(t)).
+1. ``shifted``: the previous plan shifted one step, if it is still feasible for the new state
+   (:func:`shifted_plan`: its inputs re-simulated from the measured states and every
+   constraint checked to 1e-6);
+2. ``soft_gap`` (only with ``ego_mpc.soft_gap_fallback`` and only after a *proven infeasible*
+   MIQP): the same MIQP with the gap of the next steps shrunk as little as works
+   (:func:`soft_gap_spacings` gives the candidates, the controller solves them in order);
+3. ``safe_stop`` (:func:`safe_command`): keep (or return to) the current lane, and
+   * in the target NV's lane (l > l_in) behind the NV, or with the NV unknown: brake as hard
+     as admissible without reversing;
+   * in its lane ahead of it: accelerate at the admissible maximum when that clears the
+     acceleration lane before its end (:func:`ahead_in_band`), else commit to the merge
+     (:func:`commit_ahead`) or stop before the ramp end;
+   * on the acceleration-lane side with lateral momentum that will still carry the body into
+     the NV's lane (:func:`lateral_peak`): as in the lane when the gap is closing;
+   * otherwise (no contact with the NV possible): the gentlest verified stop before the ramp
+     end (:func:`ramp_stop_command`; the MIQP's way-out rows guarantee one exists,
+     docs/safety.md).
 
-The plant does not clamp v, so "stop" means: bring v to 0 and keep it there, never below.
+The stopping physics these rules use is :mod:`aimpc_drake.stopping`.
 """
 
 from __future__ import annotations
 
-from functools import lru_cache
+import math
 
 import numpy as np
-from scipy.optimize import linprog
 
+from ..formulations.joint_miqp import JointMiqp, Plan
+from ..models import lateral_path
 from ..params import VehicleParams
+from ..stopping import min_speed_in_period, propagate, stop_command, stopping_distance
 
-STOP_MAX_STEPS = 60     # a stop from v_max at u_min takes < 8 s = 20 periods; bound the loop
-ROWS_V_BREAKS = (0.0, 2.0, 5.0, 8.0, 11.0, 14.0, 17.0, 20.0, 23.0, 26.0, 30.0, 36.0)  # [m/s]
-ROWS_GRID_DV = 0.25     # [m/s] grid on which the rows are fitted and checked
-ROWS_GRID_DA = 0.5      # [m/s^2]
-
-
-def propagate(s0, v0, a0, u, t, tau):
-    """(s, v, a) at time t after (s0, v0, a0) with u held (numpy-broadcast)."""
-    e = 1.0 - np.exp(-t / tau)
-    a = u + (a0 - u) * (1.0 - e)
-    v = v0 + u * t + (a0 - u) * tau * e
-    s = s0 + v0 * t + 0.5 * u * t * t + (a0 - u) * tau * (t - tau * e)
-    return s, v, a
+CMD_TOL = 1e-4  # [m/s^2] admissibility tolerance when vetting a solver's first command
+LATERAL_LOOKAHEAD_S = 3.0  # [s] safe stop: how far ahead lateral momentum is followed (the
+                           # lateral response settles in ~3 s at omega_n = 1.091 rad/s, zeta = 1)
+LATERAL_GRID_S = 0.05      # [s] grid on which the lateral peak is found
+SOFT_GAP_STEPS = 3  # softened fallback: the gap may shrink in the first 3 steps (1.2 s) only
+SOFT_GAP_LEVELS = (0.75, 0.5, 0.25, 0.0)  # fraction of the gap kept at step 1, tried in order
 
 
-def min_speed_in_period(v0, a0, u, dt: float, tau: float):
-    """The exact smallest speed over [0, dt] with u held from (v0, a0) (numpy-broadcast): the
-    ends, and the interior minimum where a(t) = u + (a0 - u) e^{-t/tau} = 0, which exists only
-    if a0 < 0 < u, at t* = tau ln((u - a0) / u).  (A grid of 41 points missed the interior
-    minimum by up to ~3e-5 m/s: a safe stop at standstill reversed at -4.9e-6 m/s.)"""
-    v0, a0, u = np.broadcast_arrays(*(np.asarray(x, float) for x in (v0, a0, u)))
-    v_end = v0 + u * dt + (a0 - u) * tau * (1.0 - np.exp(-dt / tau))
-    out = np.minimum(v0, v_end)
-    m = (a0 < 0.0) & (u > 0.0)
-    if np.any(m):
-        ts = np.full(v0.shape, np.inf)
-        ts[m] = tau * np.log((u[m] - a0[m]) / u[m])
-        ok = m & (ts < dt)
-        tsk = np.where(ok, ts, 0.0)
-        vs = v0 + u * tsk + (a0 - u) * tau * (1.0 - np.exp(-tsk / tau))
-        out = np.where(ok, np.minimum(out, vs), out)
-    return out if out.ndim else float(out)
+def unusable_reason(miqp: JointMiqp, x: np.ndarray, x_ego: np.ndarray) -> str:
+    """Why a "successful" solver point ``x`` cannot be applied ("" if it can): a finite point
+    whose first command is admissible at the measured speed and a lane command in {0, 1}."""
+    if not np.all(np.isfinite(x)):
+        return "solver returned a non-finite point"
+    plan = miqp.unpack(x, 0.0)
+    u_a, u_l = plan.ego_inputs[0]
+    veh = miqp.vehicle
+    if not (veh.u_min_m_s2 - CMD_TOL <= u_a <= veh.u_max(float(x_ego[1])) + CMD_TOL):
+        return f"solver's first command u_a = {u_a:.4g} is not admissible"
+    if min(abs(u_l), abs(u_l - 1.0)) > 1e-6:
+        return f"solver's lane command {u_l:.4g} is not 0 or 1"
+    return ""
 
 
-def stop_command(v0, a0, veh: VehicleParams, dt: float):
-    """The hardest admissible held command (>= u_min, <= u_max(v0)) that keeps the speed >= 0 over
-    the next period and after it (v + a tau >= 0 at the period's end: the next command can hold
-    the car at rest): u_min while far from standstill, then just enough to stop at v = 0.
-    Vectorised over arrays v0, a0 (v(t) is increasing in u, so bisection is exact)."""
-    v0 = np.asarray(v0, float)
-    a0 = np.asarray(a0, float)
-    tau = veh.tau_s
-    ed = np.exp(-dt / tau)
-
-    def vmin(u, v0, a0):
-        v_end = v0 + u * dt + (a0 - u) * tau * (1.0 - ed)
-        a_dt = u + (a0 - u) * ed
-        return np.minimum(min_speed_in_period(v0, a0, u, dt, tau), v_end + a_dt * tau)
-
-    lo = np.full(v0.shape, veh.u_min_m_s2)
-    hi = np.maximum(veh.u_min_m_s2, np.minimum(veh.m1_1_s * np.maximum(v0, 0) + veh.b1_m_s2,
-                                               veh.m2_1_s * np.maximum(v0, 0) + veh.b2_m_s2))
-    out = lo.copy()
-    need = vmin(lo, v0, a0) < 0.0  # u_min would reverse: bisect on these only
-    if np.any(need):
-        vn, an, a, b = v0[need], a0[need], lo[need], hi[need]
-        bad_hi = vmin(b, vn, an) < 0.0
-        for _ in range(30):
-            mid = 0.5 * (a + b)
-            good = vmin(mid, vn, an) >= 0.0
-            b = np.where(good, mid, b)
-            a = np.where(good, a, mid)
-        out[need] = np.where(bad_hi, hi[need], b)
-    return out if out.ndim else float(out)
-
-
-def stopping_distance(v0, a0, veh: VehicleParams, dt: float):
-    """Distance travelled until standstill under `stop_command` applied every period (exact
-    model), from speed v0 >= 0 and acceleration a0 (vectorised)."""
-    v = np.array(v0, float, ndmin=1)
-    a = np.array(a0, float, ndmin=1)
-    s = np.zeros_like(v)
-    for _ in range(STOP_MAX_STEPS):
-        moving = v > 1e-6  # at rest (the last command left v + a tau >= 0, a -> 0)
-        if not np.any(moving):
-            break
-        u = np.asarray(stop_command(v, a, veh, dt))
-        s2, v2, a2 = propagate(s, v, a, u, dt, veh.tau_s)
-        s, v, a = (np.where(moving, s2, s), np.where(moving, v2, v), np.where(moving, a2, a))
-    return s if np.ndim(v0) else float(s[0])
+def shifted_plan(miqp: JointMiqp, prev: Plan | None, x_ego, x_nv) -> Plan | None:
+    """Rung 1: the previous plan's inputs shifted one step and re-simulated from the measured
+    states (``x_nv`` (K, 3)); returned only if every constraint of the (already updated)
+    program holds to 1e-6."""
+    if prev is None or not (np.all(np.isfinite(x_ego)) and np.all(np.isfinite(x_nv))):
+        return None
+    m, N, K = miqp, miqp.N, miqp.K
+    x_nv = np.asarray(x_nv, float).reshape(K, 3)
+    x = m.shifted_guess(prev)
+    plan = m.unpack(x, prev.t0 + m.dt)
+    xe = np.empty_like(plan.ego_states)
+    xe[0] = x_ego
+    for k in range(N):
+        xe[k + 1] = m.models.Ad @ xe[k] + m.models.Bd @ plan.ego_inputs[k]
+    xn = np.empty_like(np.asarray(plan.nv_states, float))
+    un = np.asarray(plan.nv_inputs, float).reshape(K, -1)
+    for i in range(K):
+        xn[i, 0] = x_nv[i]
+        if m.mode == "joint":
+            for k in range(N):
+                xn[i, k + 1] = m.models.Ad_nv @ xn[i, k] + m.models.Bd_nv[:, 0] * un[i, k]
+        else:
+            xn[i, 1:] = m.extrapolate(x_nv[i], m.mode)
+    x[m._slices["xe"]] = xe.T.reshape(-1)
+    m.set_nv_states(x, xn)
+    prog = m.prog
+    if not prog.CheckSatisfied(prog.GetAllConstraints(), x, 1e-6):
+        return None
+    return m.unpack(x, plan.t0)
 
 
-@lru_cache(maxsize=16)
-def stop_rows(veh: VehicleParams, dt: float) -> tuple[np.ndarray, np.ndarray, float]:
-    """Planes (c_v, c_a, f), one per speed segment of ``ROWS_V_BREAKS``, whose maximum
-    over-estimates `stopping_distance` on v in [0, v_max], a in [u_min, max(b1, b2)]:
+def soft_gap_spacings(miqp: JointMiqp) -> list[tuple[float, np.ndarray]]:
+    """Rung 2's candidates, in the order tried: for theta in ``SOFT_GAP_LEVELS`` the spacing at
+    step k = 1..N is L + gap min(1, theta + (1 - theta) k / (SOFT_GAP_STEPS + 1)): a fraction
+    theta of the gap is kept at the next step and the full gap is back from step 4 on.  The
+    bodies never touch (spacing >= L).  After a wrong prediction the gap cannot be regained
+    within a step or two, which is what makes the MIQP infeasible."""
+    L, gap = miqp.vehicle.length_m, miqp.p.gap_m
+    k = np.arange(1, miqp.N + 1)
+    return [(theta, L + gap * np.minimum(1.0, theta + (1 - theta) * k / (SOFT_GAP_STEPS + 1)))
+            for theta in SOFT_GAP_LEVELS]
 
-        D(v, a) <= max_i (c_v[i] v + c_a[i] a + f[i]),
 
-    so the MIQP rows  s + c_v[i] v + c_a[i] a + f[i] <= s_end  (all i) imply that the safe stop
-    from (s, v, a) ends before s_end.  D is non-decreasing in v and in a, so on a grid cell
-    [v_j, v_j+1] x [a_m, a_m+1] it is at most D(v_j+1, a_m+1); a plane with c_v, c_a >= 0 is at
-    least its value at (v_j, a_m) there.  Each segment's plane is the LP-tightest one with
-    plane(v_j, a_m) >= D(v_j+1, a_m+1) on every cell of the segment: a bound that holds on the
-    whole box, not only on the grid (for the running maximum of D, which is >= D).  Returns (C (K, 2), f (K,), slack), slack the largest
-    over-estimate at the grid points [m] (the rows' conservatism)."""
-    vmax = veh.v_max_m_s
-    a_hi = max(veh.b1_m_s2, veh.b2_m_s2)
-    vg = np.linspace(0.0, vmax, int(round(vmax / ROWS_GRID_DV)) + 1)
-    ag = np.linspace(veh.u_min_m_s2, a_hi, int(np.ceil((a_hi - veh.u_min_m_s2) / ROWS_GRID_DA)) + 1)
-    V, A = np.meshgrid(vg, ag, indexing="ij")
-    D = stopping_distance(V.ravel(), A.ravel(), veh, dt).reshape(V.shape)
-    # D is non-decreasing in v and a except near standstill with a < 0 (v + a tau < 0: a car
-    # that reverses whatever it does, < 1 m); the running maximum over both axes is a monotone
-    # upper bound of D, and the planes bound that.
-    D = np.maximum.accumulate(np.maximum.accumulate(D, axis=0), axis=1)
-    breaks = [b for b in ROWS_V_BREAKS if b < vmax] + [vmax]
-    C, f = [], []
-    Vc, Ac, Dc = V[:-1, :-1], A[:-1, :-1], D[1:, 1:]  # cell corners and cell maxima
-    for v_lo, v_hi in zip(breaks[:-1], breaks[1:]):
-        m = (Vc >= v_lo - 1e-9) & (Vc < v_hi - 1e-9)
-        pv, pa, pd = Vc[m], Ac[m], Dc[m]
-        res = linprog(c=[pv.sum(), pa.sum(), float(pv.size)],
-                      A_ub=-np.column_stack([pv, pa, np.ones_like(pv)]), b_ub=-pd,
-                      bounds=[(0, None), (0, None), (None, None)], method="highs")
-        if res.status != 0:
-            raise RuntimeError(f"stop_rows: LP failed on [{v_lo}, {v_hi}] m/s: {res.message}")
-        C.append(res.x[:2])
-        f.append(res.x[2])
-    C, f = np.array(C), np.array(f)
-    plane = (C[:, 0][:, None] * V.ravel() + C[:, 1][:, None] * A.ravel() + f[:, None]).max(0)
-    if not np.all(plane >= D.ravel() - 1e-9):
-        raise RuntimeError("stop_rows: the planes do not cover the stopping distance")
-    C.setflags(write=False)  # shared by the lru_cache: a pure cache only if nobody mutates it
-    f.setflags(write=False)
-    return C, f, float((plane - D.ravel()).max())
+def nearest_nv(x_ego: np.ndarray, x_nv: np.ndarray | None, nv_lanes, target_lane: int
+               ) -> np.ndarray | None:
+    """The NV the safe stop reacts to: the target-lane NV nearest to the ego along the road
+    (None if any target-lane NV is unknown; the left lane is never entered).  Without a
+    target-lane NV, a stand-in far behind (nothing to brake for)."""
+    if x_nv is None:
+        return None
+    right = [i for i, lane in enumerate(nv_lanes) if lane == target_lane]
+    if not right:
+        return np.array([float(x_ego[0]) - 1e6, 0.0, 0.0])
+    xs = np.asarray(x_nv, float)[right]
+    if not np.all(np.isfinite(xs)):
+        return None
+    return xs[int(np.argmin(np.abs(xs[:, 0] - float(x_ego[0]))))]
+
+
+def lateral_peak(vehicle: VehicleParams, l0: float, r0: float, cmd: float) -> float:
+    """Largest l over the next ``LATERAL_LOOKAHEAD_S`` under a held lane command (exact lateral
+    model on a ``LATERAL_GRID_S`` grid)."""
+    n = int(round(LATERAL_LOOKAHEAD_S / LATERAL_GRID_S))
+    return max(float(l0), float(lateral_path(vehicle, l0, r0, cmd, LATERAL_GRID_S, n).max()))
+
+
+def hard_stop(vehicle: VehicleParams, dt: float, v0: float, a0: float) -> float:
+    """The hardest admissible held command that never reverses (:func:`stopping.stop_command`)."""
+    return float(stop_command(v0, a0, vehicle, dt))
+
+
+def ramp_stop(miqp: JointMiqp, s: float, v: float, a: float, lane: float,
+              hard: float) -> tuple[float, float]:
+    """Stop before the ramp end, gently if a verified gentle stop exists
+    (:func:`ramp_stop_command`), with the MIQP's margin if possible, else at the end itself,
+    else the hard stop."""
+    for limit in (miqp.s_stop, miqp.s_end):
+        u, kept = ramp_stop_command(s, v, a, limit, miqp.vehicle, miqp.dt)
+        if kept:
+            return (u, lane)
+    return (hard, lane)
+
+
+def commit_ahead(miqp: JointMiqp, x_ego, s_n: float) -> tuple[float, float] | None:
+    """Commit to the merge ahead of the NV: (u_max, lane command 1), if the ego's body is
+    wholly ahead of the NV's (s - s_n > L) and, so held, the ego is clear of the acceleration
+    lane before its front reaches the end (exact models); else None.  Holding it keeps this
+    true at the next step: a smaller u (u_max falls with v) only reaches the end later, and the
+    lateral motion does not depend on u."""
+    s, v, a, l, r = (float(x) for x in x_ego[:5])
+    u = miqp.vehicle.u_max(v)
+    if s - s_n > miqp.vehicle.length_m and miqp.clear_before_end(s, v, a, l, r, 1.0, u):
+        return (u, 1.0)
+    return None
+
+
+def ahead_in_band(miqp: JointMiqp, x_ego, lane: float, hard: float,
+                  s_n: float) -> tuple[float, float]:
+    """Ahead of the NV with the body in (or entering) its lane: speed away (braking would close
+    the gap) -- but only if the ego is then clear of the acceleration lane before its front
+    reaches the end (exact lateral model, the lane command held, the admissible maximum held),
+    or if after one period of it the hard stop still ends before the end, or if committing to
+    the merge (lane command 1) clears before the end; otherwise the ramp end comes first: the
+    verified ramp stop (speeding away into the ramp end after a timed-out solve is what this
+    rule prevents)."""
+    veh = miqp.vehicle
+    s, v, a, l, r = (float(x) for x in x_ego[:5])
+    u = veh.u_max(v)
+    if l >= miqp.l_clear and lane == 1.0:
+        # Already clear of the acceleration lane: no ramp end to stop for (a hard stop here
+        # would put a merged ego in front of a faster NV).
+        return (u, lane)
+    if miqp.clear_before_end(s, v, a, l, r, lane, u):
+        return (u, lane)
+    # Or: after one period at u the hard stop still ends before the end (the way out is
+    # kept for the next step, which decides again).
+    s1, v1, a1 = propagate(s, v, a, u, miqp.dt, veh.tau_s)
+    if s1 + stopping_distance(max(float(v1), 0.0), float(a1), veh, miqp.dt) <= miqp.s_stop:
+        return (u, lane)
+    # Or: commit to the merge ahead (lane command 1).  Returning (l < 0.5) while no stop before
+    # the end is left means braking for the ramp end half in the NV's lane, in front of it.
+    commit = commit_ahead(miqp, x_ego, s_n) if lane == 0.0 else None
+    if commit is not None:
+        return commit
+    return ramp_stop(miqp, s, v, a, lane, hard)
+
+
+def safe_command(miqp: JointMiqp, x_ego: np.ndarray, x_nv: np.ndarray | None = None
+                 ) -> tuple[float, float]:
+    """Rung 3, the safe stop (module docstring): ``x_nv`` is the NV it reacts to
+    (:func:`nearest_nv`; None or non-finite: unknown)."""
+    veh = miqp.vehicle
+    if not np.all(np.isfinite(x_ego[:4])):
+        # Own state unknown: brake at u_min (the safest guess while moving).
+        return (veh.u_min_m_s2, float(1 if np.isfinite(x_ego[3]) and x_ego[3] > 0.5 else 0))
+    s, v, a, l = (float(x) for x in x_ego[:4])
+    lane = float(1 if l > 0.5 else 0)
+    hard = hard_stop(veh, miqp.dt, v, a)
+    nv_known = x_nv is not None and np.all(np.isfinite(x_nv))
+    if l > miqp.l_in:
+        if nv_known and s > float(x_nv[0]):
+            return ahead_in_band(miqp, x_ego, lane, hard, float(x_nv[0]))
+        return (hard, lane)
+    # Lateral momentum: a car on the acceleration-lane side but moving left can still put its
+    # body into the NV's lane before the return command takes effect.  Then, if the gap to the
+    # NV is closing, act as in its lane; if the NV is pulling away, the gentle stop below.
+    entering = (not math.isfinite(float(x_ego[4]))
+                or lateral_peak(veh, l, float(x_ego[4]), lane) > miqp.l_in)
+    if entering:
+        if not nv_known:
+            return (hard, lane)
+        s_n, v_n = float(x_nv[0]), float(x_nv[1])
+        if s <= s_n and v > v_n:   # behind and closing: brake hard
+            return (hard, lane)
+        if s > s_n and v_n > v:    # ahead and the NV closing from behind: speed away
+            return ahead_in_band(miqp, x_ego, lane, hard, s_n)
+        if s > s_n:                # ahead of a slower NV: braking would still close the gap
+            commit = commit_ahead(miqp, x_ego, s_n)
+            if commit is not None:
+                return commit
+    # Acceleration-lane side: no contact with the NV possible; stop before the ramp end.
+    return ramp_stop(miqp, s, v, a, lane, hard)
 
 
 def ramp_stop_command(s: float, v: float, a: float, s_limit: float, veh: VehicleParams,

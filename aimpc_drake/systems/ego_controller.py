@@ -13,28 +13,9 @@ use no weights.
 
 Fallback ladder when a step's solve gives no usable point (infeasible, error, an exception, no
 result at all, time limit without incumbent, or a "successful" point whose first command is not
-finite or not admissible):
-  1. ``shifted``: the previous plan shifted one step, if it is still feasible for the new state
-     (its inputs re-simulated from the measured states and every constraint checked to 1e-6);
-  1b. ``soft_gap`` (only with ``ego_mpc.soft_gap_fallback``, off by default, and only after a
-     *proven infeasible* MIQP): the same MIQP with the gap of the next 3 steps shrunk as little
-     as works (``_soft_gap_plan``); the bodies still never touch;
-  2. ``safe_stop``: keep (or return to) the current lane (the nearest of 0/1 to l), and
-     * if the ego's body is in the NV's lane (l > l_in) and it is behind the NV, or the NV's
-       state is unknown: brake as hard as admissible without reversing;
-     * if it is in the NV's lane ahead of the NV: accelerate at the admissible maximum (braking in
-       front of the NV is what would close the gap); once clear of the acceleration lane there
-       is no ramp end to stop for, so always;
-     * if it is on the acceleration-lane side (l <= l_in) but its lateral momentum will still
-       carry its body into the NV's lane under that command (the peak of l over the next 3 s,
-       exact lateral model): as in the NV's lane when the gap is closing (behind and faster, or
-       ahead and slower), or when the NV is unknown; otherwise as below;
-     * if it is on the acceleration-lane side (l <= l_in, so it cannot touch the NV): brake just
-       enough to stop before the end of the acceleration lane (20 % margin on the deceleration,
-       the lag's distance v tau and 2 m off the distance; never accelerate), instead of an
-       emergency stop that only adds jerk -- verified by `policy.fallback.ramp_stop_command`:
-       if that gentle command would leave no stop before the end (exact model), the gentlest
-       one that does (the MIQP's way-out rows guarantee one exists, docs/safety.md).
+finite or not admissible): the pure rules of :mod:`aimpc_drake.policy.fallback` (shifted plan,
+optional soft gap, safe stop); this system reads its ports, conditions the inputs, solves, asks
+the ladder and records what it chose.
 Non-finite inputs: a non-finite NV observation with a previous plan is replaced by the NV state that
 plan predicted for now (status ``predicted_nv``, the ladder as above on that stand-in; a safe stop
 is still reported as ``fallback_safe_stop``), for at most ``MAX_PREDICTED_STEPS`` steps in a row;
@@ -60,25 +41,18 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from ..faults import OBS_KINDS, SOLVER_KINDS, FaultInjector
 from ..formulations.joint_miqp import JointMiqp, MiqpUpdate, Plan
 from ..methods import fixed_weights, method_weights, nv_prediction, parse_method
-from ..models import ego_continuous, zoh
 from ..params import EgoMpcParams, FaultParams, RoadParams, Scenario, VehicleParams
-from ..policy.fallback import propagate, ramp_stop_command, stop_command, stopping_distance
+from ..policy import fallback
 from ..policy.references import first_reference
 from ..solvers import BACKENDS, solve
 from ..solvers.faulty import faulty_solve
 from ..solvers.merge_bnb import StructuredMergeBnb
 from ._naming import default_name
 
-CMD_TOL = 1e-4  # [m/s^2] admissibility tolerance when vetting a solver's first command
 MAX_PREDICTED_STEPS = 3  # dead reckoning on the plan's NV prediction for at most 1.2 s
-LATERAL_LOOKAHEAD_S = 3.0  # [s] safe stop: how far ahead lateral momentum is followed (the
-                           # lateral response settles in ~3 s at omega_n = 1.091 rad/s, zeta = 1)
-LATERAL_GRID_S = 0.05      # [s] grid on which the lateral peak is found
 
 STATUS_NAMES = ("optimal", "time_limit_incumbent", "fallback_shifted", "fallback_safe_stop",
                 "bad_input", "predicted_nv", "fallback_soft_gap")
-SOFT_GAP_STEPS = 3  # softened fallback: the gap may shrink in the first 3 steps (1.2 s) only
-SOFT_GAP_LEVELS = (0.75, 0.5, 0.25, 0.0)  # fraction of the gap kept at step 1, tried in order
 STATUS_CODES = {name: i for i, name in enumerate(STATUS_NAMES)}
 #: Named view of the ``solver_stats`` output (and its log): ``SolverStats(v).solve_time_s``.
 SolverStats = namedview("SolverStats", ("status_code", "solve_time_s", "nodes", "cost",
@@ -87,7 +61,30 @@ SolverStats = namedview("SolverStats", ("status_code", "solve_time_s", "nodes", 
 
 @dataclass(frozen=True)
 class StepRecord:
-    """What one controller step did."""
+    """What one controller step did (the ``step_record`` output; ``ClosedLoop.step_records``).
+
+    Attributes:
+        t: the step's time t_k [s].
+        status: what the step applied, one of ``STATUS_NAMES``: ``optimal`` (the MIQP's proven
+            optimum), ``time_limit_incumbent`` (the best admissible point at the time limit),
+            ``fallback_shifted`` / ``fallback_soft_gap`` / ``fallback_safe_stop`` (the ladder's
+            rungs, :mod:`aimpc_drake.policy.fallback`), ``bad_input`` (a non-finite input: safe
+            stop), ``predicted_nv`` (solved on the previous plan's NV prediction in place of a
+            missing observation).
+        backend: the solver backend that ran (``"none"`` when nothing was solved).
+        solver_status: the seam's status of the step's solve (``solvers.result.STATUSES``), or
+            ``not_solved``, ``exception``, ``no_result``, ``unusable_point``.
+        solve_time_s: the solve's wall time [s] (0 when nothing was solved).
+        nodes: branch-and-bound nodes of the solve.
+        cost: the MIQP's optimal cost (NaN unless the solve's point was applied).
+        command: the applied command (u_a [m/s^2], u_l lane command 0/1), held until t_k + dt.
+        detail: notes, ``"; "``-joined: fallback reasons, the solver's own detail.
+        faults: fault kinds injected at this step (:mod:`aimpc_drake.faults`).
+        miqp_update: what the step's MIQP was set to (:class:`MiqpUpdate`; None: not solved);
+            ``miqp_update.inputs()`` re-solves the same instance elsewhere.
+        nv_plan: the NV states [s, v, a] the applied plan predicts at t, t + dt, ..., t + N dt,
+            per NV: (K, N+1, 3) as nested tuples; () when no plan was applied.
+    """
 
     t: float
     status: str
@@ -98,10 +95,8 @@ class StepRecord:
     cost: float
     command: tuple[float, float]
     detail: str = ""
-    faults: tuple[str, ...] = ()   # fault kinds injected at this step (aimpc_drake.faults)
-    miqp_update: MiqpUpdate | None = None  # what the step's MIQP was set to (None: not solved)
-    # The NV states [s, v, a] the applied plan predicts at t, t + dt, ..., t + N dt ((N+1, 3)
-    # as nested tuples); () when no plan was applied (safe stop, bad input).
+    faults: tuple[str, ...] = ()
+    miqp_update: MiqpUpdate | None = None
     nv_plan: tuple = ()
 
     def __deepcopy__(self, memo):
@@ -189,10 +184,6 @@ class AimpcController(LeafSystem):
         self.nv_lanes, self.nv_leaders = tuple(self.miqp.nv_lanes), tuple(self.miqp.nv_leaders)
         self._priority = self.miqp.branch_priority()
         self._merge_bnb = StructuredMergeBnb(self.miqp)  # handed to the seam per solve
-        A, B = ego_continuous(vehicle)
-        lat_A, lat_B = zoh(A[3:5, 3:5], B[3:5, 1:2], LATERAL_GRID_S)
-        self._lat_A, self._lat_B = lat_A, lat_B[:, 0]
-        self._lat_steps = int(round(LATERAL_LOOKAHEAD_S / LATERAL_GRID_S))
         N = self.N = ego_mpc.N
         dt = ego_mpc.dt_s
 
@@ -260,140 +251,10 @@ class AimpcController(LeafSystem):
         """The NV arguments of ``JointMiqp.update``: (K, 3), (K, 3), (K,)."""
         return dict(x_nv=x_nv, alpha=alpha, nv_s_ref0=np.asarray(nv_s_ref0, float))
 
-    def _nearest_nv(self, x_ego: np.ndarray, x_nv: np.ndarray | None) -> np.ndarray | None:
-        """The NV the safe stop reacts to: the right-lane NV nearest to the ego along the road
-        (None if any right-lane NV is unknown; the left lane is never entered).  Without a
-        right-lane NV, a stand-in far behind (nothing to brake for)."""
-        if x_nv is None:
-            return None
-        right = [i for i, lane in enumerate(self.nv_lanes) if lane == self.road.nv_lane]
-        if not right:
-            return np.array([float(x_ego[0]) - 1e6, 0.0, 0.0])
-        xs = np.asarray(x_nv, float)[right]
-        if not np.all(np.isfinite(xs)):
-            return None
-        return xs[int(np.argmin(np.abs(xs[:, 0] - float(x_ego[0]))))]
-
     def _safe_command(self, x_ego: np.ndarray, x_nv: np.ndarray | None = None
                       ) -> tuple[float, float]:
-        """The last rung of the fallback ladder (see the module docstring)."""
-        veh = self.vehicle
-        if not np.all(np.isfinite(x_ego[:4])):
-            # Own state unknown: brake at u_min (the safest guess while moving).
-            return (veh.u_min_m_s2, float(1 if np.isfinite(x_ego[3]) and x_ego[3] > 0.5 else 0))
-        s, v, a, l = (float(x) for x in x_ego[:4])
-        lane = float(1 if l > 0.5 else 0)
-        hard_stop = self._stop_command(v, a)
-        nv_known = x_nv is not None and np.all(np.isfinite(x_nv))
-        if l > self.miqp.l_in:
-            if nv_known and s > float(x_nv[0]):
-                return self._ahead_in_band(x_ego, lane, hard_stop, float(x_nv[0]))
-            return (hard_stop, lane)
-        # Lateral momentum: a car on the acceleration-lane side but moving left can still put its
-        # body into the NV's lane before the return command takes effect.  Then, if the gap to
-        # the NV is closing, act as in its lane; if the NV is pulling away, the gentle stop below.
-        entering = (not math.isfinite(float(x_ego[4]))
-                    or self._lateral_peak(l, float(x_ego[4]), lane) > self.miqp.l_in)
-        if entering:
-            if not nv_known:
-                return (hard_stop, lane)
-            s_n, v_n = float(x_nv[0]), float(x_nv[1])
-            if s <= s_n and v > v_n:   # behind and closing: brake hard
-                return (hard_stop, lane)
-            if s > s_n and v_n > v:    # ahead and the NV closing from behind: speed away
-                return self._ahead_in_band(x_ego, lane, hard_stop, s_n)
-            if s > s_n:                # ahead of a slower NV: braking would still close the gap
-                commit = self._commit_ahead(x_ego, s_n)
-                if commit is not None:
-                    return commit
-        # Acceleration-lane side: no contact with the NV possible; stop before the ramp end.
-        return self._ramp_stop(s, v, a, lane, hard_stop)
-
-    def _ramp_stop(self, s: float, v: float, a: float, lane: float,
-                   hard_stop: float) -> tuple[float, float]:
-        """Stop before the ramp end, gently if a verified gentle stop exists
-        (policy.fallback.ramp_stop_command), with the MIQP's margin if possible, else at the end
-        itself, else the hard stop."""
-        for limit in (self.miqp.s_stop, self.miqp.s_end):
-            u, kept = ramp_stop_command(s, v, a, limit, self.vehicle, self.ego_mpc.dt_s)
-            if kept:
-                return (u, lane)
-        return (hard_stop, lane)
-
-    def _commit_ahead(self, x_ego, s_n: float) -> tuple[float, float] | None:
-        """Commit to the merge ahead of the NV: (u_max, lane command 1), if the ego's body is
-        wholly ahead of the NV's (s - s_n > L) and, so held, the ego is clear of the
-        acceleration lane before its front reaches the end (exact models); else None.  Holding
-        it keeps this true at the next step: a smaller u (u_max falls with v) only reaches the
-        end later, and the lateral motion does not depend on u."""
-        s, v, a, l, r = (float(x) for x in x_ego[:5])
-        u = self.vehicle.u_max(v)
-        if s - s_n > self.vehicle.length_m and self.miqp.clear_before_end(s, v, a, l, r, 1.0, u):
-            return (u, 1.0)
-        return None
-
-    def _ahead_in_band(self, x_ego, lane: float, hard_stop: float,
-                       s_n: float) -> tuple[float, float]:
-        """Ahead of the NV with the body in (or entering) its lane: speed away (braking would
-        close the gap) -- but only if the ego is then clear of the acceleration lane before its
-        front reaches the end (exact lateral model, the lane command held, the admissible
-        maximum held), or if after one period of it the hard stop still ends before the end, or
-        if committing to the merge (lane command 1) clears before the end; otherwise the ramp
-        end comes first: the verified ramp stop (issue 9: a safe stop after a timed-out solve
-        ran off the end at 24.7 m/s accelerating here)."""
-        veh = self.vehicle
-        s, v, a, l, r = (float(x) for x in x_ego[:5])
-        u = veh.u_max(v)
-        if l >= self.miqp.l_clear and lane == 1.0:
-            # Already clear of the acceleration lane: no ramp end to stop for (a hard stop here
-            # put a merged ego in front of a faster NV: a rear-end collision in the time-gap
-            # study, scenario 7 at time_gap_s = 0.3).
-            return (u, lane)
-        if self.miqp.clear_before_end(s, v, a, l, r, lane, u):
-            return (u, lane)
-        # Or: after one period at u the hard stop still ends before the end (the way out is
-        # kept for the next step, which decides again).
-        s1, v1, a1 = propagate(s, v, a, u, self.ego_mpc.dt_s, veh.tau_s)
-        if s1 + stopping_distance(max(float(v1), 0.0), float(a1), veh,
-                                  self.ego_mpc.dt_s) <= self.miqp.s_stop:
-            return (u, lane)
-        # Or: commit to the merge ahead (lane command 1).  Returning (l < 0.5) while no stop
-        # before the end is left meant braking for the ramp end half in the NV's lane, in front
-        # of it: the NV rear-ended the ego (sweep s0-951) or its bumper overlapped the ego's
-        # body (random study 369, 514).
-        commit = self._commit_ahead(x_ego, s_n) if lane == 0.0 else None
-        if commit is not None:
-            return commit
-        return self._ramp_stop(s, v, a, lane, hard_stop)
-
-    def _lateral_peak(self, l0: float, r0: float, cmd: float) -> float:
-        """Largest l over the next ``LATERAL_LOOKAHEAD_S`` under a held lane command, from the
-        exact lateral model on a 0.05 s grid."""
-        x = np.array([l0, r0])
-        peak = l0
-        for _ in range(self._lat_steps):
-            x = self._lat_A @ x + self._lat_B * cmd
-            peak = max(peak, float(x[0]))
-        return peak
-
-    def _stop_command(self, v0: float, a0: float) -> float:
-        """The hardest admissible held command that never reverses (policy.fallback)."""
-        return float(stop_command(v0, a0, self.vehicle, self.ego_mpc.dt_s))
-
-    def _usable(self, res, x_ego) -> str:
-        """Why a "successful" result cannot be applied ("" if it can): a finite point whose first
-        command is admissible at the measured speed and a lane command in {0, 1}."""
-        x = res.get_x_val()
-        if not np.all(np.isfinite(x)):
-            return "solver returned a non-finite point"
-        plan = self.miqp.unpack(x, 0.0)
-        u_a, u_l = plan.ego_inputs[0]
-        veh = self.vehicle
-        if not (veh.u_min_m_s2 - CMD_TOL <= u_a <= veh.u_max(float(x_ego[1])) + CMD_TOL):
-            return f"solver's first command u_a = {u_a:.4g} is not admissible"
-        if min(abs(u_l), abs(u_l - 1.0)) > 1e-6:
-            return f"solver's lane command {u_l:.4g} is not 0 or 1"
-        return ""
+        """The safe stop (``policy.fallback.safe_command``) against NV state ``x_nv``."""
+        return fallback.safe_command(self.miqp, x_ego, x_nv)
 
     def _obs_flags(self, context) -> np.ndarray:
         """Observation-fault flags on the ``obs_faults`` port at this step, (K, kinds) bool
@@ -402,51 +263,13 @@ class AimpcController(LeafSystem):
             return np.zeros((self.K, len(OBS_KINDS)), bool)
         return np.asarray(self._obs_faults_in.Eval(context), float).reshape(self.K, -1) > 0.5
 
-    def _shifted_if_feasible(self, prev: Plan | None, x_ego, x_nv) -> Plan | None:
-        """The previous plan's inputs shifted one step and re-simulated from the measured states;
-        returned only if every constraint of the (already updated) program holds to 1e-6."""
-        if prev is None or not (np.all(np.isfinite(x_ego)) and np.all(np.isfinite(x_nv))):
-            return None
-        x_nv = np.asarray(x_nv, float).reshape(self.K, 3)
-        m = self.miqp
-        x = m.shifted_guess(prev)
-        plan = m.unpack(x, prev.t0 + m.dt)
-        xe = np.empty_like(plan.ego_states)
-        xe[0] = x_ego
-        for k in range(self.N):
-            xe[k + 1] = m.models.Ad @ xe[k] + m.models.Bd @ plan.ego_inputs[k]
-        xn = np.empty_like(np.asarray(plan.nv_states, float))
-        un = np.asarray(plan.nv_inputs, float).reshape(self.K, -1)
-        for i in range(self.K):
-            xn[i, 0] = x_nv[i]
-            if self.mode == "joint":
-                for k in range(self.N):
-                    xn[i, k + 1] = m.models.Ad_nv @ xn[i, k] + m.models.Bd_nv[:, 0] * un[i, k]
-            else:
-                xn[i, 1:] = m.extrapolate(x_nv[i], self.mode)
-        sl = m._slices
-        x[sl["xe"]] = xe.T.reshape(-1)
-        m.set_nv_states(x, xn)
-        prog = m.prog
-        if not prog.CheckSatisfied(prog.GetAllConstraints(), x, 1e-6):
-            return None
-        return m.unpack(x, plan.t0)
-
     def _soft_gap_plan(self, t, x_ego, x_nv, ul_applied, alpha, ego_s_ref0, nv_s_ref0, guess,
                        notes) -> Plan | None:
-        """Rung 2 of the ladder, after a *proven infeasible* MIQP: the same MIQP with the gap of
-        the first ``SOFT_GAP_STEPS`` steps shrunk, as little as works.  For theta in
-        ``SOFT_GAP_LEVELS`` (0.75, 0.5, 0.25, 0) the spacing at step k is
-        L + gap min(1, theta + (1 - theta) k / 4): a fraction theta of the gap is kept at the
-        next step and the full gap is back from step 4 on.  The bodies never touch (spacing >= L).
-        This is what makes the MIQP infeasible after a wrong prediction: the gap cannot be
-        regained within a step or two.  The first theta that is feasible is used; None if none
-        is, or if the structured search cannot prove one."""
+        """Rung 2 of the ladder, after a *proven infeasible* MIQP: the same MIQP solved with the
+        candidate spacings of ``policy.fallback.soft_gap_spacings`` in order; the first that is
+        feasible is used; None if none is, or if the structured search cannot prove one."""
         m = self.miqp
-        L, gap = self.vehicle.length_m, self.ego_mpc.gap_m
-        k = np.arange(1, self.N + 1)
-        for theta in SOFT_GAP_LEVELS:
-            spacing = L + gap * np.minimum(1.0, theta + (1 - theta) * k / (SOFT_GAP_STEPS + 1))
+        for theta, spacing in fallback.soft_gap_spacings(m):
             try:
                 upd = m.update(t, x_ego, ul_applied=ul_applied, ego_s_ref0=ego_s_ref0,
                                spacing_m=spacing, **self._nv_args(x_nv, alpha, nv_s_ref0))
@@ -460,7 +283,8 @@ class AimpcController(LeafSystem):
             except Exception as exc:  # noqa: BLE001 - never crash mid-run
                 notes.append(f"soft gap {theta}: solver raised {type(exc).__name__}: {exc}")
                 return None
-            if res is not None and res.is_success() and not self._usable(res, x_ego):
+            if res is not None and res.is_success() and not fallback.unusable_reason(
+                    m, res.get_x_val(), x_ego):
                 notes.append(f"soft gap: {res.status}, {theta:g} of the gap kept at the next "
                              f"step (spacing {np.round(spacing[:4], 2)} m)")
                 return m.unpack(res.get_x_val(), t)
@@ -539,7 +363,7 @@ class AimpcController(LeafSystem):
             if res is not None:
                 solver_status = res.status
                 if res.is_success():
-                    why = self._usable(res, x_ego)
+                    why = fallback.unusable_reason(self.miqp, res.get_x_val(), x_ego)
                     if why:
                         solver_status = "unusable_point"
                         notes.append(why)
@@ -548,7 +372,7 @@ class AimpcController(LeafSystem):
                         status = ("optimal" if res.status == "optimal"
                                   else "time_limit_incumbent")
         if plan is None:
-            plan = self._shifted_if_feasible(s.plan, x_ego, x_nv) if finite else None
+            plan = fallback.shifted_plan(self.miqp, s.plan, x_ego, x_nv) if finite else None
             if plan is not None:
                 status = "fallback_shifted"
             elif (finite and solver_status == "infeasible"
@@ -563,7 +387,8 @@ class AimpcController(LeafSystem):
         if plan is not None:
             command = (float(plan.ego_inputs[0, 0]), float(plan.ego_inputs[0, 1]))
         else:
-            command = self._safe_command(x_ego, self._nearest_nv(x_ego, x_nv))
+            command = self._safe_command(x_ego, fallback.nearest_nv(
+                x_ego, x_nv, self.nv_lanes, self.road.nv_lane))
         if res is not None and res.detail:
             notes.append(res.detail)
         detail = "; ".join(notes)

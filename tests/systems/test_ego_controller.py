@@ -5,6 +5,7 @@ import pytest
 
 from aimpc_drake.diagram import build_closed_loop
 from aimpc_drake.params import load_scenario
+from aimpc_drake.policy import fallback
 from aimpc_drake.systems.ego_controller import STATUS_CODES, AimpcController
 
 from tests.helpers import run_system
@@ -149,7 +150,7 @@ def test_safe_action_depends_on_where_the_ego_is():
     assert -1.5 < u < 0.0 and lane == 0.0
     # Same place, but moving left: its body will enter the NV's lane before the return command
     # acts.  Behind a slower NV (gap closing) it brakes hard; ahead of a faster NV it speeds away.
-    assert c._lateral_peak(0.22, 0.4, 0.0) > c.miqp.l_in > 0.22
+    assert fallback.lateral_peak(SC.vehicle, 0.22, 0.4, 0.0) > c.miqp.l_in > 0.22
     slow, fast = np.array([20.0, 10.0, 0.0]), np.array([20.0, 14.0, 0.0])
     u, lane = c._safe_command(np.array([10.0, 12.0, 0.0, 0.22, 0.4]), slow)
     assert u == veh.u_min_m_s2 and lane == 0.0
