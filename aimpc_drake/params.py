@@ -169,7 +169,7 @@ class EgoMpcParams:
     l_ref: int = 1                # ego reference lane: the right main lane
     terminal_weight: float = 5.0  # J^Terminal = terminal_weight * stage cost at x(N) (open)
     gap_m: float = 3.0            # "gap" in L + gap; open: ~1/4 s at merge speed
-    time_gap_s: float = 0.0       # [s] speed-dependent spacing (issue 9): bumper gap >= gap +
+    time_gap_s: float = 0.0       # [s] speed-dependent spacing: bumper gap >= gap +
                                   # time_gap x follower speed (the ego when behind, the NV when
                                   # ahead), at the samples. 0 (the paper's spacing): on 59
                                   # random scenarios 0.3/0.6/1.0 s cut aiMPC's merges 100 % ->
@@ -179,19 +179,19 @@ class EgoMpcParams:
     max_lane_changes: int = 1     # lane command may change at most once per horizon (deviation)
     solve_time_limit_s: float = 1.0  # [s] per-step MIQP wall-time limit (`aimpc run`, controller)
                                      # unless --time-limit / time_limit_s is given: 2.5 periods,
-                                     # 14x the slowest bnb step's CPU time in the envelope
-                                     # audit; at the limit the best admissible incumbent is
-                                     # applied, else the fallback ladder
-    ramp_stop_margin_m: float = 1.0  # [m] the ego's planned way out (a stop, issue 9) ends this
+                                     # ~10x the slowest bnb step's CPU time in the envelope
+                                     # study (104.6 ms, docs/performance.md); at the limit the
+                                     # best admissible incumbent is applied, else the ladder
+    ramp_stop_margin_m: float = 1.0  # [m] the ego's planned way out (a stop) ends this
                                      # far before the ramp end at the latest: 1 m on top of the
                                      # rows' own over-estimate of the stopping distance (<= 6 m)
     way_out_steps: int = 1        # predicted steps k = 1..this that carry the ramp-end way-out
                                   # rows; 1 is what the guarantee needs (the next state is the
                                   # one realised) and keeps more merges than N (docs/robustness)
     soft_gap_fallback: bool = False  # after a proven-infeasible MIQP, re-solve with the gap of
-                                     # the next 3 steps shrunk, before the safe stop; off: on the
-                                     # 9 such steps of the sensitivity study it kept 0.16-0.34 m
-                                     # less bumper gap than the safe stop (RMS jerk lower in 7)
+                                     # the next 3 steps shrunk, before the safe stop; off: it
+                                     # trades bumper gap for comfort, and the safe stop keeps the
+                                     # full gap (docs/robustness.md)
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -368,7 +368,7 @@ class SimParams:
     integrator_accuracy: float = 1e-7  # Simulator's target accuracy for continuous states (the
                                        # plants with exact_plants = False, a composer's own
                                        # continuous systems): at Drake's default a plan that
-                                       # brakes to v = 0 at a sample was realised as
+                                       # brakes to v = 0 at a sample is realised as
                                        # v = -2e-6 m/s; at 1e-7 the plant follows it to ~2e-9
 
     def __post_init__(self) -> None:
@@ -957,14 +957,14 @@ class SweepSpace:
     weight_lattice: int = 6       # NV weights (q_s, q_v, q_a) = (i, j, k)/6, i+j+k = 6: 28 natures,
                                   # incl. the paper's (0,1,0), (0,0,1), (0,.5,.5) and (1/3,1/3,1/3);
                                   # a lattice so that each worker builds one NV controller per nature
-    # K NVs (issue 14; not in the paper).  NV 1 is the NV drawn above.  NVs 2..K join it in the
+    # K NVs (not in the paper).  NV 1 is the NV drawn above.  NVs 2..K join it in the
     # target lane as a platoon NV 1 leads (a lane's NVs are listed front to back): NV i starts a
     # spacing behind NV i-1, at NV 1's speed plus a spread (clipped to the admissible
     # envelope), with its own weights from the lattice and NV 1's reference speed.  The draws for
     # NVs 2..K come after NV 1's and are made for the largest K, so sample i keeps NV 1 whatever
     # K is, and K = (1, 1) draws nothing (the samples of the single-NV study, unchanged).
     n_nv: tuple[int, int] = (1, 1)   # K drawn uniformly from these integers (1..6, the range
-                                     # Scenario.nvs accepts; 1..4 is the one studied in issue 11)
+                                     # Scenario.nvs accepts; 1..4 is the studied range)
     nv_spacing_m: tuple[float, float] = (12.0, 36.0)  # [m] front to front behind the NV ahead:
                                      # 12 m leaves no room to merge between (two keep-out
                                      # semi-axes are 24 m; the platoon scenario has 18 m), 36 m
@@ -1002,7 +1002,7 @@ class SweepSpace:
 
     def spec(self) -> dict:
         """What the samples depend on (a sweep's manifest): the K-NV ranges only where K can
-        exceed 1, so a single-NV study's manifest is the one it always was (``--resume``)."""
+        exceed 1, so a single-NV study's manifest is the one of a single-NV study (``--resume``)."""
         out = dataclasses.asdict(self)
         if tuple(self.n_nv) == (1, 1):
             for name in ("n_nv", "nv_spacing_m", "nv_speed_delta_m_s"):

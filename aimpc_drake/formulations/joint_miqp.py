@@ -23,7 +23,7 @@ Constraints, with k = 1..N the predicted steps (all linear; binaries through big
 * paper eq. (3) exactly, with a per-step M_k:
   ``s_e - s_n - M_k beta - M_k mu >= (L + gap) - 2 M_k`` (ego ahead, binds for beta = mu = 1) and
   ``s_n - s_e + M_k beta - M_k mu >= (L + gap) - M_k`` (ego behind, binds for beta = 0, mu = 1);
-  with ``ego_mpc.time_gap_s`` T > 0 (issue 9) the left sides also carry ``- T v_n`` (ahead: the NV
+  with ``ego_mpc.time_gap_s`` T > 0 the left sides also carry ``- T v_n`` (ahead: the NV
   follows) and ``- T v_e`` (behind: the ego follows), still linear; T = 0 is exactly the paper's;
 * lane linkage (open in the paper): ``l - M^l_k mu <= l_in``, i.e. mu = 0 forces the ego's body to
   stay out of the NV's lane, l_in = 0.5 - (W/2)/lane_width;
@@ -39,7 +39,7 @@ Constraints, with k = 1..N the predicted steps (all linear; binaries through big
   if it is 1).  Taken literally, the MIQP chatters u_l = 0,1,1,0,1,... so that the second-order
   lateral model holds the ego on the lane line; with a single switch this is impossible;
 * valid cuts that keep the optimum: ``beta_k <= mu_k`` and ``rho_k <= rho_{k+1}``;
-* safety rows (issue 9, proofs in docs/safety.md): the ramp-end **way out**
+* safety rows (proofs in docs/safety.md): the ramp-end **way out**
   ``s(k) + c_v,i v(k) + c_a,i a(k) + f_i - M rho_k <= s_end - margin`` (k = 1..way_out_steps, the
   planes of ``stopping.stop_rows`` over-estimate the safe stop's distance); the **lane band
   between samples** ``maps_i . [l, r_l, u_l](p) - M mu <= l_in`` at 8 sub-steps of both periods
@@ -234,7 +234,7 @@ def _reachable_bounds(x0: np.ndarray, dt: float, N: int, vehicle: VehicleParams
     return s_lo[k] - pad, s_hi[k] + pad, v_lo[k], v_hi[k]
 
 
-MAX_NVS = 6  # NVs a program accepts (issue 11: K = 1..4, 6 accepted)
+MAX_NVS = 6  # NVs a program accepts (K = 1..4 studied, 6 accepted)
 
 
 def _default_leaders(lanes: tuple[int, ...]) -> tuple[int, ...]:
@@ -335,7 +335,7 @@ class JointMiqp:
         self.l_in, self.l_clear = lane_thresholds(vehicle, road)
         self.l_left = 1.0 + self.l_in  # the ego's body enters the left lane above this
         self.d_safe = vehicle.length_m + ego_mpc.gap_m
-        # Speed-dependent spacing (issue 9): the collision rows also carry -time_gap x the
+        # Speed-dependent spacing: the collision rows also carry -time_gap x the
         # follower's speed (0: exactly the paper's rows, same variables, same coefficients).
         self.time_gap = float(ego_mpc.time_gap_s)
         self.s_end = road.ramp_end_m - 0.5 * vehicle.length_m  # ego centre limit before the end
@@ -488,7 +488,7 @@ class JointMiqp:
         self.ramp_l = prog.AddLinearConstraint(
             np.hstack([np.eye(N), -np.eye(N)]), np.full(N, -np.inf), np.full(N, np.inf),
             np.concatenate([xe[1:, 3], self.rho]))
-        # Ramp-end way out (issue 9): at every step k the ego is not clear of the ramp, the safe
+        # Ramp-end way out: at every step k the ego is not clear of the ramp, the safe
         # stop from x(k) must end before s_stop: s(k) + c_v v(k) + c_a a(k) + f <= s_stop for
         # every plane (c_v, c_a, f) of stopping.stop_rows, unless rho_k (M set per solve).
         K = len(self.stop_f)
@@ -732,7 +732,7 @@ class JointMiqp:
                     or np.any(d0 < L - 1e-12) or np.any(d0 > self.d_safe + 1e-12)):
                 raise ValueError(f"spacing_m = {d0}: need {N} values in [L, L + gap] = "
                                  f"[{L}, {self.d_safe}] m")
-        # Continuous time (issue 9): inside a period the bumper distance is at least the smaller
+        # Continuous time: inside a period the bumper distance is at least the smaller
         # of its sampled values minus max|a_e - a_n| dt^2 / 8 (its second derivative is
         # a_e - a_n), so the sampled spacing is raised by that; both samples of every period the
         # ego's body spends in the NV's lane carry a spacing row (the lane-band rows).

@@ -175,7 +175,7 @@ class StructuredMergeBnb:
         blocks.append(place(S, -1))
         self.r_ramp = slice(nrow, nrow + N)
         nrow += N
-        # Issue 9 rows (see JointMiqp._build): the ramp-end way out, rho-gated like the ramp
+        # The safety rows (see JointMiqp._build): the ramp-end way out, rho-gated like the ramp
         # rows (bounds set per node from r), and no reversing inside a period (fixed bounds).
         Ac = self.Gam[:, 2, :]
         Cs, Ks = m.stop_C, m.n_stop

@@ -7,7 +7,7 @@ import pytest
 
 from aimpc_drake.cli import main
 
-from tests.helpers import TEST_BACKEND
+from tests.helpers import REPO_ROOT, TEST_BACKEND
 
 FIELDS = {"schema", "scenario", "method", "backend", "n_nv", "merged", "merge_position",
           "merge_slot", "merge_gap", "merge_time_s", "ran_off_ramp", "collision", "nv_collision",
@@ -16,6 +16,21 @@ FIELDS = {"schema", "scenario", "method", "backend", "n_nv", "merged", "merge_po
 NV_FIELDS = {"index", "lane", "travel_m", "hindrance_m", "cost_increase", "safety",
              "alpha_history", "nv_prediction_error", "weight_error", "nv_status_counts",
              "estimator_status_counts"}
+
+
+def _doc_keys(marker: str) -> set[str]:
+    """The keys a table of docs/json.md lists (``a``, ``b`` in its first column)."""
+    import re
+    text = (REPO_ROOT / "docs" / "json.md").read_text()
+    block = text[text.index(f"<!-- {marker}:begin -->"):text.index(f"<!-- {marker}:end -->")]
+    return {k for line in block.splitlines()[3:] for k in
+            re.findall(r"`([a-z_]+)`", line.split("|")[1])}
+
+
+def test_json_doc_lists_every_key():
+    """docs/json.md names every key of the schema, top level and per NV, and no other."""
+    assert _doc_keys("json-top") == FIELDS | {"nv_model"}
+    assert _doc_keys("json-nv") == NV_FIELDS
 
 
 def test_run_json_fields(capsys, tmp_path):
