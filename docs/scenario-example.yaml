@@ -37,12 +37,12 @@ ego_mpc:
   l_ref: 1  # ego reference lane: the right main lane
   terminal_weight: 5.0  # J^Terminal = terminal_weight * stage cost at x(N) (open)
   gap_m: 3.0  # "gap" in L + gap; open: ~1/4 s at merge speed
-  time_gap_s: 0.0  # [s] speed-dependent spacing (issue 9): bumper gap >= gap + time_gap x follower speed (the ego when behind, the NV when ahead), at the samples. 0 (the paper's spacing): on 59 random scenarios 0.3/0.6/1.0 s cut aiMPC's merges 100 % -> 97/95/92 % and gave 5-7 runs an infeasible step (0 at 0), for a 5th-pct. headway 0.23 -> 0.43/0.69/0.92 s; the rows bind on the NV behind, which the ego cannot hold back (docs/safety.md)
+  time_gap_s: 0.0  # [s] speed-dependent spacing: bumper gap >= gap + time_gap x follower speed (the ego when behind, the NV when ahead), at the samples. 0 (the paper's spacing): on 59 random scenarios 0.3/0.6/1.0 s cut aiMPC's merges 100 % -> 97/95/92 % and gave 5-7 runs an infeasible step (0 at 0), for a 5th-pct. headway 0.23 -> 0.43/0.69/0.92 s; the rows bind on the NV behind, which the ego cannot hold back (docs/safety.md)
   max_lane_changes: 1  # lane command may change at most once per horizon (deviation)
-  solve_time_limit_s: 1.0  # [s] per-step MIQP wall-time limit (`aimpc run`, controller) unless --time-limit / time_limit_s is given: 2.5 periods, 14x the slowest bnb step's CPU time in the envelope audit; at the limit the best admissible incumbent is applied, else the fallback ladder
-  ramp_stop_margin_m: 1.0  # [m] the ego's planned way out (a stop, issue 9) ends this far before the ramp end at the latest: 1 m on top of the rows' own over-estimate of the stopping distance (<= 6 m)
+  solve_time_limit_s: 1.0  # [s] per-step MIQP wall-time limit (`aimpc run`, controller) unless --time-limit / time_limit_s is given: 2.5 periods, ~10x the slowest bnb step's CPU time in the envelope study (104.6 ms, docs/performance.md); at the limit the best admissible incumbent is applied, else the ladder
+  ramp_stop_margin_m: 1.0  # [m] the ego's planned way out (a stop) ends this far before the ramp end at the latest: 1 m on top of the rows' own over-estimate of the stopping distance (<= 6 m)
   way_out_steps: 1  # predicted steps k = 1..this that carry the ramp-end way-out rows; 1 is what the guarantee needs (the next state is the one realised) and keeps more merges than N (docs/robustness)
-  soft_gap_fallback: false  # after a proven-infeasible MIQP, re-solve with the gap of the next 3 steps shrunk, before the safe stop; off: on the 9 such steps of the sensitivity study it kept 0.16-0.34 m less bumper gap than the safe stop (RMS jerk lower in 7)
+  soft_gap_fallback: false  # after a proven-infeasible MIQP, re-solve with the gap of the next 3 steps shrunk, before the safe stop; off: it trades bumper gap for comfort, and the safe stop keeps the full gap (docs/robustness.md)
 nv_mpc:
   dt_s: 0.4  # paper
   T: 3  # NV horizon (1.2 s); paper
@@ -62,7 +62,7 @@ initial:
 sim:
   duration_s: 8.0  # paper Table "Simulation parameters"
   exact_plants: true  # plants move by the exact flow of their linear model under the held command (no integrator, systems/linear_plant.py): the plant is the MPC's ZOH model to round-off, and a closed loop costs ~40 % less; False integrates xdot = Ax + Bu (the paper's continuous plant) at integrator_accuracy
-  integrator_accuracy: 1.0e-07  # Simulator's target accuracy for continuous states (the plants with exact_plants = False, a composer's own continuous systems): at Drake's default a plan that brakes to v = 0 at a sample was realised as v = -2e-6 m/s; at 1e-7 the plant follows it to ~2e-9
+  integrator_accuracy: 1.0e-07  # Simulator's target accuracy for continuous states (the plants with exact_plants = False, a composer's own continuous systems): at Drake's default a plan that brakes to v = 0 at a sample is realised as v = -2e-6 m/s; at 1e-7 the plant follows it to ~2e-9
 nv_driver:
   model: 'qcqp'  # qcqp | idm | aggressive | replay (see NV_MODELS)
   period_s: 0.1  # [s] update period of idm/aggressive/replay: SUMO's step, a human's reaction scale, 4 updates per ego period
