@@ -38,7 +38,6 @@ import numpy as np
 
 from .params import Scenario
 from .road import collides, lane_thresholds
-from .stopping import interior_speed_min
 
 
 @dataclass(frozen=True)
@@ -211,82 +210,3 @@ def time_stats_ms(times_s) -> dict[str, float | None]:
         return {"median": None, "p95": None, "max": None, "n": 0}
     return {"median": float(np.median(a)), "p95": float(np.percentile(a, 95)),
             "max": float(a.max()), "n": int(a.size)}
-
-
-# ---------------------------------------------------------------------------- safety checks
-SAFETY_REFINE = 10  # dense-log intervals are refined 10x (0.005 s at the 0.05 s log) by cubic
-                    # Hermite interpolation of s and l with their logged derivatives v and r_l
-
-
-def _hermite(t: np.ndarray, x: np.ndarray, dx: np.ndarray, n: int) -> np.ndarray:
-    """Cubic Hermite interpolation of x (with derivative dx) at n points per interval."""
-    h = np.diff(t)[:, None]
-    th = (np.arange(n) / n)[None, :]
-    h00, h10 = 2 * th**3 - 3 * th**2 + 1, th**3 - 2 * th**2 + th
-    h01, h11 = -2 * th**3 + 3 * th**2, th**3 - th**2
-    out = (h00 * x[:-1, None] + h10 * h * dx[:-1, None] + h01 * x[1:, None]
-           + h11 * h * dx[1:, None])
-    return np.concatenate([out.reshape(-1), x[-1:]])
-
-
-def min_speed_exact(t: np.ndarray, v: np.ndarray, a: np.ndarray, u: np.ndarray,
-                    tau: float) -> float:
-    """The smallest speed over the log, inside every interval too: the logged speeds and, with
-    the command u held over [t_i, t_i+1], each interval's interior minimum
-    (:func:`stopping.interior_speed_min`)."""
-    t, v, a, u = (np.asarray(x, float) for x in (t, v, a, u))
-    if len(t) < 2:
-        return float(np.min(v))
-    inside = interior_speed_min(v[:-1], a[:-1], u[:-1], np.diff(t), tau)
-    return float(min(np.min(v), np.min(inside)))
-
-
-def safety_checks(scenario: Scenario, t: np.ndarray, ego: np.ndarray, nv: np.ndarray,
-                  u_a: np.ndarray) -> dict:
-    """Safety measures of a closed-loop run from its dense logs alone (none of the controller's
-    own flags or plans is used):
-
-    * ``collision``: the two rectangles (L x W) overlap at some instant of the refined log;
-    * ``lane_band_intrusion``: the ego's body is in the NV's lane (l > l_in) while the bumpers
-      overlap longitudinally (|s_e - s_n| < L), at some refined instant (a near miss at least);
-    * ``ramp_overrun``: the ego's front passes the end of the acceleration lane while its body is
-      not fully in the main lane (l < l_clear); ``overrun_speed_m_s`` its speed when it first does;
-    * ``reversed``: the ego's speed goes below 0 (exactly, inside each log interval, see
-      :func:`min_speed_exact`), with tolerance ``1e-6`` m/s; ``min_speed_m_s``;
-    * ``min_gap_m``: smallest bumper gap |s_e - s_n| - L while l > l_in (None if never);
-      ``min_time_headway_s``: that gap divided by the follower's speed (the rear car), smallest
-      over the same instants (inf when the follower stands still with a positive gap).
-    """
-    veh, road = scenario.vehicle, scenario.road
-    l_in, l_clear = lane_thresholds(veh, road)
-    L = veh.length_m
-    n = SAFETY_REFINE
-    se = _hermite(t, ego[:, 0], ego[:, 1], n)
-    le = _hermite(t, ego[:, 3], ego[:, 4], n)
-    ve = _hermite(t, ego[:, 1], ego[:, 2], n)
-    sn = _hermite(t, nv[:, 0], nv[:, 1], n)
-    vn = _hermite(t, nv[:, 1], nv[:, 2], n)
-    ln = float(road.nv_lane)
-    ds = se - sn
-    lon = np.abs(ds) < L
-    band = le > l_in
-    over = (se + 0.5 * L > road.ramp_end_m) & (le < l_clear)
-    over_speed = float(ve[np.argmax(over)]) if np.any(over) else None
-    vmin = min_speed_exact(t, ego[:, 1], ego[:, 2], u_a, veh.tau_s)
-    gap, hw = None, None
-    if np.any(band):
-        g = np.abs(ds[band]) - L
-        follower_v = np.where(ds[band] >= 0, vn[band], ve[band])
-        gap = float(g.min())
-        with np.errstate(divide="ignore", invalid="ignore"):
-            h = np.where(follower_v > 1e-6, g / np.maximum(follower_v, 1e-6),
-                         np.where(g > 0, np.inf, -np.inf))
-        hw = float(h.min())
-    return {"collision": bool(np.any(collides(se, le, sn, ln, veh, road))),
-            "lane_band_intrusion": bool(np.any(band & lon)),
-            "ramp_overrun": bool(np.any(over)),
-            "overrun_speed_m_s": over_speed,
-            "reversed": bool(vmin < -1e-6),
-            "min_speed_m_s": vmin,
-            "min_gap_m": gap,
-            "min_time_headway_s": hw}

@@ -95,7 +95,7 @@ def sample(i: int):
 
 
 def _solve_all(sc, mode, instances, backend, limit):
-    m = JointMiqp(sc.vehicle, sc.road, sc.ego_mpc, sc.nvs[0].v_ref, mode)
+    m = JointMiqp.from_scenario(sc, mode)
     prio = m.branch_priority()
     merge = StructuredMergeBnb(m)
     out, prev = [], None

@@ -31,12 +31,12 @@ def _scenario(rec: dict, duration: float):
 
 
 def rerun(rec: dict, method: str, duration: float) -> dict:
-    from aimpc_drake.metrics import safety_checks
+    from aimpc_drake.safety_measures import safety_checks
     from aimpc_drake.simulate import run_closed_loop
     sc = _scenario(rec, duration)
     r = run_closed_loop(sc, method, backend="bnb", hindrance=False, time_limit_s=30.0)
     m = r.metrics
-    chk = safety_checks(sc, r.t, r.ego, r.nv, r.command[:, 0])
+    chk = safety_checks(sc, r.t, r.ego, r.nv[0], r.command[:, 0])
     return {"merged": m.merged, "merge_position": m.merge_position,
             "merge_time_s": m.merge_time_s, "statuses": r.status_counts(),
             "safe": not (chk["collision"] or chk["ramp_overrun"] or chk["lane_band_intrusion"]

@@ -79,7 +79,7 @@ def run_one(job: tuple[int, dict, str]) -> dict:
     """One closed loop; returns its record (never raises: an exception is recorded)."""
     seed, sc, method = job[:3]
     ego_mpc = job[3] if len(job) > 3 else {}
-    from aimpc_drake.metrics import safety_checks
+    from aimpc_drake.safety_measures import safety_checks
     from aimpc_drake.params import load_scenario
     from aimpc_drake.simulate import run_closed_loop
 
@@ -97,7 +97,7 @@ def run_one(job: tuple[int, dict, str]) -> dict:
     except Exception as exc:  # noqa: BLE001 - a study records, it does not stop
         rec.update(error=f"{type(exc).__name__}: {exc}", wall_s=time.perf_counter() - t0)
         return rec
-    chk = safety_checks(scen, r.t, r.ego, r.nv, r.command[:, 0])
+    chk = safety_checks(scen, r.t, r.ego, r.nv[0], r.command[:, 0])
     m = r.metrics
     rec.update(merged=m.merged, merge_position=m.merge_position, merge_time_s=m.merge_time_s,
                statuses=r.status_counts(),

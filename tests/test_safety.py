@@ -8,7 +8,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from aimpc_drake.faults import FaultInjector
-from aimpc_drake.metrics import min_speed_exact, safety_checks
+from aimpc_drake.safety_measures import min_speed_exact, safety_checks
 from aimpc_drake.params import FaultParams, FaultSpec, load_scenario
 from aimpc_drake.policy.references import first_reference
 from aimpc_drake.simulate import run_closed_loop
