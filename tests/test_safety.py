@@ -110,13 +110,13 @@ def _random_case(method, ev, nv, off, q):
     # without the way-out rows: off the end at 13.5 m/s after 12 safe stops (aimpc), and at 15.4 m/s.
     ("aimpc", 23.42, 24.42, -1.73, (0.1808, 0.6275, 0.1917)),
     ("aimpc", 14.01, 21.99, -7.44, (0.0532, 0.9468, 0.0)),
-    # item 3: the body in the NV's lane with the bumpers 1.65 m overlapping between samples.
+    # without the continuous-time spacing: the bumpers 1.65 m overlapping between samples.
     ("cv", 5.16, 22.9, -11.52, (0.5728, 0.0, 0.4272)),
     ("aimpc", 22.45, 6.85, 8.36, (0.1158, 0.5283, 0.3559)),
-    # item 4: v down to -0.21 m/s inside a period with every step optimal.
+    # without the no-reverse rows: v down to -0.21 m/s inside a period, every step optimal.
     ("nonadaptive", 11.94, 22.38, -11.77, (0.0, 1.0, 0.0)),
 ])
-def test_issue_cases_are_safe(case):
+def test_random_cases_that_broke_an_unguarded_program_are_safe(case):
     r, chk = _random_case(*case)
     assert not chk["collision"] and not chk["ramp_overrun"]
     assert not chk["lane_band_intrusion"] and not chk["reversed"]
