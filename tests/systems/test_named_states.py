@@ -98,3 +98,29 @@ def test_driver_status_view_names_the_rule_drivers_output():
     st = DriverStatus(drv.GetOutputPort("nv_status").Eval(ctx))
     assert st.code == 3 and st.reacting == 1.0 and st.compute_time_s >= 0.0
     assert np.array_equal(np.asarray(st), drv.GetOutputPort("nv_status").Eval(ctx))
+
+
+def test_default_names_are_unique_so_a_composer_can_add_several():
+    """Two plants, two drivers, two estimators and two step-record loggers built with their
+    default names live in one builder (Drake refuses two systems of one name)."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    from aimpc_drake.systems.ego_controller import AimpcController
+    from aimpc_drake.systems.estimator import NvWeightEstimator
+    from aimpc_drake.systems.nv_idm import NvIdmDriver
+    from aimpc_drake.systems.record_logger import log_abstract_output
+
+    b = DiagramBuilder()
+    plants = [b.AddSystem(NvPlant(A.vehicle)) for _ in range(2)]
+    b.AddSystem(EgoPlant(A.vehicle))
+    b.AddSystem(EgoPlant(A.vehicle))
+    for _ in range(2):
+        b.AddSystem(NvIdmDriver(A.vehicle, A.road, A.nv_driver, 16.0))
+        b.AddSystem(NvWeightEstimator(A.vehicle, A.dt_s, A.estimator, A.nv_mpc, 16.0, 1.0))
+    ctrls = [b.AddSystem(AimpcController.from_scenario(A, method="cv", name=None))
+             for _ in range(2)]
+    for c in ctrls:
+        log_abstract_output(c.GetOutputPort("step_record"), b, A.dt_s)
+    names = [s.get_name() for s in b.Build().GetSystems()]
+    assert len(names) == len(set(names))
+    assert plants[0].get_name() != plants[1].get_name()
