@@ -1002,7 +1002,7 @@ class SweepSpace:
 
     def spec(self) -> dict:
         """What the samples depend on (a sweep's manifest): the K-NV ranges only where K can
-        exceed 1, so a single-NV study's manifest is the one of a single-NV study (``--resume``)."""
+        exceed 1, so a single-NV study's manifest does not depend on those ranges (``--resume``)."""
         out = dataclasses.asdict(self)
         if tuple(self.n_nv) == (1, 1):
             for name in ("n_nv", "nv_spacing_m", "nv_speed_delta_m_s"):
