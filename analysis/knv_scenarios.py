@@ -35,9 +35,11 @@ from aimpc_drake.viz.plotting import plot_run  # noqa: E402
 SCENARIOS = ("gap", "platoon", "two_lanes")
 METHODS = ("aimpc", "nonadaptive", "oracle", "cv", "ca")
 KEYS = ("n_nv", "backend", "merged", "merge_position", "merge_gap", "merge_slot", "merge_time_s",
-        "ran_off_ramp", "collision", "nv_collision", "min_gap_m", "nv_hindrance_m",
-        "nv_cost_increase", "ego_rms_jerk", "weight_error", "solver_status_counts",
-        "solve_time_ms")
+        "ran_off_ramp", "collision", "nv_collision", "min_gap_m", "ego_rms_jerk",
+        "solver_status_counts", "solve_time_ms")
+# Per-NV keys of the JSON's ``nvs`` entries, kept as lists (NV 1 first).
+NV_KEYS = {"nv_hindrance_m": "hindrance_m", "nv_cost_increase": "cost_increase",
+           "weight_error": "weight_error"}
 
 
 def main(argv=None) -> int:
@@ -72,6 +74,10 @@ def main(argv=None) -> int:
                                   time_limit_s=args.time_limit)
             j = run.to_json()
             row = {k: j.get(k) for k in KEYS}
+            row.update({k: [nv[key] for nv in j["nvs"]] for k, key in NV_KEYS.items()})
+            for k in NV_KEYS:   # one null for "not computed" (as in the stored table)
+                if all(v is None for v in row[k]):
+                    row[k] = None
             row.update(backend_requested=args.backend, time_limit_s=args.time_limit,
                        wall_s=round(time.perf_counter() - start, 1))
             table[key] = jsonable(row)
