@@ -34,11 +34,11 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import (ConstantVectorSource, LogVectorOutput, Multiplexer,
-                                        VectorLogSink)
+from pydrake.systems.primitives import (ConstantVectorSource, Demultiplexer, LogVectorOutput,
+                                        Multiplexer, VectorLogSink)
 
 from .faults import OBS_KINDS
-from .methods import fixed_weights, parse_method
+from .methods import ORACLE_TRACKING, fixed_weights, parse_method
 from .params import SUMO_NV_MODELS, Scenario
 from .systems.ego_controller import AimpcController
 from .systems.ego_plant import EgoPlant
@@ -203,7 +203,14 @@ def check_loop(scenario: Scenario, method: str, sumo: SumoNv | None = None) -> N
             raise ValueError("faults are not supported with SUMO (use aimpc run)")
         if scenario.n_nv > 1:
             raise ValueError(f"sumo drives one NV; this scenario has K = {scenario.n_nv}")
-    elif scenario.nv_driver.model != "qcqp" and scenario.n_nv > 1:
+    if any(n.switch is not None for n in scenario.nvs) and sumo is not None:
+        raise ValueError("nv_switch is not supported with SUMO (SUMO drives the NV; use "
+                         "aimpc run)")
+    if method == ORACLE_TRACKING and (sumo is not None or scenario.nv_driver.model != "qcqp"):
+        driver = "SUMO" if sumo is not None else repr(scenario.nv_driver.model)
+        raise ValueError(f"method {ORACLE_TRACKING}: needs QCQP NV drivers (their true "
+                         f"weights); the NV driver is {driver}")
+    if sumo is None and scenario.nv_driver.model != "qcqp" and scenario.n_nv > 1:
         raise ValueError(f"nv_driver.model = {scenario.nv_driver.model!r} with K = "
                          f"{scenario.n_nv} NVs: allowed qcqp (the other drivers move one NV "
                          "only)")
@@ -255,7 +262,17 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     dt = scenario.dt_s
     loggers: dict[str, VectorLogSink] = {}
     estimators, alpha_port = [], None
-    if ctrl.adaptive:
+    if method == ORACLE_TRACKING:
+        # Each NV's true current weights: q_s, q_v, q_a of its driver's nv_nature.
+        picks = []
+        for i, drv in enumerate(drivers):
+            pick = builder.AddSystem(Demultiplexer([3, 3]))   # (a gain would give 0 NaN = NaN)
+            pick.set_name(f"nv_true_weights_{i + 1}")
+            builder.Connect(drv.GetOutputPort("nv_nature"), pick.get_input_port(0))
+            picks.append(pick.get_output_port(0))
+        alpha_port = _stacked(builder, picks, 3, "nv_alpha_mux")
+        builder.Connect(alpha_port, ctrl.GetInputPort("alpha"))
+    elif ctrl.adaptive:
         for i in range(K):
             est = builder.AddSystem(NvWeightEstimator.from_scenario(scenario, nv=i))
             if obs:
@@ -301,6 +318,12 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
             loggers[f"nv_u_{i + 1}"] = LogVectorOutput(nv_u[i], builder, LOG_PERIOD_S)
         loggers[f"nv_status_{i + 1}"] = LogVectorOutput(nv_status[i], builder, dt)
     loggers["solver_stats"] = LogVectorOutput(ctrl.GetOutputPort("solver_stats"), builder, dt)
+    for i, drv in enumerate(drivers):
+        if drv.HasOutputPort("nv_nature") and (scenario.nvs[i].switch is not None
+                                               or method == ORACLE_TRACKING):
+            # the NV's true nature at each sampling instant (it changes only with a switch)
+            loggers[f"nv_nature_{i + 1}"] = LogVectorOutput(drv.GetOutputPort("nv_nature"),
+                                                            builder, dt)
     if co is not None:
         loggers["sumo_stats"] = LogVectorOutput(co.GetOutputPort("sumo_stats"), builder,
                                                 scenario.sumo.step_s)

@@ -8,6 +8,9 @@ method          NV model in the ego's MIQP            NV weights (``alpha`` port
 ``nonadaptive`` ``joint``                             fixed (1/3, 1/3, 1/3)
 ``oracle``      ``joint``                             each NV's true ``q`` (QCQP NVs)
 ``fixed:Q,Q,Q`` ``joint``                             those, normalised to sum 1
+``oracle-tracking`` ``joint``                         each NV's true weights at each step
+                                                      (its driver's ``nv_nature``; changes
+                                                      with a switch)
 ``cv``          constant-velocity extrapolation       -
 ``ca``          constant-acceleration extrapolation   -
 =============== ===================================== ===============================
@@ -27,6 +30,10 @@ from .params import Scenario
 
 METHODS = ("aimpc", "nonadaptive", "oracle", "cv", "ca")  # and "fixed:QS,QV,QA"
 FIXED_PREFIX = "fixed:"
+#: The joint MIQP given each NV's current true weights (an upper bound for a switching NV; the
+#: controller reads them one period late, as it reads the estimator).  Not in ``METHODS``: it
+#: needs NV drivers that publish their nature (the diagram's QCQP NVs).
+ORACLE_TRACKING = "oracle-tracking"
 #: The formulation's NV models (``JointMiqp(..., mode)``).
 NV_PREDICTIONS = ("joint", "cv", "ca")
 
@@ -34,17 +41,20 @@ NV_PREDICTIONS = ("joint", "cv", "ca")
 def parse_method(method: str) -> tuple[str, np.ndarray | None]:
     """``method`` -> (kind, the fixed NV weights its name gives, or None).
 
-    Kinds: ``"aimpc"`` (weights from the estimator, None), ``"joint"`` (the joint MIQP with
+    Kinds: ``"aimpc"`` (weights on the controller's ``alpha`` port: the estimator's, or the
+    NVs' true current ones for ``oracle-tracking``, None), ``"joint"`` (the joint MIQP with
     fixed weights: ``nonadaptive`` = (1/3, 1/3, 1/3), ``fixed:QS,QV,QA`` = those, >= 0,
     normalised to sum 1, ``oracle`` = None here: each NV's true weights, from the scenario,
     :func:`fixed_weights`), ``"cv"`` / ``"ca"`` (None).  ``ValueError`` with one line for
     anything else.
     """
-    allowed = f"allowed {', '.join(METHODS)} or {FIXED_PREFIX}QS,QV,QA"
+    allowed = f"allowed {', '.join(METHODS)} or {FIXED_PREFIX}QS,QV,QA (or {ORACLE_TRACKING})"
     if not isinstance(method, str):
         raise ValueError(f"method {method!r}: {allowed}")
     if method in ("aimpc", "cv", "ca"):
         return method, None
+    if method == ORACLE_TRACKING:   # weights on the controller's alpha port, as aimpc
+        return "aimpc", None
     if method == "nonadaptive":
         return "joint", np.full(3, 1.0 / 3.0)
     if method == "oracle":

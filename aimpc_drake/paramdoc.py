@@ -16,6 +16,7 @@ SECTIONS = [("vehicle", params.VehicleParams), ("road", params.RoadParams),
             ("estimator", params.EstimatorParams), ("initial", params.InitialState),
             ("sim", params.SimParams), ("nv_driver", params.NvDriverParams),
             ("sumo", params.SumoParams), ("nvs[i]", params.NvSpec),
+            ("nv_switch", params.NvSwitch),
             ("sweep", params.SweepSpace), ("sweep_stats", params.SweepStats)]
 # Settings of a tool, not of a scenario or a study of the paper's method: in
 # docs/parameters.md, not in the README's table.

@@ -273,12 +273,39 @@ class EstimatorParams:
     # ``discount`` of the way).  Chosen on the attribution study (docs/imputation.md).
     high_residual: str = "keep"   # high-residual windows: keep the fit (open; chosen on the attribution study)
     discount: float = 0.25        # fraction of the step taken on a high-residual window (open)
+    # Tracking an NV that changes its nature (params.NvSwitch; not in the paper): a shorter
+    # window (r = 2, the fewest steps that fix the two free weights) forgets sooner; so do
+    # discounted residuals; a detector restarts the window at a jump (docs/switching.md).
+    forgetting: float = 1.0       # residual weight lambda^j of the step j steps before the
+                                  # newest; 1: the paper's equal weights. < 1 lets a long
+                                  # (noise-robust) window forget a change in ~1/(1 - lambda) steps
+    change: str = "off"           # change detector: off (the paper), restart (a jump empties
+                                  # the window; the estimate is held until r + 1 samples) or
+                                  # shrink (it refits from 2 post-jump steps, growing back to r)
+    change_threshold_m_s2: float = 0.5  # [m/s^2] a jump: the newest command differs from the
+                                        # estimate's prediction by more than this (10 % of the
+                                        # braking range) and by change_ratio x the last difference
+    change_ratio: float = 3.0     # a jump, not a lasting misfit: over this x the previous
+                                  # step's difference. On 30 non-switching random scenarios
+                                  # alarms in 2.5 % (window fit) / 0.5 % (receding) of steps;
+                                  # the threshold alone: 15 % / 2 % (switching_study --calibrate)
 
     def __post_init__(self) -> None:
         _check(_is_int(self.r) and 1 <= self.r <= R_MAX, "estimator.r",
                f"integer in [1, {R_MAX}]", self.r)
+        _finite("estimator.forgetting", self.forgetting)
+        _check(0.0 < self.forgetting <= 1.0, "estimator.forgetting", "(0, 1]", self.forgetting)
+        _check(self.change in ("off", "restart", "shrink"), "estimator.change",
+               "'off', 'restart' or 'shrink'", self.change)
+        _finite("estimator.change_threshold_m_s2", self.change_threshold_m_s2)
+        _check(self.change_threshold_m_s2 > 0, "estimator.change_threshold_m_s2", "> 0 m/s^2",
+               self.change_threshold_m_s2)
+        _finite("estimator.change_ratio", self.change_ratio)
+        _check(self.change_ratio >= 1, "estimator.change_ratio", ">= 1", self.change_ratio)
         _check(self.fit in ("window", "receding"), "estimator.fit", "'window' or 'receding'",
                self.fit)
+        _check(self.change == "off" or self.r >= 2, "estimator.r",
+               ">= 2 with a change detector (it refits from 2 steps)", self.r)
         _check(self.high_residual in ("keep", "hold", "discount"), "estimator.high_residual",
                "'keep', 'hold' or 'discount'", self.high_residual)
         _finite("estimator.discount", self.discount)
@@ -317,6 +344,76 @@ NV1_ALIASES = {("initial", "nv_offset_m"): "offset_m", ("initial", "nv_v0_m_s"):
                ("nv_mpc", "q"): "q", ("nv_mpc", "v_ref_m_s"): "v_ref_m_s"}
 
 
+#: What can set off an NV's switch (``NvSwitch.trigger``).
+SWITCH_TRIGGERS = ("time", "ego_crosses_line", "gap_below")
+#: Driver models an NV may switch to, per model it starts as (qcqp -> idm/aggressive, idm ->
+#: aggressive): the rule drivers only; a replayed recording has no nature to change.
+SWITCH_MODELS = {"qcqp": ("idm", "aggressive"), "idm": ("aggressive",), "aggressive": ()}
+#: ``nv_driver`` keys a switch may change (the rule drivers' behaviour, not their period).
+SWITCH_DRIVER_KEYS = ("idm_a_m_s2", "idm_b_m_s2", "idm_T_s", "idm_s0_m", "idm_delta",
+                      "aggr_range_m", "aggr_dv_m_s", "aggr_commit_lanes")
+
+
+@dataclass(frozen=True)
+class NvSwitch:
+    """An NV whose nature changes once during the run (``nvs[i].switch``, ``nv_switch``; not in
+    the paper).  From the first driver update at which the trigger holds, the NV drives with
+    the new weights / reference speed / driver parameters / driver model; ``None`` (and ``()``)
+    leaves a value as it was.  The trigger is checked by
+    :func:`aimpc_drake.policy.switching.switch_due` at each of the NV driver's updates.
+    """
+
+    trigger: str = "time"         # time, ego_crosses_line (the ego's body starts to cross the
+                                  # lane line, l > l_in) or gap_below (bumper gap to the ego)
+    time_s: float = 4.0           # [s] trigger time: the run's middle (8 s), mid-merge
+    gap_m: float = 10.0           # [m] trigger gap_below: abs(s_ego - s_nv) - L below this (about
+                                  # 0.7 s at 14 m/s, inside the keep-out's 12 m semi-axis)
+    q: tuple[float, float, float] | None = None  # new QCQP weights (q_s, q_v, q_a); None: kept
+    v_ref_m_s: float | None = None  # [m/s] new reference speed; None: kept (s_ref stays
+                                    # continuous at the switch)
+    model: str | None = None      # new driver model (SWITCH_MODELS); None: kept
+    nv_driver: tuple[tuple[str, float], ...] = ()  # new rule-driver parameters (idm_*, aggr_*)
+
+    def __post_init__(self) -> None:
+        _check(self.trigger in SWITCH_TRIGGERS, "switch.trigger", ", ".join(SWITCH_TRIGGERS),
+               self.trigger)
+        _finite("switch.time_s", self.time_s)
+        _check(0 <= self.time_s <= DURATION_MAX_S, "switch.time_s",
+               f"[0, {DURATION_MAX_S:g}] s", self.time_s)
+        _finite("switch.gap_m", self.gap_m)
+        _check(self.gap_m > 0, "switch.gap_m", "> 0 m", self.gap_m)
+        if self.q is not None:
+            _check(isinstance(self.q, (tuple, list)) and len(self.q) == 3, "switch.q",
+                   "three weights (q_s, q_v, q_a)", self.q)
+            for w in self.q:
+                _finite("switch.q", w)
+            _check(all(w >= 0 for w in self.q) and abs(sum(self.q) - 1.0) <= 1e-6, "switch.q",
+                   "three weights >= 0 summing to 1", self.q)
+        if self.v_ref_m_s is not None:
+            _finite("switch.v_ref_m_s", self.v_ref_m_s)
+            _check(self.v_ref_m_s >= 0, "switch.v_ref_m_s", ">= 0 m/s", self.v_ref_m_s)
+        models = sorted({m for ms in SWITCH_MODELS.values() for m in ms})
+        _check(self.model is None or self.model in models, "switch.model",
+               ", ".join(models), self.model)
+        _check(isinstance(self.nv_driver, tuple)
+               and all(isinstance(kv, tuple) and len(kv) == 2 and kv[0] in SWITCH_DRIVER_KEYS
+                       for kv in self.nv_driver), "switch.nv_driver",
+               f"a mapping of {', '.join(SWITCH_DRIVER_KEYS)}", self.nv_driver)
+
+    @property
+    def changes(self) -> bool:
+        """Whether the switch changes anything."""
+        return (self.q is not None or self.v_ref_m_s is not None or self.model is not None
+                or bool(self.nv_driver))
+
+    def driver_after(self, before: "NvDriverParams") -> "NvDriverParams":
+        """The ``nv_driver`` section after the switch (model and rule parameters)."""
+        kw = dict(self.nv_driver)
+        if self.model is not None:
+            kw["model"] = self.model
+        return dataclasses.replace(before, **kw) if kw else before
+
+
 @dataclass(frozen=True)
 class NvSpec:
     """One neighbouring vehicle (an entry of ``Scenario.nvs``, NV 1 first; the paper has one).
@@ -332,8 +429,12 @@ class NvSpec:
     v0_m_s: float = 12.0          # [m/s] initial speed; the paper's studies start the NV at 10-12 m/s
     q: tuple[float, float, float] = (1 / 3, 1 / 3, 1 / 3)  # true weights (q_s, q_v, q_a) of its QCQP, scenario-specific
     v_ref_m_s: float | None = 16.0  # [m/s] reference speed: the ego's schedule speed, so an NV's nature shows in how it accelerates towards it; None: v0
+    switch: NvSwitch | None = None  # the NV's change of nature during the run; None: none
+                                    # (NV 1: also spelt nv_switch)
 
     def __post_init__(self) -> None:
+        _check(self.switch is None or isinstance(self.switch, NvSwitch), "nvs.switch",
+               "a switch mapping or null", type(self.switch).__name__)
         _check(_is_int(self.lane) and self.lane in NV_LANES, "nvs.lane",
                "1 (right main lane) or 2 (left main lane)", self.lane)
         _finite("nvs.offset_m", self.offset_m)
@@ -592,6 +693,50 @@ class Scenario:
         _check(self.nv_mpc.ellipse_a_m >= veh.length_m, "nv_mpc.ellipse_a_m",
                f">= vehicle.length_m = {veh.length_m} m", self.nv_mpc.ellipse_a_m)
         self._check_nvs(vmax)
+        self._check_switches(vmax)
+
+    def _check_switches(self, vmax: float) -> None:
+        """Each NV's switch: it changes something the NV's driver has, to a model the NV may
+        become (``SWITCH_MODELS``); K > 1 NVs are QCQP NVs, so only their weights and reference
+        speed may change."""
+        K = self.n_nv
+        for i, spec in enumerate(self.nvs):
+            sw = spec.switch
+            if sw is None:
+                continue
+            name = f"nvs[{i}].switch"
+            _check(sw.changes, name, "a switch that changes q, v_ref_m_s, model or nv_driver",
+                   "nothing")
+            model = self.nv_driver.model if K == 1 else "qcqp"
+            _check(model != "replay", name, "none for a replayed NV (a recording has no "
+                   "nature to change)", "a switch")
+            after = sw.model or model
+            if sw.model is not None:
+                allowed = SWITCH_MODELS.get(model, ())
+                _check(K == 1, f"{name}.model", "none with K > 1 NVs (they are QCQP NVs; "
+                       "switch their q or v_ref_m_s)", sw.model)
+                _check(sw.model in allowed, f"{name}.model",
+                       (", ".join(allowed) or "none") + f" for an NV driven by {model}",
+                       sw.model)
+                ratio = self.dt_s / self.nv_driver.period_s
+                _check(model != "qcqp" or abs(ratio - round(ratio)) <= 1e-9,
+                       "nv_driver.period_s", f"a divisor of dt = {self.dt_s:g} s (the QCQP NV "
+                       f"switches to {sw.model}, which updates every period_s)",
+                       self.nv_driver.period_s)
+            _check(sw.q is None or after == "qcqp", f"{name}.q",
+                   "only for an NV that stays qcqp (weights are the QCQP's)", sw.q)
+            _check(not sw.nv_driver or after in ("idm", "aggressive"), f"{name}.nv_driver",
+                   "only for an NV driven by idm or aggressive after the switch",
+                   dict(sw.nv_driver))
+            if sw.nv_driver:
+                try:
+                    sw.driver_after(self.nv_driver)
+                except ValueError as exc:
+                    raise ValueError(str(exc).replace("nv_driver.", f"{name}.nv_driver.")) \
+                        from None
+            if sw.v_ref_m_s is not None:
+                _check(sw.v_ref_m_s <= vmax, f"{name}.v_ref_m_s",
+                       f"[0, {vmax:g}] m/s (admissible envelope)", sw.v_ref_m_s)
 
     def _check_nvs(self, vmax: float) -> None:
         """The ``nvs`` list: K in range, speeds admissible, and per lane front to back with the
@@ -641,6 +786,9 @@ class Scenario:
         ``replace(initial={"nv_offset_m": 5.0})``, ``replace(nv_mpc={"q": (0, 1, 0)})``."""
         kwargs, nv1 = {}, {}
         for key, value in sections.items():
+            if key == "nv_switch":   # NV 1's switch (its single-NV spelling)
+                nv1["switch"] = value
+                continue
             if isinstance(value, Mapping) and key != "paper_result":
                 value = dict(value)
                 for (sec, alias), name in NV1_ALIASES.items():
@@ -675,6 +823,7 @@ _SECTIONS = {
     "sumo": SumoParams,
 }
 _TOP_KEYS = tuple(sorted({"name", "description", "paper_result", "faults", "nv_model", "nvs",
+                          "nv_switch",
                           *_SECTIONS}))
 _TUPLE_FIELDS = {("estimator", "alpha0"), ("nvs", "q")}
 _OPTIONAL_FIELDS = {("nvs", "v_ref_m_s")}  # null in YAML means the documented None
@@ -765,19 +914,115 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
                                       else sections[section])
     if "faults" in data:
         kwargs["faults"] = faults_from_dict(data["faults"])
+    nv1_switch = None
+    if data.get("nv_switch") is not None:   # NV 1's switch in the single-NV spelling
+        nv1_switch = switch_from_dict("nv_switch", data["nv_switch"])
     items = data.get("nvs")
     if items is None or (isinstance(items, (list, tuple)) and not items):
         lane = kwargs["road"].nv_lane if "road" in kwargs else RoadParams().nv_lane
         try:
-            kwargs["nvs"] = (_coerce("nvs", NvSpec, {"lane": lane, **nv1}),)
+            kwargs["nvs"] = (dataclasses.replace(_coerce("nvs", NvSpec, {"lane": lane, **nv1}),
+                                                 switch=nv1_switch),)
         except ValueError as exc:
             raise ValueError(_nv1_names(str(exc))) from None
     else:
         kwargs["nvs"] = _nvs_from_list(items, nv1)
+        if nv1_switch is not None:
+            if kwargs["nvs"][0].switch not in (None, nv1_switch):
+                raise ValueError("nv_switch contradicts nvs[0].switch (NV 1): give NV 1 in one "
+                                 "place")
+            kwargs["nvs"] = (dataclasses.replace(kwargs["nvs"][0], switch=nv1_switch),
+                             *kwargs["nvs"][1:])
     try:
         return Scenario(**kwargs)
     except ValueError as exc:
-        raise ValueError(_nv1_names(str(exc)) if "nvs" not in data else str(exc)) from None
+        msg = str(exc)
+        if "nv_switch" in data:   # in the names the file used
+            msg = msg.replace("nvs[0].switch", "nv_switch")
+        raise ValueError(_nv1_names(msg) if "nvs" not in data else msg) from None
+
+
+_SWITCH_USES = {"time_s": "time", "gap_m": "gap_below"}
+
+
+def switch_to_dict(sw: NvSwitch) -> dict[str, Any]:
+    """The YAML form of a switch (inverse of :func:`switch_from_dict`): the trigger, its
+    parameter and what changes."""
+    out: dict[str, Any] = {"trigger": sw.trigger}
+    if sw.trigger == "time":
+        out["time_s"] = sw.time_s
+    elif sw.trigger == "gap_below":
+        out["gap_m"] = sw.gap_m
+    if sw.q is not None:
+        out["q"] = list(sw.q)
+    for key in ("v_ref_m_s", "model"):
+        if getattr(sw, key) is not None:
+            out[key] = getattr(sw, key)
+    if sw.nv_driver:
+        out["nv_driver"] = dict(sw.nv_driver)
+    return out
+
+
+def switch_from_dict(name: str, data: Any) -> NvSwitch:
+    """``nv_switch:`` / ``nvs[i].switch:`` -> :class:`NvSwitch` (one-line errors naming
+    ``name``): ``{trigger: time | ego_crosses_line | gap_below, time_s, gap_m, q, v_ref_m_s,
+    model, nv_driver: {idm_*, aggr_*}}``."""
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{name} must be a mapping (trigger, time_s, gap_m, q, v_ref_m_s, "
+                         f"model, nv_driver), got {short_repr(data)}")
+    data = dict(data)
+    driver = data.pop("nv_driver", None)
+    model = data.pop("model", None)
+    try:
+        sw = _coerce(name, NvSwitch, {k: v for k, v in data.items()
+                                      if k not in ("q", "v_ref_m_s", "trigger")})
+        kw: dict[str, Any] = {}
+        if "trigger" in data:
+            if not isinstance(data["trigger"], str):
+                raise ValueError(f"{name}.trigger must be one of {', '.join(SWITCH_TRIGGERS)},"
+                                 f" got {short_repr(data['trigger'])}")
+            kw["trigger"] = data["trigger"]
+        if data.get("q") is not None:
+            q = data["q"]
+            if not isinstance(q, (list, tuple)) or not all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) for v in q):
+                raise ValueError(f"{name}.q must be a list of three numbers, got {short_repr(q)}")
+            kw["q"] = tuple(_as_float(f"{name}.q", v) for v in q)
+        if data.get("v_ref_m_s") is not None:
+            v = data["v_ref_m_s"]
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ValueError(f"{name}.v_ref_m_s must be a number, got {short_repr(v)}")
+            kw["v_ref_m_s"] = _as_float(f"{name}.v_ref_m_s", v)
+        if model is not None:
+            if not isinstance(model, str):
+                raise ValueError(f"{name}.model must be a driver model name, got "
+                                 f"{short_repr(model)}")
+            kw["model"] = model
+        if driver is not None:
+            if not isinstance(driver, Mapping):
+                raise ValueError(f"{name}.nv_driver must be a mapping of "
+                                 f"{', '.join(SWITCH_DRIVER_KEYS)}, got {short_repr(driver)}")
+            unknown = sorted(map(str, set(driver) - set(SWITCH_DRIVER_KEYS)))
+            if unknown:
+                raise ValueError(f"unknown key(s) in '{name}.nv_driver': {_key_list(unknown)}; "
+                                 f"allowed: {', '.join(SWITCH_DRIVER_KEYS)}")
+            pairs = _coerce(f"{name}.nv_driver", NvDriverParams, dict(driver))
+            kw["nv_driver"] = tuple((k, getattr(pairs, k)) for k in SWITCH_DRIVER_KEYS
+                                    if k in driver)
+        sw = dataclasses.replace(sw, **kw)
+    except ValueError as exc:
+        raise ValueError(str(exc).replace("switch.", f"{name}.", 1)
+                         .replace("nv_driver.", f"{name}.nv_driver.", 1)
+                         if not str(exc).startswith((name, "unknown key(s) in")) else str(exc)
+                         ) from None
+    trigger = sw.trigger
+    for key, needs in _SWITCH_USES.items():
+        if key in data and trigger != needs:
+            raise ValueError(f"{name}.{key} is used only with trigger: {needs} (this switch's "
+                             f"trigger is {trigger})")
+    if not sw.changes:
+        raise ValueError(f"{name} changes nothing: give q, v_ref_m_s, model or nv_driver")
+    return sw
 
 
 def _nv1_names(message: str) -> str:
@@ -797,8 +1042,14 @@ def _nvs_from_list(items: Any, nv1: Mapping[str, Any]) -> tuple[NvSpec, ...]:
                          f"v0_m_s, q, v_ref_m_s), got {short_repr(items)}")
     nvs = []
     for i, item in enumerate(items):
+        item = {} if item is None else item
+        sw = None
+        if isinstance(item, Mapping) and "switch" in item:
+            item = dict(item)
+            raw = item.pop("switch")
+            sw = None if raw is None else switch_from_dict(f"nvs[{i}].switch", raw)
         try:
-            nvs.append(_coerce("nvs", NvSpec, {} if item is None else item))
+            nvs.append(dataclasses.replace(_coerce("nvs", NvSpec, item), switch=sw))
         except ValueError as exc:
             raise ValueError(str(exc).replace("'nvs'", f"'nvs[{i}]'")
                              .replace("nvs.", f"nvs[{i}].", 1)) from None

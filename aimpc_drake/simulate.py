@@ -12,11 +12,13 @@ from pydrake.systems.analysis import Simulator
 
 from .diagram import ClosedLoop, SumoNv, build_closed_loop, build_free_nvs
 from .faults import faults_injected
+from .methods import ORACLE_TRACKING
 from .metrics import (Metrics, compute_metrics, nv_prediction_error, nv_stage_cost,
                       time_stats_ms, weight_error)
 from .params import Scenario
 from .safety_measures import SafetyMeasures, safety_measures
 from .systems.ego_controller import StepRecord
+from .tracking import tracking_json
 from .systems._nv_driver import DRIVER_STATUS_NAMES
 from .systems.estimator import STATUS_NAMES as EST_STATUS_NAMES
 from .systems.nv_controller import STATUS_NAMES as NV_STATUS_NAMES
@@ -55,6 +57,26 @@ class RunResult:
     nv_plans: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0, 3)))
     sumo: dict | None = None   # SUMO co-simulation only: collisions, SSM (aimpc_drake.cosim)
     sumo_stats: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # SUMO's log
+    # Each NV driver's ``nv_nature`` log (rows [q (3), v_ref, switched, t_switch] at the
+    # sampling instants) for a switching NV or oracle-tracking, else None; NV 1 first.
+    nv_natures: tuple = ()
+
+    def tracking(self, i: int) -> dict | None:
+        """NV ``i``'s switch and how the estimate followed it
+        (:func:`aimpc_drake.tracking.tracking_json`); None for a run with no switch, default
+        estimator options and no oracle-tracking (its JSON is then unchanged)."""
+        sc = self.scenario
+        if not (any(n.switch is not None for n in sc.nvs)
+                or self.method == ORACLE_TRACKING
+                or (self.method == "aimpc" and (sc.estimator.forgetting != 1.0
+                                                or sc.estimator.change != "off"))):
+            return None
+        nature = self.nv_natures[i] if i < len(self.nv_natures) else None
+        alpha = self.alpha[i] if len(self.alpha) > i and len(self.alpha_t) else np.zeros((0, 3))
+        status = (self.estimator_status[i] if len(self.estimator_status) > i
+                  else np.zeros((0, 4)))
+        return tracking_json(sc, self.method, i, nature, self.alpha_t, alpha, self.alpha_t,
+                             status, self.steps, self.t, self.nv[i], sc.dt_s, True)
 
     @property
     def n_nv(self) -> int:
@@ -135,6 +157,7 @@ class RunResult:
             "weight_error": self.weight_error(i),
             "nv_status_counts": self.nv_status_counts(i),
             "estimator_status_counts": self.estimator_status_counts(i),
+            **({} if self.tracking(i) is None else {"tracking": self.tracking(i)}),
         }
 
     def to_json(self) -> dict:
@@ -317,9 +340,14 @@ def collect_result(loop: ClosedLoop, ctx, T: float, hindrance: bool = True,
         res.alpha = np.array([a for _, a in logs])
         res.estimator_status = np.array([_log(loop, ctx, f"estimator_status_{i + 1}")[1]
                                          for i in range(K)])
+    elif method == ORACLE_TRACKING and len(res.plan_t):   # the true weights each step used
+        res.alpha_t = res.plan_t.copy()
+        res.alpha = np.asarray(res.plan_alpha, float).transpose(1, 0, 2).copy()
     elif ctrl.nv_weights is not None:  # the weights of a fixed-weight method, every step
         res.alpha_t = np.array([s.t for s in steps])
         res.alpha = np.repeat(np.asarray(ctrl.nv_weights, float)[:, None, :], len(steps),
                               axis=1)
+    res.nv_natures = tuple(_log(loop, ctx, f"nv_nature_{i + 1}")[1]
+                           if f"nv_nature_{i + 1}" in loop.loggers else None for i in range(K))
     return res
 

@@ -56,6 +56,10 @@ estimator:
   fit: 'window'  # the paper's window fit; "receding" is exact, ~30 ms more/update
   high_residual: 'keep'  # high-residual windows: keep the fit (open; chosen on the attribution study)
   discount: 0.25  # fraction of the step taken on a high-residual window (open)
+  forgetting: 1.0  # residual weight lambda^j of the step j steps before the newest; 1: the paper's equal weights. < 1 lets a long (noise-robust) window forget a change in ~1/(1 - lambda) steps
+  change: 'off'  # change detector: off (the paper), restart (a jump empties the window; the estimate is held until r + 1 samples) or shrink (it refits from 2 post-jump steps, growing back to r)
+  change_threshold_m_s2: 0.5  # [m/s^2] a jump: the newest command differs from the estimate's prediction by more than this (10 % of the braking range) and by change_ratio x the last difference
+  change_ratio: 3.0  # a jump, not a lasting misfit: over this x the previous step's difference. On 30 non-switching random scenarios alarms in 2.5 % (window fit) / 0.5 % (receding) of steps; the threshold alone: 15 % / 2 % (switching_study --calibrate)
 initial:
   ego_v0_m_s: 10.0  # [m/s] the paper's studies start the ego at 10-11 m/s
   ego_s0_m: 0.0  # [m] the origin of s
@@ -93,6 +97,7 @@ nvs:  # the K NVs, NV 1 first (one here); a lane's NVs front to back
     v0_m_s: 12.0  # [m/s] initial speed; the paper's studies start the NV at 10-12 m/s
     q: [0.3333333333333333, 0.3333333333333333, 0.3333333333333333]  # true weights (q_s, q_v, q_a) of its QCQP, scenario-specific
     v_ref_m_s: 16.0  # [m/s] reference speed: the ego's schedule speed, so an NV's nature shows in how it accelerates towards it; None: v0
+    switch: null  # the NV's change of nature during the run; None: none (NV 1: also spelt nv_switch)
 faults:  # off by default; KIND: {rate: probability per MPC step, seed: int}
   solver_fail: {rate: 0.0, seed: 0}
   solver_none: {rate: 0.0, seed: 0}

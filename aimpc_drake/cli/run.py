@@ -261,8 +261,34 @@ def print_run_summary(sc, method: str, run, out: dict, figures: bool = False,
     print(f"  step status: {out['solver_status_counts']}")
     if out["faults_injected"]:
         print(f"  faults injected: {out['faults_injected']}")
+    for nv in out["nvs"]:
+        if "tracking" in nv:
+            print(f"  NV {nv['index']}: {tracking_line(nv['tracking'])}")
     if figures:
         print(f"  figures: {', '.join(out['figures'])}")
+
+
+def tracking_line(tr: dict) -> str:
+    """One NV's switch and how the estimate followed it (the JSON's ``tracking`` entry)."""
+    sw = tr.get("switch")
+    if sw is None:
+        text = "no switch"
+    elif not sw["switched"]:
+        text = f"switch on {sw['trigger']} never triggered"
+    else:
+        def nature(n):
+            return n["model"] if n["q"] is None else "(" + ", ".join(
+                f"{x:.3g}" for x in n["q"]) + ")"
+        text = (f"switched at t = {sw['time_s']:.2f} s on {sw['trigger']}, "
+                f"{nature(sw['before'])} -> {nature(sw['after'])}")
+    if "tracking_delay_s" in tr:
+        d = tr["tracking_delay_s"]
+        text += ("; estimate within 0.1 never" if d is None
+                 else f"; estimate within 0.1 after {d:.2f} s")
+    alarms = tr.get("change_alarms")
+    if alarms:
+        text += f"; CHANGE_DETECTED {alarms['alarms']} (before the switch {alarms['false_alarms']})"
+    return text
 
 
 def run_warnings(run, args, sc) -> list[str]:

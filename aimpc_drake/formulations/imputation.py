@@ -491,7 +491,8 @@ def impute_weights(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt
                    nv_lane: float | None = None,
                    ident_tol: float = IDENT_TOL,
                    fit_keepout: bool = True,
-                   residual_flag: float = RESIDUAL_FLAG) -> ImputationResult:
+                   residual_flag: float = RESIDUAL_FLAG,
+                   forgetting: float = 1.0) -> ImputationResult:
     """Impute the NV's weights from r+1 consecutive observed states.
 
     Args:
@@ -512,6 +513,9 @@ def impute_weights(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt
         fit_keepout: include the keep-out in the KKT residuals (False: the fit without it,
             for comparison; the ego then only annotates).
         residual_flag: ``high_residual`` if the residual at the best fit exceeds this.
+        forgetting: discount lambda in (0, 1] of the residuals: the rows of the step ending j
+            steps before the newest sample are weighted by lambda^(j/2), so their squares count
+            lambda^j (1: the paper's equal weights; stacked form only).
 
     Returns:
         ImputationResult.  Raises ValueError on malformed input.
@@ -530,6 +534,10 @@ def impute_weights(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt
         ko = _keepout_min(states[1:], ego[1:], *axes)
     M, g, u, dev = _kkt_rows(states, t, vehicle, dt, v_ref, s_ref0, residual_form,
                              ego if fit_keepout else None, axes)
+    if forgetting != 1.0:
+        if not 0.0 < forgetting <= 1.0 or residual_form != "stacked":
+            raise ValueError(f"forgetting = {forgetting!r}: allowed (0, 1] with the stacked form")
+        M = M * discount_row_weights(r, forgetting)[:, None]
     scale = float(np.linalg.norm(M[:, :3]))
     excitation = float(np.max(np.abs(dev)))
     M = M / scale if scale > 0 else M
@@ -574,6 +582,18 @@ def impute_weights(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt
         notes.insert(0, f"identifiable (reduced-Hessian eigenvalue {margin:.3g})")
     return ImputationResult(alpha, residual, status, ident, "; ".join(notes), margin, ko,
                             near, high)
+
+
+def step_weights(r: int, forgetting: float) -> np.ndarray:
+    """Weights lambda^j of the r steps of a window, oldest first (j = steps before the newest)."""
+    return float(forgetting) ** np.arange(r - 1, -1, -1, dtype=float)
+
+
+def discount_row_weights(r: int, forgetting: float) -> np.ndarray:
+    """Row weights of the stacked KKT map (:func:`_kkt_rows`): sqrt(lambda^j) on each step's 4
+    stationarity rows and NC complementarity rows."""
+    w = np.sqrt(step_weights(r, forgetting))
+    return np.concatenate([np.repeat(w, 4), np.repeat(w, NC)])
 
 
 _PROGRAMS_SUMMED: dict[int, _FitProgram] = {}
@@ -625,7 +645,7 @@ CSV_COLUMNS = _REQUIRED + _EGO
 #: What became of a window's estimate: the online estimator's names (its ``estimator_status``
 #: codes index this tuple; ``aimpc run --json`` counts them), also used by :func:`impute_csv`.
 ESTIMATE_STATUSES = ("WINDOW_FILLING", "UPDATED", "KEPT_DEGENERATE", "KEPT_SOLVER_FAILED",
-                     "KEPT_BAD_INPUT", "HIGH_RESIDUAL")
+                     "KEPT_BAD_INPUT", "HIGH_RESIDUAL", "CHANGE_DETECTED")
 
 
 def estimate_status(fit_status: str, high_residual: bool) -> str:
@@ -919,6 +939,14 @@ def nv_mpc_first_input(x0, t0: float, alpha, vehicle: VehicleParams, dt: float, 
     return _first_input_from_parts(parts, alpha / alpha.sum())
 
 
+def observed_command(x_prev, x_now, vehicle: VehicleParams, dt: float) -> float:
+    """The command held between two consecutive samples [m/s^2], from the exact a-row of the
+    ZOH: u = (a(k+1) - e a(k)) / (1 - e), e = exp(-dt / tau)."""
+    m = _models(vehicle, dt)
+    e = m.Ad_nv[2, 2]
+    return (float(x_now[2]) - e * float(x_prev[2])) / float(m.Bd_nv.ravel()[2])
+
+
 def _simplex_grid(n: int) -> np.ndarray:
     pts = [(i / n, j / n, (n - i - j) / n) for i in range(n + 1) for j in range(n + 1 - i)]
     return np.array(pts)
@@ -927,7 +955,8 @@ def _simplex_grid(n: int) -> np.ndarray:
 def impute_receding(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, dt: float,
                     v_ref: float, s_ref0: float, ego_states: np.ndarray | None = None, *,
                     T: int = 3, keepout: tuple[float, float] | None = None,
-                    nv_lane: float | None = None, grid: int = 20) -> RecedingFit:
+                    nv_lane: float | None = None, grid: int = 20,
+                    forgetting: float = 1.0) -> RecedingFit:
     """Fit the NV's weights to a RECEDING-HORIZON driver (docs/imputation.md).
 
     Each observed command u_obs(j) = (a(j+1) - e a(j)) / (1 - e), j = 0..r-1, is taken as the
@@ -942,7 +971,11 @@ def impute_receding(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, d
     a 2-D non-convex problem: a grid on the simplex (step 1/``grid``) then a bounded
     least-squares refinement from the best grid point (scipy ``least_squares``).  Exact
     receding-horizon data of the model give back the weights to round-off (tests).
+    ``forgetting`` lambda in (0, 1]: step j steps before the newest counts lambda^j in the sum
+    (the RMS reported is the weighted one).
     """
+    if not 0.0 < forgetting <= 1.0:
+        raise ValueError(f"forgetting = {forgetting!r}: allowed (0, 1]")
     states, t = _check_window(states, t, dt)
     r = states.shape[0] - 1
     ego = None
@@ -976,7 +1009,9 @@ def impute_receding(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, d
     if usable.size == 0:
         return RecedingFit(np.full(3, np.nan), math.nan, math.nan, 0, "failed",
                            "; ".join(notes) or "no usable step")
-    err = P[:, usable] - u_obs[usable]
+    wts = step_weights(r, forgetting)[usable]
+    sw = np.sqrt(wts / wts.mean())
+    err = (P[:, usable] - u_obs[usable]) * sw
     rms = np.sqrt(np.mean(err ** 2, axis=1))
     i = int(np.nanargmin(rms))
     a0 = G[i]
@@ -987,7 +1022,7 @@ def impute_receding(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, d
             return np.full(usable.size + 1, 1e3)
         p = pred(a, usable)
         p = np.where(np.isfinite(p), p, u_obs[usable] + 10.0)
-        return np.concatenate([p - u_obs[usable], [a.sum() - 1.0]])
+        return np.concatenate([(p - u_obs[usable]) * sw, [a.sum() - 1.0]])
 
     sol = least_squares(resid, a0, bounds=(0.0, 1.0), method="trf", x_scale=1.0,
                         ftol=1e-14, xtol=1e-14, gtol=1e-14, max_nfev=100, diff_step=1e-7)
@@ -995,7 +1030,7 @@ def impute_receding(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, d
     alpha = alpha / alpha.sum()
     alpha[alpha < 1e-9] = 0.0
     alpha = alpha / alpha.sum()
-    fit_err = pred(alpha, usable) - u_obs[usable]
+    fit_err = (pred(alpha, usable) - u_obs[usable]) * sw
     rms_fit = float(np.sqrt(np.mean(fit_err ** 2)))
     if not rms_fit <= rms[i]:
         alpha, rms_fit = a0, float(rms[i])

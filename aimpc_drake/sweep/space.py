@@ -43,7 +43,8 @@ import numpy as np
 import yaml
 
 from ..params import (NV1_ALIASES, NV_COUNT_RANGE, FaultParams, Scenario, SweepSpace, StrictLoader,
-                      short_repr, yaml_message, load_scenario, scenario_from_dict)
+                      short_repr, switch_to_dict, yaml_message, load_scenario,
+                      scenario_from_dict)
 
 ALIASES = {
     "ego_speed": "initial.ego_v0_m_s",
@@ -72,7 +73,10 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for f in dataclasses.fields(sc):
         value = getattr(sc, f.name)
-        if isinstance(value, FaultParams):
+        if f.name == "nv_switch":   # NV 1's switch; a scenario without one has no key
+            if value is not None:
+                out[f.name] = switch_to_dict(value)
+        elif isinstance(value, FaultParams):
             faults = {k: {"rate": s.rate, "seed": s.seed} for k, s in value.specs.items()}
             faults["obs_noise_sigma"] = list(value.obs_noise_sigma)
             out[f.name] = faults
@@ -81,11 +85,15 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
                            for k, v in dataclasses.asdict(value).items()}
         elif isinstance(value, Mapping):
             out[f.name] = dict(value)
-        elif f.name == "nvs":
+        elif f.name == "nvs":   # a switch in its YAML form; none: no key
             single = len(value) == 1 and value[0].lane == sc.road.nv_lane
             out[f.name] = [] if single else [
-                {k: (list(v) if isinstance(v, tuple) else v)
-                 for k, v in dataclasses.asdict(n).items()} for n in value]
+                {**{k: (list(v) if isinstance(v, tuple) else v)
+                    for k, v in dataclasses.asdict(n).items() if k != "switch"},
+                 **({} if n.switch is None else {"switch": switch_to_dict(n.switch)})}
+                for n in value]
+            if single and value[0].switch is not None:
+                out["nv_switch"] = switch_to_dict(value[0].switch)
         else:
             out[f.name] = value
     nv1 = sc.nvs[0]

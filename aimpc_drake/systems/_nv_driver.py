@@ -67,10 +67,17 @@ class RuleDriver(LeafSystem):
         self._ego_port = self.DeclareVectorInputPort("ego_state", BasicVector(5))
         self._u_index = self.DeclareDiscreteState(np.zeros(1))
         self._status_index = self.DeclareDiscreteState(np.array([float(initial_code), 0, 0]))
-        self._extra_index = self.DeclareDiscreteState(np.zeros(max(1, self._extra_size())))
+        self._extra_index = self.DeclareDiscreteState(self._initial_extra())
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._update)
         self.DeclareStateOutputPort("u", self._u_index)
         self.DeclareStateOutputPort("nv_status", self._status_index)
+        self._declare_nature()
+
+    def _declare_nature(self) -> None:
+        """The output ``nv_nature`` (6, as the QCQP controller's ``NvNature``): a driver
+        without a switch has no weights and never switches: [NaN x 4, 0, NaN]."""
+        index = self.DeclareDiscreteState(np.array([np.nan] * 4 + [0.0, np.nan]))
+        self.DeclareStateOutputPort("nv_nature", index)
 
     @property
     def period_s(self) -> float:
@@ -79,6 +86,10 @@ class RuleDriver(LeafSystem):
     def _extra_size(self) -> int:
         """Size of the subclass's own discrete state (``extra`` in ``command``)."""
         return 1
+
+    def _initial_extra(self) -> np.ndarray:
+        """The initial value of ``extra`` (default zeros of :meth:`_extra_size`)."""
+        return np.zeros(max(1, self._extra_size()))
 
     def command(self, t: float, x_nv: np.ndarray, ego: np.ndarray,
                 extra: np.ndarray) -> tuple[float, int, bool]:

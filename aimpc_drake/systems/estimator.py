@@ -22,7 +22,8 @@ from pydrake.systems.framework import Context, LeafSystem, State
 
 from ..faults import OBS_KINDS
 from ..formulations.imputation import (ESTIMATE_STATUSES, IDENT_TOL, RH_FLAG_M_S2,
-                                       impute_receding, impute_weights)
+                                       impute_receding, impute_weights, nv_mpc_first_input,
+                                       observed_command)
 from ..params import EstimatorParams, NvMpcParams, Scenario, VehicleParams
 from ._naming import default_name
 
@@ -35,6 +36,10 @@ KEPT_BAD_INPUT = 4       # NaN/inf or flagged-stale observation; not entered, wi
                          # previous alpha kept
 HIGH_RESIDUAL = 5        # the window's best fit leaves a high residual; alpha per
                          # estimator.high_residual (kept, held or discounted)
+CHANGE_DETECTED = 6      # the change detector (estimator.change) saw a jump: the window keeps
+                         # only the newest step; previous alpha held until the next fit
+#: The fewest steps a fit after a detected change uses (``change: shrink``): two free weights.
+R_MIN_AFTER_CHANGE = 2
 
 # The package's status convention: a status port carries the code at index 0, the index into
 # the module's STATUS_NAMES; STATUS_CODES maps back.
@@ -42,11 +47,11 @@ STATUS_NAMES = ESTIMATE_STATUSES  # (also the names `aimpc impute` reports)
 STATUS_CODES = {name: i for i, name in enumerate(STATUS_NAMES)}
 assert [STATUS_CODES[n] for n in STATUS_NAMES] == [WINDOW_FILLING, UPDATED, KEPT_DEGENERATE,
                                                    KEPT_SOLVER_FAILED, KEPT_BAD_INPUT,
-                                                   HIGH_RESIDUAL]
+                                                   HIGH_RESIDUAL, CHANGE_DETECTED]
 
 #: Named views of the outputs (= the discrete states): ``alpha`` and ``estimator_status``.
 NvWeights = namedview("NvWeights", ("alpha_s", "alpha_v", "alpha_a"))
-EstimatorStatus = namedview("EstimatorStatus", ("code", "samples", "residual"))
+EstimatorStatus = namedview("EstimatorStatus", ("code", "samples", "residual", "change_stat"))
 
 
 @dataclass(frozen=True)
@@ -57,6 +62,10 @@ class _Window:
     nv: tuple[tuple[float, float, float], ...] = ()
     ego: tuple[tuple[float, ...], ...] = ()
     s_ref0: float | None = None   # NV reference position at t = 0, fixed by the first sample
+    armed: bool = False           # the estimate comes from a fit since the last (re)start: the
+                                  # change detector may test it
+    short_ok: bool = False        # after a detected change (shrink): fit from 2 steps on
+    last_stat: float = float("nan")  # the detector's statistic at the previous update
 
 
 class NvWeightEstimator(LeafSystem):
@@ -80,8 +89,19 @@ class NvWeightEstimator(LeafSystem):
 
     Output ports:
         alpha (3, named by ``NvWeights``): current estimate.
-        estimator_status (3, named by ``EstimatorStatus``): [code, samples in window, residual of this update's fit (NaN if no
-            fit was made)].
+        estimator_status (4, named by ``EstimatorStatus``): [code, samples in the window
+            (the window length; the fit spans samples - 1 steps), residual of this update's
+            fit (NaN if no fit was made), the change detector's statistic |u_pred - u_obs|
+            m/s^2 (NaN if it did not test)].
+
+    Tracking options (``estimator``): ``forgetting`` discounts old steps' residuals;
+    ``change`` (restart | shrink) tests, at each update once the estimate comes from a fit,
+    whether the newest observed command differs from the first input the NV's MPC would give
+    with the current estimate (:func:`~aimpc_drake.formulations.imputation.nv_mpc_first_input`)
+    by more than ``change_threshold_m_s2`` and by more than ``change_ratio`` times the
+    previous update's difference (a jump, not a lasting misfit); if so (``CHANGE_DETECTED``) the window keeps only
+    its newest step, and the next fit uses the post-change samples only (shrink: from
+    ``R_MIN_AFTER_CHANGE`` steps on; restart: once it holds r + 1 samples again).
     """
 
     def __init__(self, vehicle: VehicleParams, dt_s: float, estimator: EstimatorParams,
@@ -97,6 +117,9 @@ class NvWeightEstimator(LeafSystem):
         self._ident_tol = float(ident_tol)
         est = estimator
         self._fit, self._policy, self._discount = est.fit, est.high_residual, est.discount
+        self._forgetting, self._change = float(est.forgetting), est.change
+        self._change_thr = float(est.change_threshold_m_s2)
+        self._change_ratio = float(est.change_ratio)
         self._T = int(nv_mpc.T)
         self._keepout = (nv_mpc.ellipse_a_m, nv_mpc.ellipse_b_lanes)
         self._nv_lane = float(nv_lane)
@@ -109,7 +132,7 @@ class NvWeightEstimator(LeafSystem):
         self._window_index = self.DeclareAbstractState(AbstractValue.Make(_Window()))
         self._alpha_index = self.DeclareDiscreteState(self._alpha0.copy())
         self._status_index = self.DeclareDiscreteState(
-            np.array([WINDOW_FILLING, 0.0, np.nan]))
+            np.array([WINDOW_FILLING, 0.0, np.nan, np.nan]))
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._dt, 0.0, self._update)
         self.DeclareStateOutputPort("alpha", self._alpha_index)
         self.DeclareStateOutputPort("estimator_status", self._status_index)
@@ -146,21 +169,33 @@ class NvWeightEstimator(LeafSystem):
         if stale or not (np.all(np.isfinite(nv)) and np.all(np.isfinite(ego))):
             # A gap breaks the chain of consecutive samples the dynamics relate: restart.
             mutable_window.set_value(_Window(s_ref0=window.s_ref0))
-            status_state.set_value([KEPT_BAD_INPUT, 0.0, np.nan])
+            status_state.set_value([KEPT_BAD_INPUT, 0.0, np.nan, np.nan])
             return
 
         s_ref0 = window.s_ref0 if window.s_ref0 is not None else float(nv[0] - self._v_ref * t)
         times, nvs, egos = window.times, window.nv, window.ego
         if times and abs(t - times[-1] - self._dt) > 1e-6 * max(1.0, self._dt):
             times, nvs, egos = (), (), ()   # not consecutive (e.g. a forced event): restart
+        armed, short_ok = (window.armed, window.short_ok) if times else (False, False)
+        last = window.last_stat if times else float("nan")
         keep = self._r  # keep the r newest + this one = r + 1
         times = (times + (t,))[-(keep + 1):]
         nvs = (nvs + (tuple(nv),))[-(keep + 1):]
         egos = (egos + (tuple(ego),))[-(keep + 1):]
-        mutable_window.set_value(_Window(times, nvs, egos, s_ref0))
+        stat = np.nan
+        if self._change != "off" and armed and len(times) >= 2:
+            stat = self._change_stat(nvs[-2], times[-2], egos[-2], nv, alpha, s_ref0)
+            if stat > self._change_thr and np.isfinite(last) and stat > self._change_ratio * last:
+                # A jump: the newest step is the only one known to be of the new nature.
+                mutable_window.set_value(_Window(times[-2:], nvs[-2:], egos[-2:], s_ref0,
+                                                 False, self._change == "shrink"))
+                status_state.set_value([CHANGE_DETECTED, 2.0, np.nan, stat])
+                return
         n = len(times)
-        if n < self._r + 1:
-            status_state.set_value([WINDOW_FILLING, float(n), np.nan])
+        need = R_MIN_AFTER_CHANGE + 1 if short_ok else self._r + 1
+        if n < need:
+            mutable_window.set_value(_Window(times, nvs, egos, s_ref0, armed, short_ok, stat))
+            status_state.set_value([WINDOW_FILLING, float(n), np.nan, stat])
             return
 
         args = (np.array(nvs), np.array(times), self._vehicle, self._dt, self._v_ref, s_ref0,
@@ -168,7 +203,8 @@ class NvWeightEstimator(LeafSystem):
         if self._fit == "receding":
             try:
                 rh = impute_receding(*args, T=self._T, keepout=self._keepout,
-                                     nv_lane=self._nv_lane, grid=10)
+                                     nv_lane=self._nv_lane, grid=10,
+                                     forgetting=self._forgetting)
                 status, fit_alpha, residual = rh.status, rh.alpha, rh.rms_u
                 high = bool(rh.rms_u > RH_FLAG_M_S2)
             except (ValueError, RuntimeError, ArithmeticError, np.linalg.LinAlgError):
@@ -176,7 +212,7 @@ class NvWeightEstimator(LeafSystem):
                 status, fit_alpha, residual, high = "failed", alpha, float("nan"), False
         else:
             res = impute_weights(*args, ident_tol=self._ident_tol, keepout=self._keepout,
-                                 nv_lane=self._nv_lane)
+                                 nv_lane=self._nv_lane, forgetting=self._forgetting)
             status, fit_alpha, residual = res.status, res.alpha, res.residual
             high = res.high_residual
         if status == "ok" and high:
@@ -197,4 +233,22 @@ class NvWeightEstimator(LeafSystem):
         else:
             alpha_state.set_value(alpha)
             code = KEPT_SOLVER_FAILED
-        status_state.set_value([code, float(n), residual])
+        fitted = code in (UPDATED, HIGH_RESIDUAL)
+        mutable_window.set_value(_Window(times, nvs, egos, s_ref0, armed or fitted,
+                                         short_ok and n < self._r + 1, stat))
+        status_state.set_value([code, float(n), residual, stat])
+
+    def _change_stat(self, x_prev, t_prev: float, ego_prev, x_now, alpha: np.ndarray,
+                     s_ref0: float) -> float:
+        """|first input of the NV's MPC from the previous sample with weights ``alpha`` -
+        the command observed between the previous and this sample| [m/s^2]; NaN if the model
+        has no feasible input there (the NV softened its keep-out)."""
+        u_obs = observed_command(x_prev, x_now, self._vehicle, self._dt)
+        try:
+            u_hat = nv_mpc_first_input(np.asarray(x_prev, float), t_prev, alpha, self._vehicle,
+                                       self._dt, self._T, self._v_ref, s_ref0,
+                                       np.asarray(ego_prev, float), keepout=self._keepout,
+                                       nv_lane=self._nv_lane)
+        except (ValueError, RuntimeError, ArithmeticError, np.linalg.LinAlgError):
+            return float("nan")
+        return float(abs(u_hat - u_obs)) if np.isfinite(u_hat) else float("nan")

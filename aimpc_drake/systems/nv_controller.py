@@ -19,9 +19,14 @@ import numpy as np
 from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+import time
+
 from ..formulations.nv_qcqp import STATUS_FALLBACK, STATUS_OPTIMAL, STATUS_SOFT_KEEPOUT, NvQcqp
-from ..params import NvMpcParams, Scenario, VehicleParams
+from ..params import NvDriverParams, NvMpcParams, NvSwitch, RoadParams, Scenario, VehicleParams
+from ..policy.switching import q_after, s_ref0_after, switch_due, v_ref_after
 from ._naming import default_name
+from ._nv_driver import NV_STATUS_BAD_INPUT, NV_STATUS_RULE
+from .nv_idm import rule_command
 
 #: ``nv_status[0]`` codes.
 NV_STATUS_OPTIMAL = 0
@@ -32,6 +37,10 @@ STATUS_NAMES = (STATUS_OPTIMAL, STATUS_SOFT_KEEPOUT, STATUS_FALLBACK)
 STATUS_CODES = {name: i for i, name in enumerate(STATUS_NAMES)}
 #: Named view of the ``nv_status`` output / state: [code, solve time s, keep-out active 0/1].
 NvStatus = namedview("NvStatus", ("code", "solve_time_s", "keepout_active"))
+#: Named view of the ``nv_nature`` output / state: the nature the NV drives with now (its true
+#: QCQP weights, NaN for a rule driver; its reference speed m/s), and whether and when
+#: (s, NaN before) it switched (:class:`~aimpc_drake.params.NvSwitch`).
+NvNature = namedview("NvNature", ("q_s", "q_v", "q_a", "v_ref_m_s", "switched", "t_switch_s"))
 
 
 def plan_view(T: int):
@@ -64,12 +73,24 @@ class NvQcqpController(LeafSystem):
     ``s_ref0 = s1 - v_ref t1``, so that ``s_ref(t1) = s1`` (``s_ref0 = s1`` when ``t1 = 0``).
 
     Discrete state groups: ``u`` (1), ``status`` (3, named by ``NvStatus``), ``plan`` (2 + T:
-    [initialised 0/1, s_ref0 [m], u_plan(0..T-1) [m/s^2]], named by :attr:`Plan`).
-    ``nv_status`` is named by ``NvStatus``.
+    [initialised 0/1, s_ref0 [m], u_plan(0..T-1) [m/s^2]], named by :attr:`Plan`), ``nature``
+    (6, named by ``NvNature``, also the output ``nv_nature``).  ``nv_status`` is named by
+    ``NvStatus``.
+
+    A switch (``switch``, :class:`~aimpc_drake.params.NvSwitch`) is checked at every update by
+    :func:`~aimpc_drake.policy.switching.switch_due`; from the first update at which it holds
+    the controller solves the QCQP of the new weights and reference speed (the reference
+    position stays continuous), or, with ``switch.model``, drives by that rule driver
+    (:func:`~aimpc_drake.systems.nv_idm.rule_command`, parameters ``switch.driver_after(
+    nv_driver)``).  With a model switch the update period is ``nv_driver.period_s`` (the rule
+    driver's) and the QCQP is solved only at the multiples of ``dt_s`` (its own period) before
+    the switch.  Whether and when it switched is in the ``nature`` state, not in the system.
     """
 
     def __init__(self, vehicle: VehicleParams, nv_mpc: NvMpcParams, nv_v_ref_m_s: float,
                  nv_lane: float, dt_s: float, *, q, solver: str = "auto", leader: bool = False,
+                 switch: NvSwitch | None = None, road: RoadParams | None = None,
+                 nv_driver: NvDriverParams | None = None,
                  name: str | None = None) -> None:
         super().__init__()
         self.set_name(name or default_name("nv_controller"))
@@ -77,6 +98,25 @@ class NvQcqpController(LeafSystem):
         self._v_ref = float(nv_v_ref_m_s)
         self._qcqp = NvQcqp(vehicle, nv_mpc, self._v_ref, 0.0, nv_lane, q=q, solver=solver,
                             leader=leader)
+        self._vehicle, self._road = vehicle, road or RoadParams()
+        self._switch = switch
+        self._q0 = tuple(float(x) for x in q)
+        self._qcqp_after, self._rule_after, period = self._qcqp, None, self._dt
+        if switch is not None:
+            if switch.model is not None:
+                after = switch.driver_after(nv_driver or NvDriverParams())
+                self._rule_after = (after, v_ref_after(switch, self._v_ref),
+                                    after.model == "aggressive")
+                period = after.period_s
+                ratio = self._dt / period
+                if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+                    raise ValueError(f"nv_driver.period_s = {period:g} s must divide dt = "
+                                     f"{self._dt:g} s for a switch to model {switch.model}")
+            elif switch.q is not None or switch.v_ref_m_s is not None:
+                self._qcqp_after = NvQcqp(vehicle, nv_mpc, v_ref_after(switch, self._v_ref),
+                                          0.0, nv_lane, q=q_after(switch, q), solver=solver,
+                                          leader=leader)
+        self._period = period
         self._T = nv_mpc.T
         self.Plan = plan_view(self._T)
         self._nv_port = self.DeclareVectorInputPort("nv_state", BasicVector(3))
@@ -87,9 +127,12 @@ class NvQcqpController(LeafSystem):
         self._u_index = self.DeclareDiscreteState(np.zeros(1))
         self._status_index = self.DeclareDiscreteState(np.zeros(3))
         self._plan_index = self.DeclareDiscreteState(np.zeros(2 + self._T))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(self._dt, 0.0, self._update)
+        self._nature_index = self.DeclareDiscreteState(
+            np.array([*self._q0, self._v_ref, 0.0, np.nan]))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._update)
         self.DeclareStateOutputPort("u", self._u_index)
         self.DeclareStateOutputPort("nv_status", self._status_index)
+        self.DeclareStateOutputPort("nv_nature", self._nature_index)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, nv: int = 0, **kwargs) -> "NvQcqpController":
@@ -100,6 +143,9 @@ class NvQcqpController(LeafSystem):
         spec = scenario.nvs[nv]
         kwargs.setdefault("leader", scenario.nv_leaders()[nv] >= 0)
         kwargs.setdefault("name", f"nv_controller_{nv + 1}")
+        kwargs.setdefault("switch", spec.switch)
+        kwargs.setdefault("road", scenario.road)
+        kwargs.setdefault("nv_driver", scenario.nv_driver)
         return cls(scenario.vehicle, scenario.nv_mpc, spec.v_ref, spec.lane, scenario.dt_s,
                    q=spec.q, **kwargs)
 
@@ -115,6 +161,30 @@ class NvQcqpController(LeafSystem):
         plan = state.get_mutable_discrete_state(self._plan_index)
         values = plan.get_value().copy()
         p = self.Plan(values)
+        qcqp = self._qcqp
+        if self._switch is not None:
+            nature_state = state.get_mutable_discrete_state(self._nature_index)
+            nature = NvNature(nature_state.get_value().copy())
+            if nature.switched == 0.0 and switch_due(self._switch, t, x_nv, ego,
+                                                     self._vehicle, self._road):
+                nature.switched, nature.t_switch_s = 1.0, t
+                if self._rule_after is not None:
+                    nature.q_s = nature.q_v = nature.q_a = np.nan
+                    nature.v_ref_m_s = self._rule_after[1]
+                else:
+                    nature.q_s, nature.q_v, nature.q_a = self._qcqp_after.q
+                    nature.v_ref_m_s = self._qcqp_after.v_ref
+                    if p.initialised == 1.0:   # the reference position stays continuous
+                        p.s_ref0_m = s_ref0_after(float(p.s_ref0_m), self._v_ref,
+                                                  self._qcqp_after.v_ref, t)
+                nature_state.set_value(nature[:])
+            if nature.switched == 1.0:
+                if self._rule_after is not None:
+                    self._rule_update(state, t, x_nv, ego)
+                    return
+                qcqp = self._qcqp_after
+            elif self._period < self._dt and abs(t / self._dt - round(t / self._dt)) > 1e-6:
+                return   # the QCQP's own period: between its samples the command is held
         if p.initialised == 0.0:
             # First update: fix the reference origin (retried while the measurement is NaN).
             s_ref0 = float(x_nv[0] - self._v_ref * t)
@@ -127,7 +197,9 @@ class NvQcqpController(LeafSystem):
             u_guess = np.append(u_prev[1:], u_prev[-1])  # shift by one step
         leader = (np.asarray(self._leader_port.Eval(context), dtype=float)
                   if self._leader_port is not None else None)
-        sol = self._qcqp.solve(x_nv, t, ego, u_guess=u_guess,
+        if p.initialised == 0.0 and qcqp is not self._qcqp:
+            s_ref0 = float(x_nv[0] - qcqp.v_ref * t)   # first update after a switch at once
+        sol = qcqp.solve(x_nv, t, ego, u_guess=u_guess,
                                s_ref0=s_ref0 if np.isfinite(s_ref0) else 0.0,
                                leader_state0=leader)
         if np.all(np.isfinite(sol.u)):
@@ -137,4 +209,18 @@ class NvQcqpController(LeafSystem):
         status = NvStatus(np.zeros(3))
         status.code, status.solve_time_s = STATUS_CODES[sol.status], sol.solve_time_s
         status.keepout_active = float(sol.keepout_active)
+        state.get_mutable_discrete_state(self._status_index).set_value(status[:])
+
+    def _rule_update(self, state, t: float, x_nv: np.ndarray, ego: np.ndarray) -> None:
+        """One update of the rule driver the NV switched to (non-finite input: hold)."""
+        t0 = time.perf_counter()
+        status = NvStatus(np.zeros(3))
+        if np.all(np.isfinite(x_nv)) and np.all(np.isfinite(ego)):
+            p, v0, aggressive = self._rule_after
+            u, reacting = rule_command(self._vehicle, self._road, p, v0, aggressive, x_nv, ego)
+            status.code, status.keepout_active = NV_STATUS_RULE, float(reacting)
+            state.get_mutable_discrete_state(self._u_index).set_value([u])
+        else:
+            status.code = NV_STATUS_BAD_INPUT
+        status.solve_time_s = time.perf_counter() - t0
         state.get_mutable_discrete_state(self._status_index).set_value(status[:])

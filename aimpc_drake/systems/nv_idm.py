@@ -17,7 +17,8 @@ import math
 
 import numpy as np
 
-from ..params import NvDriverParams, RoadParams, Scenario, VehicleParams
+from ..params import NvDriverParams, NvSwitch, RoadParams, Scenario, VehicleParams
+from ..policy.switching import switch_due, v_ref_after
 from ._nv_driver import NV_STATUS_RULE, RuleDriver, ego_in_nv_lane
 
 
@@ -50,33 +51,92 @@ def leader_gap(vehicle: VehicleParams, road: RoadParams, x_nv: np.ndarray,
     return None
 
 
+def contesting(vehicle: VehicleParams, road: RoadParams, nv_driver: NvDriverParams,
+               x_nv, ego) -> bool:
+    """The ego attempts a cut-in that the aggressive NV can still deny (see
+    :mod:`aimpc_drake.systems.nv_aggressive`)."""
+    p, L = nv_driver, vehicle.length_m
+    rear_ahead = (ego[0] - 0.5 * L) - (x_nv[0] + 0.5 * L)
+    return bool(ego[3] > p.aggr_commit_lanes
+                and not ego_in_nv_lane(float(ego[3]), vehicle, road)
+                and ego[0] >= x_nv[0] - 0.5 * L and rear_ahead <= p.aggr_range_m)
+
+
+def rule_command(vehicle: VehicleParams, road: RoadParams, p: NvDriverParams, v0: float,
+                 aggressive: bool, x_nv, ego) -> tuple[float, bool]:
+    """(command [m/s^2], reacting to the ego) of the IDM driver, or of the aggressive one
+    (:mod:`aimpc_drake.systems.nv_aggressive`) with ``aggressive``; ``v0``: desired speed."""
+    if aggressive:
+        if contesting(vehicle, road, p, x_nv, ego):
+            v = float(x_nv[1])
+            v_top = v0 + p.aggr_dv_m_s
+            u = (vehicle.u_max(max(v, 0.0)) if v < v_top
+                 else idm_acceleration(v, v_top, None, 0.0, p))
+            return clip_command(u, v, vehicle), True
+    v = float(x_nv[1])
+    lead = leader_gap(vehicle, road, x_nv, ego)
+    u = idm_acceleration(v, v0, None if lead is None else lead[0],
+                         0.0 if lead is None else lead[1], p)
+    return clip_command(u, v, vehicle), lead is not None
+
+
 class NvIdmDriver(RuleDriver):
     """IDM driver with the ports of ``NvQcqpController`` (period ``nv_driver.period_s``).
 
     Args:
         vehicle, road: the NV's model and the road; nv_driver: ``idm_*``, ``period_s`` (and
             ``aggr_*`` for :class:`~aimpc_drake.systems.nv_aggressive.NvAggressiveDriver`);
-        nv_v_ref_m_s: the desired speed v0 [m/s]; name: the system's name.
+        nv_v_ref_m_s: the desired speed v0 [m/s]; switch: the NV's change of nature
+            (:class:`~aimpc_drake.params.NvSwitch`: new ``idm_*`` / ``aggr_*``, desired speed,
+            or ``model: aggressive``), or None; name: the system's name.
         From a Scenario: :meth:`from_scenario`.
+
+    Its own discrete state (``extra``), also the output ``nv_nature`` (6, named by
+    :data:`~aimpc_drake.systems.nv_controller.NvNature`), is the nature it drives with: [NaN,
+    NaN, NaN (no cost weights), desired speed m/s, switched 0/1, switch time s (NaN before)];
+    with a switch, :func:`~aimpc_drake.policy.switching.switch_due` is checked at every update.
     """
 
+    AGGRESSIVE = False
+
     def __init__(self, vehicle: VehicleParams, road: RoadParams, nv_driver: NvDriverParams,
-                 nv_v_ref_m_s: float, *, name: str | None = None) -> None:
+                 nv_v_ref_m_s: float, *, switch: NvSwitch | None = None,
+                 name: str | None = None) -> None:
+        self._switch = switch
+        self._v0_init = float(nv_v_ref_m_s)
         super().__init__(vehicle, road, nv_driver.period_s, NV_STATUS_RULE, name=name)
         self._p = nv_driver
         self._v0 = float(nv_v_ref_m_s)
+        if switch is not None:
+            after = switch.driver_after(nv_driver)
+            self._after = (after, v_ref_after(switch, self._v0),
+                           after.model == "aggressive" or (self.AGGRESSIVE and switch.model is None))
+
+    def _declare_nature(self) -> None:
+        self.DeclareStateOutputPort("nv_nature", self._extra_index)
+
+    def _extra_size(self) -> int:
+        return 6
+
+    def _initial_extra(self):
+        return np.array([np.nan, np.nan, np.nan, float(self._v0_init), 0.0, np.nan])
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, nv: int = 0, **kwargs):
-        """The driver of NV ``nv`` of a Scenario: ``vehicle``, ``road``, ``nv_driver`` and the
-        NV's reference speed (``nvs[nv].v_ref``)."""
+        """The driver of NV ``nv`` of a Scenario: ``vehicle``, ``road``, ``nv_driver``, the
+        NV's reference speed (``nvs[nv].v_ref``) and its switch (``nvs[nv].switch``)."""
         kwargs.setdefault("name", f"nv_driver_{nv + 1}")
+        kwargs.setdefault("switch", scenario.nvs[nv].switch)
         return cls(scenario.vehicle, scenario.road, scenario.nv_driver,
                    scenario.nvs[nv].v_ref, **kwargs)
 
     def command(self, t, x_nv, ego, extra):
-        v = float(x_nv[1])
-        lead = leader_gap(self._vehicle, self._road, x_nv, ego)
-        u = idm_acceleration(v, self._v0, None if lead is None else lead[0],
-                             0.0 if lead is None else lead[1], self._p)
-        return clip_command(u, v, self._vehicle), NV_STATUS_RULE, lead is not None
+        p, v0, aggressive = self._p, self._v0, self.AGGRESSIVE
+        if self._switch is not None:
+            if extra[4] == 0.0 and switch_due(self._switch, t, x_nv, ego, self._vehicle,
+                                              self._road):
+                extra[3], extra[4], extra[5] = self._after[1], 1.0, t
+            if extra[4] == 1.0:
+                p, v0, aggressive = self._after
+        u, reacting = rule_command(self._vehicle, self._road, p, v0, aggressive, x_nv, ego)
+        return u, NV_STATUS_RULE, reacting

@@ -212,7 +212,8 @@ def test_warm_start_reaches_cold_optimum(ego, multi_start):
 # --------------------------------------------------------------------------- LeafSystem
 def test_controller_ports_and_feedthrough():
     ctrl = NvQcqpController.from_scenario(Scenario())
-    assert ctrl.num_input_ports() == 2 and ctrl.num_output_ports() == 2
+    assert ctrl.num_input_ports() == 2 and ctrl.num_output_ports() == 3
+    assert ctrl.GetOutputPort("nv_nature").size() == 6   # the nature it drives with now
     assert ctrl.GetInputPort("nv_state").size() == 3
     assert ctrl.GetInputPort("ego_state").size() == 5
     assert ctrl.GetOutputPort("u").size() == 1

@@ -65,7 +65,7 @@ def test_ports_and_sizes():
     assert sys.GetInputPort("nv_state").size() == 3
     assert sys.GetInputPort("ego_state").size() == 5
     assert sys.GetOutputPort("alpha").size() == 3
-    assert sys.GetOutputPort("estimator_status").size() == 3
+    assert sys.GetOutputPort("estimator_status").size() == 4
     ctx = sys.CreateDefaultContext()
     np.testing.assert_allclose(sys.GetOutputPort("alpha").Eval(ctx), ALPHA0)
     assert sys.GetOutputPort("estimator_status").Eval(ctx)[0] == WINDOW_FILLING

@@ -1,0 +1,18 @@
+name: sw0014
+description: s->m on ego_crosses_line, K = 1
+initial:
+  ego_v0_m_s: 11.36
+nvs:
+- lane: 1
+  offset_m: 14.68
+  v0_m_s: 8.99
+  q:
+  - 1.0
+  - 0.0
+  - 0.0
+  switch:
+    trigger: ego_crosses_line
+    q:
+    - 0.3333333333333333
+    - 0.3333333333333333
+    - 0.3333333333333333

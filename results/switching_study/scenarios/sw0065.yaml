@@ -1,0 +1,19 @@
+name: sw0065
+description: v->m on gap_below, K = 1
+initial:
+  ego_v0_m_s: 15.91
+nvs:
+- lane: 1
+  offset_m: -14.89
+  v0_m_s: 10.59
+  q:
+  - 0.0
+  - 1.0
+  - 0.0
+  switch:
+    trigger: gap_below
+    gap_m: 7.3
+    q:
+    - 0.3333333333333333
+    - 0.3333333333333333
+    - 0.3333333333333333

@@ -1,0 +1,18 @@
+name: sw0088
+description: v->a on ego_crosses_line, K = 1
+initial:
+  ego_v0_m_s: 13.45
+nvs:
+- lane: 1
+  offset_m: -5.02
+  v0_m_s: 12.79
+  q:
+  - 0.0
+  - 1.0
+  - 0.0
+  switch:
+    trigger: ego_crosses_line
+    q:
+    - 0.0
+    - 0.0
+    - 1.0

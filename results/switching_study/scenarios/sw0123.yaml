@@ -1,0 +1,18 @@
+name: sw0123
+description: v->s on ego_crosses_line, K = 1
+initial:
+  ego_v0_m_s: 9.95
+nvs:
+- lane: 1
+  offset_m: -6.47
+  v0_m_s: 12.96
+  q:
+  - 0.0
+  - 1.0
+  - 0.0
+  switch:
+    trigger: ego_crosses_line
+    q:
+    - 1.0
+    - 0.0
+    - 0.0

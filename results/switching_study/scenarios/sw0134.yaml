@@ -1,0 +1,19 @@
+name: sw0134
+description: s->m on gap_below, K = 1
+initial:
+  ego_v0_m_s: 8.39
+nvs:
+- lane: 1
+  offset_m: 15.3
+  v0_m_s: 10.62
+  q:
+  - 1.0
+  - 0.0
+  - 0.0
+  switch:
+    trigger: gap_below
+    gap_m: 8.8
+    q:
+    - 0.3333333333333333
+    - 0.3333333333333333
+    - 0.3333333333333333

@@ -1,0 +1,18 @@
+name: sw0162
+description: a->s on ego_crosses_line, K = 1
+initial:
+  ego_v0_m_s: 12.74
+nvs:
+- lane: 1
+  offset_m: -0.71
+  v0_m_s: 8.67
+  q:
+  - 0.0
+  - 0.0
+  - 1.0
+  switch:
+    trigger: ego_crosses_line
+    q:
+    - 1.0
+    - 0.0
+    - 0.0

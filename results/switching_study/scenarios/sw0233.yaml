@@ -1,0 +1,18 @@
+name: sw0233
+description: v->m on ego_crosses_line, K = 1
+initial:
+  ego_v0_m_s: 13.24
+nvs:
+- lane: 1
+  offset_m: -0.77
+  v0_m_s: 9.07
+  q:
+  - 0.0
+  - 1.0
+  - 0.0
+  switch:
+    trigger: ego_crosses_line
+    q:
+    - 0.3333333333333333
+    - 0.3333333333333333
+    - 0.3333333333333333

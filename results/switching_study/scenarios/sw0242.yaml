@@ -1,0 +1,19 @@
+name: sw0242
+description: s->m on gap_below, K = 1
+initial:
+  ego_v0_m_s: 10.8
+nvs:
+- lane: 1
+  offset_m: -14.08
+  v0_m_s: 9.24
+  q:
+  - 1.0
+  - 0.0
+  - 0.0
+  switch:
+    trigger: gap_below
+    gap_m: 4.9
+    q:
+    - 0.3333333333333333
+    - 0.3333333333333333
+    - 0.3333333333333333

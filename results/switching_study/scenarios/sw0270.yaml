@@ -1,0 +1,18 @@
+name: sw0270
+description: a->s on ego_crosses_line, K = 1
+initial:
+  ego_v0_m_s: 13.16
+nvs:
+- lane: 1
+  offset_m: -1.16
+  v0_m_s: 8.38
+  q:
+  - 0.0
+  - 0.0
+  - 1.0
+  switch:
+    trigger: ego_crosses_line
+    q:
+    - 1.0
+    - 0.0
+    - 0.0

@@ -1,0 +1,18 @@
+name: sw0273
+description: m->s on ego_crosses_line, K = 1
+initial:
+  ego_v0_m_s: 8.99
+nvs:
+- lane: 1
+  offset_m: -5.18
+  v0_m_s: 14.2
+  q:
+  - 0.3333333333333333
+  - 0.3333333333333333
+  - 0.3333333333333333
+  switch:
+    trigger: ego_crosses_line
+    q:
+    - 1.0
+    - 0.0
+    - 0.0

@@ -1,0 +1,19 @@
+name: sw0281
+description: v->m on gap_below, K = 1
+initial:
+  ego_v0_m_s: 13.41
+nvs:
+- lane: 1
+  offset_m: 13.72
+  v0_m_s: 11.2
+  q:
+  - 0.0
+  - 1.0
+  - 0.0
+  switch:
+    trigger: gap_below
+    gap_m: 6.9
+    q:
+    - 0.3333333333333333
+    - 0.3333333333333333
+    - 0.3333333333333333

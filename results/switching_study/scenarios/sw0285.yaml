@@ -1,0 +1,19 @@
+name: sw0285
+description: m->s on gap_below, K = 1
+initial:
+  ego_v0_m_s: 14.59
+nvs:
+- lane: 1
+  offset_m: 17.9
+  v0_m_s: 9.11
+  q:
+  - 0.3333333333333333
+  - 0.3333333333333333
+  - 0.3333333333333333
+  switch:
+    trigger: gap_below
+    gap_m: 11.4
+    q:
+    - 1.0
+    - 0.0
+    - 0.0
