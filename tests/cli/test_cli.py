@@ -16,6 +16,7 @@ FIELDS = {"schema", "scenario", "method", "backend", "n_nv", "merged", "merge_po
 NV_FIELDS = {"index", "lane", "travel_m", "hindrance_m", "cost_increase", "safety",
              "alpha_history", "nv_prediction_error", "weight_error", "nv_status_counts",
              "estimator_status_counts"}
+NV_OPTIONAL = {"tracking"}   # only with a switch, a tracking option or oracle-tracking
 
 
 def _doc_keys(marker: str) -> set[str]:
@@ -30,7 +31,7 @@ def _doc_keys(marker: str) -> set[str]:
 def test_json_doc_lists_every_key():
     """docs/json.md names every key of the schema, top level and per NV, and no other."""
     assert _doc_keys("json-top") == FIELDS | {"nv_model"}
-    assert _doc_keys("json-nv") == NV_FIELDS
+    assert _doc_keys("json-nv") == NV_FIELDS | NV_OPTIONAL
 
 
 def test_run_json_fields(capsys, tmp_path):
