@@ -21,8 +21,8 @@ written to ``OUT/scenarios/<id>.yaml`` and reproduces with ``aimpc run --scenari
 **Methods** (``LABELS``): aiMPC with the paper's window (r = 3), with each tracking option of
 ``params.EstimatorParams`` (a shorter window r = 2; discounted residuals r = 6, lambda = 0.5; a
 change detector that shrinks / restarts the window; the receding-horizon fit, alone, with the
-detector and with r = 2), non-adaptive, oracle-before (``oracle``: each NV's first nature throughout),
-oracle-tracking (the NVs' true current weights at every step), CV and CA.
+detector and with r = 2), non-adaptive, oracle-before (``oracle``: each NV's first nature
+throughout), oracle-tracking (the NVs' true current weights at every step), CV and CA.
 
 **Non-switching scenarios** (``--n-random``, default 60): ``analysis/random_study.py``'s draws
 (its seed), run by aiMPC and each tracking option: false alarms (``CHANGE_DETECTED`` on an NV

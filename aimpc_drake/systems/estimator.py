@@ -99,9 +99,9 @@ class NvWeightEstimator(LeafSystem):
     whether the newest observed command differs from the first input the NV's MPC would give
     with the current estimate (:func:`~aimpc_drake.formulations.imputation.nv_mpc_first_input`)
     by more than ``change_threshold_m_s2`` and by more than ``change_ratio`` times the
-    previous update's difference (a jump, not a lasting misfit); if so (``CHANGE_DETECTED``) the window keeps only
-    its newest step, and the next fit uses the post-change samples only (shrink: from
-    ``R_MIN_AFTER_CHANGE`` steps on; restart: once it holds r + 1 samples again).
+    previous update's difference (a jump, not a lasting misfit); if so (``CHANGE_DETECTED``)
+    the window keeps only its newest step, and the next fit uses the post-change samples only
+    (shrink: from ``R_MIN_AFTER_CHANGE`` steps on; restart: once it holds r + 1 samples).
     """
 
     def __init__(self, vehicle: VehicleParams, dt_s: float, estimator: EstimatorParams,

@@ -109,8 +109,8 @@ class NvIdmDriver(RuleDriver):
         self._v0 = float(nv_v_ref_m_s)
         if switch is not None:
             after = switch.driver_after(nv_driver)
-            self._after = (after, v_ref_after(switch, self._v0),
-                           after.model == "aggressive" or (self.AGGRESSIVE and switch.model is None))
+            aggressive = after.model == "aggressive" or (self.AGGRESSIVE and switch.model is None)
+            self._after = (after, v_ref_after(switch, self._v0), aggressive)
 
     def _declare_nature(self) -> None:
         self.DeclareStateOutputPort("nv_nature", self._extra_index)
