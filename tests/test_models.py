@@ -196,3 +196,25 @@ def test_parameter_docs_are_current():
     for line in document().splitlines():
         if line.startswith("| `"):
             assert line.rstrip(" |").split("|")[-1].strip(), f"no reason given: {line}"
+
+
+def test_exact_plant_beside_an_integrated_one():
+    """An exact plant in a diagram that has continuous state (an integrated plant beside it):
+    the Simulator asks both for derivatives; both follow their models."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    b = DiagramBuilder()
+    ego = b.AddSystem(EgoPlant(VEH, exact=True))
+    nv = b.AddSystem(NvPlant(VEH))
+    b.Connect(b.AddSystem(ConstantVectorSource([0.5, 0.0])).get_output_port(0),
+              ego.GetInputPort("u"))
+    b.Connect(b.AddSystem(ConstantVectorSource([0.2])).get_output_port(0), nv.GetInputPort("u"))
+    sim = Simulator(b.Build())
+    sim.get_mutable_integrator().set_target_accuracy(1e-9)
+    sim.AdvanceTo(0.4)
+    ctx = sim.get_context()
+    m = DiscreteModels.build(VEH, 0.4)
+    np.testing.assert_allclose(ego.get_state(ctx), m.Bd @ [0.5, 0.0], atol=1e-12)
+    np.testing.assert_allclose(nv.get_state(ctx), m.Bd_nv[:, 0] * 0.2, atol=1e-7)

@@ -12,6 +12,12 @@ import argparse
 import os
 import sys
 
+import matplotlib
+
+# The commands write figures to files and never show them: a file backend whatever the
+# display (the library itself leaves the backend to its caller, e.g. a notebook's inline one).
+matplotlib.use("Agg")
+
 from . import bench, diagram, humans, impute, reproduce, run, sumo, sweep
 from ._common import (EXIT_BAD_INPUT, Parser, c_stdout_to_stderr, check_backend,
                       check_time_limit, finite_float, jsonable, prepare_out_dir)

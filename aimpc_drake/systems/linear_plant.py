@@ -166,7 +166,11 @@ def LinearPlant_(T):
                 return self._propagated(ctx)
             return ctx.get_continuous_state_vector().CopyToVector()
 
-        def DoCalcTimeDerivatives(self, context, derivatives):   # exact=False only
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            # Drake asks every leaf of a diagram with continuous state; an exact plant has
+            # none (its derivative vector is empty).
+            if self.exact:
+                return
             x = context.get_continuous_state_vector().CopyToVector()
             u = self._u.Eval(context)
             derivatives.get_mutable_vector().SetFromVector(self._A @ x + self._B @ u)

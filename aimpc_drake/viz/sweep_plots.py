@@ -7,11 +7,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping
 
-import matplotlib
 import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 OUTCOMES = ("ahead", "behind", "between", "stuck", "off_ramp", "collision", "failed")
 COLOURS = {"ahead": "tab:blue", "behind": "tab:green", "between": "tab:purple",
