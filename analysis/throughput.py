@@ -1,0 +1,413 @@
+"""Closed-loop throughput: two checkouts of the package timed side by side on the same loops.
+
+    python analysis/throughput.py --a /path/to/checkout_A --b . --rounds 3 --out results/throughput
+    python analysis/throughput.py --b . --profile --out results/throughput   # profile only
+    python analysis/throughput.py --a A --b B --sweep --out results/throughput
+
+The loop set (fixed, the same for every checkout): every method (aimpc, nonadaptive, oracle, cv,
+ca), backend ``bnb``, on
+  - K = 1: the paper's scenarios A, B, C and ``--random1`` random situations of the sweep's
+    random study (``aimpc_drake.sweep.space.build_scenarios``, seed ``--seed``);
+  - K = 3: the built-in ``platoon`` scenario and ``--random3`` random K = 3 situations (the
+    sweep's space with ``n_nv = (3, 3)``, the same seed).
+Each loop runs on a :class:`~aimpc_drake.sweep.runner.LoopRunner` (the sweep's worker: diagrams
+built once, re-run by resetting the Context) with ``hindrance=False`` (the undisturbed-NV
+reference run is not part of the loop; the sweep caches it per scenario).  A child process per
+checkout (``PYTHONPATH=<checkout>``, ``OPENBLAS_NUM_THREADS=1``) first runs every loop once
+(warm-up: diagram builds, imports), then ``--reps`` timed passes over the set; per loop it
+records the wall time (``perf_counter``) and the CPU time (``process_time``) of ``runner.run``
+and the run's result (``RunResult.to_json()`` without the solver wall times).  The checkouts'
+children alternate A, B, A, B, ... for ``--rounds`` rounds, so that a change of the machine's
+load hits both alike.
+
+Printed and written to ``--out``/``throughput.json``:
+  - per K and checkout: the median over loops of each loop's median time, the median and p95
+    over all timed runs, wall and CPU; the ratio A / B of the medians (B faster: ratio > 1);
+  - the equality check: every numeric leaf of every loop's result in B against A (relative or
+    absolute difference <= ``--tol``, default 1e-6; strings and booleans equal), with the
+    differences listed;
+  - ``--profile``: one more child per checkout under ``cProfile`` (one warm pass), the time by
+    component (lateral roll-outs, node QPs, LP cross-checks, Drake ``Solve`` of the NV QCQP and
+    the estimator, the Simulator's deep copies, the rest) and the top functions;
+  - ``--sweep``: per checkout, interleaved, ``aimpc sweep --samples S --seed 0 --backend bnb
+    --workers 2`` (``--sweep-samples``, 4 methods, start-up included) timed as a command, in
+    closed loops per hour; and the executors' steady throughput and per-run overhead on the same
+    tasks (``analysis/sweep_throughput.py``'s ``measure``: local pool and Dask LocalCluster,
+    2 workers each).
+
+``--quick``: K = 1 A, B, C and one random, K = 3 platoon only, 1 round, 1 rep.  The machine's
+load average (``os.getloadavg``) is recorded around every child.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+METHODS = ("aimpc", "nonadaptive", "oracle", "cv", "ca")
+HERE = Path(__file__).resolve()
+
+
+# ----------------------------------------------------------------------------- the child side
+def loop_set(random1: int, random3: int, seed: int, k3: bool = True):
+    """[(loop id, K, Scenario)] of the benchmark (see the module docstring)."""
+    from aimpc_drake.params import SweepSpace, load_scenario, scenario_from_dict
+    from aimpc_drake.sweep.space import build_scenarios
+
+    out = [(f"k1-{n}", 1, load_scenario(n)) for n in ("A", "B", "C")]
+    if random1:
+        scs, _ = build_scenarios(samples=random1, seed=seed)
+        out += [(f"k1-{s['scenario_id']}", 1, scenario_from_dict(s["scenario"])) for s in scs]
+    if k3:
+        out.append(("k3-platoon", 3, load_scenario("platoon")))
+        if random3:
+            scs, _ = build_scenarios(samples=random3, seed=seed, space=SweepSpace(n_nv=(3, 3)))
+            out += [(f"k3-{s['scenario_id']}", 3, scenario_from_dict(s["scenario"]))
+                    for s in scs]
+    return out
+
+
+def flatten(obj, prefix="") -> dict:
+    """{path: leaf} of a JSON-like value; a one-element list is its element (so a K = 1
+    per-NV list compares with the scalar)."""
+    if isinstance(obj, dict):
+        out = {}
+        for k, v in obj.items():
+            out.update(flatten(v, f"{prefix}.{k}" if prefix else str(k)))
+        return out
+    if isinstance(obj, (list, tuple)):
+        if len(obj) == 1 and not isinstance(obj[0], (list, tuple, dict)):
+            return {prefix: obj[0]}
+        out = {}
+        for i, v in enumerate(obj):
+            out.update(flatten(v, f"{prefix}[{i}]"))
+        return out
+    if isinstance(obj, (np.floating, np.integer)):
+        obj = obj.item()
+    return {prefix: obj}
+
+
+def result_leaves(res) -> dict:
+    doc = res.to_json()
+    doc.pop("solve_time_ms", None)   # wall times, not results
+    return flatten(doc)
+
+
+def child(spec: dict) -> dict:
+    """Run the loop set in this process (the package from PYTHONPATH)."""
+    import cProfile
+    import pstats
+
+    import aimpc_drake
+    from aimpc_drake.sweep.runner import LoopRunner
+
+    loops = loop_set(spec["random1"], spec["random3"], spec["seed"], spec.get("k3", True))
+    methods = spec["methods"]
+    runner = LoopRunner("bnb")
+    results, times = {}, {}
+    for lid, _, sc in loops:   # warm-up pass: diagram builds, first-call costs
+        for m in methods:
+            results[f"{lid}/{m}"] = result_leaves(runner.run(sc, m, hindrance=False))
+    prof = cProfile.Profile() if spec.get("profile") else None
+    for _ in range(spec["reps"]):
+        for lid, k, sc in loops:
+            for m in methods:
+                key = f"{lid}/{m}"
+                if prof is not None:
+                    prof.enable()
+                c0, t0 = time.process_time(), time.perf_counter()
+                runner.run(sc, m, hindrance=False)
+                wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+                if prof is not None:
+                    prof.disable()
+                times.setdefault(key, {"K": k, "wall": [], "cpu": []})
+                times[key]["wall"].append(wall)
+                times[key]["cpu"].append(cpu)
+    out = {"package": str(Path(aimpc_drake.__file__).resolve().parents[1]),
+           "times": times, "results": results}
+    if prof is not None:
+        out["profile"] = profile_groups(pstats.Stats(prof))
+    return out
+
+
+#: Components of the profile: (name, [(file suffix, function name)]) whose cumulative times are
+#: summed; nested components are subtracted from their parents in ``profile_groups``.
+COMPONENTS = [
+    ("lateral roll-outs", [("joint_miqp.py", "lateral_fine"), ("joint_miqp.py", "lateral_reach"),
+                           ("joint_miqp.py", "_lateral")]),
+    ("node QPs (DAQP + Python around it)", [("daqp_qp.py", "solve")]),
+    ("LP cross-checks (HiGHS)", [("daqp_qp.py", "_lp_infeasible")]),
+    ("Drake Solve (NV QCQP, estimator)", [("~", "<built-in method pydrake.solvers.Solve>")]),
+    ("deepcopy (Simulator state)", [("copy.py", "deepcopy")]),
+]
+
+
+def profile_groups(st) -> dict:
+    total = max(v[3] for v in st.stats.values())   # the outermost cumulative time
+    cum = {}
+    for (fn, _, name), (_, _, tt, ct, _) in st.stats.items():
+        for comp, pats in COMPONENTS:
+            for suf, fname in pats:
+                if fn.endswith(suf) and name == fname:
+                    cum[comp] = cum.get(comp, 0.0) + ct
+    node, lp = "node QPs (DAQP + Python around it)", "LP cross-checks (HiGHS)"
+    if node in cum:
+        cum[node] -= cum.get(lp, 0.0)
+    groups = {c: cum.get(c, 0.0) for c, _ in COMPONENTS}
+    groups["rest (MIQP assembly, B&B search, plants, estimator, logging)"] = (
+        total - sum(groups.values()))
+    top = sorted(st.stats.items(), key=lambda kv: -kv[1][2])[:15]
+    return {"total_s": total, "groups_s": groups,
+            "top_tottime": [[f"{Path(fn).name}:{ln}({name})", tt, nc]
+                            for (fn, ln, name), (_, nc, tt, _, _) in top]}
+
+
+def sweep_child(spec: dict) -> dict:
+    """The executors' steady throughput and overhead (sweep_throughput.measure) on this
+    checkout's package; the helper script is this script's sibling."""
+    import importlib.util
+
+    import aimpc_drake  # noqa: F401 - the checkout's package first
+    from aimpc_drake.sweep.space import build_scenarios
+    from aimpc_drake.sweep.study import plan, provenance
+
+    st_spec = importlib.util.spec_from_file_location("sweep_throughput",
+                                                     HERE.parent / "sweep_throughput.py")
+    st = importlib.util.module_from_spec(st_spec)
+    st_spec.loader.exec_module(st)
+    scs, _ = build_scenarios(samples=spec["samples"], seed=0)
+    tasks = plan(scs, ["aimpc", "nonadaptive", "cv", "ca"], "bnb", None, provenance())
+    return {"local2": st.measure("local2", tasks, workers=2),
+            "dask2": st.measure("dask2", tasks, dask_local=2)}
+
+
+# ---------------------------------------------------------------------------- the parent side
+def run_child(checkout: Path, spec: dict) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(checkout), OPENBLAS_NUM_THREADS="1")
+    with tempfile.TemporaryDirectory() as tmp:
+        sp, op = Path(tmp) / "spec.json", Path(tmp) / "out.json"
+        sp.write_text(json.dumps(spec))
+        load0 = os.getloadavg()
+        t0 = time.perf_counter()
+        r = subprocess.run([sys.executable, str(HERE), "--child", str(sp), str(op)], env=env,
+                           cwd=tmp, capture_output=True, text=True)
+        if r.returncode != 0:
+            raise SystemExit(f"child for {checkout} failed:\n{r.stderr[-3000:]}")
+        out = json.loads(op.read_text())
+    out["load"] = [load0, os.getloadavg()]
+    out["child_wall_s"] = time.perf_counter() - t0
+    return out
+
+
+def time_sweep_cli(checkout: Path, samples: int) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(checkout), OPENBLAS_NUM_THREADS="1")
+    with tempfile.TemporaryDirectory() as tmp:
+        load0 = os.getloadavg()
+        t0 = time.perf_counter()
+        r = subprocess.run([sys.executable, "-m", "aimpc_drake.cli", "sweep", "--samples",
+                            str(samples), "--seed", "0", "--backend", "bnb", "--workers", "2",
+                            "--no-plots", "--out", str(Path(tmp) / "sw")], env=env, cwd=tmp,
+                           capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        if r.returncode != 0:
+            raise SystemExit(f"sweep for {checkout} failed:\n{r.stderr[-3000:]}")
+    loops = 4 * samples
+    return {"loops": loops, "wall_s": wall, "loops_per_hour": 3600 * loops / wall,
+            "load": [load0, os.getloadavg()]}
+
+
+def _num(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def compare_results(ra: dict, rb: dict, tol: float) -> dict:
+    """Every leaf of every loop's result in B against A."""
+    diffs, n = [], 0
+    for key in sorted(set(ra) | set(rb)):
+        a, b = ra.get(key), rb.get(key)
+        if a is None or b is None:
+            diffs.append({"loop": key, "what": "missing in " + ("A" if a is None else "B")})
+            continue
+        for leaf in sorted(set(a) | set(b)):
+            n += 1
+            if leaf not in a or leaf not in b:
+                diffs.append({"loop": key, "leaf": leaf,
+                              "what": "only in " + ("B" if leaf not in a else "A")})
+                continue
+            x, y = a[leaf], b[leaf]
+            if _num(x) and _num(y):
+                if math.isnan(x) and math.isnan(y):
+                    continue
+                d = abs(x - y)
+                if not d <= tol * max(1.0, abs(x), abs(y)):
+                    diffs.append({"loop": key, "leaf": leaf, "a": x, "b": y})
+            elif x != y:
+                diffs.append({"loop": key, "leaf": leaf, "a": x, "b": y})
+    return {"leaves_compared": n, "differences": len(diffs), "list": diffs[:200]}
+
+
+def summarise(runs: list[dict]) -> dict:
+    """Per K: median over loops of per-loop medians; median and p95 over all runs."""
+    per = {}
+    for r in runs:
+        for key, t in r["times"].items():
+            e = per.setdefault(key, {"K": t["K"], "wall": [], "cpu": []})
+            e["wall"] += t["wall"]
+            e["cpu"] += t["cpu"]
+    out = {}
+    for K in sorted({e["K"] for e in per.values()}):
+        es = [e for e in per.values() if e["K"] == K]
+        row = {"loops": len(es), "timed_runs": sum(len(e["wall"]) for e in es)}
+        for what in ("wall", "cpu"):
+            allv = np.concatenate([e[what] for e in es])
+            row[f"{what}_median_of_loop_medians_s"] = float(np.median(
+                [np.median(e[what]) for e in es]))
+            row[f"{what}_median_s"] = float(np.median(allv))
+            row[f"{what}_p95_s"] = float(np.percentile(allv, 95))
+            row[f"{what}_sum_s"] = float(allv.sum())
+        out[str(K)] = row
+    return out
+
+
+def main(argv=None) -> int:
+    if argv is None:
+        argv = sys.argv[1:]
+    if argv[:1] == ["--child"]:
+        spec = json.loads(Path(argv[1]).read_text())
+        out = sweep_child(spec) if spec.get("sweep") else child(spec)
+        Path(argv[2]).write_text(json.dumps(out))
+        return 0
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog=__doc__.split("\n\n", 1)[1])
+    ap.add_argument("--a", type=Path, default=None, help="checkout A (the reference)")
+    ap.add_argument("--b", type=Path, default=HERE.parents[1], help="checkout B (default: this "
+                    "script's checkout)")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--reps", type=int, default=1, help="timed passes per child")
+    ap.add_argument("--random1", type=int, default=5)
+    ap.add_argument("--random3", type=int, default=3)
+    ap.add_argument("--seed", type=int, default=2027)
+    ap.add_argument("--tol", type=float, default=1e-6)
+    ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--no-timing", action="store_true", help="skip the timed A/B rounds")
+    ap.add_argument("--sweep", action="store_true")
+    ap.add_argument("--sweep-samples", type=int, default=120)
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--out", type=Path, default=Path("results/throughput"))
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.rounds, args.reps, args.random1, args.random3 = 1, 1, 1, 0
+        args.sweep_samples = min(args.sweep_samples, 10)
+    for name in ("rounds", "reps", "random1", "random3", "sweep_samples"):
+        v = getattr(args, name)
+        if v < (1 if name in ("rounds", "reps", "sweep_samples") else 0):
+            ap.error(f"--{name.replace('_', '-')} {v}: too small")
+    checkouts = {"A": args.a, "B": args.b} if args.a is not None else {"B": args.b}
+    for tag, c in checkouts.items():
+        if not (c / "aimpc_drake" / "__init__.py").is_file():
+            ap.error(f"--{tag.lower()} {c}: not a checkout (no aimpc_drake/__init__.py)")
+    checkouts = {t: c.resolve() for t, c in checkouts.items()}
+    spec = {"random1": args.random1, "random3": args.random3, "seed": args.seed,
+            "methods": list(METHODS), "reps": args.reps}
+    doc = {"command": " ".join(["python", "analysis/throughput.py", *argv]),
+           "checkouts": {t: str(c) for t, c in checkouts.items()}, "spec": spec,
+           "cpu_count": os.cpu_count(), "uptime_before": os.getloadavg()}
+    runs = {t: [] for t in checkouts}
+    if not args.no_timing:
+        for rnd in range(args.rounds):
+            for tag, c in checkouts.items():
+                r = run_child(c, spec)
+                r["round"] = rnd
+                runs[tag].append(r)
+                s = summarise([r])
+                print(f"round {rnd} {tag}: " + ", ".join(
+                    f"K={K} median {v['wall_median_of_loop_medians_s'] * 1e3:.1f} ms"
+                    for K, v in s.items()) + f" (load {r['load'][1][0]:.2f})", flush=True)
+        doc["summary"] = {t: summarise(rs) for t, rs in runs.items()}
+        doc["loads"] = {t: [r["load"] for r in rs] for t, rs in runs.items()}
+        if "A" in runs:
+            sa, sb = doc["summary"]["A"], doc["summary"]["B"]
+            doc["ratio_A_over_B"] = {
+                K: {k: sa[K][k] / sb[K][k] for k in sa[K] if k.endswith("_s")} for K in sa}
+            doc["equality"] = compare_results(runs["A"][0]["results"], runs["B"][0]["results"],
+                                              args.tol)
+        # every round of a checkout must reproduce its own results exactly
+        doc["self_consistent"] = {t: all(r["results"] == rs[0]["results"] for r in rs)
+                                  for t, rs in runs.items()}
+    if args.profile:
+        doc["profile"] = {t: run_child(c, dict(spec, reps=1, profile=True))["profile"]
+                          for t, c in checkouts.items()}
+    if args.sweep:
+        sw = {t: {"cli": [], "executors": None} for t in checkouts}
+        for _ in range(1 if args.quick else 2):
+            for t, c in checkouts.items():
+                sw[t]["cli"].append(time_sweep_cli(c, args.sweep_samples))
+        for t, c in checkouts.items():
+            sw[t]["executors"] = run_child(c, {"sweep": True, "samples": args.sweep_samples})
+        doc["sweep"] = sw
+    doc["uptime_after"] = os.getloadavg()
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "throughput.json").write_text(json.dumps(
+        {**doc, "runs": {t: [{k: v for k, v in r.items() if k != "results"} for r in rs]
+                         for t, rs in runs.items()}}, indent=1))
+    print(report(doc))
+    (args.out / "throughput.txt").write_text(report(doc) + "\n")
+    return 0
+
+
+def report(doc: dict) -> str:
+    lines = [f"command: {doc['command']}", f"load average before/after: "
+             f"{doc['uptime_before'][0]:.2f} / {doc['uptime_after'][0]:.2f}"]
+    for t, c in doc["checkouts"].items():
+        lines.append(f"{t}: {c}")
+    if "summary" in doc:
+        lines.append("| K | checkout | loops | runs | wall median [ms] | wall p95 | CPU median "
+                     "[ms] | CPU p95 |")
+        lines.append("|---|---|---|---|---|---|---|---|")
+        for t, s in doc["summary"].items():
+            for K, v in s.items():
+                lines.append(f"| {K} | {t} | {v['loops']} | {v['timed_runs']} | "
+                             f"{v['wall_median_of_loop_medians_s'] * 1e3:.1f} | "
+                             f"{v['wall_p95_s'] * 1e3:.1f} | "
+                             f"{v['cpu_median_of_loop_medians_s'] * 1e3:.1f} | "
+                             f"{v['cpu_p95_s'] * 1e3:.1f} |")
+        for K, r in doc.get("ratio_A_over_B", {}).items():
+            lines.append(f"K = {K}: A / B wall {r['wall_median_of_loop_medians_s']:.2f}x, "
+                         f"CPU {r['cpu_median_of_loop_medians_s']:.2f}x (medians of loop "
+                         f"medians); total wall {r['wall_sum_s']:.2f}x")
+        if "equality" in doc:
+            e = doc["equality"]
+            lines.append(f"equality B vs A: {e['leaves_compared']} leaves, "
+                         f"{e['differences']} differences")
+            for d in e["list"][:20]:
+                lines.append(f"  {d}")
+        lines.append(f"each checkout reproduces itself across rounds: {doc['self_consistent']}")
+    for t, p in doc.get("profile", {}).items():
+        lines.append(f"profile {t} (one warm pass, {p['total_s']:.2f} s under cProfile):")
+        for g, v in p["groups_s"].items():
+            lines.append(f"  {g}: {v:.3f} s ({100 * v / p['total_s']:.1f} %)")
+    for t, s in doc.get("sweep", {}).items():
+        for c in s["cli"]:
+            lines.append(f"sweep {t}: {c['loops']} loops in {c['wall_s']:.1f} s = "
+                         f"{c['loops_per_hour']:.0f} loops/h (load {c['load'][1][0]:.2f})")
+        for ex, m in (s["executors"] or {}).items():
+            if isinstance(m, dict) and "runs_per_min_steady" in m:
+                lines.append(f"  {ex}: steady {60 * m['runs_per_min_steady']:.0f} loops/h, "
+                             f"run in worker {m['mean_run_s_in_worker'] * 1e3:.0f} ms, "
+                             f"overhead per run {100 * m['overhead_per_run']:.1f} % (wall), "
+                             f"{100 * m['cpu_overhead_per_run']:.1f} % (CPU)")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
