@@ -353,6 +353,7 @@ class JointMiqp:
             Ai, Bi = zoh(A[3:, 3:], B[3:, 1:], i * h)
             maps.append(np.array([Ai[0, 0], Ai[0, 1], Bi[0, 0]]))
         self.lat_maps = np.array(maps)  # (LANE_SUB + 1, 3)
+        self._lat_last = None  # (key, result) of the last _lateral_states call
         self.norev_phi, self.norev_T = norev_breakpoints(vehicle.tau_s, dt)
         # Inside a period the bumper distance differs from the line between its sampled values
         # by at most max|a_e - a_n| dt^2 / 8: the spacing rows are tightened by that (see update).
@@ -606,21 +607,31 @@ class JointMiqp:
         A[np.arange(len(self._band_gate)), 3 * self.N + self._band_gate] = -M[self._band_gate]
         return A
 
+    def _lateral_states(self, lat0: np.ndarray, ul_applied: int):
+        """[l, r_l] at steps 0..N for every admissible lane-command sequence, shape
+        (N+1, N+1, 2), and the commands, shape (N+1, N): row j switches away from
+        ``ul_applied`` at step j (row N: never).  All sequences are rolled out at once; the last
+        result is kept (``update`` asks twice for the same state)."""
+        key = (np.asarray(lat0, float).tobytes(), int(ul_applied))
+        if self._lat_last is not None and self._lat_last[0] == key:
+            return self._lat_last[1]
+        N = self.N
+        Ad, Bd = self.models.Ad[3:, 3:], self.models.Bd[3:, 1]
+        U = np.where(np.arange(N)[None, :] >= np.arange(N + 1)[:, None],
+                     float(1 - ul_applied), float(ul_applied))
+        X = np.empty((N + 1, N + 1, 2))
+        X[:, 0] = np.asarray(lat0, float)
+        for k in range(N):
+            X[:, k + 1] = X[:, k] @ Ad.T + U[:, k, None] * Bd
+        self._lat_last = (key, (X, U))
+        return X, U
+
     def lateral_fine(self, lat0: np.ndarray, ul_applied: int) -> np.ndarray:
         """l at the sub-steps of every period for every admissible lane-command sequence:
         shape (N+1, N, LANE_SUB+1), [j, p, i] = l(t_p + i dt / LANE_SUB) if the command switches
         at step j (row N: never)."""
-        N = self.N
-        Ad, Bd = self.models.Ad[3:, 3:], self.models.Bd[3:, 1]
-        other = 1 - ul_applied
-        out = np.empty((N + 1, N, LANE_SUB + 1))
-        for j in range(N + 1):
-            x = np.array(lat0, float)
-            for k in range(N):
-                u = other if k >= j else ul_applied
-                out[j, k] = self.lat_maps @ np.array([x[0], x[1], u])
-                x = Ad @ x + Bd * u
-        return out
+        X, U = self._lateral_states(lat0, ul_applied)
+        return np.concatenate([X[:, :-1], U[:, :, None]], axis=2) @ self.lat_maps.T
 
     def _collision_A(self, M: np.ndarray) -> np.ndarray:
         """Rows over [s_e, s_n, beta, mu] (and [v_e, v_n] with a time gap T): ahead
@@ -641,17 +652,7 @@ class JointMiqp:
         """l(k), k = 1..N, for every admissible lane-command sequence: shape (N+1, N).
 
         Row j: the command switches (away from ``ul_applied``) at step j; row N: never."""
-        N = self.N
-        Ad, Bd = self.models.Ad[3:, 3:], self.models.Bd[3:, 1]
-        other = 1 - ul_applied
-        out = np.empty((N + 1, N))
-        for j in range(N + 1):
-            x = np.array(lat0, float)
-            for k in range(N):
-                u = other if k >= j else ul_applied
-                x = Ad @ x + Bd * u
-                out[j, k] = x[0]
-        return out
+        return self._lateral_states(lat0, ul_applied)[0][:, 1:, 0].copy()
 
     def _nv_inputs(self, x_nv, alpha, nv_s_ref0):
         """The per-NV inputs of an update in the K-NV shapes: (K, 3), (K, 3) or None, (K,)."""

@@ -12,9 +12,18 @@ installed.
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.optimize import linprog
 
 from .osqp_qp import OsqpQP
+
+try:  # HiGHS as scipy ships it: a persistent model whose row bounds change per check
+    from scipy.optimize._highspy import _core as _highs
+
+    HAVE_HIGHS_CORE = hasattr(_highs, "_Highs") and hasattr(_highs, "HighsLp")
+except ImportError:  # pragma: no cover - other scipy builds: linprog per check
+    _highs = None
+    HAVE_HIGHS_CORE = False
 
 try:  # optional dependency
     import daqp
@@ -76,6 +85,8 @@ class DaqpQP(OsqpQP):
         self.reused = False
         self.n_cert_ok = 0
         self.n_cert_unverified = 0
+        self._cache = cache
+        self._lp = None
 
     def set_time_limit(self, seconds):
         pass
@@ -96,6 +107,8 @@ class DaqpQP(OsqpQP):
     def _lp_infeasible(self, L, U) -> bool:
         """Independent check of an infeasibility verdict: HiGHS's simplex on the feasibility LP
         L <= A x <= U (True only if HiGHS also proves it infeasible)."""
+        if HAVE_HIGHS_CORE:
+            return self._highs_lp().infeasible(L, U)
         A = self._Adense
         up, lo = np.isfinite(U), np.isfinite(L)
         eq = up & lo & (L == U)
@@ -108,6 +121,19 @@ class DaqpQP(OsqpQP):
                       A_eq=A[eq] if eq.any() else None, b_eq=U[eq] if eq.any() else None,
                       bounds=[(None, None)] * self.n, method="highs")
         return res.status == 2  # 2: infeasible
+
+    def _highs_lp(self) -> "_FeasibilityLp":
+        """The feasibility LP over this node QP's rows, kept with the stacked rows (the same
+        A for every node of the search and every update of the same program)."""
+        if self._lp is None:
+            ent = self._cache.get("daqp_lp") if self._cache is not None else None
+            if ent is not None and ent[0] is self._Adense:
+                self._lp = ent[1]
+            else:
+                self._lp = _FeasibilityLp(self._Adense)
+                if self._cache is not None:
+                    self._cache["daqp_lp"] = (self._Adense, self._lp)
+        return self._lp
 
     def _fallback(self, L, U, x0, y0):
         if self._osqp is None:
@@ -152,3 +178,35 @@ class DaqpQP(OsqpQP):
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
             return "error", None, None, -float("inf")
         return "ok", x, y, self.dual_bound(x, y, L, U)
+
+
+class _FeasibilityLp:
+    """HiGHS's LP "find x with L <= A x <= U" (zero cost, free x) for a fixed A: a check passes
+    only the row bounds that changed since the last one, and the simplex starts from the last
+    basis.  ``infeasible`` is True only when HiGHS proves the rows infeasible."""
+
+    def __init__(self, A: np.ndarray) -> None:
+        m, n = A.shape
+        Ac = sp.csc_matrix(A)
+        lp = _highs.HighsLp()
+        lp.num_col_, lp.num_row_ = n, m
+        lp.col_cost_ = np.zeros(n)
+        lp.col_lower_ = np.full(n, -np.inf)
+        lp.col_upper_ = np.full(n, np.inf)
+        self.L = np.full(m, -np.inf)
+        self.U = np.full(m, np.inf)
+        lp.row_lower_, lp.row_upper_ = self.L, self.U
+        lp.a_matrix_.format_ = _highs.MatrixFormat.kColwise
+        lp.a_matrix_.start_, lp.a_matrix_.index_ = Ac.indptr, Ac.indices
+        lp.a_matrix_.value_ = Ac.data
+        lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n, m
+        self.h = _highs._Highs()
+        self.h.setOptionValue("output_flag", False)
+        self.h.passModel(lp)
+
+    def infeasible(self, L: np.ndarray, U: np.ndarray) -> bool:
+        for i in np.flatnonzero((L != self.L) | (U != self.U)):
+            self.h.changeRowBounds(int(i), float(L[i]), float(U[i]))
+        self.L, self.U = L.copy(), U.copy()
+        self.h.run()
+        return self.h.getModelStatus() == _highs.HighsModelStatus.kInfeasible

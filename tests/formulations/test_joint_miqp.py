@@ -137,6 +137,27 @@ def test_lateral_reach_enumerates_single_switch_sequences(miqp):
     assert reach[0, -1] == pytest.approx(1.0, abs=0.02)
 
 
+@pytest.mark.parametrize("lat0, ul", [((0.0, 0.0), 0), ((0.37, 0.8), 1), ((1.0, 0.0), 1),
+                                       ((0.6, -0.4), 0)])
+def test_lateral_rollouts_equal_the_step_by_step_recursion(miqp, lat0, ul):
+    """The vectorised roll-outs are the recursion x+ = Ad x + Bd u per sequence (to round-off),
+    and a repeated call for the same state returns the same values."""
+    N, Ad, Bd = miqp.N, miqp.models.Ad[3:, 3:], miqp.models.Bd[3:, 1]
+    reach = np.empty((N + 1, N))
+    fine = np.empty((N + 1, N, miqp.lat_maps.shape[0]))
+    for j in range(N + 1):
+        x = np.array(lat0, float)
+        for k in range(N):
+            u = 1 - ul if k >= j else ul
+            fine[j, k] = miqp.lat_maps @ np.array([x[0], x[1], u])
+            x = Ad @ x + Bd * u
+            reach[j, k] = x[0]
+    assert np.allclose(miqp.lateral_reach(np.array(lat0), ul), reach, rtol=0, atol=1e-13)
+    assert np.allclose(miqp.lateral_fine(np.array(lat0), ul), fine, rtol=0, atol=1e-13)
+    assert np.array_equal(miqp.lateral_fine(np.array(lat0), ul),
+                          miqp.lateral_fine(np.array(lat0), ul))
+
+
 # ---------------------------------------------------------------- solved plans
 @pytest.fixture(scope="module")
 def solved():
