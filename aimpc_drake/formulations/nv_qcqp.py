@@ -265,6 +265,7 @@ class NvQcqp:
                 np.array([[1.0, -1.0]]), [-np.inf], [np.inf], [self.x_var[i, 0], self.phi_var[i]])
                 for i in range(T)]
         self._nz = prog.num_vars()
+        self._guess_idx = None  # decision-vector indices of the guess (first _initial_guess)
 
     # ----------------------------------------------------------------------------- helpers
     def ego_projection(self, ego_state0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -366,24 +367,24 @@ class NvQcqp:
     def _initial_guess(self, x0: np.ndarray, u: np.ndarray, ego_state0: np.ndarray,
                        soft: bool) -> np.ndarray:
         xs = self.rollout(x0, u)
+        if self._guess_idx is None:   # where each variable sits in the decision vector
+            idx = self.prog.FindDecisionVariableIndices
+            self._guess_idx = (idx(self.u_var), idx(self.x_var.reshape(-1)), idx(self.d_var),
+                               idx(self.w_var), idx(self.sigma_var),
+                               idx(self.phi_var) if self.leader else None)
+        iu, ix, i_d, iw, isg, iphi = self._guess_idx
         z = np.zeros(self._nz)
-        guess = {}
-        for i in range(self.T):
-            guess[self.u_var[i]] = u[i]
-            for j in range(3):
-                guess[self.x_var[i, j]] = xs[i + 1, j]
+        z[iu] = u[:self.T]
+        z[ix] = xs[1:self.T + 1].reshape(-1)
         s_e, l_e = self.ego_projection(ego_state0)
-        ell = self.ellipse_values(xs[1:, 0], ego_state0)
-        for i in range(self.T):
-            guess[self.d_var[i]] = xs[i + 1, 0] - s_e[i]
-            guess[self.w_var[i]] = (self.nv_lane - l_e[i]) ** 2 / self.params.ellipse_b_lanes ** 2
-            if soft:
-                guess[self.sigma_var[i]] = max(0.0, 1.0 - ell[i])
-            if self.leader:
-                over = xs[i + 1, 0] - self._lead_proj[i]
-                guess[self.phi_var[i]] = max(0.0, over) if np.isfinite(over) else 0.0
-        for var, val in guess.items():
-            z[self.prog.FindDecisionVariableIndex(var)] = val
+        z[i_d] = xs[1:self.T + 1, 0] - s_e[:self.T]
+        z[iw] = (self.nv_lane - l_e[:self.T]) ** 2 / self.params.ellipse_b_lanes ** 2
+        if soft:
+            ell = self.ellipse_values(xs[1:, 0], ego_state0)
+            z[isg] = np.maximum(0.0, 1.0 - ell[:self.T])
+        if self.leader:
+            over = xs[1:self.T + 1, 0] - self._lead_proj[:self.T]
+            z[iphi] = np.where(np.isfinite(over), np.maximum(0.0, over), 0.0)
         return z
 
     # ----------------------------------------------------------------------------- solve

@@ -122,6 +122,17 @@ class ControllerState:
     nv_s_ref0: tuple | None = None  # per NV, None until its first valid observation
     predicted_run: int = 0  # consecutive steps on a predicted NV state
 
+    def __post_init__(self) -> None:
+        if self.plan is not None:   # shared between copies (below): its arrays read-only
+            for v in vars(self.plan).values():
+                if isinstance(v, np.ndarray):
+                    v.flags.writeable = False
+
+    def __deepcopy__(self, memo):
+        # Frozen, the plan's arrays read-only, every other field immutable: Drake copies the
+        # abstract state on every event, and sharing keeps that O(1).
+        return self
+
 
 class AimpcController(LeafSystem):
     """Joint-MIQP ego controller (paper eq. (1)), a discrete system of period ``ego_mpc.dt_s``.

@@ -67,6 +67,9 @@ class _Window:
     short_ok: bool = False        # after a detected change (shrink): fit from 2 steps on
     last_stat: float = float("nan")  # the detector's statistic at the previous update
 
+    def __deepcopy__(self, memo):
+        return self   # frozen tuples of floats: Drake's copy of the abstract state can share it
+
 
 class NvWeightEstimator(LeafSystem):
     """Sliding-window imputation of the NV's weights alpha = (alpha_s, alpha_v, alpha_a).
