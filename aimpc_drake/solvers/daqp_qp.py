@@ -202,6 +202,7 @@ class _FeasibilityLp:
         lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n, m
         self.h = _highs._Highs()
         self.h.setOptionValue("output_flag", False)
+        self.h.setOptionValue("presolve", "off")   # warm-started dual simplex from the last basis
         self.h.passModel(lp)
 
     def infeasible(self, L: np.ndarray, U: np.ndarray) -> bool:
