@@ -108,7 +108,9 @@ class DaqpQP(OsqpQP):
         """Independent check of an infeasibility verdict: HiGHS's simplex on the feasibility LP
         L <= A x <= U (True only if HiGHS also proves it infeasible)."""
         if HAVE_HIGHS_CORE:
-            return self._highs_lp().infeasible(L, U)
+            verdict = self._highs_lp().infeasible(L, U)
+            if verdict is not None:
+                return verdict
         A = self._Adense
         up, lo = np.isfinite(U), np.isfinite(L)
         eq = up & lo & (L == U)
@@ -183,7 +185,8 @@ class DaqpQP(OsqpQP):
 class _FeasibilityLp:
     """HiGHS's LP "find x with L <= A x <= U" (zero cost, free x) for a fixed A: a check passes
     only the row bounds that changed since the last one, and the simplex starts from the last
-    basis.  ``infeasible`` is True only when HiGHS proves the rows infeasible."""
+    basis.  ``infeasible``: True when HiGHS proves the rows infeasible, False when it finds a
+    point, None for any other outcome (the caller then runs the cold ``linprog`` check)."""
 
     def __init__(self, A: np.ndarray) -> None:
         m, n = A.shape
@@ -202,7 +205,6 @@ class _FeasibilityLp:
         lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n, m
         self.h = _highs._Highs()
         self.h.setOptionValue("output_flag", False)
-        self.h.setOptionValue("presolve", "off")   # warm-started dual simplex from the last basis
         self.h.passModel(lp)
 
     def infeasible(self, L: np.ndarray, U: np.ndarray) -> bool:
@@ -210,4 +212,9 @@ class _FeasibilityLp:
             self.h.changeRowBounds(int(i), float(L[i]), float(U[i]))
         self.L, self.U = L.copy(), U.copy()
         self.h.run()
-        return self.h.getModelStatus() == _highs.HighsModelStatus.kInfeasible
+        st = self.h.getModelStatus()
+        if st == _highs.HighsModelStatus.kInfeasible:
+            return True
+        if st == _highs.HighsModelStatus.kOptimal:
+            return False
+        return None   # anything else: no verdict from the warm start

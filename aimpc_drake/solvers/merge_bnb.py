@@ -336,6 +336,7 @@ class StructuredMergeBnb:
         can_behind = view["ds_lo"] <= -d + FEAS_TOL
         out = []
         steps = np.arange(N)
+        link_l, ahead_l, behind_l = link.tolist(), can_ahead.tolist(), can_behind.tolist()
         for j in range(N + 1):
             if not view["lane_ok"][j]:
                 continue  # the body would enter the left lane
@@ -350,13 +351,14 @@ class StructuredMergeBnb:
                 continue  # surely past the ramp end but not clear of the ramp: infeasible
             r = int(N - rho.sum())
             groups, gid = [], np.full((K1, N), -1, dtype=int)
+            mu_l = mu.tolist()
             for q in range(K1):
-                gq, k = [], 0
+                gq, k, link_q = [], 0, link_l[q]
                 while k < N:
-                    if mu[k]:
+                    if mu_l[k]:
                         k0 = k
                         k += 1
-                        while k < N and mu[k] and link[q, k - 1]:
+                        while k < N and mu_l[k] and link_q[k - 1]:
                             k += 1
                         gid[q, k0:k] = len(gq)
                         gq.append((k0, k))
@@ -367,7 +369,7 @@ class StructuredMergeBnb:
             ok = True
             for q in range(K1):
                 for k0, k1 in groups[q]:
-                    a, b = bool(can_ahead[q, k0:k1].all()), bool(can_behind[q, k0:k1].all())
+                    a, b = all(ahead_l[q][k0:k1]), all(behind_l[q][k0:k1])
                     if not (a or b):
                         ok = False
                         break

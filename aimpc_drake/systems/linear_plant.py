@@ -144,7 +144,7 @@ def LinearPlant_(T):
             # (Drake applies discrete updates after the unrestricted ones.)
             x = self._propagated(context)
             state.get_mutable_discrete_state().get_mutable_vector(self._xk).SetFromVector(
-                np.r_[x, context.get_time()])
+                np.append(x, context.get_time()))
 
         # -- the state in a Context ---------------------------------------------------------
 

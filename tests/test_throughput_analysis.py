@@ -1,0 +1,47 @@
+"""analysis/throughput.py: its result comparison finds differences, its summary reads the
+per-loop times right (the timed child processes are exercised by the benchmark itself)."""
+
+import pytest
+
+from tests.helpers import analysis_module
+
+thr = analysis_module("throughput")
+
+
+def test_flatten_treats_one_element_lists_as_scalars():
+    flat = thr.flatten({"a": [1.5], "b": {"c": [1, 2]}, "d": "x", "e": [[3.0]]})
+    assert flat == {"a": 1.5, "b.c[0]": 1, "b.c[1]": 2, "d": "x", "e[0]": 3.0}
+
+
+def test_compare_results_reports_every_kind_of_difference():
+    a = {"L/aimpc": {"x": 1.0, "s": "optimal", "m": True, "n": float("nan")},
+         "L/cv": {"x": 2.0}}
+    same = {"L/aimpc": {"x": 1.0 + 5e-7, "s": "optimal", "m": True, "n": float("nan")},
+            "L/cv": {"x": 2.0}}
+    assert thr.compare_results(a, same, 1e-6)["differences"] == 0
+    b = {"L/aimpc": {"x": 1.0 + 2e-6, "s": "fallback", "m": False, "n": float("nan"),
+                     "extra": 0.0}}
+    res = thr.compare_results(a, b, 1e-6)
+    what = {d.get("leaf", d.get("what")) for d in res["list"]}
+    assert what == {"x", "s", "m", "extra", "missing in B"}
+    assert res["differences"] == 5
+
+
+def test_summarise_medians_per_K_and_ratio_inputs():
+    runs = [{"times": {"a/cv": {"K": 1, "wall": [0.1, 0.3], "cpu": [0.1, 0.2]},
+                       "b/cv": {"K": 1, "wall": [0.5], "cpu": [0.4]},
+                       "c/cv": {"K": 3, "wall": [1.0], "cpu": [0.9]}}}]
+    s = thr.summarise(runs)
+    assert s["1"]["loops"] == 2 and s["1"]["timed_runs"] == 3
+    assert s["1"]["wall_median_of_loop_medians_s"] == pytest.approx(0.35)  # (0.2 + 0.5) / 2
+    assert s["1"]["wall_sum_s"] == pytest.approx(0.9)
+    assert s["3"]["cpu_median_s"] == pytest.approx(0.9)
+
+
+def test_bad_counts_exit_2(tmp_path):
+    with pytest.raises(SystemExit) as e:
+        thr.main(["--rounds", "0", "--out", str(tmp_path)])
+    assert e.value.code == 2
+    with pytest.raises(SystemExit) as e:
+        thr.main(["--a", str(tmp_path), "--out", str(tmp_path)])
+    assert e.value.code == 2
