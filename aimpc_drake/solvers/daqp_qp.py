@@ -37,6 +37,7 @@ _EXIT_OPTIMAL = (1, 2)       # optimal, soft optimal
 _EXIT_INFEASIBLE = (-1,)
 _EXIT_UNBOUNDED = (-3,)
 _BIG = 1e30
+ROW_PROOF_MARGIN = 1e-6  # relative margin of the one-row infeasibility proof (_row_infeasible)
 
 
 class _NoSettings:
@@ -104,6 +105,33 @@ class DaqpQP(OsqpQP):
     def _obj(self, x):
         return float(0.5 * x @ (self._H @ x) + self._f @ x + self.data.c)
 
+    def _row_infeasible(self, L, U) -> bool:
+        """A one-row proof of infeasibility: some row's range over the variables' box (their
+        bound rows) misses [L_i, U_i] by more than ``ROW_PROOF_MARGIN`` (1 + |bound| + sum_j
+        |a_ij| (1 + max(|xl_j|, |xu_j|))), a margin far above round-off and the LP's
+        tolerances, so that this never contradicts the LP check's verdict.  (It is the Farkas
+        certificate e_i on row i with the bound rows' multipliers -a_i.)"""
+        ent = self._cache.get("daqp_rows") if self._cache is not None else None
+        if ent is None or ent[0] is not self._Adense:
+            A = self._Adense
+            ent = (self._Adense, np.maximum(A, 0.0), np.minimum(A, 0.0), np.abs(A))
+            if self._cache is not None:
+                self._cache["daqp_rows"] = ent
+        _, Ap, An, Aa = ent
+        rows = self.row_of[self.bounded]
+        xl = np.full(self.n, -np.inf)
+        xu = np.full(self.n, np.inf)
+        xl[self.bounded], xu[self.bounded] = L[rows], U[rows]
+        if not (np.all(np.isfinite(xl)) and np.all(np.isfinite(xu))):
+            return False   # an unbounded variable: no finite row range (the LP decides)
+        hi = Ap @ xu + An @ xl
+        lo = Ap @ xl + An @ xu
+        scale = 1.0 + Aa @ (1.0 + np.maximum(np.abs(xl), np.abs(xu)))
+        with np.errstate(invalid="ignore"):
+            miss = ((np.isfinite(L) & (hi < L - ROW_PROOF_MARGIN * (scale + np.abs(L))))
+                    | (np.isfinite(U) & (lo > U + ROW_PROOF_MARGIN * (scale + np.abs(U)))))
+        return bool(miss.any())
+
     def _lp_infeasible(self, L, U) -> bool:
         """Independent check of an infeasibility verdict: HiGHS's simplex on the feasibility LP
         L <= A x <= U (True only if HiGHS also proves it infeasible)."""
@@ -164,7 +192,7 @@ class DaqpQP(OsqpQP):
                     if self.dual_bound(None, cert, L, U, cert=True) > 0:
                         self.n_cert_ok += 1
                         return "infeasible", None, None, float("inf")
-            if self._lp_infeasible(L, U):
+            if self._row_infeasible(L, U) or self._lp_infeasible(L, U):
                 self.n_cert_ok += 1
                 return "infeasible", None, None, float("inf")
             return self._fallback(L, U, x0, y0)

@@ -47,3 +47,36 @@ def test_feasibility_lp_matches_linprog_over_a_sequence_of_bounds():
         Lc[j], Uc[j] = 5.0, 4.0 + 0.5 * rng.random()   # L > U: no x
         assert lp.infeasible(Lc, Uc) in (True, None)
     assert verdicts.count(False) >= 50   # the sequence was mostly feasible
+
+
+def _node(A_rows, xl, xu, L, U):
+    """A DaqpQP-like object with rows A_rows and a box given as identity bound rows."""
+    n = A_rows.shape[1]
+    q = daqp_qp.DaqpQP.__new__(daqp_qp.DaqpQP)
+    q._Adense = np.vstack([A_rows, np.eye(n)])
+    q._cache, q.n = {}, n
+    q.bounded = np.arange(n)
+    q.row_of = A_rows.shape[0] + np.arange(n)
+    return q, np.concatenate([L, xl]), np.concatenate([U, xu])
+
+
+def test_row_proof_agrees_with_the_lp_and_never_claims_a_feasible_node():
+    rng = np.random.default_rng(5)
+    proven = 0
+    for _ in range(200):
+        m, n = 6, 4
+        A = rng.normal(size=(m, n)) * rng.choice([1.0, 1e3], size=(m, 1))
+        xl, xu = -rng.uniform(0, 2, n), rng.uniform(0, 2, n)
+        x = rng.uniform(xl, xu)
+        L = A @ x - rng.uniform(0, 1, m)
+        U = A @ x + rng.uniform(0, 1, m)
+        if rng.random() < 0.5:   # push one row's range past what the box allows
+            i = int(rng.integers(m))
+            reach = np.maximum(A[i], 0) @ xu + np.minimum(A[i], 0) @ xl
+            L[i], U[i] = reach + rng.choice([1e-12, 1e-3, 1.0]), reach + 5.0
+        q, LL, UU = _node(A, xl, xu, L, U)
+        got = q._row_infeasible(LL, UU)
+        if got:
+            proven += 1
+            assert _linprog_infeasible(q._Adense, LL, UU)
+    assert proven > 40
