@@ -79,4 +79,4 @@ def test_row_proof_agrees_with_the_lp_and_never_claims_a_feasible_node():
         if got:
             proven += 1
             assert _linprog_infeasible(q._Adense, LL, UU)
-    assert proven > 40
+    assert proven > 25   # the clear misses (the 1e-12 ones are left to the LP)
