@@ -225,6 +225,19 @@ def time_sweep_cli(checkout: Path, samples: int) -> dict:
             "load": [load0, os.getloadavg()]}
 
 
+def _commit(checkout: Path) -> str:
+    """The checkout's git commit (short), with "+changes" if its tree differs from it."""
+    try:
+        sha = subprocess.run(["git", "-C", str(checkout), "rev-parse", "--short", "HEAD"],
+                             capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(checkout), "status", "--porcelain",
+                                "--untracked-files=no"], capture_output=True, text=True,
+                               check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "not a git checkout"
+    return sha + (" +changes" if dirty else "")
+
+
 def _num(v):
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
@@ -320,7 +333,7 @@ def main(argv=None) -> int:
     spec = {"random1": args.random1, "random3": args.random3, "seed": args.seed,
             "methods": list(METHODS), "reps": args.reps}
     doc = {"command": " ".join(["python", "analysis/throughput.py", *argv]),
-           "checkouts": {t: str(c) for t, c in checkouts.items()}, "spec": spec,
+           "checkouts": {t: f"{c} ({_commit(c)})" for t, c in checkouts.items()}, "spec": spec,
            "cpu_count": os.cpu_count(), "uptime_before": os.getloadavg()}
     runs = {t: [] for t in checkouts}
     if not args.no_timing:
