@@ -37,6 +37,7 @@ _EXIT_OPTIMAL = (1, 2)       # optimal, soft optimal
 _EXIT_INFEASIBLE = (-1,)
 _EXIT_UNBOUNDED = (-3,)
 _BIG = 1e30
+PD_MEMO_MAX = 64  # Hessians whose definiteness verdict is kept per solver cache
 ROW_PROOF_MARGIN = 1e-6  # relative margin of the one-row infeasibility proof (_row_infeasible)
 
 
@@ -73,12 +74,21 @@ class DaqpQP(OsqpQP):
         self._f = np.ascontiguousarray(data.q, dtype=float)
         # DAQP factorises H: a singular H (e.g. costs linear in some variables) needs its
         # proximal-point outer loop, which returns the exact optimum of the unregularised QP.
-        try:
-            np.linalg.cholesky(self._H + 1e-12 * np.eye(self.n) if self.n else self._H)
-            pd = self.n == 0 or (np.linalg.eigvalsh(self._H).min()
-                                 > 1e-9 * max(1.0, float(np.abs(self._H).max())))
-        except np.linalg.LinAlgError:
-            pd = False
+        # (The verdict is a function of H: kept per H, which repeats across updates whenever
+        # the NV weights do.)
+        memo = cache.setdefault("daqp_pd", {}) if cache is not None else {}
+        hkey = (self._H.shape, self._H.tobytes())
+        pd = memo.get(hkey)
+        if pd is None:
+            try:
+                np.linalg.cholesky(self._H + 1e-12 * np.eye(self.n) if self.n else self._H)
+                pd = self.n == 0 or bool(np.linalg.eigvalsh(self._H).min()
+                                         > 1e-9 * max(1.0, float(np.abs(self._H).max())))
+            except np.linalg.LinAlgError:
+                pd = False
+            if len(memo) >= PD_MEMO_MAX:
+                memo.clear()
+            memo[hkey] = pd
         self._opts = {} if pd else {"eps_prox": -1.0}  # DAQP picks the regularisation
         self.m_ = _NoSettings()
         self._osqp = None  # OSQP on the same rows, for nodes DAQP does not solve
