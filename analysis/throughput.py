@@ -27,13 +27,16 @@ Printed and written to ``--out``/``throughput.json``:
     absolute difference <= ``--tol``, default 1e-6; strings and booleans equal), with the
     differences listed;
   - ``--profile``: one more child per checkout under ``cProfile`` (one warm pass), the time by
-    component (lateral roll-outs, node QPs, LP cross-checks, Drake ``Solve`` of the NV QCQP and
-    the estimator, the Simulator's deep copies, the rest) and the top functions;
+    component (``profile_groups``: the lateral roll-outs, the rest of ``JointMiqp.update``, the
+    node QPs, the LP cross-checks of infeasible nodes, the rest of the branch-and-bound, Drake's
+    ``Solve`` (the NV QCQP's SNOPT, the estimator's Clarabel), the rest of the NV QCQP, the
+    Simulator's deep copies of abstract states, the plants, the rest) and the top functions;
   - ``--sweep``: per checkout, interleaved, ``aimpc sweep --samples S --seed 0 --backend bnb
-    --workers 2`` (``--sweep-samples``, 4 methods, start-up included) timed as a command, in
-    closed loops per hour; and the executors' steady throughput and per-run overhead on the same
-    tasks (``analysis/sweep_throughput.py``'s ``measure``: local pool and Dask LocalCluster,
-    2 workers each).
+    --workers 2`` (``--sweep-samples``, its 4 default methods, start-up included) timed as a
+    command: closed loops per hour of wall time, and the CPU time of its process tree per loop
+    (``2 x 3600 / CPU per loop`` is what two free cores would do); and each executor's steady
+    throughput and per-run overhead on the same tasks (``analysis/sweep_throughput.py``'s
+    ``measure``: the local pool and a Dask LocalCluster, 2 workers each), also interleaved.
 
 ``--quick``: K = 1 A, B, C and one random, K = 3 platoon only, 1 round, 1 rep.  The machine's
 load average (``os.getloadavg``) is recorded around every child.
@@ -45,6 +48,7 @@ import argparse
 import json
 import math
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -139,31 +143,49 @@ def child(spec: dict) -> dict:
     return out
 
 
-#: Components of the profile: (name, [(file suffix, function name)]) whose cumulative times are
-#: summed; nested components are subtracted from their parents in ``profile_groups``.
-COMPONENTS = [
-    ("lateral roll-outs", [("joint_miqp.py", "lateral_fine"), ("joint_miqp.py", "lateral_reach"),
-                           ("joint_miqp.py", "_lateral")]),
-    ("node QPs (DAQP + Python around it)", [("daqp_qp.py", "solve")]),
-    ("LP cross-checks (HiGHS)", [("daqp_qp.py", "_lp_infeasible")]),
-    ("Drake Solve (NV QCQP, estimator)", [("~", "<built-in method pydrake.solvers.Solve>")]),
-    ("deepcopy (Simulator state)", [("copy.py", "deepcopy")]),
-]
+#: The functions the profile's components are made of: name -> (file suffix, function name).
+FUNCS = {
+    "lateral_fine": ("joint_miqp.py", "lateral_fine"),
+    "lateral_reach": ("joint_miqp.py", "lateral_reach"),
+    "miqp_update": ("joint_miqp.py", "update"),
+    "bnb_solve": ("merge_bnb.py", "solve_update"),
+    "node_qp": ("daqp_qp.py", "solve"),
+    "lp": ("daqp_qp.py", "_lp_infeasible"),
+    "drake_solve": ("~", "<built-in method pydrake.solvers.Solve>"),
+    "nv_solve": ("nv_qcqp.py", "solve"),
+    "nv_attempt": ("nv_qcqp.py", "_attempt"),
+    "deepcopy": ("copy.py", "deepcopy"),
+    "plant_out": ("linear_plant.py", "_calc_state"),
+    "plant_step": ("linear_plant.py", "_to_step_start"),
+}
 
 
 def profile_groups(st) -> dict:
+    """Seconds per component of a cProfile run: cumulative times of the functions above, each
+    nested component subtracted from the one around it, so that the components add up."""
     total = max(v[3] for v in st.stats.values())   # the outermost cumulative time
-    cum = {}
-    for (fn, _, name), (_, _, tt, ct, _) in st.stats.items():
-        for comp, pats in COMPONENTS:
-            for suf, fname in pats:
-                if fn.endswith(suf) and name == fname:
-                    cum[comp] = cum.get(comp, 0.0) + ct
-    node, lp = "node QPs (DAQP + Python around it)", "LP cross-checks (HiGHS)"
-    if node in cum:
-        cum[node] -= cum.get(lp, 0.0)
-    groups = {c: cum.get(c, 0.0) for c, _ in COMPONENTS}
-    groups["rest (MIQP assembly, B&B search, plants, estimator, logging)"] = (
+    cum = dict.fromkeys(FUNCS, 0.0)
+    solve_in_nv = 0.0
+    for (fn, _, name), (_, _, tt, ct, callers) in st.stats.items():
+        for key, (suf, fname) in FUNCS.items():
+            if fn.endswith(suf) and name == fname:
+                cum[key] += ct
+                if key == "drake_solve":   # the NV QCQP's share of Drake's Solve
+                    solve_in_nv = sum(c[3] for (cf, _, cn), c in callers.items()
+                                      if cf.endswith("nv_qcqp.py") and cn == "_attempt")
+    lateral = cum["lateral_fine"] + cum["lateral_reach"]
+    groups = {
+        "lateral roll-outs (JointMiqp.lateral_fine, lateral_reach)": lateral,
+        "rest of JointMiqp.update": cum["miqp_update"] - lateral,
+        "node QPs (DAQP and the Python around it)": cum["node_qp"] - cum["lp"],
+        "LP cross-checks of infeasible nodes (HiGHS)": cum["lp"],
+        "rest of the structured branch-and-bound": cum["bnb_solve"] - cum["node_qp"],
+        "Drake Solve (NV QCQP: SNOPT; estimator: Clarabel)": cum["drake_solve"],
+        "rest of the NV QCQP (guesses, checks, roll-outs)": cum["nv_solve"] - solve_in_nv,
+        "deepcopy of abstract states (Simulator)": cum["deepcopy"],
+        "plants (LinearPlant state and step start)": cum["plant_out"] + cum["plant_step"],
+    }
+    groups["rest (controllers' Python, estimator windows, Simulator, logging)"] = (
         total - sum(groups.values()))
     top = sorted(st.stats.items(), key=lambda kv: -kv[1][2])[:15]
     return {"total_s": total, "groups_s": groups,
@@ -172,7 +194,7 @@ def profile_groups(st) -> dict:
 
 
 def sweep_child(spec: dict) -> dict:
-    """The executors' steady throughput and overhead (sweep_throughput.measure) on this
+    """One executor's steady throughput and overhead (sweep_throughput.measure) on this
     checkout's package; the helper script is this script's sibling."""
     import importlib.util
 
@@ -185,9 +207,12 @@ def sweep_child(spec: dict) -> dict:
     st = importlib.util.module_from_spec(st_spec)
     st_spec.loader.exec_module(st)
     scs, _ = build_scenarios(samples=spec["samples"], seed=0)
-    tasks = plan(scs, ["aimpc", "nonadaptive", "cv", "ca"], "bnb", None, provenance())
-    return {"local2": st.measure("local2", tasks, workers=2),
-            "dask2": st.measure("dask2", tasks, dask_local=2)}
+    tasks = plan(scs, list(SWEEP_METHODS), "bnb", None, provenance())
+    kw = {"local2": {"workers": 2}, "dask2": {"dask_local": 2}}[spec["executor"]]
+    return st.measure(spec["executor"], tasks, **kw)
+
+
+SWEEP_METHODS = ("aimpc", "nonadaptive", "cv", "ca")   # aimpc sweep's default methods
 
 
 # ---------------------------------------------------------------------------- the parent side
@@ -208,21 +233,30 @@ def run_child(checkout: Path, spec: dict) -> dict:
     return out
 
 
+def _children_cpu_s() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def time_sweep_cli(checkout: Path, samples: int) -> dict:
+    """``aimpc sweep --samples S --seed 0 --backend bnb --workers 2`` as a command: wall time
+    with start-up, and the CPU time of the command's process tree (ended children)."""
     env = dict(os.environ, PYTHONPATH=str(checkout), OPENBLAS_NUM_THREADS="1")
     with tempfile.TemporaryDirectory() as tmp:
         load0 = os.getloadavg()
+        c0 = _children_cpu_s()
         t0 = time.perf_counter()
         r = subprocess.run([sys.executable, "-m", "aimpc_drake.cli", "sweep", "--samples",
                             str(samples), "--seed", "0", "--backend", "bnb", "--workers", "2",
                             "--no-plots", "--out", str(Path(tmp) / "sw")], env=env, cwd=tmp,
                            capture_output=True, text=True)
         wall = time.perf_counter() - t0
+        cpu = _children_cpu_s() - c0
         if r.returncode != 0:
             raise SystemExit(f"sweep for {checkout} failed:\n{r.stderr[-3000:]}")
-    loops = 4 * samples
+    loops = len(SWEEP_METHODS) * samples
     return {"loops": loops, "wall_s": wall, "loops_per_hour": 3600 * loops / wall,
-            "load": [load0, os.getloadavg()]}
+            "cpu_s": cpu, "cpu_s_per_loop": cpu / loops, "load": [load0, os.getloadavg()]}
 
 
 def _commit(checkout: Path) -> str:
@@ -360,13 +394,16 @@ def main(argv=None) -> int:
     if args.profile:
         doc["profile"] = {t: run_child(c, dict(spec, reps=1, profile=True))["profile"]
                           for t, c in checkouts.items()}
-    if args.sweep:
-        sw = {t: {"cli": [], "executors": None} for t in checkouts}
+    if args.sweep:   # interleaved like the loops: command A, B, A, B; executors alike
+        sw = {t: {"cli": [], "executors": {"local2": [], "dask2": []}} for t in checkouts}
         for _ in range(1 if args.quick else 2):
             for t, c in checkouts.items():
                 sw[t]["cli"].append(time_sweep_cli(c, args.sweep_samples))
-        for t, c in checkouts.items():
-            sw[t]["executors"] = run_child(c, {"sweep": True, "samples": args.sweep_samples})
+            for ex in ("local2", "dask2"):
+                for t, c in checkouts.items():
+                    r = run_child(c, {"sweep": True, "executor": ex,
+                                      "samples": args.sweep_samples})
+                    sw[t]["executors"][ex].append(r)
         doc["sweep"] = sw
     doc["uptime_after"] = os.getloadavg()
     args.out.mkdir(parents=True, exist_ok=True)
@@ -412,13 +449,19 @@ def report(doc: dict) -> str:
     for t, s in doc.get("sweep", {}).items():
         for c in s["cli"]:
             lines.append(f"sweep {t}: {c['loops']} loops in {c['wall_s']:.1f} s = "
-                         f"{c['loops_per_hour']:.0f} loops/h (load {c['load'][1][0]:.2f})")
-        for ex, m in (s["executors"] or {}).items():
-            if isinstance(m, dict) and "runs_per_min_steady" in m:
+                         f"{c['loops_per_hour']:.0f} loops/h wall; CPU "
+                         f"{c['cpu_s_per_loop'] * 1e3:.0f} ms per loop = "
+                         f"{2 * 3600 / c['cpu_s_per_loop']:.0f} loops/h on 2 free cores "
+                         f"(load {c['load'][1][0]:.2f})")
+        for ex, ms in s["executors"].items():
+            for m in ms:
                 lines.append(f"  {ex}: steady {60 * m['runs_per_min_steady']:.0f} loops/h, "
-                             f"run in worker {m['mean_run_s_in_worker'] * 1e3:.0f} ms, "
-                             f"overhead per run {100 * m['overhead_per_run']:.1f} % (wall), "
-                             f"{100 * m['cpu_overhead_per_run']:.1f} % (CPU)")
+                             f"run in worker {m['mean_run_s_in_worker'] * 1e3:.0f} ms wall, "
+                             f"{m['cpu_s_per_run_in_worker'] * 1e3:.0f} ms CPU; CPU per row "
+                             f"{m['cpu_s_per_row_steady'] * 1e3:.0f} ms; overhead per run "
+                             f"{100 * m['overhead_per_run']:.1f} % (wall), "
+                             f"{100 * m['cpu_overhead_per_run']:.1f} % (CPU) "
+                             f"(load {m['load_after'][0]:.2f})")
     return "\n".join(lines)
 
 
