@@ -33,10 +33,10 @@ Printed and written to ``--out``/``throughput.json``:
     Simulator's deep copies of abstract states, the plants, the rest) and the top functions;
   - ``--sweep``: per checkout, interleaved, ``aimpc sweep --samples S --seed 0 --backend bnb
     --workers 2`` (``--sweep-samples``, its 4 default methods, start-up included) timed as a
-    command: closed loops per hour of wall time, and the CPU time of its process tree per loop
-    (``2 x 3600 / CPU per loop`` is what two free cores would do); and each executor's steady
-    throughput and per-run overhead on the same tasks (``analysis/sweep_throughput.py``'s
-    ``measure``: the local pool and a Dask LocalCluster, 2 workers each), also interleaved.
+    command: closed loops per hour of wall time; and each executor's steady throughput, CPU time
+    of its process tree per row (``2 x 3600 / CPU per row`` is what two free cores would do) and
+    per-run overhead on the same tasks (``analysis/sweep_throughput.py``'s ``measure``: the
+    local pool and a Dask LocalCluster, 2 workers each), also interleaved.
 
 ``--quick``: K = 1 A, B, C and one random, K = 3 platoon only, 1 round, 1 rep.  The machine's
 load average (``os.getloadavg``) is recorded around every child.
@@ -48,7 +48,6 @@ import argparse
 import json
 import math
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -233,30 +232,23 @@ def run_child(checkout: Path, spec: dict) -> dict:
     return out
 
 
-def _children_cpu_s() -> float:
-    r = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return r.ru_utime + r.ru_stime
-
-
 def time_sweep_cli(checkout: Path, samples: int) -> dict:
     """``aimpc sweep --samples S --seed 0 --backend bnb --workers 2`` as a command: wall time
-    with start-up, and the CPU time of the command's process tree (ended children)."""
+    with start-up."""
     env = dict(os.environ, PYTHONPATH=str(checkout), OPENBLAS_NUM_THREADS="1")
     with tempfile.TemporaryDirectory() as tmp:
         load0 = os.getloadavg()
-        c0 = _children_cpu_s()
         t0 = time.perf_counter()
         r = subprocess.run([sys.executable, "-m", "aimpc_drake.cli", "sweep", "--samples",
                             str(samples), "--seed", "0", "--backend", "bnb", "--workers", "2",
                             "--no-plots", "--out", str(Path(tmp) / "sw")], env=env, cwd=tmp,
                            capture_output=True, text=True)
         wall = time.perf_counter() - t0
-        cpu = _children_cpu_s() - c0
         if r.returncode != 0:
             raise SystemExit(f"sweep for {checkout} failed:\n{r.stderr[-3000:]}")
     loops = len(SWEEP_METHODS) * samples
     return {"loops": loops, "wall_s": wall, "loops_per_hour": 3600 * loops / wall,
-            "cpu_s": cpu, "cpu_s_per_loop": cpu / loops, "load": [load0, os.getloadavg()]}
+            "load": [load0, os.getloadavg()]}
 
 
 def _commit(checkout: Path) -> str:
@@ -449,16 +441,15 @@ def report(doc: dict) -> str:
     for t, s in doc.get("sweep", {}).items():
         for c in s["cli"]:
             lines.append(f"sweep {t}: {c['loops']} loops in {c['wall_s']:.1f} s = "
-                         f"{c['loops_per_hour']:.0f} loops/h wall; CPU "
-                         f"{c['cpu_s_per_loop'] * 1e3:.0f} ms per loop = "
-                         f"{2 * 3600 / c['cpu_s_per_loop']:.0f} loops/h on 2 free cores "
-                         f"(load {c['load'][1][0]:.2f})")
+                         f"{c['loops_per_hour']:.0f} loops/h (load {c['load'][1][0]:.2f})")
         for ex, ms in s["executors"].items():
             for m in ms:
                 lines.append(f"  {ex}: steady {60 * m['runs_per_min_steady']:.0f} loops/h, "
                              f"run in worker {m['mean_run_s_in_worker'] * 1e3:.0f} ms wall, "
                              f"{m['cpu_s_per_run_in_worker'] * 1e3:.0f} ms CPU; CPU per row "
-                             f"{m['cpu_s_per_row_steady'] * 1e3:.0f} ms; overhead per run "
+                             f"{m['cpu_s_per_row_steady'] * 1e3:.0f} ms (two free cores: "
+                             f"{2 * 3600 / m['cpu_s_per_row_steady']:.0f} loops/h); overhead "
+                             f"per run "
                              f"{100 * m['overhead_per_run']:.1f} % (wall), "
                              f"{100 * m['cpu_overhead_per_run']:.1f} % (CPU) "
                              f"(load {m['load_after'][0]:.2f})")
