@@ -335,21 +335,24 @@ class StructuredMergeBnb:
         can_ahead = view["ds_hi"] >= d - FEAS_TOL
         can_behind = view["ds_lo"] <= -d + FEAS_TOL
         out = []
-        steps = np.arange(N)
         link_l, ahead_l, behind_l = link.tolist(), can_ahead.tolist(), can_behind.tolist()
+        # Row j of each: the sequence that switches at step j (all sequences at once).
+        UL = np.where(np.arange(N)[None, :] >= np.arange(N + 1)[:, None], 1 - p, p
+                      ).astype(float)
+        # mu_k = 1 wherever l > l_in on a period next to step k (between samples too).
+        MU = (reach > m.l_in if view["mu_req"] is None else view["mu_req"]).astype(float)
+        # rho_k = 1 iff l(j) >= l_clear for every j >= k (a suffix).
+        RHO = np.flip(np.cumprod(np.flip(reach >= m.l_clear, axis=1), axis=1), axis=1
+                      ).astype(float)
+        # surely past the ramp end but not clear of the ramp: infeasible
+        rho_bad = np.any(RHO < rho_lb, axis=1).tolist()
+        R = (N - RHO.sum(axis=1)).tolist()
+        lane_ok = np.asarray(view["lane_ok"]).tolist()
         for j in range(N + 1):
-            if not view["lane_ok"][j]:
-                continue  # the body would enter the left lane
-            ul = np.where(steps >= j, 1 - p, p).astype(float)
-            l = reach[j]
-            # mu_k = 1 wherever l > l_in on a period next to step k (between samples too).
-            mu = (l > m.l_in if view["mu_req"] is None else view["mu_req"][j]).astype(float)
-            clear = l >= m.l_clear
-            # rho_k = 1 iff l(j) >= l_clear for every j >= k (a suffix).
-            rho = np.flip(np.cumprod(np.flip(clear))).astype(float)
-            if np.any(rho < rho_lb):
-                continue  # surely past the ramp end but not clear of the ramp: infeasible
-            r = int(N - rho.sum())
+            if not lane_ok[j] or rho_bad[j]:
+                continue  # the body would enter the left lane / past the ramp end, not clear
+            ul, l, mu, rho = UL[j].copy(), reach[j], MU[j].copy(), RHO[j].copy()
+            r = int(R[j])
             groups, gid = [], np.full((K1, N), -1, dtype=int)
             mu_l = mu.tolist()
             for q in range(K1):
