@@ -121,6 +121,7 @@ class StructuredMergeBnb:
         Ad, Bd = m.models.Ad, m.models.Bd
         assert np.allclose(Ad[:3, 3:], 0) and np.allclose(Bd[:3, 1], 0)
         self.Phi, self.Gam = _prediction(Ad[:3, :3], Bd[:3, 0], N)
+        self._He, self._Hn = None, {}   # Hessian blocks of _qp_data (ego; NV per weights)
         self.Phi_n, self.Gam_n = _prediction(m.models.Ad_nv, m.models.Bd_nv[:, 0], N)
         # Variables z: the ego's commands u_a (N), then (joint) each NV's commands (N each).
         nz = N * (1 + K) if self.joint else N
@@ -221,8 +222,10 @@ class StructuredMergeBnb:
         H = np.zeros((self.nz, self.nz))
         g = np.zeros(self.nz)
         c = 0.0
-        He = 2 * (S.T @ (p.q_s * w[:, None] * S) + V.T @ (p.q_v * w[:, None] * V)
-                  + A.T @ (p.q_a * w[:, None] * A) + p.q_ua * np.eye(N))
+        if self._He is None:   # the ego's block: fixed by the program
+            self._He = 2 * (S.T @ (p.q_s * w[:, None] * S) + V.T @ (p.q_v * w[:, None] * V)
+                            + A.T @ (p.q_a * w[:, None] * A) + p.q_ua * np.eye(N))
+        He = self._He
         es, ev, ea = fe[:, 0] - s_ref, fe[:, 1] - v_ref, fe[:, 2]
         ge = 2 * (S.T @ (p.q_s * w * es) + V.T @ (p.q_v * w * ev) + A.T @ (p.q_a * w * ea))
         c += float(np.sum(w * (p.q_s * es**2 + p.q_v * ev**2 + p.q_a * ea**2)))
@@ -237,8 +240,15 @@ class StructuredMergeBnb:
                 ns, nv, na = fn[i, :, 0] - st.nv_s_ref[i], fn[i, :, 1] - m.nv_v_refs[i], \
                     fn[i, :, 2]
                 b = slice(N * (1 + i), N * (2 + i))
-                H[b, b] = 2 * (a[0] * Sn.T @ Sn + a[1] * Vn.T @ Vn + a[2] * An.T @ An
-                               + m.nv_u_reg * np.eye(N))
+                key = np.asarray(a, float).tobytes()
+                Hn = self._Hn.get(key)
+                if Hn is None:   # an NV's block: a function of its weights
+                    Hn = 2 * (a[0] * Sn.T @ Sn + a[1] * Vn.T @ Vn + a[2] * An.T @ An
+                              + m.nv_u_reg * np.eye(N))
+                    if len(self._Hn) >= 64:
+                        self._Hn.clear()
+                    self._Hn[key] = Hn
+                H[b, b] = Hn
                 g[b] = 2 * (a[0] * Sn.T @ ns + a[1] * Vn.T @ nv + a[2] * An.T @ na)
                 c += float(a[0] * ns @ ns + a[1] * nv @ nv + a[2] * na @ na)
                 xu[b] = self._u_upper(float(X[i, 1]))
@@ -489,15 +499,20 @@ class StructuredMergeBnb:
         n_unverified = 0
         deadline = None if time_limit_s is None else t_start + float(time_limit_s)
         qp_memo: dict = {}
+        ramp_memo: dict = {}
 
         def bounds_for(r, side):
             """Row bounds of the node QP: ramp rows from r (first step with rho = 1), the
             collision family of each step's fixed side (side: 1 ahead, 0 behind, -1 free)."""
             L, U = L0.copy(), U0.copy()
-            # Row j bounds s(j+1) unless the ego is clear at step j (see JointMiqp's ramp rows).
-            rho_prev = np.concatenate([[rho_prev0], (np.arange(N - 1) >= r).astype(float)])
-            U[self.r_ramp] = np.where(rho_prev > 0.5, np.inf, m.s_end - fe_s)
-            U[self.r_stop] = np.where(np.repeat(np.arange(N) >= r, m.n_stop), np.inf, stop_ub)
+            ramp = ramp_memo.get(r)
+            if ramp is None:   # the ramp rows' bounds depend on r only
+                # Row j bounds s(j+1) unless the ego is clear at step j (JointMiqp's ramp rows).
+                rho_prev = np.concatenate([[rho_prev0], (np.arange(N - 1) >= r).astype(float)])
+                ramp = ramp_memo[r] = (
+                    np.where(rho_prev > 0.5, np.inf, m.s_end - fe_s),
+                    np.where(np.repeat(np.arange(N) >= r, m.n_stop), np.inf, stop_ub))
+            U[self.r_ramp], U[self.r_stop] = ramp
             act = np.concatenate([np.concatenate([sq == 1, sq == 0]) for sq in side]
                                  ) if self.K1 else np.zeros(0, bool)
             L[self.r_coll] = np.where(act, e_coll, -np.inf)
