@@ -362,6 +362,16 @@ def main(argv=None) -> int:
            "checkouts": {t: f"{c} ({_commit(c)})" for t, c in checkouts.items()}, "spec": spec,
            "cpu_count": os.cpu_count(), "uptime_before": os.getloadavg()}
     runs = {t: [] for t in checkouts}
+
+    def save():
+        """Write what is measured so far (after every phase: a long run keeps its parts)."""
+        doc["uptime_after"] = os.getloadavg()
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "throughput.json").write_text(json.dumps(
+            {**doc, "runs": {t: [{k: v for k, v in r.items() if k != "results"} for r in rs]
+                             for t, rs in runs.items()}}, indent=1))
+        (args.out / "throughput.txt").write_text(report(doc) + "\n")
+
     if not args.no_timing:
         for rnd in range(args.rounds):
             for tag, c in checkouts.items():
@@ -383,9 +393,11 @@ def main(argv=None) -> int:
         # every round of a checkout must reproduce its own results exactly
         doc["self_consistent"] = {t: all(r["results"] == rs[0]["results"] for r in rs)
                                   for t, rs in runs.items()}
+        save()
     if args.profile:
         doc["profile"] = {t: run_child(c, dict(spec, reps=1, profile=True))["profile"]
                           for t, c in checkouts.items()}
+        save()
     if args.sweep:   # interleaved like the loops: command A, B, A, B; executors alike
         sw = {t: {"cli": [], "executors": {"local2": [], "dask2": []}} for t in checkouts}
         for _ in range(1 if args.quick else 2):
@@ -397,13 +409,8 @@ def main(argv=None) -> int:
                                       "samples": args.sweep_samples})
                     sw[t]["executors"][ex].append(r)
         doc["sweep"] = sw
-    doc["uptime_after"] = os.getloadavg()
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "throughput.json").write_text(json.dumps(
-        {**doc, "runs": {t: [{k: v for k, v in r.items() if k != "results"} for r in rs]
-                         for t, rs in runs.items()}}, indent=1))
+    save()
     print(report(doc))
-    (args.out / "throughput.txt").write_text(report(doc) + "\n")
     return 0
 
 
