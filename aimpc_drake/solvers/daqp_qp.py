@@ -12,9 +12,18 @@ installed.
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.optimize import linprog
 
 from .osqp_qp import OsqpQP
+
+try:  # HiGHS as scipy ships it: a persistent model whose row bounds change per check
+    from scipy.optimize._highspy import _core as _highs
+
+    HAVE_HIGHS_CORE = hasattr(_highs, "_Highs") and hasattr(_highs, "HighsLp")
+except ImportError:  # pragma: no cover - other scipy builds: linprog per check
+    _highs = None
+    HAVE_HIGHS_CORE = False
 
 try:  # optional dependency
     import daqp
@@ -28,6 +37,8 @@ _EXIT_OPTIMAL = (1, 2)       # optimal, soft optimal
 _EXIT_INFEASIBLE = (-1,)
 _EXIT_UNBOUNDED = (-3,)
 _BIG = 1e30
+PD_MEMO_MAX = 64  # Hessians whose definiteness verdict is kept per solver cache
+ROW_PROOF_MARGIN = 1e-6  # relative margin of the one-row infeasibility proof (_row_infeasible)
 
 
 class _NoSettings:
@@ -63,12 +74,21 @@ class DaqpQP(OsqpQP):
         self._f = np.ascontiguousarray(data.q, dtype=float)
         # DAQP factorises H: a singular H (e.g. costs linear in some variables) needs its
         # proximal-point outer loop, which returns the exact optimum of the unregularised QP.
-        try:
-            np.linalg.cholesky(self._H + 1e-12 * np.eye(self.n) if self.n else self._H)
-            pd = self.n == 0 or (np.linalg.eigvalsh(self._H).min()
-                                 > 1e-9 * max(1.0, float(np.abs(self._H).max())))
-        except np.linalg.LinAlgError:
-            pd = False
+        # (The verdict is a function of H: kept per H, which repeats across updates whenever
+        # the NV weights do.)
+        memo = cache.setdefault("daqp_pd", {}) if cache is not None else {}
+        hkey = (self._H.shape, self._H.tobytes())
+        pd = memo.get(hkey)
+        if pd is None:
+            try:
+                np.linalg.cholesky(self._H + 1e-12 * np.eye(self.n) if self.n else self._H)
+                pd = self.n == 0 or bool(np.linalg.eigvalsh(self._H).min()
+                                         > 1e-9 * max(1.0, float(np.abs(self._H).max())))
+            except np.linalg.LinAlgError:
+                pd = False
+            if len(memo) >= PD_MEMO_MAX:
+                memo.clear()
+            memo[hkey] = pd
         self._opts = {} if pd else {"eps_prox": -1.0}  # DAQP picks the regularisation
         self.m_ = _NoSettings()
         self._osqp = None  # OSQP on the same rows, for nodes DAQP does not solve
@@ -76,6 +96,8 @@ class DaqpQP(OsqpQP):
         self.reused = False
         self.n_cert_ok = 0
         self.n_cert_unverified = 0
+        self._cache = cache
+        self._lp = None
 
     def set_time_limit(self, seconds):
         pass
@@ -93,9 +115,40 @@ class DaqpQP(OsqpQP):
     def _obj(self, x):
         return float(0.5 * x @ (self._H @ x) + self._f @ x + self.data.c)
 
+    def _row_infeasible(self, L, U) -> bool:
+        """A one-row proof of infeasibility: some row's range over the variables' box (their
+        bound rows) misses [L_i, U_i] by more than ``ROW_PROOF_MARGIN`` (1 + |bound| + sum_j
+        |a_ij| (1 + max(|xl_j|, |xu_j|))), a margin far above round-off and the LP's
+        tolerances, so that this never contradicts the LP check's verdict.  (It is the Farkas
+        certificate e_i on row i with the bound rows' multipliers -a_i.)"""
+        ent = self._cache.get("daqp_rows") if self._cache is not None else None
+        if ent is None or ent[0] is not self._Adense:
+            A = self._Adense
+            ent = (self._Adense, np.maximum(A, 0.0), np.minimum(A, 0.0), np.abs(A))
+            if self._cache is not None:
+                self._cache["daqp_rows"] = ent
+        _, Ap, An, Aa = ent
+        rows = self.row_of[self.bounded]
+        xl = np.full(self.n, -np.inf)
+        xu = np.full(self.n, np.inf)
+        xl[self.bounded], xu[self.bounded] = L[rows], U[rows]
+        if not (np.all(np.isfinite(xl)) and np.all(np.isfinite(xu))):
+            return False   # an unbounded variable: no finite row range (the LP decides)
+        hi = Ap @ xu + An @ xl
+        lo = Ap @ xl + An @ xu
+        scale = 1.0 + Aa @ (1.0 + np.maximum(np.abs(xl), np.abs(xu)))
+        with np.errstate(invalid="ignore"):
+            miss = ((np.isfinite(L) & (hi < L - ROW_PROOF_MARGIN * (scale + np.abs(L))))
+                    | (np.isfinite(U) & (lo > U + ROW_PROOF_MARGIN * (scale + np.abs(U)))))
+        return bool(miss.any())
+
     def _lp_infeasible(self, L, U) -> bool:
         """Independent check of an infeasibility verdict: HiGHS's simplex on the feasibility LP
         L <= A x <= U (True only if HiGHS also proves it infeasible)."""
+        if HAVE_HIGHS_CORE:
+            verdict = self._highs_lp().infeasible(L, U)
+            if verdict is not None:
+                return verdict
         A = self._Adense
         up, lo = np.isfinite(U), np.isfinite(L)
         eq = up & lo & (L == U)
@@ -108,6 +161,19 @@ class DaqpQP(OsqpQP):
                       A_eq=A[eq] if eq.any() else None, b_eq=U[eq] if eq.any() else None,
                       bounds=[(None, None)] * self.n, method="highs")
         return res.status == 2  # 2: infeasible
+
+    def _highs_lp(self) -> "_FeasibilityLp":
+        """The feasibility LP over this node QP's rows, kept with the stacked rows (the same
+        A for every node of the search and every update of the same program)."""
+        if self._lp is None:
+            ent = self._cache.get("daqp_lp") if self._cache is not None else None
+            if ent is not None and ent[0] is self._Adense:
+                self._lp = ent[1]
+            else:
+                self._lp = _FeasibilityLp(self._Adense)
+                if self._cache is not None:
+                    self._cache["daqp_lp"] = (self._Adense, self._lp)
+        return self._lp
 
     def _fallback(self, L, U, x0, y0):
         if self._osqp is None:
@@ -136,7 +202,7 @@ class DaqpQP(OsqpQP):
                     if self.dual_bound(None, cert, L, U, cert=True) > 0:
                         self.n_cert_ok += 1
                         return "infeasible", None, None, float("inf")
-            if self._lp_infeasible(L, U):
+            if self._row_infeasible(L, U) or self._lp_infeasible(L, U):
                 self.n_cert_ok += 1
                 return "infeasible", None, None, float("inf")
             return self._fallback(L, U, x0, y0)
@@ -152,3 +218,41 @@ class DaqpQP(OsqpQP):
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
             return "error", None, None, -float("inf")
         return "ok", x, y, self.dual_bound(x, y, L, U)
+
+
+class _FeasibilityLp:
+    """HiGHS's LP "find x with L <= A x <= U" (zero cost, free x) for a fixed A: a check passes
+    only the row bounds that changed since the last one, and the simplex starts from the last
+    basis.  ``infeasible``: True when HiGHS proves the rows infeasible, False when it finds a
+    point, None for any other outcome (the caller then runs the cold ``linprog`` check)."""
+
+    def __init__(self, A: np.ndarray) -> None:
+        m, n = A.shape
+        Ac = sp.csc_matrix(A)
+        lp = _highs.HighsLp()
+        lp.num_col_, lp.num_row_ = n, m
+        lp.col_cost_ = np.zeros(n)
+        lp.col_lower_ = np.full(n, -np.inf)
+        lp.col_upper_ = np.full(n, np.inf)
+        self.L = np.full(m, -np.inf)
+        self.U = np.full(m, np.inf)
+        lp.row_lower_, lp.row_upper_ = self.L, self.U
+        lp.a_matrix_.format_ = _highs.MatrixFormat.kColwise
+        lp.a_matrix_.start_, lp.a_matrix_.index_ = Ac.indptr, Ac.indices
+        lp.a_matrix_.value_ = Ac.data
+        lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n, m
+        self.h = _highs._Highs()
+        self.h.setOptionValue("output_flag", False)
+        self.h.passModel(lp)
+
+    def infeasible(self, L: np.ndarray, U: np.ndarray) -> bool:
+        for i in np.flatnonzero((L != self.L) | (U != self.U)):
+            self.h.changeRowBounds(int(i), float(L[i]), float(U[i]))
+        self.L, self.U = L.copy(), U.copy()
+        self.h.run()
+        st = self.h.getModelStatus()
+        if st == _highs.HighsModelStatus.kInfeasible:
+            return True
+        if st == _highs.HighsModelStatus.kOptimal:
+            return False
+        return None   # anything else: no verdict from the warm start
