@@ -169,6 +169,18 @@ def time_plots(axes, run) -> None:
     axes[0].legend(fontsize=7)
 
 
+def run_figure(run, subtitle: str = ""):
+    """The figure of ``run``: the top view above the time plots (speed, acceleration, jerk,
+    lane); :func:`plot_run` saves it, a notebook shows it."""
+    fig = plt.figure(figsize=(10, 8))
+    gs = fig.add_gridspec(5, 1, height_ratios=[1.6, 1, 1, 1, 1])
+    top_view(fig.add_subplot(gs[0]), run, subtitle=subtitle)
+    axes = [fig.add_subplot(gs[i]) for i in range(1, 5)]
+    time_plots(axes, run)
+    fig.tight_layout()
+    return fig
+
+
 def plot_run(run, out_dir: str | Path, stem: str | None = None, subtitle: str = ""
              ) -> list[Path]:
     """Write the top view and the time plots of ``run`` into ``out_dir``; returns the paths.
@@ -176,12 +188,7 @@ def plot_run(run, out_dir: str | Path, stem: str | None = None, subtitle: str = 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     stem = stem or f"{run.scenario.name}_{run.method}"
-    fig = plt.figure(figsize=(10, 8))
-    gs = fig.add_gridspec(5, 1, height_ratios=[1.6, 1, 1, 1, 1])
-    top_view(fig.add_subplot(gs[0]), run, subtitle=subtitle)
-    axes = [fig.add_subplot(gs[i]) for i in range(1, 5)]
-    time_plots(axes, run)
-    fig.tight_layout()
+    fig = run_figure(run, subtitle)
     path = out / f"{stem}.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)

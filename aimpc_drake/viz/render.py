@@ -17,6 +17,7 @@ import shutil
 import subprocess
 import sys
 import sysconfig
+import tempfile
 from pathlib import Path
 
 from ..diagram import build_closed_loop
@@ -106,12 +107,16 @@ def free_feedback_ends(dot_src: str) -> str:
                      if ln in back else ln for ln in dot_src.split("\n"))
 
 
+def diagram_dot(diagram) -> str:
+    """Drake's Graphviz string of ``diagram`` (depth 1: the LeafSystems), canonical
+    (:func:`canonical_dot`): the same diagram gives the same string; the feedback edges are
+    routed inside the frame (:func:`free_feedback_ends`)."""
+    return free_feedback_ends(canonical_dot(diagram.GetGraphvizString(max_depth=1)))
+
+
 def closed_loop_dot(scenario, method: str) -> str:
-    """Drake's Graphviz string of the closed loop of ``method`` (depth 1: the LeafSystems),
-    canonical (:func:`canonical_dot`): the same diagram gives the same string; the feedback
-    edges are routed inside the frame (:func:`free_feedback_ends`)."""
-    return free_feedback_ends(canonical_dot(
-        build_closed_loop(scenario, method).diagram.GetGraphvizString(max_depth=1)))
+    """:func:`diagram_dot` of the closed loop of ``method``."""
+    return diagram_dot(build_closed_loop(scenario, method).diagram)
 
 
 def loop_only(dot_src: str) -> str:
@@ -171,6 +176,14 @@ def render(dot_src: str, path: str | Path, fmt: str, executable: str,
         raise OSError(f"{Path(executable).name} -T{fmt} failed (status {r.returncode})"
                       + (f": {msg[-1][:200]}" if msg else ""))
     return path
+
+
+def svg(dot_src: str, renderer: str = "auto") -> str:
+    """The SVG text of ``dot_src`` by the renderer :func:`find_renderer` picks (for a notebook:
+    ``IPython.display.SVG(svg(diagram_dot(loop.diagram)))``)."""
+    _, exe = find_renderer(renderer)
+    with tempfile.TemporaryDirectory() as tmp:
+        return render(dot_src, Path(tmp) / "diagram.svg", "svg", exe).read_text()
 
 
 def write_diagrams(scenario, methods, out_dir: str | Path, renderer: str = "auto"

@@ -86,6 +86,33 @@ def test_loop_only_drops_loggers_and_their_edges():
     assert not re.search("LogSink|Logger|Recorder", out)
 
 
+def test_svg_of_a_built_diagram_names_its_systems():
+    """What a notebook shows inline: the SVG text of a diagram one built, by the renderer the
+    package picks."""
+    from aimpc_drake.diagram import build_closed_loop
+
+    loop = build_closed_loop(load_scenario("A"), "aimpc", backend=TEST_BACKEND)
+    src = render.diagram_dot(loop.diagram)
+    assert src == render.closed_loop_dot(load_scenario("A"), "aimpc")
+    text = render.svg(render.loop_only(src))
+    assert text.lstrip().startswith(("<?xml", "<svg")) and "</svg>" in text
+    for name in ("ego_plant", "ego_controller", "nv_plant_1", "nv_weight_estimator_1"):
+        assert name in text
+    with pytest.raises(ValueError, match="--renderer"):
+        render.svg(src, renderer="nope")
+
+
+def test_run_figure_is_the_saved_figure(run_a, tmp_path):
+    from aimpc_drake.viz.plotting import plot_run, run_figure
+
+    fig = run_figure(run_a)
+    assert len(fig.axes) == 5 and fig.axes[0].get_title().startswith("Scenario A, aimpc: ")
+    assert [a.get_ylabel() for a in fig.axes[1:]] == [
+        "speed [m/s]", "acceleration [m/s²]", "jerk [m/s³]", "lane position [lane]"]
+    w, h = fig.get_size_inches() * 110
+    assert _png_size(plot_run(run_a, tmp_path)[0]) == (round(w), round(h))
+
+
 def test_diagram_is_the_same_every_time(tmp_path):
     """Drake lists the edges in hash order and numbers systems per process: the rendered files
     are canonical, byte for byte the same for the same graph (two builds, two renders)."""
