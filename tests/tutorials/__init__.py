@@ -1,0 +1,1 @@
+"""The tutorials under tutorials/ as tests."""
