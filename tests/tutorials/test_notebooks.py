@@ -46,9 +46,10 @@ def test_committed_notebook_is_clean(path):
     assert nb["metadata"]["kernelspec"]["name"] == "python3"
     first = nb["cells"][0]
     assert first["cell_type"] == "markdown" and "".join(first["source"]).startswith("# ")
+    clear = "jupyter nbconvert --clear-output --inplace tutorials/*.ipynb"
     for cell in _code_cells(path):
-        assert cell["outputs"] == [], f"{path.name}: a code cell has outputs"
-        assert cell["execution_count"] is None, f"{path.name}: a code cell has a count"
+        assert cell["outputs"] == [], f"{path.name}: a code cell has outputs ({clear})"
+        assert cell["execution_count"] is None, f"{path.name}: a code cell has a count ({clear})"
     assert "widgets" not in nb["metadata"]
 
 
@@ -81,6 +82,7 @@ def test_notebook_runs_top_to_bottom(path, tmp_path, monkeypatch):
     monkeypatch.setenv("JUPYTER_PATH", str(tmp_path))
     monkeypatch.setenv("JUPYTER_RUNTIME_DIR", str(tmp_path / "runtime"))
     nb = nbformat.read(path, as_version=4)
+    nb.cells.append(nbformat.v4.new_code_cell("import sys; print('kernel:', sys.executable)"))
     client = nbclient.NotebookClient(nb, timeout=BUDGET_S, kernel_name="python3",
                                      resources={"metadata": {"path": str(TUTORIALS)}})
     t0 = time.perf_counter()
@@ -88,6 +90,7 @@ def test_notebook_runs_top_to_bottom(path, tmp_path, monkeypatch):
     wall = time.perf_counter() - t0
     assert wall < BUDGET_S, f"{path.name} took {wall:.1f} s (budget {BUDGET_S:g} s)"
     outputs = list(_outputs(nb))
+    assert ("stdout", f"kernel: {sys.executable}\n") in outputs
     for kind, want in SHOWS[path.stem]:
         texts = [text for k, text in outputs if k == kind]
         if kind == "stdout":
