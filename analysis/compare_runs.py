@@ -26,6 +26,14 @@ VALUES = ("min_gap_m", "min_time_headway_s", "min_speed_m_s", "nv_hindrance_m",
 
 
 def load(path: Path) -> dict:
+    """A study's runs: a sweep's ``rows.parquet`` (or its folder) or a ``runs.jsonl``."""
+    if path.is_dir():
+        found = [path / n for n in ("rows.parquet", "runs.jsonl") if (path / n).is_file()]
+        if not found:
+            raise SystemExit(f"compare_runs: {path} has no rows.parquet or runs.jsonl")
+        path = found[0]
+    if not path.is_file():
+        raise SystemExit(f"compare_runs: {path} is not a file")
     if path.suffix == ".parquet":
         import pyarrow.parquet as pq
 

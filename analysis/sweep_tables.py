@@ -63,7 +63,7 @@ def tables(s: dict) -> str:
                         ("merge_time_s", "merge time [s]"),
                         ("min_gap_m", "min bumper gap [m]"),
                         ("min_time_headway_s", "min time headway [s]"),
-                        ("imputation_error_final", "final weight error (L1, 0..2)")):
+                        ("imputation_error_final", "final weight error (max-abs, 0..1)")):
         row(label, lambda e, n=name: mean(e["means"].get(n)))
     row("min TTC [s], median (p5) over runs closing in",
         lambda e: (f"{e['means']['min_ttc_s']['median']:.1f} ({e['means']['min_ttc_s']['p05']:.1f})"
