@@ -122,6 +122,24 @@ class VehicleParams:
         """Largest admissible acceleration command at speed ``v`` [m/s^2]."""
         return min(self.m1_1_s * v + self.b1_m_s2, self.m2_1_s * v + self.b2_m_s2)
 
+    def closing_distance(self, dv: float) -> float:
+        """Distance [m] a follower closes on a leader that keeps its speed, starting ``dv`` m/s
+        faster at a = 0 and braking at u_min (held, with the lag) until the speeds are equal."""
+        dv = float(dv)
+        if not dv > 0.0:
+            return 0.0
+        u, tau = self.u_min_m_s2, self.tau_s
+
+        def rel(t: float) -> tuple[float, float]:  # relative speed and distance closed at t
+            e = 1.0 - math.exp(-t / tau)
+            return dv + u * (t - tau * e), dv * t + 0.5 * u * t * t - u * tau * (t - tau * e)
+
+        lo, hi = 0.0, dv / -u + tau + 1e-9  # rel. speed <= dv + u (t - tau) <= 0 at hi
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if rel(mid)[0] > 0.0 else (lo, mid)
+        return rel(hi)[1]
+
     def v_admissible_max(self) -> float:
         """Speed above which no positive acceleration is admissible [m/s] (capped at v_max)."""
         roots = [-b / m for m, b in ((self.m1_1_s, self.b1_m_s2), (self.m2_1_s, self.b2_m_s2))
@@ -237,6 +255,10 @@ class NvMpcParams:
     follow_gap_m: float = 3.0     # [m] a follower NV keeps its centre L + this behind its
                                   # leader's projection: the ego's own gap_m,
                                   # so the joint MIQP predicts the same rule
+    follow_safe: bool = True      # a follower NV also keeps, hard, the distance from which it
+                                  # can stop behind its leader if that brakes at u_min from now
+                                  # on (RSS, with the lag; policy/following.py); off: the
+                                  # spacing rows alone, which let followers rear-end
 
     def __post_init__(self) -> None:
         _finite("nv_mpc.dt_s", self.dt_s)
@@ -254,6 +276,8 @@ class NvMpcParams:
                self.ego_slack_weight)
         _finite("nv_mpc.follow_gap_m", self.follow_gap_m)
         _check(self.follow_gap_m >= 0, "nv_mpc.follow_gap_m", ">= 0 m", self.follow_gap_m)
+        _check(isinstance(self.follow_safe, bool), "nv_mpc.follow_safe", "true or false",
+               self.follow_safe)
 
 
 @dataclass(frozen=True)
@@ -759,6 +783,14 @@ class Scenario:
                        f"{s_j:g} m (NVs of one lane are listed front to back)", nv.offset_m)
                 _check(s_j - nv.offset_m >= L, f"nvs[{i}].offset_m", f"<= nvs[{j}].offset_m - "
                        f"L = {s_j - L:g} m (the NVs' bodies overlap at the start)", nv.offset_m)
+                # A crash that no driver can avoid: braking at u_min from the start, NV i still
+                # reaches NV j even if NV j keeps its speed.
+                close = self.vehicle.closing_distance(nv.v0_m_s - nvs[j].v0_m_s)
+                _check(s_j - nv.offset_m - L >= close, f"nvs[{i}].offset_m",
+                       f"<= {s_j - L - close:.2f} m: {nv.v0_m_s - nvs[j].v0_m_s:.2f} m/s faster "
+                       f"than nvs[{j}], it closes {close:.2f} m braking at u_min, so it hits "
+                       f"nvs[{j}] even if that keeps its speed (a crash at the start)",
+                       nv.offset_m)
             last[nv.lane] = (i, nv.offset_m)
 
     @property

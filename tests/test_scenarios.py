@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from aimpc_drake.cli import main
-from aimpc_drake.params import (NV_COUNT_RANGE, NvSpec, Scenario, load_scenario,
+from aimpc_drake.params import (NV_COUNT_RANGE, NvSpec, Scenario, VehicleParams, load_scenario,
                                 scenario_from_dict)
 from aimpc_drake.sweep.space import scenario_to_dict
 
@@ -82,6 +82,26 @@ def test_replace_of_nv1_fields_moves_nv1():
     moved = sc.replace(initial={"nv_v0_m_s": 9.0}, nv_mpc={"q": (1.0, 0.0, 0.0)})
     assert moved.nvs[0].v0_m_s == 9.0 and moved.nvs[0].q == (1.0, 0.0, 0.0)
     assert moved.nvs[1:] == sc.nvs[1:]
+
+
+def test_unavoidable_rear_end_at_the_start_is_refused(tmp_path, capsys):
+    """A follower 20 m/s faster 10 m behind its leader (centres) closes more than the 5.5 m
+    between the bodies even braking at u_min: a one-line error, exit 2 from the CLI; 12 m/s
+    faster 25 m behind can still avoid it (the leader keeping its speed) and loads."""
+    veh = VehicleParams()
+    close = veh.closing_distance(20.0)
+    # braking at u_min after the lag: between dv tau / 2 + dv^2 / (2 |u|) and that + dv tau / 2
+    assert 20.0**2 / 10 + 20.0 * veh.tau_s / 2 < close < 20.0**2 / 10 + 20.0 * veh.tau_s
+    with pytest.raises(ValueError, match=r"nvs\[1\]\.offset_m = -10\.0 .* even if that keeps "
+                       r"its speed") as exc:
+        scenario_from_dict({"nvs": [nv(0.0, v0=5.0), nv(-10.0, v0=25.0)]})
+    assert "\n" not in str(exc.value)
+    assert scenario_from_dict({"nvs": [nv(0.0, v0=5.0), nv(-25.0, v0=17.0)]}).n_nv == 2
+    path = tmp_path / "crash.yaml"
+    path.write_text("nvs:\n  - {offset_m: 0.0, v0_m_s: 5.0}\n  - {offset_m: -10.0, v0_m_s: 25.0}\n")
+    assert main(["run", "--scenario", str(path), "--json"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "a crash at the start" in err[0]
 
 
 @pytest.mark.parametrize("data, message", [

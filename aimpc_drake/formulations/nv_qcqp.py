@@ -92,6 +92,8 @@ from pydrake.solvers import (
 
 from ..models import DiscreteModels
 from ..params import NvMpcParams, VehicleParams
+from ..policy.fallback import stop_command, stop_rows
+from ..policy.following import follow_margin, lead_lowest_positions
 
 STATUS_OPTIMAL = "optimal"
 STATUS_SOFT_KEEPOUT = "soft_keepout"
@@ -103,6 +105,9 @@ STATUSES = (STATUS_OPTIMAL, STATUS_SOFT_KEEPOUT, STATUS_FALLBACK)
 KEEPOUT_ACTIVE_TOL = 1e-4
 #: Feasibility tolerance used to accept a solver's answer (dimensionless / m / m/s^2).
 _FEAS_TOL = 1e-6
+#: A plan whose next state misses the exact follow condition by more than this [m] is replaced
+#: by the safe stop (the solver's own row tolerance is far below it).
+_FOLLOW_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -188,7 +193,9 @@ class NvQcqp:
         self.multi_start = multi_start
         self.leader = bool(leader)
         self.follow_spacing_m = vehicle.length_m + nv_params.follow_gap_m
-        self._lead_proj = np.full(nv_params.T, np.inf)  # this call's leader projection - spacing
+        self._follow_rows(vehicle, nv_params)
+        self._lead_proj = np.full((nv_params.T, self._follow_F.shape[0]), np.inf)  # rows' rhs
+        self._lead_state = None  # this call's finite leader state, for the exact check
         self.T = T = nv_params.T
         self.dt = dt = nv_params.dt_s
         models = DiscreteModels.build(vehicle, dt)
@@ -257,15 +264,47 @@ class NvQcqp:
                 QuadraticConstraint.HessianType.kPositiveSemidefinite)
             for i in range(T)]
         if self.leader:
-            # Leader following, softened: s(i) - phi(i) <= s_lead(i) - spacing (ub per call).
+            # Leader following, softened by one phi(i) >= 0 per step (exact L1 penalty):
+            #   F [s(i), v(i), a(i)] - phi(i) <= rhs(i)   (rhs per call, +inf for unused rows).
             self.phi_var = prog.NewContinuousVariables(T, "phi")
             prog.AddBoundingBoxConstraint(0.0, np.inf, self.phi_var)
             prog.AddLinearCost(p.ego_slack_weight * np.ones(T), 0.0, self.phi_var)
+            F = self._follow_F
+            A = np.hstack([F, -np.ones((F.shape[0], 1))])
             self._follow = [prog.AddLinearConstraint(
-                np.array([[1.0, -1.0]]), [-np.inf], [np.inf], [self.x_var[i, 0], self.phi_var[i]])
-                for i in range(T)]
+                A, np.full(F.shape[0], -np.inf), np.full(F.shape[0], np.inf),
+                np.concatenate([self.x_var[i], [self.phi_var[i]]])) for i in range(T)]
         self._nz = prog.num_vars()
         self._guess_idx = None  # decision-vector indices of the guess (first _initial_guess)
+
+    def _follow_rows(self, veh: VehicleParams, p: NvMpcParams) -> None:
+        """The follow rows' fixed coefficients F (on [s, v, a] of a plan step) and the parts of
+        their right-hand sides that do not depend on the leader.
+
+        Row 0: s <= B(t_i), the spacing behind the leader's lowest position (or, with
+        ``follow_safe`` off, its projection at its current acceleration).  With
+        ``follow_safe``: rows 1..J, the follower braking at u_min from step i (no clamp at
+        v = 0) stays behind B at t_i + j dt; rows J+1..: its safe stop ends behind the leader's
+        lowest rest position, through the planes of `fallback.stop_rows` (>= the exact stop
+        distance).  Linear in the plan; the exact condition (I) of `policy.following` is then
+        checked on the plan's next state (`follow_margin`)."""
+        rows, self._follow_tail, consts = [[1.0, 0.0, 0.0]], np.zeros(0), [0.0]
+        self._n_planes = 0
+        if p.follow_safe:
+            tau, u = veh.tau_s, veh.u_min_m_s2
+            a_hi = max(veh.b1_m_s2, veh.b2_m_s2)
+            t_max = (veh.v_max_m_s + (a_hi - u) * tau) / -u       # any leader's stop time
+            tail = p.dt_s * np.arange(1, int(np.ceil(t_max / p.dt_s)) + 1)
+            e = 1.0 - np.exp(-tail / tau)
+            c_a = tau * (tail - tau * e)
+            rows += [[1.0, tj, ca] for tj, ca in zip(tail, c_a)]
+            consts += list(u * (0.5 * tail**2) - u * c_a)
+            C, f, _ = stop_rows(veh, p.dt_s)
+            rows += [[1.0, cv, ca] for cv, ca in C]
+            consts += list(f)
+            self._follow_tail, self._n_planes = tail, len(f)
+        self._follow_F = np.array(rows)
+        self._follow_const = np.array(consts)
 
     # ----------------------------------------------------------------------------- helpers
     def ego_projection(self, ego_state0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -316,34 +355,72 @@ class NvQcqp:
         return self.vehicle.u_min_m_s2, self.vehicle.u_max(v0)
 
     # ----------------------------------------------------------------------------- update
-    def leader_projection(self, leader_state0) -> np.ndarray:
-        """The highest position s(i), i = 1..T, the follow rows allow: the leader's projection
-        minus the spacing (+inf without a leader or with a non-finite one)."""
+    def _leader(self, leader_state0) -> np.ndarray | None:
         if not self.leader or leader_state0 is None:
-            return np.full(self.T, np.inf)
+            return None
         x = np.asarray(leader_state0, dtype=float).reshape(-1)
-        if x.shape != (3,) or not np.all(np.isfinite(x)):
-            return np.full(self.T, np.inf)
-        # The leader at its current acceleration, stopping rather than reversing (a leader that
-        # brakes is followed from the first observation of it, not one horizon late).
+        return x if x.shape == (3,) and np.all(np.isfinite(x)) else None
+
+    def leader_projection(self, leader_state0) -> np.ndarray:
+        """The follow rows' right-hand sides, shape (T, rows) (+inf without a leader or with a
+        non-finite one); column 0 is the highest position s(i) allowed at step i."""
+        R = self._follow_F.shape[0]
+        x = self._leader(leader_state0)
+        if x is None:
+            return np.full((self.T, R), np.inf)
         k = np.arange(1, self.T + 1) * self.dt
-        v, a = max(float(x[1]), 0.0), float(x[2])
-        if a < 0:
-            k = np.minimum(k, v / -a)
-        return x[0] + v * k + 0.5 * a * k**2 - self.follow_spacing_m
+        if not self.params.follow_safe:
+            # The leader at its current acceleration, stopping rather than reversing.
+            v, a = max(float(x[1]), 0.0), float(x[2])
+            if a < 0:
+                k = np.minimum(k, v / -a)
+            return (x[0] + v * k + 0.5 * a * k**2 - self.follow_spacing_m)[:, None]
+        # Step i's rows: the leader as projected at t_{i-1} (its current acceleration, at rest
+        # once stopped; at i = 1 the observation itself) may brake at its limit from then on.
+        # Only step 1's rows are needed for (I) at the next sample; the later ones keep the
+        # plan one the follower could go on with if the leader behaves as projected.
+        times = self.dt + np.concatenate([[0.0], self._follow_tail])
+        nt = times.size
+        rhs = np.empty((self.T, R))
+        s, v, a = float(x[0]), max(float(x[1]), 0.0), float(x[2])
+        for i in range(self.T):
+            t0 = i * self.dt
+            if a < 0:
+                t0 = min(t0, v / -a)
+            proj = (s + v * t0 + 0.5 * a * t0**2, v + a * t0,
+                    a if (a >= 0 or t0 < v / -a) else 0.0)
+            B = lead_lowest_positions(proj, times, self.vehicle) - self.follow_spacing_m
+            rest = lead_lowest_positions(proj, [np.inf], self.vehicle)[0]
+            rhs[i, :nt] = B - self._follow_const[:nt]
+            rhs[i, nt:] = rest - self.follow_spacing_m - self._follow_const[nt:]
+        return rhs
 
     def follow_violation(self, states: np.ndarray) -> float:
-        """Sum over i = 1..T of how far s(i) is past the allowed position [m] (0: the rows
-        hold); uses this call's leader projection."""
-        over = np.asarray(states)[1:, 0] - self._lead_proj
-        return float(np.sum(np.maximum(over[np.isfinite(over)], 0.0)))
+        """Sum over i = 1..T of the largest excess of a follow row [m] (0: the rows hold);
+        uses this call's leader."""
+        x = np.asarray(states)[1:]
+        over = x @ self._follow_F.T - self._lead_proj
+        over = np.where(np.isfinite(over), over, -np.inf).max(axis=1)
+        return float(np.sum(np.maximum(over, 0.0)))
+
+    def follow_margin(self, states: np.ndarray) -> float:
+        """The exact condition (I) of :mod:`aimpc_drake.policy.following` for the plan's next
+        state against this call's leader [m] (>= 0: safe; +inf without a leader or with
+        ``follow_safe`` off)."""
+        if self._lead_state is None or not self.params.follow_safe:
+            return np.inf
+        return follow_margin(np.asarray(states)[1], self._lead_state, self.vehicle, self.dt,
+                             self.follow_spacing_m, delay=self.dt)
 
     def _update(self, x0: np.ndarray, t0: float, ego_state0: np.ndarray, s_ref0: float) -> bool:
         """Write the per-call data into the program; return whether the keep-out is relevant."""
         T, p = self.T, self.params
         if self.leader:
+            R = self._follow_F.shape[0]
             for i, binding in enumerate(self._follow):
-                binding.evaluator().set_bounds([-np.inf], [self._lead_proj[i]])
+                ub = np.full(R, np.inf)
+                ub[: self._lead_proj.shape[1]] = self._lead_proj[i]
+                binding.evaluator().set_bounds(np.full(R, -np.inf), ub)
         self._dyn0.evaluator().set_bounds(self.Ad @ x0, self.Ad @ x0)
         lo, hi = self._u_bounds(x0[1])
         self._u0_box.evaluator().set_bounds([lo], [hi])
@@ -383,8 +460,10 @@ class NvQcqp:
             ell = self.ellipse_values(xs[1:, 0], ego_state0)
             z[isg] = np.maximum(0.0, 1.0 - ell[:self.T])
         if self.leader:
-            over = xs[1:self.T + 1, 0] - self._lead_proj[:self.T]
-            z[iphi] = np.where(np.isfinite(over), np.maximum(0.0, over), 0.0)
+            R = self._lead_proj.shape[1]
+            over = xs[1:self.T + 1] @ self._follow_F[:R].T - self._lead_proj[:self.T]
+            over = np.where(np.isfinite(over), over, -np.inf).max(axis=1)
+            z[iphi] = np.maximum(0.0, over)
         return z
 
     # ----------------------------------------------------------------------------- solve
@@ -424,6 +503,7 @@ class NvQcqp:
                 if u_warm.shape != (self.T,) or not np.all(np.isfinite(u_warm)):
                     u_warm = np.zeros(self.T)
             self._lead_proj = self.leader_projection(leader_state0)
+            self._lead_state = self._leader(leader_state0)
             relevant = self._update(x0, t0, ego, s_ref0)
             guesses = [("warm", u_warm)]
             if relevant and self.multi_start:
@@ -451,6 +531,12 @@ class NvQcqp:
                         break
                 if best is not None:
                     _, cost, u, states, solver_name, slack_sum, label = best
+                    margin = self.follow_margin(states)
+                    if margin < -_FOLLOW_TOL:
+                        # The plan's next state could not stop behind a braking leader: the
+                        # safe stop keeps (I) wherever it holds now (policy.following).
+                        return self._follow_stop(x0, start, f"plan's follow margin "
+                                                 f"{margin:.3g} m; " + "; ".join(notes))
                     active = bool(np.any(self._binding(states, ego)))
                     self._last_u = u.copy()
                     notes.insert(0, f"{len(guesses)} guess(es), best '{label}'"
@@ -520,6 +606,17 @@ class NvQcqp:
                 return f"keep-out violated (min ellipse value {ell[rel].min():.6g})"
         return ""
 
+    def _follow_stop(self, x0: np.ndarray, start: float, reason: str) -> NvQcqpSolution:
+        """The safe stop (`fallback.stop_command` every step of the plan), status fallback."""
+        u, x = np.zeros(self.T), np.array(x0, dtype=float)
+        for i in range(self.T):
+            u[i] = float(stop_command(max(x[1], 0.0), x[2], self.vehicle, self.dt))
+            x = self.Ad @ x + self.Bd * u[i]
+        self._last_u = None
+        return NvQcqpSolution(float(u[0]), u, self.rollout(x0, u), STATUS_FALLBACK, "none",
+                              time.perf_counter() - start, False,
+                              f"fallback: follow stop u = {u[0]:.3g}; reason: {reason}")
+
     def _fallback(self, x0: np.ndarray, ego: np.ndarray, start: float,
                   reason: str) -> NvQcqpSolution:
         """Documented safe command when no QCQP answer is available."""
@@ -539,7 +636,13 @@ class NvQcqp:
                                               & (gap <= self.params.ellipse_a_m)))
             # A follower whose constant-speed motion would pass its leader's allowed position.
             lead_close = bool(np.any(x0[0] + x0[1] * np.arange(1, T + 1) * self.dt
-                                     > self._lead_proj))
+                                     > self._lead_proj[:, 0]))
+            if self._lead_state is not None and self.params.follow_safe:
+                u_keep = float(np.clip(0.0, lo, hi))
+                keep = self.rollout(x0, np.full(T, u_keep))
+                if lead_close or self.follow_margin(keep) < -_FOLLOW_TOL:
+                    self._last_u = None
+                    return self._follow_stop(x0, start, reason)
             if ego_ahead_close or lead_close:
                 u_cmd = float(np.clip(max(veh.u_min_m_s2, self._u_stop(x0)), lo, hi))
                 what = (f"brake u = {u_cmd:.3g} ("
