@@ -26,7 +26,9 @@ has NV 1 as its scenario says and NVs 2..K placed by :func:`place_nvs`, the rule
 :class:`SweepSpace` (a platoon behind NV 1 in the target lane), replacing a base's own NVs 2..K.
 ``nv_offset``, ``nv_speed`` and ``nv_weights`` always mean NV 1 (on a K-NV base too: they move
 NV 1, whose fields are also ``nvs[0]``); with ``n_nv`` the platoon moves with NV 1 and takes its
-weights.
+weights.  A random sample (``--samples``) draws only admissible platoons: each NV can stop
+behind the one ahead if that brakes at u_min from the start (``policy.following``; a failing
+spacing and speed are redrawn), so no start makes a rear-end possible.
 """
 
 from __future__ import annotations
@@ -42,9 +44,14 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
-from ..params import (NV1_ALIASES, NV_COUNT_RANGE, FaultParams, Scenario, SweepSpace, StrictLoader,
-                      short_repr, switch_to_dict, yaml_message, load_scenario,
-                      scenario_from_dict)
+from ..params import (NV1_ALIASES, NV_COUNT_RANGE, FaultParams, NvMpcParams, Scenario, SweepSpace,
+                      StrictLoader, VehicleParams, short_repr, switch_to_dict, yaml_message,
+                      load_scenario, scenario_from_dict)
+from ..policy.following import admissible_start
+
+#: Redraws of one NV's (spacing, speed) before a random sample is given up (an admissible start
+#: exists for every speed at the largest spacings of the default ranges).
+ADMISSIBLE_TRIES = 200
 
 ALIASES = {
     "ego_speed": "initial.ego_v0_m_s",
@@ -328,10 +335,25 @@ def random_overrides(space: SweepSpace, seed: int, index: int) -> dict[str, Any]
         return out   # the single-NV study: nothing more drawn
     k = int(rng.integers(lo, hi + 1))
     # NVs 2..hi drawn always (then cut to K), so NV 2 of sample i is the same for every K.
-    draws = [(round(float(rng.uniform(*space.nv_spacing_m)), 4),
-              round(float(rng.uniform(*space.nv_speed_delta_m_s)), 4),
-              [round(w, 12) for w in weights[int(rng.integers(len(weights)))]])
-             for _ in range(hi - 1)][:k - 1]
+    # Only starts from which each NV can stop behind the one ahead if that brakes at u_min
+    # (policy.following, the default vehicle): a (spacing, speed) that fails is redrawn.
+    veh, nv_mpc = VehicleParams(), NvMpcParams()
+    vmax = veh.v_admissible_max()
+    spacing = veh.length_m + nv_mpc.follow_gap_m
+    draws, v_ahead = [], float(out["initial.nv_v0_m_s"])
+    for _ in range(hi - 1):
+        for _try in range(ADMISSIBLE_TRIES):
+            gap = round(float(rng.uniform(*space.nv_spacing_m)), 4)
+            dv = round(float(rng.uniform(*space.nv_speed_delta_m_s)), 4)
+            v = min(max(float(out["initial.nv_v0_m_s"]) + dv, 0.0), vmax)
+            if admissible_start(gap, v, v_ahead, veh, nv_mpc.dt_s, spacing):
+                break
+        else:
+            raise ValueError(f"sweep: no admissible NV start in {ADMISSIBLE_TRIES} draws "
+                             f"(sample {index}); widen sweep.nv_spacing_m")
+        draws.append((gap, dv, [round(w, 12) for w in weights[int(rng.integers(len(weights)))]]))
+        v_ahead = v
+    draws = draws[:k - 1]
     out["n_nv"] = k
     if k > 1:
         out["nv_spacing"] = [d[0] for d in draws]
