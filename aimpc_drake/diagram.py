@@ -11,8 +11,9 @@ One builder, :func:`build_closed_loop`, for K = 1..6 NVs and every NV driver::
     nv_weight_estimator_i.alpha --> nv_alpha_mux --> ego_controller.alpha (3K, aiMPC only)
     ego_controller.command --> ego_plant.u;  nv_controller_i.u --> nv_plant_i.u
 
-``nv_controller_i`` is the paper's NV QCQP or, by ``scenario.nv_driver.model``, a driver the ego
-did not model (IDM, aggressive, replay; :func:`nv_driver_system`).  With SUMO (``sumo=``) one
+``nv_controller_i`` is the paper's NV QCQP or, by NV i's ``model`` (default
+``scenario.nv_driver.model``), a driver the ego did not model (IDM, aggressive, replay;
+:func:`nv_driver_system`); traffic may mix them.  With SUMO (``sumo=``) one
 :class:`~aimpc_drake.systems.sumo_cosim.SumoCoSim` is both NV 1's plant and its driver (it also
 reads the ego's command).  The method -> weights rule is :mod:`aimpc_drake.methods`': aiMPC has
 one estimator per NV on the controller's ``alpha`` port; a fixed-weight method gives the
@@ -123,23 +124,21 @@ def initial_nv_states(scenario: Scenario) -> np.ndarray:
     recording's first speed and acceleration)."""
     s0 = scenario.initial.ego_s0_m
     x = np.array([[s0 + n.offset_m, n.v0_m_s, 0.0] for n in scenario.nvs], float)
-    if scenario.nv_driver.model == "replay":
-        x[0] = replay_initial_state(scenario)
+    for i, model in enumerate(scenario.nv_models()):
+        if model == "replay":
+            x[i] = replay_initial_state(scenario, i)
     return x
 
 
 def nv_driver_system(scenario: Scenario, i: int = 0, name: str | None = None):
-    """NV ``i``'s driver selected by ``scenario.nv_driver.model`` (all have the ports of
-    :class:`NvQcqpController`: inputs ``nv_state``, ``ego_state`` (and ``leader_state`` for a
-    QCQP follower); outputs ``u``, ``nv_status``), named ``name`` (default
-    ``nv_controller_<i+1>``)."""
-    model = scenario.nv_driver.model
+    """NV ``i``'s driver selected by ``scenario.nv_models()[i]`` (its ``model``, else
+    ``nv_driver.model``; all have the ports of :class:`NvQcqpController`: inputs ``nv_state``,
+    ``ego_state`` and, for a follower, ``leader_state``; outputs ``u``, ``nv_status``), named
+    ``name`` (default ``nv_controller_<i+1>``)."""
+    model = scenario.nv_models()[i]
     name = name or f"nv_controller_{i + 1}"
     if model == "qcqp":
         return NvQcqpController.from_scenario(scenario, nv=i, name=name)
-    if scenario.n_nv > 1:
-        raise ValueError(f"nv_driver.model = {model!r} with K = {scenario.n_nv} NVs: allowed "
-                         "qcqp (the other drivers move one NV only)")
     if model == "idm":
         return NvIdmDriver.from_scenario(scenario, nv=i, name=name)
     if model == "aggressive":
@@ -206,14 +205,11 @@ def check_loop(scenario: Scenario, method: str, sumo: SumoNv | None = None) -> N
     if any(n.switch is not None for n in scenario.nvs) and sumo is not None:
         raise ValueError("nv_switch is not supported with SUMO (SUMO drives the NV; use "
                          "aimpc run)")
-    if method == ORACLE_TRACKING and (sumo is not None or scenario.nv_driver.model != "qcqp"):
-        driver = "SUMO" if sumo is not None else repr(scenario.nv_driver.model)
+    others = [m for m in scenario.nv_models() if m != "qcqp"]
+    if method == ORACLE_TRACKING and (sumo is not None or others):
+        driver = "SUMO" if sumo is not None else repr(others[0])
         raise ValueError(f"method {ORACLE_TRACKING}: needs QCQP NV drivers (their true "
                          f"weights); the NV driver is {driver}")
-    if sumo is None and scenario.nv_driver.model != "qcqp" and scenario.n_nv > 1:
-        raise ValueError(f"nv_driver.model = {scenario.nv_driver.model!r} with K = "
-                         f"{scenario.n_nv} NVs: allowed qcqp (the other drivers move one NV "
-                         "only)")
 
 
 def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",

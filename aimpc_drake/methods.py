@@ -84,9 +84,9 @@ def fixed_weights(method: str, scenario: Scenario, true_weights: bool = True
         return None
     K = scenario.n_nv
     if method == "oracle":
-        if not true_weights or scenario.nv_driver.model != "qcqp":
-            driver = (f"the NV driver {scenario.nv_driver.model!r}" if true_weights
-                      else "SUMO's NV")
+        others = [m for m in scenario.nv_models() if m != "qcqp"]
+        if not true_weights or others:
+            driver = (f"the NV driver {others[0]!r}" if true_weights else "SUMO's NV")
             raise ValueError(f"method 'oracle' gives the joint MIQP the NVs' true weights, and "
                              f"{driver} has none; use {FIXED_PREFIX}QS,QV,QA")
         return np.array([np.asarray(n.q, float) for n in scenario.nvs])

@@ -455,6 +455,7 @@ class NvSpec:
     v_ref_m_s: float | None = 16.0  # [m/s] reference speed: the ego's schedule speed, so an NV's nature shows in how it accelerates towards it; None: v0
     switch: NvSwitch | None = None  # the NV's change of nature during the run; None: none
                                     # (NV 1: also spelt nv_switch)
+    model: str | None = None      # its driver (NV_MODELS); None: the scenario's nv_driver.model
 
     def __post_init__(self) -> None:
         _check(self.switch is None or isinstance(self.switch, NvSwitch), "nvs.switch",
@@ -475,6 +476,8 @@ class NvSpec:
         if self.v_ref_m_s is not None:
             _finite("nvs.v_ref_m_s", self.v_ref_m_s)
             _check(self.v_ref_m_s >= 0, "nvs.v_ref_m_s", ">= 0 m/s", self.v_ref_m_s)
+        _check(self.model is None or (isinstance(self.model, str) and self.model in NV_MODELS),
+               "nvs.model", ", ".join(NV_MODELS) + " (or none: nv_driver.model)", self.model)
 
     @property
     def v_ref(self) -> float:
@@ -718,10 +721,14 @@ class Scenario:
                f">= vehicle.length_m = {veh.length_m} m", self.nv_mpc.ellipse_a_m)
         self._check_nvs(vmax)
         self._check_switches(vmax)
+        if "replay" in self.nv_models() and not self.nv_driver.replay_csv:
+            i = self.nv_models().index("replay")
+            raise ValueError(f"nvs[{i}].model = 'replay' needs nv_driver.replay_csv (a CSV "
+                             "file t,s,v,a; on the CLI --nv-csv FILE)")
 
     def _check_switches(self, vmax: float) -> None:
         """Each NV's switch: it changes something the NV's driver has, to a model the NV may
-        become (``SWITCH_MODELS``); K > 1 NVs are QCQP NVs, so only their weights and reference
+        become (``SWITCH_MODELS``; the NV's driver is its own ``model``); with K > 1 NVs only their weights and reference
         speed may change."""
         K = self.n_nv
         for i, spec in enumerate(self.nvs):
@@ -731,7 +738,7 @@ class Scenario:
             name = f"nvs[{i}].switch"
             _check(sw.changes, name, "a switch that changes q, v_ref_m_s, model or nv_driver",
                    "nothing")
-            model = self.nv_driver.model if K == 1 else "qcqp"
+            model = self.nv_models()[i]
             _check(model != "replay", name, "none for a replayed NV (a recording has no "
                    "nature to change)", "a switch")
             after = sw.model or model
@@ -797,6 +804,10 @@ class Scenario:
     def n_nv(self) -> int:
         """K, the number of neighbouring vehicles."""
         return len(self.nvs)
+
+    def nv_models(self) -> tuple[str, ...]:
+        """Per NV, its driver: its own ``model``, else ``nv_driver.model``."""
+        return tuple(n.model or self.nv_driver.model for n in self.nvs)
 
     def nv_leaders(self) -> tuple[int, ...]:
         """Per NV, the index of the NV it follows (the one listed before it in its lane), or
@@ -869,6 +880,10 @@ def _as_float(name: str, value: Any) -> float:
                          f"with |x| <= {MAX_ABS:g}") from None
 
 
+#: Fields whose value is a name or None (not a number).
+_STRING_OR_NONE_FIELDS = {("nvs", "model")}
+
+
 def _coerce(section: str, cls: type, data: Any) -> Any:
     if not isinstance(data, Mapping):
         raise ValueError(f"section '{section}' must be a mapping, got {type(data).__name__}")
@@ -893,6 +908,10 @@ def _coerce(section: str, cls: type, data: Any) -> Any:
         elif isinstance(default, int):
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ValueError(f"{name} must be an integer, got {short_repr(value)}")
+        elif (section, key) in _STRING_OR_NONE_FIELDS:
+            if value is not None and not isinstance(value, str):
+                raise ValueError(f"{name} must be a name ({', '.join(NV_MODELS)}), got "
+                                 f"{short_repr(value)}")
         elif isinstance(default, float) or default is None:
             if value is None and (default is None or (section, key) in _OPTIONAL_FIELDS):
                 pass

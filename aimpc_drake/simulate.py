@@ -88,14 +88,16 @@ class RunResult:
 
     @property
     def nv_model(self) -> str:
-        return (self.scenario.nv_driver.model if self.sumo is None
-                else f"sumo-{self.sumo['nv_model']}")
+        if self.sumo is not None:
+            return f"sumo-{self.sumo['nv_model']}"
+        models = self.scenario.nv_models()
+        return models[0] if len(set(models)) == 1 else ",".join(models)
 
     @property
     def true_weights(self) -> bool:
         """Whether the NVs have true weights (the QCQP NV driver; not SUMO)."""
         return self.sumo is None and not len(self.sumo_stats) and (
-            self.scenario.nv_driver.model == "qcqp")
+            set(self.scenario.nv_models()) == {"qcqp"})
 
     def observations(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(t (m,), NV states (K, m, 3), ego states (m, 5)) at the sampling instants k dt of
@@ -203,7 +205,7 @@ def _free_nv_key(scenario: Scenario, sumo: SumoNv | None) -> tuple:
     """The cache key: the Scenario's full repr, the SUMO model and, for a replay, a hash of
     the file it reads (the same path may hold another recording later)."""
     content = ""
-    if scenario.nv_driver.model == "replay":
+    if "replay" in scenario.nv_models():
         try:
             content = hashlib.sha256(Path(scenario.nv_driver.replay_csv).read_bytes()).hexdigest()
         except OSError:
@@ -216,11 +218,12 @@ def free_nv_values(scenario: Scenario, logs, context, sumo: SumoNv | None = None
     """((travel per NV), (own stage cost per NV)) from the undisturbed NVs' logs in
     ``context``.  The stage cost is the QCQP NV's own; other drivers have none (None)."""
     travel, cost = [], []
-    qcqp = sumo is None and scenario.nv_driver.model == "qcqp"
+    models = scenario.nv_models()
     for i, lg in enumerate(logs):
         log = lg.FindLog(context)
         data = log.data()
         travel.append(float(data[0, -1] - data[0, 0]))
+        qcqp = sumo is None and models[i] == "qcqp"
         cost.append(nv_stage_cost(scenario, log.sample_times(), data.T, i) if qcqp else None)
     return tuple(travel), tuple(cost)
 

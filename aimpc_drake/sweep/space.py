@@ -93,7 +93,8 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
         elif isinstance(value, Mapping):
             out[f.name] = dict(value)
         elif f.name == "nvs":   # a switch in its YAML form; none: no key
-            single = len(value) == 1 and value[0].lane == sc.road.nv_lane
+            single = (len(value) == 1 and value[0].lane == sc.road.nv_lane
+                      and value[0].model is None)
             out[f.name] = [] if single else [
                 {**{k: (list(v) if isinstance(v, tuple) else v)
                     for k, v in dataclasses.asdict(n).items() if k != "switch"},

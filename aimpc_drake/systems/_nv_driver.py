@@ -4,7 +4,8 @@ Each has the ports of :class:`~aimpc_drake.systems.nv_controller.NvQcqpControlle
 into the closed loop in its place:
 
     inputs  ``nv_state`` (3: s [m], v [m/s], a [m/s^2]) and ``ego_state`` (5: s, v, a, l [lane],
-            r_l [lane/s]);
+            r_l [lane/s]); with ``leader=True`` also ``leader_state`` (3: the NV ahead in its
+            lane, K NVs);
     outputs ``u`` (1: held acceleration command [m/s^2]) and ``nv_status`` (3: status code,
             compute time [s], reacting to the ego 0/1), both from discrete state only.
 
@@ -58,13 +59,17 @@ class RuleDriver(LeafSystem):
     """
 
     def __init__(self, vehicle: VehicleParams, road: RoadParams, period_s: float,
-                 initial_code: int, *, name: str | None = None) -> None:
+                 initial_code: int, *, leader: bool = False, name: str | None = None) -> None:
         super().__init__()
         self.set_name(name or default_name("nv_driver"))
         self._vehicle, self._road = vehicle, road
         self._period = float(period_s)
         self._nv_port = self.DeclareVectorInputPort("nv_state", BasicVector(3))
         self._ego_port = self.DeclareVectorInputPort("ego_state", BasicVector(5))
+        # A follower NV (K NVs): the state of the NV ahead of it in its lane.
+        self._leader_port = (self.DeclareVectorInputPort("leader_state", BasicVector(3))
+                             if leader else None)
+        self._leader = None  # this update's finite leader state (read by ``command``)
         self._u_index = self.DeclareDiscreteState(np.zeros(1))
         self._status_index = self.DeclareDiscreteState(np.array([float(initial_code), 0, 0]))
         self._extra_index = self.DeclareDiscreteState(self._initial_extra())
@@ -94,7 +99,8 @@ class RuleDriver(LeafSystem):
     def command(self, t: float, x_nv: np.ndarray, ego: np.ndarray,
                 extra: np.ndarray) -> tuple[float, int, bool]:
         """(acceleration command [m/s^2], status code, reacting to the ego); may update
-        ``extra`` (the subclass's discrete state) in place."""
+        ``extra`` (the subclass's discrete state) in place.  The leader NV's state of this
+        update (a follower; None otherwise or if not finite) is ``self._leader``."""
         raise NotImplementedError
 
     def _update(self, context, state) -> None:
@@ -104,6 +110,10 @@ class RuleDriver(LeafSystem):
         extra_state = state.get_mutable_discrete_state(self._extra_index)
         extra = extra_state.get_value().copy()
         t0 = time.perf_counter()
+        self._leader = None
+        if self._leader_port is not None:
+            lead = np.asarray(self._leader_port.Eval(context), dtype=float)
+            self._leader = lead if np.all(np.isfinite(lead)) else None
         if not (np.all(np.isfinite(x_nv)) and np.all(np.isfinite(ego))):
             u_prev = float(context.get_discrete_state(self._u_index).get_value()[0])
             u, code, reacting = u_prev, NV_STATUS_BAD_INPUT, False

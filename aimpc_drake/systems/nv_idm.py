@@ -1,7 +1,9 @@
 """The NV as an Intelligent Driver Model (IDM) driver (Treiber, Hennecke & Helbing 2000).
 
-The ego is its leader once the ego's body is in the NV's lane (l > l_in) and the ego's centre is
-ahead of the NV's; otherwise it cruises towards its desired speed ``v0 = NvSpec.v_ref``:
+Its leader is the car ahead of it in its lane: the ego once the ego's body is in the NV's lane
+(l > l_in) and the ego's centre is ahead of the NV's, and (K NVs) the NV ahead of it in its lane
+(``leader_state``), whichever is nearer; without one it cruises towards its desired speed
+``v0 = NvSpec.v_ref``:
 
     u = a [1 - (v / v0)^delta - (s*(v, dv) / g)^2],   s* = s0 + max(0, v T + v dv / (2 sqrt(a b)))
 
@@ -63,21 +65,30 @@ def contesting(vehicle: VehicleParams, road: RoadParams, nv_driver: NvDriverPara
 
 
 def rule_command(vehicle: VehicleParams, road: RoadParams, p: NvDriverParams, v0: float,
-                 aggressive: bool, x_nv, ego) -> tuple[float, bool]:
+                 aggressive: bool, x_nv, ego, leader=None) -> tuple[float, bool]:
     """(command [m/s^2], reacting to the ego) of the IDM driver, or of the aggressive one
-    (:mod:`aimpc_drake.systems.nv_aggressive`) with ``aggressive``; ``v0``: desired speed."""
+    (:mod:`aimpc_drake.systems.nv_aggressive`) with ``aggressive``; ``v0``: desired speed;
+    ``leader``: the state [s, v, a] of the NV ahead in its lane (K NVs) or None.  IDM follows
+    the nearer of the ego (in its lane, ahead) and the leader NV; the aggressive NV, contesting,
+    is never faster than IDM behind the leader NV."""
+    v = float(x_nv[1])
+    nv_lead = (None if leader is None else
+               (float(leader[0] - x_nv[0] - vehicle.length_m), float(x_nv[1] - leader[1])))
     if aggressive:
         if contesting(vehicle, road, p, x_nv, ego):
-            v = float(x_nv[1])
             v_top = v0 + p.aggr_dv_m_s
             u = (vehicle.u_max(max(v, 0.0)) if v < v_top
                  else idm_acceleration(v, v_top, None, 0.0, p))
+            if nv_lead is not None:
+                u = min(u, idm_acceleration(v, v_top, nv_lead[0], nv_lead[1], p))
             return clip_command(u, v, vehicle), True
-    v = float(x_nv[1])
     lead = leader_gap(vehicle, road, x_nv, ego)
+    reacting = lead is not None
+    if nv_lead is not None and (lead is None or nv_lead[0] < lead[0]):
+        lead = nv_lead
     u = idm_acceleration(v, v0, None if lead is None else lead[0],
                          0.0 if lead is None else lead[1], p)
-    return clip_command(u, v, vehicle), lead is not None
+    return clip_command(u, v, vehicle), reacting
 
 
 class NvIdmDriver(RuleDriver):
@@ -101,10 +112,11 @@ class NvIdmDriver(RuleDriver):
 
     def __init__(self, vehicle: VehicleParams, road: RoadParams, nv_driver: NvDriverParams,
                  nv_v_ref_m_s: float, *, switch: NvSwitch | None = None,
-                 name: str | None = None) -> None:
+                 leader: bool = False, name: str | None = None) -> None:
         self._switch = switch
         self._v0_init = float(nv_v_ref_m_s)
-        super().__init__(vehicle, road, nv_driver.period_s, NV_STATUS_RULE, name=name)
+        super().__init__(vehicle, road, nv_driver.period_s, NV_STATUS_RULE, leader=leader,
+                         name=name)
         self._p = nv_driver
         self._v0 = float(nv_v_ref_m_s)
         if switch is not None:
@@ -124,9 +136,11 @@ class NvIdmDriver(RuleDriver):
     @classmethod
     def from_scenario(cls, scenario: Scenario, nv: int = 0, **kwargs):
         """The driver of NV ``nv`` of a Scenario: ``vehicle``, ``road``, ``nv_driver``, the
-        NV's reference speed (``nvs[nv].v_ref``) and its switch (``nvs[nv].switch``)."""
+        NV's reference speed (``nvs[nv].v_ref``) and its switch (``nvs[nv].switch``); a
+        ``leader_state`` input if it follows another NV (``scenario.nv_leaders()``)."""
         kwargs.setdefault("name", f"nv_driver_{nv + 1}")
         kwargs.setdefault("switch", scenario.nvs[nv].switch)
+        kwargs.setdefault("leader", scenario.nv_leaders()[nv] >= 0)
         return cls(scenario.vehicle, scenario.road, scenario.nv_driver,
                    scenario.nvs[nv].v_ref, **kwargs)
 
@@ -138,5 +152,6 @@ class NvIdmDriver(RuleDriver):
                 extra[3], extra[4], extra[5] = self._after[1], 1.0, t
             if extra[4] == 1.0:
                 p, v0, aggressive = self._after
-        u, reacting = rule_command(self._vehicle, self._road, p, v0, aggressive, x_nv, ego)
+        u, reacting = rule_command(self._vehicle, self._road, p, v0, aggressive, x_nv, ego,
+                                   leader=self._leader)
         return u, NV_STATUS_RULE, reacting

@@ -7,7 +7,9 @@ row's speed and acceleration (:func:`replay_initial_state`).  Every ``nv_driver.
 command is the exact zero-order-hold input that makes the plant's first-order acceleration lag
 reach the recorded acceleration at the end of the period, plus a drift correction
 ``k_s (s_rec - s) + k_v (v_rec - v)``.  After the last row the NV holds the last recorded speed
-(status ``replay_end``).  Ports: see :mod:`aimpc_drake.systems._nv_driver`.
+(status ``replay_end``).  Behind another NV (K NVs, ``leader_state``) the command is never
+above IDM's behind that NV (``nv_driver.idm_*``, desired speed the recorded one): a recording
+does not drive into the car ahead.  Ports: see :mod:`aimpc_drake.systems._nv_driver`.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from pydrake.common.containers import namedview
 
 from ..params import NvDriverParams, RoadParams, Scenario, VehicleParams
 from ._nv_driver import NV_STATUS_REPLAY, NV_STATUS_REPLAY_END, RuleDriver
+from .nv_idm import clip_command, idm_acceleration
 
 _COLUMNS = ("t", "s", "v", "a")
 #: Named view of the replay driver's own discrete state (``extra``).
@@ -86,11 +89,12 @@ def read_recording(path: str | Path) -> Recording:
     return Recording(arr[:, 0] - arr[0, 0], arr[:, 1], arr[:, 2], arr[:, 3])
 
 
-def replay_initial_state(scenario: Scenario) -> np.ndarray:
-    """The NV's initial [s, v, a] for ``replay``: the scenario's position, the first row's v, a."""
+def replay_initial_state(scenario: Scenario, nv: int = 0) -> np.ndarray:
+    """NV ``nv``'s initial [s, v, a] for ``replay``: the scenario's position, the first row's
+    v, a."""
     rec = read_recording(scenario.nv_driver.replay_csv)
     ini = scenario.initial
-    return np.array([ini.ego_s0_m + scenario.nvs[0].offset_m, rec.v[0], rec.a[0]])
+    return np.array([ini.ego_s0_m + scenario.nvs[nv].offset_m, rec.v[0], rec.a[0]])
 
 
 class NvReplayDriver(RuleDriver):
@@ -107,17 +111,22 @@ class NvReplayDriver(RuleDriver):
     """
 
     def __init__(self, vehicle: VehicleParams, road: RoadParams, nv_driver: NvDriverParams,
-                 recording: Recording | None = None, *, name: str | None = None) -> None:
+                 recording: Recording | None = None, *, leader: bool = False,
+                 name: str | None = None) -> None:
         self._rec = recording or read_recording(nv_driver.replay_csv)
-        super().__init__(vehicle, road, nv_driver.period_s, NV_STATUS_REPLAY, name=name)
+        super().__init__(vehicle, road, nv_driver.period_s, NV_STATUS_REPLAY, leader=leader,
+                         name=name)
+        self._p = nv_driver
         self._k_s, self._k_v = nv_driver.replay_k_s, nv_driver.replay_k_v
         self._decay = math.exp(-self._period / vehicle.tau_s)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, nv: int = 0, **kwargs) -> "NvReplayDriver":
-        """The replay driver of a Scenario: ``vehicle``, ``road`` and ``nv_driver`` (one
-        recording: NV 1)."""
+        """The replay driver of NV ``nv`` of a Scenario: ``vehicle``, ``road`` and
+        ``nv_driver`` (every replayed NV plays the one recording from its own start), and a
+        ``leader_state`` input if it follows another NV."""
         kwargs.setdefault("name", f"nv_driver_{nv + 1}")
+        kwargs.setdefault("leader", scenario.nv_leaders()[nv] >= 0)
         return cls(scenario.vehicle, scenario.road, scenario.nv_driver, **kwargs)
 
     @property
@@ -136,4 +145,9 @@ class NvReplayDriver(RuleDriver):
         # Exact ZOH input for a(t + h) = a_next under a' = (u - a) / tau, then drift correction.
         u = (a_next - self._decay * float(x_nv[2])) / (1.0 - self._decay)
         u += self._k_s * (s_rec + mem.shift_m - float(x_nv[0])) + self._k_v * (v_rec - float(x_nv[1]))
+        if self._leader is not None:  # behind another NV: never faster than IDM behind it
+            v = float(x_nv[1])
+            u = min(u, clip_command(idm_acceleration(
+                v, max(v_rec, v, 1.0), float(self._leader[0] - x_nv[0] - self._vehicle.length_m),
+                v - float(self._leader[1]), self._p), v, self._vehicle))
         return u, NV_STATUS_REPLAY if inside else NV_STATUS_REPLAY_END, False

@@ -466,14 +466,14 @@ def test_impute_says_which_windows_were_not_fitted(tmp_path, capsys):
 
 
 def test_meshcat_refusal_comes_before_the_server_starts(tmp_path, capsys, monkeypatch):
-    """A loop that cannot be built (here K NVs with a one-NV driver) is refused before a
-    Meshcat server is started."""
+    """A loop that cannot be built (here ``oracle`` against IDM NVs, which have no true
+    weights) is refused before a Meshcat server is started."""
     import aimpc_drake.cli.run as run_cli
 
     started = []
     monkeypatch.setattr(run_cli, "Meshcat", lambda *a, **k: started.append(1))
     for flag in (["--meshcat-html", str(tmp_path / "m.html")], ["--meshcat"]):
-        assert main(["run", "--scenario", "platoon", "--nv-model", "idm", "--duration", "0.4",
-                     *flag]) == 2
-        assert "allowed qcqp" in capsys.readouterr().err
+        assert main(["run", "--scenario", "platoon", "--nv-model", "idm", "--method", "oracle",
+                     "--duration", "0.4", *flag]) == 2
+        assert "has none" in capsys.readouterr().err
     assert started == [] and not (tmp_path / "m.html").exists()
