@@ -122,6 +122,40 @@ def test_idm_follows_the_ego_only_when_it_is_in_its_lane_ahead():
     assert st_lead[0] == 3
 
 
+def _follower_command(driver, x_nv, ego, leader):
+    sim = Simulator(driver)
+    ctx = driver.GetMyContextFromRoot(sim.get_mutable_context())
+    for name, x in (("nv_state", x_nv), ("ego_state", ego), ("leader_state", leader)):
+        driver.GetInputPort(name).FixValue(ctx, np.asarray(x, float))
+    sim.Initialize()
+    sim.AdvanceTo(0.0)
+    return driver.GetOutputPort("u").Eval(ctx)[0]
+
+
+def test_rule_followers_follow_the_nearer_car_ahead(recorded_csv):
+    """K NVs: an IDM follower follows its leader NV, or the ego when that is in its lane and
+    nearer; the aggressive and replayed followers are never faster than IDM behind the NV."""
+    sc = load_scenario("platoon").replace(nv_driver={"model": "idm",
+                                                     "replay_csv": str(recorded_csv[0])})
+    far_ego, nv = [-1e4, 0.0, 0.0, -10.0, 0.0], [0.0, 14.0, 0.0]
+    idm = nv_driver_system(sc, 1)
+    assert isinstance(idm, NvIdmDriver) and idm.HasInputPort("leader_state")
+    p, L = sc.nv_driver, sc.vehicle.length_m
+    u = _follower_command(idm, nv, far_ego, [30.0, 12.0, 0.0])
+    assert u == pytest.approx(idm_acceleration(14.0, 12.0, 30.0 - L, 2.0, p)) and u < -0.5
+    # The ego cuts in between, 15 m ahead: the nearer car ahead is the one followed.
+    u_ego = _follower_command(idm, nv, [15.0, 12.0, 0.0, 0.9, 0.0], [30.0, 12.0, 0.0])
+    assert u_ego == pytest.approx(max(idm_acceleration(14.0, 12.0, 15.0 - L, 2.0, p), -5.0))
+    assert u_ego < u - 0.5
+    for model in ("aggressive", "replay"):
+        drv = nv_driver_system(sc.replace(nv_driver={"model": model}), 1)
+        assert drv.HasInputPort("leader_state")
+        free = _follower_command(drv, nv, far_ego, [200.0, 14.0, 0.0])
+        close = _follower_command(drv, nv, far_ego, [12.0, 10.0, 0.0])
+        assert close <= max(idm_acceleration(14.0, 18.0, 12.0 - L, 4.0, p), -5.0) + 1e-9
+        assert close < free - 1.0
+
+
 def test_aggressive_contests_a_cut_in_and_yields_once_it_lost():
     sc = A.replace(nv_driver={"model": "aggressive"})
     nv = [0.0, 14.0, 0.0]
