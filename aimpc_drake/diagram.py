@@ -229,7 +229,8 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     K = scenario.n_nv
     builder = DiagramBuilder()
     ego = builder.AddSystem(EgoPlant(scenario.vehicle, initial_ego_state(scenario),
-                                     name="ego_plant", exact=scenario.sim.exact_plants))
+                                     name="ego_plant", exact=scenario.sim.exact_plants,
+                                     actuator_lag_s=scenario.sim.ego_actuator_lag_s))
     ego_state = ego.GetOutputPort("state")
     ctrl = builder.AddSystem(AimpcController.from_scenario(
         scenario, method=method, nv_weights=weights, backend=backend,

@@ -46,6 +46,20 @@ def ego_continuous(p: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
     return A, B
 
 
+def ego_lagged_continuous(p: VehicleParams, lag_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The ego with a first-order actuator lag ``lag_s`` [s] in front of u_a: state
+    [s, v, a, l, r_l, w], w' = (u_a - w) / lag_s, and w drives a in place of u_a."""
+    A5, B5 = ego_continuous(p)
+    A = np.zeros((6, 6))
+    A[:5, :5] = A5
+    A[:5, 5] = B5[:, 0]
+    A[5, 5] = -1.0 / lag_s
+    B = np.zeros((6, 2))
+    B[:5, 1] = B5[:, 1]
+    B[5, 0] = 1.0 / lag_s
+    return A, B
+
+
 def nv_continuous(p: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
     """Continuous-time (A, B) of the NV: longitudinal triple integrator with lag tau."""
     tau = p.tau_s

@@ -25,6 +25,7 @@ import yaml
 # or the solvers stop meaning anything (or a run would not finish).  Checked at construction.
 MAX_ABS = 1e6            # any number, any unit: no quantity of a highway merge is larger
 DT_RANGE_S = (0.01, 10.0)  # sampling time: below 10 ms no MIQP fits a period; above 10 s no plan
+ACTUATOR_LAG_MAX_S = 2.0  # ego actuator lag: beyond 5 sampling periods the car no longer follows a plan
 TAU_MIN_S = 0.01         # longitudinal lag: below 10 ms the ZOH model is numerically degenerate
 OMEGA_MAX_RAD_S = 100.0  # lateral natural frequency: far above any car's (paper: 1.091)
 N_MAX = 200              # ego horizon steps: the MIQP grows ~N^2; 200 steps is 80 s at 0.4 s
@@ -498,9 +499,17 @@ class SimParams:
                                        # continuous systems): at Drake's default a plan that
                                        # brakes to v = 0 at a sample is realised as
                                        # v = -2e-6 m/s; at 1e-7 the plant follows it to ~2e-9
+    ego_actuator_lag_s: float = 0.0  # [s] a first-order lag in front of the ego plant's u_a
+                                     # (the car is not the MPC's model); 0: the model itself
+                                     # (the MPC knows no such lag)
 
     def __post_init__(self) -> None:
         _finite("sim.duration_s", self.duration_s)
+        _finite("sim.ego_actuator_lag_s", self.ego_actuator_lag_s)
+        _check(self.ego_actuator_lag_s == 0.0 or self.ego_actuator_lag_s >= TAU_MIN_S,
+               "sim.ego_actuator_lag_s", f"0 or >= {TAU_MIN_S:g} s", self.ego_actuator_lag_s)
+        _check(self.ego_actuator_lag_s <= ACTUATOR_LAG_MAX_S, "sim.ego_actuator_lag_s",
+               f"<= {ACTUATOR_LAG_MAX_S:g} s", self.ego_actuator_lag_s)
         _check(0 < self.duration_s <= DURATION_MAX_S, "sim.duration_s",
                f"(0, {DURATION_MAX_S:g}] s", self.duration_s)
         _check(isinstance(self.exact_plants, bool), "sim.exact_plants", "true or false",

@@ -6,8 +6,9 @@ from pydrake.systems.analysis import Simulator
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from aimpc_drake.models import DiscreteModels, ego_continuous, nv_continuous, zoh
-from aimpc_drake.params import VehicleParams
+from aimpc_drake.models import (DiscreteModels, ego_continuous, ego_lagged_continuous,
+                                nv_continuous, zoh)
+from aimpc_drake.params import SimParams, VehicleParams
 from aimpc_drake.systems.ego_plant import EgoPlant
 from aimpc_drake.systems.nv_plant import NvPlant
 
@@ -218,3 +219,28 @@ def test_exact_plant_beside_an_integrated_one():
     m = DiscreteModels.build(VEH, 0.4)
     np.testing.assert_allclose(ego.get_state(ctx), m.Bd @ [0.5, 0.0], atol=1e-12)
     np.testing.assert_allclose(nv.get_state(ctx), m.Bd_nv[:, 0] * 0.2, atol=1e-7)
+
+
+@pytest.mark.parametrize("exact", [True, False])
+def test_ego_actuator_lag_is_a_hidden_first_order_state(exact):
+    """``actuator_lag_s``: the same ports and 5-entry state; u_a reaches the plant through
+    w' = (u_a - w) / lag (w starts at the state's a), u_l untouched; lag 0 is the model."""
+    veh, lag, x0, u = VehicleParams(), 0.4, [0.0, 10.0, 1.0, 0.0, 0.0], [3.0, 1.0]
+    out = {}
+    for lag_s in (0.0, lag):
+        p = EgoPlant(veh, x0, exact=exact, actuator_lag_s=lag_s)
+        sim = Simulator(p)
+        sim.get_mutable_integrator().set_target_accuracy(1e-10)
+        ctx = p.GetMyContextFromRoot(sim.get_mutable_context())
+        p.GetInputPort("u").FixValue(ctx, u)
+        sim.AdvanceTo(1.2)
+        assert p.GetOutputPort("state").size() == 5
+        out[lag_s] = p.get_state(ctx)
+    A, B = ego_lagged_continuous(veh, lag)
+    Phi, Gam = zoh(A, B, 1.2)
+    want = Phi @ np.r_[x0, x0[2]] + Gam @ np.asarray(u)
+    np.testing.assert_allclose(out[lag], want[:5], atol=1e-7)
+    np.testing.assert_allclose(out[lag][3:], out[0.0][3:], atol=1e-9)  # lateral: no lag
+    assert out[lag][2] < out[0.0][2] - 0.3                              # a lags behind
+    with pytest.raises(ValueError, match="sim.ego_actuator_lag_s"):
+        SimParams(ego_actuator_lag_s=0.001)

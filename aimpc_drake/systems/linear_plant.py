@@ -72,35 +72,45 @@ def LinearPlant_(T):
         ``exact``: the exact flow between the Simulator's steps, or integrated (default)."""
 
         def _construct(self, A, B, input_name: str, state_names: tuple[str, ...], x0=None,
-                       name: str = "linear_plant", exact: bool = False, converter=None):
+                       name: str = "linear_plant", exact: bool = False, lift=None,
+                       converter=None):
             LeafSystem_[T].__init__(self, converter)
             self._A = np.asarray(A, float)
             self._B = np.asarray(B, float)
             n, m = self._B.shape
             self.state_names = tuple(state_names)
+            # Hidden trailing states (an actuator's): the ``state`` output and set_state /
+            # get_state carry the first len(state_names) entries; ``lift`` (n, n_out) maps a
+            # set state to the full one (default: the identity, no hidden state).
+            n_out = len(self.state_names)
+            self._lift = np.eye(n, n_out) if lift is None else np.asarray(lift, float)
             self._input_name = input_name
             self.exact = bool(exact)
-            self.default_x0 = _checked_state(np.zeros(n) if x0 is None else x0, n,
+            self.default_x0 = _checked_state(np.zeros(n_out) if x0 is None else x0, n_out,
                                              self.state_names)
             self._u = self.DeclareVectorInputPort(input_name, m)
             self._flows: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+            full0 = self._lift @ self.default_x0
             if self.exact:
-                self._xk = self.DeclareDiscreteState(
-                    BasicVector_[T](np.r_[self.default_x0, 0.0]))
+                self._xk = self.DeclareDiscreteState(BasicVector_[T](np.r_[full0, 0.0]))
                 self.DeclareVectorOutputPort(
-                    "state", n, self._calc_state,
+                    "state", n_out, self._calc_state,
                     prerequisites_of_calc={self.time_ticket(), self.xd_ticket(),
                                            self._u.ticket()})
                 self.DeclarePerStepUnrestrictedUpdateEvent(self._to_step_start)
             else:
-                state_index = self.DeclareContinuousState(BasicVector_[T](self.default_x0),
-                                                          0, 0, n)
-                self.DeclareStateOutputPort("state", state_index)
+                state_index = self.DeclareContinuousState(BasicVector_[T](full0), 0, 0, n)
+                if n_out == n:
+                    self.DeclareStateOutputPort("state", state_index)
+                else:
+                    self.DeclareVectorOutputPort(
+                        "state", n_out, self._calc_continuous_state,
+                        prerequisites_of_calc={self.xc_ticket()})
             self.set_name(name)
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._A, other._B, other._input_name, other.state_names,
-                            other.default_x0, other.get_name(), other.exact,
+                            other.default_x0, other.get_name(), other.exact, other._lift,
                             converter=converter)
 
         # -- the exact flow -----------------------------------------------------------------
@@ -135,7 +145,11 @@ def LinearPlant_(T):
             return Phi @ x + Gam @ self._u.Eval(context)
 
         def _calc_state(self, context, output):
-            output.SetFromVector(self._propagated(context))
+            output.SetFromVector(self._propagated(context)[: len(self.state_names)])
+
+        def _calc_continuous_state(self, context, output):
+            x = context.get_continuous_state_vector().CopyToVector()
+            output.SetFromVector(x[: len(self.state_names)])
 
         def _to_step_start(self, context, state):
             # An unrestricted update, like the controllers': Drake computes all unrestricted
@@ -151,7 +165,7 @@ def LinearPlant_(T):
         def set_state(self, context, x0) -> None:
             """Set this plant's state in ``context`` (its own or the diagram's root context) at
             the context's current time."""
-            x0 = _checked_state(x0, self._A.shape[0], self.state_names)
+            x0 = self._lift @ _checked_state(x0, len(self.state_names), self.state_names)
             ctx = self.GetMyMutableContextFromRoot(context)
             if self.exact:
                 ctx.SetDiscreteState(self._xk, np.r_[x0, _value(ctx.get_time())])
@@ -163,8 +177,8 @@ def LinearPlant_(T):
             context's time."""
             ctx = self.GetMyContextFromRoot(context)
             if self.exact:
-                return self._propagated(ctx)
-            return ctx.get_continuous_state_vector().CopyToVector()
+                return self._propagated(ctx)[: len(self.state_names)]
+            return ctx.get_continuous_state_vector().CopyToVector()[: len(self.state_names)]
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             # Drake asks every leaf of a diagram with continuous state; an exact plant has
@@ -182,12 +196,14 @@ LinearPlant = LinearPlant_[None]
 
 
 def vehicle_plant(template_name: str, model, state_view, default_name: str,
-                  doc: str, scope=None):
+                  doc: str, scope=None, lagged_model=None):
     """A scalar-convertible plant template on :class:`LinearPlant_` whose (A, B) come from
     ``model(vehicle)`` (``VehicleParams``); constructor ``(vehicle, x0=None, name=default_name,
     exact=False)``, input ``u``; ``state_view`` is the ``namedview`` of its state (class
     attribute ``State``; :meth:`named_state` returns the named state of a context).  ``scope``:
-    the module the template belongs to."""
+    the module the template belongs to.  ``lagged_model(vehicle, lag_s)``: (A, B) with a
+    hidden actuator state (last) in front of the first input, its initial value the state's
+    acceleration (index 2): the constructor's ``actuator_lag_s`` > 0 selects it."""
     state_names = state_view.get_fields()
 
     @TemplateSystem.define(template_name, T_list=(float, AutoDiffXd), scope=scope)
@@ -202,16 +218,26 @@ def vehicle_plant(template_name: str, model, state_view, default_name: str,
                 return state_view(self.get_state(context))
 
             def _construct(self, vehicle, x0=None, name: str | None = None, exact: bool = False,
-                           converter=None):
-                A, B = model(vehicle)
+                           actuator_lag_s: float = 0.0, converter=None):
+                lag = float(actuator_lag_s)
+                lift = None
+                if lag > 0.0:
+                    if lagged_model is None:
+                        raise ValueError(f"{template_name}: no actuator lag model")
+                    A, B = lagged_model(vehicle, lag)
+                    n = len(state_names)
+                    lift = np.vstack([np.eye(n), np.eye(n)[2]])  # the actuator at a
+                else:
+                    A, B = model(vehicle)
                 LinearPlant_[T].__init__(self, A, B, "u", state_names, x0,
-                                         name or _default_name(default_name), exact,
+                                         name or _default_name(default_name), exact, lift,
                                          converter=converter)
                 self.vehicle = vehicle
+                self.actuator_lag_s = lag
 
             def _construct_copy(self, other, converter=None):
                 Impl._construct(self, other.vehicle, other.default_x0, other.get_name(),
-                                other.exact, converter=converter)
+                                other.exact, other.actuator_lag_s, converter=converter)
 
         return Impl
 
