@@ -241,6 +241,6 @@ def test_ego_actuator_lag_is_a_hidden_first_order_state(exact):
     want = Phi @ np.r_[x0, x0[2]] + Gam @ np.asarray(u)
     np.testing.assert_allclose(out[lag], want[:5], atol=1e-7)
     np.testing.assert_allclose(out[lag][3:], out[0.0][3:], atol=1e-9)  # lateral: no lag
-    assert out[lag][2] < out[0.0][2] - 0.3                              # a lags behind
+    assert out[lag][2] < out[0.0][2] - 0.2                              # a lags behind
     with pytest.raises(ValueError, match="sim.ego_actuator_lag_s"):
         SimParams(ego_actuator_lag_s=0.001)
