@@ -258,7 +258,7 @@ class NvMpcParams:
                                   # so the joint MIQP predicts the same rule
     follow_safe: bool = True      # a follower NV also keeps, hard, the distance from which it
                                   # can stop behind its leader if that brakes at u_min from now
-                                  # on (RSS, with the lag; policy/following.py); off: the
+                                  # on (RSS, with the lag; aimpc_drake/following.py); off: the
                                   # spacing rows alone, which let followers rear-end
 
     def __post_init__(self) -> None:

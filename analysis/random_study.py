@@ -79,6 +79,7 @@ def run_one(job: tuple[int, dict, str]) -> dict:
     """One closed loop; returns its record (never raises: an exception is recorded)."""
     seed, sc, method = job[:3]
     ego_mpc = job[3] if len(job) > 3 else {}
+    sim = job[4] if len(job) > 4 else {}
     from aimpc_drake.safety_measures import safety_checks
     from aimpc_drake.params import load_scenario
     from aimpc_drake.simulate import run_closed_loop
@@ -86,8 +87,9 @@ def run_one(job: tuple[int, dict, str]) -> dict:
     base = load_scenario("A")
     scen = base.replace(initial={"ego_v0_m_s": sc["ego_speed"], "nv_v0_m_s": sc["nv_speed"],
                                  "nv_offset_m": sc["nv_offset"]},
-                        nv_mpc={"q": tuple(sc["nv_weights"])}, ego_mpc=ego_mpc)
-    rec = {"seed": seed, **sc, "method": method, **{f"ego_mpc.{k}": v for k, v in ego_mpc.items()}}
+                        nv_mpc={"q": tuple(sc["nv_weights"])}, ego_mpc=ego_mpc, sim=sim)
+    rec = {"seed": seed, **sc, "method": method, **{f"ego_mpc.{k}": v for k, v in ego_mpc.items()},
+           **{f"sim.{k}": v for k, v in sim.items()}}
     t0 = time.perf_counter()
     try:
         # A generous per-step limit: the study measures the formulation and the ladder, not
@@ -223,6 +225,11 @@ def main(argv=None) -> int:
     p.add_argument("--summary-only", action="store_true")
     p.add_argument("--time-gap", type=float, default=None,
                    help="ego_mpc.time_gap_s for every run (default: the parameter's default)")
+    p.add_argument("--actuator-lag", type=float, default=None,
+                   help="sim.ego_actuator_lag_s for every run: a first-order lag [s] in front of "
+                        "the ego plant's u_a that the MPC does not model (default 0)")
+    p.add_argument("--ramp-margin", type=float, default=None,
+                   help="ego_mpc.ramp_stop_margin_m for every run (default: the parameter's)")
     p.add_argument("--reuse", type=Path, default=None,
                    help="another study's OUT: take its runs without a safe-stop step as they "
                         "are (see the module docstring)")
@@ -235,10 +242,14 @@ def main(argv=None) -> int:
         methods = [m for m in args.methods.split(",") if m]
         done = _done(path)
         ego_mpc = {} if args.time_gap is None else {"time_gap_s": args.time_gap}
+        if args.ramp_margin is not None:
+            ego_mpc["ramp_stop_margin_m"] = args.ramp_margin
+        sim = {} if args.actuator_lag is None else {"ego_actuator_lag_s": args.actuator_lag}
         reused = []
         if args.reuse is not None:
-            if args.time_gap is not None:
-                p.error("--reuse takes the old runs' parameters: no --time-gap with it")
+            if ego_mpc or sim:
+                p.error("--reuse takes the old runs' parameters: no --time-gap, --ramp-margin "
+                        "or --actuator-lag with it")
             old = [json.loads(x) for x in (args.reuse / "runs.jsonl").read_text().splitlines()
                    if x.strip()]
             keep = [r for r in old if r["seed"] == args.seed and r["i"] < args.n
@@ -250,7 +261,7 @@ def main(argv=None) -> int:
                     done.add((r["i"], r["method"]))
             reused = keep
             print(f"{len(keep)} runs reused from {args.reuse}", file=sys.stderr)
-        jobs = [(args.seed, draw(args.seed, i), m, ego_mpc) for i in range(args.n)
+        jobs = [(args.seed, draw(args.seed, i), m, ego_mpc, sim) for i in range(args.n)
                 for m in methods if (i, m) not in done]
         print(f"{len(done)} runs done, {len(jobs)} to go", file=sys.stderr)
         t0 = time.perf_counter()
@@ -265,7 +276,7 @@ def main(argv=None) -> int:
             pick = [reused[j] for j in rng.choice(len(reused), min(args.verify, len(reused)),
                                                   replace=False)]
             by_key = {(r["i"], r["method"]): r for r in pick}
-            vjobs = [(r["seed"], draw(r["seed"], r["i"]), r["method"], ego_mpc) for r in pick]
+            vjobs = [(r["seed"], draw(r["seed"], r["i"]), r["method"], ego_mpc, sim) for r in pick]
             diff = [f"{rec['i']} {rec['method']}" for rec in _run_all(vjobs, args.workers)
                     if not _same(by_key[(rec["i"], rec["method"])], rec)]
             (args.out / "verify.json").write_text(json.dumps(

@@ -93,7 +93,7 @@ from pydrake.solvers import (
 from ..models import DiscreteModels
 from ..params import NvMpcParams, VehicleParams
 from ..policy.fallback import stop_command, stop_rows
-from ..policy.following import follow_margin, lead_lowest_positions
+from ..following import follow_margin, lead_lowest_positions
 
 STATUS_OPTIMAL = "optimal"
 STATUS_SOFT_KEEPOUT = "soft_keepout"
@@ -286,7 +286,7 @@ class NvQcqp:
         ``follow_safe``: rows 1..J, the follower braking at u_min from step i (no clamp at
         v = 0) stays behind B at t_i + j dt; rows J+1..: its safe stop ends behind the leader's
         lowest rest position, through the planes of `fallback.stop_rows` (>= the exact stop
-        distance).  Linear in the plan; the exact condition (I) of `policy.following` is then
+        distance).  Linear in the plan; the exact condition (I) of `aimpc_drake.following` is then
         checked on the plan's next state (`follow_margin`)."""
         rows, self._follow_tail, consts = [[1.0, 0.0, 0.0]], np.zeros(0), [0.0]
         self._n_planes = 0
@@ -404,7 +404,7 @@ class NvQcqp:
         return float(np.sum(np.maximum(over, 0.0)))
 
     def follow_margin(self, states: np.ndarray) -> float:
-        """The exact condition (I) of :mod:`aimpc_drake.policy.following` for the plan's next
+        """The exact condition (I) of :mod:`aimpc_drake.following` for the plan's next
         state against this call's leader [m] (>= 0: safe; +inf without a leader or with
         ``follow_safe`` off)."""
         if self._lead_state is None or not self.params.follow_safe:
@@ -534,7 +534,7 @@ class NvQcqp:
                     margin = self.follow_margin(states)
                     if margin < -_FOLLOW_TOL:
                         # The plan's next state could not stop behind a braking leader: the
-                        # safe stop keeps (I) wherever it holds now (policy.following).
+                        # safe stop keeps (I) wherever it holds now (aimpc_drake.following).
                         return self._follow_stop(x0, start, f"plan's follow margin "
                                                  f"{margin:.3g} m; " + "; ".join(notes))
                     active = bool(np.any(self._binding(states, ego)))

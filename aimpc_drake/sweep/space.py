@@ -27,7 +27,7 @@ has NV 1 as its scenario says and NVs 2..K placed by :func:`place_nvs`, the rule
 ``nv_offset``, ``nv_speed`` and ``nv_weights`` always mean NV 1 (on a K-NV base too: they move
 NV 1, whose fields are also ``nvs[0]``); with ``n_nv`` the platoon moves with NV 1 and takes its
 weights.  A random sample (``--samples``) draws only admissible platoons: each NV can stop
-behind the one ahead if that brakes at u_min from the start (``policy.following``; a failing
+behind the one ahead if that brakes at u_min from the start (``aimpc_drake.following``; a failing
 spacing and speed are redrawn), so no start makes a rear-end possible.
 """
 
@@ -47,7 +47,7 @@ import yaml
 from ..params import (NV1_ALIASES, NV_COUNT_RANGE, FaultParams, NvMpcParams, Scenario, SweepSpace,
                       StrictLoader, VehicleParams, short_repr, switch_to_dict, yaml_message,
                       load_scenario, scenario_from_dict)
-from ..policy.following import admissible_start
+from ..following import admissible_start
 
 #: Redraws of one NV's (spacing, speed) before a random sample is given up (an admissible start
 #: exists for every speed at the largest spacings of the default ranges).
@@ -337,7 +337,7 @@ def random_overrides(space: SweepSpace, seed: int, index: int) -> dict[str, Any]
     k = int(rng.integers(lo, hi + 1))
     # NVs 2..hi drawn always (then cut to K), so NV 2 of sample i is the same for every K.
     # Only starts from which each NV can stop behind the one ahead if that brakes at u_min
-    # (policy.following, the default vehicle): a (spacing, speed) that fails is redrawn.
+    # (aimpc_drake.following, the default vehicle): a (spacing, speed) that fails is redrawn.
     veh, nv_mpc = VehicleParams(), NvMpcParams()
     vmax = veh.v_admissible_max()
     spacing = veh.length_m + nv_mpc.follow_gap_m

@@ -30,8 +30,8 @@ import math
 
 import numpy as np
 
-from ..params import VehicleParams
-from .fallback import STOP_MAX_STEPS, propagate, stop_command
+from .params import VehicleParams
+from .policy.fallback import STOP_MAX_STEPS, propagate, stop_command
 
 SUB = 8  # grid points per period on which (I) is checked
 

@@ -1,0 +1,92 @@
+"""The ego is not its own model: a first-order actuator lag in front of the ego's plant.
+
+Runs ``analysis/random_study.py`` (its seeded K = 1 scenarios, the first ``--n``, its dense-log
+safety checks and resumable ``runs.jsonl``) once per actuator lag ``sim.ego_actuator_lag_s``
+(the MPC does not model it) and ramp-stop margin ``ego_mpc.ramp_stop_margin_m``, in
+``OUT/lag<tau>_margin<m>/``, and prints per method, lag and margin, over the scenarios every
+combination has finished: merges, collisions, ramp overruns, lane-band intrusions, v < 0 and
+the runs that needed the safe stop.
+
+    python analysis/actuator_lag_study.py --n 100 --lags 0,0.2,0.4 --margins 1 \\
+        --methods aimpc --out results/actuator_lag_study
+    python analysis/actuator_lag_study.py --out results/actuator_lag_study --summary-only
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+SAFE_STOP = ("fallback_safe_stop", "bad_input")  # step statuses that ran the safe stop
+
+
+def _runs(out: Path) -> dict[tuple[float, float], list[dict]]:
+    res = {}
+    for d in sorted(out.glob("lag*_margin*")):
+        f = d / "runs.jsonl"
+        if f.exists():
+            lag, margin = d.name[3:].split("_margin")
+            res[(float(lag), float(margin))] = [json.loads(x) for x in f.read_text().splitlines()
+                                                if x.strip()]
+    return res
+
+
+def table(out: Path, methods: list[str]) -> str:
+    runs = _runs(out)
+    lines = ["| method | actuator lag [s] | ramp-stop margin [m] | scenarios | merged "
+             "| collisions | off the ramp end | lane-band intrusions | v < 0 "
+             "| runs with a safe stop |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for meth in methods:
+        sets = [{r["i"] for r in rs if r["method"] == meth and "error" not in r}
+                for rs in runs.values()]
+        common = set.intersection(*sets) if sets else set()
+        for key in sorted(runs):
+            rs = [r for r in runs[key] if r["method"] == meth and r["i"] in common
+                  and "error" not in r]
+            if not rs:
+                continue
+            merged = sum(r["merged"] for r in rs)
+            stops = sum(any(s in r["statuses"] for s in SAFE_STOP) for r in rs)
+            lines.append(
+                f"| {meth} | {key[0]:g} | {key[1]:g} | {len(rs)} | {merged} "
+                f"({100 * merged / len(rs):.1f} %) | {sum(r['collision'] for r in rs)} "
+                f"| {sum(r['ramp_overrun'] for r in rs)} "
+                f"| {sum(r['lane_band_intrusion'] for r in rs)} "
+                f"| {sum(r['reversed'] for r in rs)} | {stops} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--n", type=int, default=500, help="the random study's first N scenarios")
+    p.add_argument("--lags", default="0,0.2,0.4", help="actuator lags [s], comma-separated")
+    p.add_argument("--margins", default="1", help="ramp-stop margins [m], comma-separated")
+    p.add_argument("--methods", default="aimpc")
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--quick", action="store_true", help="10 scenarios")
+    p.add_argument("--summary-only", action="store_true")
+    a = p.parse_args(argv)
+    methods = [m for m in a.methods.split(",") if m]
+    n = 10 if a.quick else a.n
+    if not a.summary_only:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import random_study
+        for margin in (float(x) for x in a.margins.split(",")):
+            for lag in (float(x) for x in a.lags.split(",")):
+                random_study.main(["--n", str(n), "--workers", str(a.workers), "--methods",
+                                   ",".join(methods), "--actuator-lag", f"{lag:g}",
+                                   "--ramp-margin", f"{margin:g}",
+                                   "--out", str(a.out / f"lag{lag:g}_margin{margin:g}")])
+    a.out.mkdir(parents=True, exist_ok=True)
+    t = table(a.out, methods)
+    (a.out / "table.md").write_text(t)
+    print(t)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
