@@ -1,13 +1,13 @@
 """Following a leader in its lane without ever hitting it: the Responsibility-Sensitive-Safety
 longitudinal condition for cars with the first-order lag, as pure functions.
 
-Both cars have the model of :mod:`aimpc_drake.policy.fallback` (s' = v, v' = a,
+Both cars have the model of :mod:`aimpc_drake.stopping` (s' = v, v' = a,
 a' = (u - a) / tau, u held over each period dt, u >= u_min).  The follower is *safe* behind its
 leader when it can still stop behind it if the leader brakes at its limit from now on:
 
     S_f(t) <= S_l(t) - spacing      for all t >= 0,                                   (I)
 
-with S_f the follower's positions under the safe stop (`fallback.stop_command` every period,
+with S_f the follower's positions under the safe stop (`stopping.stop_command` every period,
 never reversing) and S_l the leader's lowest possible positions: u = u_lead (its hardest
 braking, the vehicle's u_min by default) held, at rest once its speed reaches 0 (a leader never
 reverses).  Any leader whose commands are >= u_lead is at or ahead of S_l at every time (its
@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from .params import VehicleParams
-from .policy.fallback import STOP_MAX_STEPS, propagate, stop_command
+from .stopping import STOP_MAX_STEPS, propagate, stop_command
 
 SUB = 8  # grid points per period on which (I) is checked
 
@@ -70,7 +70,7 @@ def stop_positions(x, veh: VehicleParams, dt: float, n_periods: int = STOP_MAX_S
     sub = h * np.arange(1, SUB + 1)
     out = [np.array([s])]
     for _ in range(n_periods):
-        if v <= 1e-6:  # at rest, as in `fallback.stopping_distance`
+        if v <= 1e-6:  # at rest, as in `stopping.stopping_distance`
             out.append(np.full(SUB * (n_periods - len(out) + 1), s))
             break
         u = veh.u_min_m_s2

@@ -25,7 +25,7 @@ import yaml
 # or the solvers stop meaning anything (or a run would not finish).  Checked at construction.
 MAX_ABS = 1e6            # any number, any unit: no quantity of a highway merge is larger
 DT_RANGE_S = (0.01, 10.0)  # sampling time: below 10 ms no MIQP fits a period; above 10 s no plan
-ACTUATOR_LAG_MAX_S = 2.0  # ego actuator lag: beyond 5 sampling periods the car no longer follows a plan
+ACTUATOR_LAG_MAX_S = 2.0  # ego actuator lag: 5 sampling periods; a slower car follows no plan
 TAU_MIN_S = 0.01         # longitudinal lag: below 10 ms the ZOH model is numerically degenerate
 OMEGA_MAX_RAD_S = 100.0  # lateral natural frequency: far above any car's (paper: 1.091)
 N_MAX = 200              # ego horizon steps: the MIQP grows ~N^2; 200 steps is 80 s at 0.4 s

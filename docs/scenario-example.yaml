@@ -50,6 +50,7 @@ nv_mpc:
   ellipse_b_lanes: 0.8  # semi-minor axis b in lane units; open: < 1 so a car in the next lane (|dl| = 1) is outside, > 0.5 so a straddler is inside
   ego_slack_weight: 10000.0  # soft keep-out penalty, only used if the hard QCQP fails; also the exact L1 penalty of the leader-following rows
   follow_gap_m: 3.0  # [m] a follower NV keeps its centre L + this behind its leader's projection: the ego's own gap_m, so the joint MIQP predicts the same rule
+  follow_safe: true  # a follower NV also keeps, hard, the distance from which it can stop behind its leader if that brakes at u_min from now on (RSS, with the lag; aimpc_drake/following.py); off: the spacing rows alone, which let followers rear-end
 estimator:
   r: 3  # observation window (1.2 s); paper
   alpha0: [0.3333333333333333, 0.3333333333333333, 0.3333333333333333]  # initial estimate; paper Figs.
@@ -67,6 +68,7 @@ sim:
   duration_s: 8.0  # paper Table "Simulation parameters"
   exact_plants: true  # plants move by the exact flow of their linear model under the held command (no integrator, systems/linear_plant.py): the plant is the MPC's ZOH model to round-off, and a closed loop costs ~40 % less; False integrates xdot = Ax + Bu (the paper's continuous plant) at integrator_accuracy
   integrator_accuracy: 1.0e-07  # Simulator's target accuracy for continuous states (the plants with exact_plants = False, a composer's own continuous systems): at Drake's default a plan that brakes to v = 0 at a sample is realised as v = -2e-6 m/s; at 1e-7 the plant follows it to ~2e-9
+  ego_actuator_lag_s: 0.0  # [s] a first-order lag in front of the ego plant's u_a (the car is not the MPC's model); 0: the model itself (the MPC knows no such lag)
 nv_driver:
   model: 'qcqp'  # qcqp | idm | aggressive | replay (see NV_MODELS)
   period_s: 0.1  # [s] update period of idm/aggressive/replay: SUMO's step, a human's reaction scale, 4 updates per ego period
@@ -98,6 +100,7 @@ nvs:  # the K NVs, NV 1 first (one here); a lane's NVs front to back
     q: [0.3333333333333333, 0.3333333333333333, 0.3333333333333333]  # true weights (q_s, q_v, q_a) of its QCQP, scenario-specific
     v_ref_m_s: 16.0  # [m/s] reference speed: the ego's schedule speed, so an NV's nature shows in how it accelerates towards it; None: v0
     switch: null  # the NV's change of nature during the run; None: none (NV 1: also spelt nv_switch)
+    model: null  # its driver (NV_MODELS); None: the scenario's nv_driver.model
 faults:  # off by default; KIND: {rate: probability per MPC step, seed: int}
   solver_fail: {rate: 0.0, seed: 0}
   solver_none: {rate: 0.0, seed: 0}

@@ -92,8 +92,8 @@ from pydrake.solvers import (
 
 from ..models import DiscreteModels
 from ..params import NvMpcParams, VehicleParams
-from ..policy.fallback import stop_command, stop_rows
 from ..following import follow_margin, lead_lowest_positions
+from ..stopping import stop_command, stop_rows
 
 STATUS_OPTIMAL = "optimal"
 STATUS_SOFT_KEEPOUT = "soft_keepout"
@@ -285,7 +285,7 @@ class NvQcqp:
         ``follow_safe`` off, its projection at its current acceleration).  With
         ``follow_safe``: rows 1..J, the follower braking at u_min from step i (no clamp at
         v = 0) stays behind B at t_i + j dt; rows J+1..: its safe stop ends behind the leader's
-        lowest rest position, through the planes of `fallback.stop_rows` (>= the exact stop
+        lowest rest position, through the planes of `stopping.stop_rows` (>= the exact stop
         distance).  Linear in the plan; the exact condition (I) of `aimpc_drake.following` is then
         checked on the plan's next state (`follow_margin`)."""
         rows, self._follow_tail, consts = [[1.0, 0.0, 0.0]], np.zeros(0), [0.0]
@@ -607,7 +607,7 @@ class NvQcqp:
         return ""
 
     def _follow_stop(self, x0: np.ndarray, start: float, reason: str) -> NvQcqpSolution:
-        """The safe stop (`fallback.stop_command` every step of the plan), status fallback."""
+        """The safe stop (`stopping.stop_command` every step of the plan), status fallback."""
         u, x = np.zeros(self.T), np.array(x0, dtype=float)
         for i in range(self.T):
             u[i] = float(stop_command(max(x[1], 0.0), x[2], self.vehicle, self.dt))
