@@ -42,7 +42,7 @@ from ..faults import OBS_KINDS, SOLVER_KINDS, FaultInjector
 from ..formulations.joint_miqp import JointMiqp, MiqpUpdate, Plan
 from ..methods import fixed_weights, method_weights, nv_prediction, parse_method
 from ..params import EgoMpcParams, FaultParams, RoadParams, Scenario, VehicleParams
-from ..policy import fallback
+from ..policy import fallback, traffic
 from ..policy.references import first_reference
 from ..solvers import BACKENDS, solve
 from ..solvers.faulty import faulty_solve
@@ -398,8 +398,9 @@ class AimpcController(LeafSystem):
         if plan is not None:
             command = (float(plan.ego_inputs[0, 0]), float(plan.ego_inputs[0, 1]))
         else:
-            command = self._safe_command(x_ego, fallback.nearest_nv(
-                x_ego, x_nv, self.nv_lanes, self.road.nv_lane))
+            # The one-NV safe stop, kept behind the target-lane car ahead (K NVs).
+            command = traffic.safe_command(self.miqp, x_ego, x_nv, self.nv_lanes,
+                                           self.road.nv_lane)
         if res is not None and res.detail:
             notes.append(res.detail)
         detail = "; ".join(notes)
