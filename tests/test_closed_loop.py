@@ -170,11 +170,12 @@ def test_json_per_nv_fields_are_lists(runs):
     assert j["merge_slot"] == 1 and j["merge_position"] == "between"
     # The free NVs are the same loop without the ego: hindrance is what the ego cost them.
     # NV 2 fell back to open the gap, NV 1 (ahead of it) was pushed ahead by its keep-out;
-    # both paid for it in their own cost, NV 3 (18 m behind NV 2) did not.
+    # NV 3 fell back behind NV 2 to keep the distance from which it can stop behind it; all
+    # three paid for it in their own cost.
     h = [n["hindrance_m"] for n in j["nvs"]]
     c = [n["cost_increase"] for n in j["nvs"]]
-    assert h[1] > 1.0 and h[0] < -1.0 and abs(h[2]) < 0.1
-    assert c[0] > 1.0 and c[1] > 1.0 and abs(c[2]) < 1e-6
+    assert h[1] > 1.0 and h[0] < -1.0 and h[2] > 1.0
+    assert c[0] > 1.0 and c[1] > 1.0 and c[2] > 1.0
 
 
 def test_cli_run_json_knv(capsys):

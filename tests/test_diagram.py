@@ -2,12 +2,15 @@
 from several contexts.  All per-step memory of every system lives in its Context, so two
 contexts of one diagram advanced interleaved give exactly what each gives when run alone."""
 
+import dataclasses
+import re
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
 from aimpc_drake.diagram import build_closed_loop, initial_ego_state, initial_nv_states
-from aimpc_drake.params import load_scenario
+from aimpc_drake.params import load_scenario, scenario_from_dict
 from aimpc_drake.simulate import run_closed_loop
 from tests.helpers import TEST_BACKEND
 
@@ -194,11 +197,25 @@ def test_knv_fixed_weights_and_cv_have_no_estimators():
     assert "nv_alpha_mux" not in names(cv) and "fixed_nv_weights" not in names(cv)
 
 
-def test_knv_refuses_other_drivers_and_meshcat_in_one_line():
+def test_knv_every_driver_and_meshcat():
+    sc = load_scenario("platoon")
+    # Mixed traffic: a per-NV model, the default from nv_driver.model; followers get their
+    # leader's state whatever their driver.
+    mixed = sc.replace(nv_driver={"model": "idm"}, nvs=(
+        sc.nvs[0], dataclasses.replace(sc.nvs[1], model="qcqp"),
+        dataclasses.replace(sc.nvs[2], model="aggressive")))
+    assert mixed.nv_models() == ("idm", "qcqp", "aggressive")
+    loop = build_closed_loop(mixed, "cv", TEST_BACKEND)
+    kinds = [type(d).__name__ for d in loop.nv_controllers]
+    assert kinds == ["NvIdmDriver", "NvQcqpController", "NvAggressiveDriver"]
+    assert not loop.nv_controllers[0].HasInputPort("leader_state")
+    assert all(d.HasInputPort("leader_state") for d in loop.nv_controllers[1:])
+    for bad, msg in (({"model": "krauss"}, "nvs[0].model = 'krauss' is out of range"),
+                     ({"model": 3}, "nvs[0].model must be a name")):
+        with pytest.raises(ValueError, match=re.escape(msg)) as exc:
+            scenario_from_dict({"nvs": [{"offset_m": 0.0, **bad}]})
+        assert "\n" not in str(exc.value)
     sc = load_scenario("gap")
-    with pytest.raises(ValueError, match="allowed qcqp") as exc:
-        build_closed_loop(sc.replace(nv_driver={"model": "idm"}), "aimpc", TEST_BACKEND)
-    assert "\n" not in str(exc.value)
     # Meshcat shows every NV (one box and one predicted path per NV).
     from pydrake.geometry import Meshcat
     mc = Meshcat()

@@ -15,6 +15,7 @@ from aimpc_drake.formulations.nv_qcqp import (
     STATUS_SOFT_KEEPOUT,
     NvQcqp,
 )
+from aimpc_drake.following import follow_margin
 from aimpc_drake.models import DiscreteModels
 from aimpc_drake.params import NvMpcParams, Scenario, VehicleParams, load_scenario
 from aimpc_drake.systems.nv_controller import (
@@ -23,6 +24,7 @@ from aimpc_drake.systems.nv_controller import (
     NV_STATUS_SOFT_KEEPOUT,
     NvQcqpController,
 )
+from aimpc_drake.stopping import propagate, stop_command
 from aimpc_drake.systems.nv_plant import NvPlant
 
 VEH = VehicleParams()
@@ -263,8 +265,8 @@ def test_controller_nan_input_reports_fallback():
 
 
 # ----------------------------------------------------------------------
-# The NV's QCQP following a leader NV (K NVs): K = 1 unchanged, the follow rows hold when they 
-# can and are minimally violated when they cannot, the LeafSystem's port.
+# The NV's QCQP following a leader NV (K NVs): K = 1 unchanged, the plan's next state can stop
+# behind a leader braking at its limit (else the safe stop), the LeafSystem's port.
 
 FAR_EGO_L = np.array([-1e4, 0.0, 0.0, -10.0, 0.0])
 NEAR_EGO = np.array([13.0, 12.0, 0.0, 0.9, 0.1])  # entering the NV's lane ahead of it
@@ -293,29 +295,60 @@ def test_without_leader_state_no_rows():
         np.testing.assert_allclose(sol.u, plain.u, atol=1e-6)
 
 
-def test_close_leader_is_followed():
-    """The NV wants 16 m/s; its leader drives 10 m/s 11 m ahead: the plan keeps L + gap behind
-    the leader's constant-speed projection, and the rows bind (it would pass them otherwise)."""
+@pytest.mark.parametrize("lead", [[20.0, 10.0, 0.0], [25.0, 10.0, -2.0]])
+def test_close_leader_is_followed(lead):
+    """The NV wants 16 m/s; its leader drives 10 m/s (or brakes) ahead: the plan's next state
+    can still stop behind the leader braking at u_min (the exact condition (I)), the rows hold,
+    and they bind (the free plan would break (I))."""
     q = make_follower(True)
     x0 = np.array([0.0, 14.0, 0.0])
-    lead = np.array([11.0, 10.0, 0.0])
+    assert follow_margin(x0, lead, VEH, 0.4, q.follow_spacing_m) >= 0  # a safe start
     free = make_follower(False).solve(x0, 0.0, FAR_EGO_L)
     sol = q.solve(x0, 0.0, FAR_EGO_L, leader_state0=lead)
     assert sol.status == STATUS_OPTIMAL
-    allowed = lead[0] + lead[1] * 0.4 * np.arange(1, 4) - (VEH.length_m + 3.0)
-    assert np.all(sol.states[1:, 0] <= allowed + 1e-5)
-    assert np.any(free.states[1:, 0] > allowed + 0.1)       # the rows did something
     assert q.follow_violation(sol.states) <= 1e-5
+    assert q.follow_margin(sol.states) >= 0.0
+    assert q.follow_margin(free.states) < -1.0       # the rows did something
 
 
-def test_unavoidable_violation_is_minimal():
-    """Too close to stop behind the spacing: the softened rows give full braking (the least
-    violation), never an infeasible problem."""
+def test_too_close_a_start_gets_the_safe_stop():
+    """Too close to stop behind a braking leader: the safe stop (u_min here), status fallback,
+    never an infeasible problem; with the spacing rows alone (follow_safe off) it is optimal and
+    brakes far less."""
     q = make_follower(True)
-    sol = q.solve([0.0, 14.0, 0.0], 0.0, FAR_EGO_L, leader_state0=[8.0, 10.0, 0.0])
-    assert sol.status == STATUS_OPTIMAL
-    np.testing.assert_allclose(sol.u, VEH.u_min_m_s2, atol=1e-4)
-    assert q.follow_violation(sol.states) > 0
+    sol = q.solve([0.0, 14.0, 0.0], 0.0, FAR_EGO_L, leader_state0=[11.0, 10.0, 0.0])
+    assert sol.status == STATUS_FALLBACK and "follow stop" in sol.detail
+    np.testing.assert_allclose(sol.u, VEH.u_min_m_s2, atol=1e-9)
+    old = NvQcqp(VEH, NvMpcParams(follow_safe=False), 16.0, 0.0, 1, q=(0.0, 1.0, 0.0),
+                 leader=True)
+    sol = old.solve([0.0, 14.0, 0.0], 0.0, FAR_EGO_L, leader_state0=[20.0, 10.0, 0.0])
+    assert sol.status == STATUS_OPTIMAL and sol.u[0] > -1.0
+
+
+def test_safe_start_stays_safe_against_any_leader():
+    """(I) by induction: from safe starts, a follower (wants 20 m/s) behind a leader that
+    brakes, accelerates or stops at random keeps (I) at every sample and its body never
+    reaches the leader's (the exact flow on a 0.05 s grid)."""
+    rng = np.random.default_rng(3)
+    q = NvQcqp(VEH, NvMpcParams(), 20.0, 0.0, 1, q=(0.0, 1.0, 0.0), leader=True)
+    sp, dt = q.follow_spacing_m, 0.4
+    for _ in range(3):
+        while True:  # draw safe starts only
+            xf = np.array([0.0, rng.uniform(8, 20), 0.0])
+            xl = np.array([rng.uniform(25, 40), rng.uniform(4, 16), 0.0])
+            if follow_margin(xf, xl, VEH, dt, sp) >= 0:
+                break
+        for k in range(15):
+            ul = float(rng.choice([VEH.u_min_m_s2, -2.0, 1.0]))
+            ul = max(ul, stop_command(max(xl[1], 0), xl[2], VEH, dt)) if ul < 0 else ul
+            uf = q.solve(xf, k * dt, FAR_EGO_L, leader_state0=xl).u0
+            ts = np.linspace(0, dt, 9)
+            sf = propagate(*xf, uf, ts, VEH.tau_s)
+            sl = propagate(*xl, ul, ts, VEH.tau_s)
+            assert np.min(sl[0] - sf[0]) > VEH.length_m
+            xf = np.array([z[-1] for z in sf])
+            xl = np.array([z[-1] for z in sl])
+            assert follow_margin(xf, xl, VEH, dt, sp) >= -1e-6
 
 
 def test_controller_leader_port_from_scenario():

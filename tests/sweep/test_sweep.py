@@ -24,6 +24,7 @@ from aimpc_drake.params import (
     load_scenario,
     scenario_from_dict,
 )
+from aimpc_drake.following import follow_margin  # noqa: E402
 from aimpc_drake.safety_measures import safety_measures  # noqa: E402
 from aimpc_drake.simulate import run_closed_loop  # noqa: E402
 from aimpc_drake.sweep import report  # noqa: E402
@@ -561,6 +562,10 @@ def test_random_k_nv_samples_keep_nv1_and_follow_the_rule():
             assert sp.nv_speed_delta_m_s[0] - 1e-3 <= dv <= sp.nv_speed_delta_m_s[1] + 1e-3 \
                 or nvs[i]["v0_m_s"] == 0.0
             assert nvs[i]["lane"] == 1 and nvs[i]["v_ref_m_s"] == nvs[0]["v_ref_m_s"]
+            # an admissible start: NV i can stop behind NV i-1 braking at u_min from t = 0
+            sc_ = scenario_from_dict(data)
+            assert follow_margin((0.0, nvs[i]["v0_m_s"], 0.0), (gap, nvs[i - 1]["v0_m_s"], 0.0),
+                                 sc_.vehicle, sc_.dt_s, 7.5) >= 0.0
         assert scenario_from_dict(data).n_nv == k
     assert set(ks) == {1, 2, 3}
     # NV 2 of a sample is the same whether the sample has 2 or 3 NVs (drawn for the largest K).
