@@ -33,8 +33,10 @@ def _runs(out: Path) -> dict[tuple[float, float], list[dict]]:
     return res
 
 
-def table(out: Path, methods: list[str]) -> str:
-    runs = _runs(out)
+def table(out: Path, methods: list[str], lags=None, margins=None) -> str:
+    """The table over the runs in ``out`` (only these lags / margins if given)."""
+    runs = {k: v for k, v in _runs(out).items()
+            if (lags is None or k[0] in lags) and (margins is None or k[1] in margins)}
     lines = ["| method | actuator lag [s] | ramp-stop margin [m] | scenarios | merged "
              "| collisions | off the ramp end | lane-band intrusions | v < 0 "
              "| runs with a safe stop |",
@@ -62,8 +64,12 @@ def table(out: Path, methods: list[str]) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--n", type=int, default=500, help="the random study's first N scenarios")
-    p.add_argument("--lags", default="0,0.2,0.4", help="actuator lags [s], comma-separated")
-    p.add_argument("--margins", default="1", help="ramp-stop margins [m], comma-separated")
+    p.add_argument("--lags", default=None,
+                   help="actuator lags [s], comma-separated (default 0,0.2,0.4; with "
+                        "--summary-only: the table's rows, default all)")
+    p.add_argument("--margins", default=None,
+                   help="ramp-stop margins [m], comma-separated (default 1; with "
+                        "--summary-only: the table's rows, default all)")
     p.add_argument("--methods", default="aimpc")
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--out", type=Path, required=True)
@@ -72,17 +78,20 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     methods = [m for m in a.methods.split(",") if m]
     n = 10 if a.quick else a.n
+    lags = None if a.lags is None else [float(x) for x in a.lags.split(",")]
+    margins = None if a.margins is None else [float(x) for x in a.margins.split(",")]
     if not a.summary_only:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         import random_study
-        for margin in (float(x) for x in a.margins.split(",")):
-            for lag in (float(x) for x in a.lags.split(",")):
+        for margin in margins or [1.0]:
+            for lag in lags or [0.0, 0.2, 0.4]:
                 random_study.main(["--n", str(n), "--workers", str(a.workers), "--methods",
                                    ",".join(methods), "--actuator-lag", f"{lag:g}",
                                    "--ramp-margin", f"{margin:g}",
                                    "--out", str(a.out / f"lag{lag:g}_margin{margin:g}")])
     a.out.mkdir(parents=True, exist_ok=True)
-    t = table(a.out, methods)
+    t = table(a.out, methods, lags if a.summary_only else None,
+              margins if a.summary_only else None)
     (a.out / "table.md").write_text(t)
     print(t)
     return 0
