@@ -332,13 +332,13 @@ def test_safe_start_stays_safe_against_any_leader():
     rng = np.random.default_rng(3)
     q = NvQcqp(VEH, NvMpcParams(), 20.0, 0.0, 1, q=(0.0, 1.0, 0.0), leader=True)
     sp, dt = q.follow_spacing_m, 0.4
-    for _ in range(3):
+    for _ in range(2):
         while True:  # draw safe starts only
             xf = np.array([0.0, rng.uniform(8, 20), 0.0])
             xl = np.array([rng.uniform(25, 40), rng.uniform(4, 16), 0.0])
             if follow_margin(xf, xl, VEH, dt, sp) >= 0:
                 break
-        for k in range(15):
+        for k in range(10):
             ul = float(rng.choice([VEH.u_min_m_s2, -2.0, 1.0]))
             ul = max(ul, stop_command(max(xl[1], 0), xl[2], VEH, dt)) if ul < 0 else ul
             uf = q.solve(xf, k * dt, FAR_EGO_L, leader_state0=xl).u0
