@@ -12,7 +12,7 @@ faults (``obs_noise``, ``obs_drop``, ``obs_hold`` at rate 0.05) in one scenario 
 Every scenario is run once per method (aimpc, nonadaptive, cv, ca), backend ``bnb``, for 8 s.
 
 Safety is judged from the dense logs, per target-lane NV, by
-:func:`aimpc_drake.metrics.safety_checks` (collision, lane-band intrusion, ramp overrun, v < 0),
+:func:`aimpc_drake.safety_measures.safety_checks` (collision, lane-band intrusion, ramp overrun, v < 0),
 and NV-NV collisions by the run's ``nv_collision``.  Each run is one JSON line in
 ``OUT/runs.jsonl`` (a rerun skips the (i, method) pairs already there); ``OUT/table.md`` holds
 the counts per method, the merge rates with aiMPC's paired sign test against each baseline
@@ -82,7 +82,7 @@ def draw(seed: int, i: int) -> dict:
 def run_one(job: tuple[int, int, str]) -> dict:
     """One closed loop; its record (an exception is recorded, never raised)."""
     seed, i, method = job
-    from aimpc_drake.metrics import safety_checks
+    from aimpc_drake.safety_measures import safety_checks
     from aimpc_drake.params import scenario_from_dict
     from aimpc_drake.simulate import run_closed_loop
 
