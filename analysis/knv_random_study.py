@@ -33,6 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from random_study import done_runs  # noqa: E402  (the resumable studies' one reader)
+
 METHODS = ("aimpc", "nonadaptive", "cv", "ca")
 STEP_TIME_LIMIT_S = 30.0  # [s] per MIQP step: the study measures the ladder, not the load
 FAULT_RATE = 0.05
@@ -113,18 +116,6 @@ def run_one(job: tuple[int, int, str]) -> dict:
     return rec
 
 
-def _done(path: Path) -> set[tuple[int, str]]:
-    out = set()
-    if path.exists():
-        for line in path.read_text().splitlines():
-            try:
-                d = json.loads(line)
-            except json.JSONDecodeError:
-                continue  # a line cut by an interrupted run: redone
-            out.add((d["i"], d["method"]))
-    return out
-
-
 def table(path: Path) -> str:
     from aimpc_drake.sweep.report import sign_test
 
@@ -186,7 +177,7 @@ def main(argv=None) -> int:
     path = a.out / "runs.jsonl"
     n = 8 if a.quick else a.n
     if not a.summary_only:
-        done = _done(path)
+        done = done_runs(path)
         jobs = [(a.seed, i, m) for i in range(n) for m in METHODS if (i, m) not in done]
         print(f"{len(done)} runs done, {len(jobs)} to go", file=sys.stderr)
         if a.workers > 1:

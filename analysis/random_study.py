@@ -131,7 +131,8 @@ def _run_all(jobs, workers: int):
         yield from map(run_one, jobs)
 
 
-def _done(path: Path) -> set[tuple[int, str]]:
+def done_runs(path: Path) -> set[tuple[int, str]]:
+    """The (scenario, method) pairs a resumable study's runs.jsonl already holds."""
     out = set()
     if path.exists():
         for line in path.read_text().splitlines():
@@ -240,7 +241,7 @@ def main(argv=None) -> int:
     path = args.out / "runs.jsonl"
     if not args.summary_only:
         methods = [m for m in args.methods.split(",") if m]
-        done = _done(path)
+        done = done_runs(path)
         ego_mpc = {} if args.time_gap is None else {"time_gap_s": args.time_gap}
         if args.ramp_margin is not None:
             ego_mpc["ramp_stop_margin_m"] = args.ramp_margin
