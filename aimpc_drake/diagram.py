@@ -192,11 +192,13 @@ def _stacked(builder: DiagramBuilder, ports, size: int, name: str):
     return mux.get_output_port(0)
 
 
-def check_loop(scenario: Scenario, method: str, sumo: SumoNv | None = None) -> None:
+def check_loop(scenario: Scenario, method: str, sumo: SumoNv | None = None
+               ) -> np.ndarray | None:
     """Every refusal of :func:`build_closed_loop` (one-line ``ValueError``), without building
-    anything: a caller checks before it starts something expensive (a Meshcat server)."""
+    anything: a caller checks before it starts something expensive (a Meshcat server).
+    Returns the method's fixed NV weights (:func:`methods.fixed_weights`, None if it has none)."""
     parse_method(method)
-    fixed_weights(method, scenario, true_weights=sumo is None)
+    weights = fixed_weights(method, scenario, true_weights=sumo is None)
     if sumo is not None:
         if scenario.faults.active:
             raise ValueError("faults are not supported with SUMO (use aimpc run)")
@@ -210,6 +212,7 @@ def check_loop(scenario: Scenario, method: str, sumo: SumoNv | None = None) -> N
         driver = "SUMO" if sumo is not None else repr(others[0])
         raise ValueError(f"method {ORACLE_TRACKING}: needs QCQP NV drivers (their true "
                          f"weights); the NV driver is {driver}")
+    return weights
 
 
 def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
@@ -224,8 +227,7 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     (``oracle`` against a driver without true weights, faults with SUMO, ...) raise a
     one-line ``ValueError`` before anything is built.
     """
-    check_loop(scenario, method, sumo)
-    weights = fixed_weights(method, scenario, true_weights=sumo is None)
+    weights = check_loop(scenario, method, sumo)
     K = scenario.n_nv
     builder = DiagramBuilder()
     ego = builder.AddSystem(EgoPlant(scenario.vehicle, initial_ego_state(scenario),

@@ -93,11 +93,10 @@ class RunResult:
         models = self.scenario.nv_models()
         return models[0] if len(set(models)) == 1 else ",".join(models)
 
-    @property
-    def true_weights(self) -> bool:
-        """Whether the NVs have true weights (the QCQP NV driver; not SUMO)."""
-        return self.sumo is None and not len(self.sumo_stats) and (
-            set(self.scenario.nv_models()) == {"qcqp"})
+    def has_true_weights(self, i: int) -> bool:
+        """Whether NV ``i`` has true weights: a QCQP NV (not a rule or replay driver, not
+        SUMO's NV; in mixed traffic each NV by its own driver)."""
+        return not len(self.sumo_stats) and self.scenario.nv_models()[i] == "qcqp"
 
     def observations(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(t (m,), NV states (K, m, 3), ego states (m, 5)) at the sampling instants k dt of
@@ -134,9 +133,9 @@ class RunResult:
 
     def weight_error(self, i: int) -> dict | None:
         """NV ``i``'s weight error (:func:`metrics.weight_error`, the max-abs norm), or None
-        where the NV has no true weights (a driver other than the QCQP, SUMO) or the method
+        where the NV has no true weights (:meth:`has_true_weights`) or the method
         uses none (cv, ca)."""
-        if not len(self.alpha) or not self.true_weights:
+        if not len(self.alpha) or not self.has_true_weights(i):
             return None
         return weight_error(self.alpha[i], self.scenario.nvs[i].q)
 

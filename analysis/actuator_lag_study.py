@@ -19,6 +19,9 @@ import json
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from random_study import safety_counts  # noqa: E402  (the counts every random study reports)
+
 SAFE_STOP = ("fallback_safe_stop", "bad_input")  # step statuses that ran the safe stop
 
 
@@ -50,14 +53,13 @@ def table(out: Path, methods: list[str], lags=None, margins=None) -> str:
                   and "error" not in r]
             if not rs:
                 continue
-            merged = sum(r["merged"] for r in rs)
+            c = safety_counts(rs)
+            merged = c["merged"]
             stops = sum(any(s in r["statuses"] for s in SAFE_STOP) for r in rs)
             lines.append(
                 f"| {meth} | {key[0]:g} | {key[1]:g} | {len(rs)} | {merged} "
-                f"({100 * merged / len(rs):.1f} %) | {sum(r['collision'] for r in rs)} "
-                f"| {sum(r['ramp_overrun'] for r in rs)} "
-                f"| {sum(r['lane_band_intrusion'] for r in rs)} "
-                f"| {sum(r['reversed'] for r in rs)} | {stops} |")
+                f"({100 * merged / len(rs):.1f} %) | {c['collisions']} | {c['ramp_overruns']} "
+                f"| {c['lane_band_intrusions']} | {c['reversed']} | {stops} |")
     return "\n".join(lines) + "\n"
 
 
@@ -81,7 +83,6 @@ def main(argv=None) -> int:
     lags = None if a.lags is None else [float(x) for x in a.lags.split(",")]
     margins = None if a.margins is None else [float(x) for x in a.margins.split(",")]
     if not a.summary_only:
-        sys.path.insert(0, str(Path(__file__).resolve().parent))
         import random_study
         for margin in margins or [1.0]:
             for lag in lags or [0.0, 0.2, 0.4]:

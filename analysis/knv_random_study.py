@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from random_study import done_runs  # noqa: E402  (the resumable studies' one reader)
+from random_study import done_runs, safety_counts  # noqa: E402  (shared by the studies)
 
 METHODS = ("aimpc", "nonadaptive", "cv", "ca")
 STEP_TIME_LIMIT_S = 30.0  # [s] per MIQP step: the study measures the ladder, not the load
@@ -138,7 +138,8 @@ def table(path: Path) -> str:
              "|---|---|---|---|---|---|---|---|---|"]
     for m in METHODS:
         rs = [by_i[i][m] for i in common]
-        merged = sum(r["merged"] for r in rs)
+        c = safety_counts(rs)
+        merged = c["merged"]
         stops = sum("fallback_safe_stop" in r["statuses"] for r in rs)
         if m == "aimpc":
             pair = "–"
@@ -149,10 +150,8 @@ def table(path: Path) -> str:
             pair = f"{w} / {lo} (p = {'–' if p is None else f'{p:.3g}'})"
         n = max(len(rs), 1)
         lines.append(f"| {m} | {merged} ({100 * merged / n:.1f} %) "
-                     f"| {sum(r['nv_collision'] for r in rs)} | {sum(r['collision'] for r in rs)} "
-                     f"| {sum(r['ramp_overrun'] for r in rs)} "
-                     f"| {sum(r['lane_band_intrusion'] for r in rs)} "
-                     f"| {sum(r['reversed'] for r in rs)} | {stops} | {pair} |")
+                     f"| {c['nv_collisions']} | {c['collisions']} | {c['ramp_overruns']} "
+                     f"| {c['lane_band_intrusions']} | {c['reversed']} | {stops} | {pair} |")
     lines += ["", "Closed-loop MIQP solve time per step [ms] (every solved step of every run):",
               "", "| method | K | steps | median | p99 | max |", "|---|---|---|---|---|---|"]
     for m in METHODS:

@@ -131,6 +131,19 @@ def _run_all(jobs, workers: int):
         yield from map(run_one, jobs)
 
 
+def safety_counts(runs) -> dict[str, int]:
+    """How many of the study records ``runs`` merged, collided (ego, and NV with NV where
+    recorded), ran off the ramp end, intruded into the lane band or reversed: the counts every
+    random study reports."""
+    runs = list(runs)
+    return {"merged": sum(r["merged"] for r in runs),
+            "collisions": sum(r["collision"] for r in runs),
+            "nv_collisions": sum(r.get("nv_collision", False) for r in runs),
+            "ramp_overruns": sum(r["ramp_overrun"] for r in runs),
+            "lane_band_intrusions": sum(r["lane_band_intrusion"] for r in runs),
+            "reversed": sum(r["reversed"] for r in runs)}
+
+
 def done_runs(path: Path) -> set[tuple[int, str]]:
     """The (scenario, method) pairs a resumable study's runs.jsonl already holds."""
     out = set()
@@ -171,14 +184,13 @@ def summarise(path: Path, n: int | None = None) -> dict:
         st = Counter()
         for r in ok:
             st.update(r["statuses"])
+        c = safety_counts(ok)
         out["methods"][meth] = {
             "runs": len(rs), "errors": len(rs) - len(ok),
-            "merged": sum(r["merged"] for r in ok),
-            "collisions": sum(r["collision"] for r in ok),
-            "ramp_overruns": sum(r["ramp_overrun"] for r in ok),
+            "merged": c["merged"], "collisions": c["collisions"],
+            "ramp_overruns": c["ramp_overruns"],
             "overrun_speed_median_m_s": float(np.median(speeds)) if speeds else None,
-            "lane_band_intrusions": sum(r["lane_band_intrusion"] for r in ok),
-            "reversed": sum(r["reversed"] for r in ok),
+            "lane_band_intrusions": c["lane_band_intrusions"], "reversed": c["reversed"],
             "min_speed_m_s": min((r["min_speed_m_s"] for r in ok), default=None),
             "min_gap_m": min(gaps, default=None),
             "min_time_headway_p5_s": float(np.percentile(hw, 5)) if hw else None,

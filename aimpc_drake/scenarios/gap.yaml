@@ -1,5 +1,5 @@
 name: gap
-description: "K = 2 (issue 11): a leader 10 m ahead and a follower 12 m behind the ego in the right lane, all at 13 m/s; a gap the ego can take, no room ahead of the leader or behind the follower before the ramp ends (80 m)"
+description: "K = 2: a leader 10 m ahead and a follower 12 m behind the ego in the right lane, all at 13 m/s; a gap the ego can take, no room ahead of the leader or behind the follower before the ramp ends (80 m)"
 road:
   ramp_end_m: 80.0
 initial:

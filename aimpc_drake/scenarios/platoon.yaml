@@ -1,5 +1,5 @@
 name: platoon
-description: "K = 3 (issue 11): a platoon of three cars in the right lane 18 m apart (1.5 s at 12 m/s), the ego beside the middle one; two gaps, the ego must choose"
+description: "K = 3: a platoon of three cars in the right lane 18 m apart (1.5 s at 12 m/s), the ego beside the middle one; two gaps, the ego must choose"
 initial:
   ego_v0_m_s: 12.0
 nvs:

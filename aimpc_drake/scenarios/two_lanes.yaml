@@ -1,5 +1,5 @@
 name: two_lanes
-description: "K = 2 (issue 11): study A's aggressive right-lane NV (0, 1, 0) at 12 m/s beside the ego (10 m/s), plus a left-lane NV at 13 m/s 3 m behind, whose lane the ego may not enter"
+description: "K = 2: study A's aggressive right-lane NV (0, 1, 0) at 12 m/s beside the ego (10 m/s), plus a left-lane NV at 13 m/s 3 m behind, whose lane the ego may not enter"
 initial:
   ego_v0_m_s: 10.0
 nvs:

@@ -1,4 +1,4 @@
-# Issue 8 example: study B with a smaller gap (2 (L + gap) < v_max dt: side flips possible).
+# Study B with a smaller gap (2 (L + gap) < v_max dt: side flips possible).
 name: B_gap2667
 description: "Study B (conservative NV), ego_mpc.gap_m 2.667 instead of 3.0"
 nv_mpc:
