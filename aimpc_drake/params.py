@@ -198,8 +198,8 @@ class EgoMpcParams:
     max_lane_changes: int = 1     # lane command may change at most once per horizon (deviation)
     solve_time_limit_s: float = 1.0  # [s] per-step MIQP wall-time limit (`aimpc run`, controller)
                                      # unless --time-limit / time_limit_s is given: 2.5 periods,
-                                     # ~10x the slowest bnb step's CPU time in the envelope
-                                     # study (104.6 ms, docs/performance.md); at the limit the
+                                     # ~35x the slowest bnb step's CPU time in the envelope
+                                     # study (28.8 ms, docs/performance.md); at the limit the
                                      # best admissible incumbent is applied, else the ladder
     ramp_stop_margin_m: float = 1.0  # [m] the ego's planned way out (a stop) ends this
                                      # far before the ramp end at the latest: 1 m on top of the
