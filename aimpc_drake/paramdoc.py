@@ -20,7 +20,7 @@ SECTIONS = [("vehicle", params.VehicleParams), ("road", params.RoadParams),
             ("sweep", params.SweepSpace), ("sweep_stats", params.SweepStats)]
 # Settings of a tool, not of a scenario or a study of the paper's method: in
 # docs/parameters.md, not in the README's table.
-TOOL_SECTIONS = [("humans", params.HumansParams)]
+TOOL_SECTIONS = [("contingency", params.ContingencyParams), ("humans", params.HumansParams)]
 
 
 def _comments(cls) -> dict[str, str]:

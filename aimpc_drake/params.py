@@ -1347,6 +1347,42 @@ class SweepStats:
 
 
 @dataclass(frozen=True)
+class ContingencyParams:
+    """The ``contingency`` method: one MIQP with a branch per hypothesis on the NV nearest the
+    ego (:mod:`aimpc_drake.formulations.contingency`, docs/contingency.md); not in the paper."""
+
+    shared_steps: int = 1         # ego inputs (u_a, u_l) the branches share: only the first is applied before re-planning 0.4 s later
+    belief: str = "data"          # "data": p(h) from the window's residuals; "fixed": p(h) = prior at every step
+    prior: tuple[float, float, float] = (1 / 3, 1 / 3, 1 / 3)  # p(rational, indifferent, contesting) before any data, and the fixed belief
+    sigma_a_m_s2: float = 0.3     # [m/s^2] std of the NV's one-step acceleration residual: observation noise plus model error of a right hypothesis
+    window: int = 3               # one-step residuals (steps) in the likelihood: the estimator's window r (1.2 s)
+    p_min: float = 0.05           # belief floor per hypothesis, then renormalised: none is ever ruled out
+    indifferent_tau_s: float = 2.0  # [s] indifferent NV: u = (v_ref - v) / tau, a driver's relaxation time towards its own speed
+    contest_dv_m_s: float = 4.0   # [m/s] contesting NV: u_max(v) up to v_ref + this, the aggressive driver's aggr_dv_m_s
+
+    def __post_init__(self) -> None:
+        _check(_is_int(self.shared_steps) and self.shared_steps >= 1,
+               "contingency.shared_steps", "an integer >= 1 (at most the horizon N)",
+               self.shared_steps)
+        _check(self.belief in ("data", "fixed"), "contingency.belief", "data or fixed",
+               self.belief)
+        _check(len(self.prior) == 3 and all(isinstance(x, (int, float)) and x >= 0
+                                            for x in self.prior)
+               and abs(sum(self.prior) - 1) < 1e-9, "contingency.prior",
+               "three probabilities >= 0 summing to 1", self.prior)
+        _check(isinstance(self.sigma_a_m_s2, (int, float)) and self.sigma_a_m_s2 > 0,
+               "contingency.sigma_a_m_s2", "> 0 m/s^2", self.sigma_a_m_s2)
+        _check(_is_int(self.window) and 1 <= self.window <= R_MAX, "contingency.window",
+               f"an integer in [1, {R_MAX}]", self.window)
+        _check(isinstance(self.p_min, (int, float)) and 0 < self.p_min < 1 / 3,
+               "contingency.p_min", "in (0, 1/3)", self.p_min)
+        _check(isinstance(self.indifferent_tau_s, (int, float)) and self.indifferent_tau_s > 0,
+               "contingency.indifferent_tau_s", "> 0 s", self.indifferent_tau_s)
+        _check(isinstance(self.contest_dv_m_s, (int, float)) and self.contest_dv_m_s >= 0,
+               "contingency.contest_dv_m_s", ">= 0 m/s", self.contest_dv_m_s)
+
+
+@dataclass(frozen=True)
 class HumansParams:
     """The human-prediction benchmark on the authors' logs (``aimpc humans``); not in the paper."""
 

@@ -1,0 +1,354 @@
+"""Exact structured branch-and-bound for the contingency MIQP (the ``bnb`` backend's path for
+:class:`~aimpc_drake.formulations.contingency.ContingencyMiqp`).
+
+The program is H joint MIQPs (branches) coupled only through the ego's first
+``shared_steps`` inputs.  The search is the one of :mod:`aimpc_drake.solvers.merge_bnb`, run in
+the product space of the branches; it uses that module's per-branch pieces (condensed QP data,
+lane-sequence candidates with their propagated binaries and side groups, the slot
+propagation, the assembly of a point) unchanged:
+
+1. **Nodes.**  A node fixes, for every branch h, a lane sequence c_h (with its mu, rho and side
+   groups, merge_bnb 1-3) and the sides fixed so far.  Only tuples whose sequences agree on the
+   first ``shared_steps`` lane commands are nodes (the binary part of non-anticipativity).
+2. **Decoupled bound.**  Dropping the coupling rows splits the problem: the sum over branches
+   of p_h times branch h's own bound is a lower bound of every node below a tuple.  Each
+   branch's root bound per lane sequence (its collision-free QP at the sequence's r and forced
+   sides, plus the sequence's lane cost) is solved once per step; tuples are generated lazily in
+   the order of these decoupled bounds (a best-first walk over the sorted per-branch lists), so
+   a tuple whose decoupled bound cannot beat the incumbent is never looked at.
+3. **Coupled node QP.**  A node's bound is the QP over all branches' condensed commands
+   (block-diagonal Hessian p_h H_h, each branch's rows with the collision family of its fixed
+   sides only, and the equality rows u_a,h(k) = u_a,0(k), k < shared_steps); its bound comes
+   from the QP engine's multipliers through the rigorous dual-bound formula, as in merge_bnb,
+   and is a relaxation of the node (free sides relaxed).  Best-bound search with lazy
+   evaluation: a node enters the queue under its parent's bound and is solved when popped.
+4. **Branching and leaves.**  A node whose QP point keeps every group of every branch on one
+   side is solved (that point is optimal for the node); otherwise the group violated most, over
+   all branches, is split (ahead / behind) and the slot order propagated in that branch.
+   Fixed hypotheses fix their NV's commands by the QP's variable bounds (u_l = u_u).
+5. **Status.**  As merge_bnb: ``optimal`` means the incumbent is within ``REL_GAP`` of the proven
+   bound (the minimum over open nodes, not yet generated tuples, unresolved nodes and the
+   leaves' dual bounds); ``infeasible`` that every tuple is proven infeasible (a branch whose
+   own QP is infeasible for a sequence drops that sequence for every tuple); a time limit
+   returns the incumbent or none.  Every point is assembled into the composite decision vector
+   and checked against the composite program's own constraints (violation <= FEAS_TOL).
+
+Why this search: each branch alone with its first input free is exactly today's problem, and
+sum_h p_h V_h* (non-anticipativity relaxed) bounds the coupled optimum; the product space
+keeps that bound at the top and tightens it with the coupled QP only where the per-branch
+bounds cannot prune, so the search reduces to merge_bnb's when the branches agree.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from .bnb import FEAS_TOL, MAX_UNRESOLVED_GAP, REL_GAP
+from .extract import MiqpData
+from .merge_bnb import DEFAULT_QP_ENGINE, QP_ENGINES, StructuredMergeBnb
+
+
+class StructuredContingencyBnb:
+    """Exact structured B&B for one ContingencyMiqp (see the module docstring)."""
+
+    def __init__(self, cmiqp, qp_engine: str = DEFAULT_QP_ENGINE):
+        self.cm = cm = cmiqp
+        self.qp_engine = qp_engine
+        self.subs = [StructuredMergeBnb(b, qp_engine) for b in cm.branches]
+        self.H = len(self.subs)
+        sub = self.subs[0]
+        self.N, self.nz, self.S = sub.N, sub.nz, cm.shared_steps
+        self.m_rows = sub.C.shape[0]
+        nz, H, S = self.nz, self.H, self.S
+        eq = np.zeros(((H - 1) * S, H * nz))
+        for h in range(1, H):
+            for k in range(S):
+                eq[(h - 1) * S + k, h * nz + k] = 1.0
+                eq[(h - 1) * S + k, k] = -1.0
+        self.n_eq = eq.shape[0]
+        self.C = sp.csc_matrix(sp.vstack([sp.block_diag([s._Csp for s in self.subs]),
+                                          sp.csc_matrix(eq)]))
+        self._cache: dict = {}
+        self._sub_cache = [dict() for _ in self.subs]
+        self._bindings = None
+
+    def bound(self, update) -> "BoundContingencyBnb":
+        """This solver for one ContingencyUpdate of its program (the seam's ``structured``)."""
+        return BoundContingencyBnb(self, update)
+
+    def _checker(self, data_full):
+        if data_full is not None:
+            return (lambda x: data_full.max_violation(x) <= FEAS_TOL), data_full.objective
+        prog = self.cm.prog
+        if self._bindings is None:
+            self._bindings = (prog.GetAllConstraints(), prog.GetAllCosts())
+        cons, costs = self._bindings
+        return (lambda x: bool(prog.CheckSatisfied(cons, x, FEAS_TOL))), (
+            lambda x: float(np.sum(prog.EvalBindings(costs, x))))
+
+    # ------------------------------------------------------------------ per branch
+    def _branch(self, h, st, u_fixed, target):
+        """Branch h's condensed QP data (the fixed NV's commands bounded), search view,
+        candidates, lane costs and the pieces of its node bounds."""
+        sub, m, N = self.subs[h], self.cm.branches[h], self.N
+        qd, ctx = sub._qp_data(st)
+        xl, xu = qd.xl.copy(), qd.xu.copy()
+        if u_fixed is not None:
+            b = slice(N * (1 + target), N * (2 + target))
+            xl[b] = xu[b] = u_fixed
+        qd = MiqpData(P=qd.P, q=qd.q, c=qd.c, A=qd.A, l=qd.l, u=qd.u, xl=xl, xu=xu,
+                      binary=qd.binary)
+        view = sub._view(st)
+        cands = sub._candidates(view)
+        p, pre = m.p, view["ul_applied"]
+        consts = [float(np.sum(m._ego_w * p.q_l * (c[1] - p.l_ref) ** 2)
+                        + p.q_dul * (c[0][0] - pre) ** 2) for c in cands]
+        d, ds0 = view["d"], ctx["ds0"]
+        K1 = sub.K1
+        if sub.time_gap > 0:
+            tg_n, tg_e = sub.time_gap * ctx["vf0"][0], sub.time_gap * ctx["vf0"][1]
+        else:
+            tg_n, tg_e = np.zeros((K1, N)), np.zeros(N)
+        e_coll = (np.concatenate([np.concatenate([d[q] - ds0[q] + tg_n[q], d[q] + ds0[q] + tg_e])
+                                  for q in range(K1)]) if K1 else np.zeros(0))
+        rho_prev0 = 1.0 if view["clear0"] else 0.0
+        return dict(qd=qd, view=view, cands=cands, consts=consts, e_coll=e_coll,
+                    fe_s=ctx["fe"][:, 0], stop_ub=m.stop_ub() - ctx["stop_free"],
+                    rho_prev0=rho_prev0, ramp={}, st=st)
+
+    def _rows(self, h, B, r, side):
+        """Branch h's row bounds (its rows of C only) for lane-sequence r and sides ``side``
+        (merge_bnb's node bounds: ramp and way-out rows from r, the fixed sides' collision
+        rows)."""
+        sub, m, N = self.subs[h], self.cm.branches[h], self.N
+        L, U = B["qd"].l.copy(), B["qd"].u.copy()
+        ramp = B["ramp"].get(r)
+        if ramp is None:
+            rho_prev = np.concatenate([[B["rho_prev0"]], (np.arange(N - 1) >= r).astype(float)])
+            ramp = B["ramp"][r] = (
+                np.where(rho_prev > 0.5, np.inf, m.s_end - B["fe_s"]),
+                np.where(np.repeat(np.arange(N) >= r, m.n_stop), np.inf, B["stop_ub"]))
+        U[sub.r_ramp], U[sub.r_stop] = ramp
+        if sub.K1:
+            act = np.concatenate([np.concatenate([sq == 1, sq == 0]) for sq in side])
+            L[sub.r_coll] = np.where(act, B["e_coll"], -np.inf)
+        return L, U
+
+    # ------------------------------------------------------------------ the search
+    def solve_update(self, cu, data_full, time_limit_s=None, x0=None):
+        t_start = time.perf_counter()
+        deadline = None if time_limit_s is None else t_start + float(time_limit_s)
+        H, N, nz, S, cm = self.H, self.N, self.nz, self.S, self.cm
+        feasible, objective = self._checker(data_full)
+        p = np.asarray(cu.belief, float)
+        Bs = []
+        for h in range(H):
+            fixed = cu.target >= 0 and np.all(np.isfinite(cu.nv_u[h]))
+            Bs.append(self._branch(h, cu.branches[h], cu.nv_u[h] if fixed else None,
+                                   cu.target))
+        engine = QP_ENGINES[self.qp_engine]
+        empty = np.zeros(0)
+        nodes = 0
+        n_unverified = 0
+
+        # Per-branch QPs (decoupled bounds) and the coupled QP.
+        sq = [engine(B["qd"], self._sub_cache[h]) for h, B in enumerate(Bs)]
+        m_b = self.m_rows
+        P = sp.block_diag([p[h] * B["qd"].P for h, B in enumerate(Bs)], format="csc")
+        cq = np.concatenate([p[h] * B["qd"].q for h, B in enumerate(Bs)])
+        cc = float(sum(p[h] * B["qd"].c for h, B in enumerate(Bs)))
+        L_all = np.concatenate([B["qd"].l for B in Bs] + [np.zeros(self.n_eq)])
+        U_all = np.concatenate([B["qd"].u for B in Bs] + [np.zeros(self.n_eq)])
+        data_c = MiqpData(P=P, q=cq, c=cc, A=self.C, l=L_all, u=U_all,
+                          xl=np.concatenate([B["qd"].xl for B in Bs]),
+                          xu=np.concatenate([B["qd"].xu for B in Bs]),
+                          binary=np.zeros(0, dtype=int))
+        qc = engine(data_c, self._cache)
+        Lb0, Ub0 = qc.L[H * m_b + self.n_eq:].copy(), qc.U[H * m_b + self.n_eq:].copy()
+        eq0 = np.zeros(self.n_eq)
+
+        # 1. Per-branch root bounds per lane sequence (memoised on r and the forced sides).
+        root = []
+        for h, B in enumerate(Bs):
+            memo, out = {}, []
+            for i, c in enumerate(B["cands"]):
+                key = (c[6], c[7].tobytes())
+                if key not in memo:
+                    nodes += 1
+                    sq[h].L, sq[h].U = (np.concatenate([a, b]) for a, b in zip(
+                        self._rows(h, B, c[6], c[7]),
+                        (sq[h].L[m_b:], sq[h].U[m_b:])))
+                    kind, _, _, lb = sq[h].solve(empty, empty)
+                    if kind in ("unbounded", "error"):
+                        n_unverified += 1
+                        lb = -np.inf
+                    memo[key] = np.inf if kind == "infeasible" else lb
+                if np.isfinite(memo[key]) or memo[key] == -np.inf:
+                    out.append((p[h] * (memo[key] + B["consts"][i]), i))
+            out.sort()
+            root.append(out)
+
+        def first(h, i):
+            return tuple(Bs[h]["cands"][i][0][:S])
+
+        # 2. Lazy best-first walk over tuples of per-branch sequences.
+        tie = itertools.count()
+        heap = []   # (bound, tie, "gen", pos) | (bound, tie, "node", idx, sides, z)
+        seen = set()
+        if all(root):
+            start = (0,) * H
+            seen.add(start)
+            heapq.heappush(heap, (sum(root[h][0][0] for h in range(H)), next(tie), "gen",
+                                  start))
+        qp_memo: dict = {}
+
+        def coupled(idx, sides):
+            nonlocal nodes
+            key = (idx, b"".join(s.tobytes() for s in sides))
+            if key not in qp_memo:
+                nodes += 1
+                Ls, Us = [], []
+                for h in range(H):
+                    c = Bs[h]["cands"][idx[h]]
+                    L, U = self._rows(h, Bs[h], c[6], sides[h])
+                    Ls.append(L)
+                    Us.append(U)
+                qc.L = np.concatenate(Ls + [eq0, Lb0])
+                qc.U = np.concatenate(Us + [eq0, Ub0])
+                kind, z, _, lb = qc.solve(empty, empty)
+                const = sum(p[h] * Bs[h]["consts"][idx[h]] for h in range(H))
+                qp_memo[key] = (kind, z, lb + const if kind == "ok" else lb)
+            return qp_memo[key]
+
+        inc_cost, inc_x = np.inf, None
+        unresolved = np.inf
+        leaves = []
+        tol_feas = 0.5 * FEAS_TOL
+        timed_out = False
+        n_tuples = n_branch = 0
+        while heap:
+            if deadline is not None and time.perf_counter() > deadline:
+                timed_out = True
+                break
+            top = heap[0]
+            if top[0] >= inc_cost - REL_GAP * max(1.0, abs(inc_cost)):
+                break
+            heapq.heappop(heap)
+            if top[2] == "gen":
+                pos = top[3]
+                for h in range(H):   # successors in the walk
+                    if pos[h] + 1 < len(root[h]):
+                        nxt = pos[:h] + (pos[h] + 1,) + pos[h + 1:]
+                        if nxt not in seen:
+                            seen.add(nxt)
+                            heapq.heappush(heap, (sum(root[j][nxt[j]][0] for j in range(H)),
+                                                  next(tie), "gen", nxt))
+                idx = tuple(root[h][pos[h]][1] for h in range(H))
+                f0 = first(0, idx[0])
+                if any(first(h, idx[h]) != f0 for h in range(1, H)):
+                    continue   # the branches' first lane commands differ
+                n_tuples += 1
+                sides = tuple(Bs[h]["cands"][idx[h]][7] for h in range(H))
+                heapq.heappush(heap, (top[0], next(tie), "node", idx, sides, None))
+                continue
+            _, _, _, idx, sides, z = top
+            if z is None:
+                kind, z, lb = coupled(idx, sides)
+                if kind == "infeasible":
+                    continue
+                if kind in ("unbounded", "error"):
+                    n_unverified += 1
+                    unresolved = min(unresolved, top[0])
+                    continue
+                heapq.heappush(heap, (max(top[0], lb), next(tie), "node", idx, sides, z))
+                continue
+            # Which group of which branch does z leave on no single side?
+            worst, pick = 0.0, None
+            betas = []
+            for h in range(H):
+                sub, B = self.subs[h], Bs[h]
+                c = B["cands"][idx[h]]
+                groups, side = c[4], sides[h]
+                zh = z[h * nz:(h + 1) * nz]
+                beta = np.zeros((sub.K1, N))
+                if sub.K1:
+                    g = (sub.C_coll @ zh - B["e_coll"]).reshape(sub.K1, 2, N)
+                for q in range(sub.K1):
+                    ga, gb = g[q, 0], g[q, 1]
+                    for k0, k1 in groups[q]:
+                        s0 = side[q, k0]
+                        if s0 >= 0:
+                            beta[q, k0:k1] = s0
+                            continue
+                        va = max(0.0, -float(ga[k0:k1].min()))
+                        vb = max(0.0, -float(gb[k0:k1].min()))
+                        if va <= tol_feas:
+                            beta[q, k0:k1] = 1.0
+                        elif vb <= tol_feas:
+                            beta[q, k0:k1] = 0.0
+                        else:
+                            v = min(va, vb)
+                            if pick is None or v > worst:
+                                worst, pick = v, (h, q, k0, k1)
+                betas.append(beta)
+            if pick is None:   # a leaf: assemble the composite point and check it
+                xs = []
+                for h in range(H):
+                    ul, _, mu, rho = Bs[h]["cands"][idx[h]][:4]
+                    xs.append(self.subs[h]._assemble(Bs[h]["st"], z[h * nz:(h + 1) * nz],
+                                                     ul, mu, rho, betas[h]))
+                x = cm.compose(xs)
+                if feasible(x):
+                    cost = objective(x)
+                    leaves.append(top[0])
+                    if cost < inc_cost:
+                        inc_cost, inc_x = cost, x
+                else:
+                    n_unverified += 1
+                    unresolved = min(unresolved, top[0])
+                continue
+            n_branch += 1
+            h, q, k0, k1 = pick
+            c = Bs[h]["cands"][idx[h]]
+            for val in (1, 0):
+                child = sides[h].copy()
+                child[q, k0:k1] = val
+                child = self.subs[h]._propagate(child, c[4], c[5], Bs[h]["view"]["order"])
+                if child is not None:
+                    ch = sides[:h] + (child,) + sides[h + 1:]
+                    heapq.heappush(heap, (top[0], next(tie), "node", idx, ch, None))
+
+        bound = min([unresolved, inc_cost] + [e[0] for e in heap] + leaves)
+        detail = (f"contingency bnb: {H} branches, {[len(r) for r in root]} lane sequences, "
+                  f"{n_tuples} tuples, {nodes} QPs, {n_branch} side branchings"
+                  + (f", {n_unverified} node QPs failed/unverified" if n_unverified else ""))
+        if timed_out:
+            st_ = "time_limit_incumbent" if inc_x is not None else "time_limit_no_incumbent"
+            return inc_x, inc_cost, st_, nodes, bound, detail + "; time limit"
+        if inc_x is None:
+            if n_unverified:
+                return None, np.inf, "error", nodes, -np.inf, detail
+            return None, np.inf, "infeasible", nodes, np.inf, detail
+        gap = max(0.0, (inc_cost - bound) / max(1.0, abs(inc_cost)))
+        if gap > MAX_UNRESOLVED_GAP:
+            return (None, np.inf, "error", nodes, bound,
+                    detail + f"; unresolved gap {gap:.2g} (best feasible cost {inc_cost:.9g})")
+        if gap > REL_GAP:
+            detail += f"; WARNING: unresolved gap {gap:.2g}"
+        return inc_x, inc_cost, "optimal", nodes, bound, detail
+
+
+class BoundContingencyBnb:
+    """A StructuredContingencyBnb with the update it solves (the seam's ``structured``)."""
+
+    def __init__(self, solver: StructuredContingencyBnb, update):
+        self.solver, self.update = solver, update
+        self.prog = solver.cm.prog
+
+    def __call__(self, data_full, time_limit_s=None, x0=None):
+        return self.solver.solve_update(self.update, data_full, time_limit_s, x0)
