@@ -172,38 +172,21 @@ class StructuredContingencyBnb:
         Lb0, Ub0 = qc.L[H * m_b + self.n_eq:].copy(), qc.U[H * m_b + self.n_eq:].copy()
         eq0 = np.zeros(self.n_eq)
 
-        # 1. Per-branch root bounds per lane sequence (memoised on r and the forced sides).
-        root = []
-        for h, B in enumerate(Bs):
-            memo, out = {}, []
-            for i, c in enumerate(B["cands"]):
-                key = (c[6], c[7].tobytes())
-                if key not in memo:
-                    nodes += 1
-                    sq[h].L, sq[h].U = (np.concatenate([a, b]) for a, b in zip(
-                        self._rows(h, B, c[6], c[7]),
-                        (sq[h].L[m_b:], sq[h].U[m_b:])))
-                    kind, _, _, lb = sq[h].solve(empty, empty)
-                    if kind in ("unbounded", "error"):
-                        n_unverified += 1
-                        lb = -np.inf
-                    memo[key] = np.inf if kind == "infeasible" else lb
-                if np.isfinite(memo[key]) or memo[key] == -np.inf:
-                    out.append((p[h] * (memo[key] + B["consts"][i]), i))
-            out.sort()
-            root.append(out)
+        # 1. Per branch: a stream of its leaves in nondecreasing bound (its own search with the
+        # first input free, continued past its optimum only as far as the walk asks).
+        streams = [_BranchStream(self, h, B, p[h], sq[h]) for h, B in enumerate(Bs)]
 
         def first(h, i):
             return tuple(Bs[h]["cands"][i][0][:S])
 
-        # 2. Lazy best-first walk over tuples of per-branch sequences.
+        # 2. Lazy best-first walk over tuples of per-branch leaves.
         tie = itertools.count()
         heap = []   # (bound, tie, "gen", pos) | (bound, tie, "node", idx, sides, z)
         seen = set()
-        if all(root):
+        if all(s_.get(0) is not None for s_ in streams):
             start = (0,) * H
             seen.add(start)
-            heapq.heappush(heap, (sum(root[h][0][0] for h in range(H)), next(tie), "gen",
+            heapq.heappush(heap, (sum(s_.get(0)[0] for s_ in streams), next(tie), "gen",
                                   start))
         qp_memo: dict = {}
 
@@ -242,18 +225,21 @@ class StructuredContingencyBnb:
             if top[2] == "gen":
                 pos = top[3]
                 for h in range(H):   # successors in the walk
-                    if pos[h] + 1 < len(root[h]):
-                        nxt = pos[:h] + (pos[h] + 1,) + pos[h + 1:]
-                        if nxt not in seen:
-                            seen.add(nxt)
-                            heapq.heappush(heap, (sum(root[j][nxt[j]][0] for j in range(H)),
-                                                  next(tie), "gen", nxt))
-                idx = tuple(root[h][pos[h]][1] for h in range(H))
+                    nxt = pos[:h] + (pos[h] + 1,) + pos[h + 1:]
+                    if nxt not in seen and streams[h].get(pos[h] + 1) is not None:
+                        seen.add(nxt)
+                        heapq.heappush(heap, (sum(streams[j].get(nxt[j])[0] for j in range(H)),
+                                              next(tie), "gen", nxt))
+                leaf = [streams[h].get(pos[h]) for h in range(H)]
+                idx = tuple(lf[1] for lf in leaf)
                 f0 = first(0, idx[0])
                 if any(first(h, idx[h]) != f0 for h in range(1, H)):
                     continue   # the branches' first lane commands differ
                 n_tuples += 1
-                sides = tuple(Bs[h]["cands"][idx[h]][7] for h in range(H))
+                sides = tuple(lf[2] for lf in leaf)
+                key = (idx, b"".join(x_.tobytes() for x_ in sides))
+                if key in qp_memo:
+                    continue   # the same region reached through another tuple
                 heapq.heappush(heap, (top[0], next(tie), "node", idx, sides, None))
                 continue
             _, _, _, idx, sides, z = top
@@ -303,14 +289,18 @@ class StructuredContingencyBnb:
                     xs.append(self.subs[h]._assemble(Bs[h]["st"], z[h * nz:(h + 1) * nz],
                                                      ul, mu, rho, betas[h]))
                 x = cm.compose(xs)
-                if feasible(x):
-                    cost = objective(x)
+                # The node QP's objective at z is the program's cost at x (the lane costs are
+                # the sequences'); the program's own cost is evaluated once, for the point
+                # returned.
+                cost = qc._obj(z) + sum(p[h] * Bs[h]["consts"][idx[h]] for h in range(H))
+                if cost < inc_cost and feasible(x):
                     leaves.append(top[0])
-                    if cost < inc_cost:
-                        inc_cost, inc_x = cost, x
-                else:
+                    inc_cost, inc_x = cost, x
+                elif cost < inc_cost:
                     n_unverified += 1
                     unresolved = min(unresolved, top[0])
+                else:
+                    leaves.append(top[0])
                 continue
             n_branch += 1
             h, q, k0, k1 = pick
@@ -323,13 +313,19 @@ class StructuredContingencyBnb:
                     ch = sides[:h] + (child,) + sides[h + 1:]
                     heapq.heappush(heap, (top[0], next(tie), "node", idx, ch, None))
 
+        unresolved = min([unresolved] + [s_.unresolved for s_ in streams])
+        n_unverified += sum(s_.n_unverified for s_ in streams)
+        nodes += sum(s_.nodes for s_ in streams)
         bound = min([unresolved, inc_cost] + [e[0] for e in heap] + leaves)
-        detail = (f"contingency bnb: {H} branches, {[len(r) for r in root]} lane sequences, "
+        detail = (f"contingency bnb: {H} branches, {[len(B['cands']) for B in Bs]} lane "
+                  f"sequences, {[len(s_.leaves) for s_ in streams]} branch leaves, "
                   f"{n_tuples} tuples, {nodes} QPs, {n_branch} side branchings"
                   + (f", {n_unverified} node QPs failed/unverified" if n_unverified else ""))
         if timed_out:
             st_ = "time_limit_incumbent" if inc_x is not None else "time_limit_no_incumbent"
             return inc_x, inc_cost, st_, nodes, bound, detail + "; time limit"
+        if inc_x is not None:
+            inc_cost = objective(inc_x)
         if inc_x is None:
             if n_unverified:
                 return None, np.inf, "error", nodes, -np.inf, detail
@@ -341,6 +337,86 @@ class StructuredContingencyBnb:
         if gap > REL_GAP:
             detail += f"; WARNING: unresolved gap {gap:.2g}"
         return inc_x, inc_cost, "optimal", nodes, bound, detail
+
+
+class _BranchStream:
+    """Branch h's leaves in nondecreasing bound, generated on demand by its own best-first
+    search (merge_bnb's, the first input free, weighted by p_h): ``get(j)`` is the j-th leaf
+    (p_h times its bound incl. the lane cost, candidate index, fixed sides), None when the
+    branch has no more.  A node QP that fails makes ``unresolved`` -inf (no bound is claimed
+    for what it held)."""
+
+    def __init__(self, solver, h, B, p_h, qp):
+        self.solver, self.h, self.B, self.p, self.qp = solver, h, B, float(p_h), qp
+        self.leaves, self.heap, self.tie = [], [], itertools.count()
+        self.nodes = self.n_unverified = 0
+        self.unresolved = np.inf
+        self.memo = {}
+        self.m_b = solver.m_rows
+        cands = B["cands"]
+        if cands:   # root: the collision-free QP of the smallest r bounds every sequence
+            r0 = min(c[6] for c in cands)
+            kind, _, lb0 = self._qp(r0, np.full((solver.subs[h].K1, solver.N), -1, dtype=int))
+            if kind != "infeasible":
+                for i, c in enumerate(cands):
+                    heapq.heappush(self.heap, (self.p * (lb0 + B["consts"][i]), next(self.tie),
+                                               i, c[7], None))
+
+    def _qp(self, r, side):
+        key = (r, side.tobytes())
+        if key not in self.memo:
+            self.nodes += 1
+            L, U = self.solver._rows(self.h, self.B, r, side)
+            q = self.qp
+            q.L = np.concatenate([L, q.L[self.m_b:]])
+            q.U = np.concatenate([U, q.U[self.m_b:]])
+            kind, z, _, lb = q.solve(np.zeros(0), np.zeros(0))
+            if kind in ("unbounded", "error"):
+                self.n_unverified += 1
+                self.unresolved = -np.inf
+                kind = "infeasible"   # dropped here; the bound is not claimed (unresolved)
+            self.memo[key] = (kind, z, lb)
+        return self.memo[key]
+
+    def get(self, j):
+        while len(self.leaves) <= j and self.heap:
+            self._step()
+        return self.leaves[j] if j < len(self.leaves) else None
+
+    def _step(self):
+        solver, B, N = self.solver, self.B, self.solver.N
+        sub = solver.subs[self.h]
+        lb_i, _, i, side, z = heapq.heappop(self.heap)
+        c = B["cands"][i]
+        if z is None:
+            kind, z, lb = self._qp(c[6], side)
+            if kind == "infeasible":
+                return
+            heapq.heappush(self.heap, (max(lb_i, self.p * (lb + B["consts"][i])),
+                                       next(self.tie), i, side, z))
+            return
+        worst, pick = 0.0, None
+        if sub.K1:
+            g = (sub.C_coll @ z - B["e_coll"]).reshape(sub.K1, 2, N)
+        tol = 0.5 * FEAS_TOL
+        for q in range(sub.K1):
+            for k0, k1 in c[4][q]:
+                if side[q, k0] >= 0:
+                    continue
+                va = max(0.0, -float(g[q, 0, k0:k1].min()))
+                vb = max(0.0, -float(g[q, 1, k0:k1].min()))
+                if va > tol and vb > tol and (pick is None or min(va, vb) > worst):
+                    worst, pick = min(va, vb), (q, k0, k1)
+        if pick is None:
+            self.leaves.append((lb_i, i, side))
+            return
+        q, k0, k1 = pick
+        for val in (1, 0):
+            child = side.copy()
+            child[q, k0:k1] = val
+            child = sub._propagate(child, c[4], c[5], B["view"]["order"])
+            if child is not None:
+                heapq.heappush(self.heap, (lb_i, next(self.tie), i, child, None))
 
 
 class BoundContingencyBnb:
