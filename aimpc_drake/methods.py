@@ -11,6 +11,10 @@ method          NV model in the ego's MIQP            NV weights (``alpha`` port
 ``oracle-tracking`` ``joint``                         each NV's true weights at each step
                                                       (its driver's ``nv_nature``; changes
                                                       with a switch)
+``contingency`` three branches on the nearest target-   imputed online (the rational
+                lane NV: rational (``joint``),        branch), as ``aimpc``
+                indifferent, contesting
+                (:mod:`~aimpc_drake.formulations.contingency`)
 ``cv``          constant-velocity extrapolation       -
 ``ca``          constant-acceleration extrapolation   -
 =============== ===================================== ===============================
@@ -28,7 +32,9 @@ import numpy as np
 
 from .params import Scenario
 
-METHODS = ("aimpc", "nonadaptive", "oracle", "cv", "ca")  # and "fixed:QS,QV,QA"
+METHODS = ("aimpc", "nonadaptive", "oracle", "cv", "ca", "contingency")  # and "fixed:QS,QV,QA"
+#: The contingency MIQP (one branch per NV hypothesis) with aiMPC's imputed weights.
+CONTINGENCY = "contingency"
 FIXED_PREFIX = "fixed:"
 #: The joint MIQP given each NV's current true weights (an upper bound for a switching NV; the
 #: controller reads them one period late, as it reads the estimator).  Not in ``METHODS``: it
@@ -42,7 +48,8 @@ def parse_method(method: str) -> tuple[str, np.ndarray | None]:
     """``method`` -> (kind, the fixed NV weights its name gives, or None).
 
     Kinds: ``"aimpc"`` (weights on the controller's ``alpha`` port: the estimator's, or the
-    NVs' true current ones for ``oracle-tracking``, None), ``"joint"`` (the joint MIQP with
+    NVs' true current ones for ``oracle-tracking``, None; ``contingency`` too: its rational
+    branch is aiMPC's joint prediction), ``"joint"`` (the joint MIQP with
     fixed weights: ``nonadaptive`` = (1/3, 1/3, 1/3), ``fixed:QS,QV,QA`` = those, >= 0,
     normalised to sum 1, ``oracle`` = None here: each NV's true weights, from the scenario,
     :func:`fixed_weights`), ``"cv"`` / ``"ca"`` (None).  ``ValueError`` with one line for
@@ -53,7 +60,7 @@ def parse_method(method: str) -> tuple[str, np.ndarray | None]:
         raise ValueError(f"method {method!r}: {allowed}")
     if method in ("aimpc", "cv", "ca"):
         return method, None
-    if method == ORACLE_TRACKING:   # weights on the controller's alpha port, as aimpc
+    if method in (ORACLE_TRACKING, CONTINGENCY):   # weights on the alpha port, as aimpc
         return "aimpc", None
     if method == "nonadaptive":
         return "joint", np.full(3, 1.0 / 3.0)

@@ -183,6 +183,7 @@ class ContingencyMiqp:
         self.nv_lanes, self.nv_leaders, self.nv_v_refs = base.nv_lanes, base.nv_leaders, \
             base.nv_v_refs
         self.shared_steps = S = cp.shared_steps
+        self.lead = 0   # the branch whose plan `unpack` shows: the likeliest at the last update
         N, K = self.N, self.K
         prog = self.prog = MathematicalProgram()
         self.offsets = []
@@ -235,6 +236,7 @@ class ContingencyMiqp:
         tgt = target_nv(np.asarray(x_ego, float), X, self.in_lane) if np.all(
             np.isfinite(X)) else -1
         nv_u, nv_traj = np.full((H, N), np.nan), np.full((H, N + 1, 3), np.nan)
+        self.lead = int(np.argmax(p))
         ups = []
         for h, (kind, fixed, b) in enumerate(zip(HYPOTHESES, FIXED, self.branches)):
             fixed = fixed and tgt >= 0
@@ -266,7 +268,6 @@ class ContingencyMiqp:
                                                        p[h] * ev.c(), is_convex=True)
                 else:
                     dst.evaluator().UpdateCoefficients(p[h] * ev.a(), p[h] * ev.b())
-        del base
         return ContingencyUpdate(tuple(ups), p.copy(), tgt, nv_u, nv_traj, self.shared_steps)
 
     # ------------------------------------------------------------------ results
@@ -287,9 +288,11 @@ class ContingencyMiqp:
         p = np.asarray(self.params.prior if belief is None else belief, float)
         return ContingencyPlan(plans, p.copy(), int(target), x.copy())
 
-    def unpack(self, x: np.ndarray, t0: float, lead: int = 0) -> Plan:
-        """Branch ``lead``'s :class:`Plan` with the composite vector as its ``x`` (the warm
-        start of :meth:`shifted_guess`); the first ego input is every branch's."""
+    def unpack(self, x: np.ndarray, t0: float, lead: int | None = None) -> Plan:
+        """Branch ``lead``'s :class:`Plan` (default: the likeliest branch of the last update)
+        with the composite vector as its ``x`` (the warm start of :meth:`shifted_guess`); the
+        first ego input is every branch's."""
+        lead = self.lead if lead is None else lead
         plan = self.branches[lead].unpack(self.branch_x(x, lead), t0)
         return dataclasses.replace(plan, x=np.asarray(x, float).copy())
 

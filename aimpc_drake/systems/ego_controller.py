@@ -39,13 +39,17 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..faults import OBS_KINDS, SOLVER_KINDS, FaultInjector
+from ..formulations.contingency import ContingencyMiqp
 from ..formulations.joint_miqp import JointMiqp, MiqpUpdate, Plan
-from ..methods import fixed_weights, method_weights, nv_prediction, parse_method
-from ..params import EgoMpcParams, FaultParams, RoadParams, Scenario, VehicleParams
+from ..methods import CONTINGENCY, fixed_weights, method_weights, nv_prediction, parse_method
+from ..params import (ContingencyParams, EgoMpcParams, FaultParams, RoadParams, Scenario,
+                      VehicleParams)
+from ..policy import contingency as contingency_rules
 from ..policy import fallback, traffic
 from ..policy.references import first_reference
 from ..solvers import BACKENDS, solve
 from ..solvers.faulty import faulty_solve
+from ..solvers.contingency_bnb import StructuredContingencyBnb
 from ..solvers.merge_bnb import StructuredMergeBnb
 from ._naming import default_name
 
@@ -84,6 +88,10 @@ class StepRecord:
             ``miqp_update.inputs()`` re-solves the same instance elsewhere.
         nv_plan: the NV states [s, v, a] the applied plan predicts at t, t + dt, ..., t + N dt,
             per NV: (K, N+1, 3) as nested tuples; () when no plan was applied.
+        belief: method ``contingency``: the step's p(h) over the hypotheses
+            (``formulations.contingency.HYPOTHESES``); () otherwise.
+        branch_plans: method ``contingency``: each branch's ego states (H, N+1, 5) as nested
+            tuples; () otherwise or when no plan was applied.
     """
 
     t: float
@@ -98,6 +106,8 @@ class StepRecord:
     faults: tuple[str, ...] = ()
     miqp_update: MiqpUpdate | None = None
     nv_plan: tuple = ()
+    belief: tuple = ()
+    branch_plans: tuple = ()
 
     def __deepcopy__(self, memo):
         # Frozen, and every field is immutable (MiqpUpdate's arrays are read-only): Drake copies
@@ -121,6 +131,11 @@ class ControllerState:
     ego_s_ref0: float | None = None
     nv_s_ref0: tuple | None = None  # per NV, None until its first valid observation
     predicted_run: int = 0  # consecutive steps on a predicted NV state
+    # Method contingency: the target NV and each hypothesis's prediction of its acceleration
+    # at this step (made at the previous one), and the window of one-step residuals (W, H).
+    hyp_target: int = -1
+    hyp_pred: tuple = ()
+    residuals: tuple = ()
 
     def __post_init__(self) -> None:
         if self.plan is not None:   # shared between copies (below): its arrays read-only
@@ -170,7 +185,8 @@ class AimpcController(LeafSystem):
                  backend: str = "auto",
                  time_limit_s: float | None = None, warm_start: bool = True,
                  solver_faults: FaultParams | None = None, nv_lanes=None, nv_leaders=None,
-                 nv_follow_gap_m: float | None = None, name: str | None = None):
+                 nv_follow_gap_m: float | None = None,
+                 contingency: ContingencyParams | None = None, name: str | None = None):
         super().__init__()
         self.set_name(name or default_name("ego_controller"))
         self.vehicle, self.road, self.ego_mpc = vehicle, road, ego_mpc
@@ -189,12 +205,23 @@ class AimpcController(LeafSystem):
         self.time_limit_s = (float(time_limit_s) if time_limit_s is not None
                              else float(ego_mpc.solve_time_limit_s))
         self.warm_start = warm_start
-        self.miqp = JointMiqp(vehicle, road, ego_mpc, tuple(self.nv_v_refs), self.mode,
-                              nv_lanes=nv_lanes, nv_leaders=nv_leaders,
-                              nv_follow_gap_m=nv_follow_gap_m)
+        # Method contingency: one branch per NV hypothesis (formulations.contingency); the
+        # ladder's safe stop and the admissibility test use its first branch's program.
+        self.contingency = (contingency or ContingencyParams()) if method == CONTINGENCY \
+            else None
+        if self.contingency is not None:
+            self.miqp = ContingencyMiqp(vehicle, road, ego_mpc, tuple(self.nv_v_refs),
+                                        params=self.contingency, nv_lanes=nv_lanes,
+                                        nv_leaders=nv_leaders, nv_follow_gap_m=nv_follow_gap_m)
+            self._base = self.miqp.base
+            self._merge_bnb = StructuredContingencyBnb(self.miqp)
+        else:
+            self.miqp = self._base = JointMiqp(
+                vehicle, road, ego_mpc, tuple(self.nv_v_refs), self.mode, nv_lanes=nv_lanes,
+                nv_leaders=nv_leaders, nv_follow_gap_m=nv_follow_gap_m)
+            self._merge_bnb = StructuredMergeBnb(self.miqp)  # handed to the seam per solve
         self.nv_lanes, self.nv_leaders = tuple(self.miqp.nv_lanes), tuple(self.miqp.nv_leaders)
         self._priority = self.miqp.branch_priority()
-        self._merge_bnb = StructuredMergeBnb(self.miqp)  # handed to the seam per solve
         N = self.N = ego_mpc.N
         dt = ego_mpc.dt_s
 
@@ -265,7 +292,7 @@ class AimpcController(LeafSystem):
     def _safe_command(self, x_ego: np.ndarray, x_nv: np.ndarray | None = None
                       ) -> tuple[float, float]:
         """The safe stop (``policy.fallback.safe_command``) against NV state ``x_nv``."""
-        return fallback.safe_command(self.miqp, x_ego, x_nv)
+        return fallback.safe_command(self._base, x_ego, x_nv)
 
     def _obs_flags(self, context) -> np.ndarray:
         """Observation-fault flags on the ``obs_faults`` port at this step, (K, kinds) bool
@@ -275,7 +302,7 @@ class AimpcController(LeafSystem):
         return np.asarray(self._obs_faults_in.Eval(context), float).reshape(self.K, -1) > 0.5
 
     def _soft_gap_plan(self, t, x_ego, x_nv, ul_applied, alpha, ego_s_ref0, nv_s_ref0, guess,
-                       notes) -> Plan | None:
+                       notes, extra) -> Plan | None:
         """Rung 2 of the ladder, after a *proven infeasible* MIQP: the same MIQP solved with the
         candidate spacings of ``policy.fallback.soft_gap_spacings`` in order; the first that is
         feasible is used; None if none is, or if the structured search cannot prove one."""
@@ -283,7 +310,8 @@ class AimpcController(LeafSystem):
         for theta, spacing in fallback.soft_gap_spacings(m):
             try:
                 upd = m.update(t, x_ego, ul_applied=ul_applied, ego_s_ref0=ego_s_ref0,
-                               spacing_m=spacing, **self._nv_args(x_nv, alpha, nv_s_ref0))
+                               spacing_m=spacing, **self._nv_args(x_nv, alpha, nv_s_ref0),
+                               **extra)
             except ValueError as exc:
                 notes.append(f"soft gap: {exc}")
                 return None
@@ -301,6 +329,24 @@ class AimpcController(LeafSystem):
                 return m.unpack(res.get_x_val(), t)
             notes.append(f"soft gap {theta}: {getattr(res, 'status', 'no result')}")
         return None
+
+    def _residuals(self, s: ControllerState, x_nv: np.ndarray, stand_in: bool) -> tuple:
+        """The contingency belief's window after this step's observation: the previous
+        window (emptied when the target NV changed) with the residuals a_observed -
+        a_predicted per hypothesis appended, at most ``window`` rows; unchanged without a
+        valid observation of the target or a prediction of it."""
+        W = self.contingency.window
+        rows = tuple(s.residuals)
+        tgt = s.hyp_target
+        if tgt < 0 or not s.hyp_pred:
+            return rows
+        obs = x_nv[tgt]
+        if stand_in or not np.all(np.isfinite(obs)):
+            return rows
+        r = float(obs[2]) - np.asarray(s.hyp_pred, float)
+        if not np.all(np.isfinite(r)):
+            return rows
+        return (rows + (tuple(map(float, r)),))[-W:]
 
     # ------------------------------------------------------------------ update
     def _update(self, context, state) -> None:
@@ -343,11 +389,19 @@ class AimpcController(LeafSystem):
             # An NV whose state is the plan's stand-in and had no valid observation yet.
             nv_s_ref0 = [first_reference(r, x_nv[i], t, self.nv_v_refs[i]) if r is None else r
                          for i, r in enumerate(nv_s_ref0)]
+        # Method contingency: the belief from the window of one-step residuals of the target
+        # NV's acceleration (policy.contingency); a stand-in NV state is no observation.
+        extra, residuals, belief = {}, s.residuals, None
+        if self.contingency is not None:
+            residuals = self._residuals(s, x_nv, predicted or held.any())
+            belief = contingency_rules.belief_from_residuals(
+                np.array(residuals).reshape(-1, 3), self.contingency)
+            extra = {"belief": belief}
         if finite:
             try:
                 update = self.miqp.update(t, x_ego, ul_applied=ul_applied,
                                           ego_s_ref0=ego_s_ref0,
-                                          **self._nv_args(x_nv, alpha, nv_s_ref0))
+                                          **self._nv_args(x_nv, alpha, nv_s_ref0), **extra)
             except ValueError as exc:
                 finite = False
                 notes.append(str(exc))
@@ -383,13 +437,18 @@ class AimpcController(LeafSystem):
                         status = ("optimal" if res.status == "optimal"
                                   else "time_limit_incumbent")
         if plan is None:
-            plan = fallback.shifted_plan(self.miqp, s.plan, x_ego, x_nv) if finite else None
+            if not finite:
+                plan = None
+            elif self.contingency is not None:
+                plan = contingency_rules.shifted_plan(self.miqp, s.plan, update, x_ego, x_nv)
+            else:
+                plan = fallback.shifted_plan(self.miqp, s.plan, x_ego, x_nv)
             if plan is not None:
                 status = "fallback_shifted"
             elif (finite and solver_status == "infeasible"
                   and self.ego_mpc.soft_gap_fallback):
                 plan = self._soft_gap_plan(t, x_ego, x_nv, ul_applied, alpha, ego_s_ref0,
-                                           nv_s_ref0, guess, notes)
+                                           nv_s_ref0, guess, notes, extra)
                 status = "fallback_soft_gap" if plan is not None else "fallback_safe_stop"
             else:
                 status = "fallback_safe_stop" if finite else "bad_input"
@@ -399,12 +458,20 @@ class AimpcController(LeafSystem):
             command = (float(plan.ego_inputs[0, 0]), float(plan.ego_inputs[0, 1]))
         else:
             # The one-NV safe stop, kept behind the target-lane car ahead (K NVs).
-            command = traffic.safe_command(self.miqp, x_ego, x_nv, self.nv_lanes,
+            command = traffic.safe_command(self._base, x_ego, x_nv, self.nv_lanes,
                                            self.road.nv_lane)
         if res is not None and res.detail:
             notes.append(res.detail)
         detail = "; ".join(notes)
         usable = res is not None and solver_status == res.status and res.is_success()
+        hyp_target, hyp_pred, branch_plans = -1, (), ()
+        if self.contingency is not None and update is not None:
+            bplans = None
+            if plan is not None:
+                bplans = self.miqp.unpack_all(plan.x, t).plans
+                branch_plans = tuple(_nested(np.asarray(b.ego_states, float)) for b in bplans)
+            hyp_target = update.target
+            hyp_pred = tuple(map(float, contingency_rules.one_step_predictions(update, bplans)))
         record = StepRecord(
             t=t, status=status,
             backend=res.backend if res is not None else "none",
@@ -413,11 +480,14 @@ class AimpcController(LeafSystem):
             nodes=int(res.nodes) if res is not None else 0,
             cost=float(res.get_optimal_cost()) if usable else math.nan,
             command=command, detail=detail, faults=faults, miqp_update=update,
-            nv_plan=(_nested(np.asarray(plan.nv_states, float)) if plan is not None else ()))
+            nv_plan=(_nested(np.asarray(plan.nv_states, float)) if plan is not None else ()),
+            belief=() if belief is None else tuple(map(float, belief)),
+            branch_plans=branch_plans)
         new = ControllerState(command=command, plan=plan if plan is not None else None,
                               record=record, ego_s_ref0=ego_s_ref0,
                               nv_s_ref0=tuple(nv_s_ref0),
-                              predicted_run=s.predicted_run + 1 if predicted else 0)
+                              predicted_run=s.predicted_run + 1 if predicted else 0,
+                              hyp_target=hyp_target, hyp_pred=hyp_pred, residuals=residuals)
         state.get_mutable_abstract_state(self._state_index).set_value(new)
 
     # ------------------------------------------------------------------ outputs
