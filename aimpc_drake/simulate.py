@@ -173,7 +173,8 @@ class RunResult:
                  "nv_v": [float(x) for x in self.nv[:, i, 1]],
                  "nv_a": [float(x) for x in self.nv[:, i, 2]],
                  "u_a": float(self.steps[j].command[0]), "u_l": float(self.steps[j].command[1]),
-                 "status": self.steps[j].status}
+                 "status": self.steps[j].status,
+                 **({"belief": list(self.steps[j].belief)} if self.steps[j].belief else {})}
                 for j, i in enumerate(idx)]
         return {
             "schema": JSON_SCHEMA,

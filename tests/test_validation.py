@@ -263,7 +263,7 @@ BAD_ARGV = [
     (["--duration", "1e7"], "sim.duration_s"),
     (["--obs-noise-sigma", "1e300,1e300,1e300"], "faults.obs_noise_sigma"),
     (["--time-limit", "-5"], "--time-limit"),
-    (["--method", "magic"], "allowed aimpc, nonadaptive, oracle, cv, ca or fixed:"),
+    (["--method", "magic"], "allowed aimpc, nonadaptive, oracle, cv, ca, contingency or fixed:"),
     (["--backend", "cplex"], "invalid choice"),
     (["--scenario", "Z"], "neither a built-in"),
     (["--fault", "meteor:0.5"], "KIND:RATE[:SEED]"),

@@ -62,7 +62,7 @@ def test_run_json_fields(capsys, tmp_path):
     (["run", "--nv-weights", "1,0"], "three numbers"),
     (["run", "--ego-speed", "-3"], "ego_v0_m_s"),
     (["run", "--duration", "0"], "duration_s"),
-    (["run", "--method", "magic"], "allowed aimpc, nonadaptive, oracle, cv, ca or fixed:"),
+    (["run", "--method", "magic"], "allowed aimpc, nonadaptive, oracle, cv, ca, contingency or fixed:"),
 ])
 def test_bad_input_exits_2_with_one_clear_line(argv, needle, capsys):
     with pytest.raises(SystemExit) as e:
