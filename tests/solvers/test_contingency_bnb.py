@@ -263,3 +263,24 @@ def test_two_shared_steps_are_exact():
             for plan in cp.plans:
                 np.testing.assert_allclose(plan.ego_inputs[:2], cp.plans[0].ego_inputs[:2],
                                            atol=1e-7)
+
+
+@pytest.mark.skipif("gurobipy" not in available_backends(), reason="gurobipy not usable")
+def test_closed_loop_instances_match_gurobipy():
+    """The steps of a contingency closed loop (N = 6), each re-solved by gurobipy from the
+    step record's inputs: the same status and cost."""
+    from aimpc_drake.simulate import run_closed_loop
+    sc = SC.replace(ego_mpc={"N": 6}, sim={"duration_s": 2.4})
+    r = run_closed_loop(sc, "contingency", backend="bnb", hindrance=False)
+    cm = ContingencyMiqp.from_scenario(sc)
+    compared = 0
+    for s in r.steps:
+        if s.miqp_update is None:
+            continue
+        cm.update(**s.miqp_update.inputs())
+        ref = solve(cm.prog, backend="gurobipy")
+        assert ref.status == s.solver_status, (s.t, ref.detail, s.detail)
+        if ref.is_success():
+            compared += 1
+            assert s.cost == pytest.approx(ref.get_optimal_cost(), rel=1e-5, abs=1e-5)
+    assert compared >= 5
