@@ -37,6 +37,12 @@ own constraint bindings (one object: updating a branch updates the composite) an
 * **cost**: sum_h p(h) J_h, J_h the branch's joint cost (ego, NVs, lane-command change), with
   the belief p given at each update (p(h) > 0: every branch is weighted).
 
+**The cut-in made.**  The hypotheses are three answers of the NV to a cut-in.  Once the ego's
+body is in the target lane (l > l_in, where the program's collision rows apply), the NV has
+either let the ego in or not, and (as the ``aggressive`` driver, which then follows the ego by
+IDM) it is predicted by the joint model in every branch: no hypothesis drives into a car
+already in its lane, which would make every plan infeasible.
+
 **Branch cap** (K NVs): only the target-lane NV nearest the ego along the road (the one whose
 gap the ego's slot decision is about, :func:`target_nv`) gets the three hypotheses; every other
 NV has the joint (rational) prediction in every branch.  So there are always H = 3 branches,
@@ -235,6 +241,8 @@ class ContingencyMiqp:
         A = np.full((K, 3), 1 / 3) if alpha is None else np.array(alpha, float).reshape(K, 3)
         tgt = target_nv(np.asarray(x_ego, float), X, self.in_lane) if np.all(
             np.isfinite(X)) else -1
+        if float(np.asarray(x_ego, float)[3]) > base.l_in:
+            tgt = -1   # the cut-in is made: every branch is the joint prediction
         nv_u, nv_traj = np.full((H, N), np.nan), np.full((H, N + 1, 3), np.nan)
         self.lead = int(np.argmax(p))
         ups = []

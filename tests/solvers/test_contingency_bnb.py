@@ -184,7 +184,7 @@ def test_branches_share_the_first_input_and_follow_their_hypotheses():
         first = cp.plans[0].ego_inputs[0]
         for h, plan in enumerate(cp.plans):
             np.testing.assert_allclose(plan.ego_inputs[0], first, atol=1e-7)
-            if FIXED[h]:
+            if FIXED[h] and cu.target >= 0:
                 np.testing.assert_allclose(plan.nv_states[cu.target], cu.nv_traj[h],
                                            atol=1e-6)
         # The cost is the belief-weighted sum of the branches' own program costs.
@@ -243,6 +243,16 @@ def test_target_is_the_nearest_target_lane_nv_and_inputs_are_checked():
     assert HYPOTHESES == ("rational", "indifferent", "contesting")
     with pytest.raises(ValueError, match="shared_steps"):
         _cm(4, params=ContingencyParams(shared_steps=5))
+
+
+def test_after_the_cut_in_every_branch_is_the_joint_prediction():
+    cm = _cm(4)
+    st = _state(np.random.default_rng(3), cm)
+    st["x_ego"][3] = 0.2
+    assert cm.update(**st).target == 0
+    st["x_ego"][3] = cm.base.l_in + 0.01
+    cu = cm.update(**st)
+    assert cu.target == -1 and np.all(np.isnan(cu.nv_u))
 
 
 def test_two_shared_steps_are_exact():
