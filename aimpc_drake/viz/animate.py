@@ -20,6 +20,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Rectangle
 
+from ..formulations.contingency import HYPOTHESES  # noqa: E402
 from .plotting import nv_footprint, nv_tracks  # noqa: E402
 
 FORMATS = (".gif", ".mp4")
@@ -132,6 +133,13 @@ class _Scene:
                          for _, c, _, _, _ in tracks]
         self.plan_ego, = ax.plot([], [], "o--", color=EGO_COLOR, ms=2.5, lw=1.2, zorder=3,
                                  label="ego plan at the latest step")
+        # Method contingency: each branch's ego plan (the first input is shared), and p(h).
+        self.plan_branches = []
+        if any(st.branch_plans for st in run.steps):
+            for name, ls in zip(HYPOTHESES, (":", "-.", (0, (1, 2)))):
+                self.plan_branches.append(ax.plot([], [], linestyle=ls, color=EGO_COLOR, lw=1.0,
+                                                  alpha=0.8, zorder=3,
+                                                  label=f"{name} branch")[0])
         # Each predicted NV: its footprint at each predicted step (outlines in the NV's colour,
         # NV k's nested inside NV k-1's where they meet: plotting.nv_footprint).
         self.plan_nv = []
@@ -150,7 +158,7 @@ class _Scene:
                                va="center", zorder=5, fontweight="bold")
                        for name, _, _, _, _ in tracks]
         # One legend entry per NV for its predicted outlines, in its colour.
-        handles = [ax.lines[0], self.plan_ego]
+        handles = [ax.lines[0], self.plan_ego] + self.plan_branches
         labels = [h.get_label() for h in handles]
         for name, c, _, _, _ in tracks:
             handles.append(Rectangle((0, 0), 1, 1, fill=False, ec=c, lw=0.9))
@@ -201,7 +209,18 @@ class _Scene:
         lo = min(se, sn) - VIEW_BEHIND_M
         self.ax.set_xlim(lo, lo + self.view_m)
         self.txt_time.set_text(f"t = {t:5.2f} s   {_status_text(run, k)}")
-        self.txt_alpha.set_text(_alpha_text(run, k))
+        rec = None
+        if self.plan_branches and 0 <= k < len(run.plan_t):
+            rec = min(run.steps, key=lambda st: abs(st.t - run.plan_t[k]))
+        for h, line in enumerate(self.plan_branches):
+            if rec is not None and rec.branch_plans:
+                b = np.asarray(rec.branch_plans[h], float)
+                line.set_data(b[:, 0], b[:, 3] * W)
+            else:
+                line.set_data([], [])
+        belief = ("" if rec is None or not rec.belief else "   p(" + ", ".join(
+            f"{n[:3]} {p_:.2f}" for n, p_ in zip(HYPOTHESES, rec.belief)) + ")")
+        self.txt_alpha.set_text(_alpha_text(run, k) + belief)
         self.fig.canvas.draw()
         return np.asarray(self.fig.canvas.buffer_rgba())[..., :3].copy()
 
