@@ -144,7 +144,7 @@ class StructuredContingencyBnb:
         t_start = time.perf_counter()
         deadline = None if time_limit_s is None else t_start + float(time_limit_s)
         H, N, nz, S, cm = self.H, self.N, self.nz, self.S, self.cm
-        feasible, objective = self._checker(data_full)
+        feasible, _ = self._checker(data_full)
         p = np.asarray(cu.belief, float)
         Bs = []
         for h in range(H):
@@ -159,7 +159,14 @@ class StructuredContingencyBnb:
         # Per-branch QPs (decoupled bounds) and the coupled QP.
         sq = [engine(B["qd"], self._sub_cache[h]) for h, B in enumerate(Bs)]
         m_b = self.m_rows
-        P = sp.block_diag([p[h] * B["qd"].P for h, B in enumerate(Bs)], format="csc")
+        # The block-diagonal Hessian as a dense CSC pattern (explicit zeros kept), as
+        # merge_bnb's: the QP engine works on it densely.
+        n_all = H * nz
+        Hd = np.zeros((n_all, n_all))
+        for h, B in enumerate(Bs):
+            Hd[h * nz:(h + 1) * nz, h * nz:(h + 1) * nz] = p[h] * B["qd"].P.toarray()
+        P = sp.csc_matrix((Hd.ravel(order="F"), np.tile(np.arange(n_all), n_all),
+                           np.arange(0, n_all * n_all + 1, n_all)), shape=(n_all, n_all))
         cq = np.concatenate([p[h] * B["qd"].q for h, B in enumerate(Bs)])
         cc = float(sum(p[h] * B["qd"].c for h, B in enumerate(Bs)))
         L_all = np.concatenate([B["qd"].l for B in Bs] + [np.zeros(self.n_eq)])
@@ -181,13 +188,14 @@ class StructuredContingencyBnb:
 
         # 2. Lazy best-first walk over tuples of per-branch leaves.
         tie = itertools.count()
-        heap = []   # (bound, tie, "gen", pos) | (bound, tie, "node", idx, sides, z)
+        # (bound, tie, "gen", pos, exact) | (bound, tie, "node", idx, sides, z)
+        heap = []
         seen = set()
         if all(s_.get(0) is not None for s_ in streams):
             start = (0,) * H
             seen.add(start)
             heapq.heappush(heap, (sum(s_.get(0)[0] for s_ in streams), next(tie), "gen",
-                                  start))
+                                  start, True))
         qp_memo: dict = {}
 
         def coupled(idx, sides):
@@ -223,13 +231,18 @@ class StructuredContingencyBnb:
                 break
             heapq.heappop(heap)
             if top[2] == "gen":
-                pos = top[3]
-                for h in range(H):   # successors in the walk
-                    nxt = pos[:h] + (pos[h] + 1,) + pos[h + 1:]
-                    if nxt not in seen and streams[h].get(pos[h] + 1) is not None:
+                pos, exact = top[3], top[4]
+                if not exact:   # materialise the one leaf the bound only estimated
+                    if any(streams[h].get(pos[h]) is None for h in range(H)):
+                        continue
+                    b = sum(streams[h].get(pos[h])[0] for h in range(H))
+                    heapq.heappush(heap, (max(top[0], b), next(tie), "gen", pos, True))
+                    continue
+                for h in range(H):   # successors in the walk, under a lazy bound: the next
+                    nxt = pos[:h] + (pos[h] + 1,) + pos[h + 1:]   # leaf is no better
+                    if nxt not in seen:
                         seen.add(nxt)
-                        heapq.heappush(heap, (sum(streams[j].get(nxt[j])[0] for j in range(H)),
-                                              next(tie), "gen", nxt))
+                        heapq.heappush(heap, (top[0], next(tie), "gen", nxt, False))
                 leaf = [streams[h].get(pos[h]) for h in range(H)]
                 idx = tuple(lf[1] for lf in leaf)
                 f0 = first(0, idx[0])
@@ -289,9 +302,9 @@ class StructuredContingencyBnb:
                     xs.append(self.subs[h]._assemble(Bs[h]["st"], z[h * nz:(h + 1) * nz],
                                                      ul, mu, rho, betas[h]))
                 x = cm.compose(xs)
-                # The node QP's objective at z is the program's cost at x (the lane costs are
-                # the sequences'); the program's own cost is evaluated once, for the point
-                # returned.
+                # The node QP's objective at z is the program's cost at x (the condensed QP
+                # is the program with the states eliminated; the lane costs are the
+                # sequences'): the cost reported (the tests compare it with gurobipy's).
                 cost = qc._obj(z) + sum(p[h] * Bs[h]["consts"][idx[h]] for h in range(H))
                 if cost < inc_cost and feasible(x):
                     leaves.append(top[0])
@@ -324,8 +337,6 @@ class StructuredContingencyBnb:
         if timed_out:
             st_ = "time_limit_incumbent" if inc_x is not None else "time_limit_no_incumbent"
             return inc_x, inc_cost, st_, nodes, bound, detail + "; time limit"
-        if inc_x is not None:
-            inc_cost = objective(inc_x)
         if inc_x is None:
             if n_unverified:
                 return None, np.inf, "error", nodes, -np.inf, detail
