@@ -23,6 +23,7 @@ import sys
 import time
 from pathlib import Path
 
+import aimpc_drake  # noqa: F401  (first: one BLAS thread, as the package sets it, before numpy)
 import numpy as np
 
 STEP_TIME_LIMIT_S = 30.0  # as analysis/random_study.py: measure the method, not the load

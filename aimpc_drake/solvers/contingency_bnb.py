@@ -63,7 +63,15 @@ class StructuredContingencyBnb:
         self.H = len(self.subs)
         sub = self.subs[0]
         self.N, self.nz, self.S = sub.N, sub.nz, cm.shared_steps
-        self.m_rows = sub.C.shape[0]
+        # Rows whose bounds are infinite at every node are left out of the node QPs: the
+        # way-out rows of the steps after ``ego_mpc.way_out_steps`` (JointMiqp.stop_ub).  The
+        # point is still checked against every row of the program.
+        keep = np.ones(sub.C.shape[0], bool)
+        m0 = cm.branches[0]
+        keep[sub.r_stop.start + m0.p.way_out_steps * m0.n_stop:sub.r_stop.stop] = False
+        self.keep = keep
+        self.m_rows = int(keep.sum())
+        self._A_keep = [sp.csc_matrix(s_._Csp[keep]) for s_ in self.subs]
         nz, H, S = self.nz, self.H, self.S
         eq = np.zeros(((H - 1) * S, H * nz))
         for h in range(1, H):
@@ -71,7 +79,7 @@ class StructuredContingencyBnb:
                 eq[(h - 1) * S + k, h * nz + k] = 1.0
                 eq[(h - 1) * S + k, k] = -1.0
         self.n_eq = eq.shape[0]
-        self.C = sp.csc_matrix(sp.vstack([sp.block_diag([s._Csp for s in self.subs]),
+        self.C = sp.csc_matrix(sp.vstack([sp.block_diag(self._A_keep),
                                           sp.csc_matrix(eq)]))
         self._cache: dict = {}
         self._sub_cache = [dict() for _ in self.subs]
@@ -101,8 +109,9 @@ class StructuredContingencyBnb:
         if u_fixed is not None:
             b = slice(N * (1 + target), N * (2 + target))
             xl[b] = xu[b] = u_fixed
-        qd = MiqpData(P=qd.P, q=qd.q, c=qd.c, A=qd.A, l=qd.l, u=qd.u, xl=xl, xu=xu,
-                      binary=qd.binary)
+        keep, l_full, u_full = self.keep, qd.l, qd.u
+        qd = MiqpData(P=qd.P, q=qd.q, c=qd.c, A=self._A_keep[h], l=qd.l[keep], u=qd.u[keep],
+                      xl=xl, xu=xu, binary=qd.binary)
         view = sub._view(st)
         cands = sub._candidates(view)
         p, pre = m.p, view["ul_applied"]
@@ -117,7 +126,7 @@ class StructuredContingencyBnb:
         e_coll = (np.concatenate([np.concatenate([d[q] - ds0[q] + tg_n[q], d[q] + ds0[q] + tg_e])
                                   for q in range(K1)]) if K1 else np.zeros(0))
         rho_prev0 = 1.0 if view["clear0"] else 0.0
-        return dict(qd=qd, view=view, cands=cands, consts=consts, e_coll=e_coll,
+        return dict(qd=qd, l_full=l_full, u_full=u_full, view=view, cands=cands, consts=consts, e_coll=e_coll,
                     fe_s=ctx["fe"][:, 0], stop_ub=m.stop_ub() - ctx["stop_free"],
                     rho_prev0=rho_prev0, ramp={}, st=st)
 
@@ -126,7 +135,7 @@ class StructuredContingencyBnb:
         (merge_bnb's node bounds: ramp and way-out rows from r, the fixed sides' collision
         rows)."""
         sub, m, N = self.subs[h], self.cm.branches[h], self.N
-        L, U = B["qd"].l.copy(), B["qd"].u.copy()
+        L, U = B["l_full"].copy(), B["u_full"].copy()
         ramp = B["ramp"].get(r)
         if ramp is None:
             rho_prev = np.concatenate([[B["rho_prev0"]], (np.arange(N - 1) >= r).astype(float)])
@@ -137,7 +146,7 @@ class StructuredContingencyBnb:
         if sub.K1:
             act = np.concatenate([np.concatenate([sq == 1, sq == 0]) for sq in side])
             L[sub.r_coll] = np.where(act, B["e_coll"], -np.inf)
-        return L, U
+        return L[self.keep], U[self.keep]
 
     # ------------------------------------------------------------------ the search
     def solve_update(self, cu, data_full, time_limit_s=None, x0=None):
