@@ -107,7 +107,8 @@ def main(argv=None) -> int:
                            "statuses": c["statuses"], "wall_s": time.perf_counter() - t0}
         (a.out / "times.json").write_text(json.dumps(table, indent=1))
         lines += ["", "| scenario | K | contingency median / p95 / max [ms] | aimpc median / p95 "
-                  "/ max [ms] | ratio of medians | contingency steps |", "|---|---|---|---|---|---|"]
+                  "/ max [ms] | ratio of medians | contingency steps |",
+                  "|---|---|---|---|---|---|"]
         for name, t in table.items():
             c, b = t["contingency"], t["aimpc"]
             lines.append(f"| {name} | {t['K']} | {c['median']:.1f} / {c['p95']:.1f} / "

@@ -63,7 +63,7 @@ from pydrake.solvers import MathematicalProgram
 
 from ..models import DiscreteModels
 from ..params import ContingencyParams, EgoMpcParams, RoadParams, VehicleParams
-from .joint_miqp import JointMiqp, MiqpUpdate, Plan
+from .joint_miqp import JointMiqp, Plan
 
 HYPOTHESES = ("rational", "indifferent", "contesting")
 H = len(HYPOTHESES)

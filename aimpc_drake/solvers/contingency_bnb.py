@@ -126,7 +126,8 @@ class StructuredContingencyBnb:
         e_coll = (np.concatenate([np.concatenate([d[q] - ds0[q] + tg_n[q], d[q] + ds0[q] + tg_e])
                                   for q in range(K1)]) if K1 else np.zeros(0))
         rho_prev0 = 1.0 if view["clear0"] else 0.0
-        return dict(qd=qd, l_full=l_full, u_full=u_full, view=view, cands=cands, consts=consts, e_coll=e_coll,
+        return dict(qd=qd, l_full=l_full, u_full=u_full, view=view, cands=cands, consts=consts,
+                    e_coll=e_coll,
                     fe_s=ctx["fe"][:, 0], stop_ub=m.stop_ub() - ctx["stop_free"],
                     rho_prev0=rho_prev0, ramp={}, st=st)
 
@@ -190,7 +191,7 @@ class StructuredContingencyBnb:
 
         # 1. Per branch: a stream of its leaves in nondecreasing bound (its own search with the
         # first input free, continued past its optimum only as far as the walk asks).
-        streams = [_BranchStream(self, h, B, p[h], sq[h]) for h, B in enumerate(Bs)]
+        streams = [_BranchStream(self, h, B, p[h], sq[h], deadline) for h, B in enumerate(Bs)]
 
         def first(h, i):
             return tuple(Bs[h]["cands"][i][0][:S])
@@ -232,7 +233,8 @@ class StructuredContingencyBnb:
         timed_out = False
         n_tuples = n_branch = 0
         while heap:
-            if deadline is not None and time.perf_counter() > deadline:
+            if (deadline is not None and time.perf_counter() > deadline) or any(
+                    s_.timed_out for s_ in streams):
                 timed_out = True
                 break
             top = heap[0]
@@ -339,6 +341,8 @@ class StructuredContingencyBnb:
         n_unverified += sum(s_.n_unverified for s_ in streams)
         nodes += sum(s_.nodes for s_ in streams)
         bound = min([unresolved, inc_cost] + [e[0] for e in heap] + leaves)
+        if any(s_.timed_out for s_ in streams):
+            timed_out, bound = True, -np.inf   # a stream's unexplored leaves are not bounded
         detail = (f"contingency bnb: {H} branches, {[len(B['cands']) for B in Bs]} lane "
                   f"sequences, {[len(s_.leaves) for s_ in streams]} branch leaves, "
                   f"{n_tuples} tuples, {nodes} QPs, {n_branch} side branchings"
@@ -366,12 +370,13 @@ class _BranchStream:
     branch has no more.  A node QP that fails makes ``unresolved`` -inf (no bound is claimed
     for what it held)."""
 
-    def __init__(self, solver, h, B, p_h, qp):
+    def __init__(self, solver, h, B, p_h, qp, deadline=None):
         self.solver, self.h, self.B, self.p, self.qp = solver, h, B, float(p_h), qp
         self.leaves, self.heap, self.tie = [], [], itertools.count()
         self.nodes = self.n_unverified = 0
         self.unresolved = np.inf
         self.memo = {}
+        self.deadline, self.timed_out = deadline, False
         self.m_b = solver.m_rows
         cands = B["cands"]
         if cands:   # root: the collision-free QP of the smallest r bounds every sequence
@@ -400,6 +405,9 @@ class _BranchStream:
 
     def get(self, j):
         while len(self.leaves) <= j and self.heap:
+            if self.deadline is not None and time.perf_counter() > self.deadline:
+                self.timed_out = True   # no leaf: the caller stops at the time limit
+                return None
             self._step()
         return self.leaves[j] if j < len(self.leaves) else None
 

@@ -294,3 +294,11 @@ def test_closed_loop_instances_match_gurobipy():
             compared += 1
             assert s.cost == pytest.approx(ref.get_optimal_cost(), rel=1e-5, abs=1e-5)
     assert compared >= 5
+
+
+def test_time_limit_is_a_status_not_a_claim():
+    cm = _cm(10)
+    bb = StructuredContingencyBnb(cm)
+    st = _state(np.random.default_rng(1), cm)
+    res = solve(cm.prog, backend="bnb", time_limit_s=1e-6, structured=bb.bound(cm.update(**st)))
+    assert res.status in ("time_limit_incumbent", "time_limit_no_incumbent")
