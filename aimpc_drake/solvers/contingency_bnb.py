@@ -156,8 +156,14 @@ class StructuredContingencyBnb:
         H, N, nz, S, cm = self.H, self.N, self.nz, self.S, self.cm
         feasible, _ = self._checker(data_full)
         p = np.asarray(cu.belief, float)
+        # Without a target NV every branch is the same joint program (the same update): it is
+        # searched once, and its leaves stand for every branch's.
+        mirror = cu.target < 0
         Bs = []
         for h in range(H):
+            if mirror and h > 0:
+                Bs.append(Bs[0])
+                continue
             fixed = cu.target >= 0 and np.all(np.isfinite(cu.nv_u[h]))
             Bs.append(self._branch(h, cu.branches[h], cu.nv_u[h] if fixed else None,
                                    cu.target))
@@ -191,7 +197,13 @@ class StructuredContingencyBnb:
 
         # 1. Per branch: a stream of its leaves in nondecreasing bound (its own search with the
         # first input free, continued past its optimum only as far as the walk asks).
-        streams = [_BranchStream(self, h, B, p[h], sq[h], deadline) for h, B in enumerate(Bs)]
+        if mirror:
+            base = _BranchStream(self, 0, Bs[0], 1.0, sq[0], deadline)
+            streams = [_Scaled(base, p[h]) for h in range(H)]
+            own = [base]
+        else:
+            streams = own = [_BranchStream(self, h, B, p[h], sq[h], deadline)
+                             for h, B in enumerate(Bs)]
 
         def first(h, i):
             return tuple(Bs[h]["cands"][i][0][:S])
@@ -211,7 +223,7 @@ class StructuredContingencyBnb:
         def coupled(idx, sides):
             nonlocal nodes
             key = (idx, b"".join(s.tobytes() for s in sides))
-            if key not in qp_memo:
+            if qp_memo.get(key) is None:
                 nodes += 1
                 Ls, Us = [], []
                 for h in range(H):
@@ -234,7 +246,7 @@ class StructuredContingencyBnb:
         n_tuples = n_branch = 0
         while heap:
             if (deadline is not None and time.perf_counter() > deadline) or any(
-                    s_.timed_out for s_ in streams):
+                    s_.timed_out for s_ in own):
                 timed_out = True
                 break
             top = heap[0]
@@ -264,6 +276,14 @@ class StructuredContingencyBnb:
                 key = (idx, b"".join(x_.tobytes() for x_ in sides))
                 if key in qp_memo:
                     continue   # the same region reached through another tuple
+                qp_memo.setdefault(key, None)
+                zs = [lf[3] for lf in leaf]
+                if all(np.all(np.abs(z_[:S] - zs[0][:S]) <= 1e-9) for z_ in zs[1:]):
+                    # The branches' own optima already share the first input: their point is
+                    # the coupled QP's optimum for this tuple, under the bound it has.
+                    heapq.heappush(heap, (top[0], next(tie), "node", idx, sides,
+                                          np.concatenate(zs)))
+                    continue
                 heapq.heappush(heap, (top[0], next(tie), "node", idx, sides, None))
                 continue
             _, _, _, idx, sides, z = top
@@ -337,14 +357,15 @@ class StructuredContingencyBnb:
                     ch = sides[:h] + (child,) + sides[h + 1:]
                     heapq.heappush(heap, (top[0], next(tie), "node", idx, ch, None))
 
-        unresolved = min([unresolved] + [s_.unresolved for s_ in streams])
-        n_unverified += sum(s_.n_unverified for s_ in streams)
-        nodes += sum(s_.nodes for s_ in streams)
+        unresolved = min([unresolved] + [s_.unresolved for s_ in own])
+        n_unverified += sum(s_.n_unverified for s_ in own)
+        nodes += sum(s_.nodes for s_ in own)
         bound = min([unresolved, inc_cost] + [e[0] for e in heap] + leaves)
-        if any(s_.timed_out for s_ in streams):
+        if any(s_.timed_out for s_ in own):
             timed_out, bound = True, -np.inf   # a stream's unexplored leaves are not bounded
         detail = (f"contingency bnb: {H} branches, {[len(B['cands']) for B in Bs]} lane "
-                  f"sequences, {[len(s_.leaves) for s_ in streams]} branch leaves, "
+                  f"sequences, {[len(s_.leaves) for s_ in own]} branch leaves"
+                  + (" (no target NV: one search)" if mirror else "") + ", "
                   f"{n_tuples} tuples, {nodes} QPs, {n_branch} side branchings"
                   + (f", {n_unverified} node QPs failed/unverified" if n_unverified else ""))
         if timed_out:
@@ -436,7 +457,7 @@ class _BranchStream:
                 if va > tol and vb > tol and (pick is None or min(va, vb) > worst):
                     worst, pick = min(va, vb), (q, k0, k1)
         if pick is None:
-            self.leaves.append((lb_i, i, side))
+            self.leaves.append((lb_i, i, side, z))
             return
         q, k0, k1 = pick
         for val in (1, 0):
@@ -445,6 +466,17 @@ class _BranchStream:
             child = sub._propagate(child, c[4], c[5], B["view"]["order"])
             if child is not None:
                 heapq.heappush(self.heap, (lb_i, next(self.tie), i, child, None))
+
+
+class _Scaled:
+    """A branch stream's leaves with their bounds scaled by p_h (identical branches)."""
+
+    def __init__(self, base: _BranchStream, factor: float):
+        self.base, self.factor = base, float(factor)
+
+    def get(self, j):
+        lf = self.base.get(j)
+        return None if lf is None else (self.factor * lf[0],) + tuple(lf[1:])
 
 
 class BoundContingencyBnb:
