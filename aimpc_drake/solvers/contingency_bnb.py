@@ -25,7 +25,10 @@ propagation, the assembly of a point) unchanged:
 4. **Branching and leaves.**  A node whose QP point keeps every group of every branch on one
    side is solved (that point is optimal for the node); otherwise the group violated most, over
    all branches, is split (ahead / behind) and the slot order propagated in that branch.
-   Fixed hypotheses fix their NV's commands by the QP's variable bounds (u_l = u_u).
+   Fixed hypotheses fix their NV's commands by the QP's variable bounds (u_l = u_u).  A tuple
+   whose branches' own leaf points already share the first input skips the coupled QP (that
+   point is feasible for it and attains the decoupled bound); without a target NV the
+   branches are one program (the same update), searched once and its leaves scaled by p_h.
 5. **Status.**  As merge_bnb: ``optimal`` means the incumbent is within ``REL_GAP`` of the proven
    bound (the minimum over open nodes, not yet generated tuples, unresolved nodes and the
    leaves' dual bounds); ``infeasible`` that every tuple is proven infeasible (a branch whose
