@@ -12,7 +12,12 @@ and ``aimpc`` on the same scenario one after the other (so the load is shared), 
 (A, B, C, hil and the gap cases) and K = 2 (gap, two_lanes) scenarios; median, p95, max and
 the ratio of medians.
 
+``gurobipy``: the steps of contingency closed loops at N = 6 (A, B, C; gurobipy's size-limited
+licence refuses the N = 15 program even condensed), each solved by bnb and by gurobipy (full
+form), twice, interleaved: status and cost agreement and the ratio of median times.
+
     nice -n 10 python analysis/contingency_study.py --out results/contingency
+    nice -n 10 python analysis/contingency_study.py --part gurobipy --out results/contingency
 """
 
 from __future__ import annotations
@@ -59,12 +64,47 @@ def _stats(ms) -> dict:
             "max": float(a.max())}
 
 
+def gurobipy_part(out: Path, names) -> list[str]:
+    from aimpc_drake.formulations.contingency import ContingencyMiqp
+    from aimpc_drake.params import load_scenario
+    from aimpc_drake.simulate import run_closed_loop
+    from aimpc_drake.solvers import solve
+    from aimpc_drake.solvers.contingency_bnb import StructuredContingencyBnb
+    lines = ["| scenario (N = 6) | solves | status and cost agree | bnb median [ms] | gurobipy "
+             "median [ms] | ratio |", "|---|---|---|---|---|---|"]
+    rows = {}
+    for name in names:
+        sc = load_scenario(name).replace(ego_mpc={"N": 6})
+        r = run_closed_loop(sc, "contingency", backend="bnb", hindrance=False)
+        ins = [s.miqp_update.inputs() for s in r.steps if s.miqp_update is not None]
+        cm = ContingencyMiqp.from_scenario(sc)
+        bb = StructuredContingencyBnb(cm)
+        tb, tg, agree = [], [], 0
+        for _ in range(2):
+            for i in ins:
+                cu = cm.update(**i)
+                t = time.perf_counter()
+                r1 = solve(cm.prog, backend="bnb", structured=bb.bound(cu))
+                tb.append(time.perf_counter() - t)
+                t = time.perf_counter()
+                r2 = solve(cm.prog, backend="gurobipy")
+                tg.append(time.perf_counter() - t)
+                agree += r1.status == r2.status and (not r2.is_success() or abs(
+                    r1.get_optimal_cost() - r2.get_optimal_cost())
+                    <= 1e-5 * max(1.0, abs(r2.get_optimal_cost())))
+        mb, mg = float(np.median(tb)) * 1e3, float(np.median(tg)) * 1e3
+        rows[name] = {"solves": len(tb), "agree": agree, "bnb_ms": mb, "gurobipy_ms": mg}
+        lines.append(f"| {name} | {len(tb)} | {agree} | {mb:.1f} | {mg:.1f} | {mg / mb:.1f} |")
+    (out / "gurobipy.json").write_text(json.dumps(rows, indent=1))
+    return lines
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--rows", type=Path, default=Path("results/merge_rate_gap/rows.jsonl"))
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--quick", action="store_true", help="5 gap cases, scenarios A and gap")
-    p.add_argument("--part", choices=("gap", "times", "both"), default="both")
+    p.add_argument("--part", choices=("gap", "times", "both", "gurobipy"), default="both")
     a = p.parse_args(argv)
     from aimpc_drake.params import load_scenario
     a.out.mkdir(parents=True, exist_ok=True)
@@ -114,6 +154,11 @@ def main(argv=None) -> int:
             lines.append(f"| {name} | {t['K']} | {c['median']:.1f} / {c['p95']:.1f} / "
                          f"{c['max']:.1f} | {b['median']:.1f} / {b['p95']:.1f} / {b['max']:.1f} "
                          f"| {c['median'] / b['median']:.1f} | {t['statuses']} |")
+    if a.part == "gurobipy":
+        lines += gurobipy_part(a.out, ("A",) if a.quick else ("A", "B", "C"))
+        (a.out / "gurobipy.md").write_text("\n".join(lines) + "\n")
+        print("\n".join(lines))
+        return 0
     (a.out / "table.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
