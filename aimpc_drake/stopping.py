@@ -15,6 +15,7 @@ The plant does not clamp v, so "stop" means: bring v to 0 and keep it there, nev
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import numpy as np
@@ -69,6 +70,8 @@ def stop_command(v0, a0, veh: VehicleParams, dt: float):
     the next period and after it (v + a tau >= 0 at the period's end: the next command can hold
     the car at rest): u_min while far from standstill, then just enough to stop at v = 0.
     Vectorised over arrays v0, a0 (v(t) is increasing in u, so bisection is exact)."""
+    if np.ndim(v0) == 0 and np.ndim(a0) == 0:
+        return _stop_command_scalar(float(v0), float(a0), veh, float(dt))
     v0 = np.asarray(v0, float)
     a0 = np.asarray(a0, float)
     tau = veh.tau_s
@@ -94,6 +97,44 @@ def stop_command(v0, a0, veh: VehicleParams, dt: float):
             a = np.where(good, a, mid)
         out[need] = np.where(bad_hi, hi[need], b)
     return out if out.ndim else float(out)
+
+
+def _stop_command_scalar(v0: float, a0: float, veh: VehicleParams, dt: float) -> float:
+    """`stop_command` for one state in plain floats: the same operations in the same order
+    (``np.exp`` / ``np.log`` as in the array form), so the same command to the last digit
+    without the array overhead of thirty bisection steps."""
+    if not (math.isfinite(v0) and math.isfinite(a0)):
+        return float(stop_command(np.array([v0]), np.array([a0]), veh, dt)[0])
+    tau = veh.tau_s
+    ed = float(np.exp(-dt / tau))
+    one_ed = 1.0 - ed
+
+    def vmin(u):
+        v_end = v0 + u * dt + (a0 - u) * tau * one_ed
+        a_dt = u + (a0 - u) * ed
+        low = min(v0, v_end)
+        if a0 < 0.0 and u > 0.0:   # interior_speed_min
+            ts = tau * float(np.log((u - a0) / u))
+            if ts < dt:
+                vs = v0 + u * ts + (a0 - u) * tau * (1.0 - float(np.exp(-ts / tau)))
+                low = min(low, vs)
+        return min(low, v_end + a_dt * tau)
+
+    lo = veh.u_min_m_s2
+    vp = max(v0, 0.0)
+    hi = max(lo, min(veh.m1_1_s * vp + veh.b1_m_s2, veh.m2_1_s * vp + veh.b2_m_s2))
+    if not vmin(lo) < 0.0:
+        return float(lo)
+    if vmin(hi) < 0.0:
+        return float(hi)
+    a, b = lo, hi
+    for _ in range(30):
+        mid = 0.5 * (a + b)
+        if vmin(mid) >= 0.0:
+            b = mid
+        else:
+            a = mid
+    return float(b)
 
 
 def stopping_distance(v0, a0, veh: VehicleParams, dt: float):
