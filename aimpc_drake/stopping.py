@@ -108,29 +108,32 @@ def _stop_command_scalar(v0: float, a0: float, veh: VehicleParams, dt: float) ->
     tau = veh.tau_s
     ed = float(np.exp(-dt / tau))
     one_ed = 1.0 - ed
+    braking = a0 < 0.0   # an interior speed minimum needs a0 < 0 < u
 
-    def vmin(u):
+    def keeps(u):
+        """vmin(u) >= 0 of the array form: every term of its minimum >= 0."""
+        if v0 < 0.0:
+            return False
         v_end = v0 + u * dt + (a0 - u) * tau * one_ed
-        a_dt = u + (a0 - u) * ed
-        low = min(v0, v_end)
-        if a0 < 0.0 and u > 0.0:   # interior_speed_min
+        if v_end < 0.0 or v_end + (u + (a0 - u) * ed) * tau < 0.0:
+            return False
+        if braking and u > 0.0:   # interior_speed_min
             ts = tau * float(np.log((u - a0) / u))
-            if ts < dt:
-                vs = v0 + u * ts + (a0 - u) * tau * (1.0 - float(np.exp(-ts / tau)))
-                low = min(low, vs)
-        return min(low, v_end + a_dt * tau)
+            if ts < dt and v0 + u * ts + (a0 - u) * tau * (1.0 - float(np.exp(-ts / tau))) < 0.0:
+                return False
+        return True
 
     lo = veh.u_min_m_s2
     vp = max(v0, 0.0)
     hi = max(lo, min(veh.m1_1_s * vp + veh.b1_m_s2, veh.m2_1_s * vp + veh.b2_m_s2))
-    if not vmin(lo) < 0.0:
+    if keeps(lo):
         return float(lo)
-    if vmin(hi) < 0.0:
+    if not keeps(hi):
         return float(hi)
     a, b = lo, hi
     for _ in range(30):
         mid = 0.5 * (a + b)
-        if vmin(mid) >= 0.0:
+        if keeps(mid):
             b = mid
         else:
             a = mid

@@ -482,3 +482,18 @@ def test_safe_stop_merged_ahead_speeds_away_past_the_ramp_end():
     u, lane = c._safe_command(x_ego, np.array([76.54, 22.51, 0.5]))
     assert lane == 1.0 and u == pytest.approx(sc.vehicle.u_max(17.5))
 
+
+
+def test_stop_command_for_one_state_is_the_array_form_to_the_last_digit():
+    """The scalar path of stop_command (one state) returns exactly what the array form does,
+    near standstill (the bisection and the interior speed minimum) and far from it."""
+    from aimpc_drake.stopping import stop_command
+    veh, dt = load_scenario("A").vehicle, 0.4
+    rng = np.random.default_rng(5)
+    v = np.concatenate([rng.uniform(-0.2, 2.5, 300), rng.uniform(0, veh.v_max_m_s, 100),
+                        [0.0, 0.0, 1e-7, np.nan]])
+    a = np.concatenate([rng.uniform(veh.u_min_m_s2, veh.b2_m_s2, 400), [0.0, -2.0, 1.0, 0.0]])
+    one = np.array([stop_command(float(vi), float(ai), veh, dt) for vi, ai in zip(v, a)])
+    arr = stop_command(v, a, veh, dt)
+    assert np.array_equal(one, arr)
+    assert np.sum((one > veh.u_min_m_s2) & np.isfinite(v)) > 50   # the bisection ran
