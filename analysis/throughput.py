@@ -36,7 +36,8 @@ Printed and written to ``--out``/``throughput.json``:
     command: closed loops per hour of wall time; and each executor's steady throughput, CPU time
     of its process tree per row (``2 x 3600 / CPU per row`` is what two free cores would do) and
     per-run overhead on the same tasks (``analysis/sweep_throughput.py``'s ``measure``: the
-    local pool and a Dask LocalCluster, 2 workers each), also interleaved.
+    local pool and a Dask LocalCluster, 2 workers each), also interleaved; ``--sweep-rounds``
+    rounds (default 2), ``--sweep-parts`` picks the measurements (default ``cli,local2,dask2``).
 
 ``--quick``: K = 1 A, B, C and one random, K = 3 platoon only, 1 round, 1 rep.  The machine's
 load average (``os.getloadavg``) is recorded around every child.
@@ -341,16 +342,24 @@ def main(argv=None) -> int:
     ap.add_argument("--no-timing", action="store_true", help="skip the timed A/B rounds")
     ap.add_argument("--sweep", action="store_true")
     ap.add_argument("--sweep-samples", type=int, default=120)
+    ap.add_argument("--sweep-rounds", type=int, default=2)
+    ap.add_argument("--sweep-parts", default="cli,local2,dask2",
+                    help="comma-separated: cli (the command), local2, dask2 (the executors)")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", type=Path, default=Path("results/throughput"))
     args = ap.parse_args(argv)
     if args.quick:
         args.rounds, args.reps, args.random1, args.random3 = 1, 1, 1, 0
         args.sweep_samples = min(args.sweep_samples, 10)
-    for name in ("rounds", "reps", "random1", "random3", "sweep_samples"):
+        args.sweep_rounds = 1
+    for name in ("rounds", "reps", "random1", "random3", "sweep_samples", "sweep_rounds"):
         v = getattr(args, name)
-        if v < (1 if name in ("rounds", "reps", "sweep_samples") else 0):
+        if v < (1 if name in ("rounds", "reps", "sweep_samples", "sweep_rounds") else 0):
             ap.error(f"--{name.replace('_', '-')} {v}: too small")
+    parts = [x for x in args.sweep_parts.split(",") if x]
+    if not parts or any(x not in ("cli", "local2", "dask2") for x in parts):
+        ap.error(f"--sweep-parts {args.sweep_parts!r}: a comma-separated subset of "
+                 "cli, local2, dask2")
     checkouts = {"A": args.a, "B": args.b} if args.a is not None else {"B": args.b}
     for tag, c in checkouts.items():
         if not (c / "aimpc_drake" / "__init__.py").is_file():
@@ -399,11 +408,13 @@ def main(argv=None) -> int:
                           for t, c in checkouts.items()}
         save()
     if args.sweep:   # interleaved like the loops: command A, B, A, B; executors alike
-        sw = {t: {"cli": [], "executors": {"local2": [], "dask2": []}} for t in checkouts}
-        for _ in range(1 if args.quick else 2):
+        executors = [x for x in ("local2", "dask2") if x in parts]
+        sw = {t: {"cli": [], "executors": {ex: [] for ex in executors}} for t in checkouts}
+        for _ in range(args.sweep_rounds):
             for t, c in checkouts.items():
-                sw[t]["cli"].append(time_sweep_cli(c, args.sweep_samples))
-            for ex in ("local2", "dask2"):
+                if "cli" in parts:
+                    sw[t]["cli"].append(time_sweep_cli(c, args.sweep_samples))
+            for ex in executors:
                 for t, c in checkouts.items():
                     r = run_child(c, {"sweep": True, "executor": ex,
                                       "samples": args.sweep_samples})
