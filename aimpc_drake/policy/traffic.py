@@ -40,6 +40,28 @@ def leader_ahead(x_ego: np.ndarray, x_nv: np.ndarray, nv_lanes, target_lane: int
     return min(ahead, key=lambda x: float(x[0])) if ahead else None
 
 
+def follower_behind(x_ego: np.ndarray, x_nv: np.ndarray, nv_lanes, target_lane: int
+                    ) -> np.ndarray | None:
+    """The target-lane NV nearest behind (or beside) the ego's centre (None if there is none)."""
+    s = float(x_ego[0])
+    behind = [np.asarray(x, float) for x, lane in zip(np.asarray(x_nv, float), nv_lanes)
+              if lane == target_lane and float(x[0]) <= s]
+    return max(behind, key=lambda x: float(x[0])) if behind else None
+
+
+def follower_absorbs(miqp: JointMiqp, x_ego: np.ndarray, follower: np.ndarray) -> bool:
+    """Whether ``follower`` can still stop behind the ego if the ego brakes at its limit from
+    now on: (I) of :mod:`aimpc_drake.following` with the ego as the leader, after the
+    follower's response time of one period at its largest admissible command (its command for
+    this period was chosen before it sees the ego's), with the spacing of
+    :func:`spacing_behind`."""
+    veh, dt = miqp.vehicle, miqp.dt
+    s, v, a = (float(x) for x in follower[:3])
+    s1, v1, a1 = propagate(s, v, a, veh.u_max(max(v, 0.0)), dt, veh.tau_s)
+    return follow_margin((float(s1), max(float(v1), 0.0), float(a1)), x_ego[:3], veh, dt,
+                         spacing_behind(miqp), delay=dt) >= 0.0
+
+
 def spacing_behind(miqp: JointMiqp) -> float:
     """Centre-to-centre spacing the ego keeps behind a leader at the samples [m]: L plus the
     largest departure of the gap from its interpolation between samples, A dt^2 / 8
@@ -82,15 +104,22 @@ def safe_command(miqp: JointMiqp, x_ego: np.ndarray, x_nv: np.ndarray | None, nv
     """The safe stop against K NVs (module docstring): ``x_nv`` (K, 3) as observed (None or a
     non-finite target-lane NV: unknown, the one-NV rule's answer for an unknown NV)."""
     near = nearest_nv(x_ego, x_nv, nv_lanes, target_lane)
-    u, lane = one_nv_command(miqp, x_ego, near)
     if near is None or not np.all(np.isfinite(x_ego[:5])):
-        return (u, lane)
+        return one_nv_command(miqp, x_ego, near)
     leader = leader_ahead(x_ego, x_nv, nv_lanes, target_lane)
     if leader is None:
-        return (u, lane)
+        return one_nv_command(miqp, x_ego, near)
     l, r = float(x_ego[3]), float(x_ego[4])
     in_band = l > miqp.l_in or (math.isfinite(r) and lateral_peak(
         miqp.vehicle, l, r, float(1 if l > 0.5 else 0)) > miqp.l_in)
     if not in_band:
-        return (u, lane)
+        return one_nv_command(miqp, x_ego, near)
+    # Between a leader and a follower: if the follower could not stop behind a hard stop, react
+    # to the follower (speed away, commit, or the verified ramp stop), as fast as the leader
+    # allows, instead of braking for the leader (docs/safety.md, section 6).
+    follower = follower_behind(x_ego, x_nv, nv_lanes, target_lane)
+    if (follower is not None and float(near[0]) > float(x_ego[0])
+            and not follower_absorbs(miqp, x_ego, follower)):
+        near = follower
+    u, lane = one_nv_command(miqp, x_ego, near)
     return (min(u, leader_cap(miqp, x_ego, leader)), lane)
