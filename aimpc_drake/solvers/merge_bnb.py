@@ -21,7 +21,10 @@ converges on poorly.  This module exploits what the merge MIQP is made of; it st
    at one step form a **slot** (which gap of the lane the ego is in): for a leader a and its
    follower b whose spacing (the NV-NV row of the joint prediction, or the fixed CV/CA
    prediction) keeps s_a - s_b > -(d_a + d_b), the ego cannot be ahead of a and behind b, so
-   "ahead of a" implies "ahead of b" and "behind b" implies "behind a".  These implications
+   "ahead of a" implies "ahead of b" and "behind b" implies "behind a"; where the slot between
+   them is empty (their largest separation, from the fixed prediction or the reachable ds
+   ranges, is shorter than d_a + d_b), "behind a" implies "behind b" and "ahead of b" implies
+   "ahead of a".  These implications
    are propagated to a fixpoint after every branching (a conflict drops the node), so a
    branching on one NV's side splits the remaining slots in two and fixes the others.  Two in-lane steps k, k+1 are linked when a flip between them
    would need |Δs| to change by d_k + d_k+1 (their spacings) in one period, more than the
@@ -310,8 +313,12 @@ class StructuredMergeBnb:
         # leader and behind the follower" at step k: s_f - s_l >= d_l + d_f is impossible when
         # the pair's spacing row (joint) or fixed prediction (cv/ca) keeps s_l - s_f > -(d_l +
         # d_f) (with a margin of 1e-3 m over the solvers' tolerances).
+        # The slot between them (behind the leader, ahead of the follower) needs s_l - s_f >=
+        # d_l + d_f; where the pair's largest separation (the fixed prediction, or for the
+        # joint prediction the reachable ds ranges: s_l - s_f = ds_f - ds_l) is shorter by
+        # more than 1e-3 m, the slot is empty at that step.
         pos = {i: j for j, i in enumerate(self.in_lane)}
-        order = []
+        order, slots = [], []
         d = np.asarray(st.d, float)
         for q, (a, b) in enumerate(m.nv_pairs):
             if a not in pos:
@@ -319,13 +326,17 @@ class StructuredMergeBnb:
             ja, jb = pos[a], pos[b]
             if self.joint:
                 sep = np.asarray(st.nv_spacing[q], float)
+                sep_hi = ds_hi[jb] - ds_lo[ja]
             else:
-                sep = st.nv_pred[a, :, 0] - st.nv_pred[b, :, 0]
+                sep = sep_hi = st.nv_pred[a, :, 0] - st.nv_pred[b, :, 0]
             order.append((ja, jb, sep + d[ja] + d[jb] > 1e-3))
+            empty = sep_hi + 1e-3 < d[ja] + d[jb]
+            if np.any(empty):
+                slots.append((ja, jb, empty))
         return {"d": d, "side_link": np.asarray(st.side_link, bool),
                 "ds_lo": np.asarray(ds_lo, float), "ds_hi": np.asarray(ds_hi, float),
                 "clear0": bool(st.clear0), "ul_applied": st.ul_applied, "reach": st.reach,
-                "rho_lb": st.rho_lb, "mu_req": st.mu_req, "order": order,
+                "rho_lb": st.rho_lb, "mu_req": st.mu_req, "order": order, "slots": slots,
                 "lane_ok": (np.ones(N + 1, bool) if st.lane_seq_ok is None
                             else np.asarray(st.lane_seq_ok, bool))}
 
@@ -391,17 +402,19 @@ class StructuredMergeBnb:
                 if not ok:
                     break
             if ok:
-                side0 = self._propagate(side0, groups, gid, view["order"])
+                side0 = self._propagate(side0, groups, gid, view["order"], view["slots"])
             if ok and side0 is not None:
                 out.append((ul, l, mu, rho, groups, gid, r, side0))
         return out
 
     @staticmethod
-    def _propagate(side, groups, gid, order):
+    def _propagate(side, groups, gid, order, slots=()):
         """Close the fixed sides under the target lane's order: for a leader a and its
         follower b at a step where their spacing forbids it (``order``), the ego cannot be
-        ahead of a and behind b: ahead of a implies ahead of b, behind b implies behind a (each
-        implied side fixed on its whole group).  A copy; None on a conflict (no slot left)."""
+        ahead of a and behind b: ahead of a implies ahead of b, behind b implies behind a; at a
+        step where the slot between them is empty (``slots``), the ego cannot be behind a and
+        ahead of b: behind a implies behind b, ahead of b implies ahead of a (each implied side
+        fixed on its whole group).  A copy; None on a conflict (no slot left)."""
         side = side.copy()
 
         def fix(q, k, val):
@@ -422,6 +435,16 @@ class StructuredMergeBnb:
                         return None
                     if (sa == 1 and sb < 0) or (sb == 0 and sa < 0):
                         q, val = (b, 1) if sa == 1 else (a, 0)
+                        if not fix(q, k, val):
+                            return None
+                        changed = True
+            for a, b, empty in slots:
+                for k in np.flatnonzero(empty & (gid[a] >= 0)):
+                    sa, sb = side[a, k], side[b, k]
+                    if sa == 0 and sb == 1:
+                        return None
+                    if (sa == 0 and sb < 0) or (sb == 1 and sa < 0):
+                        q, val = (b, 0) if sa == 0 else (a, 1)
                         if not fix(q, k, val):
                             return None
                         changed = True
@@ -663,7 +686,7 @@ class StructuredMergeBnb:
             for val in (1, 0):
                 child = side.copy()
                 child[q, k0:k1] = val
-                child = self._propagate(child, groups, gid, view["order"])
+                child = self._propagate(child, groups, gid, view["order"], view["slots"])
                 if child is not None:
                     heapq.heappush(heap, (lb_i, next(tie), i, child, None))
 

@@ -488,3 +488,30 @@ def test_structured_bnb_is_exact_on_closed_loop_like_k_nv_programs():
                                         ((1, 1, 1), 53), ((1, 1, 2, 2), 54)])
 def test_structured_bnb_is_exact_on_more_closed_loop_like_programs(lanes, seed):
     _closed_loop_against_enumeration(lanes, seed, steps=20, check_every=2)
+
+
+@pytest.mark.parametrize("mode", ["cv", "joint"])
+def test_an_empty_slot_between_two_nvs_is_propagated_and_the_search_stays_exact(mode):
+    """Two target-lane NVs closer than the ego's two spacings (a fixed prediction, or the
+    reachable ranges, leave no room between them at some step): "behind the leader and ahead
+    of the follower" is dropped there by propagation, and the optimum is the enumeration's."""
+    m = _knv_miqp((1, 1), N=3, mode=mode)
+    rng = np.random.default_rng(77)
+    handler = StructuredMergeBnb(m)
+    for dv in (0.0, 3.0):
+        st = random_state(rng, m)
+        s, v = float(st["x_ego"][0]), float(st["x_ego"][1])
+        st["x_nv"] = np.array([[s + 3.0, v, 0.0], [s - 0.5 * m.d_safe - 3.0, v + dv, 0.0]])
+        st["nv_s_ref0"] = st["x_nv"][:, 0] - m.nv_v_refs * st["t0"]
+        if mode != "joint":
+            st["alpha"] = None
+        upd = m.update(**st)
+        view = handler._view(upd)
+        assert view["slots"] and np.any(view["slots"][0][2])   # the rule is in play
+        groups, gid = [[(0, 3)], [(0, 3)]], np.zeros((2, 3), int)
+        behind_leader = np.array([[0, 0, 0], [-1, -1, -1]])
+        k = int(np.flatnonzero(view["slots"][0][2])[0])
+        out = handler._propagate(behind_leader, groups, gid, view["order"], view["slots"])
+        assert out is not None and out[1, k] == 0              # behind the follower too
+        res = solve(m.prog, backend="bnb", structured=handler.bound(upd))
+        _check_against_enumeration(m, st, res)
