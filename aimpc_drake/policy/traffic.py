@@ -15,6 +15,12 @@ held u reaches the ramp end later and moves the car laterally the same, and the 
 only moves back.  With one NV the command is the one-NV rule's: a leader exists only when the
 nearest NV is ahead, where that rule already applies the hard stop, the smallest command.
 NVs in another lane than the target lane are never entered and change nothing.
+
+Between a leader and a follower, when the follower could not stop behind the ego if the ego
+braked at its limit (:func:`follower_absorbs`), braking for the leader puts the ego in front of
+a car that reaches it: the one-NV rule then reacts to the follower (speed away, commit to the
+merge, or the verified ramp stop) and is capped by the leader as above (docs/safety.md,
+section 6).
 """
 
 from __future__ import annotations
