@@ -578,6 +578,9 @@ class NvDriverParams:
 #: NV car-following models SUMO offers in ``aimpc sumo --nv-model``.
 SUMO_NV_MODELS = ("krauss", "idm")
 SUMO_DURATION_MAX_S = 120.0  # the shipped network's main road (5 km) outlasts 120 s at v_max
+#: Largest flow per lane of ``aimpc sumo --flow`` [veh/h]: a Krauss lane (tau 1 s, our car
+#: length) carries about 2400 veh/h at 16 m/s; above that SUMO only queues insertions.
+SUMO_FLOW_MAX_VEH_H = 2400
 
 
 @dataclass(frozen=True)
@@ -599,6 +602,11 @@ class SumoParams:
     nv_decel_m_s2: float = 4.5    # [m/s^2] NV comfortable deceleration (Krauss); SUMO's default
     nv_min_gap_m: float = 2.5     # [m] NV standstill gap (Krauss); SUMO's default
     ssm_range_m: float = 100.0    # [m] SSM device detection range; covers every encounter here
+    flow_nvs: int = 2             # K target-lane cars the ego observes in SUMO traffic (--flow): the nearest leader and follower, the least that sees both sides of a gap
+    flow_warmup_s: float = 60.0   # [s] SUMO runs the flow this long before the ego appears: a car inserted at x = -500 m passes x = +300 m at 16 m/s, so the lanes around the ego hold traffic in steady state
+    flow_duration_s: float = 30.0  # [s] default run length in traffic: the ramp is passed in about 8 s; the rest leaves a safe stop time to find a gap
+    observe_range_m: float = 150.0  # [m] the ego observes target-lane cars within this distance of its centre: beyond the ego's 6 s horizon reach at the speeds here
+    phantom_distance_m: float = 300.0  # [m] an empty slot holds a phantom car this far ahead (behind) of the ego at its speed: past the observation range and the horizon's reach, so it binds no row
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -612,6 +620,15 @@ class SumoParams:
         for name in ("krauss_tau_s", "nv_accel_m_s2", "nv_decel_m_s2", "ssm_range_m"):
             _check(getattr(self, name) > 0, f"sumo.{name}", "> 0", getattr(self, name))
         _check(self.nv_min_gap_m >= 0, "sumo.nv_min_gap_m", ">= 0 m", self.nv_min_gap_m)
+        lo, hi = NV_COUNT_RANGE
+        _check(_is_int(self.flow_nvs) and lo <= self.flow_nvs <= hi, "sumo.flow_nvs",
+               f"an integer in [{lo}, {hi}]", self.flow_nvs)
+        for name in ("flow_warmup_s", "flow_duration_s", "observe_range_m"):
+            _check(getattr(self, name) > 0, f"sumo.{name}", "> 0", getattr(self, name))
+        _check(self.flow_duration_s <= SUMO_DURATION_MAX_S, "sumo.flow_duration_s",
+               f"(0, {SUMO_DURATION_MAX_S:g}] s", self.flow_duration_s)
+        _check(self.phantom_distance_m > self.observe_range_m, "sumo.phantom_distance_m",
+               f"> sumo.observe_range_m = {self.observe_range_m:g} m", self.phantom_distance_m)
 
 
 #: Fault kinds (see :mod:`aimpc_drake.faults`).  Solver faults act on the ego's MIQP solve;

@@ -130,6 +130,7 @@ class ControllerState:
     record: StepRecord | None = None
     ego_s_ref0: float | None = None
     nv_s_ref0: tuple | None = None  # per NV, None until its first valid observation
+    nv_ids: tuple | None = None  # per NV, the car its reference belongs to (``nv_identity``)
     predicted_run: int = 0  # consecutive steps on a predicted NV state
     # Method contingency: the target NV and each hypothesis's prediction of its acceleration
     # at this step (made at the previous one), and the window of one-step residuals (W, H).
@@ -169,6 +170,10 @@ class AimpcController(LeafSystem):
             each, from the estimators.
         obs_faults (3K): flags (noise, drop, hold) of each NV's observation at this step, from
             ``NvObservationFaults``; a held observation is treated as missing; unconnected: none.
+        nv_identity (K): which car each NV slot holds (any numbers; SUMO traffic's slots,
+            :mod:`aimpc_drake.systems.sumo_traffic`): when slot i's changes, its reference
+            position s_ref0 is re-fixed by the new car's observation; unconnected: the same
+            cars throughout.
     Output ports (all from state: no direct feedthrough, one solve per period):
         command (2): [u_a m/s^2, u_l lane command 0/1], held until the next update.
         ego_plan ((N+1)*5), nv_plan ((N+1)*3K): the plan's states, row-major (N+1, 5) and
@@ -230,6 +235,7 @@ class AimpcController(LeafSystem):
         self._alpha_in = (self.DeclareVectorInputPort("alpha", 3 * K) if self.adaptive
                           else None)
         self._obs_faults_in = self.DeclareVectorInputPort("obs_faults", len(OBS_KINDS) * K)
+        self._identity_in = self.DeclareVectorInputPort("nv_identity", K)
         self._injector = (FaultInjector(solver_faults, dt)
                           if solver_faults is not None
                           and any(solver_faults.rate(k) > 0 for k in SOLVER_KINDS) else None)
@@ -366,6 +372,11 @@ class AimpcController(LeafSystem):
         # a stale one), backed off to t = 0 along the reference speed (see policy.references).
         ego_s_ref0 = first_reference(s.ego_s_ref0, x_ego, t, self.ego_mpc.v_ref_m_s)
         prev_refs = s.nv_s_ref0 or (None,) * self.K
+        nv_ids = (tuple(float(x) for x in self._identity_in.Eval(context))
+                  if self._identity_in.HasValue(context) else None)
+        if nv_ids is not None and s.nv_ids is not None:   # another car in a slot: a new reference
+            prev_refs = tuple(None if a != b else r
+                              for r, a, b in zip(prev_refs, nv_ids, s.nv_ids))
         nv_s_ref0 = [first_reference(prev_refs[i], None if held[i] else x_nv[i], t,
                                      self.nv_v_refs[i]) for i in range(self.K)]
 
@@ -486,6 +497,7 @@ class AimpcController(LeafSystem):
         new = ControllerState(command=command, plan=plan if plan is not None else None,
                               record=record, ego_s_ref0=ego_s_ref0,
                               nv_s_ref0=tuple(nv_s_ref0),
+                              nv_ids=nv_ids,
                               predicted_run=s.predicted_run + 1 if predicted else 0,
                               hyp_target=hyp_target, hyp_pred=hyp_pred, residuals=residuals)
         state.get_mutable_abstract_state(self._state_index).set_value(new)

@@ -89,6 +89,12 @@ class NvWeightEstimator(LeafSystem):
         ego_state (5): ego state [s, v, a, l, r_l] (only annotates keep-out proximity).
         obs_faults (3): flags (noise, drop, hold) from ``NvObservationFaults``: a dropped or
             held observation is stale and treated like a missing one; unconnected: none.
+        nv_identity (1): which car the observation is of (any number; SUMO traffic's slots,
+            :mod:`aimpc_drake.systems.sumo_traffic`): when it changes, the window restarts
+            with this observation and the reference position is re-fixed by it, so a fit never
+            mixes two cars; the estimate is kept until the new car's window is full (in a flow
+            of one car type, the last car's weights are the better prior).  Unconnected: one
+            car throughout.
 
     Output ports:
         alpha (3, named by ``NvWeights``): current estimate.
@@ -132,7 +138,9 @@ class NvWeightEstimator(LeafSystem):
         # Observation faults (aimpc_drake.faults): a dropped or held observation is stale, which
         # the estimator knows (as from a timestamp) and treats like a NaN one; noise it cannot.
         self._obs_faults_port = self.DeclareVectorInputPort("obs_faults", len(OBS_KINDS))
+        self._identity_port = self.DeclareVectorInputPort("nv_identity", 1)
         self._window_index = self.DeclareAbstractState(AbstractValue.Make(_Window()))
+        self._identity_index = self.DeclareDiscreteState(np.array([np.nan]))  # the window's car
         self._alpha_index = self.DeclareDiscreteState(self._alpha0.copy())
         self._status_index = self.DeclareDiscreteState(
             np.array([WINDOW_FILLING, 0.0, np.nan, np.nan]))
@@ -165,6 +173,12 @@ class NvWeightEstimator(LeafSystem):
         alpha_state = state.get_mutable_discrete_state(self._alpha_index)
         status_state = state.get_mutable_discrete_state(self._status_index)
 
+        if self._identity_port.HasValue(context):
+            car = float(self._identity_port.Eval(context)[0])
+            previous = float(context.get_discrete_state(self._identity_index).value()[0])
+            if np.isfinite(previous) and car != previous:   # another car: a new window
+                window = _Window()
+            state.get_mutable_discrete_state(self._identity_index).set_value([car])
         stale = False
         if self._obs_faults_port.HasValue(context):
             _, drop, hold = np.asarray(self._obs_faults_port.Eval(context)) > 0.5

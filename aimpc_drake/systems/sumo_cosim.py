@@ -68,6 +68,63 @@ def libsumo_module():
     return libsumo
 
 
+def sumo_args(net: str | Path, sp: SumoParams, ssm_file: str | None,
+              ssm_vehicles: tuple[str, ...] | None = None) -> list[str]:
+    """SUMO's command line for the co-simulation: step, sublane model, collisions kept and
+    counted (bodies overlapping, junctions too), SSM device on every car (or on
+    ``ssm_vehicles``) writing to ``ssm_file`` (None: no SSM device)."""
+    args = ["sumo", "-n", str(net), "--step-length", f"{sp.step_s:g}",
+            "--lateral-resolution", f"{sp.lateral_resolution_m:g}",
+            "--collision.action", "warn", "--collision.check-junctions", "true",
+            "--collision.mingap-factor", "0", "--seed", str(sp.seed),
+            "--no-step-log", "true", "--no-warnings", "true", "--begin", "0"]
+    if ssm_file is not None:
+        equip = (["--device.ssm.probability", "1"] if ssm_vehicles is None
+                 else ["--device.ssm.explicit", ",".join(ssm_vehicles)])
+        args += [*equip, "--device.ssm.file", ssm_file,
+                 "--device.ssm.measures", "TTC DRAC PET" if ssm_vehicles is None
+                 else "TTC DRAC PET SGAP TGAP",
+                 # thresholds that record every encounter: TTC < 1000 s, DRAC > 0, PET < 1000
+                 # (and any spacing / time gap)
+                 "--device.ssm.thresholds", "1000 0 1000" if ssm_vehicles is None
+                 else "1000 0 1000 1000 1000",
+                 "--device.ssm.range", f"{sp.ssm_range_m:g}",
+                 "--device.ssm.trajectories", "true"]
+    return args
+
+
+def _common_vtype(veh: VehicleParams) -> str:
+    return (f'length="{veh.length_m:g}" width="{veh.width_m:g}" speedFactor="1" '
+            f'speedDev="0" emergencyDecel="{-veh.u_min_m_s2:g}"')
+
+
+def ego_vtype_xml(veh: VehicleParams) -> str:
+    """The ego's vType: our size and limits, SUMO's lane changing off (we move it)."""
+    return (f'<vType id="{EGO_ID}" {_common_vtype(veh)} maxSpeed="{veh.v_max_m_s:g}" '
+            f'accel="{max(veh.b1_m_s2, veh.b2_m_s2):g}" decel="{-veh.u_min_m_s2:g}" '
+            f'minGap="0" maxSpeedLat="50" lcStrategic="-1" lcCooperative="-1" '
+            f'lcSpeedGain="0" lcKeepRight="0"/>')
+
+
+def nv_vtype_xml(veh: VehicleParams, sp: SumoParams, p: NvDriverParams, model: str,
+                 v_ref: float, vtype_id: str = NV_ID, extra: str = "") -> str:
+    """SUMO's passenger car with our size, desired speed ``v_ref`` and the car-following
+    ``model`` (Krauss with ``sumo``'s parameters, or IDM with ``nv_driver.idm_*``)."""
+    if model == "idm":
+        cf = (f'carFollowModel="IDM" accel="{p.idm_a_m_s2:g}" decel="{p.idm_b_m_s2:g}" '
+              f'tau="{p.idm_T_s:g}" minGap="{p.idm_s0_m:g}" delta="{p.idm_delta:g}"')
+    else:
+        cf = (f'carFollowModel="Krauss" accel="{sp.nv_accel_m_s2:g}" '
+              f'decel="{sp.nv_decel_m_s2:g}" tau="{sp.krauss_tau_s:g}" '
+              f'minGap="{sp.nv_min_gap_m:g}" sigma="{sp.krauss_sigma:g}"')
+    return (f'<vType id="{vtype_id}" {_common_vtype(veh)} maxSpeed="{max(v_ref, 0.1):g}" '
+            f'{cf}{extra}/>')
+
+
+def additional_xml(*elements: str) -> str:
+    return "<additional>\n" + "".join(f"  {e}\n" for e in elements) + "</additional>\n"
+
+
 class SumoCoSim(LeafSystem):
     """SUMO co-simulation of the NV (see the module docstring).
 
@@ -134,41 +191,15 @@ class SumoCoSim(LeafSystem):
 
     # -- SUMO's side ------------------------------------------------------------------------
     def _sumo_args(self) -> list[str]:
-        sp = self._sumo
-        args = ["sumo", "-n", str(self._net), "--step-length", f"{self._h:g}",
-                "--lateral-resolution", f"{sp.lateral_resolution_m:g}",
-                "--collision.action", "warn", "--collision.check-junctions", "true",
-                "--collision.mingap-factor", "0", "--seed", str(sp.seed),
-                "--no-step-log", "true", "--no-warnings", "true", "--begin", "0"]
-        if self._ssm_file is not None:
-            args += ["--device.ssm.probability", "1", "--device.ssm.file", self._ssm_file,
-                     "--device.ssm.measures", "TTC DRAC PET",
-                     # thresholds that record every encounter: TTC < 1000 s, DRAC > 0, PET < 1000
-                     "--device.ssm.thresholds", "1000 0 1000",
-                     "--device.ssm.range", f"{sp.ssm_range_m:g}",
-                     "--device.ssm.trajectories", "true"]
-        return args
+        return sumo_args(self._net, self._sumo, self._ssm_file)
 
     def vtypes_xml(self) -> str:
         """SUMO additional file with the two vTypes: the ego's limits are ours (speed mode 0
         lifts SUMO's checks anyway); the NV is SUMO's passenger car with our size, its desired
         speed ``nv_v_ref`` and its car-following model (Krauss or IDM with ``nv_driver.idm_*``)."""
-        veh, sp, p = self._vehicle, self._sumo, self._nv_driver
-        common = (f'length="{veh.length_m:g}" width="{veh.width_m:g}" speedFactor="1" '
-                  f'speedDev="0" emergencyDecel="{-veh.u_min_m_s2:g}"')
-        ego = (f'<vType id="{EGO_ID}" {common} maxSpeed="{veh.v_max_m_s:g}" '
-               f'accel="{max(veh.b1_m_s2, veh.b2_m_s2):g}" decel="{-veh.u_min_m_s2:g}" '
-               f'minGap="0" maxSpeedLat="50" lcStrategic="-1" lcCooperative="-1" '
-               f'lcSpeedGain="0" lcKeepRight="0"/>')
-        if self._model == "idm":
-            cf = (f'carFollowModel="IDM" accel="{p.idm_a_m_s2:g}" decel="{p.idm_b_m_s2:g}" '
-                  f'tau="{p.idm_T_s:g}" minGap="{p.idm_s0_m:g}" delta="{p.idm_delta:g}"')
-        else:
-            cf = (f'carFollowModel="Krauss" accel="{sp.nv_accel_m_s2:g}" '
-                  f'decel="{sp.nv_decel_m_s2:g}" tau="{sp.krauss_tau_s:g}" '
-                  f'minGap="{sp.nv_min_gap_m:g}" sigma="{sp.krauss_sigma:g}"')
-        nv = f'<vType id="{NV_ID}" {common} maxSpeed="{max(self._v_ref, 0.1):g}" {cf}/>'
-        return f"<additional>\n  {ego}\n  {nv}\n</additional>\n"
+        return additional_xml(ego_vtype_xml(self._vehicle),
+                              nv_vtype_xml(self._vehicle, self._sumo, self._nv_driver,
+                                           self._model, self._v_ref))
 
     def _place(self, s_centre: float, l: float) -> tuple[str, float, int]:
         """(edge, lane position of the front bumper, lane index) of a car at (s, l)."""
