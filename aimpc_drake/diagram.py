@@ -54,6 +54,7 @@ from .systems.observation_faults import NvObservationFaults
 from .systems.plan_recorder import PlanRecorder
 from .systems.record_logger import AbstractLogger, log_abstract_output
 from .systems.sumo_cosim import SumoCoSim
+from .systems.sumo_traffic import SumoTrafficCoSim, check_flow
 
 LOG_PERIOD_S = 0.05  # dense logging for collision checks, jerk and plots
 
@@ -64,15 +65,21 @@ FAR_EGO = np.array([-1e4, 0.0, 0.0, -10.0, 0.0])
 
 @dataclass(frozen=True)
 class SumoNv:
-    """NV 1 driven by SUMO: its car-following model and where SUMO writes its SSM output."""
+    """The NVs driven by SUMO: its car-following model, where SUMO writes its SSM output and,
+    with ``flow_veh_h``, SUMO's own traffic of that many cars per hour and main lane, of which
+    the K NVs are the observed slots (:mod:`aimpc_drake.systems.sumo_traffic`); without it
+    SUMO drives NV 1 alone."""
 
     nv_model: str = "krauss"
     ssm_file: str | Path | None = None
+    flow_veh_h: float | None = None
 
     def __post_init__(self) -> None:
         if self.nv_model not in SUMO_NV_MODELS:
             raise ValueError(f"--nv-model {self.nv_model!r}: allowed for sumo "
                              f"{', '.join(SUMO_NV_MODELS)}")
+        if self.flow_veh_h is not None:
+            check_flow(self.flow_veh_h)
 
 
 @dataclass
@@ -153,6 +160,17 @@ def _add_nvs(builder: DiagramBuilder, scenario: Scenario, ego_port, sumo: SumoNv
     """The K NVs (plants and drivers, leaders connected) or SUMO's NV, driven against
     ``ego_port`` (the ego's state).  Returns (plants, drivers, state ports, command ports,
     status ports, the SumoCoSim or None)."""
+    if sumo is not None and sumo.flow_veh_h is not None:
+        if not with_ego:
+            raise ValueError("SUMO traffic has no undisturbed run (its NVs are slots)")
+        co = builder.AddSystem(SumoTrafficCoSim.from_scenario(scenario, sumo.flow_veh_h,
+                                                              sumo.nv_model,
+                                                              ssm_file=sumo.ssm_file))
+        builder.Connect(ego_port, co.GetInputPort("ego_state"))
+        K = scenario.n_nv
+        return ((co,) * K, (co,) * K,
+                [co.GetOutputPort(f"nv_state_{i + 1}") for i in range(K)], [None] * K,
+                [co.GetOutputPort(f"nv_status_{i + 1}") for i in range(K)], co)
     if sumo is not None:
         if scenario.n_nv > 1:
             raise ValueError(f"sumo drives one NV; this scenario has K = {scenario.n_nv}")
@@ -202,8 +220,13 @@ def check_loop(scenario: Scenario, method: str, sumo: SumoNv | None = None
     if sumo is not None:
         if scenario.faults.active:
             raise ValueError("faults are not supported with SUMO (use aimpc run)")
-        if scenario.n_nv > 1:
-            raise ValueError(f"sumo drives one NV; this scenario has K = {scenario.n_nv}")
+        if scenario.n_nv > 1 and sumo.flow_veh_h is None:
+            raise ValueError(f"sumo drives one NV; this scenario has K = {scenario.n_nv} "
+                             f"(SUMO traffic: --flow)")
+        if sumo.flow_veh_h is not None and any(n.lane != scenario.road.nv_lane
+                                               for n in scenario.nvs):
+            raise ValueError("SUMO traffic: every NV slot is a target-lane car (lane "
+                             f"{scenario.road.nv_lane})")
     if any(n.switch is not None for n in scenario.nvs) and sumo is not None:
         raise ValueError("nv_switch is not supported with SUMO (SUMO drives the NV; use "
                          "aimpc run)")
@@ -240,6 +263,9 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     plants, drivers, nv_true, nv_u, nv_status, co = _add_nvs(builder, scenario, ego_state, sumo)
     if co is not None:
         builder.Connect(ctrl.GetOutputPort("command"), co.GetInputPort("ego_command"))
+    traffic = isinstance(co, SumoTrafficCoSim)
+    if traffic:   # which car each slot holds: a new car re-fixes the slot's references
+        builder.Connect(co.GetOutputPort("nv_identity"), ctrl.GetInputPort("nv_identity"))
 
     # What the ego observes of the NVs: the true states, or through the observation faults.
     nv_seen, obs = list(nv_true), []
@@ -279,6 +305,9 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
                                 est.GetInputPort("obs_faults"))
             builder.Connect(ego_state, est.GetInputPort("ego_state"))
             builder.Connect(nv_seen[i], est.GetInputPort("nv_state"))
+            if traffic:
+                builder.Connect(co.GetOutputPort(f"nv_identity_{i + 1}"),
+                                est.GetInputPort("nv_identity"))
             estimators.append(est)
             loggers[f"alpha_{i + 1}"] = LogVectorOutput(est.GetOutputPort("alpha"), builder, dt)
             loggers[f"estimator_status_{i + 1}"] = LogVectorOutput(
@@ -326,6 +355,9 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     if co is not None:
         loggers["sumo_stats"] = LogVectorOutput(co.GetOutputPort("sumo_stats"), builder,
                                                 scenario.sumo.step_s)
+    if traffic:
+        loggers["nv_identity"] = LogVectorOutput(co.GetOutputPort("nv_identity"), builder,
+                                                 LOG_PERIOD_S)
     step_log = log_abstract_output(ctrl.GetOutputPort("step_record"), builder, dt,
                                    name="log_step_record")
     for name, logger in loggers.items():
@@ -333,7 +365,8 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     diagram = builder.Build()
     label = method.replace(":", "_").replace(",", "_")
     diagram.set_name(f"aimpc_closed_loop_{label}" if co is None
-                     else f"aimpc_sumo_{label}_{sumo.nv_model}")
+                     else f"aimpc_sumo_{label}_{sumo.nv_model}"
+                     + ("_flow" if traffic else ""))
     return ClosedLoop(diagram, scenario, method, ego, ctrl, loggers, step_log, plans,
                       tuple(plants), tuple(drivers), tuple(estimators), co, view)
 

@@ -57,6 +57,9 @@ class RunResult:
     nv_plans: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 0, 3)))
     sumo: dict | None = None   # SUMO co-simulation only: collisions, SSM (aimpc_drake.cosim)
     sumo_stats: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # SUMO's log
+    # SUMO traffic only: which car each NV slot held at the dense log instants, (n, K)
+    # (SUMO's insertion index >= 0; a phantom < 0; aimpc_drake.systems.sumo_traffic)
+    nv_identity: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     # Each NV driver's ``nv_nature`` log (rows [q (3), v_ref, switched, t_switch] at the
     # sampling instants) for a switching NV or oracle-tracking, else None; NV 1 first.
     nv_natures: tuple = ()
@@ -331,6 +334,8 @@ def collect_result(loop: ClosedLoop, ctx, T: float, hindrance: bool = True,
     res.nv_status = np.array([_log(loop, ctx, f"nv_status_{i + 1}")[1] for i in range(K)])
     if "sumo_stats" in loop.loggers:
         res.sumo_stats = _log(loop, ctx, "sumo_stats")[1]
+    if "nv_identity" in loop.loggers:
+        res.nv_identity = _log(loop, ctx, "nv_identity")[1]
     ctrl = loop.ego_controller
     ctrl_ctx = ctrl.GetMyContextFromRoot(ctx)
     rec = loop.plans.assemble(loop.plans.GetMyContextFromRoot(ctx),
