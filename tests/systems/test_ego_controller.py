@@ -8,7 +8,7 @@ from aimpc_drake.params import load_scenario
 from aimpc_drake.policy import fallback
 from aimpc_drake.systems.ego_controller import STATUS_CODES, AimpcController
 
-from tests.helpers import run_system
+from tests.helpers import TEST_BACKEND, run_system
 
 SC = load_scenario("A")
 N = SC.ego_mpc.N
@@ -22,7 +22,7 @@ def test_controller_ports_and_feedthrough(method, alpha_port):
     c = AimpcController.from_scenario(SC, method=method)
     ins = {c.get_input_port(i).get_name(): c.get_input_port(i).size()
            for i in range(c.num_input_ports())}
-    assert ins == {"ego_state": 5, "nv_state": 3, "obs_faults": 3,
+    assert ins == {"ego_state": 5, "nv_state": 3, "obs_faults": 3, "nv_identity": 1,
                    **({"alpha": 3} if alpha_port else {})}
     outs = {c.get_output_port(i).get_name() for i in range(c.num_output_ports())}
     assert outs == {"command", "ego_plan", "nv_plan", "solver_stats", "step_record"}
@@ -182,3 +182,29 @@ def test_observation_faults_reach_the_controller_only_through_its_port():
         c, {"ego_state": x_ego, "nv_state": x_nv, "obs_faults": [0, 0, 1]}))
     assert rec.faults == ("obs_hold",) and "stale NV observation" in rec.detail
     assert rec.status == "bad_input"  # no plan yet to predict the NV from: safe stop
+
+
+def test_another_car_in_a_slot_refixes_its_reference():
+    """``nv_identity`` (SUMO traffic's slots): when the slot's car changes, its reference
+    position is re-fixed by the new car's observation (s - v_ref t), else kept."""
+    from pydrake.systems.analysis import Simulator
+
+    c = AimpcController.from_scenario(SC, method="cv", backend=TEST_BACKEND)
+    sim = Simulator(c)
+    ctx = sim.get_mutable_context()
+    c.GetInputPort("ego_state").FixValue(ctx, [0.0, 10.0, 0.0, 0.0, 0.0])
+    c.GetInputPort("nv_state").FixValue(ctx, [20.0, 16.0, 0.0])
+    c.GetInputPort("nv_identity").FixValue(ctx, [5.0])
+    sim.Initialize()
+    sim.AdvanceTo(0.0)
+    ref = lambda: ctx.get_abstract_state(0).get_value().nv_s_ref0[0]  # noqa: E731
+    assert ref() == pytest.approx(20.0)
+    dt, v_ref = SC.dt_s, SC.nvs[0].v_ref
+    # (the update at t_k runs when the Simulator leaves t_k: in the next AdvanceTo)
+    c.GetInputPort("nv_state").FixValue(ctx, [40.0, 16.0, 0.0])
+    sim.AdvanceTo(2 * dt)                   # the update at dt, the same car: kept
+    assert ref() == pytest.approx(20.0)
+    c.GetInputPort("nv_state").FixValue(ctx, [60.0, 16.0, 0.0])
+    c.GetInputPort("nv_identity").FixValue(ctx, [6.0])
+    sim.AdvanceTo(3 * dt)                   # the update at 2 dt, another car: re-fixed by it
+    assert ref() == pytest.approx(60.0 - v_ref * 2 * dt)

@@ -60,8 +60,9 @@ def _optimal_window(x0=(5.0, 10.0, 0.0)):
 
 def test_ports_and_sizes():
     sys = NvWeightEstimator.from_scenario(SC)
-    assert sys.num_input_ports() == 3 and sys.num_output_ports() == 2
+    assert sys.num_input_ports() == 4 and sys.num_output_ports() == 2
     assert sys.GetInputPort("obs_faults").size() == 3
+    assert sys.GetInputPort("nv_identity").size() == 1
     assert sys.GetInputPort("nv_state").size() == 3
     assert sys.GetInputPort("ego_state").size() == 5
     assert sys.GetOutputPort("alpha").size() == 3
@@ -261,3 +262,23 @@ def test_receding_fit_failure_keeps_previous_estimate(monkeypatch):
         alpha, status = h.step(X[k])
     assert status[0] == KEPT_SOLVER_FAILED
     np.testing.assert_allclose(alpha, ALPHA0)
+
+
+def test_another_car_restarts_the_window():
+    """A new identity on ``nv_identity`` (SUMO traffic: another car in the slot) restarts the
+    window with that observation and re-fixes the reference; the estimate is kept."""
+    h = Harness()
+    X = _optimal_window()
+    ident = h.sys.GetInputPort("nv_identity")
+    for k in range(R + 1):
+        ident.FixValue(h.ctx, [7.0])
+        alpha, status = h.step(X[k])
+    assert status[0] == UPDATED and status[1] == R + 1
+    fitted = alpha.copy()
+    ident.FixValue(h.ctx, [7.0])          # the same car: the window slides on
+    _, status = h.step(X[R] + np.array([X[R][1] * DT, 0.0, 0.0]))
+    assert status[1] == R + 1
+    ident.FixValue(h.ctx, [8.0])          # another car 40 m ahead: a new window of one sample
+    alpha, status = h.step(X[R] + np.array([40.0, 0.0, 0.0]))
+    assert status[0] == WINDOW_FILLING and status[1] == 1
+    np.testing.assert_allclose(alpha, fitted)
