@@ -78,7 +78,8 @@ def table(path: Path) -> str:
     recs = [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
     ok = [r for r in recs if "error" not in r]
     seeds = {f: sorted({r["seed"] for r in ok if r["flow"] == f}) for f in FLOWS}
-    lines = [f"{len(ok)} runs of {DURATION_S:g} s (errors: {len(recs) - len(ok)}); seeds per "
+    durations = "/".join(f"{d:g}" for d in sorted({r["duration_s"] for r in ok}))
+    lines = [f"{len(ok)} runs of {durations} s (errors: {len(recs) - len(ok)}); seeds per "
              "flow: " + ", ".join(f"{f}: {len(seeds[f])}" for f in FLOWS), "",
              "| flow [veh/h/lane] | method | runs | merged (95 % Wilson) | time to merge "
              "median / p90 [s] | SUMO: runs with an ego collision | SUMO: all collisions "

@@ -50,7 +50,7 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.common.containers import namedview
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from ..models import ego_continuous, zoh
 from ..params import (SUMO_FLOW_MAX_VEH_H, SUMO_NV_MODELS, InitialState, NvDriverParams,
