@@ -93,6 +93,11 @@ sumo:
   nv_decel_m_s2: 4.5  # [m/s^2] NV comfortable deceleration (Krauss); SUMO's default
   nv_min_gap_m: 2.5  # [m] NV standstill gap (Krauss); SUMO's default
   ssm_range_m: 100.0  # [m] SSM device detection range; covers every encounter here
+  flow_nvs: 2  # K target-lane cars the ego observes in SUMO traffic (--flow): the nearest leader and follower, the least that sees both sides of a gap
+  flow_warmup_s: 60.0  # [s] SUMO runs the flow this long before the ego appears: a car inserted at x = -500 m passes x = +300 m at 16 m/s, so the lanes around the ego hold traffic in steady state
+  flow_duration_s: 30.0  # [s] default run length in traffic: the ramp is passed in about 8 s; the rest leaves a safe stop time to find a gap
+  observe_range_m: 150.0  # [m] the ego observes target-lane cars within this distance of its centre: beyond the ego's 6 s horizon reach at the speeds here
+  phantom_distance_m: 300.0  # [m] an empty slot holds a phantom car this far ahead (behind) of the ego at its speed: past the observation range and the horizon's reach, so it binds no row
 nvs:  # the K NVs, NV 1 first (one here); a lane's NVs front to back
   - lane: 1  # 1 = right main lane (the ego's target), 2 = left main lane
     offset_m: 0.0  # [m] start minus the ego's start; open: side by side (the ambiguous case)

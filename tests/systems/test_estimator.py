@@ -274,10 +274,10 @@ def test_another_car_restarts_the_window():
         ident.FixValue(h.ctx, [7.0])
         alpha, status = h.step(X[k])
     assert status[0] == UPDATED and status[1] == R + 1
-    fitted = alpha.copy()
     ident.FixValue(h.ctx, [7.0])          # the same car: the window slides on
-    _, status = h.step(X[R] + np.array([X[R][1] * DT, 0.0, 0.0]))
+    alpha, status = h.step(X[R] + np.array([X[R][1] * DT, 0.0, 0.0]))
     assert status[1] == R + 1
+    fitted = alpha.copy()
     ident.FixValue(h.ctx, [8.0])          # another car 40 m ahead: a new window of one sample
     alpha, status = h.step(X[R] + np.array([40.0, 0.0, 0.0]))
     assert status[0] == WINDOW_FILLING and status[1] == 1
