@@ -10,6 +10,10 @@ It is the package's one closed loop (:func:`aimpc_drake.diagram.build_closed_loo
 :class:`~aimpc_drake.systems.sumo_cosim.SumoCoSim`.  The result is a
 :class:`~aimpc_drake.simulate.RunResult` (the same metrics and JSON as ``aimpc run``) plus SUMO's
 collision count and its SSM device's measures.
+
+:func:`run_sumo_traffic` merges the ego into SUMO's own traffic instead (``aimpc sumo --flow``):
+one :class:`~aimpc_drake.systems.sumo_traffic.SumoTrafficCoSim` is the K NVs, the K observed
+target-lane cars (docs/sumo-traffic.md).
 """
 
 from __future__ import annotations
