@@ -39,7 +39,7 @@ from pydrake.systems.primitives import (ConstantVectorSource, Demultiplexer, Log
                                         Multiplexer, VectorLogSink)
 
 from .faults import OBS_KINDS
-from .methods import ORACLE_TRACKING, fixed_weights, parse_method
+from .methods import CONTINGENCY, ORACLE_TRACKING, fixed_weights, parse_method
 from .params import SUMO_NV_MODELS, Scenario
 from .systems.ego_controller import AimpcController
 from .systems.ego_plant import EgoPlant
@@ -223,6 +223,9 @@ def check_loop(scenario: Scenario, method: str, sumo: SumoNv | None = None
         if scenario.n_nv > 1 and sumo.flow_veh_h is None:
             raise ValueError(f"sumo drives one NV; this scenario has K = {scenario.n_nv} "
                              f"(SUMO traffic: --flow)")
+        if sumo.flow_veh_h is not None and method == CONTINGENCY:
+            raise ValueError("method contingency keeps a residual window per NV slot, which a "
+                             "new car in the slot would inherit: not supported with --flow")
         if sumo.flow_veh_h is not None and any(n.lane != scenario.road.nv_lane
                                                for n in scenario.nvs):
             raise ValueError("SUMO traffic: every NV slot is a target-lane car (lane "

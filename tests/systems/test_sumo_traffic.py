@@ -72,6 +72,7 @@ def test_short_flow_run_observes_the_nearest_cars_and_reports_sumo():
     (["--flow", "1200", "--nvs", "0"], "--nvs '0'"),
     (["--flow", "1200", "--nvs", "7"], "--nvs '7'"),
     (["--flow", "1200", "--method", "oracle"], "oracle"),
+    (["--flow", "1200", "--method", "contingency"], "contingency"),
     (["--nvs", "2"], "needs --flow"),
     (["--flow", "1200", "--nv-offset", "5"], "--nv-offset"),
 ])
