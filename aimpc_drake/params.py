@@ -314,6 +314,12 @@ class EstimatorParams:
                                   # step's difference. On 30 non-switching random scenarios
                                   # alarms in 2.5 % (window fit) / 0.5 % (receding) of steps;
                                   # the threshold alone: 15 % / 2 % (switching_study --calibrate)
+    # What a degenerate window (several weights fit it alike) does to the estimate: "hold" the
+    # previous estimate (no new estimate without a unique fit), or take the weights "nearest"
+    # the previous estimate among those that reproduce the window's commands as well as the
+    # fit (receding fit: its tie set, RecedingFit.nearest): the estimate keeps what the data
+    # cannot decide and changes what they contradict (docs/switching.md)
+    degenerate: str = "hold"      # degenerate windows: hold the estimate, or nearest that fits
 
     def __post_init__(self) -> None:
         _check(_is_int(self.r) and 1 <= self.r <= R_MAX, "estimator.r",
@@ -329,6 +335,11 @@ class EstimatorParams:
         _check(self.change_ratio >= 1, "estimator.change_ratio", ">= 1", self.change_ratio)
         _check(self.fit in ("window", "receding"), "estimator.fit", "'window' or 'receding'",
                self.fit)
+        _check(self.degenerate in ("hold", "nearest"), "estimator.degenerate",
+               "'hold' or 'nearest'", self.degenerate)
+        _check(self.degenerate == "hold" or self.fit == "receding", "estimator.degenerate",
+               "'hold' unless fit: receding (the equivalent set is the receding model's)",
+               self.degenerate)
         _check(self.change == "off" or self.r >= 2, "estimator.r",
                ">= 2 with a change detector (it refits from 2 steps)", self.r)
         _check(self.high_residual in ("keep", "hold", "discount"), "estimator.high_residual",

@@ -76,7 +76,8 @@ class RunResult:
         status = (self.estimator_status[i] if len(self.estimator_status) > i
                   else np.zeros((0, 4)))
         return tracking_json(sc, self.method, i, nature, self.alpha_t, alpha, self.alpha_t,
-                             status, self.steps, self.t, self.nv[i], sc.dt_s, True)
+                             status, self.steps, self.t, self.nv[i], sc.dt_s, True,
+                             ego=self.ego)
 
     @property
     def n_nv(self) -> int:

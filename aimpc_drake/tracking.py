@@ -11,6 +11,13 @@ All are functions of a run's logs (pure, no Drake):
   estimate one period after it is made (Drake's simultaneous updates: the controller at t_k
   reads the estimator's state before its update at t_k), as it reads oracle-tracking's weights:
   the logged alpha at t_k was made at t_k - dt, and oracle-tracking's delay is 0;
+* **delay to the equivalent set** (:func:`equivalent_delay`): the same, to within ``TRACK_TOL``
+  of the set of weights that give the NV the same plans as its new weights over the new
+  nature's last ``EQUIV_STEPS`` steps (``imputation.equivalent_weights``: where the NV's
+  command is set by a bound, many weights plan alike, and no window can tell them apart).
+  The true weights are in the set, so this delay is never longer than the tracking delay;
+  before the first step of the new nature is observed, or where the model explains none of
+  its steps (the NV softened its keep-out), the set is the new weights alone;
 * **change alarms** (:func:`change_alarms`): the estimator's ``CHANGE_DETECTED`` steps, before
   and after the switch; on an NV that never switches every alarm is a false alarm;
 * **prediction error around the switch** (:func:`prediction_error_around`): the MIQP plans'
@@ -26,6 +33,9 @@ from .metrics import nv_prediction_error
 
 TRACK_TOL = 0.1           # max |alpha - q_new| at which the estimate has caught the new nature
 AROUND_S = (1.2, 2.4)     # [s] plans made from 1.2 s before to 2.4 s after the switch
+#: steps of the new nature (the newest ones, up to this many: the paper's window r) over which
+#: the equivalent set is formed
+EQUIV_STEPS = 3
 CHANGE_CODE = 6           # estimator_status code CHANGE_DETECTED (systems.estimator)
 
 
@@ -69,6 +79,14 @@ def true_weights(t: np.ndarray, q_before, q_after, t_switch: float | None) -> np
     return out
 
 
+def sample(t: np.ndarray, nv: np.ndarray, ego: np.ndarray, dt: float):
+    """(times, NV states, ego states) of a dense log at the sampling instants k dt."""
+    t = np.asarray(t, float)
+    ks = np.arange(int(np.floor(t[-1] / dt + 1e-9)) + 1) * dt
+    idx = np.array([int(np.argmin(np.abs(t - tk))) for tk in ks])
+    return t[idx], np.asarray(nv, float)[idx], np.asarray(ego, float)[idx]
+
+
 def tracking_delay(alpha_t: np.ndarray, alpha: np.ndarray, t_switch: float,
                    q_after, tol: float = TRACK_TOL) -> float | None:
     """[s] from ``t_switch`` to the first logged estimate at or after it within ``tol`` (max
@@ -78,6 +96,61 @@ def tracking_delay(alpha_t: np.ndarray, alpha: np.ndarray, t_switch: float,
                  axis=1)
     hit = np.flatnonzero((alpha_t >= t_switch - 1e-9) & (err <= tol))
     return None if hit.size == 0 else float(alpha_t[hit[0]] - t_switch)
+
+
+def equivalent_sets(scenario, nv_index: int, obs_t: np.ndarray, nv_obs: np.ndarray,
+                    ego_obs: np.ndarray, t_switch: float, q_after,
+                    until: float | None = None) -> list[tuple[float, object]]:
+    """[(m, EquivalentWeights)] for each sampling instant m after the switch (up to ``until``):
+    the weights equivalent to ``q_after`` over the new nature's steps observed by m (the last
+    ``EQUIV_STEPS`` steps j with t_switch <= t_j, t_j + dt <= m), on the receding fit's model
+    of NV ``nv_index`` (``scenario.nv_mpc``, its reference speed and lane).  The NV's reference
+    position is fixed by its first observation, as the estimator fixes it."""
+    from .formulations.imputation import EquivalentWeights, equivalent_step, observed_command
+
+    dt = scenario.dt_s
+    spec = scenario.nvs[nv_index]
+    keepout = (scenario.nv_mpc.ellipse_a_m, scenario.nv_mpc.ellipse_b_lanes)
+    obs_t = np.asarray(obs_t, float)
+    s_ref0 = float(nv_obs[0, 0] - spec.v_ref * obs_t[0])
+    rows: dict[int, tuple | None] = {}
+    out = []
+    for k in range(1, len(obs_t)):
+        m = obs_t[k]
+        if m < t_switch + dt - 1e-9:
+            continue
+        if until is not None and m > until + 1e-9:
+            break
+        js = [j for j in range(k) if obs_t[j] >= t_switch - 1e-9][-EQUIV_STEPS:]
+        for j in js:
+            if j not in rows:
+                u = observed_command(nv_obs[j], nv_obs[j + 1], scenario.vehicle, dt)
+                rows[j] = equivalent_step(nv_obs[j], obs_t[j], q_after, u, scenario.vehicle,
+                                          dt, scenario.nv_mpc.T, spec.v_ref, s_ref0,
+                                          ego_obs[j], keepout=keepout, nv_lane=spec.lane)
+        used = [rows[j] for j in js if rows[j] is not None]
+        out.append((float(m), EquivalentWeights(tuple(r[:2] for r in used), len(used),
+                                                len(js) - len(used),
+                                                sum(bool(r[2]) for r in used))))
+    return out
+
+
+def equivalent_delay(alpha_t: np.ndarray, alpha: np.ndarray, t_switch: float, q_after,
+                     sets: list, tol: float = TRACK_TOL) -> float | None:
+    """[s] from ``t_switch`` to the first estimate (made at ``alpha_t``) within ``tol`` (max
+    norm) of the new weights or of the equivalent set of its instant (``equivalent_sets``);
+    None if none is."""
+    by_t = {round(m / 1e-6): S for m, S in sets}
+    a = np.asarray(alpha, float).reshape(-1, 3)
+    for tk, ak in zip(np.asarray(alpha_t, float), a):
+        if tk < t_switch - 1e-9:
+            continue
+        if np.max(np.abs(ak - np.asarray(q_after, float))) <= tol:
+            return float(tk - t_switch)
+        S = by_t.get(round(tk / 1e-6))
+        if S is not None and S.steps and S.distance(ak) <= tol + 1e-9:
+            return float(tk - t_switch)
+    return None
 
 
 def change_alarms(status_t: np.ndarray, status: np.ndarray,
@@ -107,7 +180,8 @@ def prediction_error_around(steps, t: np.ndarray, nv: np.ndarray, dt: float,
 
 
 def tracking_json(scenario, method: str, nv_index: int, nature_log, alpha_t, alpha,
-                  status_t, status, steps, t, nv, dt: float, k_form: bool) -> dict:
+                  status_t, status, steps, t, nv, dt: float, k_form: bool,
+                  ego: np.ndarray | None = None) -> dict:
     """One NV's ``tracking`` entry of the run's JSON: its switch, the estimate's delay and
     alarms (aiMPC), the prediction error around the switch."""
     rec = switch_record(scenario, nv_index, None if nature_log is None else nature_log)
@@ -119,6 +193,11 @@ def tracking_json(scenario, method: str, nv_index: int, nature_log, alpha_t, alp
     q_after = None if rec is None else rec["after"]["q"]
     if len(alpha) and t_sw is not None and q_after is not None:
         out["tracking_delay_s"] = tracking_delay(made_t, alpha, t_sw, q_after)
+        if ego is not None:
+            ot, nv_obs, ego_obs = sample(t, nv, ego, dt)
+            sets = equivalent_sets(scenario, nv_index, ot, nv_obs, ego_obs, t_sw, q_after)
+            out["tracking_delay_equivalent_s"] = equivalent_delay(made_t, alpha, t_sw, q_after,
+                                                                  sets)
     if method == "aimpc" and len(status):
         out["change_alarms"] = change_alarms(status_made_t, status, t_sw)
         out["window_samples"] = [None if not np.isfinite(x) else int(x) for x in status[:, 1]]

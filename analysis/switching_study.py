@@ -74,6 +74,9 @@ LABELS = {
     "aimpc-receding": ("aimpc", {"fit": "receding"}),
     "aimpc-receding-shrink": ("aimpc", {"fit": "receding", "change": "shrink"}),
     "aimpc-receding-r2": ("aimpc", {"fit": "receding", "r": 2}),
+    "aimpc-receding-nearest": ("aimpc", {"fit": "receding", "degenerate": "nearest"}),
+    "aimpc-receding-r2-nearest": ("aimpc", {"fit": "receding", "r": 2,
+                                            "degenerate": "nearest"}),
     "nonadaptive": ("nonadaptive", {}),
     "oracle-before": ("oracle", {}),
     "oracle-tracking": ("oracle-tracking", {}),
@@ -198,6 +201,7 @@ def run_one(job: tuple[dict, str]) -> dict:
         rec["tracking"].append({
             "nv": tr["nv"], "switched": sw.get("switched"), "t_switch": sw.get("time_s"),
             "delay_s": tr.get("tracking_delay_s"),
+            "delay_equiv_s": tr.get("tracking_delay_equivalent_s"),
             "alarms": tr.get("change_alarms"),
             "pred_err_around": (tr.get("prediction_error_1.2s_around_switch") or {}).get(
                 "position_m", {}).get("mean_abs")})
@@ -278,6 +282,15 @@ def summarise(recs: list[dict]) -> dict:
              "delay_median_s": _pct(d, 50), "delay_p90_s": _pct(d, 90),
              "delay_median_tracked_s": float(np.median(tracked)) if tracked else None,
              "by_trigger": {}, "by_K": {}}
+        # The delay to the set of weights that plan as the new ones (records of this code)
+        de = [r["tracking"][0].get("delay_equiv_s", "missing") for r in rs]
+        if "missing" not in de:
+            e["equiv_tracked"] = sum(x is not None for x in de)
+            e["delay_equiv_median_s"] = _pct(de, 50)
+            e["delay_equiv_p90_s"] = _pct(de, 90)
+        pa = [r["tracking"][0]["pred_err_around"] for r in rs
+              if r["tracking"][0]["pred_err_around"] is not None]
+        e["pred_err_around_mean"] = float(np.mean(pa)) if pa else None
         for trig in TRIGGERS:
             dd = [r["tracking"][0]["delay_s"] for r in rs if r["trigger"] == trig]
             e["by_trigger"][trig] = {"n": len(dd), "median": _pct(dd, 50), "p90": _pct(dd, 90)}
@@ -394,18 +407,26 @@ def tables(s: dict) -> str:
           "oracle-tracking's weights), over the switches with at least "
           f"{OBSERVABLE_S:g} s of the run left (late: switched after that; not switched: the "
           "event never came); \"never\": not within 0.1 by the end of the run, counted as "
-          "infinite. False alarms: CHANGE_DETECTED before the switch (NV 1) and on NV 2, "
+          "infinite. To the equivalent set: the same, to within 0.1 of the set of weights "
+          "that give NV 1 the same plans as its new weights over the new nature's last 3 "
+          "steps (never longer). Pred. error: the MIQP plan's NV position error at +1.2 s, "
+          "plans from 1.2 s before to 2.4 s after the switch, mean over these switches. False "
+          "alarms: CHANGE_DETECTED before the switch (NV 1) and on NV 2, "
           "which never switches (K = 2), per estimator step.", "",
           "| estimator | switches | late / not switched | tracked | delay median [s] "
-          "| delay p90 [s] | median (tracked) | detected | false alarms before switch "
+          "| delay p90 [s] | to the equivalent set: tracked, median / p90 [s] "
+          "| pred. error around the switch [m] | detected | false alarms before switch "
           "| on NV 2 |",
-          "|---|---|---|---|---|---|---|---|---|---|"]
+          "|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, e in s["tracking"].items():
         fa = e.get("false_alarms_before_switch")
         f2 = e.get("false_alarms_nv2")
+        eq = ("–" if "delay_equiv_median_s" not in e else
+              f"{e['equiv_tracked']}, {_f(e['delay_equiv_median_s'])} / "
+              f"{_f(e['delay_equiv_p90_s'])}")
         L.append(f"| {label} | {e['switches']} | {e['late']} / {e['not_switched']} | "
                  f"{e['tracked']} | {_f(e['delay_median_s'])} | "
-                 f"{_f(e['delay_p90_s'])} | {_f(e['delay_median_tracked_s'])} | "
+                 f"{_f(e['delay_p90_s'])} | {eq} | {_f(e.get('pred_err_around_mean'))} | "
                  f"{e.get('detected', '–')} | "
                  + ("–" if fa is None else f"{fa[0]} / {fa[1]}") + " | "
                  + ("–" if f2 is None else f"{f2[0]} / {f2[1]}") + " |")
@@ -517,14 +538,22 @@ def figure(recs: list[dict], path: Path, labels=("aimpc", "aimpc-receding",
 
 def why_late(recs: list[dict], label: str, seed: int = SEED, limit_s: float = 2.4) -> dict:
     """Re-run ``label``'s observable weight switches that were not tracked within ``limit_s``
-    and count what the estimator did after the switch (its status per update) and how often
-    NV 1's command was on a bound of its admissible range (u_min or u_max(v), to 1e-3 m/s^2):
-    there the constraint, not the cost, sets the command, and the window says little about
-    the weights (docs/imputation.md, "degenerate")."""
+    and, over the estimates made in the ``limit_s`` after the switch, count what the estimator
+    did (its status per update), how often NV 1's command was on a bound of its admissible
+    range (u_min or the lines m v + b, to 1e-3 m/s^2: there the constraint, not the cost,
+    sets the command), and how large the set of weights equivalent to the new ones was
+    (``tracking.equivalent_sets``: the weights that plan as the true ones over the new
+    nature's steps in the window; its width, max over the weights of max - min) and whether
+    the estimate was in it (within 0.1).  Per switch the verdict is: ``not modelled`` (the
+    receding model explains none of the new nature's steps in that time: the NV softened its
+    keep-out), ``equivalent`` (the estimate came within 0.1 of the equivalent set by
+    ``limit_s``: the weights were not identifiable, the motion was), or ``estimate off`` (it
+    did not: the estimate predicts a different motion than the data show)."""
     from collections import Counter
 
     from aimpc_drake.simulate import run_closed_loop
     from aimpc_drake.systems.estimator import STATUS_NAMES
+    from aimpc_drake.tracking import equivalent_sets
 
     designs = {}
     for r in recs:
@@ -534,28 +563,58 @@ def why_late(recs: list[dict], label: str, seed: int = SEED, limit_s: float = 2.
                     tr["delay_s"] is None or tr["delay_s"] > limit_s + 1e-9):
                 designs[r["id"]] = r
     codes, on_bound, steps = Counter(), 0, 0
-    pairs = Counter()
+    pairs, verdicts = Counter(), Counter()
+    widths, per_switch = [], []
     for sid, r in sorted(designs.items()):
         # a weight-switch scenario i is drawn alike for every n > i
         sc = build(draw_switching(seed, int(sid[2:]), int(sid[2:]) + 1), label)
         run = run_closed_loop(sc, LABELS[label][0], backend="bnb", hindrance=False,
                               time_limit_s=STEP_TIME_LIMIT_S)
         t_sw = r["tracking"][0]["t_switch"]
+        q1 = NATURES[r["after"]]
         st = run.estimator_status[0]
         made = run.alpha_t - sc.dt_s
-        codes.update(STATUS_NAMES[int(c)] for c, tm in zip(st[:, 0], made) if tm >= t_sw - 1e-9)
-        veh = sc.vehicle
-        for k, tm in enumerate(run.alpha_t):
-            if tm < t_sw - 1e-9:
+        inside = (made >= t_sw - 1e-9) & (made <= t_sw + limit_s + 1e-9)
+        codes.update(STATUS_NAMES[int(c)] for c, ok in zip(st[:, 0], inside) if ok)
+        ot, nv_obs, ego_obs = run.observations()
+        sets = dict(equivalent_sets(sc, 0, ot, nv_obs[0], ego_obs, t_sw, q1,
+                                    until=t_sw + limit_s))
+        used = bound = skipped = 0
+        w, hit = [], False
+        for tk, ak in zip(made[inside], run.alpha[0][inside]):
+            S = next((v for m, v in sets.items() if abs(m - tk) < 1e-6), None)
+            if S is None or not S.steps:
                 continue
-            j = int(np.argmin(np.abs(run.t - tm)))
-            u, v = run.nv_u[0, j], run.nv[0, j, 1]
-            steps += 1
-            on_bound += bool(u >= veh.u_max(max(v, 0.0)) - 1e-3 or u <= veh.u_min_m_s2 + 1e-3)
+            w.append(S.extent())
+            hit = hit or S.distance(ak) <= 0.1 + 1e-9 or float(np.max(np.abs(ak - q1))) <= 0.1
+        last = sets.get(max(sets)) if sets else None
+        if last is not None:
+            used, bound, skipped = last.steps, last.on_bound, last.skipped
+        for tk in ot:
+            if t_sw - 1e-9 <= tk < t_sw + limit_s - 1e-9:
+                j = int(np.argmin(np.abs(run.t - tk)))
+                u, v = run.nv_u[0, j], run.nv[0, j, 1]
+                veh = sc.vehicle
+                steps += 1
+                on_bound += bool(u >= veh.u_max(max(v, 0.0)) - 1e-3
+                                 or u <= veh.u_min_m_s2 + 1e-3)
+        verdict = "not modelled" if not w else ("equivalent" if hit else "estimate off")
+        verdicts[verdict] += 1
+        widths += w
         pairs[f"{r['before']}->{r['after']}"] += 1
-    return {"label": label, "runs": len(designs), "pairs": dict(pairs),
-            "estimator_status_after_switch": dict(codes),
-            "nv_command_on_a_bound": [on_bound, steps]}
+        per_switch.append({"id": sid, "pair": f"{r['before']}->{r['after']}",
+                           "trigger": r["trigger"], "t_switch": t_sw,
+                           "delay_s": r["tracking"][0]["delay_s"], "verdict": verdict,
+                           "set_width_median": float(np.median(w)) if w else None,
+                           "last_window_steps_used_on_bound_skipped": [used, bound, skipped]})
+    return {"label": label, "runs": len(designs), "limit_s": limit_s, "pairs": dict(pairs),
+            "verdicts": dict(verdicts),
+            "estimator_status_in_limit": dict(codes),
+            "nv_command_on_a_bound_in_limit": [on_bound, steps],
+            "equivalent_set_width": {"instants": len(widths),
+                                     "median": float(np.median(widths)) if widths else None,
+                                     "over_0.2": int(np.sum(np.asarray(widths) > 0.2))},
+            "switches": per_switch}
 
 
 def calibrate(n: int, threshold: float = 0.5, ratio: float = 3.0) -> dict:

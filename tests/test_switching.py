@@ -11,14 +11,16 @@ import pytest
 import yaml
 
 from aimpc_drake.cli import main
-from aimpc_drake.formulations.imputation import (forward_nv_window, impute_weights,
-                                                 nv_mpc_first_input)
+from aimpc_drake.formulations.imputation import (equivalent_weights, forward_nv_window,
+                                                 impute_weights, nv_mpc_first_input,
+                                                 observed_command)
 from aimpc_drake.models import DiscreteModels
 from aimpc_drake.params import (NvSwitch, Scenario, load_scenario, scenario_from_dict)
 from aimpc_drake.policy.switching import bumper_gap, s_ref0_after, switch_due
 from aimpc_drake.simulate import run_closed_loop
 from aimpc_drake.sweep.space import scenario_to_dict
-from aimpc_drake.systems.estimator import CHANGE_DETECTED, UPDATED, NvWeightEstimator
+from aimpc_drake.systems.estimator import (CHANGE_DETECTED, KEPT_DEGENERATE, UPDATED,
+                                           NvWeightEstimator)
 from aimpc_drake.systems.nv_controller import NvNature, NvQcqpController
 from aimpc_drake.systems.nv_idm import NvIdmDriver, rule_command
 from aimpc_drake.tracking import change_alarms, tracking_delay, true_weights
@@ -64,6 +66,8 @@ BAD = [
     ({"estimator": {"forgetting": 0.0}}, "estimator.forgetting = 0.0 is out of range"),
     ({"estimator": {"change": "shrink", "r": 1}}, "estimator.r = 1 is out of range"),
     ({"estimator": {"change_ratio": 0.5}}, "estimator.change_ratio = 0.5"),
+    ({"estimator": {"degenerate": "guess"}}, "estimator.degenerate = 'guess'"),
+    ({"estimator": {"degenerate": "nearest"}}, "'hold' unless fit: receding"),
 ]
 
 
@@ -212,6 +216,65 @@ def test_change_detector_shrinks_the_window_and_tracks_a_switch():
     # no switch, no alarm
     out = _feed(NvWeightEstimator.from_scenario(sc), _receding_nv((q0, q0), x0=x0))
     assert CHANGE_DETECTED not in [int(s[0]) for _, s in out]
+
+
+def _nv_from(q, x0, s_ref0, steps=3):
+    """An NV's receding-horizon states from x0 with weights q and reference s_ref0 + v_ref t."""
+    sc = Scenario()
+    m = DiscreteModels.build(sc.vehicle, sc.dt_s)
+    x = np.asarray(x0, float)
+    xs = [x]
+    for k in range(steps):
+        u = nv_mpc_first_input(x, k * sc.dt_s, q, sc.vehicle, sc.dt_s, sc.nv_mpc.T,
+                               sc.nvs[0].v_ref, s_ref0, EGO_FAR)
+        x = m.Ad_nv @ x + m.Bd_nv.ravel() * u
+        xs.append(x)
+    return np.array(xs)
+
+
+def test_equivalent_set_is_a_point_off_the_bounds_and_wide_on_them():
+    sc = Scenario()
+    t = np.arange(4) * sc.dt_s
+    args = (sc.vehicle, sc.dt_s, sc.nvs[0].v_ref, 0.0, np.tile(EGO_FAR, (4, 1)))
+    # an NV 6 m/s below its reference speed: a pure-speed driver accelerates on the line
+    # m v + b at every step, and so does a mixed one: the data cannot tell them apart
+    on = equivalent_weights(_nv_from((0, 1, 0), (0, 10, 0), 0.0), t, (0, 1, 0), *args,
+                            T=sc.nv_mpc.T)
+    assert (on.steps, on.on_bound) == (3, 3) and on.extent() > 0.9
+    assert on.distance((0, 1, 0)) == pytest.approx(0, abs=1e-9)
+    assert on.distance((0.5, 0.5, 0)) == pytest.approx(0, abs=1e-9)
+    # a mixed NV that leaves the bound on its third step: its weights are pinned
+    q = (0.2, 0.3, 0.5)
+    off = equivalent_weights(_nv_from(q, (0, 10, 0), 0.0), t, q, *args, T=sc.nv_mpc.T)
+    assert off.on_bound == 2 and off.extent() < 1e-3
+    assert off.distance(q) == pytest.approx(0, abs=1e-9)
+    assert off.distance((1 / 3, 1 / 3, 1 / 3)) == pytest.approx(1 / 6, abs=1e-6)   # max-norm to the point q
+    # a window the weights do not explain (other data) is left out step by step
+    bad = equivalent_weights(_nv_from((0, 0, 1), (0, 10, 0), 0.0), t, q, *args, T=sc.nv_mpc.T)
+    assert bad.steps < 3 and bad.skipped == 3 - bad.steps
+
+
+def test_degenerate_nearest_moves_to_weights_that_explain_the_window():
+    xs = _nv_from((1, 0, 0), (-40.0, 10.0, 0.0), 0.0, steps=5)
+    sc = Scenario()
+    cmds = [observed_command(xs[j], xs[j + 1], sc.vehicle, sc.dt_s) for j in range(5)]
+
+    def pred(alpha, j):
+        return nv_mpc_first_input(xs[j], j * sc.dt_s, alpha, sc.vehicle, sc.dt_s,
+                                  sc.nv_mpc.T, sc.nvs[0].v_ref, -40.0 - 0.0, EGO_FAR)
+
+    out = {}
+    for mode in ("hold", "nearest"):
+        est = NvWeightEstimator.from_scenario(sc.replace(
+            estimator={"fit": "receding", "degenerate": mode, "alpha0": (0.0, 0.0, 1.0)}))
+        out[mode] = _feed(est, xs)
+    # (the estimator fixes the NV's reference by its first sample: s_ref0 = -40)
+    assert int(out["hold"][4][1][0]) == KEPT_DEGENERATE
+    np.testing.assert_allclose(out["hold"][4][0], (0, 0, 1))
+    a = out["nearest"][4][0]
+    assert int(out["nearest"][4][1][0]) == KEPT_DEGENERATE and np.abs(a - (0, 0, 1)).max() > 0.05
+    assert max(abs(pred(a, j) - cmds[j]) for j in range(1, 4)) < 1e-6
+    assert max(abs(pred((0, 0, 1), j) - cmds[j]) for j in range(1, 4)) > 0.1
 
 
 def test_forgetting_one_is_the_papers_fit_and_discounting_keeps_exact_windows_exact():

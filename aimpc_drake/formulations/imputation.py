@@ -861,6 +861,10 @@ class RecedingFit:
     steps: int
     status: str
     detail: str
+    #: with ``prior`` given and a degenerate fit: ``prior`` if it reproduces the commands as
+    #: well as the fit (within the tie test), else the grid point nearest ``prior`` (max norm)
+    #: among those that do, or the fit; else None
+    nearest: np.ndarray | None = None
 
 
 # RMS command error [m/s^2] above which a receding-horizon fit counts as a high residual: the
@@ -956,7 +960,7 @@ def impute_receding(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, d
                     v_ref: float, s_ref0: float, ego_states: np.ndarray | None = None, *,
                     T: int = 3, keepout: tuple[float, float] | None = None,
                     nv_lane: float | None = None, grid: int = 20,
-                    forgetting: float = 1.0) -> RecedingFit:
+                    forgetting: float = 1.0, prior=None) -> RecedingFit:
     """Fit the NV's weights to a RECEDING-HORIZON driver (docs/imputation.md).
 
     Each observed command u_obs(j) = (a(j+1) - e a(j)) / (1 - e), j = 0..r-1, is taken as the
@@ -972,7 +976,7 @@ def impute_receding(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, d
     least-squares refinement from the best grid point (scipy ``least_squares``).  Exact
     receding-horizon data of the model give back the weights to round-off (tests).
     ``forgetting`` lambda in (0, 1]: step j steps before the newest counts lambda^j in the sum
-    (the RMS reported is the weighted one).
+    (the RMS reported is the weighted one).  ``prior`` (weights): see ``RecedingFit.nearest``.
     """
     if not 0.0 < forgetting <= 1.0:
         raise ValueError(f"forgetting = {forgetting!r}: allowed (0, 1]")
@@ -1035,9 +1039,179 @@ def impute_receding(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, d
     if not rms_fit <= rms[i]:
         alpha, rms_fit = a0, float(rms[i])
     far = np.max(np.abs(G - alpha), axis=1) >= DEGENERATE_DIST
-    tie = bool(np.any(far & (rms <= 2.0 * rms_fit + 1e-9)))
+    good = rms <= 2.0 * rms_fit + 1e-9
+    tie = bool(np.any(far & good))
     status = "degenerate" if tie else "ok"
+    near = None
     if tie:
         notes.insert(0, "another weight vector >= 0.1 away fits as well: not identifiable")
+        if prior is not None:
+            pa = np.asarray(prior, dtype=float).reshape(3)
+            pe = (pred(pa, usable) - u_obs[usable]) * sw
+            if np.all(np.isfinite(pe)) and np.sqrt(np.mean(pe ** 2)) <= 2.0 * rms_fit + 1e-9:
+                near = pa / pa.sum()
+            else:
+                cand = np.vstack([G[good], alpha])
+                near = cand[int(np.argmin(np.max(np.abs(cand - pa), axis=1)))].copy()
     return RecedingFit(alpha, rms_fit, float(rms[i]), int(usable.size), status,
-                       "; ".join(notes))
+                       "; ".join(notes), near)
+
+
+# ---------------------------------------------------------------------------------------------
+# The set of weights the data cannot tell apart (receding-horizon model)
+# ---------------------------------------------------------------------------------------------
+
+#: [m/s^2] a step counts in an equivalence set only if the model's plan with the true weights
+#: reproduces the observed command to this (the receding fit's model is exact for the simulated
+#: NV to ~1e-5; a softened keep-out or a speed bound leaves it)
+EQUIV_U_TOL = 1e-3
+#: relative tolerance of the stationarity rows of an equivalence set (the true plan satisfies
+#: them to round-off, ~1e-12 of the gradients' size)
+EQUIV_KKT_TOL = 1e-7
+
+
+@dataclass(frozen=True)
+class EquivalentWeights:
+    """The weights that make the NV plan as it did with weights ``q`` over a window of steps
+    (:func:`equivalent_weights`): a polytope of the simplex, given by the stationarity of the
+    NV's horizon-T MPC at each step's true plan u*_j (linear in alpha):
+
+        sum_k alpha_k (H_k u*_j + f_k) + C_Aj' lambda_j = 0,  lambda_j >= 0,  alpha in simplex,
+
+    with A_j the constraints active in u*_j.  The QP is strictly convex, so every alpha of the
+    set has u*_j as its only optimum: it predicts the same NV motion at every step of the window
+    (on the keep-out side the true plan takes).
+
+    Attributes:
+        rows: per used step (G_j (T, 3), C_Aj' (T, n_Aj)).
+        steps: steps used; skipped: steps left out (the model's plan with ``q`` misses the
+            observed command by more than ``EQUIV_U_TOL``, or no side is feasible).
+        on_bound: used steps whose first command is on a bound (u_min or an admissibility
+            line m v + b): there the constraint, not the cost, sets the command.
+    """
+
+    rows: tuple
+    steps: int
+    skipped: int
+    on_bound: int
+
+    def _lp(self, c: np.ndarray, extra_ub=None, extra_rhs=None, n_extra: int = 0):
+        from scipy.optimize import linprog
+
+        n_lam = sum(Ca.shape[1] for _, Ca in self.rows)
+        n = 3 + n_lam + n_extra
+        A_ub, b_ub = [], []
+        col = 3
+        for G, Ca in self.rows:
+            tol = EQUIV_KKT_TOL * max(1.0, float(np.max(np.abs(G))))
+            blk = np.zeros((G.shape[0], n))
+            blk[:, :3] = G
+            blk[:, col:col + Ca.shape[1]] = Ca
+            col += Ca.shape[1]
+            A_ub += [blk, -blk]
+            b_ub += [np.full(G.shape[0], tol)] * 2
+        if extra_ub is not None:
+            A_ub.append(extra_ub)
+            b_ub.append(extra_rhs)
+        A_eq = np.zeros((1, n))
+        A_eq[0, :3] = 1.0
+        bounds = [(0.0, 1.0)] * 3 + [(0.0, None)] * (n_lam + n_extra)
+        res = linprog(np.concatenate([c, np.zeros(n - len(c))]) if len(c) < n else c,
+                      A_ub=np.vstack(A_ub) if A_ub else None,
+                      b_ub=np.concatenate(b_ub) if b_ub else None, A_eq=A_eq, b_eq=[1.0],
+                      bounds=bounds, method="highs")
+        return res
+
+    def distance(self, alpha) -> float:
+        """max-norm distance [simplex units] from ``alpha`` to the set (an LP); inf if empty,
+        0 for a set of no steps (the whole simplex)."""
+        return self.nearest(alpha)[0]
+
+    def nearest(self, alpha) -> tuple[float, np.ndarray | None]:
+        """(max-norm distance, a point of the set at that distance) from ``alpha``; (inf,
+        None) if the set is empty."""
+        a = np.asarray(alpha, dtype=float).reshape(3)
+        if not self.rows:
+            return 0.0, a.copy()
+        n_lam = sum(Ca.shape[1] for _, Ca in self.rows)
+        n = 3 + n_lam + 1
+        E = np.zeros((6, n))
+        E[:3, :3], E[3:, :3] = np.eye(3), -np.eye(3)
+        E[:, -1] = -1.0
+        c = np.zeros(n)
+        c[-1] = 1.0
+        res = self._lp(c, E, np.concatenate([a, -a]), n_extra=1)
+        if res.status != 0:
+            return math.inf, None
+        p = np.clip(np.asarray(res.x[:3], dtype=float), 0.0, None)
+        return float(res.fun), p / p.sum()
+
+    def extent(self) -> float:
+        """The set's width: max over the three weights of (largest - smallest value in the
+        set) [simplex units]; 0 for a point, 1 for the whole simplex; NaN if empty."""
+        if not self.rows:
+            return 1.0
+        w = 0.0
+        for k in range(3):
+            c = np.zeros(3)
+            c[k] = 1.0
+            lo, hi = self._lp(c), self._lp(-c)
+            if lo.status != 0 or hi.status != 0:
+                return math.nan
+            w = max(w, -float(hi.fun) - float(lo.fun))
+        return w
+
+
+def equivalent_step(x0, t0: float, q, u_obs: float | None, vehicle: VehicleParams, dt: float,
+                    T: int, v_ref: float, s_ref0: float, ego0=None, *, keepout=None,
+                    nv_lane=None) -> tuple | None:
+    """One step's stationarity rows (G (T, 3), C_A' (T, n_A), first command on a bound) of
+    :class:`EquivalentWeights` at the plan of weights ``q`` from x0 at t0; None if the model's
+    plan misses ``u_obs`` (when given) by more than ``EQUIV_U_TOL`` or no side is feasible."""
+    q = np.asarray(q, dtype=float).reshape(3)
+    q = q / q.sum()
+    best = None
+    for Hs, fs, C, d in _first_input_parts(x0, t0, vehicle, dt, T, v_ref, s_ref0, ego0,
+                                           keepout, nv_lane):
+        H, f = np.tensordot(q, Hs, axes=1), q @ fs
+        u, _ = _small_qp(H, f, C, d)
+        if u is None:
+            continue
+        cost = 0.5 * u @ H @ u + f @ u
+        if best is None or cost < best[0]:
+            best = (cost, u, Hs, fs, C, d)
+    if best is None:
+        return None
+    _, u, Hs, fs, C, d = best
+    if u_obs is not None and abs(float(u[0]) - float(u_obs)) > EQUIV_U_TOL:
+        return None
+    G = np.column_stack([Hs[k] @ u + fs[k] for k in range(3)])
+    act = np.flatnonzero(C @ u - d > -1e-7 * np.maximum(1.0, np.abs(d)))
+    on_bound = bool(np.any(act < 3))   # rows 0..2: step 0's u_min and the two lines
+    return G, C[act].T, on_bound
+
+
+def equivalent_weights(states: np.ndarray, t: np.ndarray, q, vehicle: VehicleParams, dt: float,
+                       v_ref: float, s_ref0: float, ego_states: np.ndarray | None = None, *,
+                       T: int = 3, keepout: tuple[float, float] | None = None,
+                       nv_lane: float | None = None) -> EquivalentWeights:
+    """The weights that give the NV the same plans as weights ``q`` over a window of r + 1
+    observed samples (r steps; ``impute_receding``'s model and arguments): the set a
+    receding-horizon fit of this window cannot shrink, whatever its method.  Each step's
+    observed command must be the first input of ``q``'s plan (to ``EQUIV_U_TOL``), else the
+    step is left out."""
+    states, t = _check_window(states, t, dt)
+    m = _models(vehicle, dt)
+    e = m.Ad_nv[2, 2]
+    u_obs = (states[1:, 2] - e * states[:-1, 2]) / m.Bd_nv.ravel()[2]
+    rows, skipped, on_bound = [], 0, 0
+    for j in range(states.shape[0] - 1):
+        st = equivalent_step(states[j], t[j], q, u_obs[j], vehicle, dt, T, v_ref, s_ref0,
+                             None if ego_states is None else np.asarray(ego_states)[j],
+                             keepout=keepout, nv_lane=nv_lane)
+        if st is None:
+            skipped += 1
+            continue
+        rows.append(st[:2])
+        on_bound += st[2]
+    return EquivalentWeights(tuple(rows), len(rows), skipped, on_bound)

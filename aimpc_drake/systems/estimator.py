@@ -123,6 +123,7 @@ class NvWeightEstimator(LeafSystem):
         self._forgetting, self._change = float(est.forgetting), est.change
         self._change_thr = float(est.change_threshold_m_s2)
         self._change_ratio = float(est.change_ratio)
+        self._degenerate = est.degenerate
         self._T = int(nv_mpc.T)
         self._keepout = (nv_mpc.ellipse_a_m, nv_mpc.ellipse_b_lanes)
         self._nv_lane = float(nv_lane)
@@ -201,14 +202,17 @@ class NvWeightEstimator(LeafSystem):
             status_state.set_value([WINDOW_FILLING, float(n), np.nan, stat])
             return
 
+        near = None
         args = (np.array(nvs), np.array(times), self._vehicle, self._dt, self._v_ref, s_ref0,
                 np.array(egos))
         if self._fit == "receding":
             try:
                 rh = impute_receding(*args, T=self._T, keepout=self._keepout,
                                      nv_lane=self._nv_lane, grid=10,
-                                     forgetting=self._forgetting)
+                                     forgetting=self._forgetting,
+                                     prior=alpha if self._degenerate == "nearest" else None)
                 status, fit_alpha, residual = rh.status, rh.alpha, rh.rms_u
+                near = rh.nearest
                 high = bool(rh.rms_u > RH_FLAG_M_S2)
             except (ValueError, RuntimeError, ArithmeticError, np.linalg.LinAlgError):
                 # never a traceback mid-run: a failed fit keeps the previous estimate
@@ -232,6 +236,8 @@ class NvWeightEstimator(LeafSystem):
             code = UPDATED
         elif status == "degenerate":
             alpha_state.set_value(alpha)
+            if near is not None:
+                alpha_state.set_value(near)
             code = KEPT_DEGENERATE
         else:
             alpha_state.set_value(alpha)
