@@ -547,13 +547,17 @@ def why_late(recs: list[dict], label: str, seed: int = SEED, limit_s: float = 2.
     the estimate was in it (within 0.1).  Per switch the verdict is: ``not modelled`` (the
     receding model explains none of the new nature's steps in that time: the NV softened its
     keep-out), ``equivalent`` (the estimate came within 0.1 of the equivalent set by
-    ``limit_s``: the weights were not identifiable, the motion was), or ``estimate off`` (it
-    did not: the estimate predicts a different motion than the data show)."""
+    ``limit_s``: the weights were not identifiable, the motion was), ``same commands`` (not
+    that, but at some update the estimate's first commands were the observed ones over the
+    window, to ``EQUIV_U_TOL``: it plans another tail, which the data do not show), or
+    ``estimate off`` (neither: the estimate predicts another motion than the data show)."""
     from collections import Counter
 
     from aimpc_drake.simulate import run_closed_loop
     from aimpc_drake.systems.estimator import STATUS_NAMES
-    from aimpc_drake.tracking import equivalent_sets
+    from aimpc_drake.formulations.imputation import (EQUIV_U_TOL, nv_mpc_first_input,
+                                                     observed_command)
+    from aimpc_drake.tracking import EQUIV_STEPS, equivalent_sets
 
     designs = {}
     for r in recs:
@@ -580,13 +584,26 @@ def why_late(recs: list[dict], label: str, seed: int = SEED, limit_s: float = 2.
         sets = dict(equivalent_sets(sc, 0, ot, nv_obs[0], ego_obs, t_sw, q1,
                                     until=t_sw + limit_s))
         used = bound = skipped = 0
-        w, hit = [], False
+        w, hit, same_u = [], False, False
+        spec = sc.nvs[0]
+        s_ref0 = float(nv_obs[0, 0, 0] - spec.v_ref * ot[0])
         for tk, ak in zip(made[inside], run.alpha[0][inside]):
             S = next((v for m, v in sets.items() if abs(m - tk) < 1e-6), None)
             if S is None or not S.steps:
                 continue
             w.append(S.extent())
             hit = hit or S.distance(ak) <= 0.1 + 1e-9 or float(np.max(np.abs(ak - q1))) <= 0.1
+            # the weaker test: the estimate's first commands are the observed ones
+            js = [j for j in range(len(ot) - 1) if t_sw - 1e-9 <= ot[j]
+                  and ot[j] + sc.dt_s <= tk + 1e-9][-EQUIV_STEPS:]
+            errs = [abs(nv_mpc_first_input(nv_obs[0, j], ot[j], ak, sc.vehicle, sc.dt_s,
+                                           sc.nv_mpc.T, spec.v_ref, s_ref0, ego_obs[j],
+                                           keepout=(sc.nv_mpc.ellipse_a_m,
+                                                    sc.nv_mpc.ellipse_b_lanes),
+                                           nv_lane=spec.lane)
+                        - observed_command(nv_obs[0, j], nv_obs[0, j + 1], sc.vehicle,
+                                           sc.dt_s)) for j in js]
+            same_u = same_u or (bool(errs) and np.all(np.asarray(errs) <= EQUIV_U_TOL))
         last = sets.get(max(sets)) if sets else None
         if last is not None:
             used, bound, skipped = last.steps, last.on_bound, last.skipped
@@ -598,7 +615,8 @@ def why_late(recs: list[dict], label: str, seed: int = SEED, limit_s: float = 2.
                 steps += 1
                 on_bound += bool(u >= veh.u_max(max(v, 0.0)) - 1e-3
                                  or u <= veh.u_min_m_s2 + 1e-3)
-        verdict = "not modelled" if not w else ("equivalent" if hit else "estimate off")
+        verdict = ("not modelled" if not w else "equivalent" if hit
+                   else "same commands" if same_u else "estimate off")
         verdicts[verdict] += 1
         widths += w
         pairs[f"{r['before']}->{r['after']}"] += 1
@@ -656,6 +674,8 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true", help="36 + 6 + 6 scenarios")
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--labels", default=",".join(LABELS), help="methods to run (LABELS)")
+    p.add_argument("--ids", type=Path, default=None,
+                   help="run only the scenarios whose ids this file lists (one a line)")
     p.add_argument("--summary-only", action="store_true")
     p.add_argument("--why-late", metavar="LABEL", default=None,
                    help="re-run LABEL's switches not tracked within 2.4 s and count the "
@@ -687,6 +707,9 @@ def main(argv=None) -> int:
             f = args.out / "scenarios" / f"{d['id']}.yaml"
             if not f.exists():
                 f.write_text(yaml.safe_dump(d["scenario"], sort_keys=False))
+        if args.ids is not None:
+            keep = set(args.ids.read_text().split())
+            designs = [d for d in designs if d["id"] in keep]
         done = _done(path)
         jobs = [(d, lb) for d in designs for lb in labels if (d["id"], lb) not in done
                 and not (d["kind"] == "none" and lb not in TRACKERS)

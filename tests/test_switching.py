@@ -330,6 +330,8 @@ def test_run_json_shows_the_switch_and_the_detected_change(switching_file, capsy
     assert tr["change_alarms"]["first_alarm_delay_s"] == pytest.approx(0.4)
     # detected at the first update that sees a new command, exact from 2 post-switch steps
     assert tr["tracking_delay_s"] == pytest.approx(0.8)
+    # never longer than the delay to the new weights; here the same
+    assert tr["tracking_delay_equivalent_s"] == pytest.approx(0.8)
     assert tr["true_weights"][5] == [0.0, 1.0, 0.0] and tr["true_weights"][6] == [0, 0, 1]
     assert 2 in tr["window_samples"]          # the window shrank
     assert not d["collision"]
@@ -373,4 +375,5 @@ def test_run_summary_prints_the_switch(switching_file, capsys, tmp_path):
                  "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert ("NV 1: switched at t = 2.00 s on time, (0, 1, 0) -> (0, 0, 1); estimate within 0.1 "
-            "after 0.80 s; CHANGE_DETECTED 1 (before the switch 0)") in out
+            "after 0.80 s (of weights that plan alike: 0.80 s); CHANGE_DETECTED 1 (before the "
+            "switch 0)") in out

@@ -285,6 +285,10 @@ def tracking_line(tr: dict) -> str:
         d = tr["tracking_delay_s"]
         text += ("; estimate within 0.1 never" if d is None
                  else f"; estimate within 0.1 after {d:.2f} s")
+        if "tracking_delay_equivalent_s" in tr:
+            e = tr["tracking_delay_equivalent_s"]
+            text += (" (of weights that plan alike: never)" if e is None
+                     else f" (of weights that plan alike: {e:.2f} s)")
     alarms = tr.get("change_alarms")
     if alarms:
         text += f"; CHANGE_DETECTED {alarms['alarms']} (before the switch {alarms['false_alarms']})"
