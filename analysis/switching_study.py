@@ -21,12 +21,16 @@ written to ``OUT/scenarios/<id>.yaml`` and reproduces with ``aimpc run --scenari
 **Methods** (``LABELS``): aiMPC with the paper's window (r = 3), with each tracking option of
 ``params.EstimatorParams`` (a shorter window r = 2; discounted residuals r = 6, lambda = 0.5; a
 change detector that shrinks / restarts the window; the receding-horizon fit, alone, with the
-detector and with r = 2), non-adaptive, oracle-before (``oracle``: each NV's first nature
+detector, with r = 2, and with ``degenerate: nearest`` at r = 3 and r = 2), non-adaptive, oracle-before (``oracle``: each NV's first nature
 throughout), oracle-tracking (the NVs' true current weights at every step), CV and CA.
 
 **Non-switching scenarios** (``--n-random``, default 60): ``analysis/random_study.py``'s draws
 (its seed), run by aiMPC and each tracking option: false alarms (``CHANGE_DETECTED`` on an NV
 that never switches, per step) and the paired merge rate and jerk against the paper's window.
+
+Tracking delays are measured to the new weights and to the set of weights that plan as they
+do over the window (``tracking.equivalent_delay``); ``--why-late LABEL`` re-runs the switches
+LABEL did not track within 2.4 s and says, per switch, whether the weights were identifiable.
 
 Each finished run is one JSON line of ``OUT/runs.jsonl``; a rerun skips the (scenario, label)
 pairs already there.  ``OUT/summary.json``, ``OUT/tables.md`` and ``OUT/tracking.png`` (the
@@ -471,8 +475,12 @@ def tables(s: dict) -> str:
     return "\n".join(L) + "\n"
 
 
-def figure(recs: list[dict], path: Path, labels=("aimpc", "aimpc-receding",
-                                                  "aimpc-receding-r2", "oracle-tracking")):
+#: the figure's estimators: the paper's window, the receding fit, the recommended option, the
+#: upper bound
+FIGURE_LABELS = ("aimpc", "aimpc-receding", "aimpc-receding-r2-nearest", "oracle-tracking")
+
+
+def figure(recs: list[dict], path: Path, labels=FIGURE_LABELS):
     """NV 1's estimate (as the MIQP uses it) against its true weights around a switch: the
     first K = 1 time-triggered scenario (v -> a, else a -> v, else m -> s) switching after
     2.8 s in which every label in ``labels`` ran and the receding fit had the first nature
