@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .formulations.imputation import EquivalentWeights, equivalent_step, observed_command
 from .metrics import nv_prediction_error
 
 TRACK_TOL = 0.1           # max |alpha - q_new| at which the estimate has caught the new nature
@@ -106,8 +107,6 @@ def equivalent_sets(scenario, nv_index: int, obs_t: np.ndarray, nv_obs: np.ndarr
     ``EQUIV_STEPS`` steps j with t_switch <= t_j, t_j + dt <= m), on the receding fit's model
     of NV ``nv_index`` (``scenario.nv_mpc``, its reference speed and lane).  The NV's reference
     position is fixed by its first observation, as the estimator fixes it."""
-    from .formulations.imputation import EquivalentWeights, equivalent_step, observed_command
-
     dt = scenario.dt_s
     spec = scenario.nvs[nv_index]
     keepout = (scenario.nv_mpc.ellipse_a_m, scenario.nv_mpc.ellipse_b_lanes)

@@ -61,6 +61,7 @@ estimator:
   change: 'off'  # change detector: off (the paper), restart (a jump empties the window; the estimate is held until r + 1 samples) or shrink (it refits from 2 post-jump steps, growing back to r)
   change_threshold_m_s2: 0.5  # [m/s^2] a jump: the newest command differs from the estimate's prediction by more than this (10 % of the braking range) and by change_ratio x the last difference
   change_ratio: 3.0  # a jump, not a lasting misfit: over this x the previous step's difference. On 30 non-switching random scenarios alarms in 2.5 % (window fit) / 0.5 % (receding) of steps; the threshold alone: 15 % / 2 % (switching_study --calibrate)
+  degenerate: 'hold'  # degenerate windows: hold the estimate, or nearest that fits
 initial:
   ego_v0_m_s: 10.0  # [m/s] the paper's studies start the ego at 10-11 m/s
   ego_s0_m: 0.0  # [m] the origin of s
