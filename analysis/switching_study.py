@@ -475,9 +475,10 @@ def tables(s: dict) -> str:
     return "\n".join(L) + "\n"
 
 
-#: the figure's estimators: the paper's window, the receding fit, the recommended option, the
-#: upper bound
-FIGURE_LABELS = ("aimpc", "aimpc-receding", "aimpc-receding-r2-nearest", "oracle-tracking")
+#: the figure's estimators: the paper's window, the receding fit, and its degenerate: nearest
+#: options at r = 3 and r = 2
+FIGURE_LABELS = ("aimpc", "aimpc-receding", "aimpc-receding-nearest",
+                 "aimpc-receding-r2-nearest")
 
 
 def figure(recs: list[dict], path: Path, labels=FIGURE_LABELS):

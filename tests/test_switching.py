@@ -248,7 +248,7 @@ def test_equivalent_set_is_a_point_off_the_bounds_and_wide_on_them():
     off = equivalent_weights(_nv_from(q, (0, 10, 0), 0.0), t, q, *args, T=sc.nv_mpc.T)
     assert off.on_bound == 2 and off.extent() < 1e-3
     assert off.distance(q) == pytest.approx(0, abs=1e-9)
-    assert off.distance((1 / 3, 1 / 3, 1 / 3)) == pytest.approx(1 / 6, abs=1e-6)   # max-norm to the point q
+    assert off.distance((1 / 3, 1 / 3, 1 / 3)) == pytest.approx(1 / 6, abs=1e-6)
     # a window the weights do not explain (other data) is left out step by step
     bad = equivalent_weights(_nv_from((0, 0, 1), (0, 10, 0), 0.0), t, q, *args, T=sc.nv_mpc.T)
     assert bad.steps < 3 and bad.skipped == 3 - bad.steps
