@@ -319,6 +319,8 @@ def summarise(recs: list[dict]) -> dict:
             continue
         other = {r["id"]: r for r in rows(label, sw)}
         common = sorted(set(ref) & set(other))
+        if not common:
+            continue
         out["paired"][label] = _paired(ref, other, common, st, sign_test, bootstrap_mean)
     # Non-switching random scenarios: false alarms and the cost of each option.
     for label in TRACKERS:
@@ -341,6 +343,8 @@ def summarise(recs: list[dict]) -> dict:
             continue
         other = {r["id"]: r for r in rows(label, rnd, ("none",))}
         common = sorted(set(rref) & set(other))
+        if not common:
+            continue
         out["random_paired"][label] = _paired(rref, other, common, st, sign_test,
                                               bootstrap_mean)
     out["scenarios"] = {"switching": len(ids), "random": len({r["id"] for r in rnd})}
