@@ -34,6 +34,7 @@ def _rec(sid, label, delay, t_sw=2.0, merged=True, jerk=1.0, alarms=0, kind="wei
             "label": label, "merged": merged, "collision": False, "ramp_overrun": False,
             "ego_rms_jerk": jerk, "nv_cost_increase": 0.0, "pred_err_1_2": 0.1,
             "tracking": [{"nv": 1, "switched": True, "t_switch": t_sw, "delay_s": delay,
+                          "delay_equiv_s": None if delay is None else min(delay, 0.8),
                           "alarms": {"false_alarms": 0, "first_alarm_delay_s": 0.4},
                           "pred_err_around": 0.2}],
             "alarms_per_nv": [alarms] * K, "est_steps": 21}
@@ -48,6 +49,9 @@ def test_summary_counts_delays_late_switches_and_pairs():
     assert (t["switches"], t["late"], t["tracked"]) == (2, 1, 1)     # c switched too late
     assert t["delay_median_s"] == pytest.approx(1.2) and np.isinf(t["delay_p90_s"])
     assert s["tracking"]["aimpc-shrink"]["delay_p90_s"] == pytest.approx(2.0)
+    # the delay to the equivalent set beside it, from the same switches
+    assert s["tracking"]["aimpc-shrink"]["delay_equiv_p90_s"] == pytest.approx(0.8)
+    assert np.isinf(t["delay_equiv_p90_s"]) and t["equiv_tracked"] == 1
     p = s["paired"]["aimpc-shrink"]
     assert (p["merged"]["wins"], p["merged"]["ties"]) == (1, 2)       # aimpc merged, shrink not
     assert (p["ego_rms_jerk"]["losses"], p["ego_rms_jerk"]["ties"]) == (1, 2)
