@@ -157,7 +157,7 @@ def run(study: str, methods: list[str], out: Path, workers: int, n: int | None,
 
 # -- pairing ---------------------------------------------------------------------------------
 
-def _records(study: str, out: Path, sweep_rows: Path | None) -> dict:
+def _records(study: str, out: Path, sweep_rows: list[Path] | None) -> dict:
     """{key: {method: record}} of the stored study and the new runs, records normalised to
     merged / the safety flags / rms_jerk."""
     by: dict = defaultdict(dict)
@@ -170,7 +170,7 @@ def _records(study: str, out: Path, sweep_rows: Path | None) -> dict:
             "merge_time_s": r.get("merge_time_s"),
             **{f: bool(r.get(f, False)) for f in SAFETY},
             "rms_jerk": r.get("ego_rms_jerk"),
-            "safe_stop": "fallback_safe_stop" in (r.get("statuses") or {}),
+            "safe_stop": ("fallback_safe_stop" in r["statuses"]) if "statuses" in r else None,
             "solve_ms": r.get("solve_ms") if isinstance(r.get("solve_ms"), list) else None}
 
     if study in ("random", "knv"):
@@ -191,7 +191,7 @@ def _records(study: str, out: Path, sweep_rows: Path | None) -> dict:
                 add(_key(study, r), r["method"], r)
     if study == "sweep":
         import pyarrow.parquet as pq
-        for src in [STORED["sweep"]] + ([sweep_rows] if sweep_rows else []):
+        for src in [STORED["sweep"], *(sweep_rows or [])]:
             p = src if src.suffix == ".parquet" else src / "rows.parquet"
             if not p.exists():
                 continue
@@ -216,9 +216,10 @@ def table(study: str, by: dict, new_methods: list[str]) -> str:
         rate, lo, hi = wilson(sum(r["merged"] for r in rs), n)
         jerk = [r["rms_jerk"] for r in rs if r["rms_jerk"] is not None]
         counts = ", ".join(f"{f.replace('_', ' ')} {sum(r[f] for r in rs)}" for f in SAFETY)
+        stops = [r["safe_stop"] for r in rs if r["safe_stop"] is not None]
         lines += [f"**{study}: {m}** over {n} scenarios: merged {sum(r['merged'] for r in rs)} "
-                  f"({100 * rate:.1f} %, 95 % CI {100 * lo:.1f}-{100 * hi:.1f}); {counts}; "
-                  f"runs with a safe stop {sum(r['safe_stop'] for r in rs)}"
+                  f"({100 * rate:.1f} %, 95 % CI {100 * lo:.1f}-{100 * hi:.1f}); {counts}"
+                  + (f"; runs with a safe stop {sum(stops)}" if stops else "")
                   + (f"; median RMS jerk {np.median(jerk):.2f} m/s^3" if jerk else ""), ""]
         times = [t for r in rs if r["solve_ms"] for t in r["solve_ms"]]
         if times:
@@ -263,8 +264,8 @@ def main(argv=None) -> int:
     p.add_argument("--n", type=int, default=None, help="the first N scenarios of each study")
     p.add_argument("--gap-only", action="store_true",
                    help="random: only the scenarios where CV merges within 8 s and aiMPC does not")
-    p.add_argument("--sweep-rows", type=Path, default=None,
-                   help="an `aimpc sweep` output with the new methods' rows (paired by index)")
+    p.add_argument("--sweep-rows", type=Path, nargs="+", default=None, metavar="DIR",
+                   help="`aimpc sweep` outputs with the new methods' rows (paired by index)")
     p.add_argument("--summary-only", action="store_true")
     a = p.parse_args(argv)
     from aimpc_drake.methods import parse_method
