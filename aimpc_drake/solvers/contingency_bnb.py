@@ -51,9 +51,9 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from .bnb import FEAS_TOL, MAX_UNRESOLVED_GAP, REL_GAP
+from .bnb import FEAS_TOL, REL_GAP
 from .extract import MiqpData
-from .merge_bnb import DEFAULT_QP_ENGINE, QP_ENGINES, StructuredMergeBnb
+from .merge_bnb import DEFAULT_QP_ENGINE, QP_ENGINES, StructuredMergeBnb, search_outcome
 
 
 class StructuredContingencyBnb:
@@ -371,20 +371,7 @@ class StructuredContingencyBnb:
                   + (" (no target NV: one search)" if mirror else "") + ", "
                   f"{n_tuples} tuples, {nodes} QPs, {n_branch} side branchings"
                   + (f", {n_unverified} node QPs failed/unverified" if n_unverified else ""))
-        if timed_out:
-            st_ = "time_limit_incumbent" if inc_x is not None else "time_limit_no_incumbent"
-            return inc_x, inc_cost, st_, nodes, bound, detail + "; time limit"
-        if inc_x is None:
-            if n_unverified:
-                return None, np.inf, "error", nodes, -np.inf, detail
-            return None, np.inf, "infeasible", nodes, np.inf, detail
-        gap = max(0.0, (inc_cost - bound) / max(1.0, abs(inc_cost)))
-        if gap > MAX_UNRESOLVED_GAP:
-            return (None, np.inf, "error", nodes, bound,
-                    detail + f"; unresolved gap {gap:.2g} (best feasible cost {inc_cost:.9g})")
-        if gap > REL_GAP:
-            detail += f"; WARNING: unresolved gap {gap:.2g}"
-        return inc_x, inc_cost, "optimal", nodes, bound, detail
+        return search_outcome(inc_x, inc_cost, nodes, bound, detail, timed_out, n_unverified)
 
 
 class _BranchStream:

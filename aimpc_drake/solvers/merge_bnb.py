@@ -710,22 +710,33 @@ class StructuredMergeBnb:
                   f"{nodes} QPs, {n_branch} side branchings (up to {n_groups} side groups), "
                   f"{n_direct} leaves"
                   + (f", {n_unverified} node QPs failed/unverified" if n_unverified else ""))
-        if timed_out:
-            st_ = "time_limit_incumbent" if inc_x is not None else "time_limit_no_incumbent"
-            return inc_x, inc_cost, st_, nodes, bound, detail + "; time limit"
-        if inc_x is None:
-            if n_unverified:
-                return None, np.inf, "error", nodes, -np.inf, detail
-            return None, np.inf, "infeasible", nodes, np.inf, detail
-        gap = max(0.0, (inc_cost - bound) / max(1.0, abs(inc_cost)))
-        if gap > MAX_UNRESOLVED_GAP:
-            # Nodes that could be neither solved nor pruned hold the bound down: the incumbent
-            # is feasible but not proven, so it is not claimed (as in the generic tree).
-            return (None, np.inf, "error", nodes, bound,
-                    detail + f"; unresolved gap {gap:.2g} (best feasible cost {inc_cost:.9g})")
-        if gap > REL_GAP:
-            detail += f"; WARNING: unresolved gap {gap:.2g}"
-        return inc_x, inc_cost, "optimal", nodes, bound, detail
+        return search_outcome(inc_x, inc_cost, nodes, bound, detail, timed_out, n_unverified)
+
+
+
+def search_outcome(inc_x, inc_cost: float, nodes: int, bound: float, detail: str,
+                   timed_out: bool, n_unverified: int):
+    """A finished search's ``(x, cost, status, nodes, bound, detail)``: the status rule of every
+    structured search (this module's and :mod:`.contingency_bnb`'s).  ``optimal`` only within
+    ``REL_GAP`` of the proven bound (a gap up to ``MAX_UNRESOLVED_GAP`` is reported as a
+    warning), ``infeasible`` only when no node failed, else ``error``; at the time limit the
+    incumbent (if any) with the bound found so far."""
+    if timed_out:
+        st_ = "time_limit_incumbent" if inc_x is not None else "time_limit_no_incumbent"
+        return inc_x, inc_cost, st_, nodes, bound, detail + "; time limit"
+    if inc_x is None:
+        if n_unverified:
+            return None, np.inf, "error", nodes, -np.inf, detail
+        return None, np.inf, "infeasible", nodes, np.inf, detail
+    gap = max(0.0, (inc_cost - bound) / max(1.0, abs(inc_cost)))
+    if gap > MAX_UNRESOLVED_GAP:
+        # Nodes that could be neither solved nor pruned hold the bound down: the incumbent
+        # is feasible but not proven, so it is not claimed (as in the generic tree).
+        return (None, np.inf, "error", nodes, bound,
+                detail + f"; unresolved gap {gap:.2g} (best feasible cost {inc_cost:.9g})")
+    if gap > REL_GAP:
+        detail += f"; WARNING: unresolved gap {gap:.2g}"
+    return inc_x, inc_cost, "optimal", nodes, bound, detail
 
 
 class BoundMergeBnb:
