@@ -53,7 +53,8 @@ import scipy.sparse as sp
 
 from .bnb import FEAS_TOL, REL_GAP
 from .extract import MiqpData
-from .merge_bnb import DEFAULT_QP_ENGINE, QP_ENGINES, StructuredMergeBnb, search_outcome
+from .merge_bnb import (DEFAULT_QP_ENGINE, QP_ENGINES, StructuredMergeBnb, group_sides,
+                        search_outcome)
 
 
 class StructuredContingencyBnb:
@@ -306,28 +307,14 @@ class StructuredContingencyBnb:
             for h in range(H):
                 sub, B = self.subs[h], Bs[h]
                 c = B["cands"][idx[h]]
-                groups, side = c[4], sides[h]
                 zh = z[h * nz:(h + 1) * nz]
-                beta = np.zeros((sub.K1, N))
                 if sub.K1:
                     g = (sub.C_coll @ zh - B["e_coll"]).reshape(sub.K1, 2, N)
-                for q in range(sub.K1):
-                    ga, gb = g[q, 0], g[q, 1]
-                    for k0, k1 in groups[q]:
-                        s0 = side[q, k0]
-                        if s0 >= 0:
-                            beta[q, k0:k1] = s0
-                            continue
-                        va = max(0.0, -float(ga[k0:k1].min()))
-                        vb = max(0.0, -float(gb[k0:k1].min()))
-                        if va <= tol_feas:
-                            beta[q, k0:k1] = 1.0
-                        elif vb <= tol_feas:
-                            beta[q, k0:k1] = 0.0
-                        else:
-                            v = min(va, vb)
-                            if pick is None or v > worst:
-                                worst, pick = v, (h, q, k0, k1)
+                    beta, w_h, p_h = group_sides(g, c[4], sides[h], tol_feas)
+                    if p_h is not None and (pick is None or w_h > worst):
+                        worst, pick = w_h, (h, *p_h)
+                else:
+                    beta = np.zeros((0, N))
                 betas.append(beta)
             if pick is None:   # a leaf: assemble the composite point and check it
                 xs = []

@@ -649,25 +649,7 @@ class StructuredMergeBnb:
                 continue
             # Which groups (of which target-lane NV) does z leave on no single side?
             g = (C_coll @ z - e_coll).reshape(self.K1, 2, N)
-            beta = np.zeros((self.K1, N))  # >= 0 above: that side's row holds
-            worst, pick = 0.0, None
-            for q in range(self.K1):
-                ga, gb = g[q, 0], g[q, 1]
-                for k0, k1 in groups[q]:
-                    s0 = side[q, k0]
-                    if s0 >= 0:
-                        beta[q, k0:k1] = s0
-                        continue
-                    va = max(0.0, -float(ga[k0:k1].min()))
-                    vb = max(0.0, -float(gb[k0:k1].min()))
-                    if va <= tol_feas:
-                        beta[q, k0:k1] = 1.0
-                    elif vb <= tol_feas:
-                        beta[q, k0:k1] = 0.0
-                    else:
-                        v = min(va, vb)
-                        if pick is None or v > worst:
-                            worst, pick = v, (q, k0, k1)
+            beta, worst, pick = group_sides(g, groups, side, tol_feas)
             if pick is None:  # z keeps one side per group: the node's optimum
                 if accept(z, ul, mu, rho, beta, lb_i, r, side, const):
                     n_direct += 1
@@ -713,6 +695,35 @@ class StructuredMergeBnb:
         return search_outcome(inc_x, inc_cost, nodes, bound, detail, timed_out, n_unverified)
 
 
+
+
+def group_sides(g: np.ndarray, groups, side: np.ndarray, tol_feas: float):
+    """The sides a node's point ``z`` keeps, from its collision rows' values ``g`` (shape
+    (K1, 2, N): ahead, behind; >= 0 where that side's row holds): ``(beta, worst, pick)`` with
+    beta the ego-ahead indicators (a fixed side as fixed; a free group on the side whose rows
+    all hold within ``tol_feas``) and pick = (q, k0, k1) the free group that holds on neither
+    side with the largest violation ``worst`` of its better side (None if every group holds)."""
+    K1, _, N = g.shape
+    beta = np.zeros((K1, N))
+    worst, pick = 0.0, None
+    for q in range(K1):
+        ga, gb = g[q, 0], g[q, 1]
+        for k0, k1 in groups[q]:
+            s0 = side[q, k0]
+            if s0 >= 0:
+                beta[q, k0:k1] = s0
+                continue
+            va = max(0.0, -float(ga[k0:k1].min()))
+            vb = max(0.0, -float(gb[k0:k1].min()))
+            if va <= tol_feas:
+                beta[q, k0:k1] = 1.0
+            elif vb <= tol_feas:
+                beta[q, k0:k1] = 0.0
+            else:
+                v = min(va, vb)
+                if pick is None or v > worst:
+                    worst, pick = v, (q, k0, k1)
+    return beta, worst, pick
 
 def search_outcome(inc_x, inc_cost: float, nodes: int, bound: float, detail: str,
                    timed_out: bool, n_unverified: int):
