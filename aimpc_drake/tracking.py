@@ -18,6 +18,13 @@ All are functions of a run's logs (pure, no Drake):
   The true weights are in the set, so this delay is never longer than the tracking delay;
   before the first step of the new nature is observed, or where the model explains none of
   its steps (the NV softened its keep-out), the set is the new weights alone;
+* **identification delay** (:func:`identification_delay`): from the switch to the first
+  sampling instant by which the commands observed since the switch single the new weights out:
+  every weight of a simplex grid (step 1/``IDENT_GRID``) whose model commands reproduce all of
+  them (to ``EQUIV_U_TOL``) is within ``TRACK_TOL`` of the new weights.  It uses what no
+  estimator has (the switch instant, every command since), so no estimator that reads the
+  commands alone can be sure of the new weights sooner: before it, weights more than
+  ``TRACK_TOL`` away explain the data as exactly;
 * **change alarms** (:func:`change_alarms`): the estimator's ``CHANGE_DETECTED`` steps, before
   and after the switch; on an NV that never switches every alarm is a false alarm;
 * **prediction error around the switch** (:func:`prediction_error_around`): the MIQP plans'
@@ -29,7 +36,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .formulations.imputation import EquivalentWeights, equivalent_step, observed_command
+from .formulations.imputation import (EQUIV_U_TOL, EquivalentWeights, _first_input_from_parts,
+                                      _first_input_parts, _simplex_grid, equivalent_step,
+                                      observed_command)
 from .metrics import nv_prediction_error
 
 TRACK_TOL = 0.1           # max |alpha - q_new| at which the estimate has caught the new nature
@@ -37,6 +46,8 @@ AROUND_S = (1.2, 2.4)     # [s] plans made from 1.2 s before to 2.4 s after the 
 #: steps of the new nature (the newest ones, up to this many: the paper's window r) over which
 #: the equivalent set is formed
 EQUIV_STEPS = 3
+#: grid of the identification delay: step 1/20 = 0.05, half of TRACK_TOL
+IDENT_GRID = 20
 CHANGE_CODE = 6           # estimator_status code CHANGE_DETECTED (systems.estimator)
 
 
@@ -150,6 +161,54 @@ def equivalent_delay(alpha_t: np.ndarray, alpha: np.ndarray, t_switch: float, q_
         if S is not None and S.steps and S.distance(ak) <= tol + 1e-9:
             return float(tk - t_switch)
     return None
+
+
+def identification_delay(scenario, nv_index: int, obs_t: np.ndarray, nv_obs: np.ndarray,
+                         ego_obs: np.ndarray, t_switch: float, q_after,
+                         until: float | None = None, tol: float = TRACK_TOL) -> dict:
+    """When the commands since the switch identify the new weights (module docstring).
+
+    Steps j with t_switch <= t_j (observed command u_j from t_j to t_j + dt) count if the
+    receding fit's model with ``q_after`` (its softened keep-out included) reproduces u_j to
+    ``EQUIV_U_TOL``; the candidates are the grid points and ``q_after``.  At each sampling
+    instant m (m <= ``until``) the consistent set is the candidates that reproduce every
+    counted step with t_j + dt <= m.  Returns ``delay_s`` (m - t_switch at the first m whose
+    consistent set lies within ``tol`` of ``q_after``, max norm; None if none by ``until`` or
+    the end of the log), ``steps`` and ``counted`` (post-switch steps seen / explained by the
+    model), and ``radius`` (per instant: the largest distance of a consistent weight from
+    ``q_after``)."""
+    dt = scenario.dt_s
+    spec = scenario.nvs[nv_index]
+    keepout = (scenario.nv_mpc.ellipse_a_m, scenario.nv_mpc.ellipse_b_lanes)
+    obs_t = np.asarray(obs_t, float)
+    s_ref0 = float(nv_obs[0, 0] - spec.v_ref * obs_t[0])
+    q = np.asarray(q_after, float) / np.sum(q_after)
+    cand = np.vstack([_simplex_grid(IDENT_GRID), q])
+    dist = np.max(np.abs(cand - q), axis=1)
+    ok = np.ones(len(cand), bool)
+    out = {"delay_s": None, "steps": 0, "counted": 0, "radius": []}
+    for k in range(1, len(obs_t)):
+        m, j = obs_t[k], k - 1
+        if obs_t[j] < t_switch - 1e-9:
+            continue
+        if until is not None and m > until + 1e-9:
+            break
+        out["steps"] += 1
+        u = observed_command(nv_obs[j], nv_obs[j + 1], scenario.vehicle, dt)
+        parts = _first_input_parts(nv_obs[j], obs_t[j], scenario.vehicle, dt, scenario.nv_mpc.T,
+                                   spec.v_ref, s_ref0, ego_obs[j], keepout, spec.lane,
+                                   soft_keepout=True,
+                                   slack_weight=scenario.nv_mpc.ego_slack_weight)
+        if abs(_first_input_from_parts(parts, q) - u) <= EQUIV_U_TOL:   # NaN: not counted
+            out["counted"] += 1
+            for i in np.flatnonzero(ok):
+                ok[i] = abs(_first_input_from_parts(parts, cand[i]) - u) <= EQUIV_U_TOL
+        r = float(dist[ok].max())
+        out["radius"].append(round(r, 4))
+        if out["delay_s"] is None and out["counted"] and r <= tol + 1e-9:
+            out["delay_s"] = float(m - t_switch)
+            break
+    return out
 
 
 def change_alarms(status_t: np.ndarray, status: np.ndarray,

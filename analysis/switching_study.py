@@ -209,6 +209,16 @@ def run_one(job: tuple[dict, str]) -> dict:
             "alarms": tr.get("change_alarms"),
             "pred_err_around": (tr.get("prediction_error_1.2s_around_switch") or {}).get(
                 "position_m", {}).get("mean_abs")})
+    sw1 = rec["tracking"][0] if rec["tracking"] else None
+    q1 = NATURES.get(design.get("after")) if design.get("kind") == "weights" else None
+    if sw1 is not None and sw1["nv"] == 1 and sw1["switched"] and q1 is not None:
+        from aimpc_drake.tracking import identification_delay
+
+        ot, nv_obs, ego_obs = r.observations()
+        ident = identification_delay(sc, 0, ot, nv_obs[0], ego_obs, sw1["t_switch"], q1)
+        sw1["delay_ident_s"] = ident["delay_s"]
+        sw1["ident_steps_counted"] = [ident["steps"], ident["counted"]]
+        sw1["ident_radius"] = ident["radius"]
     if r.method == "aimpc":
         rec["alarms_per_nv"] = [int(np.sum(s[:, 0] == 6)) for s in r.estimator_status]
         rec["est_steps"] = int(len(r.estimator_status[0]))

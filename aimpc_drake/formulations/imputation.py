@@ -882,11 +882,55 @@ def ego_projection(ego0: np.ndarray, dt: float, T: int) -> np.ndarray:
                             e[3] + e[4] * k, np.full(T + 1, e[4])])
 
 
+class _SoftStep:
+    """A step at which no keep-out side is feasible: the NV's softened QCQP
+    (``NvQcqp.solve_softened``: the slack sigma >= 0 with the exact L1 penalty
+    ``slack_weight``, solved from the brake and accelerate guesses, the better kept) gives the
+    first command for each alpha."""
+
+    def __init__(self, x0, t0, ego0, vehicle, dt, T, v_ref, s_ref0, keepout, nv_lane,
+                 slack_weight):
+        self.x0, self.t0, self.ego0, self.s_ref0 = x0, float(t0), np.asarray(ego0, float), s_ref0
+        self.key = (vehicle, float(dt), int(T), float(v_ref), tuple(keepout), float(nv_lane),
+                    float(slack_weight))
+        self._memo: dict[bytes, float] = {}
+
+    def first_input(self, alpha: np.ndarray) -> float:
+        a = np.asarray(alpha, dtype=float)
+        k = np.round(a, 12).tobytes()
+        if k not in self._memo:
+            nv = _soft_qcqp(self.key)
+            nv.set_weights(a)
+            sol = nv.solve_softened(self.x0, self.t0, self.ego0, self.s_ref0)
+            self._memo[k] = math.nan if sol is None else sol.u0
+        return self._memo[k]
+
+
+_SOFT_QCQP: dict[tuple, object] = {}
+
+
+def _soft_qcqp(key: tuple):
+    """One NV QCQP per model (pure cache: every solve re-sets weights and data)."""
+    if key not in _SOFT_QCQP:
+        from dataclasses import replace
+
+        from .nv_qcqp import NvQcqp
+
+        vehicle, dt, T, v_ref, (a, b), lane, w = key
+        p = replace(NvMpcParams(), dt_s=dt, T=T, ellipse_a_m=a, ellipse_b_lanes=b,
+                    ego_slack_weight=w)
+        _SOFT_QCQP[key] = NvQcqp(vehicle, p, v_ref, 0.0, lane, q=(1 / 3, 1 / 3, 1 / 3))
+    return _SOFT_QCQP[key]
+
+
 def _first_input_parts(x0, t0: float, vehicle: VehicleParams, dt: float, T: int, v_ref: float,
-                       s_ref0: float, ego0=None, keepout=None, nv_lane=None) -> list:
+                       s_ref0: float, ego0=None, keepout=None, nv_lane=None,
+                       soft_keepout: bool = False, slack_weight: float | None = None) -> list:
     """The alpha-independent data of the NV's horizon-T problem from x0 at t0: one entry per
     keep-out side tried, (H_k (3, T, T), f_k (3, T), C, d) with H = sum_k alpha_k H_k,
-    f = sum_k alpha_k f_k (the cost is linear in alpha)."""
+    f = sum_k alpha_k f_k (the cost is linear in alpha).  With ``soft_keepout``, where no side
+    is feasible, one ``_SoftStep`` instead (the NV's softened problem, penalty
+    ``slack_weight``, default ``NvMpcParams.ego_slack_weight``)."""
     x0 = np.asarray(x0, dtype=float).reshape(3)
     ego = None if ego0 is None else ego_projection(ego0, dt, T)
     sides = [None]
@@ -909,10 +953,16 @@ def _first_input_parts(x0, t0: float, vehicle: VehicleParams, dt: float, T: int,
         # infeasible for all, so it is tried once here, not at every alpha.
         if _small_qp(Hs.mean(axis=0), fs.mean(axis=0), C, d)[0] is not None:
             parts.append((Hs, fs, C, d))
+    if not parts and soft_keepout and ego is not None:
+        a, b, lane = _keepout_axes(keepout, nv_lane)
+        w = NvMpcParams().ego_slack_weight if slack_weight is None else float(slack_weight)
+        parts.append(_SoftStep(x0, t0, ego0, vehicle, dt, T, v_ref, s_ref0, (a, b), lane, w))
     return parts
 
 
 def _first_input_from_parts(parts: list, alpha: np.ndarray) -> float:
+    if len(parts) == 1 and isinstance(parts[0], _SoftStep):
+        return parts[0].first_input(alpha)
     best = (math.inf, math.nan)
     for Hs, fs, C, d in parts:
         H = np.tensordot(alpha, Hs, axes=1)
@@ -929,17 +979,20 @@ def _first_input_from_parts(parts: list, alpha: np.ndarray) -> float:
 def nv_mpc_first_input(x0, t0: float, alpha, vehicle: VehicleParams, dt: float, T: int,
                        v_ref: float, s_ref0: float, ego0=None, *,
                        keepout: tuple[float, float] | None = None,
-                       nv_lane: float | None = None) -> float:
+                       nv_lane: float | None = None, soft_keepout: bool = False,
+                       slack_weight: float | None = None) -> float:
     """First command of the NV's horizon-T MPC from x0 at t0 with weights alpha.
 
     The model of ``formulations.nv_qcqp`` without the speed bounds 0 <= v <= v_max (never
     active in the scenarios): the ego (if given) projected at constant speed and lateral rate;
     where its keep-out is laterally relevant both sides (NV ahead of / behind the ego at every
     step) are solved and the cheaper feasible one is kept (the QCQP's best local optimum).
-    NaN if no side is feasible (the NV then softens its keep-out, which is not modelled here).
+    If no side is feasible the NV softens its keep-out: with ``soft_keepout`` its softened
+    problem gives the command (``_SoftStep``), else NaN.
     """
     alpha = np.asarray(alpha, dtype=float).reshape(3)
-    parts = _first_input_parts(x0, t0, vehicle, dt, T, v_ref, s_ref0, ego0, keepout, nv_lane)
+    parts = _first_input_parts(x0, t0, vehicle, dt, T, v_ref, s_ref0, ego0, keepout, nv_lane,
+                               soft_keepout, slack_weight)
     return _first_input_from_parts(parts, alpha / alpha.sum())
 
 
@@ -960,7 +1013,8 @@ def impute_receding(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, d
                     v_ref: float, s_ref0: float, ego_states: np.ndarray | None = None, *,
                     T: int = 3, keepout: tuple[float, float] | None = None,
                     nv_lane: float | None = None, grid: int = 20,
-                    forgetting: float = 1.0, prior=None) -> RecedingFit:
+                    forgetting: float = 1.0, prior=None, soft_keepout: bool = False,
+                    slack_weight: float | None = None) -> RecedingFit:
     """Fit the NV's weights to a RECEDING-HORIZON driver (docs/imputation.md).
 
     Each observed command u_obs(j) = (a(j+1) - e a(j)) / (1 - e), j = 0..r-1, is taken as the
@@ -977,6 +1031,8 @@ def impute_receding(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, d
     receding-horizon data of the model give back the weights to round-off (tests).
     ``forgetting`` lambda in (0, 1]: step j steps before the newest counts lambda^j in the sum
     (the RMS reported is the weighted one).  ``prior`` (weights): see ``RecedingFit.nearest``.
+    ``soft_keepout``: a step at which no keep-out side is feasible is fitted with the NV's
+    softened problem (``nv_mpc_first_input``) instead of being left out.
     """
     if not 0.0 < forgetting <= 1.0:
         raise ValueError(f"forgetting = {forgetting!r}: allowed (0, 1]")
@@ -995,7 +1051,8 @@ def impute_receding(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, d
     u_obs = (states[1:, 2] - e * states[:-1, 2]) / m.Bd_nv.ravel()[2]
 
     parts = [_first_input_parts(states[j], t[j], vehicle, dt, T, v_ref, s_ref0,
-                                None if ego is None else ego[j], keepout, nv_lane)
+                                None if ego is None else ego[j], keepout, nv_lane,
+                                soft_keepout, slack_weight)
              for j in range(r)]
 
     def pred(alpha, steps):
@@ -1009,7 +1066,8 @@ def impute_receding(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, d
     notes = []
     if usable.size < r:
         notes.append(f"{r - usable.size} step(s) left out: infeasible for every weight (the "
-                     f"NV softened its keep-out)")
+                     f"NV softened its keep-out)" + (", and its softened problem failed"
+                                                     if soft_keepout else ""))
     if usable.size == 0:
         return RecedingFit(np.full(3, np.nan), math.nan, math.nan, 0, "failed",
                            "; ".join(notes) or "no usable step")

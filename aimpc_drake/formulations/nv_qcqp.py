@@ -551,6 +551,49 @@ class NvQcqp:
             ego = np.full(5, np.nan) if 'ego' not in locals() else ego
             return self._fallback(x0, ego, start, f"exception: {type(exc).__name__}: {exc}")
 
+    def set_weights(self, q) -> None:
+        """Replace the NV's weights (q_s, q_v, q_a) (>= 0, finite) for the next solves; the
+        program is not rebuilt (the cost's coefficients are set at every solve)."""
+        q = tuple(float(w) for w in q)
+        if len(q) != 3 or not all(math.isfinite(w) and w >= 0 for w in q):
+            raise ValueError(f"q = {q!r} must be three finite weights >= 0")
+        self.q = q
+        self._cost_Q = np.diag(np.tile(2.0 * np.array(q), self.T))
+
+    def solve_softened(self, x_nv0, t0: float, ego_state0, s_ref0: float,
+                       guesses=("brake", "accelerate")) -> NvQcqpSolution | None:
+        """The softened stage of :meth:`solve` alone (``0 <= sigma``, the L1 penalty), from the
+        open-loop guesses named (``"brake"``, ``"accelerate"``) and ranked as :meth:`solve`
+        ranks them (NV cost plus the slack penalty): the command an NV whose hard problem is
+        infeasible gives, for an observer that does not know the NV's previous plan (the
+        warm start).  No leader rows, no fallback: None if no guess gives an answer.  The
+        object's warm-start memory is not touched."""
+        x0 = np.asarray(x_nv0, dtype=float).reshape(3)
+        ego = np.asarray(ego_state0, dtype=float).reshape(5)
+        self._lead_proj = self.leader_projection(None)
+        self._lead_state = None
+        self._update(x0, float(t0), ego, float(s_ref0))
+        self._sigma_box.evaluator().set_bounds(np.zeros(self.T), np.full(self.T, np.inf))
+        best = None
+        try:
+            for kind in guesses:
+                cand = self._attempt(x0, float(t0), ego, float(s_ref0),
+                                     self._policy_guess(x0, kind), True)
+                if isinstance(cand, str):
+                    continue
+                objective = cand[0] + self.params.ego_slack_weight * cand[4]
+                if best is None or objective < best[0] - 1e-9:
+                    best = (objective,) + cand
+        finally:
+            self._sigma_box.evaluator().set_bounds(np.zeros(self.T), np.zeros(self.T))
+        if best is None:
+            return None
+        _, cost, u, states, solver_name, slack_sum = best
+        return NvQcqpSolution(float(u[0]), u, states, STATUS_SOFT_KEEPOUT, solver_name, 0.0,
+                              bool(np.any(self._binding(states, ego))),
+                              f"softened from {', '.join(guesses)}, slack sum {slack_sum:.3g}",
+                              cost)
+
     def _attempt(self, x0, t0, ego, s_ref0, u_guess, soft):
         """One solve from one guess; returns (cost, u, states, solver, slack_sum) or a reason."""
         z0 = self._initial_guess(x0, u_guess, ego, soft)

@@ -132,6 +132,7 @@ class NvWeightEstimator(LeafSystem):
         self._degenerate = est.degenerate
         self._T = int(nv_mpc.T)
         self._keepout = (nv_mpc.ellipse_a_m, nv_mpc.ellipse_b_lanes)
+        self._slack_weight = float(nv_mpc.ego_slack_weight)
         self._nv_lane = float(nv_lane)
 
         self._nv_port = self.DeclareVectorInputPort("nv_state", 3)
@@ -224,7 +225,8 @@ class NvWeightEstimator(LeafSystem):
                 rh = impute_receding(*args, T=self._T, keepout=self._keepout,
                                      nv_lane=self._nv_lane, grid=10,
                                      forgetting=self._forgetting,
-                                     prior=alpha if self._degenerate == "nearest" else None)
+                                     prior=alpha if self._degenerate == "nearest" else None,
+                                     soft_keepout=True, slack_weight=self._slack_weight)
                 status, fit_alpha, residual = rh.status, rh.alpha, rh.rms_u
                 near = rh.nearest
                 high = bool(rh.rms_u > RH_FLAG_M_S2)
