@@ -68,6 +68,9 @@ DURATION_S = 8.0              # [s] the runs' length (scenario A's, the paper's)
 #: delay of 2.4 s (the p90 target) is then observable (the last estimate, logged at 8 s, is
 #: made at 7.6 s); later switches are reported apart (censored by the end of the run)
 OBSERVABLE_S = 2.8
+#: [s] the p90 target of the tracking delay: the identification table counts the switches whose
+#: commands do not decide the new weights by then
+IDENT_LIMIT_S = 2.4
 #: label -> (method, estimator keys)
 LABELS = {
     "aimpc": ("aimpc", {}),
@@ -302,6 +305,19 @@ def summarise(recs: list[dict]) -> dict:
             e["equiv_tracked"] = sum(x is not None for x in de)
             e["delay_equiv_median_s"] = _pct(de, 50)
             e["delay_equiv_p90_s"] = _pct(de, 90)
+        # When the commands since the switch single the new weights out (records of this code)
+        di = [r["tracking"][0].get("delay_ident_s", "missing") for r in rs]
+        if "missing" not in di:
+            lim = IDENT_LIMIT_S + 1e-9
+            late = [x is None or x > lim for x in d]
+            late_i = [x is None or x > lim for x in di]
+            e["ident"] = {
+                "identified": sum(x is not None for x in di),
+                "median_s": _pct(di, 50), "p90_s": _pct(di, 90),
+                "not_by_limit": sum(late_i),
+                "late_but_identified": sum(a and not b for a, b in zip(late, late_i)),
+                "faster_than_data": sum(1 for x, y in zip(d, di) if x is not None
+                                        and (y is None or x < y - 1e-9))}
         pa = [r["tracking"][0]["pred_err_around"] for r in rs
               if r["tracking"][0]["pred_err_around"] is not None]
         e["pred_err_around_mean"] = float(np.mean(pa)) if pa else None
@@ -448,6 +464,27 @@ def tables(s: dict) -> str:
                  f"{e.get('detected', '–')} | "
                  + ("–" if fa is None else f"{fa[0]} / {fa[1]}") + " | "
                  + ("–" if f2 is None else f"{f2[0]} / {f2[1]}") + " |")
+    L += ["", "### When the commands identify the new weights", "",
+          "Identification delay: from the switch to the first sampling instant by which every "
+          "weight (grid step 0.05, and the new weights) whose model commands reproduce all the "
+          "commands observed since the switch (to 1e-3 m/s^2) is within 0.1 of the new "
+          "weights; no estimator that reads the commands can be sure of them sooner "
+          f"(`tracking.identification_delay`). Not by {IDENT_LIMIT_S:g} s: the data leave "
+          f"weights more than 0.1 away as exact at {IDENT_LIMIT_S:g} s after the switch; late "
+          f"though identified: the estimate was not within 0.1 by {IDENT_LIMIT_S:g} s, the "
+          "data were; sooner than the data: the estimate was within 0.1 before they decided "
+          "it (its prior).", "",
+          "| estimator | switches | identified by the end | identification median / p90 [s] "
+          f"| not by {IDENT_LIMIT_S:g} s | late though identified | sooner than the data |",
+          "|---|---|---|---|---|---|---|"]
+    for label, e in s["tracking"].items():
+        i = e.get("ident")
+        if i is None:
+            continue
+        n = e["switches"]
+        L.append(f"| {label} | {n} | {i['identified']} | {_f(i['median_s'])} / "
+                 f"{_f(i['p90_s'])} | {i['not_by_limit']} ({100 * i['not_by_limit'] / n:.1f} %)"
+                 f" | {i['late_but_identified']} | {i['faster_than_data']} |")
     L += ["", "Delay median / p90 [s] by trigger and K:", "",
           "| estimator | " + " | ".join(TRIGGERS) + " | K = 1 | K = 2 |",
           "|---|" + "---|" * (len(TRIGGERS) + 2)]
