@@ -36,9 +36,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .formulations.imputation import (EQUIV_U_TOL, EquivalentWeights, _first_input_from_parts,
-                                      _first_input_parts, _simplex_grid, equivalent_step,
-                                      observed_command)
+from .formulations.imputation import (EQUIV_U_TOL, EquivalentWeights, equivalent_step,
+                                      nv_mpc_first_input_map, observed_command, simplex_grid)
 from .metrics import nv_prediction_error
 
 TRACK_TOL = 0.1           # max |alpha - q_new| at which the estimate has caught the new nature
@@ -183,7 +182,7 @@ def identification_delay(scenario, nv_index: int, obs_t: np.ndarray, nv_obs: np.
     obs_t = np.asarray(obs_t, float)
     s_ref0 = float(nv_obs[0, 0] - spec.v_ref * obs_t[0])
     q = np.asarray(q_after, float) / np.sum(q_after)
-    cand = np.vstack([_simplex_grid(IDENT_GRID), q])
+    cand = np.vstack([simplex_grid(IDENT_GRID), q])
     dist = np.max(np.abs(cand - q), axis=1)
     ok = np.ones(len(cand), bool)
     out = {"delay_s": None, "steps": 0, "counted": 0, "radius": []}
@@ -195,14 +194,14 @@ def identification_delay(scenario, nv_index: int, obs_t: np.ndarray, nv_obs: np.
             break
         out["steps"] += 1
         u = observed_command(nv_obs[j], nv_obs[j + 1], scenario.vehicle, dt)
-        parts = _first_input_parts(nv_obs[j], obs_t[j], scenario.vehicle, dt, scenario.nv_mpc.T,
-                                   spec.v_ref, s_ref0, ego_obs[j], keepout, spec.lane,
-                                   soft_keepout=True,
-                                   slack_weight=scenario.nv_mpc.ego_slack_weight)
-        if abs(_first_input_from_parts(parts, q) - u) <= EQUIV_U_TOL:   # NaN: not counted
+        u_of = nv_mpc_first_input_map(nv_obs[j], obs_t[j], scenario.vehicle, dt,
+                                      scenario.nv_mpc.T, spec.v_ref, s_ref0, ego_obs[j],
+                                      keepout=keepout, nv_lane=spec.lane, soft_keepout=True,
+                                      slack_weight=scenario.nv_mpc.ego_slack_weight)
+        if abs(u_of(q) - u) <= EQUIV_U_TOL:   # NaN: not counted
             out["counted"] += 1
             for i in np.flatnonzero(ok):
-                ok[i] = abs(_first_input_from_parts(parts, cand[i]) - u) <= EQUIV_U_TOL
+                ok[i] = abs(u_of(cand[i]) - u) <= EQUIV_U_TOL
         r = float(dist[ok].max())
         out["radius"].append(round(r, 4))
         if out["delay_s"] is None and out["counted"] and r <= tol + 1e-9:

@@ -606,7 +606,11 @@ def why_late(recs: list[dict], label: str, seed: int = SEED, limit_s: float = 2.
     nature's steps in the window; its width, max over the weights of max - min) and whether
     the estimate was in it (within 0.1).  Per switch the verdict is: ``not modelled`` (the
     receding model explains none of the new nature's steps in that time: the NV softened its
-    keep-out), ``equivalent`` (the estimate came within 0.1 of the equivalent set by
+    keep-out, and its softened problem does not give the NV's commands either), ``softened
+    keep-out`` (the same, but the softened problem with the new weights gives the NV's
+    command at some step, to ``EQUIV_U_TOL``: the fit explains those steps, the equivalent
+    set, made of the hard problem's stationarity, has none), ``equivalent`` (the estimate
+    came within 0.1 of the equivalent set by
     ``limit_s``: the weights were not identifiable, the motion was), ``same commands`` (not
     that, but at some update the estimate's first commands were the observed ones over the
     window, to ``EQUIV_U_TOL``: it plans another tail, which the data do not show), or
@@ -627,6 +631,7 @@ def why_late(recs: list[dict], label: str, seed: int = SEED, limit_s: float = 2.
                     tr["delay_s"] is None or tr["delay_s"] > limit_s + 1e-9):
                 designs[r["id"]] = r
     codes, on_bound, steps = Counter(), 0, 0
+    soft_total = [0, 0]
     pairs, verdicts = Counter(), Counter()
     widths, per_switch = [], []
     for sid, r in sorted(designs.items()):
@@ -667,6 +672,25 @@ def why_late(recs: list[dict], label: str, seed: int = SEED, limit_s: float = 2.
         last = sets.get(max(sets)) if sets else None
         if last is not None:
             used, bound, skipped = last.steps, last.on_bound, last.skipped
+        # steps the hard model cannot give (no keep-out side feasible): does the softened
+        # model, with the new weights, give the NV's command?
+        soft_steps = soft_ok = 0
+        for j in range(len(ot) - 1):
+            if not (t_sw - 1e-9 <= ot[j] and ot[j] + sc.dt_s <= t_sw + limit_s + 1e-9):
+                continue
+            kw = dict(keepout=(sc.nv_mpc.ellipse_a_m, sc.nv_mpc.ellipse_b_lanes),
+                      nv_lane=spec.lane)
+            args = (nv_obs[0, j], ot[j], q1, sc.vehicle, sc.dt_s, sc.nv_mpc.T, spec.v_ref,
+                    s_ref0, ego_obs[j])
+            if np.isfinite(nv_mpc_first_input(*args, **kw)):
+                continue
+            soft_steps += 1
+            u_soft = nv_mpc_first_input(*args, **kw, soft_keepout=True,
+                                        slack_weight=sc.nv_mpc.ego_slack_weight)
+            soft_ok += bool(abs(u_soft - observed_command(nv_obs[0, j], nv_obs[0, j + 1],
+                                                          sc.vehicle, sc.dt_s)) <= EQUIV_U_TOL)
+        soft_total[0] += soft_ok
+        soft_total[1] += soft_steps
         for tk in ot:
             if t_sw - 1e-9 <= tk < t_sw + limit_s - 1e-9:
                 j = int(np.argmin(np.abs(run.t - tk)))
@@ -675,8 +699,8 @@ def why_late(recs: list[dict], label: str, seed: int = SEED, limit_s: float = 2.
                 steps += 1
                 on_bound += bool(u >= veh.u_max(max(v, 0.0)) - 1e-3
                                  or u <= veh.u_min_m_s2 + 1e-3)
-        verdict = ("not modelled" if not w else "equivalent" if hit
-                   else "same commands" if same_u else "estimate off")
+        verdict = (("softened keep-out" if soft_ok else "not modelled") if not w
+                   else "equivalent" if hit else "same commands" if same_u else "estimate off")
         verdicts[verdict] += 1
         widths += w
         pairs[f"{r['before']}->{r['after']}"] += 1
@@ -684,11 +708,14 @@ def why_late(recs: list[dict], label: str, seed: int = SEED, limit_s: float = 2.
                            "trigger": r["trigger"], "t_switch": t_sw,
                            "delay_s": r["tracking"][0]["delay_s"], "verdict": verdict,
                            "set_width_median": float(np.median(w)) if w else None,
+                           "softened_steps_explained": [soft_ok, soft_steps],
+                           "delay_ident_s": r["tracking"][0].get("delay_ident_s"),
                            "last_window_steps_used_on_bound_skipped": [used, bound, skipped]})
     return {"label": label, "runs": len(designs), "limit_s": limit_s, "pairs": dict(pairs),
             "verdicts": dict(verdicts),
             "estimator_status_in_limit": dict(codes),
             "nv_command_on_a_bound_in_limit": [on_bound, steps],
+            "softened_steps_explained_in_limit": soft_total,
             "equivalent_set_width": {"instants": len(widths),
                                      "median": float(np.median(widths)) if widths else None,
                                      "over_0.2": int(np.sum(np.asarray(widths) > 0.2))},

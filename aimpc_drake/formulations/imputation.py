@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import csv
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Sequence
 
@@ -47,6 +47,7 @@ from scipy.optimize import least_squares
 
 from ..models import DiscreteModels
 from ..params import MAX_ABS, NvMpcParams, RoadParams, VehicleParams
+from .nv_qcqp import NvQcqp
 
 RESIDUAL_FORMS = ("stacked", "summed")
 
@@ -912,10 +913,6 @@ _SOFT_QCQP: dict[tuple, object] = {}
 def _soft_qcqp(key: tuple):
     """One NV QCQP per model (pure cache: every solve re-sets weights and data)."""
     if key not in _SOFT_QCQP:
-        from dataclasses import replace
-
-        from .nv_qcqp import NvQcqp
-
         vehicle, dt, T, v_ref, (a, b), lane, w = key
         p = replace(NvMpcParams(), dt_s=dt, T=T, ellipse_a_m=a, ellipse_b_lanes=b,
                     ego_slack_weight=w)
@@ -996,6 +993,18 @@ def nv_mpc_first_input(x0, t0: float, alpha, vehicle: VehicleParams, dt: float, 
     return _first_input_from_parts(parts, alpha / alpha.sum())
 
 
+def nv_mpc_first_input_map(x0, t0: float, vehicle: VehicleParams, dt: float, T: int,
+                           v_ref: float, s_ref0: float, ego0=None, *,
+                           keepout: tuple[float, float] | None = None,
+                           nv_lane: float | None = None, soft_keepout: bool = False,
+                           slack_weight: float | None = None):
+    """``nv_mpc_first_input`` as a function of the weights alone (alpha -> u0, alpha on the
+    simplex), its alpha-independent data formed once: for many weights at one step."""
+    parts = _first_input_parts(x0, t0, vehicle, dt, T, v_ref, s_ref0, ego0, keepout, nv_lane,
+                               soft_keepout, slack_weight)
+    return lambda alpha: _first_input_from_parts(parts, np.asarray(alpha, dtype=float))
+
+
 def observed_command(x_prev, x_now, vehicle: VehicleParams, dt: float) -> float:
     """The command held between two consecutive samples [m/s^2], from the exact a-row of the
     ZOH: u = (a(k+1) - e a(k)) / (1 - e), e = exp(-dt / tau)."""
@@ -1004,7 +1013,8 @@ def observed_command(x_prev, x_now, vehicle: VehicleParams, dt: float) -> float:
     return (float(x_now[2]) - e * float(x_prev[2])) / float(m.Bd_nv.ravel()[2])
 
 
-def _simplex_grid(n: int) -> np.ndarray:
+def simplex_grid(n: int) -> np.ndarray:
+    """The points (i, j, n - i - j) / n of the simplex, step 1/n."""
     pts = [(i / n, j / n, (n - i - j) / n) for i in range(n + 1) for j in range(n + 1 - i)]
     return np.array(pts)
 
@@ -1060,7 +1070,7 @@ def impute_receding(states: np.ndarray, t: np.ndarray, vehicle: VehicleParams, d
         a = a / a.sum()
         return np.array([_first_input_from_parts(parts[j], a) for j in steps])
 
-    G = _simplex_grid(grid)
+    G = simplex_grid(grid)
     P = np.array([pred(a, range(r)) for a in G])        # (points, r)
     usable = np.flatnonzero(np.all(np.isfinite(P), axis=0))
     notes = []
