@@ -65,3 +65,20 @@ def test_one_run_record(tmp_path):
     assert "error" not in rec and rec["tracking"][0]["switched"]
     assert rec["tracking"][0]["delay_s"] == pytest.approx(0.0, abs=1e-9)
     assert not rec["collision"] and len(rec["alpha"]) == len(rec["alpha_t"])
+
+
+def test_summary_counts_identification():
+    """The identification table: switches the commands do not decide by 2.4 s, late estimates
+    whose commands had decided, estimates within 0.1 before the commands decided."""
+    recs = []
+    for sid, delay, ident in (("a", 1.2, 0.8), ("b", 3.2, None), ("c", 2.8, 2.0),
+                              ("d", 0.4, 3.6)):
+        r = _rec(sid, "aimpc-receding-nearest", delay)
+        r["tracking"][0]["delay_ident_s"] = ident
+        recs.append(r)
+    i = mod.summarise(recs)["tracking"]["aimpc-receding-nearest"]["ident"]
+    assert (i["identified"], i["not_by_limit"]) == (3, 2)
+    assert (i["late_but_identified"], i["faster_than_data"]) == (1, 2)   # c; b and d
+    assert i["median_s"] == pytest.approx(2.0) and np.isinf(i["p90_s"])
+    assert "| aimpc-receding-nearest | 4 | 3 | 2.00 / never | 2 (50.0 %) | 1 | 2 |" in \
+        mod.tables(mod.summarise(recs))
