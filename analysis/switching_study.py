@@ -827,7 +827,9 @@ def main(argv=None) -> int:
         print(json.dumps(w, indent=1))
         return 0
     s = summarise(recs)
-    s["figure_scenario"] = figure(recs, args.out / "tracking.png")
+    present = tuple(lb for lb in FIGURE_LABELS if any(r.get("label") == lb for r in recs))
+    s["figure_scenario"] = (figure(recs, args.out / "tracking.png", present)
+                            if len(present) >= 2 else None)
     (args.out / "summary.json").write_text(json.dumps(s, indent=1))
     (args.out / "tables.md").write_text(tables(s))
     print(tables(s))
