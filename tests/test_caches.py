@@ -99,3 +99,21 @@ def test_backend_probes_are_per_process_constants(monkeypatch):
     monkeypatch.setattr(backends, "_AVAIL", {})
     assert {b: backends.probe(b) for b in backends.BACKENDS} == first
     assert first["bnb"] == (True, "")
+
+
+def test_softened_model_cache_holds_no_history(monkeypatch):
+    """The receding fit's softened model (one NV QCQP per model, ``_SOFT_QCQP``): the same
+    command first, after other weights and states went through it, and from an empty cache."""
+    sc = A
+    args = (sc.vehicle, sc.dt_s, sc.nv_mpc.T, sc.nvs[0].v_ref, 0.0)
+    kw = dict(keepout=(sc.nv_mpc.ellipse_a_m, sc.nv_mpc.ellipse_b_lanes), nv_lane=1.0,
+              soft_keepout=True)
+    x, ego = np.array([0.0, 12.0, 0.0]), np.array([2.0, 12.0, 0.0, 0.95, 0.0])
+    first = imputation.nv_mpc_first_input(x, 1.0, (0.2, 0.3, 0.5), *args, ego, **kw)
+    assert np.isfinite(first)
+    imputation.nv_mpc_first_input(x + [1.0, -3.0, 0.5], 2.0, (1.0, 0.0, 0.0), *args,
+                                  ego - [4.0, 0, 0, 0, 0], **kw)
+    again = imputation.nv_mpc_first_input(x, 1.0, (0.2, 0.3, 0.5), *args, ego, **kw)
+    monkeypatch.setattr(imputation, "_SOFT_QCQP", {})
+    fresh = imputation.nv_mpc_first_input(x, 1.0, (0.2, 0.3, 0.5), *args, ego, **kw)
+    assert again == first and fresh == first

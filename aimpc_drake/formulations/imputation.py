@@ -174,10 +174,11 @@ def _qp_data(x0: np.ndarray, t0: float, alpha: np.ndarray, vehicle: VehicleParam
     return H, f, C, d, F, G
 
 
-# Module-level caches of this file (_CONDENSED, _MODELS, _PROGRAMS, _PROGRAMS_SUMMED) are pure
-# caches: keyed by immutable values, each entry a function of its key only (the fit programs'
-# cost and bounds are fully re-set at every solve, with no warm start), so no result depends
-# on what was computed before (tests/test_caches.py).
+# Module-level caches of this file (_CONDENSED, _MODELS, _PROGRAMS, _PROGRAMS_SUMMED,
+# _SOFT_QCQP) are pure caches: keyed by immutable values, each entry a function of its key only
+# (the fit programs' cost and bounds are fully re-set at every solve, with no warm start; the
+# softened QCQP's weights, data and initial guess too), so no result depends on what was
+# computed before (tests/test_caches.py).
 _CONDENSED: dict[tuple[bytes, bytes, int], tuple[np.ndarray, np.ndarray]] = {}
 
 
