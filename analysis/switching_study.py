@@ -68,6 +68,9 @@ DURATION_S = 8.0              # [s] the runs' length (scenario A's, the paper's)
 #: delay of 2.4 s (the p90 target) is then observable (the last estimate, logged at 8 s, is
 #: made at 7.6 s); later switches are reported apart (censored by the end of the run)
 OBSERVABLE_S = 2.8
+#: [s] the p90 target of the tracking delay: the identification table counts the switches whose
+#: commands do not decide the new weights by then
+IDENT_LIMIT_S = 2.4
 #: label -> (method, estimator keys)
 LABELS = {
     "aimpc": ("aimpc", {}),
@@ -209,6 +212,16 @@ def run_one(job: tuple[dict, str]) -> dict:
             "alarms": tr.get("change_alarms"),
             "pred_err_around": (tr.get("prediction_error_1.2s_around_switch") or {}).get(
                 "position_m", {}).get("mean_abs")})
+    sw1 = rec["tracking"][0] if rec["tracking"] else None
+    q1 = NATURES.get(design.get("after")) if design.get("kind") == "weights" else None
+    if sw1 is not None and sw1["nv"] == 1 and sw1["switched"] and q1 is not None:
+        from aimpc_drake.tracking import identification_delay
+
+        ot, nv_obs, ego_obs = r.observations()
+        ident = identification_delay(sc, 0, ot, nv_obs[0], ego_obs, sw1["t_switch"], q1)
+        sw1["delay_ident_s"] = ident["delay_s"]
+        sw1["ident_steps_counted"] = [ident["steps"], ident["counted"]]
+        sw1["ident_radius"] = ident["radius"]
     if r.method == "aimpc":
         rec["alarms_per_nv"] = [int(np.sum(s[:, 0] == 6)) for s in r.estimator_status]
         rec["est_steps"] = int(len(r.estimator_status[0]))
@@ -292,6 +305,19 @@ def summarise(recs: list[dict]) -> dict:
             e["equiv_tracked"] = sum(x is not None for x in de)
             e["delay_equiv_median_s"] = _pct(de, 50)
             e["delay_equiv_p90_s"] = _pct(de, 90)
+        # When the commands since the switch single the new weights out (records of this code)
+        di = [r["tracking"][0].get("delay_ident_s", "missing") for r in rs]
+        if "missing" not in di:
+            lim = IDENT_LIMIT_S + 1e-9
+            late = [x is None or x > lim for x in d]
+            late_i = [x is None or x > lim for x in di]
+            e["ident"] = {
+                "identified": sum(x is not None for x in di),
+                "median_s": _pct(di, 50), "p90_s": _pct(di, 90),
+                "not_by_limit": sum(late_i),
+                "late_but_identified": sum(a and not b for a, b in zip(late, late_i)),
+                "faster_than_data": sum(1 for x, y in zip(d, di) if x is not None
+                                        and (y is None or x < y - 1e-9))}
         pa = [r["tracking"][0]["pred_err_around"] for r in rs
               if r["tracking"][0]["pred_err_around"] is not None]
         e["pred_err_around_mean"] = float(np.mean(pa)) if pa else None
@@ -438,6 +464,27 @@ def tables(s: dict) -> str:
                  f"{e.get('detected', '–')} | "
                  + ("–" if fa is None else f"{fa[0]} / {fa[1]}") + " | "
                  + ("–" if f2 is None else f"{f2[0]} / {f2[1]}") + " |")
+    L += ["", "### When the commands identify the new weights", "",
+          "Identification delay: from the switch to the first sampling instant by which every "
+          "weight (grid step 0.05, and the new weights) whose model commands reproduce all the "
+          "commands observed since the switch (to 1e-3 m/s^2) is within 0.1 of the new "
+          "weights; no estimator that reads the commands can be sure of them sooner "
+          f"(`tracking.identification_delay`). Not by {IDENT_LIMIT_S:g} s: the data leave "
+          f"weights more than 0.1 away as exact at {IDENT_LIMIT_S:g} s after the switch; late "
+          f"though identified: the estimate was not within 0.1 by {IDENT_LIMIT_S:g} s, the "
+          "data were; sooner than the data: the estimate was within 0.1 before they decided "
+          "it (its prior).", "",
+          "| estimator | switches | identified by the end | identification median / p90 [s] "
+          f"| not by {IDENT_LIMIT_S:g} s | late though identified | sooner than the data |",
+          "|---|---|---|---|---|---|---|"]
+    for label, e in s["tracking"].items():
+        i = e.get("ident")
+        if i is None:
+            continue
+        n = e["switches"]
+        L.append(f"| {label} | {n} | {i['identified']} | {_f(i['median_s'])} / "
+                 f"{_f(i['p90_s'])} | {i['not_by_limit']} ({100 * i['not_by_limit'] / n:.1f} %)"
+                 f" | {i['late_but_identified']} | {i['faster_than_data']} |")
     L += ["", "Delay median / p90 [s] by trigger and K:", "",
           "| estimator | " + " | ".join(TRIGGERS) + " | K = 1 | K = 2 |",
           "|---|" + "---|" * (len(TRIGGERS) + 2)]
@@ -559,7 +606,11 @@ def why_late(recs: list[dict], label: str, seed: int = SEED, limit_s: float = 2.
     nature's steps in the window; its width, max over the weights of max - min) and whether
     the estimate was in it (within 0.1).  Per switch the verdict is: ``not modelled`` (the
     receding model explains none of the new nature's steps in that time: the NV softened its
-    keep-out), ``equivalent`` (the estimate came within 0.1 of the equivalent set by
+    keep-out, and its softened problem does not give the NV's commands either), ``softened
+    keep-out`` (the same, but the softened problem with the new weights gives the NV's
+    command at some step, to ``EQUIV_U_TOL``: the fit explains those steps, the equivalent
+    set, made of the hard problem's stationarity, has none), ``equivalent`` (the estimate
+    came within 0.1 of the equivalent set by
     ``limit_s``: the weights were not identifiable, the motion was), ``same commands`` (not
     that, but at some update the estimate's first commands were the observed ones over the
     window, to ``EQUIV_U_TOL``: it plans another tail, which the data do not show), or
@@ -580,6 +631,7 @@ def why_late(recs: list[dict], label: str, seed: int = SEED, limit_s: float = 2.
                     tr["delay_s"] is None or tr["delay_s"] > limit_s + 1e-9):
                 designs[r["id"]] = r
     codes, on_bound, steps = Counter(), 0, 0
+    soft_total = [0, 0]
     pairs, verdicts = Counter(), Counter()
     widths, per_switch = [], []
     for sid, r in sorted(designs.items()):
@@ -620,6 +672,25 @@ def why_late(recs: list[dict], label: str, seed: int = SEED, limit_s: float = 2.
         last = sets.get(max(sets)) if sets else None
         if last is not None:
             used, bound, skipped = last.steps, last.on_bound, last.skipped
+        # steps the hard model cannot give (no keep-out side feasible): does the softened
+        # model, with the new weights, give the NV's command?
+        soft_steps = soft_ok = 0
+        for j in range(len(ot) - 1):
+            if not (t_sw - 1e-9 <= ot[j] and ot[j] + sc.dt_s <= t_sw + limit_s + 1e-9):
+                continue
+            kw = dict(keepout=(sc.nv_mpc.ellipse_a_m, sc.nv_mpc.ellipse_b_lanes),
+                      nv_lane=spec.lane)
+            args = (nv_obs[0, j], ot[j], q1, sc.vehicle, sc.dt_s, sc.nv_mpc.T, spec.v_ref,
+                    s_ref0, ego_obs[j])
+            if np.isfinite(nv_mpc_first_input(*args, **kw)):
+                continue
+            soft_steps += 1
+            u_soft = nv_mpc_first_input(*args, **kw, soft_keepout=True,
+                                        slack_weight=sc.nv_mpc.ego_slack_weight)
+            soft_ok += bool(abs(u_soft - observed_command(nv_obs[0, j], nv_obs[0, j + 1],
+                                                          sc.vehicle, sc.dt_s)) <= EQUIV_U_TOL)
+        soft_total[0] += soft_ok
+        soft_total[1] += soft_steps
         for tk in ot:
             if t_sw - 1e-9 <= tk < t_sw + limit_s - 1e-9:
                 j = int(np.argmin(np.abs(run.t - tk)))
@@ -628,8 +699,8 @@ def why_late(recs: list[dict], label: str, seed: int = SEED, limit_s: float = 2.
                 steps += 1
                 on_bound += bool(u >= veh.u_max(max(v, 0.0)) - 1e-3
                                  or u <= veh.u_min_m_s2 + 1e-3)
-        verdict = ("not modelled" if not w else "equivalent" if hit
-                   else "same commands" if same_u else "estimate off")
+        verdict = (("softened keep-out" if soft_ok else "not modelled") if not w
+                   else "equivalent" if hit else "same commands" if same_u else "estimate off")
         verdicts[verdict] += 1
         widths += w
         pairs[f"{r['before']}->{r['after']}"] += 1
@@ -637,11 +708,14 @@ def why_late(recs: list[dict], label: str, seed: int = SEED, limit_s: float = 2.
                            "trigger": r["trigger"], "t_switch": t_sw,
                            "delay_s": r["tracking"][0]["delay_s"], "verdict": verdict,
                            "set_width_median": float(np.median(w)) if w else None,
+                           "softened_steps_explained": [soft_ok, soft_steps],
+                           "delay_ident_s": r["tracking"][0].get("delay_ident_s"),
                            "last_window_steps_used_on_bound_skipped": [used, bound, skipped]})
     return {"label": label, "runs": len(designs), "limit_s": limit_s, "pairs": dict(pairs),
             "verdicts": dict(verdicts),
             "estimator_status_in_limit": dict(codes),
             "nv_command_on_a_bound_in_limit": [on_bound, steps],
+            "softened_steps_explained_in_limit": soft_total,
             "equivalent_set_width": {"instants": len(widths),
                                      "median": float(np.median(widths)) if widths else None,
                                      "over_0.2": int(np.sum(np.asarray(widths) > 0.2))},
@@ -753,7 +827,9 @@ def main(argv=None) -> int:
         print(json.dumps(w, indent=1))
         return 0
     s = summarise(recs)
-    s["figure_scenario"] = figure(recs, args.out / "tracking.png")
+    present = tuple(lb for lb in FIGURE_LABELS if any(r.get("label") == lb for r in recs))
+    s["figure_scenario"] = (figure(recs, args.out / "tracking.png", present)
+                            if len(present) >= 2 else None)
     (args.out / "summary.json").write_text(json.dumps(s, indent=1))
     (args.out / "tables.md").write_text(tables(s))
     print(tables(s))
