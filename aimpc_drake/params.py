@@ -1379,7 +1379,10 @@ class ContingencyParams:
     """The ``contingency`` method: one MIQP with a branch per hypothesis on the NV nearest the
     ego (:mod:`aimpc_drake.formulations.contingency`, docs/contingency.md); not in the paper."""
 
-    shared_steps: int = 1         # ego inputs (u_a, u_l) the branches share: only the first is applied before re-planning 0.4 s later
+    shared_steps: int = 3         # [steps] ego inputs (u_a, u_l) the branches share: those applied before
+                                  # the NV's answer to a lane change can be measured: the command shows at
+                                  # l > 0.1 lane (the aggressive driver's trigger) after 0.49 s, the answer one
+                                  # NV period later, at the first sample >= 0.89 s (k = 3 at dt 0.4 s)
     belief: str = "data"          # "data": p(h) from the window's residuals; "fixed": p(h) = prior at every step
     prior: tuple[float, float, float] = (1 / 3, 1 / 3, 1 / 3)  # p(rational, indifferent, contesting) before any data, and the fixed belief
     sigma_a_m_s2: float = 0.3     # [m/s^2] std of the NV's one-step acceleration residual: observation noise plus model error of a right hypothesis

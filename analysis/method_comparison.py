@@ -12,7 +12,13 @@ each of them with every method the study already holds, scenario by scenario:
 * ``sweep``: the default sweep (``results/sweep_default``): the new methods' rows come from
   ``aimpc sweep`` with the stored sweep's seed and sample count into ``--sweep-rows DIR``
   (``aimpc sweep --samples 1000 --seed 0 --backend bnb --methods M --out DIR``), paired by the
-  sample index.
+  sample index; or, with ``--studies sweep``, run here on the stored sweep's own scenarios
+  (each row's ``scenario_json``, by :func:`aimpc_drake.sweep.worker.run_task`, the sweep's
+  backend and per-step limit) into ``OUT/sweep/runs.jsonl``.
+
+``--n N`` runs the first N scenarios of each study (the studies draw their scenarios
+independently, so the first N are a random sample of them); ``--indices`` runs the listed ones
+(e.g. the scenarios another method merges in and M did not); a later call adds to the runs.
 
 Each new run is one JSON line in ``OUT/<study>/runs.jsonl`` (a rerun skips the runs there).
 ``OUT/tables.md`` holds, per study and new method M, against every other method B: the merge
@@ -69,12 +75,27 @@ def cv_not_aimpc() -> list[int]:
     return sorted(i for i, ms in by.items() if ms.get("cv") and not ms.get("aimpc", True))
 
 
-def jobs(study: str, methods: list[str], n: int | None, gap_only: bool = False) -> list[tuple]:
+def _subset(idx: list, n: int | None, indices: list[int] | None) -> list:
+    if indices is not None:
+        return [i for i in idx if i in set(indices)]
+    return idx[:n] if n else idx
+
+
+def _sweep_scenarios() -> dict[int, str]:
+    """{sample index: scenario_json} of the stored default sweep."""
+    import pyarrow.parquet as pq
+    t = pq.read_table(STORED["sweep"], columns=["index", "scenario_json", "scenario_hash"])
+    return {int(i): (js, h) for i, js, h in zip(*(t.column(c).to_pylist() for c in
+                                                  ("index", "scenario_json", "scenario_hash")))}
+
+
+def jobs(study: str, methods: list[str], n: int | None, gap_only: bool = False,
+         indices: list[int] | None = None) -> list[tuple]:
     """(study, key, method, args) for every new run of ``study``."""
     if study == "random":
         idx = sorted({json.loads(x)["i"] for x in STORED["random"].read_text().splitlines()
                       if x.strip()})
-        idx = idx[:n] if n else idx
+        idx = _subset(idx, n, indices)
         if gap_only:
             idx = [i for i in cv_not_aimpc() if i in set(idx)]
         return [(study, i, m, (SEEDS["random"], random_study.draw(SEEDS["random"], i), m))
@@ -82,7 +103,7 @@ def jobs(study: str, methods: list[str], n: int | None, gap_only: bool = False) 
     if study == "knv":
         idx = sorted({json.loads(x)["i"] for x in STORED["knv"].read_text().splitlines()
                       if x.strip()})
-        idx = idx[:n] if n else idx
+        idx = _subset(idx, n, indices)
         return [(study, i, m, (SEEDS["knv"], i, m)) for i in idx for m in methods]
     if study == "drivers":
         d = json.loads(STORED["drivers"].read_text())
@@ -91,14 +112,24 @@ def jobs(study: str, methods: list[str], n: int | None, gap_only: bool = False) 
         return [(study, list(k), m, (k[0], k[1], m, k[2], "bnb",
                                      d["replay_csv"][k[0]] if k[1] == "replay" else None))
                 for k in keys for m in methods]
-    raise SystemExit(f"error: study {study!r} is not run here (sweep: use aimpc sweep, "
-                     "see --help)")
+    if study == "sweep":
+        sc = _sweep_scenarios()
+        idx = _subset(sorted(sc), n, indices)
+        return [(study, i, m, {"scenario_id": f"s0-{i}", "method": m, "index": i, "seed": 0,
+                               "scenario": json.loads(sc[i][0]), "hash": sc[i][1],
+                               "backend": "bnb", "time_limit_s": None})
+                for i in idx for m in methods]
+    raise SystemExit(f"error: study {study!r} is not run here")
 
 
 def run_job(job: tuple) -> dict:
     study, key, method, args = job
     if study == "random":
         rec = random_study.run_one(args)
+    elif study == "sweep":
+        from aimpc_drake.sweep.worker import run_task
+        rec = {k: v for k, v in run_task(args).items() if k != "scenario_json"}
+        rec["i"] = key
     elif study == "knv":
         rec = knv_random_study.run_one(args)
     else:
@@ -130,11 +161,11 @@ def _done(path: Path, study: str) -> set:
 
 
 def run(study: str, methods: list[str], out: Path, workers: int, n: int | None,
-        gap_only: bool = False) -> None:
+        gap_only: bool = False, indices: list[int] | None = None) -> None:
     path = out / study / "runs.jsonl"
     path.parent.mkdir(parents=True, exist_ok=True)
     done = _done(path, study)
-    todo = [j for j in jobs(study, methods, n, gap_only)
+    todo = [j for j in jobs(study, methods, n, gap_only, indices)
             if ((tuple(j[1]) if study == "drivers" else j[1]), j[2]) not in done]
     print(f"{study}: {len(done)} runs done, {len(todo)} to go", file=sys.stderr)
     if workers > 1:
@@ -146,13 +177,18 @@ def run(study: str, methods: list[str], out: Path, workers: int, n: int | None,
     t0 = time.perf_counter()
     with open(path, "a") as fh:
         for k, rec in enumerate(results):
-            fh.write(json.dumps(rec) + "\n")
+            fh.write(json.dumps(rec, default=_plain) + "\n")
             fh.flush()
             if k % 50 == 0:
                 print(f"{study}: {k}/{len(todo)} {time.perf_counter() - t0:.0f} s",
                       file=sys.stderr)
     if pool is not None:
         pool.close()
+
+
+def _plain(x):
+    """JSON for the numpy scalars and arrays of a sweep row."""
+    return x.tolist() if hasattr(x, "tolist") else str(x)
 
 
 # -- pairing ---------------------------------------------------------------------------------
@@ -191,14 +227,24 @@ def _records(study: str, out: Path, sweep_rows: list[Path] | None) -> dict:
                 add(_key(study, r), r["method"], r)
     if study == "sweep":
         import pyarrow.parquet as pq
+
+        def add_row(r):
+            r = {**r, "ramp_overrun": bool(r.get("ran_off_ramp")),
+                 "lane_band_intrusion": False, "reversed": False}
+            add(int(r["index"]), r["method"], r)
+
         for src in [STORED["sweep"], *(sweep_rows or [])]:
             p = src if src.suffix == ".parquet" else src / "rows.parquet"
             if not p.exists():
                 continue
             for r in pq.read_table(p).to_pylist():
-                r = {**r, "ramp_overrun": bool(r.get("ran_off_ramp")),
-                     "lane_band_intrusion": False, "reversed": False}
-                add(int(r["index"]), r["method"], r)
+                add_row(r)
+        if new.exists():   # rows run here (--studies sweep): they replace the stored ones
+            for line in new.read_text().splitlines():
+                if line.strip():
+                    r = json.loads(line)
+                    if r.get("status") == "ok":
+                        add_row(r)
     return by
 
 
@@ -262,6 +308,9 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--n", type=int, default=None, help="the first N scenarios of each study")
+    p.add_argument("--indices", default=None,
+                   help="only these scenarios (comma-separated indices, or @FILE of them); "
+                        "random, knv, sweep")
     p.add_argument("--gap-only", action="store_true",
                    help="random: only the scenarios where CV merges within 8 s and aiMPC does not")
     p.add_argument("--sweep-rows", type=Path, nargs="+", default=None, metavar="DIR",
@@ -276,15 +325,22 @@ def main(argv=None) -> int:
         except ValueError as exc:
             p.error(str(exc))
     studies = [s for s in a.studies.split(",") if s]
-    bad = [s for s in studies if s not in ("random", "knv", "drivers")]
+    bad = [s for s in studies if s not in ("random", "knv", "drivers", "sweep")]
     if bad:
-        p.error(f"unknown studies {bad}: choose from random, knv, drivers")
+        p.error(f"unknown studies {bad}: choose from random, knv, drivers, sweep")
+    indices = None
+    if a.indices is not None:
+        text = Path(a.indices[1:]).read_text() if a.indices.startswith("@") else a.indices
+        try:
+            indices = [int(x) for x in text.replace(",", " ").split()]
+        except ValueError:
+            p.error(f"--indices {a.indices!r}: need integers (comma-separated or in @FILE)")
     a.out.mkdir(parents=True, exist_ok=True)
     if not a.summary_only:
         for s in studies:
-            run(s, methods, a.out, a.workers, a.n, a.gap_only)
+            run(s, methods, a.out, a.workers, a.n, a.gap_only, indices)
     parts = [table(s, _records(s, a.out, a.sweep_rows), methods)
-             for s in studies + (["sweep"] if a.sweep_rows else [])]
+             for s in studies + (["sweep"] if a.sweep_rows and "sweep" not in studies else [])]
     text = "\n".join(parts)
     (a.out / "tables.md").write_text(text)
     print(text)
