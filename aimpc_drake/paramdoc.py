@@ -91,7 +91,7 @@ def example_scenario_yaml() -> str:
              "# Any key may be left out (its default applies); unknown keys are refused.",
              "name: example", 'description: "every key at its default"', "paper_result:",
              '  aimpc: "text printed beside this method\'s row by aimpc reproduce"']
-    for section, cls in SECTIONS:
+    for section, cls in SECTIONS + TOOL_SECTIONS:
         if section not in params._SECTIONS:  # e.g. the sweep's ranges: not scenario keys
             continue
         notes = _comments(cls)

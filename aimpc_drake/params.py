@@ -709,6 +709,48 @@ class FaultParams:
 
 
 @dataclass(frozen=True)
+class ContingencyParams:
+    """The ``contingency`` method: one MIQP with a branch per hypothesis on the NV nearest the
+    ego (:mod:`aimpc_drake.formulations.contingency`, docs/contingency.md); not in the paper.
+    Section ``contingency`` of a scenario file; read only by the ``contingency`` method."""
+
+    shared_steps: int = 3         # [steps] ego inputs (u_a, u_l) the branches share: those applied before
+                                  # the NV's answer to a lane change can be measured: the command shows at
+                                  # l > 0.1 lane (the aggressive driver's trigger) after 0.49 s, the answer one
+                                  # NV period later, at the first sample >= 0.89 s (k = 3 at dt 0.4 s)
+    belief: str = "data"          # "data": p(h) from the window's residuals; "fixed": p(h) = prior at every step
+    prior: tuple[float, float, float] = (1 / 3, 1 / 3, 1 / 3)  # p(rational, indifferent, contesting) before any data, and the fixed belief
+    sigma_a_m_s2: float = 0.3     # [m/s^2] std of the NV's one-step acceleration residual: observation noise plus model error of a right hypothesis
+    window: int = 3               # one-step residuals (steps) in the likelihood: the estimator's window r (1.2 s)
+    p_min: float = 0.05           # belief floor per hypothesis, then renormalised: none is ever ruled out
+    indifferent_tau_s: float = 2.0  # [s] indifferent NV: u = (v_ref - v) / tau, a driver's relaxation time towards its own speed
+    contest_dv_m_s: float = 4.0   # [m/s] contesting NV: u_max(v) up to v_ref + this, the aggressive driver's aggr_dv_m_s
+
+    def __post_init__(self) -> None:
+        _check(_is_int(self.shared_steps) and self.shared_steps >= 1,
+               "contingency.shared_steps", "an integer >= 1 (at most the horizon N)",
+               self.shared_steps)
+        _check(self.belief in ("data", "fixed"), "contingency.belief", "data or fixed",
+               self.belief)
+        _check(len(self.prior) == 3 and all(isinstance(x, (int, float)) and x >= 0
+                                            for x in self.prior)
+               and abs(sum(self.prior) - 1) < 1e-9, "contingency.prior",
+               "three probabilities >= 0 summing to 1", self.prior)
+        for name in ("sigma_a_m_s2", "p_min", "indifferent_tau_s", "contest_dv_m_s"):
+            _finite(f"contingency.{name}", getattr(self, name))
+        _check(isinstance(self.sigma_a_m_s2, (int, float)) and self.sigma_a_m_s2 > 0,
+               "contingency.sigma_a_m_s2", "> 0 m/s^2", self.sigma_a_m_s2)
+        _check(_is_int(self.window) and 1 <= self.window <= R_MAX, "contingency.window",
+               f"an integer in [1, {R_MAX}]", self.window)
+        _check(isinstance(self.p_min, (int, float)) and 0 < self.p_min < 1 / 3,
+               "contingency.p_min", "in (0, 1/3)", self.p_min)
+        _check(isinstance(self.indifferent_tau_s, (int, float)) and self.indifferent_tau_s > 0,
+               "contingency.indifferent_tau_s", "> 0 s", self.indifferent_tau_s)
+        _check(isinstance(self.contest_dv_m_s, (int, float)) and self.contest_dv_m_s >= 0,
+               "contingency.contest_dv_m_s", ">= 0 m/s", self.contest_dv_m_s)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """Everything one closed-loop run needs."""
 
@@ -725,6 +767,7 @@ class Scenario:
     faults: FaultParams = field(default_factory=FaultParams)
     nv_driver: NvDriverParams = field(default_factory=NvDriverParams)
     sumo: SumoParams = field(default_factory=SumoParams)
+    contingency: ContingencyParams = field(default_factory=ContingencyParams)
     # The K neighbouring vehicles, NV 1 first (K = 1: the paper's single NV).
     nvs: tuple[NvSpec, ...] = (NvSpec(),)
 
@@ -756,6 +799,9 @@ class Scenario:
         # length would let the ego's centre closer than L, i.e. the bodies would overlap.
         _check(self.nv_mpc.ellipse_a_m >= veh.length_m, "nv_mpc.ellipse_a_m",
                f">= vehicle.length_m = {veh.length_m} m", self.nv_mpc.ellipse_a_m)
+        _check(self.contingency.shared_steps <= self.ego_mpc.N, "contingency.shared_steps",
+               f"at most the horizon ego_mpc.N = {self.ego_mpc.N}",
+               self.contingency.shared_steps)
         self._check_nvs(vmax)
         self._check_switches(vmax)
         if "replay" in self.nv_models() and not self.nv_driver.replay_csv:
@@ -901,11 +947,12 @@ _SECTIONS = {
     "sim": SimParams,
     "nv_driver": NvDriverParams,
     "sumo": SumoParams,
+    "contingency": ContingencyParams,
 }
 _TOP_KEYS = tuple(sorted({"name", "description", "paper_result", "faults", "nv_model", "nvs",
                           "nv_switch",
                           *_SECTIONS}))
-_TUPLE_FIELDS = {("estimator", "alpha0"), ("nvs", "q")}
+_TUPLE_FIELDS = {("estimator", "alpha0"), ("nvs", "q"), ("contingency", "prior")}
 _OPTIONAL_FIELDS = {("nvs", "v_ref_m_s")}  # null in YAML means the documented None
 
 
@@ -1372,45 +1419,6 @@ class SweepStats:
         _check(_is_int(self.bootstrap_seed) and self.bootstrap_seed >= 0, "sweep.bootstrap_seed",
                "an integer >= 0", self.bootstrap_seed)
         _check(0 <= self.tie_rel_tol < 1, "sweep.tie_rel_tol", "[0, 1)", self.tie_rel_tol)
-
-
-@dataclass(frozen=True)
-class ContingencyParams:
-    """The ``contingency`` method: one MIQP with a branch per hypothesis on the NV nearest the
-    ego (:mod:`aimpc_drake.formulations.contingency`, docs/contingency.md); not in the paper."""
-
-    shared_steps: int = 3         # [steps] ego inputs (u_a, u_l) the branches share: those applied before
-                                  # the NV's answer to a lane change can be measured: the command shows at
-                                  # l > 0.1 lane (the aggressive driver's trigger) after 0.49 s, the answer one
-                                  # NV period later, at the first sample >= 0.89 s (k = 3 at dt 0.4 s)
-    belief: str = "data"          # "data": p(h) from the window's residuals; "fixed": p(h) = prior at every step
-    prior: tuple[float, float, float] = (1 / 3, 1 / 3, 1 / 3)  # p(rational, indifferent, contesting) before any data, and the fixed belief
-    sigma_a_m_s2: float = 0.3     # [m/s^2] std of the NV's one-step acceleration residual: observation noise plus model error of a right hypothesis
-    window: int = 3               # one-step residuals (steps) in the likelihood: the estimator's window r (1.2 s)
-    p_min: float = 0.05           # belief floor per hypothesis, then renormalised: none is ever ruled out
-    indifferent_tau_s: float = 2.0  # [s] indifferent NV: u = (v_ref - v) / tau, a driver's relaxation time towards its own speed
-    contest_dv_m_s: float = 4.0   # [m/s] contesting NV: u_max(v) up to v_ref + this, the aggressive driver's aggr_dv_m_s
-
-    def __post_init__(self) -> None:
-        _check(_is_int(self.shared_steps) and self.shared_steps >= 1,
-               "contingency.shared_steps", "an integer >= 1 (at most the horizon N)",
-               self.shared_steps)
-        _check(self.belief in ("data", "fixed"), "contingency.belief", "data or fixed",
-               self.belief)
-        _check(len(self.prior) == 3 and all(isinstance(x, (int, float)) and x >= 0
-                                            for x in self.prior)
-               and abs(sum(self.prior) - 1) < 1e-9, "contingency.prior",
-               "three probabilities >= 0 summing to 1", self.prior)
-        _check(isinstance(self.sigma_a_m_s2, (int, float)) and self.sigma_a_m_s2 > 0,
-               "contingency.sigma_a_m_s2", "> 0 m/s^2", self.sigma_a_m_s2)
-        _check(_is_int(self.window) and 1 <= self.window <= R_MAX, "contingency.window",
-               f"an integer in [1, {R_MAX}]", self.window)
-        _check(isinstance(self.p_min, (int, float)) and 0 < self.p_min < 1 / 3,
-               "contingency.p_min", "in (0, 1/3)", self.p_min)
-        _check(isinstance(self.indifferent_tau_s, (int, float)) and self.indifferent_tau_s > 0,
-               "contingency.indifferent_tau_s", "> 0 s", self.indifferent_tau_s)
-        _check(isinstance(self.contest_dv_m_s, (int, float)) and self.contest_dv_m_s >= 0,
-               "contingency.contest_dv_m_s", ">= 0 m/s", self.contest_dv_m_s)
 
 
 @dataclass(frozen=True)

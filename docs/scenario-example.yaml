@@ -99,6 +99,15 @@ sumo:
   flow_duration_s: 30.0  # [s] default run length in traffic: the ramp is passed in about 8 s; the rest leaves a safe stop time to find a gap
   observe_range_m: 150.0  # [m] the ego observes target-lane cars within this distance of its centre: beyond the ego's 6 s horizon reach at the speeds here
   phantom_distance_m: 300.0  # [m] an empty slot holds a phantom car this far ahead (behind) of the ego at its speed: past the observation range and the horizon's reach, so it binds no row
+contingency:
+  shared_steps: 3  # [steps] ego inputs (u_a, u_l) the branches share: those applied before the NV's answer to a lane change can be measured: the command shows at l > 0.1 lane (the aggressive driver's trigger) after 0.49 s, the answer one NV period later, at the first sample >= 0.89 s (k = 3 at dt 0.4 s)
+  belief: 'data'  # "data": p(h) from the window's residuals; "fixed": p(h) = prior at every step
+  prior: [0.3333333333333333, 0.3333333333333333, 0.3333333333333333]  # p(rational, indifferent, contesting) before any data, and the fixed belief
+  sigma_a_m_s2: 0.3  # [m/s^2] std of the NV's one-step acceleration residual: observation noise plus model error of a right hypothesis
+  window: 3  # one-step residuals (steps) in the likelihood: the estimator's window r (1.2 s)
+  p_min: 0.05  # belief floor per hypothesis, then renormalised: none is ever ruled out
+  indifferent_tau_s: 2.0  # [s] indifferent NV: u = (v_ref - v) / tau, a driver's relaxation time towards its own speed
+  contest_dv_m_s: 4.0  # [m/s] contesting NV: u_max(v) up to v_ref + this, the aggressive driver's aggr_dv_m_s
 nvs:  # the K NVs, NV 1 first (one here); a lane's NVs front to back
   - lane: 1  # 1 = right main lane (the ego's target), 2 = left main lane
     offset_m: 0.0  # [m] start minus the ego's start; open: side by side (the ambiguous case)

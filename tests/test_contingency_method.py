@@ -115,3 +115,72 @@ def test_every_scenario_and_driver_runs_safely(scenario, driver):
     r = run_closed_loop(sc, "contingency", backend="bnb", hindrance=False)
     assert not r.metrics.collision and not r.metrics.ran_off_ramp
     assert all(len(s.belief) == H for s in r.steps)
+
+
+# -- the scenario file's ``contingency`` section ----------------------------------------------
+
+def test_contingency_section_of_a_scenario_file_reaches_the_controller(tmp_path):
+    from aimpc_drake.params import scenario_from_dict
+    from aimpc_drake.sweep.space import scenario_to_dict
+    sc = scenario_from_dict({"contingency": {"belief": "fixed", "prior": [0.5, 0.25, 0.25],
+                                             "shared_steps": 2}})
+    assert sc.contingency == ContingencyParams(belief="fixed", prior=(0.5, 0.25, 0.25),
+                                               shared_steps=2)
+    ctrl = AimpcController.from_scenario(sc, method="contingency", backend="bnb")
+    assert ctrl.contingency is sc.contingency and ctrl.miqp.shared_steps == 2
+    # A non-default section round-trips; the default one writes no key (hashes unchanged).
+    assert scenario_from_dict(scenario_to_dict(sc)).contingency == sc.contingency
+    assert "contingency" not in scenario_to_dict(load_scenario("A"))
+
+
+def test_fixed_belief_from_a_scenario_file_runs(tmp_path, capsys):
+    f = tmp_path / "fixed.yaml"
+    f.write_text("contingency:\n  belief: fixed\n  prior: [0.6, 0.2, 0.2]\n"
+                 "sim: {duration_s: 0.8}\n")
+    rc = main(["run", "--scenario", str(f), "--method", "contingency", "--backend", "bnb",
+               "--json"])
+    assert rc == 0
+    d = json.loads(capsys.readouterr().out)
+    want = CP.p_min + (1 - 3 * CP.p_min) * np.array([0.6, 0.2, 0.2])
+    assert len(d["trajectory"]) == 2
+    for t in d["trajectory"]:
+        np.testing.assert_allclose(t["belief"], want)
+
+
+@pytest.mark.parametrize("body, needle", [
+    ("contingency: {belief: sometimes}", "contingency.belief"),
+    ("contingency: {prior: [1.0, 0.5]}", "contingency.prior"),
+    ("contingency: {prior: fair}", "contingency.prior must be a list"),
+    ("contingency: {window: 0}", "contingency.window"),
+    ("contingency: {window: 2.5}", "contingency.window must be an integer"),
+    ("contingency: {sigma_a_m_s2: .inf}", "contingency.sigma_a_m_s2"),
+    ("contingency: {shared_steps: 16}", "at most the horizon ego_mpc.N = 15"),
+    ("contingency: {branches: 4}", "unknown key(s) in 'contingency'"),
+    ("contingency: 3", "section 'contingency' must be a mapping"),
+])
+def test_bad_contingency_section_exits_2_with_one_line(tmp_path, capsys, body, needle):
+    f = tmp_path / "bad.yaml"
+    f.write_text(body + "\n")
+    assert main(["run", "--scenario", str(f), "--method", "contingency"]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_shared_steps_are_the_inputs_applied_before_the_nv_answer_is_measured():
+    """The default ``shared_steps``: the first sample at which an NV's answer to a lane command
+    given now has been acting for one NV period, the command showing once the ego's lateral
+    position passes the aggressive driver's trigger (``nv_driver.aggr_commit_lanes``)."""
+    import math
+
+    from aimpc_drake.models import DiscreteModels
+    from aimpc_drake.params import NvDriverParams
+    sc = load_scenario("A")
+    fine = DiscreteModels.build(sc.vehicle, 0.01)   # the ego's lateral model, u_l = 1 from rest
+    x, t_seen = np.zeros(5), None
+    for k in range(1, 300):
+        x = fine.Ad @ x + fine.Bd @ np.array([0.0, 1.0])
+        if x[3] > NvDriverParams().aggr_commit_lanes:
+            t_seen = 0.01 * k
+            break
+    assert t_seen == pytest.approx(0.49, abs=0.01)
+    assert CP.shared_steps == math.ceil((t_seen + sc.nv_mpc.dt_s) / sc.ego_mpc.dt_s)

@@ -165,6 +165,8 @@ class ContingencyMiqp:
 
     @classmethod
     def from_scenario(cls, scenario, params: ContingencyParams | None = None, **kwargs):
+        """The program of a scenario; ``params`` default to its ``contingency`` section."""
+        params = scenario.contingency if params is None else params
         kwargs.setdefault("nv_lanes", tuple(n.lane for n in scenario.nvs))
         kwargs.setdefault("nv_leaders", scenario.nv_leaders())
         kwargs.setdefault("nv_follow_gap_m", scenario.nv_mpc.follow_gap_m)

@@ -44,7 +44,7 @@ from typing import Any, Mapping
 import numpy as np
 import yaml
 
-from ..params import (NV1_ALIASES, NV_COUNT_RANGE, FaultParams, NvMpcParams, Scenario, SweepSpace,
+from ..params import (NV1_ALIASES, NV_COUNT_RANGE, ContingencyParams, FaultParams, NvMpcParams, Scenario, SweepSpace,
                       StrictLoader, VehicleParams, short_repr, switch_to_dict, yaml_message,
                       load_scenario, scenario_from_dict)
 from ..following import admissible_start
@@ -83,6 +83,8 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
         if f.name == "nv_switch":   # NV 1's switch; a scenario without one has no key
             if value is not None:
                 out[f.name] = switch_to_dict(value)
+        elif f.name == "contingency" and value == ContingencyParams():
+            pass   # the default section has no key, as in the scenario files
         elif isinstance(value, FaultParams):
             faults = {k: {"rate": s.rate, "seed": s.seed} for k, s in value.specs.items()}
             faults["obs_noise_sigma"] = list(value.obs_noise_sigma)

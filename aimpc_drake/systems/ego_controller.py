@@ -257,10 +257,12 @@ class AimpcController(LeafSystem):
     def from_scenario(cls, scenario: Scenario, **kwargs) -> "AimpcController":
         """The controller for a :class:`~aimpc_drake.params.Scenario`: its ``vehicle``,
         ``road``, ``ego_mpc``, every NV's reference speed, lane and leader (``nvs``),
-        ``nv_mpc.follow_gap_m``, the ``solver_*`` kinds of ``faults`` and, for a fixed-weight
+        ``nv_mpc.follow_gap_m``, the ``solver_*`` kinds of ``faults``, ``contingency`` (read by that
+        method only) and, for a fixed-weight
         method, its weights (``oracle``: each NV's true ``q``; :func:`methods.fixed_weights`);
         keyword arguments as for the constructor."""
         kwargs.setdefault("solver_faults", scenario.faults)
+        kwargs.setdefault("contingency", scenario.contingency)
         method = kwargs.setdefault("method", "aimpc")
         if "nv_weights" not in kwargs:
             kwargs["nv_weights"] = fixed_weights(method, scenario)
