@@ -35,3 +35,17 @@ def test_runs_resume_and_refusals_are_recorded(tmp_path):
     assert mod.main(["--methods", "oracle", "--studies", "drivers", "--n", "1",
                      "--out", str(tmp_path)]) == 0
     assert len((tmp_path / "drivers" / "runs.jsonl").read_text().splitlines()) == 1
+
+
+def test_indices_pick_scenarios_and_the_sweep_reruns_its_own():
+    import pytest
+    mod = analysis_module("method_comparison")
+    js = mod.jobs("random", ["cv"], 500, indices=[7, 3, 99999])
+    assert [j[1] for j in js] == [3, 7]          # listed and stored, in index order
+    assert [j[1] for j in mod.jobs("random", ["cv"], 4)] == [0, 1, 2, 3]
+    (sw,) = mod.jobs("sweep", ["contingency"], None, indices=[5])
+    assert sw[1] == 5 and sw[3]["index"] == 5 and sw[3]["scenario"]["initial"]
+    with pytest.raises(SystemExit) as e:
+        mod.main(["--methods", "cv", "--studies", "random", "--indices", "1,x",
+                  "--out", "/nonexistent"])
+    assert e.value.code == 2
