@@ -2,7 +2,7 @@
 
 The joint MIQP (:mod:`aimpc_drake.formulations.joint_miqp`) predicts the NV as a rational agent
 with the imputed weights: where that agent yields, the ego plans on it yielding.  This program
-plans against H = 3 futures of one NV at once and hedges its first input:
+plans against H = 3 futures of one NV at once and hedges its first inputs:
 
 ==============  =====================================================================
 hypothesis      the target NV's future in its branch
@@ -30,10 +30,10 @@ own constraint bindings (one object: updating a branch updates the composite) an
   (its cost is then the constant NV_U_REG u^2: a prediction, not an agent); its NV-NV spacing
   rows (as leader or follower) are dropped in that branch (the hypothesis is its own);
 * **non-anticipativity**: the first ``shared_steps`` ego inputs (u_a(k), u_l(k),
-  k < shared_steps) are equal in every branch (rows ``x_h - x_0 = 0``).  One step by default
-  (``ContingencyParams.shared_steps``): only the first input is ever applied before the
-  controller re-plans at the next step, so sharing more would only constrain branches whose
-  future the next step re-decides;
+  k < shared_steps) are equal in every branch (rows ``x_h - x_0 = 0``).  Three steps by
+  default (``ContingencyParams.shared_steps``): the inputs applied before the NV's answer to a
+  lane change started now can be measured (docs/contingency.md), so no branch may plan on
+  knowing its hypothesis earlier, and each branch must stay feasible with them;
 * **cost**: sum_h p(h) J_h, J_h the branch's joint cost (ego, NVs, lane-command change), with
   the belief p given at each update (p(h) > 0: every branch is weighted).
 

@@ -26,7 +26,7 @@ propagation, the assembly of a point) unchanged:
    side is solved (that point is optimal for the node); otherwise the group violated most, over
    all branches, is split (ahead / behind) and the slot order propagated in that branch.
    Fixed hypotheses fix their NV's commands by the QP's variable bounds (u_l = u_u).  A tuple
-   whose branches' own leaf points already share the first input skips the coupled QP (that
+   whose branches' own leaf points already share the shared inputs skips the coupled QP (that
    point is feasible for it and attains the decoupled bound); without a target NV the
    branches are one program (the same update), searched once and its leaves scaled by p_h.
 5. **Status.**  As merge_bnb: ``optimal`` means the incumbent is within ``REL_GAP`` of the proven
@@ -36,7 +36,7 @@ propagation, the assembly of a point) unchanged:
    returns the incumbent or none.  Every point is assembled into the composite decision vector
    and checked against the composite program's own constraints (violation <= FEAS_TOL).
 
-Why this search: each branch alone with its first input free is exactly today's problem, and
+Why this search: each branch alone with its shared inputs free is exactly the joint problem, and
 sum_h p_h V_h* (non-anticipativity relaxed) bounds the coupled optimum; the product space
 keeps that bound at the top and tightens it with the coupled QP only where the per-branch
 bounds cannot prune, so the search reduces to merge_bnb's when the branches agree.
