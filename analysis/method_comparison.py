@@ -316,6 +316,9 @@ def main(argv=None) -> int:
     p.add_argument("--sweep-rows", type=Path, nargs="+", default=None, metavar="DIR",
                    help="`aimpc sweep` outputs with the new methods' rows (paired by index)")
     p.add_argument("--summary-only", action="store_true")
+    p.add_argument("--tables", type=Path, default=None, metavar="FILE",
+                   help="where the tables go (default OUT/tables.md); with --n, --indices or "
+                        "--gap-only they pair only the selected scenarios")
     a = p.parse_args(argv)
     from aimpc_drake.methods import parse_method
     methods = [m for m in a.methods.split(",") if m]
@@ -339,10 +342,17 @@ def main(argv=None) -> int:
     if not a.summary_only:
         for s in studies:
             run(s, methods, a.out, a.workers, a.n, a.gap_only, indices)
-    parts = [table(s, _records(s, a.out, a.sweep_rows), methods)
-             for s in studies + (["sweep"] if a.sweep_rows and "sweep" not in studies else [])]
+    selecting = a.n is not None or indices is not None or a.gap_only
+    parts = []
+    for s in studies + (["sweep"] if a.sweep_rows and "sweep" not in studies else []):
+        by = _records(s, a.out, a.sweep_rows)
+        if selecting and s in studies:
+            keep = {(tuple(j[1]) if s == "drivers" else j[1])
+                    for j in jobs(s, methods[:1], a.n, a.gap_only, indices)}
+            by = {k: v for k, v in by.items() if k in keep}
+        parts.append(table(s, by, methods))
     text = "\n".join(parts)
-    (a.out / "tables.md").write_text(text)
+    (a.tables or a.out / "tables.md").write_text(text)
     print(text)
     return 0
 
