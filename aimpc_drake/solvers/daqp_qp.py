@@ -98,9 +98,33 @@ class DaqpQP(OsqpQP):
         self.n_cert_unverified = 0
         self._cache = cache
         self._lp = None
+        self._model = None   # the DAQP workspace of this QP (``_daqp``)
+        self._model_arrays = None
 
     def set_time_limit(self, seconds):
         pass
+
+    def _daqp(self, bu, bl, sense):
+        """DAQP on this QP with row bounds ``bl <= [A; I_b] x <= bu``: one workspace per
+        engine, set up (H factorised, the constraint rows transformed) at the first node and
+        given only the new bounds afterwards; every node starts from the same cold working
+        set (``sense`` passed each time), so a node's result does not depend on the order in
+        which the search visits the nodes."""
+        if self._model is None:
+            model = daqp.Model()
+            if self._opts:
+                model.settings = self._opts
+            ok = model.setup(self._H, self._f, self._Adense, bu, bl, sense)[0] >= 0
+            self._model = model if ok else False
+        elif self._model is not False:
+            ok = self._model.update(bupper=bu, blower=bl, sense=sense) >= 0
+        else:
+            ok = False
+        if not ok:   # a setup DAQP refuses (e.g. dependent equalities): its one-shot solve
+            self._model = False
+            return daqp.solve(self._H, self._f, self._Adense, bu, bl, sense, **self._opts)
+        self._model_arrays = (bu, bl, sense)  # the workspace may read them until replaced
+        return self._model.solve()
 
     # Dense products for the dual bound (scipy.sparse's per-call overhead dominated here).
     def _ATy(self, y):
@@ -189,9 +213,8 @@ class DaqpQP(OsqpQP):
             raise ValueError(f"DaqpQP: {L.size} row bounds for {self._Adense.shape[0]} rows")
         # Rows with equal bounds are equalities (sense 5: DAQP keeps them active throughout).
         sense = np.where(np.isfinite(L) & (L == U), 5, 0).astype(np.int32)
-        x, fval, exitflag, info = daqp.solve(
-            self._H, self._f, self._Adense, np.clip(U, -_BIG, _BIG), np.clip(L, -_BIG, _BIG),
-            sense, **self._opts)
+        x, fval, exitflag, info = self._daqp(np.clip(U, -_BIG, _BIG), np.clip(L, -_BIG, _BIG),
+                                             sense)
         if exitflag in _EXIT_INFEASIBLE:
             # Accept DAQP's verdict only with a verified Farkas certificate (its multipliers at
             # termination): with huge coefficients (big-M 1e6) it can misjudge a feasible node.
