@@ -39,6 +39,7 @@ _EXIT_UNBOUNDED = (-3,)
 _BIG = 1e30
 PD_MEMO_MAX = 64  # Hessians whose definiteness verdict is kept per solver cache
 ROW_PROOF_MARGIN = 1e-6  # relative margin of the one-row infeasibility proof (_row_infeasible)
+SOFT_RHO = 1e-6  # DAQP's soft-row weight 1/rho of the certificate QP (_soft_certificate)
 
 
 class _NoSettings:
@@ -100,6 +101,8 @@ class DaqpQP(OsqpQP):
         self._lp = None
         self._model = None   # the DAQP workspace of this QP (``_daqp``)
         self._model_arrays = None
+        self._soft = None    # and of its soft-row form (``_soft_certificate``)
+        self._soft_arrays = None
 
     def set_time_limit(self, seconds):
         pass
@@ -166,6 +169,39 @@ class DaqpQP(OsqpQP):
                     | (np.isfinite(U) & (lo > U + ROW_PROOF_MARGIN * (scale + np.abs(U)))))
         return bool(miss.any())
 
+    def _soft_certificate(self, L, U, sense) -> bool:
+        """A Farkas certificate from DAQP itself: the same QP with its general inequality rows
+        soft (DAQP's slacks, penalised with weight 1 / ``SOFT_RHO``; the variable bounds and the
+        equalities stay hard) is always solvable, and where the rows cannot all hold its
+        multipliers, scaled, are a Farkas ray of the hard rows up to a residual of order
+        ``SOFT_RHO`` times the cost gradient.  True only when that vector passes the rigorous
+        certificate test (:meth:`OsqpQP.dual_bound` with ``cert=True``: the residual cancelled
+        by the bound rows, h(y) < 0 left); otherwise the caller asks HiGHS."""
+        soft = sense.copy()
+        soft[:self.data.m] |= np.where(soft[:self.data.m] == 0, 8, 0).astype(np.int32)
+        bu, bl = np.clip(U, -_BIG, _BIG), np.clip(L, -_BIG, _BIG)
+        try:
+            if self._soft is None:
+                model = daqp.Model()
+                model.settings = {**self._opts, "rho_soft": SOFT_RHO}
+                if model.setup(self._H, self._f, self._Adense, bu, bl, soft)[0] < 0:
+                    self._soft = False
+                    return False
+                self._soft = model
+            elif self._soft is False:
+                return False
+            elif self._soft.update(bupper=bu, blower=bl, sense=soft) < 0:
+                return False
+            self._soft_arrays = (bu, bl, soft)
+            _, _, exitflag, info = self._soft.solve()
+        except (RuntimeError, ValueError):   # pragma: no cover - a DAQP build without it
+            self._soft = False
+            return False
+        lam = np.asarray(info["lam"], dtype=float)
+        if exitflag not in _EXIT_OPTIMAL or lam.size != L.size or not np.all(np.isfinite(lam)):
+            return False
+        return any(self.dual_bound(None, cert, L, U, cert=True) > 0 for cert in (-lam, lam))
+
     def _lp_infeasible(self, L, U) -> bool:
         """Independent check of an infeasibility verdict: HiGHS's simplex on the feasibility LP
         L <= A x <= U (True only if HiGHS also proves it infeasible)."""
@@ -225,7 +261,8 @@ class DaqpQP(OsqpQP):
                     if self.dual_bound(None, cert, L, U, cert=True) > 0:
                         self.n_cert_ok += 1
                         return "infeasible", None, None, float("inf")
-            if self._row_infeasible(L, U) or self._lp_infeasible(L, U):
+            if (self._row_infeasible(L, U) or self._soft_certificate(L, U, sense)
+                    or self._lp_infeasible(L, U)):
                 self.n_cert_ok += 1
                 return "infeasible", None, None, float("inf")
             return self._fallback(L, U, x0, y0)
