@@ -80,3 +80,48 @@ def test_row_proof_agrees_with_the_lp_and_never_claims_a_feasible_node():
             proven += 1
             assert _linprog_infeasible(q._Adense, LL, UU)
     assert proven > 25   # the clear misses (the 1e-12 ones are left to the LP)
+
+
+@pytest.mark.skipif(not daqp_qp.HAVE_DAQP, reason="daqp not installed")
+def test_daqp_workspace_and_soft_certificate_agree_with_linprog():
+    """One DaqpQP over a sequence of row bounds (its workspace reused): each node's verdict is
+    linprog's; every infeasible node is proven, the soft-row certificate never claims a
+    feasible node, and it proves most of the infeasible ones by itself (no HiGHS)."""
+    import scipy.sparse as sp
+
+    from aimpc_drake.solvers.extract import MiqpData
+
+    rng = np.random.default_rng(11)
+    m, n = 30, 6
+    A = rng.normal(size=(m, n))
+    M = rng.normal(size=(n, n))
+    data = MiqpData(P=sp.csc_matrix(M @ M.T + np.eye(n)), q=rng.normal(size=n), c=0.0,
+                    A=sp.csc_matrix(A), l=np.full(m, -np.inf), u=np.full(m, np.inf),
+                    xl=np.full(n, -3.0), xu=np.full(n, 3.0), binary=np.zeros(0, int))
+    qp = daqp_qp.DaqpQP(data, {})
+    soft, n_inf = 0, 0
+    for it in range(80):
+        x = rng.uniform(-2, 2, n)
+        L = A @ x - rng.uniform(0.0, 1.0, m)
+        U = A @ x + rng.uniform(0.0, 1.0, m)
+        L[rng.random(m) < 0.4] = -np.inf
+        if it % 2:   # two rows whose bounds are far enough out that often no x meets both
+            i, j = rng.choice(m, 2, replace=False)
+            L[i], U[i] = A[i] @ x + 0.5, np.inf
+            L[j], U[j] = -np.inf, A[j] @ x - 0.5
+        full_L = np.concatenate([L, data.xl])
+        full_U = np.concatenate([U, data.xu])
+        truth = _linprog_infeasible(np.vstack([A, np.eye(n)]), full_L, full_U)
+        qp.L, qp.U = full_L, full_U
+        kind, z, _, lb = qp.solve(np.zeros(0), np.zeros(0))
+        sense = np.zeros(m + n, np.int32)
+        by_soft = qp._soft_certificate(full_L, full_U, sense)
+        assert not (by_soft and not truth)
+        assert (kind == "infeasible") == truth
+        if truth:
+            n_inf += 1
+            soft += by_soft
+        else:
+            assert np.all(A @ z >= L - 1e-6) and np.all(A @ z <= U + 1e-6)
+            assert lb <= 0.5 * z @ (M @ M.T + np.eye(n)) @ z + data.q @ z + 1e-6
+    assert n_inf >= 10 and soft >= 0.8 * n_inf
