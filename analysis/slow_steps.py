@@ -6,16 +6,17 @@ solved step in the run's ``solve_ms``), re-runs each of those closed loops (the 
 by ``knv_random_study.draw``, backend ``bnb``, the study's per-step time limit) and, at each
 chosen step, solves the controller's program as it is at that step ``--repeat`` times with the
 structured branch-and-bound it uses (``aimpc_drake.solvers.merge_bnb``), counting the node QPs,
-the DAQP infeasibility verdicts and how they were proved (DAQP's own Farkas multipliers, the
-one-row box test, HiGHS's LP) and the OSQP fall-backs.  The loop's own result at that step is
-kept, so the run goes on as in the study.
+the DAQP infeasibility verdicts and how they were proved (a Farkas certificate from DAQP, the
+one-row box test or HiGHS's LP, ``aimpc_drake.solvers.daqp_qp``) and the OSQP fall-backs.  The
+loop's own solve at that step is kept, so the run goes on as in the study.
 
-``OUT/slow_steps.md`` holds the table (time in the study, fastest re-solve [ms], status, node
-QPs, side branchings, infeasible nodes by proof, OSQP fall-backs); ``OUT/slow_steps.jsonl`` one
-record per step.  The times are wall times on whatever else the machine runs: compare them in
-one run, as ratios.
+``OUT/slow_steps.md`` holds the table, slowest re-solve first (time in the study, fastest
+re-solve [ms], status, node QPs, side branchings, infeasible nodes by proof, HiGHS LPs, OSQP
+fall-backs; ``--show`` rows); ``OUT/slow_steps.jsonl`` one record per step.  The times are wall
+times on whatever else the machine runs: compare them in one run, as ratios.
 
     python analysis/slow_steps.py --out results/slow_steps
+    python analysis/slow_steps.py --out results/slow_steps300 --top 300 --repeat 1 --show 15
     python analysis/slow_steps.py --out /tmp/slow --quick     # the 5 slowest, 1 repeat
 """
 
@@ -122,9 +123,9 @@ def replay(seed: int, i: int, method: str, steps: set[int], at_step) -> dict:
         res = real_faulty(solve, injector, k, prog, **kw)
         if j in out and res[0] is not None:
             out[j]["loop_ms"] = 1e3 * res[0].solve_time_s
-            out[j]["same"] = (res[0].status == out[j]["status"]
-                              and abs(res[0].get_optimal_cost() - out[j]["cost"])
-                              <= 1e-9 * max(1.0, abs(out[j]["cost"])))
+            c0, c1 = res[0].get_optimal_cost(), out[j]["cost"]
+            out[j]["same"] = bool(res[0].status == out[j]["status"] and (
+                c0 == c1 or abs(c0 - c1) <= 1e-9 * max(1.0, abs(c1))))
         return res
 
     ec.faulty_solve = faulty
@@ -170,6 +171,7 @@ def _field(detail: str, name: str) -> int:
 
 
 def measure(picks: list[dict], repeat: int) -> list[dict]:
+    """:func:`time_step` at each pick (one closed loop per run), slowest in the study first."""
     by_run: dict = {}
     for p in picks:
         by_run.setdefault((p["seed"], p["i"], p["method"]), []).append(p)
@@ -183,11 +185,15 @@ def measure(picks: list[dict], repeat: int) -> list[dict]:
     return recs
 
 
-def table(recs: list[dict]) -> str:
+def table(recs: list[dict], show: int | None = None) -> str:
+    """The markdown table of :func:`measure`'s records, slowest re-solve first (``show``
+    rows), and a summary line over all of them."""
+    rows = sorted(recs, key=lambda r: -r.get("ms", np.inf))[:show]
     lines = ["| run i | method | K | step | study [ms] | alone [ms] | status | node QPs "
-             "| side branchings | infeasible nodes (Farkas / row / LP) | HiGHS LPs | OSQP |",
+             "| side branchings | infeasible nodes (DAQP certificate / one-row / HiGHS) | HiGHS LPs "
+             "| OSQP |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in recs:
+    for r in rows:
         if "ms" not in r:
             lines.append(f"| {r['i']} | {r['method']} | {r['k']} | {r['step']} "
                          f"| {r['study_ms']:.1f} | – | {r['status']} | | | | | |")
@@ -198,10 +204,12 @@ def table(recs: list[dict]) -> str:
                      f"{r['infeasible'] - r['farkas'] - r['row']}) | {r['lp']} | {r['osqp']} |")
     ms = [r["ms"] for r in recs if "ms" in r]
     if ms:
+        same = sum(bool(r.get("same")) for r in recs)
         lines += ["", f"{len(ms)} steps re-solved alone: median {np.median(ms):.1f} ms, "
-                  f"max {max(ms):.1f} ms (study: median "
-                  f"{np.median([r['study_ms'] for r in recs]):.1f} ms, max "
-                  f"{max(r['study_ms'] for r in recs):.1f} ms)"]
+                  f"max {max(ms):.1f} ms, {sum(t <= 10.0 for t in ms)} in 10 ms or less "
+                  f"(study: median {np.median([r['study_ms'] for r in recs]):.1f} ms, max "
+                  f"{max(r['study_ms'] for r in recs):.1f} ms); the loop's own solve gave the "
+                  f"same status and cost at {same} of them."]
     return "\n".join(lines) + "\n"
 
 
@@ -212,6 +220,7 @@ def main(argv=None) -> int:
                    help="directory with the study's runs.jsonl (default %(default)s)")
     p.add_argument("--top", type=int, default=30, help="number of slowest steps (default 30)")
     p.add_argument("--repeat", type=int, default=3, help="solves per step (default 3)")
+    p.add_argument("--show", type=int, default=None, help="table rows (default: every step)")
     p.add_argument("--quick", action="store_true", help="the 5 slowest steps, 1 solve each")
     a = p.parse_args(argv)
     path = a.study / "runs.jsonl"
@@ -225,7 +234,7 @@ def main(argv=None) -> int:
     with open(a.out / "slow_steps.jsonl", "w") as fh:
         for r in recs:
             fh.write(json.dumps(r) + "\n")
-    t = table(recs)
+    t = table(recs, a.show)
     (a.out / "slow_steps.md").write_text(t)
     print(t)
     return 0
