@@ -11,7 +11,7 @@ one-row box test or HiGHS's LP, ``aimpc_drake.solvers.daqp_qp``) and the OSQP fa
 loop's own solve at that step is kept, so the run goes on as in the study.
 
 ``OUT/slow_steps.md`` holds the table, slowest re-solve first (time in the study, fastest
-re-solve [ms], status, node QPs, side branchings, infeasible nodes by proof, HiGHS LPs, OSQP
+re-solve [ms] in wall and process CPU time, status, node QPs, side branchings, infeasible nodes by proof, HiGHS LPs, OSQP
 fall-backs; ``--show`` rows); ``OUT/slow_steps.jsonl`` one record per step.  The times are wall
 times on whatever else the machine runs: compare them in one run, as ratios.
 
@@ -141,17 +141,19 @@ def time_step(repeat: int):
     """An ``at_step`` for :func:`replay`: the step's solve ``repeat`` times, its counts."""
 
     def at_step(j, solve, prog, kw):
-        times, res, cnt = [], None, None
+        times, cpu, res, cnt = [], [], None, None
         for _ in range(repeat):
             c = _Counts()
             with c.patched():
-                t0 = time.perf_counter()
+                c0, t0 = time.process_time(), time.perf_counter()
                 res = solve(prog, **kw)
                 times.append(1e3 * (time.perf_counter() - t0))
+                cpu.append(1e3 * (time.process_time() - c0))
             cnt = c.c
         det = res.detail or ""
         nb = _field(det, "side branchings")
-        return {"ms": min(times), "ms_all": [round(t, 2) for t in times], "status": res.status,
+        return {"ms": min(times), "cpu_ms": min(cpu), "ms_all": [round(t, 2) for t in times],
+                "status": res.status,
                 "cost": float(res.get_optimal_cost()), "nodes": int(res.nodes),
                 "branchings": nb, **cnt, "detail": det}
 
@@ -189,17 +191,18 @@ def table(recs: list[dict], show: int | None = None) -> str:
     """The markdown table of :func:`measure`'s records, slowest re-solve first (``show``
     rows), and a summary line over all of them."""
     rows = sorted(recs, key=lambda r: -r.get("ms", np.inf))[:show]
-    lines = ["| run i | method | K | step | study [ms] | alone [ms] | status | node QPs "
+    lines = ["| run i | method | K | step | study [ms] | alone [ms] | CPU [ms] | status | node QPs "
              "| side branchings | infeasible nodes (DAQP certificate / one-row / HiGHS) | HiGHS LPs "
              "| OSQP |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if "ms" not in r:
             lines.append(f"| {r['i']} | {r['method']} | {r['k']} | {r['step']} "
-                         f"| {r['study_ms']:.1f} | – | {r['status']} | | | | | |")
+                         f"| {r['study_ms']:.1f} | – | – | {r['status']} | | | | | |")
             continue
         lines.append(f"| {r['i']} | {r['method']} | {r['k']} | {r['step']} "
-                     f"| {r['study_ms']:.1f} | {r['ms']:.1f} | {r['status']} | {r['nodes']} "
+                     f"| {r['study_ms']:.1f} | {r['ms']:.1f} | {r['cpu_ms']:.1f} | {r['status']} "
+                     f"| {r['nodes']} "
                      f"| {r['branchings']} | {r['infeasible']} ({r['farkas']} / {r['row']} / "
                      f"{r['infeasible'] - r['farkas'] - r['row']}) | {r['lp']} | {r['osqp']} |")
     ms = [r["ms"] for r in recs if "ms" in r]
