@@ -11,9 +11,10 @@ one-row box test or HiGHS's LP, ``aimpc_drake.solvers.daqp_qp``) and the OSQP fa
 loop's own solve at that step is kept, so the run goes on as in the study.
 
 ``OUT/slow_steps.md`` holds the table, slowest re-solve first (time in the study, fastest
-re-solve [ms] in wall and process CPU time, status, node QPs, side branchings, infeasible nodes by proof, HiGHS LPs, OSQP
-fall-backs; ``--show`` rows); ``OUT/slow_steps.jsonl`` one record per step.  The times are wall
-times on whatever else the machine runs: compare them in one run, as ratios.
+re-solve [ms] in wall and in process CPU time, status, node QPs, side branchings, infeasible
+nodes by proof, HiGHS LPs, OSQP fall-backs; ``--show`` rows); ``OUT/slow_steps.jsonl`` one
+record per step.  Wall times include whatever else the machine runs (CPU time far less so):
+compare them in one run, as ratios.
 
     python analysis/slow_steps.py --out results/slow_steps
     python analysis/slow_steps.py --out results/slow_steps300 --top 300 --repeat 1 --show 15
