@@ -7,6 +7,14 @@ Lower bounds stay rigorous: they are computed from DAQP's multipliers by the sam
 formula as the OSQP path (:meth:`aimpc_drake.solvers.bnb.OsqpQP.dual_bound`), which is valid for any
 multiplier vector.  OSQP remains available (``qp_engine="osqp"``) and is used when DAQP is not
 installed.
+
+One engine serves all nodes of a search: H and the rows are the same, only the row bounds
+change, so DAQP's workspace (``daqp.Model``: H factorised, the rows transformed) is set up at the
+first node and given the new bounds at each later one, every node from the same cold working
+set.  A DAQP "infeasible" is accepted only with a proof, tried cheapest first: DAQP's own
+multipliers as a Farkas certificate, a one-row range test over the variables' box, the
+multipliers of the same QP with soft rows (a second workspace), and last HiGHS's simplex on the
+feasibility LP; each certificate is checked by the rigorous test of ``dual_bound(cert=True)``.
 """
 
 from __future__ import annotations

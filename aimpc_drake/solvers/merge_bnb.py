@@ -56,9 +56,9 @@ converges on poorly.  This module exploits what the merge MIQP is made of; it st
    active-set method with exact optima, when it is installed (the default dependency), else by
    OSQP (``qp_engine``; both tested to agree).  Bounds from either come from the same rigorous
    dual-bound formula applied to the solver's multipliers.  A DAQP "infeasible" is accepted
-   only when HiGHS's simplex agrees (or with a verified certificate), see
-   :mod:`aimpc_drake.solvers.daqp_qp`; nodes dominated by a proven-infeasible one (smaller r,
-   a subset of its fixed sides) are not solved.
+   only with a verified Farkas certificate (from DAQP, cheapest first) or when HiGHS's simplex
+   agrees, see :mod:`aimpc_drake.solvers.daqp_qp`; nodes dominated by a proven-infeasible one
+   (smaller r, a subset of its fixed sides) are not solved.
 8. **Rows.**  The search models the rows JointMiqp has today (dynamics, admissibility, speed
    bounds, collision per side, ramp end, lane discipline and linkage through the propagation).
    A row family it does not model is still enforced by the final check against the program:
