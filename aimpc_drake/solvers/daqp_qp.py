@@ -184,7 +184,11 @@ class DaqpQP(OsqpQP):
         multipliers, scaled, are a Farkas ray of the hard rows up to a residual of order
         ``SOFT_RHO`` times the cost gradient.  True only when that vector passes the rigorous
         certificate test (:meth:`OsqpQP.dual_bound` with ``cert=True``: the residual cancelled
-        by the bound rows, h(y) < 0 left); otherwise the caller asks HiGHS."""
+        by the bound rows, h(y) < 0 left); otherwise the caller asks HiGHS.  Only when every
+        variable has both bounds: then the bound rows cancel the residual exactly."""
+        box = self.row_of[self.bounded]
+        if self.bounded.size != self.n or not np.all(np.isfinite(L[box]) & np.isfinite(U[box])):
+            return False
         soft = sense.copy()
         soft[:self.data.m] |= np.where(soft[:self.data.m] == 0, 8, 0).astype(np.int32)
         bu, bl = np.clip(U, -_BIG, _BIG), np.clip(L, -_BIG, _BIG)
