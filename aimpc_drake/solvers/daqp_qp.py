@@ -7,6 +7,14 @@ Lower bounds stay rigorous: they are computed from DAQP's multipliers by the sam
 formula as the OSQP path (:meth:`aimpc_drake.solvers.bnb.OsqpQP.dual_bound`), which is valid for any
 multiplier vector.  OSQP remains available (``qp_engine="osqp"``) and is used when DAQP is not
 installed.
+
+One engine serves all nodes of a search: H and the rows are the same, only the row bounds
+change, so DAQP's workspace (``daqp.Model``: H factorised, the rows transformed) is set up at the
+first node and given the new bounds at each later one, every node from the same cold working
+set.  A DAQP "infeasible" is accepted only with a proof, tried cheapest first: DAQP's own
+multipliers as a Farkas certificate, a one-row range test over the variables' box, the
+multipliers of the same QP with soft rows (a second workspace), and last HiGHS's simplex on the
+feasibility LP; each certificate is checked by the rigorous test of ``dual_bound(cert=True)``.
 """
 
 from __future__ import annotations
@@ -39,6 +47,7 @@ _EXIT_UNBOUNDED = (-3,)
 _BIG = 1e30
 PD_MEMO_MAX = 64  # Hessians whose definiteness verdict is kept per solver cache
 ROW_PROOF_MARGIN = 1e-6  # relative margin of the one-row infeasibility proof (_row_infeasible)
+SOFT_RHO = 1e-6  # DAQP's soft-row weight 1/rho of the certificate QP (_soft_certificate)
 
 
 class _NoSettings:
@@ -98,9 +107,35 @@ class DaqpQP(OsqpQP):
         self.n_cert_unverified = 0
         self._cache = cache
         self._lp = None
+        self._model = None   # the DAQP workspace of this QP (``_daqp``)
+        self._model_arrays = None
+        self._soft = None    # and of its soft-row form (``_soft_certificate``)
+        self._soft_arrays = None
 
     def set_time_limit(self, seconds):
         pass
+
+    def _daqp(self, bu, bl, sense):
+        """DAQP on this QP with row bounds ``bl <= [A; I_b] x <= bu``: one workspace per
+        engine, set up (H factorised, the constraint rows transformed) at the first node and
+        given only the new bounds afterwards; every node starts from the same cold working
+        set (``sense`` passed each time), so a node's result does not depend on the order in
+        which the search visits the nodes."""
+        if self._model is None:
+            model = daqp.Model()
+            if self._opts:
+                model.settings = self._opts
+            ok = model.setup(self._H, self._f, self._Adense, bu, bl, sense)[0] >= 0
+            self._model = model if ok else False
+        elif self._model is not False:
+            ok = self._model.update(bupper=bu, blower=bl, sense=sense) >= 0
+        else:
+            ok = False
+        if not ok:   # a setup DAQP refuses (e.g. dependent equalities): its one-shot solve
+            self._model = False
+            return daqp.solve(self._H, self._f, self._Adense, bu, bl, sense, **self._opts)
+        self._model_arrays = (bu, bl, sense)  # the workspace may read them until replaced
+        return self._model.solve()
 
     # Dense products for the dual bound (scipy.sparse's per-call overhead dominated here).
     def _ATy(self, y):
@@ -141,6 +176,43 @@ class DaqpQP(OsqpQP):
             miss = ((np.isfinite(L) & (hi < L - ROW_PROOF_MARGIN * (scale + np.abs(L))))
                     | (np.isfinite(U) & (lo > U + ROW_PROOF_MARGIN * (scale + np.abs(U)))))
         return bool(miss.any())
+
+    def _soft_certificate(self, L, U, sense) -> bool:
+        """A Farkas certificate from DAQP itself: the same QP with its general inequality rows
+        soft (DAQP's slacks, penalised with weight 1 / ``SOFT_RHO``; the variable bounds and the
+        equalities stay hard) is always solvable, and where the rows cannot all hold its
+        multipliers, scaled, are a Farkas ray of the hard rows up to a residual of order
+        ``SOFT_RHO`` times the cost gradient.  True only when that vector passes the rigorous
+        certificate test (:meth:`OsqpQP.dual_bound` with ``cert=True``: the residual cancelled
+        by the bound rows, h(y) < 0 left); otherwise the caller asks HiGHS.  Only when every
+        variable has both bounds: then the bound rows cancel the residual exactly."""
+        box = self.row_of[self.bounded]
+        if self.bounded.size != self.n or not np.all(np.isfinite(L[box]) & np.isfinite(U[box])):
+            return False
+        soft = sense.copy()
+        soft[:self.data.m] |= np.where(soft[:self.data.m] == 0, 8, 0).astype(np.int32)
+        bu, bl = np.clip(U, -_BIG, _BIG), np.clip(L, -_BIG, _BIG)
+        try:
+            if self._soft is None:
+                model = daqp.Model()
+                model.settings = {**self._opts, "rho_soft": SOFT_RHO}
+                if model.setup(self._H, self._f, self._Adense, bu, bl, soft)[0] < 0:
+                    self._soft = False
+                    return False
+                self._soft = model
+            elif self._soft is False:
+                return False
+            elif self._soft.update(bupper=bu, blower=bl, sense=soft) < 0:
+                return False
+            self._soft_arrays = (bu, bl, soft)
+            _, _, exitflag, info = self._soft.solve()
+        except (RuntimeError, ValueError):   # pragma: no cover - a DAQP build without it
+            self._soft = False
+            return False
+        lam = np.asarray(info["lam"], dtype=float)
+        if exitflag not in _EXIT_OPTIMAL or lam.size != L.size or not np.all(np.isfinite(lam)):
+            return False
+        return any(self.dual_bound(None, cert, L, U, cert=True) > 0 for cert in (-lam, lam))
 
     def _lp_infeasible(self, L, U) -> bool:
         """Independent check of an infeasibility verdict: HiGHS's simplex on the feasibility LP
@@ -189,9 +261,8 @@ class DaqpQP(OsqpQP):
             raise ValueError(f"DaqpQP: {L.size} row bounds for {self._Adense.shape[0]} rows")
         # Rows with equal bounds are equalities (sense 5: DAQP keeps them active throughout).
         sense = np.where(np.isfinite(L) & (L == U), 5, 0).astype(np.int32)
-        x, fval, exitflag, info = daqp.solve(
-            self._H, self._f, self._Adense, np.clip(U, -_BIG, _BIG), np.clip(L, -_BIG, _BIG),
-            sense, **self._opts)
+        x, fval, exitflag, info = self._daqp(np.clip(U, -_BIG, _BIG), np.clip(L, -_BIG, _BIG),
+                                             sense)
         if exitflag in _EXIT_INFEASIBLE:
             # Accept DAQP's verdict only with a verified Farkas certificate (its multipliers at
             # termination): with huge coefficients (big-M 1e6) it can misjudge a feasible node.
@@ -202,7 +273,8 @@ class DaqpQP(OsqpQP):
                     if self.dual_bound(None, cert, L, U, cert=True) > 0:
                         self.n_cert_ok += 1
                         return "infeasible", None, None, float("inf")
-            if self._row_infeasible(L, U) or self._lp_infeasible(L, U):
+            if (self._row_infeasible(L, U) or self._soft_certificate(L, U, sense)
+                    or self._lp_infeasible(L, U)):
                 self.n_cert_ok += 1
                 return "infeasible", None, None, float("inf")
             return self._fallback(L, U, x0, y0)
