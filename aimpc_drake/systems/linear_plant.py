@@ -83,6 +83,7 @@ def LinearPlant_(T):
             # get_state carry the first len(state_names) entries; ``lift`` (n, n_out) maps a
             # set state to the full one (default: the identity, no hidden state).
             n_out = len(self.state_names)
+            self._n, self._n_out, self._float = n, n_out, T is float
             self._lift = np.eye(n, n_out) if lift is None else np.asarray(lift, float)
             self._input_name = input_name
             self.exact = bool(exact)
@@ -93,7 +94,7 @@ def LinearPlant_(T):
             full0 = self._lift @ self.default_x0
             if self.exact:
                 self._xk = self.DeclareDiscreteState(BasicVector_[T](np.r_[full0, 0.0]))
-                self.DeclareVectorOutputPort(
+                self._state_out = self.DeclareVectorOutputPort(
                     "state", n_out, self._calc_state,
                     prerequisites_of_calc={self.time_ticket(), self.xd_ticket(),
                                            self._u.ticket()})
@@ -135,6 +136,14 @@ def LinearPlant_(T):
             return got
 
         def _propagated(self, context):
+            if self._float:   # the same arithmetic without AutoDiff's conversions
+                z = context.get_discrete_state(self._xk).get_value()
+                n = self._n
+                h = context.get_time() - float(z[n])
+                if h == 0.0:
+                    return z[:n].copy()
+                Phi, Gam = self.flow(h)
+                return Phi @ z[:n] + Gam @ self._u.Eval(context)
             z = context.get_discrete_state(self._xk).CopyToVector()
             n = self._A.shape[0]
             x = z[:n]
@@ -145,7 +154,7 @@ def LinearPlant_(T):
             return Phi @ x + Gam @ self._u.Eval(context)
 
         def _calc_state(self, context, output):
-            output.SetFromVector(self._propagated(context)[: len(self.state_names)])
+            output.SetFromVector(self._propagated(context)[: self._n_out])
 
         def _calc_continuous_state(self, context, output):
             x = context.get_continuous_state_vector().CopyToVector()
@@ -156,6 +165,13 @@ def LinearPlant_(T):
             # updates of a step start from the same (pre-update) context, so ``u`` here is the
             # command held over the step that ends now, not the one a controller sets now.
             # (Drake applies discrete updates after the unrestricted ones.)
+            if self._float and self._n_out == self._n:
+                # The ``state`` output at this time is the same flow, usually cached already
+                # (the loggers read it at the end of the step).
+                x = self._state_out.Eval(context)
+                state.get_mutable_discrete_state().get_mutable_vector(self._xk).SetFromVector(
+                    np.concatenate((x, (context.get_time(),))))
+                return
             x = self._propagated(context)
             state.get_mutable_discrete_state().get_mutable_vector(self._xk).SetFromVector(
                 np.append(x, context.get_time()))
