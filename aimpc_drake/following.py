@@ -36,10 +36,26 @@ from .stopping import STOP_MAX_STEPS, propagate, stop_command
 SUB = 8  # grid points per period on which (I) is checked
 
 
+#: lead_stop_time's results per (v0, a0, u, tau): a pure function of its floats, asked for the
+#: same leader state by the follow rows and the follow check of one NV solve.
+_STOP_TIMES: dict[tuple[float, float, float, float], float] = {}
+_STOP_TIMES_MAX = 4096
+
+
 def lead_stop_time(v0: float, a0: float, u: float, tau: float) -> float:
     """First time at which the speed under u < 0 held from (v0, a0) reaches 0 [s] (0 if it
     is already at rest and not accelerating)."""
-    v0 = max(float(v0), 0.0)
+    key = (max(float(v0), 0.0), float(a0), float(u), float(tau))
+    got = _STOP_TIMES.get(key)
+    if got is None:
+        got = _lead_stop_time(*key)
+        if len(_STOP_TIMES) >= _STOP_TIMES_MAX:
+            _STOP_TIMES.clear()
+        _STOP_TIMES[key] = got
+    return got
+
+
+def _lead_stop_time(v0: float, a0: float, u: float, tau: float) -> float:
     if v0 <= 0.0 and a0 <= 0.0:
         return 0.0
     # v(t) = v0 + u t + (a0 - u) tau (1 - e^{-t/tau}) <= v0 + max(a0 - u, 0) tau + u t
@@ -68,19 +84,33 @@ def stop_positions(x, veh: VehicleParams, dt: float, n_periods: int = STOP_MAX_S
     s, v, a = (float(z) for z in x)
     h = dt / SUB
     sub = h * np.arange(1, SUB + 1)
-    out = [np.array([s])]
+    tau = veh.tau_s
+    # Each period's start state and command in floats (the period's end is `propagate` at
+    # t = sub[-1], the same operations on the same numbers), then every period's grid in one
+    # `propagate` over (periods, SUB): the same values as period by period.
+    e_sub = 1.0 - np.exp(-sub / tau)
+    t_end, e_end = float(sub[-1]), float(e_sub[-1])
+    starts, rest = [], None
     for _ in range(n_periods):
         if v <= 1e-6:  # at rest, as in `stopping.stopping_distance`
-            out.append(np.full(SUB * (n_periods - len(out) + 1), s))
+            rest = s
             break
         u = veh.u_min_m_s2
-        e = math.exp(-dt / veh.tau_s)
-        v_end = v + u * dt + (a - u) * veh.tau_s * (1.0 - e)
-        if min(v_end, v_end + (u + (a - u) * e) * veh.tau_s) < 0.0:  # near standstill
+        e = math.exp(-dt / tau)
+        v_end = v + u * dt + (a - u) * tau * (1.0 - e)
+        if min(v_end, v_end + (u + (a - u) * e) * tau) < 0.0:  # near standstill
             u = float(stop_command(v, a, veh, dt))
-        ss, vv, aa = propagate(s, v, a, u, sub, veh.tau_s)
-        out.append(ss)
-        s, v, a = float(ss[-1]), float(vv[-1]), float(aa[-1])
+        starts.append((s, v, a, u))
+        s, v, a = (s + v * t_end + 0.5 * u * t_end * t_end
+                   + (a - u) * tau * (t_end - tau * e_end),
+                   v + u * t_end + (a - u) * tau * e_end,
+                   u + (a - u) * (1.0 - e_end))
+    out = [np.array([float(x[0])])]
+    if starts:
+        s0, v0, a0, u0 = (np.array(c)[:, None] for c in zip(*starts))
+        out.append(propagate(s0, v0, a0, u0, sub, tau)[0].reshape(-1))
+    if rest is not None:
+        out.append(np.full(SUB * (n_periods - len(starts)), rest))
     return np.concatenate(out)[: SUB * n_periods + 1]
 
 

@@ -117,3 +117,16 @@ def test_softened_model_cache_holds_no_history(monkeypatch):
     monkeypatch.setattr(imputation, "_SOFT_QCQP", {})
     fresh = imputation.nv_mpc_first_input(x, 1.0, (0.2, 0.3, 0.5), *args, ego, **kw)
     assert again == first and fresh == first
+
+
+def test_lead_stop_time_cache_holds_no_history(monkeypatch):
+    """following.lead_stop_time's memo: the same time first, after other states, emptied."""
+    from aimpc_drake import following
+    u, tau = -6.0, 0.3
+    first = following.lead_stop_time(12.0, -1.0, u, tau)
+    for v in np.linspace(0.0, 30.0, 50):
+        following.lead_stop_time(v, 0.5, u, tau)
+    again = following.lead_stop_time(12.0, -1.0, u, tau)
+    monkeypatch.setattr(following, "_STOP_TIMES", {})
+    fresh = following.lead_stop_time(12.0, -1.0, u, tau)
+    assert first == again == fresh == following._lead_stop_time(12.0, -1.0, u, tau) > 0.0

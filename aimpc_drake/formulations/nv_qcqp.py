@@ -208,6 +208,7 @@ class NvQcqp:
         self._options.SetOption(SnoptSolver().solver_id(), "Major optimality tolerance", 1e-9)
         self._options.SetOption(SnoptSolver().solver_id(), "Major feasibility tolerance", 1e-9)
         self._last_u: np.ndarray | None = None  # previous plan, for the built-in warm start
+        self._ego_proj = None   # (ego state bytes, its projection): the last one asked for
         self._build()
 
     # ----------------------------------------------------------------------------- build
@@ -309,9 +310,16 @@ class NvQcqp:
     # ----------------------------------------------------------------------------- helpers
     def ego_projection(self, ego_state0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Projected ego (s_ego(i), l_ego(i)) for i = 1..T at constant v and r_l."""
-        k = np.arange(1, self.T + 1) * self.dt
         e = np.asarray(ego_state0, dtype=float)
-        return e[0] + e[1] * k, e[3] + e[4] * k
+        key = e.tobytes()
+        if self._ego_proj is not None and self._ego_proj[0] == key:
+            return self._ego_proj[1]   # one solve asks for the same ego several times
+        k = np.arange(1, self.T + 1) * self.dt
+        out = (e[0] + e[1] * k, e[3] + e[4] * k)
+        for a in out:
+            a.flags.writeable = False
+        self._ego_proj = (key, out)
+        return out
 
     def ellipse_values(self, s_nv: np.ndarray, ego_state0: np.ndarray) -> np.ndarray:
         """Normalised ellipse values (>= 1 outside) of NV positions s_nv(1..T)."""
