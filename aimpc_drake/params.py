@@ -931,8 +931,9 @@ def _coerce(section: str, cls: type, data: Any) -> Any:
         raise ValueError(f"unknown key(s) in '{section}': {_key_list(unknown)}; "
                          f"allowed: {', '.join([*known, *aliases])}")
     kwargs = {}
+    defaults = cls()   # one validated instance for every key's default
     for key, value in data.items():
-        default = getattr(cls(), key)
+        default = getattr(defaults, key)
         name = f"{section}.{key}"
         if (section, key) in _TUPLE_FIELDS:
             if not isinstance(value, (list, tuple)) or not all(
