@@ -76,6 +76,7 @@ from ..models import DiscreteModels, ego_continuous, lateral_path, zoh
 from ..params import EgoMpcParams, RoadParams, VehicleParams
 from ..road import lane_thresholds
 from ..stopping import propagate, stop_rows
+from .entry_rows import EntryRows, entry_periods, sequence_link
 
 Mode = Literal["joint", "cv", "ca"]
 NV_U_REG = 1e-3  # [1/(m/s^2)^2] keeps the NV's predicted command unique when alpha_a = 0
@@ -138,7 +139,11 @@ class MiqpUpdate:
     lane sequence whether mu_k is needed, ``spacing_dip_m`` (K1) what d adds for the spacing
     between samples [m], ``nv_spacing`` (P, N) the NV-NV spacing of each leader/follower pair
     of ``JointMiqp.nv_pairs`` (joint mode) [m], ``lane_seq_ok`` (N+1) whether each lane
-    sequence keeps the ego's body out of the left lane (None without a left-lane NV).
+    sequence keeps the ego's body out of the left lane (None without a left-lane NV),
+    ``entry`` (N+1, N) per lane sequence whether the body enters the band in period p,
+    ``entry_E`` (J, 3) / ``entry_e0`` (J) the ego's lowest positions of the entry rows and
+    ``entry_need`` (K1, N, J) which grid rows of each target-lane NV and period are on
+    (:mod:`aimpc_drake.formulations.entry_rows`).
     """
 
     t0: float
@@ -163,6 +168,10 @@ class MiqpUpdate:
     spacing_dip_m: np.ndarray | None = None
     nv_spacing: np.ndarray | None = None
     lane_seq_ok: np.ndarray | None = None
+    entry: np.ndarray | None = None
+    entry_E: np.ndarray | None = None
+    entry_e0: np.ndarray | None = None
+    entry_need: np.ndarray | None = None
 
     def __post_init__(self):
         for f in fields(self):
@@ -355,6 +364,7 @@ class JointMiqp:
         self.lat_maps = np.array(maps)  # (LANE_SUB + 1, 3)
         self._lat_last = None  # (key, result) of the last _lateral_states call
         self.norev_phi, self.norev_T = norev_breakpoints(vehicle.tau_s, dt)
+        self.entry = EntryRows(vehicle, dt)  # entry rows (E): coefficients per vehicle and dt
         # Inside a period the bumper distance differs from the line between its sampled values
         # by at most max|a_e - a_n| dt^2 / 8: the spacing rows are tightened by that (see update).
 
@@ -464,6 +474,16 @@ class JointMiqp:
                            + ([xe[1:, 1], xns[i][1:, 1]] if self.time_gap > 0 else [])))
             for i, beta in zip(self.in_lane, self.betas)]
         self.collision = self.collisions[0] if self.collisions else None
+        # Entry rows (E), per target-lane NV: the body enters the band in period p ahead of it
+        # only where it can stop behind the ego's lowest positions from step p+1 (gate: beta
+        # at step p+1 and the lane sequence's entry indicator; coefficients set per solve).
+        J = self.entry.n_grid
+        self._entry_vars = [np.concatenate(
+            [xe[1:, 0], xe[1:, 1], xe[1:, 2], xns[i][:-1, 0], xns[i][:-1, 1], xns[i][:-1, 2],
+             beta, ul]) for i, beta in zip(self.in_lane, self.betas)]
+        self.entry_rows = [prog.AddLinearConstraint(
+            np.zeros((N * J, 8 * N)), np.full(N * J, -np.inf), np.full(N * J, np.inf), v)
+            for v in self._entry_vars]
         # NV-NV spacing in the joint prediction: s_leader(k) - s_follower(k) >= d_nn(k).
         self.nv_spacings = []
         if self.mode == "joint":
@@ -802,6 +822,8 @@ class JointMiqp:
         # mu_k = 1 is forced where every sequence needs it.
         self.mu_bounds.evaluator().set_bounds(mu_req.all(axis=0).astype(float), np.ones(N))
         last["mu_req"] = mu_req
+        last.update(self._update_entry(x_ego, X, touch, ul_applied, pred, v_lo_n, v_hi_n,
+                                       s_hi_n, a_hi))
         Ms = np.maximum(s_hi_e - self.s_end, 0.0) + M_MARGIN_M
         clear0 = bool(x_ego[3] >= self.l_clear)
         shift = np.zeros((N, N - 1))
@@ -867,6 +889,54 @@ class JointMiqp:
                     is_convex=True)
             last.update(alpha=A.copy(), nv_s_ref=s_ref_n)
         return MiqpUpdate(**{k: _own(v) for k, v in last.items()})
+
+    def _update_entry(self, x_ego, X, touch, ul_applied, pred, v_lo_n, v_hi_n, s_hi_n, a_hi
+                      ) -> dict:
+        """Coefficients and bounds of the entry rows (E) for one solve; what the update
+        records of them.  Row p J + j of NV q: E_j x_e(p+1) - F_j x_n(p) - M beta_q(p+1)
+        - M c_p ul >= margin + f_j - e_j - 2 M + M c0_p, with ent_p = c_p ul + c0_p the lane
+        sequence's entry indicator of period p (:func:`entry_rows.sequence_link`)."""
+        N, veh, en = self.N, self.vehicle, self.entry
+        J = en.n_grid
+        ent = entry_periods(touch, bool(x_ego[3] > self.l_in))
+        c, c0 = sequence_link(ent, ul_applied)
+        E, e0 = en.ego(en.ego_stop_grid(float(x_ego[1]), float(x_ego[2])))
+        F, f0 = en.F, en.f0
+        rhs0 = en.margin + f0 - e0  # (J,)
+        s_lo_e, _, v_lo_e, _ = _reachable_bounds(x_ego[:3], self.dt, N, veh)
+        ae_lo = min(float(x_ego[2]), veh.u_min_m_s2)
+        any_ent = ent.any(axis=0)
+        need = np.zeros((self.K1, N, J), bool)
+        for q, i in enumerate(self.in_lane):
+            # The NV at t_p: observed (p = 0), else its reachable (joint) or fixed upper state.
+            if pred is None:
+                xs_hi = np.concatenate([[X[i, 0]], s_hi_n[i, :-1]])
+                xv_hi = np.concatenate([[X[i, 1]], v_hi_n[i, :-1]])
+                xa_hi = np.full(N, max(float(X[i, 2]), a_hi))
+                xa_hi[0] = X[i, 2]
+            else:
+                full = np.vstack([X[i][None, :], pred[i][:-1]])
+                xs_hi, xv_hi, xa_hi = full[:, 0], full[:, 1], full[:, 2]
+            A = np.zeros((N * J, 8 * N))
+            lb = np.full(N * J, -np.inf)
+            for p_ in range(N):
+                if not any_ent[p_]:
+                    continue
+                n_need = min(J, en.grid_size(float(xv_hi[p_]), float(xa_hi[p_])))
+                need[q, p_, :n_need] = True
+                lhs_min = (E[:, 0] * s_lo_e[p_] + E[:, 1] * max(v_lo_e[p_], 0.0)
+                           + E[:, 2] * ae_lo
+                           - (F[:, 0] * xs_hi[p_] + F[:, 1] * xv_hi[p_] + F[:, 2] * xa_hi[p_]))
+                M = np.maximum(rhs0 - lhs_min, 0.0) + M_MARGIN_M
+                for j in range(n_need):
+                    r = p_ * J + j
+                    A[r, [p_, N + p_, 2 * N + p_]] = E[j]
+                    A[r, [3 * N + p_, 4 * N + p_, 5 * N + p_]] = -F[j]
+                    A[r, 6 * N + p_] = -M[j]
+                    A[r, 7 * N:] = -M[j] * c[p_]
+                    lb[r] = rhs0[j] - 2 * M[j] + M[j] * c0[p_]
+            self.entry_rows[q].evaluator().UpdateCoefficients(A, lb, np.full(N * J, np.inf))
+        return {"entry": ent, "entry_E": E, "entry_e0": e0, "entry_need": need}
 
     def nv_witness(self, X: np.ndarray) -> np.ndarray:
         """Positions s_i(k), k = 1..N, of one admissible joint NV trajectory: every follower

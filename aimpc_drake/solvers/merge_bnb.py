@@ -79,6 +79,8 @@ import heapq
 import itertools
 import time
 
+import dataclasses
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -305,6 +307,42 @@ class StructuredMergeBnb:
         vf0 = (vn[list(self.in_lane)] if self.K1 else np.zeros((0, N)), fe[:, 1])
         return data, {"fe": fe, "fn": fn, "ds0": ds0, "vf0": vf0, "stop_free": stop_free}
 
+    def _entry_block(self, st, ctx):
+        """The entry rows (E) of ``JointMiqp`` in the condensed variables, the rows that are
+        on at some period (``st.entry_need``): ``(C, e, q, p)`` with row r reading
+        C[r] z >= e[r] when on (target-lane NV q[r], period p[r]; gated by the side ahead of
+        q at step p+1 and the lane sequence's entry period, see ``bounds_for``)."""
+        m, N = self.m, self.N
+        if st.entry_need is None or not np.any(st.entry_need):
+            return np.zeros((0, self.nz)), np.zeros(0), np.zeros(0, int), np.zeros(0, int)
+        en = m.entry
+        E, e0 = np.asarray(st.entry_E), np.asarray(st.entry_e0)
+        F, f0 = en.F, en.f0
+        rhs0 = en.margin + f0 - e0
+        fe, fn = ctx["fe"], ctx["fn"]
+        rows, e, rq, rp = [], [], [], []
+        for q, i in enumerate(self.in_lane):
+            for p_ in range(N):
+                js = np.flatnonzero(st.entry_need[q, p_])
+                if not js.size:
+                    continue
+                ce = np.zeros((js.size, self.nz))
+                ce[:, :N] = E[js] @ self.Gam[p_]          # x_e(p+1) = fe[p] + Gam[p] z_e
+                free = E[js] @ fe[p_]
+                if p_ == 0:
+                    xn = np.asarray(st.x_nv[i], float)
+                elif self.joint:
+                    xn = fn[i, p_ - 1]
+                    c0 = N * (1 + i)
+                    ce[:, c0:c0 + N] = -F[js] @ self.Gam_n[p_ - 1]
+                else:
+                    xn = np.asarray(st.nv_pred[i, p_ - 1], float)
+                rows.append(ce)
+                e.append(rhs0[js] - free + F[js] @ xn)
+                rq += [q] * js.size
+                rp += [p_] * js.size
+        return np.vstack(rows), np.concatenate(e), np.array(rq, int), np.array(rp, int)
+
     def _view(self, st) -> dict:
         """Everything the search reads from the update (``MiqpUpdate``), in one place."""
         ds_lo, ds_hi = st.ds_range
@@ -503,6 +541,28 @@ class StructuredMergeBnb:
         view = self._view(st)
         feasible, objective = self._checker(data_full)
         qd, ctx = self._qp_data(st)
+        # Entry rows (JointMiqp's (E)): appended to the node QPs' rows, on per node.
+        C_ent, e_ent, ent_q, ent_p = self._entry_block(st, ctx)
+        n_base = qd.A.shape[0]
+        r_ent = slice(n_base, n_base + e_ent.size)
+        if e_ent.size:
+            qd = dataclasses.replace(
+                qd, A=sp.csc_matrix(np.vstack([self.C, C_ent])),
+                l=np.concatenate([qd.l, np.full(e_ent.size, -np.inf)]),
+                u=np.concatenate([qd.u, np.full(e_ent.size, np.inf)]))
+        entry = (np.zeros((N + 1, N), bool) if st.entry is None
+                 else np.asarray(st.entry, bool))
+        pre_ul = st.ul_applied
+
+        def entry_of(ul):
+            """The entry periods (N,) of the lane sequence ``ul`` (its row of ``st.entry``)."""
+            sw = np.flatnonzero(np.asarray(ul) != pre_ul)
+            return entry[int(sw[0]) if sw.size else N]
+
+        def entry_act(ent, side):
+            """(K1, N): the entry rows on for a sequence's entry periods and the sides."""
+            return ent[None, :] & (side == 1)
+
         qp = QP_ENGINES[self.qp_engine](qd, self._cache)
         L0, U0 = qp.L.copy(), qp.U.copy()
         d, ds0 = view["d"], ctx["ds0"]
@@ -524,9 +584,10 @@ class StructuredMergeBnb:
         qp_memo: dict = {}
         ramp_memo: dict = {}
 
-        def bounds_for(r, side):
+        def bounds_for(r, side, ent_on=None):
             """Row bounds of the node QP: ramp rows from r (first step with rho = 1), the
-            collision family of each step's fixed side (side: 1 ahead, 0 behind, -1 free)."""
+            collision family of each step's fixed side (side: 1 ahead, 0 behind, -1 free), the
+            entry rows on in ``ent_on`` (K1, N)."""
             L, U = L0.copy(), U0.copy()
             ramp = ramp_memo.get(r)
             if ramp is None:   # the ramp rows' bounds depend on r only
@@ -539,39 +600,50 @@ class StructuredMergeBnb:
             act = np.concatenate([np.concatenate([sq == 1, sq == 0]) for sq in side]
                                  ) if self.K1 else np.zeros(0, bool)
             L[self.r_coll] = np.where(act, e_coll, -np.inf)
+            if e_ent.size:
+                on = (np.zeros(e_ent.size, bool) if ent_on is None else ent_on[ent_q, ent_p])
+                L[r_ent] = np.where(on, e_ent, -np.inf)
             return L, U
 
         infeasible_nodes: list = []  # (r, fixed-side mask, sides) of nodes proven infeasible
 
-        def dominated(r, side):
-            """A node is infeasible if a proven-infeasible node has r' <= r and a subset of its
-            fixed sides (a larger r only adds ramp rows, a fixed side only adds rows)."""
+        def dominated(r, side, on):
+            """A node is infeasible if a proven-infeasible node has r' <= r, a subset of its
+            fixed sides and of its entry rows (a larger r only adds ramp rows, a fixed side and
+            an entry row only add rows)."""
             fixed = side >= 0
-            for r1, f1, s1 in infeasible_nodes:
-                if r1 <= r and np.all(fixed[f1]) and np.array_equal(side[f1], s1[f1]):
+            for r1, f1, s1, on1 in infeasible_nodes:
+                if (r1 <= r and np.all(fixed[f1]) and np.array_equal(side[f1], s1[f1])
+                        and np.all(on[on1])):
                     return True
             return False
 
-        def node_qp(r, side):
-            """(kind, z, lb) of the node QP, memoised: sequences with the same r and the same
-            fixed sides share it; nodes dominated by an infeasible one are not solved."""
+        def node_qp(r, side, ent=None):
+            """(kind, z, lb) of the node QP, memoised: sequences with the same r, the same
+            fixed sides and the same entry rows on share it; nodes dominated by an infeasible
+            one are not solved."""
             nonlocal nodes
-            key = (r, side.tobytes())
+            on = entry_act(entry[N] if ent is None else ent, side) if e_ent.size else \
+                np.zeros(side.shape, bool)
+            if ent is None:
+                on[:] = False
+            key = (r, side.tobytes(), on.tobytes())
             if key not in qp_memo:
-                if dominated(r, side):
+                if dominated(r, side, on):
                     return "infeasible", None, np.inf
                 nodes += 1
-                qp.L, qp.U = bounds_for(r, side)
+                qp.L, qp.U = bounds_for(r, side, on)
                 kind, z, _, lb = qp.solve(empty, empty)
                 qp_memo[key] = (kind, z, lb)
                 if kind == "infeasible":
-                    infeasible_nodes.append((r, side >= 0, side.copy()))
+                    infeasible_nodes.append((r, side >= 0, side.copy(), on))
             return qp_memo[key]
 
-        def tight(r, side):
+        def tight(r, side, ent=None):
             qp.m_.update_settings(eps_abs=1e-10, eps_rel=1e-10, max_iter=100000)
             try:
-                qp.L, qp.U = bounds_for(r, side)
+                on = (entry_act(ent, side) if (ent is not None and e_ent.size) else None)
+                qp.L, qp.U = bounds_for(r, side, on)
                 return qp.solve(empty, empty)
             finally:
                 qp.m_.update_settings(eps_abs=OSQP_SETTINGS["eps_abs"],
@@ -622,7 +694,7 @@ class StructuredMergeBnb:
             if not feasible(x):
                 return False
             cost = objective(x)
-            leaves.append([lb_leaf, r, side, const])
+            leaves.append([lb_leaf, r, side, const, entry_of(ul)])
             if cost < inc_cost:
                 inc_cost, inc_x = cost, x
             return True
@@ -637,8 +709,9 @@ class StructuredMergeBnb:
             heapq.heappop(heap)
             ul, l, mu, rho, groups, gid, r, _ = cands[i]
             const = consts[i]
+            ent = entry_of(ul)
             if z is None:  # solve this node's QP; re-queue it under its own bound
-                kind, z, lb = node_qp(r, side)
+                kind, z, lb = node_qp(r, side, ent)
                 if kind in ("infeasible",):
                     continue
                 if kind in ("unbounded", "error"):
@@ -649,12 +722,15 @@ class StructuredMergeBnb:
                 continue
             # Which groups (of which target-lane NV) does z leave on no single side?
             g = (C_coll @ z - e_coll).reshape(self.K1, 2, N)
+            if e_ent.size:  # an entry row of the sequence belongs to its step's ahead side
+                on = ent[ent_p]
+                np.minimum.at(g[:, 0, :], (ent_q[on], ent_p[on]), (C_ent[on] @ z - e_ent[on]))
             beta, worst, pick = group_sides(g, groups, side, tol_feas)
             if pick is None:  # z keeps one side per group: the node's optimum
                 if accept(z, ul, mu, rho, beta, lb_i, r, side, const):
                     n_direct += 1
                     continue
-                kind, z2, _, lb2 = tight(r, side)
+                kind, z2, _, lb2 = tight(r, side, ent)
                 if z2 is not None and accept(z2, ul, mu, rho, beta, max(lb_i, lb2 + const), r,
                                              side, const):
                     continue
@@ -682,7 +758,7 @@ class StructuredMergeBnb:
             # dual bounds of the leaves that hold the bound down (their points stay as found).
             for f in leaves:
                 if f[0] < inc_cost - 0.5 * tol:
-                    kind, _, _, lb2 = tight(f[1], f[2])
+                    kind, _, _, lb2 = tight(f[1], f[2], f[4])
                     f[0] = max(f[0], (lb2 + f[3]) if kind != "error" else -np.inf)
                     if kind == "infeasible":  # cannot be: the leaf had a feasible point
                         f[0] = -np.inf
