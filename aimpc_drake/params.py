@@ -207,6 +207,12 @@ class EgoMpcParams:
     way_out_steps: int = 1        # predicted steps k = 1..this that carry the ramp-end way-out
                                   # rows; 1 is what the guarantee needs (the next state is the
                                   # one realised) and keeps more merges than N (docs/robustness)
+    entry_response_s: float = 0.4  # [s] the entry rows assume a target-lane NV keeps its
+                                   # largest command this long after the ego's body starts
+                                   # entering its lane in front of it, then brakes at u_min:
+                                   # one period, the follower rule's response time
+                                   # (docs/safety.md, section 6); 0.8 s cost merges and
+                                   # intrusions on the study's first scenarios
     soft_gap_fallback: bool = False  # after a proven-infeasible MIQP, re-solve with the gap of
                                      # the next 3 steps shrunk, before the safe stop; off: it
                                      # trades bumper gap for comfort, and the safe stop keeps the
@@ -224,7 +230,7 @@ class EgoMpcParams:
         _check(_is_int(self.N) and 1 <= self.N <= N_MAX, "ego_mpc.N",
                f"integer in [1, {N_MAX}]", self.N)
         for name in ("q_s", "q_v", "q_a", "q_ua", "q_l", "q_dul", "terminal_weight", "gap_m",
-                     "time_gap_s", "ramp_stop_margin_m"):
+                     "time_gap_s", "ramp_stop_margin_m", "entry_response_s"):
             _check(getattr(self, name) >= 0, f"ego_mpc.{name}", ">= 0", getattr(self, name))
         _check(self.time_gap_s <= TIME_GAP_MAX_S, "ego_mpc.time_gap_s",
                f"<= {TIME_GAP_MAX_S:g} s", self.time_gap_s)

@@ -68,9 +68,10 @@ def lin_positions(times, phases, u_final: float, tau: float) -> tuple[np.ndarray
 class EntryRows:
     """The coefficients of the rows (E) for one vehicle and period (module docstring)."""
 
-    def __init__(self, vehicle: VehicleParams, dt: float):
+    def __init__(self, vehicle: VehicleParams, dt: float, response_s: float):
         veh = self.vehicle = vehicle
         self.dt = dt
+        self.response_s = float(response_s)
         self.tau = veh.tau_s
         self.u_resp = veh.u_max(0.0)
         self.a_rel = max(veh.b1_m_s2, veh.b2_m_s2) - veh.u_min_m_s2
@@ -82,17 +83,17 @@ class EntryRows:
         self.n_grid = self.grid_size(veh.v_max_m_s, max(veh.b1_m_s2, veh.b2_m_s2))
         t = dt * np.arange(self.n_grid)
         self.times = t
-        #: The NV from its state at t_p: u_resp over two periods, then u_min; at t_p+1 + t_j.
-        self.F, self.f0 = lin_positions(dt + t, [(2 * dt, self.u_resp)], veh.u_min_m_s2,
-                                        self.tau)
+        #: The NV from its state at t_p: u_resp for response_s, then u_min; at t_p + t_j.
+        self.F, self.f0 = lin_positions(t, [(self.response_s, self.u_resp)],
+                                        veh.u_min_m_s2, self.tau)
         self._ego = {}
 
     def nv_stop_time(self, v_hi: float, a_hi: float) -> float:
-        """Upper bound of the time from t_p+1 to the NV's stop under the assumed response [s],
+        """Upper bound of the time from t_p to the NV's stop under the assumed response [s],
         from upper bounds of its speed and acceleration at t_p."""
-        _, v2, a2 = propagate(0.0, max(v_hi, 0.0), a_hi, self.u_resp, 2 * self.dt, self.tau)
-        return self.dt + lead_stop_time(float(v2), float(a2), self.vehicle.u_min_m_s2,
-                                        self.tau)
+        r = self.response_s
+        _, v1, a1 = propagate(0.0, max(v_hi, 0.0), a_hi, self.u_resp, r, self.tau)
+        return r + lead_stop_time(float(v1), float(a1), self.vehicle.u_min_m_s2, self.tau)
 
     def grid_size(self, v_hi: float, a_hi: float) -> int:
         """Rows needed on the grid: up to the first grid time at or past the NV's stop."""

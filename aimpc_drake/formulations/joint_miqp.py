@@ -364,7 +364,7 @@ class JointMiqp:
         self.lat_maps = np.array(maps)  # (LANE_SUB + 1, 3)
         self._lat_last = None  # (key, result) of the last _lateral_states call
         self.norev_phi, self.norev_T = norev_breakpoints(vehicle.tau_s, dt)
-        self.entry = EntryRows(vehicle, dt)  # entry rows (E): coefficients per vehicle and dt
+        self.entry = EntryRows(vehicle, dt, ego_mpc.entry_response_s)  # entry rows (E)
         # Inside a period the bumper distance differs from the line between its sampled values
         # by at most max|a_e - a_n| dt^2 / 8: the spacing rows are tightened by that (see update).
 
@@ -475,11 +475,11 @@ class JointMiqp:
             for i, beta in zip(self.in_lane, self.betas)]
         self.collision = self.collisions[0] if self.collisions else None
         # Entry rows (E), per target-lane NV: the body enters the band in period p ahead of it
-        # only where it can stop behind the ego's lowest positions from step p+1 (gate: beta
+        # only where it can stop behind the ego's lowest positions from step p (gate: beta
         # at step p+1 and the lane sequence's entry indicator; coefficients set per solve).
         J = self.entry.n_grid
         self._entry_vars = [np.concatenate(
-            [xe[1:, 0], xe[1:, 1], xe[1:, 2], xns[i][:-1, 0], xns[i][:-1, 1], xns[i][:-1, 2],
+            [xe[:-1, 0], xe[:-1, 1], xe[:-1, 2], xns[i][:-1, 0], xns[i][:-1, 1], xns[i][:-1, 2],
              beta, ul]) for i, beta in zip(self.in_lane, self.betas)]
         self.entry_rows = [prog.AddLinearConstraint(
             np.zeros((N * J, 8 * N)), np.full(N * J, -np.inf), np.full(N * J, np.inf), v)
@@ -822,8 +822,8 @@ class JointMiqp:
         # mu_k = 1 is forced where every sequence needs it.
         self.mu_bounds.evaluator().set_bounds(mu_req.all(axis=0).astype(float), np.ones(N))
         last["mu_req"] = mu_req
-        last.update(self._update_entry(x_ego, X, touch, ul_applied, pred, v_lo_n, v_hi_n,
-                                       s_hi_n, a_hi))
+        last.update(self._update_entry(x_ego, X, touch, ul_applied, pred, v_hi_n, s_hi_n,
+                                       a_hi, ds_hi >= d_all, last.get("lane_seq_ok")))
         Ms = np.maximum(s_hi_e - self.s_end, 0.0) + M_MARGIN_M
         clear0 = bool(x_ego[3] >= self.l_clear)
         shift = np.zeros((N, N - 1))
@@ -890,12 +890,15 @@ class JointMiqp:
             last.update(alpha=A.copy(), nv_s_ref=s_ref_n)
         return MiqpUpdate(**{k: _own(v) for k, v in last.items()})
 
-    def _update_entry(self, x_ego, X, touch, ul_applied, pred, v_lo_n, v_hi_n, s_hi_n, a_hi
-                      ) -> dict:
+    def _update_entry(self, x_ego, X, touch, ul_applied, pred, v_hi_n, s_hi_n, a_hi,
+                      can_ahead, seq_ok) -> dict:
         """Coefficients and bounds of the entry rows (E) for one solve; what the update
-        records of them.  Row p J + j of NV q: E_j x_e(p+1) - F_j x_n(p) - M beta_q(p+1)
+        records of them.  Row p J + j of NV q: E_j x_e(p) - F_j x_n(p) - M beta_q(p+1)
         - M c_p ul >= margin + f_j - e_j - 2 M + M c0_p, with ent_p = c_p ul + c0_p the lane
-        sequence's entry indicator of period p (:func:`entry_rows.sequence_link`)."""
+        sequence's entry indicator of period p (:func:`entry_rows.sequence_link`).  A row is
+        on only where some admissible sequence enters in period p, the ego can be ahead of the
+        NV at step p+1 (``can_ahead`` (K1, N)), the grid time is before the NV's stop and the
+        reachable sets do not already satisfy it."""
         N, veh, en = self.N, self.vehicle, self.entry
         J = en.n_grid
         ent = entry_periods(touch, bool(x_ego[3] > self.l_in))
@@ -903,9 +906,11 @@ class JointMiqp:
         E, e0 = en.ego(en.ego_stop_grid(float(x_ego[1]), float(x_ego[2])))
         F, f0 = en.F, en.f0
         rhs0 = en.margin + f0 - e0  # (J,)
-        s_lo_e, _, v_lo_e, _ = _reachable_bounds(x_ego[:3], self.dt, N, veh)
+        s_lo, _, v_lo, _ = _reachable_bounds(x_ego[:3], self.dt, N, veh)
+        s_lo_e = np.concatenate([[x_ego[0]], s_lo[:-1]])  # the ego at t_p, p = 0..N-1
+        v_lo_e = np.concatenate([[x_ego[1]], v_lo[:-1]])
         ae_lo = min(float(x_ego[2]), veh.u_min_m_s2)
-        any_ent = ent.any(axis=0)
+        any_ent = (ent if seq_ok is None else ent[np.asarray(seq_ok, bool)]).any(axis=0)
         need = np.zeros((self.K1, N, J), bool)
         for q, i in enumerate(self.in_lane):
             # The NV at t_p: observed (p = 0), else its reachable (joint) or fixed upper state.
@@ -916,19 +921,19 @@ class JointMiqp:
                 xa_hi[0] = X[i, 2]
             else:
                 full = np.vstack([X[i][None, :], pred[i][:-1]])
-                xs_hi, xv_hi, xa_hi = full[:, 0], full[:, 1], full[:, 2]
+                xs_hi, xv_hi, xa_hi = full[:, 0].copy(), full[:, 1].copy(), full[:, 2].copy()
             A = np.zeros((N * J, 8 * N))
             lb = np.full(N * J, -np.inf)
             for p_ in range(N):
-                if not any_ent[p_]:
+                if not (any_ent[p_] and can_ahead[q, p_]):
                     continue
                 n_need = min(J, en.grid_size(float(xv_hi[p_]), float(xa_hi[p_])))
-                need[q, p_, :n_need] = True
                 lhs_min = (E[:, 0] * s_lo_e[p_] + E[:, 1] * max(v_lo_e[p_], 0.0)
                            + E[:, 2] * ae_lo
                            - (F[:, 0] * xs_hi[p_] + F[:, 1] * xv_hi[p_] + F[:, 2] * xa_hi[p_]))
+                need[q, p_, :n_need] = lhs_min[:n_need] < rhs0[:n_need]
                 M = np.maximum(rhs0 - lhs_min, 0.0) + M_MARGIN_M
-                for j in range(n_need):
+                for j in np.flatnonzero(need[q, p_]):
                     r = p_ * J + j
                     A[r, [p_, N + p_, 2 * N + p_]] = E[j]
                     A[r, [3 * N + p_, 4 * N + p_, 5 * N + p_]] = -F[j]

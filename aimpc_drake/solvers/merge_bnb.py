@@ -327,8 +327,11 @@ class StructuredMergeBnb:
                 if not js.size:
                     continue
                 ce = np.zeros((js.size, self.nz))
-                ce[:, :N] = E[js] @ self.Gam[p_]          # x_e(p+1) = fe[p] + Gam[p] z_e
-                free = E[js] @ fe[p_]
+                if p_ == 0:                                # x_e(0): the measurement
+                    free = E[js] @ np.asarray(st.x_ego[:3], float)
+                else:                                      # x_e(p) = fe[p-1] + Gam[p-1] z_e
+                    ce[:, :N] = E[js] @ self.Gam[p_ - 1]
+                    free = E[js] @ fe[p_ - 1]
                 if p_ == 0:
                     xn = np.asarray(st.x_nv[i], float)
                 elif self.joint:
