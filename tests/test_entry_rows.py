@@ -18,7 +18,6 @@ from aimpc_drake.simulate import run_closed_loop
 from aimpc_drake.solvers import solve
 from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
 from aimpc_drake.solvers.merge_instances import enumerate_optimum
-from aimpc_drake.stopping import propagate
 
 # Scenarios 836 (aimpc, observation faults) and 1073 (ca) of the K > 1 random study
 # (analysis/knv_random_study.py, seed 20261224): the ego's body entered the band in front of a
@@ -56,35 +55,31 @@ def sc():
     return load_scenario("A")
 
 
-def _rows_hold(en: EntryRows, x_e1, x_n0, t_e: float) -> bool:
-    """The rows (E) for an entry in period 0: the ego's state at step 1, the NV's at step 0."""
+def _rows_hold(en: EntryRows, x_e, x_n, t_e: float) -> bool:
+    """The rows (E) of an entry in a period that starts at the states x_e (ego), x_n (NV)."""
     E, e0 = en.ego(t_e)
-    n = en.grid_size(float(x_n0[1]), float(x_n0[2]))
-    lhs = E[:n] @ x_e1 + e0[:n] - (en.F[:n] @ x_n0 + en.f0[:n])
+    n = en.grid_size(float(x_n[1]), float(x_n[2]))
+    lhs = E[:n] @ x_e + e0[:n] - (en.F[:n] @ x_n + en.f0[:n])
     return bool(np.all(lhs >= en.margin))
 
 
 def test_the_rows_imply_that_the_follower_absorbs(sc):
-    """Wherever (E) holds, the NV (whatever it commands over the entry period) can stop behind
-    the ego braking at its limit from step 1 (traffic.follower_absorbs, exact flow on a fine
-    grid); over random states, with both verdicts of (E) represented."""
+    """Wherever (E) holds, the NV can stop behind the ego braking at its limit from the entry
+    sample on, after a period at its largest command (traffic.follower_absorbs, exact flow on a
+    fine grid); over random states, with both verdicts of (E) represented."""
     m = JointMiqp.from_scenario(sc, "cv")
-    en, veh, dt = m.entry, sc.vehicle, m.dt
+    en = m.entry
     rng = np.random.default_rng(7)
     n_hold = n_fail = 0
     for _ in range(300):
-        x_e1 = np.array([rng.uniform(10, 40), rng.uniform(0, 25), rng.uniform(-5, 3.5), 0.4, 0])
-        x_n0 = np.array([rng.uniform(-20, 10), rng.uniform(0, 25), rng.uniform(-5, 3.5)])
+        x_e = np.array([rng.uniform(10, 40), rng.uniform(0, 25), rng.uniform(-5, 3.5), 0.2, 0])
+        x_n = np.array([rng.uniform(-20, 10), rng.uniform(0, 25), rng.uniform(-5, 3.5)])
         t_e = en.ego_stop_grid(float(rng.uniform(0, 25)), float(rng.uniform(-5, 3.5)))
-        if not _rows_hold(en, x_e1[:3], x_n0, t_e):
+        if not _rows_hold(en, x_e[:3], x_n, t_e):
             n_fail += 1
             continue
         n_hold += 1
-        for u in (veh.u_max(max(x_n0[1], 0.0)), 0.0, veh.u_min_m_s2):
-            s1, v1, a1 = propagate(*x_n0, u, dt, veh.tau_s)
-            if v1 < 0:
-                continue
-            assert traffic.follower_absorbs(m, x_e1, np.array([s1, v1, a1]))
+        assert traffic.follower_absorbs(m, x_e, x_n)
     assert n_hold >= 20 and n_fail >= 20
 
 

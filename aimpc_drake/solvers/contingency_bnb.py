@@ -114,8 +114,17 @@ class StructuredContingencyBnb:
             b = slice(N * (1 + target), N * (2 + target))
             xl[b] = xu[b] = u_fixed
         keep, l_full, u_full = self.keep, qd.l, qd.u
-        qd = MiqpData(P=qd.P, q=qd.q, c=qd.c, A=self._A_keep[h], l=qd.l[keep], u=qd.u[keep],
+        # The branch's entry rows (JointMiqp's (E), merge_bnb._entry_block) after its kept rows.
+        C_ent, e_ent, ent_q, ent_p = sub._entry_block(st, ctx)
+        n_e = e_ent.size
+        A_h = (self._A_keep[h] if not n_e else
+               sp.csc_matrix(sp.vstack([self._A_keep[h], sp.csc_matrix(C_ent)])))
+        qd = MiqpData(P=qd.P, q=qd.q, c=qd.c, A=A_h,
+                      l=np.concatenate([qd.l[keep], np.full(n_e, -np.inf)]),
+                      u=np.concatenate([qd.u[keep], np.full(n_e, np.inf)]),
                       xl=xl, xu=xu, binary=qd.binary)
+        entry = (np.zeros((N + 1, N), bool) if st.entry is None
+                 else np.asarray(st.entry, bool))
         view = sub._view(st)
         cands = sub._candidates(view)
         p, pre = m.p, view["ul_applied"]
@@ -130,15 +139,20 @@ class StructuredContingencyBnb:
         e_coll = (np.concatenate([np.concatenate([d[q] - ds0[q] + tg_n[q], d[q] + ds0[q] + tg_e])
                                   for q in range(K1)]) if K1 else np.zeros(0))
         rho_prev0 = 1.0 if view["clear0"] else 0.0
+        ents = []
+        for c in cands:  # each sequence's entry periods (its row of st.entry)
+            sw = np.flatnonzero(np.asarray(c[0]) != pre)
+            ents.append(entry[int(sw[0]) if sw.size else N])
         return dict(qd=qd, l_full=l_full, u_full=u_full, view=view, cands=cands, consts=consts,
-                    e_coll=e_coll,
+                    e_coll=e_coll, C_ent=C_ent, e_ent=e_ent, ent_q=ent_q, ent_p=ent_p,
+                    ents=ents, m_b=self.m_rows + n_e,
                     fe_s=ctx["fe"][:, 0], stop_ub=m.stop_ub() - ctx["stop_free"],
                     rho_prev0=rho_prev0, ramp={}, st=st)
 
-    def _rows(self, h, B, r, side):
+    def _rows(self, h, B, r, side, i=None):
         """Branch h's row bounds (its rows of C only) for lane-sequence r and sides ``side``
         (merge_bnb's node bounds: ramp and way-out rows from r, the fixed sides' collision
-        rows)."""
+        rows, and the entry rows of candidate ``i``'s entry periods on its sides ahead)."""
         sub, m, N = self.subs[h], self.cm.branches[h], self.N
         L, U = B["l_full"].copy(), B["u_full"].copy()
         ramp = B["ramp"].get(r)
@@ -151,7 +165,28 @@ class StructuredContingencyBnb:
         if sub.K1:
             act = np.concatenate([np.concatenate([sq == 1, sq == 0]) for sq in side])
             L[sub.r_coll] = np.where(act, B["e_coll"], -np.inf)
-        return L[self.keep], U[self.keep]
+        e_ent = B["e_ent"]
+        Le = np.full(e_ent.size, -np.inf)
+        if e_ent.size and i is not None:
+            on = self.entry_on(B, i, side)[B["ent_q"], B["ent_p"]]
+            Le = np.where(on, e_ent, -np.inf)
+        return (np.concatenate([L[self.keep], Le]),
+                np.concatenate([U[self.keep], np.full(e_ent.size, np.inf)]))
+
+    @staticmethod
+    def entry_on(B, i, side):
+        """(K1, N): the entry rows on for candidate i and the sides (ahead at step p+1)."""
+        return B["ents"][i][None, :] & (np.asarray(side) == 1)
+
+    @staticmethod
+    def entry_slack(B, i, g, z):
+        """Fold candidate i's entry rows into the ahead family of ``g`` (K1, 2, N) in place
+        (merge_bnb: an entry row belongs to its step's ahead side)."""
+        if B["e_ent"].size:
+            on = B["ents"][i][B["ent_p"]]
+            np.minimum.at(g[:, 0, :], (B["ent_q"][on], B["ent_p"][on]),
+                          B["C_ent"][on] @ z - B["e_ent"][on])
+        return g
 
     # ------------------------------------------------------------------ the search
     def solve_update(self, cu, data_full, time_limit_s=None, x0=None):
@@ -191,12 +226,17 @@ class StructuredContingencyBnb:
         cc = float(sum(p[h] * B["qd"].c for h, B in enumerate(Bs)))
         L_all = np.concatenate([B["qd"].l for B in Bs] + [np.zeros(self.n_eq)])
         U_all = np.concatenate([B["qd"].u for B in Bs] + [np.zeros(self.n_eq)])
-        data_c = MiqpData(P=P, q=cq, c=cc, A=self.C, l=L_all, u=U_all,
+        A_c = self.C
+        if any(B["e_ent"].size for B in Bs):  # the branches' entry rows: a per-solve matrix
+            eq = self.C[H * m_b:]
+            A_c = sp.csc_matrix(sp.vstack([sp.block_diag([B["qd"].A for B in Bs]), eq]))
+        m_all = sum(B["m_b"] for B in Bs)
+        data_c = MiqpData(P=P, q=cq, c=cc, A=A_c, l=L_all, u=U_all,
                           xl=np.concatenate([B["qd"].xl for B in Bs]),
                           xu=np.concatenate([B["qd"].xu for B in Bs]),
                           binary=np.zeros(0, dtype=int))
         qc = engine(data_c, self._cache)
-        Lb0, Ub0 = qc.L[H * m_b + self.n_eq:].copy(), qc.U[H * m_b + self.n_eq:].copy()
+        Lb0, Ub0 = qc.L[m_all + self.n_eq:].copy(), qc.U[m_all + self.n_eq:].copy()
         eq0 = np.zeros(self.n_eq)
 
         # 1. Per branch: a stream of its leaves in nondecreasing bound (its own search with the
@@ -232,7 +272,7 @@ class StructuredContingencyBnb:
                 Ls, Us = [], []
                 for h in range(H):
                     c = Bs[h]["cands"][idx[h]]
-                    L, U = self._rows(h, Bs[h], c[6], sides[h])
+                    L, U = self._rows(h, Bs[h], c[6], sides[h], idx[h])
                     Ls.append(L)
                     Us.append(U)
                 qc.L = np.concatenate(Ls + [eq0, Lb0])
@@ -310,6 +350,7 @@ class StructuredContingencyBnb:
                 zh = z[h * nz:(h + 1) * nz]
                 if sub.K1:
                     g = (sub.C_coll @ zh - B["e_coll"]).reshape(sub.K1, 2, N)
+                    self.entry_slack(B, idx[h], g, zh)
                     beta, w_h, p_h = group_sides(g, c[4], sides[h], tol_feas)
                     if p_h is not None and (pick is None or w_h > worst):
                         worst, pick = w_h, (h, *p_h)
@@ -375,21 +416,24 @@ class _BranchStream:
         self.unresolved = np.inf
         self.memo = {}
         self.deadline, self.timed_out = deadline, False
-        self.m_b = solver.m_rows
+        self.m_b = B["m_b"]
         cands = B["cands"]
         if cands:   # root: the collision-free QP of the smallest r bounds every sequence
             r0 = min(c[6] for c in cands)
-            kind, _, lb0 = self._qp(r0, np.full((solver.subs[h].K1, solver.N), -1, dtype=int))
+            kind, _, lb0 = self._qp(r0, np.full((solver.subs[h].K1, solver.N), -1, dtype=int),
+                                    None)
             if kind != "infeasible":
                 for i, c in enumerate(cands):
                     heapq.heappush(self.heap, (self.p * (lb0 + B["consts"][i]), next(self.tie),
                                                i, c[7], None))
 
-    def _qp(self, r, side):
-        key = (r, side.tobytes())
+    def _qp(self, r, side, i):
+        on = (np.zeros(side.shape, bool) if i is None
+              else self.solver.entry_on(self.B, i, side))
+        key = (r, side.tobytes(), on.tobytes())
         if key not in self.memo:
             self.nodes += 1
-            L, U = self.solver._rows(self.h, self.B, r, side)
+            L, U = self.solver._rows(self.h, self.B, r, side, i)
             q = self.qp
             q.L = np.concatenate([L, q.L[self.m_b:]])
             q.U = np.concatenate([U, q.U[self.m_b:]])
@@ -415,7 +459,7 @@ class _BranchStream:
         lb_i, _, i, side, z = heapq.heappop(self.heap)
         c = B["cands"][i]
         if z is None:
-            kind, z, lb = self._qp(c[6], side)
+            kind, z, lb = self._qp(c[6], side, i)
             if kind == "infeasible":
                 return
             heapq.heappush(self.heap, (max(lb_i, self.p * (lb + B["consts"][i])),
@@ -424,6 +468,7 @@ class _BranchStream:
         worst, pick = 0.0, None
         if sub.K1:
             g = (sub.C_coll @ z - B["e_coll"]).reshape(sub.K1, 2, N)
+            solver.entry_slack(B, i, g, z)
         tol = 0.5 * FEAS_TOL
         for q in range(sub.K1):
             for k0, k1 in c[4][q]:
