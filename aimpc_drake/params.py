@@ -210,9 +210,8 @@ class EgoMpcParams:
     entry_response_s: float = 0.4  # [s] the entry rows assume a target-lane NV keeps its
                                    # largest command this long after the ego's body starts
                                    # entering its lane in front of it, then brakes at u_min:
-                                   # one period, the follower rule's response time
-                                   # (docs/safety.md, section 6); 0.8 s cost merges and
-                                   # intrusions on the study's first scenarios
+                                   # one period, the response time of the safe stop's
+                                   # follower test (docs/safety.md, section 6)
     soft_gap_fallback: bool = False  # after a proven-infeasible MIQP, re-solve with the gap of
                                      # the next 3 steps shrunk, before the safe stop; off: it
                                      # trades bumper gap for comfort, and the safe stop keeps the

@@ -1,33 +1,34 @@
 """Entry rows of the joint MIQP: the ego's body enters the target lane's band in front of an NV
 only where that NV can stop behind it if the ego brakes at its limit from then on
-(docs/safety.md, section 6, "The entry").
+(docs/safety.md, section 6, "The entry: rows (E)").
 
 Both cars have the model of :mod:`aimpc_drake.stopping` (s' = v, v' = a, a' = (u - a) / tau,
-u held).  The body enters the band during period p (from t_p to t_p+1, the first period of the
-plan's lane sequence on which l > l_in at a sample or sub-step).  The NV behind is assumed to
-keep its largest command ``u_resp = u_max(0)`` (an upper bound of u_max(v) for v >= 0) over
-that period and the next (its command for a period is chosen before it sees the ego's body in
-its lane) and to brake at u_min from t_p+2 on; the ego's lowest positions from t_p+1 are those
-of u_min held.  With the exact linear flow and no clamp at rest, both are affine in the states:
+u held).  The body enters the band during period p (from t_p to t_p+1: the first period of a
+run of the plan's lane sequence on which l > l_in at a sample or sub-step).  The NV behind is
+assumed to keep at most ``u_resp = u_max(0)`` (an upper bound of u_max(v) for v >= 0) for
+``response_s`` (``ego_mpc.entry_response_s``, one period: the response time of
+:func:`aimpc_drake.policy.traffic.follower_absorbs`) and then to brake at u_min; the ego's
+lowest positions from t_p are those of u_min held.  With the exact linear flow and no clamp at
+rest both are affine in the states at t_p:
 
-    S_f(t_p+1 + t) <= F(t) . x_n(p) + f(t)        (until the NV's speed reaches 0),
-    S_e(t_p+1 + t) >= E(min(t, T_e)) . x_e(p+1) + e(min(t, T_e))   (every t >= 0),
+    S_f(t_p + t) <= F(t) . x_n(p) + f(t)        (until the NV's speed reaches 0),
+    S_e(t_p + t) >= E(min(t, T_e)) . x_e(p) + e(min(t, T_e))   (every t >= 0),
 
-the second because positions never decrease (the ego's real commands are >= u_min, it never
-reverses) and T_e is any grid time (the ego's stop time from its current state, rounded to
-the grid).  The rows ask, on the grid t_j = j dt up to the first grid time past the NV's stop,
+the second because positions never decrease (the ego's commands are >= u_min, it never
+reverses) and T_e is any grid time (the ego's stop time from its current state, rounded to the
+grid).  The rows ask, on the grid t_j = j dt up to the first grid time past the NV's stop,
 
-    E_j . x_e(p+1) + e_j - F_j . x_n(p) - f_j >= L + 2 A dt^2 / 8,                       (E)
+    E_j . x_e(p) + e_j - F_j . x_n(p) - f_j >= L + 2 A dt^2 / 8,                         (E)
 
 A = max(b1, b2) - u_min, the largest relative acceleration.  Between grid points the gap is
 within A dt^2 / 8 of its interpolation, so (E) keeps the NV behind the ego's lowest positions
 with the spacing L + A dt^2 / 8 of :func:`aimpc_drake.policy.traffic.spacing_behind` at every
-instant, the NV stopping at rest at the end (after its stop the real NV stands still while the
-row's position would reverse; the row at its stop time covers the rest).
+instant (after its stop the real NV stands still while the rows' position would reverse; the row
+past its stop covers the rest).
 
-Everything here is linear algebra on the vehicle's parameters; the rows themselves are built
-by :class:`~aimpc_drake.formulations.joint_miqp.JointMiqp` and mirrored in the structured
-search (:mod:`aimpc_drake.solvers.merge_bnb`).
+This module holds the coefficients; the rows are built by
+:class:`~aimpc_drake.formulations.joint_miqp.JointMiqp` and mirrored in the structured searches
+(:mod:`aimpc_drake.solvers.merge_bnb`, :mod:`aimpc_drake.solvers.contingency_bnb`).
 """
 
 from __future__ import annotations

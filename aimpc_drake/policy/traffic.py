@@ -72,9 +72,7 @@ def spacing_behind(miqp: JointMiqp) -> float:
     """Centre-to-centre spacing the ego keeps behind a leader at the samples [m]: L plus the
     largest departure of the gap from its interpolation between samples, A dt^2 / 8
     (docs/safety.md, section 2 (ii)), so the bodies stay apart in continuous time."""
-    veh = miqp.vehicle
-    a_rel = max(veh.b1_m_s2, veh.b2_m_s2) - veh.u_min_m_s2
-    return veh.length_m + a_rel * miqp.dt ** 2 / 8.0
+    return miqp.entry.spacing  # the entry rows keep the same (formulations/entry_rows.py)
 
 
 def leader_cap(miqp: JointMiqp, x_ego: np.ndarray, leader: np.ndarray) -> float:
