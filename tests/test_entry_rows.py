@@ -83,6 +83,13 @@ def test_the_rows_imply_that_the_follower_absorbs(sc):
     assert n_hold >= 20 and n_fail >= 20
 
 
+def test_one_nv_has_no_entry_rows(sc):
+    """K = 1: the rows are off (the ego may enter in front of a single NV and speed away)."""
+    m = JointMiqp.from_scenario(sc, "cv")
+    up = m.update(0.0, np.array([30.0, 12.0, 0.0, 0.1, 0.2]), np.array([[12.0, 17.0, 0.0]]), 1)
+    assert not up.entry_need.any() and up.entry.any()
+
+
 def test_entry_periods_and_sequence_link():
     """The first touching period of each run; the affine indicator equals it on every
     single-switch lane sequence, for both applied commands."""
@@ -102,9 +109,10 @@ def test_entry_periods_and_sequence_link():
 
 def _entering_state(m, v_follower):
     """The ego at l = 0.1 moving towards the lane line, 18 m ahead of a target-lane NV: it
-    stays out of the band only if it returns now (lane command 0 at step 0)."""
+    stays out of the band only if it returns now (lane command 0 at step 0).  A second NV far
+    ahead in the left lane makes K = 2 (with one NV the rows are off)."""
     x_ego = np.array([30.0, 12.0, 0.0, 0.1, 0.2])
-    x_nv = np.array([[12.0, v_follower, 0.0]])
+    x_nv = np.array([[12.0, v_follower, 0.0], [200.0, 16.0, 0.0]])
     return dict(t0=0.0, x_ego=x_ego, x_nv=x_nv, ul_applied=1, alpha=None, ego_s_ref0=0.0,
                 nv_s_ref0=x_nv[:, 0])
 
@@ -122,7 +130,7 @@ def test_the_rows_bind_and_the_search_is_exact(sc, v_follower):
     (8 m/s):
     the rows change nothing and the ego enters.  Both: structured bnb = enumeration."""
     s = sc.replace(ego_mpc={"N": 4}, road={"ramp_end_m": 400.0})
-    m = JointMiqp.from_scenario(s, "cv")
+    m = JointMiqp(s.vehicle, s.road, s.ego_mpc, [16.0, 16.0], "cv", nv_lanes=(1, 2))
     st = _entering_state(m, v_follower)
     upd = m.update(**st)
     res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))

@@ -896,7 +896,9 @@ class JointMiqp:
         records of them.  Row p J + j of NV q: E_j x_e(p) - F_j x_n(p) - M beta_q(p+1)
         - M c_p ul >= margin + f_j - e_j - 2 M + M c0_p, with ent_p = c_p ul + c0_p the lane
         sequence's entry indicator of period p (:func:`entry_rows.sequence_link`).  A row is
-        on only at p < ``ego_mpc.entry_periods`` where some admissible sequence enters in
+        on only with K > 1 NVs (with one the ego may enter in front of it and speed away: the
+        paper's merges, docs/safety.md section 6), at p < ``ego_mpc.entry_periods`` where some
+        admissible sequence enters in
         period p, the ego can be ahead of the
         NV at step p+1 (``can_ahead`` (K1, N)), the grid time is before the NV's stop and the
         reachable sets do not already satisfy it."""
@@ -926,7 +928,8 @@ class JointMiqp:
             A = np.zeros((N * J, 8 * N))
             lb = np.full(N * J, -np.inf)
             for p_ in range(N):
-                if not (p_ < self.p.entry_periods and any_ent[p_] and can_ahead[q, p_]):
+                if not (self.K > 1 and p_ < self.p.entry_periods and any_ent[p_]
+                        and can_ahead[q, p_]):
                     continue
                 n_need = min(J, en.grid_size(float(xv_hi[p_]), float(xa_hi[p_])))
                 lhs_min = (E[:, 0] * s_lo_e[p_] + E[:, 1] * max(v_lo_e[p_], 0.0)
