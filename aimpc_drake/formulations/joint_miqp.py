@@ -896,9 +896,9 @@ class JointMiqp:
         records of them.  Row p J + j of NV q: E_j x_e(p) - F_j x_n(p) - M beta_q(p+1)
         - M c_p ul >= margin + f_j - e_j - 2 M + M c0_p, with ent_p = c_p ul + c0_p the lane
         sequence's entry indicator of period p (:func:`entry_rows.sequence_link`).  A row is
-        on only with K > 1 NVs (with one the ego may enter in front of it and speed away: the
-        paper's merges, docs/safety.md section 6), at p < ``ego_mpc.entry_periods`` where some
-        admissible sequence enters in
+        on only for an NV with another target-lane NV ahead of it (in front of a lone NV the
+        ego may enter and speed away: the paper's merges, docs/safety.md section 6), at
+        p < ``ego_mpc.entry_periods`` where some admissible sequence enters in
         period p, the ego can be ahead of the
         NV at step p+1 (``can_ahead`` (K1, N)), the grid time is before the NV's stop and the
         reachable sets do not already satisfy it."""
@@ -915,6 +915,11 @@ class JointMiqp:
         ae_lo = min(float(x_ego[2]), veh.u_min_m_s2)
         any_ent = (ent if seq_ok is None else ent[np.asarray(seq_ok, bool)]).any(axis=0)
         need = np.zeros((self.K1, N, J), bool)
+        # Rows for NV i only where a target-lane NV is ahead of it now: the ego entering in
+        # front of NV i would sit between a leader that caps its speed-away and NV i (the
+        # pairing of policy/traffic.py); in front of a lone NV it can speed away (section 1 (d)).
+        s_in = X[list(self.in_lane), 0]
+        led = [bool(np.any(s_in > s_in[q])) for q in range(self.K1)]
         for q, i in enumerate(self.in_lane):
             # The NV at t_p: observed (p = 0), else its reachable (joint) or fixed upper state.
             if pred is None:
@@ -928,7 +933,7 @@ class JointMiqp:
             A = np.zeros((N * J, 8 * N))
             lb = np.full(N * J, -np.inf)
             for p_ in range(N):
-                if not (self.K > 1 and p_ < self.p.entry_periods and any_ent[p_]
+                if not (led[q] and p_ < self.p.entry_periods and any_ent[p_]
                         and can_ahead[q, p_]):
                     continue
                 n_need = min(J, en.grid_size(float(xv_hi[p_]), float(xa_hi[p_])))
