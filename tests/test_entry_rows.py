@@ -1,8 +1,8 @@
 """The entry rows (E) of the joint MIQP (formulations/entry_rows.py, docs/safety.md section 6):
 the ego's body enters the target lane's band ahead of an NV only where that NV can stop behind
 the ego's hard stop.  The rows imply the follower test of the safe stop, bind on a hand-made
-state (the structured search agrees with enumeration there), and the K > 1 random-study runs
-whose ego entered in front of such a follower and then aborted have no intrusion."""
+state (the structured search agrees with enumeration there), and the K > 1 random-study run
+whose ego entered in front of such a follower and then aborted has no intrusion."""
 
 from __future__ import annotations
 
@@ -19,9 +19,9 @@ from aimpc_drake.solvers import solve
 from aimpc_drake.solvers.merge_bnb import StructuredMergeBnb
 from aimpc_drake.solvers.merge_instances import enumerate_optimum
 
-# Scenarios 836 (aimpc, observation faults) and 1073 (ca) of the K > 1 random study
-# (analysis/knv_random_study.py, seed 20261224): the ego's body entered the band in front of a
-# follower that could not stop behind a hard stop, then aborted for the ramp end beside it.
+# Scenario 836 (aimpc, observation faults) of the K > 1 random study (analysis/knv_random_study.py,
+# seed 20261224): the ego's body entered the band between a leader and a follower that could not
+# stop behind a hard stop, then aborted for the ramp end beside the follower.
 _Q = "qcqp"
 KNV836 = {"name": "knv836", "road": {"ramp_end_m": 84.4},
           "ego_mpc": {"gap_m": 2.15, "v_ref_m_s": 15.19}, "nv_mpc": {"ellipse_a_m": 11.89},
@@ -37,17 +37,7 @@ KNV836 = {"name": "knv836", "road": {"ramp_end_m": 84.4},
           "faults": {"obs_noise": {"rate": 0.05, "seed": 491162227},
                      "obs_drop": {"rate": 0.05, "seed": 781311495},
                      "obs_hold": {"rate": 0.05, "seed": 126031667}}}
-KNV1073 = {"name": "knv1073", "road": {"ramp_end_m": 88.1},
-           "ego_mpc": {"gap_m": 2.58, "v_ref_m_s": 14.62}, "nv_mpc": {"ellipse_a_m": 13.34},
-           "initial": {"ego_v0_m_s": 17.3},
-           "nvs": [{"lane": 2, "offset_m": -5.45, "v0_m_s": 17.93,
-                    "q": [0.0133, 0.1794, 0.8073], "v_ref_m_s": 13.54, "model": _Q},
-                   {"lane": 1, "offset_m": -3.31, "v0_m_s": 18.54,
-                    "q": [0.0064, 0.7687, 0.2249], "v_ref_m_s": 13.39, "model": _Q},
-                   {"lane": 2, "offset_m": -17.78, "v0_m_s": 5.95,
-                    "q": [0.4229, 0.1672, 0.4099], "v_ref_m_s": 19.97, "model": "aggressive"},
-                   {"lane": 1, "offset_m": -26.3, "v0_m_s": 7.58,
-                    "q": [0.2835, 0.7028, 0.0137], "v_ref_m_s": 16.06, "model": _Q}]}
+
 
 
 @pytest.fixture(scope="module")
@@ -83,11 +73,18 @@ def test_the_rows_imply_that_the_follower_absorbs(sc):
     assert n_hold >= 20 and n_fail >= 20
 
 
-def test_one_nv_has_no_entry_rows(sc):
-    """K = 1: the rows are off (the ego may enter in front of a single NV and speed away)."""
+def test_no_entry_rows_in_front_of_a_lone_nv(sc):
+    """The rows are on for a target-lane NV only where another target-lane NV is ahead of it:
+    in front of a lone NV (K = 1, or the front NV of the lane) the ego may enter and speed
+    away (the one-NV safe stop), so K = 1 programs are the paper's."""
+    x_ego = np.array([30.0, 12.0, 0.0, 0.1, 0.2])
     m = JointMiqp.from_scenario(sc, "cv")
-    up = m.update(0.0, np.array([30.0, 12.0, 0.0, 0.1, 0.2]), np.array([[12.0, 17.0, 0.0]]), 1)
+    up = m.update(0.0, x_ego, np.array([[12.0, 17.0, 0.0]]), 1)
     assert not up.entry_need.any() and up.entry.any()
+    s = sc.replace(road={"ramp_end_m": 400.0})
+    m2 = JointMiqp(s.vehicle, s.road, s.ego_mpc, [16.0, 16.0], "cv", nv_lanes=(1, 1))
+    up2 = m2.update(0.0, x_ego, np.array([[200.0, 16.0, 0.0], [12.0, 17.0, 0.0]]), 1)
+    assert up2.entry_need[1].any() and not up2.entry_need[0].any()
 
 
 def test_entry_periods_and_sequence_link():
@@ -109,10 +106,11 @@ def test_entry_periods_and_sequence_link():
 
 def _entering_state(m, v_follower):
     """The ego at l = 0.1 moving towards the lane line, 18 m ahead of a target-lane NV: it
-    stays out of the band only if it returns now (lane command 0 at step 0).  A second NV far
-    ahead in the left lane makes K = 2 (with one NV the rows are off)."""
+    stays out of the band only if it returns now (lane command 0 at step 0).  A leader far
+    ahead in the same lane (NV 1, listed first) puts the ego between a leader and that NV: the
+    rows are on for it (in front of a lone NV they are off)."""
     x_ego = np.array([30.0, 12.0, 0.0, 0.1, 0.2])
-    x_nv = np.array([[12.0, v_follower, 0.0], [200.0, 16.0, 0.0]])
+    x_nv = np.array([[200.0, 16.0, 0.0], [12.0, v_follower, 0.0]])
     return dict(t0=0.0, x_ego=x_ego, x_nv=x_nv, ul_applied=1, alpha=None, ego_s_ref0=0.0,
                 nv_s_ref0=x_nv[:, 0])
 
@@ -130,7 +128,7 @@ def test_the_rows_bind_and_the_search_is_exact(sc, v_follower):
     (8 m/s):
     the rows change nothing and the ego enters.  Both: structured bnb = enumeration."""
     s = sc.replace(ego_mpc={"N": 4}, road={"ramp_end_m": 400.0})
-    m = JointMiqp(s.vehicle, s.road, s.ego_mpc, [16.0, 16.0], "cv", nv_lanes=(1, 2))
+    m = JointMiqp(s.vehicle, s.road, s.ego_mpc, [16.0, 16.0], "cv", nv_lanes=(1, 1))
     st = _entering_state(m, v_follower)
     upd = m.update(**st)
     res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
@@ -144,17 +142,17 @@ def test_the_rows_bind_and_the_search_is_exact(sc, v_follower):
     _rows_off(m)
     best_off, _ = enumerate_optimum(m, st["ul_applied"])
     if v_follower > 12.0:
-        assert not traffic.follower_absorbs(m, st["x_ego"], st["x_nv"][0])
+        assert not traffic.follower_absorbs(m, st["x_ego"], st["x_nv"][1])
         assert not enters_now
         assert best > best_off + 1e-6
     else:
-        assert traffic.follower_absorbs(m, st["x_ego"], st["x_nv"][0])
+        assert traffic.follower_absorbs(m, st["x_ego"], st["x_nv"][1])
         assert enters_now
         assert best == pytest.approx(best_off, rel=1e-9)
 
 
-@pytest.mark.parametrize("data,method", [(KNV836, "aimpc"), (KNV1073, "ca")])
-def test_the_study_runs_that_entered_in_front_of_a_follower_have_no_intrusion(data, method):
+@pytest.mark.parametrize("data,method", [(KNV836, "aimpc")])
+def test_the_study_run_that_entered_in_front_of_a_follower_has_no_intrusion(data, method):
     s = scenario_from_dict(data)
     r = run_closed_loop(s, method, backend="bnb", hindrance=False, time_limit_s=30.0)
     for j, n in enumerate(s.nvs):
