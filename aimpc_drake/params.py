@@ -212,12 +212,13 @@ class EgoMpcParams:
                                    # entering its lane in front of it, then brakes at u_min:
                                    # one period, the response time of the safe stop's
                                    # follower test (docs/safety.md, section 6)
-    entry_periods: int = 15       # plan periods p = 0..min(this, N)-1 that carry the entry
-                                  # rows. p = 0 is what the guarantee needs (its states are the
-                                  # measured ones); the later ones keep the plan's own lane
-                                  # decisions consistent: with 2, scenario 11 of the K > 1 study
-                                  # (CV) steers towards the lane, is refused a period later and
-                                  # stops unmerged; all of them cost solve time (docs/safety.md)
+    entry_periods: int = 0        # plan periods p = 0..min(this, N)-1 that carry the entry
+                                  # rows (docs/safety.md, section 6); 0: off. On all 15, over
+                                  # the K > 1 study's first 234 scenarios aiMPC merged in 204
+                                  # and CV in 203 against 211 each off (paired 0 / 7, 0 / 8,
+                                  # p = 0.016, 0.008), with 3 intrusions against 0; with 2,
+                                  # scenario 11 (CV) steers towards the lane on an unchecked
+                                  # plan, is refused a period later and stops unmerged
     soft_gap_fallback: bool = False  # after a proven-infeasible MIQP, re-solve with the gap of
                                      # the next 3 steps shrunk, before the safe stop; off: it
                                      # trades bumper gap for comfort, and the safe stop keeps the
@@ -245,8 +246,8 @@ class EgoMpcParams:
         _check(self.v_ref_m_s >= 0, "ego_mpc.v_ref_m_s", ">= 0 m/s", self.v_ref_m_s)
         _check(_is_int(self.l_ref) and self.l_ref in (0, 1), "ego_mpc.l_ref", "0 or 1",
                self.l_ref)
-        _check(_is_int(self.entry_periods) and self.entry_periods >= 1,
-               "ego_mpc.entry_periods", "integer >= 1", self.entry_periods)
+        _check(_is_int(self.entry_periods) and self.entry_periods >= 0,
+               "ego_mpc.entry_periods", "integer >= 0 (0: off)", self.entry_periods)
         _check(_is_int(self.way_out_steps) and 1 <= self.way_out_steps <= self.N,
                "ego_mpc.way_out_steps", f"integer in [1, N = {self.N}]", self.way_out_steps)
         _check(_is_int(self.max_lane_changes) and self.max_lane_changes == 1,

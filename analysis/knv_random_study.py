@@ -20,6 +20,10 @@ the counts per method, the merge rates with aiMPC's paired sign test against eac
 
     python analysis/knv_random_study.py --n 200 --out results/knv_random_study --workers 1
     python analysis/knv_random_study.py --out results/knv_random_study --summary-only
+
+``--entry-periods P`` runs every scenario with ``ego_mpc.entry_periods = P`` (the entry rows of
+docs/safety.md section 6 on the plan's first P periods; default: the parameter's default); each
+record carries the value it ran with.
 """
 
 from __future__ import annotations
@@ -84,12 +88,14 @@ def draw(seed: int, i: int) -> dict:
 
 def run_one(job: tuple[int, int, str]) -> dict:
     """One closed loop; its record (an exception is recorded, never raised)."""
-    seed, i, method = job
+    seed, i, method = job[:3]
+    ego_mpc = job[3] if len(job) > 3 else {}
     from aimpc_drake.safety_measures import safety_checks
     from aimpc_drake.params import scenario_from_dict
     from aimpc_drake.simulate import run_closed_loop
 
     data = draw(seed, i)
+    data["ego_mpc"].update(ego_mpc)
     rec = {"seed": seed, "i": i, "method": method, "k": len(data["nvs"]),
            "models": [n["model"] for n in data["nvs"]], "faults": "faults" in data}
     t0 = time.perf_counter()
@@ -107,7 +113,7 @@ def run_one(job: tuple[int, int, str]) -> dict:
     first = checks[0] if checks else safety_checks(sc, r.t, r.ego, r.nv[0], r.command[:, 0])
     m = r.metrics
     times = [1e3 * s.solve_time_s for s in r.steps if s.backend != "none"]
-    rec.update(merged=m.merged, merge_time_s=m.merge_time_s, nv_collision=bool(m.nv_collision),
+    rec.update(entry_periods=sc.ego_mpc.entry_periods, merged=m.merged, merge_time_s=m.merge_time_s, nv_collision=bool(m.nv_collision),
                collision=any(c["collision"] for c in checks),
                lane_band_intrusion=any(c["lane_band_intrusion"] for c in checks),
                ramp_overrun=first["ramp_overrun"], reversed=first["reversed"],
@@ -171,13 +177,16 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--quick", action="store_true", help="8 scenarios")
     p.add_argument("--summary-only", action="store_true")
+    p.add_argument("--entry-periods", type=int, default=None,
+                   help="ego_mpc.entry_periods of every run (default: the parameter's default)")
     a = p.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
     path = a.out / "runs.jsonl"
     n = 8 if a.quick else a.n
     if not a.summary_only:
         done = done_runs(path)
-        jobs = [(a.seed, i, m) for i in range(n) for m in METHODS if (i, m) not in done]
+        over = {} if a.entry_periods is None else {"entry_periods": a.entry_periods}
+        jobs = [(a.seed, i, m, over) for i in range(n) for m in METHODS if (i, m) not in done]
         print(f"{len(done)} runs done, {len(jobs)} to go", file=sys.stderr)
         if a.workers > 1:
             import multiprocessing as mp

@@ -139,12 +139,7 @@ def test_aimpc_merges_without_collision(runs, name):
     assert m.merged and not m.ran_off_ramp and m.merge_gap == GAPS[name]
     assert not m.collision and m.nv_collision is False
     assert m.min_gap_m is not None and m.min_gap_m > 0
-    # Every step optimal but the safe stop that takes over where the body, carried by its
-    # lateral motion, enters in front of a follower that could not stop behind a hard stop
-    # (the entry rows refuse that entry; docs/safety.md section 6).
-    counts = run.status_counts()
-    assert set(counts) <= {"optimal", "fallback_safe_stop"}
-    assert counts.get("fallback_safe_stop", 0) <= 1
+    assert run.status_counts() == {"optimal": len(run.steps)}
     assert_ego_admissible(run, sc.vehicle)
     # Every pair of same-lane NVs keeps its bodies apart, the left lane is never entered.
     L = sc.vehicle.length_m

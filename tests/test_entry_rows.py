@@ -6,6 +6,8 @@ whose ego entered in front of such a follower and then aborted has no intrusion.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -24,7 +26,7 @@ from aimpc_drake.solvers.merge_instances import enumerate_optimum
 # stop behind a hard stop, then aborted for the ramp end beside the follower.
 _Q = "qcqp"
 KNV836 = {"name": "knv836", "road": {"ramp_end_m": 84.4},
-          "ego_mpc": {"gap_m": 2.15, "v_ref_m_s": 15.19}, "nv_mpc": {"ellipse_a_m": 11.89},
+          "ego_mpc": {"gap_m": 2.15, "v_ref_m_s": 15.19, "entry_periods": 15}, "nv_mpc": {"ellipse_a_m": 11.89},
           "initial": {"ego_v0_m_s": 7.03},
           "nvs": [{"lane": 1, "offset_m": 10.71, "v0_m_s": 10.93, "q": [0.0322, 0.0357, 0.9321],
                    "v_ref_m_s": 16.75, "model": _Q},
@@ -78,10 +80,10 @@ def test_no_entry_rows_in_front_of_a_lone_nv(sc):
     in front of a lone NV (K = 1, or the front NV of the lane) the ego may enter and speed
     away (the one-NV safe stop), so K = 1 programs are the paper's."""
     x_ego = np.array([30.0, 12.0, 0.0, 0.1, 0.2])
-    m = JointMiqp.from_scenario(sc, "cv")
+    s = sc.replace(ego_mpc={"entry_periods": 15}, road={"ramp_end_m": 400.0})
+    m = JointMiqp.from_scenario(s, "cv")
     up = m.update(0.0, x_ego, np.array([[12.0, 17.0, 0.0]]), 1)
     assert not up.entry_need.any() and up.entry.any()
-    s = sc.replace(road={"ramp_end_m": 400.0})
     m2 = JointMiqp(s.vehicle, s.road, s.ego_mpc, [16.0, 16.0], "cv", nv_lanes=(1, 1))
     up2 = m2.update(0.0, x_ego, np.array([[200.0, 16.0, 0.0], [12.0, 17.0, 0.0]]), 1)
     assert up2.entry_need[1].any() and not up2.entry_need[0].any()
@@ -127,9 +129,12 @@ def test_the_rows_bind_and_the_search_is_exact(sc, v_follower):
     keeps the body out of the band in front of it over the first two periods; a slow one
     (8 m/s):
     the rows change nothing and the ego enters.  Both: structured bnb = enumeration."""
-    s = sc.replace(ego_mpc={"N": 4}, road={"ramp_end_m": 400.0})
+    s = sc.replace(ego_mpc={"N": 4, "entry_periods": 4}, road={"ramp_end_m": 400.0})
     m = JointMiqp(s.vehicle, s.road, s.ego_mpc, [16.0, 16.0], "cv", nv_lanes=(1, 1))
     st = _entering_state(m, v_follower)
+    off = JointMiqp(s.vehicle, s.road, dataclasses.replace(sc.ego_mpc, N=4), [16.0, 16.0], "cv",
+                    nv_lanes=(1, 1))
+    assert not off.update(**st).entry_need.any()  # the default: ego_mpc.entry_periods = 0
     upd = m.update(**st)
     res = solve(m.prog, backend="bnb", structured=StructuredMergeBnb(m).bound(upd))
     best, _ = enumerate_optimum(m, st["ul_applied"])

@@ -103,7 +103,4 @@ def test_the_closed_loops_have_no_collision_and_no_intrusion(which):
     checks = [safety_checks(sc, r.t, r.ego, r.nv[j], r.command[:, 0])
               for j, n in enumerate(sc.nvs) if n.lane == sc.road.nv_lane]
     assert not any(c["collision"] or c["lane_band_intrusion"] for c in checks)
-    assert not r.metrics.nv_collision
-    # knv11 merges ahead of the follower; in sw0153 the entry rows keep the body out of the band
-    # in front of the follower that does not absorb, and the ego stops before the ramp end.
-    assert r.metrics.merged == (which == "knv11")
+    assert r.metrics.merged and not r.metrics.nv_collision
