@@ -213,12 +213,10 @@ class EgoMpcParams:
                                    # one period, the response time of the safe stop's
                                    # follower test (docs/safety.md, section 6)
     entry_periods: int = 0        # plan periods p = 0..min(this, N)-1 that carry the entry
-                                  # rows (docs/safety.md, section 6); 0: off. On all 15, over
-                                  # the K > 1 study's first 234 scenarios aiMPC merged in 204
-                                  # and CV in 203 against 211 each off (paired 0 / 7, 0 / 8,
-                                  # p = 0.016, 0.008), with 3 intrusions against 0; with 2,
-                                  # scenario 11 (CV) steers towards the lane on an unchecked
-                                  # plan, is refused a period later and stops unmerged
+                                  # rows (docs/safety.md, section 6); 0: off. On, they cost
+                                  # aiMPC and CV merges in the K > 1 study (section 7); with 2
+                                  # instead of all 15, scenario 11 (CV) steers towards the lane
+                                  # on an unchecked plan, is refused a period later and stops
     soft_gap_fallback: bool = False  # after a proven-infeasible MIQP, re-solve with the gap of
                                      # the next 3 steps shrunk, before the safe stop; off: it
                                      # trades bumper gap for comfort, and the safe stop keeps the

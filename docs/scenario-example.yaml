@@ -43,7 +43,7 @@ ego_mpc:
   ramp_stop_margin_m: 1.0  # [m] the ego's planned way out (a stop) ends this far before the ramp end at the latest: 1 m on top of the rows' own over-estimate of the stopping distance (<= 6 m)
   way_out_steps: 1  # predicted steps k = 1..this that carry the ramp-end way-out rows; 1 is what the guarantee needs (the next state is the one realised) and keeps more merges than N (docs/robustness)
   entry_response_s: 0.4  # [s] the entry rows assume a target-lane NV keeps its largest command this long after the ego's body starts entering its lane in front of it, then brakes at u_min: one period, the response time of the safe stop's follower test (docs/safety.md, section 6)
-  entry_periods: 0  # plan periods p = 0..min(this, N)-1 that carry the entry rows (docs/safety.md, section 6); 0: off. On all 15, over the K > 1 study's first 234 scenarios aiMPC merged in 204 and CV in 203 against 211 each off (paired 0 / 7, 0 / 8, p = 0.016, 0.008), with 3 intrusions against 0; with 2, scenario 11 (CV) steers towards the lane on an unchecked plan, is refused a period later and stops unmerged
+  entry_periods: 0  # plan periods p = 0..min(this, N)-1 that carry the entry rows (docs/safety.md, section 6); 0: off. On, they cost aiMPC and CV merges in the K > 1 study (section 7); with 2 instead of all 15, scenario 11 (CV) steers towards the lane on an unchecked plan, is refused a period later and stops
   soft_gap_fallback: false  # after a proven-infeasible MIQP, re-solve with the gap of the next 3 steps shrunk, before the safe stop; off: it trades bumper gap for comfort, and the safe stop keeps the full gap (docs/robustness.md)
 nv_mpc:
   dt_s: 0.4  # paper
