@@ -165,3 +165,34 @@ def test_the_study_run_that_entered_in_front_of_a_follower_has_no_intrusion(data
             c = safety_checks(s, r.t, r.ego, r.nv[j], r.command[:, 0])
             assert not (c["collision"] or c["lane_band_intrusion"] or c["ramp_overrun"])
     assert not r.metrics.nv_collision
+
+
+@pytest.mark.slow
+def test_structured_bnb_is_exact_with_the_entry_rows_on_random_states(sc):
+    """Random two-NV states (the ego entering between them in some), rows on every period:
+    the structured search's status and optimum are exhaustive enumeration's, and some state
+    has entry rows on (the check is not vacuous)."""
+    from aimpc_drake.solvers.merge_instances import random_state
+
+    s = sc.replace(ego_mpc={"N": 3, "entry_periods": 3})
+    m = JointMiqp(s.vehicle, s.road, s.ego_mpc, [16.0, 16.0], "joint", nv_lanes=(1, 1))
+    handler = StructuredMergeBnb(m)
+    rng = np.random.default_rng(5)
+    with_rows = 0
+    for _ in range(6):
+        st = random_state(rng, m)
+        st["x_ego"][3:5] = (0.1, 0.2)         # moving towards the lane line
+        X = st["x_nv"]
+        X[0, 0] = st["x_ego"][0] + rng.uniform(10.0, 30.0)   # a leader ahead of the ego
+        X[1, 0] = st["x_ego"][0] - rng.uniform(8.0, 25.0)    # and the NV it enters in front of
+        st["nv_s_ref0"] = X[:, 0] - m.nv_v_refs * st["t0"]
+        upd = m.update(**st)
+        with_rows += bool(upd.entry_need.any())
+        res = solve(m.prog, backend="bnb", structured=handler.bound(upd))
+        best, _ = enumerate_optimum(m, st["ul_applied"])
+        if np.isfinite(best):
+            assert res.status == "optimal", res.detail
+            assert res.get_optimal_cost() == pytest.approx(best, rel=1e-6, abs=1e-6)
+        else:
+            assert res.status == "infeasible", res.detail
+    assert with_rows >= 2
