@@ -207,6 +207,16 @@ class EgoMpcParams:
     way_out_steps: int = 1        # predicted steps k = 1..this that carry the ramp-end way-out
                                   # rows; 1 is what the guarantee needs (the next state is the
                                   # one realised) and keeps more merges than N (docs/robustness)
+    entry_response_s: float = 0.4  # [s] the entry rows assume a target-lane NV keeps its
+                                   # largest command this long after the ego's body starts
+                                   # entering its lane in front of it, then brakes at u_min:
+                                   # one period, the response time of the safe stop's
+                                   # follower test (docs/safety.md, section 6)
+    entry_periods: int = 0        # plan periods p = 0..min(this, N)-1 that carry the entry
+                                  # rows (docs/safety.md, section 6); 0: off. On, they cost
+                                  # aiMPC and CV merges in the K > 1 study (section 7); with 2
+                                  # instead of all 15, scenario 11 (CV) steers towards the lane
+                                  # on an unchecked plan, is refused a period later and stops
     soft_gap_fallback: bool = False  # after a proven-infeasible MIQP, re-solve with the gap of
                                      # the next 3 steps shrunk, before the safe stop; off: it
                                      # trades bumper gap for comfort, and the safe stop keeps the
@@ -224,7 +234,7 @@ class EgoMpcParams:
         _check(_is_int(self.N) and 1 <= self.N <= N_MAX, "ego_mpc.N",
                f"integer in [1, {N_MAX}]", self.N)
         for name in ("q_s", "q_v", "q_a", "q_ua", "q_l", "q_dul", "terminal_weight", "gap_m",
-                     "time_gap_s", "ramp_stop_margin_m"):
+                     "time_gap_s", "ramp_stop_margin_m", "entry_response_s"):
             _check(getattr(self, name) >= 0, f"ego_mpc.{name}", ">= 0", getattr(self, name))
         _check(self.time_gap_s <= TIME_GAP_MAX_S, "ego_mpc.time_gap_s",
                f"<= {TIME_GAP_MAX_S:g} s", self.time_gap_s)
@@ -234,6 +244,8 @@ class EgoMpcParams:
         _check(self.v_ref_m_s >= 0, "ego_mpc.v_ref_m_s", ">= 0 m/s", self.v_ref_m_s)
         _check(_is_int(self.l_ref) and self.l_ref in (0, 1), "ego_mpc.l_ref", "0 or 1",
                self.l_ref)
+        _check(_is_int(self.entry_periods) and self.entry_periods >= 0,
+               "ego_mpc.entry_periods", "integer >= 0 (0: off)", self.entry_periods)
         _check(_is_int(self.way_out_steps) and 1 <= self.way_out_steps <= self.N,
                "ego_mpc.way_out_steps", f"integer in [1, N = {self.N}]", self.way_out_steps)
         _check(_is_int(self.max_lane_changes) and self.max_lane_changes == 1,
