@@ -233,6 +233,11 @@ def check_loop(scenario: Scenario, method: str, sumo: SumoNv | None = None
     if any(n.switch is not None for n in scenario.nvs) and sumo is not None:
         raise ValueError("nv_switch is not supported with SUMO (SUMO drives the NV; use "
                          "aimpc run)")
+    if method == CONTINGENCY and scenario.contingency.shared_steps > scenario.ego_mpc.N:
+        # Checked for this method only: a scenario that never runs contingency may have a
+        # horizon shorter than the default shared steps.
+        raise ValueError(f"contingency.shared_steps = {scenario.contingency.shared_steps}: "
+                         f"at most the horizon ego_mpc.N = {scenario.ego_mpc.N}")
     others = [m for m in scenario.nv_models() if m != "qcqp"]
     if method == ORACLE_TRACKING and (sumo is not None or others):
         driver = "SUMO" if sumo is not None else repr(others[0])

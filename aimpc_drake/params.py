@@ -811,9 +811,6 @@ class Scenario:
         # length would let the ego's centre closer than L, i.e. the bodies would overlap.
         _check(self.nv_mpc.ellipse_a_m >= veh.length_m, "nv_mpc.ellipse_a_m",
                f">= vehicle.length_m = {veh.length_m} m", self.nv_mpc.ellipse_a_m)
-        _check(self.contingency.shared_steps <= self.ego_mpc.N, "contingency.shared_steps",
-               f"at most the horizon ego_mpc.N = {self.ego_mpc.N}",
-               self.contingency.shared_steps)
         self._check_nvs(vmax)
         self._check_switches(vmax)
         if "replay" in self.nv_models() and not self.nv_driver.replay_csv:

@@ -184,3 +184,14 @@ def test_shared_steps_are_the_inputs_applied_before_the_nv_answer_is_measured():
             break
     assert t_seen == pytest.approx(0.49, abs=0.01)
     assert CP.shared_steps == math.ceil((t_seen + sc.nv_mpc.dt_s) / sc.ego_mpc.dt_s)
+
+
+def test_short_horizon_is_refused_for_contingency_only():
+    """A horizon shorter than the shared steps is a contingency refusal, not a scenario error:
+    the other methods run such a scenario."""
+    from aimpc_drake.diagram import check_loop
+    from aimpc_drake.params import scenario_from_dict
+    sc = scenario_from_dict({"ego_mpc": {"N": 2}})
+    assert check_loop(sc, "aimpc") is None
+    with pytest.raises(ValueError, match="at most the horizon ego_mpc.N = 2"):
+        check_loop(sc, "contingency")
