@@ -190,7 +190,8 @@ def main(argv=None) -> int:
         print(f"{len(done)} runs done, {len(jobs)} to go", file=sys.stderr)
         if a.workers > 1:
             import multiprocessing as mp
-            pool = mp.get_context("fork").Pool(a.workers)
+            from aimpc_drake.sweep.engine import LOOPS_PER_WORKER
+            pool = mp.get_context("fork").Pool(a.workers, maxtasksperchild=LOOPS_PER_WORKER)
             results = pool.imap_unordered(run_one, jobs, chunksize=2)
         else:
             pool, results = None, map(run_one, jobs)

@@ -170,7 +170,8 @@ def run(study: str, methods: list[str], out: Path, workers: int, n: int | None,
     print(f"{study}: {len(done)} runs done, {len(todo)} to go", file=sys.stderr)
     if workers > 1:
         import multiprocessing as mp
-        pool = mp.get_context("fork").Pool(workers)
+        from aimpc_drake.sweep.engine import LOOPS_PER_WORKER
+        pool = mp.get_context("fork").Pool(workers, maxtasksperchild=LOOPS_PER_WORKER)
         results = pool.imap_unordered(run_job, todo, chunksize=2)
     else:
         pool, results = None, map(run_job, todo)

@@ -125,7 +125,9 @@ def _run_all(jobs, workers: int):
     if workers > 1:
         import multiprocessing as mp
 
-        with mp.get_context("fork").Pool(workers) as pool:
+        from aimpc_drake.sweep.engine import LOOPS_PER_WORKER
+
+        with mp.get_context("fork").Pool(workers, maxtasksperchild=LOOPS_PER_WORKER) as pool:
             yield from pool.imap_unordered(run_one, jobs, chunksize=4)
     else:
         yield from map(run_one, jobs)

@@ -805,7 +805,8 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         if args.workers > 1:
             import multiprocessing as mp
-            pool = mp.get_context("fork").Pool(args.workers)
+            from aimpc_drake.sweep.engine import LOOPS_PER_WORKER
+            pool = mp.get_context("fork").Pool(args.workers, maxtasksperchild=LOOPS_PER_WORKER)
             it = pool.imap_unordered(run_one, jobs, chunksize=2)
         else:
             it = map(run_one, jobs)

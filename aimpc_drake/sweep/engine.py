@@ -34,6 +34,14 @@ from .store import RowStore
 from .worker import failed_row
 
 DEFAULT_TASK_FN = "aimpc_drake.sweep.worker:run_task"
+# Closed loops one pool process runs before it is replaced.  Drake's Python LeafSystems are
+# never freed (RobotLocomotion/drake#22515: their bound methods sit in reference cycles the
+# collector cannot break), so each closed loop leaves its diagram in the process, about 7 MB at
+# K = 2-4; after thousands of loops the heap holds gigabytes and every full garbage collection
+# pauses the process for seconds, which shows up as single MIQP steps of 0.2-10 s.  A study's
+# pool (``multiprocessing.Pool(maxtasksperchild=...)``) replaces its workers after this many
+# loops: about 1.4 GB at most per worker, and a fork costs milliseconds.
+LOOPS_PER_WORKER = 200
 # How local pool workers (and a --dask-local cluster's workers) start.  ``spawn`` starts a fresh
 # interpreter per worker that imports pydrake and this package again (about 1 s of CPU time, at
 # every pool start and every replacement of a dead worker); a ``forkserver`` imports them once,
