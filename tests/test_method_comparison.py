@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from tests.helpers import analysis_module
 
 
@@ -38,7 +40,7 @@ def test_runs_resume_and_refusals_are_recorded(tmp_path):
 
 
 def test_indices_pick_scenarios_and_the_sweep_reruns_its_own():
-    import pytest
+    pytest.importorskip("pyarrow")  # the sweep's stored rows are Parquet ([sweep] extra)
     mod = analysis_module("method_comparison")
     js = mod.jobs("random", ["cv"], 500, indices=[7, 3, 99999])
     assert [j[1] for j in js] == [3, 7]          # listed and stored, in index order
