@@ -188,13 +188,8 @@ def main(argv=None) -> int:
         over = {} if a.entry_periods is None else {"entry_periods": a.entry_periods}
         jobs = [(a.seed, i, m, over) for i in range(n) for m in METHODS if (i, m) not in done]
         print(f"{len(done)} runs done, {len(jobs)} to go", file=sys.stderr)
-        if a.workers > 1:
-            import multiprocessing as mp
-            from aimpc_drake.sweep.engine import LOOPS_PER_WORKER
-            pool = mp.get_context("fork").Pool(a.workers, maxtasksperchild=LOOPS_PER_WORKER)
-            results = pool.imap_unordered(run_one, jobs, chunksize=2)
-        else:
-            pool, results = None, map(run_one, jobs)
+        from aimpc_drake.sweep.engine import map_loops
+        results = map_loops(run_one, jobs, a.workers)
         t0 = time.perf_counter()
         with open(path, "a") as fh:
             for j, rec in enumerate(results):
@@ -202,8 +197,6 @@ def main(argv=None) -> int:
                 fh.flush()
                 if j % 20 == 0:
                     print(f"{j}/{len(jobs)} {time.perf_counter() - t0:.0f} s", file=sys.stderr)
-        if pool is not None:
-            pool.close()
     if not path.exists():
         p.error(f"{path}: no runs yet")
     t = table(path)

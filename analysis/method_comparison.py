@@ -168,13 +168,8 @@ def run(study: str, methods: list[str], out: Path, workers: int, n: int | None,
     todo = [j for j in jobs(study, methods, n, gap_only, indices)
             if ((tuple(j[1]) if study == "drivers" else j[1]), j[2]) not in done]
     print(f"{study}: {len(done)} runs done, {len(todo)} to go", file=sys.stderr)
-    if workers > 1:
-        import multiprocessing as mp
-        from aimpc_drake.sweep.engine import LOOPS_PER_WORKER
-        pool = mp.get_context("fork").Pool(workers, maxtasksperchild=LOOPS_PER_WORKER)
-        results = pool.imap_unordered(run_job, todo, chunksize=2)
-    else:
-        pool, results = None, map(run_job, todo)
+    from aimpc_drake.sweep.engine import map_loops
+    results = map_loops(run_job, todo, workers)
     t0 = time.perf_counter()
     with open(path, "a") as fh:
         for k, rec in enumerate(results):
@@ -183,8 +178,6 @@ def run(study: str, methods: list[str], out: Path, workers: int, n: int | None,
             if k % 50 == 0:
                 print(f"{study}: {k}/{len(todo)} {time.perf_counter() - t0:.0f} s",
                       file=sys.stderr)
-    if pool is not None:
-        pool.close()
 
 
 def _plain(x):

@@ -122,15 +122,9 @@ def _same(old: dict, new: dict) -> bool:
 
 
 def _run_all(jobs, workers: int):
-    if workers > 1:
-        import multiprocessing as mp
+    from aimpc_drake.sweep.engine import map_loops
 
-        from aimpc_drake.sweep.engine import LOOPS_PER_WORKER
-
-        with mp.get_context("fork").Pool(workers, maxtasksperchild=LOOPS_PER_WORKER) as pool:
-            yield from pool.imap_unordered(run_one, jobs, chunksize=4)
-    else:
-        yield from map(run_one, jobs)
+    yield from map_loops(run_one, jobs, workers, chunksize=4)
 
 
 def safety_counts(runs) -> dict[str, int]:

@@ -803,13 +803,8 @@ def main(argv=None) -> int:
                 and not (d["kind"] == "model" and lb == "oracle-tracking")]
         print(f"{len(done)} runs done, {len(jobs)} to go", file=sys.stderr)
         t0 = time.perf_counter()
-        if args.workers > 1:
-            import multiprocessing as mp
-            from aimpc_drake.sweep.engine import LOOPS_PER_WORKER
-            pool = mp.get_context("fork").Pool(args.workers, maxtasksperchild=LOOPS_PER_WORKER)
-            it = pool.imap_unordered(run_one, jobs, chunksize=2)
-        else:
-            it = map(run_one, jobs)
+        from aimpc_drake.sweep.engine import map_loops
+        it = map_loops(run_one, jobs, args.workers)
         with open(path, "a") as fh:
             for k, rec in enumerate(it):
                 fh.write(json.dumps(rec) + "\n")
@@ -817,8 +812,6 @@ def main(argv=None) -> int:
                 if (k + 1) % 50 == 0:
                     print(f"{k + 1}/{len(jobs)} runs, {time.perf_counter() - t0:.0f} s",
                           file=sys.stderr)
-        if args.workers > 1:
-            pool.close()
     recs = [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
     if args.why_late is not None:
         if args.why_late not in TRACKERS:

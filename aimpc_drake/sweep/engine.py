@@ -39,9 +39,53 @@ DEFAULT_TASK_FN = "aimpc_drake.sweep.worker:run_task"
 # collector cannot break), so each closed loop leaves its diagram in the process, about 7 MB at
 # K = 2-4; after thousands of loops the heap holds gigabytes and every full garbage collection
 # pauses the process for seconds, which shows up as single MIQP steps of 0.2-10 s.  A study's
-# pool (``multiprocessing.Pool(maxtasksperchild=...)``) replaces its workers after this many
-# loops: about 1.4 GB at most per worker, and a fork costs milliseconds.
+# pool (:func:`map_loops`) and the sweep's local pool (:func:`run_local`) replace a worker after
+# this many loops: about 1.4 GB at most per worker, and a fork costs milliseconds.
 LOOPS_PER_WORKER = 200
+
+
+def settle_heap() -> None:
+    """Collect the garbage a finished closed loop left, then freeze what survives.
+
+    Called by a pool worker after each closed loop.  What survives a loop in a worker is module
+    state and the loop's immortal diagram (above); ``gc.freeze()`` moves it into the collector's
+    permanent generation, which no later collection walks.  Without it every full collection
+    walks the whole heap, 35-85 ms on a worker's first loops and growing with every diagram,
+    and it runs inside whichever MIQP step allocated last, as a slow step.  With it a full
+    collection walks only the objects of the running loop; the call itself costs under a
+    millisecond after the first loop.  Only for processes that run loops and nothing else:
+    frozen objects are never freed."""
+    import gc
+
+    gc.collect()
+    gc.freeze()
+
+
+def map_loops(fn: Callable[[Any], Any], jobs: Iterable[Any], workers: int,
+              chunksize: int = 2) -> Iterable[Any]:
+    """``fn(job)`` for every job: the closed-loop map of the analysis studies.
+
+    ``workers > 1``: a forked pool, results in completion order, each worker replaced after
+    :data:`LOOPS_PER_WORKER` loops; otherwise in this process, in order.  Either way the heap
+    is settled (:func:`settle_heap`) after each loop, so a study's step times hold no collector
+    pauses over the diagrams of earlier loops."""
+    import functools
+
+    task = functools.partial(settled, fn)
+    if workers > 1:
+        with mp.get_context("fork").Pool(workers, maxtasksperchild=LOOPS_PER_WORKER) as pool:
+            yield from pool.imap_unordered(task, jobs, chunksize=chunksize)
+    else:
+        yield from map(task, jobs)
+
+
+def settled(fn: Callable[[Any], Any], job: Any) -> Any:
+    """``fn(job)``, then :func:`settle_heap`: the task a study's pool maps over its jobs
+    (``pool.imap_unordered(functools.partial(settled, run_one), jobs)``)."""
+    try:
+        return fn(job)
+    finally:
+        settle_heap()
 # How local pool workers (and a --dask-local cluster's workers) start.  ``spawn`` starts a fresh
 # interpreter per worker that imports pydrake and this package again (about 1 s of CPU time, at
 # every pool start and every replacement of a dead worker); a ``forkserver`` imports them once,
@@ -172,6 +216,7 @@ def _pool_main(conn, fn_path: str, environ=None) -> None:  # pragma: no cover - 
         if task is None:
             return
         conn.send(fn(task))
+        settle_heap()
 
 
 class _Worker:
@@ -183,6 +228,7 @@ class _Worker:
         child.close()
         self.task: Mapping | None = None
         self.started = 0.0
+        self.loops = 0
 
     def give(self, task: Mapping) -> None:
         self.task, self.started = task, time.perf_counter()
@@ -266,9 +312,13 @@ def run_local(tasks: list[Mapping], store: RowStore, workers: int, progress: Pro
                 if row is None:
                     continue
                 finish(row)
+                w.loops += 1
                 if dead:
                     w.stop(kill=True)
                     stats.worker_restarts += 1
+                    w = pool[i] = _Worker(ctx, fn_path)
+                elif w.loops >= LOOPS_PER_WORKER and pending:   # its diagrams' memory back
+                    w.stop()
                     w = pool[i] = _Worker(ctx, fn_path)
                 w.task = None
                 if pending:

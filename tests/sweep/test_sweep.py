@@ -738,3 +738,48 @@ def test_cli_random_k_nv_sweep_records_k_and_refuses_another_k_on_resume(tmp_pat
     assert main([*again, "--resume"]) == 2
     err = capsys.readouterr().err
     assert "holds a different sweep" in err and len(err.strip().splitlines()) == 1
+
+
+def _freeze_count(_job):
+    import gc
+
+    return gc.get_freeze_count()
+
+
+def test_map_loops_settles_the_heap_after_each_loop():
+    """A study's map collects the garbage a loop leaves, then freezes the survivors: the next
+    loop's full collections no longer walk the earlier loops' objects (the count of frozen
+    objects grows), and a dropped reference cycle is freed, not frozen."""
+    import gc
+    import weakref
+
+    from aimpc_drake.sweep.engine import map_loops, settle_heap
+
+    class Node:
+        pass
+
+    a, b = Node(), Node()
+    a.other, b.other = b, a
+    dead = weakref.ref(a)
+    del a, b
+    settle_heap()
+    assert dead() is None
+    gc.unfreeze()
+    counts = list(map_loops(_freeze_count, range(3), workers=1))
+    assert counts[0] == 0 and counts[1] > 0
+    pooled = sorted(map_loops(_freeze_count, range(4), workers=2, chunksize=1))
+    assert len(pooled) == 4 and pooled[-1] > 0
+
+
+def test_local_pool_replaces_a_worker_after_its_loops(tmp_path, monkeypatch):
+    """The sweep's pool hands a worker at most LOOPS_PER_WORKER tasks, then starts a new one
+    (every task still gets its row, none counted as a worker death)."""
+    from aimpc_drake.sweep import engine
+
+    monkeypatch.setattr(engine, "LOOPS_PER_WORKER", 2)
+    st = RowStore(tmp_path / "s")
+    stats = execute(_tasks(3), st, workers=1, quiet=True, fn_path=f"{HOOKS}:environment_row")
+    rows = st.read_rows()
+    assert stats.rows == len(rows) == len(_tasks(3)) and stats.worker_restarts == 0
+    pids = [r["pid"] for r in rows]
+    assert len(set(pids)) == -(-len(pids) // 2)
