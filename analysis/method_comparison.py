@@ -253,12 +253,13 @@ def table(study: str, by: dict, new_methods: list[str]) -> str:
         keys = [k for k, ms in by.items() if m in ms]
         rs = [by[k][m] for k in keys]
         n = len(rs)
-        rate, lo, hi = wilson(sum(r["merged"] for r in rs), n)
+        k_merged = sum(r["merged"] for r in rs)
+        _, lo, hi = wilson(k_merged, n)
         jerk = [r["rms_jerk"] for r in rs if r["rms_jerk"] is not None]
         counts = ", ".join(f"{f.replace('_', ' ')} {sum(r[f] for r in rs)}" for f in SAFETY)
         stops = [r["safe_stop"] for r in rs if r["safe_stop"] is not None]
-        lines += [f"**{study}: {m}** over {n} scenarios: merged {sum(r['merged'] for r in rs)} "
-                  f"({100 * rate:.1f} %, 95 % CI {100 * lo:.1f}-{100 * hi:.1f}); {counts}"
+        lines += [f"**{study}: {m}** over {n} scenarios: merged {k_merged} "
+                  f"({100 * k_merged / n:.1f} %, 95 % CI {100 * lo:.1f}-{100 * hi:.1f}); {counts}"
                   + (f"; runs with a safe stop {sum(stops)}" if stops else "")
                   + (f"; median RMS jerk {np.median(jerk):.2f} m/s^3" if jerk else ""), ""]
         times = [t for r in rs if r["solve_ms"] for t in r["solve_ms"]]
