@@ -208,8 +208,6 @@ class StructuredContingencyBnb:
                                    cu.target))
         engine = QP_ENGINES[self.qp_engine]
         empty = np.zeros(0)
-        nodes = 0
-        n_unverified = 0
 
         # Per-branch QPs (decoupled bounds) and the coupled QP.
         sq = [engine(B["qd"], self._sub_cache[h]) for h, B in enumerate(Bs)]
@@ -239,36 +237,19 @@ class StructuredContingencyBnb:
         Lb0, Ub0 = qc.L[m_all + self.n_eq:].copy(), qc.U[m_all + self.n_eq:].copy()
         eq0 = np.zeros(self.n_eq)
 
-        # 1. Per branch: a stream of its leaves in nondecreasing bound (its own search with the
-        # first input free, continued past its optimum only as far as the walk asks).
-        if mirror:
-            base = _BranchStream(self, 0, Bs[0], 1.0, sq[0], deadline)
-            streams = [_Scaled(base, p[h]) for h in range(H)]
-            own = [base]
-        else:
-            streams = own = [_BranchStream(self, h, B, p[h], sq[h], deadline)
-                             for h, B in enumerate(Bs)]
+        st_ = dict(nodes=0, n_unverified=0, n_tuples=0, n_branch=0, n_skipped=0)
+        qp_memo: dict = {}
+        inc = dict(cost=np.inf, x=None)
+        tol_feas = 0.5 * FEAS_TOL
 
         def first(h, i):
             return tuple(Bs[h]["cands"][i][0][:S])
 
-        # 2. Lazy best-first walk over tuples of per-branch leaves.
-        tie = itertools.count()
-        # (bound, tie, "gen", pos, exact) | (bound, tie, "node", idx, sides, z)
-        heap = []
-        seen = set()
-        if all(s_.get(0) is not None for s_ in streams):
-            start = (0,) * H
-            seen.add(start)
-            heapq.heappush(heap, (sum(s_.get(0)[0] for s_ in streams), next(tie), "gen",
-                                  start, True))
-        qp_memo: dict = {}
-
         def coupled(idx, sides):
-            nonlocal nodes
             key = (idx, b"".join(s.tobytes() for s in sides))
-            if qp_memo.get(key) is None:
-                nodes += 1
+            got = qp_memo.get(key)
+            if got is None:
+                st_["nodes"] += 1
                 Ls, Us = [], []
                 for h in range(H):
                     c = Bs[h]["cands"][idx[h]]
@@ -279,125 +260,164 @@ class StructuredContingencyBnb:
                 qc.U = np.concatenate(Us + [eq0, Ub0])
                 kind, z, _, lb = qc.solve(empty, empty)
                 const = sum(p[h] * Bs[h]["consts"][idx[h]] for h in range(H))
-                qp_memo[key] = (kind, z, lb + const if kind == "ok" else lb)
-            return qp_memo[key]
+                got = qp_memo[key] = (kind, z, lb + const if kind == "ok" else lb)
+            return got
 
-        inc_cost, inc_x = np.inf, None
-        unresolved = np.inf
-        leaves = []
-        tol_feas = 0.5 * FEAS_TOL
-        timed_out = False
-        n_tuples = n_branch = 0
-        while heap:
-            if (deadline is not None and time.perf_counter() > deadline) or any(
-                    s_.timed_out for s_ in own):
-                timed_out = True
-                break
-            top = heap[0]
-            if top[0] >= inc_cost - REL_GAP * max(1.0, abs(inc_cost)):
-                break
-            heapq.heappop(heap)
-            if top[2] == "gen":
-                pos, exact = top[3], top[4]
-                if not exact:   # materialise the one leaf the bound only estimated
-                    if any(streams[h].get(pos[h]) is None for h in range(H)):
+        def streams_for():
+            """The branches' leaf streams: (streams the walk reads, streams that search)."""
+            if mirror:
+                base = _BranchStream(self, 0, Bs[0], 1.0, sq[0], deadline)
+                return [_Scaled(base, p[h]) for h in range(H)], [base]
+            out = [_BranchStream(self, h, B, p[h], sq[h], deadline) for h, B in enumerate(Bs)]
+            return out, out
+
+        # The coupling gap: a leaf's own QP over branch h's region R (point x_h, bound b_h)
+        # gives p_h J_h(z) >= b_h + p_h/2 (z - x_h)' P_h (z - x_h) on R (the Lagrangian at the
+        # multipliers of the rigorous dual bound is that quadratic: its gradient at x_h is the
+        # residual the bound cancels), so with the shared inputs w = z[:S] alike in every branch,
+        # sum_h p_h J_h >= sum_h b_h + min_w sum_h p_h/2 (w - x_h[:S])' M_h (w - x_h[:S]), M_h the
+        # Schur complement of P_h on its first S commands.
+        Ms = []
+        for h, B in enumerate(Bs):
+            Ph = B["qd"].P.toarray()
+            Ms.append(p[h] * (Ph[:S, :S] - Ph[:S, S:] @ np.linalg.solve(Ph[S:, S:], Ph[S:, :S])))
+        Msum_inv = np.linalg.inv(sum(Ms)) if S else None
+
+        def coupling_gap(zs):
+            w = Msum_inv @ sum(M @ z_[:S] for M, z_ in zip(Ms, zs))
+            return 0.5 * sum(float((z_[:S] - w) @ M @ (z_[:S] - w)) for M, z_ in zip(Ms, zs))
+
+        def walk(streams, own):
+            """The best-first walk over tuples of the streams' leaves (module docstring, 2-4):
+            (reason "done" or "time", heap, leaves, unresolved)."""
+            tie = itertools.count()
+            # (bound, tie, "gen", pos, exact) | (bound, tie, "node", idx, sides, z)
+            heap, seen, regions, leaves = [], set(), set(), []
+            unresolved = np.inf
+            if all(s_.get(0) is not None for s_ in streams):
+                start = (0,) * H
+                seen.add(start)
+                heapq.heappush(heap, (sum(s_.get(0)[0] for s_ in streams), next(tie), "gen",
+                                      start, True))
+            while heap:
+                if (deadline is not None and time.perf_counter() > deadline) or any(
+                        s_.timed_out for s_ in own):
+                    return "time", heap, leaves, unresolved
+                top = heap[0]
+                if top[0] >= inc["cost"] - REL_GAP * max(1.0, abs(inc["cost"])):
+                    break
+                heapq.heappop(heap)
+                if top[2] == "gen":
+                    pos, exact = top[3], top[4]
+                    if not exact:   # materialise the one leaf the bound only estimated
+                        if any(streams[h].get(pos[h]) is None for h in range(H)):
+                            continue
+                        b = sum(streams[h].get(pos[h])[0] for h in range(H))
+                        heapq.heappush(heap, (max(top[0], b), next(tie), "gen", pos, True))
                         continue
-                    b = sum(streams[h].get(pos[h])[0] for h in range(H))
-                    heapq.heappush(heap, (max(top[0], b), next(tie), "gen", pos, True))
+                    for h in range(H):   # successors in the walk, under a lazy bound: the
+                        nxt = pos[:h] + (pos[h] + 1,) + pos[h + 1:]   # next leaf is no better
+                        if nxt not in seen:
+                            seen.add(nxt)
+                            heapq.heappush(heap, (top[0], next(tie), "gen", nxt, False))
+                    leaf = [streams[h].get(pos[h]) for h in range(H)]
+                    idx = tuple(lf[1] for lf in leaf)
+                    f0 = first(0, idx[0])
+                    if any(first(h, idx[h]) != f0 for h in range(1, H)):
+                        continue   # the branches' first lane commands differ
+                    st_["n_tuples"] += 1
+                    sides = tuple(lf[2] for lf in leaf)
+                    key = (idx, b"".join(x_.tobytes() for x_ in sides))
+                    if key in regions:
+                        continue   # the same region reached through another tuple
+                    regions.add(key)
+                    zs = [lf[3] for lf in leaf]
+                    if all(np.all(np.abs(z_[:S] - zs[0][:S]) <= 1e-9) for z_ in zs[1:]):
+                        # The branches' own optima (under the prices, whose terms cancel
+                        # where the inputs agree) already share the first inputs: their
+                        # point is the coupled QP's optimum for this tuple, under its bound.
+                        st_["n_skipped"] += 1
+                        heapq.heappush(heap, (top[0], next(tie), "node", idx, sides,
+                                              np.concatenate(zs)))
+                        continue
+                    b = top[0]
+                    b = max(b, sum(lf[4] for lf in leaf) + coupling_gap(zs))
+                    heapq.heappush(heap, (b, next(tie), "node", idx, sides, None))
                     continue
-                for h in range(H):   # successors in the walk, under a lazy bound: the next
-                    nxt = pos[:h] + (pos[h] + 1,) + pos[h + 1:]   # leaf is no better
-                    if nxt not in seen:
-                        seen.add(nxt)
-                        heapq.heappush(heap, (top[0], next(tie), "gen", nxt, False))
-                leaf = [streams[h].get(pos[h]) for h in range(H)]
-                idx = tuple(lf[1] for lf in leaf)
-                f0 = first(0, idx[0])
-                if any(first(h, idx[h]) != f0 for h in range(1, H)):
-                    continue   # the branches' first lane commands differ
-                n_tuples += 1
-                sides = tuple(lf[2] for lf in leaf)
-                key = (idx, b"".join(x_.tobytes() for x_ in sides))
-                if key in qp_memo:
-                    continue   # the same region reached through another tuple
-                qp_memo.setdefault(key, None)
-                zs = [lf[3] for lf in leaf]
-                if all(np.all(np.abs(z_[:S] - zs[0][:S]) <= 1e-9) for z_ in zs[1:]):
-                    # The branches' own optima already share the first input: their point is
-                    # the coupled QP's optimum for this tuple, under the bound it has.
-                    heapq.heappush(heap, (top[0], next(tie), "node", idx, sides,
-                                          np.concatenate(zs)))
+                _, _, _, idx, sides, z = top
+                if z is None:
+                    kind, z, lb = coupled(idx, sides)
+                    if kind == "infeasible":
+                        continue
+                    if kind in ("unbounded", "error"):
+                        st_["n_unverified"] += 1
+                        unresolved = min(unresolved, top[0])
+                        continue
+                    heapq.heappush(heap, (max(top[0], lb), next(tie), "node", idx, sides, z))
                     continue
-                heapq.heappush(heap, (top[0], next(tie), "node", idx, sides, None))
-                continue
-            _, _, _, idx, sides, z = top
-            if z is None:
-                kind, z, lb = coupled(idx, sides)
-                if kind == "infeasible":
-                    continue
-                if kind in ("unbounded", "error"):
-                    n_unverified += 1
-                    unresolved = min(unresolved, top[0])
-                    continue
-                heapq.heappush(heap, (max(top[0], lb), next(tie), "node", idx, sides, z))
-                continue
-            # Which group of which branch does z leave on no single side?
-            worst, pick = 0.0, None
-            betas = []
-            for h in range(H):
-                sub, B = self.subs[h], Bs[h]
-                c = B["cands"][idx[h]]
-                zh = z[h * nz:(h + 1) * nz]
-                if sub.K1:
-                    g = (sub.C_coll @ zh - B["e_coll"]).reshape(sub.K1, 2, N)
-                    self.entry_slack(B, idx[h], g, zh)
-                    beta, w_h, p_h = group_sides(g, c[4], sides[h], tol_feas)
-                    if p_h is not None and (pick is None or w_h > worst):
-                        worst, pick = w_h, (h, *p_h)
-                else:
-                    beta = np.zeros((0, N))
-                betas.append(beta)
-            if pick is None:   # a leaf: assemble the composite point and check it
-                xs = []
+                # Which group of which branch does z leave on no single side?
+                worst, pick = 0.0, None
+                betas = []
                 for h in range(H):
-                    ul, _, mu, rho = Bs[h]["cands"][idx[h]][:4]
-                    xs.append(self.subs[h]._assemble(Bs[h]["st"], z[h * nz:(h + 1) * nz],
-                                                     ul, mu, rho, betas[h]))
-                x = cm.compose(xs)
-                # The node QP's objective at z is the program's cost at x (the condensed QP
-                # is the program with the states eliminated; the lane costs are the
-                # sequences'): the cost reported (the tests compare it with gurobipy's).
-                cost = qc._obj(z) + sum(p[h] * Bs[h]["consts"][idx[h]] for h in range(H))
-                if cost < inc_cost and feasible(x):
-                    leaves.append(top[0])
-                    inc_cost, inc_x = cost, x
-                elif cost < inc_cost:
-                    n_unverified += 1
-                    unresolved = min(unresolved, top[0])
-                else:
-                    leaves.append(top[0])
-                continue
-            n_branch += 1
-            h, q, k0, k1 = pick
-            c = Bs[h]["cands"][idx[h]]
-            for val in (1, 0):
-                child = sides[h].copy()
-                child[q, k0:k1] = val
-                child = self.subs[h]._propagate(child, c[4], c[5], Bs[h]["view"]["order"])
-                if child is not None:
-                    ch = sides[:h] + (child,) + sides[h + 1:]
-                    heapq.heappush(heap, (top[0], next(tie), "node", idx, ch, None))
+                    sub, B = self.subs[h], Bs[h]
+                    c = B["cands"][idx[h]]
+                    zh = z[h * nz:(h + 1) * nz]
+                    if sub.K1:
+                        g = (sub.C_coll @ zh - B["e_coll"]).reshape(sub.K1, 2, N)
+                        self.entry_slack(B, idx[h], g, zh)
+                        beta, w_h, p_h = group_sides(g, c[4], sides[h], tol_feas)
+                        if p_h is not None and (pick is None or w_h > worst):
+                            worst, pick = w_h, (h, *p_h)
+                    else:
+                        beta = np.zeros((0, N))
+                    betas.append(beta)
+                if pick is None:   # a leaf: assemble the composite point and check it
+                    xs = []
+                    for h in range(H):
+                        ul, _, mu, rho = Bs[h]["cands"][idx[h]][:4]
+                        xs.append(self.subs[h]._assemble(Bs[h]["st"], z[h * nz:(h + 1) * nz],
+                                                         ul, mu, rho, betas[h]))
+                    x = cm.compose(xs)
+                    # The node QP's objective at z is the program's cost at x (the condensed
+                    # QP is the program with the states eliminated; the lane costs are the
+                    # sequences'): the cost reported (the tests compare it with gurobipy's).
+                    cost = qc._obj(z) + sum(p[h] * Bs[h]["consts"][idx[h]] for h in range(H))
+                    if cost < inc["cost"] and feasible(x):
+                        leaves.append(top[0])
+                        inc["cost"], inc["x"] = cost, x
+                    elif cost < inc["cost"]:
+                        st_["n_unverified"] += 1
+                        unresolved = min(unresolved, top[0])
+                    else:
+                        leaves.append(top[0])
+                    continue
+                st_["n_branch"] += 1
+                h, q, k0, k1 = pick
+                c = Bs[h]["cands"][idx[h]]
+                for val in (1, 0):
+                    child = sides[h].copy()
+                    child[q, k0:k1] = val
+                    child = self.subs[h]._propagate(child, c[4], c[5], Bs[h]["view"]["order"])
+                    if child is not None:
+                        ch = sides[:h] + (child,) + sides[h + 1:]
+                        heapq.heappush(heap, (top[0], next(tie), "node", idx, ch, None))
+            return "done", heap, leaves, unresolved
 
+        streams, own = streams_for()
+        reason, heap, leaves, unresolved = walk(streams, own)
+        timed_out = reason == "time"
         unresolved = min([unresolved] + [s_.unresolved for s_ in own])
-        n_unverified += sum(s_.n_unverified for s_ in own)
-        nodes += sum(s_.nodes for s_ in own)
+        n_unverified = st_["n_unverified"] + sum(s_.n_unverified for s_ in own)
+        nodes = st_["nodes"] + sum(s_.nodes for s_ in own)
+        inc_cost, inc_x = inc["cost"], inc["x"]
         bound = min([unresolved, inc_cost] + [e[0] for e in heap] + leaves)
         if any(s_.timed_out for s_ in own):
             timed_out, bound = True, -np.inf   # a stream's unexplored leaves are not bounded
         detail = (f"contingency bnb: {H} branches, {[len(B['cands']) for B in Bs]} lane "
                   f"sequences, {[len(s_.leaves) for s_ in own]} branch leaves"
                   + (" (no target NV: one search)" if mirror else "") + ", "
-                  f"{n_tuples} tuples, {nodes} QPs, {n_branch} side branchings"
+                  f"{st_['n_tuples']} tuples ({st_['n_skipped']} without a coupled QP), "
+                  f"{nodes} QPs, {st_['n_branch']} side branchings"
                   + (f", {n_unverified} node QPs failed/unverified" if n_unverified else ""))
         return search_outcome(inc_x, inc_cost, nodes, bound, detail, timed_out, n_unverified)
 
@@ -425,7 +445,7 @@ class _BranchStream:
             if kind != "infeasible":
                 for i, c in enumerate(cands):
                     heapq.heappush(self.heap, (self.p * (lb0 + B["consts"][i]), next(self.tie),
-                                               i, c[7], None))
+                                               i, c[7], None, None))
 
     def _qp(self, r, side, i):
         on = (np.zeros(side.shape, bool) if i is None
@@ -456,14 +476,14 @@ class _BranchStream:
     def _step(self):
         solver, B, N = self.solver, self.B, self.solver.N
         sub = solver.subs[self.h]
-        lb_i, _, i, side, z = heapq.heappop(self.heap)
+        lb_i, _, i, side, z, own = heapq.heappop(self.heap)
         c = B["cands"][i]
         if z is None:
             kind, z, lb = self._qp(c[6], side, i)
             if kind == "infeasible":
                 return
-            heapq.heappush(self.heap, (max(lb_i, self.p * (lb + B["consts"][i])),
-                                       next(self.tie), i, side, z))
+            own = self.p * (lb + B["consts"][i])
+            heapq.heappush(self.heap, (max(lb_i, own), next(self.tie), i, side, z, own))
             return
         worst, pick = 0.0, None
         if sub.K1:
@@ -479,7 +499,7 @@ class _BranchStream:
                 if va > tol and vb > tol and (pick is None or min(va, vb) > worst):
                     worst, pick = min(va, vb), (q, k0, k1)
         if pick is None:
-            self.leaves.append((lb_i, i, side, z))
+            self.leaves.append((lb_i, i, side, z, own))
             return
         q, k0, k1 = pick
         for val in (1, 0):
@@ -487,7 +507,7 @@ class _BranchStream:
             child[q, k0:k1] = val
             child = sub._propagate(child, c[4], c[5], B["view"]["order"])
             if child is not None:
-                heapq.heappush(self.heap, (lb_i, next(self.tie), i, child, None))
+                heapq.heappush(self.heap, (lb_i, next(self.tie), i, child, None, None))
 
 
 class _Scaled:
