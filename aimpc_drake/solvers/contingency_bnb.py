@@ -234,10 +234,14 @@ class StructuredContingencyBnb:
                           xu=np.concatenate([B["qd"].xu for B in Bs]),
                           binary=np.zeros(0, dtype=int))
         qc = engine(data_c, self._cache)
+        certs = _CertPool(qc) if hasattr(qc, "proves_infeasible") else None
+        if certs is not None:
+            qc.keep_cert = True
         Lb0, Ub0 = qc.L[m_all + self.n_eq:].copy(), qc.U[m_all + self.n_eq:].copy()
         eq0 = np.zeros(self.n_eq)
 
-        st_ = dict(nodes=0, n_unverified=0, n_tuples=0, n_branch=0, n_skipped=0)
+        st_ = dict(nodes=0, n_unverified=0, n_tuples=0, n_branch=0, n_skipped=0,
+                   n_cert_reused=0)
         qp_memo: dict = {}
         inc = dict(cost=np.inf, x=None)
         tol_feas = 0.5 * FEAS_TOL
@@ -249,7 +253,6 @@ class StructuredContingencyBnb:
             key = (idx, b"".join(s.tobytes() for s in sides))
             got = qp_memo.get(key)
             if got is None:
-                st_["nodes"] += 1
                 Ls, Us = [], []
                 for h in range(H):
                     c = Bs[h]["cands"][idx[h]]
@@ -258,7 +261,15 @@ class StructuredContingencyBnb:
                     Us.append(U)
                 qc.L = np.concatenate(Ls + [eq0, Lb0])
                 qc.U = np.concatenate(Us + [eq0, Ub0])
+                if certs is not None and certs.proves(qc.L, qc.U):
+                    # An earlier tuple's Farkas certificate proves this one infeasible too.
+                    st_["n_cert_reused"] += 1
+                    got = qp_memo[key] = ("infeasible", None, np.inf)
+                    return got
+                st_["nodes"] += 1
                 kind, z, _, lb = qc.solve(empty, empty)
+                if kind == "infeasible" and certs is not None and qc.last_cert is not None:
+                    certs.add(qc.last_cert)
                 const = sum(p[h] * Bs[h]["consts"][idx[h]] for h in range(H))
                 got = qp_memo[key] = (kind, z, lb + const if kind == "ok" else lb)
             return got
@@ -416,7 +427,8 @@ class StructuredContingencyBnb:
         detail = (f"contingency bnb: {H} branches, {[len(B['cands']) for B in Bs]} lane "
                   f"sequences, {[len(s_.leaves) for s_ in own]} branch leaves"
                   + (" (no target NV: one search)" if mirror else "") + ", "
-                  f"{st_['n_tuples']} tuples ({st_['n_skipped']} without a coupled QP), "
+                  f"{st_['n_tuples']} tuples ({st_['n_skipped']} without a coupled QP, "
+                  f"{st_['n_cert_reused']} proven infeasible by an earlier certificate), "
                   f"{nodes} QPs, {st_['n_branch']} side branchings"
                   + (f", {n_unverified} node QPs failed/unverified" if n_unverified else ""))
         return search_outcome(inc_x, inc_cost, nodes, bound, detail, timed_out, n_unverified)
@@ -508,6 +520,62 @@ class _BranchStream:
             child = sub._propagate(child, c[4], c[5], B["view"]["order"])
             if child is not None:
                 heapq.heappush(self.heap, (lb_i, next(self.tie), i, child, None, None))
+
+
+class _CertPool:
+    """Verified Farkas certificates of coupled QPs proven infeasible in one search (the coupled
+    engine's ``last_cert``), tested on the next tuples' row bounds before their QP is solved.
+
+    A certificate y of the rows L <= [A; I_b] x <= U proves infeasibility wherever the rigorous
+    test of ``dual_bound(cert=True)`` holds for the new bounds; tuples that share the
+    branches' regions on which an infeasibility rests (often two branches' lane sequences
+    and sides, whatever the third) are proven by it at the cost of a few vector products.  The
+    screen below is that test restricted to the certificate's support among the general rows
+    (the bound rows' multipliers are recomputed, as the test does); a positive screen is
+    confirmed by the engine's own test (``proves_infeasible``) before it is accepted."""
+
+    MAX = 64   # certificates kept, most recently useful first
+
+    def __init__(self, qp):
+        self.qp = qp
+        self.pool: list = []
+        self.m = qp.data.m
+        self.rows_b = qp.row_of[qp.bounded]
+        self.free = np.setdiff1d(np.arange(qp.n), qp.bounded)
+
+    def add(self, cert):
+        y = np.asarray(cert, float)
+        g = np.flatnonzero(y[:self.m])
+        Ag = self.qp._Adense[g]
+        self.pool.insert(0, (y, g, y[g], Ag, Ag.T @ y[g]))
+        del self.pool[self.MAX:]
+
+    def proves(self, L, U) -> bool:
+        rows_b = self.rows_b
+        Lb, Ub = L[rows_b], U[rows_b]
+        Lb_inf, Ub_inf = ~np.isfinite(Lb), ~np.isfinite(Ub)
+        for n, (y, g, yg, Ag, psi0) in enumerate(self.pool):
+            Lg, Ug = L[g], U[g]
+            drop = (~np.isfinite(Ug) & (yg > 0)) | (~np.isfinite(Lg) & (yg < 0))
+            if drop.any():
+                yg = np.where(drop, 0.0, yg)
+                psi = Ag.T @ yg
+            else:
+                psi = psi0
+            yb = -psi[self.qp.bounded]
+            yb = np.where(Ub_inf, np.minimum(yb, 0.0), yb)
+            yb = np.where(Lb_inf, np.maximum(yb, 0.0), yb)
+            with np.errstate(invalid="ignore"):
+                h = (float(np.where(yg > 0, yg * Ug, 0.0).sum()
+                           + np.where(yg < 0, yg * Lg, 0.0).sum())
+                     + float(np.where(yb > 0, yb * Ub, 0.0).sum()
+                             + np.where(yb < 0, yb * Lb, 0.0).sum()))
+            res = float(np.abs(psi[self.qp.bounded] + yb).sum() + np.abs(psi[self.free]).sum())
+            if -h - 10.0 * res > 0 and self.qp.proves_infeasible(y, L, U):
+                if n:
+                    self.pool.insert(0, self.pool.pop(n))
+                return True
+        return False
 
 
 class _Scaled:

@@ -60,6 +60,13 @@ class _NoSettings:
 class DaqpQP(OsqpQP):
     """``L <= [A; I_b] x <= U`` solved densely by DAQP; same attributes as `OsqpQP`."""
 
+    # With ``keep_cert``, a node proven infeasible leaves its verified Farkas certificate
+    # (multipliers of the stacked rows, max |y| = 1) in ``last_cert`` (None otherwise), for a
+    # caller that tests it on other nodes (``proves_infeasible``).
+    keep_cert = False
+    last_cert = None
+    _found = None
+
     def __init__(self, data, cache=None):  # noqa: D107 - see class docstring
         # The stacked rows depend only on A and on which variables have finite bounds: reuse
         # them while the caller passes the same A object (the structured search's A is fixed).
@@ -175,7 +182,24 @@ class DaqpQP(OsqpQP):
         with np.errstate(invalid="ignore"):
             miss = ((np.isfinite(L) & (hi < L - ROW_PROOF_MARGIN * (scale + np.abs(L))))
                     | (np.isfinite(U) & (lo > U + ROW_PROOF_MARGIN * (scale + np.abs(U)))))
+        if self.keep_cert and miss.any():
+            e = np.zeros(L.size)
+            e[int(np.flatnonzero(miss)[0])] = 1.0
+            self._found = self._verified(e, L, U)
         return bool(miss.any())
+
+    def _verified(self, y, L, U):
+        """``y`` or ``-y`` scaled to max |y| = 1 if it passes the rigorous certificate test,
+        else None."""
+        for cert in (-y, y):
+            if self.dual_bound(None, cert, L, U, cert=True) > 0:
+                return cert / float(np.max(np.abs(cert)))
+        return None
+
+    def proves_infeasible(self, cert, L, U) -> bool:
+        """Whether the Farkas certificate ``cert`` (a ``last_cert``) proves the rows with bounds
+        L, U infeasible: the rigorous test of ``dual_bound(cert=True)``."""
+        return self.dual_bound(None, cert, L, U, cert=True) > 0
 
     def _soft_certificate(self, L, U, sense) -> bool:
         """A Farkas certificate from DAQP itself: the same QP with its general inequality rows
@@ -212,13 +236,21 @@ class DaqpQP(OsqpQP):
         lam = np.asarray(info["lam"], dtype=float)
         if exitflag not in _EXIT_OPTIMAL or lam.size != L.size or not np.all(np.isfinite(lam)):
             return False
-        return any(self.dual_bound(None, cert, L, U, cert=True) > 0 for cert in (-lam, lam))
+        for cert in (-lam, lam):
+            if self.dual_bound(None, cert, L, U, cert=True) > 0:
+                self._found = cert / float(np.max(np.abs(cert)))
+                return True
+        return False
 
     def _lp_infeasible(self, L, U) -> bool:
         """Independent check of an infeasibility verdict: HiGHS's simplex on the feasibility LP
         L <= A x <= U (True only if HiGHS also proves it infeasible)."""
         if HAVE_HIGHS_CORE:
             verdict = self._highs_lp().infeasible(L, U)
+            if verdict and self.keep_cert:   # HiGHS's dual ray, if it passes the test
+                ray = self._highs_lp().ray()
+                if ray is not None and ray.size == L.size and np.all(np.isfinite(ray)):
+                    self._found = self._verified(ray, L, U)
             if verdict is not None:
                 return verdict
         A = self._Adense
@@ -263,6 +295,7 @@ class DaqpQP(OsqpQP):
         sense = np.where(np.isfinite(L) & (L == U), 5, 0).astype(np.int32)
         x, fval, exitflag, info = self._daqp(np.clip(U, -_BIG, _BIG), np.clip(L, -_BIG, _BIG),
                                              sense)
+        self.last_cert = self._found = None
         if exitflag in _EXIT_INFEASIBLE:
             # Accept DAQP's verdict only with a verified Farkas certificate (its multipliers at
             # termination): with huge coefficients (big-M 1e6) it can misjudge a feasible node.
@@ -272,10 +305,13 @@ class DaqpQP(OsqpQP):
                 for cert in (-lam, lam):
                     if self.dual_bound(None, cert, L, U, cert=True) > 0:
                         self.n_cert_ok += 1
+                        if self.keep_cert:
+                            self.last_cert = cert / float(np.max(np.abs(cert)))
                         return "infeasible", None, None, float("inf")
             if (self._row_infeasible(L, U) or self._soft_certificate(L, U, sense)
                     or self._lp_infeasible(L, U)):
                 self.n_cert_ok += 1
+                self.last_cert = self._found if self.keep_cert else None
                 return "infeasible", None, None, float("inf")
             return self._fallback(L, U, x0, y0)
         if exitflag in _EXIT_UNBOUNDED:
@@ -328,3 +364,11 @@ class _FeasibilityLp:
         if st == _highs.HighsModelStatus.kOptimal:
             return False
         return None   # anything else: no verdict from the warm start
+
+    def ray(self):
+        """HiGHS's dual ray of the last check (row multipliers), None if it has none."""
+        try:
+            _, has, values = self.h.getDualRay()
+        except (RuntimeError, TypeError, ValueError):   # pragma: no cover - other builds
+            return None
+        return np.asarray(values, dtype=float) if has else None
