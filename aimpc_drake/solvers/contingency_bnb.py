@@ -88,6 +88,10 @@ class StructuredContingencyBnb:
         self._cache: dict = {}
         self._sub_cache = [dict() for _ in self.subs]
         self._bindings = None
+        # Tests only: a list that collects, per coupled QP, the bound its tuple was queued
+        # under and the QP's own bound, and the rows of every tuple an earlier certificate
+        # proved infeasible (tests/solvers/test_contingency_bnb.py checks both rules).
+        self.audit = None
 
     def bound(self, update) -> "BoundContingencyBnb":
         """This solver for one ContingencyUpdate of its program (the seam's ``structured``)."""
@@ -264,6 +268,8 @@ class StructuredContingencyBnb:
                 if certs is not None and certs.proves(qc.L, qc.U):
                     # An earlier tuple's Farkas certificate proves this one infeasible too.
                     st_["n_cert_reused"] += 1
+                    if self.audit is not None:
+                        self.audit.append(("cert", qc._Adense, qc.L.copy(), qc.U.copy()))
                     got = qp_memo[key] = ("infeasible", None, np.inf)
                     return got
                 st_["nodes"] += 1
@@ -358,6 +364,8 @@ class StructuredContingencyBnb:
                 _, _, _, idx, sides, z = top
                 if z is None:
                     kind, z, lb = coupled(idx, sides)
+                    if self.audit is not None:
+                        self.audit.append(("bound", top[0], kind, lb))
                     if kind == "infeasible":
                         continue
                     if kind in ("unbounded", "error"):

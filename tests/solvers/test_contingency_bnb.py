@@ -302,3 +302,39 @@ def test_time_limit_is_a_status_not_a_claim():
     st = _state(np.random.default_rng(1), cm)
     res = solve(cm.prog, backend="bnb", time_limit_s=1e-6, structured=bb.bound(cm.update(**st)))
     assert res.status in ("time_limit_incumbent", "time_limit_no_incumbent")
+
+
+def test_tuple_bounds_and_reused_certificates_are_valid():
+    """The two pruning rules of the coupled search, checked where they act, on the first
+    steps of closed loops (N = 15: scenarios B and hil, where the branches pull the shared
+    inputs apart): the bound a tuple is queued under (its branches' leaf bounds plus the
+    coupling gap on the shared inputs) never exceeds the bound of its own coupled QP, and every
+    tuple that an earlier tuple's Farkas certificate proves infeasible is infeasible for an
+    independent LP (scipy's linprog).  A wrong curvature or a misapplied certificate fails."""
+    from scipy.optimize import linprog
+    from aimpc_drake.simulate import run_closed_loop
+    n_bounds = n_certs = 0
+    for name in ("B", "hil"):
+        sc = load_scenario(name).replace(sim={"duration_s": 0.8})
+        r = run_closed_loop(sc, "contingency", backend="bnb", hindrance=False)
+        cm = ContingencyMiqp.from_scenario(sc)
+        bb = StructuredContingencyBnb(cm)
+        bb.audit = []
+        for s in r.steps:
+            res = solve(cm.prog, backend="bnb",
+                        structured=bb.bound(cm.update(**s.miqp_update.inputs())))
+            assert res.status == s.solver_status == "optimal"
+            assert res.get_optimal_cost() == pytest.approx(s.cost, rel=1e-9)
+        for a in bb.audit:
+            if a[0] == "bound" and a[2] == "ok":
+                n_bounds += 1
+                assert a[1] <= a[3] + 1e-6 * max(1.0, abs(a[3]))
+            elif a[0] == "cert":
+                n_certs += 1
+                _, A, L, U = a
+                up, lo = np.isfinite(U), np.isfinite(L)
+                lp = linprog(np.zeros(A.shape[1]), A_ub=np.vstack([A[up], -A[lo]]),
+                             b_ub=np.concatenate([U[up], -L[lo]]),
+                             bounds=[(None, None)] * A.shape[1], method="highs")
+                assert lp.status == 2
+    assert n_bounds >= 30 and n_certs >= 5
