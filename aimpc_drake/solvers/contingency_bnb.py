@@ -326,11 +326,22 @@ class StructuredContingencyBnb:
                 heapq.heappop(heap)
                 if top[2] == "gen":
                     pos, exact = top[3], top[4]
-                    if not exact:   # materialise the one leaf the bound only estimated
-                        if any(streams[h].get(pos[h]) is None for h in range(H)):
-                            continue
-                        b = sum(streams[h].get(pos[h])[0] for h in range(H))
-                        heapq.heappush(heap, (max(top[0], b), next(tie), "gen", pos, True))
+                    if not exact:
+                        # Refine the bound of the leaves not generated yet: one step of each
+                        # such stream, then the tuple goes back under the sum of its leaves'
+                        # bounds or their streams' open bounds (no future leaf is better),
+                        # until every leaf exists.
+                        lows = []
+                        for h in range(H):
+                            s_ = streams[h]
+                            if not s_.has(pos[h]):
+                                s_.advance()
+                            lows.append(s_.lower(pos[h]))
+                        if any(lo is None for lo in lows):
+                            continue   # a stream ended before this leaf (or the time limit)
+                        ready = all(streams[h].has(pos[h]) for h in range(H))
+                        heapq.heappush(heap, (max(top[0], sum(lows)), next(tie), "gen", pos,
+                                              ready))
                         continue
                     for h in range(H):   # successors in the walk, under a lazy bound: the
                         nxt = pos[:h] + (pos[h] + 1,) + pos[h + 1:]   # next leaf is no better
@@ -493,6 +504,26 @@ class _BranchStream:
             self._step()
         return self.leaves[j] if j < len(self.leaves) else None
 
+    def has(self, j) -> bool:
+        return j < len(self.leaves)
+
+    def advance(self):
+        """One step of the search (one node popped), unless it has ended or timed out."""
+        if self.heap and not self.timed_out:
+            if self.deadline is not None and time.perf_counter() > self.deadline:
+                self.timed_out = True
+                return
+            self._step()
+
+    def lower(self, j):
+        """A lower bound of leaf j's bound: its own if generated, else the least bound of the
+        open nodes (every later leaf lies below one of them); None if there is no leaf j."""
+        if j < len(self.leaves):
+            return self.leaves[j][0]
+        if not self.heap or self.timed_out:
+            return None
+        return self.heap[0][0]
+
     def _step(self):
         solver, B, N = self.solver, self.B, self.solver.N
         sub = solver.subs[self.h]
@@ -595,6 +626,16 @@ class _Scaled:
     def get(self, j):
         lf = self.base.get(j)
         return None if lf is None else (self.factor * lf[0],) + tuple(lf[1:])
+
+    def has(self, j) -> bool:
+        return self.base.has(j)
+
+    def advance(self):
+        self.base.advance()
+
+    def lower(self, j):
+        lo = self.base.lower(j)
+        return None if lo is None else self.factor * lo
 
 
 class BoundContingencyBnb:
