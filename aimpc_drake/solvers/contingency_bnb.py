@@ -250,9 +250,6 @@ class StructuredContingencyBnb:
         inc = dict(cost=np.inf, x=None)
         tol_feas = 0.5 * FEAS_TOL
 
-        def first(h, i):
-            return tuple(Bs[h]["cands"][i][0][:S])
-
         def coupled(idx, sides):
             key = (idx, b"".join(s.tobytes() for s in sides))
             got = qp_memo.get(key)
@@ -281,12 +278,32 @@ class StructuredContingencyBnb:
             return got
 
         def streams_for():
-            """The branches' leaf streams: (streams the walk reads, streams that search)."""
-            if mirror:
-                base = _BranchStream(self, 0, Bs[0], 1.0, sq[0], deadline)
-                return [_Scaled(base, p[h]) for h in range(H)], [base]
-            out = [_BranchStream(self, h, B, p[h], sq[h], deadline) for h, B in enumerate(Bs)]
-            return out, out
+            """The leaf streams per class of the first S lane commands: (one list of H streams
+            per class that every branch has, the streams that search).  A branch's classes
+            share its QP memo; a tuple's leaves are all of one class (non-anticipativity of
+            the lane commands), so no leaf of a class that some branch lacks is ever made."""
+            classes = []
+            for B in Bs[:1 if mirror else H]:
+                cls: dict = {}
+                for i, c in enumerate(B["cands"]):
+                    cls.setdefault(tuple(int(v) for v in c[0][:S]), []).append(i)
+                classes.append(cls)
+            keys = [k for k in classes[0] if all(k in c_ for c_ in classes)]
+            out, own = [], []
+            for k in keys:
+                if mirror:
+                    base = _BranchStream(self, 0, Bs[0], 1.0, sq[0], deadline, classes[0][k],
+                                         memos[0])
+                    own.append(base)
+                    out.append([_Scaled(base, p[h]) for h in range(H)])
+                    continue
+                row = [_BranchStream(self, h, B, p[h], sq[h], deadline, classes[h][k],
+                                     memos[h]) for h, B in enumerate(Bs)]
+                own += row
+                out.append(row)
+            return out, own
+
+        memos = [dict() for _ in range(H)]
 
         # The coupling gap: a leaf's own QP over branch h's region R (point x_h, bound b_h)
         # gives p_h J_h(z) >= b_h + p_h/2 (z - x_h)' P_h (z - x_h) on R (the Lagrangian at the
@@ -304,18 +321,19 @@ class StructuredContingencyBnb:
             w = Msum_inv @ sum(M @ z_[:S] for M, z_ in zip(Ms, zs))
             return 0.5 * sum(float((z_[:S] - w) @ M @ (z_[:S] - w)) for M, z_ in zip(Ms, zs))
 
-        def walk(streams, own):
-            """The best-first walk over tuples of the streams' leaves (module docstring, 2-4):
-            (reason "done" or "time", heap, leaves, unresolved)."""
+        def walk(classes, own):
+            """The best-first walk over tuples of the streams' leaves (module docstring, 2-4),
+            one walk per class of the first lane commands in one queue: (reason "done" or
+            "time", heap, leaves, unresolved)."""
             tie = itertools.count()
-            # (bound, tie, "gen", pos, exact) | (bound, tie, "node", idx, sides, z)
+            # (bound, tie, "gen", (class, pos), exact) | (bound, tie, "node", idx, sides, z)
             heap, seen, regions, leaves = [], set(), set(), []
             unresolved = np.inf
-            if all(s_.get(0) is not None for s_ in streams):
-                start = (0,) * H
-                seen.add(start)
-                heapq.heappush(heap, (sum(s_.get(0)[0] for s_ in streams), next(tie), "gen",
-                                      start, True))
+            for ci, row in enumerate(classes):
+                lows = [s_.lower(0) for s_ in row]
+                if all(lo is not None for lo in lows):
+                    seen.add((ci, (0,) * H))
+                    heapq.heappush(heap, (sum(lows), next(tie), "gen", (ci, (0,) * H), False))
             while heap:
                 if (deadline is not None and time.perf_counter() > deadline) or any(
                         s_.timed_out for s_ in own):
@@ -325,7 +343,8 @@ class StructuredContingencyBnb:
                     break
                 heapq.heappop(heap)
                 if top[2] == "gen":
-                    pos, exact = top[3], top[4]
+                    (ci, pos), exact = top[3], top[4]
+                    streams = classes[ci]
                     if not exact:
                         # Refine the bound of the leaves not generated yet: one step of each
                         # such stream, then the tuple goes back under the sum of its leaves'
@@ -340,19 +359,16 @@ class StructuredContingencyBnb:
                         if any(lo is None for lo in lows):
                             continue   # a stream ended before this leaf (or the time limit)
                         ready = all(streams[h].has(pos[h]) for h in range(H))
-                        heapq.heappush(heap, (max(top[0], sum(lows)), next(tie), "gen", pos,
-                                              ready))
+                        heapq.heappush(heap, (max(top[0], sum(lows)), next(tie), "gen",
+                                              (ci, pos), ready))
                         continue
                     for h in range(H):   # successors in the walk, under a lazy bound: the
                         nxt = pos[:h] + (pos[h] + 1,) + pos[h + 1:]   # next leaf is no better
-                        if nxt not in seen:
-                            seen.add(nxt)
-                            heapq.heappush(heap, (top[0], next(tie), "gen", nxt, False))
+                        if (ci, nxt) not in seen:
+                            seen.add((ci, nxt))
+                            heapq.heappush(heap, (top[0], next(tie), "gen", (ci, nxt), False))
                     leaf = [streams[h].get(pos[h]) for h in range(H)]
                     idx = tuple(lf[1] for lf in leaf)
-                    f0 = first(0, idx[0])
-                    if any(first(h, idx[h]) != f0 for h in range(1, H)):
-                        continue   # the branches' first lane commands differ
                     st_["n_tuples"] += 1
                     sides = tuple(lf[2] for lf in leaf)
                     key = (idx, b"".join(x_.tobytes() for x_ in sides))
@@ -443,8 +459,11 @@ class StructuredContingencyBnb:
         bound = min([unresolved, inc_cost] + [e[0] for e in heap] + leaves)
         if any(s_.timed_out for s_ in own):
             timed_out, bound = True, -np.inf   # a stream's unexplored leaves are not bounded
+        n_leaves = [sum(len(s_.leaves) for s_ in own if s_.h == h) for h in range(len(Bs))]
+        if mirror:
+            n_leaves = n_leaves[:1]
         detail = (f"contingency bnb: {H} branches, {[len(B['cands']) for B in Bs]} lane "
-                  f"sequences, {[len(s_.leaves) for s_ in own]} branch leaves"
+                  f"sequences, {n_leaves} branch leaves"
                   + (" (no target NV: one search)" if mirror else "") + ", "
                   f"{st_['n_tuples']} tuples ({st_['n_skipped']} without a coupled QP, "
                   f"{st_['n_cert_reused']} proven infeasible by an earlier certificate), "
@@ -460,21 +479,23 @@ class _BranchStream:
     branch has no more.  A node QP that fails makes ``unresolved`` -inf (no bound is claimed
     for what it held)."""
 
-    def __init__(self, solver, h, B, p_h, qp, deadline=None):
+    def __init__(self, solver, h, B, p_h, qp, deadline=None, subset=None, memo=None):
         self.solver, self.h, self.B, self.p, self.qp = solver, h, B, float(p_h), qp
         self.leaves, self.heap, self.tie = [], [], itertools.count()
         self.nodes = self.n_unverified = 0
         self.unresolved = np.inf
-        self.memo = {}
+        self.memo = {} if memo is None else memo   # shared by a branch's streams
         self.deadline, self.timed_out = deadline, False
         self.m_b = B["m_b"]
         cands = B["cands"]
-        if cands:   # root: the collision-free QP of the smallest r bounds every sequence
-            r0 = min(c[6] for c in cands)
+        subset = range(len(cands)) if subset is None else subset
+        if len(subset):   # root: the collision-free QP of the smallest r bounds every sequence
+            r0 = min(cands[i][6] for i in subset)
             kind, _, lb0 = self._qp(r0, np.full((solver.subs[h].K1, solver.N), -1, dtype=int),
                                     None)
             if kind != "infeasible":
-                for i, c in enumerate(cands):
+                for i in subset:
+                    c = cands[i]
                     heapq.heappush(self.heap, (self.p * (lb0 + B["consts"][i]), next(self.tie),
                                                i, c[7], None, None))
 
