@@ -350,12 +350,10 @@ class StructuredContingencyBnb:
                         # such stream, then the tuple goes back under the sum of its leaves'
                         # bounds or their streams' open bounds (no future leaf is better),
                         # until every leaf exists.
-                        lows = []
                         for h in range(H):
-                            s_ = streams[h]
-                            if not s_.has(pos[h]):
-                                s_.advance()
-                            lows.append(s_.lower(pos[h]))
+                            if not streams[h].has(pos[h]):
+                                streams[h].advance()
+                        lows = [streams[h].lower(pos[h]) for h in range(H)]
                         if any(lo is None for lo in lows):
                             continue   # a stream ended before this leaf (or the time limit)
                         ready = all(streams[h].has(pos[h]) for h in range(H))
