@@ -9,27 +9,43 @@ propagation, the assembly of a point) unchanged:
 
 1. **Nodes.**  A node fixes, for every branch h, a lane sequence c_h (with its mu, rho and side
    groups, merge_bnb 1-3) and the sides fixed so far.  Only tuples whose sequences agree on the
-   first ``shared_steps`` lane commands are nodes (the binary part of non-anticipativity).
+   first ``shared_steps`` lane commands are nodes (the binary part of non-anticipativity): the
+   sequences fall into classes by those commands (a switch at step j < S, or none before S),
+   and each class is searched on its own, so no branch's leaves of a class that another
+   branch lacks are ever made.
 2. **Decoupled bound.**  Dropping the coupling rows splits the problem: the sum over branches
-   of p_h times branch h's own bound is a lower bound of every node below a tuple.  Each
-   branch's root bound per lane sequence (its collision-free QP at the sequence's r and forced
-   sides, plus the sequence's lane cost) is solved once per step; tuples are generated lazily in
-   the order of these decoupled bounds (a best-first walk over the sorted per-branch lists), so
-   a tuple whose decoupled bound cannot beat the incumbent is never looked at.
-3. **Coupled node QP.**  A node's bound is the QP over all branches' condensed commands
+   of p_h times branch h's own bound is a lower bound of every node below a tuple.  Per branch
+   and class, a stream produces the branch's leaves in nondecreasing bound by its own
+   best-first search (one QP memo per branch); tuples are generated lazily in the order of
+   the decoupled bounds (a best-first walk over the streams), and a tuple waiting for a leaf
+   not made yet is queued under its stream's least open bound (no later leaf is better),
+   stepping that stream one node at a time, so a stream runs only as far as some tuple could
+   still beat the incumbent.
+3. **Coupling gap.**  Before its coupled QP a tuple is queued under a tighter bound: a leaf's
+   own QP (point x_h, rigorous dual bound b_h) gives p_h J_h(z) >= b_h + p_h/2 (z - x_h)' P_h
+   (z - x_h) on the leaf's region (the Lagrangian at the bound's multipliers is that quadratic:
+   the bound cancels its gradient at x_h through the commands' finite bounds, merge_bnb 4), and the shared inputs w = z_h[:S] are the same in
+   every branch, so the tuple's coupled value is at least sum_h b_h + min_w sum_h p_h/2
+   (w - x_h[:S])' M_h (w - x_h[:S]), M_h the Schur complement of P_h on the first S commands
+   (a closed form).  Tuples whose branches pull the shared inputs apart are pruned there.
+4. **Coupled node QP.**  A node's bound is the QP over all branches' condensed commands
    (block-diagonal Hessian p_h H_h, each branch's rows with the collision family of its fixed
    sides only, and the equality rows u_a,h(k) = u_a,0(k), k < shared_steps); its bound comes
    from the QP engine's multipliers through the rigorous dual-bound formula, as in merge_bnb,
    and is a relaxation of the node (free sides relaxed).  Best-bound search with lazy
    evaluation: a node enters the queue under its parent's bound and is solved when popped.
-4. **Branching and leaves.**  A node whose QP point keeps every group of every branch on one
+   A coupled QP proven infeasible keeps its verified Farkas certificate (``DaqpQP.keep_cert``);
+   a later tuple's rows are tested against the certificates first (the same rigorous test,
+   ``DaqpQP.proves_infeasible``), and a tuple one of them proves infeasible is not solved
+   (an infeasibility that rests on two branches' regions holds whatever the third's).
+5. **Branching and leaves.**  A node whose QP point keeps every group of every branch on one
    side is solved (that point is optimal for the node); otherwise the group violated most, over
    all branches, is split (ahead / behind) and the slot order propagated in that branch.
    Fixed hypotheses fix their NV's commands by the QP's variable bounds (u_l = u_u).  A tuple
    whose branches' own leaf points already share the shared inputs skips the coupled QP (that
    point is feasible for it and attains the decoupled bound); without a target NV the
    branches are one program (the same update), searched once and its leaves scaled by p_h.
-5. **Status.**  As merge_bnb: ``optimal`` means the incumbent is within ``REL_GAP`` of the proven
+6. **Status.**  As merge_bnb: ``optimal`` means the incumbent is within ``REL_GAP`` of the proven
    bound (the minimum over open nodes, not yet generated tuples, unresolved nodes and the
    leaves' dual bounds); ``infeasible`` that every tuple is proven infeasible (a branch whose
    own QP is infeasible for a sequence drops that sequence for every tuple); a time limit
@@ -322,7 +338,7 @@ class StructuredContingencyBnb:
             return 0.5 * sum(float((z_[:S] - w) @ M @ (z_[:S] - w)) for M, z_ in zip(Ms, zs))
 
         def walk(classes, own):
-            """The best-first walk over tuples of the streams' leaves (module docstring, 2-4),
+            """The best-first walk over tuples of the streams' leaves (module docstring, 1-5),
             one walk per class of the first lane commands in one queue: (reason "done" or
             "time", heap, leaves, unresolved)."""
             tie = itertools.count()
