@@ -504,7 +504,8 @@ class _BranchStream:
         cands = B["cands"]
         subset = range(len(cands)) if subset is None else subset
         if len(subset):   # root: the collision-free QP of the smallest r bounds every sequence
-            r0 = min(cands[i][6] for i in subset)
+            # (of the branch: one QP, in the memo the branch's streams share)
+            r0 = min(c[6] for c in cands)
             kind, _, lb0 = self._qp(r0, np.full((solver.subs[h].K1, solver.N), -1, dtype=int),
                                     None)
             if kind != "infeasible":
