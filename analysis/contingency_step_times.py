@@ -1,7 +1,8 @@
 """Per-step solve times of the contingency method in closed loops of the K > 1 random study.
 
 Runs ``contingency`` (backend bnb, the study's per-step limit) on scenarios of the K > 1 random
-study (``analysis/knv_random_study.py``'s own ``draw``) and records, per MIQP step, the solve's
+study (``analysis/knv_random_study.py``'s own ``draw``), or with ``--scenarios`` on built-in
+scenarios (20 steps each), and records, per MIQP step, the solve's
 wall time and the process CPU time it used (``time.process_time`` around the controller's call
 of the solver seam, as ``analysis/slow_steps.py`` wraps it), its status and cost.  On a machine
 shared with other jobs the wall times include their use of the cores; CPU time far less so.
@@ -12,6 +13,7 @@ by side with the ratios A / B (e.g. two checkouts run one scenario after the oth
 load is shared):
 
     nice -n 10 python analysis/contingency_step_times.py --out results/contingency_times --n 30
+    nice -n 10 python analysis/contingency_step_times.py --out /tmp/b --scenarios A,B,C,hil,gap,two_lanes
     python analysis/contingency_step_times.py --out /tmp/t --indices 3,12 --quick
     python analysis/contingency_step_times.py --compare /tmp/main /tmp/branch --out /tmp/cmp
 """
@@ -34,16 +36,22 @@ from method_comparison import SEEDS  # noqa: E402
 SEED = SEEDS["knv"]
 
 
-def run(i: int, duration_s: float | None = None) -> dict:
-    """Closed loop i of the K > 1 study with contingency: per-step wall and CPU times."""
-    from aimpc_drake.params import scenario_from_dict
+def run(i, duration_s: float | None = None) -> dict:
+    """Closed loop i of the K > 1 study (or the built-in scenario named i) with contingency:
+    per-step wall and CPU times."""
+    from aimpc_drake.params import load_scenario, scenario_from_dict
     from aimpc_drake.simulate import run_closed_loop
     from aimpc_drake.systems import ego_controller as ec
 
-    data = draw(SEED, i)
-    if duration_s is not None:
-        data.setdefault("sim", {})["duration_s"] = duration_s
-    sc = scenario_from_dict(data)
+    if isinstance(i, str):
+        sc = load_scenario(i)
+        if duration_s is not None:
+            sc = sc.replace(sim={"duration_s": duration_s})
+    else:
+        data = draw(SEED, i)
+        if duration_s is not None:
+            data.setdefault("sim", {})["duration_s"] = duration_s
+        sc = scenario_from_dict(data)
     real = ec.faulty_solve
     cpu = []
 
@@ -82,9 +90,16 @@ def _by_k(path: Path) -> dict:
 
 
 def table(path: Path) -> str:
+    """Per K (per scenario for built-in ones): steps, wall and CPU statistics, statuses."""
     lines = ["| K | loops | steps | wall median / p95 / max [ms] | CPU median / p95 / max [ms] "
              "| solver statuses |", "|---|---|---|---|---|---|"]
-    for k, rs in sorted(_by_k(path).items()):
+    groups = sorted(_by_k(path).items())
+    named = [(f"{r['i']} ({r['k']})", [r]) for _, rs in groups for r in rs
+             if isinstance(r["i"], str)]
+    if named:
+        lines[0] = lines[0].replace("| K | loops", "| scenario (K) | loops")
+        groups = named
+    for k, rs in groups:
         wall = [t for r in rs for t in r["solve_ms"]]
         cpu = [t for r in rs for t in r["solve_cpu_ms"]]
         st: dict = {}
@@ -99,7 +114,10 @@ def table(path: Path) -> str:
 def compare(a: Path, b: Path) -> str:
     """The two directories' per-K statistics on the loops both hold, and the ratios a / b."""
     A, B = _by_k(a / "steps.jsonl"), _by_k(b / "steps.jsonl")
-    lines = [f"| K | loops | {a.name} wall median / p95 / max [ms] | {b.name} wall | ratio "
+    if any(isinstance(r["i"], str) for rs in A.values() for r in rs):   # per scenario
+        A = {f"{r['i']} ({r['k']})": [r] for rs in A.values() for r in rs}
+        B = {f"{r['i']} ({r['k']})": [r] for rs in B.values() for r in rs}
+    lines = [f"| K or scenario | loops | {a.name} wall median / p95 / max [ms] | {b.name} wall | ratio "
              f"(median, p95, max) | {a.name} CPU [ms] | {b.name} CPU | CPU ratio | same "
              "status and cost |", "|---|---|---|---|---|---|---|---|---|"]
     for k in sorted(set(A) & set(B)):
@@ -129,6 +147,8 @@ def main(argv=None) -> int:
     p.add_argument("--n", type=int, default=30, help="the first N scenarios with K <= --k-max")
     p.add_argument("--k-max", type=int, default=3)
     p.add_argument("--indices", default=None, help="comma-separated study indices instead")
+    p.add_argument("--scenarios", default=None,
+                   help="comma-separated built-in scenario names instead (e.g. A,B,gap)")
     p.add_argument("--quick", action="store_true", help="2 s closed loops")
     p.add_argument("--compare", type=Path, nargs=2, default=None, metavar="DIR")
     a = p.parse_args(argv)
@@ -138,7 +158,13 @@ def main(argv=None) -> int:
         (a.out / "compare.md").write_text(t)
         print(t)
         return 0
-    if a.indices:
+    if a.scenarios:
+        from aimpc_drake.params import builtin_scenarios
+        idx = [x.strip() for x in a.scenarios.split(",") if x.strip()]
+        bad = [x for x in idx if x not in builtin_scenarios()]
+        if bad:
+            p.error(f"--scenarios: unknown {bad}; built-in: {builtin_scenarios()}")
+    elif a.indices:
         try:
             idx = [int(x) for x in a.indices.split(",") if x.strip()]
         except ValueError:
