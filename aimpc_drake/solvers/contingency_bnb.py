@@ -108,6 +108,7 @@ class StructuredContingencyBnb:
         # under and the QP's own bound, and the rows of every tuple an earlier certificate
         # proved infeasible (tests/solvers/test_contingency_bnb.py checks both rules).
         self.audit = None
+        self._schur: dict = {}   # Schur complements of the branches' Hessians (coupling gap)
 
     def bound(self, update) -> "BoundContingencyBnb":
         """This solver for one ContingencyUpdate of its program (the seam's ``structured``)."""
@@ -301,8 +302,9 @@ class StructuredContingencyBnb:
             classes = []
             for B in Bs[:1 if mirror else H]:
                 cls: dict = {}
-                for i, c in enumerate(B["cands"]):
-                    cls.setdefault(tuple(int(v) for v in c[0][:S]), []).append(i)
+                for i, c in enumerate(B["cands"]):   # (one program: its leaves agree anyway)
+                    cls.setdefault(() if mirror else tuple(int(v) for v in c[0][:S]),
+                                   []).append(i)
                 classes.append(cls)
             keys = [k for k in classes[0] if all(k in c_ for c_ in classes)]
             out, own = [], []
@@ -329,8 +331,15 @@ class StructuredContingencyBnb:
         # Schur complement of P_h on its first S commands.
         Ms = []
         for h, B in enumerate(Bs):
-            Ph = B["qd"].P.toarray()
-            Ms.append(p[h] * (Ph[:S, :S] - Ph[:S, S:] @ np.linalg.solve(Ph[S:, S:], Ph[S:, :S])))
+            key = B["qd"].P.data.tobytes()   # a function of the weights: repeats across steps
+            M = self._schur.get(key)
+            if M is None:
+                Ph = B["qd"].P.toarray()
+                M = Ph[:S, :S] - Ph[:S, S:] @ np.linalg.solve(Ph[S:, S:], Ph[S:, :S])
+                if len(self._schur) >= 64:
+                    self._schur.clear()
+                self._schur[key] = M
+            Ms.append(p[h] * M)
         Msum_inv = np.linalg.inv(sum(Ms)) if S else None
 
         def coupling_gap(zs):
