@@ -113,6 +113,15 @@ def _lateral_step(p: VehicleParams, h: float) -> tuple[np.ndarray, np.ndarray]:
     return Ad, Bd
 
 
+def lateral_state(p: VehicleParams, l0: float, r0: float, cmd: float, h: float
+                  ) -> tuple[float, float]:
+    """The ego's lateral state (l, r_l) at t = h under a held lane command ``cmd`` from
+    (l0, r0) (one exact ZOH step)."""
+    Ad, Bd = _lateral_step(p, float(h))
+    x = Ad @ np.array([l0, r0], float) + Bd * cmd
+    return float(x[0]), float(x[1])
+
+
 def lateral_path(p: VehicleParams, l0: float, r0: float, cmd: float, h: float,
                  n: int) -> np.ndarray:
     """The ego's lateral position l at t = h, 2h, ..., nh under a held lane command ``cmd``

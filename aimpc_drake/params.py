@@ -217,6 +217,10 @@ class EgoMpcParams:
                                   # aiMPC and CV merges in the K > 1 study (section 7); with 2
                                   # instead of all 15, scenario 11 (CV) steers towards the lane
                                   # on an unchecked plan, is refused a period later and stops
+    band_guard: bool = True       # the ego's body commits to the target lane's band ahead of
+                                  # a follower that cannot absorb its braking only with the
+                                  # commit to the merge available, and then holds it
+                                  # (docs/safety.md, section 6, "The band guard")
     soft_gap_fallback: bool = False  # after a proven-infeasible MIQP, re-solve with the gap of
                                      # the next 3 steps shrunk, before the safe stop; off: it
                                      # trades bumper gap for comfort, and the safe stop keeps the
@@ -224,9 +228,9 @@ class EgoMpcParams:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            if f.name == "soft_gap_fallback":
-                _check(isinstance(self.soft_gap_fallback, bool), "ego_mpc.soft_gap_fallback",
-                       "true or false", self.soft_gap_fallback)
+            if f.name in ("soft_gap_fallback", "band_guard"):
+                _check(isinstance(getattr(self, f.name), bool), f"ego_mpc.{f.name}",
+                       "true or false", getattr(self, f.name))
                 continue
             _finite(f"ego_mpc.{f.name}", getattr(self, f.name))
         _check(DT_RANGE_S[0] <= self.dt_s <= DT_RANGE_S[1], "ego_mpc.dt_s",

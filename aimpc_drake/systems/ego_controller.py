@@ -45,7 +45,7 @@ from ..methods import CONTINGENCY, fixed_weights, method_weights, nv_prediction,
 from ..params import (ContingencyParams, EgoMpcParams, FaultParams, RoadParams, Scenario,
                       VehicleParams)
 from ..policy import contingency as contingency_rules
-from ..policy import fallback, traffic
+from ..policy import band, fallback, traffic
 from ..policy.references import first_reference
 from ..solvers import BACKENDS, solve
 from ..solvers.faulty import faulty_solve
@@ -473,6 +473,11 @@ class AimpcController(LeafSystem):
             # The one-NV safe stop, kept behind the target-lane car ahead (K NVs).
             command = traffic.safe_command(self._base, x_ego, x_nv, self.nv_lanes,
                                            self.road.nv_lane)
+        if self.ego_mpc.band_guard and np.all(np.isfinite(x_nv)):
+            command, note = band.band_guard(self._base, x_ego, x_nv, self.nv_lanes,
+                                            self.road.nv_lane, command)
+            if note:
+                notes.append(note)
         if res is not None and res.detail:
             notes.append(res.detail)
         detail = "; ".join(notes)
