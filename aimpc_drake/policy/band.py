@@ -57,9 +57,12 @@ def commit_available(miqp: JointMiqp, s: float, v: float, a: float, l: float, r:
 
 
 def band_guard(miqp: JointMiqp, x_ego: np.ndarray, x_nv: np.ndarray | None, nv_lanes,
-               target_lane: int, command: tuple[float, float]) -> tuple[tuple[float, float], str]:
+               target_lane: int, command: tuple[float, float], from_plan: bool = True
+               ) -> tuple[tuple[float, float], str]:
     """The command to apply instead of ``command`` (module docstring) and a note ("" when it is
-    unchanged)."""
+    unchanged).  ``from_plan``: ``command`` is a plan's first command (solved or shifted), whose
+    way-out row at step 1 holds; only such a command has its entry filtered (the ladder enters
+    the band from outside only by its own commit, ``fallback.commit_ahead``)."""
     if x_nv is None or not np.all(np.isfinite(x_ego[:5])):
         return command, ""
     s, v, a, l, r = (float(x) for x in x_ego[:5])
@@ -76,7 +79,7 @@ def band_guard(miqp: JointMiqp, x_ego: np.ndarray, x_nv: np.ndarray | None, nv_l
                 or leader_cap(miqp, x_ego, leader) >= full)
     x1 = _after(miqp, x_ego, command)
     if not committed(miqp, l, r):
-        if command[1] < 0.5:
+        if command[1] < 0.5 or not from_plan or x1[3] >= miqp.l_clear:
             return command, ""
         path = lateral_path(veh, l, r, float(command[1]), miqp.dt / SUB_STEPS, SUB_STEPS)
         if not (path.max() > miqp.l_in or committed(miqp, x1[3], x1[4])):

@@ -475,7 +475,8 @@ class AimpcController(LeafSystem):
                                            self.road.nv_lane)
         if self.ego_mpc.band_guard and np.all(np.isfinite(x_nv)):
             command, note = band.band_guard(self._base, x_ego, x_nv, self.nv_lanes,
-                                            self.road.nv_lane, command)
+                                            self.road.nv_lane, command,
+                                            from_plan=plan is not None)
             if note:
                 notes.append(note)
         if res is not None and res.detail:
