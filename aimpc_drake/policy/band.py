@@ -3,25 +3,28 @@ follower that could not stop behind it, only while the commit to the merge ahead
 (docs/safety.md, section 6, "The band guard").
 
 The body is *committed* to the band when, from its lateral state, the lane command 0 held from
-now on still takes it past l_in (:func:`committed`): no command can keep it out any more.  With
-the nearest target-lane NV behind the ego a follower that does not absorb the ego's braking
-(:func:`traffic.follower_absorbs`), the guard filters the command the controller applies (a
-plan's first command or the ladder's):
+now on still takes it past l_in (:func:`committed`): no command can keep it out any more.  The
+*commit is available* when full acceleration and lane command 1, held, clear the acceleration
+lane before the ego's front reaches its end (:func:`commit_available`).  With the nearest
+target-lane NV behind the ego a follower that does not absorb the ego's braking
+(:func:`traffic.follower_absorbs`), the guard filters the command the controller applies:
 
-* **entry**: a command whose lane command commits the body during the coming period is applied
-  only if the commit (full acceleration, lane command 1) is available after it -- the ego's body
-  wholly ahead of the follower now, the leader (if any) not capping full acceleration, and the
-  held commit clear of the acceleration lane before its end from the state after the period --;
-  otherwise its lane command becomes 0 (the acceleration command is kept: the ramp-end rows and
-  rules do not depend on the lane command while the ego is not clear);
-* **hold**: with the body committed, not clear, and the commit available now, a command after
-  which the commit is no longer available is replaced by the commit itself.
+* **entry** (a plan's first command): a command whose period commits the body is applied only if
+  the ego's body is wholly ahead of the follower now and the commit is available from the state
+  at the period's end; otherwise its lane command becomes 0 (the acceleration command is kept:
+  the plan's way-out row at step 1 does not depend on the lane command while the ego is not
+  clear);
+* **hold** (any command): with the body committed and the commit available now, a command after
+  which the commit is no longer available is replaced by lane command 1 with the largest
+  acceleration command the target-lane leader allows (:func:`traffic.leader_cap`; full
+  acceleration without a leader), if the commit is still available after that.
 
-Holding the commit keeps it available at the next sample (a smaller held u, u_max falling with
-v, only reaches the end later; the lateral motion does not depend on u), so once the body is
-committed in front of such a follower the ego speeds away and clears the acceleration lane before
-its end instead of braking for the end in front of the follower.  Without a target-lane NV behind
-the ego, with one that absorbs, or with one that is unknown, the command is unchanged.
+Without a leader the replacement is the commit itself, which keeps the commit available at the
+next sample (a smaller held u, u_max falling with v, only reaches the end later; the lateral
+motion does not depend on u): once the body is committed in front of such a follower the ego
+speeds away and clears the acceleration lane before its end instead of braking for the end in
+front of the follower.  Without a target-lane NV behind the ego, with one that absorbs, or with
+one that is unknown, the command is unchanged.
 """
 
 from __future__ import annotations
@@ -73,10 +76,6 @@ def band_guard(miqp: JointMiqp, x_ego: np.ndarray, x_nv: np.ndarray | None, nv_l
             or follower_absorbs(miqp, x_ego, follower)):
         return command, ""
     veh = miqp.vehicle
-    leader = leader_ahead(x_ego, x_nv, nv_lanes, target_lane)
-    full = veh.u_max(v)
-    uncapped = (leader is None or not np.all(np.isfinite(leader))
-                or leader_cap(miqp, x_ego, leader) >= full)
     x1 = _after(miqp, x_ego, command)
     if not committed(miqp, l, r):
         if command[1] < 0.5 or not from_plan or x1[3] >= miqp.l_clear:
@@ -84,15 +83,21 @@ def band_guard(miqp: JointMiqp, x_ego: np.ndarray, x_nv: np.ndarray | None, nv_l
         path = lateral_path(veh, l, r, float(command[1]), miqp.dt / SUB_STEPS, SUB_STEPS)
         if not (path.max() > miqp.l_in or committed(miqp, x1[3], x1[4])):
             return command, ""
-        if (uncapped and s - float(follower[0]) > veh.length_m
-                and commit_available(miqp, *x1)):
+        if s - float(follower[0]) > veh.length_m and commit_available(miqp, *x1):
             return command, ""
         return ((float(command[0]), 0.0),
                 f"band guard: entry refused ({float(follower[0]) - s:.1f} m to a follower that "
                 f"does not absorb, no commit after the period)")
-    if not (uncapped and commit_available(miqp, s, v, a, l, r)):
+    if not commit_available(miqp, s, v, a, l, r):
         return command, ""
     if command[1] > 0.5 and commit_available(miqp, *x1):
         return command, ""
-    return ((full, 1.0), f"band guard: commit held ({float(follower[0]) - s:.1f} m to a "
-                         f"follower that does not absorb)")
+    # The commit, as fast as the target-lane leader (if any) allows (traffic.leader_cap).
+    u = veh.u_max(v)
+    leader = leader_ahead(x_ego, x_nv, nv_lanes, target_lane)
+    if leader is not None and np.all(np.isfinite(leader)):
+        u = min(u, leader_cap(miqp, x_ego, leader))
+    if not commit_available(miqp, *_after(miqp, x_ego, (u, 1.0))):
+        return command, ""
+    return ((u, 1.0), f"band guard: commit held ({float(follower[0]) - s:.1f} m to a "
+                      f"follower that does not absorb)")
