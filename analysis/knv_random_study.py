@@ -23,7 +23,8 @@ the counts per method, the merge rates with aiMPC's paired sign test against eac
 
 ``--entry-periods P`` runs every scenario with ``ego_mpc.entry_periods = P`` (the entry rows of
 docs/safety.md section 6 on the plan's first P periods; default: the parameter's default); each
-record carries the value it ran with.
+record carries the value it ran with; ``--band-guard on|off`` likewise sets
+``ego_mpc.band_guard`` (docs/safety.md section 6, "The band guard").
 """
 
 from __future__ import annotations
@@ -113,7 +114,8 @@ def run_one(job: tuple[int, int, str]) -> dict:
     first = checks[0] if checks else safety_checks(sc, r.t, r.ego, r.nv[0], r.command[:, 0])
     m = r.metrics
     times = [1e3 * s.solve_time_s for s in r.steps if s.backend != "none"]
-    rec.update(entry_periods=sc.ego_mpc.entry_periods, merged=m.merged, merge_time_s=m.merge_time_s, nv_collision=bool(m.nv_collision),
+    rec.update(entry_periods=sc.ego_mpc.entry_periods, band_guard=sc.ego_mpc.band_guard,
+               merged=m.merged, merge_time_s=m.merge_time_s, nv_collision=bool(m.nv_collision),
                collision=any(c["collision"] for c in checks),
                lane_band_intrusion=any(c["lane_band_intrusion"] for c in checks),
                ramp_overrun=first["ramp_overrun"], reversed=first["reversed"],
@@ -179,6 +181,8 @@ def main(argv=None) -> int:
     p.add_argument("--summary-only", action="store_true")
     p.add_argument("--entry-periods", type=int, default=None,
                    help="ego_mpc.entry_periods of every run (default: the parameter's default)")
+    p.add_argument("--band-guard", choices=("on", "off"), default=None,
+                   help="ego_mpc.band_guard of every run (default: the parameter's default)")
     a = p.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
     path = a.out / "runs.jsonl"
@@ -186,6 +190,8 @@ def main(argv=None) -> int:
     if not a.summary_only:
         done = done_runs(path)
         over = {} if a.entry_periods is None else {"entry_periods": a.entry_periods}
+        if a.band_guard is not None:
+            over["band_guard"] = a.band_guard == "on"
         jobs = [(a.seed, i, m, over) for i in range(n) for m in METHODS if (i, m) not in done]
         print(f"{len(done)} runs done, {len(jobs)} to go", file=sys.stderr)
         from aimpc_drake.sweep.engine import map_loops

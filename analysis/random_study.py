@@ -23,6 +23,9 @@ to the safe stop that leaves the MIQP's rows alone (e.g. the way-out planes of
 of the code compute the same thing.  ``--verify K`` re-runs K of the reused runs (seeded) and fails unless
 every recorded field but the wall time is equal; the result is in ``OUT/verify.json``.
 
+``--band-guard on|off`` sets ``ego_mpc.band_guard`` for every run (docs/safety.md section 6, "The
+band guard"); the guard also filters plans' commands, so ``--reuse`` is not exact across it.
+
 Usage::
 
     nice -n 10 python analysis/random_study.py --n 2000 --out out/random_study [--workers 2]
@@ -239,6 +242,8 @@ def main(argv=None) -> int:
                         "the ego plant's u_a that the MPC does not model (default 0)")
     p.add_argument("--ramp-margin", type=float, default=None,
                    help="ego_mpc.ramp_stop_margin_m for every run (default: the parameter's)")
+    p.add_argument("--band-guard", choices=("on", "off"), default=None,
+                   help="ego_mpc.band_guard for every run (default: the parameter's default)")
     p.add_argument("--reuse", type=Path, default=None,
                    help="another study's OUT: take its runs without a safe-stop step as they "
                         "are (see the module docstring)")
@@ -253,12 +258,14 @@ def main(argv=None) -> int:
         ego_mpc = {} if args.time_gap is None else {"time_gap_s": args.time_gap}
         if args.ramp_margin is not None:
             ego_mpc["ramp_stop_margin_m"] = args.ramp_margin
+        if args.band_guard is not None:
+            ego_mpc["band_guard"] = args.band_guard == "on"
         sim = {} if args.actuator_lag is None else {"ego_actuator_lag_s": args.actuator_lag}
         reused = []
         if args.reuse is not None:
             if ego_mpc or sim:
-                p.error("--reuse takes the old runs' parameters: no --time-gap, --ramp-margin "
-                        "or --actuator-lag with it")
+                p.error("--reuse takes the old runs' parameters: no --time-gap, --ramp-margin, "
+                        "--band-guard or --actuator-lag with it")
             old = [json.loads(x) for x in (args.reuse / "runs.jsonl").read_text().splitlines()
                    if x.strip()]
             keep = [r for r in old if r["seed"] == args.seed and r["i"] < args.n

@@ -169,3 +169,9 @@ def test_the_two_study_runs_have_no_intrusion_with_the_guard(i):
 def test_without_the_guard_the_two_study_runs_intrude(i):
     _, checks = _run(i, guard=False)
     assert any(c["lane_band_intrusion"] for c in checks)
+
+
+def test_the_switch_takes_true_or_false_only():
+    with pytest.raises(ValueError, match="ego_mpc.band_guard"):
+        scenario_from_dict({"ego_mpc": {"band_guard": 1}})
+    assert not scenario_from_dict({"ego_mpc": {"band_guard": False}}).ego_mpc.band_guard
