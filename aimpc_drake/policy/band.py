@@ -35,9 +35,12 @@ from ..formulations.joint_miqp import JointMiqp
 from ..models import lateral_path, lateral_state
 from ..stopping import propagate
 from .fallback import lateral_peak
-from .traffic import follower_absorbs, follower_behind, leader_ahead, leader_cap
+from .traffic import (follower_absorbs, follower_behind, leader_ahead, leader_cap,
+                      spacing_behind)
 
-SUB_STEPS = 8  # lateral sub-steps per period on which the entry is looked for (docs/safety.md 2 (i))
+SUB_STEPS = 8  # sub-steps per period on which the entry and the outrun are checked (safety.md 2 (i))
+OUTRUN_S = 6.0  # [s] how long the commit is checked to stay ahead of the follower (the lateral
+                # commit test's horizon, JointMiqp.clear_before_end)
 
 
 def committed(miqp: JointMiqp, l: float, r: float) -> bool:
@@ -53,10 +56,32 @@ def _after(miqp: JointMiqp, x_ego, command) -> tuple[float, float, float, float,
     return float(s1), max(float(v1), 0.0), float(a1), l1, r1
 
 
-def commit_available(miqp: JointMiqp, s: float, v: float, a: float, l: float, r: float) -> bool:
-    """Whether the commit (u_max(v) and lane command 1, held) clears the acceleration lane before
-    the ego's front reaches its end (``JointMiqp.clear_before_end``)."""
-    return miqp.clear_before_end(s, v, a, l, r, 1.0, miqp.vehicle.u_max(v))
+def follower_after(miqp: JointMiqp, follower: np.ndarray, t) -> np.ndarray:
+    """The follower's positions at times ``t`` (an array) if it holds the command 0 from now on
+    (it does not accelerate towards the ego; never reversing: positions non-decreasing)."""
+    s, v, a = (float(x) for x in follower[:3])
+    pos = propagate(s, max(v, 0.0), a, 0.0, np.asarray(t, float), miqp.vehicle.tau_s)[0]
+    return np.maximum.accumulate(np.maximum(pos, s))
+
+
+def outruns(miqp: JointMiqp, x_ego, follower: np.ndarray, u: float) -> bool:
+    """Whether the ego, holding ``u``, stays ``traffic.spacing_behind`` ahead of ``follower``
+    holding the command 0, on a dt/8 grid over ``OUTRUN_S`` (exact flows)."""
+    s, v, a = (float(x) for x in x_ego[:3])
+    t = np.arange(0.0, OUTRUN_S + 1e-9, miqp.dt / SUB_STEPS)
+    pos = propagate(s, v, a, u, t, miqp.vehicle.tau_s)[0]
+    return bool(np.all(pos - follower_after(miqp, follower, t) >= spacing_behind(miqp)))
+
+
+def commit_available(miqp: JointMiqp, s: float, v: float, a: float, l: float, r: float,
+                     follower: np.ndarray | None = None, u: float | None = None) -> bool:
+    """Whether the commit (``u``, default u_max(v), and lane command 1, held) clears the
+    acceleration lane before the ego's front reaches its end (``JointMiqp.clear_before_end``)
+    and, with a ``follower``, outruns it (:func:`outruns`)."""
+    u = miqp.vehicle.u_max(v) if u is None else float(u)
+    if not miqp.clear_before_end(s, v, a, l, r, 1.0, u):
+        return False
+    return follower is None or outruns(miqp, (s, v, a), follower, u)
 
 
 def band_guard(miqp: JointMiqp, x_ego: np.ndarray, x_nv: np.ndarray | None, nv_lanes,
@@ -77,27 +102,32 @@ def band_guard(miqp: JointMiqp, x_ego: np.ndarray, x_nv: np.ndarray | None, nv_l
         return command, ""
     veh = miqp.vehicle
     x1 = _after(miqp, x_ego, command)
+    f1 = np.array([follower_after(miqp, follower, [miqp.dt])[0],
+                   *propagate(*(float(x) for x in follower[:3]), 0.0, miqp.dt,
+                              veh.tau_s)[1:]], float)
+    f1[1] = max(f1[1], 0.0)
     if not committed(miqp, l, r):
         if command[1] < 0.5 or not from_plan or x1[3] >= miqp.l_clear:
             return command, ""
         path = lateral_path(veh, l, r, float(command[1]), miqp.dt / SUB_STEPS, SUB_STEPS)
         if not (path.max() > miqp.l_in or committed(miqp, x1[3], x1[4])):
             return command, ""
-        if s - float(follower[0]) > veh.length_m and commit_available(miqp, *x1):
+        if (s - float(follower[0]) > veh.length_m
+                and commit_available(miqp, *x1, follower=f1)):
             return command, ""
         return ((float(command[0]), 0.0),
                 f"band guard: entry refused ({float(follower[0]) - s:.1f} m to a follower that "
                 f"does not absorb, no commit after the period)")
-    if not commit_available(miqp, s, v, a, l, r):
+    if not commit_available(miqp, s, v, a, l, r, follower=follower):
         return command, ""
-    if command[1] > 0.5 and commit_available(miqp, *x1):
+    if command[1] > 0.5 and commit_available(miqp, *x1, follower=f1):
         return command, ""
     # The commit, as fast as the target-lane leader (if any) allows (traffic.leader_cap).
     u = veh.u_max(v)
     leader = leader_ahead(x_ego, x_nv, nv_lanes, target_lane)
     if leader is not None and np.all(np.isfinite(leader)):
         u = min(u, leader_cap(miqp, x_ego, leader))
-    if not commit_available(miqp, *_after(miqp, x_ego, (u, 1.0))):
+    if not commit_available(miqp, *_after(miqp, x_ego, (u, 1.0)), follower=f1):
         return command, ""
     return ((u, 1.0), f"band guard: commit held ({float(follower[0]) - s:.1f} m to a "
                       f"follower that does not absorb)")
