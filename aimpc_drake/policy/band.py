@@ -65,12 +65,23 @@ def follower_after(miqp: JointMiqp, follower: np.ndarray, t) -> np.ndarray:
 
 
 def outruns(miqp: JointMiqp, x_ego, follower: np.ndarray, u: float) -> bool:
-    """Whether the ego, holding ``u``, stays ``traffic.spacing_behind`` ahead of ``follower``
-    holding the command 0, on a dt/8 grid over ``OUTRUN_S`` (exact flows)."""
+    """Whether the ego, holding ``u`` for a period and then u_max(v) of each period's start (the
+    commit repeated), stays ``traffic.spacing_behind`` ahead of ``follower`` holding the command
+    0, on a dt/8 grid over ``OUTRUN_S`` (exact flows).  The repeated commit is one feedback, so
+    from the state one period later the test follows the same trajectory."""
+    veh, dt = miqp.vehicle, miqp.dt
     s, v, a = (float(x) for x in x_ego[:3])
-    t = np.arange(0.0, OUTRUN_S + 1e-9, miqp.dt / SUB_STEPS)
-    pos = propagate(s, v, a, u, t, miqp.vehicle.tau_s)[0]
-    return bool(np.all(pos - follower_after(miqp, follower, t) >= spacing_behind(miqp)))
+    h = dt / SUB_STEPS * np.arange(1, SUB_STEPS + 1)
+    spacing = spacing_behind(miqp)
+    if s - float(follower_after(miqp, follower, [0.0])[0]) < spacing:
+        return False
+    for k in range(int(round(OUTRUN_S / dt))):
+        uk = float(u) if k == 0 else veh.u_max(max(v, 0.0))
+        pos = propagate(s, v, a, uk, h, veh.tau_s)[0]
+        if np.any(pos - follower_after(miqp, follower, k * dt + h) < spacing):
+            return False
+        s, v, a = (float(x) for x in propagate(s, v, a, uk, dt, veh.tau_s))
+    return True
 
 
 def commit_available(miqp: JointMiqp, s: float, v: float, a: float, l: float, r: float,
