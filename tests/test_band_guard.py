@@ -113,7 +113,7 @@ def test_committed_in_front_of_a_follower_that_does_not_absorb_the_commit_is_hel
     assert traffic.leader_ahead(x_ego, x_nv, _lanes(1073), 1) is None
     assert not traffic.follower_absorbs(m, x_ego, follower)
     assert band.committed(m, x_ego[3], x_ego[4])         # lane command 0 cannot keep it out
-    assert band.commit_available(m, *x_ego)
+    assert band.commit_available(m, *x_ego, follower=follower)   # clear before the end, outrun
     (u, lane), note = band.band_guard(m, x_ego, x_nv, _lanes(1073), 1, cmd)
     assert note.startswith("band guard: commit held")
     assert (u, lane) == (m.vehicle.u_max(x_ego[1]), 1.0)
@@ -175,3 +175,26 @@ def test_the_switch_takes_true_or_false_only():
     with pytest.raises(ValueError, match="ego_mpc.band_guard"):
         scenario_from_dict({"ego_mpc": {"band_guard": 1}})
     assert not scenario_from_dict({"ego_mpc": {"band_guard": False}}).ego_mpc.band_guard
+
+
+def test_a_commit_that_does_not_outrun_the_follower_is_not_held(miqps):
+    """From standstill 3.9 m before the end, the commit clears the end, but a follower at 16 m/s
+    16 m behind reaches the ego even if it never accelerates: no hold, the command stays; a
+    follower at 6 m/s 14 m behind, which does not absorb either, is outrun: the hold acts."""
+    m = miqps[1073]
+    x_ego = np.array([m.s_end - 3.9, 0.0, 0.0, 0.22, 0.39])
+    follower = np.array([x_ego[0] - 16.0, 16.0, 0.0])
+    x_nv = np.array([[0.0, 10.0, 0.0], follower, [-50.0, 10.0, 0.0], [-80.0, 10.0, 0.0]])
+    assert band.committed(m, x_ego[3], x_ego[4])
+    assert not traffic.follower_absorbs(m, x_ego, follower)
+    assert band.commit_available(m, *x_ego)                       # the ramp end: clear before it
+    assert not band.commit_available(m, *x_ego, follower=follower)  # the follower: not outrun
+    cmd = (-5.0, 0.0)
+    assert band.band_guard(m, x_ego, x_nv, _lanes(1073), 1, cmd) == (cmd, "")
+    # 14 m behind at 6 m/s it does not absorb either, but it is outrun: the commit is held.
+    slow = np.array([x_ego[0] - 14.0, 6.0, 0.0])
+    x_nv[1] = slow
+    assert not traffic.follower_absorbs(m, x_ego, slow)
+    assert band.commit_available(m, *x_ego, follower=slow)
+    (u, lane), note = band.band_guard(m, x_ego, x_nv, _lanes(1073), 1, cmd)
+    assert lane == 1.0 and u > 0.0 and note.startswith("band guard: commit held")

@@ -5,7 +5,8 @@ follower that could not stop behind it, only while the commit to the merge ahead
 The body is *committed* to the band when, from its lateral state, the lane command 0 held from
 now on still takes it past l_in (:func:`committed`): no command can keep it out any more.  The
 *commit is available* when full acceleration and lane command 1, held, clear the acceleration
-lane before the ego's front reaches its end (:func:`commit_available`).  With the nearest
+lane before the ego's front reaches its end and the repeated commit stays ahead of the follower
+if the follower does not accelerate (:func:`commit_available`, :func:`outruns`).  With the nearest
 target-lane NV behind the ego a follower that does not absorb the ego's braking
 (:func:`traffic.follower_absorbs`), the guard filters the command the controller applies:
 
@@ -21,7 +22,7 @@ target-lane NV behind the ego a follower that does not absorb the ego's braking
 
 Without a leader the replacement is the commit itself, which keeps the commit available at the
 next sample (a smaller held u, u_max falling with v, only reaches the end later; the lateral
-motion does not depend on u): once the body is committed in front of such a follower the ego
+motion does not depend on u; the outrun test follows one feedback): once the body is committed in front of such a follower the ego
 speeds away and clears the acceleration lane before its end instead of braking for the end in
 front of the follower.  Without a target-lane NV behind the ego, with one that absorbs, or with
 one that is unknown, the command is unchanged.
