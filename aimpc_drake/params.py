@@ -217,10 +217,12 @@ class EgoMpcParams:
                                   # aiMPC and CV merges in the K > 1 study (section 7); with 2
                                   # instead of all 15, scenario 11 (CV) steers towards the lane
                                   # on an unchecked plan, is refused a period later and stops
-    band_guard: bool = True       # the ego's body commits to the target lane's band ahead of
-                                  # a follower that cannot absorb its braking only with the
+    band_guard: bool = False      # on: the ego's body commits to the target lane's band ahead
+                                  # of a follower that cannot absorb its braking only with the
                                   # commit to the merge available, and then holds it
-                                  # (docs/safety.md, section 6, "The band guard")
+                                  # (docs/safety.md, section 6, "The band guard"); off: the
+                                  # studies in docs/ are computed without it except where a
+                                  # table says "with the band guard"
     soft_gap_fallback: bool = False  # after a proven-infeasible MIQP, re-solve with the gap of
                                      # the next 3 steps shrunk, before the safe stop; off: it
                                      # trades bumper gap for comfort, and the safe stop keeps the

@@ -44,7 +44,7 @@ ego_mpc:
   way_out_steps: 1  # predicted steps k = 1..this that carry the ramp-end way-out rows; 1 is what the guarantee needs (the next state is the one realised) and keeps more merges than N (docs/robustness)
   entry_response_s: 0.4  # [s] the entry rows assume a target-lane NV keeps its largest command this long after the ego's body starts entering its lane in front of it, then brakes at u_min: one period, the response time of the safe stop's follower test (docs/safety.md, section 6)
   entry_periods: 0  # plan periods p = 0..min(this, N)-1 that carry the entry rows (docs/safety.md, section 6); 0: off. On, they cost aiMPC and CV merges in the K > 1 study (section 7); with 2 instead of all 15, scenario 11 (CV) steers towards the lane on an unchecked plan, is refused a period later and stops
-  band_guard: true  # the ego's body commits to the target lane's band ahead of a follower that cannot absorb its braking only with the commit to the merge available, and then holds it (docs/safety.md, section 6, "The band guard")
+  band_guard: false  # on: the ego's body commits to the target lane's band ahead of a follower that cannot absorb its braking only with the commit to the merge available, and then holds it (docs/safety.md, section 6, "The band guard"); off: the studies in docs/ are computed without it except where a table says "with the band guard"
   soft_gap_fallback: false  # after a proven-infeasible MIQP, re-solve with the gap of the next 3 steps shrunk, before the safe stop; off: it trades bumper gap for comfort, and the safe stop keeps the full gap (docs/robustness.md)
 nv_mpc:
   dt_s: 0.4  # paper
