@@ -180,11 +180,12 @@ def main(argv=None) -> int:
     path = a.out / "steps.jsonl"
     done = {json.loads(x)["i"] for x in path.read_text().splitlines() if x.strip()} \
         if path.is_file() else set()
-    with open(path, "a") as fh:
-        for i in idx:
-            if i in done:
-                continue
-            fh.write(json.dumps(run(i, 2.0 if a.quick else None)) + "\n")
+    from aimpc_drake.sweep.engine import map_loops
+
+    todo = [i for i in idx if i not in done]
+    with open(path, "a") as fh:   # one process, its heap settled after each loop
+        for rec in map_loops(lambda i: run(i, 2.0 if a.quick else None), todo, workers=1):
+            fh.write(json.dumps(rec) + "\n")
             fh.flush()
     t = table(path)
     (a.out / "table.md").write_text(t)
