@@ -207,6 +207,10 @@ class EgoMpcParams:
     way_out_steps: int = 1        # predicted steps k = 1..this that carry the ramp-end way-out
                                   # rows; 1 is what the guarantee needs (the next state is the
                                   # one realised) and keeps more merges than N (docs/robustness)
+    actuator_lag_s: float = 0.0   # [s] the first-order actuator lag the controller assumes in
+                                  # front of the ego's u_a (sim.ego_actuator_lag_s is the car's):
+                                  # its stops, ramp-end rows and standstill command then hold
+                                  # for that car (docs/safety.md, section 1b); 0: the MPC's model
     entry_response_s: float = 0.4  # [s] the entry rows assume a target-lane NV keeps its
                                    # largest command this long after the ego's body starts
                                    # entering its lane in front of it, then brakes at u_min:
@@ -250,6 +254,9 @@ class EgoMpcParams:
         _check(self.v_ref_m_s >= 0, "ego_mpc.v_ref_m_s", ">= 0 m/s", self.v_ref_m_s)
         _check(_is_int(self.l_ref) and self.l_ref in (0, 1), "ego_mpc.l_ref", "0 or 1",
                self.l_ref)
+        _check(self.actuator_lag_s == 0.0 or TAU_MIN_S <= self.actuator_lag_s
+               <= ACTUATOR_LAG_MAX_S, "ego_mpc.actuator_lag_s",
+               f"0 or in [{TAU_MIN_S:g}, {ACTUATOR_LAG_MAX_S:g}] s", self.actuator_lag_s)
         _check(_is_int(self.entry_periods) and self.entry_periods >= 0,
                "ego_mpc.entry_periods", "integer >= 0 (0: off)", self.entry_periods)
         _check(_is_int(self.way_out_steps) and 1 <= self.way_out_steps <= self.N,

@@ -240,6 +240,9 @@ def main(argv=None) -> int:
     p.add_argument("--actuator-lag", type=float, default=None,
                    help="sim.ego_actuator_lag_s for every run: a first-order lag [s] in front of "
                         "the ego plant's u_a that the MPC does not model (default 0)")
+    p.add_argument("--assumed-lag", type=float, default=None,
+                   help="ego_mpc.actuator_lag_s for every run: the actuator lag [s] the "
+                        "controller assumes (default 0: the MPC's model)")
     p.add_argument("--ramp-margin", type=float, default=None,
                    help="ego_mpc.ramp_stop_margin_m for every run (default: the parameter's)")
     p.add_argument("--band-guard", choices=("on", "off"), default=None,
@@ -260,12 +263,14 @@ def main(argv=None) -> int:
             ego_mpc["ramp_stop_margin_m"] = args.ramp_margin
         if args.band_guard is not None:
             ego_mpc["band_guard"] = args.band_guard == "on"
+        if args.assumed_lag is not None:
+            ego_mpc["actuator_lag_s"] = args.assumed_lag
         sim = {} if args.actuator_lag is None else {"ego_actuator_lag_s": args.actuator_lag}
         reused = []
         if args.reuse is not None:
             if ego_mpc or sim:
                 p.error("--reuse takes the old runs' parameters: no --time-gap, --ramp-margin, "
-                        "--band-guard or --actuator-lag with it")
+                        "--band-guard, --actuator-lag or --assumed-lag with it")
             old = [json.loads(x) for x in (args.reuse / "runs.jsonl").read_text().splitlines()
                    if x.strip()]
             keep = [r for r in old if r["seed"] == args.seed and r["i"] < args.n

@@ -69,12 +69,15 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Literal
 
+import math
+
 import numpy as np
 from pydrake.solvers import MathematicalProgram
 
 from ..models import DiscreteModels, ego_continuous, lateral_path, zoh
 from ..params import EgoMpcParams, RoadParams, VehicleParams
 from ..road import lane_thresholds
+from .. import actuator_lag
 from ..stopping import propagate, stop_rows
 from .entry_rows import EntryRows, entry_periods, sequence_link
 
@@ -351,6 +354,10 @@ class JointMiqp:
         # Ramp-end way out: planes over-estimating the safe stop's distance (aimpc_drake.stopping).
         self.stop_C, self.stop_f, _ = stop_rows(vehicle, dt)
         self.s_stop = self.s_end - ego_mpc.ramp_stop_margin_m
+        # The actuator lag the controller assumes (aimpc_drake.actuator_lag): > 0 bounds the
+        # first command per solve so that the lagged car keeps its way out (update(w_act=...)).
+        self.actuator_lag = float(ego_mpc.actuator_lag_s)
+        self._stop_ub_first = None  # per-plane bounds of the step-1 way-out rows, or None
         # Lateral response inside a period: l(t_p + i h) = lat_maps[i] @ [l, r_l, u_l](p).
         A, B = ego_continuous(vehicle)
         h = dt / LANE_SUB
@@ -620,7 +627,31 @@ class JointMiqp:
         """Upper bounds of the way-out rows: s_stop - f at steps 1..way_out_steps, inf after."""
         ub = np.tile(self.s_stop - self.stop_f, self.N)
         ub[self.p.way_out_steps * self.n_stop:] = np.inf
+        if self._stop_ub_first is not None:   # the lagged car's first-command bound
+            ub[:self.n_stop] = np.minimum(ub[:self.n_stop], self._stop_ub_first)
         return ub
+
+    def _first_command_rows(self, x_ego: np.ndarray, w_act: float | None) -> None:
+        """With ``actuator_lag`` > 0 and the actuator's output ``w_act``: the step-1 way-out
+        rows' bounds that admit exactly the first commands u0 <= u* of
+        :func:`actuator_lag.first_command_bound` (the lagged car's stop after u0 ends before
+        s_stop); the row of plane i at step 1 is s + c_v v + c_a a, increasing in u0 for the
+        fixed x(0), so its value at u* is that bound.  None (the model's rows) otherwise."""
+        self._stop_ub_first = None
+        if self.actuator_lag == 0.0 or w_act is None or x_ego[3] >= self.l_clear:
+            return
+        veh, dt = self.vehicle, self.dt
+        s, v, a = (float(x) for x in x_ego[:3])
+        u_star = actuator_lag.first_command_bound(s, v, a, float(w_act), self.s_stop, veh,
+                                                  dt, self.actuator_lag)
+        if u_star >= veh.u_max(max(v, 0.0)):
+            return
+        u = veh.u_min_m_s2 if not math.isfinite(u_star) else u_star
+        s1, v1, a1 = propagate(s, v, a, u, dt, veh.tau_s)
+        lhs = s1 + self.stop_C[:, 0] * v1 + self.stop_C[:, 1] * a1
+        if not math.isfinite(u_star):
+            lhs = lhs - 1.0   # no admissible first command keeps the way out: rho_1 or nothing
+        self._stop_ub_first = lhs
 
     def _band_A(self, M: np.ndarray) -> np.ndarray:
         A = np.hstack([self._band_A0, np.zeros((len(self._band_gate), self.N))])
@@ -697,7 +728,8 @@ class JointMiqp:
 
     def update(self, t0: float, x_ego: np.ndarray, x_nv: np.ndarray, ul_applied: int,
                alpha: np.ndarray | None = None, ego_s_ref0: float = 0.0,
-               nv_s_ref0=0.0, spacing_m: np.ndarray | None = None) -> MiqpUpdate:
+               nv_s_ref0=0.0, spacing_m: np.ndarray | None = None,
+               w_act: float | None = None) -> MiqpUpdate:
         """Set the initial states, references, NV weights and big-M values for one solve;
         returns what was set (:class:`MiqpUpdate`; hand it to a structured solver).
 
@@ -719,6 +751,7 @@ class JointMiqp:
             raise ValueError(f"applied lane command {ul_applied}: allowed 0 or 1")
         tk = t0 + dt * np.arange(1, N + 1)
         self.ego_x0.evaluator().set_bounds(x_ego, x_ego)
+        self._first_command_rows(x_ego, w_act)
 
         # NV predictions (cv/ca) or initial states (joint); reachable positions and speeds.
         s_lo_n, s_hi_n, v_lo_n, v_hi_n = (np.empty((K, N)) for _ in range(4))
@@ -838,6 +871,8 @@ class JointMiqp:
         lhs_hi = s_hi_e + (C[:, 0][None, :] * v_hi_e[:, None] + C[:, 1][None, :] * ae_hi
                            + f[None, :]).max(axis=1)
         Mst = np.maximum(lhs_hi - self.s_stop, 0.0) + M_MARGIN_M
+        if self._stop_ub_first is not None:   # the lowered step-1 bounds need a larger M
+            Mst[0] += float(np.max(self.s_stop - self.stop_f - self._stop_ub_first))
         A_stop = self._stop_A0.copy()
         Ks = self.n_stop
         A_stop[np.arange(N * Ks), 3 * N + np.repeat(np.arange(N), Ks)] = -np.repeat(Mst, Ks)

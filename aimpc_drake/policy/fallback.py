@@ -31,6 +31,7 @@ import math
 
 import numpy as np
 
+from .. import actuator_lag
 from ..formulations.joint_miqp import JointMiqp, Plan
 from ..models import lateral_path
 from ..params import VehicleParams
@@ -130,13 +131,20 @@ def hard_stop(vehicle: VehicleParams, dt: float, v0: float, a0: float) -> float:
     return float(stop_command(v0, a0, vehicle, dt))
 
 
+def actuator_state(miqp: JointMiqp, x_ego) -> float:
+    """The actuator's output the controller reconstructed (entry 5 of ``x_ego``, appended by
+    the controller when ``ego_mpc.actuator_lag_s`` > 0); the acceleration without it."""
+    return float(x_ego[5]) if len(x_ego) > 5 else float(x_ego[2])
+
+
 def ramp_stop(miqp: JointMiqp, s: float, v: float, a: float, lane: float,
-              hard: float) -> tuple[float, float]:
+              hard: float, w: float | None = None) -> tuple[float, float]:
     """Stop before the ramp end, gently if a verified gentle stop exists
     (:func:`ramp_stop_command`), with the MIQP's margin if possible, else at the end itself,
-    else the hard stop."""
+    else the hard stop.  ``w``: the actuator's output (with ``miqp.actuator_lag`` > 0)."""
     for limit in (miqp.s_stop, miqp.s_end):
-        u, kept = ramp_stop_command(s, v, a, limit, miqp.vehicle, miqp.dt)
+        u, kept = ramp_stop_command(s, v, a, limit, miqp.vehicle, miqp.dt,
+                                    miqp.actuator_lag, a if w is None else w)
         if kept:
             return (u, lane)
     return (hard, lane)
@@ -175,15 +183,19 @@ def ahead_in_band(miqp: JointMiqp, x_ego, lane: float, hard: float,
         return (u, lane)
     # Or: after one period at u the hard stop still ends before the end (the way out is
     # kept for the next step, which decides again).
-    s1, v1, a1 = propagate(s, v, a, u, miqp.dt, veh.tau_s)
-    if s1 + stopping_distance(max(float(v1), 0.0), float(a1), veh, miqp.dt) <= miqp.s_stop:
+    lam, w = miqp.actuator_lag, actuator_state(miqp, x_ego)
+    if lam == 0.0:
+        s1, v1, a1 = propagate(s, v, a, u, miqp.dt, veh.tau_s)
+        if s1 + stopping_distance(max(float(v1), 0.0), float(a1), veh, miqp.dt) <= miqp.s_stop:
+            return (u, lane)
+    elif actuator_lag.stop_end(s, v, a, w, u, veh, miqp.dt, lam) <= miqp.s_stop:
         return (u, lane)
     # Or: commit to the merge ahead (lane command 1).  Returning (l < 0.5) while no stop before
     # the end is left means braking for the ramp end half in the NV's lane, in front of it.
     commit = commit_ahead(miqp, x_ego, s_n) if lane == 0.0 else None
     if commit is not None:
         return commit
-    return ramp_stop(miqp, s, v, a, lane, hard)
+    return ramp_stop(miqp, s, v, a, lane, hard, w)
 
 
 def safe_command(miqp: JointMiqp, x_ego: np.ndarray, x_nv: np.ndarray | None = None
@@ -196,7 +208,9 @@ def safe_command(miqp: JointMiqp, x_ego: np.ndarray, x_nv: np.ndarray | None = N
         return (veh.u_min_m_s2, float(1 if np.isfinite(x_ego[3]) and x_ego[3] > 0.5 else 0))
     s, v, a, l = (float(x) for x in x_ego[:4])
     lane = float(1 if l > 0.5 else 0)
-    hard = hard_stop(veh, miqp.dt, v, a)
+    w = actuator_state(miqp, x_ego)
+    hard = (hard_stop(veh, miqp.dt, v, a) if miqp.actuator_lag == 0.0 else
+            float(actuator_lag.stop_command(v, a, w, veh, miqp.dt, miqp.actuator_lag)))
     nv_known = x_nv is not None and np.all(np.isfinite(x_nv))
     if l > miqp.l_in:
         if nv_known and s > float(x_nv[0]):
@@ -220,11 +234,12 @@ def safe_command(miqp: JointMiqp, x_ego: np.ndarray, x_nv: np.ndarray | None = N
             if commit is not None:
                 return commit
     # Acceleration-lane side: no contact with the NV possible; stop before the ramp end.
-    return ramp_stop(miqp, s, v, a, lane, hard)
+    return ramp_stop(miqp, s, v, a, lane, hard, w)
 
 
 def ramp_stop_command(s: float, v: float, a: float, s_limit: float, veh: VehicleParams,
-                      dt: float) -> tuple[float, bool]:
+                      dt: float, lam: float = 0.0, w: float | None = None
+                      ) -> tuple[float, bool]:
     """A stop that ends at or before ``s_limit`` (the ego's centre), gentle when it can be.
 
     The preferred command is the constant deceleration that stops in the distance left (after
@@ -234,10 +249,26 @@ def ramp_stop_command(s: float, v: float, a: float, s_limit: float, veh: Vehicle
     preferred one that does (bisection: the end point is monotone in the command).  Returns
     (command, kept): kept is False when even the hard stop cannot end before ``s_limit`` (then
     the hard stop is returned).  If s + stopping_distance(v, a) <= s_limit (what the MIQP's
-    way-out rows guarantee for the realised state), kept is True."""
-    hard = float(stop_command(v, a, veh, dt))
+    way-out rows guarantee for the realised state), kept is True.  ``lam`` > 0: the same for a
+    car with that actuator lag and actuator output ``w`` (:mod:`aimpc_drake.actuator_lag`)."""
+    if lam > 0.0:
+        w = a if w is None else float(w)
+        hard = float(actuator_lag.stop_command(v, a, w, veh, dt, lam))
+
+        def end(u: float) -> float:
+            return float(actuator_lag.stop_end(s, v, a, w, u, veh, dt, lam))
+    else:
+        hard = float(stop_command(v, a, veh, dt))
+        end = None
+    return _ramp_stop_search(s, v, a, s_limit, veh, dt, hard, end, 30 if end is None else 12)
+
+
+def _ramp_stop_search(s, v, a, s_limit, veh, dt, hard, end_fn, bisections):
+    """:func:`ramp_stop_command`'s search, given the hard stop and (with a lag) the end point."""
 
     def end(u: float) -> float:
+        if end_fn is not None:
+            return end_fn(u)
         if min_speed_in_period(v, a, u, dt, veh.tau_s) < 0.0:
             return np.inf  # would reverse within the period
         s1, v1, a1 = propagate(s, v, a, u, dt, veh.tau_s)
@@ -250,7 +281,7 @@ def ramp_stop_command(s: float, v: float, a: float, s_limit: float, veh: Vehicle
     if end(pref) <= s_limit:
         return float(pref), True
     lo, hi = hard, pref  # end(lo) within the limit, end(hi) not
-    for _ in range(30):
+    for _ in range(bisections):  # with a lag 12: (pref - hard) / 4096 < 2 mm/s^2
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if end(mid) <= s_limit else (lo, mid)
     return float(lo), True

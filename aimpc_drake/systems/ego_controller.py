@@ -38,6 +38,7 @@ from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from .. import actuator_lag
 from ..faults import OBS_KINDS, SOLVER_KINDS, FaultInjector
 from ..formulations.contingency import ContingencyMiqp
 from ..formulations.joint_miqp import JointMiqp, MiqpUpdate, Plan
@@ -137,6 +138,9 @@ class ControllerState:
     hyp_target: int = -1
     hyp_pred: tuple = ()
     residuals: tuple = ()
+    # The actuator's output after the held command (ego_mpc.actuator_lag_s > 0; nan: unknown,
+    # the measured acceleration is taken, as the plant starts with it).
+    w_act: float = math.nan
 
     def __post_init__(self) -> None:
         if self.plan is not None:   # shared between copies (below): its arrays read-only
@@ -364,6 +368,10 @@ class AimpcController(LeafSystem):
         x_nv = self._x_nv(context)        # (K, 3)
         alpha = self._alpha(context)      # (K, 3)
         ul_applied = int(round(s.command[1]))
+        lam = self.ego_mpc.actuator_lag_s
+        w_act = None
+        if lam > 0.0:
+            w_act = s.w_act if math.isfinite(s.w_act) else float(x_ego[2])
         plan, res, detail, solver_status = None, None, "", "not_solved"
         update = None
         flags = self._obs_flags(context)  # (K, kinds)
@@ -414,6 +422,7 @@ class AimpcController(LeafSystem):
             try:
                 update = self.miqp.update(t, x_ego, ul_applied=ul_applied,
                                           ego_s_ref0=ego_s_ref0,
+                                          **({} if w_act is None else {"w_act": w_act}),
                                           **self._nv_args(x_nv, alpha, nv_s_ref0), **extra)
             except ValueError as exc:
                 finite = False
@@ -471,7 +480,8 @@ class AimpcController(LeafSystem):
             command = (float(plan.ego_inputs[0, 0]), float(plan.ego_inputs[0, 1]))
         else:
             # The one-NV safe stop, kept behind the target-lane car ahead (K NVs).
-            command = traffic.safe_command(self._base, x_ego, x_nv, self.nv_lanes,
+            x_cmd = x_ego if w_act is None else np.append(x_ego[:5], w_act)
+            command = traffic.safe_command(self._base, x_cmd, x_nv, self.nv_lanes,
                                            self.road.nv_lane)
         if self.ego_mpc.band_guard and np.all(np.isfinite(x_nv)):
             command, note = band.band_guard(self._base, x_ego, x_nv, self.nv_lanes,
@@ -479,6 +489,10 @@ class AimpcController(LeafSystem):
                                             from_plan=plan is not None)
             if note:
                 notes.append(note)
+        if w_act is not None and np.all(np.isfinite(x_ego[:3])) and math.isfinite(command[0]):
+            command = (actuator_lag.no_reverse(float(x_ego[1]), float(x_ego[2]), w_act,
+                                               command[0], self.vehicle, self.ego_mpc.dt_s,
+                                               lam), command[1])
         if res is not None and res.detail:
             notes.append(res.detail)
         detail = "; ".join(notes)
@@ -507,7 +521,9 @@ class AimpcController(LeafSystem):
                               nv_s_ref0=tuple(nv_s_ref0),
                               nv_ids=nv_ids,
                               predicted_run=s.predicted_run + 1 if predicted else 0,
-                              hyp_target=hyp_target, hyp_pred=hyp_pred, residuals=residuals)
+                              hyp_target=hyp_target, hyp_pred=hyp_pred, residuals=residuals,
+                              w_act=(math.nan if w_act is None else actuator_lag.next_actuator(
+                                  w_act, command[0], self.ego_mpc.dt_s, lam)))
         state.get_mutable_abstract_state(self._state_index).set_value(new)
 
     # ------------------------------------------------------------------ outputs
