@@ -238,6 +238,9 @@ def check_loop(scenario: Scenario, method: str, sumo: SumoNv | None = None
         # horizon shorter than the default shared steps.
         raise ValueError(f"contingency.shared_steps = {scenario.contingency.shared_steps}: "
                          f"at most the horizon ego_mpc.N = {scenario.ego_mpc.N}")
+    if method == CONTINGENCY and scenario.ego_mpc.actuator_lag_s > 0:
+        raise ValueError("method contingency: ego_mpc.actuator_lag_s > 0 is not supported (its "
+                         "branch MIQPs carry no lagged way-out bound); use another method")
     others = [m for m in scenario.nv_models() if m != "qcqp"]
     if method == ORACLE_TRACKING and (sumo is not None or others):
         driver = "SUMO" if sumo is not None else repr(others[0])

@@ -418,11 +418,12 @@ class AimpcController(LeafSystem):
             belief = contingency_rules.belief_from_residuals(
                 np.array(residuals).reshape(-1, 3), self.contingency)
             extra = {"belief": belief}
+        if w_act is not None:   # the lagged car's first-command bound (JointMiqp.update)
+            extra = {**extra, "w_act": w_act}
         if finite:
             try:
                 update = self.miqp.update(t, x_ego, ul_applied=ul_applied,
                                           ego_s_ref0=ego_s_ref0,
-                                          **({} if w_act is None else {"w_act": w_act}),
                                           **self._nv_args(x_nv, alpha, nv_s_ref0), **extra)
             except ValueError as exc:
                 finite = False
