@@ -38,8 +38,8 @@ ROOT_BISECTIONS = 20  # speed minimum inside a period: root of a(t) to dt / 2^20
 CMD_BISECTIONS = 24   # stop command: u to (u_max - u_min) / 2^24, on the non-reversing side
 FIRST_GRID = 15       # first-command bound of the way-out rows: coarse then fine grid on u
 REST_M_S = 1e-3      # [m/s] the stop counts as ended below this speed, and its rest as REST_TAIL_M
-REST_TAIL_M = 0.01   # [m] the rest of a stop below REST_M_S (the policy's speed decays
-                     # geometrically there, by a factor < 0.5 per period: < 1 mm in all)
+REST_TAIL_M = 0.01   # [m] the rest of a stop below REST_M_S: the policy then holds u ~ 0 and
+                     # the speed decays by ~0.4 per period (a stop from 20 m/s: < 1 mm left)
 
 
 def _kernels(t, tau: float, lam: float):
