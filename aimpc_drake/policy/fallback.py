@@ -263,7 +263,8 @@ def ramp_stop_command(s: float, v: float, a: float, s_limit: float, veh: Vehicle
     return _ramp_stop_search(s, v, a, s_limit, veh, dt, hard, end, 30 if end is None else 12)
 
 
-def _ramp_stop_search(s, v, a, s_limit, veh, dt, hard, end_fn, bisections):
+def _ramp_stop_search(s: float, v: float, a: float, s_limit: float, veh: VehicleParams,
+                      dt: float, hard: float, end_fn, bisections: int) -> tuple[float, bool]:
     """:func:`ramp_stop_command`'s search, given the hard stop and (with a lag) the end point."""
 
     def end(u: float) -> float:
