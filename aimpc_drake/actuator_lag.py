@@ -115,7 +115,7 @@ def min_speed(v0, a0, w0, u, T, tau: float, lam: float):
     the ends and every upward zero crossing of a(t) (a is monotone between 0, the time of its
     stationary point and T, so each piece has at most one, found by bisection)."""
     v0, a0, w0, u, T = np.broadcast_arrays(*(np.asarray(x, float) for x in (v0, a0, w0, u, T)))
-    speed = lambda t: propagate(0.0, v0, a0, w0, u, t, tau, lam)[1]  # noqa: E731
+    speed = lambda t: propagate(0.0, v0, a0, w0, u, t, tau, lam)[1]
     out = np.minimum(v0, speed(T))
     td = np.minimum(_stationary_time(a0, w0, u, tau, lam), T)
     for lo, hi in ((np.zeros_like(T), td), (td, T)):

@@ -66,18 +66,17 @@ structure never changes after construction.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 from typing import Literal
-
-import math
 
 import numpy as np
 from pydrake.solvers import MathematicalProgram
 
+from .. import actuator_lag
 from ..models import DiscreteModels, ego_continuous, lateral_path, zoh
 from ..params import EgoMpcParams, RoadParams, VehicleParams
 from ..road import lane_thresholds
-from .. import actuator_lag
 from ..stopping import propagate, stop_rows
 from .entry_rows import EntryRows, entry_periods, sequence_link
 
