@@ -60,16 +60,30 @@ def tree_cpu_s() -> float:
 
 
 class TimedStore(RowStore):
-    """A RowStore that notes when each row arrived, and the CPU time of the process tree then."""
+    """A RowStore that notes when each row arrived, and the CPU time of the process tree then:
+    every process of the tree seen so far, at its last reading (a pool replaces its workers
+    after ``LOOPS_PER_WORKER`` loops; a replaced worker keeps the CPU it was last seen with)."""
 
     def __init__(self, out_dir):
         super().__init__(out_dir)
         self.times: list[float] = []
         self.cpu: list[float] = []
+        self._seen: dict[tuple[int, float], float] = {}
+
+    def _tree_cpu_s(self) -> float:
+        me = psutil.Process()
+        for p in [me, *me.children(recursive=True)]:
+            try:
+                with p.oneshot():
+                    t = p.cpu_times()
+                    self._seen[(p.pid, p.create_time())] = t.user + t.system
+            except psutil.Error:
+                pass
+        return sum(self._seen.values())
 
     def write(self, row):
         self.times.append(time.perf_counter())
-        self.cpu.append(tree_cpu_s())
+        self.cpu.append(self._tree_cpu_s())
         return super().write(row)
 
 
