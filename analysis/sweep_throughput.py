@@ -39,24 +39,30 @@ from aimpc_drake.sweep.store import RowStore  # noqa: E402
 from aimpc_drake.sweep.study import plan, provenance  # noqa: E402
 
 
-def processes_cpu_s(processes) -> float:
+def processes_cpu_s(processes, seen: dict | None = None) -> float:
     """CPU seconds (user + system) used so far by these live processes (ones that have
-    exited meanwhile count 0)."""
+    exited meanwhile count 0).  With ``seen`` ({(pid, start time): CPU seconds}, updated): by
+    every process read into it so far, each at its last reading, exited ones included."""
     total = 0.0
     for p in processes:
         try:
-            t = p.cpu_times()
+            with p.oneshot():
+                t = p.cpu_times()
+                key = (p.pid, p.create_time())
             total += t.user + t.system
+            if seen is not None:
+                seen[key] = t.user + t.system
         except psutil.Error:
             pass
-    return total
+    return total if seen is None else sum(seen.values())
 
 
-def tree_cpu_s() -> float:
+def tree_cpu_s(seen: dict | None = None) -> float:
     """CPU seconds used so far by this process and its live descendants (the pool's workers;
-    a LocalCluster's scheduler runs here, its nannies and workers are descendants)."""
+    a LocalCluster's scheduler runs here, its nannies and workers are descendants); with
+    ``seen``, also by the descendants that have exited since they were read into it."""
     me = psutil.Process()
-    return processes_cpu_s([me, *me.children(recursive=True)])
+    return processes_cpu_s([me, *me.children(recursive=True)], seen)
 
 
 class TimedStore(RowStore):
@@ -70,20 +76,9 @@ class TimedStore(RowStore):
         self.cpu: list[float] = []
         self._seen: dict[tuple[int, float], float] = {}
 
-    def _tree_cpu_s(self) -> float:
-        me = psutil.Process()
-        for p in [me, *me.children(recursive=True)]:
-            try:
-                with p.oneshot():
-                    t = p.cpu_times()
-                    self._seen[(p.pid, p.create_time())] = t.user + t.system
-            except psutil.Error:
-                pass
-        return sum(self._seen.values())
-
     def write(self, row):
         self.times.append(time.perf_counter())
-        self.cpu.append(self._tree_cpu_s())
+        self.cpu.append(tree_cpu_s(self._seen))
         return super().write(row)
 
 

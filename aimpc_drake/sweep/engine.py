@@ -35,7 +35,7 @@ from .worker import failed_row
 
 DEFAULT_TASK_FN = "aimpc_drake.sweep.worker:run_task"
 # Closed loops one pool process runs before it is replaced.  Drake's Python LeafSystems are
-# never freed (RobotLocomotion/drake#22515: their bound methods sit in reference cycles the
+# never freed (a known limitation of pydrake: their bound methods sit in reference cycles the
 # collector cannot break), so each closed loop leaves its diagram in the process, about 7 MB at
 # K = 2-4; after thousands of loops the heap holds gigabytes and every full garbage collection
 # pauses the process for seconds, which shows up as single MIQP steps of 0.2-10 s.  A study's
