@@ -106,6 +106,21 @@ def result_leaves(res) -> dict:
     return flatten(doc)
 
 
+def perturbed(sc, eps: float):
+    """The scenario with the ego's initial speed moved by ``eps`` m/s (down if up would leave
+    the admissible envelope): a change far below any sensor's resolution, to measure how far
+    the closed loop carries a round-off-sized difference."""
+    import dataclasses
+
+    ini = sc.initial
+    for v in (ini.ego_v0_m_s + eps, ini.ego_v0_m_s - eps):
+        try:
+            return dataclasses.replace(sc, initial=dataclasses.replace(ini, ego_v0_m_s=v))
+        except ValueError:
+            continue
+    raise SystemExit(f"{sc.name}: cannot move the initial speed by {eps} m/s")
+
+
 def child(spec: dict) -> dict:
     """Run the loop set in this process (the package from PYTHONPATH)."""
     import cProfile
@@ -115,6 +130,8 @@ def child(spec: dict) -> dict:
     from aimpc_drake.sweep.runner import LoopRunner
 
     loops = loop_set(spec["random1"], spec["random3"], spec["seed"], spec.get("k3", True))
+    if spec.get("perturb"):
+        loops = [(lid, k, perturbed(sc, spec["perturb"])) for lid, k, sc in loops]
     methods = spec["methods"]
     runner = LoopRunner("bnb")
     results, times = {}, {}
@@ -269,9 +286,19 @@ def _num(v):
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+def is_series(leaf: str) -> bool:
+    """A leaf of a per-step series (the trajectory, the estimates' history), not an outcome,
+    status or metric."""
+    return leaf.startswith("trajectory") or "_history" in leaf
+
+
 def compare_results(ra: dict, rb: dict, tol: float) -> dict:
-    """Every leaf of every loop's result in B against A."""
+    """Every leaf of every loop's result in B against A; per class (``metrics``: outcomes,
+    statuses, metrics; ``series``: the per-step series) the leaves compared, the differences
+    beyond ``tol`` and the largest relative difference (relative to max(1, |a|, |b|))."""
     diffs, n = [], 0
+    cls = {c: {"leaves": 0, "differences": 0, "max_rel": 0.0, "non_numeric_differences": 0}
+           for c in ("metrics", "series")}
     for key in sorted(set(ra) | set(rb)):
         a, b = ra.get(key), rb.get(key)
         if a is None or b is None:
@@ -279,7 +306,11 @@ def compare_results(ra: dict, rb: dict, tol: float) -> dict:
             continue
         for leaf in sorted(set(a) | set(b)):
             n += 1
+            c = cls["series" if is_series(leaf) else "metrics"]
+            c["leaves"] += 1
             if leaf not in a or leaf not in b:
+                c["differences"] += 1
+                c["non_numeric_differences"] += 1
                 diffs.append({"loop": key, "leaf": leaf,
                               "what": "only in " + ("B" if leaf not in a else "A")})
                 continue
@@ -287,12 +318,18 @@ def compare_results(ra: dict, rb: dict, tol: float) -> dict:
             if _num(x) and _num(y):
                 if math.isnan(x) and math.isnan(y):
                     continue
-                d = abs(x - y)
-                if not d <= tol * max(1.0, abs(x), abs(y)):
+                d = abs(x - y) / max(1.0, abs(x), abs(y))
+                c["max_rel"] = max(c["max_rel"], d) if d == d else math.inf
+                if not d <= tol:
+                    c["differences"] += 1
                     diffs.append({"loop": key, "leaf": leaf, "a": x, "b": y})
             elif x != y:
+                c["differences"] += 1
+                c["non_numeric_differences"] += 1
                 diffs.append({"loop": key, "leaf": leaf, "a": x, "b": y})
-    return {"leaves_compared": n, "differences": len(diffs), "list": diffs[:200]}
+    diffs.sort(key=lambda d: is_series(d.get("leaf", "")))   # outcomes and metrics first
+    return {"leaves_compared": n, "differences": len(diffs), "by_class": cls,
+            "list": diffs[:200]}
 
 
 def summarise(runs: list[dict]) -> dict:
@@ -338,6 +375,10 @@ def main(argv=None) -> int:
     ap.add_argument("--random3", type=int, default=3)
     ap.add_argument("--seed", type=int, default=2027)
     ap.add_argument("--tol", type=float, default=1e-6)
+    ap.add_argument("--perturb-b", type=float, default=0.0, metavar="EPS",
+                    help="B's loops start with the ego's initial speed moved by EPS m/s: with "
+                    "--a and --b the same checkout, how far a round-off-sized difference "
+                    "travels through the closed loop (default 0)")
     ap.add_argument("--profile", action="store_true")
     ap.add_argument("--no-timing", action="store_true", help="skip the timed A/B rounds")
     ap.add_argument("--sweep", action="store_true")
@@ -384,7 +425,7 @@ def main(argv=None) -> int:
     if not args.no_timing:
         for rnd in range(args.rounds):
             for tag, c in checkouts.items():
-                r = run_child(c, spec)
+                r = run_child(c, dict(spec, perturb=args.perturb_b) if tag == "B" else spec)
                 r["round"] = rnd
                 runs[tag].append(r)
                 s = summarise([r])
@@ -449,6 +490,10 @@ def report(doc: dict) -> str:
             e = doc["equality"]
             lines.append(f"equality B vs A: {e['leaves_compared']} leaves, "
                          f"{e['differences']} differences")
+            for c, v in e.get("by_class", {}).items():
+                lines.append(f"  {c}: {v['leaves']} leaves, {v['differences']} beyond the "
+                             f"tolerance ({v['non_numeric_differences']} not numeric), largest "
+                             f"relative difference {v['max_rel']:.3g}")
             for d in e["list"][:20]:
                 lines.append(f"  {d}")
         lines.append(f"each checkout reproduces itself across rounds: {doc['self_consistent']}")
