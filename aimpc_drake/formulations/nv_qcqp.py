@@ -72,6 +72,13 @@ Decisions written down once:
   (tol 1e-10) median 17 ms / p95 152 ms / max 241 ms, same statuses.  A hard solve that the
   primary reports infeasible is not retried with the fallback solver (it never helped in the
   benchmark and doubled the time of those calls); other failures are.
+* **Exact QP first** (``qp_first``, default on).  The hard problem
+  without the keep-out is a strictly convex QP in u (three variables), which DAQP's active-set
+  method solves exactly; when its optimum keeps out of the ellipse at every relevant step (and,
+  for a follower, phi = 0 is optimal by the multipliers) it is the QCQP's global optimum and is
+  returned without SNOPT (:meth:`NvQcqp._qp_attempt`).  SNOPT stops within its tolerances of
+  that optimum (plans differ by up to ~5e-7 m/s^2 on flat costs), so closed loops with and
+  without this path agree to about that, amplified over the run.
 """
 
 from __future__ import annotations
@@ -89,6 +96,8 @@ from pydrake.solvers import (
     SolutionResult,
     SolverOptions,
 )
+
+import daqp
 
 from ..models import DiscreteModels
 from ..params import NvMpcParams, VehicleParams
@@ -169,13 +178,16 @@ class NvQcqp:
         nv_lane: NV lane (lane units).
         solver: ``"auto"`` (SNOPT, IPOPT fallback), ``"snopt"`` or ``"ipopt"``.
         multi_start: if the keep-out is relevant, also try accelerate/brake initial guesses.
+        qp_first: solve the keep-out-free QP exactly first (DAQP) and return its optimum when
+            it is a proven optimum of the QCQP (see :meth:`_qp_attempt`); SNOPT otherwise.
         leader: the NV follows a leader NV (``solve(..., leader_state0=...)``), keeping
             ``vehicle.length_m + nv_params.follow_gap_m`` behind its projection.
     """
 
     def __init__(self, vehicle: VehicleParams, nv_params: NvMpcParams, v_ref: float,
                  s_ref0: float = 0.0, nv_lane: float = 1.0, *, q,
-                 solver: str = "auto", multi_start: bool = True, leader: bool = False) -> None:
+                 solver: str = "auto", multi_start: bool = True, leader: bool = False,
+                 qp_first: bool = True) -> None:
         for name, value in (("v_ref", v_ref), ("s_ref0", s_ref0), ("nv_lane", nv_lane)):
             if not (isinstance(value, (int, float)) and math.isfinite(float(value))):
                 raise ValueError(f"{name} = {value!r} must be a finite number")
@@ -209,9 +221,35 @@ class NvQcqp:
         self._options.SetOption(SnoptSolver().solver_id(), "Major feasibility tolerance", 1e-9)
         self._last_u: np.ndarray | None = None  # previous plan, for the built-in warm start
         self._ego_proj = None   # (ego state bytes, its projection): the last one asked for
+        self.qp_first = bool(qp_first)
+        self._condense()
         self._build()
 
     # ----------------------------------------------------------------------------- build
+    def _condense(self) -> None:
+        """The plan's states as affine maps of u: x(i+1) = Phi[i] x(0) + G[i] u (i = 0..T-1),
+        and the keep-out-free cost's Hessian in u, 2 sum_i G[i]' W G[i] (W = diag(q))."""
+        T, Ad, Bd = self.T, self.Ad, self.Bd
+        Phi, G = np.zeros((T, 3, 3)), np.zeros((T, 3, T))
+        P = np.eye(3)
+        for i in range(T):
+            P = Ad @ P
+            Phi[i] = P
+            for j in range(i + 1):
+                G[i][:, j] = np.linalg.matrix_power(Ad, i - j) @ Bd
+        self._Phi, self._G = Phi, G
+        W = np.diag(self.q)
+        self._qp_H = np.ascontiguousarray(2.0 * sum(G[i].T @ W @ G[i] for i in range(T)))
+        # The admissibility rows u(i) - m v(i) <= b (i >= 1) and the speed rows on v(1..T).
+        veh, rows = self.vehicle, []
+        for i in range(1, T):
+            for m in (veh.m1_1_s, veh.m2_1_s):
+                r = -m * G[i - 1][1]
+                r[i] += 1.0
+                rows.append(r)
+        self._qp_adm = np.array(rows).reshape(-1, T)
+        self._qp_vrows = G[:, 1, :]
+
     def _build(self) -> None:
         T, veh, p = self.T, self.vehicle, self.params
         prog = self.prog = MathematicalProgram()
@@ -512,19 +550,27 @@ class NvQcqp:
                     u_warm = np.zeros(self.T)
             self._lead_proj = self.leader_projection(leader_state0)
             self._lead_state = self._leader(leader_state0)
-            relevant = self._update(x0, t0, ego, s_ref0)
-            guesses = [("warm", u_warm)]
-            if relevant and self.multi_start:
-                for kind in ("brake", "accelerate"):
-                    g = self._policy_guess(x0, kind)
-                    if all(np.max(np.abs(g - h)) > 1e-3 for _, h in guesses):
-                        guesses.append((kind, g))
+            # The exact QP first; the Drake program is written only when SNOPT is needed.
+            qp = self._qp_attempt(x0, t0, ego, s_ref0) if self.qp_first else None
+            if qp is None:
+                relevant = self._update(x0, t0, ego, s_ref0)
+                guesses = [("warm", u_warm)]
+                if relevant and self.multi_start:
+                    for kind in ("brake", "accelerate"):
+                        g = self._policy_guess(x0, kind)
+                        if all(np.max(np.abs(g - h)) > 1e-3 for _, h in guesses):
+                            guesses.append((kind, g))
+            else:
+                guesses = [("qp", None)]
             notes = []
             for soft in (False, True):
-                self._sigma_box.evaluator().set_bounds(
-                    np.zeros(self.T), np.full(self.T, np.inf if soft else 0.0))
                 best = None
-                for label, g in guesses:
+                if qp is not None:
+                    best = (0.0,) + qp + ("qp",)
+                else:
+                    self._sigma_box.evaluator().set_bounds(
+                        np.zeros(self.T), np.full(self.T, np.inf if soft else 0.0))
+                for label, g in (guesses if best is None else ()):
                     cand = self._attempt(x0, t0, ego, s_ref0, g, soft)
                     if isinstance(cand, str):
                         notes.append(f"{'soft' if soft else 'hard'}/{label}: {cand}")
@@ -567,6 +613,7 @@ class NvQcqp:
             raise ValueError(f"q = {q!r} must be three finite weights >= 0")
         self.q = q
         self._cost_Q = np.diag(np.tile(2.0 * np.array(q), self.T))
+        self._condense()
 
     def solve_softened(self, x_nv0, t0: float, ego_state0, s_ref0: float,
                        guesses=("brake", "accelerate")) -> NvQcqpSolution | None:
@@ -632,6 +679,68 @@ class NvQcqp:
             return (self.cost(states, t0, s_ref0), u, states, name,
                     float(np.sum(slack)) + self.follow_violation(states))
         return ", ".join(reasons) if reasons else "no solver"
+
+    def _qp_attempt(self, x0, t0, ego, s_ref0):
+        """The hard problem's global optimum without SNOPT, when it can be proven; else None.
+
+        Without the keep-out (and with the follow rows hard, phi = 0) the program is a strictly
+        convex QP in u (see "No regulariser"), solved exactly by DAQP's active-set method.  Its
+        optimum is the optimum of the QCQP when (a) it keeps out of the ellipse with the
+        margin of ``KEEPOUT_ACTIVE_TOL`` at every relevant step (the QP is a relaxation of the
+        QCQP, so its optimum, being feasible, is optimal: the "no keep-out binds" shortcut of
+        the multi-start), and (b) for a follower, each step's follow-row multipliers sum to
+        less than half the penalty weight on phi (the L1 penalty is then exact: phi = 0 is
+        optimal).  Returns (cost, u, states, solver, slack_sum) like :meth:`_attempt`."""
+        T, veh, q_s, q_v = self.T, self.vehicle, self.q[0], self.q[1]
+        free = np.einsum("ijk,k->ij", self._Phi, x0)             # x(1..T) under u = 0
+        t = t0 + np.arange(1, T + 1) * self.dt
+        r = np.zeros((T, 3))
+        r[:, 0] = s_ref0 + self.v_ref * t
+        r[:, 1] = self.v_ref
+        Wd = np.array([q_s, q_v, self.q[2]])
+        f = 2.0 * np.einsum("ijk,ij->k", self._G, (free - r) * Wd)
+        lo, hi = self._u_bounds(x0[1])
+        vfree = free[:, 1]
+        A = [np.eye(T), self._qp_adm, self._qp_vrows]
+        bl = [np.full(T, veh.u_min_m_s2), np.full(self._qp_adm.shape[0], -np.inf), -vfree]
+        ub_u = np.full(T, np.inf)
+        ub_u[0] = hi
+        bu = [ub_u,
+              np.array([b + m * vfree[i - 1] for i in range(1, T)
+                        for m, b in ((veh.m1_1_s, veh.b1_m_s2), (veh.m2_1_s, veh.b2_m_s2))]
+                       ).reshape(-1),
+              veh.v_max_m_s - vfree]
+        n_fixed = sum(a.shape[0] for a in A)
+        steps = np.zeros(0, dtype=int)
+        if np.any(np.isfinite(self._lead_proj)):
+            R = self._lead_proj.shape[1]
+            F = self._follow_F[:R]
+            rhs = self._lead_proj[:T] - free @ F.T                 # (T, R)
+            fin = np.isfinite(rhs)
+            rows = np.einsum("rk,ikj->irj", F, self._G)             # (T, R, T)
+            A.append(rows[fin])
+            bl.append(np.full(int(fin.sum()), -np.inf))
+            bu.append(rhs[fin])
+            steps = np.nonzero(fin)[0]
+        A = np.ascontiguousarray(np.vstack(A))
+        bl, bu = np.concatenate(bl), np.concatenate(bu)
+        x, _, exitflag, info = daqp.solve(self._qp_H, f, A, np.clip(bu, -1e30, 1e30),
+                                          np.clip(bl, -1e30, 1e30),
+                                          np.zeros(bu.size, dtype=np.int32))
+        if exitflag not in (1, 2):
+            return None
+        u = np.asarray(x, dtype=float).copy()
+        if not np.all(np.isfinite(u)):
+            return None
+        if steps.size:
+            lam = np.abs(np.asarray(info["lam"], dtype=float)[n_fixed:])
+            if np.any(np.bincount(steps, lam, minlength=T) >= 0.5 * self.params.ego_slack_weight):
+                return None
+        states = self.rollout(x0, u)
+        if np.any(self._binding(states, ego)) or self._check(states, u, ego, False, None):
+            return None
+        return (self.cost(states, t0, s_ref0), u, states, "DAQP",
+                self.follow_violation(states))
 
     def _binding(self, states: np.ndarray, ego: np.ndarray) -> np.ndarray:
         """Per step: the keep-out is relevant laterally and binds (or is violated)."""

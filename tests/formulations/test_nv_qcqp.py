@@ -390,3 +390,31 @@ def test_follower_never_hits_a_braking_leader():
     sl, sf = (lg.FindLog(ctx).data()[0] for lg in logs)
     assert np.min(sl - sf) > VEH.length_m
     assert sl[-1] - sf[-1] >= VEH.length_m + 3.0 - 0.5
+
+
+def test_exact_qp_path_matches_snopt_and_defers_when_the_keepout_binds():
+    """qp_first: where the keep-out-free QP's optimum keeps out of the ellipse (and, for a
+    follower, phi = 0 is optimal) it is returned instead of SNOPT's answer, with an equal
+    or lower cost and the same plan to SNOPT's accuracy; where the keep-out binds, SNOPT runs."""
+    rng = np.random.default_rng(3)
+    took, deferred = 0, 0
+    for k in range(40):
+        leader = k % 2 == 1
+        kw = dict(q=Q_CASES[k % len(Q_CASES)], v_ref=float(rng.uniform(8, 16)), leader=leader)
+        fast, slow = make(qp_first=True, **kw), make(qp_first=False, **kw)
+        x0 = np.array([0.0, rng.uniform(6, 16), rng.uniform(-2, 1.5)])
+        ego = np.array([rng.uniform(-15, 15), rng.uniform(8, 16), 0.0,
+                        rng.uniform(-0.2, 1.0), rng.uniform(0.0, 0.5)])
+        lead = np.array([rng.uniform(12, 30), rng.uniform(6, 16), 0.0]) if leader else None
+        a = fast.solve(x0, 0.0, ego, leader_state0=lead)
+        b = slow.solve(x0, 0.0, ego, leader_state0=lead)
+        assert a.status == b.status
+        if "best 'qp'" in a.detail:
+            took += 1
+            assert a.cost <= b.cost + 1e-9
+            assert np.max(np.abs(a.u - b.u)) < 1e-5
+            assert not a.keepout_active
+        else:
+            deferred += 1
+            assert np.max(np.abs(a.u - b.u)) < 1e-9   # the same SNOPT solves
+    assert took >= 10 and deferred >= 3
