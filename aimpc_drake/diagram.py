@@ -183,11 +183,13 @@ def _add_nvs(builder: DiagramBuilder, scenario: Scenario, ego_port, sumo: SumoNv
         # SUMO's NV has no command port: its acceleration is its command's effect.
         return (co,), (co,), [state], [None], [co.GetOutputPort("nv_status")], co
     x0 = initial_nv_states(scenario)
+    drivers = [nv_driver_system(scenario, i) for i in range(scenario.n_nv)]
+    # Each plant's input is its driver's state output: it changes only at the driver's period.
     plants = tuple(builder.AddSystem(NvPlant(scenario.vehicle, x0[i], name=f"nv_plant_{i + 1}",
-                                             exact=scenario.sim.exact_plants))
+                                             exact=scenario.sim.exact_plants,
+                                             input_period_s=drivers[i].period_s))
                    for i in range(scenario.n_nv))
-    drivers = tuple(builder.AddSystem(nv_driver_system(scenario, i))
-                    for i in range(scenario.n_nv))
+    drivers = tuple(builder.AddSystem(d) for d in drivers)
     for plant, drv in zip(plants, drivers):
         builder.Connect(ego_port, drv.GetInputPort("ego_state"))
         builder.Connect(plant.GetOutputPort("state"), drv.GetInputPort("nv_state"))
@@ -264,13 +266,16 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
     weights = check_loop(scenario, method, sumo)
     K = scenario.n_nv
     builder = DiagramBuilder()
+    ctrl = AimpcController.from_scenario(scenario, method=method, nv_weights=weights,
+                                         backend=backend, time_limit_s=time_limit_s,
+                                         name="ego_controller")
+    # The plant's input is the controller's command, which changes only at its period.
     ego = builder.AddSystem(EgoPlant(scenario.vehicle, initial_ego_state(scenario),
                                      name="ego_plant", exact=scenario.sim.exact_plants,
-                                     actuator_lag_s=scenario.sim.ego_actuator_lag_s))
+                                     actuator_lag_s=scenario.sim.ego_actuator_lag_s,
+                                     input_period_s=ctrl.period_s))
     ego_state = ego.GetOutputPort("state")
-    ctrl = builder.AddSystem(AimpcController.from_scenario(
-        scenario, method=method, nv_weights=weights, backend=backend,
-        time_limit_s=time_limit_s, name="ego_controller"))
+    builder.AddSystem(ctrl)
     plants, drivers, nv_true, nv_u, nv_status, co = _add_nvs(builder, scenario, ego_state, sumo)
     if co is not None:
         builder.Connect(ctrl.GetOutputPort("command"), co.GetInputPort("ego_command"))

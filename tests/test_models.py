@@ -244,3 +244,62 @@ def test_ego_actuator_lag_is_a_hidden_first_order_state(exact):
     assert out[lag][2] < out[0.0][2] - 0.2                              # a lags behind
     with pytest.raises(ValueError, match="sim.ego_actuator_lag_s"):
         SimParams(ego_actuator_lag_s=0.001)
+
+
+class _PeriodicCommand:
+    """A discrete source whose output (a state) changes every ``period`` s, as the package's
+    controllers and drivers do."""
+
+    @staticmethod
+    def make(period: float, values):
+        from pydrake.systems.framework import BasicVector, LeafSystem
+
+        class Src(LeafSystem):
+            def __init__(self):
+                super().__init__()
+                self._i = self.DeclareDiscreteState(1)
+                self.DeclareStateOutputPort("u", self._i)
+                self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._upd)
+
+            def _upd(self, context, state):
+                k = int(round(context.get_time() / period))
+                state.get_mutable_discrete_state(0).SetAtIndex(0, values[k % len(values)])
+
+        return Src()
+
+
+@pytest.mark.parametrize("input_period_s", [None, 0.4])
+def test_exact_plant_updated_at_its_inputs_period_equals_the_per_step_plant(input_period_s):
+    """``input_period_s``: the plant moves its state only at the period of its input, while a
+    logger samples it 8 times per period; every sample is the same flow as the per-step
+    plant's (round-off), and the updates are fewer."""
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import LogVectorOutput
+
+    values = [1.0, -2.0, 0.5, -0.3, 1.2]
+    logs = {}
+    for period in (None, input_period_s):
+        b = DiagramBuilder()
+        src = b.AddSystem(_PeriodicCommand.make(0.4, values))
+        plant = b.AddSystem(NvPlant(VEH, [0.0, 10.0, 0.0], exact=True, input_period_s=period))
+        b.Connect(src.get_output_port(0), plant.get_input_port(0))
+        log = LogVectorOutput(plant.get_output_port(0), b, 0.05)
+        sim = Simulator(b.Build())
+        sim.AdvanceTo(2.0)
+        logs[period] = log.FindLog(sim.get_context()).data()
+    assert logs[None].shape[1] == 41
+    np.testing.assert_allclose(logs[input_period_s], logs[None], rtol=0, atol=1e-11)
+    # The exact answer, period by period.
+    m = DiscreteModels.build(VEH, 0.4)
+    x = np.array([0.0, 10.0, 0.0])
+    for k in range(5):
+        np.testing.assert_allclose(logs[input_period_s][:, 8 * k], x, rtol=0, atol=1e-11)
+        x = m.Ad_nv @ x + m.Bd_nv[:, 0] * values[k]
+
+
+def test_input_period_is_checked_and_kept_by_scalar_conversion():
+    with pytest.raises(ValueError, match="input_period_s"):
+        NvPlant(VEH, [0.0, 10.0, 0.0], exact=True, input_period_s=0.0)
+    p = EgoPlant(VEH, exact=True, input_period_s=0.4)
+    assert p.input_period_s == 0.4 and p.ToAutoDiffXd().input_period_s == 0.4
+    assert EgoPlant(VEH, exact=True).input_period_s is None

@@ -86,6 +86,7 @@ class RuleDriver(LeafSystem):
 
     @property
     def period_s(self) -> float:
+        """The update period [s]: the command ``u`` changes only at its multiples."""
         return self._period
 
     def _extra_size(self) -> int:

@@ -244,6 +244,7 @@ class AimpcController(LeafSystem):
                           if solver_faults is not None
                           and any(solver_faults.rate(k) > 0 for k in SOLVER_KINDS) else None)
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(ControllerState()))
+        self.period_s = float(dt)   # the command changes only at multiples of it
         self.DeclarePeriodicUnrestrictedUpdateEvent(dt, 0.0, self._update)
         deps = {self.abstract_state_ticket(self._state_index)}
         self.DeclareVectorOutputPort("command", 2, self._calc_command,

@@ -9,10 +9,15 @@ t is the flow of the model under the current input,
     state(t) = Phi(t - t_k) x_k + Gamma(t - t_k) u,    (Phi, Gamma)(h) = the zero-order hold
                                                      of (A, B) over h (``models.zoh``),
 
-and a per-step unrestricted update moves ``(x_k, t_k)`` to the start of every Simulator step.
-This is exact (to round-off) when the input is constant between the Simulator's steps, which
-holds when it comes from discrete-update systems, as every controller and driver of this
-package is: their state changes only at event times, and every event time starts a step.  The
+and an unrestricted update moves ``(x_k, t_k)`` forward: by default at the start of every
+Simulator step, which is exact (to round-off) whenever the input is constant between the
+Simulator's steps.  That holds when it comes from discrete-update systems, as every controller
+and driver of this package is: their state changes only at event times, and every event time
+starts a step.  With ``input_period_s = h`` the update is periodic instead (period h, offset
+0): exact when the input changes only at multiples of h, as the output of a periodic system of
+period h (offset 0) does.  The package's closed loops pass their controllers' and drivers'
+periods (``diagram.build_closed_loop``): the Simulator's other steps (the dense loggers') then
+read the flow without updating the plant, which saves a Python update per plant and step.  The
 ``state`` output depends directly on ``u`` (between steps), so a system with direct
 feedthrough from ``state`` to ``u`` (a static feedback) closes an algebraic loop, which Drake's
 ``Build()`` refuses; a controller with continuous state changes ``u`` between steps, which
@@ -25,6 +30,8 @@ step length, so not symbolic.
 exact model to the integrator's accuracy (largest error 1.1e-8 at a target accuracy of 1e-7,
 1.1e-5 at Drake's default; ``analysis/plant_zoh_accuracy.py``).  No direct feedthrough.
 Scalar types: float and ``AutoDiffXd``.
+
+``input_period_s`` applies to the exact form only (the integrated form has no update).
 
 Ports (both forms): input ``u`` (size m, the held command), output ``state`` (size n).  The
 state is in the Context: the constructor's ``x0`` is only the default (what
@@ -73,7 +80,7 @@ def LinearPlant_(T):
 
         def _construct(self, A, B, input_name: str, state_names: tuple[str, ...], x0=None,
                        name: str = "linear_plant", exact: bool = False, lift=None,
-                       converter=None):
+                       input_period_s: float | None = None, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self._A = np.asarray(A, float)
             self._B = np.asarray(B, float)
@@ -87,6 +94,10 @@ def LinearPlant_(T):
             self._lift = np.eye(n, n_out) if lift is None else np.asarray(lift, float)
             self._input_name = input_name
             self.exact = bool(exact)
+            if input_period_s is not None and not (
+                    np.isfinite(float(input_period_s)) and float(input_period_s) > 0):
+                raise ValueError(f"input_period_s = {input_period_s!r}: a period > 0 s, or None")
+            self.input_period_s = None if input_period_s is None else float(input_period_s)
             self.default_x0 = _checked_state(np.zeros(n_out) if x0 is None else x0, n_out,
                                              self.state_names)
             self._u = self.DeclareVectorInputPort(input_name, m)
@@ -98,7 +109,11 @@ def LinearPlant_(T):
                     "state", n_out, self._calc_state,
                     prerequisites_of_calc={self.time_ticket(), self.xd_ticket(),
                                            self._u.ticket()})
-                self.DeclarePerStepUnrestrictedUpdateEvent(self._to_step_start)
+                if self.input_period_s is None:
+                    self.DeclarePerStepUnrestrictedUpdateEvent(self._to_step_start)
+                else:   # the input changes only at multiples of the period
+                    self.DeclarePeriodicUnrestrictedUpdateEvent(self.input_period_s, 0.0,
+                                                                self._to_step_start)
             else:
                 state_index = self.DeclareContinuousState(BasicVector_[T](full0), 0, 0, n)
                 if n_out == n:
@@ -112,7 +127,7 @@ def LinearPlant_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._A, other._B, other._input_name, other.state_names,
                             other.default_x0, other.get_name(), other.exact, other._lift,
-                            converter=converter)
+                            other.input_period_s, converter=converter)
 
         # -- the exact flow -----------------------------------------------------------------
 
@@ -215,7 +230,7 @@ def vehicle_plant(template_name: str, model, state_view, default_name: str,
                   doc: str, scope=None, lagged_model=None):
     """A scalar-convertible plant template on :class:`LinearPlant_` whose (A, B) come from
     ``model(vehicle)`` (``VehicleParams``); constructor ``(vehicle, x0=None, name=default_name,
-    exact=False)``, input ``u``; ``state_view`` is the ``namedview`` of its state (class
+    exact=False, actuator_lag_s=0.0, input_period_s=None)``, input ``u``; ``state_view`` is the ``namedview`` of its state (class
     attribute ``State``; :meth:`named_state` returns the named state of a context).  ``scope``:
     the module the template belongs to.  ``lagged_model(vehicle, lag_s)``: (A, B) with a
     hidden actuator state (last) in front of the first input, its initial value the state's
@@ -234,7 +249,8 @@ def vehicle_plant(template_name: str, model, state_view, default_name: str,
                 return state_view(self.get_state(context))
 
             def _construct(self, vehicle, x0=None, name: str | None = None, exact: bool = False,
-                           actuator_lag_s: float = 0.0, converter=None):
+                           actuator_lag_s: float = 0.0, input_period_s: float | None = None,
+                           converter=None):
                 lag = float(actuator_lag_s)
                 lift = None
                 if lag > 0.0:
@@ -247,13 +263,14 @@ def vehicle_plant(template_name: str, model, state_view, default_name: str,
                     A, B = model(vehicle)
                 LinearPlant_[T].__init__(self, A, B, "u", state_names, x0,
                                          name or _default_name(default_name), exact, lift,
-                                         converter=converter)
+                                         input_period_s, converter=converter)
                 self.vehicle = vehicle
                 self.actuator_lag_s = lag
 
             def _construct_copy(self, other, converter=None):
                 Impl._construct(self, other.vehicle, other.default_x0, other.get_name(),
-                                other.exact, other.actuator_lag_s, converter=converter)
+                                other.exact, other.actuator_lag_s, other.input_period_s,
+                                converter=converter)
 
         return Impl
 

@@ -150,6 +150,11 @@ class NvQcqpController(LeafSystem):
                    q=spec.q, **kwargs)
 
     @property
+    def period_s(self) -> float:
+        """The update period [s]: the command ``u`` changes only at its multiples."""
+        return self._period
+
+    @property
     def qcqp(self) -> NvQcqp:
         """The formulation this system solves (for inspection and tests)."""
         return self._qcqp
