@@ -72,17 +72,27 @@ Decisions written down once:
   (tol 1e-10) median 17 ms / p95 152 ms / max 241 ms, same statuses.  A hard solve that the
   primary reports infeasible is not retried with the fallback solver (it never helped in the
   benchmark and doubled the time of those calls); other failures are.
-* **Exact QP first** (``qp_first``, default on).  The hard problem
-  without the keep-out is a strictly convex QP in u (three variables), which DAQP's active-set
-  method solves exactly; when its optimum keeps out of the ellipse at every relevant step (and,
-  for a follower, phi = 0 is optimal by the multipliers) it is the QCQP's global optimum and is
-  returned without SNOPT (:meth:`NvQcqp._qp_attempt`).  SNOPT stops within its tolerances of
-  that optimum (plans differ by up to ~5e-7 m/s^2 on flat costs), so closed loops with and
-  without this path agree to about that, amplified over the run.
+* **Exact QPs first** (``qp_first``, default on).  The hard problem without the keep-out is a
+  strictly convex QP in u (three variables), which DAQP's active-set method solves exactly;
+  when its optimum keeps out of the ellipse at every relevant step (and, for a follower,
+  phi = 0 is optimal by the multipliers) it is the QCQP's global optimum (the QP is a
+  relaxation) and is returned without SNOPT (:meth:`NvQcqp._qp_attempt`).  Where the keep-out
+  binds, the hard feasible set is the union over one side of the ellipse per relevant step
+  (s(i) at least a sqrt(1 - w(i)) behind or ahead of the projected ego, a linear row) of
+  polytopes: the best of those at most 2^T exact QPs is the hard problem's global optimum
+  (:meth:`NvQcqp._sides_attempt`), and when every side is proven infeasible (a Farkas
+  certificate: DAQP's multipliers or one row's range over the plan box; a follower's soft
+  follow rows left out) the soft problem follows directly.  SNOPT runs only where no side
+  choice is proven (a follower's phi = 0 not optimal, a DAQP failure) and for the soft
+  problem.  SNOPT's multi-start stops within its tolerances of these optima (plans up to
+  ~2e-6 m/s^2 apart on the throughput benchmark's NV solves), so closed loops with and
+  without the exact paths agree to about that, carried through the run as round-off is
+  (docs/performance.md, "What is equal").
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -112,6 +122,8 @@ STATUSES = (STATUS_OPTIMAL, STATUS_SOFT_KEEPOUT, STATUS_FALLBACK)
 #: A step's keep-out counts as binding (``keepout_active``) when its ellipse value is below
 #: ``1 + KEEPOUT_ACTIVE_TOL`` (dimensionless, normalised ellipse value).
 KEEPOUT_ACTIVE_TOL = 1e-4
+#: What the exact QP paths return for a hard problem proven infeasible.
+INFEASIBLE = "infeasible"
 #: Feasibility tolerance used to accept a solver's answer (dimensionless / m / m/s^2).
 _FEAS_TOL = 1e-6
 #: A plan whose next state misses the exact follow condition by more than this [m] is replaced
@@ -552,6 +564,11 @@ class NvQcqp:
             self._lead_state = self._leader(leader_state0)
             # The exact QP first; the Drake program is written only when SNOPT is needed.
             qp = self._qp_attempt(x0, t0, ego, s_ref0) if self.qp_first else None
+            if qp is None and self.qp_first:
+                qp = self._sides_attempt(x0, t0, ego, s_ref0)
+            hard_infeasible = qp is INFEASIBLE
+            if hard_infeasible:
+                qp = None
             if qp is None:
                 relevant = self._update(x0, t0, ego, s_ref0)
                 guesses = [("warm", u_warm)]
@@ -565,6 +582,9 @@ class NvQcqp:
             notes = []
             for soft in (False, True):
                 best = None
+                if not soft and hard_infeasible:
+                    notes.append("hard: every side of the keep-out proven infeasible")
+                    continue
                 if qp is not None:
                     best = (0.0,) + qp + ("qp",)
                 else:
@@ -690,7 +710,22 @@ class NvQcqp:
         QCQP, so its optimum, being feasible, is optimal: the "no keep-out binds" shortcut of
         the multi-start), and (b) for a follower, each step's follow-row multipliers sum to
         less than half the penalty weight on phi (the L1 penalty is then exact: phi = 0 is
-        optimal).  Returns (cost, u, states, solver, slack_sum) like :meth:`_attempt`."""
+        optimal).  Returns (cost, u, states, solver, slack_sum) like :meth:`_attempt`,
+        ``INFEASIBLE`` when the QP's rows are proven infeasible (so is the QCQP's hard
+        problem), or None."""
+        rows = self._qp_rows(x0, t0, s_ref0)
+        got = self._qp_solve(rows, None)
+        if got is None or got is INFEASIBLE:   # a relaxation infeasible: so is the QCQP
+            return got
+        u, states = got
+        if np.any(self._binding(states, ego)) or self._check(states, u, ego, False, None):
+            return None
+        return (self.cost(states, t0, s_ref0), u, states, "DAQP",
+                self.follow_violation(states))
+
+    def _qp_rows(self, x0, t0, s_ref0):
+        """The keep-out-free QP in u of this call: (f, A, bl, bu, follow steps, free response,
+        x0) with H = ``self._qp_H`` fixed; the follow rows (a follower's) last."""
         T, veh, q_s, q_v = self.T, self.vehicle, self.q[0], self.q[1]
         free = np.einsum("ijk,k->ij", self._Phi, x0)             # x(1..T) under u = 0
         t = t0 + np.arange(1, T + 1) * self.dt
@@ -710,37 +745,141 @@ class NvQcqp:
                         for m, b in ((veh.m1_1_s, veh.b1_m_s2), (veh.m2_1_s, veh.b2_m_s2))]
                        ).reshape(-1),
               veh.v_max_m_s - vfree]
-        n_fixed = sum(a.shape[0] for a in A)
         steps = np.zeros(0, dtype=int)
         if np.any(np.isfinite(self._lead_proj)):
             R = self._lead_proj.shape[1]
             F = self._follow_F[:R]
             rhs = self._lead_proj[:T] - free @ F.T                 # (T, R)
             fin = np.isfinite(rhs)
-            rows = np.einsum("rk,ikj->irj", F, self._G)             # (T, R, T)
-            A.append(rows[fin])
+            frows = np.einsum("rk,ikj->irj", F, self._G)            # (T, R, T)
+            A.append(frows[fin])
             bl.append(np.full(int(fin.sum()), -np.inf))
             bu.append(rhs[fin])
             steps = np.nonzero(fin)[0]
+        return f, A, bl, bu, steps, free, x0
+
+    def _qp_solve(self, rows, sides):
+        """DAQP on the QP of ``rows`` (:meth:`_qp_rows`) with the keep-out replaced by one side
+        per relevant step (``sides``: (steps, lower, upper) rows on s(i), or None): (u, states)
+        at its optimum; ``INFEASIBLE`` if the rows without a follower's (which the program keeps
+        soft) are proven infeasible (:meth:`_farkas`, :meth:`_row_range_infeasible`); None
+        otherwise (DAQP's failure, an unproven infeasibility, phi = 0 not proven optimal)."""
+        f, A, bl, bu, steps, _, x0 = rows
+        T = self.T
+        A, bl, bu = list(A), list(bl), list(bu)
+        n_follow = int(steps.size)
+        if sides is not None:   # before the follow rows, which stay last
+            k, lo_s, hi_s = sides
+            pos = len(A) - (1 if n_follow else 0)
+            A.insert(pos, self._G[k, 0, :])
+            bl.insert(pos, lo_s)
+            bu.insert(pos, hi_s)
         A = np.ascontiguousarray(np.vstack(A))
         bl, bu = np.concatenate(bl), np.concatenate(bu)
         x, _, exitflag, info = daqp.solve(self._qp_H, f, A, np.clip(bu, -1e30, 1e30),
                                           np.clip(bl, -1e30, 1e30),
                                           np.zeros(bu.size, dtype=np.int32))
         if exitflag not in (1, 2):
+            if exitflag != -1:
+                return None
+            if n_follow:
+                # The program keeps a follower's rows soft (phi): only the rows without them
+                # prove the hard problem infeasible.
+                rows_nf = (f, rows[1][:-1], rows[2][:-1], rows[3][:-1],
+                           np.zeros(0, dtype=int)) + rows[5:]
+                return INFEASIBLE if self._qp_solve(rows_nf, sides) is INFEASIBLE else None
+            if self._farkas(A, bl, bu, info, x0) or self._row_range_infeasible(A, bl, bu, x0):
+                return INFEASIBLE
             return None
         u = np.asarray(x, dtype=float).copy()
         if not np.all(np.isfinite(u)):
             return None
-        if steps.size:
-            lam = np.abs(np.asarray(info["lam"], dtype=float)[n_fixed:])
+        if n_follow:
+            lam = np.abs(np.asarray(info["lam"], dtype=float)[bu.size - n_follow:])
             if np.any(np.bincount(steps, lam, minlength=T) >= 0.5 * self.params.ego_slack_weight):
                 return None
-        states = self.rollout(x0, u)
-        if np.any(self._binding(states, ego)) or self._check(states, u, ego, False, None):
+        return u, self.rollout(x0, u)
+
+    def _u_box(self, x0) -> tuple[np.ndarray, np.ndarray]:
+        """A box that holds every admissible plan u: u >= u_min, u(0) <= its bound at the
+        measured speed, u(i) <= the admissibility lines' largest value over [0, v_max] (the
+        speed rows keep v(i) there)."""
+        veh = self.vehicle
+        top = min(max(b, m * veh.v_max_m_s + b)
+                  for m, b in ((veh.m1_1_s, veh.b1_m_s2), (veh.m2_1_s, veh.b2_m_s2)))
+        hi = np.full(self.T, top)
+        hi[0] = self._u_bounds(x0[1])[1]
+        return np.full(self.T, veh.u_min_m_s2), hi
+
+    def _row_range_infeasible(self, A, bl, bu, x0) -> bool:
+        """Whether one row's range over the plan box (:meth:`_u_box`) misses its bounds: a
+        Farkas certificate with one row."""
+        lo, hi = self._u_box(x0)
+        top = np.maximum(A * lo, A * hi).sum(axis=1)
+        bot = np.minimum(A * lo, A * hi).sum(axis=1)
+        tol = 1e-9 * (1.0 + np.abs(A).sum(axis=1) * np.maximum(np.abs(lo), np.abs(hi)).max())
+        return bool(np.any(top < bl - tol) or np.any(bot > bu + tol))
+
+    def _farkas(self, A, bl, bu, info, x0) -> bool:
+        """Whether DAQP's multipliers at an "infeasible" exit prove ``bl <= A u <= bu``
+        infeasible: a y with sum_i (y_i^+ bu_i - y_i^- bl_i) + |A' y|_1 U < 0 (tried with both
+        signs, scaled to max |y| = 1), U bounding every |u_j| (:meth:`_u_box`)."""
+        lam = np.asarray(info.get("lam", ()), dtype=float)
+        if lam.size != bu.size or not np.all(np.isfinite(lam)) or not np.any(lam):
+            return False
+        lo, hi = self._u_box(x0)
+        U = float(max(np.abs(lo).max(), np.abs(hi).max()))
+        for y in (lam, -lam):
+            y = y / np.max(np.abs(y))
+            y = np.where((y > 0) & ~np.isfinite(bu), 0.0, y)
+            y = np.where((y < 0) & ~np.isfinite(bl), 0.0, y)
+            h = float(np.sum(np.where(y > 0, y * np.where(np.isfinite(bu), bu, 0.0), 0.0))
+                      + np.sum(np.where(y < 0, y * np.where(np.isfinite(bl), bl, 0.0), 0.0)))
+            if h + float(np.abs(A.T @ y).sum()) * U < -1e-9:
+                return True
+        return False
+
+    def _sides_attempt(self, x0, t0, ego, s_ref0):
+        """The hard problem's global optimum when the keep-out binds, without SNOPT.
+
+        At a relevant step i the keep-out (s(i) - s_ego(i))^2 / a^2 + w(i) >= 1 says that
+        s(i) is at least r(i) = a sqrt(1 - w(i)) behind or ahead of the projected ego, and s(i)
+        is affine in u.  So the hard feasible set is the union, over one side per relevant
+        step, of polytopes; on each the program is a strictly convex QP (DAQP, exact), and the
+        QCQP's global optimum is the best of their optima.  Returns (cost, u, states, solver,
+        slack_sum) like :meth:`_attempt`; ``INFEASIBLE`` when every side choice is proven
+        infeasible (a Farkas certificate from DAQP's multipliers, :meth:`_farkas`): the soft
+        problem follows; None otherwise (a DAQP failure, or a follower's phi = 0 not proven
+        optimal): SNOPT's multi-start and the soft problem follow."""
+        s_e, l_e = self.ego_projection(ego)
+        p = self.params
+        w = (self.nv_lane - l_e) ** 2 / p.ellipse_b_lanes ** 2
+        k = np.flatnonzero(w < 1.0)
+        if k.size == 0:
             return None
-        return (self.cost(states, t0, s_ref0), u, states, "DAQP",
-                self.follow_violation(states))
+        rad = p.ellipse_a_m * np.sqrt(1.0 - w[k])
+        rows = self._qp_rows(x0, t0, s_ref0)
+        s_free = rows[5][k, 0]
+        best, proven = None, True
+        for pattern in itertools.product((0, 1), repeat=k.size):   # 1: NV ahead of the ego
+            ahead = np.array(pattern, dtype=bool)
+            lo_s = np.where(ahead, s_e[k] + rad - s_free, -np.inf)
+            hi_s = np.where(ahead, np.inf, s_e[k] - rad - s_free)
+            got = self._qp_solve(rows, (k, lo_s, hi_s))
+            if got is INFEASIBLE:
+                continue
+            if got is None:
+                proven = False
+                continue
+            u, states = got
+            if self._check(states, u, ego, False, None):
+                continue
+            cost = self.cost(states, t0, s_ref0)
+            if best is None or cost < best[0] - 1e-12:
+                best = (cost, u, states, "DAQP", self.follow_violation(states))
+        if best is None and proven:
+            return INFEASIBLE   # every side choice proven infeasible: the hard problem is
+        return best
 
     def _binding(self, states: np.ndarray, ego: np.ndarray) -> np.ndarray:
         """Per step: the keep-out is relevant laterally and binds (or is violated)."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import collections
+
 import numpy as np
 import pytest
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
@@ -418,3 +420,52 @@ def test_exact_qp_path_matches_snopt_and_defers_when_the_keepout_binds():
             deferred += 1
             assert np.max(np.abs(a.u - b.u)) < 1e-9   # the same SNOPT solves
     assert took >= 10 and deferred >= 3
+
+
+def test_exact_side_choice_matches_snopt_where_the_keepout_binds():
+    """Where the keep-out binds, the best of the exact QPs over one side of the ellipse per
+    relevant step is SNOPT's multi-start answer to its tolerance; a hard problem whose every
+    side is proven infeasible goes straight to the soft problem (the same soft solves);
+    statuses agree everywhere and no solve ends in an exception."""
+    rng = np.random.default_rng(5)
+    kinds = collections.Counter()
+    for k in range(120):
+        leader = k % 2 == 1
+        kw = dict(q=Q_CASES[k % len(Q_CASES)], v_ref=float(rng.uniform(8, 16)), leader=leader)
+        fast, slow = make(qp_first=True, **kw), make(qp_first=False, **kw)
+        x0 = np.array([0.0, rng.uniform(6, 16), rng.uniform(-2, 1.5)])
+        ego = np.array([rng.uniform(-14, 14), rng.uniform(6, 18), 0.0,
+                        rng.uniform(0.3, 1.0), rng.uniform(-0.3, 0.5)])
+        lead = np.array([rng.uniform(12, 30), rng.uniform(6, 16), 0.0]) if leader else None
+        a = fast.solve(x0, 0.0, ego, leader_state0=lead)
+        b = slow.solve(x0, 0.0, ego, leader_state0=lead)
+        assert "exception" not in a.detail
+        assert a.status == b.status, (k, a.detail, b.detail)
+        assert np.max(np.abs(a.u - b.u)) < 1e-5, (k, a.detail, b.detail)
+        if "best 'qp'" in a.detail and a.keepout_active:
+            kinds["sides"] += 1
+            assert a.solver == "DAQP" and a.cost <= b.cost + 1e-6
+        elif "proven infeasible" in a.detail:
+            kinds["proven infeasible"] += 1
+            assert b.status != "optimal"
+    assert kinds["sides"] >= 3 and kinds["proven infeasible"] >= 20, kinds
+
+
+@pytest.mark.parametrize("x0,ego,lead,q,v_ref", [
+    ([0.0, 14.79744347, 0.30678618], [11.94765864, 17.70085459, 0.0, 0.63206649, -0.07506065],
+     [20.38898625, 10.61235654, 0.0], (0.0, 0.5, 0.5), 13.310716948120232),
+    ([0.0, 13.23990279, 0.34503283], [-8.36300965, 6.51902001, 0.0, 0.31792405, -0.27906124],
+     [22.19755017, 7.80787299, 0.0], (0.0, 1.0, 0.0), 11.661178881756545),
+    ([0.0, 12.1513784, -1.69899006], [-9.75474811, 11.21991974, 0.0, 0.64970691, -0.22065594],
+     [19.594403, 6.41235629, 0.0], (1.0, 0.0, 0.0), 12.48193413510436)])
+def test_a_followers_soft_rows_are_not_part_of_an_infeasibility_proof(x0, ego, lead, q, v_ref):
+    """Followers whose follow rows, held hard, leave no side of the keep-out: the program keeps
+    them soft (phi), so its hard problem is feasible and SNOPT solves it; the exact path must
+    not call it infeasible."""
+    kw = dict(q=q, v_ref=v_ref, leader=True)
+    a = make(qp_first=True, **kw).solve(np.array(x0), 0.0, np.array(ego),
+                                         leader_state0=np.array(lead))
+    b = make(qp_first=False, **kw).solve(np.array(x0), 0.0, np.array(ego),
+                                          leader_state0=np.array(lead))
+    assert b.status == "optimal" and a.status == "optimal", (a.detail, b.detail)
+    assert np.max(np.abs(a.u - b.u)) < 1e-9   # the same SNOPT solves
