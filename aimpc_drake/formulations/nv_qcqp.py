@@ -79,7 +79,8 @@ Decisions written down once:
   relaxation) and is returned without SNOPT (:meth:`NvQcqp._qp_attempt`).  Where the keep-out
   binds, the hard feasible set is the union over one side of the ellipse per relevant step
   (s(i) at least a sqrt(1 - w(i)) behind or ahead of the projected ego, a linear row) of
-  polytopes: the best of those at most 2^T exact QPs is the hard problem's global optimum
+  polytopes: the best of those 2^n exact QPs (n <= ``MAX_SIDE_STEPS`` relevant steps) is the
+  hard problem's global optimum
   (:meth:`NvQcqp._sides_attempt`), and when every side is proven infeasible (a Farkas
   certificate: DAQP's multipliers or one row's range over the plan box; a follower's soft
   follow rows left out) the soft problem follows directly.  SNOPT runs only where no side
@@ -122,6 +123,10 @@ STATUSES = (STATUS_OPTIMAL, STATUS_SOFT_KEEPOUT, STATUS_FALLBACK)
 #: A step's keep-out counts as binding (``keepout_active``) when its ellipse value is below
 #: ``1 + KEEPOUT_ACTIVE_TOL`` (dimensionless, normalised ellipse value).
 KEEPOUT_ACTIVE_TOL = 1e-4
+#: The exact side choice enumerates 2^n QPs for n relevant steps; above this many (a horizon
+#: longer than the default T = 3) SNOPT's multi-start solves instead (16 QPs cost about
+#: SNOPT's three starts).
+MAX_SIDE_STEPS = 4
 #: What the exact QP paths return for a hard problem proven infeasible.
 INFEASIBLE = "infeasible"
 #: Feasibility tolerance used to accept a solver's answer (dimensionless / m / m/s^2).
@@ -855,7 +860,7 @@ class NvQcqp:
         p = self.params
         w = (self.nv_lane - l_e) ** 2 / p.ellipse_b_lanes ** 2
         k = np.flatnonzero(w < 1.0)
-        if k.size == 0:
+        if k.size == 0 or k.size > MAX_SIDE_STEPS:
             return None
         rad = p.ellipse_a_m * np.sqrt(1.0 - w[k])
         rows = self._qp_rows(x0, t0, s_ref0)

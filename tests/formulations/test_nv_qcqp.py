@@ -469,3 +469,18 @@ def test_a_followers_soft_rows_are_not_part_of_an_infeasibility_proof(x0, ego, l
                                           leader_state0=np.array(lead))
     assert b.status == "optimal" and a.status == "optimal", (a.detail, b.detail)
     assert np.max(np.abs(a.u - b.u)) < 1e-9   # the same SNOPT solves
+
+
+def test_side_choice_is_left_to_snopt_beyond_max_side_steps():
+    """A long horizon with the ego beside the NV throughout: 2^T side choices would be too
+    many, so the exact path declines and SNOPT's multi-start answers."""
+    from aimpc_drake.formulations import nv_qcqp
+
+    T = nv_qcqp.MAX_SIDE_STEPS + 2
+    nv = NvQcqp(VEH, NvMpcParams(T=T), 12.0, 0.0, 1, q=(0.0, 1.0, 0.0))
+    x0, ego = np.array([0.0, 12.0, 0.0]), np.array([6.0, 12.0, 0.0, 0.9, 0.0])
+    assert nv._sides_attempt(x0, 0.0, ego, 0.0) is None
+    sol = nv.solve(x0, 0.0, ego)
+    assert sol.solver != "DAQP" and sol.status in ("optimal", "soft_keepout")
+    short = NvQcqp(VEH, NvMpcParams(T=nv_qcqp.MAX_SIDE_STEPS), 12.0, 0.0, 1, q=(0.0, 1.0, 0.0))
+    assert short._sides_attempt(x0, 0.0, ego, 0.0) is not None
