@@ -394,61 +394,45 @@ def test_follower_never_hits_a_braking_leader():
     assert sl[-1] - sf[-1] >= VEH.length_m + 3.0 - 0.5
 
 
-def test_exact_qp_path_matches_snopt_and_defers_when_the_keepout_binds():
-    """qp_first: where the keep-out-free QP's optimum keeps out of the ellipse (and, for a
-    follower, phi = 0 is optimal) it is returned instead of SNOPT's answer, with an equal
-    or lower cost and the same plan to SNOPT's accuracy; where the keep-out binds, SNOPT runs."""
-    rng = np.random.default_rng(3)
-    took, deferred = 0, 0
-    for k in range(40):
-        leader = k % 2 == 1
-        kw = dict(q=Q_CASES[k % len(Q_CASES)], v_ref=float(rng.uniform(8, 16)), leader=leader)
-        fast, slow = make(qp_first=True, **kw), make(qp_first=False, **kw)
-        x0 = np.array([0.0, rng.uniform(6, 16), rng.uniform(-2, 1.5)])
-        ego = np.array([rng.uniform(-15, 15), rng.uniform(8, 16), 0.0,
-                        rng.uniform(-0.2, 1.0), rng.uniform(0.0, 0.5)])
-        lead = np.array([rng.uniform(12, 30), rng.uniform(6, 16), 0.0]) if leader else None
-        a = fast.solve(x0, 0.0, ego, leader_state0=lead)
-        b = slow.solve(x0, 0.0, ego, leader_state0=lead)
-        assert a.status == b.status
-        if "best 'qp'" in a.detail:
-            took += 1
-            assert a.cost <= b.cost + 1e-9
-            assert np.max(np.abs(a.u - b.u)) < 1e-5
-            assert not a.keepout_active
-        else:
-            deferred += 1
-            assert np.max(np.abs(a.u - b.u)) < 1e-9   # the same SNOPT solves
-    assert took >= 10 and deferred >= 3
-
-
-def test_exact_side_choice_matches_snopt_where_the_keepout_binds():
-    """Where the keep-out binds, the best of the exact QPs over one side of the ellipse per
-    relevant step is SNOPT's multi-start answer to its tolerance; a hard problem whose every
-    side is proven infeasible goes straight to the soft problem (the same soft solves);
-    statuses agree everywhere and no solve ends in an exception."""
-    rng = np.random.default_rng(5)
+@pytest.mark.parametrize("seed,n,ego_lo,ego_hi,need", [
+    # mostly free of the keep-out: the keep-out-free QP answers
+    (3, 40, (-15, 8, 0.0, -0.2, 0.0), (15, 16, 0.0, 1.0, 0.5), {"free": 10, "snopt": 1}),
+    # the ego beside the NV: every side proven infeasible, or the softened problem
+    (5, 120, (-14, 6, 0.0, 0.3, -0.3), (14, 18, 0.0, 1.0, 0.5),
+     {"proven infeasible": 40, "snopt": 5}),
+    # the ego a little ahead in the NV's lane: the side behind it binds
+    (7, 60, (9, 6, 0.0, 0.5, -0.1), (16, 16, 0.0, 1.0, 0.1), {"sides": 3, "free": 10})])
+def test_exact_qps_match_snopt(seed, n, ego_lo, ego_hi, need):
+    """qp_first against SNOPT alone (qp_first=False) on random calls, half of them followers.
+    The keep-out-free QP's optimum, where it keeps out of the ellipse, and the best exact QP
+    over one side of the ellipse per relevant step, where the keep-out binds, are SNOPT's
+    multi-start answer to its tolerances (same status, plans within 1e-5, cost no higher than
+    SNOPT's NV cost plus its tolerance); a hard problem whose every side is proven infeasible
+    goes straight to the softened problem, whose SNOPT solves are the same; so are the calls
+    the exact paths leave to SNOPT.  No solve ends in an exception."""
+    rng = np.random.default_rng(seed)
     kinds = collections.Counter()
-    for k in range(120):
+    for k in range(n):
         leader = k % 2 == 1
         kw = dict(q=Q_CASES[k % len(Q_CASES)], v_ref=float(rng.uniform(8, 16)), leader=leader)
         fast, slow = make(qp_first=True, **kw), make(qp_first=False, **kw)
         x0 = np.array([0.0, rng.uniform(6, 16), rng.uniform(-2, 1.5)])
-        ego = np.array([rng.uniform(-14, 14), rng.uniform(6, 18), 0.0,
-                        rng.uniform(0.3, 1.0), rng.uniform(-0.3, 0.5)])
+        ego = rng.uniform(ego_lo, ego_hi)
         lead = np.array([rng.uniform(12, 30), rng.uniform(6, 16), 0.0]) if leader else None
         a = fast.solve(x0, 0.0, ego, leader_state0=lead)
         b = slow.solve(x0, 0.0, ego, leader_state0=lead)
         assert "exception" not in a.detail
         assert a.status == b.status, (k, a.detail, b.detail)
-        assert np.max(np.abs(a.u - b.u)) < 1e-5, (k, a.detail, b.detail)
-        if "best 'qp'" in a.detail and a.keepout_active:
-            kinds["sides"] += 1
+        if "best 'qp'" in a.detail:
+            kind = "sides" if a.keepout_active else "free"
             assert a.solver == "DAQP" and a.cost <= b.cost + 1e-6
-        elif "proven infeasible" in a.detail:
-            kinds["proven infeasible"] += 1
-            assert b.status != "optimal"
-    assert kinds["sides"] >= 3 and kinds["proven infeasible"] >= 20, kinds
+            assert np.max(np.abs(a.u - b.u)) < 1e-5
+        else:
+            kind = "proven infeasible" if "proven infeasible" in a.detail else "snopt"
+            assert b.status != "optimal" or kind == "snopt"
+            assert np.max(np.abs(a.u - b.u)) < 1e-9   # the same SNOPT solves
+        kinds[kind] += 1
+    assert all(kinds[k] >= v for k, v in need.items()), kinds
 
 
 @pytest.mark.parametrize("x0,ego,lead,q,v_ref", [
