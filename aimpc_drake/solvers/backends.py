@@ -41,7 +41,7 @@ from .backend_bnb import BnbBackend, solve_bnb
 from .backend_drake import DrakeBnbBackend, DrakeSolverBackend
 from .backend_gurobipy import GurobipyBackend, solve_gurobipy
 from .backend_scip import ScipBackend, solve_scip
-from .extract import MiqpData, check_supported, extract, get_structure
+from .extract import MiqpData, extract, structure_once
 from .result import MiqpResult
 
 __all__ = ["solve", "available_backends", "BACKENDS", "BackendUnavailableError",
@@ -129,9 +129,9 @@ def _checked_guess(n, initial_guess, branch_priority):
 
 
 def _solve_structured_first(prog, handler, time_limit_s, initial_guess, branch_priority, t0):
-    """The structured handler without extraction; None if it declines."""
-    check_supported(prog)
-    s, _ = get_structure(prog)
+    """The structured handler without extraction; None if it declines.  The program's bindings
+    are read once (``extract.structure_once``): a structured search assumes them fixed."""
+    s = structure_once(prog)
     x0 = _checked_guess(s.n, initial_guess, branch_priority)
     out = handler(None, time_limit_s, x0)
     if out is None:
@@ -217,6 +217,9 @@ def solve(prog, backend="auto", time_limit_s=None, initial_guess=None, branch_pr
         detail)`` or None to decline (the generic branch-and-bound then runs); e.g.
         ``StructuredMergeBnb(miqp).bound(miqp.update(...))``
         (:mod:`aimpc_drake.solvers.merge_bnb`).  Passed explicitly: nothing is registered.
+        On this path the program's bindings are read once per program: its coefficients and
+        bounds may change between calls, its constraints and costs may not (the structured
+        searches read them once too).
 
     Returns
     -------

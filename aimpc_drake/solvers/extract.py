@@ -225,6 +225,22 @@ def get_structure(prog) -> _Structure:
     return s, lists
 
 
+_READ_ONCE: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def structure_once(prog) -> _Structure:
+    """The structure of a program whose bindings stay fixed after it is built (coefficients and
+    bounds may change): checked and read at the first call, afterwards re-read only if the
+    number of decision variables changed.  For the structured searches, which read the
+    program's bindings once themselves; listing every binding again costs more per solve than
+    many of their node QPs."""
+    s = _READ_ONCE.get(prog)
+    if s is None or s.n != prog.num_vars():
+        check_supported(prog)
+        s = _READ_ONCE[prog] = get_structure(prog)[0]
+    return s
+
+
 def extract(prog, check_convex: bool = True) -> MiqpData:
     """Extract the canonical matrix form of ``prog``.
 

@@ -204,3 +204,27 @@ def test_controller_step_over_the_time_limit_is_recorded_as_such():
     assert recs and recs[0].backend == "drake-bnb"
     assert recs[0].status == "time_limit_incumbent"
     assert "over the time limit" in recs[0].detail
+
+
+def test_structured_path_reads_the_programs_bindings_once():
+    """``structure_once``: the structure is read at the first call and kept while the number of
+    variables stays (coefficient updates need nothing); a new variable re-reads it; a program
+    with an unsupported constraint is refused at the first call."""
+    from aimpc_drake.solvers.extract import structure_once
+
+    prog = MathematicalProgram()
+    x = prog.NewContinuousVariables(2, "x")
+    c = prog.AddLinearConstraint(np.array([[1.0, 1.0]]), [0.0], [1.0], x)
+    prog.AddQuadraticCost(np.eye(2), np.zeros(2), x)
+    s = structure_once(prog)
+    assert s.n == 2 and structure_once(prog) is s
+    c.evaluator().set_bounds([0.5], [2.0])
+    assert structure_once(prog) is s
+    prog.NewContinuousVariables(1, "y")
+    s2 = structure_once(prog)
+    assert s2 is not s and s2.n == 3
+    bad = MathematicalProgram()
+    z = bad.NewContinuousVariables(2, "z")
+    bad.AddConstraint(z[0] * z[1] >= 1.0)
+    with pytest.raises(ValueError, match="unsupported"):
+        structure_once(bad)
