@@ -949,6 +949,8 @@ class JointMiqp:
         ae_lo = min(float(x_ego[2]), veh.u_min_m_s2)
         any_ent = (ent if seq_ok is None else ent[np.asarray(seq_ok, bool)]).any(axis=0)
         need = np.zeros((self.K1, N, J), bool)
+        if self.p.entry_periods == 0:   # no row is ever on: they keep their built (empty) form
+            return {"entry": ent, "entry_E": E, "entry_e0": e0, "entry_need": need}
         # Rows for NV i only where a target-lane NV is ahead of it now: the ego entering in
         # front of NV i would sit between a leader that caps its speed-away and NV i (the
         # pairing of policy/traffic.py); in front of a lone NV it can speed away (section 1 (d)).
