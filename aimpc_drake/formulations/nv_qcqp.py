@@ -793,7 +793,8 @@ class NvQcqp:
                 rows_nf = (f, rows[1][:-1], rows[2][:-1], rows[3][:-1],
                            np.zeros(0, dtype=int)) + rows[5:]
                 return INFEASIBLE if self._qp_solve(rows_nf, sides) is INFEASIBLE else None
-            if self._farkas(A, bl, bu, info, x0) or self._row_range_infeasible(A, bl, bu, x0):
+            # the one-row test first: it settles most calls, and costs less than the other
+            if self._row_range_infeasible(A, bl, bu, x0) or self._farkas(A, bl, bu, info, x0):
                 return INFEASIBLE
             return None
         u = np.asarray(x, dtype=float).copy()
