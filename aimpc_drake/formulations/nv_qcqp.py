@@ -81,10 +81,11 @@ Decisions written down once:
   (s(i) at least a sqrt(1 - w(i)) behind or ahead of the projected ego, a linear row) of
   polytopes: the best of those 2^n exact QPs (n <= ``MAX_SIDE_STEPS`` relevant steps) is the
   hard problem's global optimum
-  (:meth:`NvQcqp._sides_attempt`), and when every side is proven infeasible (a Farkas
-  certificate: DAQP's multipliers or one row's range over the plan box; a follower's soft
+  (:meth:`NvQcqp._sides_attempt`), and when every side is proven infeasible (one row's
+  range over the plan box misses its bounds, the search's own one-row proof; a follower's soft
   follow rows left out) the soft problem follows directly.  SNOPT runs only where no side
-  choice is proven (a follower's phi = 0 not optimal, a DAQP failure) and for the soft
+  choice is proven (a follower's phi = 0 not optimal, a DAQP failure, an unproven
+  infeasibility) and for the soft
   problem.  SNOPT's multi-start stops within its tolerances of these optima (plans up to
   ~2e-6 m/s^2 apart on the throughput benchmark's NV solves), so closed loops with and
   without the exact paths agree to about that, carried through the run as round-off is
@@ -97,6 +98,7 @@ import itertools
 import math
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.solvers import (
@@ -111,6 +113,7 @@ from pydrake.solvers import (
 import daqp
 
 from ..models import DiscreteModels
+from ..solvers.daqp_qp import row_range_misses, row_split
 from ..params import NvMpcParams, VehicleParams
 from ..following import follow_margin, lead_lowest_positions
 from ..stopping import stop_command, stop_rows
@@ -129,6 +132,25 @@ KEEPOUT_ACTIVE_TOL = 1e-4
 MAX_SIDE_STEPS = 4
 #: What the exact QP paths return for a hard problem proven infeasible.
 INFEASIBLE = "infeasible"
+
+
+class _QpRows(NamedTuple):
+    """One call's keep-out-free QP in u (H = ``NvQcqp._qp_H``): gradient ``f`` and the row
+    blocks ``bl <= A u <= bu`` (the fixed rows first, a follower's follow rows last, on the
+    plan ``steps`` they belong to); ``free``: the plan's states under u = 0."""
+    f: np.ndarray
+    A: list
+    bl: list
+    bu: list
+    steps: np.ndarray
+    free: np.ndarray
+    x0: np.ndarray
+
+    def without_follow(self) -> "_QpRows":
+        if not self.steps.size:
+            return self
+        return self._replace(A=self.A[:-1], bl=self.bl[:-1], bu=self.bu[:-1],
+                             steps=np.zeros(0, dtype=int))
 #: Feasibility tolerance used to accept a solver's answer (dimensionless / m / m/s^2).
 _FEAS_TOL = 1e-6
 #: A plan whose next state misses the exact follow condition by more than this [m] is replaced
@@ -266,6 +288,11 @@ class NvQcqp:
                 rows.append(r)
         self._qp_adm = np.array(rows).reshape(-1, T)
         self._qp_vrows = G[:, 1, :]
+        # The fixed rows (u(i) bounds, admissibility, speeds) stacked once; their bounds per call.
+        self._qp_A0 = np.vstack([np.eye(T), self._qp_adm, self._qp_vrows])
+        self._qp_split0 = row_split(self._qp_A0)
+        self._qp_adm_m = np.tile([veh.m1_1_s, veh.m2_1_s], T - 1)
+        self._qp_adm_b = np.tile([veh.b1_m_s2, veh.b2_m_s2], T - 1)
 
     def _build(self) -> None:
         T, veh, p = self.T, self.vehicle, self.params
@@ -729,8 +756,7 @@ class NvQcqp:
                 self.follow_violation(states))
 
     def _qp_rows(self, x0, t0, s_ref0):
-        """The keep-out-free QP in u of this call: (f, A, bl, bu, follow steps, free response,
-        x0) with H = ``self._qp_H`` fixed; the follow rows (a follower's) last."""
+        """The keep-out-free QP in u of this call (:class:`_QpRows`)."""
         T, veh, q_s, q_v = self.T, self.vehicle, self.q[0], self.q[1]
         free = np.einsum("ijk,k->ij", self._Phi, x0)             # x(1..T) under u = 0
         t = t0 + np.arange(1, T + 1) * self.dt
@@ -741,15 +767,14 @@ class NvQcqp:
         f = 2.0 * np.einsum("ijk,ij->k", self._G, (free - r) * Wd)
         lo, hi = self._u_bounds(x0[1])
         vfree = free[:, 1]
-        A = [np.eye(T), self._qp_adm, self._qp_vrows]
-        bl = [np.full(T, veh.u_min_m_s2), np.full(self._qp_adm.shape[0], -np.inf), -vfree]
+        A = [self._qp_A0]
+        bl = [np.concatenate([np.full(T, veh.u_min_m_s2), np.full(self._qp_adm.shape[0], -np.inf),
+                              -vfree])]
         ub_u = np.full(T, np.inf)
         ub_u[0] = hi
-        bu = [ub_u,
-              np.array([b + m * vfree[i - 1] for i in range(1, T)
-                        for m, b in ((veh.m1_1_s, veh.b1_m_s2), (veh.m2_1_s, veh.b2_m_s2))]
-                       ).reshape(-1),
-              veh.v_max_m_s - vfree]
+        # u(i) <= b + m v(i) for both lines, i = 1..T-1 (v(i) = vfree(i-1) + the rows' part)
+        bu = [np.concatenate([ub_u, self._qp_adm_b + self._qp_adm_m * np.repeat(vfree[:-1], 2),
+                              veh.v_max_m_s - vfree])]
         steps = np.zeros(0, dtype=int)
         if np.any(np.isfinite(self._lead_proj)):
             R = self._lead_proj.shape[1]
@@ -761,17 +786,16 @@ class NvQcqp:
             bl.append(np.full(int(fin.sum()), -np.inf))
             bu.append(rhs[fin])
             steps = np.nonzero(fin)[0]
-        return f, A, bl, bu, steps, free, x0
+        return _QpRows(f, A, bl, bu, steps, free, x0)
 
     def _qp_solve(self, rows, sides):
         """DAQP on the QP of ``rows`` (:meth:`_qp_rows`) with the keep-out replaced by one side
         per relevant step (``sides``: (steps, lower, upper) rows on s(i), or None): (u, states)
         at its optimum; ``INFEASIBLE`` if the rows without a follower's (which the program keeps
-        soft) are proven infeasible (:meth:`_farkas`, :meth:`_row_range_infeasible`); None
-        otherwise (DAQP's failure, an unproven infeasibility, phi = 0 not proven optimal)."""
-        f, A, bl, bu, steps, _, x0 = rows
-        T = self.T
-        A, bl, bu = list(A), list(bl), list(bu)
+        soft) are proven infeasible (:meth:`_row_range_infeasible`); None otherwise (DAQP's
+        failure, an unproven infeasibility, phi = 0 not proven optimal)."""
+        f, x0, steps, T = rows.f, rows.x0, rows.steps, self.T
+        A, bl, bu = list(rows.A), list(rows.bl), list(rows.bu)
         n_follow = int(steps.size)
         if sides is not None:   # before the follow rows, which stay last
             k, lo_s, hi_s = sides
@@ -790,13 +814,9 @@ class NvQcqp:
             if n_follow:
                 # The program keeps a follower's rows soft (phi): only the rows without them
                 # prove the hard problem infeasible.
-                rows_nf = (f, rows[1][:-1], rows[2][:-1], rows[3][:-1],
-                           np.zeros(0, dtype=int)) + rows[5:]
-                return INFEASIBLE if self._qp_solve(rows_nf, sides) is INFEASIBLE else None
-            # the one-row test first: it settles most calls, and costs less than the other
-            if self._row_range_infeasible(A, bl, bu, x0) or self._farkas(A, bl, bu, info, x0):
-                return INFEASIBLE
-            return None
+                return (INFEASIBLE if self._qp_solve(rows.without_follow(), sides) is INFEASIBLE
+                        else None)
+            return INFEASIBLE if self._row_range_infeasible(A, bl, bu, x0) else None
         u = np.asarray(x, dtype=float).copy()
         if not np.all(np.isfinite(u)):
             return None
@@ -818,32 +838,15 @@ class NvQcqp:
         return np.full(self.T, veh.u_min_m_s2), hi
 
     def _row_range_infeasible(self, A, bl, bu, x0) -> bool:
-        """Whether one row's range over the plan box (:meth:`_u_box`) misses its bounds: a
-        Farkas certificate with one row."""
+        """Whether one row's range over the plan box (:meth:`_u_box`) misses its bounds
+        (:func:`~aimpc_drake.solvers.daqp_qp.row_range_misses`, the search's own one-row
+        proof): a Farkas certificate with one row.  On the throughput benchmark it proves every
+        side choice DAQP reports infeasible."""
         lo, hi = self._u_box(x0)
-        top = np.maximum(A * lo, A * hi).sum(axis=1)
-        bot = np.minimum(A * lo, A * hi).sum(axis=1)
-        tol = 1e-9 * (1.0 + np.abs(A).sum(axis=1) * np.maximum(np.abs(lo), np.abs(hi)).max())
-        return bool(np.any(top < bl - tol) or np.any(bot > bu + tol))
-
-    def _farkas(self, A, bl, bu, info, x0) -> bool:
-        """Whether DAQP's multipliers at an "infeasible" exit prove ``bl <= A u <= bu``
-        infeasible: a y with sum_i (y_i^+ bu_i - y_i^- bl_i) + |A' y|_1 U < 0 (tried with both
-        signs, scaled to max |y| = 1), U bounding every |u_j| (:meth:`_u_box`)."""
-        lam = np.asarray(info.get("lam", ()), dtype=float)
-        if lam.size != bu.size or not np.all(np.isfinite(lam)) or not np.any(lam):
-            return False
-        lo, hi = self._u_box(x0)
-        U = float(max(np.abs(lo).max(), np.abs(hi).max()))
-        for y in (lam, -lam):
-            y = y / np.max(np.abs(y))
-            y = np.where((y > 0) & ~np.isfinite(bu), 0.0, y)
-            y = np.where((y < 0) & ~np.isfinite(bl), 0.0, y)
-            h = float(np.sum(np.where(y > 0, y * np.where(np.isfinite(bu), bu, 0.0), 0.0))
-                      + np.sum(np.where(y < 0, y * np.where(np.isfinite(bl), bl, 0.0), 0.0)))
-            if h + float(np.abs(A.T @ y).sum()) * U < -1e-9:
-                return True
-        return False
+        n0 = self._qp_A0.shape[0]
+        split = row_split(A[n0:])
+        split = tuple(np.vstack([a, b]) for a, b in zip(self._qp_split0, split))
+        return bool(row_range_misses(split, bl, bu, lo, hi).any())
 
     def _sides_attempt(self, x0, t0, ego, s_ref0):
         """The hard problem's global optimum when the keep-out binds, without SNOPT.
@@ -854,8 +857,7 @@ class NvQcqp:
         step, of polytopes; on each the program is a strictly convex QP (DAQP, exact), and the
         QCQP's global optimum is the best of their optima.  Returns (cost, u, states, solver,
         slack_sum) like :meth:`_attempt`; ``INFEASIBLE`` when every side choice is proven
-        infeasible (a Farkas certificate from DAQP's multipliers, :meth:`_farkas`): the soft
-        problem follows; None otherwise (a DAQP failure, or a follower's phi = 0 not proven
+        infeasible (:meth:`_row_range_infeasible`): the soft problem follows; None otherwise (a DAQP failure, or a follower's phi = 0 not proven
         optimal): SNOPT's multi-start and the soft problem follow."""
         s_e, l_e = self.ego_projection(ego)
         p = self.params
@@ -865,7 +867,7 @@ class NvQcqp:
             return None
         rad = p.ellipse_a_m * np.sqrt(1.0 - w[k])
         rows = self._qp_rows(x0, t0, s_ref0)
-        s_free = rows[5][k, 0]
+        s_free = rows.free[k, 0]
         best, proven = None, True
         for pattern in itertools.product((0, 1), repeat=k.size):   # 1: NV ahead of the ego
             ahead = np.array(pattern, dtype=bool)

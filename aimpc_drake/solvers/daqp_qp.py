@@ -57,6 +57,26 @@ class _NoSettings:
         pass
 
 
+def row_split(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(max(A, 0), min(A, 0), |A|): what :func:`row_range_misses` reads of the rows."""
+    return np.maximum(A, 0.0), np.minimum(A, 0.0), np.abs(A)
+
+
+def row_range_misses(split, L, U, xl, xu) -> np.ndarray:
+    """Per row of ``L <= A x <= U`` (``split = row_split(A)``): whether its range over the
+    finite box ``xl <= x <= xu`` misses [L_i, U_i] by more than ``ROW_PROOF_MARGIN`` (1 + |bound|
+    + sum_j |a_ij| (1 + max(|xl_j|, |xu_j|))), a margin far above round-off.  Any such row
+    proves the rows infeasible on the box (the Farkas certificate e_i with the box's
+    multipliers -a_i)."""
+    Ap, An, Aa = split
+    hi = Ap @ xu + An @ xl
+    lo = Ap @ xl + An @ xu
+    scale = 1.0 + Aa @ (1.0 + np.maximum(np.abs(xl), np.abs(xu)))
+    with np.errstate(invalid="ignore"):
+        return ((np.isfinite(L) & (hi < L - ROW_PROOF_MARGIN * (scale + np.abs(L))))
+                | (np.isfinite(U) & (lo > U + ROW_PROOF_MARGIN * (scale + np.abs(U)))))
+
+
 class DaqpQP(OsqpQP):
     """``L <= [A; I_b] x <= U`` solved densely by DAQP; same attributes as `OsqpQP`."""
 
@@ -158,15 +178,13 @@ class DaqpQP(OsqpQP):
         return float(0.5 * x @ (self._H @ x) + self._f @ x + self.data.c)
 
     def _row_infeasible(self, L, U) -> bool:
-        """A one-row proof of infeasibility: some row's range over the variables' box (their
-        bound rows) misses [L_i, U_i] by more than ``ROW_PROOF_MARGIN`` (1 + |bound| + sum_j
-        |a_ij| (1 + max(|xl_j|, |xu_j|))), a margin far above round-off and the LP's
-        tolerances, so that this never contradicts the LP check's verdict.  (It is the Farkas
-        certificate e_i on row i with the bound rows' multipliers -a_i.)"""
+        """A one-row proof of infeasibility (:func:`row_range_misses`) over the variables' box
+        (their bound rows); its margin is far above the LP's tolerances too, so that this never
+        contradicts the LP check's verdict."""
         ent = self._cache.get("daqp_rows") if self._cache is not None else None
         if ent is None or ent[0] is not self._Adense:
             A = self._Adense
-            ent = (self._Adense, np.maximum(A, 0.0), np.minimum(A, 0.0), np.abs(A))
+            ent = (self._Adense,) + row_split(A)
             if self._cache is not None:
                 self._cache["daqp_rows"] = ent
         _, Ap, An, Aa = ent
@@ -176,12 +194,7 @@ class DaqpQP(OsqpQP):
         xl[self.bounded], xu[self.bounded] = L[rows], U[rows]
         if not (np.all(np.isfinite(xl)) and np.all(np.isfinite(xu))):
             return False   # an unbounded variable: no finite row range (the LP decides)
-        hi = Ap @ xu + An @ xl
-        lo = Ap @ xl + An @ xu
-        scale = 1.0 + Aa @ (1.0 + np.maximum(np.abs(xl), np.abs(xu)))
-        with np.errstate(invalid="ignore"):
-            miss = ((np.isfinite(L) & (hi < L - ROW_PROOF_MARGIN * (scale + np.abs(L))))
-                    | (np.isfinite(U) & (lo > U + ROW_PROOF_MARGIN * (scale + np.abs(U)))))
+        miss = row_range_misses((Ap, An, Aa), L, U, xl, xu)
         if self.keep_cert and miss.any():
             e = np.zeros(L.size)
             e[int(np.flatnonzero(miss)[0])] = 1.0
