@@ -12,7 +12,10 @@ ca), backend ``bnb``, on
     sweep's space with ``n_nv = (3, 3)``, the same seed).
 Each loop runs on a :class:`~aimpc_drake.sweep.runner.LoopRunner` (the sweep's worker: diagrams
 built once, re-run by resetting the Context) with ``hindrance=False`` (the undisturbed-NV
-reference run is not part of the loop; the sweep caches it per scenario).  A child process per
+reference run is not part of the loop; the sweep caches it per scenario); the runner keeps
+every loop's diagram (``max_cached`` = the set's size), so a timed loop builds nothing.  A
+diagram's build is part of the sweep's figures (``--sweep``), where a structure the worker has
+not cached yet builds one.  A child process per
 checkout (``PYTHONPATH=<checkout>``, ``OPENBLAS_NUM_THREADS=1``) first runs every loop once
 (warm-up: diagram builds, imports), then ``--reps`` timed passes over the set; per loop it
 records the wall time (``perf_counter``) and the CPU time (``process_time``) of ``runner.run``
@@ -133,7 +136,9 @@ def child(spec: dict) -> dict:
     if spec.get("perturb"):
         loops = [(lid, k, perturbed(sc, spec["perturb"])) for lid, k, sc in loops]
     methods = spec["methods"]
-    runner = LoopRunner("bnb")
+    # Every loop's diagram stays cached (a smaller LRU would rebuild each one in every pass):
+    # the timed passes are warm loops, as in a sweep whose scenarios share a structure.
+    runner = LoopRunner("bnb", max_cached=len(loops) * len(methods))
     results, times = {}, {}
     for lid, _, sc in loops:   # warm-up pass: diagram builds, first-call costs
         for m in methods:

@@ -855,7 +855,8 @@ class JointMiqp:
         self.mu_bounds.evaluator().set_bounds(mu_req.all(axis=0).astype(float), np.ones(N))
         last["mu_req"] = mu_req
         last.update(self._update_entry(x_ego, X, touch, ul_applied, pred, v_hi_n, s_hi_n,
-                                       a_hi, ds_hi >= d_all, last.get("lane_seq_ok")))
+                                       a_hi, ds_hi >= d_all, last.get("lane_seq_ok"),
+                                       (s_lo_e, v_lo_e)))
         Ms = np.maximum(s_hi_e - self.s_end, 0.0) + M_MARGIN_M
         clear0 = bool(x_ego[3] >= self.l_clear)
         shift = np.zeros((N, N - 1))
@@ -925,7 +926,7 @@ class JointMiqp:
         return MiqpUpdate(**{k: _own(v) for k, v in last.items()})
 
     def _update_entry(self, x_ego, X, touch, ul_applied, pred, v_hi_n, s_hi_n, a_hi,
-                      can_ahead, seq_ok) -> dict:
+                      can_ahead, seq_ok, ego_lo) -> dict:
         """Coefficients and bounds of the entry rows (E) for one solve; what the update
         records of them.  Row p J + j of NV q: E_j x_e(p) - F_j x_n(p) - M beta_q(p+1)
         - M c_p ul >= margin + f_j - e_j - 2 M + M c0_p, with ent_p = c_p ul + c0_p the lane
@@ -935,7 +936,8 @@ class JointMiqp:
         p < ``ego_mpc.entry_periods`` where some admissible sequence enters in
         period p, the ego can be ahead of the
         NV at step p+1 (``can_ahead`` (K1, N)), the grid time is before the NV's stop and the
-        reachable sets do not already satisfy it."""
+        reachable sets do not already satisfy it.  ``ego_lo``: the ego's lowest reachable
+        positions and speeds at steps 1..N (``_reachable_bounds``, computed by ``update``)."""
         N, veh, en = self.N, self.vehicle, self.entry
         J = en.n_grid
         ent = entry_periods(touch, bool(x_ego[3] > self.l_in))
@@ -943,7 +945,7 @@ class JointMiqp:
         E, e0 = en.ego(en.ego_stop_grid(float(x_ego[1]), float(x_ego[2])))
         F, f0 = en.F, en.f0
         rhs0 = en.margin + f0 - e0  # (J,)
-        s_lo, _, v_lo, _ = _reachable_bounds(x_ego[:3], self.dt, N, veh)
+        s_lo, v_lo = ego_lo
         s_lo_e = np.concatenate([[x_ego[0]], s_lo[:-1]])  # the ego at t_p, p = 0..N-1
         v_lo_e = np.concatenate([[x_ego[1]], v_lo[:-1]])
         ae_lo = min(float(x_ego[2]), veh.u_min_m_s2)

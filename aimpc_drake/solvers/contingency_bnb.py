@@ -68,7 +68,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .bnb import FEAS_TOL, REL_GAP
-from .extract import MiqpData
+from .extract import MiqpData, program_checker
 from .merge_bnb import (DEFAULT_QP_ENGINE, QP_ENGINES, StructuredMergeBnb, group_sides,
                         search_outcome)
 
@@ -103,7 +103,7 @@ class StructuredContingencyBnb:
                                           sp.csc_matrix(eq)]))
         self._cache: dict = {}
         self._sub_cache = [dict() for _ in self.subs]
-        self._bindings = None
+        self._leaf_check = None  # the program's (feasible, objective), its bindings read once
         # Tests only: a list that collects, per coupled QP, the bound its tuple was queued
         # under and the QP's own bound, and the rows of every tuple an earlier certificate
         # proved infeasible (tests/solvers/test_contingency_bnb.py checks both rules).
@@ -117,12 +117,9 @@ class StructuredContingencyBnb:
     def _checker(self, data_full):
         if data_full is not None:
             return (lambda x: data_full.max_violation(x) <= FEAS_TOL), data_full.objective
-        prog = self.cm.prog
-        if self._bindings is None:
-            self._bindings = (prog.GetAllConstraints(), prog.GetAllCosts())
-        cons, costs = self._bindings
-        return (lambda x: bool(prog.CheckSatisfied(cons, x, FEAS_TOL))), (
-            lambda x: float(np.sum(prog.EvalBindings(costs, x))))
+        if self._leaf_check is None:
+            self._leaf_check = program_checker(self.cm.prog, FEAS_TOL)
+        return self._leaf_check
 
     # ------------------------------------------------------------------ per branch
     def _branch(self, h, st, u_fixed, target):
@@ -148,9 +145,8 @@ class StructuredContingencyBnb:
                  else np.asarray(st.entry, bool))
         view = sub._view(st)
         cands = sub._candidates(view)
-        p, pre = m.p, view["ul_applied"]
-        consts = [float(np.sum(m._ego_w * p.q_l * (c[1] - p.l_ref) ** 2)
-                        + p.q_dul * (c[0][0] - pre) ** 2) for c in cands]
+        pre = view["ul_applied"]
+        consts = sub.lane_consts(cands, pre)
         d, ds0 = view["d"], ctx["ds0"]
         K1 = sub.K1
         if sub.time_gap > 0:

@@ -241,6 +241,26 @@ def structure_once(prog) -> _Structure:
     return s
 
 
+def program_checker(prog, tol: float):
+    """``(feasible, objective)`` of a full decision vector through the program's own bindings,
+    read once (the structured searches' leaf check; their programs keep their bindings once
+    built): ``feasible(x)`` is Drake's ``CheckSatisfied`` over every constraint to ``tol``,
+    ``objective(x)`` the sum of every cost's own ``Eval`` at its variables' values, the same
+    numbers ``EvalBindings`` returns, without its per-call overhead (about ten times the
+    three evaluations of the merge program)."""
+    cons, costs = prog.GetAllConstraints(), prog.GetAllCosts()
+    parts = [(c.evaluator(), np.asarray(prog.FindDecisionVariableIndices(c.variables()), int))
+             for c in costs]
+
+    def feasible(x) -> bool:
+        return bool(prog.CheckSatisfied(cons, x, tol))
+
+    def objective(x) -> float:
+        return float(np.sum([ev.Eval(x[idx])[0] for ev, idx in parts]))
+
+    return feasible, objective
+
+
 def extract(prog, check_convex: bool = True) -> MiqpData:
     """Extract the canonical matrix form of ``prog``.
 

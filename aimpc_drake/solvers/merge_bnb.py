@@ -86,7 +86,7 @@ import scipy.sparse as sp
 
 from .bnb import FEAS_TOL, MAX_UNRESOLVED_GAP, OSQP_SETTINGS, REL_GAP, OsqpQP
 from .daqp_qp import HAVE_DAQP, DaqpQP
-from .extract import MiqpData
+from .extract import MiqpData, program_checker
 
 # The QP engine under the tree: DAQP (dense dual active set: exact node optima, ~3x faster here,
 # see docs/performance.md) when installed, else OSQP.  Per solver: ``StructuredMergeBnb.qp_engine``.
@@ -205,7 +205,7 @@ class StructuredMergeBnb:
         self.C_coll = self.C[self.r_coll]  # (2 N K1, nz)
         self._Csp = sp.csc_matrix(self.C)
         self._cache: dict = {}
-        self._bindings = None  # (constraints, costs) of the program, read once
+        self._leaf_check = None  # the program's (feasible, objective), its bindings read once
 
     # ------------------------------------------------------------------ per solve
     def _u_upper(self, v0: float) -> float:
@@ -410,11 +410,20 @@ class StructuredMergeBnb:
         rho_bad = np.any(RHO < rho_lb, axis=1).tolist()
         R = (N - RHO.sum(axis=1)).tolist()
         lane_ok = np.asarray(view["lane_ok"]).tolist()
+        # The groups and the forced sides depend on a sequence's mu only: computed once per
+        # distinct mu row (sequences that never reach the band share the empty one).
+        by_mu: dict = {}
         for j in range(N + 1):
             if not lane_ok[j] or rho_bad[j]:
                 continue  # the body would enter the left lane / past the ramp end, not clear
             ul, l, mu, rho = UL[j].copy(), reach[j], MU[j].copy(), RHO[j].copy()
             r = int(R[j])
+            key = mu.tobytes()
+            if key in by_mu:
+                groups, gid, side0 = by_mu[key]
+                if side0 is not None:
+                    out.append((ul, l, mu, rho, groups, gid, r, side0.copy()))
+                continue
             groups, gid = [], np.full((K1, N), -1, dtype=int)
             mu_l = mu.tolist()
             for q in range(K1):
@@ -444,9 +453,22 @@ class StructuredMergeBnb:
                     break
             if ok:
                 side0 = self._propagate(side0, groups, gid, view["order"], view["slots"])
+            by_mu[key] = (groups, gid, side0 if ok else None)
             if ok and side0 is not None:
-                out.append((ul, l, mu, rho, groups, gid, r, side0))
+                out.append((ul, l, mu, rho, groups, gid, r, side0.copy()))
         return out
+
+    def lane_consts(self, cands, pre) -> list[float]:
+        """The costs each lane-command sequence of ``cands`` (:meth:`_candidates`) fixes:
+        q_l w (l - l_ref)^2 summed over its lateral reach, plus the lane-change cost
+        q_dul (ul_0 - pre)^2 (``pre``: the lane command applied).  All sequences at once; each
+        row's sum is the same reduction as one sequence's alone."""
+        if not cands:
+            return []
+        p, w = self.m.p, self.m._ego_w
+        lane = np.sum(w[None, :] * p.q_l * (np.array([c[1] for c in cands]) - p.l_ref) ** 2,
+                      axis=1)
+        return [float(lane[i] + p.q_dul * (c[0][0] - pre) ** 2) for i, c in enumerate(cands)]
 
     @staticmethod
     def _propagate(side, groups, gid, order, slots=()):
@@ -524,12 +546,9 @@ class StructuredMergeBnb:
         matrix form if given, else through the program's own bindings (no extraction)."""
         if data_full is not None:
             return (lambda x: data_full.max_violation(x) <= FEAS_TOL), data_full.objective
-        prog = self.m.prog
-        if self._bindings is None:
-            self._bindings = (prog.GetAllConstraints(), prog.GetAllCosts())
-        cons, costs = self._bindings
-        return (lambda x: bool(prog.CheckSatisfied(cons, x, FEAS_TOL))), (
-            lambda x: float(np.sum(prog.EvalBindings(costs, x))))
+        if self._leaf_check is None:
+            self._leaf_check = program_checker(self.m.prog, FEAS_TOL)
+        return self._leaf_check
 
     def bound(self, update) -> "BoundMergeBnb":
         """This solver for one :class:`~aimpc_drake.formulations.joint_miqp.MiqpUpdate` of its
@@ -654,15 +673,9 @@ class StructuredMergeBnb:
                                       max_iter=OSQP_SETTINGS["max_iter"])
 
         cands = self._candidates(view)
-        p = m.p
         pre = view["ul_applied"]
 
-        def lane_const(l, ul):
-            # Costs fixed by the lane sequence: q_l w (l - l_ref)^2 and the lane-change cost.
-            return float(np.sum(m._ego_w * p.q_l * (l - p.l_ref) ** 2)
-                         + p.q_dul * (ul[0] - pre) ** 2)
-
-        consts = [lane_const(c[1], c[0]) for c in cands]
+        consts = self.lane_consts(cands, pre)
 
         # Root bound: the collision-free relaxation of the smallest r bounds every sequence (a
         # larger r only adds rows); each sequence's own relaxation is solved when it is popped.

@@ -228,3 +228,27 @@ def test_structured_path_reads_the_programs_bindings_once():
     bad.AddConstraint(z[0] * z[1] >= 1.0)
     with pytest.raises(ValueError, match="unsupported"):
         structure_once(bad)
+
+
+def test_program_checker_is_the_programs_own_check_and_cost():
+    """``program_checker``: feasibility is ``CheckSatisfied`` over every constraint and the
+    cost is ``EvalBindings``' sum to the last digit, also after the coefficients change."""
+    from aimpc_drake.solvers.extract import program_checker
+
+    prog = MathematicalProgram()
+    x = prog.NewContinuousVariables(3, "x")
+    c = prog.AddLinearConstraint(np.array([[1.0, 1.0, 0.0]]), [0.0], [1.0], x)
+    q = prog.AddQuadraticCost(np.diag([2.0, 1.0, 3.0]), np.array([0.1, -0.2, 0.3]), 0.7, x)
+    prog.AddLinearCost(np.array([1.5]), 0.25, x[2:])
+    feasible, objective = program_checker(prog, 1e-6)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        v = rng.uniform(-1, 1, 3)
+        want = float(np.sum(prog.EvalBindings(prog.GetAllCosts(), v)))
+        assert objective(v) == want
+        assert feasible(v) == bool(prog.CheckSatisfied(prog.GetAllConstraints(), v, 1e-6))
+    q.evaluator().UpdateCoefficients(np.eye(3), np.ones(3), -1.0, is_convex=True)
+    c.evaluator().set_bounds([5.0], [6.0])
+    v = np.array([0.2, 0.3, 0.4])
+    assert objective(v) == float(np.sum(prog.EvalBindings(prog.GetAllCosts(), v)))
+    assert not feasible(v)
