@@ -119,6 +119,29 @@ class ClosedLoop:
         for plant, x in zip(self.nv_plants, x_nv):
             plant.set_state(context, x)
 
+    def set_nv_weights(self, context, weights) -> None:
+        """Set the NVs' true weights in ``context`` like their initial states (``weights``:
+        (K, 3), NV 1 first; :func:`set_nv_weights`)."""
+        set_nv_weights(self.nv_controllers, context, weights)
+
+
+def reweighable(scenario: Scenario, i: int) -> bool:
+    """Whether NV ``i``'s true weights are a per-run value of a built diagram
+    (:meth:`NvQcqpController.set_weights`): a QCQP driver without a switch."""
+    return scenario.nv_models()[i] == "qcqp" and scenario.nvs[i].switch is None
+
+
+def set_nv_weights(drivers, context, weights) -> None:
+    """Write each QCQP NV's weights (``weights`` (K, 3), NV 1 first) into ``context`` (a root
+    context of the drivers' diagram): the nature state its updates solve with.  Drivers
+    without weights (IDM, rule, replay, SUMO) and NVs with a switch are left as built."""
+    weights = np.asarray(weights, float).reshape(-1, 3)
+    if len(weights) != len(drivers):
+        raise ValueError(f"weights: {len(weights)} NVs' weights for {len(drivers)} NVs")
+    for drv, q in zip(drivers, weights):
+        if isinstance(drv, NvQcqpController) and drv.switch is None:
+            drv.set_weights(context, q)
+
 
 def initial_ego_state(scenario: Scenario) -> np.ndarray:
     """The ego's initial state [s, v, a, l, r_l]."""
@@ -390,13 +413,13 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
 def build_free_nvs(scenario: Scenario, sumo: SumoNv | None = None):
     """The undisturbed-NVs diagram: every NV and its driver (followers still follow their
     leaders) with the ego held far away (SUMO: no ego in the network).  Returns (diagram,
-    NV plants, loggers (K, NV 1 first), the SumoCoSim or None)."""
+    NV plants, loggers (K, NV 1 first), the SumoCoSim or None, the NV drivers)."""
     builder = DiagramBuilder()
     far = builder.AddSystem(ConstantVectorSource(FAR_EGO))
     far.set_name("far_ego")
-    plants, _, states, _, _, co = _add_nvs(builder, scenario, far.get_output_port(0), sumo,
-                                           with_ego=False)
+    plants, drivers, states, _, _, co = _add_nvs(builder, scenario, far.get_output_port(0),
+                                                 sumo, with_ego=False)
     logs = [LogVectorOutput(port, builder, LOG_PERIOD_S) for port in states]
     for i, lg in enumerate(logs):
         lg.set_name(f"log_nv_{i + 1}")
-    return builder.Build(), plants, logs, co
+    return builder.Build(), plants, logs, co, drivers

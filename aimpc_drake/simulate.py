@@ -237,7 +237,7 @@ def free_nvs(scenario: Scenario, sumo: SumoNv | None = None) -> tuple[tuple, tup
     keep-out zones; SUMO: no ego in the network), cached per scenario."""
     key = _free_nv_key(scenario, sumo)
     if key not in _FREE_NV_CACHE:
-        diagram, _, logs, co = build_free_nvs(scenario, sumo)
+        diagram, _, logs, co, _ = build_free_nvs(scenario, sumo)
         sim = make_simulator(diagram, scenario)
         try:
             sim.AdvanceTo(scenario.sim.duration_s)

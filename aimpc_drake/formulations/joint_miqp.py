@@ -490,6 +490,9 @@ class JointMiqp:
         self.entry_rows = [prog.AddLinearConstraint(
             np.zeros((N * J, 8 * N)), np.full(N * J, -np.inf), np.full(N * J, np.inf), v)
             for v in self._entry_vars]
+        # Whether each NV's entry rows hold a row now: an update that needs none leaves the
+        # built (empty) form as it is instead of writing it again.
+        self._entry_on = [False] * len(self.entry_rows)
         # NV-NV spacing in the joint prediction: s_leader(k) - s_follower(k) >= d_nn(k).
         self.nv_spacings = []
         if self.mode == "joint":
@@ -968,8 +971,7 @@ class JointMiqp:
             else:
                 full = np.vstack([X[i][None, :], pred[i][:-1]])
                 xs_hi, xv_hi, xa_hi = full[:, 0].copy(), full[:, 1].copy(), full[:, 2].copy()
-            A = np.zeros((N * J, 8 * N))
-            lb = np.full(N * J, -np.inf)
+            A = lb = None   # allocated at the first row needed
             for p_ in range(N):
                 if not (led[q] and p_ < self.p.entry_periods and any_ent[p_]
                         and can_ahead[q, p_]):
@@ -981,13 +983,21 @@ class JointMiqp:
                 need[q, p_, :n_need] = lhs_min[:n_need] < rhs0[:n_need]
                 M = np.maximum(rhs0 - lhs_min, 0.0) + M_MARGIN_M
                 for j in np.flatnonzero(need[q, p_]):
+                    if A is None:
+                        A, lb = np.zeros((N * J, 8 * N)), np.full(N * J, -np.inf)
                     r = p_ * J + j
                     A[r, [p_, N + p_, 2 * N + p_]] = E[j]
                     A[r, [3 * N + p_, 4 * N + p_, 5 * N + p_]] = -F[j]
                     A[r, 6 * N + p_] = -M[j]
                     A[r, 7 * N:] = -M[j] * c[p_]
                     lb[r] = rhs0[j] - 2 * M[j] + M[j] * c0[p_]
+            on = A is not None
+            if not (on or self._entry_on[q]):
+                continue   # no row needed, and the binding already has none
+            if not on:
+                A, lb = np.zeros((N * J, 8 * N)), np.full(N * J, -np.inf)
             self.entry_rows[q].evaluator().UpdateCoefficients(A, lb, np.full(N * J, np.inf))
+            self._entry_on[q] = on
         return {"entry": ent, "entry_E": E, "entry_e0": e0, "entry_need": need}
 
     def nv_witness(self, X: np.ndarray) -> np.ndarray:

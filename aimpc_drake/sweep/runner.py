@@ -4,9 +4,11 @@ A :class:`LoopRunner` lives in one worker process (or thread).  For each method 
 *structure* of a scenario (everything a system reads at construction: vehicle, road, both MPCs'
 parameters, the estimator, the faults) it builds the closed-loop diagram and its ``Simulator``
 once.  A run then resets that Simulator's Context to the diagram's defaults, writes the scenario's
-initial states into the two plants (``ClosedLoop.set_initial_states``), clears the loggers, and simulates.  Initial
-speeds and the NV offset therefore never rebuild anything; a new NV weight vector or ramp length
-builds one more diagram (kept in a bounded LRU cache).  Nothing Drake is ever pickled: workers
+initial states into the plants (``ClosedLoop.set_initial_states``) and the NVs' true weights
+into their controllers' state (``ClosedLoop.set_nv_weights``), clears the loggers, and
+simulates.  Initial speeds, the NV offset and the NVs' natures therefore never rebuild anything
+(except for ``oracle``, whose MIQP is built with the true weights, and NVs with a switch); a new
+ramp length builds one more diagram (kept in a bounded LRU cache).  Nothing Drake is ever pickled: workers
 receive plain scenario dictionaries and return plain rows.
 """
 
@@ -18,23 +20,39 @@ from dataclasses import dataclass, fields
 from pydrake.systems.analysis import Simulator
 
 from ..diagram import (ClosedLoop, build_closed_loop, build_free_nvs, initial_ego_state,
-                       initial_nv_states)
+                       initial_nv_states, reweighable, set_nv_weights)
 from ..params import Scenario
 from ..simulate import RunResult, collect_result, free_nv_values, make_simulator
 
 MAX_CACHED_LOOPS = 32  # diagrams kept per worker (each ~1 MB); LRU beyond that
 
 
-def structure_key(scenario: Scenario) -> str:
-    """What the systems of a closed loop read at construction: the scenario without its initial
-    state, duration and labels.  NV 1's start goes with ``initial`` (its lane, weights and
-    resolved reference speed stay: ``v_ref_m_s: null`` means its initial speed); NVs 2..K
-    stay in the key, so a reused diagram's default states for them are this scenario's."""
-    nv1 = scenario.nvs[0]
+def structure_key(scenario: Scenario, method: str | None = None) -> str:
+    """What the systems of a closed loop (of ``method``; None: the undisturbed-NV diagram) read
+    at construction: the scenario without its initial state, duration and labels, and without
+    the true weights of the NVs that take them per run (a QCQP driver without a switch,
+    :func:`~aimpc_drake.diagram.reweighable`; the ``oracle`` method's MIQP is built with
+    them, so its key keeps them).  NV 1's start goes with ``initial`` (its lane and resolved
+    reference speed stay: ``v_ref_m_s: null`` means its initial speed); NVs 2..K stay in the
+    key, so a reused diagram's default states for them are this scenario's."""
+    keep_q = method == "oracle"
+
+    def nv_key(i):
+        n = scenario.nvs[i]
+        q = n.q if keep_q or not reweighable(scenario, i) else None
+        if i == 0:
+            return (n.lane, q, n.v_ref_m_s, n.v_ref)
+        return repr({f.name: (q if f.name == "q" else getattr(n, f.name)) for f in fields(n)})
+
     rest = {f.name: getattr(scenario, f.name) for f in fields(scenario)
             if f.name not in ("name", "description", "paper_result", "initial", "sim", "nvs")}
     return (f"{rest!r}|ego_s0={scenario.initial.ego_s0_m!r}"
-            f"|nv1={(nv1.lane, nv1.q, nv1.v_ref_m_s, nv1.v_ref)!r}|nvs={scenario.nvs[1:]!r}")
+            f"|nv1={nv_key(0)!r}|nvs={[nv_key(i) for i in range(1, scenario.n_nv)]!r}")
+
+
+def nv_weights(scenario: Scenario) -> list:
+    """Each NV's true weights (K, 3), NV 1 first: what a reused diagram is given per run."""
+    return [n.q for n in scenario.nvs]
 
 
 @dataclass
@@ -80,7 +98,7 @@ class LoopRunner:
             cache.popitem(last=False)
 
     def _entry(self, scenario: Scenario, method: str) -> _Entry:
-        key = (method, structure_key(scenario))
+        key = (method, structure_key(scenario, method))
         entry = self._loops.get(key)
         if entry is None:
             loop = build_closed_loop(scenario, method, self.backend, self.time_limit_s)
@@ -102,17 +120,18 @@ class LoopRunner:
         skey = structure_key(scenario)
         cached = self._free.get(skey)
         if cached is None:
-            diagram, plants, logs, _ = build_free_nvs(scenario)
-            cached = (diagram, plants, logs, make_simulator(diagram, scenario))
+            diagram, plants, logs, _, drivers = build_free_nvs(scenario)
+            cached = (diagram, plants, logs, drivers, make_simulator(diagram, scenario))
             self.free_builds += 1
             self._lru_put(self._free, skey, cached, self.max_cached)
-        diagram, plants, logs, sim = cached
+        diagram, plants, logs, drivers, sim = cached
         sim.get_mutable_integrator().set_target_accuracy(scenario.sim.integrator_accuracy)
         x_nv0 = initial_nv_states(scenario)
 
         def set_states(ctx):
             for plant, x in zip(plants, x_nv0):
                 plant.set_state(ctx, x)
+            set_nv_weights(drivers, ctx, nv_weights(scenario))
 
         _reset(sim, diagram, set_states, logs)
         sim.AdvanceTo(scenario.sim.duration_s)
@@ -125,8 +144,13 @@ class LoopRunner:
         entry = self._entry(scenario, method)
         loop, sim = entry.loop, entry.sim
         x_ego0, x_nv0 = initial_ego_state(scenario), initial_nv_states(scenario)
-        _reset(sim, loop.diagram, lambda ctx: loop.set_initial_states(ctx, x_ego0, x_nv0),
-               loop.loggers.values())
+        q = nv_weights(scenario)
+
+        def set_states(ctx):
+            loop.set_initial_states(ctx, x_ego0, x_nv0)
+            loop.set_nv_weights(ctx, q)
+
+        _reset(sim, loop.diagram, set_states, loop.loggers.values())
         T = scenario.sim.duration_s
         sim.AdvanceTo(T)
         free = self.free_nv(scenario) if hindrance else (None, None)

@@ -155,9 +155,32 @@ class NvQcqpController(LeafSystem):
         return self._period
 
     @property
+    def switch(self) -> NvSwitch | None:
+        """The NV's change of nature during the run (None: none)."""
+        return self._switch
+
+    @property
     def qcqp(self) -> NvQcqp:
         """The formulation this system solves (for inspection and tests)."""
         return self._qcqp
+
+    def set_weights(self, context, q) -> None:
+        """Set the NV's true weights (q_s, q_v, q_a) for the run in ``context`` (this system's
+        context or the diagram's), like an initial state: they are the first three entries of
+        the ``nature`` state, which the updates solve with.  So one diagram runs NVs of any
+        nature without a rebuild.  Refused for an NV with a switch, whose weights after the
+        switch were derived from the constructed ones (one-line ``ValueError``)."""
+        if self._switch is not None:
+            raise ValueError("a switching NV's weights are fixed when its controller is built "
+                             "(its weights after the switch derive from them)")
+        q = tuple(float(w) for w in q)
+        if len(q) != 3 or not all(np.isfinite(w) and w >= 0 for w in q):
+            raise ValueError(f"q = {q!r} must be three finite weights >= 0")
+        ctx = self.GetMyMutableContextFromRoot(context)
+        nature = ctx.get_mutable_discrete_state(self._nature_index)
+        values = nature.get_value().copy()
+        values[:3] = q
+        nature.set_value(values)
 
     def _update(self, context, state) -> None:
         t = context.get_time()
@@ -167,6 +190,13 @@ class NvQcqpController(LeafSystem):
         values = plan.get_value().copy()
         p = self.Plan(values)
         qcqp = self._qcqp
+        if self._switch is None:
+            # The run's weights are the nature state's (set_weights); the formulation takes
+            # them when they differ from the ones it holds.
+            q = tuple(float(w) for w in context.get_discrete_state(self._nature_index)
+                      .get_value()[:3])
+            if q != qcqp.q:
+                qcqp.set_weights(q)
         if self._switch is not None:
             nature_state = state.get_mutable_discrete_state(self._nature_index)
             nature = NvNature(nature_state.get_value().copy())

@@ -19,11 +19,13 @@ pa = pytest.importorskip("pyarrow", reason="the sweep needs the [sweep] extra (p
 from aimpc_drake.cli import main  # noqa: E402
 from aimpc_drake.params import (
     NV_COUNT_RANGE,
+    NvSwitch,
     SweepSpace,
     SweepStats,  # noqa: E402
     load_scenario,
     scenario_from_dict,
 )
+from aimpc_drake.diagram import build_closed_loop  # noqa: E402
 from aimpc_drake.following import follow_margin  # noqa: E402
 from aimpc_drake.safety_measures import safety_measures  # noqa: E402
 from aimpc_drake.simulate import run_closed_loop  # noqa: E402
@@ -70,7 +72,36 @@ def test_context_reset_rerun_equals_fresh_build():
     # Initial states live in the Context: 2 methods x 1 structure = 2 diagrams for 6 runs.
     assert runner.builds == 2
     assert structure_key(A) == structure_key(A2)
-    assert structure_key(A) != structure_key(A.replace(nv_mpc={"q": (0.0, 0.0, 1.0)}))
+    assert structure_key(A) != structure_key(A.replace(road={"ramp_end_m": 150.0}))
+
+
+def test_reused_diagram_takes_the_nvs_weights_per_run():
+    """The QCQP NVs' true weights are a per-run value (their controllers' nature state): a
+    diagram built for one nature runs another exactly as a fresh build, for the ego methods
+    and the undisturbed-NV run; ``oracle``'s MIQP is built with them (a new diagram), and a
+    switching NV keeps its own (``set_weights`` refuses it in one line)."""
+    A = load_scenario("A").replace(sim={"duration_s": 2.0})
+    A3 = A.replace(nv_mpc={"q": (0.0, 0.0, 1.0)})
+    runner = LoopRunner(TEST_BACKEND, NO_LIMIT_S)
+    for method in ("aimpc", "cv", "oracle"):
+        for sc in (A, A3, A):
+            got = runner.run(sc, method)
+            ref = run_closed_loop(sc, method, TEST_BACKEND, time_limit_s=NO_LIMIT_S)
+            assert np.array_equal(got.ego, ref.ego) and np.array_equal(got.nv, ref.nv)
+            assert got.metrics == ref.metrics
+            assert [s.status for s in got.steps] == [s.status for s in ref.steps]
+    assert runner.builds == 1 + 1 + 2      # aimpc, cv: one diagram; oracle: one per nature
+    assert runner.free_builds == 1
+    assert structure_key(A, "aimpc") == structure_key(A3, "aimpc")
+    assert structure_key(A, "oracle") != structure_key(A3, "oracle")
+    sw = A.replace(nv_switch=NvSwitch(time_s=1.0, q=(0.0, 1.0, 0.0)))
+    assert structure_key(sw, "aimpc") != structure_key(
+        sw.replace(nv_mpc={"q": (0.0, 0.0, 1.0)}), "aimpc")
+    loop = build_closed_loop(sw, "cv", TEST_BACKEND)
+    ctx = loop.diagram.CreateDefaultContext()
+    with pytest.raises(ValueError, match="switching NV"):
+        loop.nv_controllers[0].set_weights(ctx, (0.0, 0.0, 1.0))
+    loop.set_nv_weights(ctx, [(0.0, 0.0, 1.0)])   # the loop's setter leaves it as built
 
 
 # --- the scenario space -----------------------------------------------------------------
