@@ -1,5 +1,6 @@
 """A log of an abstract output port (e.g. the ego controller's ``step_record``), kept in the
-Context like Drake's ``VectorLogSink`` keeps vector logs.
+Context like Drake's ``VectorLogSink`` keeps vector logs.  The logged values must be immutable
+(the step records are frozen): the log shares them between Drake's copies of the state.
 
 ``AbstractLogger(period_s, model_value)``: input ``value`` (abstract); a periodic update every
 ``period_s`` (offset 0) appends the value it reads.  Updates at one instant all read the state
@@ -18,6 +19,16 @@ from pydrake.systems.framework import LeafSystem
 from ._naming import default_name
 
 
+class _Log(tuple):
+    """The log: a tuple of immutable values, shared by Drake's copies of the abstract state
+    (which it makes at every event) instead of copied value by value."""
+
+    __slots__ = ()
+
+    def __deepcopy__(self, memo):
+        return self
+
+
 class AbstractLogger(LeafSystem):
     """Log of an abstract input, one entry per distinct value, in the Context."""
 
@@ -29,13 +40,13 @@ class AbstractLogger(LeafSystem):
         self.set_name(name or default_name("abstract_logger"))
         self._key, self._skip = key, skip
         self._in = self.DeclareAbstractInputPort("value", AbstractValue.Make(model_value))
-        self._log = self.DeclareAbstractState(AbstractValue.Make(()))
+        self._log = self.DeclareAbstractState(AbstractValue.Make(_Log()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(float(period_s), 0.0, self._update)
 
     def _append(self, log: tuple, value) -> tuple:
         if self._skip(value) or (log and self._key(log[-1]) == self._key(value)):
             return log
-        return log + (value,)
+        return _Log(log + (value,))
 
     def _update(self, context, state) -> None:
         log = context.get_abstract_state(self._log).get_value()
