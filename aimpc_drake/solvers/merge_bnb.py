@@ -206,6 +206,7 @@ class StructuredMergeBnb:
         self._Csp = sp.csc_matrix(self.C)
         self._cache: dict = {}
         self._leaf_check = None  # the program's (feasible, objective), its bindings read once
+        self._P_pattern = None   # the condensed Hessian's CSC index arrays
 
     # ------------------------------------------------------------------ per solve
     def _u_upper(self, v0: float) -> float:
@@ -293,8 +294,10 @@ class StructuredMergeBnb:
         u = np.concatenate(hi)
         # A dense CSC pattern (explicit zeros kept) so OSQP's setup is reused across solves.
         n = self.nz
-        Hp = sp.csc_matrix((H.ravel(order="F"), np.tile(np.arange(n), n),
-                            np.arange(0, n * n + 1, n)), shape=(n, n))
+        if self._P_pattern is None:   # (indices, indptr) of the dense pattern, built once
+            self._P_pattern = sp.csc_matrix(np.ones((n, n))).indices, \
+                np.arange(0, n * n + 1, n, dtype=np.int32)
+        Hp = sp.csc_matrix((H.ravel(order="F"), *self._P_pattern), shape=(n, n), copy=False)
         data = MiqpData(P=Hp, q=g, c=c, A=self._Csp, l=l, u=u,
                         xl=np.full(self.nz, veh.u_min_m_s2), xu=xu,
                         binary=np.zeros(0, dtype=int))
@@ -477,23 +480,34 @@ class StructuredMergeBnb:
         ahead of a and behind b: ahead of a implies ahead of b, behind b implies behind a; at a
         step where the slot between them is empty (``slots``), the ego cannot be behind a and
         ahead of b: behind a implies behind b, ahead of b implies ahead of a (each implied side
-        fixed on its whole group).  A copy; None on a conflict (no slot left)."""
-        side = side.copy()
+        fixed on its whole group).  A copy; None on a conflict (no slot left).  (Integer
+        logic on Python lists: the loops read single entries, which numpy indexing makes
+        slow.)"""
+        if not order and not slots:
+            return side.copy()
+        S, G = side.tolist(), gid.tolist()
 
         def fix(q, k, val):
             """Fix NV q's side to val on the group of step k; False on a conflict."""
-            k0, k1 = groups[q][gid[q, k]]
-            if np.any(side[q, k0:k1] == 1 - val):
+            k0, k1 = groups[q][G[q][k]]
+            row = S[q]
+            if (1 - val) in row[k0:k1]:
                 return False
-            side[q, k0:k1] = val
+            row[k0:k1] = [val] * (k1 - k0)
             return True
 
+        # The steps each rule looks at: the pair's flagged steps where a is in the lane.
+        rules_order = [(a, b, np.flatnonzero(valid & (gid[a] >= 0)).tolist())
+                       for a, b, valid in order]
+        rules_slot = [(a, b, np.flatnonzero(empty & (gid[a] >= 0)).tolist())
+                      for a, b, empty in slots]
         changed = True
         while changed:
             changed = False
-            for a, b, valid in order:
-                for k in np.flatnonzero(valid & (gid[a] >= 0)):
-                    sa, sb = side[a, k], side[b, k]
+            for a, b, ks in rules_order:
+                Sa, Sb = S[a], S[b]
+                for k in ks:
+                    sa, sb = Sa[k], Sb[k]
                     if sa == 1 and sb == 0:
                         return None
                     if (sa == 1 and sb < 0) or (sb == 0 and sa < 0):
@@ -501,9 +515,10 @@ class StructuredMergeBnb:
                         if not fix(q, k, val):
                             return None
                         changed = True
-            for a, b, empty in slots:
-                for k in np.flatnonzero(empty & (gid[a] >= 0)):
-                    sa, sb = side[a, k], side[b, k]
+            for a, b, ks in rules_slot:
+                Sa, Sb = S[a], S[b]
+                for k in ks:
+                    sa, sb = Sa[k], Sb[k]
                     if sa == 0 and sb == 1:
                         return None
                     if (sa == 0 and sb < 0) or (sb == 1 and sa < 0):
@@ -511,7 +526,7 @@ class StructuredMergeBnb:
                         if not fix(q, k, val):
                             return None
                         changed = True
-        return side
+        return np.array(S, dtype=side.dtype).reshape(side.shape)
 
     def _assemble(self, st, z, ul, mu, rho, beta) -> np.ndarray:
         m, N, K = self.m, self.N, self.K
