@@ -111,15 +111,6 @@ def norev_breakpoints(tau: float, dt: float, n_tangents: int = NOREV_TANGENTS
     return phb, tb
 
 
-def _own(v):
-    """A private copy of arrays (also inside tuples), so that freezing them aliases nothing."""
-    if isinstance(v, np.ndarray):
-        return v.copy()
-    if isinstance(v, tuple):
-        return tuple(_own(a) for a in v)
-    return v
-
-
 @dataclass(frozen=True)
 class MiqpUpdate:
     """What one :meth:`JointMiqp.update` set: its inputs and the data derived from them that a
@@ -176,8 +167,8 @@ class MiqpUpdate:
     entry_need: np.ndarray | None = None
 
     def __post_init__(self):
-        for f in fields(self):
-            v = getattr(self, f.name)
+        for name in _MIQP_UPDATE_FIELDS:
+            v = getattr(self, name)
             if isinstance(v, np.ndarray):
                 v.flags.writeable = False
             elif isinstance(v, tuple):
@@ -206,6 +197,9 @@ class MiqpUpdate:
                     spacing_m=None if self.spacing_m is None else np.array(self.spacing_m))
 
 
+_MIQP_UPDATE_FIELDS = tuple(f.name for f in fields(MiqpUpdate))
+
+
 @dataclass(frozen=True)
 class Plan:
     """A solved MIQP, unpacked; the NV fields have a leading NV axis (``beta`` is 0 for NVs
@@ -228,21 +222,36 @@ def _reachable_bounds(x0: np.ndarray, dt: float, N: int, vehicle: VehicleParams
     command (0 <= v <= v_max, acceleration between min(a0, u_min) and max(a0, u_max)):
     bounds on s(k), k = 1..N, and on the speed over period p = [t_p, t_p+1], p = 0..N-1 (v_hi
     increases and v_lo decreases in t, so their values at the period's end bound it inside)."""
-    s0, v0, a0 = float(x0[0]), float(x0[1]), float(x0[2])
-    a_lo = min(a0, vehicle.u_min_m_s2)
-    a_hi = max(a0, vehicle.b1_m_s2, vehicle.b2_m_s2)
-    sub = 20
+    return tuple(b[0] for b in _reachable_bounds_rows(np.asarray(x0, float)[None, :3], dt, N,
+                                                       vehicle))
+
+
+REACH_SUB = 20  # sub-steps per period of the reachable-set sums
+
+
+def _reachable_bounds_rows(x0s: np.ndarray, dt: float, N: int, vehicle: VehicleParams,
+                           t: np.ndarray | None = None
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_reachable_bounds` of several cars at once: ``x0s`` (n, 3), each bound (n, N).
+    Row i is bitwise the single car's result (the same element-wise operations; the sums run
+    along each row in the same order).  ``t``: the sub-step times ``(1..N REACH_SUB) h``."""
+    sub = REACH_SUB
     h = dt / sub
-    t = np.arange(1, N * sub + 1) * h
-    v_hi = np.clip(v0 + a_hi * t, 0.0, vehicle.v_max_m_s)
-    v_lo = np.clip(v0 + a_lo * t, 0.0, vehicle.v_max_m_s)
-    s_hi = s0 + np.cumsum(v_hi) * h
-    s_lo = s0 + np.cumsum(v_lo) * h
+    if t is None:
+        t = np.arange(1, N * sub + 1) * h
+    a_lo = np.array([[min(float(a0), vehicle.u_min_m_s2)] for a0 in x0s[:, 2]])
+    a_hi = np.array([[max(float(a0), vehicle.b1_m_s2, vehicle.b2_m_s2)] for a0 in x0s[:, 2]])
+    v0, s0 = x0s[:, 1:2], x0s[:, 0:1]
+    vmax = vehicle.v_max_m_s
+    v_hi = (v0 + a_hi * t).clip(0.0, vmax)
+    v_lo = (v0 + a_lo * t).clip(0.0, vmax)
     # Right sums under-estimate for increasing v and over-estimate for decreasing v: widen by one
     # sub-step of the largest speed to keep the bounds valid.
-    pad = vehicle.v_max_m_s * h
+    pad = vmax * h
     k = slice(sub - 1, None, sub)
-    return s_lo[k] - pad, s_hi[k] + pad, v_lo[k], v_hi[k]
+    s_hi = s0 + np.cumsum(v_hi, axis=1)[:, k] * h
+    s_lo = s0 + np.cumsum(v_lo, axis=1)[:, k] * h
+    return s_lo - pad, s_hi + pad, v_lo[:, k], v_hi[:, k]
 
 
 MAX_NVS = 6  # NVs a program accepts (K = 1..4 studied, 6 accepted)
@@ -389,7 +398,12 @@ class JointMiqp:
         self.rho = prog.NewBinaryVariables(N, "rho")
         self.num_vars = prog.num_vars()
         self._slices = self._make_slices()
+        # The way-out rows' upper bounds without the first-command bound (stop_ub).
+        ub = np.tile(self.s_stop - self.stop_f, N)
+        ub[ego_mpc.way_out_steps * len(self.stop_f):] = np.inf
+        self._stop_ub_base = ub
         self._build()
+        self._init_update_buffers()
 
     # ------------------------------------------------------------------ structure
     def _make_slices(self) -> dict[str, slice]:
@@ -611,6 +625,84 @@ class JointMiqp:
                 for xn, un in zip(xns, uns)]
             self.nv_cost = self.nv_costs[0]
 
+    def _init_update_buffers(self) -> None:
+        """What ``update`` writes into the program but that does not depend on its inputs:
+        the coefficient matrices with their fixed entries (each update writes only its big-M
+        entries, at the flat indices kept here, and hands the matrix to Drake, which copies
+        it), the constant bound vectors, the ego's cost Hessian and the lane-command
+        sequences of ``_lateral_states``.  Each is built by the same expression ``update``
+        would use, so the program receives the same values bit for bit (-0.0 included).
+        None of these arrays goes into a :class:`MiqpUpdate`."""
+        N, p = self.N, self.p
+        inf = np.inf
+        ro = []   # constant arrays: read-only
+
+        def flat(A, rows, cols):
+            return np.ravel_multi_index((np.asarray(rows), np.asarray(cols)), A.shape)
+
+        self._steps_dt = self.dt * np.arange(1, N + 1)
+        self._reach_t = np.arange(1, N * REACH_SUB + 1) * (self.dt / REACH_SUB)
+        # NV initial states / fixed predictions: rows 1..N of the joint mode stay infinite.
+        self._nvx_lb, self._nvx_ub = np.full((N + 1, 3), -inf), np.full((N + 1, 3), inf)
+        self._d_safe_N = np.full(N, self.d_safe)
+        self._inf_N, self._ninf_N, self._inf_2N = np.full(N, inf), np.full(N, -inf), \
+            np.full(2 * N, inf)
+        ro += [self._d_safe_N, self._inf_N, self._ninf_N, self._inf_2N]
+        # Collision rows (_collision_A): the M-diagonals of the beta and mu blocks.
+        self._coll_A = self._collision_A(np.zeros(N))
+        k = np.arange(N)
+        self._coll_idx = flat(self._coll_A, np.concatenate([k, k, N + k, N + k]),
+                              np.concatenate([2 * N + k, 3 * N + k, 2 * N + k, 3 * N + k]))
+        # Lane linkage [I, -diag(Ml)] and ramp position/lateral rows [I, -shift], [I, -diag(Mr)].
+        self._link_A = np.hstack([np.eye(N), -np.diag(np.zeros(N))])
+        self._diag2_idx = flat(self._link_A, k, N + k)
+        self._link_ub = np.full(N, self.l_in)
+        self._ramp_l_A = self._link_A.copy()
+        self._ramp_s_A = np.hstack([np.eye(N), -np.zeros((N, N - 1))])
+        self._ramp_s_idx = flat(self._ramp_s_A, np.arange(1, N), N + np.arange(N - 1))
+        self._ramp_s_ub = np.full(N, self.s_end)
+        # Lane band (_band_A): the gate column of every row.
+        nb = len(self._band_gate)
+        self._band_A_buf = self._band_A(np.zeros(N))
+        self._band_idx = flat(self._band_A_buf, np.arange(nb), 3 * N + self._band_gate)
+        self._band_lb, self._band_ub = np.full(nb, -inf), np.full(nb, self.l_in)
+        # Way-out rows: the rho column of every row.
+        Ks = self.n_stop
+        self._stop_A = self._stop_A0.copy()
+        self._stop_idx = flat(self._stop_A, np.arange(N * Ks),
+                              3 * N + np.repeat(np.arange(N), Ks))
+        self._stop_lb = np.full(N * Ks, -inf)
+        ro += [self._link_ub, self._band_lb, self._band_ub, self._stop_lb]
+        # Lane-command discipline bounds per applied command.
+        self._switch_bounds = {0: (np.full(N - 1, 0.0), np.full(N - 1, 1.0)),
+                               1: (np.full(N - 1, -1.0), np.full(N - 1, 0.0))}
+        ro += [a for pair in self._switch_bounds.values() for a in pair]
+        self._ones_N = np.ones(N)
+        ro.append(self._ones_N)
+        # Ego cost: fixed Hessian; the reference with its fixed speed and lane parts.
+        self._ego_Q = 2 * np.diag(self._ego_diag)
+        self._ego_ref = np.concatenate([np.zeros(N), np.full(N, p.v_ref_m_s), np.zeros(N),
+                                        np.full(N, p.l_ref), np.zeros(N)])
+        ro.append(self._ego_Q)
+        if self.mode == "joint":
+            self._nv_Q = np.zeros((4 * N, 4 * N))
+            self._nv_w = np.concatenate([np.zeros(3 * N), np.full(N, NV_U_REG)])
+            self._nv_ref = [np.concatenate([np.zeros(N), np.full(N, v), np.zeros(N),
+                                            np.zeros(N)]) for v in self.nv_v_refs]
+        # Lateral roll-outs: the sequences' commands and their input terms per applied command.
+        Bd = self.models.Bd[3:, 1]
+        self._lat_AdT = self.models.Ad[3:, 3:].T
+        self._lat_U, self._lat_UB = {}, {}
+        for ul in (0, 1):
+            U = np.where(np.arange(N)[None, :] >= np.arange(N + 1)[:, None],
+                         float(1 - ul), float(ul))
+            self._lat_U[ul] = U
+            self._lat_UB[ul] = U[:, :, None] * Bd
+            ro += [U, self._lat_UB[ul]]
+        self._fine_in = np.empty((N + 1, N, 3))
+        for a in ro:
+            a.flags.writeable = False
+
     def clear_before_end(self, s: float, v: float, a: float, l: float, r: float, lane: float,
                          u: float, horizon_s: float = 6.0) -> bool:
         """Whether the ego, holding lane command ``lane`` and acceleration command ``u``, is
@@ -627,8 +719,7 @@ class JointMiqp:
 
     def stop_ub(self) -> np.ndarray:
         """Upper bounds of the way-out rows: s_stop - f at steps 1..way_out_steps, inf after."""
-        ub = np.tile(self.s_stop - self.stop_f, self.N)
-        ub[self.p.way_out_steps * self.n_stop:] = np.inf
+        ub = self._stop_ub_base.copy()
         if self._stop_ub_first is not None:   # the lagged car's first-command bound
             ub[:self.n_stop] = np.minimum(ub[:self.n_stop], self._stop_ub_first)
         return ub
@@ -668,14 +759,13 @@ class JointMiqp:
         key = (np.asarray(lat0, float).tobytes(), int(ul_applied))
         if self._lat_last is not None and self._lat_last[0] == key:
             return self._lat_last[1]
-        N = self.N
-        Ad, Bd = self.models.Ad[3:, 3:], self.models.Bd[3:, 1]
-        U = np.where(np.arange(N)[None, :] >= np.arange(N + 1)[:, None],
-                     float(1 - ul_applied), float(ul_applied))
+        N, AdT = self.N, self._lat_AdT
+        U, UB = self._lat_U[key[1]], self._lat_UB[key[1]]   # UB[:, k] = U[:, k, None] * Bd
         X = np.empty((N + 1, N + 1, 2))
         X[:, 0] = np.asarray(lat0, float)
+        step = np.empty((N + 1, 2))
         for k in range(N):
-            X[:, k + 1] = X[:, k] @ Ad.T + U[:, k, None] * Bd
+            np.add(np.matmul(X[:, k], AdT, out=step), UB[:, k], out=X[:, k + 1])
         self._lat_last = (key, (X, U))
         return X, U
 
@@ -684,7 +774,10 @@ class JointMiqp:
         shape (N+1, N, LANE_SUB+1), [j, p, i] = l(t_p + i dt / LANE_SUB) if the command switches
         at step j (row N: never)."""
         X, U = self._lateral_states(lat0, ul_applied)
-        return np.concatenate([X[:, :-1], U[:, :, None]], axis=2) @ self.lat_maps.T
+        Z = self._fine_in   # [l, r_l, u_l] per sequence and period (scratch)
+        Z[:, :, :2] = X[:, :-1]
+        Z[:, :, 2] = U
+        return Z @ self.lat_maps.T
 
     def _collision_A(self, M: np.ndarray) -> np.ndarray:
         """Rows over [s_e, s_n, beta, mu] (and [v_e, v_n] with a time gap T): ahead
@@ -724,7 +817,7 @@ class JointMiqp:
         R = np.asarray(nv_s_ref0, float)
         if R.ndim == 0:
             R = np.full(K, float(R))
-        if R.shape != (K,) or not np.all(np.isfinite(R)):
+        if R.shape != (K,) or not np.isfinite(R).all():
             raise ValueError(f"nv_s_ref0 = {nv_s_ref0!r}: need a finite position or {K} [m]")
         return X, A, R
 
@@ -746,25 +839,30 @@ class JointMiqp:
         N, dt, p, veh, K = self.N, self.dt, self.p, self.vehicle, self.K
         x_ego = np.asarray(x_ego, float)
         X, alpha_in, R0 = self._nv_inputs(x_nv, alpha, nv_s_ref0)
-        if not (np.all(np.isfinite(x_ego)) and np.all(np.isfinite(X))):
+        if not (np.isfinite(x_ego).all() and np.isfinite(X).all()):
             raise ValueError(f"non-finite state: ego {x_ego}, NV {x_nv}")
         ul_applied = int(round(ul_applied))
         if ul_applied not in (0, 1):
             raise ValueError(f"applied lane command {ul_applied}: allowed 0 or 1")
-        tk = t0 + dt * np.arange(1, N + 1)
+        tk = t0 + self._steps_dt
         self.ego_x0.evaluator().set_bounds(x_ego, x_ego)
         self._first_command_rows(x_ego, w_act)
 
-        # NV predictions (cv/ca) or initial states (joint); reachable positions and speeds.
-        s_lo_n, s_hi_n, v_lo_n, v_hi_n = (np.empty((K, N)) for _ in range(4))
-        pred = np.empty((K, N, 3)) if self.mode != "joint" else None
+        # NV predictions (cv/ca) or initial states (joint); reachable positions and speeds of
+        # the NVs (joint) and the ego in one pass (row 0: the ego).
+        joint = self.mode == "joint"
+        reach_rows = _reachable_bounds_rows(np.vstack([x_ego[None, :3], X]) if joint
+                                            else x_ego[None, :3], dt, N, veh, self._reach_t)
+        s_lo_e, s_hi_e, v_lo_e, v_hi_e = (b[0] for b in reach_rows)
+        if joint:
+            s_lo_n, s_hi_n, v_lo_n, v_hi_n = (b[1:] for b in reach_rows)
+        else:
+            s_lo_n, s_hi_n, v_lo_n, v_hi_n = (np.empty((K, N)) for _ in range(4))
+        pred = np.empty((K, N, 3)) if not joint else None
+        lb, ub = self._nvx_lb, self._nvx_ub   # Drake copies them
         for i in range(K):
-            lb = np.full((N + 1, 3), -np.inf)
-            ub = np.full((N + 1, 3), np.inf)
             lb[0] = ub[0] = X[i]
-            if self.mode == "joint":
-                s_lo_n[i], s_hi_n[i], v_lo_n[i], v_hi_n[i] = _reachable_bounds(X[i], dt, N, veh)
-            else:
+            if not joint:
                 pred[i] = self.extrapolate(X[i], self.mode)
                 lb[1:] = ub[1:] = pred[i]
                 s_lo_n[i] = s_hi_n[i] = pred[i][:, 0]
@@ -780,7 +878,7 @@ class JointMiqp:
 
         # Spacing per step: L + gap, or the caller's softened values in [L, L + gap].
         if spacing_m is None:
-            d0 = np.full(N, self.d_safe)
+            d0 = self._d_safe_N
         else:
             d0 = np.asarray(spacing_m, float)
             L = veh.length_m
@@ -794,7 +892,6 @@ class JointMiqp:
         # ego's body spends in the NV's lane carry a spacing row (the lane-band rows).
         a_hi = max(veh.b1_m_s2, veh.b2_m_s2)
         ae_lo, ae_hi = min(x_ego[2], veh.u_min_m_s2), max(x_ego[2], a_hi)
-        s_lo_e, s_hi_e, v_lo_e, v_hi_e = _reachable_bounds(x_ego[:3], dt, N, veh)
         K1 = self.K1
         d_all, dips, links = np.empty((K1, N)), np.empty(K1), np.empty((K1, N - 1), bool)
         ds_lo, ds_hi = np.empty((K1, N)), np.empty((K1, N))
@@ -810,9 +907,10 @@ class JointMiqp:
                 # The rows stay slack off their side for any follower speed the sets allow.
                 M = M + self.time_gap * np.maximum(v_hi_e, v_hi_n[i])
             self.M_collision[j] = M
+            negM = -M
+            self._coll_A.flat[self._coll_idx] = np.concatenate([negM, negM, M, negM])
             self.collisions[j].evaluator().UpdateCoefficients(
-                self._collision_A(M), np.concatenate([d - 2 * M, d - M]),
-                np.full(2 * N, np.inf))
+                self._coll_A, np.concatenate([d - 2 * M, d - M]), self._inf_2N)
             # side_link[k]: the side cannot flip between collision rows k and k+1 (steps k+1,
             # k+2: period k+1; the structured search then branches on both steps at once).
             v_rel = np.minimum(np.maximum(v_hi_e - v_lo_n[i], v_hi_n[i] - v_lo_e),
@@ -830,44 +928,45 @@ class JointMiqp:
             nn = np.empty((len(self.nv_pairs), N))
             for q, (j, i) in enumerate(self.nv_pairs):
                 nn[q] = np.minimum(self.d_nv, wit[j] - wit[i] - NV_SPACING_SLACK_M)
-                self.nv_spacings[q].evaluator().set_bounds(nn[q], np.full(N, np.inf))
+                self.nv_spacings[q].evaluator().set_bounds(nn[q], self._inf_N)
             last["nv_spacing"] = nn
 
         # Lateral reach: exact l(k) range over all admissible lane-command sequences.
         reach = self.lateral_reach(x_ego[3:5], ul_applied)
         l_min, l_max = reach.min(axis=0), reach.max(axis=0)
         Ml = np.maximum(l_max - self.l_in, 0.0) + 0.05
-        self.lane_link.evaluator().UpdateCoefficients(
-            np.hstack([np.eye(N), -np.diag(Ml)]), np.full(N, -np.inf), np.full(N, self.l_in))
+        self._link_A.flat[self._diag2_idx] = -Ml
+        self.lane_link.evaluator().UpdateCoefficients(self._link_A, self._ninf_N, self._link_ub)
         # Between samples: mu_k is needed wherever l > l_in anywhere on the periods next to
         # step k (mu_req per sequence: what the structured search propagates).
         fine = self.lateral_fine(x_ego[3:5], ul_applied)
-        touch = fine.max(axis=2) > self.l_in          # (N+1, N): period p enters the band
+        l_top = fine.max(axis=2)                      # (N+1, N): largest l per period
+        touch = l_top > self.l_in                     # period p enters the band
         mu_req = touch.copy()
         mu_req[:, :-1] |= touch[:, 1:]
-        per_period = fine.max(axis=(0, 2))            # largest l per period over sequences
+        # Largest l per period over sequences (max is exact: the same values as a maximum over
+        # both axes at once, up to the sign of a zero, which "- l_in" then "+ 0.05" removes).
+        per_period = l_top.max(axis=0)
         near = per_period.copy()
         near[:-1] = np.maximum(near[:-1], per_period[1:])
         Mb = np.maximum(near - self.l_in, 0.0) + 0.05
-        self.lane_band.evaluator().UpdateCoefficients(
-            self._band_A(Mb), np.full(len(self._band_gate), -np.inf),
-            np.full(len(self._band_gate), self.l_in))
+        self._band_A_buf.flat[self._band_idx] = -Mb[self._band_gate]
+        self.lane_band.evaluator().UpdateCoefficients(self._band_A_buf, self._band_lb,
+                                                      self._band_ub)
         if self.left_band is not None:  # which lane sequences stay out of the left lane
-            last["lane_seq_ok"] = fine.max(axis=(1, 2)) <= self.l_left
+            last["lane_seq_ok"] = l_top.max(axis=1) <= self.l_left
         # mu_k = 1 is forced where every sequence needs it.
-        self.mu_bounds.evaluator().set_bounds(mu_req.all(axis=0).astype(float), np.ones(N))
+        self.mu_bounds.evaluator().set_bounds(mu_req.all(axis=0).astype(float), self._ones_N)
         last["mu_req"] = mu_req
         last.update(self._update_entry(x_ego, X, touch, ul_applied, pred, v_hi_n, s_hi_n,
                                        a_hi, ds_hi >= d_all, last.get("lane_seq_ok"),
                                        (s_lo_e, v_lo_e)))
         Ms = np.maximum(s_hi_e - self.s_end, 0.0) + M_MARGIN_M
         clear0 = bool(x_ego[3] >= self.l_clear)
-        shift = np.zeros((N, N - 1))
-        shift[np.arange(1, N), np.arange(N - 1)] = Ms[1:]
-        ub_ramp = np.full(N, self.s_end)
+        self._ramp_s_A.flat[self._ramp_s_idx] = -Ms[1:]
+        ub_ramp = self._ramp_s_ub
         ub_ramp[0] = np.inf if clear0 else self.s_end
-        self.ramp_s.evaluator().UpdateCoefficients(
-            np.hstack([np.eye(N), -shift]), np.full(N, -np.inf), ub_ramp)
+        self.ramp_s.evaluator().UpdateCoefficients(self._ramp_s_A, self._ninf_N, ub_ramp)
         last["clear0"] = clear0
         # Way-out rows: M_k bounds the left side over the reachable set (coefficients >= 0).
         C, f = self.stop_C, self.stop_f
@@ -876,14 +975,12 @@ class JointMiqp:
         Mst = np.maximum(lhs_hi - self.s_stop, 0.0) + M_MARGIN_M
         if self._stop_ub_first is not None:   # the lowered step-1 bounds need a larger M
             Mst[0] += float(np.max(self.s_stop - self.stop_f - self._stop_ub_first))
-        A_stop = self._stop_A0.copy()
-        Ks = self.n_stop
-        A_stop[np.arange(N * Ks), 3 * N + np.repeat(np.arange(N), Ks)] = -np.repeat(Mst, Ks)
-        self.ramp_stop.evaluator().UpdateCoefficients(
-            A_stop, np.full(N * Ks, -np.inf), self.stop_ub())
+        self._stop_A.flat[self._stop_idx] = -np.repeat(Mst, self.n_stop)
+        self.ramp_stop.evaluator().UpdateCoefficients(self._stop_A, self._stop_lb, self.stop_ub())
         Mr = np.maximum(self.l_clear - l_min, 0.0) + 0.05
-        self.ramp_l.evaluator().UpdateCoefficients(
-            np.hstack([np.eye(N), -np.diag(Mr)]), self.l_clear - Mr, np.full(N, np.inf))
+        self._ramp_l_A.flat[self._diag2_idx] = -Mr
+        self.ramp_l.evaluator().UpdateCoefficients(self._ramp_l_A, self.l_clear - Mr,
+                                                   self._inf_N)
         # rho_k = 1 is forced where the ego surely is past the end; = 0 where it cannot be clear.
         rho_lb = (s_lo_e > self.s_end + 1e-9).astype(float)
         rho_ub = (l_max >= self.l_clear - 1e-9).astype(float)
@@ -891,24 +988,23 @@ class JointMiqp:
         last.update(reach=reach, rho_lb=rho_lb)
 
         if self.lane_switch is not None:
-            lo, hi = (0.0, 1.0) if ul_applied == 0 else (-1.0, 0.0)
-            self.lane_switch.evaluator().set_bounds(np.full(N - 1, lo), np.full(N - 1, hi))
+            self.lane_switch.evaluator().set_bounds(*self._switch_bounds[ul_applied])
         # (ul0 - p)^2 = (1 - 2p) ul0 + p for binary ul0.
         self.lane_change_cost.evaluator().UpdateCoefficients(
             np.array([p.q_dul * (1 - 2 * ul_applied)]), p.q_dul * ul_applied)
 
         # Ego references: s_ref(t) = s_ref0 + v_ref t, v_ref, l_ref.
         s_ref = ego_s_ref0 + p.v_ref_m_s * tk
-        ref = np.concatenate([s_ref, np.full(N, p.v_ref_m_s), np.zeros(N), np.full(N, p.l_ref),
-                              np.zeros(N)])
+        ref = self._ego_ref
+        ref[:N] = s_ref
         diag = self._ego_diag
         self.ego_cost.evaluator().UpdateCoefficients(
-            2 * np.diag(diag), -2 * diag * ref, float(np.sum(diag * ref**2)), is_convex=True)
+            self._ego_Q, -2 * diag * ref, float(np.sum(diag * ref**2)), is_convex=True)
         last["ego_s_ref"] = s_ref
 
         if self.mode == "joint":
             A = np.full((K, 3), 1 / 3) if alpha_in is None else alpha_in
-            if not np.all(np.isfinite(A)) or np.any(A < 0):
+            if not np.isfinite(A).all() or (A < 0).any():
                 raise ValueError(f"alpha = {alpha}: need three finite weights >= 0 per NV")
             # The estimator returns weights like 1e-13 where the true weight is 0.  Such a
             # coefficient beside O(1..1e3) ones made Gurobi's presolve report wrong "optimal"
@@ -917,16 +1013,18 @@ class JointMiqp:
             tot = np.maximum(A.sum(axis=1, keepdims=True), 1e-300)
             A = np.where(A < ALPHA_SNAP * tot, 0.0, A)
             s_ref_n = R0[:, None] + self.nv_v_refs[:, None] * tk[None, :]
+            w_n, Q = self._nv_w, self._nv_Q
             for i in range(K):
-                ref_n = np.concatenate([s_ref_n[i], np.full(N, self.nv_v_refs[i]), np.zeros(N),
-                                        np.zeros(N)])
-                w_n = np.concatenate([np.full(N, A[i, 0]), np.full(N, A[i, 1]),
-                                      np.full(N, A[i, 2]), np.full(N, NV_U_REG)])
+                ref_n = self._nv_ref[i]
+                ref_n[:N] = s_ref_n[i]
+                w_n[:N], w_n[N:2 * N], w_n[2 * N:3 * N] = A[i, 0], A[i, 1], A[i, 2]
+                Q.flat[::4 * N + 1] = 2 * w_n   # 2 diag(w_n)
                 self.nv_costs[i].evaluator().UpdateCoefficients(
-                    2 * np.diag(w_n), -2 * w_n * ref_n, float(np.sum(w_n * ref_n**2)),
-                    is_convex=True)
-            last.update(alpha=A.copy(), nv_s_ref=s_ref_n)
-        return MiqpUpdate(**{k: _own(v) for k, v in last.items()})
+                    Q, -2 * w_n * ref_n, float(np.sum(w_n * ref_n**2)), is_convex=True)
+            last.update(alpha=A, nv_s_ref=s_ref_n)
+        # Every array in `last` is this update's own (copied from the inputs or computed here,
+        # never a buffer reused later), so the record can freeze them without copies.
+        return MiqpUpdate(**last)
 
     def _update_entry(self, x_ego, X, touch, ul_applied, pred, v_hi_n, s_hi_n, a_hi,
                       can_ahead, seq_ok, ego_lo) -> dict:
@@ -944,8 +1042,13 @@ class JointMiqp:
         N, veh, en = self.N, self.vehicle, self.entry
         J = en.n_grid
         ent = entry_periods(touch, bool(x_ego[3] > self.l_in))
-        c, c0 = sequence_link(ent, ul_applied)
         E, e0 = en.ego(en.ego_stop_grid(float(x_ego[1]), float(x_ego[2])))
+        need = np.zeros((self.K1, N, J), bool)
+        # E, e0 are EntryRows' cached arrays: the record gets copies.
+        out = {"entry": ent, "entry_E": E.copy(), "entry_e0": e0.copy(), "entry_need": need}
+        if self.p.entry_periods == 0:   # no row is ever on: they keep their built (empty) form
+            return out
+        c, c0 = sequence_link(ent, ul_applied)
         F, f0 = en.F, en.f0
         rhs0 = en.margin + f0 - e0  # (J,)
         s_lo, v_lo = ego_lo
@@ -953,9 +1056,6 @@ class JointMiqp:
         v_lo_e = np.concatenate([[x_ego[1]], v_lo[:-1]])
         ae_lo = min(float(x_ego[2]), veh.u_min_m_s2)
         any_ent = (ent if seq_ok is None else ent[np.asarray(seq_ok, bool)]).any(axis=0)
-        need = np.zeros((self.K1, N, J), bool)
-        if self.p.entry_periods == 0:   # no row is ever on: they keep their built (empty) form
-            return {"entry": ent, "entry_E": E, "entry_e0": e0, "entry_need": need}
         # Rows for NV i only where a target-lane NV is ahead of it now: the ego entering in
         # front of NV i would sit between a leader that caps its speed-away and NV i (the
         # pairing of policy/traffic.py); in front of a lone NV it can speed away (section 1 (d)).
@@ -998,7 +1098,7 @@ class JointMiqp:
                 A, lb = np.zeros((N * J, 8 * N)), np.full(N * J, -np.inf)
             self.entry_rows[q].evaluator().UpdateCoefficients(A, lb, np.full(N * J, np.inf))
             self._entry_on[q] = on
-        return {"entry": ent, "entry_E": E, "entry_e0": e0, "entry_need": need}
+        return out
 
     def nv_witness(self, X: np.ndarray) -> np.ndarray:
         """Positions s_i(k), k = 1..N, of one admissible joint NV trajectory: every follower
@@ -1006,18 +1106,26 @@ class JointMiqp:
         into its admissible range and into what keeps 0 <= v <= v_max at the next sample.
         Shape (K, N) [m].  The NV-NV spacing rows never ask more than this trajectory keeps."""
         N, veh = self.N, self.vehicle
-        Ad, b = self.models.Ad_nv, self.models.Bd_nv[:, 0]
+        Ad = self.models.Ad_nv
+        b0, b1, b2 = (float(c) for c in self.models.Bd_nv[:, 0])
+        u_min, v_max = veh.u_min_m_s2, veh.v_max_m_s
         out = np.empty((self.K, N))
         for i in range(self.K):
             x = np.array(X[i], float)
-            target = veh.u_min_m_s2 if self.nv_leaders[i] >= 0 else 0.0
+            v = float(x[1])
+            target = u_min if self.nv_leaders[i] >= 0 else 0.0
+            row = []
             for k in range(N):
-                free = Ad @ x
-                lo = max(veh.u_min_m_s2, -free[1] / b[1])
-                hi = min(veh.u_max(x[1]), (veh.v_max_m_s - free[1]) / b[1])
+                # The free response by the same matrix-vector product; the rest in scalars
+                # (each the same IEEE operation as its array form).
+                f0, f1, f2 = (Ad @ x).tolist()
+                lo = max(u_min, -f1 / b1)
+                hi = min(veh.u_max(v), (v_max - f1) / b1)
                 u = min(max(target, lo), hi) if lo <= hi else hi
-                x = free + b * u
-                out[i, k] = x[0]
+                s, v = f0 + b0 * u, f1 + b1 * u
+                x = np.array([s, v, f2 + b2 * u])
+                row.append(s)
+            out[i] = row
         return out
 
     def extrapolate(self, x_nv: np.ndarray, mode: str) -> np.ndarray:
@@ -1027,15 +1135,15 @@ class JointMiqp:
         N, dt = self.N, self.dt
         s0, v0, a0 = map(float, x_nv)
         a = 0.0 if mode == "cv" else a0
-        out = np.empty((N, 3))
+        rows = []
         s, v = s0, v0
         vmax = self.vehicle.v_max_m_s
         for k in range(N):
             v_next = min(max(v + a * dt, 0.0), vmax)
             s += 0.5 * (v + v_next) * dt  # exact for constant a until the clamp
             v = v_next
-            out[k] = (s, v, a if 0.0 < v < vmax else 0.0)
-        return out
+            rows.append((s, v, a if 0.0 < v < vmax else 0.0))
+        return np.array(rows, float)
 
     # ------------------------------------------------------------------ results
     def unpack(self, x: np.ndarray, t0: float) -> Plan:
