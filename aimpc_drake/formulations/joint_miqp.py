@@ -67,6 +67,7 @@ structure never changes after construction.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass, fields
 from typing import Literal
 
@@ -87,6 +88,7 @@ ALPHA_SNAP = 1e-9  # NV weights below this fraction of their sum are set to exac
 LANE_SUB = 8  # lane-band rows: l checked at 8 sub-steps per period (0.05 s) as well as at samples
 NV_SPACING_SLACK_M = 1e-3  # [m] NV-NV rows ask this much less than the witness keeps (round-off)
 NOREV_TANGENTS = 5  # no-reversing rows: tangents of the lag's convex term, 4 breakpoints/period
+LATERAL_CACHE = 32  # lateral states whose rows an update keeps (the lane change's states recur)
 
 
 def norev_breakpoints(tau: float, dt: float, n_tangents: int = NOREV_TANGENTS
@@ -167,14 +169,13 @@ class MiqpUpdate:
     entry_need: np.ndarray | None = None
 
     def __post_init__(self):
-        for name in _MIQP_UPDATE_FIELDS:
-            v = getattr(self, name)
+        for v in vars(self).values():   # the fields
             if isinstance(v, np.ndarray):
-                v.flags.writeable = False
+                v.setflags(write=False)
             elif isinstance(v, tuple):
                 for a in v:
                     if isinstance(a, np.ndarray):
-                        a.flags.writeable = False
+                        a.setflags(write=False)
 
     def __deepcopy__(self, memo):
         # Frozen with read-only arrays: sharing is a copy.  Drake copies abstract state values
@@ -195,9 +196,6 @@ class MiqpUpdate:
                     ul_applied=self.ul_applied, alpha=alpha,
                     ego_s_ref0=self.ego_s_ref0, nv_s_ref0=nv_s_ref0,
                     spacing_m=None if self.spacing_m is None else np.array(self.spacing_m))
-
-
-_MIQP_UPDATE_FIELDS = tuple(f.name for f in fields(MiqpUpdate))
 
 
 @dataclass(frozen=True)
@@ -700,6 +698,7 @@ class JointMiqp:
             self._lat_UB[ul] = U[:, :, None] * Bd
             ro += [U, self._lat_UB[ul]]
         self._fine_in = np.empty((N + 1, N, 3))
+        self._lat_rows = OrderedDict()   # _lateral_rows: the LATERAL_CACHE last used states
         for a in ro:
             a.flags.writeable = False
 
@@ -799,6 +798,59 @@ class JointMiqp:
 
         Row j: the command switches (away from ``ul_applied``) at step j; row N: never."""
         return self._lateral_states(lat0, ul_applied)[0][:, 1:, 0].copy()
+
+    def _lateral_rows(self, lat0: np.ndarray, ul_applied: int) -> dict:
+        """What an update derives from the ego's lateral state [l, r_l] and the applied lane
+        command alone (read-only arrays): ``reach`` (lateral_reach), ``mu_req`` (N+1, N) per
+        lane sequence whether mu_k is needed, ``mu_lb`` mu's forced lower bounds, ``entry``
+        the sequences' entry periods, ``lane_seq_ok`` (with a left-lane NV), the big-M
+        entries of the lane linkage (``neg_Ml``), lane band (``neg_Mb_rows``) and ramp
+        lateral rows (``neg_Mr``, lower bounds ``ramp_l_lb``) and rho's upper bounds
+        ``rho_ub``.  The lane change's states recur (every change from the same state follows
+        the same lateral path, and the ego waits at l = r_l = 0): the last LATERAL_CACHE
+        states' results are kept."""
+        lat0 = np.asarray(lat0, float)
+        key = (lat0.tobytes(), int(ul_applied))
+        hit = self._lat_rows.get(key)
+        if hit is not None:
+            self._lat_rows.move_to_end(key)
+            return hit
+        # Lateral reach: exact l(k) range over all admissible lane-command sequences.
+        reach = self.lateral_reach(lat0, ul_applied)
+        l_min, l_max = reach.min(axis=0), reach.max(axis=0)
+        # Between samples: mu_k is needed wherever l > l_in anywhere on the periods next to
+        # step k (mu_req per sequence: what the structured search propagates).
+        fine = self.lateral_fine(lat0, ul_applied)
+        l_top = fine.max(axis=2)                      # (N+1, N): largest l per period
+        touch = l_top > self.l_in                     # period p enters the band
+        mu_req = touch.copy()
+        mu_req[:, :-1] |= touch[:, 1:]
+        # Largest l per period over sequences (max is exact: the same values as a maximum over
+        # both axes at once, up to the sign of a zero, which "- l_in" then "+ 0.05" removes).
+        per_period = l_top.max(axis=0)
+        near = per_period.copy()
+        near[:-1] = np.maximum(near[:-1], per_period[1:])
+        Mb = np.maximum(near - self.l_in, 0.0) + 0.05
+        Mr = np.maximum(self.l_clear - l_min, 0.0) + 0.05
+        out = {
+            "reach": reach,
+            "neg_Ml": -(np.maximum(l_max - self.l_in, 0.0) + 0.05),
+            "neg_Mb_rows": -Mb[self._band_gate],
+            "mu_req": mu_req,
+            "mu_lb": mu_req.all(axis=0).astype(float),   # forced where every sequence needs it
+            "entry": entry_periods(touch, bool(lat0[0] > self.l_in)),
+            "neg_Mr": -Mr,
+            "ramp_l_lb": self.l_clear - Mr,
+            "rho_ub": (l_max >= self.l_clear - 1e-9).astype(float),
+        }
+        if self.left_band is not None:  # which lane sequences stay out of the left lane
+            out["lane_seq_ok"] = l_top.max(axis=1) <= self.l_left
+        for a in out.values():
+            a.setflags(write=False)
+        self._lat_rows[key] = out
+        if len(self._lat_rows) > LATERAL_CACHE:
+            self._lat_rows.popitem(last=False)
+        return out
 
     def _nv_inputs(self, x_nv, alpha, nv_s_ref0):
         """The per-NV inputs of an update in the K-NV shapes: (K, 3), (K, 3) or None, (K,)."""
@@ -931,34 +983,19 @@ class JointMiqp:
                 self.nv_spacings[q].evaluator().set_bounds(nn[q], self._inf_N)
             last["nv_spacing"] = nn
 
-        # Lateral reach: exact l(k) range over all admissible lane-command sequences.
-        reach = self.lateral_reach(x_ego[3:5], ul_applied)
-        l_min, l_max = reach.min(axis=0), reach.max(axis=0)
-        Ml = np.maximum(l_max - self.l_in, 0.0) + 0.05
-        self._link_A.flat[self._diag2_idx] = -Ml
+        # The lateral rows: lane linkage, lane band between samples, mu and the ramp's
+        # lateral rows, from the lateral roll-outs (_lateral_rows).
+        lat = self._lateral_rows(x_ego[3:5], ul_applied)
+        self._link_A.flat[self._diag2_idx] = lat["neg_Ml"]
         self.lane_link.evaluator().UpdateCoefficients(self._link_A, self._ninf_N, self._link_ub)
-        # Between samples: mu_k is needed wherever l > l_in anywhere on the periods next to
-        # step k (mu_req per sequence: what the structured search propagates).
-        fine = self.lateral_fine(x_ego[3:5], ul_applied)
-        l_top = fine.max(axis=2)                      # (N+1, N): largest l per period
-        touch = l_top > self.l_in                     # period p enters the band
-        mu_req = touch.copy()
-        mu_req[:, :-1] |= touch[:, 1:]
-        # Largest l per period over sequences (max is exact: the same values as a maximum over
-        # both axes at once, up to the sign of a zero, which "- l_in" then "+ 0.05" removes).
-        per_period = l_top.max(axis=0)
-        near = per_period.copy()
-        near[:-1] = np.maximum(near[:-1], per_period[1:])
-        Mb = np.maximum(near - self.l_in, 0.0) + 0.05
-        self._band_A_buf.flat[self._band_idx] = -Mb[self._band_gate]
+        self._band_A_buf.flat[self._band_idx] = lat["neg_Mb_rows"]
         self.lane_band.evaluator().UpdateCoefficients(self._band_A_buf, self._band_lb,
                                                       self._band_ub)
-        if self.left_band is not None:  # which lane sequences stay out of the left lane
-            last["lane_seq_ok"] = l_top.max(axis=1) <= self.l_left
-        # mu_k = 1 is forced where every sequence needs it.
-        self.mu_bounds.evaluator().set_bounds(mu_req.all(axis=0).astype(float), self._ones_N)
-        last["mu_req"] = mu_req
-        last.update(self._update_entry(x_ego, X, touch, ul_applied, pred, v_hi_n, s_hi_n,
+        if self.left_band is not None:
+            last["lane_seq_ok"] = lat["lane_seq_ok"].copy()
+        self.mu_bounds.evaluator().set_bounds(lat["mu_lb"], self._ones_N)
+        last["mu_req"] = lat["mu_req"].copy()
+        last.update(self._update_entry(x_ego, X, lat["entry"], ul_applied, pred, v_hi_n, s_hi_n,
                                        a_hi, ds_hi >= d_all, last.get("lane_seq_ok"),
                                        (s_lo_e, v_lo_e)))
         Ms = np.maximum(s_hi_e - self.s_end, 0.0) + M_MARGIN_M
@@ -977,15 +1014,13 @@ class JointMiqp:
             Mst[0] += float(np.max(self.s_stop - self.stop_f - self._stop_ub_first))
         self._stop_A.flat[self._stop_idx] = -np.repeat(Mst, self.n_stop)
         self.ramp_stop.evaluator().UpdateCoefficients(self._stop_A, self._stop_lb, self.stop_ub())
-        Mr = np.maximum(self.l_clear - l_min, 0.0) + 0.05
-        self._ramp_l_A.flat[self._diag2_idx] = -Mr
-        self.ramp_l.evaluator().UpdateCoefficients(self._ramp_l_A, self.l_clear - Mr,
+        self._ramp_l_A.flat[self._diag2_idx] = lat["neg_Mr"]
+        self.ramp_l.evaluator().UpdateCoefficients(self._ramp_l_A, lat["ramp_l_lb"],
                                                    self._inf_N)
         # rho_k = 1 is forced where the ego surely is past the end; = 0 where it cannot be clear.
         rho_lb = (s_lo_e > self.s_end + 1e-9).astype(float)
-        rho_ub = (l_max >= self.l_clear - 1e-9).astype(float)
-        self.rho_bounds.evaluator().set_bounds(rho_lb, np.maximum(rho_ub, rho_lb))
-        last.update(reach=reach, rho_lb=rho_lb)
+        self.rho_bounds.evaluator().set_bounds(rho_lb, np.maximum(lat["rho_ub"], rho_lb))
+        last.update(reach=lat["reach"].copy(), rho_lb=rho_lb)
 
         if self.lane_switch is not None:
             self.lane_switch.evaluator().set_bounds(*self._switch_bounds[ul_applied])
@@ -1026,7 +1061,7 @@ class JointMiqp:
         # never a buffer reused later), so the record can freeze them without copies.
         return MiqpUpdate(**last)
 
-    def _update_entry(self, x_ego, X, touch, ul_applied, pred, v_hi_n, s_hi_n, a_hi,
+    def _update_entry(self, x_ego, X, ent, ul_applied, pred, v_hi_n, s_hi_n, a_hi,
                       can_ahead, seq_ok, ego_lo) -> dict:
         """Coefficients and bounds of the entry rows (E) for one solve; what the update
         records of them.  Row p J + j of NV q: E_j x_e(p) - F_j x_n(p) - M beta_q(p+1)
@@ -1037,15 +1072,16 @@ class JointMiqp:
         p < ``ego_mpc.entry_periods`` where some admissible sequence enters in
         period p, the ego can be ahead of the
         NV at step p+1 (``can_ahead`` (K1, N)), the grid time is before the NV's stop and the
-        reachable sets do not already satisfy it.  ``ego_lo``: the ego's lowest reachable
+        reachable sets do not already satisfy it.  ``ent`` (N+1, N): the lane sequences'
+        entry periods (:func:`entry_rows.entry_periods`).  ``ego_lo``: the ego's lowest reachable
         positions and speeds at steps 1..N (``_reachable_bounds``, computed by ``update``)."""
         N, veh, en = self.N, self.vehicle, self.entry
         J = en.n_grid
-        ent = entry_periods(touch, bool(x_ego[3] > self.l_in))
         E, e0 = en.ego(en.ego_stop_grid(float(x_ego[1]), float(x_ego[2])))
         need = np.zeros((self.K1, N, J), bool)
-        # E, e0 are EntryRows' cached arrays: the record gets copies.
-        out = {"entry": ent, "entry_E": E.copy(), "entry_e0": e0.copy(), "entry_need": need}
+        # ent (_lateral_rows), E and e0 (EntryRows) are cached arrays: the record gets copies.
+        out = {"entry": ent.copy(), "entry_E": E.copy(), "entry_e0": e0.copy(),
+               "entry_need": need}
         if self.p.entry_periods == 0:   # no row is ever on: they keep their built (empty) form
             return out
         c, c0 = sequence_link(ent, ul_applied)
