@@ -237,19 +237,19 @@ def _reachable_bounds_rows(x0s: np.ndarray, dt: float, N: int, vehicle: VehicleP
     h = dt / sub
     if t is None:
         t = np.arange(1, N * sub + 1) * h
-    a_lo = np.array([[min(float(a0), vehicle.u_min_m_s2)] for a0 in x0s[:, 2]])
-    a_hi = np.array([[max(float(a0), vehicle.b1_m_s2, vehicle.b2_m_s2)] for a0 in x0s[:, 2]])
-    v0, s0 = x0s[:, 1:2], x0s[:, 0:1]
+    n = len(x0s)
+    a0 = x0s[:, 2].tolist()
+    # Rows 0..n-1 the highest, n..2n-1 the lowest acceleration of each car.
+    acc = np.array([[max(a, vehicle.b1_m_s2, vehicle.b2_m_s2)] for a in a0]
+                   + [[min(a, vehicle.u_min_m_s2)] for a in a0])
     vmax = vehicle.v_max_m_s
-    v_hi = (v0 + a_hi * t).clip(0.0, vmax)
-    v_lo = (v0 + a_lo * t).clip(0.0, vmax)
+    v = (np.vstack([x0s[:, 1:2], x0s[:, 1:2]]) + acc * t).clip(0.0, vmax)
     # Right sums under-estimate for increasing v and over-estimate for decreasing v: widen by one
     # sub-step of the largest speed to keep the bounds valid.
     pad = vmax * h
     k = slice(sub - 1, None, sub)
-    s_hi = s0 + np.cumsum(v_hi, axis=1)[:, k] * h
-    s_lo = s0 + np.cumsum(v_lo, axis=1)[:, k] * h
-    return s_lo - pad, s_hi + pad, v_lo[:, k], v_hi[:, k]
+    s = np.vstack([x0s[:, 0:1], x0s[:, 0:1]]) + np.cumsum(v, axis=1)[:, k] * h
+    return s[n:] - pad, s[:n] + pad, v[n:, k], v[:n, k]
 
 
 MAX_NVS = 6  # NVs a program accepts (K = 1..4 studied, 6 accepted)
@@ -626,17 +626,25 @@ class JointMiqp:
     def _init_update_buffers(self) -> None:
         """What ``update`` writes into the program but that does not depend on its inputs:
         the coefficient matrices with their fixed entries (each update writes only its big-M
-        entries, at the flat indices kept here, and hands the matrix to Drake, which copies
-        it), the constant bound vectors, the ego's cost Hessian and the lane-command
-        sequences of ``_lateral_states``.  Each is built by the same expression ``update``
-        would use, so the program receives the same values bit for bit (-0.0 included).
+        entries, at the indices kept here, and hands the matrix to Drake, which copies it),
+        the constant bound vectors, the ego's cost Hessian, the lane-command sequences of
+        ``_lateral_states`` and each binding's evaluator.  Each array is built by the same
+        expression ``update`` would use, so the program receives the same values bit for
+        bit (-0.0 included).  The matrices are stored column-major, Eigen's order, so that
+        the bindings read them without a transposing copy; ``*_mem`` is a matrix's memory as
+        a flat view and ``*_idx`` the flat (column-major) indices of its big-M entries.
         None of these arrays goes into a :class:`MiqpUpdate`."""
         N, p = self.N, self.p
         inf = np.inf
         ro = []   # constant arrays: read-only
 
+        def colmajor(A):
+            A = np.asfortranarray(A)
+            return A, A.reshape(-1, order="F")
+
         def flat(A, rows, cols):
-            return np.ravel_multi_index((np.asarray(rows), np.asarray(cols)), A.shape)
+            return np.ravel_multi_index((np.asarray(rows), np.asarray(cols)), A.shape,
+                                        order="F")
 
         self._steps_dt = self.dt * np.arange(1, N + 1)
         self._reach_t = np.arange(1, N * REACH_SUB + 1) * (self.dt / REACH_SUB)
@@ -647,26 +655,28 @@ class JointMiqp:
             np.full(2 * N, inf)
         ro += [self._d_safe_N, self._inf_N, self._ninf_N, self._inf_2N]
         # Collision rows (_collision_A): the M-diagonals of the beta and mu blocks.
-        self._coll_A = self._collision_A(np.zeros(N))
+        self._coll_A, self._coll_mem = colmajor(self._collision_A(np.zeros(N)))
         k = np.arange(N)
         self._coll_idx = flat(self._coll_A, np.concatenate([k, k, N + k, N + k]),
                               np.concatenate([2 * N + k, 3 * N + k, 2 * N + k, 3 * N + k]))
         # Lane linkage [I, -diag(Ml)] and ramp position/lateral rows [I, -shift], [I, -diag(Mr)].
-        self._link_A = np.hstack([np.eye(N), -np.diag(np.zeros(N))])
-        self._diag2_idx = flat(self._link_A, k, N + k)
+        link = np.hstack([np.eye(N), -np.diag(np.zeros(N))])
+        self._link_A, self._link_mem = colmajor(link)
+        self._diag2_idx = flat(link, k, N + k)
         self._link_ub = np.full(N, self.l_in)
-        self._ramp_l_A = self._link_A.copy()
-        self._ramp_s_A = np.hstack([np.eye(N), -np.zeros((N, N - 1))])
+        self._ramp_l_A, self._ramp_l_mem = colmajor(link.copy())
+        self._ramp_s_A, self._ramp_s_mem = colmajor(np.hstack([np.eye(N),
+                                                                -np.zeros((N, N - 1))]))
         self._ramp_s_idx = flat(self._ramp_s_A, np.arange(1, N), N + np.arange(N - 1))
         self._ramp_s_ub = np.full(N, self.s_end)
         # Lane band (_band_A): the gate column of every row.
         nb = len(self._band_gate)
-        self._band_A_buf = self._band_A(np.zeros(N))
+        self._band_A_buf, self._band_mem = colmajor(self._band_A(np.zeros(N)))
         self._band_idx = flat(self._band_A_buf, np.arange(nb), 3 * N + self._band_gate)
         self._band_lb, self._band_ub = np.full(nb, -inf), np.full(nb, self.l_in)
         # Way-out rows: the rho column of every row.
         Ks = self.n_stop
-        self._stop_A = self._stop_A0.copy()
+        self._stop_A, self._stop_mem = colmajor(self._stop_A0.copy())
         self._stop_idx = flat(self._stop_A, np.arange(N * Ks),
                               3 * N + np.repeat(np.arange(N), Ks))
         self._stop_lb = np.full(N * Ks, -inf)
@@ -678,12 +688,12 @@ class JointMiqp:
         self._ones_N = np.ones(N)
         ro.append(self._ones_N)
         # Ego cost: fixed Hessian; the reference with its fixed speed and lane parts.
-        self._ego_Q = 2 * np.diag(self._ego_diag)
+        self._ego_Q = np.asfortranarray(2 * np.diag(self._ego_diag))
         self._ego_ref = np.concatenate([np.zeros(N), np.full(N, p.v_ref_m_s), np.zeros(N),
                                         np.full(N, p.l_ref), np.zeros(N)])
         ro.append(self._ego_Q)
-        if self.mode == "joint":
-            self._nv_Q = np.zeros((4 * N, 4 * N))
+        if self.mode == "joint":   # NV costs: 2 diag(w_n), written on the diagonal
+            self._nv_Q, self._nv_Q_mem = colmajor(np.zeros((4 * N, 4 * N)))
             self._nv_w = np.concatenate([np.zeros(3 * N), np.full(N, NV_U_REG)])
             self._nv_ref = [np.concatenate([np.zeros(N), np.full(N, v), np.zeros(N),
                                             np.zeros(N)]) for v in self.nv_v_refs]
@@ -701,6 +711,13 @@ class JointMiqp:
         self._lat_rows = OrderedDict()   # _lateral_rows: the LATERAL_CACHE last used states
         for a in ro:
             a.flags.writeable = False
+        # Evaluators (a binding's evaluator is fixed; asking for it costs a wrapper call).
+        one = ("ego_x0", "lane_link", "lane_band", "mu_bounds", "ramp_s", "ramp_stop",
+               "ramp_l", "rho_bounds", "lane_switch", "lane_change_cost", "ego_cost")
+        ev = {n: getattr(self, n).evaluator() for n in one if getattr(self, n) is not None}
+        for n in ("nv_xs", "collisions", "nv_spacings", "nv_costs"):
+            ev[n] = [b.evaluator() for b in getattr(self, n, ())]
+        self._ev = ev
 
     def clear_before_end(self, s: float, v: float, a: float, l: float, r: float, lane: float,
                          u: float, horizon_s: float = 6.0) -> bool:
@@ -897,7 +914,8 @@ class JointMiqp:
         if ul_applied not in (0, 1):
             raise ValueError(f"applied lane command {ul_applied}: allowed 0 or 1")
         tk = t0 + self._steps_dt
-        self.ego_x0.evaluator().set_bounds(x_ego, x_ego)
+        ev = self._ev
+        ev["ego_x0"].set_bounds(x_ego, x_ego)
         self._first_command_rows(x_ego, w_act)
 
         # NV predictions (cv/ca) or initial states (joint); reachable positions and speeds of
@@ -921,7 +939,7 @@ class JointMiqp:
                 v_pred = np.concatenate([[X[i, 1]], pred[i][:, 1]])
                 v_lo_n[i] = np.minimum(v_pred[:-1], v_pred[1:])
                 v_hi_n[i] = np.maximum(v_pred[:-1], v_pred[1:])
-            self.nv_xs[i].evaluator().set_bounds(lb.reshape(-1), ub.reshape(-1))
+            ev["nv_xs"][i].set_bounds(lb.reshape(-1), ub.reshape(-1))
         last = {"t0": float(t0), "x_ego": x_ego.copy(), "x_nv": X.copy(),
                 "ul_applied": ul_applied, "alpha": None, "ego_s_ref0": float(ego_s_ref0),
                 "nv_s_ref0": R0.copy(),
@@ -960,8 +978,8 @@ class JointMiqp:
                 M = M + self.time_gap * np.maximum(v_hi_e, v_hi_n[i])
             self.M_collision[j] = M
             negM = -M
-            self._coll_A.flat[self._coll_idx] = np.concatenate([negM, negM, M, negM])
-            self.collisions[j].evaluator().UpdateCoefficients(
+            self._coll_mem[self._coll_idx] = np.concatenate([negM, negM, M, negM])
+            ev["collisions"][j].UpdateCoefficients(
                 self._coll_A, np.concatenate([d - 2 * M, d - M]), self._inf_2N)
             # side_link[k]: the side cannot flip between collision rows k and k+1 (steps k+1,
             # k+2: period k+1; the structured search then branches on both steps at once).
@@ -971,7 +989,7 @@ class JointMiqp:
             d_all[j], dips[j] = d, dip
             ds_lo[j], ds_hi[j] = s_lo_e - s_hi_n[i], s_hi_e - s_lo_n[i]
         last.update(d=d_all, spacing_dip_m=dips, side_link=links,
-                    blocks_ok=bool(np.all(links)), ds_range=(ds_lo, ds_hi))
+                    blocks_ok=bool(links.all()), ds_range=(ds_lo, ds_hi))
         # NV-NV spacing (joint prediction): L + follow gap, lowered where even the witness of
         # `nv_witness` (followers braking, heads coasting: admissible for every NV) keeps less,
         # so that these rows never make the NVs' part of the program infeasible.
@@ -980,30 +998,29 @@ class JointMiqp:
             nn = np.empty((len(self.nv_pairs), N))
             for q, (j, i) in enumerate(self.nv_pairs):
                 nn[q] = np.minimum(self.d_nv, wit[j] - wit[i] - NV_SPACING_SLACK_M)
-                self.nv_spacings[q].evaluator().set_bounds(nn[q], self._inf_N)
+                ev["nv_spacings"][q].set_bounds(nn[q], self._inf_N)
             last["nv_spacing"] = nn
 
         # The lateral rows: lane linkage, lane band between samples, mu and the ramp's
         # lateral rows, from the lateral roll-outs (_lateral_rows).
         lat = self._lateral_rows(x_ego[3:5], ul_applied)
-        self._link_A.flat[self._diag2_idx] = lat["neg_Ml"]
-        self.lane_link.evaluator().UpdateCoefficients(self._link_A, self._ninf_N, self._link_ub)
-        self._band_A_buf.flat[self._band_idx] = lat["neg_Mb_rows"]
-        self.lane_band.evaluator().UpdateCoefficients(self._band_A_buf, self._band_lb,
-                                                      self._band_ub)
+        self._link_mem[self._diag2_idx] = lat["neg_Ml"]
+        ev["lane_link"].UpdateCoefficients(self._link_A, self._ninf_N, self._link_ub)
+        self._band_mem[self._band_idx] = lat["neg_Mb_rows"]
+        ev["lane_band"].UpdateCoefficients(self._band_A_buf, self._band_lb, self._band_ub)
         if self.left_band is not None:
             last["lane_seq_ok"] = lat["lane_seq_ok"].copy()
-        self.mu_bounds.evaluator().set_bounds(lat["mu_lb"], self._ones_N)
+        ev["mu_bounds"].set_bounds(lat["mu_lb"], self._ones_N)
         last["mu_req"] = lat["mu_req"].copy()
         last.update(self._update_entry(x_ego, X, lat["entry"], ul_applied, pred, v_hi_n, s_hi_n,
                                        a_hi, ds_hi >= d_all, last.get("lane_seq_ok"),
                                        (s_lo_e, v_lo_e)))
         Ms = np.maximum(s_hi_e - self.s_end, 0.0) + M_MARGIN_M
         clear0 = bool(x_ego[3] >= self.l_clear)
-        self._ramp_s_A.flat[self._ramp_s_idx] = -Ms[1:]
+        self._ramp_s_mem[self._ramp_s_idx] = -Ms[1:]
         ub_ramp = self._ramp_s_ub
         ub_ramp[0] = np.inf if clear0 else self.s_end
-        self.ramp_s.evaluator().UpdateCoefficients(self._ramp_s_A, self._ninf_N, ub_ramp)
+        ev["ramp_s"].UpdateCoefficients(self._ramp_s_A, self._ninf_N, ub_ramp)
         last["clear0"] = clear0
         # Way-out rows: M_k bounds the left side over the reachable set (coefficients >= 0).
         C, f = self.stop_C, self.stop_f
@@ -1012,20 +1029,19 @@ class JointMiqp:
         Mst = np.maximum(lhs_hi - self.s_stop, 0.0) + M_MARGIN_M
         if self._stop_ub_first is not None:   # the lowered step-1 bounds need a larger M
             Mst[0] += float(np.max(self.s_stop - self.stop_f - self._stop_ub_first))
-        self._stop_A.flat[self._stop_idx] = -np.repeat(Mst, self.n_stop)
-        self.ramp_stop.evaluator().UpdateCoefficients(self._stop_A, self._stop_lb, self.stop_ub())
-        self._ramp_l_A.flat[self._diag2_idx] = lat["neg_Mr"]
-        self.ramp_l.evaluator().UpdateCoefficients(self._ramp_l_A, lat["ramp_l_lb"],
-                                                   self._inf_N)
+        self._stop_mem[self._stop_idx] = -np.repeat(Mst, self.n_stop)
+        ev["ramp_stop"].UpdateCoefficients(self._stop_A, self._stop_lb, self.stop_ub())
+        self._ramp_l_mem[self._diag2_idx] = lat["neg_Mr"]
+        ev["ramp_l"].UpdateCoefficients(self._ramp_l_A, lat["ramp_l_lb"], self._inf_N)
         # rho_k = 1 is forced where the ego surely is past the end; = 0 where it cannot be clear.
         rho_lb = (s_lo_e > self.s_end + 1e-9).astype(float)
-        self.rho_bounds.evaluator().set_bounds(rho_lb, np.maximum(lat["rho_ub"], rho_lb))
+        ev["rho_bounds"].set_bounds(rho_lb, np.maximum(lat["rho_ub"], rho_lb))
         last.update(reach=lat["reach"].copy(), rho_lb=rho_lb)
 
         if self.lane_switch is not None:
-            self.lane_switch.evaluator().set_bounds(*self._switch_bounds[ul_applied])
+            ev["lane_switch"].set_bounds(*self._switch_bounds[ul_applied])
         # (ul0 - p)^2 = (1 - 2p) ul0 + p for binary ul0.
-        self.lane_change_cost.evaluator().UpdateCoefficients(
+        ev["lane_change_cost"].UpdateCoefficients(
             np.array([p.q_dul * (1 - 2 * ul_applied)]), p.q_dul * ul_applied)
 
         # Ego references: s_ref(t) = s_ref0 + v_ref t, v_ref, l_ref.
@@ -1033,7 +1049,7 @@ class JointMiqp:
         ref = self._ego_ref
         ref[:N] = s_ref
         diag = self._ego_diag
-        self.ego_cost.evaluator().UpdateCoefficients(
+        ev["ego_cost"].UpdateCoefficients(
             self._ego_Q, -2 * diag * ref, float(np.sum(diag * ref**2)), is_convex=True)
         last["ego_s_ref"] = s_ref
 
@@ -1048,13 +1064,13 @@ class JointMiqp:
             tot = np.maximum(A.sum(axis=1, keepdims=True), 1e-300)
             A = np.where(A < ALPHA_SNAP * tot, 0.0, A)
             s_ref_n = R0[:, None] + self.nv_v_refs[:, None] * tk[None, :]
-            w_n, Q = self._nv_w, self._nv_Q
+            w_n, Q, Q_diag = self._nv_w, self._nv_Q, self._nv_Q_mem[::4 * N + 1]
             for i in range(K):
                 ref_n = self._nv_ref[i]
                 ref_n[:N] = s_ref_n[i]
                 w_n[:N], w_n[N:2 * N], w_n[2 * N:3 * N] = A[i, 0], A[i, 1], A[i, 2]
-                Q.flat[::4 * N + 1] = 2 * w_n   # 2 diag(w_n)
-                self.nv_costs[i].evaluator().UpdateCoefficients(
+                Q_diag[:] = 2 * w_n   # 2 diag(w_n)
+                ev["nv_costs"][i].UpdateCoefficients(
                     Q, -2 * w_n * ref_n, float(np.sum(w_n * ref_n**2)), is_convex=True)
             last.update(alpha=A, nv_s_ref=s_ref_n)
         # Every array in `last` is this update's own (copied from the inputs or computed here,
