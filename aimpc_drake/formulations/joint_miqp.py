@@ -647,6 +647,10 @@ class JointMiqp:
                                         order="F")
 
         self._steps_dt = self.dt * np.arange(1, N + 1)
+        # The target-lane NVs' rows of a per-NV array: a slice where they are contiguous.
+        tl = self.in_lane
+        self._in_lane_rows = (slice(tl[0], tl[-1] + 1) if tl and tl == tuple(
+            range(tl[0], tl[-1] + 1)) else list(tl))
         self._reach_t = np.arange(1, N * REACH_SUB + 1) * (self.dt / REACH_SUB)
         # NV initial states / fixed predictions: rows 1..N of the joint mode stay infinite.
         self._nvx_lb, self._nvx_ub = np.full((N + 1, 3), -inf), np.full((N + 1, 3), inf)
@@ -963,31 +967,30 @@ class JointMiqp:
         a_hi = max(veh.b1_m_s2, veh.b2_m_s2)
         ae_lo, ae_hi = min(x_ego[2], veh.u_min_m_s2), max(x_ego[2], a_hi)
         K1 = self.K1
-        d_all, dips, links = np.empty((K1, N)), np.empty(K1), np.empty((K1, N - 1), bool)
-        ds_lo, ds_hi = np.empty((K1, N)), np.empty((K1, N))
-        self.M_collision = np.empty((K1, N))
-        for j, i in enumerate(self.in_lane):
-            an_lo, an_hi = min(X[i, 2], veh.u_min_m_s2), max(X[i, 2], a_hi)
-            dip = max(ae_hi - an_lo, an_hi - ae_lo) * dt * dt / 8.0
-            d = d0 + dip
-            # Big-M for eq. (3): M_k >= d_k + max |s_e - s_n| over the reachable sets.
-            ds_max = np.maximum(np.abs(s_hi_e - s_lo_n[i]), np.abs(s_lo_e - s_hi_n[i]))
-            M = d + ds_max + M_MARGIN_M
-            if self.time_gap > 0:
-                # The rows stay slack off their side for any follower speed the sets allow.
-                M = M + self.time_gap * np.maximum(v_hi_e, v_hi_n[i])
-            self.M_collision[j] = M
+        # All target-lane NVs at once (element-wise, the same operations per NV and step).
+        tl = self._in_lane_rows
+        dips = np.array([max(ae_hi - min(X[i, 2], veh.u_min_m_s2),
+                             max(X[i, 2], a_hi) - ae_lo) * dt * dt / 8.0 for i in self.in_lane])
+        d_all = d0 + dips[:, None]
+        s_lo_t, s_hi_t, v_lo_t, v_hi_t = s_lo_n[tl], s_hi_n[tl], v_lo_n[tl], v_hi_n[tl]
+        # Big-M for eq. (3): M_k >= d_k + max |s_e - s_n| over the reachable sets.
+        ds_max = np.maximum(np.abs(s_hi_e - s_lo_t), np.abs(s_lo_e - s_hi_t))
+        Mc = d_all + ds_max + M_MARGIN_M
+        if self.time_gap > 0:
+            # The rows stay slack off their side for any follower speed the sets allow.
+            Mc = Mc + self.time_gap * np.maximum(v_hi_e, v_hi_t)
+        self.M_collision = Mc
+        for j in range(K1):
+            M, d = Mc[j], d_all[j]
             negM = -M
             self._coll_mem[self._coll_idx] = np.concatenate([negM, negM, M, negM])
             ev["collisions"][j].UpdateCoefficients(
                 self._coll_A, np.concatenate([d - 2 * M, d - M]), self._inf_2N)
-            # side_link[k]: the side cannot flip between collision rows k and k+1 (steps k+1,
-            # k+2: period k+1; the structured search then branches on both steps at once).
-            v_rel = np.minimum(np.maximum(v_hi_e - v_lo_n[i], v_hi_n[i] - v_lo_e),
-                               veh.v_max_m_s)
-            links[j] = d[:-1] + d[1:] > v_rel[1:] * dt
-            d_all[j], dips[j] = d, dip
-            ds_lo[j], ds_hi[j] = s_lo_e - s_hi_n[i], s_hi_e - s_lo_n[i]
+        # side_link[k]: the side cannot flip between collision rows k and k+1 (steps k+1,
+        # k+2: period k+1; the structured search then branches on both steps at once).
+        v_rel = np.minimum(np.maximum(v_hi_e - v_lo_t, v_hi_t - v_lo_e), veh.v_max_m_s)
+        links = d_all[:, :-1] + d_all[:, 1:] > v_rel[:, 1:] * dt
+        ds_lo, ds_hi = s_lo_e - s_hi_t, s_hi_e - s_lo_t
         last.update(d=d_all, spacing_dip_m=dips, side_link=links,
                     blocks_ok=bool(links.all()), ds_range=(ds_lo, ds_hi))
         # NV-NV spacing (joint prediction): L + follow gap, lowered where even the witness of
@@ -1175,7 +1178,7 @@ class JointMiqp:
                 hi = min(veh.u_max(v), (v_max - f1) / b1)
                 u = min(max(target, lo), hi) if lo <= hi else hi
                 s, v = f0 + b0 * u, f1 + b1 * u
-                x = np.array([s, v, f2 + b2 * u])
+                x[0], x[1], x[2] = s, v, f2 + b2 * u
                 row.append(s)
             out[i] = row
         return out
