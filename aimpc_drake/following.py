@@ -114,6 +114,13 @@ def stop_positions(x, veh: VehicleParams, dt: float, n_periods: int = STOP_MAX_S
     return np.concatenate(out)[: SUB * n_periods + 1]
 
 
+#: follow_margin's results per exact arguments (the vehicle by identity, kept alive by the
+#: entry): a pure function, asked again for the same states by the closed loops of one sweep
+#: (the same follower behind the same leader under every method, a platoon at rest).
+_MARGINS: dict[tuple, tuple[VehicleParams, float]] = {}
+_MARGINS_MAX = 16384
+
+
 def follow_margin(x_follower, x_lead, veh: VehicleParams, dt: float, spacing: float, *,
                   delay: float = 0.0, u_lead: float | None = None) -> float:
     """How far the follower stays behind the spacing in (I) [m], at worst: >= 0 means safe.
@@ -121,6 +128,20 @@ def follow_margin(x_follower, x_lead, veh: VehicleParams, dt: float, spacing: fl
     ``x_follower`` is the follower's state ``delay`` seconds after the time of ``x_lead``
     (``delay = dt``: a planned next state checked against the leader observed now)."""
     u = veh.u_min_m_s2 if u_lead is None else float(u_lead)
+    key = (*(float(z) for z in x_follower), *(float(z) for z in x_lead), id(veh), float(dt),
+           float(spacing), float(delay), u)
+    got = _MARGINS.get(key)
+    if got is not None and got[0] is veh:   # `is`: the id is not one of a collected object
+        return got[1]
+    margin = _follow_margin(x_follower, x_lead, veh, dt, spacing, delay, u)
+    if len(_MARGINS) >= _MARGINS_MAX:
+        _MARGINS.clear()
+    _MARGINS[key] = (veh, margin)
+    return margin
+
+
+def _follow_margin(x_follower, x_lead, veh: VehicleParams, dt: float, spacing: float,
+                   delay: float, u: float) -> float:
     # STOP_MAX_STEPS periods (24 s at dt = 0.4 s) outlast any stop from v_max: at the grid's
     # end both cars are at rest, and the gap no longer changes.
     sf = stop_positions(x_follower, veh, dt, STOP_MAX_STEPS)

@@ -65,13 +65,33 @@ def min_speed_in_period(v0, a0, u, dt, tau: float):
     return out if out.ndim else float(out)
 
 
+#: The scalar stop_command's results (a pure function of its floats): the follow checks of one
+#: closed loop ask for the same states many times (a follower at rest behind a stopped leader,
+#: several checks of one plan).
+_STOP_COMMANDS: dict[tuple, float] = {}
+_STOP_COMMANDS_MAX = 65536
+
+
 def stop_command(v0, a0, veh: VehicleParams, dt: float):
     """The hardest admissible held command (>= u_min, <= u_max(v0)) that keeps the speed >= 0 over
     the next period and after it (v + a tau >= 0 at the period's end: the next command can hold
     the car at rest): u_min while far from standstill, then just enough to stop at v = 0.
     Vectorised over arrays v0, a0 (v(t) is increasing in u, so bisection is exact)."""
     if np.ndim(v0) == 0 and np.ndim(a0) == 0:
-        return _stop_command_scalar(float(v0), float(a0), veh, float(dt))
+        v0, a0, dt = float(v0), float(a0), float(dt)
+        if not (math.isfinite(v0) and math.isfinite(a0)):
+            return _stop_command_scalar(v0, a0, veh, dt)
+        # Keyed on every number the command depends on.  0.0 and -0.0 share a key: they give
+        # the same command (v0 and a0 enter only sums with non-zero terms and comparisons).
+        key = (v0, a0, dt, veh.tau_s, veh.u_min_m_s2, veh.m1_1_s, veh.b1_m_s2, veh.m2_1_s,
+               veh.b2_m_s2)
+        got = _STOP_COMMANDS.get(key)
+        if got is None:
+            got = _stop_command_scalar(v0, a0, veh, dt)
+            if len(_STOP_COMMANDS) >= _STOP_COMMANDS_MAX:
+                _STOP_COMMANDS.clear()
+            _STOP_COMMANDS[key] = got
+        return got
     v0 = np.asarray(v0, float)
     a0 = np.asarray(a0, float)
     tau = veh.tau_s

@@ -115,8 +115,8 @@ import daqp
 from ..models import DiscreteModels
 from ..solvers.daqp_qp import row_range_misses, row_split
 from ..params import NvMpcParams, VehicleParams
-from ..following import follow_margin, lead_lowest_positions
-from ..stopping import stop_command, stop_rows
+from ..following import follow_margin, lead_stop_time
+from ..stopping import propagate, stop_command, stop_rows
 
 STATUS_OPTIMAL = "optimal"
 STATUS_SOFT_KEEPOUT = "soft_keepout"
@@ -137,7 +137,9 @@ INFEASIBLE = "infeasible"
 class _QpRows(NamedTuple):
     """One call's keep-out-free QP in u (H = ``NvQcqp._qp_H``): gradient ``f`` and the row
     blocks ``bl <= A u <= bu`` (the fixed rows first, a follower's follow rows last, on the
-    plan ``steps`` they belong to); ``free``: the plan's states under u = 0."""
+    plan ``steps`` they belong to); ``free``: the plan's states under u = 0; ``stacked``: the
+    row matrices stacked so far, per side steps (``_qp_solve``: the side choices of one call
+    share their rows and differ in bounds only)."""
     f: np.ndarray
     A: list
     bl: list
@@ -145,12 +147,13 @@ class _QpRows(NamedTuple):
     steps: np.ndarray
     free: np.ndarray
     x0: np.ndarray
+    stacked: dict
 
     def without_follow(self) -> "_QpRows":
         if not self.steps.size:
             return self
         return self._replace(A=self.A[:-1], bl=self.bl[:-1], bu=self.bu[:-1],
-                             steps=np.zeros(0, dtype=int))
+                             steps=np.zeros(0, dtype=int), stacked={})
 #: Feasibility tolerance used to accept a solver's answer (dimensionless / m / m/s^2).
 _FEAS_TOL = 1e-6
 #: A plan whose next state misses the exact follow condition by more than this [m] is replaced
@@ -293,6 +296,14 @@ class NvQcqp:
         self._qp_split0 = row_split(self._qp_A0)
         self._qp_adm_m = np.tile([veh.m1_1_s, veh.m2_1_s], T - 1)
         self._qp_adm_b = np.tile([veh.b1_m_s2, veh.b2_m_s2], T - 1)
+        # Per-call pieces that depend on the object only: the steps' times after t0, the cost
+        # weights, the constant parts of the fixed rows' bounds, the follow rows in u per
+        # number of rows (F G[i], filled on first use).
+        self._k_dt = np.arange(1, T + 1) * self.dt
+        self._qp_Wd = np.array([self.q[0], self.q[1], self.q[2]])
+        self._qp_bl_head = np.concatenate([np.full(T, veh.u_min_m_s2),
+                                           np.full(self._qp_adm.shape[0], -np.inf)])
+        self._qp_follow_A: dict[int, np.ndarray] = {}
 
     def _build(self) -> None:
         T, veh, p = self.T, self.vehicle, self.params
@@ -469,20 +480,29 @@ class NvQcqp:
         # once stopped; at i = 1 the observation itself) may brake at its limit from then on.
         # Only step 1's rows are needed for (I) at the next sample; the later ones keep the
         # plan one the follower could go on with if the leader behaves as projected.
-        times = self.dt + np.concatenate([[0.0], self._follow_tail])
-        nt = times.size
-        rhs = np.empty((self.T, R))
+        # Every step's lowest positions at the rows' times and at rest (t = inf, capped at the
+        # stop) in one `propagate` over (steps, times): the element-wise operations of
+        # `following.lead_lowest_positions` on the same numbers, step by step.
+        times = self.dt + np.concatenate([[0.0], self._follow_tail, [np.inf]])
+        nt = times.size - 1
+        veh = self.vehicle
+        u, tau = veh.u_min_m_s2, veh.tau_s
         s, v, a = float(x[0]), max(float(x[1]), 0.0), float(x[2])
+        p0 = np.empty((3, self.T, 1))
+        t_stop = np.empty((self.T, 1))
         for i in range(self.T):
             t0 = i * self.dt
             if a < 0:
                 t0 = min(t0, v / -a)
-            proj = (s + v * t0 + 0.5 * a * t0**2, v + a * t0,
-                    a if (a >= 0 or t0 < v / -a) else 0.0)
-            B = lead_lowest_positions(proj, times, self.vehicle) - self.follow_spacing_m
-            rest = lead_lowest_positions(proj, [np.inf], self.vehicle)[0]
-            rhs[i, :nt] = B - self._follow_const[:nt]
-            rhs[i, nt:] = rest - self.follow_spacing_m - self._follow_const[nt:]
+            # The leader as projected at t0 [s, v, a], then as lead_lowest_positions reads it.
+            s0, v0, a0 = (s + v * t0 + 0.5 * a * t0**2, v + a * t0,
+                          a if (a >= 0 or t0 < v / -a) else 0.0)
+            t_stop[i, 0] = lead_stop_time(v0, a0, u, tau)
+            p0[:, i, 0] = s0, max(v0, 0.0), a0
+        low = propagate(p0[0], p0[1], p0[2], u, np.minimum(times, t_stop), tau)[0]
+        rhs = np.empty((self.T, R))
+        rhs[:, :nt] = (low[:, :nt] - self.follow_spacing_m) - self._follow_const[:nt]
+        rhs[:, nt:] = (low[:, nt:] - self.follow_spacing_m) - self._follow_const[nt:]
         return rhs
 
     def follow_violation(self, states: np.ndarray) -> float:
@@ -759,17 +779,15 @@ class NvQcqp:
         """The keep-out-free QP in u of this call (:class:`_QpRows`)."""
         T, veh, q_s, q_v = self.T, self.vehicle, self.q[0], self.q[1]
         free = np.einsum("ijk,k->ij", self._Phi, x0)             # x(1..T) under u = 0
-        t = t0 + np.arange(1, T + 1) * self.dt
+        t = t0 + self._k_dt
         r = np.zeros((T, 3))
         r[:, 0] = s_ref0 + self.v_ref * t
         r[:, 1] = self.v_ref
-        Wd = np.array([q_s, q_v, self.q[2]])
-        f = 2.0 * np.einsum("ijk,ij->k", self._G, (free - r) * Wd)
+        f = 2.0 * np.einsum("ijk,ij->k", self._G, (free - r) * self._qp_Wd)
         lo, hi = self._u_bounds(x0[1])
         vfree = free[:, 1]
         A = [self._qp_A0]
-        bl = [np.concatenate([np.full(T, veh.u_min_m_s2), np.full(self._qp_adm.shape[0], -np.inf),
-                              -vfree])]
+        bl = [np.concatenate([self._qp_bl_head, -vfree])]
         ub_u = np.full(T, np.inf)
         ub_u[0] = hi
         # u(i) <= b + m v(i) for both lines, i = 1..T-1 (v(i) = vfree(i-1) + the rows' part)
@@ -781,12 +799,14 @@ class NvQcqp:
             F = self._follow_F[:R]
             rhs = self._lead_proj[:T] - free @ F.T                 # (T, R)
             fin = np.isfinite(rhs)
-            frows = np.einsum("rk,ikj->irj", F, self._G)            # (T, R, T)
+            frows = self._qp_follow_A.get(R)
+            if frows is None:
+                frows = self._qp_follow_A[R] = np.einsum("rk,ikj->irj", F, self._G)  # (T, R, T)
             A.append(frows[fin])
             bl.append(np.full(int(fin.sum()), -np.inf))
             bu.append(rhs[fin])
             steps = np.nonzero(fin)[0]
-        return _QpRows(f, A, bl, bu, steps, free, x0)
+        return _QpRows(f, A, bl, bu, steps, free, x0, {})
 
     def _qp_solve(self, rows, sides):
         """DAQP on the QP of ``rows`` (:meth:`_qp_rows`) with the keep-out replaced by one side
@@ -795,15 +815,22 @@ class NvQcqp:
         soft) are proven infeasible (:meth:`_row_range_infeasible`); None otherwise (DAQP's
         failure, an unproven infeasibility, phi = 0 not proven optimal)."""
         f, x0, steps, T = rows.f, rows.x0, rows.steps, self.T
-        A, bl, bu = list(rows.A), list(rows.bl), list(rows.bu)
+        A, bl, bu = rows.A, list(rows.bl), list(rows.bu)
         n_follow = int(steps.size)
+        key = None
         if sides is not None:   # before the follow rows, which stay last
             k, lo_s, hi_s = sides
             pos = len(A) - (1 if n_follow else 0)
-            A.insert(pos, self._G[k, 0, :])
             bl.insert(pos, lo_s)
             bu.insert(pos, hi_s)
-        A = np.ascontiguousarray(np.vstack(A))
+            key = k.tobytes()
+        stacked = rows.stacked.get(key)
+        if stacked is None:
+            if sides is not None:
+                A = list(A)
+                A.insert(pos, self._G[k, 0, :])
+            stacked = rows.stacked[key] = np.ascontiguousarray(np.vstack(A))
+        A = stacked
         bl, bu = np.concatenate(bl), np.concatenate(bu)
         x, _, exitflag, info = daqp.solve(self._qp_H, f, A, np.clip(bu, -1e30, 1e30),
                                           np.clip(bl, -1e30, 1e30),
