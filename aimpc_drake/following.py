@@ -64,7 +64,10 @@ def _lead_stop_time(v0: float, a0: float, u: float, tau: float) -> float:
     for _ in range(60):  # v > 0 on (0, root), < 0 after it (v is concave or decreasing)
         mid = 0.5 * (lo + hi)
         v = v0 + u * mid + (a0 - u) * tau * (1.0 - np.exp(-mid / tau))
-        lo, hi = (mid, hi) if v > 0.0 else (lo, mid)
+        new = (mid, hi) if v > 0.0 else (lo, mid)
+        if new == (lo, hi):   # a step is a function of (lo, hi): every later one is this one
+            break
+        lo, hi = new
     return hi
 
 

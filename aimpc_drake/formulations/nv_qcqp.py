@@ -263,6 +263,7 @@ class NvQcqp:
         self._options.SetOption(SnoptSolver().solver_id(), "Major feasibility tolerance", 1e-9)
         self._last_u: np.ndarray | None = None  # previous plan, for the built-in warm start
         self._ego_proj = None   # (ego state bytes, its projection): the last one asked for
+        self._ego_lat = None    # `_lateral` of that ego
         self.qp_first = bool(qp_first)
         self._condense()
         self._build()
@@ -293,7 +294,6 @@ class NvQcqp:
         self._qp_vrows = G[:, 1, :]
         # The fixed rows (u(i) bounds, admissibility, speeds) stacked once; their bounds per call.
         self._qp_A0 = np.vstack([np.eye(T), self._qp_adm, self._qp_vrows])
-        self._qp_split0 = row_split(self._qp_A0)
         self._qp_adm_m = np.tile([veh.m1_1_s, veh.m2_1_s], T - 1)
         self._qp_adm_b = np.tile([veh.b1_m_s2, veh.b2_m_s2], T - 1)
         # Per-call pieces that depend on the object only: the steps' times after t0, the cost
@@ -304,6 +304,8 @@ class NvQcqp:
         self._qp_bl_head = np.concatenate([np.full(T, veh.u_min_m_s2),
                                            np.full(self._qp_adm.shape[0], -np.inf)])
         self._qp_follow_A: dict[int, np.ndarray] = {}
+        self._qp_ub_u = np.full(T, np.inf)
+        self._qp_rows_last = None   # (x0, t0, s_ref0) key, leader rows, `_qp_rows`
 
     def _build(self) -> None:
         T, veh, p = self.T, self.vehicle, self.params
@@ -407,25 +409,38 @@ class NvQcqp:
         key = e.tobytes()
         if self._ego_proj is not None and self._ego_proj[0] == key:
             return self._ego_proj[1]   # one solve asks for the same ego several times
-        k = np.arange(1, self.T + 1) * self.dt
+        k = self._k_dt
         out = (e[0] + e[1] * k, e[3] + e[4] * k)
         for a in out:
             a.flags.writeable = False
         self._ego_proj = (key, out)
+        self._ego_lat = None
         return out
+
+    def _lateral(self, ego_state0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per step i = 1..T: the ellipse's lateral term w(i) = (l_nv - l_ego(i))^2 / b^2 of the
+        projected ego, and whether the keep-out is relevant there (w(i) < 1); kept with the
+        ego's projection (the checks of one solve ask for the same ego)."""
+        _, l_e = self.ego_projection(ego_state0)
+        if self._ego_lat is None:
+            w = (self.nv_lane - l_e) ** 2 / self.params.ellipse_b_lanes ** 2
+            rel = w < 1.0
+            w.flags.writeable = False
+            rel.flags.writeable = False
+            self._ego_lat = (w, rel)
+        return self._ego_lat
 
     def ellipse_values(self, s_nv: np.ndarray, ego_state0: np.ndarray) -> np.ndarray:
         """Normalised ellipse values (>= 1 outside) of NV positions s_nv(1..T)."""
-        s_e, l_e = self.ego_projection(ego_state0)
-        p = self.params
-        return ((np.asarray(s_nv) - s_e) ** 2 / p.ellipse_a_m ** 2
-                + (self.nv_lane - l_e) ** 2 / p.ellipse_b_lanes ** 2)
+        s_e, _ = self.ego_projection(ego_state0)
+        return ((np.asarray(s_nv) - s_e) ** 2 / self.params.ellipse_a_m ** 2
+                + self._lateral(ego_state0)[0])
 
     def cost(self, states: np.ndarray, t0: float, s_ref0: float | None = None) -> float:
         """NV objective of a planned trajectory ``states`` (T+1, 3) starting at time t0."""
         s_ref0 = self.s_ref0 if s_ref0 is None else s_ref0
         q_s, q_v, q_a = self.q
-        t = t0 + np.arange(1, self.T + 1) * self.dt
+        t = t0 + self._k_dt
         x = np.asarray(states)[1:]
         return float(np.sum(q_s * (x[:, 0] - s_ref0 - self.v_ref * t) ** 2
                             + q_v * (x[:, 1] - self.v_ref) ** 2 + q_a * x[:, 2] ** 2))
@@ -524,7 +539,7 @@ class NvQcqp:
 
     def _update(self, x0: np.ndarray, t0: float, ego_state0: np.ndarray, s_ref0: float) -> bool:
         """Write the per-call data into the program; return whether the keep-out is relevant."""
-        T, p = self.T, self.params
+        T = self.T
         if self.leader:
             R = self._follow_F.shape[0]
             for i, binding in enumerate(self._follow):
@@ -535,7 +550,7 @@ class NvQcqp:
         lo, hi = self._u_bounds(x0[1])
         self._u0_box.evaluator().set_bounds([lo], [hi])
         q_s, q_v, _ = self.q
-        t = t0 + np.arange(1, T + 1) * self.dt
+        t = t0 + self._k_dt
         s_ref = s_ref0 + self.v_ref * t
         b = np.zeros((T, 3))
         b[:, 0] = -2.0 * q_s * s_ref
@@ -545,7 +560,7 @@ class NvQcqp:
         s_e, l_e = self.ego_projection(ego_state0)
         for i, binding in enumerate(self._gap_eq):
             binding.evaluator().set_bounds([-s_e[i]], [-s_e[i]])
-        lateral = (self.nv_lane - l_e) ** 2 / p.ellipse_b_lanes ** 2
+        lateral = self._lateral(ego_state0)[0]
         # w >= 1 makes the keep-out trivially satisfied: the problem is then a convex QP.
         self._w_box.evaluator().set_bounds(lateral, lateral)
         relevant = bool(np.any(lateral < 1.0))
@@ -770,14 +785,25 @@ class NvQcqp:
         if got is None or got is INFEASIBLE:   # a relaxation infeasible: so is the QCQP
             return got
         u, states = got
-        if np.any(self._binding(states, ego)) or self._check(states, u, ego, False, None):
+        if self._binding(states, ego).any() or self._check(states, u, ego, False, None):
             return None
         return (self.cost(states, t0, s_ref0), u, states, "DAQP",
                 self.follow_violation(states))
 
     def _qp_rows(self, x0, t0, s_ref0):
-        """The keep-out-free QP in u of this call (:class:`_QpRows`)."""
-        T, veh, q_s, q_v = self.T, self.vehicle, self.q[0], self.q[1]
+        """The keep-out-free QP in u of this call (:class:`_QpRows`); the exact QP and the side
+        choices of one solve ask for the same one (kept for the same x0, t0, s_ref0 and this
+        call's leader rows)."""
+        key = (x0.tobytes(), t0, s_ref0)
+        last = self._qp_rows_last
+        if last is not None and last[0] == key and last[1] is self._lead_proj:
+            return last[2]
+        rows = self._qp_rows_new(x0, t0, s_ref0)
+        self._qp_rows_last = (key, self._lead_proj, rows)
+        return rows
+
+    def _qp_rows_new(self, x0, t0, s_ref0):
+        T, veh = self.T, self.vehicle
         free = np.einsum("ijk,k->ij", self._Phi, x0)             # x(1..T) under u = 0
         t = t0 + self._k_dt
         r = np.zeros((T, 3))
@@ -788,13 +814,13 @@ class NvQcqp:
         vfree = free[:, 1]
         A = [self._qp_A0]
         bl = [np.concatenate([self._qp_bl_head, -vfree])]
-        ub_u = np.full(T, np.inf)
+        ub_u = self._qp_ub_u.copy()
         ub_u[0] = hi
         # u(i) <= b + m v(i) for both lines, i = 1..T-1 (v(i) = vfree(i-1) + the rows' part)
         bu = [np.concatenate([ub_u, self._qp_adm_b + self._qp_adm_m * np.repeat(vfree[:-1], 2),
                               veh.v_max_m_s - vfree])]
         steps = np.zeros(0, dtype=int)
-        if np.any(np.isfinite(self._lead_proj)):
+        if np.isfinite(self._lead_proj).any():
             R = self._lead_proj.shape[1]
             F = self._follow_F[:R]
             rhs = self._lead_proj[:T] - free @ F.T                 # (T, R)
@@ -803,8 +829,9 @@ class NvQcqp:
             if frows is None:
                 frows = self._qp_follow_A[R] = np.einsum("rk,ikj->irj", F, self._G)  # (T, R, T)
             A.append(frows[fin])
-            bl.append(np.full(int(fin.sum()), -np.inf))
-            bu.append(rhs[fin])
+            bu_f = rhs[fin]
+            bl.append(np.full(bu_f.size, -np.inf))
+            bu.append(bu_f)
             steps = np.nonzero(fin)[0]
         return _QpRows(f, A, bl, bu, steps, free, x0, {})
 
@@ -832,8 +859,10 @@ class NvQcqp:
             stacked = rows.stacked[key] = np.ascontiguousarray(np.vstack(A))
         A = stacked
         bl, bu = np.concatenate(bl), np.concatenate(bu)
-        x, _, exitflag, info = daqp.solve(self._qp_H, f, A, np.clip(bu, -1e30, 1e30),
-                                          np.clip(bl, -1e30, 1e30),
+        # Bounds clipped to DAQP's finite range (np.minimum(np.maximum(.)): np.clip's values).
+        x, _, exitflag, info = daqp.solve(self._qp_H, f, A,
+                                          np.minimum(np.maximum(bu, -1e30), 1e30),
+                                          np.minimum(np.maximum(bl, -1e30), 1e30),
                                           np.zeros(bu.size, dtype=np.int32))
         if exitflag not in (1, 2):
             if exitflag != -1:
@@ -843,9 +872,9 @@ class NvQcqp:
                 # prove the hard problem infeasible.
                 return (INFEASIBLE if self._qp_solve(rows.without_follow(), sides) is INFEASIBLE
                         else None)
-            return INFEASIBLE if self._row_range_infeasible(A, bl, bu, x0) else None
+            return INFEASIBLE if self._row_range_infeasible(rows, key, A, bl, bu, x0) else None
         u = np.asarray(x, dtype=float).copy()
-        if not np.all(np.isfinite(u)):
+        if not np.isfinite(u).all():
             return None
         if n_follow:
             lam = np.abs(np.asarray(info["lam"], dtype=float)[bu.size - n_follow:])
@@ -864,16 +893,20 @@ class NvQcqp:
         hi[0] = self._u_bounds(x0[1])[1]
         return np.full(self.T, veh.u_min_m_s2), hi
 
-    def _row_range_infeasible(self, A, bl, bu, x0) -> bool:
+    def _row_range_infeasible(self, rows, key, A, bl, bu, x0) -> bool:
         """Whether one row's range over the plan box (:meth:`_u_box`) misses its bounds
         (:func:`~aimpc_drake.solvers.daqp_qp.row_range_misses`, the search's own one-row
         proof): a Farkas certificate with one row.  On the throughput benchmark it proves every
         side choice DAQP reports infeasible."""
-        lo, hi = self._u_box(x0)
-        n0 = self._qp_A0.shape[0]
-        split = row_split(A[n0:])
-        split = tuple(np.vstack([a, b]) for a, b in zip(self._qp_split0, split))
-        return bool(row_range_misses(split, bl, bu, lo, hi).any())
+        box = rows.stacked.get("box")
+        if box is None:
+            box = rows.stacked["box"] = self._u_box(x0)
+        # The split of the stacked rows ``A`` (``rows.stacked[key]``), kept with them: the
+        # side choices of one call share it.
+        split = rows.stacked.get(("split", key))
+        if split is None:
+            split = rows.stacked[("split", key)] = row_split(A)
+        return bool(row_range_misses(split, bl, bu, box[0], box[1]).any())
 
     def _sides_attempt(self, x0, t0, ego, s_ref0):
         """The hard problem's global optimum when the keep-out binds, without SNOPT.
@@ -886,9 +919,9 @@ class NvQcqp:
         slack_sum) like :meth:`_attempt`; ``INFEASIBLE`` when every side choice is proven
         infeasible (:meth:`_row_range_infeasible`): the soft problem follows; None otherwise (a DAQP failure, or a follower's phi = 0 not proven
         optimal): SNOPT's multi-start and the soft problem follow."""
-        s_e, l_e = self.ego_projection(ego)
+        s_e, _ = self.ego_projection(ego)
         p = self.params
-        w = (self.nv_lane - l_e) ** 2 / p.ellipse_b_lanes ** 2
+        w = self._lateral(ego)[0]
         k = np.flatnonzero(w < 1.0)
         if k.size == 0 or k.size > MAX_SIDE_STEPS:
             return None
@@ -918,25 +951,24 @@ class NvQcqp:
 
     def _binding(self, states: np.ndarray, ego: np.ndarray) -> np.ndarray:
         """Per step: the keep-out is relevant laterally and binds (or is violated)."""
-        _, l_e = self.ego_projection(ego)
-        relevant = (self.nv_lane - l_e) ** 2 / self.params.ellipse_b_lanes ** 2 < 1.0
+        relevant = self._lateral(ego)[1]
         return relevant & (self.ellipse_values(states[1:, 0], ego) < 1.0 + KEEPOUT_ACTIVE_TOL)
 
     def _check(self, states, u, ego, soft, result) -> str:
         veh, tol = self.vehicle, 1e-5
         v = states[:-1, 1]
-        if np.any(u < veh.u_min_m_s2 - tol):
+        u = np.asarray(u)
+        if (u < veh.u_min_m_s2 - tol).any():
             return "u < u_min"
-        if np.any(u > veh.m1_1_s * v + veh.b1_m_s2 + tol) or np.any(
-                u > veh.m2_1_s * v + veh.b2_m_s2 + tol):
+        if (u > veh.m1_1_s * v + veh.b1_m_s2 + tol).any() or (
+                u > veh.m2_1_s * v + veh.b2_m_s2 + tol).any():
             return "admissibility"
-        if np.any(states[1:, 1] < -tol) or np.any(states[1:, 1] > veh.v_max_m_s + tol):
+        if (states[1:, 1] < -tol).any() or (states[1:, 1] > veh.v_max_m_s + tol).any():
             return "speed bounds"
         if not soft:
-            s_e, l_e = self.ego_projection(ego)
-            rel = (self.nv_lane - l_e) ** 2 / self.params.ellipse_b_lanes ** 2 < 1.0
+            rel = self._lateral(ego)[1]
             ell = self.ellipse_values(states[1:, 0], ego)
-            if np.any(rel & (ell < 1.0 - 1e-5)):
+            if (rel & (ell < 1.0 - 1e-5)).any():
                 return f"keep-out violated (min ellipse value {ell[rel].min():.6g})"
         return ""
 
