@@ -94,12 +94,12 @@ def stop_positions(x, veh: VehicleParams, dt: float, n_periods: int = STOP_MAX_S
     e_sub = 1.0 - np.exp(-sub / tau)
     t_end, e_end = float(sub[-1]), float(e_sub[-1])
     starts, rest = [], None
+    u_min, e = veh.u_min_m_s2, math.exp(-dt / tau)
     for _ in range(n_periods):
         if v <= 1e-6:  # at rest, as in `stopping.stopping_distance`
             rest = s
             break
-        u = veh.u_min_m_s2
-        e = math.exp(-dt / tau)
+        u = u_min
         v_end = v + u * dt + (a - u) * tau * (1.0 - e)
         if min(v_end, v_end + (u + (a - u) * e) * tau) < 0.0:  # near standstill
             u = float(stop_command(v, a, veh, dt))
@@ -110,7 +110,8 @@ def stop_positions(x, veh: VehicleParams, dt: float, n_periods: int = STOP_MAX_S
                    u + (a - u) * (1.0 - e_end))
     out = [np.array([float(x[0])])]
     if starts:
-        s0, v0, a0, u0 = (np.array(c)[:, None] for c in zip(*starts))
+        st = np.array(starts)   # (periods, 4): columns s, v, a, u
+        s0, v0, a0, u0 = (st[:, j:j + 1] for j in range(4))
         out.append(propagate(s0, v0, a0, u0, sub, tau)[0].reshape(-1))
     if rest is not None:
         out.append(np.full(SUB * (n_periods - len(starts)), rest))

@@ -475,7 +475,7 @@ class NvQcqp:
         if not self.leader or leader_state0 is None:
             return None
         x = np.asarray(leader_state0, dtype=float).reshape(-1)
-        return x if x.shape == (3,) and np.all(np.isfinite(x)) else None
+        return x if x.shape == (3,) and np.isfinite(x).all() else None
 
     def leader_projection(self, leader_state0) -> np.ndarray:
         """The follow rows' right-hand sides, shape (T, rows) (+inf without a leader or with a
@@ -617,7 +617,7 @@ class NvQcqp:
             if x0.shape != (3,) or ego.shape != (5,):
                 return self._fallback(x0, ego, start,
                                       f"bad sizes: x_nv0 {x0.shape}, ego_state0 {ego.shape}")
-            if not (np.all(np.isfinite(x0)) and np.all(np.isfinite(ego))
+            if not (np.isfinite(x0).all() and np.isfinite(ego).all()
                     and math.isfinite(t0) and math.isfinite(s_ref0)):
                 return self._fallback(x0, ego, start, "non-finite input (NaN/inf)")
             if u_guess is None:
@@ -625,7 +625,7 @@ class NvQcqp:
                           else np.append(self._last_u[1:], self._last_u[-1]))
             else:
                 u_warm = np.asarray(u_guess, dtype=float).reshape(-1)
-                if u_warm.shape != (self.T,) or not np.all(np.isfinite(u_warm)):
+                if u_warm.shape != (self.T,) or not np.isfinite(u_warm).all():
                     u_warm = np.zeros(self.T)
             self._lead_proj = self.leader_projection(leader_state0)
             self._lead_state = self._leader(leader_state0)
@@ -678,7 +678,7 @@ class NvQcqp:
                         # safe stop keeps (I) wherever it holds now (aimpc_drake.following).
                         return self._follow_stop(x0, start, f"plan's follow margin "
                                                  f"{margin:.3g} m; " + "; ".join(notes))
-                    active = bool(np.any(self._binding(states, ego)))
+                    active = bool(self._binding(states, ego).any())
                     self._last_u = u.copy()
                     notes.insert(0, f"{len(guesses)} guess(es), best '{label}'"
                                  + (f", slack sum {slack_sum:.3g}" if soft else ""))
