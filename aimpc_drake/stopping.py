@@ -77,7 +77,8 @@ def stop_command(v0, a0, veh: VehicleParams, dt: float):
     the next period and after it (v + a tau >= 0 at the period's end: the next command can hold
     the car at rest): u_min while far from standstill, then just enough to stop at v = 0.
     Vectorised over arrays v0, a0 (v(t) is increasing in u, so bisection is exact)."""
-    if np.ndim(v0) == 0 and np.ndim(a0) == 0:
+    if (isinstance(v0, float) and isinstance(a0, float)) or (np.ndim(v0) == 0
+                                                            and np.ndim(a0) == 0):
         v0, a0, dt = float(v0), float(a0), float(dt)
         if not (math.isfinite(v0) and math.isfinite(a0)):
             return _stop_command_scalar(v0, a0, veh, dt)
