@@ -401,6 +401,9 @@ class NvQcqp:
             self._follow_tail, self._n_planes = tail, len(f)
         self._follow_F = np.array(rows)
         self._follow_const = np.array(consts)
+        # The times after a step's leader projection at which its rows read the leader's
+        # lowest position, and t = inf (its rest position): `leader_projection`.
+        self._lead_times = p.dt_s + np.concatenate([[0.0], self._follow_tail, [np.inf]])
 
     # ----------------------------------------------------------------------------- helpers
     def ego_projection(self, ego_state0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -498,7 +501,7 @@ class NvQcqp:
         # Every step's lowest positions at the rows' times and at rest (t = inf, capped at the
         # stop) in one `propagate` over (steps, times): the element-wise operations of
         # `following.lead_lowest_positions` on the same numbers, step by step.
-        times = self.dt + np.concatenate([[0.0], self._follow_tail, [np.inf]])
+        times = self._lead_times
         nt = times.size - 1
         veh = self.vehicle
         u, tau = veh.u_min_m_s2, veh.tau_s
