@@ -69,7 +69,7 @@ def min_speed_in_period(v0, a0, u, dt, tau: float):
 #: closed loop ask for the same states many times (a follower at rest behind a stopped leader,
 #: several checks of one plan).
 _STOP_COMMANDS: dict[tuple, float] = {}
-_STOP_COMMANDS_MAX = 65536
+_STOP_COMMANDS_MAX = 16384
 
 
 def stop_command(v0, a0, veh: VehicleParams, dt: float):

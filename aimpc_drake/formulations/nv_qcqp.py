@@ -931,11 +931,12 @@ class NvQcqp:
         rad = p.ellipse_a_m * np.sqrt(1.0 - w[k])
         rows = self._qp_rows(x0, t0, s_ref0)
         s_free = rows.free[k, 0]
+        ahead_lo, behind_hi = s_e[k] + rad - s_free, s_e[k] - rad - s_free
         best, proven = None, True
         for pattern in itertools.product((0, 1), repeat=k.size):   # 1: NV ahead of the ego
             ahead = np.array(pattern, dtype=bool)
-            lo_s = np.where(ahead, s_e[k] + rad - s_free, -np.inf)
-            hi_s = np.where(ahead, np.inf, s_e[k] - rad - s_free)
+            lo_s = np.where(ahead, ahead_lo, -np.inf)
+            hi_s = np.where(ahead, np.inf, behind_hi)
             got = self._qp_solve(rows, (k, lo_s, hi_s))
             if got is INFEASIBLE:
                 continue
