@@ -17,9 +17,11 @@ every loop's diagram (``max_cached`` = the set's size), so a timed loop builds n
 diagram's build is part of the sweep's figures (``--sweep``), where a structure the worker has
 not cached yet builds one.  A child process per
 checkout (``PYTHONPATH=<checkout>``, ``OPENBLAS_NUM_THREADS=1``) first runs every loop once
-(warm-up: diagram builds, imports), then ``--reps`` timed passes over the set; per loop it
+with the ego's initial speed moved by 1e-3 m/s (warm-up: diagram builds, imports; the states
+differ, so no memo of exact states already holds a timed loop's), then ``--reps`` timed passes
+over the set (with ``--reps`` > 1 the later passes repeat the first's states); per loop it
 records the wall time (``perf_counter``) and the CPU time (``process_time``) of ``runner.run``
-and the run's result (``RunResult.to_json()`` without the solver wall times).  The checkouts'
+and the first pass's result (``RunResult.to_json()`` without the solver wall times).  The checkouts'
 children alternate A, B, A, B, ... for ``--rounds`` rounds, so that a change of the machine's
 load hits both alike.
 
@@ -61,6 +63,7 @@ from pathlib import Path
 import numpy as np
 
 METHODS = ("aimpc", "nonadaptive", "oracle", "cv", "ca")
+WARMUP_EPS_M_S = 1e-3  # [m/s] the warm-up pass's change of the ego's initial speed (below)
 HERE = Path(__file__).resolve()
 
 
@@ -140,21 +143,27 @@ def child(spec: dict) -> dict:
     # the timed passes are warm loops, as in a sweep whose scenarios share a structure.
     runner = LoopRunner("bnb", max_cached=len(loops) * len(methods))
     results, times = {}, {}
-    for lid, _, sc in loops:   # warm-up pass: diagram builds, first-call costs
+    # Warm-up pass: diagram builds, first-call costs.  It runs each loop with the ego's initial
+    # speed moved by WARMUP_EPS_M_S, so that no memo of exact states (the package keeps
+    # several, each a pure function of its key) holds the timed loop's states beforehand: a
+    # timed loop costs what a new scenario of the same structure costs in a sweep.
+    for lid, _, sc in loops:
         for m in methods:
-            results[f"{lid}/{m}"] = result_leaves(runner.run(sc, m, hindrance=False))
+            runner.run(perturbed(sc, WARMUP_EPS_M_S), m, hindrance=False)
     prof = cProfile.Profile() if spec.get("profile") else None
-    for _ in range(spec["reps"]):
+    for rep in range(spec["reps"]):
         for lid, k, sc in loops:
             for m in methods:
                 key = f"{lid}/{m}"
                 if prof is not None:
                     prof.enable()
                 c0, t0 = time.process_time(), time.perf_counter()
-                runner.run(sc, m, hindrance=False)
+                res = runner.run(sc, m, hindrance=False)
                 wall, cpu = time.perf_counter() - t0, time.process_time() - c0
                 if prof is not None:
                     prof.disable()
+                if rep == 0:
+                    results[key] = result_leaves(res)
                 times.setdefault(key, {"K": k, "wall": [], "cpu": []})
                 times[key]["wall"].append(wall)
                 times[key]["cpu"].append(cpu)
