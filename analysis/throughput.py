@@ -19,7 +19,9 @@ not cached yet builds one.  A child process per
 checkout (``PYTHONPATH=<checkout>``, ``OPENBLAS_NUM_THREADS=1``) first runs every loop once
 with the ego's initial speed moved by 1e-3 m/s (warm-up: diagram builds, imports; the states
 differ, so no memo of exact states already holds a timed loop's), then ``--reps`` timed passes
-over the set (with ``--reps`` > 1 the later passes repeat the first's states); per loop it
+over the set (with ``--reps`` > 1 the later passes repeat the first's states), the heap
+settled (``gc.collect``, ``gc.freeze``, untimed) after the warm-up and after every timed loop
+as the sweep's workers settle it; per loop it
 records the wall time (``perf_counter``) and the CPU time (``process_time``) of ``runner.run``
 and the first pass's result (``RunResult.to_json()`` without the solver wall times).  The checkouts'
 children alternate A, B, A, B, ... for ``--rounds`` rounds, so that a change of the machine's
@@ -127,6 +129,18 @@ def perturbed(sc, eps: float):
     raise SystemExit(f"{sc.name}: cannot move the initial speed by {eps} m/s")
 
 
+def settle() -> None:
+    """Collect what a loop left and freeze what survives (the diagrams kept for the next
+    runs), untimed after the warm-up and after every timed loop, as the sweep's workers do
+    after each loop (``sweep.engine.settle_heap``; here in the script, so that both checkouts
+    get it): a collection inside a timed loop then walks that loop's objects, not the heap of
+    every cached diagram."""
+    import gc
+
+    gc.collect()
+    gc.freeze()
+
+
 def child(spec: dict) -> dict:
     """Run the loop set in this process (the package from PYTHONPATH)."""
     import cProfile
@@ -150,6 +164,7 @@ def child(spec: dict) -> dict:
     for lid, _, sc in loops:
         for m in methods:
             runner.run(perturbed(sc, WARMUP_EPS_M_S), m, hindrance=False)
+    settle()
     prof = cProfile.Profile() if spec.get("profile") else None
     for rep in range(spec["reps"]):
         for lid, k, sc in loops:
@@ -164,6 +179,7 @@ def child(spec: dict) -> dict:
                     prof.disable()
                 if rep == 0:
                     results[key] = result_leaves(res)
+                settle()
                 times.setdefault(key, {"K": k, "wall": [], "cpu": []})
                 times[key]["wall"].append(wall)
                 times[key]["cpu"].append(cpu)
