@@ -57,18 +57,23 @@ def _env():
 
 # --- the runner: one diagram per structure, re-run by resetting the Context ----------------
 
-def test_context_reset_rerun_equals_fresh_build():
-    """A re-used diagram, after runs of other scenarios, gives exactly the fresh run."""
-    A = load_scenario("A").replace(sim={"duration_s": 2.0})
-    A2 = A.replace(initial={"ego_v0_m_s": 12.5, "nv_offset_m": -6.0, "nv_v0_m_s": 9.0})
-    runner = LoopRunner(TEST_BACKEND, NO_LIMIT_S)
-    for method in ("aimpc", "cv"):
-        for sc in (A, A2, A):
+def _runs_equal_fresh_builds(runner, methods, scenarios):
+    """Each scenario under each method on ``runner`` equals a fresh build's run exactly."""
+    for method in methods:
+        for sc in scenarios:
             got = runner.run(sc, method)
             ref = run_closed_loop(sc, method, TEST_BACKEND, time_limit_s=NO_LIMIT_S)
             assert np.array_equal(got.ego, ref.ego) and np.array_equal(got.nv, ref.nv)
             assert got.metrics == ref.metrics
             assert [s.status for s in got.steps] == [s.status for s in ref.steps]
+
+
+def test_context_reset_rerun_equals_fresh_build():
+    """A re-used diagram, after runs of other scenarios, gives exactly the fresh run."""
+    A = load_scenario("A").replace(sim={"duration_s": 2.0})
+    A2 = A.replace(initial={"ego_v0_m_s": 12.5, "nv_offset_m": -6.0, "nv_v0_m_s": 9.0})
+    runner = LoopRunner(TEST_BACKEND, NO_LIMIT_S)
+    _runs_equal_fresh_builds(runner, ("aimpc", "cv"), (A, A2, A))
     # Initial states live in the Context: 2 methods x 1 structure = 2 diagrams for 6 runs.
     assert runner.builds == 2
     assert structure_key(A) == structure_key(A2)
@@ -83,13 +88,7 @@ def test_reused_diagram_takes_the_nvs_weights_per_run():
     A = load_scenario("A").replace(sim={"duration_s": 2.0})
     A3 = A.replace(nv_mpc={"q": (0.0, 0.0, 1.0)})
     runner = LoopRunner(TEST_BACKEND, NO_LIMIT_S)
-    for method in ("aimpc", "cv", "oracle"):
-        for sc in (A, A3, A):
-            got = runner.run(sc, method)
-            ref = run_closed_loop(sc, method, TEST_BACKEND, time_limit_s=NO_LIMIT_S)
-            assert np.array_equal(got.ego, ref.ego) and np.array_equal(got.nv, ref.nv)
-            assert got.metrics == ref.metrics
-            assert [s.status for s in got.steps] == [s.status for s in ref.steps]
+    _runs_equal_fresh_builds(runner, ("aimpc", "cv", "oracle"), (A, A3, A))
     assert runner.builds == 1 + 1 + 2      # aimpc, cv: one diagram; oracle: one per nature
     assert runner.free_builds == 1
     assert structure_key(A, "aimpc") == structure_key(A3, "aimpc")
