@@ -1,7 +1,9 @@
-"""Rows that survive: each finished row is a Parquet file of its own, written atomically.
+"""Rows that survive: each finished row is a file of its own, written atomically.
 
-``DIR/rows/part-*.parquet`` holds one row each, written to a temporary name and renamed, so a
-killed sweep leaves only whole files and loses only the rows in flight.  At the end of a sweep
+``DIR/rows/part-*.arrow`` holds one row each (an Arrow IPC file: a row's 160-odd columns cost a
+fraction of a millisecond to write, a Parquet file's metadata several), written to a temporary
+name and renamed, so a killed sweep leaves only whole files and loses only the rows in flight
+(``part-*.parquet`` parts are read too).  At the end of a sweep
 (and on demand) the parts are compacted into ``DIR/rows.parquet`` (written the same way; the parts
 are deleted only after it is in place).  Reading takes the union and keeps the last row per
 (scenario_id, method), so a crash between the two steps cannot duplicate a row.
@@ -21,6 +23,9 @@ ROWS_FILE = "rows.parquet"
 PARTS_DIR = "rows"
 
 
+PART_GLOBS = ("part-*.arrow", "part-*.parquet")   # the row files of DIR/rows
+
+
 def _pa():
     try:
         import pyarrow as pa
@@ -28,6 +33,15 @@ def _pa():
     except ImportError:  # pragma: no cover - the [sweep] extra
         raise ValueError("aimpc sweep needs pyarrow: pip install -e \".[sweep]\"") from None
     return pa, pq
+
+
+def _read(path: Path):
+    """One stored table: an Arrow IPC part or a Parquet file."""
+    _, pq = _pa()
+    if path.suffix == ".arrow":
+        import pyarrow.feather as feather
+        return feather.read_table(path)
+    return pq.read_table(path)
 
 
 def _table(rows: list[Mapping[str, Any]]):
@@ -55,29 +69,33 @@ class RowStore:
 
     def write(self, row: Mapping[str, Any]) -> Path:
         """Write one row now (atomic: temporary file, then rename)."""
-        _, pq = _pa()
-        name = f"part-{self._tag}-{next(self._seq):07d}.parquet"
+        _pa()
+        import pyarrow.feather as feather
+        name = f"part-{self._tag}-{next(self._seq):07d}.arrow"
         self.parts.mkdir(parents=True, exist_ok=True)  # recreated if removed under a sweep
         tmp = self.parts / f".{name}.tmp"
-        pq.write_table(_table([row]), tmp)
+        feather.write_feather(_table([row]), tmp, compression="uncompressed")
         final = self.parts / name
         os.replace(tmp, final)
         return final
 
+    def _parts(self) -> list[Path]:
+        """The row files in write order (the name carries the writer and its sequence)."""
+        return sorted((f for g in PART_GLOBS for f in self.parts.glob(g)),
+                      key=lambda f: f.stem)
+
     def _files(self) -> list[Path]:
-        files = sorted(self.parts.glob("part-*.parquet"))
         main = self.dir / ROWS_FILE
-        return ([main] if main.exists() else []) + files
+        return ([main] if main.exists() else []) + self._parts()
 
     def read_table(self):
         """All rows (the last one per key), as a pyarrow Table."""
-        _, pq = _pa()
         tables = []
         for f in self._files():
             try:
-                tables.append(pq.read_table(f))
+                tables.append(_read(f))
             except Exception as exc:  # noqa: BLE001 - a damaged file must not hide the others
-                raise ValueError(f"{f}: not a readable Parquet file ({exc}); move it away and "
+                raise ValueError(f"{f}: not a readable row file ({exc}); move it away and "
                                  f"re-run with --resume") from None
         table = _concat(tables)
         if table.num_rows == 0:
@@ -102,7 +120,7 @@ class RowStore:
     def compact(self) -> Path | None:
         """Merge the parts into ``rows.parquet``; the parts are removed only after it is in place."""
         _, pq = _pa()
-        files = sorted(self.parts.glob("part-*.parquet"))
+        files = self._parts()
         if not files:
             return self.dir / ROWS_FILE if (self.dir / ROWS_FILE).exists() else None
         table = self.read_table()

@@ -250,11 +250,23 @@ def test_store_rows_survive_and_dedupe(tmp_path):
     (tmp_path / "rows" / ".part-half-written.parquet.tmp").write_bytes(b"PAR1garbage")
     assert st.done() == {("a", "cv"): ("failed", "h"), ("b", "cv"): ("ok", "h")}
     st.compact()
-    assert not list((tmp_path / "rows").glob("part-*.parquet"))
+    assert not list((tmp_path / "rows").glob("part-*"))
     st.write({"scenario_id": "a", "method": "cv", "status": "ok", "scenario_hash": "h",
               "x": 2})  # a retried row replaces the failed one
     rows = {r["scenario_id"]: r for r in RowStore(tmp_path).read_rows()}
     assert rows["a"]["status"] == "ok" and rows["a"]["x"] == 2.0 and rows["b"]["x"] == 1.5
+    # A Parquet part (the store's earlier row format) is read as well, after the Arrow parts
+    # of an earlier writer and before those of a later one (the names' writer tag, sequence).
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    pq.write_table(pa.Table.from_pylist([{"scenario_id": "c", "method": "cv", "status": "ok",
+                                          "scenario_hash": "h", "x": 3.5}]),
+                   tmp_path / "rows" / "part-0-0-0000000.parquet")
+    rows = {r["scenario_id"]: r for r in RowStore(tmp_path).read_rows()}
+    assert set(rows) == {"a", "b", "c"} and rows["c"]["x"] == 3.5
+    RowStore(tmp_path).compact()
+    assert not list((tmp_path / "rows").glob("part-*"))
+    assert {r["scenario_id"] for r in RowStore(tmp_path).read_rows()} == {"a", "b", "c"}
 
 
 # --- executors, failed rows ----------------------------------------------------------------
@@ -447,7 +459,7 @@ def test_kill_and_resume_loses_only_rows_in_flight(tmp_path, capsys):
                             stderr=subprocess.DEVNULL, start_new_session=True)
     parts = out / "rows"
     deadline = time.time() + 120
-    while time.time() < deadline and len(list(parts.glob("part-*.parquet"))) < 3:
+    while time.time() < deadline and len(list(parts.glob("part-*.arrow"))) < 3:
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
