@@ -255,7 +255,7 @@ def test_store_rows_survive_and_dedupe(tmp_path):
               "x": 2})  # a retried row replaces the failed one
     rows = {r["scenario_id"]: r for r in RowStore(tmp_path).read_rows()}
     assert rows["a"]["status"] == "ok" and rows["a"]["x"] == 2.0 and rows["b"]["x"] == 1.5
-    # A Parquet part (the store's earlier row format) is read as well, after the Arrow parts
+    # A Parquet part (a row store written as Parquet parts) is read as well, after the Arrow parts
     # of an earlier writer and before those of a later one (the names' writer tag, sequence).
     import pyarrow as pa
     import pyarrow.parquet as pq
