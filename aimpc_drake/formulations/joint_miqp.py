@@ -214,25 +214,18 @@ class Plan:
     x: np.ndarray            # full decision vector (for warm starts)
 
 
-def _reachable_bounds(x0: np.ndarray, dt: float, N: int, vehicle: VehicleParams
-                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(s_lo, s_hi, v_lo, v_hi) for a car starting at x0 = [s, v, a] under any admissible
-    command (0 <= v <= v_max, acceleration between min(a0, u_min) and max(a0, u_max)):
-    bounds on s(k), k = 1..N, and on the speed over period p = [t_p, t_p+1], p = 0..N-1 (v_hi
-    increases and v_lo decreases in t, so their values at the period's end bound it inside)."""
-    return tuple(b[0] for b in _reachable_bounds_rows(np.asarray(x0, float)[None, :3], dt, N,
-                                                       vehicle))
-
-
 REACH_SUB = 20  # sub-steps per period of the reachable-set sums
 
 
-def _reachable_bounds_rows(x0s: np.ndarray, dt: float, N: int, vehicle: VehicleParams,
-                           t: np.ndarray | None = None
-                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_reachable_bounds` of several cars at once: ``x0s`` (n, 3), each bound (n, N).
-    Row i is bitwise the single car's result (the same element-wise operations; the sums run
-    along each row in the same order).  ``t``: the sub-step times ``(1..N REACH_SUB) h``."""
+def _reachable_bounds(x0s: np.ndarray, dt: float, N: int, vehicle: VehicleParams,
+                      t: np.ndarray | None = None
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(s_lo, s_hi, v_lo, v_hi), each (n, N), for n cars starting at ``x0s`` (n, 3) = [s, v, a]
+    under any admissible command (0 <= v <= v_max, acceleration between min(a0, u_min) and
+    max(a0, u_max)): bounds on s(k), k = 1..N, and on the speed over period p = [t_p, t_p+1],
+    p = 0..N-1 (v_hi increases and v_lo decreases in t, so their values at the period's end
+    bound it inside).  Each row is one car's bounds alone (element-wise operations; the sums
+    run along each row).  ``t``: the sub-step times ``(1..N REACH_SUB) h``."""
     sub = REACH_SUB
     h = dt / sub
     if t is None:
@@ -925,8 +918,8 @@ class JointMiqp:
         # NV predictions (cv/ca) or initial states (joint); reachable positions and speeds of
         # the NVs (joint) and the ego in one pass (row 0: the ego).
         joint = self.mode == "joint"
-        reach_rows = _reachable_bounds_rows(np.vstack([x_ego[None, :3], X]) if joint
-                                            else x_ego[None, :3], dt, N, veh, self._reach_t)
+        reach_rows = _reachable_bounds(np.vstack([x_ego[None, :3], X]) if joint
+                                       else x_ego[None, :3], dt, N, veh, self._reach_t)
         s_lo_e, s_hi_e, v_lo_e, v_hi_e = (b[0] for b in reach_rows)
         if joint:
             s_lo_n, s_hi_n, v_lo_n, v_hi_n = (b[1:] for b in reach_rows)

@@ -250,7 +250,7 @@ class NvQcqp:
         self._follow_rows(vehicle, nv_params)
         self._lead_proj = np.full((nv_params.T, self._follow_F.shape[0]), np.inf)  # rows' rhs
         self._lead_state = None  # this call's finite leader state, for the exact check
-        self.T = T = nv_params.T
+        self.T = nv_params.T
         self.dt = dt = nv_params.dt_s
         models = DiscreteModels.build(vehicle, dt)
         self.Ad = models.Ad_nv
@@ -563,10 +563,10 @@ class NvQcqp:
         s_e, l_e = self.ego_projection(ego_state0)
         for i, binding in enumerate(self._gap_eq):
             binding.evaluator().set_bounds([-s_e[i]], [-s_e[i]])
-        lateral = self._lateral(ego_state0)[0]
+        lateral, rel = self._lateral(ego_state0)
         # w >= 1 makes the keep-out trivially satisfied: the problem is then a convex QP.
         self._w_box.evaluator().set_bounds(lateral, lateral)
-        relevant = bool(np.any(lateral < 1.0))
+        relevant = bool(rel.any())
         return relevant
 
     def _initial_guess(self, x0: np.ndarray, u: np.ndarray, ego_state0: np.ndarray,
