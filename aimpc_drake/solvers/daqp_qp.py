@@ -48,6 +48,12 @@ _BIG = 1e30
 PD_MEMO_MAX = 64  # Hessians whose definiteness verdict is kept per solver cache
 ROW_PROOF_MARGIN = 1e-6  # relative margin of the one-row infeasibility proof (_row_infeasible)
 SOFT_RHO = 1e-6  # DAQP's soft-row weight 1/rho of the certificate QP (_soft_certificate)
+# A solved node's point is the optimum of a later node whose rows it relaxes (every bound of the
+# later node as tight or tighter) when it satisfies the later node's rows to this tolerance
+# (absolute, on the rows' values): a thousandth of DAQP's own primal tolerance (1e-6), so the
+# point is one DAQP would return for that node too (_relaxed_optimum).
+RELAXATION_FEAS_TOL = 1e-9
+RELAXATIONS_KEPT = 16  # solved nodes per engine that later nodes are tested against
 
 
 class _NoSettings:
@@ -135,25 +141,48 @@ class DaqpQP(OsqpQP):
         self._cache = cache
         self._lp = None
         self._model = None   # the DAQP workspace of this QP (``_daqp``)
-        self._model_arrays = None
+        self._model_arrays = None   # the cache's entry of the workspace (its arrays kept)
         self._soft = None    # and of its soft-row form (``_soft_certificate``)
         self._soft_arrays = None
+        self._solved = []    # (L, U, A x, x, y, lb) of this engine's optimal nodes
+        self.n_relaxed = 0   # nodes answered by a relaxation's optimum (_relaxed_optimum)
 
     def set_time_limit(self, seconds):
         pass
 
     def _daqp(self, bu, bl, sense):
-        """DAQP on this QP with row bounds ``bl <= [A; I_b] x <= bu``: one workspace per
-        engine, set up (H factorised, the constraint rows transformed) at the first node and
-        given only the new bounds afterwards; every node starts from the same cold working
-        set (``sense`` passed each time), so a node's result does not depend on the order in
-        which the search visits the nodes."""
+        """DAQP on this QP with row bounds ``bl <= [A; I_b] x <= bu``: one workspace, set up
+        (H factorised, the constraint rows transformed) at the first node and given only the
+        new bounds afterwards; every node starts from the same cold working set (``sense``
+        passed each time), so a node's result does not depend on the order in which the
+        search visits the nodes.  With a solver cache the workspace outlives the engine: the
+        next engine with the same rows and an equal H (a later update with the same NV
+        weights) gives it only its cost vector, which DAQP turns into the same transformed
+        problem a new setup computes."""
         if self._model is None:
-            model = daqp.Model()
-            if self._opts:
-                model.settings = self._opts
-            ok = model.setup(self._H, self._f, self._Adense, bu, bl, sense)[0] >= 0
+            ent = self._cache.get("daqp_model") if self._cache is not None else None
+            if (ent is not None and ent["A"] is self._Adense and ent["opts"] == self._opts
+                    and np.array_equal(ent["H"], self._H)):
+                # The same H and rows as the last update's engine (the NV weights and the
+                # rows unchanged): its workspace takes the new cost vector, H's factorisation
+                # and the transformed rows are kept (the same arithmetic as a new setup).
+                model = ent["model"]
+                ok = model.update(f=self._f, bupper=bu, blower=bl, sense=sense) >= 0
+                ent["f"] = self._f
+            else:
+                model = daqp.Model()
+                if self._opts:
+                    model.settings = self._opts
+                ok = model.setup(self._H, self._f, self._Adense, bu, bl, sense)[0] >= 0
+                # The workspace with the arrays it reads (kept as long as it is).
+                ent = {"model": model, "A": self._Adense, "H": self._H, "f": self._f,
+                       "opts": dict(self._opts)}
+                if ok and self._cache is not None:
+                    self._cache["daqp_model"] = ent
+            if not ok and self._cache is not None:
+                self._cache.pop("daqp_model", None)
             self._model = model if ok else False
+            self._model_arrays = ent
         elif self._model is not False:
             ok = self._model.update(bupper=bu, blower=bl, sense=sense) >= 0
         else:
@@ -161,7 +190,8 @@ class DaqpQP(OsqpQP):
         if not ok:   # a setup DAQP refuses (e.g. dependent equalities): its one-shot solve
             self._model = False
             return daqp.solve(self._H, self._f, self._Adense, bu, bl, sense, **self._opts)
-        self._model_arrays = (bu, bl, sense)  # the workspace may read them until replaced
+        if self._model_arrays is not None:   # the workspace may read them until replaced
+            self._model_arrays["bounds"] = (bu, bl, sense)
         return self._model.solve()
 
     # Dense products for the dual bound (scipy.sparse's per-call overhead dominated here).
@@ -174,8 +204,8 @@ class DaqpQP(OsqpQP):
     def _Ax(self, x):
         return self._Adense @ x
 
-    def _obj(self, x):
-        return float(0.5 * x @ (self._H @ x) + self._f @ x + self.data.c)
+    def _obj(self, x, Px=None):
+        return float(0.5 * x @ (self._H @ x if Px is None else Px) + self._f @ x + self.data.c)
 
     def _row_infeasible(self, L, U) -> bool:
         """A one-row proof of infeasibility (:func:`row_range_misses`) over the variables' box
@@ -300,21 +330,41 @@ class DaqpQP(OsqpQP):
         o.L, o.U = L, U
         return o.solve(L[o.brows], U[o.brows], x0, y0)
 
+    def _relaxed_optimum(self, L, U):
+        """The optimum of an earlier node of this engine whose rows relax these (L' <= L,
+        U' >= U) and whose point satisfies these rows (to ``RELAXATION_FEAS_TOL``), else None.
+        Such a point is this node's optimum: the same cost over a subset of the relaxation's
+        feasible set that contains the relaxation's minimiser; the relaxation's lower bound
+        (from its multipliers, valid for any multiplier vector) bounds this node too.  In a
+        structured search a node with more fixed sides or a later ramp row is often decided
+        this way by its parent's point (no DAQP solve)."""
+        tol = RELAXATION_FEAS_TOL
+        for Lp, Up, Ax, x, y, lb in self._solved:
+            if ((Ax >= L - tol).all() and (Ax <= U + tol).all()
+                    and (Lp <= L).all() and (Up >= U).all()):
+                return "ok", x.copy(), y.copy(), lb
+        return None
+
     def solve(self, bl, bu, x0=None, y0=None, retry=True):
         L, U = self._bounds(bl, bu)
         if L.size != self._Adense.shape[0] or U.size != L.size:  # DAQP would read past them
             raise ValueError(f"DaqpQP: {L.size} row bounds for {self._Adense.shape[0]} rows")
+        found = self._relaxed_optimum(L, U)
+        if found is not None:
+            self.last_cert = self._found = None
+            self.n_relaxed += 1
+            return found
         # Rows with equal bounds are equalities (sense 5: DAQP keeps them active throughout).
         sense = np.where(np.isfinite(L) & (L == U), 5, 0).astype(np.int32)
-        x, fval, exitflag, info = self._daqp(np.clip(U, -_BIG, _BIG), np.clip(L, -_BIG, _BIG),
-                                             sense)
+        x, fval, exitflag, info = self._daqp(np.minimum(np.maximum(U, -_BIG), _BIG),
+                                             np.minimum(np.maximum(L, -_BIG), _BIG), sense)
         self.last_cert = self._found = None
         if exitflag in _EXIT_INFEASIBLE:
             # Accept DAQP's verdict only with a verified Farkas certificate (its multipliers at
             # termination): with huge coefficients (big-M 1e6) it can misjudge a feasible node.
             # (DAQP's sign convention is the opposite of ours: try both.)
             lam = np.asarray(info["lam"], dtype=float)
-            if lam.size == L.size and np.all(np.isfinite(lam)):
+            if lam.size == L.size and np.isfinite(lam).all():
                 for cert in (-lam, lam):
                     if self.dual_bound(None, cert, L, U, cert=True) > 0:
                         self.n_cert_ok += 1
@@ -336,9 +386,12 @@ class DaqpQP(OsqpQP):
             return self._fallback(L, U, x0, y0)
         x = np.asarray(x, dtype=float).copy()
         y = np.asarray(info["lam"], dtype=float).copy()
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        if not (np.isfinite(x).all() and np.isfinite(y).all()):
             return "error", None, None, -float("inf")
-        return "ok", x, y, self.dual_bound(x, y, L, U)
+        lb = self.dual_bound(x, y, L, U)
+        if len(self._solved) < RELAXATIONS_KEPT:
+            self._solved.append((L, U, self._Adense @ x, x.copy(), y.copy(), lb))
+        return "ok", x, y, lb
 
 
 class _FeasibilityLp:

@@ -137,27 +137,30 @@ class OsqpQP:
                 y /= scale
         Linf = ~np.isfinite(L)
         Uinf = ~np.isfinite(U)
-        y[Uinf & (y > 0)] = 0.0
-        y[Linf & (y < 0)] = 0.0
+        y[(Uinf & (y > 0)) | (Linf & (y < 0))] = 0.0
         if cert:
             r = self._ATy(y)
         else:
-            r = self._Px(x) + self.data.q + self._ATy(y)
+            Px = self._Px(x)
+            r = Px + self.data.q + self._ATy(y)
         j = self.bounded
         rows = self.row_of[j]
-        ynew = y[rows] - r[j]
+        yr = y[rows]
+        ynew = yr - r[j]
         ynew = np.where(Uinf[rows], np.minimum(ynew, 0.0), ynew)
         ynew = np.where(Linf[rows], np.maximum(ynew, 0.0), ynew)
-        r[j] += ynew - y[rows]
+        r[j] += ynew - yr
         y[rows] = ynew
         Lf = np.where(Linf, 0.0, L)
         Uf = np.where(Uinf, 0.0, U)
-        h = float(np.where(y > 0, y * Uf, 0.0).sum() + np.where(y < 0, y * Lf, 0.0).sum())
-        R = 10.0 * (1.0 + (float(np.max(np.abs(x))) if x is not None and x.size else 0.0))
+        # h(y) = sum of y_i U_i over y_i > 0 and of y_i L_i over y_i < 0 (the other terms
+        # are zeros, which leave each sum as it is).
+        h = float((np.maximum(y, 0.0) * Uf).sum() + (np.minimum(y, 0.0) * Lf).sum())
+        R = 10.0 * (1.0 + (float(np.abs(x).max()) if x is not None and x.size else 0.0))
         pen = float(np.abs(r).sum()) * R
         if cert:
             return -h - pen
-        fx = self._obj(x)
+        fx = self._obj(x, Px)
         return fx + float(y @ self._Ax(x)) - h - pen
 
     # Matrix products of the dual bound (sparse here; the dense engine overrides them).
@@ -170,7 +173,8 @@ class OsqpQP:
     def _Ax(self, x):
         return self.A @ x
 
-    def _obj(self, x):
+    def _obj(self, x, Px=None):
+        """The node QP's cost at x (``Px``: P x if the caller has it)."""
         return self.data.objective(x)
 
     def solve(self, bl, bu, x0=None, y0=None, retry=True):
