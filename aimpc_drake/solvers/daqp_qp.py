@@ -112,15 +112,21 @@ class DaqpQP(OsqpQP):
             if cache is not None:
                 cache["daqp_stack"] = (data.A, fin, (self.n, self.bounded, self.row_of, self.A,
                                                      self.AT, self.brows, self._Adense))
-        self._H = np.ascontiguousarray(self.P.toarray())
         self._f = np.ascontiguousarray(data.q, dtype=float)
         # DAQP factorises H: a singular H (e.g. costs linear in some variables) needs its
         # proximal-point outer loop, which returns the exact optimum of the unregularised QP.
         # (The verdict is a function of H: kept per H, which repeats across updates whenever
-        # the NV weights do.)
+        # the NV weights do.)  A caller that passes the same P object again (the structured
+        # search while the NV weights stay) gets the dense H and the verdict it had.
+        last = cache.get("daqp_H") if cache is not None else None
+        if last is not None and last[0] is self.P:
+            self._H, pd = last[1], last[2]
+        else:
+            self._H = np.ascontiguousarray(self.P.toarray())
+            pd = None
         memo = cache.setdefault("daqp_pd", {}) if cache is not None else {}
-        hkey = (self._H.shape, self._H.tobytes())
-        pd = memo.get(hkey)
+        if pd is None:
+            pd = memo.get((self._H.shape, self._H.tobytes()))
         if pd is None:
             try:
                 np.linalg.cholesky(self._H + 1e-12 * np.eye(self.n) if self.n else self._H)
@@ -130,7 +136,9 @@ class DaqpQP(OsqpQP):
                 pd = False
             if len(memo) >= PD_MEMO_MAX:
                 memo.clear()
-            memo[hkey] = pd
+            memo[(self._H.shape, self._H.tobytes())] = pd
+        if cache is not None:
+            cache["daqp_H"] = (self.P, self._H, pd)
         self._opts = {} if pd else {"eps_prox": -1.0}  # DAQP picks the regularisation
         self.m_ = _NoSettings()
         self._osqp = None  # OSQP on the same rows, for nodes DAQP does not solve
@@ -162,7 +170,7 @@ class DaqpQP(OsqpQP):
         if self._model is None:
             ent = self._cache.get("daqp_model") if self._cache is not None else None
             if (ent is not None and ent["A"] is self._Adense and ent["opts"] == self._opts
-                    and np.array_equal(ent["H"], self._H)):
+                    and (ent["H"] is self._H or np.array_equal(ent["H"], self._H))):
                 # The same H and rows as the last update's engine (the NV weights and the
                 # rows unchanged): its workspace takes the new cost vector, H's factorisation
                 # and the transformed rows are kept (the same arithmetic as a new setup).

@@ -207,6 +207,8 @@ class StructuredMergeBnb:
         self._cache: dict = {}
         self._leaf_check = None  # the program's (feasible, objective), its bindings read once
         self._P_pattern = None   # the condensed Hessian's CSC index arrays
+        self._H_last = None      # (NV weights' bytes, H, its CSC form) of the last update
+        self._lu_template = None  # the row bounds' fixed (infinite) entries
 
     # ------------------------------------------------------------------ per solve
     def _u_upper(self, v0: float) -> float:
@@ -225,7 +227,6 @@ class StructuredMergeBnb:
         S, V, A = self.Gam[:, 0, :], self.Gam[:, 1, :], self.Gam[:, 2, :]
         w = m._ego_w
         s_ref, v_ref = st.ego_s_ref, p.v_ref_m_s
-        H = np.zeros((self.nz, self.nz))
         g = np.zeros(self.nz)
         c = 0.0
         if self._He is None:   # the ego's block: fixed by the program
@@ -235,69 +236,86 @@ class StructuredMergeBnb:
         es, ev, ea = fe[:, 0] - s_ref, fe[:, 1] - v_ref, fe[:, 2]
         ge = 2 * (S.T @ (p.q_s * w * es) + V.T @ (p.q_v * w * ev) + A.T @ (p.q_a * w * ea))
         c += float(np.sum(w * (p.q_s * es**2 + p.q_v * ev**2 + p.q_a * ea**2)))
-        H[:N, :N] = He
         g[:N] = ge
         fn = np.einsum("kab,ib->ika", self.Phi_n, X)  # (K, N, 3) free responses of the NVs
         xu = np.full(self.nz, self._u_upper(float(x_e[1])))
         Sn, Vn, An = self.Gam_n[:, 0, :], self.Gam_n[:, 1, :], self.Gam_n[:, 2, :]
+        # The Hessian is a function of the NV weights (the ego's block is fixed): the last
+        # update's matrix (and its CSC form, the same object) is kept while they stay.
+        h_key = (np.asarray(st.alpha, float).tobytes() if self.joint else b"")
+        H_last = self._H_last
+        H = None if H_last is None or H_last[0] != h_key else H_last[1]
+        if H is None:
+            H = np.zeros((self.nz, self.nz))
+            H[:N, :N] = He
         if self.joint:
             for i in range(K):
                 a = st.alpha[i]
                 ns, nv, na = fn[i, :, 0] - st.nv_s_ref[i], fn[i, :, 1] - m.nv_v_refs[i], \
                     fn[i, :, 2]
                 b = slice(N * (1 + i), N * (2 + i))
-                key = np.asarray(a, float).tobytes()
-                Hn = self._Hn.get(key)
-                if Hn is None:   # an NV's block: a function of its weights
-                    Hn = 2 * (a[0] * Sn.T @ Sn + a[1] * Vn.T @ Vn + a[2] * An.T @ An
-                              + m.nv_u_reg * np.eye(N))
-                    if len(self._Hn) >= 64:
-                        self._Hn.clear()
-                    self._Hn[key] = Hn
-                H[b, b] = Hn
+                if H_last is None or H is not H_last[1]:
+                    key = np.asarray(a, float).tobytes()
+                    Hn = self._Hn.get(key)
+                    if Hn is None:   # an NV's block: a function of its weights
+                        Hn = 2 * (a[0] * Sn.T @ Sn + a[1] * Vn.T @ Vn + a[2] * An.T @ An
+                                  + m.nv_u_reg * np.eye(N))
+                        if len(self._Hn) >= 64:
+                            self._Hn.clear()
+                        self._Hn[key] = Hn
+                    H[b, b] = Hn
                 g[b] = 2 * (a[0] * Sn.T @ ns + a[1] * Vn.T @ nv + a[2] * An.T @ na)
                 c += float(a[0] * ns @ ns + a[1] * nv @ nv + a[2] * na @ na)
                 xu[b] = self._u_upper(float(X[i, 1]))
-        # Row bounds (collision and ramp rows are set per node).
-        lo, hi = [], []
+        # Row bounds (collision and ramp rows are set per node), in the rows' order: the
+        # fixed entries (the infinite ones) come from a template, the rest are written.
+        n_rows = self.C.shape[0]
+        if self._lu_template is None:
+            self._lu_template = np.full(n_rows, -np.inf), np.full(n_rows, np.inf)
+        l, u = self._lu_template[0].copy(), self._lu_template[1].copy()
+        o = 0
         f_vfull = np.concatenate([[x_e[1]], fe[:-1, 1]])
         for mi, bi in ((veh.m1_1_s, veh.b1_m_s2), (veh.m2_1_s, veh.b2_m_s2)):
-            lo.append(np.full(N, -np.inf))
-            hi.append(bi + mi * f_vfull)
-        lo.append(-fe[:, 1])
-        hi.append(veh.v_max_m_s - fe[:, 1])
+            u[o:o + N] = bi + mi * f_vfull
+            o += N
+        l[o:o + N] = -fe[:, 1]
+        u[o:o + N] = veh.v_max_m_s - fe[:, 1]
+        o += N
         if self.joint:
             for i in range(K):
                 fn_vfull = np.concatenate([[X[i, 1]], fn[i, :-1, 1]])
                 for mi, bi in ((veh.m1_1_s, veh.b1_m_s2), (veh.m2_1_s, veh.b2_m_s2)):
-                    lo.append(np.full(N, -np.inf))
-                    hi.append(bi + mi * fn_vfull)
-                lo.append(-fn[i, :, 1])
-                hi.append(veh.v_max_m_s - fn[i, :, 1])
+                    u[o:o + N] = bi + mi * fn_vfull
+                    o += N
+                l[o:o + N] = -fn[i, :, 1]
+                u[o:o + N] = veh.v_max_m_s - fn[i, :, 1]
+                o += N
             for q, (j, i) in enumerate(m.nv_pairs):
-                lo.append(st.nv_spacing[q] - (fn[j, :, 0] - fn[i, :, 0]))
-                hi.append(np.full(N, np.inf))
-        lo += [np.full((2 * self.K1 + 1) * N, -np.inf)]  # collision (per NV) and ramp rows
-        hi += [np.full((2 * self.K1 + 1) * N, np.inf)]
+                l[o:o + N] = st.nv_spacing[q] - (fn[j, :, 0] - fn[i, :, 0])
+                o += N
+        o += (2 * self.K1 + 1) * N   # collision (per NV) and ramp rows
         # Way-out rows (upper bounds set per node) and no-reversing rows.
         Cs, Ks = self._stop_coef, m.n_stop
         stop_free = (fe[:, 0][:, None] + Cs[:, 0][None, :] * fe[:, 1][:, None]
                      + Cs[:, 1][None, :] * fe[:, 2][:, None]).reshape(-1)
-        lo.append(np.full(N * Ks, -np.inf))
-        hi.append(np.full(N * Ks, np.inf))
+        o += N * Ks
         x_p = np.vstack([x_e[None, :3], fe[:-1]])  # free (s, v, a) at the periods' starts
         nr_free = (x_p[:, 1][:, None] + veh.tau_s * m.norev_phi[None, :] * x_p[:, 2][:, None]
                    ).reshape(-1)
-        lo.append(-nr_free)
-        hi.append(np.full(nr_free.size, np.inf))
-        l = np.concatenate(lo)
-        u = np.concatenate(hi)
+        l[o:o + nr_free.size] = -nr_free
+        o += nr_free.size
+        assert o == n_rows
         # A dense CSC pattern (explicit zeros kept) so OSQP's setup is reused across solves.
         n = self.nz
         if self._P_pattern is None:   # (indices, indptr) of the dense pattern, built once
             self._P_pattern = sp.csc_matrix(np.ones((n, n))).indices, \
                 np.arange(0, n * n + 1, n, dtype=np.int32)
-        Hp = sp.csc_matrix((H.ravel(order="F"), *self._P_pattern), shape=(n, n), copy=False)
+        if H_last is not None and H is H_last[1]:
+            Hp = H_last[2]
+        else:
+            Hp = sp.csc_matrix((H.ravel(order="F"), *self._P_pattern), shape=(n, n),
+                               copy=False)
+            self._H_last = (h_key, H, Hp)
         data = MiqpData(P=Hp, q=g, c=c, A=self._Csp, l=l, u=u,
                         xl=np.full(self.nz, veh.u_min_m_s2), xu=xu,
                         binary=np.zeros(0, dtype=int))
