@@ -306,6 +306,11 @@ class ContingencyMiqp:
         plan = self.branches[lead].unpack(self.branch_x(x, lead), t0)
         return dataclasses.replace(plan, x=np.asarray(x, float).copy())
 
+    def first_command(self, x: np.ndarray) -> tuple[float, float]:
+        """The ego's first command (u_a, u_l), as :meth:`unpack` gives it (branch ``lead``'s,
+        which every branch shares)."""
+        return self.branches[self.lead].first_command(self.branch_x(x, self.lead))
+
     def shifted_guess(self, plan: Plan) -> np.ndarray:
         """The previous composite plan shifted one step, branch by branch."""
         return self.compose([b.shifted_guess(b.unpack(self.branch_x(plan.x, h), plan.t0))

@@ -706,6 +706,7 @@ class JointMiqp:
             ro += [U, self._lat_UB[ul]]
         self._fine_in = np.empty((N + 1, N, 3))
         self._lat_rows = OrderedDict()   # _lateral_rows: the LATERAL_CACHE last used states
+        self._shift_index = None   # shifted_guess's gather, built at its first call
         for a in ro:
             a.flags.writeable = False
         # Evaluators (a binding's evaluator is fixed; asking for it costs a wrapper call).
@@ -1218,24 +1219,34 @@ class JointMiqp:
 
     def shifted_guess(self, plan: Plan) -> np.ndarray:
         """The previous plan shifted one step (last step repeated): a first incumbent."""
+        idx = self._shift_index
+        if idx is None:   # the shift as a gather: where each entry of the guess comes from
+            sl = self._slices
+            idx = np.arange(self.num_vars)
+            src = idx.copy()
+
+            def shift(name: str, width: int) -> None:
+                # Matrix variables are stored column-major (Drake's order).
+                block = src[sl[name]].reshape(width, -1).T
+                idx[sl[name]] = np.vstack([block[1:], block[-1:]]).T.reshape(-1)
+
+            shift("xe", 5)
+            for i in range(self.K):
+                shift(f"xn{i}", 3)
+                if "un" in sl:
+                    shift(f"un{i}", 1)
+            for j in range(self.K1):
+                shift(f"beta{j}", 1)
+            for name in ("ua", "ul", "mu", "rho"):
+                shift(name, 1)
+            self._shift_index = idx
+        return plan.x[idx]
+
+    def first_command(self, x: np.ndarray) -> tuple[float, float]:
+        """The ego's first command (u_a, u_l) of a decision vector (u_l rounded, as in
+        :meth:`unpack`)."""
         sl = self._slices
-        out = plan.x.copy()
-
-        def shift(name: str, width: int) -> None:
-            # Matrix variables are stored column-major (Drake's order).
-            block = plan.x[sl[name]].reshape(width, -1).T
-            out[sl[name]] = np.vstack([block[1:], block[-1:]]).T.reshape(-1)
-
-        shift("xe", 5)
-        for i in range(self.K):
-            shift(f"xn{i}", 3)
-            if "un" in sl:
-                shift(f"un{i}", 1)
-        for j in range(self.K1):
-            shift(f"beta{j}", 1)
-        for name in ("ua", "ul", "mu", "rho"):
-            shift(name, 1)
-        return out
+        return float(x[sl["ua"]][0]), float(np.round(x[sl["ul"]][0]))
 
     def branch_priority(self) -> np.ndarray:
         """Branch on lane commands first (early steps first), then ahead/behind, then the rest:

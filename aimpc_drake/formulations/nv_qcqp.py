@@ -526,6 +526,8 @@ class NvQcqp:
     def follow_violation(self, states: np.ndarray) -> float:
         """Sum over i = 1..T of the largest excess of a follow row [m] (0: the rows hold);
         uses this call's leader."""
+        if not np.isfinite(self._lead_proj).any():   # no leader: no row can be exceeded
+            return 0.0
         x = np.asarray(states)[1:]
         over = x @ self._follow_F.T - self._lead_proj
         over = np.where(np.isfinite(over), over, -np.inf).max(axis=1)

@@ -48,10 +48,9 @@ SOFT_GAP_LEVELS = (0.75, 0.5, 0.25, 0.0)  # fraction of the gap kept at step 1, 
 def unusable_reason(miqp: JointMiqp, x: np.ndarray, x_ego: np.ndarray) -> str:
     """Why a "successful" solver point ``x`` cannot be applied ("" if it can): a finite point
     whose first command is admissible at the measured speed and a lane command in {0, 1}."""
-    if not np.all(np.isfinite(x)):
+    if not np.isfinite(x).all():
         return "solver returned a non-finite point"
-    plan = miqp.unpack(x, 0.0)
-    u_a, u_l = plan.ego_inputs[0]
+    u_a, u_l = miqp.first_command(x)
     veh = miqp.vehicle
     if not (veh.u_min_m_s2 - CMD_TOL <= u_a <= veh.u_max(float(x_ego[1])) + CMD_TOL):
         return f"solver's first command u_a = {u_a:.4g} is not admissible"

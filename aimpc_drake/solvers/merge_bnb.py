@@ -209,6 +209,7 @@ class StructuredMergeBnb:
         self._P_pattern = None   # the condensed Hessian's CSC index arrays
         self._H_last = None      # (NV weights' bytes, H, its CSC form) of the last update
         self._lu_template = None  # the row bounds' fixed (infinite) entries
+        self._UL = {}   # _candidates: the lane-command sequences per lane command applied
 
     # ------------------------------------------------------------------ per solve
     def _u_upper(self, v0: float) -> float:
@@ -419,14 +420,20 @@ class StructuredMergeBnb:
         can_behind = view["ds_lo"] <= -d + FEAS_TOL
         out = []
         link_l, ahead_l, behind_l = link.tolist(), can_ahead.tolist(), can_behind.tolist()
-        # Row j of each: the sequence that switches at step j (all sequences at once).
-        UL = np.where(np.arange(N)[None, :] >= np.arange(N + 1)[:, None], 1 - p, p
-                      ).astype(float)
+        # Row j of each: the sequence that switches at step j (all sequences at once).  The
+        # candidates share these rows (read-only views, as the forced sides).
+        UL = self._UL.get(p)
+        if UL is None:   # a function of the lane command applied only
+            UL = self._UL[p] = np.where(np.arange(N)[None, :] >= np.arange(N + 1)[:, None],
+                                        1 - p, p).astype(float)
+            UL.setflags(write=False)
         # mu_k = 1 wherever l > l_in on a period next to step k (between samples too).
         MU = (reach > m.l_in if view["mu_req"] is None else view["mu_req"]).astype(float)
         # rho_k = 1 iff l(j) >= l_clear for every j >= k (a suffix).
         RHO = np.flip(np.cumprod(np.flip(reach >= m.l_clear, axis=1), axis=1), axis=1
                       ).astype(float)
+        MU.setflags(write=False)
+        RHO.setflags(write=False)
         # surely past the ramp end but not clear of the ramp: infeasible
         rho_bad = np.any(RHO < rho_lb, axis=1).tolist()
         R = (N - RHO.sum(axis=1)).tolist()
@@ -437,13 +444,13 @@ class StructuredMergeBnb:
         for j in range(N + 1):
             if not lane_ok[j] or rho_bad[j]:
                 continue  # the body would enter the left lane / past the ramp end, not clear
-            ul, l, mu, rho = UL[j].copy(), reach[j], MU[j].copy(), RHO[j].copy()
+            ul, l, mu, rho = UL[j], reach[j], MU[j], RHO[j]
             r = int(R[j])
             key = mu.tobytes()
             if key in by_mu:
                 groups, gid, side0 = by_mu[key]
                 if side0 is not None:
-                    out.append((ul, l, mu, rho, groups, gid, r, side0.copy()))
+                    out.append((ul, l, mu, rho, groups, gid, r, side0))
                 continue
             groups, gid = [], np.full((K1, N), -1, dtype=int)
             mu_l = mu.tolist()
@@ -474,9 +481,11 @@ class StructuredMergeBnb:
                     break
             if ok:
                 side0 = self._propagate(side0, groups, gid, view["order"], view["slots"])
+            if ok and side0 is not None:
+                side0.setflags(write=False)
             by_mu[key] = (groups, gid, side0 if ok else None)
             if ok and side0 is not None:
-                out.append((ul, l, mu, rho, groups, gid, r, side0.copy()))
+                out.append((ul, l, mu, rho, groups, gid, r, side0))
         return out
 
     def lane_consts(self, cands, pre) -> list[float]:
@@ -515,9 +524,9 @@ class StructuredMergeBnb:
             return True
 
         # The steps each rule looks at: the pair's flagged steps where a is in the lane.
-        rules_order = [(a, b, np.flatnonzero(valid & (gid[a] >= 0)).tolist())
+        rules_order = [(a, b, [k for k, f in enumerate(valid.tolist()) if f and G[a][k] >= 0])
                        for a, b, valid in order]
-        rules_slot = [(a, b, np.flatnonzero(empty & (gid[a] >= 0)).tolist())
+        rules_slot = [(a, b, [k for k, f in enumerate(empty.tolist()) if f and G[a][k] >= 0])
                       for a, b, empty in slots]
         changed = True
         while changed:
