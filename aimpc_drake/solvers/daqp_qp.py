@@ -11,10 +11,11 @@ installed.
 One engine serves all nodes of a search: H and the rows are the same, only the row bounds
 change, so DAQP's workspace (``daqp.Model``: H factorised, the rows transformed) is set up at the
 first node and given the new bounds at each later one, every node from the same cold working
-set.  A DAQP "infeasible" is accepted only with a proof, tried cheapest first: DAQP's own
-multipliers as a Farkas certificate, a one-row range test over the variables' box, the
-multipliers of the same QP with soft rows (a second workspace), and last HiGHS's simplex on the
-feasibility LP; each certificate is checked by the rigorous test of ``dual_bound(cert=True)``.
+set.  A DAQP "infeasible" is accepted only with a proof, tried cheapest first: a one-row range
+test over the variables' box (it decides most infeasible nodes of the merge search), DAQP's own
+multipliers as a Farkas certificate, the multipliers of the same QP with soft rows (a second
+workspace), and last HiGHS's simplex on the feasibility LP; each certificate is checked by the
+rigorous test of ``dual_bound(cert=True)``.
 """
 
 from __future__ import annotations
@@ -239,6 +240,19 @@ class DaqpQP(OsqpQP):
             self._found = self._verified(e, L, U)
         return bool(miss.any())
 
+    def _lam_certificate(self, info, L, U) -> bool:
+        """DAQP's multipliers at its infeasible exit as a Farkas certificate (DAQP's sign
+        convention is the opposite of ours: both signs are tried), if one passes the rigorous
+        test."""
+        lam = np.asarray(info["lam"], dtype=float)
+        if lam.size != L.size or not np.isfinite(lam).all():
+            return False
+        for cert in (-lam, lam):
+            if self.dual_bound(None, cert, L, U, cert=True) > 0:
+                self._found = cert / float(np.max(np.abs(cert)))
+                return True
+        return False
+
     def _verified(self, y, L, U):
         """``y`` or ``-y`` scaled to max |y| = 1 if it passes the rigorous certificate test,
         else None."""
@@ -368,19 +382,12 @@ class DaqpQP(OsqpQP):
                                              np.minimum(np.maximum(L, -_BIG), _BIG), sense)
         self.last_cert = self._found = None
         if exitflag in _EXIT_INFEASIBLE:
-            # Accept DAQP's verdict only with a verified Farkas certificate (its multipliers at
-            # termination): with huge coefficients (big-M 1e6) it can misjudge a feasible node.
-            # (DAQP's sign convention is the opposite of ours: try both.)
-            lam = np.asarray(info["lam"], dtype=float)
-            if lam.size == L.size and np.isfinite(lam).all():
-                for cert in (-lam, lam):
-                    if self.dual_bound(None, cert, L, U, cert=True) > 0:
-                        self.n_cert_ok += 1
-                        if self.keep_cert:
-                            self.last_cert = cert / float(np.max(np.abs(cert)))
-                        return "infeasible", None, None, float("inf")
-            if (self._row_infeasible(L, U) or self._soft_certificate(L, U, sense)
-                    or self._lp_infeasible(L, U)):
+            # Accept DAQP's verdict only with a verified Farkas certificate: with huge
+            # coefficients (big-M 1e6) it can misjudge a feasible node.  The proofs in the
+            # order of what they cost and how often they decide the merge search's nodes: the
+            # one-row range test, DAQP's multipliers at termination, the soft-row QP, HiGHS.
+            if (self._row_infeasible(L, U) or self._lam_certificate(info, L, U)
+                    or self._soft_certificate(L, U, sense) or self._lp_infeasible(L, U)):
                 self.n_cert_ok += 1
                 self.last_cert = self._found if self.keep_cert else None
                 return "infeasible", None, None, float("inf")
