@@ -707,6 +707,7 @@ class JointMiqp:
         self._fine_in = np.empty((N + 1, N, 3))
         self._lat_rows = OrderedDict()   # _lateral_rows: the LATERAL_CACHE last used states
         self._shift_index = None   # shifted_guess's gather, built at its first call
+        self._lat_written = None   # the lateral rows the program's lateral bindings hold
         for a in ro:
             a.flags.writeable = False
         # Evaluators (a binding's evaluator is fixed; asking for it costs a wrapper call).
@@ -1001,13 +1002,18 @@ class JointMiqp:
         # The lateral rows: lane linkage, lane band between samples, mu and the ramp's
         # lateral rows, from the lateral roll-outs (_lateral_rows).
         lat = self._lateral_rows(x_ego[3:5], ul_applied)
-        self._link_mem[self._diag2_idx] = lat["neg_Ml"]
-        ev["lane_link"].UpdateCoefficients(self._link_A, self._ninf_N, self._link_ub)
-        self._band_mem[self._band_idx] = lat["neg_Mb_rows"]
-        ev["lane_band"].UpdateCoefficients(self._band_A_buf, self._band_lb, self._band_ub)
+        # The bindings written from the lateral rows and the applied lane command alone hold
+        # them already when the last update wrote the same (cached) rows: they are written only
+        # when those change (no other code writes these bindings).
+        lat_new = lat is not self._lat_written
+        if lat_new:
+            self._link_mem[self._diag2_idx] = lat["neg_Ml"]
+            ev["lane_link"].UpdateCoefficients(self._link_A, self._ninf_N, self._link_ub)
+            self._band_mem[self._band_idx] = lat["neg_Mb_rows"]
+            ev["lane_band"].UpdateCoefficients(self._band_A_buf, self._band_lb, self._band_ub)
+            ev["mu_bounds"].set_bounds(lat["mu_lb"], self._ones_N)
         if self.left_band is not None:
             last["lane_seq_ok"] = lat["lane_seq_ok"].copy()
-        ev["mu_bounds"].set_bounds(lat["mu_lb"], self._ones_N)
         last["mu_req"] = lat["mu_req"].copy()
         last.update(self._update_entry(x_ego, X, lat["entry"], ul_applied, pred, v_hi_n, s_hi_n,
                                        a_hi, ds_hi >= d_all, last.get("lane_seq_ok"),
@@ -1028,18 +1034,21 @@ class JointMiqp:
             Mst[0] += float(np.max(self.s_stop - self.stop_f - self._stop_ub_first))
         self._stop_mem[self._stop_idx] = -np.repeat(Mst, self.n_stop)
         ev["ramp_stop"].UpdateCoefficients(self._stop_A, self._stop_lb, self.stop_ub())
-        self._ramp_l_mem[self._diag2_idx] = lat["neg_Mr"]
-        ev["ramp_l"].UpdateCoefficients(self._ramp_l_A, lat["ramp_l_lb"], self._inf_N)
+        if lat_new:
+            self._ramp_l_mem[self._diag2_idx] = lat["neg_Mr"]
+            ev["ramp_l"].UpdateCoefficients(self._ramp_l_A, lat["ramp_l_lb"], self._inf_N)
         # rho_k = 1 is forced where the ego surely is past the end; = 0 where it cannot be clear.
         rho_lb = (s_lo_e > self.s_end + 1e-9).astype(float)
         ev["rho_bounds"].set_bounds(rho_lb, np.maximum(lat["rho_ub"], rho_lb))
         last.update(reach=lat["reach"].copy(), rho_lb=rho_lb)
 
-        if self.lane_switch is not None:
-            ev["lane_switch"].set_bounds(*self._switch_bounds[ul_applied])
-        # (ul0 - p)^2 = (1 - 2p) ul0 + p for binary ul0.
-        ev["lane_change_cost"].UpdateCoefficients(
-            np.array([p.q_dul * (1 - 2 * ul_applied)]), p.q_dul * ul_applied)
+        if lat_new:   # (the rows' key holds the applied lane command)
+            if self.lane_switch is not None:
+                ev["lane_switch"].set_bounds(*self._switch_bounds[ul_applied])
+            # (ul0 - p)^2 = (1 - 2p) ul0 + p for binary ul0.
+            ev["lane_change_cost"].UpdateCoefficients(
+                np.array([p.q_dul * (1 - 2 * ul_applied)]), p.q_dul * ul_applied)
+            self._lat_written = lat
 
         # Ego references: s_ref(t) = s_ref0 + v_ref t, v_ref, l_ref.
         s_ref = ego_s_ref0 + p.v_ref_m_s * tk
