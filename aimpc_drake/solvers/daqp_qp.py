@@ -240,10 +240,10 @@ class DaqpQP(OsqpQP):
             self._found = self._verified(e, L, U)
         return bool(miss.any())
 
-    def _lam_certificate(self, info, L, U) -> bool:
-        """DAQP's multipliers at its infeasible exit as a Farkas certificate (DAQP's sign
-        convention is the opposite of ours: both signs are tried), if one passes the rigorous
-        test."""
+    def _multiplier_certificate(self, info, L, U) -> bool:
+        """A DAQP solve's multipliers (``info``: at its infeasible exit, or of the soft-row QP)
+        as a Farkas certificate, if they pass the rigorous test (DAQP's sign convention is the
+        opposite of ours: both signs are tried); the verified one is kept in ``_found``."""
         lam = np.asarray(info["lam"], dtype=float)
         if lam.size != L.size or not np.isfinite(lam).all():
             return False
@@ -298,14 +298,7 @@ class DaqpQP(OsqpQP):
         except (RuntimeError, ValueError):   # pragma: no cover - a DAQP build without it
             self._soft = False
             return False
-        lam = np.asarray(info["lam"], dtype=float)
-        if exitflag not in _EXIT_OPTIMAL or lam.size != L.size or not np.all(np.isfinite(lam)):
-            return False
-        for cert in (-lam, lam):
-            if self.dual_bound(None, cert, L, U, cert=True) > 0:
-                self._found = cert / float(np.max(np.abs(cert)))
-                return True
-        return False
+        return exitflag in _EXIT_OPTIMAL and self._multiplier_certificate(info, L, U)
 
     def _lp_infeasible(self, L, U) -> bool:
         """Independent check of an infeasibility verdict: HiGHS's simplex on the feasibility LP
@@ -386,7 +379,7 @@ class DaqpQP(OsqpQP):
             # coefficients (big-M 1e6) it can misjudge a feasible node.  The proofs in the
             # order of what they cost and how often they decide the merge search's nodes: the
             # one-row range test, DAQP's multipliers at termination, the soft-row QP, HiGHS.
-            if (self._row_infeasible(L, U) or self._lam_certificate(info, L, U)
+            if (self._row_infeasible(L, U) or self._multiplier_certificate(info, L, U)
                     or self._soft_certificate(L, U, sense) or self._lp_infeasible(L, U)):
                 self.n_cert_ok += 1
                 self.last_cert = self._found if self.keep_cert else None
