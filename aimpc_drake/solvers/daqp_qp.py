@@ -177,7 +177,7 @@ class DaqpQP(OsqpQP):
                 # and the transformed rows are kept (the same arithmetic as a new setup).
                 model = ent["model"]
                 ok = model.update(f=self._f, bupper=bu, blower=bl, sense=sense) >= 0
-                ent["f"] = self._f
+                ent["f"], ent["owner"] = self._f, self
             else:
                 model = daqp.Model()
                 if self._opts:
@@ -185,13 +185,18 @@ class DaqpQP(OsqpQP):
                 ok = model.setup(self._H, self._f, self._Adense, bu, bl, sense)[0] >= 0
                 # The workspace with the arrays it reads (kept as long as it is).
                 ent = {"model": model, "A": self._Adense, "H": self._H, "f": self._f,
-                       "opts": dict(self._opts)}
+                       "opts": dict(self._opts), "owner": self}
                 if ok and self._cache is not None:
                     self._cache["daqp_model"] = ent
             if not ok and self._cache is not None:
                 self._cache.pop("daqp_model", None)
             self._model = model if ok else False
             self._model_arrays = ent
+        elif self._model is not False and self._model_arrays["owner"] is not self:
+            # A later engine took the shared workspace: it gets this engine's cost vector back.
+            ent = self._model_arrays
+            ok = self._model.update(f=self._f, bupper=bu, blower=bl, sense=sense) >= 0
+            ent["f"], ent["owner"] = self._f, self
         elif self._model is not False:
             ok = self._model.update(bupper=bu, blower=bl, sense=sense) >= 0
         else:

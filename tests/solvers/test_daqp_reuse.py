@@ -101,3 +101,24 @@ def test_engines_of_one_cache_reuse_the_workspace_and_h_and_match_fresh_engines(
     assert results[0] is results[1] is results[2]
     assert results[3] is not results[2] and results[4] is not results[3]
     assert results[4] is results[5]
+
+
+def test_interleaved_engines_sharing_a_workspace_each_solve_their_own_qp():
+    """Two live engines of one cache with the same rows and Hessian but other cost vectors,
+    solved in turn: the shared workspace always solves the asking engine's QP."""
+    rng = np.random.default_rng(9)
+    base = _data(rng)
+    cache = {}
+    m = base.A.shape[0]
+    engines = [daqp_qp.DaqpQP(_data(rng, q=rng.normal(size=base.n), P=base.P, A=base.A), cache)
+               for _ in range(2)]
+    for it in range(6):
+        e = engines[it % 2]
+        x = rng.uniform(-2, 2, base.n)
+        Ax = base.A.toarray() @ x
+        L = np.concatenate([Ax - rng.uniform(0, 1, m), e.data.xl])
+        U = np.concatenate([Ax + rng.uniform(0, 1, m), e.data.xu])
+        got, ref = _solve(e, L, U), _fresh(e.data, L, U)
+        assert got[0] == ref[0] == "ok"
+        assert np.array_equal(got[1], ref[1]) and got[3] == ref[3]
+    assert engines[0]._model is engines[1]._model   # one workspace served both
