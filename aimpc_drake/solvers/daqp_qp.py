@@ -150,7 +150,7 @@ class DaqpQP(OsqpQP):
         self._cache = cache
         self._lp = None
         self._model = None   # the DAQP workspace of this QP (``_daqp``)
-        self._model_arrays = None   # the cache's entry of the workspace (its arrays kept)
+        self._model_entry = None   # the workspace's entry: model, the arrays it reads, its owner
         self._soft = None    # and of its soft-row form (``_soft_certificate``)
         self._soft_arrays = None
         self._solved = []    # (L, U, A x, x, y, lb) of this engine's optimal nodes
@@ -191,10 +191,10 @@ class DaqpQP(OsqpQP):
             if not ok and self._cache is not None:
                 self._cache.pop("daqp_model", None)
             self._model = model if ok else False
-            self._model_arrays = ent
-        elif self._model is not False and self._model_arrays["owner"] is not self:
+            self._model_entry = ent
+        elif self._model is not False and self._model_entry["owner"] is not self:
             # A later engine took the shared workspace: it gets this engine's cost vector back.
-            ent = self._model_arrays
+            ent = self._model_entry
             ok = self._model.update(f=self._f, bupper=bu, blower=bl, sense=sense) >= 0
             ent["f"], ent["owner"] = self._f, self
         elif self._model is not False:
@@ -204,8 +204,8 @@ class DaqpQP(OsqpQP):
         if not ok:   # a setup DAQP refuses (e.g. dependent equalities): its one-shot solve
             self._model = False
             return daqp.solve(self._H, self._f, self._Adense, bu, bl, sense, **self._opts)
-        if self._model_arrays is not None:   # the workspace may read them until replaced
-            self._model_arrays["bounds"] = (bu, bl, sense)
+        if self._model_entry is not None:   # the workspace may read them until replaced
+            self._model_entry["bounds"] = (bu, bl, sense)
         return self._model.solve()
 
     # Dense products for the dual bound (scipy.sparse's per-call overhead dominated here).

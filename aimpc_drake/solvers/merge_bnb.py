@@ -244,9 +244,10 @@ class StructuredMergeBnb:
         # The Hessian is a function of the NV weights (the ego's block is fixed): the last
         # update's matrix (and its CSC form, the same object) is kept while they stay.
         h_key = (np.asarray(st.alpha, float).tobytes() if self.joint else b"")
-        H_last = self._H_last
-        H = None if H_last is None or H_last[0] != h_key else H_last[1]
-        if H is None:
+        reuse = self._H_last is not None and self._H_last[0] == h_key
+        if reuse:
+            _, H, Hp = self._H_last
+        else:
             H = np.zeros((self.nz, self.nz))
             H[:N, :N] = He
         if self.joint:
@@ -255,7 +256,7 @@ class StructuredMergeBnb:
                 ns, nv, na = fn[i, :, 0] - st.nv_s_ref[i], fn[i, :, 1] - m.nv_v_refs[i], \
                     fn[i, :, 2]
                 b = slice(N * (1 + i), N * (2 + i))
-                if H_last is None or H is not H_last[1]:
+                if not reuse:
                     key = np.asarray(a, float).tobytes()
                     Hn = self._Hn.get(key)
                     if Hn is None:   # an NV's block: a function of its weights
@@ -311,9 +312,7 @@ class StructuredMergeBnb:
         if self._P_pattern is None:   # (indices, indptr) of the dense pattern, built once
             self._P_pattern = sp.csc_matrix(np.ones((n, n))).indices, \
                 np.arange(0, n * n + 1, n, dtype=np.int32)
-        if H_last is not None and H is H_last[1]:
-            Hp = H_last[2]
-        else:
+        if not reuse:
             Hp = sp.csc_matrix((H.ravel(order="F"), *self._P_pattern), shape=(n, n),
                                copy=False)
             self._H_last = (h_key, H, Hp)
