@@ -72,6 +72,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+import scipy.sparse as sp
 from pydrake.solvers import MathematicalProgram
 
 from .. import actuator_lag
@@ -243,6 +244,25 @@ def _reachable_bounds(x0s: np.ndarray, dt: float, N: int, vehicle: VehicleParams
     k = slice(sub - 1, None, sub)
     s = np.vstack([x0s[:, 0:1], x0s[:, 0:1]]) + np.cumsum(v, axis=1)[:, k] * h
     return s[n:] - pad, s[:n] + pad, v[n:, k], v[:n, k]
+
+
+def _sparse_with_entries(A0: np.ndarray, rows, cols) -> tuple[sp.csc_matrix, np.ndarray]:
+    """``A0`` as a CSC matrix whose pattern holds its nonzeros and the entries (rows, cols)
+    (kept where ``A0`` is zero there), and the positions of those entries in its ``data``:
+    writing ``data[pos]`` and handing the matrix to a binding's ``UpdateCoefficients`` gives
+    the binding the same matrix as the dense form with those entries written, for a fraction
+    of the dense conversion's cost (an explicit zero adds nothing to a product)."""
+    A0 = np.asarray(A0, float)
+    mark = A0 != 0
+    mark[rows, cols] = True
+    number = np.zeros(A0.shape)
+    number[mark] = np.arange(1, int(mark.sum()) + 1)   # row-major numbering of the pattern
+    S = sp.csc_matrix(number)
+    perm = S.data.astype(int) - 1                        # CSC entry -> row-major number
+    csc = sp.csc_matrix((A0[mark][perm], S.indices.copy(), S.indptr.copy()), shape=A0.shape)
+    inv = np.empty_like(perm)
+    inv[perm] = np.arange(len(perm))
+    return csc, inv[number[rows, cols].astype(int) - 1]
 
 
 MAX_NVS = 6  # NVs a program accepts (K = 1..4 studied, 6 accepted)
@@ -623,10 +643,11 @@ class JointMiqp:
         the constant bound vectors, the ego's cost Hessian, the lane-command sequences of
         ``_lateral_states`` and each binding's evaluator.  Each array is built by the same
         expression ``update`` would use, so the program receives the same values bit for
-        bit (-0.0 included).  The matrices are stored column-major, Eigen's order, so that
-        the bindings read them without a transposing copy; ``*_mem`` is a matrix's memory as
-        a flat view and ``*_idx`` the flat (column-major) indices of its big-M entries.
-        None of these arrays goes into a :class:`MiqpUpdate`."""
+        bit.  The big-M rows' matrices are CSC matrices (:func:`_sparse_with_entries`):
+        Drake copies a sparse matrix several times faster than it converts a dense one, and
+        the binding holds the same nonzeros.  The cost Hessians are stored column-major,
+        Eigen's order, so that the bindings read them without a transposing copy.  None of
+        these arrays goes into a :class:`MiqpUpdate`."""
         N, p = self.N, self.p
         inf = np.inf
         ro = []   # constant arrays: read-only
@@ -634,10 +655,6 @@ class JointMiqp:
         def colmajor(A):
             A = np.asfortranarray(A)
             return A, A.reshape(-1, order="F")
-
-        def flat(A, rows, cols):
-            return np.ravel_multi_index((np.asarray(rows), np.asarray(cols)), A.shape,
-                                        order="F")
 
         self._steps_dt = self.dt * np.arange(1, N + 1)
         # The target-lane NVs' rows of a per-NV array: a slice where they are contiguous.
@@ -651,31 +668,30 @@ class JointMiqp:
         self._inf_N, self._ninf_N, self._inf_2N = np.full(N, inf), np.full(N, -inf), \
             np.full(2 * N, inf)
         ro += [self._d_safe_N, self._inf_N, self._ninf_N, self._inf_2N]
-        # Collision rows (_collision_A): the M-diagonals of the beta and mu blocks.
-        self._coll_A, self._coll_mem = colmajor(self._collision_A(np.zeros(N)))
+        # The big-M rows' matrices as CSC (_sparse_with_entries); ``*_pos``: where their big-M
+        # entries sit in ``data``.  Collision rows (_collision_A): the M-diagonals of the beta
+        # and mu blocks.
         k = np.arange(N)
-        self._coll_idx = flat(self._coll_A, np.concatenate([k, k, N + k, N + k]),
-                              np.concatenate([2 * N + k, 3 * N + k, 2 * N + k, 3 * N + k]))
+        self._coll_A, self._coll_pos = _sparse_with_entries(
+            self._collision_A(np.zeros(N)), np.concatenate([k, k, N + k, N + k]),
+            np.concatenate([2 * N + k, 3 * N + k, 2 * N + k, 3 * N + k]))
         # Lane linkage [I, -diag(Ml)] and ramp position/lateral rows [I, -shift], [I, -diag(Mr)].
         link = np.hstack([np.eye(N), -np.diag(np.zeros(N))])
-        self._link_A, self._link_mem = colmajor(link)
-        self._diag2_idx = flat(link, k, N + k)
+        self._link_A, self._link_pos = _sparse_with_entries(link, k, N + k)
         self._link_ub = np.full(N, self.l_in)
-        self._ramp_l_A, self._ramp_l_mem = colmajor(link.copy())
-        self._ramp_s_A, self._ramp_s_mem = colmajor(np.hstack([np.eye(N),
-                                                                -np.zeros((N, N - 1))]))
-        self._ramp_s_idx = flat(self._ramp_s_A, np.arange(1, N), N + np.arange(N - 1))
+        self._ramp_l_A, self._ramp_l_pos = _sparse_with_entries(link, k, N + k)
+        self._ramp_s_A, self._ramp_s_pos = _sparse_with_entries(
+            np.hstack([np.eye(N), -np.zeros((N, N - 1))]), np.arange(1, N), N + np.arange(N - 1))
         self._ramp_s_ub = np.full(N, self.s_end)
         # Lane band (_band_A): the gate column of every row.
         nb = len(self._band_gate)
-        self._band_A_buf, self._band_mem = colmajor(self._band_A(np.zeros(N)))
-        self._band_idx = flat(self._band_A_buf, np.arange(nb), 3 * N + self._band_gate)
+        self._band_A_buf, self._band_pos = _sparse_with_entries(
+            self._band_A(np.zeros(N)), np.arange(nb), 3 * N + self._band_gate)
         self._band_lb, self._band_ub = np.full(nb, -inf), np.full(nb, self.l_in)
         # Way-out rows: the rho column of every row.
         Ks = self.n_stop
-        self._stop_A, self._stop_mem = colmajor(self._stop_A0.copy())
-        self._stop_idx = flat(self._stop_A, np.arange(N * Ks),
-                              3 * N + np.repeat(np.arange(N), Ks))
+        self._stop_A, self._stop_pos = _sparse_with_entries(
+            self._stop_A0, np.arange(N * Ks), 3 * N + np.repeat(np.arange(N), Ks))
         self._stop_lb = np.full(N * Ks, -inf)
         ro += [self._link_ub, self._band_lb, self._band_ub, self._stop_lb]
         # Lane-command discipline bounds per applied command.
@@ -978,7 +994,7 @@ class JointMiqp:
         for j in range(K1):
             M, d = Mc[j], d_all[j]
             negM = -M
-            self._coll_mem[self._coll_idx] = np.concatenate([negM, negM, M, negM])
+            self._coll_A.data[self._coll_pos] = np.concatenate([negM, negM, M, negM])
             ev["collisions"][j].UpdateCoefficients(
                 self._coll_A, np.concatenate([d - 2 * M, d - M]), self._inf_2N)
         # side_link[k]: the side cannot flip between collision rows k and k+1 (steps k+1,
@@ -1007,9 +1023,9 @@ class JointMiqp:
         # when those change (no other code writes these bindings).
         lat_new = lat is not self._lat_written
         if lat_new:
-            self._link_mem[self._diag2_idx] = lat["neg_Ml"]
+            self._link_A.data[self._link_pos] = lat["neg_Ml"]
             ev["lane_link"].UpdateCoefficients(self._link_A, self._ninf_N, self._link_ub)
-            self._band_mem[self._band_idx] = lat["neg_Mb_rows"]
+            self._band_A_buf.data[self._band_pos] = lat["neg_Mb_rows"]
             ev["lane_band"].UpdateCoefficients(self._band_A_buf, self._band_lb, self._band_ub)
             ev["mu_bounds"].set_bounds(lat["mu_lb"], self._ones_N)
         if self.left_band is not None:
@@ -1020,7 +1036,7 @@ class JointMiqp:
                                        (s_lo_e, v_lo_e)))
         Ms = np.maximum(s_hi_e - self.s_end, 0.0) + M_MARGIN_M
         clear0 = bool(x_ego[3] >= self.l_clear)
-        self._ramp_s_mem[self._ramp_s_idx] = -Ms[1:]
+        self._ramp_s_A.data[self._ramp_s_pos] = -Ms[1:]
         ub_ramp = self._ramp_s_ub
         ub_ramp[0] = np.inf if clear0 else self.s_end
         ev["ramp_s"].UpdateCoefficients(self._ramp_s_A, self._ninf_N, ub_ramp)
@@ -1032,10 +1048,10 @@ class JointMiqp:
         Mst = np.maximum(lhs_hi - self.s_stop, 0.0) + M_MARGIN_M
         if self._stop_ub_first is not None:   # the lowered step-1 bounds need a larger M
             Mst[0] += float(np.max(self.s_stop - self.stop_f - self._stop_ub_first))
-        self._stop_mem[self._stop_idx] = -np.repeat(Mst, self.n_stop)
+        self._stop_A.data[self._stop_pos] = -np.repeat(Mst, self.n_stop)
         ev["ramp_stop"].UpdateCoefficients(self._stop_A, self._stop_lb, self.stop_ub())
         if lat_new:
-            self._ramp_l_mem[self._diag2_idx] = lat["neg_Mr"]
+            self._ramp_l_A.data[self._ramp_l_pos] = lat["neg_Mr"]
             ev["ramp_l"].UpdateCoefficients(self._ramp_l_A, lat["ramp_l_lb"], self._inf_N)
         # rho_k = 1 is forced where the ego surely is past the end; = 0 where it cannot be clear.
         rho_lb = (s_lo_e > self.s_end + 1e-9).astype(float)
