@@ -401,9 +401,10 @@ class DaqpQP(OsqpQP):
         y = np.asarray(info["lam"], dtype=float).copy()
         if not (np.isfinite(x).all() and np.isfinite(y).all()):
             return "error", None, None, -float("inf")
-        lb = self.dual_bound(x, y, L, U)
+        Ax = self._Adense @ x
+        lb = self.dual_bound(x, y, L, U, Ax=Ax)
         if len(self._solved) < RELAXATIONS_KEPT:
-            self._solved.append((L, U, self._Adense @ x, x.copy(), y.copy(), lb))
+            self._solved.append((L, U, Ax, x.copy(), y.copy(), lb))
         return "ok", x, y, lb
 
 

@@ -92,6 +92,9 @@ from .extract import MiqpData, program_checker
 # see docs/performance.md) when installed, else OSQP.  Per solver: ``StructuredMergeBnb.qp_engine``.
 QP_ENGINES = {"osqp": OsqpQP, "daqp": DaqpQP}
 DEFAULT_QP_ENGINE = "daqp" if HAVE_DAQP else "osqp"
+# Lateral roll-outs whose ramp binaries a solver keeps (as JointMiqp's LATERAL_CACHE: the lane
+# change's states recur).
+RHO_MEMO_MAX = 32
 
 
 def _prediction(Ad: np.ndarray, b: np.ndarray, N: int) -> tuple[np.ndarray, np.ndarray]:
@@ -210,6 +213,7 @@ class StructuredMergeBnb:
         self._H_last = None      # (NV weights' bytes, H, its CSC form) of the last update
         self._lu_template = None  # the row bounds' fixed (infinite) entries
         self._UL = {}   # _candidates: the lane-command sequences per lane command applied
+        self._RHO = {}  # _candidates: (RHO, R) per lateral roll-out (its bytes)
 
     # ------------------------------------------------------------------ per solve
     def _u_upper(self, v0: float) -> float:
@@ -428,14 +432,22 @@ class StructuredMergeBnb:
             UL.setflags(write=False)
         # mu_k = 1 wherever l > l_in on a period next to step k (between samples too).
         MU = (reach > m.l_in if view["mu_req"] is None else view["mu_req"]).astype(float)
-        # rho_k = 1 iff l(j) >= l_clear for every j >= k (a suffix).
-        RHO = np.flip(np.cumprod(np.flip(reach >= m.l_clear, axis=1), axis=1), axis=1
-                      ).astype(float)
+        # rho_k = 1 iff l(j) >= l_clear for every j >= k (a suffix); R: each sequence's first
+        # step with rho = 1.  A function of the lateral roll-outs alone, which repeat while the
+        # ego's lateral state does: kept per distinct roll-out.
+        key = reach.tobytes()
+        got = self._RHO.get(key)
+        if got is None:
+            RHO = np.flip(np.cumprod(np.flip(reach >= m.l_clear, axis=1), axis=1), axis=1
+                          ).astype(float)
+            RHO.setflags(write=False)
+            if len(self._RHO) >= RHO_MEMO_MAX:
+                self._RHO.clear()
+            got = self._RHO[key] = (RHO, (N - RHO.sum(axis=1)).tolist())
+        RHO, R = got
         MU.setflags(write=False)
-        RHO.setflags(write=False)
         # surely past the ramp end but not clear of the ramp: infeasible
         rho_bad = np.any(RHO < rho_lb, axis=1).tolist()
-        R = (N - RHO.sum(axis=1)).tolist()
         lane_ok = np.asarray(view["lane_ok"]).tolist()
         # The groups and the forced sides depend on a sequence's mu only: computed once per
         # distinct mu row (sequences that never reach the band share the empty one).

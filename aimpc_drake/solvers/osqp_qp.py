@@ -119,8 +119,9 @@ class OsqpQP:
         U[self.brows] = bu
         return L, U
 
-    def dual_bound(self, x, y, L, U, cert=False):
-        """Valid lower bound from any dual vector ``y`` (see module docstring).
+    def dual_bound(self, x, y, L, U, cert=False, Ax=None):
+        """Valid lower bound from any dual vector ``y`` (see module docstring); ``Ax``: the
+        rows' values A x if the caller has them.
 
         With ``cert=True``, ``y`` is a primal infeasibility certificate and the
         return value is ``-h(y) - |r|_1 R`` (positive => infeasibility proven).
@@ -161,7 +162,7 @@ class OsqpQP:
         if cert:
             return -h - pen
         fx = self._obj(x, Px)
-        return fx + float(y @ self._Ax(x)) - h - pen
+        return fx + float(y @ (self._Ax(x) if Ax is None else Ax)) - h - pen
 
     # Matrix products of the dual bound (sparse here; the dense engine overrides them).
     def _ATy(self, y):
