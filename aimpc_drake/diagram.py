@@ -25,7 +25,12 @@ drivers and the plants keep the true states.
 
 Loggers: dense (``LOG_PERIOD_S``) ``ego``, ``command``, ``nv_i``, ``nv_u_i``; per sampling period
 ``solver_stats``, ``nv_status_i`` and (aiMPC) ``alpha_i``, ``estimator_status_i``; the
-controller's step records and each step's plans (``log_plans``).  ``i`` = 1..K.
+controller's step records and each step's plans (``log_plans``).  ``i`` = 1..K.  The dense logs
+of an exact plant (``sim.exact_plants``, the default) and of the command it holds are
+:class:`~aimpc_drake.systems.flow_log.FlowLog` readers: the plant's step starts are logged at
+its input's period (``log_ego_flow``, ``log_nv_i_flow``) and the samples computed from them when
+read, the values a ``VectorLogSink`` at ``LOG_PERIOD_S`` logs, without the Simulator's steps at
+that period; with integrated plants they are ``VectorLogSink``s.
 """
 
 from __future__ import annotations
@@ -44,6 +49,8 @@ from .params import SUMO_NV_MODELS, Scenario
 from .systems.ego_controller import AimpcController
 from .systems.ego_plant import EgoPlant
 from .systems.estimator import NvWeightEstimator
+from .systems.flow_log import FlowLog
+from .systems.linear_plant import LinearPlant
 from .systems.meshcat_view import MeshcatMergeView
 from .systems.nv_aggressive import NvAggressiveDriver
 from .systems.nv_controller import NvQcqpController
@@ -91,7 +98,7 @@ class ClosedLoop:
     method: str
     ego_plant: EgoPlant
     ego_controller: AimpcController
-    loggers: dict[str, VectorLogSink]
+    loggers: dict[str, VectorLogSink]   # or a FlowLog reader (the same FindLog interface)
     step_log: AbstractLogger
     plans: PlanRecorder
     nv_plants: tuple = ()        # NvPlant, or the SumoCoSim
@@ -224,6 +231,19 @@ def _add_nvs(builder: DiagramBuilder, scenario: Scenario, ego_port, sumo: SumoNv
     return (plants, drivers, [p.GetOutputPort("state") for p in plants],
             [d.GetOutputPort("u") for d in drivers],
             [d.GetOutputPort("nv_status") for d in drivers], None)
+
+
+def _dense_logs(builder: DiagramBuilder, plant, state_port, input_port, name: str):
+    """The dense (``LOG_PERIOD_S``) logs of a plant's state and of the port feeding its input
+    (None: no input log): computed from the plant's step starts after the run (:class:`FlowLog`,
+    the same samples without the Simulator's steps at ``LOG_PERIOD_S``) when the plant is exact
+    with an input period, else Drake ``VectorLogSink``s."""
+    if isinstance(plant, LinearPlant) and plant.exact and plant.input_period_s is not None:
+        flow = FlowLog(plant, builder, LOG_PERIOD_S, f"log_{name}_flow")
+        return flow.state(), (flow.input() if input_port is not None else None)
+    return (LogVectorOutput(state_port, builder, LOG_PERIOD_S),
+            LogVectorOutput(input_port, builder, LOG_PERIOD_S) if input_port is not None
+            else None)
 
 
 def _stacked(builder: DiagramBuilder, ports, size: int, name: str):
@@ -377,12 +397,13 @@ def build_closed_loop(scenario: Scenario, method: str, backend: str = "auto",
         builder.Connect(ctrl.GetOutputPort("ego_plan"), view.GetInputPort("ego_plan"))
         builder.Connect(ctrl.GetOutputPort("nv_plan"), view.GetInputPort("nv_plan"))
 
-    loggers["ego"] = LogVectorOutput(ego_state, builder, LOG_PERIOD_S)
-    loggers["command"] = LogVectorOutput(ctrl.GetOutputPort("command"), builder, LOG_PERIOD_S)
+    loggers["ego"], loggers["command"] = _dense_logs(builder, ego, ego_state,
+                                                     ctrl.GetOutputPort("command"), "ego")
     for i in range(len(nv_true)):
-        loggers[f"nv_{i + 1}"] = LogVectorOutput(nv_true[i], builder, LOG_PERIOD_S)
-        if nv_u[i] is not None:
-            loggers[f"nv_u_{i + 1}"] = LogVectorOutput(nv_u[i], builder, LOG_PERIOD_S)
+        loggers[f"nv_{i + 1}"], u_log = _dense_logs(builder, plants[i], nv_true[i], nv_u[i],
+                                                    f"nv_{i + 1}")
+        if u_log is not None:
+            loggers[f"nv_u_{i + 1}"] = u_log
         loggers[f"nv_status_{i + 1}"] = LogVectorOutput(nv_status[i], builder, dt)
     loggers["solver_stats"] = LogVectorOutput(ctrl.GetOutputPort("solver_stats"), builder, dt)
     for i, drv in enumerate(drivers):
@@ -419,7 +440,8 @@ def build_free_nvs(scenario: Scenario, sumo: SumoNv | None = None):
     far.set_name("far_ego")
     plants, drivers, states, _, _, co = _add_nvs(builder, scenario, far.get_output_port(0),
                                                  sumo, with_ego=False)
-    logs = [LogVectorOutput(port, builder, LOG_PERIOD_S) for port in states]
+    logs = [_dense_logs(builder, plant, port, None, f"nv_{i + 1}")[0]
+            for i, (plant, port) in enumerate(zip(plants, states))]
     for i, lg in enumerate(logs):
         lg.set_name(f"log_nv_{i + 1}")
     return builder.Build(), plants, logs, co, drivers

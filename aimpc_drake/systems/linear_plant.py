@@ -33,7 +33,9 @@ Scalar types: float and ``AutoDiffXd``.
 
 ``input_period_s`` applies to the exact form only (the integrated form has no update).
 
-Ports (both forms): input ``u`` (size m, the held command), output ``state`` (size n).  The
+Ports (both forms): input ``u`` (size m, the held command), output ``state`` (size n); the
+exact form also has ``flow_start`` (size n_full + 1 + m: the step start ``[x_k, t_k]`` and the
+held input), from which :mod:`aimpc_drake.systems.flow_log` computes dense samples.  The
 state is in the Context: the constructor's ``x0`` is only the default (what
 ``CreateDefaultContext()`` holds); set another initial state with :meth:`set_state` on a context,
 so a diagram is built once and re-run from many initial states; read it with :meth:`get_state`.
@@ -109,6 +111,12 @@ def LinearPlant_(T):
                     "state", n_out, self._calc_state,
                     prerequisites_of_calc={self.time_ticket(), self.xd_ticket(),
                                            self._u.ticket()})
+                # [x_k, t_k, u]: the step start and the held input, from which the state at
+                # any time of the step follows (:meth:`state_from`); logged at the input's
+                # period it gives the dense samples after a run (systems/flow_log.py).
+                self.DeclareVectorOutputPort(
+                    "flow_start", n + 1 + m, self._calc_flow_start,
+                    prerequisites_of_calc={self.xd_ticket(), self._u.ticket()})
                 if self.input_period_s is None:
                     self.DeclarePerStepUnrestrictedUpdateEvent(self._to_step_start)
                 else:   # the input changes only at multiples of the period
@@ -150,15 +158,23 @@ def LinearPlant_(T):
                 self._flows[h] = got
             return got
 
+        def state_from(self, z, t: float, u) -> np.ndarray:
+            """The full state at time ``t`` (float) from the step start ``z = [x_k, t_k]``
+            under the held input ``u`` (an array, or a callable giving it: read only when
+            t > t_k): the ``state`` output's arithmetic, here alone, so that a state computed
+            later from logged step starts (:mod:`aimpc_drake.systems.flow_log`) is the same
+            to the last digit."""
+            n = self._n
+            h = t - float(z[n])
+            if h == 0.0:
+                return z[:n].copy()
+            Phi, Gam = self.flow(h)
+            return Phi @ z[:n] + Gam @ (u() if callable(u) else u)
+
         def _propagated(self, context):
             if self._float:   # the same arithmetic without AutoDiff's conversions
-                z = context.get_discrete_state(self._xk).get_value()
-                n = self._n
-                h = context.get_time() - float(z[n])
-                if h == 0.0:
-                    return z[:n].copy()
-                Phi, Gam = self.flow(h)
-                return Phi @ z[:n] + Gam @ self._u.Eval(context)
+                return self.state_from(context.get_discrete_state(self._xk).get_value(),
+                                       context.get_time(), lambda: self._u.Eval(context))
             z = context.get_discrete_state(self._xk).CopyToVector()
             n = self._A.shape[0]
             x = z[:n]
@@ -170,6 +186,10 @@ def LinearPlant_(T):
 
         def _calc_state(self, context, output):
             output.SetFromVector(self._propagated(context)[: self._n_out])
+
+        def _calc_flow_start(self, context, output):
+            z = context.get_discrete_state(self._xk).CopyToVector()
+            output.SetFromVector(np.concatenate((z, self._u.Eval(context))))
 
         def _calc_continuous_state(self, context, output):
             x = context.get_continuous_state_vector().CopyToVector()

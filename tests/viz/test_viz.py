@@ -77,7 +77,7 @@ def test_loop_only_drops_loggers_and_their_edges():
     out = render.loop_only(src)
     nodes = dict(re.findall(r"^(s\w+) \[shape=none.*?<B>([^<]*)</B>", src, re.S | re.M))
     logs = {n for n, cls in nodes.items() if re.search("LogSink|Logger|Recorder", cls)}
-    assert src.count("<B>VectorLogSink</B>") == 8 and "PlanRecorder" in src and len(logs) >= 9
+    assert src.count("<B>VectorLogSink</B>") == 6 and "PlanRecorder" in src and len(logs) >= 7
     edges = re.findall(r"^(s\w+):\w+(?::e)? -> (s\w+):", src, re.M)
     kept = [e for e in edges if e[1] not in logs]
     # The loop's 11 edges all stay: ego -> controller, NV driver, estimator; NV -> driver,
