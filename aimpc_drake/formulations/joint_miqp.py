@@ -724,6 +724,7 @@ class JointMiqp:
         self._lat_rows = OrderedDict()   # _lateral_rows: the LATERAL_CACHE last used states
         self._shift_index = None   # shifted_guess's gather, built at its first call
         self._lat_written = None   # the lateral rows the program's lateral bindings hold
+        self._ego_b_written = False   # the ego cost's fixed linear terms written (update)
         for a in ro:
             a.flags.writeable = False
         # Evaluators (a binding's evaluator is fixed; asking for it costs a wrapper call).
@@ -1071,8 +1072,15 @@ class JointMiqp:
         ref = self._ego_ref
         ref[:N] = s_ref
         diag = self._ego_diag
-        ev["ego_cost"].UpdateCoefficients(
-            self._ego_Q, -2 * diag * ref, float(np.sum(diag * ref**2)), is_convex=True)
+        b, c = -2 * diag * ref, float(np.sum(diag * ref**2))
+        if self._ego_b_written:   # only the position terms move (the Hessian is fixed)
+            cost = ev["ego_cost"]
+            for i, b_i in enumerate(b[:N].tolist()):
+                cost.update_linear_coefficient_entry(i, b_i)
+            cost.update_constant_term(c)
+        else:
+            ev["ego_cost"].UpdateCoefficients(self._ego_Q, b, c, is_convex=True)
+            self._ego_b_written = True
         last["ego_s_ref"] = s_ref
 
         if self.mode == "joint":

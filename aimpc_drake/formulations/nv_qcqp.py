@@ -636,6 +636,8 @@ class NvQcqp:
             self._lead_state = self._leader(leader_state0)
             # The exact QP first; the Drake program is written only when SNOPT is needed.
             qp = self._qp_attempt(x0, t0, ego, s_ref0) if self.qp_first else None
+            # _qp_attempt's optimum binds the keep-out nowhere (it checked that).
+            unbound_qp = qp is not None and qp is not INFEASIBLE
             if qp is None and self.qp_first:
                 qp = self._sides_attempt(x0, t0, ego, s_ref0)
             hard_infeasible = qp is INFEASIBLE
@@ -683,7 +685,8 @@ class NvQcqp:
                         # safe stop keeps (I) wherever it holds now (aimpc_drake.following).
                         return self._follow_stop(x0, start, f"plan's follow margin "
                                                  f"{margin:.3g} m; " + "; ".join(notes))
-                    active = bool(self._binding(states, ego).any())
+                    active = (False if label == "qp" and unbound_qp
+                              else bool(self._binding(states, ego).any()))
                     self._last_u = u.copy()
                     notes.insert(0, f"{len(guesses)} guess(es), best '{label}'"
                                  + (f", slack sum {slack_sum:.3g}" if soft else ""))
@@ -790,7 +793,9 @@ class NvQcqp:
         if got is None or got is INFEASIBLE:   # a relaxation infeasible: so is the QCQP
             return got
         u, states = got
-        if self._binding(states, ego).any() or self._check(states, u, ego, False, None):
+        ell = self.ellipse_values(states[1:, 0], ego)
+        if self._binding(states, ego, ell).any() or self._check(states, u, ego, False, None,
+                                                                  ell):
             return None
         return (self.cost(states, t0, s_ref0), u, states, "DAQP",
                 self.follow_violation(states))
@@ -955,12 +960,15 @@ class NvQcqp:
             return INFEASIBLE   # every side choice proven infeasible: the hard problem is
         return best
 
-    def _binding(self, states: np.ndarray, ego: np.ndarray) -> np.ndarray:
-        """Per step: the keep-out is relevant laterally and binds (or is violated)."""
+    def _binding(self, states: np.ndarray, ego: np.ndarray, ell=None) -> np.ndarray:
+        """Per step: the keep-out is relevant laterally and binds (or is violated); ``ell``:
+        the states' :meth:`ellipse_values` if the caller has them."""
         relevant = self._lateral(ego)[1]
-        return relevant & (self.ellipse_values(states[1:, 0], ego) < 1.0 + KEEPOUT_ACTIVE_TOL)
+        if ell is None:
+            ell = self.ellipse_values(states[1:, 0], ego)
+        return relevant & (ell < 1.0 + KEEPOUT_ACTIVE_TOL)
 
-    def _check(self, states, u, ego, soft, result) -> str:
+    def _check(self, states, u, ego, soft, result, ell=None) -> str:
         veh, tol = self.vehicle, 1e-5
         v = states[:-1, 1]
         u = np.asarray(u)
@@ -973,7 +981,8 @@ class NvQcqp:
             return "speed bounds"
         if not soft:
             rel = self._lateral(ego)[1]
-            ell = self.ellipse_values(states[1:, 0], ego)
+            if ell is None:
+                ell = self.ellipse_values(states[1:, 0], ego)
             if (rel & (ell < 1.0 - 1e-5)).any():
                 return f"keep-out violated (min ellipse value {ell[rel].min():.6g})"
         return ""

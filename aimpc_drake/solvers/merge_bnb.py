@@ -214,6 +214,7 @@ class StructuredMergeBnb:
         self._lu_template = None  # the row bounds' fixed (infinite) entries
         self._UL = {}   # _candidates: the lane-command sequences per lane command applied
         self._RHO = {}  # _candidates: (RHO, R) per lateral roll-out (its bytes)
+        self._unset = np.full((self.K1, N), -1, dtype=int)   # _candidates: no group / side
 
     # ------------------------------------------------------------------ per solve
     def _u_upper(self, v0: float) -> float:
@@ -463,7 +464,7 @@ class StructuredMergeBnb:
                 if side0 is not None:
                     out.append((ul, l, mu, rho, groups, gid, r, side0))
                 continue
-            groups, gid = [], np.full((K1, N), -1, dtype=int)
+            groups, gid = [], self._unset.copy()
             mu_l = mu.tolist()
             for q in range(K1):
                 gq, k, link_q = [], 0, link_l[q]
@@ -478,7 +479,7 @@ class StructuredMergeBnb:
                     else:
                         k += 1
                 groups.append(gq)
-            side0 = np.full((K1, N), -1, dtype=int)
+            side0 = self._unset.copy()
             ok = True
             for q in range(K1):
                 for k0, k1 in groups[q]:

@@ -117,8 +117,11 @@ class StepRecord:
 
 
 def _nested(a: np.ndarray):
-    """An array as nested tuples (immutable, for a frozen record)."""
-    return tuple(map(_nested, a)) if a.ndim > 1 else tuple(map(float, a))
+    """An array as nested tuples of floats (immutable, for a frozen record)."""
+    def tup(x, depth):
+        return tuple(x) if depth == 1 else tuple(tup(y, depth - 1) for y in x)
+    a = np.asarray(a, dtype=float)
+    return tup(a.tolist(), a.ndim)
 
 
 NO_RECORD = StepRecord(0.0, "none", "none", "none", 0.0, 0, math.nan, (0.0, 0.0))  # before step 0
