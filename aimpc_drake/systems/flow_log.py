@@ -111,12 +111,16 @@ class FlowLog:
         times = h * np.arange(count)
         which = np.searchsorted(tau, times, side="left")   # the first record at or after t_j
         n, n_out = self._n, len(self.plant.state_names)
-        rows = [np.ascontiguousarray(r) for r in rec]
-        z = [r[:n + 1] for r in rows]
-        u = [r[n + 1:] for r in rows]
-        state = np.empty((n_out, count))
-        for j, (t, i) in enumerate(zip(times.tolist(), which.tolist())):
-            state[:, j] = self.plant.state_from(z[i], t, u[i])[:n_out]
+        # Each record's samples at once (``which`` is sorted: contiguous runs per record).
+        cut = np.flatnonzero(np.diff(which)) + 1
+        starts, ends = np.r_[0, cut], np.r_[cut, count]
+        t_all = times.tolist()
+        states = []
+        for a, b in zip(starts.tolist(), ends.tolist()):
+            r = np.ascontiguousarray(rec[which[a]])
+            states += self.plant.states_from(r[:n + 1], t_all[a:b], r[n + 1:])
+        state = (np.array(states)[:, :n_out].T.copy() if states
+                 else np.empty((n_out, 0)))
         inputs = rec[which, n + 1:].T.copy()
         out = {"state": FlowSamples(times, state), "input": FlowSamples(times.copy(), inputs)}
         self._memo = (key, out)

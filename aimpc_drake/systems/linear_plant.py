@@ -161,15 +161,28 @@ def LinearPlant_(T):
         def state_from(self, z, t: float, u) -> np.ndarray:
             """The full state at time ``t`` (float) from the step start ``z = [x_k, t_k]``
             under the held input ``u`` (an array, or a callable giving it: read only when
-            t > t_k): the ``state`` output's arithmetic, here alone, so that a state computed
-            later from logged step starts (:mod:`aimpc_drake.systems.flow_log`) is the same
-            to the last digit."""
+            t > t_k): the ``state`` output, by :meth:`states_from`'s arithmetic, which the
+            samples computed later from logged step starts (:mod:`aimpc_drake.systems.flow_log`)
+            share, so that they are the same to the last digit."""
             n = self._n
-            h = t - float(z[n])
-            if h == 0.0:
+            if t - float(z[n]) == 0.0:
                 return z[:n].copy()
-            Phi, Gam = self.flow(h)
-            return Phi @ z[:n] + Gam @ (u() if callable(u) else u)
+            return self.states_from(z, (t,), u() if callable(u) else u)[0]
+
+        def states_from(self, z, times, u) -> list:
+            """:meth:`state_from` at each of ``times`` (floats) from one step start (``u`` an
+            array): the flow's arithmetic, here alone."""
+            n = self._n
+            x, tk = z[:n], float(z[n])
+            out = []
+            for t in times:
+                h = t - tk
+                if h == 0.0:
+                    out.append(z[:n].copy())
+                    continue
+                Phi, Gam = self.flow(h)
+                out.append(Phi @ x + Gam @ u)
+            return out
 
         def _propagated(self, context):
             if self._float:   # the same arithmetic without AutoDiff's conversions
