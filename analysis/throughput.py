@@ -28,8 +28,9 @@ children alternate A, B, A, B, ... for ``--rounds`` rounds, so that a change of 
 load hits both alike.
 
 Printed and written to ``--out``/``throughput.json``:
-  - per K and checkout: the median over loops of each loop's median time, the median and p95
-    over all timed runs, wall and CPU; the ratio A / B of the medians (B faster: ratio > 1);
+  - per K and checkout: the median over loops of each loop's median time, the median over
+    loops of each loop's fastest run, the median and p95 over all timed runs, wall and CPU; the
+    ratio A / B of each (B faster: ratio > 1) and of each round's medians;
   - the equality check: every numeric leaf of every loop's result in B against A (relative or
     absolute difference <= ``--tol``, default 1e-6; strings and booleans equal), with the
     differences listed;
@@ -378,6 +379,10 @@ def summarise(runs: list[dict]) -> dict:
             allv = np.concatenate([e[what] for e in es])
             row[f"{what}_median_of_loop_medians_s"] = float(np.median(
                 [np.median(e[what]) for e in es]))
+            # Each loop's fastest run: the loop's cost with the least interference (a VM whose
+            # speed drifts between rounds slows some runs, never speeds one up).
+            row[f"{what}_median_of_loop_minima_s"] = float(np.median(
+                [np.min(e[what]) for e in es]))
             row[f"{what}_median_s"] = float(np.median(allv))
             row[f"{what}_p95_s"] = float(np.percentile(allv, 95))
             row[f"{what}_sum_s"] = float(allv.sum())
@@ -468,6 +473,11 @@ def main(argv=None) -> int:
             sa, sb = doc["summary"]["A"], doc["summary"]["B"]
             doc["ratio_A_over_B"] = {
                 K: {k: sa[K][k] / sb[K][k] for k in sa[K] if k.endswith("_s")} for K in sa}
+            # The ratio of each round's medians (A and B of one round ran back to back).
+            doc["ratio_per_round"] = {
+                K: [summarise([a])[K]["cpu_median_of_loop_medians_s"]
+                    / summarise([b])[K]["cpu_median_of_loop_medians_s"]
+                    for a, b in zip(runs["A"], runs["B"])] for K in sa}
             doc["equality"] = compare_results(runs["A"][0]["results"], runs["B"][0]["results"],
                                               args.tol)
         # every round of a checkout must reproduce its own results exactly
@@ -513,9 +523,13 @@ def report(doc: dict) -> str:
                              f"{v['cpu_median_of_loop_medians_s'] * 1e3:.1f} | "
                              f"{v['cpu_p95_s'] * 1e3:.1f} |")
         for K, r in doc.get("ratio_A_over_B", {}).items():
+            rounds = doc.get("ratio_per_round", {}).get(K, [])
             lines.append(f"K = {K}: A / B wall {r['wall_median_of_loop_medians_s']:.2f}x, "
                          f"CPU {r['cpu_median_of_loop_medians_s']:.2f}x (medians of loop "
-                         f"medians); total wall {r['wall_sum_s']:.2f}x")
+                         f"medians); total wall {r['wall_sum_s']:.2f}x; CPU of each loop's "
+                         f"fastest run {r.get('cpu_median_of_loop_minima_s', math.nan):.2f}x"
+                         + (f"; per round {min(rounds):.2f}-{max(rounds):.2f}x" if rounds
+                            else ""))
         if "equality" in doc:
             e = doc["equality"]
             lines.append(f"equality B vs A: {e['leaves_compared']} leaves, "

@@ -35,6 +35,7 @@ def test_summarise_medians_per_K_and_ratio_inputs():
     assert s["1"]["loops"] == 2 and s["1"]["timed_runs"] == 3
     assert s["1"]["wall_median_of_loop_medians_s"] == pytest.approx(0.35)  # (0.2 + 0.5) / 2
     assert s["1"]["wall_sum_s"] == pytest.approx(0.9)
+    assert s["1"]["wall_median_of_loop_minima_s"] == pytest.approx(0.3)  # (0.1 + 0.5) / 2
     assert s["3"]["cpu_median_s"] == pytest.approx(0.9)
 
 
