@@ -39,6 +39,12 @@ Printed and written to ``--out``/``throughput.json``:
     node QPs, the LP cross-checks of infeasible nodes, the rest of the branch-and-bound, Drake's
     ``Solve`` (the NV QCQP's SNOPT, the estimator's Clarabel), the rest of the NV QCQP, the
     Simulator's deep copies of abstract states, the plants, the rest) and the top functions;
+  - ``--instructions``: one more child per checkout (both at once) under valgrind's callgrind,
+    instrumented only around each timed loop (``callgrind_control``, a dump per loop): the
+    instructions each loop executes, per K their median and sum, and the ratios A / B.  A
+    count does not move with the machine's speed or load, so it compares checkouts on a VM
+    whose speed drifts by more than the difference; it weighs every instruction alike (a cache
+    miss or a slow division counts one), so it is the code's cost, not the time;
   - ``--sweep``: per checkout, interleaved, ``aimpc sweep --samples S --seed 0 --backend bnb
     --workers 2`` (``--sweep-samples``, its 4 default methods, start-up included) timed as a
     command: closed loops per hour of wall time; and each executor's steady throughput, CPU time
@@ -57,6 +63,7 @@ import argparse
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -167,15 +174,24 @@ def child(spec: dict) -> dict:
             runner.run(perturbed(sc, WARMUP_EPS_M_S), m, hindrance=False)
     settle()
     prof = cProfile.Profile() if spec.get("profile") else None
+    # Under callgrind (--instructions): each timed loop alone instrumented and dumped, named.
+    grind = ((lambda *a: subprocess.run(["callgrind_control", *a, str(os.getpid())],
+                                         capture_output=True, check=True))
+             if spec.get("instructions") else None)
     for rep in range(spec["reps"]):
         for lid, k, sc in loops:
             for m in methods:
                 key = f"{lid}/{m}"
                 if prof is not None:
                     prof.enable()
+                if grind is not None:
+                    grind("-i", "on")
                 c0, t0 = time.process_time(), time.perf_counter()
                 res = runner.run(sc, m, hindrance=False)
                 wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+                if grind is not None:
+                    grind("-i", "off")
+                    grind(f"--dump=K{k}~{key}")
                 if prof is not None:
                     prof.disable()
                 if rep == 0:
@@ -271,13 +287,45 @@ def run_child(checkout: Path, spec: dict) -> dict:
         sp.write_text(json.dumps(spec))
         load0 = os.getloadavg()
         t0 = time.perf_counter()
-        r = subprocess.run([sys.executable, str(HERE), "--child", str(sp), str(op)], env=env,
-                           cwd=tmp, capture_output=True, text=True)
+        cmd = [sys.executable, str(HERE), "--child", str(sp), str(op)]
+        if spec.get("instructions"):   # the same child under callgrind, nothing instrumented
+            env["PYTHONHASHSEED"] = "0"   # until it turns it on around each timed loop
+            cmd = ["valgrind", "--tool=callgrind", "--instr-atstart=no",
+                   f"--callgrind-out-file={tmp}/cg.%p", *cmd]
+        r = subprocess.run(cmd, env=env, cwd=tmp, capture_output=True, text=True)
         if r.returncode != 0:
             raise SystemExit(f"child for {checkout} failed:\n{r.stderr[-3000:]}")
         out = json.loads(op.read_text())
+        if spec.get("instructions"):
+            out["instructions"] = read_dumps(Path(tmp))
     out["load"] = [load0, os.getloadavg()]
     out["child_wall_s"] = time.perf_counter() - t0
+    return out
+
+
+def read_dumps(folder: Path) -> dict:
+    """{loop key: (K, instructions)} from callgrind's per-loop dumps (``desc: Trigger: dump
+    K<K>~key`` and ``totals: N``) in ``folder``."""
+    out = {}
+    for f in folder.glob("cg.*"):
+        text = f.read_text(errors="replace")
+        name = next((ln.split("dump ", 1)[1] for ln in text.splitlines()
+                     if ln.startswith("desc: Trigger: dump ")), None)
+        total = next((int(ln.split()[1]) for ln in text.splitlines()
+                      if ln.startswith("totals:")), None)
+        if name is not None and total is not None:
+            K, key = name.split("~", 1)
+            out[key] = (int(K.lstrip("K")), total)
+    return out
+
+
+def instruction_summary(counts: dict) -> dict:
+    """Per K: loops, median over loops and sum of the instructions of each loop."""
+    out = {}
+    for K in sorted({k for k, _ in counts.values()}):
+        v = np.array([n for k, n in counts.values() if k == K], float)
+        out[str(K)] = {"loops": int(v.size), "median": float(np.median(v)),
+                       "sum": float(v.sum())}
     return out
 
 
@@ -416,6 +464,9 @@ def main(argv=None) -> int:
                     "travels through the closed loop (default 0)")
     ap.add_argument("--profile", action="store_true")
     ap.add_argument("--no-timing", action="store_true", help="skip the timed A/B rounds")
+    ap.add_argument("--instructions", action="store_true",
+                    help="count each timed loop's instructions under valgrind's callgrind "
+                         "(one pass per checkout; deterministic, unlike the times)")
     ap.add_argument("--sweep", action="store_true")
     ap.add_argument("--sweep-samples", type=int, default=120)
     ap.add_argument("--sweep-rounds", type=int, default=2)
@@ -436,6 +487,8 @@ def main(argv=None) -> int:
     if not parts or any(x not in ("cli", "local2", "dask2") for x in parts):
         ap.error(f"--sweep-parts {args.sweep_parts!r}: a comma-separated subset of "
                  "cli, local2, dask2")
+    if args.instructions and not (shutil.which("valgrind") and shutil.which("callgrind_control")):
+        ap.error("--instructions: needs valgrind and callgrind_control on the PATH")
     checkouts = {"A": args.a, "B": args.b} if args.a is not None else {"B": args.b}
     for tag, c in checkouts.items():
         if not (c / "aimpc_drake" / "__init__.py").is_file():
@@ -487,6 +540,16 @@ def main(argv=None) -> int:
     if args.profile:
         doc["profile"] = {t: run_child(c, dict(spec, reps=1, profile=True))["profile"]
                           for t, c in checkouts.items()}
+        save()
+    if args.instructions:
+        # Both checkouts at once (a count does not depend on the machine's load).
+        from concurrent.futures import ThreadPoolExecutor
+        with ThreadPoolExecutor(len(checkouts)) as pool:
+            futs = {t: pool.submit(run_child, c, dict(spec, reps=1, instructions=True))
+                    for t, c in checkouts.items()}
+            counts = {t: f.result()["instructions"] for t, f in futs.items()}
+        doc["instructions"] = {t: instruction_summary(v) for t, v in counts.items()}
+        doc["instructions_per_loop"] = counts
         save()
     if args.sweep:   # interleaved like the loops: command A, B, A, B; executors alike
         executors = [x for x in ("local2", "dask2") if x in parts]
@@ -545,6 +608,16 @@ def report(doc: dict) -> str:
         lines.append(f"profile {t} (one warm pass, {p['total_s']:.2f} s under cProfile):")
         for g, v in p["groups_s"].items():
             lines.append(f"  {g}: {v:.3f} s ({100 * v / p['total_s']:.1f} %)")
+    ins = doc.get("instructions", {})
+    for t, v in ins.items():
+        for K, r in v.items():
+            lines.append(f"instructions {t}, K = {K}: {r['loops']} loops, median "
+                         f"{r['median'] / 1e6:.1f} M per loop, sum {r['sum'] / 1e9:.2f} G")
+    if "A" in ins and "B" in ins:
+        for K in ins["A"]:
+            if K in ins["B"]:
+                lines.append(f"instructions K = {K}: A / B {ins['A'][K]['median'] / ins['B'][K]['median']:.2f}x "
+                             f"(medians), {ins['A'][K]['sum'] / ins['B'][K]['sum']:.2f}x (sums)")
     for t, s in doc.get("sweep", {}).items():
         for c in s["cli"]:
             lines.append(f"sweep {t}: {c['loops']} loops in {c['wall_s']:.1f} s = "

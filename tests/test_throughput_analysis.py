@@ -46,3 +46,15 @@ def test_bad_counts_exit_2(tmp_path):
     with pytest.raises(SystemExit) as e:
         thr.main(["--a", str(tmp_path), "--out", str(tmp_path)])
     assert e.value.code == 2
+
+
+def test_instruction_dumps_read_per_loop(tmp_path):
+    """--instructions: callgrind's per-loop dumps (named K<K>~key) are read and summarised."""
+    (tmp_path / "cg.7").write_text("desc: Trigger: Program termination\ntotals: 0\n")
+    (tmp_path / "cg.7.1").write_text("desc: Trigger: dump K1~k1-A/cv\nsummary: 0\ntotals: 300\n")
+    (tmp_path / "cg.7.2").write_text("desc: Trigger: dump K1~k1-B/ca\ntotals: 100\n")
+    (tmp_path / "cg.7.3").write_text("desc: Trigger: dump K3~k3-platoon/cv\ntotals: 900\n")
+    counts = thr.read_dumps(tmp_path)
+    assert counts == {"k1-A/cv": (1, 300), "k1-B/ca": (1, 100), "k3-platoon/cv": (3, 900)}
+    s = thr.instruction_summary(counts)
+    assert s["1"] == {"loops": 2, "median": 200.0, "sum": 400.0} and s["3"]["sum"] == 900.0
