@@ -90,7 +90,8 @@ def test_notebook_runs_top_to_bottom(path, tmp_path, monkeypatch):
     wall = time.perf_counter() - t0
     assert wall < BUDGET_S, f"{path.name} took {wall:.1f} s (budget {BUDGET_S:g} s)"
     outputs = list(_outputs(nb))
-    assert ("stdout", f"kernel: {sys.executable}\n") in outputs
+    # (a stream may arrive joined to the previous cell's last output: a substring test)
+    assert any(k == "stdout" and f"kernel: {sys.executable}\n" in t for k, t in outputs)
     for kind, want in SHOWS[path.stem]:
         texts = [text for k, text in outputs if k == kind]
         if kind == "stdout":
