@@ -41,7 +41,10 @@ Printed and written to ``--out``/``throughput.json``:
     Simulator's deep copies of abstract states, the plants, the rest) and the top functions;
   - ``--instructions``: one more child per checkout (both at once) under valgrind's callgrind,
     instrumented only around each timed loop (``callgrind_control``, a dump per loop): the
-    instructions each loop executes, per K their median and sum, and the ratios A / B.  A
+    instructions each loop executes, per K their median and sum, and the ratios A / B.  The
+    instrumented pass runs some 50 times slower, so it runs without the MIQP's per-step
+    wall-time limit (``INSTR_TIME_LIMIT_S``; a native pass never reaches it), and its results
+    are compared leaf for leaf with a native pass's (``instructions_same_results``).  A
     count does not move with the machine's speed or load, so it compares checkouts on a VM
     whose speed drifts by more than the difference; it weighs every instruction alike (a cache
     miss or a slow division counts one), so it is the code's cost, not the time;
@@ -149,6 +152,9 @@ def settle() -> None:
     gc.freeze()
 
 
+INSTR_TIME_LIMIT_S = 1e6   # [s] the per-step limit of an instrumented pass: none in effect
+
+
 def child(spec: dict) -> dict:
     """Run the loop set in this process (the package from PYTHONPATH)."""
     import cProfile
@@ -163,7 +169,11 @@ def child(spec: dict) -> dict:
     methods = spec["methods"]
     # Every loop's diagram stays cached (a smaller LRU would rebuild each one in every pass):
     # the timed passes are warm loops, as in a sweep whose scenarios share a structure.
-    runner = LoopRunner("bnb", max_cached=len(loops) * len(methods))
+    # Under callgrind a loop runs some 50 times slower: a step would pass the MIQP's wall-time
+    # limit and take another path, so the instrumented pass runs without one (a native pass
+    # never reaches it; the counts' results are compared with a native pass's, see main).
+    runner = LoopRunner("bnb", max_cached=len(loops) * len(methods),
+                        time_limit_s=INSTR_TIME_LIMIT_S if spec.get("instructions") else None)
     results, times = {}, {}
     # Warm-up pass: diagram builds, first-call costs.  It runs each loop with the ego's initial
     # speed moved by WARMUP_EPS_M_S, so that no memo of exact states (the package keeps
@@ -547,7 +557,12 @@ def main(argv=None) -> int:
         with ThreadPoolExecutor(len(checkouts)) as pool:
             futs = {t: pool.submit(run_child, c, dict(spec, reps=1, instructions=True))
                     for t, c in checkouts.items()}
-            counts = {t: f.result()["instructions"] for t, f in futs.items()}
+            got = {t: f.result() for t, f in futs.items()}
+        counts = {t: g["instructions"] for t, g in got.items()}
+        # The instrumented pass must compute what a native pass computes, leaf for leaf.
+        doc["instructions_same_results"] = {
+            t: got[t]["results"] == run_child(c, dict(spec, reps=1))["results"]
+            for t, c in checkouts.items()}
         doc["instructions"] = {t: instruction_summary(v) for t, v in counts.items()}
         doc["instructions_per_loop"] = counts
         save()
@@ -613,6 +628,9 @@ def report(doc: dict) -> str:
         for K, r in v.items():
             lines.append(f"instructions {t}, K = {K}: {r['loops']} loops, median "
                          f"{r['median'] / 1e6:.1f} M per loop, sum {r['sum'] / 1e9:.2f} G")
+    if ins:
+        lines.append("instrumented passes compute what native passes compute: "
+                     f"{doc.get('instructions_same_results')}")
     if "A" in ins and "B" in ins:
         for K in ins["A"]:
             if K in ins["B"]:
