@@ -44,7 +44,8 @@ Printed and written to ``--out``/``throughput.json``:
     instructions each loop executes, per K their median and sum, and the ratios A / B.  The
     instrumented pass runs some 50 times slower, so it runs without the MIQP's per-step
     wall-time limit (``INSTR_TIME_LIMIT_S``; a native pass never reaches it), and its results
-    are compared leaf for leaf with a native pass's (``instructions_same_results``).  A
+    are compared with a native pass's within ``--tol`` (``instructions_vs_native``: valgrind's
+    virtual CPU makes BLAS pick other kernels, which moves aiMPC's fits at round-off).  A
     count does not move with the machine's speed or load, so it compares checkouts on a VM
     whose speed drifts by more than the difference; it weighs every instruction alike (a cache
     miss or a slow division counts one), so it is the code's cost, not the time;
@@ -171,7 +172,7 @@ def child(spec: dict) -> dict:
     # the timed passes are warm loops, as in a sweep whose scenarios share a structure.
     # Under callgrind a loop runs some 50 times slower: a step would pass the MIQP's wall-time
     # limit and take another path, so the instrumented pass runs without one (a native pass
-    # never reaches it; the counts' results are compared with a native pass's, see main).
+    # never reaches it; its results are compared with a native pass's, see main).
     runner = LoopRunner("bnb", max_cached=len(loops) * len(methods),
                         time_limit_s=INSTR_TIME_LIMIT_S if spec.get("instructions") else None)
     results, times = {}, {}
@@ -559,10 +560,15 @@ def main(argv=None) -> int:
                     for t, c in checkouts.items()}
             got = {t: f.result() for t, f in futs.items()}
         counts = {t: g["instructions"] for t, g in got.items()}
-        # The instrumented pass must compute what a native pass computes, leaf for leaf.
-        doc["instructions_same_results"] = {
-            t: got[t]["results"] == run_child(c, dict(spec, reps=1))["results"]
-            for t, c in checkouts.items()}
+        # The instrumented pass must compute what a native pass computes: valgrind's virtual
+        # CPU makes BLAS pick other kernels, so the leaves agree to round-off, within --tol.
+        doc["instructions_vs_native"] = {}
+        for t, c in checkouts.items():
+            e = compare_results(got[t]["results"], run_child(c, dict(spec, reps=1))["results"],
+                                args.tol)
+            doc["instructions_vs_native"][t] = {
+                "leaves": e["leaves_compared"], "beyond_tol": e["differences"],
+                "max_rel": max((v["max_rel"] for v in e["by_class"].values()), default=0.0)}
         doc["instructions"] = {t: instruction_summary(v) for t, v in counts.items()}
         doc["instructions_per_loop"] = counts
         save()
@@ -629,8 +635,10 @@ def report(doc: dict) -> str:
             lines.append(f"instructions {t}, K = {K}: {r['loops']} loops, median "
                          f"{r['median'] / 1e6:.1f} M per loop, sum {r['sum'] / 1e9:.2f} G")
     if ins:
-        lines.append("instrumented passes compute what native passes compute: "
-                     f"{doc.get('instructions_same_results')}")
+        for t, e in doc.get("instructions_vs_native", {}).items():
+            lines.append(f"instrumented pass {t} against a native pass: {e['beyond_tol']} of "
+                         f"{e['leaves']} leaves beyond the tolerance, largest relative "
+                         f"difference {e['max_rel']:.3g}")
     if "A" in ins and "B" in ins:
         for K in ins["A"]:
             if K in ins["B"]:
