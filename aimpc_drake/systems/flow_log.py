@@ -2,7 +2,7 @@
 
 A :class:`~aimpc_drake.systems.linear_plant.LinearPlant_` in its exact form with an input
 period h_u holds its state ``x_k`` at the last step start ``t_k`` and a held input ``u``; its
-``state`` output at any time t of the step is the flow ``state_from([x_k, t_k], t, u)``.  A
+``state`` output at any time t of the step is the flow ``states_from([x_k, t_k], (t,), u)``.  A
 Drake ``VectorLogSink`` on ``state`` with a shorter period h (the closed loops' 0.05 s) makes
 the Simulator stop every h only to evaluate that flow.  :class:`FlowLog` logs the plant's
 ``flow_start`` output ``[x_k, t_k, u]`` at h_u instead (the steps the Simulator makes anyway)

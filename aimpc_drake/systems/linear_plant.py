@@ -112,7 +112,7 @@ def LinearPlant_(T):
                     prerequisites_of_calc={self.time_ticket(), self.xd_ticket(),
                                            self._u.ticket()})
                 # [x_k, t_k, u]: the step start and the held input, from which the state at
-                # any time of the step follows (:meth:`state_from`); logged at the input's
+                # any time of the step follows (:meth:`states_from`); logged at the input's
                 # period it gives the dense samples after a run (systems/flow_log.py).
                 self.DeclareVectorOutputPort(
                     "flow_start", n + 1 + m, self._calc_flow_start,
@@ -158,20 +158,12 @@ def LinearPlant_(T):
                 self._flows[h] = got
             return got
 
-        def state_from(self, z, t: float, u) -> np.ndarray:
-            """The full state at time ``t`` (float) from the step start ``z = [x_k, t_k]``
-            under the held input ``u`` (an array, or a callable giving it: read only when
-            t > t_k): the ``state`` output, by :meth:`states_from`'s arithmetic, which the
-            samples computed later from logged step starts (:mod:`aimpc_drake.systems.flow_log`)
-            share, so that they are the same to the last digit."""
-            n = self._n
-            if t - float(z[n]) == 0.0:
-                return z[:n].copy()
-            return self.states_from(z, (t,), u() if callable(u) else u)[0]
-
         def states_from(self, z, times, u) -> list:
-            """:meth:`state_from` at each of ``times`` (floats) from one step start (``u`` an
-            array): the flow's arithmetic, here alone."""
+            """The full state at each of ``times`` (floats) from the step start
+            ``z = [x_k, t_k]`` under the held input ``u``: the flow's arithmetic, here alone,
+            for the ``state`` output and for the samples computed later from logged step
+            starts (:mod:`aimpc_drake.systems.flow_log`), so that they agree to the last
+            digit."""
             n = self._n
             x, tk = z[:n], float(z[n])
             out = []
@@ -186,8 +178,11 @@ def LinearPlant_(T):
 
         def _propagated(self, context):
             if self._float:   # the same arithmetic without AutoDiff's conversions
-                return self.state_from(context.get_discrete_state(self._xk).get_value(),
-                                       context.get_time(), lambda: self._u.Eval(context))
+                z = context.get_discrete_state(self._xk).get_value()
+                t = context.get_time()
+                if t - float(z[self._n]) == 0.0:   # no flow yet: the input is not read
+                    return z[:self._n].copy()
+                return self.states_from(z, (t,), self._u.Eval(context))[0]
             z = context.get_discrete_state(self._xk).CopyToVector()
             n = self._A.shape[0]
             x = z[:n]
