@@ -18,19 +18,21 @@ diagram's build is part of the sweep's figures (``--sweep``), where a structure 
 not cached yet builds one.  A child process per
 checkout (``PYTHONPATH=<checkout>``, ``OPENBLAS_NUM_THREADS=1``) first runs every loop once
 with the ego's initial speed moved by 1e-3 m/s (warm-up: diagram builds, imports; the states
-differ, so no memo of exact states already holds a timed loop's), then ``--reps`` timed passes
-over the set (with ``--reps`` > 1 the later passes repeat the first's states), the heap
-settled (``gc.collect``, ``gc.freeze``, untimed) after the warm-up and after every timed loop
-as the sweep's workers settle it; per loop it
-records the wall time (``perf_counter``) and the CPU time (``process_time``) of ``runner.run``
-and the first pass's result (``RunResult.to_json()`` without the solver wall times).  The checkouts'
-children alternate A, B, A, B, ... for ``--rounds`` rounds, so that a change of the machine's
-load hits both alike.
+differ, so no memo of exact states already holds a timed loop's); the heap is settled
+(``gc.collect``, ``gc.freeze``, untimed) after the warm-up and after every timed loop as the
+sweep's workers settle it; per loop it records the wall time (``perf_counter``) and the CPU
+time (``process_time``) of ``runner.run`` and the result (``RunResult.to_json()`` without the
+solver wall times).  The timing runs in lock step: both checkouts' children stay alive, and
+every one of ``--rounds`` rounds runs each loop in A and in B back to back, the order
+alternating from loop to loop and from round to round.  The two times of a pair are then taken
+within a second of each other, so a drift of the machine's speed (on a VM, up to 2x within
+minutes) hits both alike.
 
 Printed and written to ``--out``/``throughput.json``:
   - per K and checkout: the median over loops of each loop's median time, the median over
     loops of each loop's fastest run, the median and p95 over all timed runs, wall and CPU; the
-    ratio A / B of each (B faster: ratio > 1) and of each round's medians;
+    ratio A / B of each (B faster: ratio > 1) and of each round's medians; and per loop the
+    median over rounds of its pairs' ratio (``paired_ratio_A_over_B``), its median over loops;
   - the equality check: every numeric leaf of every loop's result in B against A (relative or
     absolute difference <= ``--tol``, default 1e-6; strings and booleans equal), with the
     differences listed;
@@ -57,7 +59,7 @@ Printed and written to ``--out``/``throughput.json``:
     local pool and a Dask LocalCluster, 2 workers each), also interleaved; ``--sweep-rounds``
     rounds (default 2), ``--sweep-parts`` picks the measurements (default ``cli,local2,dask2``).
 
-``--quick``: K = 1 A, B, C and one random, K = 3 platoon only, 1 round, 1 rep.  The machine's
+``--quick``: K = 1 A, B, C and one random, K = 3 platoon only, 1 round.  The machine's
 load average (``os.getloadavg``) is recorded around every child.
 """
 
@@ -156,66 +158,106 @@ def settle() -> None:
 INSTR_TIME_LIMIT_S = 1e6   # [s] the per-step limit of an instrumented pass: none in effect
 
 
+class Bench:
+    """The loop set in this process (the package from PYTHONPATH), warmed up: ``run(key)``
+    times one loop of it."""
+
+    def __init__(self, spec: dict):
+        from aimpc_drake.sweep.runner import LoopRunner
+
+        loops = loop_set(spec["random1"], spec["random3"], spec["seed"], spec.get("k3", True))
+        if spec.get("perturb"):
+            loops = [(lid, k, perturbed(sc, spec["perturb"])) for lid, k, sc in loops]
+        self.loops = {f"{lid}/{m}": (k, sc, m) for lid, k, sc in loops
+                      for m in spec["methods"]}
+        # Every loop's diagram stays cached (a smaller LRU would rebuild each one in every
+        # pass): the timed passes are warm loops, as in a sweep whose scenarios share a
+        # structure.  Under callgrind a loop runs some 50 times slower: a step would pass the
+        # MIQP's wall-time limit and take another path, so the instrumented pass runs without
+        # one (a native pass never reaches it; its results are compared with a native pass's,
+        # see main).
+        self.runner = LoopRunner("bnb", max_cached=len(self.loops),
+                                 time_limit_s=INSTR_TIME_LIMIT_S if spec.get("instructions")
+                                 else None)
+        # Warm-up pass: diagram builds, first-call costs.  It runs each loop with the ego's
+        # initial speed moved by WARMUP_EPS_M_S, so that no memo of exact states (the package
+        # keeps several, each a pure function of its key) holds the timed loop's states
+        # beforehand: a timed loop costs what a new scenario of the same structure costs in a
+        # sweep.
+        for k, sc, m in self.loops.values():
+            self.runner.run(perturbed(sc, WARMUP_EPS_M_S), m, hindrance=False)
+        settle()
+
+    def run(self, key: str, prof=None, grind=None):
+        """``(K, wall [s], CPU [s], result leaves)`` of one timed run of loop ``key``, the heap
+        settled after it (untimed)."""
+        k, sc, m = self.loops[key]
+        if prof is not None:
+            prof.enable()
+        if grind is not None:
+            grind("-i", "on")
+        c0, t0 = time.process_time(), time.perf_counter()
+        res = self.runner.run(sc, m, hindrance=False)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        if grind is not None:
+            grind("-i", "off")
+            grind(f"--dump=K{k}~{key}")
+        if prof is not None:
+            prof.disable()
+        leaves = result_leaves(res)
+        settle()
+        return k, wall, cpu, leaves
+
+
 def child(spec: dict) -> dict:
-    """Run the loop set in this process (the package from PYTHONPATH)."""
+    """Run the loop set ``spec["reps"]`` times in this process (profile, instructions)."""
     import cProfile
     import pstats
 
     import aimpc_drake
-    from aimpc_drake.sweep.runner import LoopRunner
 
-    loops = loop_set(spec["random1"], spec["random3"], spec["seed"], spec.get("k3", True))
-    if spec.get("perturb"):
-        loops = [(lid, k, perturbed(sc, spec["perturb"])) for lid, k, sc in loops]
-    methods = spec["methods"]
-    # Every loop's diagram stays cached (a smaller LRU would rebuild each one in every pass):
-    # the timed passes are warm loops, as in a sweep whose scenarios share a structure.
-    # Under callgrind a loop runs some 50 times slower: a step would pass the MIQP's wall-time
-    # limit and take another path, so the instrumented pass runs without one (a native pass
-    # never reaches it; its results are compared with a native pass's, see main).
-    runner = LoopRunner("bnb", max_cached=len(loops) * len(methods),
-                        time_limit_s=INSTR_TIME_LIMIT_S if spec.get("instructions") else None)
-    results, times = {}, {}
-    # Warm-up pass: diagram builds, first-call costs.  It runs each loop with the ego's initial
-    # speed moved by WARMUP_EPS_M_S, so that no memo of exact states (the package keeps
-    # several, each a pure function of its key) holds the timed loop's states beforehand: a
-    # timed loop costs what a new scenario of the same structure costs in a sweep.
-    for lid, _, sc in loops:
-        for m in methods:
-            runner.run(perturbed(sc, WARMUP_EPS_M_S), m, hindrance=False)
-    settle()
+    bench = Bench(spec)
     prof = cProfile.Profile() if spec.get("profile") else None
     # Under callgrind (--instructions): each timed loop alone instrumented and dumped, named.
     grind = ((lambda *a: subprocess.run(["callgrind_control", *a, str(os.getpid())],
                                          capture_output=True, check=True))
              if spec.get("instructions") else None)
+    results, times = {}, {}
     for rep in range(spec["reps"]):
-        for lid, k, sc in loops:
-            for m in methods:
-                key = f"{lid}/{m}"
-                if prof is not None:
-                    prof.enable()
-                if grind is not None:
-                    grind("-i", "on")
-                c0, t0 = time.process_time(), time.perf_counter()
-                res = runner.run(sc, m, hindrance=False)
-                wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-                if grind is not None:
-                    grind("-i", "off")
-                    grind(f"--dump=K{k}~{key}")
-                if prof is not None:
-                    prof.disable()
-                if rep == 0:
-                    results[key] = result_leaves(res)
-                settle()
-                times.setdefault(key, {"K": k, "wall": [], "cpu": []})
-                times[key]["wall"].append(wall)
-                times[key]["cpu"].append(cpu)
+        for key in bench.loops:
+            k, wall, cpu, leaves = bench.run(key, prof, grind)
+            if rep == 0:
+                results[key] = leaves
+            times.setdefault(key, {"K": k, "wall": [], "cpu": []})
+            times[key]["wall"].append(wall)
+            times[key]["cpu"].append(cpu)
     out = {"package": str(Path(aimpc_drake.__file__).resolve().parents[1]),
            "times": times, "results": results}
     if prof is not None:
         out["profile"] = profile_groups(pstats.Stats(prof))
     return out
+
+
+def serve(spec: dict) -> None:
+    """The lock-step child: warm up, say ``ready``, then run the loop named on each line of
+    stdin and answer with its times and result (one JSON line each) until EOF.  Anything the
+    package prints goes to stderr, so that stdout holds the answers only."""
+    import aimpc_drake
+
+    answers = os.fdopen(os.dup(1), "w")
+    os.dup2(2, 1)
+    bench = Bench(spec)
+    answers.write(json.dumps({"ready": str(Path(aimpc_drake.__file__).resolve().parents[1]),
+                              "keys": list(bench.loops)}) + "\n")
+    answers.flush()
+    for line in sys.stdin:
+        key = line.strip()
+        if not key:
+            continue
+        k, wall, cpu, leaves = bench.run(key)
+        answers.write(json.dumps({"K": k, "wall": wall, "cpu": cpu, "results": leaves})
+                      + "\n")
+        answers.flush()
 
 
 #: The functions the profile's components are made of: name -> (file suffix, function name).
@@ -311,6 +353,97 @@ def run_child(checkout: Path, spec: dict) -> dict:
             out["instructions"] = read_dumps(Path(tmp))
     out["load"] = [load0, os.getloadavg()]
     out["child_wall_s"] = time.perf_counter() - t0
+    return out
+
+
+class LockstepChild:
+    """A :func:`serve` child of one checkout: ``run(key)`` has it time one loop."""
+
+    def __init__(self, checkout: Path, spec: dict, tmp: Path, tag: str):
+        env = dict(os.environ, PYTHONPATH=str(checkout), OPENBLAS_NUM_THREADS="1")
+        sp = tmp / f"spec_{tag}.json"
+        sp.write_text(json.dumps(spec))
+        self.checkout, self.err = checkout, open(tmp / f"stderr_{tag}.txt", "w+")
+        self.p = subprocess.Popen([sys.executable, str(HERE), "--serve", str(sp)], env=env,
+                                  cwd=tmp, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                  stderr=self.err, text=True)
+
+    def _read(self) -> dict:
+        line = self.p.stdout.readline()
+        if not line:
+            self.p.wait()
+            self.err.seek(0)
+            raise SystemExit(f"child for {self.checkout} failed:\n{self.err.read()[-3000:]}")
+        return json.loads(line)
+
+    def ready(self) -> list[str]:
+        return self._read()["keys"]
+
+    def run(self, key: str) -> dict:
+        self.p.stdin.write(key + "\n")
+        self.p.stdin.flush()
+        return self._read()
+
+    def close(self) -> None:
+        self.p.stdin.close()
+        self.p.wait()
+        self.err.close()
+
+
+def lockstep(checkouts: dict, spec: dict, rounds: int, perturb_b: float) -> dict:
+    """Both checkouts' children alive at once, driven loop by loop: every round runs each loop
+    in A and in B back to back (the order alternating from loop to loop and from round to
+    round), so that the two times of a pair are taken within a second of each other and a
+    drift of the machine's speed hits both alike.  ``{tag: [one dict per round: times,
+    results, load]}``, the shape :func:`summarise` reads."""
+    runs = {t: [] for t in checkouts}
+    with tempfile.TemporaryDirectory() as tmp:
+        kids = {t: LockstepChild(c, dict(spec, perturb=perturb_b) if t == "B" else spec,
+                                 Path(tmp), t) for t, c in checkouts.items()}
+        try:
+            keys = {t: k.ready() for t, k in kids.items()}   # the warm-ups ran side by side
+            order = list(keys["B"])
+            if any(keys[t] != order for t in keys):
+                raise SystemExit("the checkouts' loop sets differ: "
+                                 + "; ".join(f"{t}: {len(v)} loops" for t, v in keys.items()))
+            tags = list(checkouts)
+            for rnd in range(rounds):
+                load0 = os.getloadavg()
+                got = {t: {"times": {}, "results": {}, "round": rnd} for t in tags}
+                for i, key in enumerate(order):
+                    for t in (tags if (i + rnd) % 2 == 0 else tags[::-1]):
+                        a = kids[t].run(key)
+                        got[t]["times"][key] = {"K": a["K"], "wall": [a["wall"]],
+                                                "cpu": [a["cpu"]]}
+                        got[t]["results"][key] = a["results"]
+                for t in tags:
+                    got[t]["load"] = [load0, os.getloadavg()]
+                    runs[t].append(got[t])
+                    s = summarise([got[t]])
+                    print(f"round {rnd} {t}: " + ", ".join(
+                        f"K={K} median {v['wall_median_of_loop_medians_s'] * 1e3:.1f} ms"
+                        for K, v in s.items()) + f" (load {got[t]['load'][1][0]:.2f})",
+                        flush=True)
+        finally:
+            for k in kids.values():
+                k.close()
+    return runs
+
+
+def paired_ratios(ra: list[dict], rb: list[dict]) -> dict:
+    """Per K: the median over loops of each loop's median over rounds of the ratio A / B of
+    its CPU times in one round (a pair taken back to back), and the range over loops."""
+    per: dict = {}
+    for a, b in zip(ra, rb):
+        for key, ta in a["times"].items():
+            tb = b["times"].get(key)
+            if tb is not None:
+                per.setdefault(key, (ta["K"], []))[1].append(ta["cpu"][0] / tb["cpu"][0])
+    out = {}
+    for K in sorted({k for k, _ in per.values()}):
+        med = [float(np.median(r)) for k, r in per.values() if k == K]
+        out[str(K)] = {"median": float(np.median(med)), "min": min(med), "max": max(med),
+                       "loops": len(med)}
     return out
 
 
@@ -452,6 +585,9 @@ def summarise(runs: list[dict]) -> dict:
 def main(argv=None) -> int:
     if argv is None:
         argv = sys.argv[1:]
+    if argv[:1] == ["--serve"]:
+        serve(json.loads(Path(argv[1]).read_text()))
+        return 0
     if argv[:1] == ["--child"]:
         spec = json.loads(Path(argv[1]).read_text())
         out = sweep_child(spec) if spec.get("sweep") else child(spec)
@@ -464,7 +600,6 @@ def main(argv=None) -> int:
     ap.add_argument("--b", type=Path, default=HERE.parents[1], help="checkout B (default: this "
                     "script's checkout)")
     ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--reps", type=int, default=1, help="timed passes per child")
     ap.add_argument("--random1", type=int, default=5)
     ap.add_argument("--random3", type=int, default=3)
     ap.add_argument("--seed", type=int, default=2027)
@@ -487,12 +622,12 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path("results/throughput"))
     args = ap.parse_args(argv)
     if args.quick:
-        args.rounds, args.reps, args.random1, args.random3 = 1, 1, 1, 0
+        args.rounds, args.random1, args.random3 = 1, 1, 0
         args.sweep_samples = min(args.sweep_samples, 10)
         args.sweep_rounds = 1
-    for name in ("rounds", "reps", "random1", "random3", "sweep_samples", "sweep_rounds"):
+    for name in ("rounds", "random1", "random3", "sweep_samples", "sweep_rounds"):
         v = getattr(args, name)
-        if v < (1 if name in ("rounds", "reps", "sweep_samples", "sweep_rounds") else 0):
+        if v < (1 if name in ("rounds", "sweep_samples", "sweep_rounds") else 0):
             ap.error(f"--{name.replace('_', '-')} {v}: too small")
     parts = [x for x in args.sweep_parts.split(",") if x]
     if not parts or any(x not in ("cli", "local2", "dask2") for x in parts):
@@ -506,7 +641,7 @@ def main(argv=None) -> int:
             ap.error(f"--{tag.lower()} {c}: not a checkout (no aimpc_drake/__init__.py)")
     checkouts = {t: c.resolve() for t, c in checkouts.items()}
     spec = {"random1": args.random1, "random3": args.random3, "seed": args.seed,
-            "methods": list(METHODS), "reps": args.reps}
+            "methods": list(METHODS), "reps": 1}
     doc = {"command": " ".join(["python", "analysis/throughput.py", *argv]),
            "checkouts": {t: f"{c} ({_commit(c)})" for t, c in checkouts.items()}, "spec": spec,
            "cpu_count": os.cpu_count(), "uptime_before": os.getloadavg()}
@@ -522,15 +657,7 @@ def main(argv=None) -> int:
         (args.out / "throughput.txt").write_text(report(doc) + "\n")
 
     if not args.no_timing:
-        for rnd in range(args.rounds):
-            for tag, c in checkouts.items():
-                r = run_child(c, dict(spec, perturb=args.perturb_b) if tag == "B" else spec)
-                r["round"] = rnd
-                runs[tag].append(r)
-                s = summarise([r])
-                print(f"round {rnd} {tag}: " + ", ".join(
-                    f"K={K} median {v['wall_median_of_loop_medians_s'] * 1e3:.1f} ms"
-                    for K, v in s.items()) + f" (load {r['load'][1][0]:.2f})", flush=True)
+        runs = lockstep(checkouts, spec, args.rounds, args.perturb_b)
         doc["summary"] = {t: summarise(rs) for t, rs in runs.items()}
         doc["loads"] = {t: [r["load"] for r in rs] for t, rs in runs.items()}
         if "A" in runs:
@@ -542,6 +669,7 @@ def main(argv=None) -> int:
                 K: [summarise([a])[K]["cpu_median_of_loop_medians_s"]
                     / summarise([b])[K]["cpu_median_of_loop_medians_s"]
                     for a, b in zip(runs["A"], runs["B"])] for K in sa}
+            doc["paired_ratio_A_over_B"] = paired_ratios(runs["A"], runs["B"])
             doc["equality"] = compare_results(runs["A"][0]["results"], runs["B"][0]["results"],
                                               args.tol)
         # every round of a checkout must reproduce its own results exactly
@@ -614,6 +742,11 @@ def report(doc: dict) -> str:
                          f"fastest run {r.get('cpu_median_of_loop_minima_s', math.nan):.2f}x"
                          + (f"; per round {min(rounds):.2f}-{max(rounds):.2f}x" if rounds
                             else ""))
+            pr = doc.get("paired_ratio_A_over_B", {}).get(K)
+            if pr:
+                lines.append(f"K = {K}: A / B of the pairs run back to back (CPU; per loop the "
+                             f"median over rounds): median over loops {pr['median']:.2f}x, "
+                             f"loops {pr['min']:.2f}-{pr['max']:.2f}x")
         if "equality" in doc:
             e = doc["equality"]
             lines.append(f"equality B vs A: {e['leaves_compared']} leaves, "

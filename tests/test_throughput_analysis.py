@@ -58,3 +58,33 @@ def test_instruction_dumps_read_per_loop(tmp_path):
     assert counts == {"k1-A/cv": (1, 300), "k1-B/ca": (1, 100), "k3-platoon/cv": (3, 900)}
     s = thr.instruction_summary(counts)
     assert s["1"] == {"loops": 2, "median": 200.0, "sum": 400.0} and s["3"]["sum"] == 900.0
+
+
+def test_paired_ratios_take_each_loops_median_over_rounds():
+    """The lock-step figure: per loop the median of its rounds' A / B ratios, then per K the
+    median over loops (a round that is slow for both of a pair moves neither)."""
+    def rnd(times):
+        return {"times": {k: {"K": K, "wall": [c], "cpu": [c]} for k, (K, c) in times.items()}}
+    ra = [rnd({"a/cv": (1, 4.0), "b/cv": (1, 9.0), "p/cv": (3, 6.0)}),
+          rnd({"a/cv": (1, 8.0), "b/cv": (1, 3.0), "p/cv": (3, 6.0)}),
+          rnd({"a/cv": (1, 1.0), "b/cv": (1, 3.0), "p/cv": (3, 6.0)})]
+    rb = [rnd({"a/cv": (1, 1.0), "b/cv": (1, 3.0), "p/cv": (3, 3.0)}),
+          rnd({"a/cv": (1, 2.0), "b/cv": (1, 1.0), "p/cv": (3, 2.0)}),
+          rnd({"a/cv": (1, 1.0), "b/cv": (1, 1.0), "p/cv": (3, 3.0)})]
+    got = thr.paired_ratios(ra, rb)
+    # a: ratios 4, 4, 1 -> 4; b: 3, 3, 3 -> 3; median over loops 3.5
+    assert got["1"] == {"median": 3.5, "min": 3.0, "max": 4.0, "loops": 2}
+    assert got["3"]["median"] == 2.0   # 2, 3, 2
+
+
+def test_lockstep_child_that_fails_reports_its_error(tmp_path):
+    """A checkout whose package cannot run: the benchmark stops with the child's error, not a
+    hang or a traceback of its own."""
+    bad = tmp_path / "bad"
+    (bad / "aimpc_drake").mkdir(parents=True)
+    (bad / "aimpc_drake" / "__init__.py").write_text("raise ImportError('broken checkout')\n")
+    kid = thr.LockstepChild(bad, {"random1": 0, "random3": 0, "seed": 0, "methods": ["cv"],
+                                  "reps": 1}, tmp_path, "A")
+    with pytest.raises(SystemExit, match="broken checkout"):
+        kid.ready()
+    kid.err.close()
