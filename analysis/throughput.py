@@ -32,7 +32,8 @@ Printed and written to ``--out``/``throughput.json``:
   - per K and checkout: the median over loops of each loop's median time, the median over
     loops of each loop's fastest run, the median and p95 over all timed runs, wall and CPU; the
     ratio A / B of each (B faster: ratio > 1) and of each round's medians; and per loop the
-    median over rounds of its pairs' ratio (``paired_ratio_A_over_B``), its median over loops;
+    median over rounds of its pairs' ratio (``paired_ratio_A_over_B``), its median over loops
+    and per method;
   - the equality check: every numeric leaf of every loop's result in B against A (relative or
     absolute difference <= ``--tol``, default 1e-6; strings and booleans equal), with the
     differences listed;
@@ -432,7 +433,8 @@ def lockstep(checkouts: dict, spec: dict, rounds: int, perturb_b: float) -> dict
 
 def paired_ratios(ra: list[dict], rb: list[dict]) -> dict:
     """Per K: the median over loops of each loop's median over rounds of the ratio A / B of
-    its CPU times in one round (a pair taken back to back), and the range over loops."""
+    its CPU times in one round (a pair taken back to back), the range over loops, and the same
+    median per method (``by_method``; a loop's key is ``situation/method``)."""
     per: dict = {}
     for a, b in zip(ra, rb):
         for key, ta in a["times"].items():
@@ -441,9 +443,13 @@ def paired_ratios(ra: list[dict], rb: list[dict]) -> dict:
                 per.setdefault(key, (ta["K"], []))[1].append(ta["cpu"][0] / tb["cpu"][0])
     out = {}
     for K in sorted({k for k, _ in per.values()}):
-        med = [float(np.median(r)) for k, r in per.values() if k == K]
-        out[str(K)] = {"median": float(np.median(med)), "min": min(med), "max": max(med),
-                       "loops": len(med)}
+        med = {key: float(np.median(r)) for key, (k, r) in per.items() if k == K}
+        methods: dict = {}
+        for key, v in med.items():
+            methods.setdefault(key.rsplit("/", 1)[-1], []).append(v)
+        out[str(K)] = {"median": float(np.median(list(med.values()))), "min": min(med.values()),
+                       "max": max(med.values()), "loops": len(med),
+                       "by_method": {m: float(np.median(v)) for m, v in methods.items()}}
     return out
 
 
@@ -746,7 +752,8 @@ def report(doc: dict) -> str:
             if pr:
                 lines.append(f"K = {K}: A / B of the pairs run back to back (CPU; per loop the "
                              f"median over rounds): median over loops {pr['median']:.2f}x, "
-                             f"loops {pr['min']:.2f}-{pr['max']:.2f}x")
+                             f"loops {pr['min']:.2f}-{pr['max']:.2f}x; per method "
+                             + ", ".join(f"{m} {v:.2f}x" for m, v in pr["by_method"].items()))
         if "equality" in doc:
             e = doc["equality"]
             lines.append(f"equality B vs A: {e['leaves_compared']} leaves, "

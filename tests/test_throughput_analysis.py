@@ -73,8 +73,13 @@ def test_paired_ratios_take_each_loops_median_over_rounds():
           rnd({"a/cv": (1, 1.0), "b/cv": (1, 1.0), "p/cv": (3, 3.0)})]
     got = thr.paired_ratios(ra, rb)
     # a: ratios 4, 4, 1 -> 4; b: 3, 3, 3 -> 3; median over loops 3.5
-    assert got["1"] == {"median": 3.5, "min": 3.0, "max": 4.0, "loops": 2}
+    assert got["1"] == {"median": 3.5, "min": 3.0, "max": 4.0, "loops": 2,
+                        "by_method": {"cv": 3.5}}
     assert got["3"]["median"] == 2.0   # 2, 3, 2
+    ra[0]["times"]["a/aimpc"] = {"K": 1, "wall": [5.0], "cpu": [5.0]}
+    rb[0]["times"]["a/aimpc"] = {"K": 1, "wall": [2.0], "cpu": [2.0]}
+    by = thr.paired_ratios(ra, rb)["1"]["by_method"]
+    assert by == {"cv": 3.5, "aimpc": 2.5} and thr.paired_ratios(ra, rb)["1"]["loops"] == 3
 
 
 def test_lockstep_child_that_fails_reports_its_error(tmp_path):
