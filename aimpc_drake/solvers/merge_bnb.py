@@ -215,6 +215,8 @@ class StructuredMergeBnb:
         self._UL = {}   # _candidates: the lane-command sequences per lane command applied
         self._RHO = {}  # _candidates: (RHO, R) per lateral roll-out (its bytes)
         self._unset = np.full((self.K1, N), -1, dtype=int)   # _candidates: no group / side
+        self._in_lane_idx = np.array(self.in_lane, dtype=int)   # rows of the target-lane NVs
+        self._side_vals = np.array([1, 0])[None, :, None]   # bounds_for: ahead, behind rows
 
     # ------------------------------------------------------------------ per solve
     def _u_upper(self, v0: float) -> float:
@@ -326,11 +328,11 @@ class StructuredMergeBnb:
                         binary=np.zeros(0, dtype=int))
         # ds0 (K1, N): the ego's free position minus each target-lane NV's (free or predicted).
         sn = fn[:, :, 0] if self.joint else st.nv_pred[:, :, 0]
-        ds0 = fe[None, :, 0] - sn[list(self.in_lane)] if self.K1 else np.zeros((0, N))
+        ds0 = fe[None, :, 0] - sn[self._in_lane_idx] if self.K1 else np.zeros((0, N))
         # Follower speeds' free responses at steps 1..N (the time-gap terms of the rows): each
         # target-lane NV's (K1, N) and the ego's (N).
         vn = fn[:, :, 1] if self.joint else st.nv_pred[:, :, 1]
-        vf0 = (vn[list(self.in_lane)] if self.K1 else np.zeros((0, N)), fe[:, 1])
+        vf0 = (vn[self._in_lane_idx] if self.K1 else np.zeros((0, N)), fe[:, 1])
         return data, {"fe": fe, "fn": fn, "ds0": ds0, "vf0": vf0, "stop_free": stop_free}
 
     def _entry_block(self, st, ctx):
@@ -635,6 +637,8 @@ class StructuredMergeBnb:
             sw = np.flatnonzero(np.asarray(ul) != pre_ul)
             return entry[int(sw[0]) if sw.size else N]
 
+        entry_memo: dict = {}   # candidate index -> entry_of(its ul)
+
         def entry_act(ent, side):
             """(K1, N): the entry rows on for a sequence's entry periods and the sides."""
             return ent[None, :] & (side == 1)
@@ -673,8 +677,8 @@ class StructuredMergeBnb:
                     np.where(rho_prev > 0.5, np.inf, m.s_end - fe_s),
                     np.where(np.repeat(np.arange(N) >= r, m.n_stop), np.inf, stop_ub))
             U[self.r_ramp], U[self.r_stop] = ramp
-            act = np.concatenate([np.concatenate([sq == 1, sq == 0]) for sq in side]
-                                 ) if self.K1 else np.zeros(0, bool)
+            # Rows [ahead_0; behind_0; ahead_1; ...]: on where the step's side is fixed to it.
+            act = (side[:, None, :] == self._side_vals).reshape(-1)
             L[self.r_coll] = np.where(act, e_coll, -np.inf)
             if e_ent.size:
                 on = (np.zeros(e_ent.size, bool) if ent_on is None else ent_on[ent_q, ent_p])
@@ -682,11 +686,16 @@ class StructuredMergeBnb:
             return L, U
 
         infeasible_nodes: list = []  # (r, fixed-side mask, sides) of nodes proven infeasible
+        no_entry = np.zeros((self.K1, N), bool)   # no entry row on (read, never written)
+        no_entry.setflags(write=False)
+        no_entry_b = no_entry.tobytes()
 
         def dominated(r, side, on):
             """A node is infeasible if a proven-infeasible node has r' <= r, a subset of its
             fixed sides and of its entry rows (a larger r only adds ramp rows, a fixed side and
             an entry row only add rows)."""
+            if not infeasible_nodes:
+                return False
             fixed = side >= 0
             for r1, f1, s1, on1 in infeasible_nodes:
                 if (r1 <= r and np.all(fixed[f1]) and np.array_equal(side[f1], s1[f1])
@@ -699,11 +708,14 @@ class StructuredMergeBnb:
             fixed sides and the same entry rows on share it; nodes dominated by an infeasible
             one are not solved."""
             nonlocal nodes
-            on = entry_act(entry[N] if ent is None else ent, side) if e_ent.size else \
-                np.zeros(side.shape, bool)
-            if ent is None:
-                on[:] = False
-            key = (r, side.tobytes(), on.tobytes())
+            if e_ent.size:
+                on = entry_act(entry[N] if ent is None else ent, side)
+                if ent is None:
+                    on[:] = False
+                on_b = on.tobytes()
+            else:
+                on, on_b = no_entry, no_entry_b
+            key = (r, side.tobytes(), on_b)
             if key not in qp_memo:
                 if dominated(r, side, on):
                     return "infeasible", None, np.inf
@@ -779,7 +791,9 @@ class StructuredMergeBnb:
             heapq.heappop(heap)
             ul, l, mu, rho, groups, gid, r, _ = cands[i]
             const = consts[i]
-            ent = entry_of(ul)
+            ent = entry_memo.get(i)
+            if ent is None:
+                ent = entry_memo[i] = entry_of(ul)
             if z is None:  # solve this node's QP; re-queue it under its own bound
                 kind, z, lb = node_qp(r, side, ent)
                 if kind in ("infeasible",):

@@ -379,7 +379,7 @@ class AimpcController(LeafSystem):
         plan, res, detail, solver_status = None, None, "", "not_solved"
         update = None
         flags = self._obs_flags(context)  # (K, kinds)
-        faults = tuple(n for j, n in enumerate(OBS_KINDS) if flags[:, j].any())
+        faults = tuple(n for n, on in zip(OBS_KINDS, flags.any(axis=0).tolist()) if on)
         held = flags[:, OBS_KINDS.index("obs_hold")]
         notes = []
         # The reference positions are fixed by the first *valid* observation (never by a NaN or
