@@ -50,7 +50,6 @@ from .systems.ego_controller import AimpcController
 from .systems.ego_plant import EgoPlant
 from .systems.estimator import NvWeightEstimator
 from .systems.flow_log import FlowLog
-from .systems.linear_plant import LinearPlant
 from .systems.meshcat_view import MeshcatMergeView
 from .systems.nv_aggressive import NvAggressiveDriver
 from .systems.nv_controller import NvQcqpController
@@ -238,7 +237,7 @@ def _dense_logs(builder: DiagramBuilder, plant, state_port, input_port, name: st
     (None: no input log): computed from the plant's step starts after the run (:class:`FlowLog`,
     the same samples without the Simulator's steps at ``LOG_PERIOD_S``) when the plant is exact
     with an input period, else Drake ``VectorLogSink``s."""
-    if isinstance(plant, LinearPlant) and plant.exact and plant.input_period_s is not None:
+    if FlowLog.applies(plant):
         flow = FlowLog(plant, builder, LOG_PERIOD_S, f"log_{name}_flow")
         return flow.state(), (flow.input() if input_port is not None else None)
     return (LogVectorOutput(state_port, builder, LOG_PERIOD_S),

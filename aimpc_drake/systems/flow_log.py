@@ -29,6 +29,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.primitives import LogVectorOutput
 
+from .linear_plant import LinearPlant
+
 
 class FlowSamples:
     """Samples read from a :class:`FlowLog`: ``sample_times()`` (M,), ``data()`` (size, M)."""
@@ -70,8 +72,14 @@ class FlowLog:
     input ``u``, from its ``flow_start`` output logged at the plant's input period (see the
     module docstring).  ``plant``: a float LinearPlant with ``exact`` and ``input_period_s``."""
 
+    @staticmethod
+    def applies(plant) -> bool:
+        """Whether a FlowLog can log ``plant``: a float LinearPlant in its exact form with an
+        input period (any other plant is logged with ``LogVectorOutput``)."""
+        return isinstance(plant, LinearPlant) and plant.exact and plant.input_period_s is not None
+
     def __init__(self, plant, builder, period_s: float, name: str) -> None:
-        if not (getattr(plant, "exact", False) and plant.input_period_s is not None):
+        if not self.applies(plant):
             raise ValueError(f"FlowLog({plant.get_name()}): needs an exact plant with an "
                              "input period (log its 'state' with LogVectorOutput otherwise)")
         self.plant, self.period_s = plant, float(period_s)
