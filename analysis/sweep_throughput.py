@@ -67,8 +67,8 @@ def tree_cpu_s(seen: dict | None = None) -> float:
 
 class TimedStore(RowStore):
     """A RowStore that notes when each row arrived, and the CPU time of the process tree then:
-    every process of the tree seen so far, at its last reading (a pool replaces its workers
-    after ``LOOPS_PER_WORKER`` loops; a replaced worker keeps the CPU it was last seen with)."""
+    every process of the tree seen so far, at its last reading (a pool replaces its workers,
+    ``engine.WORKER_MAX_RSS_MB``; a replaced worker keeps the CPU it was last seen with)."""
 
     def __init__(self, out_dir):
         super().__init__(out_dir)

@@ -34,14 +34,29 @@ from .store import RowStore
 from .worker import failed_row
 
 DEFAULT_TASK_FN = "aimpc_drake.sweep.worker:run_task"
-# Closed loops one pool process runs before it is replaced.  Drake's Python LeafSystems are
-# never freed (a known limitation of pydrake: their bound methods sit in reference cycles the
-# collector cannot break), so each closed loop leaves its diagram in the process, about 7 MB at
-# K = 2-4; after thousands of loops the heap holds gigabytes and every full garbage collection
-# pauses the process for seconds, which shows up as single MIQP steps of 0.2-10 s.  A study's
-# pool (:func:`map_loops`) and the sweep's local pool (:func:`run_local`) replace a worker after
-# this many loops: about 1.4 GB at most per worker, and a fork costs milliseconds.
+# When a pool process is replaced.  Drake's Python LeafSystems are never freed (a known
+# limitation of pydrake: their bound methods sit in reference cycles the collector cannot break),
+# so every diagram a process builds stays in it, about 7 MB at K = 2-4.  A study's pool
+# (:func:`map_loops`) builds a diagram per closed loop and replaces a worker after
+# LOOPS_PER_WORKER loops: about 1.4 GB at most per worker.  The sweep's local pool
+# (:func:`run_local`) re-runs cached diagrams (:class:`~aimpc_drake.sweep.runner.LoopRunner`),
+# whose loops leave only their frozen survivors (a small fraction of a diagram); it replaces a
+# worker once the worker's peak resident memory, which it reports with each row, passes
+# WORKER_MAX_RSS_MB, the same bound measured rather than counted.  A replacement costs a fork
+# and the new worker's first builds; the memory bound spends it only where the memory is.
+# (The collector's pauses over the kept diagrams: :func:`settle_heap`.)
 LOOPS_PER_WORKER = 200
+WORKER_MAX_RSS_MB = 1500.0   # MB of peak resident memory; about LOOPS_PER_WORKER K = 2-4 builds
+
+
+def peak_rss_mb() -> float | None:
+    """This process's peak resident memory [MB] (``getrusage``; None where there is none)."""
+    try:
+        import resource
+    except ImportError:  # pragma: no cover - Windows
+        return None
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / (1e6 if sys.platform == "darwin" else 1e3)   # bytes on macOS, KB elsewhere
 
 
 def settle_heap() -> None:
@@ -215,8 +230,9 @@ def _pool_main(conn, fn_path: str, environ=None) -> None:  # pragma: no cover - 
             return
         if task is None:
             return
-        conn.send(fn(task))
+        row = fn(task)
         settle_heap()
+        conn.send((row, peak_rss_mb()))
 
 
 class _Worker:
@@ -228,7 +244,7 @@ class _Worker:
         child.close()
         self.task: Mapping | None = None
         self.started = 0.0
-        self.loops = 0
+        self.rss_mb: float | None = None   # its peak resident memory at its last row
 
     def give(self, task: Mapping) -> None:
         self.task, self.started = task, time.perf_counter()
@@ -293,7 +309,7 @@ def run_local(tasks: list[Mapping], store: RowStore, workers: int, progress: Pro
                 dead = False
                 if w.conn in ready:
                     try:
-                        row = w.conn.recv()
+                        row, w.rss_mb = w.conn.recv()
                     except (EOFError, OSError):
                         dead = True
                 elif w.proc.sentinel in ready:
@@ -312,12 +328,12 @@ def run_local(tasks: list[Mapping], store: RowStore, workers: int, progress: Pro
                 if row is None:
                     continue
                 finish(row)
-                w.loops += 1
                 if dead:
                     w.stop(kill=True)
                     stats.worker_restarts += 1
                     w = pool[i] = _Worker(ctx, fn_path)
-                elif w.loops >= LOOPS_PER_WORKER and pending:   # its diagrams' memory back
+                elif (pending and w.rss_mb is not None
+                      and w.rss_mb > WORKER_MAX_RSS_MB):   # its diagrams' memory back
                     w.stop()
                     w = pool[i] = _Worker(ctx, fn_path)
                 w.task = None

@@ -38,3 +38,18 @@ def environment_row(task):
     row.update(status="ok", pid=os.getpid(), ppid=os.getppid(),
                mark=os.environ.get("AIMPC_TEST_MARK"))
     return row
+
+
+_BALLAST = []
+
+
+def ballast_row(task):
+    """``environment_row``, after keeping 40 MB more in this process (written, so resident),
+    and with the process's peak resident memory before it [MB]."""
+    from aimpc_drake.sweep.engine import peak_rss_mb
+
+    rss = peak_rss_mb()
+    _BALLAST.append(bytearray(b"\x01") * (40 * 1024 * 1024))
+    row = environment_row(task)
+    row["rss_before_mb"] = rss
+    return row

@@ -813,15 +813,25 @@ def test_map_loops_settles_the_heap_after_each_loop():
     assert len(pooled) == 4 and pooled[-1] > 0
 
 
-def test_local_pool_replaces_a_worker_after_its_loops(tmp_path, monkeypatch):
-    """The sweep's pool hands a worker at most LOOPS_PER_WORKER tasks, then starts a new one
-    (every task still gets its row, none counted as a worker death)."""
+def test_local_pool_replaces_a_worker_past_its_memory_bound(tmp_path, monkeypatch):
+    """The sweep's pool replaces a worker once its peak resident memory passes
+    WORKER_MAX_RSS_MB, and only then: a worker that keeps 40 MB per task under a bound of
+    its first task's memory + 60 MB runs two tasks (every task still gets its row, none
+    counted as a worker death); under the default bound one worker runs them all."""
     from aimpc_drake.sweep import engine
 
-    monkeypatch.setattr(engine, "LOOPS_PER_WORKER", 2)
-    st = RowStore(tmp_path / "s")
-    stats = execute(_tasks(3), st, workers=1, quiet=True, fn_path=f"{HOOKS}:environment_row")
+    fn = f"{HOOKS}:ballast_row"
+    st = RowStore(tmp_path / "default")
+    execute(_tasks(4), st, workers=1, quiet=True, fn_path=fn)
     rows = st.read_rows()
-    assert stats.rows == len(rows) == len(_tasks(3)) and stats.worker_restarts == 0
-    pids = [r["pid"] for r in rows]
-    assert len(set(pids)) == -(-len(pids) // 2)
+    assert len({r["pid"] for r in rows}) == 1
+    base = rows[0]["rss_before_mb"]
+    assert base is not None and base > 0
+
+    monkeypatch.setattr(engine, "WORKER_MAX_RSS_MB", base + 60.0)
+    st = RowStore(tmp_path / "bounded")
+    stats = execute(_tasks(4), st, workers=1, quiet=True, fn_path=fn)
+    rows = st.read_rows()
+    assert stats.rows == len(rows) == len(_tasks(4)) and stats.worker_restarts == 0
+    pids = [r["pid"] for r in sorted(rows, key=lambda r: r["index"])]
+    assert pids[0] == pids[1] != pids[2] == pids[3]
