@@ -1,5 +1,8 @@
 """analysis/throughput.py: its result comparison finds differences, its summary reads the
-per-loop times right (the timed child processes are exercised by the benchmark itself)."""
+per-loop times right (the timed child processes are exercised by the benchmark itself);
+analysis/compiled_kernel_probe.py refuses what it cannot run."""
+
+import sys
 
 import pytest
 
@@ -93,3 +96,15 @@ def test_lockstep_child_that_fails_reports_its_error(tmp_path):
     with pytest.raises(SystemExit, match="broken checkout"):
         kid.ready()
     kid.err.close()
+
+
+def test_compiled_kernel_probe_refuses_without_numba_or_with_bad_counts(monkeypatch, capsys):
+    """The probe of a compiled dual bound needs numba, which the package does not: without it,
+    and with a count below 1, one line on stderr and exit status 2 (no closed loop runs)."""
+    probe = analysis_module("compiled_kernel_probe")
+    assert probe.main(["--loops", "0"]) == 2
+    assert "at least 1" in capsys.readouterr().err
+    monkeypatch.setitem(sys.modules, "numba", None)   # import numba raises ImportError
+    assert probe.main([]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "needs numba" in err[0]
