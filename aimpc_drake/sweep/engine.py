@@ -36,7 +36,9 @@ from .worker import failed_row
 DEFAULT_TASK_FN = "aimpc_drake.sweep.worker:run_task"
 # When a pool process is replaced.  Drake's Python LeafSystems are never freed (a known
 # limitation of pydrake: their bound methods sit in reference cycles the collector cannot break),
-# so every diagram a process builds stays in it, about 7 MB at K = 2-4.  A study's pool
+# so every diagram a process builds stays in it, about 7 MB at K = 2-4; a process holding
+# thousands of them holds gigabytes, and without :func:`settle_heap` every full garbage
+# collection would pause it for seconds, inside an MIQP step.  A study's pool
 # (:func:`map_loops`) builds a diagram per closed loop and replaces a worker after
 # LOOPS_PER_WORKER loops: about 1.4 GB at most per worker.  The sweep's local pool
 # (:func:`run_local`) re-runs cached diagrams (:class:`~aimpc_drake.sweep.runner.LoopRunner`),
@@ -44,7 +46,6 @@ DEFAULT_TASK_FN = "aimpc_drake.sweep.worker:run_task"
 # worker once the worker's peak resident memory, which it reports with each row, passes
 # WORKER_MAX_RSS_MB, the same bound measured rather than counted.  A replacement costs a fork
 # and the new worker's first builds; the memory bound spends it only where the memory is.
-# (The collector's pauses over the kept diagrams: :func:`settle_heap`.)
 LOOPS_PER_WORKER = 200
 WORKER_MAX_RSS_MB = 1500.0   # MB of peak resident memory; about LOOPS_PER_WORKER K = 2-4 builds
 
@@ -230,9 +231,8 @@ def _pool_main(conn, fn_path: str, environ=None) -> None:  # pragma: no cover - 
             return
         if task is None:
             return
-        row = fn(task)
+        conn.send((fn(task), peak_rss_mb()))   # the peak: what the loop left is in it already
         settle_heap()
-        conn.send((row, peak_rss_mb()))
 
 
 class _Worker:
