@@ -708,12 +708,10 @@ class StructuredMergeBnb:
             fixed sides and the same entry rows on share it; nodes dominated by an infeasible
             one are not solved."""
             nonlocal nodes
-            if e_ent.size:
-                on = entry_act(entry[N] if ent is None else ent, side)
-                if ent is None:
-                    on[:] = False
+            if e_ent.size and ent is not None:
+                on = entry_act(ent, side)
                 on_b = on.tobytes()
-            else:
+            else:   # no entry rows, or none on
                 on, on_b = no_entry, no_entry_b
             key = (r, side.tobytes(), on_b)
             if key not in qp_memo:
